@@ -203,7 +203,7 @@ impl MarkerSequence {
             }
             return Ok(seq);
         }
-        if samples.len() % width != 0 {
+        if !samples.len().is_multiple_of(width) {
             return Err(SequenceError::FrameWidth {
                 frame: samples.len() / width,
                 expected: width,
@@ -273,7 +273,10 @@ impl MarkerSequence {
 
     /// Number of frames.
     pub fn frame_count(&self) -> usize {
-        self.samples.len().checked_div(self.names.len()).unwrap_or(0)
+        self.samples
+            .len()
+            .checked_div(self.names.len())
+            .unwrap_or(0)
     }
 
     /// The frame number the file gave its first frame (0 when it gave none).
@@ -472,7 +475,11 @@ mod tests {
         ));
         assert!(matches!(
             s.push_frame(&[None, None]),
-            Err(SequenceError::FrameWidth { expected: 1, got: 2, .. })
+            Err(SequenceError::FrameWidth {
+                expected: 1,
+                got: 2,
+                ..
+            })
         ));
         assert_eq!(s.frame_count(), 0);
     }
@@ -497,7 +504,10 @@ mod tests {
 
     #[test]
     fn units() {
-        assert_eq!(LengthUnit::from_label(" MM\0\0"), Some(LengthUnit::Millimetre));
+        assert_eq!(
+            LengthUnit::from_label(" MM\0\0"),
+            Some(LengthUnit::Millimetre)
+        );
         assert_eq!(LengthUnit::from_label("m").map(|u| u.to_mm()), Some(1000.0));
         assert_eq!(LengthUnit::from_label("furlong"), None);
     }

@@ -1,0 +1,253 @@
+//! A compiled hand: the model's five chains with their tables, forward kinematics of every
+//! joint and marker in the world, and whole-hand inverse kinematics given the wrist pose.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+
+use crate::KinematicsError;
+use crate::chain::DigitChain;
+use crate::ik::{ChainPolys, DigitSolution, IkMode};
+use crate::markerset::{Attachment, MarkerDef, MarkerSet};
+use crate::model::{Digit, HandModel, Side};
+use crate::posture::{DigitAngles, Posture, WristPose};
+use crate::tables::{DigitTable, TableSettings, table_for};
+
+/// Joint centres of a posture in the world, mm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandJoints {
+    /// The wrist joint centre (palm-frame origin).
+    pub wrist: DVec3,
+    /// Per digit: base joint, the two middle joints, the chain end (fingertip).
+    pub digits: [[DVec3; 4]; 5],
+}
+
+/// Whole-hand inverse kinematics result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandSolution {
+    /// The posture (wrist as given; digits without a target keep the previous or rest angles).
+    pub posture: Posture,
+    /// Per digit: the solution, or `None` when no target was given.
+    pub digits: [Option<DigitSolution>; 5],
+}
+
+#[derive(Debug, Clone)]
+struct DigitTables {
+    paper: Arc<DigitTable>,
+    start: Option<Arc<DigitTable>>,
+}
+
+/// A hand model compiled for kinematics: validated, with chains and solution tables.
+#[derive(Debug, Clone)]
+pub struct Hand {
+    model: HandModel,
+    chains: [DigitChain; 5],
+    polys: [(ChainPolys, Option<ChainPolys>); 5],
+    tables: [DigitTables; 5],
+}
+
+impl Hand {
+    /// Compiles a model. Tables come from the compiled-in set when the geometry matches
+    /// one of `fixtures/models/`; otherwise they are fit now (a few milliseconds per digit).
+    pub fn new(model: HandModel) -> Result<Hand, KinematicsError> {
+        model.validate()?;
+        let mut tables = Vec::with_capacity(5);
+        for d in Digit::ALL {
+            let paper = Arc::new(table_for(&model, d, &TableSettings::PAPER)?);
+            let start = table_for(&model, d, &TableSettings::EXACT_START)
+                .ok()
+                .map(Arc::new);
+            tables.push(DigitTables { paper, start });
+        }
+        let tables: [DigitTables; 5] = tables
+            .try_into()
+            .map_err(|_| KinematicsError::Internal("table count"))?;
+        Self::assemble(model, tables)
+    }
+
+    fn assemble(model: HandModel, tables: [DigitTables; 5]) -> Result<Hand, KinematicsError> {
+        let mut chains = Vec::with_capacity(5);
+        let mut polys = Vec::with_capacity(5);
+        for d in Digit::ALL {
+            let (s1, s2) = model.scale(d);
+            let c = DigitChain::new(d, model.digits.get(d), s1, s2)?;
+            c.check_monotone()?;
+            let t = &tables[d.index()];
+            polys.push((
+                ChainPolys::new(&t.paper, &c),
+                t.start.as_ref().map(|s| ChainPolys::new(s, &c)),
+            ));
+            chains.push(c);
+        }
+        Ok(Hand {
+            model,
+            chains: chains
+                .try_into()
+                .map_err(|_| KinematicsError::Internal("chain count"))?,
+            polys: polys
+                .try_into()
+                .map_err(|_| KinematicsError::Internal("poly count"))?,
+            tables,
+        })
+    }
+
+    /// The default right (or left) hand at scale 1.
+    pub fn average(side: Side) -> Hand {
+        Hand::new(HandModel::average(side)).expect("default model compiles")
+    }
+
+    /// The same hand with other scales for one digit (tables are reused: they are scalable).
+    pub fn with_scale(&self, d: Digit, s1: f64, s2: f64) -> Result<Hand, KinematicsError> {
+        let mut h = self.clone();
+        h.model.set_scale(d, s1, s2)?;
+        let c = DigitChain::new(d, h.model.digits.get(d), s1, s2)?;
+        let t = &h.tables[d.index()];
+        h.polys[d.index()] = (
+            ChainPolys::new(&t.paper, &c),
+            t.start.as_ref().map(|s| ChainPolys::new(s, &c)),
+        );
+        h.chains[d.index()] = c;
+        Ok(h)
+    }
+
+    /// The same hand with the digit's scales and the palm-marker placement of another model.
+    pub fn model(&self) -> &HandModel {
+        &self.model
+    }
+
+    /// Left or right.
+    pub fn side(&self) -> Side {
+        self.model.side
+    }
+
+    /// The chain of a digit.
+    pub fn chain(&self, d: Digit) -> &DigitChain {
+        &self.chains[d.index()]
+    }
+
+    /// The solution-function table (degree 2) of a digit.
+    pub fn table(&self, d: Digit) -> &DigitTable {
+        &self.tables[d.index()].paper
+    }
+
+    /// The chain's tables evaluated at its scale: (paper degree 2, exact-mode start).
+    pub fn chain_polys(&self, d: Digit) -> (&ChainPolys, Option<&ChainPolys>) {
+        let (p, s) = &self.polys[d.index()];
+        (p, s.as_ref())
+    }
+
+    /// A point of the right-hand palm geometry in the world, with mirroring for a left hand.
+    pub fn palm_to_world(&self, wrist: &WristPose, p: DVec3) -> DVec3 {
+        wrist.to_world(self.model.side.mirror(p))
+    }
+
+    /// A world point in right-hand palm coordinates (mirrored for a left hand).
+    pub fn world_to_palm(&self, wrist: &WristPose, p: DVec3) -> DVec3 {
+        self.model.side.mirror(wrist.to_palm(p))
+    }
+
+    /// Joint centres of a posture in the world.
+    pub fn joints(&self, posture: &Posture) -> HandJoints {
+        let w = &posture.wrist;
+        let mut digits = [[DVec3::ZERO; 4]; 5];
+        for d in Digit::ALL {
+            let j = self.chains[d.index()].joint_positions(&posture.digits[d.index()]);
+            for k in 0..4 {
+                digits[d.index()][k] = self.palm_to_world(w, j[k]);
+            }
+        }
+        HandJoints {
+            wrist: w.translation,
+            digits,
+        }
+    }
+
+    /// A marker's position for a posture, in the right-hand palm frame.
+    pub fn marker_in_palm(&self, digits: &[DigitAngles; 5], m: &MarkerDef) -> DVec3 {
+        match m.attach {
+            Attachment::Palm { position_mm: p } => DVec3::new(p.0, p.1, p.2),
+            Attachment::Tip(d) => self.chains[d.index()].tip_marker(&digits[d.index()]),
+            Attachment::Link {
+                digit,
+                link,
+                along_fraction,
+                dorsal_mm,
+            } => {
+                let c = &self.chains[digit.index()];
+                let l = c.links()[link.min(2)];
+                c.link_point(&digits[digit.index()], link, along_fraction * l, dorsal_mm)
+            }
+        }
+    }
+
+    /// A marker's position for a posture, in the world.
+    pub fn marker(&self, posture: &Posture, m: &MarkerDef) -> DVec3 {
+        self.palm_to_world(&posture.wrist, self.marker_in_palm(&posture.digits, m))
+    }
+
+    /// Every marker of a set for a posture, in the world, in the set's order.
+    pub fn markers(&self, posture: &Posture, set: &MarkerSet) -> Vec<DVec3> {
+        set.markers
+            .iter()
+            .map(|m| self.marker(posture, m))
+            .collect()
+    }
+
+    /// Inverse kinematics of one digit for a tip-marker target in the world.
+    pub fn solve_digit(
+        &self,
+        d: Digit,
+        wrist: &WristPose,
+        target: DVec3,
+        mode: IkMode,
+        hint: Option<&DigitAngles>,
+    ) -> Result<DigitSolution, KinematicsError> {
+        if !(wrist.translation.is_finite() && wrist.rotation.is_finite())
+            || (wrist.rotation.length() - 1.0).abs() > 1e-6
+        {
+            return Err(KinematicsError::InvalidWrist);
+        }
+        let p = self.world_to_palm(wrist, target);
+        let (paper, start) = &self.polys[d.index()];
+        let polys = match mode {
+            IkMode::Paper => Some(paper),
+            IkMode::Exact => start.as_ref().or(Some(paper)),
+        };
+        self.chains[d.index()].solve(p, mode, polys, hint)
+    }
+
+    /// Whole-hand inverse kinematics given the wrist pose: each digit with a tip target is
+    /// solved; the others keep `previous` (or the rest posture).
+    pub fn solve(
+        &self,
+        wrist: &WristPose,
+        tips: &[Option<DVec3>; 5],
+        mode: IkMode,
+        previous: Option<&Posture>,
+    ) -> Result<HandSolution, KinematicsError> {
+        let mut posture = Posture {
+            wrist: *wrist,
+            digits: std::array::from_fn(|i| {
+                previous.map_or(self.chains[i].rest(), |p| p.digits[i])
+            }),
+        };
+        let mut digits = [None; 5];
+        for d in Digit::ALL {
+            if let Some(t) = tips[d.index()] {
+                let hint = previous.map(|p| p.digits[d.index()]);
+                let s = self.solve_digit(d, wrist, t, mode, hint.as_ref())?;
+                posture.digits[d.index()] = s.angles;
+                digits[d.index()] = Some(s);
+            }
+        }
+        Ok(HandSolution { posture, digits })
+    }
+
+    /// The rest posture at a wrist pose.
+    pub fn rest_posture(&self, wrist: WristPose) -> Posture {
+        Posture {
+            wrist,
+            digits: std::array::from_fn(|i| self.chains[i].rest()),
+        }
+    }
+}

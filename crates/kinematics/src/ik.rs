@@ -1,0 +1,293 @@
+//! Closed-form inverse kinematics of one digit, in the paper's mode and in exact mode.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use glam::DVec3;
+
+use crate::KinematicsError;
+use crate::chain::{DigitChain, clamp_nan};
+use crate::posture::DigitAngles;
+use crate::tables::{DigitTable, invert_poly, table_coords};
+
+/// How the middle-joint angle and the elevation offset are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IkMode {
+    /// The paper's solution functions: `D` inverted as a polynomial (the quadratic's root),
+    /// the elevation offset from its table, η checked against the bounding surfaces B1/B2.
+    /// Off by the table's recorded error.
+    Paper,
+    /// The closed form as a start, then safeguarded Newton steps on the exact `r(θ)`:
+    /// exact to round-off.
+    #[default]
+    Exact,
+}
+
+/// Where the target's elevation η lies relative to the feasible band `[B2, B1]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ElevationCheck {
+    /// Inside the band.
+    Within,
+    /// Above B1: more flexion than the base joint allows.
+    AboveUpper,
+    /// Below B2: more extension than the base joint allows.
+    BelowLower,
+}
+
+/// The result of one digit's inverse kinematics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DigitSolution {
+    /// The joint angles (clamped into the limits; last joint coupled).
+    pub angles: DigitAngles,
+    /// Distance from the model's tip marker at `angles` to the target, mm.
+    pub residual_mm: f64,
+    /// Whether a limit was hit (the target is not reachable exactly).
+    pub clamped: bool,
+    /// The elevation check of paper §2.3.
+    pub elevation: ElevationCheck,
+    /// Whether the abduction was determined by the target (false when the target lies on
+    /// the flexion-plane normal through the base: the abduction of the hint was kept).
+    pub abduction_determined: bool,
+}
+
+/// A digit table evaluated at one chain's scale: polynomials in θ (and in r for B1/B2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainPolys {
+    degree: usize,
+    unit: f64,
+    range: (f64, f64),
+    distance: [f64; 9],
+    elevation: [f64; 9],
+    upper: [f64; 9],
+    lower: [f64; 9],
+}
+
+impl ChainPolys {
+    /// Evaluates `table` at the scale of `chain`.
+    pub fn new(table: &DigitTable, chain: &DigitChain) -> ChainPolys {
+        let (s, unit) = table_coords(table.ratio_scale, chain.scales());
+        let n = table.distance.degree as usize;
+        let mut p = ChainPolys {
+            degree: n,
+            unit,
+            range: (
+                table.angle_range.0.max(chain.mid_solvable_min()),
+                table.angle_range.1.min(chain.limits().mid.1),
+            ),
+            distance: [0.0; 9],
+            elevation: [0.0; 9],
+            upper: [0.0; 9],
+            lower: [0.0; 9],
+        };
+        table.distance.coefficients_in_y(s, &mut p.distance[..=n]);
+        table.elevation.coefficients_in_y(s, &mut p.elevation[..=n]);
+        table.upper.coefficients_in_y(s, &mut p.upper[..=n]);
+        table.lower.coefficients_in_y(s, &mut p.lower[..=n]);
+        p
+    }
+
+    #[inline]
+    fn horner(c: &[f64], x: f64) -> f64 {
+        c.iter().rev().fold(0.0, |acc, &k| acc * x + k)
+    }
+
+    /// θ_mid from the distance `r` (mm), clamped to the table's range.
+    #[inline]
+    pub fn mid_from_distance(&self, r: f64) -> f64 {
+        invert_poly(&self.distance[..=self.degree], r / self.unit, self.range)
+    }
+    /// The tabulated elevation offset α(θ), radians.
+    #[inline]
+    pub fn elevation(&self, mid: f64) -> f64 {
+        Self::horner(&self.elevation[..=self.degree], mid)
+    }
+    /// The bounding surfaces `(B2, B1)` at distance `r` (mm), radians.
+    #[inline]
+    pub fn bounds(&self, r: f64) -> (f64, f64) {
+        let x = r / self.unit;
+        (
+            Self::horner(&self.lower[..=self.degree], x),
+            Self::horner(&self.upper[..=self.degree], x),
+        )
+    }
+}
+
+#[inline]
+fn wrap(a: f64) -> f64 {
+    if (-PI..=PI).contains(&a) {
+        a
+    } else {
+        (a + PI).rem_euclid(2.0 * PI) - PI
+    }
+}
+
+impl DigitChain {
+    /// Solves the digit for a tip-marker target given in the right-hand palm frame (mm).
+    ///
+    /// `polys` are the chain's solution-function tables (needed for [`IkMode::Paper`];
+    /// in exact mode they only give the start). `hint` supplies the abduction when the
+    /// target lies on the normal through the base (else the rest posture is used).
+    pub fn solve(
+        &self,
+        target: DVec3,
+        mode: IkMode,
+        polys: Option<&ChainPolys>,
+        hint: Option<&DigitAngles>,
+    ) -> Result<DigitSolution, KinematicsError> {
+        if !target.is_finite() {
+            return Err(KinematicsError::NonFiniteTarget {
+                digit: self.digit,
+                target: target.to_array(),
+            });
+        }
+        let paper = match (mode, polys) {
+            (IkMode::Paper, Some(p)) => Some(p),
+            (IkMode::Paper, None) => return Err(KinematicsError::NoTables { digit: self.digit }),
+            _ => None,
+        };
+        let lim = self.limits;
+        let mut clamped = false;
+        let v = target - self.base;
+        // Abduction from the target's direction projected on the plane normal to `n`.
+        let (pu, pw) = (v.dot(self.u0), v.dot(self.w0));
+        let rho = pu.hypot(pw);
+        let scale = v.length() + 1.0;
+        let hint_abd = hint.map_or(self.rest.abd, |h| h.abd);
+        let (abd_raw, determined) = if rho > 1e-9 * scale {
+            let mut a = pw.atan2(pu);
+            // A tip curled behind the base: the flexion plane is the same, reversed.
+            if a > FRAC_PI_2 {
+                a -= PI;
+            } else if a < -FRAC_PI_2 {
+                a += PI;
+            }
+            (a, true)
+        } else {
+            (hint_abd, false)
+        };
+        let abd = clamp_nan(abd_raw, lim.abd, self.rest.abd);
+        if (abd - abd_raw).abs() > 1e-12 {
+            clamped = true;
+        }
+        let u = self.forward(abd);
+        let (x, y) = (v.dot(u), v.dot(self.n));
+        let r = x.hypot(y);
+        let eta = (-y).atan2(x);
+
+        // Middle joint from the distance.
+        let (mid, alpha) = if let Some(p) = paper {
+            let mid = p.mid_from_distance(r);
+            if mid <= p.range.0 && self.tip_distance(p.range.0) < r - 1e-9
+                || mid >= p.range.1 && self.tip_distance(p.range.1) > r + 1e-9
+            {
+                clamped = true;
+            }
+            (mid, p.elevation(mid))
+        } else {
+            let (mid, hit) = self.mid_exact(r, polys, hint.map(|h| h.flex[1]));
+            clamped |= hit;
+            (mid, self.elevation_offset(mid))
+        };
+
+        // Base joint: θ_base = η − α, checked against the limits (B1/B2 in paper mode).
+        let base_raw = wrap(eta - alpha);
+        let elevation = if let Some(p) = paper {
+            let (b2, b1) = p.bounds(r);
+            if eta > b1 {
+                ElevationCheck::AboveUpper
+            } else if eta < b2 {
+                ElevationCheck::BelowLower
+            } else {
+                ElevationCheck::Within
+            }
+        } else if base_raw > lim.base.1 {
+            ElevationCheck::AboveUpper
+        } else if base_raw < lim.base.0 {
+            ElevationCheck::BelowLower
+        } else {
+            ElevationCheck::Within
+        };
+        let base = base_raw.clamp(lim.base.0, lim.base.1);
+        if base != base_raw {
+            clamped = true;
+        }
+        let mut angles = DigitAngles::coupled(abd, base, mid, self.coupling);
+        angles.mid_abd = 0.0;
+        let residual_mm = (self.tip_marker(&angles) - target).length();
+        Ok(DigitSolution {
+            angles,
+            residual_mm,
+            clamped,
+            elevation,
+            abduction_determined: determined,
+        })
+    }
+
+    /// Exact θ_mid with `D(θ) = r`. `D` rises on `[lo, θ*]` (dorsal marker offset) and falls
+    /// on `[θ*, hi]`; the falling branch is used unless the hint lies on the rising one and
+    /// `r` can be reached there. Returns the angle and whether it was clamped to an end.
+    fn mid_exact(&self, r: f64, polys: Option<&ChainPolys>, hint_mid: Option<f64>) -> (f64, bool) {
+        let (lo, top, hi) = (self.limits.mid.0, self.mid_lo_eff, self.limits.mid.1);
+        let d_top = self.tip_distance(top);
+        if top > lo && hint_mid.is_some_and(|h| h < top) {
+            let d_lo = self.tip_distance(lo);
+            if r >= d_lo {
+                if r >= d_top {
+                    return (top, r > d_top + 1e-9);
+                }
+                let start = hint_mid.unwrap_or(lo).clamp(lo, top);
+                return (self.newton_bracketed(r, (lo, top), true, start), false);
+            }
+        }
+        if r >= d_top {
+            return (top, r > d_top + 1e-9);
+        }
+        let d_hi = self.tip_distance(hi);
+        if r <= d_hi {
+            return (hi, r < d_hi - 1e-9);
+        }
+        let start = match polys {
+            Some(p) => p.mid_from_distance(r).clamp(top, hi),
+            None => top + (hi - top) * (d_top - r) / (d_top - d_hi),
+        };
+        (self.newton_bracketed(r, (top, hi), false, start), false)
+    }
+
+    /// Safeguarded Newton for `D(θ) = r` on a bracket where `D` is monotone.
+    fn newton_bracketed(
+        &self,
+        r: f64,
+        (mut a, mut b): (f64, f64),
+        increasing: bool,
+        start: f64,
+    ) -> f64 {
+        let mut t = start;
+        for _ in 0..60 {
+            let ([x, y], [dx, dy]) = self.tip_in_link0(t);
+            let d = x.hypot(y);
+            let f = d - r;
+            if f == 0.0 {
+                return t;
+            }
+            if (f > 0.0) != increasing {
+                a = t;
+            } else {
+                b = t;
+            }
+            let df = (x * dx + y * dy) / d;
+            let newton = t - f / df;
+            if newton == t {
+                return t;
+            }
+            let next = if newton >= a && newton <= b {
+                newton
+            } else {
+                0.5 * (a + b)
+            };
+            if (next - t).abs() < 1e-13 {
+                return next;
+            }
+            t = next;
+        }
+        t
+    }
+}

@@ -1,0 +1,259 @@
+//! Marker sets: named markers attached to the palm or to a digit's link.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::KinematicsError;
+use crate::model::Digit;
+
+/// Where a marker is attached.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Attachment {
+    /// Rigidly on the palm, at a position in the palm frame (mm; right-hand coordinates).
+    Palm {
+        /// Position in the right-hand palm frame, mm.
+        position_mm: (f64, f64, f64),
+    },
+    /// The digit's fingertip marker, at the model's `tip_marker` offset.
+    Tip(Digit),
+    /// On a link of a digit (0 = first link: finger proximal phalanx, thumb metacarpal).
+    Link {
+        /// The digit.
+        digit: Digit,
+        /// The link, 0..=2.
+        link: usize,
+        /// Distance from the link's proximal joint as a fraction of its scaled length.
+        along_fraction: f64,
+        /// Offset toward the nail side, mm (not scaled).
+        dorsal_mm: f64,
+    },
+}
+
+impl Attachment {
+    /// The digit a marker moves with, or `None` for palm markers.
+    pub fn digit(&self) -> Option<Digit> {
+        match self {
+            Attachment::Palm { .. } => None,
+            Attachment::Tip(d) => Some(*d),
+            Attachment::Link { digit, .. } => Some(*digit),
+        }
+    }
+}
+
+/// One named marker.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MarkerDef {
+    /// Marker name as it appears in marker files.
+    pub name: String,
+    /// Where it sits.
+    pub attach: Attachment,
+}
+
+/// A named set of markers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MarkerSet {
+    /// Name of the set (`lien7`, `dorsum3-tips`, `glove13`, ...).
+    pub name: String,
+    /// The markers, in output order.
+    pub markers: Vec<MarkerDef>,
+}
+
+/// The RON texts of the shipped marker sets, by name.
+pub const BUILTIN_MARKER_SETS: [(&str, &str); 3] = [
+    (
+        "lien7",
+        include_str!("../../../fixtures/markersets/lien7.ron"),
+    ),
+    (
+        "dorsum3-tips",
+        include_str!("../../../fixtures/markersets/dorsum3-tips.ron"),
+    ),
+    (
+        "glove13",
+        include_str!("../../../fixtures/markersets/glove13.ron"),
+    ),
+];
+
+impl MarkerSet {
+    /// Parses and validates a marker set from RON text.
+    pub fn from_ron(text: &str) -> Result<MarkerSet, KinematicsError> {
+        let s: MarkerSet = ron::from_str(text)
+            .map_err(|e| KinematicsError::Parse(format!("marker set RON: {e}")))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// One of the shipped sets by name.
+    pub fn builtin(name: &str) -> Result<MarkerSet, KinematicsError> {
+        BUILTIN_MARKER_SETS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .ok_or_else(|| KinematicsError::UnknownMarkerSet(name.to_string()))
+            .and_then(|(_, text)| MarkerSet::from_ron(text))
+    }
+
+    /// All shipped sets.
+    pub fn builtins() -> Vec<MarkerSet> {
+        BUILTIN_MARKER_SETS
+            .iter()
+            .filter_map(|(_, t)| MarkerSet::from_ron(t).ok())
+            .collect()
+    }
+
+    /// The shipped set whose names best match `labels` (most markers found; ties: the
+    /// smaller set). `None` when no shipped set has a single name in common.
+    pub fn best_match<S: AsRef<str>>(labels: &[S]) -> Option<MarkerSet> {
+        let mut best: Option<(usize, usize, MarkerSet)> = None;
+        for set in MarkerSet::builtins() {
+            let hits = set
+                .markers
+                .iter()
+                .filter(|m| labels.iter().any(|l| l.as_ref() == m.name))
+                .count();
+            let better = match &best {
+                None => hits > 0,
+                Some((h, len, _)) => hits > *h || (hits == *h && set.markers.len() < *len),
+            };
+            if better {
+                best = Some((hits, set.markers.len(), set));
+            }
+        }
+        best.map(|(_, _, s)| s)
+    }
+
+    /// Index of a marker by name.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.markers.iter().position(|m| m.name == name)
+    }
+
+    /// Indices of the palm markers.
+    pub fn palm_markers(&self) -> Vec<usize> {
+        (0..self.markers.len())
+            .filter(|&i| matches!(self.markers[i].attach, Attachment::Palm { .. }))
+            .collect()
+    }
+
+    /// Index of the tip marker of a digit, if the set has one.
+    pub fn tip_of(&self, d: Digit) -> Option<usize> {
+        self.markers
+            .iter()
+            .position(|m| m.attach == Attachment::Tip(d))
+    }
+
+    /// Indices of all markers that move with a digit.
+    pub fn markers_of(&self, d: Digit) -> Vec<usize> {
+        (0..self.markers.len())
+            .filter(|&i| self.markers[i].attach.digit() == Some(d))
+            .collect()
+    }
+
+    /// Palm-frame position of a palm marker (right-hand coordinates).
+    pub fn palm_position(&self, i: usize) -> Option<DVec3> {
+        match self.markers.get(i)?.attach {
+            Attachment::Palm { position_mm: p } => Some(DVec3::new(p.0, p.1, p.2)),
+            _ => None,
+        }
+    }
+
+    /// Checks names (non-empty, unique), numbers (finite) and links (0..=2; at most one tip per digit).
+    pub fn validate(&self) -> Result<(), KinematicsError> {
+        let bad = |marker: &str, why: String| KinematicsError::InvalidMarkerSet {
+            set: self.name.clone(),
+            marker: marker.to_string(),
+            why,
+        };
+        let mut seen = std::collections::HashSet::new();
+        for m in &self.markers {
+            if m.name.trim().is_empty() {
+                return Err(bad(&m.name, "empty name".into()));
+            }
+            if !seen.insert(m.name.as_str()) {
+                return Err(bad(&m.name, "name appears twice".into()));
+            }
+            match m.attach {
+                Attachment::Palm { position_mm: p } => {
+                    if !(p.0.is_finite() && p.1.is_finite() && p.2.is_finite()) {
+                        return Err(bad(&m.name, format!("position not finite: {p:?}")));
+                    }
+                }
+                Attachment::Tip(_) => {}
+                Attachment::Link {
+                    link,
+                    along_fraction,
+                    dorsal_mm,
+                    ..
+                } => {
+                    if link > 2 {
+                        return Err(bad(&m.name, format!("link must be 0, 1 or 2, got {link}")));
+                    }
+                    if !(along_fraction.is_finite() && dorsal_mm.is_finite()) {
+                        return Err(bad(&m.name, "offset not finite".into()));
+                    }
+                }
+            }
+        }
+        for d in Digit::ALL {
+            if self
+                .markers
+                .iter()
+                .filter(|m| m.attach == Attachment::Tip(d))
+                .count()
+                > 1
+            {
+                return Err(bad(
+                    d.name(),
+                    "more than one tip marker for this digit".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtins_parse() {
+        let sets = MarkerSet::builtins();
+        assert_eq!(sets.len(), 3);
+        let lien = MarkerSet::builtin("lien7").unwrap();
+        assert_eq!(lien.markers.len(), 7);
+        assert_eq!(lien.palm_markers().len(), 2);
+        let glove = MarkerSet::builtin("glove13").unwrap();
+        assert_eq!(glove.markers.len(), 13);
+        assert_eq!(glove.markers_of(Digit::Ring).len(), 2);
+        assert!(MarkerSet::builtin("nope").is_err());
+    }
+
+    #[test]
+    fn best_match_prefers_the_set_with_most_names() {
+        let labels = [
+            "hand_top",
+            "hand_left",
+            "hand_right",
+            "index_tip",
+            "pillow_top",
+        ];
+        assert_eq!(MarkerSet::best_match(&labels).unwrap().name, "glove13");
+        assert_eq!(
+            MarkerSet::best_match(&["wrist", "mcp3"]).unwrap().name,
+            "lien7"
+        );
+        assert!(MarkerSet::best_match(&["x"]).is_none());
+    }
+
+    #[test]
+    fn rejects_duplicates_and_bad_links() {
+        let t = r#"MarkerSet(name: "x", markers: [(name: "a", attach: Tip(Index)), (name: "a", attach: Tip(Ring))])"#;
+        assert!(MarkerSet::from_ron(t).is_err());
+        let t = r#"MarkerSet(name: "x", markers: [(name: "a", attach: Link(digit: Index, link: 5, along_fraction: 0.5, dorsal_mm: 1.0))])"#;
+        assert!(
+            MarkerSet::from_ron(t)
+                .unwrap_err()
+                .to_string()
+                .contains("link")
+        );
+    }
+}
