@@ -42,6 +42,7 @@ pub mod ik;
 pub mod markerset;
 pub mod model;
 pub mod posture;
+pub mod rigid;
 pub mod tables;
 
 pub use chain::{ChainLimits, DigitChain};
@@ -51,6 +52,7 @@ pub use ik::{ChainPolys, DigitSolution, ElevationCheck, IkMode};
 pub use markerset::{Attachment, MarkerDef, MarkerSet};
 pub use model::{Digit, DigitGeometry, Digits, HandModel, ScaleGroup, Side};
 pub use posture::{DOF_NAMES, DigitAngles, Posture, WristPose};
+pub use rigid::{RigidFit, fit_rigid, fit_two_markers_and_plane};
 
 /// Errors of the kinematics crate.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -128,6 +130,9 @@ pub enum KinematicsError {
     /// A wrist pose with a NaN or infinite component, or a rotation that is not a unit quaternion.
     #[error("wrist pose is not finite or its rotation is not a unit quaternion")]
     InvalidWrist,
+    /// A rigid fit could not be made.
+    #[error("rigid fit: {0}")]
+    RigidFit(String),
     /// An internal invariant failed (a bug: please report it).
     #[error("internal error: {0}")]
     Internal(&'static str),

@@ -1,0 +1,1 @@
+//! Streaming hand tracking through occlusion: path-coherence identification, wrist fit, prediction.
