@@ -66,7 +66,7 @@ pub fn fit_rigid(
     // Collinear (or coincident) points leave the rotation about their line undetermined.
     let mut sv = [s[0], s[1], s[2]];
     sv.sort_by(|a, b| b.total_cmp(a));
-    if !(sv[0] > 0.0) || sv[1] <= 1e-9 * sv[0] {
+    if sv[0].is_nan() || sv[0] <= 0.0 || sv[1] <= 1e-9 * sv[0] {
         return Err(KinematicsError::RigidFit(
             "points are collinear or coincident".into(),
         ));
