@@ -34,6 +34,8 @@ pub struct DigitChain {
     pub(crate) limits: ChainLimits,
     /// Start of the part of the middle-joint range where `D` decreases strictly.
     pub(crate) mid_lo_eff: f64,
+    /// `D` at the lower limit, at `mid_lo_eff` (its maximum) and at the upper limit.
+    pub(crate) d_ends: [f64; 3],
     pub(crate) rest: DigitAngles,
     pub(crate) scales: (f64, f64),
 }
@@ -87,10 +89,16 @@ impl DigitChain {
             tip_dorsal: g.tip_marker.dorsal_mm,
             limits,
             mid_lo_eff: limits.mid.0,
+            d_ends: [0.0; 3],
             rest,
             scales: (s1, s2),
         };
         chain.mid_lo_eff = chain.find_monotone_start()?;
+        chain.d_ends = [
+            chain.tip_distance(limits.mid.0),
+            chain.tip_distance(chain.mid_lo_eff),
+            chain.tip_distance(limits.mid.1),
+        ];
         Ok(chain)
     }
 
@@ -144,6 +152,24 @@ impl DigitChain {
         let dx = -l1 * s1 + k1 * (-a * s2 + d * c2);
         let dy = -l1 * c1 + k1 * (-a * c2 - d * s2);
         ([x, y], [dx, dy])
+    }
+
+    /// The tip in the first link's frame with its first and second derivatives in θ_mid.
+    #[inline]
+    pub(crate) fn tip_in_link0_d2(&self, mid: f64) -> [[f64; 2]; 3] {
+        let k1 = 1.0 + self.coupling;
+        let (s1, c1) = mid.sin_cos();
+        let (s2, c2) = (k1 * mid).sin_cos();
+        let [l0, l1, _] = self.links;
+        let (a, d) = (self.tip_along, self.tip_dorsal);
+        let x = l0 + l1 * c1 + a * c2 + d * s2;
+        let y = -l1 * s1 - a * s2 + d * c2;
+        let dx = -l1 * s1 + k1 * (-a * s2 + d * c2);
+        let dy = -l1 * c1 + k1 * (-a * c2 - d * s2);
+        let k2 = k1 * k1;
+        let ddx = -l1 * c1 + k2 * (-a * c2 - d * s2);
+        let ddy = l1 * s1 + k2 * (a * s2 - d * c2);
+        [[x, y], [dx, dy], [ddx, ddy]]
     }
 
     /// Exact distance from the base joint to the tip marker, mm, for a middle-joint angle.

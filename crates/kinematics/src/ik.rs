@@ -152,40 +152,47 @@ impl DigitChain {
         let rho = pu.hypot(pw);
         let scale = v.length() + 1.0;
         let hint_abd = hint.map_or(self.rest.abd, |h| h.abd);
-        let (abd_raw, determined) = if rho > 1e-9 * scale {
+        let mut abd = clamp_nan(hint_abd, lim.abd, self.rest.abd);
+        let mut u = None;
+        let determined = rho > 1e-9 * scale;
+        if determined {
             let mut a = pw.atan2(pu);
+            let mut sign = 1.0;
             // A tip curled behind the base: the flexion plane is the same, reversed.
             if a > FRAC_PI_2 {
                 a -= PI;
+                sign = -1.0;
             } else if a < -FRAC_PI_2 {
                 a += PI;
+                sign = -1.0;
             }
-            (a, true)
-        } else {
-            (hint_abd, false)
-        };
-        let abd = clamp_nan(abd_raw, lim.abd, self.rest.abd);
-        if (abd - abd_raw).abs() > 1e-12 {
-            clamped = true;
+            if a < lim.abd.0 || a > lim.abd.1 {
+                clamped = true;
+                abd = a.clamp(lim.abd.0, lim.abd.1);
+            } else {
+                abd = a;
+                u = Some((self.u0 * pu + self.w0 * pw) * (sign / rho));
+            }
         }
-        let u = self.forward(abd);
+        let u = u.unwrap_or_else(|| self.forward(abd));
         let (x, y) = (v.dot(u), v.dot(self.n));
         let r = x.hypot(y);
         let eta = (-y).atan2(x);
 
-        // Middle joint from the distance.
-        let (mid, alpha) = if let Some(p) = paper {
+        // Middle joint from the distance, and the tip in the first link's frame there.
+        let (mid, q, alpha) = if let Some(p) = paper {
             let mid = p.mid_from_distance(r);
             if mid <= p.range.0 && self.tip_distance(p.range.0) < r - 1e-9
                 || mid >= p.range.1 && self.tip_distance(p.range.1) > r + 1e-9
             {
                 clamped = true;
             }
-            (mid, p.elevation(mid))
+            let (q, _) = self.tip_in_link0(mid);
+            (mid, q, p.elevation(mid))
         } else {
-            let (mid, hit) = self.mid_exact(r, polys, hint.map(|h| h.flex[1]));
+            let (mid, hit, q) = self.mid_exact(r, polys, hint.map(|h| h.flex[1]));
             clamped |= hit;
-            (mid, self.elevation_offset(mid))
+            (mid, q, (-q[1]).atan2(q[0]))
         };
 
         // Base joint: θ_base = η − α, checked against the limits (B1/B2 in paper mode).
@@ -210,9 +217,13 @@ impl DigitChain {
         if base != base_raw {
             clamped = true;
         }
-        let mut angles = DigitAngles::coupled(abd, base, mid, self.coupling);
-        angles.mid_abd = 0.0;
-        let residual_mm = (self.tip_marker(&angles) - target).length();
+        let angles = DigitAngles::coupled(abd, base, mid, self.coupling);
+        // Residual without a second forward pass: the tip in the flexion plane is `q`
+        // rotated by the base angle; the target's part off the plane adds in quadrature.
+        let (sb, cb) = base.sin_cos();
+        let (px, py) = (q[0] * cb + q[1] * sb, -q[0] * sb + q[1] * cb);
+        let off_plane = v.dot(self.n.cross(u));
+        let residual_mm = ((px - x).powi(2) + (py - y).powi(2) + off_plane * off_plane).sqrt();
         Ok(DigitSolution {
             angles,
             residual_mm,
@@ -225,69 +236,86 @@ impl DigitChain {
     /// Exact θ_mid with `D(θ) = r`. `D` rises on `[lo, θ*]` (dorsal marker offset) and falls
     /// on `[θ*, hi]`; the falling branch is used unless the hint lies on the rising one and
     /// `r` can be reached there. Returns the angle and whether it was clamped to an end.
-    fn mid_exact(&self, r: f64, polys: Option<&ChainPolys>, hint_mid: Option<f64>) -> (f64, bool) {
+    fn mid_exact(
+        &self,
+        r: f64,
+        polys: Option<&ChainPolys>,
+        hint_mid: Option<f64>,
+    ) -> (f64, bool, [f64; 2]) {
         let (lo, top, hi) = (self.limits.mid.0, self.mid_lo_eff, self.limits.mid.1);
-        let d_top = self.tip_distance(top);
-        if top > lo && hint_mid.is_some_and(|h| h < top) {
-            let d_lo = self.tip_distance(lo);
-            if r >= d_lo {
-                if r >= d_top {
-                    return (top, r > d_top + 1e-9);
-                }
-                let start = hint_mid.unwrap_or(lo).clamp(lo, top);
-                return (self.newton_bracketed(r, (lo, top), true, start), false);
+        let [d_lo, d_top, d_hi] = self.d_ends;
+        let at = |t: f64| self.tip_in_link0(t).0;
+        if top > lo && hint_mid.is_some_and(|h| h < top) && r >= d_lo {
+            if r >= d_top {
+                return (top, r > d_top + 1e-9, at(top));
             }
+            let start = hint_mid.unwrap_or(lo).clamp(lo, top);
+            let (t, q) = self.newton_bracketed(r, (lo, top), true, start);
+            return (t, false, q);
         }
         if r >= d_top {
-            return (top, r > d_top + 1e-9);
+            return (top, r > d_top + 1e-9, at(top));
         }
-        let d_hi = self.tip_distance(hi);
         if r <= d_hi {
-            return (hi, r < d_hi - 1e-9);
+            return (hi, r < d_hi - 1e-9, at(hi));
         }
         let start = match polys {
             Some(p) => p.mid_from_distance(r).clamp(top, hi),
             None => top + (hi - top) * (d_top - r) / (d_top - d_hi),
         };
-        (self.newton_bracketed(r, (top, hi), false, start), false)
+        let (t, q) = self.newton_bracketed(r, (top, hi), false, start);
+        (t, false, q)
     }
 
-    /// Safeguarded Newton for `D(θ) = r` on a bracket where `D` is monotone.
+    /// Safeguarded Halley iteration for `D(θ) = r` on a bracket where `D` is monotone;
+    /// returns the angle and the tip in the first link's frame at that angle. Cubic
+    /// convergence: from the quartic table's start (≤ 1° off) two evaluations reach
+    /// round-off; the last step updates the tip by its Taylor expansion instead of a third
+    /// evaluation.
     fn newton_bracketed(
         &self,
         r: f64,
         (mut a, mut b): (f64, f64),
         increasing: bool,
         start: f64,
-    ) -> f64 {
+    ) -> (f64, [f64; 2]) {
         let mut t = start;
+        let mut q = [0.0; 2];
         for _ in 0..60 {
-            let ([x, y], [dx, dy]) = self.tip_in_link0(t);
+            let [[x, y], [dx, dy], [ddx, ddy]] = self.tip_in_link0_d2(t);
+            q = [x, y];
             let d = x.hypot(y);
             let f = d - r;
-            if f == 0.0 {
-                return t;
+            if f.abs() <= 1e-13 * r.max(1.0) {
+                return (t, q);
             }
             if (f > 0.0) != increasing {
                 a = t;
             } else {
                 b = t;
             }
-            let df = (x * dx + y * dy) / d;
-            let newton = t - f / df;
-            if newton == t {
-                return t;
-            }
-            let next = if newton >= a && newton <= b {
-                newton
+            let d1 = (x * dx + y * dy) / d;
+            let d2 = (dx * dx + dy * dy + x * ddx + y * ddy - d1 * d1) / d;
+            let denom = 2.0 * d1 * d1 - f * d2;
+            let mut step = if denom != 0.0 {
+                -2.0 * f * d1 / denom
             } else {
-                0.5 * (a + b)
+                -f / d1
             };
-            if (next - t).abs() < 1e-13 {
-                return next;
+            if !step.is_finite() || t + step < a || t + step > b {
+                step = 0.5 * (a + b) - t;
             }
-            t = next;
+            if step.abs() < 1e-5 {
+                // Converged to about step³: finish with a Taylor update of the tip.
+                let h = step;
+                q = [
+                    x + dx * h + 0.5 * ddx * h * h,
+                    y + dy * h + 0.5 * ddy * h * h,
+                ];
+                return (t + h, q);
+            }
+            t += step;
         }
-        t
+        (t, q)
     }
 }
