@@ -110,6 +110,15 @@ impl DigitChain {
     pub fn base(&self) -> DVec3 {
         self.base
     }
+    /// The digit's base frame in the right-hand palm frame: forward (rest direction),
+    /// lateral (`dorsal × forward`, the direction of positive abduction) and dorsal.
+    pub fn frame(&self) -> [DVec3; 3] {
+        [self.u0, self.w0, self.n]
+    }
+    /// The tip marker's offset on the distal link: (mm along it from its proximal joint, mm dorsal).
+    pub fn tip_offset(&self) -> (f64, f64) {
+        (self.tip_along, self.tip_dorsal)
+    }
     /// Scaled link lengths, mm.
     pub fn links(&self) -> [f64; 3] {
         self.links
