@@ -1,0 +1,401 @@
+//! The C3D writer.
+
+use std::io::Write;
+
+use handpose_markers::MarkerSequence;
+
+use super::{Group, Parameter, ParameterData, Processor};
+use crate::error::{WriteError, quote};
+
+/// How 3-D points are stored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PointFormat {
+    /// 32-bit floats (`POINT:SCALE` = -1): exact for values an `f32` holds.
+    Float,
+    /// 16-bit integers times `scale` mm (`POINT:SCALE` = scale > 0): within
+    /// half a scale step; values beyond ±32767 steps are an error.
+    Integer {
+        /// Millimetres per integer step.
+        scale: f32,
+    },
+}
+
+/// Options of the C3D writer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WriteOptions {
+    /// Processor format of the file.
+    pub processor: Processor,
+    /// Float or integer points.
+    pub format: PointFormat,
+}
+
+impl Default for WriteOptions {
+    /// Intel, float: what current software writes and reads everywhere.
+    fn default() -> Self {
+        Self {
+            processor: Processor::Intel,
+            format: PointFormat::Float,
+        }
+    }
+}
+
+fn char_param(name: &str, strings: &[&str]) -> Parameter {
+    let w = strings.iter().map(|s| s.len()).max().unwrap_or(0).max(1);
+    let mut data = Vec::with_capacity(w * strings.len());
+    for s in strings {
+        data.extend_from_slice(s.as_bytes());
+        data.extend(std::iter::repeat_n(b' ', w - s.len()));
+    }
+    Parameter::new(name, vec![w, strings.len()], ParameterData::Char(data))
+}
+
+fn int_param(name: &str, v: Vec<i16>) -> Parameter {
+    let dims = if v.len() == 1 { vec![] } else { vec![v.len()] };
+    Parameter::new(name, dims, ParameterData::Int16(v))
+}
+
+fn float_param(name: &str, v: f32) -> Parameter {
+    Parameter::new(name, vec![], ParameterData::Float(vec![v]))
+}
+
+/// Encodes the parameter section (starting with its 4-byte header), padded to blocks.
+pub(crate) fn encode_parameters(
+    groups: &[Group],
+    p: Processor,
+    out: &mut Vec<u8>,
+) -> Result<(), WriteError> {
+    let start = out.len();
+    out.extend_from_slice(&[1, 0x50, 0, p.code()]);
+    let name_bytes = |name: &str| -> Result<Vec<u8>, WriteError> {
+        let b = name.as_bytes();
+        if b.is_empty() || b.len() > 127 {
+            return Err(WriteError::BadName {
+                name: quote(name),
+                reason: "c3d group and parameter names have 1 to 127 bytes",
+            });
+        }
+        Ok(b.to_vec())
+    };
+    let desc_bytes = |d: &str| -> Vec<u8> { d.as_bytes().iter().take(255).copied().collect() };
+    let mut entries: Vec<Vec<u8>> = Vec::new();
+    for g in groups {
+        if g.id == 0 || g.id > 127 {
+            return Err(WriteError::BadOption(format!(
+                "group id {} is not in 1..=127",
+                g.id
+            )));
+        }
+        let n = name_bytes(&g.name)?;
+        let d = desc_bytes(&g.description);
+        let mut e = Vec::new();
+        let len = n.len() as i8;
+        e.push(if g.locked { -len } else { len } as u8);
+        e.push((-(g.id as i8)) as u8);
+        e.extend_from_slice(&n);
+        e.extend_from_slice(&[0, 0]); // next offset, patched below
+        e.push(d.len() as u8);
+        e.extend_from_slice(&d);
+        entries.push(e);
+        for prm in &g.parameters {
+            let n = name_bytes(&prm.name)?;
+            if prm.dims.len() > 255 || prm.dims.iter().any(|&d| d > 255) {
+                return Err(WriteError::TooLarge {
+                    what: "a c3d parameter dimension",
+                    value: prm.dims.iter().copied().max().unwrap_or(0) as u64,
+                    max: 255,
+                });
+            }
+            let count: usize = prm.dims.iter().product();
+            if count != prm.data.len() {
+                return Err(WriteError::BadOption(format!(
+                    "parameter {} has dims {:?} but {} values",
+                    prm.name,
+                    prm.dims,
+                    prm.data.len()
+                )));
+            }
+            let d = desc_bytes(&prm.description);
+            let mut e = Vec::new();
+            let len = n.len() as i8;
+            e.push(if prm.locked { -len } else { len } as u8);
+            e.push(g.id);
+            e.extend_from_slice(&n);
+            e.extend_from_slice(&[0, 0]);
+            e.push(prm.data.type_code() as u8);
+            e.push(prm.dims.len() as u8);
+            e.extend(prm.dims.iter().map(|&d| d as u8));
+            match &prm.data {
+                ParameterData::Char(v) | ParameterData::Byte(v) => e.extend_from_slice(v),
+                ParameterData::Int16(v) => v.iter().for_each(|&x| e.extend(p.i16_to(x))),
+                ParameterData::Float(v) => {
+                    for &x in v {
+                        let b = p.f32_to(x).ok_or_else(|| {
+                            WriteError::BadOption(format!(
+                                "parameter {} value {x} does not fit the processor format",
+                                prm.name
+                            ))
+                        })?;
+                        e.extend(b);
+                    }
+                }
+            }
+            e.push(d.len() as u8);
+            e.extend_from_slice(&d);
+            entries.push(e);
+        }
+    }
+    let last = entries.len().saturating_sub(1);
+    for (i, mut e) in entries.into_iter().enumerate() {
+        let len = usize::from((e[0] as i8).unsigned_abs());
+        let off_pos = 2 + len;
+        let next = if i == last { 0 } else { e.len() - off_pos };
+        let next = i16::try_from(next).map_err(|_| WriteError::TooLarge {
+            what: "a c3d parameter entry (bytes)",
+            value: next as u64,
+            max: i16::MAX as u64,
+        })?;
+        e[off_pos..off_pos + 2].copy_from_slice(&p.i16_to(next));
+        out.extend_from_slice(&e);
+    }
+    // Terminator, then pad to whole blocks.
+    out.extend_from_slice(&[0, 0]);
+    let len = out.len() - start;
+    let blocks = len.div_ceil(512);
+    if blocks > 255 {
+        return Err(WriteError::TooLarge {
+            what: "the c3d parameter section (blocks)",
+            value: blocks as u64,
+            max: 255,
+        });
+    }
+    out.resize(start + blocks * 512, 0);
+    out[start + 2] = blocks as u8;
+    Ok(())
+}
+
+fn point_groups(
+    seq: &MarkerSequence,
+    scale: f32,
+    data_start: u16,
+    first: u32,
+) -> Result<Vec<Group>, WriteError> {
+    let n = seq.marker_count();
+    let frames = seq.frame_count();
+    for name in seq.names() {
+        if name.len() > 255 {
+            return Err(WriteError::BadName {
+                name: quote(name),
+                reason: "c3d labels have at most 255 bytes",
+            });
+        }
+    }
+    let mut point = vec![
+        int_param("USED", vec![n as u16 as i16]),
+        float_param("SCALE", scale),
+        float_param("RATE", seq.rate_hz() as f32),
+        int_param("DATA_START", vec![data_start as i16]),
+        int_param("FRAMES", vec![frames.min(65535) as u16 as i16]),
+        char_param("UNITS", &["mm"]),
+    ];
+    if frames > 65535 {
+        point.push(float_param("LONG_FRAMES", frames as f32));
+    }
+    let names: Vec<&str> = seq.names().iter().map(String::as_str).collect();
+    for (k, chunk) in names.chunks(255).enumerate() {
+        let pname = if k == 0 {
+            "LABELS".to_string()
+        } else {
+            format!("LABELS{}", k + 1)
+        };
+        point.push(char_param(&pname, chunk));
+    }
+    if names.is_empty() {
+        point.push(Parameter::new(
+            "LABELS",
+            vec![1, 0],
+            ParameterData::Char(Vec::new()),
+        ));
+    }
+    let last = u64::from(first) + frames as u64 - u64::from(frames > 0);
+    let last = u32::try_from(last).map_err(|_| WriteError::TooLarge {
+        what: "the last frame number",
+        value: last,
+        max: u64::from(u32::MAX),
+    })?;
+    let pair = |v: u32| vec![(v & 0xffff) as u16 as i16, (v >> 16) as u16 as i16];
+    Ok(vec![
+        Group {
+            id: 1,
+            name: "POINT".into(),
+            description: "3-D point parameters".into(),
+            locked: false,
+            parameters: point,
+        },
+        Group {
+            id: 2,
+            name: "ANALOG".into(),
+            description: "analog data parameters".into(),
+            locked: false,
+            parameters: vec![
+                int_param("USED", vec![0]),
+                float_param("RATE", seq.rate_hz() as f32),
+            ],
+        },
+        Group {
+            id: 3,
+            name: "TRIAL".into(),
+            description: "trial parameters".into(),
+            locked: false,
+            parameters: vec![
+                int_param("ACTUAL_START_FIELD", pair(first)),
+                int_param("ACTUAL_END_FIELD", pair(last)),
+            ],
+        },
+    ])
+}
+
+/// Encodes a sequence (mm) as a complete C3D file in memory.
+///
+/// The header's first frame is the sequence's `first_frame_in_file` (at
+/// least 1, as C3D counts from 1). More than 65535 frames are recorded in
+/// `POINT:LONG_FRAMES` and `TRIAL:ACTUAL_*_FIELD`.
+pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, WriteError> {
+    let p = opts.processor;
+    let n = seq.marker_count();
+    let frames = seq.frame_count();
+    if n > 65535 {
+        return Err(WriteError::TooLarge {
+            what: "the number of markers",
+            value: n as u64,
+            max: 65535,
+        });
+    }
+    let rate = seq.rate_hz() as f32;
+    if !(rate.is_finite() && rate > 0.0) || p.f32_to(rate).is_none() {
+        return Err(WriteError::BadRate(seq.rate_hz()));
+    }
+    let scale = match opts.format {
+        PointFormat::Float => -1.0f32,
+        PointFormat::Integer { scale } => {
+            if !(scale.is_finite() && scale > 0.0) || p.f32_to(scale).is_none() {
+                return Err(WriteError::BadOption(format!(
+                    "integer POINT:SCALE must be finite and positive, got {scale}"
+                )));
+            }
+            scale
+        }
+    };
+    let first =
+        u32::try_from(seq.first_frame_in_file().max(1)).map_err(|_| WriteError::TooLarge {
+            what: "the first frame number",
+            value: seq.first_frame_in_file(),
+            max: u64::from(u32::MAX),
+        })?;
+    // Parameter size does not depend on the data start value: measure, then build.
+    let mut params = Vec::new();
+    encode_parameters(&point_groups(seq, scale, 0, first)?, p, &mut params)?;
+    let data_block = 2 + params.len() / 512;
+    let data_block16 = u16::try_from(data_block).map_err(|_| WriteError::TooLarge {
+        what: "the c3d data start block",
+        value: data_block as u64,
+        max: 65535,
+    })?;
+    params.clear();
+    encode_parameters(
+        &point_groups(seq, scale, data_block16, first)?,
+        p,
+        &mut params,
+    )?;
+
+    let word = if scale < 0.0 { 4 } else { 2 };
+    let data_len = frames
+        .checked_mul(n * 4 * word)
+        .ok_or(WriteError::TooLarge {
+            what: "the c3d data section (bytes)",
+            value: u64::MAX,
+            max: usize::MAX as u64,
+        })?;
+    let mut out = Vec::with_capacity(512 + params.len() + data_len + 512);
+    // Header.
+    let mut h = [0u8; 512];
+    h[0] = 2;
+    h[1] = 0x50;
+    let put16 = |h: &mut [u8; 512], word: usize, v: u16| {
+        h[2 * (word - 1)..2 * word].copy_from_slice(&p.i16_to(v as i16));
+    };
+    let last = u64::from(first) + frames as u64 - u64::from(frames > 0);
+    put16(&mut h, 2, n as u16);
+    put16(&mut h, 3, 0);
+    put16(&mut h, 4, first.min(65535) as u16);
+    put16(&mut h, 5, last.min(65535) as u16);
+    put16(&mut h, 6, 0);
+    h[12..16].copy_from_slice(&p.f32_to(scale).unwrap_or([0; 4]));
+    put16(&mut h, 9, data_block16);
+    put16(&mut h, 10, 0);
+    h[20..24].copy_from_slice(&p.f32_to(rate).unwrap_or([0; 4]));
+    out.extend_from_slice(&h);
+    out.extend_from_slice(&params);
+
+    // Data.
+    let names = seq.names();
+    for (f, frame) in seq.frames().enumerate() {
+        for (m, s) in frame.iter().enumerate() {
+            let out_of_range = |v: f64, what: &str| WriteError::OutOfRange {
+                frame: f,
+                marker: names[m].clone(),
+                value: v,
+                format: what.to_string(),
+            };
+            match (opts.format, s) {
+                (PointFormat::Float, Some(xyz)) => {
+                    for &v in xyz {
+                        let b = p
+                            .f32_to(v as f32)
+                            .ok_or_else(|| out_of_range(v, "a c3d float"))?;
+                        out.extend_from_slice(&b);
+                    }
+                    out.extend_from_slice(&p.f32_to(0.0).unwrap_or([0; 4]));
+                }
+                (PointFormat::Float, None) => {
+                    for _ in 0..3 {
+                        out.extend_from_slice(&p.f32_to(0.0).unwrap_or([0; 4]));
+                    }
+                    out.extend_from_slice(&p.f32_to(-1.0).unwrap_or([0; 4]));
+                }
+                (PointFormat::Integer { scale }, Some(xyz)) => {
+                    for &v in xyz {
+                        let q = (v / f64::from(scale)).round();
+                        if !(-32768.0..=32767.0).contains(&q) {
+                            return Err(out_of_range(
+                                v,
+                                &format!("a c3d 16-bit integer at scale {scale}"),
+                            ));
+                        }
+                        out.extend_from_slice(&p.i16_to(q as i16));
+                    }
+                    out.extend_from_slice(&p.i16_to(0));
+                }
+                (PointFormat::Integer { .. }, None) => {
+                    for _ in 0..3 {
+                        out.extend_from_slice(&p.i16_to(0));
+                    }
+                    out.extend_from_slice(&p.i16_to(-1));
+                }
+            }
+        }
+    }
+    let padded = out.len().div_ceil(512) * 512;
+    out.resize(padded, 0);
+    Ok(out)
+}
+
+/// Writes a sequence as C3D (see [`encode`]).
+pub fn write(
+    w: &mut dyn Write,
+    seq: &MarkerSequence,
+    opts: &WriteOptions,
+) -> Result<(), WriteError> {
+    let bytes = encode(seq, opts)?;
+    w.write_all(&bytes)?;
+    Ok(())
+}

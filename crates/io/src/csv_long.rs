@@ -1,0 +1,399 @@
+//! The long marker CSV of the command-line contract.
+//!
+//! ```text
+//! frame,time_s,marker,x_mm,y_mm,z_mm
+//! 0,0,tip,1.5,2,3
+//! 0,0,base,,,
+//! 1,0.01,tip,1.6,2,3
+//! 1,0.01,base,4,5,6
+//! ```
+//!
+//! One row per frame and marker, frames 0-based and in order, x, y, z empty
+//! where the marker is missing (`nan` is accepted as missing too). Frame 0
+//! lists every marker; every later frame lists the same markers (in any
+//! order) exactly once. The rate is recovered from `time_s` (`frame / rate`)
+//! and each row's time is checked against it to within half a frame; a file
+//! with a single frame has no recoverable rate and reads at 100 Hz. Values
+//! are mm (a units override rescales them). `first_frame_in_file` is the first
+//! row's frame number (0).
+//!
+//! The writer writes exactly this, floats in Rust's shortest round-trip form.
+
+use std::collections::HashMap;
+use std::io::Write;
+
+use handpose_markers::{LengthUnit, MarkerSequence, Sample};
+
+use crate::error::{ParseError, ParseErrorKind, WriteError, quote};
+use crate::text;
+
+/// The header line, as the contract gives it.
+pub const HEADER: [&str; 6] = ["frame", "time_s", "marker", "x_mm", "y_mm", "z_mm"];
+
+/// Rate used for a file with one frame (whose times cannot say the rate).
+pub const SINGLE_FRAME_RATE_HZ: f64 = 100.0;
+
+/// Parses long-CSV text into a marker sequence.
+pub fn parse(text: &str) -> Result<MarkerSequence, ParseError> {
+    parse_with(text.as_bytes(), None)
+}
+
+/// Parses long-CSV bytes into a marker sequence (mm).
+pub fn from_bytes(bytes: &[u8]) -> Result<MarkerSequence, ParseError> {
+    parse_with(bytes, None)
+}
+
+fn csv_error(e: csv::Error, line: usize) -> ParseError {
+    let line = e.position().map_or(line, |p| p.line() as usize);
+    let found = match e.kind() {
+        csv::ErrorKind::Utf8 { .. } => "invalid utf-8".to_string(),
+        _ => e.to_string(),
+    };
+    ParseError::new(
+        line,
+        ParseErrorKind::Unexpected {
+            expected: "csv".into(),
+            found,
+        },
+    )
+}
+
+/// Round a rate estimate to an integer when it is within rounding of one.
+fn clean_rate(r: f64) -> f64 {
+    let k = r.round();
+    if k > 0.0 && (r - k).abs() <= 1e-6 * r {
+        k
+    } else {
+        r
+    }
+}
+
+/// Parses long-CSV bytes; `units` overrides the unit of the coordinates.
+pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSequence, ParseError> {
+    let scale = units.map_or(1.0, LengthUnit::to_mm);
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(bytes);
+    let mut rec = csv::StringRecord::new();
+    let mut line = 1usize;
+    let got = rdr.read_record(&mut rec).map_err(|e| csv_error(e, line))?;
+    if !got {
+        return Err(ParseError::new(
+            0,
+            ParseErrorKind::Empty {
+                expected: "the header frame,time_s,marker,x_mm,y_mm,z_mm",
+            },
+        ));
+    }
+    let header: Vec<&str> = rec.iter().map(str::trim).collect();
+    if header != HEADER {
+        return Err(ParseError::new(
+            1,
+            ParseErrorKind::Unexpected {
+                expected: HEADER.join(","),
+                found: quote(&header.join(",")),
+            },
+        ));
+    }
+
+    let mut names: Vec<String> = Vec::new();
+    let mut index: HashMap<String, usize> = HashMap::new();
+    let mut samples: Vec<Sample> = Vec::new();
+    // Per frame: which markers were seen (frame >= 1).
+    let mut seen: Vec<bool> = Vec::new();
+    let mut seen_count = 0usize;
+    let mut current: Option<u64> = None;
+    let mut frame0_done = false;
+    let mut last_time = (0u64, 0.0f64, 1usize);
+    let mut times: Vec<(u64, f64, usize)> = Vec::new();
+
+    loop {
+        let got = rdr.read_record(&mut rec).map_err(|e| csv_error(e, line))?;
+        if !got {
+            break;
+        }
+        line = rec.position().map_or(line + 1, |p| p.line() as usize);
+        if rec.len() == 1 && rec[0].trim().is_empty() {
+            continue;
+        }
+        if rec.len() != 6 {
+            return Err(ParseError::new(
+                line,
+                ParseErrorKind::FieldCount {
+                    expected: 6,
+                    found: rec.len(),
+                },
+            ));
+        }
+        let ftext = rec[0].trim();
+        let frame: u64 = ftext.parse().map_err(|_| {
+            ParseError::new(
+                line,
+                ParseErrorKind::Unexpected {
+                    expected: "a 0-based frame number".into(),
+                    found: quote(ftext),
+                },
+            )
+        })?;
+        let t = text::number(&rec[1], line, 2)?;
+        let marker = rec[2].trim();
+        let s = text::triple(
+            [&rec[3], &rec[4], &rec[5]],
+            line,
+            4,
+            true,
+            false,
+            scale,
+            marker,
+        )?;
+        match current {
+            None => {
+                if frame != 0 {
+                    return Err(ParseError::new(
+                        line,
+                        ParseErrorKind::Unexpected {
+                            expected: "frame 0 first".into(),
+                            found: frame.to_string(),
+                        },
+                    ));
+                }
+                current = Some(0);
+            }
+            Some(c) if frame == c => {}
+            Some(c) if frame == c + 1 => {
+                if c == 0 {
+                    frame0_done = true;
+                    seen = vec![false; names.len()];
+                } else if seen_count != names.len() {
+                    let absent = names
+                        .iter()
+                        .zip(&seen)
+                        .find(|(_, s)| !**s)
+                        .map_or(String::new(), |(n, _)| n.clone());
+                    return Err(ParseError::new(
+                        line,
+                        ParseErrorKind::Unexpected {
+                            expected: format!("a row for marker {absent:?} in frame {c}"),
+                            found: format!("frame {frame}"),
+                        },
+                    ));
+                }
+                seen.iter_mut().for_each(|s| *s = false);
+                seen_count = 0;
+                current = Some(frame);
+                samples.extend(std::iter::repeat_n(None, names.len()));
+                times.push(last_time);
+            }
+            Some(c) => {
+                return Err(ParseError::new(
+                    line,
+                    ParseErrorKind::Unexpected {
+                        expected: format!("frame {c} or {}", c + 1),
+                        found: frame.to_string(),
+                    },
+                ));
+            }
+        }
+        last_time = (frame, t, line);
+        if !frame0_done {
+            if marker.is_empty() || index.contains_key(marker) {
+                let e = if marker.is_empty() {
+                    handpose_markers::SequenceError::EmptyName(names.len())
+                } else {
+                    handpose_markers::SequenceError::DuplicateName(marker.to_string())
+                };
+                return Err(ParseError::new(line, ParseErrorKind::Sequence(e)));
+            }
+            index.insert(marker.to_string(), names.len());
+            names.push(marker.to_string());
+            samples.push(s);
+        } else {
+            let Some(&m) = index.get(marker) else {
+                return Err(ParseError::new(
+                    line,
+                    ParseErrorKind::Unexpected {
+                        expected: "a marker listed in frame 0".into(),
+                        found: quote(marker),
+                    },
+                ));
+            };
+            if seen[m] {
+                return Err(ParseError::new(
+                    line,
+                    ParseErrorKind::Sequence(handpose_markers::SequenceError::DuplicateName(
+                        marker.to_string(),
+                    )),
+                ));
+            }
+            seen[m] = true;
+            seen_count += 1;
+            let base = samples.len() - names.len();
+            samples[base + m] = s;
+        }
+    }
+    let Some(last) = current else {
+        return Err(ParseError::new(
+            line,
+            ParseErrorKind::Empty {
+                expected: "at least one frame row",
+            },
+        ));
+    };
+    if frame0_done && seen_count != names.len() {
+        return Err(ParseError::new(
+            line,
+            ParseErrorKind::Unexpected {
+                expected: format!("a row for every marker in frame {last}"),
+                found: format!("{seen_count} of {}", names.len()),
+            },
+        ));
+    }
+    times.push(last_time);
+    let (lf, lt, lline) = last_time;
+    let rate = if lf == 0 {
+        SINGLE_FRAME_RATE_HZ
+    } else {
+        let r = lf as f64 / lt;
+        if !(r.is_finite() && r > 0.0) {
+            return Err(ParseError::new(
+                lline,
+                ParseErrorKind::Unexpected {
+                    expected: "time_s increasing with frame (time_s = frame / rate)".into(),
+                    found: format!("time_s {lt} at frame {lf}"),
+                },
+            ));
+        }
+        clean_rate(r)
+    };
+    for &(f, t, l) in &times {
+        if (t - f as f64 / rate).abs() > 0.5 / rate {
+            return Err(ParseError::new(
+                l,
+                ParseErrorKind::Unexpected {
+                    expected: format!("time_s {} (frame {f} at {rate} Hz)", f as f64 / rate),
+                    found: t.to_string(),
+                },
+            ));
+        }
+    }
+    let seq = MarkerSequence::from_samples(names, rate, samples)
+        .map_err(|e| ParseError::new(1, ParseErrorKind::Sequence(e)))?;
+    Ok(seq)
+}
+
+/// Writes a sequence as long CSV (header, then one row per frame and marker).
+pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), WriteError> {
+    let mut wtr = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(w);
+    let map = |e: csv::Error| match e.into_kind() {
+        csv::ErrorKind::Io(e) => WriteError::Io(e),
+        other => WriteError::Io(std::io::Error::other(format!("{other:?}"))),
+    };
+    wtr.write_record(HEADER).map_err(map)?;
+    let mut f_buf = String::new();
+    let mut t_buf = String::new();
+    let mut c = [String::new(), String::new(), String::new()];
+    for (f, frame) in seq.frames().enumerate() {
+        f_buf.clear();
+        text::push_f64(&mut f_buf, f as f64);
+        t_buf.clear();
+        text::push_f64(&mut t_buf, seq.time_s(f));
+        for (name, s) in seq.names().iter().zip(frame) {
+            for (k, cell) in c.iter_mut().enumerate() {
+                cell.clear();
+                if let Some(p) = s {
+                    text::push_f64(cell, p[k]);
+                }
+            }
+            wtr.write_record([
+                f_buf.as_bytes(),
+                t_buf.as_bytes(),
+                name.as_bytes(),
+                c[0].as_bytes(),
+                c[1].as_bytes(),
+                c[2].as_bytes(),
+            ])
+            .map_err(map)?;
+        }
+    }
+    wtr.flush()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SMALL: &str = "frame,time_s,marker,x_mm,y_mm,z_mm\n\
+        0,0,tip,1.5,2,3\n0,0,base,,,\n1,0.01,base,4,5,6\n1,0.01,tip,1.6,2,3\n";
+
+    #[test]
+    fn reads_small_file() {
+        let s = parse(SMALL).unwrap();
+        assert_eq!(s.names(), ["tip", "base"]);
+        assert_eq!(s.rate_hz(), 100.0);
+        assert_eq!(s.frame_count(), 2);
+        assert_eq!(s.sample(0, 1), None);
+        assert_eq!(s.sample(1, 1), Some([4.0, 5.0, 6.0]));
+        assert_eq!(s.sample(1, 0), Some([1.6, 2.0, 3.0]));
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        let names = vec!["a,b".to_string(), "c\"d".to_string()];
+        let mut s = MarkerSequence::new(names, 30.0).unwrap();
+        for f in 0..50 {
+            let v = f as f64 / 7.0;
+            s.push_frame(&[
+                Some([v, -v, 1e-9 * v]),
+                if f % 3 == 0 { None } else { Some([v; 3]) },
+            ])
+            .unwrap();
+        }
+        let mut out = Vec::new();
+        write(&mut out, &s).unwrap();
+        let back = from_bytes(&out).unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn single_frame_reads_at_default_rate() {
+        let s = parse("frame,time_s,marker,x_mm,y_mm,z_mm\n0,0,a,1,2,3\n").unwrap();
+        assert_eq!(s.rate_hz(), SINGLE_FRAME_RATE_HZ);
+        assert_eq!(s.frame_count(), 1);
+    }
+
+    #[test]
+    fn errors() {
+        let cases: [(&str, usize); 7] = [
+            ("frame,time,marker,x,y,z\n", 1),
+            ("frame,time_s,marker,x_mm,y_mm,z_mm\n1,0,a,1,2,3\n", 2),
+            (
+                "frame,time_s,marker,x_mm,y_mm,z_mm\n0,0,a,1,2,3\n0,0,a,1,2,3\n",
+                3,
+            ),
+            (
+                "frame,time_s,marker,x_mm,y_mm,z_mm\n0,0,a,1,2,3\n2,0.02,a,1,2,3\n",
+                3,
+            ),
+            ("frame,time_s,marker,x_mm,y_mm,z_mm\n0,0,a,1,,3\n", 2),
+            (
+                "frame,time_s,marker,x_mm,y_mm,z_mm\n0,0,a,1,2,3\n0,0,b,1,2,3\n1,0.1,a,1,2,3\n2,0.2,a,1,2,3\n",
+                5,
+            ),
+            ("frame,time_s,marker,x_mm,y_mm,z_mm\n0,0,a,1,2,inf\n", 2),
+        ];
+        for (text, line) in cases {
+            let e = parse(text).unwrap_err();
+            assert_eq!(e.line, line, "{text:?}: {e}");
+        }
+        let e = parse(
+            "frame,time_s,marker,x_mm,y_mm,z_mm\n0,0,a,1,2,3\n1,0.01,a,1,2,3\n2,0.5,a,1,2,3\n",
+        )
+        .unwrap_err();
+        assert!(matches!(e.kind, ParseErrorKind::Unexpected { .. }), "{e}");
+    }
+}

@@ -1,0 +1,247 @@
+//! Error types shared by the readers and writers.
+//!
+//! Messages are lowercase and carry the inner detail themselves (no `source()`
+//! chain), so a caller can print one line: `path: line 14: column 5: ...`.
+
+use std::path::PathBuf;
+
+use handpose_markers::SequenceError;
+
+use crate::c3d::C3dError;
+
+/// Longest excerpt of offending input quoted in an error message.
+const QUOTE_MAX: usize = 40;
+
+/// Shortens offending input for an error message.
+pub(crate) fn quote(s: &str) -> String {
+    if s.chars().count() <= QUOTE_MAX {
+        s.to_string()
+    } else {
+        let mut out: String = s.chars().take(QUOTE_MAX).collect();
+        out.push('…');
+        out
+    }
+}
+
+/// An error while reading a text format (TSV, TRC, CSV, tables), with its line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{kind}", line_prefix(*.line))]
+pub struct ParseError {
+    /// 1-based line number in the file (0 when the file is empty).
+    pub line: usize,
+    /// What was wrong.
+    pub kind: ParseErrorKind,
+}
+
+fn line_prefix(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!("line {line}: ")
+    }
+}
+
+impl ParseError {
+    pub(crate) fn new(line: usize, kind: ParseErrorKind) -> Self {
+        Self { line, kind }
+    }
+}
+
+/// What was wrong in a text file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParseErrorKind {
+    /// The file (or its data part) has no content.
+    #[error("file is empty, expected {expected}")]
+    Empty {
+        /// What the reader expected to find.
+        expected: &'static str,
+    },
+    /// Something other than what the format requires.
+    #[error("expected {expected}, found {found:?}")]
+    Unexpected {
+        /// What the format requires here.
+        expected: String,
+        /// What the file has (shortened).
+        found: String,
+    },
+    /// A field that should be a number is not one.
+    #[error("column {column}: expected a number, found {found:?}")]
+    BadNumber {
+        /// 1-based column (field) number.
+        column: usize,
+        /// The field (shortened).
+        found: String,
+    },
+    /// A coordinate or value is infinite (or NaN where NaN does not mean missing).
+    #[error("column {column}: value is not finite ({found})")]
+    NonFinite {
+        /// 1-based column (field) number.
+        column: usize,
+        /// The field (shortened).
+        found: String,
+    },
+    /// Some but not all of x, y, z of a sample are missing.
+    #[error("marker {marker:?}: only some of x, y, z are missing, expected all three or none")]
+    PartialSample {
+        /// Marker name.
+        marker: String,
+    },
+    /// A row has the wrong number of fields.
+    #[error("expected {expected} fields, found {found}")]
+    FieldCount {
+        /// Fields the header implies.
+        expected: usize,
+        /// Fields on the line.
+        found: usize,
+    },
+    /// A required header entry is absent.
+    #[error("missing header entry {0}")]
+    MissingKey(&'static str),
+    /// The header says one thing and the data another.
+    #[error("header says {key} is {claimed}, but {actual}")]
+    Inconsistent {
+        /// Header key.
+        key: String,
+        /// Value in the header.
+        claimed: String,
+        /// What the data shows.
+        actual: String,
+    },
+    /// A unit label the reader does not know.
+    #[error("unknown length unit {0:?}, expected mm, cm, m or in")]
+    UnknownUnit(String),
+    /// The samples do not make a valid marker sequence (bad rate, duplicate names...).
+    #[error("{0}")]
+    Sequence(SequenceError),
+}
+
+/// An error while writing a file (the values cannot be represented).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WriteError {
+    /// The underlying writer failed.
+    #[error("{0}")]
+    Io(std::io::Error),
+    /// A table row does not have one value per column.
+    #[error("row {row}: expected {expected} values, found {found}")]
+    RowWidth {
+        /// 0-based row (frame) index.
+        row: usize,
+        /// Number of columns.
+        expected: usize,
+        /// Number of values in the row.
+        found: usize,
+    },
+    /// A value is infinite (tables write NaN as an empty cell, but not infinity).
+    #[error("row {row}, column {column:?}: value {value} is not finite")]
+    NonFinite {
+        /// 0-based row (frame) index.
+        row: usize,
+        /// Column name.
+        column: String,
+        /// The value.
+        value: f64,
+    },
+    /// A rate that is not finite and positive.
+    #[error("rate must be finite and positive, got {0}")]
+    BadRate(f64),
+    /// A column or marker name the format cannot hold.
+    #[error("name {name:?} cannot be written: {reason}")]
+    BadName {
+        /// The name (shortened).
+        name: String,
+        /// Why.
+        reason: &'static str,
+    },
+    /// A sample does not fit the chosen C3D point format.
+    #[error("frame {frame}, marker {marker:?}: {value} does not fit {format}")]
+    OutOfRange {
+        /// 0-based frame index.
+        frame: usize,
+        /// Marker name.
+        marker: String,
+        /// The value in mm.
+        value: f64,
+        /// The format that cannot hold it.
+        format: String,
+    },
+    /// A size the format cannot hold (too many markers, frames...).
+    #[error("{what} is {value}, but the format allows at most {max}")]
+    TooLarge {
+        /// What is too large.
+        what: &'static str,
+        /// Its value.
+        value: u64,
+        /// The limit.
+        max: u64,
+    },
+    /// An invalid writer option.
+    #[error("invalid option: {0}")]
+    BadOption(String),
+}
+
+impl From<std::io::Error> for WriteError {
+    fn from(e: std::io::Error) -> Self {
+        Self::Io(e)
+    }
+}
+
+/// Any error of the path-level entry points, always with the file path.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum IoError {
+    /// The file could not be opened, read, created or renamed.
+    #[error("{}: {error}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        error: std::io::Error,
+    },
+    /// The extension is not one of `.c3d`, `.tsv`, `.trc`, `.csv`.
+    #[error("{}: unknown marker file extension {extension:?}, expected .c3d, .tsv, .trc or .csv", path.display())]
+    UnknownFormat {
+        /// The file.
+        path: PathBuf,
+        /// Its extension ("" when it has none).
+        extension: String,
+    },
+    /// A text file (TSV, TRC, CSV, table) is malformed.
+    #[error("{}: {error}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// Line and what was wrong.
+        error: ParseError,
+    },
+    /// A C3D file is malformed.
+    #[error("{}: {error}", path.display())]
+    C3d {
+        /// The file.
+        path: PathBuf,
+        /// Byte offset and what was wrong.
+        error: C3dError,
+    },
+    /// The data cannot be written in the requested format.
+    #[error("{}: {error}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What cannot be written.
+        error: WriteError,
+    },
+}
+
+impl IoError {
+    /// The file the error is about.
+    pub fn path(&self) -> &std::path::Path {
+        match self {
+            Self::Io { path, .. }
+            | Self::UnknownFormat { path, .. }
+            | Self::Parse { path, .. }
+            | Self::C3d { path, .. }
+            | Self::Write { path, .. } => path,
+        }
+    }
+}

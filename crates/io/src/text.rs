@@ -1,0 +1,134 @@
+//! Helpers shared by the text readers and writers (crate-private).
+
+use std::fmt::Write as _;
+
+use handpose_markers::Sample;
+
+use crate::error::{ParseError, ParseErrorKind, quote};
+
+/// Checks UTF-8 and strips a byte-order mark; the error names the line of the
+/// first invalid byte.
+pub(crate) fn utf8(bytes: &[u8]) -> Result<&str, ParseError> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    std::str::from_utf8(bytes).map_err(|e| {
+        let good = &bytes[..e.valid_up_to()];
+        let line = 1 + good.iter().filter(|&&b| b == b'\n').count();
+        ParseError::new(
+            line,
+            ParseErrorKind::Unexpected {
+                expected: "utf-8 text".into(),
+                found: format!("invalid byte at offset {}", e.valid_up_to()),
+            },
+        )
+    })
+}
+
+/// Lines with 1-based numbers, without their `\n` / `\r\n` ending.
+pub(crate) fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.split('\n')
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))
+}
+
+/// Drops empty fields at the end (the trailing tabs of QTM and TRC files).
+pub(crate) fn trim_trailing_empty(fields: &mut Vec<&str>) {
+    while fields.last().is_some_and(|f| f.trim().is_empty()) {
+        fields.pop();
+    }
+}
+
+/// A field that must be a finite number.
+pub(crate) fn number(field: &str, line: usize, column: usize) -> Result<f64, ParseError> {
+    let t = field.trim();
+    match t.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(ParseError::new(
+            line,
+            ParseErrorKind::NonFinite {
+                column,
+                found: quote(t),
+            },
+        )),
+        Err(_) => Err(ParseError::new(
+            line,
+            ParseErrorKind::BadNumber {
+                column,
+                found: quote(t),
+            },
+        )),
+    }
+}
+
+/// A coordinate that may be missing: `Ok(None)` for NaN (or, with
+/// `empty_is_missing`, an empty field).
+fn coordinate(
+    field: &str,
+    line: usize,
+    column: usize,
+    empty_is_missing: bool,
+) -> Result<Option<f64>, ParseError> {
+    let t = field.trim();
+    if empty_is_missing && t.is_empty() {
+        return Ok(None);
+    }
+    match t.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(Some(v)),
+        Ok(v) if v.is_nan() => Ok(None),
+        Ok(_) => Err(ParseError::new(
+            line,
+            ParseErrorKind::NonFinite {
+                column,
+                found: quote(t),
+            },
+        )),
+        Err(_) => Err(ParseError::new(
+            line,
+            ParseErrorKind::BadNumber {
+                column,
+                found: quote(t),
+            },
+        )),
+    }
+}
+
+/// Parses an x, y, z triple: all missing gives `None`, some missing is an error.
+/// `first_column` is the 1-based column of x. Values are multiplied by `scale`.
+pub(crate) fn triple(
+    fields: [&str; 3],
+    line: usize,
+    first_column: usize,
+    empty_is_missing: bool,
+    zero_is_missing: bool,
+    scale: f64,
+    marker: &str,
+) -> Result<Sample, ParseError> {
+    let x = coordinate(fields[0], line, first_column, empty_is_missing)?;
+    let y = coordinate(fields[1], line, first_column + 1, empty_is_missing)?;
+    let z = coordinate(fields[2], line, first_column + 2, empty_is_missing)?;
+    match (x, y, z) {
+        (Some(x), Some(y), Some(z)) => {
+            if zero_is_missing && x == 0.0 && y == 0.0 && z == 0.0 {
+                Ok(None)
+            } else {
+                Ok(Some([x * scale, y * scale, z * scale]))
+            }
+        }
+        (None, None, None) => Ok(None),
+        _ => Err(ParseError::new(
+            line,
+            ParseErrorKind::PartialSample {
+                marker: marker.to_string(),
+            },
+        )),
+    }
+}
+
+/// Appends a float in Rust's shortest round-trip form.
+pub(crate) fn push_f64(buf: &mut String, v: f64) {
+    let _ = write!(buf, "{v}");
+}
+
+/// Number of lines an input can hold at most (for bounded reservations).
+pub(crate) fn line_bound(text: &str) -> usize {
+    text.as_bytes().iter().filter(|&&b| b == b'\n').count() + 1
+}

@@ -1,0 +1,500 @@
+//! Qualisys QTM TSV export (3-D marker data).
+//!
+//! The dialect of QTM's "TSV export" of labelled trajectories:
+//!
+//! ```text
+//! NO_OF_FRAMES<TAB>6000
+//! NO_OF_CAMERAS<TAB>7
+//! NO_OF_MARKERS<TAB>21
+//! FREQUENCY<TAB>100
+//! NO_OF_ANALOG<TAB>0
+//! ANALOG_FREQUENCY<TAB>0
+//! DESCRIPTION<TAB>--
+//! TIME_STAMP<TAB>2021-08-26, 15:19:24.317<TAB>1483034.68525310
+//! DATA_INCLUDED<TAB>3D
+//! MARKER_NAMES<TAB>hand_top<TAB>hand_left ...
+//! TRAJECTORY_TYPES<TAB>Measured<TAB>Mixed ...
+//! Frame<TAB>Time<TAB>hand_top X<TAB>hand_top Y<TAB>hand_top Z ...<TAB>
+//! 1<TAB>0.00000<TAB>110.406<TAB>135.075<TAB>460.584 ...
+//! ```
+//!
+//! Reading: header lines are `KEY<TAB>value...` with an upper-case key, in any
+//! order and number; `MARKER_NAMES` and `FREQUENCY` are required,
+//! `NO_OF_MARKERS` and `NO_OF_FRAMES` are checked when present. The column
+//! header line is optional (without it, rows of `3 n` fields are coordinates
+//! only and rows of `3 n + 2` fields start with frame and time). Trailing
+//! tabs and CRLF line ends are accepted everywhere. A missing sample is `nan`
+//! for x, y and z together; an exact `0 0 0` triple (older exports' gap) is
+//! missing too. Coordinates are millimetres unless an override says otherwise.
+//! The `Frame` column of the first row becomes the sequence's
+//! `first_frame_in_file`; times are not used.
+//!
+//! Writing produces the same 11 header lines, the column header and CRLF line
+//! ends; coordinates are written in Rust's shortest round-trip form (lossless),
+//! missing samples as `nan nan nan`, frames numbered from the sequence's first
+//! frame (at least 1, as QTM counts).
+
+use std::io::Write;
+
+use handpose_markers::{LengthUnit, MarkerSequence, Sample};
+
+use crate::error::{ParseError, ParseErrorKind, quote};
+use crate::text;
+
+/// A parsed TSV file: its header entries and its marker data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TsvFile {
+    /// Header entries in file order: key and its values (trailing empty fields dropped).
+    pub header: Vec<(String, Vec<String>)>,
+    /// The marker data in mm.
+    pub sequence: MarkerSequence,
+}
+
+impl TsvFile {
+    /// The values of a header key, if present.
+    pub fn header_values(&self, key: &str) -> Option<&[String]> {
+        self.header
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_slice())
+    }
+}
+
+/// Parses TSV text into a marker sequence (mm).
+pub fn parse(text: &str) -> Result<MarkerSequence, ParseError> {
+    parse_file(text, None).map(|f| f.sequence)
+}
+
+/// Parses TSV bytes (UTF-8, optional BOM) into a marker sequence (mm).
+pub fn from_bytes(bytes: &[u8]) -> Result<MarkerSequence, ParseError> {
+    parse(text::utf8(bytes)?)
+}
+
+fn is_header_key(s: &str) -> bool {
+    let mut chars = s.chars();
+    chars.next().is_some_and(|c| c.is_ascii_uppercase())
+        && chars.all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
+}
+
+fn positive_count(values: &[String], key: &str, line: usize) -> Result<usize, ParseError> {
+    let v = values.first().map(String::as_str).unwrap_or("");
+    v.trim().parse::<usize>().map_err(|_| {
+        ParseError::new(
+            line,
+            ParseErrorKind::Unexpected {
+                expected: format!("a whole number after {key}"),
+                found: quote(v),
+            },
+        )
+    })
+}
+
+/// Parses TSV text with its header; `units` overrides the unit of the
+/// coordinates (QTM writes mm and does not say).
+pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, ParseError> {
+    let scale = units.map_or(1.0, LengthUnit::to_mm);
+    let mut lines = text::lines(text).peekable();
+    let mut header: Vec<(String, Vec<String>)> = Vec::new();
+    let mut names: Option<(Vec<String>, usize)> = None;
+    let mut rate: Option<f64> = None;
+    let mut frames_claimed: Option<(usize, usize)> = None;
+    let mut markers_claimed: Option<(usize, usize)> = None;
+    let mut last_line = 0;
+
+    // Header lines.
+    while let Some(&(ln, line)) = lines.peek() {
+        let mut fields: Vec<&str> = line.split('\t').collect();
+        text::trim_trailing_empty(&mut fields);
+        let key: &str = fields.first().map_or("", |k| k.trim());
+        if !is_header_key(key) {
+            if fields.is_empty() && header.is_empty() {
+                // Leading blank lines.
+                lines.next();
+                last_line = ln;
+                continue;
+            }
+            break;
+        }
+        lines.next();
+        last_line = ln;
+        let values: Vec<String> = fields[1..].iter().map(|s| s.trim().to_string()).collect();
+        match key {
+            "MARKER_NAMES" => names = Some((values.clone(), ln)),
+            "FREQUENCY" => {
+                let v = values.first().map(String::as_str).unwrap_or("");
+                let r = text::number(v, ln, 2)?;
+                if r <= 0.0 {
+                    return Err(ParseError::new(
+                        ln,
+                        ParseErrorKind::Unexpected {
+                            expected: "a positive FREQUENCY".into(),
+                            found: quote(v),
+                        },
+                    ));
+                }
+                rate = Some(r);
+            }
+            "NO_OF_FRAMES" => frames_claimed = Some((positive_count(&values, key, ln)?, ln)),
+            "NO_OF_MARKERS" => markers_claimed = Some((positive_count(&values, key, ln)?, ln)),
+            _ => {}
+        }
+        header.push((key.to_string(), values));
+    }
+    if header.is_empty() {
+        let found = lines.peek().map_or("", |&(_, l)| l);
+        if text.trim().is_empty() {
+            return Err(ParseError::new(
+                0,
+                ParseErrorKind::Empty {
+                    expected: "a qualisys tsv header",
+                },
+            ));
+        }
+        return Err(ParseError::new(
+            1,
+            ParseErrorKind::Unexpected {
+                expected: "a qualisys tsv header line such as NO_OF_FRAMES<tab>n".into(),
+                found: quote(found),
+            },
+        ));
+    }
+    let (names, names_line) = names.ok_or(ParseError::new(
+        last_line,
+        ParseErrorKind::MissingKey("MARKER_NAMES"),
+    ))?;
+    let rate = rate.ok_or(ParseError::new(
+        last_line,
+        ParseErrorKind::MissingKey("FREQUENCY"),
+    ))?;
+    if let Some((n, ln)) = markers_claimed
+        && n != names.len()
+    {
+        return Err(ParseError::new(
+            ln,
+            ParseErrorKind::Inconsistent {
+                key: "NO_OF_MARKERS".into(),
+                claimed: n.to_string(),
+                actual: format!("MARKER_NAMES lists {}", names.len()),
+            },
+        ));
+    }
+    let n = names.len();
+    let width = 3 * n;
+
+    // Optional column header.
+    let mut lead: Option<usize> = None;
+    let mut frame_col: Option<usize> = None;
+    if let Some(&(ln, line)) = lines.peek() {
+        let mut fields: Vec<&str> = line.split('\t').collect();
+        text::trim_trailing_empty(&mut fields);
+        let looks_like_header = fields
+            .first()
+            .is_some_and(|f| f.trim().parse::<f64>().is_err());
+        if looks_like_header {
+            lines.next();
+            if fields.len() < width {
+                return Err(ParseError::new(
+                    ln,
+                    ParseErrorKind::FieldCount {
+                        expected: width + 2,
+                        found: fields.len(),
+                    },
+                ));
+            }
+            let l = fields.len() - width;
+            for (i, name) in names.iter().enumerate() {
+                for (k, axis) in ["X", "Y", "Z"].iter().enumerate() {
+                    let got = fields[l + 3 * i + k].trim();
+                    let want_ok = got
+                        .strip_suffix(axis)
+                        .is_some_and(|p| p.strip_suffix(' ') == Some(name.as_str()));
+                    if !want_ok {
+                        return Err(ParseError::new(
+                            ln,
+                            ParseErrorKind::Unexpected {
+                                expected: format!("column \"{name} {axis}\""),
+                                found: quote(got),
+                            },
+                        ));
+                    }
+                }
+            }
+            frame_col = fields[..l].iter().position(|f| f.trim() == "Frame");
+            lead = Some(l);
+        }
+    }
+
+    let mut samples: Vec<Sample> =
+        Vec::with_capacity(text::line_bound(text).min(text.len() / (2 * width + 1).max(1) + 1) * n);
+    let mut rows = 0usize;
+    let mut first_frame = 0u64;
+    let mut fields: Vec<&str> = Vec::with_capacity(width + 3);
+    for (ln, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        fields.clear();
+        fields.extend(line.split('\t'));
+        text::trim_trailing_empty(&mut fields);
+        let l = match lead {
+            Some(l) => l,
+            None => {
+                let l = fields.len().saturating_sub(width);
+                if fields.len() < width || l > 2 {
+                    return Err(ParseError::new(
+                        ln,
+                        ParseErrorKind::FieldCount {
+                            expected: width + 2,
+                            found: fields.len(),
+                        },
+                    ));
+                }
+                if l == 2 {
+                    frame_col = Some(0);
+                }
+                lead = Some(l);
+                l
+            }
+        };
+        if fields.len() != l + width {
+            return Err(ParseError::new(
+                ln,
+                ParseErrorKind::FieldCount {
+                    expected: l + width,
+                    found: fields.len(),
+                },
+            ));
+        }
+        if rows == 0
+            && let Some(c) = frame_col
+        {
+            let f = fields[c].trim();
+            first_frame = f.parse::<u64>().map_err(|_| {
+                ParseError::new(
+                    ln,
+                    ParseErrorKind::Unexpected {
+                        expected: "a frame number".into(),
+                        found: quote(f),
+                    },
+                )
+            })?;
+        }
+        for (i, name) in names.iter().enumerate() {
+            let c = l + 3 * i;
+            let s = text::triple(
+                [fields[c], fields[c + 1], fields[c + 2]],
+                ln,
+                c + 1,
+                false,
+                true,
+                scale,
+                name,
+            )?;
+            samples.push(s);
+        }
+        rows += 1;
+        last_line = ln;
+    }
+    if let Some((claimed, ln)) = frames_claimed
+        && claimed != rows
+    {
+        return Err(ParseError::new(
+            ln,
+            ParseErrorKind::Inconsistent {
+                key: "NO_OF_FRAMES".into(),
+                claimed: claimed.to_string(),
+                actual: format!("the file has {rows} frame rows (up to line {last_line})"),
+            },
+        ));
+    }
+    let mut sequence = MarkerSequence::from_samples(names, rate, samples)
+        .map_err(|e| ParseError::new(names_line, ParseErrorKind::Sequence(e)))?;
+    sequence.set_first_frame_in_file(first_frame);
+    Ok(TsvFile { header, sequence })
+}
+
+/// Checks a marker name for the tab-separated formats.
+pub(crate) fn check_tab_name(name: &str) -> Result<(), crate::error::WriteError> {
+    if name.contains(['\t', '\n', '\r']) {
+        return Err(crate::error::WriteError::BadName {
+            name: quote(name),
+            reason: "tab-separated files cannot hold tabs or line breaks in names",
+        });
+    }
+    Ok(())
+}
+
+/// Writes a sequence in the QTM TSV dialect described in the module docs.
+pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), crate::error::WriteError> {
+    for name in seq.names() {
+        check_tab_name(name)?;
+    }
+    let n = seq.frame_count();
+    let m = seq.marker_count();
+    let mut buf = String::with_capacity(1 << 16);
+    let line = |buf: &mut String, key: &str, values: &mut dyn Iterator<Item = String>| {
+        buf.push_str(key);
+        for v in values {
+            buf.push('\t');
+            buf.push_str(&v);
+        }
+        buf.push_str("\r\n");
+    };
+    line(
+        &mut buf,
+        "NO_OF_FRAMES",
+        &mut std::iter::once(n.to_string()),
+    );
+    line(&mut buf, "NO_OF_CAMERAS", &mut std::iter::once("0".into()));
+    line(
+        &mut buf,
+        "NO_OF_MARKERS",
+        &mut std::iter::once(m.to_string()),
+    );
+    line(
+        &mut buf,
+        "FREQUENCY",
+        &mut std::iter::once(format!("{}", seq.rate_hz())),
+    );
+    line(&mut buf, "NO_OF_ANALOG", &mut std::iter::once("0".into()));
+    line(
+        &mut buf,
+        "ANALOG_FREQUENCY",
+        &mut std::iter::once("0".into()),
+    );
+    line(&mut buf, "DESCRIPTION", &mut std::iter::once("--".into()));
+    line(
+        &mut buf,
+        "TIME_STAMP",
+        &mut ["1970-01-01, 00:00:00.000".to_string(), "0.00000000".into()].into_iter(),
+    );
+    line(&mut buf, "DATA_INCLUDED", &mut std::iter::once("3D".into()));
+    line(&mut buf, "MARKER_NAMES", &mut seq.names().iter().cloned());
+    line(
+        &mut buf,
+        "TRAJECTORY_TYPES",
+        &mut std::iter::repeat_n("Measured".to_string(), m),
+    );
+    buf.push_str("Frame\tTime");
+    for name in seq.names() {
+        for axis in ["X", "Y", "Z"] {
+            buf.push('\t');
+            buf.push_str(name);
+            buf.push(' ');
+            buf.push_str(axis);
+        }
+    }
+    buf.push_str("\t\r\n");
+    let first = seq.first_frame_in_file().max(1);
+    for (f, frame) in seq.frames().enumerate() {
+        use std::fmt::Write as _;
+        let _ = write!(buf, "{}\t{:.5}", first + f as u64, seq.time_s(f));
+        for s in frame {
+            match s {
+                Some(p) => {
+                    for v in p {
+                        buf.push('\t');
+                        text::push_f64(&mut buf, *v);
+                    }
+                }
+                None => buf.push_str("\tnan\tnan\tnan"),
+            }
+        }
+        buf.push_str("\r\n");
+        if buf.len() > (1 << 16) {
+            w.write_all(buf.as_bytes())?;
+            buf.clear();
+        }
+    }
+    w.write_all(buf.as_bytes())?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SMALL: &str = "NO_OF_FRAMES\t3\r\nNO_OF_MARKERS\t2\r\nFREQUENCY\t100\r\n\
+        MARKER_NAMES\ta\tb\t\r\n\
+        Frame\tTime\ta X\ta Y\ta Z\tb X\tb Y\tb Z\t\r\n\
+        1\t0.00000\t1.0\t2.0\t3.0\tnan\tnan\tnan\r\n\
+        2\t0.01000\t1.5\t2.0\t3.0\t0.000\t0.000\t0.000\r\n\
+        3\t0.02000\t1.5\t2.5\t3.0\t4\t5\t6\r\n";
+
+    #[test]
+    fn reads_small_file() {
+        let s = parse(SMALL).unwrap();
+        assert_eq!(s.names(), ["a", "b"]);
+        assert_eq!(s.rate_hz(), 100.0);
+        assert_eq!(s.frame_count(), 3);
+        assert_eq!(s.first_frame_in_file(), 1);
+        assert_eq!(s.sample(0, 0), Some([1.0, 2.0, 3.0]));
+        assert_eq!(s.sample(0, 1), None);
+        assert_eq!(s.sample(1, 1), None, "0 0 0 is a gap");
+        assert_eq!(s.sample(2, 1), Some([4.0, 5.0, 6.0]));
+    }
+
+    #[test]
+    fn reads_without_column_header() {
+        let no_header: String = SMALL
+            .lines()
+            .filter(|l| !l.starts_with("Frame"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert_eq!(parse(&no_header).unwrap(), parse(SMALL).unwrap());
+        // Coordinates only.
+        let bare = "FREQUENCY\t10\nMARKER_NAMES\ta\n1\t2\t3\n4\t5\t6\n";
+        let s = parse(bare).unwrap();
+        assert_eq!(s.frame_count(), 2);
+        assert_eq!(s.first_frame_in_file(), 0);
+        assert_eq!(s.sample(1, 0), Some([4.0, 5.0, 6.0]));
+    }
+
+    #[test]
+    fn units_override_scales() {
+        let f = parse_file(SMALL, Some(LengthUnit::Metre)).unwrap();
+        assert_eq!(f.sequence.sample(0, 0), Some([1000.0, 2000.0, 3000.0]));
+        assert_eq!(
+            f.header_values("NO_OF_FRAMES"),
+            Some(&["3".to_string()][..])
+        );
+    }
+
+    #[test]
+    fn write_then_read_is_exact() {
+        let s = parse(SMALL).unwrap();
+        let mut out = Vec::new();
+        write(&mut out, &s).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert_eq!(text.lines().count(), 12 + 3);
+        assert!(text.starts_with("NO_OF_FRAMES\t3\r\n"));
+        let back = parse(&text).unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn errors_say_line_and_what() {
+        let bad = SMALL.replace("2.5", "2.x5");
+        let e = parse(&bad).unwrap_err();
+        assert_eq!(e.line, 8);
+        assert!(
+            matches!(e.kind, ParseErrorKind::BadNumber { column: 4, .. }),
+            "{e}"
+        );
+        let e = parse(&SMALL.replace("NO_OF_FRAMES\t3", "NO_OF_FRAMES\t4")).unwrap_err();
+        assert!(matches!(e.kind, ParseErrorKind::Inconsistent { .. }), "{e}");
+        let e = parse(&SMALL.replace("1.0\t2.0", "inf\t2.0")).unwrap_err();
+        assert!(matches!(e.kind, ParseErrorKind::NonFinite { .. }), "{e}");
+        let e = parse(&SMALL.replace("1.0\t2.0", "nan\t2.0")).unwrap_err();
+        assert!(
+            matches!(e.kind, ParseErrorKind::PartialSample { .. }),
+            "{e}"
+        );
+        let e = parse("").unwrap_err();
+        assert!(matches!(e.kind, ParseErrorKind::Empty { .. }), "{e}");
+        let e = parse(&SMALL.replace("b X", "c X")).unwrap_err();
+        assert_eq!(e.line, 5);
+        let e = parse(&SMALL.replace("\t4\t5\t6\r\n", "\t4\t5\r\n")).unwrap_err();
+        assert!(matches!(e.kind, ParseErrorKind::FieldCount { .. }), "{e}");
+    }
+}
