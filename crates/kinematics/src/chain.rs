@@ -36,9 +36,15 @@ pub struct DigitChain {
     pub(crate) mid_lo_eff: f64,
     /// `D` at the lower limit, at `mid_lo_eff` (its maximum) and at the upper limit.
     pub(crate) d_ends: [f64; 3],
+    /// Samples `(r, θ, dθ/dr)` of the falling branch, θ uniform from `mid_lo_eff` to the
+    /// upper limit: the start of exact mode by cubic Hermite interpolation of θ(r).
+    pub(crate) inverse: [[f64; 3]; INVERSE_SAMPLES],
     pub(crate) rest: DigitAngles,
     pub(crate) scales: (f64, f64),
 }
+
+/// Number of samples of the exact-mode start table (see [`DigitChain::mid_start`]).
+pub(crate) const INVERSE_SAMPLES: usize = 24;
 
 /// `e(φ)` and `ν(φ)` in flexion-plane coordinates (forward, dorsal).
 #[inline]
@@ -90,6 +96,7 @@ impl DigitChain {
             limits,
             mid_lo_eff: limits.mid.0,
             d_ends: [0.0; 3],
+            inverse: [[0.0; 3]; INVERSE_SAMPLES],
             rest,
             scales: (s1, s2),
         };
@@ -99,6 +106,22 @@ impl DigitChain {
             chain.tip_distance(chain.mid_lo_eff),
             chain.tip_distance(limits.mid.1),
         ];
+        let (top, hi) = (chain.mid_lo_eff, limits.mid.1);
+        for k in 0..INVERSE_SAMPLES {
+            let t = top + (hi - top) * k as f64 / (INVERSE_SAMPLES - 1) as f64;
+            let ([x, y], [dx, dy]) = chain.tip_in_link0(t);
+            let d = x.hypot(y);
+            let slope = (x * dx + y * dy) / d;
+            chain.inverse[k] = [
+                d,
+                t,
+                if slope < 0.0 {
+                    1.0 / slope
+                } else {
+                    f64::NEG_INFINITY
+                },
+            ];
+        }
         Ok(chain)
     }
 
@@ -179,6 +202,38 @@ impl DigitChain {
         let ddx = -l1 * c1 + k2 * (-a * c2 - d * s2);
         let ddy = l1 * s1 + k2 * (a * s2 - d * c2);
         [[x, y], [dx, dy], [ddx, ddy]]
+    }
+
+    /// A start for θ_mid with `D(θ) = r` on the falling branch: cubic Hermite interpolation
+    /// of θ(r) between the chain's samples (about 1e-6 rad off), a square-root model in the
+    /// first interval where `D` is flat.
+    #[inline]
+    pub(crate) fn mid_start(&self, r: f64) -> f64 {
+        let s = &self.inverse;
+        // r decreases with the index; find k with s[k].r >= r > s[k+1].r.
+        let (mut lo, mut hi) = (0usize, INVERSE_SAMPLES - 1);
+        if r >= s[0][0] {
+            return s[0][1];
+        }
+        if r <= s[hi][0] {
+            return s[hi][1];
+        }
+        while hi - lo > 1 {
+            let m = (lo + hi) / 2;
+            if s[m][0] >= r { lo = m } else { hi = m }
+        }
+        let ([r0, t0, m0], [r1, t1, m1]) = (s[lo], s[hi]);
+        if lo == 0 {
+            // D ≈ D(top) − c (θ − top)² near its maximum.
+            return t0 + (t1 - t0) * ((r0 - r) / (r0 - r1)).max(0.0).sqrt();
+        }
+        let h = r1 - r0;
+        let u = (r - r0) / h;
+        let (u2, u3) = (u * u, u * u * u);
+        (2.0 * u3 - 3.0 * u2 + 1.0) * t0
+            + (u3 - 2.0 * u2 + u) * h * m0
+            + (-2.0 * u3 + 3.0 * u2) * t1
+            + (u3 - u2) * h * m1
     }
 
     /// Exact distance from the base joint to the tip marker, mm, for a middle-joint angle.

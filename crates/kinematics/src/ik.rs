@@ -259,10 +259,8 @@ impl DigitChain {
         if r <= d_hi {
             return (hi, r < d_hi - 1e-9, at(hi));
         }
-        let start = match polys {
-            Some(p) => p.mid_from_distance(r).clamp(top, hi),
-            None => top + (hi - top) * (d_top - r) / (d_top - d_hi),
-        };
+        let _ = polys;
+        let start = self.mid_start(r).clamp(top, hi);
         let (t, q) = self.newton_bracketed(r, (top, hi), false, start);
         (t, false, q)
     }
