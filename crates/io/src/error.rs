@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use handpose_markers::SequenceError;
 
 use crate::c3d::C3dError;
+use crate::model_json::JsonError;
 
 /// Longest excerpt of offending input quoted in an error message.
 const QUOTE_MAX: usize = 40;
@@ -179,6 +180,14 @@ pub enum WriteError {
     /// An invalid writer option.
     #[error("invalid option: {0}")]
     BadOption(String),
+    /// A rotation that is not a unit quaternion (BVH: a posture's wrist rotation).
+    #[error("row {row}: rotation is not a unit quaternion (norm {norm})")]
+    NotUnitRotation {
+        /// 0-based row (frame) index.
+        row: usize,
+        /// The quaternion's norm.
+        norm: f64,
+    },
 }
 
 impl From<std::io::Error> for WriteError {
@@ -231,6 +240,15 @@ pub enum IoError {
         /// What cannot be written.
         error: WriteError,
     },
+    /// A `MODEL.json` / `TRUTH.json` cannot be read (malformed, not the schema,
+    /// inconsistent) or written (invalid model, values JSON cannot hold).
+    #[error("{}: {error}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// Where (line, column) and what was wrong.
+        error: JsonError,
+    },
 }
 
 impl IoError {
@@ -241,7 +259,8 @@ impl IoError {
             | Self::UnknownFormat { path, .. }
             | Self::Parse { path, .. }
             | Self::C3d { path, .. }
-            | Self::Write { path, .. } => path,
+            | Self::Write { path, .. }
+            | Self::Json { path, .. } => path,
         }
     }
 }

@@ -14,12 +14,16 @@
 //! (case-insensitive); [`read_markers_with`] takes [`ReadOptions`] (a units
 //! override for files whose numbers are not what they say, or say nothing).
 //! Each module also has functions on bytes or text, without a path.
-//! [`tables`] writes and reads `joints.csv` and `markers.csv`. Every writer
-//! goes through [`write_atomically`]: a failed write leaves no file behind.
+//! [`tables`] writes and reads `joints.csv` and `markers.csv`;
+//! [`model_json`] writes and reads `MODEL.json` and `TRUTH.json` (the hand
+//! model, its calibration and true joint angles); [`bvh`] writes the posture
+//! sequence as a BVH animation. Every writer goes through [`write_atomically`]:
+//! a failed write leaves no file behind.
 //!
 //! Bad input is an error, never a panic: path-level functions return
 //! [`IoError`] (always with the path), text readers a [`ParseError`] (with the
-//! 1-based line), the C3D reader a [`c3d::C3dError`] (with the byte offset).
+//! 1-based line), the C3D reader a [`c3d::C3dError`] (with the byte offset),
+//! the JSON readers a [`JsonError`] (with line and column).
 //! No reader allocates from a count it has not checked against the bytes
 //! present.
 //!
@@ -61,9 +65,11 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod bvh;
 pub mod c3d;
 pub mod csv_long;
 mod error;
+pub mod model_json;
 pub mod tables;
 mod text;
 pub mod trc;
@@ -74,6 +80,7 @@ use std::path::Path;
 pub use atomic::write_atomically;
 pub use error::{IoError, ParseError, ParseErrorKind, WriteError};
 pub use handpose_markers::{LengthUnit, MarkerSequence};
+pub use model_json::JsonError;
 
 /// The marker file formats, as chosen by extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
