@@ -1,0 +1,67 @@
+//! Shared helpers of the calibration tests: one synthetic recording per call.
+#![allow(dead_code)]
+
+use handpose_calibration::{Calibration, CalibrationParams, calibrate, calibration_error};
+use handpose_kinematics::{Digit, HandModel, MarkerSet};
+use handpose_synth::{
+    DEFAULT_SCALE_RANGE, SynthParams, Synthetic, generate, random_scales, subject,
+};
+
+/// A synthetic subject (seeded scales) wearing `set`, recorded with `params` (seed as given).
+pub fn recording(set: &str, seed: u64, params: SynthParams) -> Synthetic {
+    let truth = subject(
+        &HandModel::average_right(),
+        &random_scales(seed, DEFAULT_SCALE_RANGE),
+    )
+    .unwrap();
+    let set = MarkerSet::builtin(set).unwrap();
+    generate(&truth, &set, &SynthParams { seed, ..params }).unwrap()
+}
+
+/// Calibrates a recording from the average hand.
+pub fn run(rec: &Synthetic, params: &CalibrationParams) -> Calibration {
+    calibrate(
+        &rec.labeled,
+        &HandModel::average_right(),
+        &rec.markerset,
+        params,
+    )
+    .unwrap()
+}
+
+/// `E(i)` of the scales found for digit `d` (whatever the verdict).
+pub fn digit_error(cal: &Calibration, truth: &HandModel, d: Digit) -> f64 {
+    let mut m = HandModel::average_right();
+    let (s1, s2) = cal.digits.get(d).scales;
+    m.set_scale(d, s1, s2).unwrap();
+    calibration_error(&m, truth, d)
+}
+
+/// Experiment 5a for one marker set: per digit, mean and max `E(i)` over `runs` subjects.
+pub fn experiment(set: &str, runs: u64, params: &CalibrationParams) -> [(f64, f64); 5] {
+    let mut out = [(0.0f64, 0.0f64); 5];
+    for seed in 0..runs {
+        let rec = recording(set, seed, SynthParams::default());
+        let cal = run(&rec, params);
+        for d in Digit::ALL {
+            let e = digit_error(&cal, &rec.model, d);
+            let o = &mut out[d.index()];
+            o.0 += e / runs as f64;
+            o.1 = o.1.max(e);
+        }
+    }
+    out
+}
+
+/// As [`digit_error`] for a start model of the given side.
+pub fn digit_error_side(
+    cal: &Calibration,
+    truth: &HandModel,
+    d: Digit,
+    side: handpose_kinematics::Side,
+) -> f64 {
+    let mut m = HandModel::average(side);
+    let (s1, s2) = cal.digits.get(d).scales;
+    m.set_scale(d, s1, s2).unwrap();
+    calibration_error(&m, truth, d)
+}
