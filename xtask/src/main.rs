@@ -6,6 +6,8 @@
 //! * `cargo xtask tables --check` — fail if that file is stale (CI runs this).
 //! * `cargo xtask tables --report` — print the fit errors of degrees 2, 3 and 4 per digit
 //!   (the table in `docs/model.md`).
+//! * `cargo xtask figures` — draw the figures of `docs/results.md` from the CSV files the
+//!   experiments wrote into `docs/figures/` (see that page for the commands).
 
 use std::path::{Path, PathBuf};
 
@@ -104,6 +106,115 @@ fn report(root: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Reads a CSV file with a header into rows of named fields.
+fn read_csv(path: &Path) -> Result<Vec<std::collections::HashMap<String, String>>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .with_context(|| format!("{} is empty", path.display()))?
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    Ok(lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(str::to_string))
+                .collect()
+        })
+        .collect())
+}
+
+fn num(row: &std::collections::HashMap<String, String>, key: &str) -> f64 {
+    row.get(key)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(f64::NAN)
+}
+
+fn figures(root: &Path) -> Result<()> {
+    let dir = root.join("docs/figures");
+    let a = dir.join("experiment_5a.csv");
+    if a.exists() {
+        let rows = read_csv(&a)?;
+        let index: Vec<f64> = rows
+            .iter()
+            .filter(|r| r["config"] == "lien7" && r["digit"] == "index")
+            .map(|r| num(r, "e"))
+            .collect();
+        for ext in ["svg", "png"] {
+            handpose_plot::calibration_runs_plot(
+                &dir.join(format!("fig5_index_calibration.{ext}")),
+                "Index finger: E(i) of 10 calibration runs (lien7)",
+                &index,
+                Some(0.05),
+            )?;
+        }
+        let configs: Vec<String> = {
+            let mut c: Vec<String> = rows.iter().map(|r| r["config"].clone()).collect();
+            c.dedup();
+            c
+        };
+        for config in configs {
+            let bars: Vec<handpose_plot::DigitBar> = ["thumb", "index", "middle", "ring", "little"]
+                .iter()
+                .map(|d| {
+                    let e: Vec<f64> = rows
+                        .iter()
+                        .filter(|r| r["config"] == config && r["digit"] == *d)
+                        .map(|r| num(r, "e"))
+                        .collect();
+                    let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;
+                    let max = e.iter().cloned().fold(f64::NAN, f64::max);
+                    handpose_plot::DigitBar::new(*d, mean, max)
+                })
+                .collect();
+            let slug: String = config
+                .split(|c: char| !c.is_ascii_alphanumeric())
+                .filter(|w| !w.is_empty())
+                .collect::<Vec<_>>()
+                .join("-");
+            for ext in ["svg", "png"] {
+                handpose_plot::calibration_plot_with_reference(
+                    &dir.join(format!("calibration_{slug}.{ext}")),
+                    &format!("E(i) per digit, {config}: mean and max of 10 runs"),
+                    "E(i)",
+                    &bars,
+                    Some(0.05),
+                )?;
+            }
+        }
+        eprintln!("drew the experiment 5a figures");
+    }
+    let b = dir.join("experiment_5b.csv");
+    if b.exists() {
+        let rows = read_csv(&b)?;
+        let t: Vec<f64> = rows.iter().map(|r| num(r, "time_s")).collect();
+        let e: Vec<Option<f64>> = rows
+            .iter()
+            .map(|r| Some(num(r, "fit_error")).filter(|v| v.is_finite()))
+            .collect();
+        let k: Vec<usize> = rows
+            .iter()
+            .map(|r| num(r, "occluded_count").max(0.0) as usize)
+            .collect();
+        for ext in ["svg", "png"] {
+            handpose_plot::fit_error_plot(
+                &dir.join(format!("fig8_fit_error.{ext}")),
+                &t,
+                &e,
+                &k,
+                "Fit error e(j), 10 Hz, short occlusions (paper Fig. 8)",
+            )?;
+        }
+        eprintln!("drew the experiment 5b figure");
+    }
+    Ok(())
+}
+
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let root = workspace_root();
@@ -121,8 +232,9 @@ fn main() -> Result<()> {
                 tables(&root, rest.iter().any(|a| a == "--check"))
             }
         }
+        Some("figures") => figures(&root),
         _ => {
-            eprintln!("usage: cargo xtask tables [--check | --report]");
+            eprintln!("usage: cargo xtask tables [--check | --report] | cargo xtask figures");
             std::process::exit(2);
         }
     }
