@@ -1,1 +1,135 @@
-//! Streaming hand tracking through occlusion: path-coherence identification, wrist fit, prediction.
+//! Streaming hand tracking through occlusion, after C.-C. Lien's scalable hand posture
+//! analysis system (§4, "The Dynamic Analysis of the Hand Postures"): wrist fitting,
+//! finger inverse kinematics, identification of anonymous markers by path coherence and
+//! assignment, and prediction of occluded fingers from the temporal differences of the
+//! fitted models.
+//!
+//! # Overview
+//!
+//! A [`Tracker`] is made from a (calibrated) [`HandModel`](handpose_kinematics::HandModel),
+//! a [`MarkerSet`](handpose_kinematics::MarkerSet) and a [`TrackerConfig`]. Push frames in
+//! time order; each gives a [`PoseEstimate`]: the 27-DOF posture, every marker of the set
+//! with its [`MarkerStatus`] (observed, predicted, missing), the paper's fit error `e(j)`,
+//! the [`WristSource`] and identification [`Event`]s.
+//!
+//! * [`Tracker::push_labeled`]: samples in marker-set order (`None` = not seen).
+//! * [`Tracker::push_unlabeled`]: an anonymous point set that may hold points of other
+//!   objects. Labels are trusted in the first frame only (which must be labeled).
+//! * [`track_labeled`], [`track_unlabeled`]: whole sequences.
+//!
+//! Each frame runs:
+//!
+//! 1. **Prediction** in the hand frame: the wrist pose at constant (smoothed, damped)
+//!    translational and angular velocity; each digit's angles by the paper's temporal
+//!    difference `θ^{k+1} ≈ θ^k + (θ^k − θ^{k−1})`, generalised to a smoothed angle
+//!    velocity ([`TrackerConfig::velocity_smoothing_s`]) that decays while the digit is
+//!    hidden ([`TrackerConfig::damping`]), clamped to the joint limits, easing toward the
+//!    rest posture over long gaps ([`TrackerConfig::rest_time_constant_s`]). A marker's
+//!    predicted position is the forward kinematics of the predicted posture plus the
+//!    marker's *model offset* (its last palm-frame residual, smoothed): a hidden marker is
+//!    held in the hand frame and moved with its predicted digit.
+//! 2. **Identification** (unlabeled frames, paper §4.2): the cost of giving point `j` to
+//!    marker `i` is `|p_j − p̂_i| + coherence_scale_mm · Ψ(p_i^{k−1}, p_i^k, p_j)` — the
+//!    distance to the predicted position plus the path coherence ([`path_coherence`], eq. 6)
+//!    of the marker's last two estimated positions continued to the point. `p̂_i` is the
+//!    hand-frame prediction above, except for a marker seen in the last frame when the frame
+//!    interval is short ([`TrackerConfig::world_track_max_interval_s`], 25 ms): then its own
+//!    world track (last position plus smoothed velocity), because the palm frame fit to a
+//!    small marker cluster jitters more than a marker moves in 10 ms. Pairs above
+//!    [`TrackerConfig::gate_mm`] are forbidden. [`Assignment::Optimal`] solves the one-to-one
+//!    assignment ([`assign`]) in which a point left over costs
+//!    [`TrackerConfig::ghost_cost_mm`], a marker seen in the last frame that gets no point
+//!    costs the same, and a marker already hidden [`TrackerConfig::hidden_cost_mm`];
+//!    [`Assignment::Greedy`] is the paper's mapping `M` with the same acceptance. With
+//!    [`TrackerConfig::second_pass`], the wrist is re-fit to the identified palm markers and
+//!    the hidden markers re-predicted in that frame before a second assignment. Points given
+//!    to no marker are reported as [`Event::GhostRejected`].
+//! 3. **Wrist fit** (§4.1): Kabsch ([`fit_rigid`](handpose_kinematics::fit_rigid)) with three
+//!    or more palm markers ([`WristSource::Rigid`]); with two, the modGA search of the
+//!    alignment measure ([`wrist`] module docs) seeded by the closed form
+//!    [`fit_two_markers_and_plane`](handpose_kinematics::fit_two_markers_and_plane) (middle
+//!    tip seen) and by the prediction ([`WristSource::Genetic`]; or the closed form alone
+//!    with [`WristSearch::ClosedForm`]: [`WristSource::TwoMarkerPlane`]); with fewer, the
+//!    prediction ([`WristSource::Predicted`]), translated to a single seen palm marker.
+//! 4. **Digits**: a seen tip is solved by the closed-form inverse kinematics
+//!    ([`TrackerConfig::mode`]) started from the prediction. A digit whose tip is hidden
+//!    but a link marker seen is fit by a damped Gauss–Newton over its three angles (abd,
+//!    base, middle; the last joint coupled) to the seen markers, with a prior of
+//!    [`PARTIAL_PRIOR_MM`] mm/rad toward the prediction for what they do not determine.
+//!    With [`TrackerConfig::fit_link_markers`] (the default), a digit whose tip *and* link
+//!    markers are seen is re-fit to all of them by least squares when a link marker
+//!    disagrees with the tip's solution by more than 2 mm: this is what exposes a tip given
+//!    the wrong point (identification 99.98 % instead of 93 % over a minute at 10 Hz). Near
+//!    a straight digit the tip IK has two solutions (the tip distance first rises with the
+//!    middle joint); both are solved and the one that fits the link markers and the
+//!    prediction best is kept. A digit with nothing seen keeps its prediction. Which of a
+//!    digit's angles were determined is tracked: only those update their velocity.
+//!
+//! What is measured (seeded synthetic sequences with ground truth, `examples/identification.rs`,
+//! asserted in `tests/accuracy.rs`): at about 5 % of markers occluded and up to 3 ghosts per
+//! frame, ≥ 99.99 % of points identified at 100 Hz and ≥ 99.3 % at 10 Hz (glove13 and
+//! lien7); over 300 ms fingertip gaps the prediction is off by about 5 mm where holding
+//! the marker in the hand frame is off by 9–10 mm.
+//!
+//! Units: millimetres, radians, seconds. Determinism: the output depends only on the
+//! input and [`TrackerConfig::seed`] (bit for bit, on any thread); a [`Tracker`] is `Send`.
+//!
+//! # Example
+//!
+//! ```
+//! use handpose_kinematics::{Hand, HandModel, MarkerSet, Side, WristPose};
+//! use handpose_tracking::{MarkerStatus, Tracker, TrackerConfig, WristSource};
+//!
+//! let model = HandModel::average(Side::Right);
+//! let set = MarkerSet::builtin("glove13")?;
+//! let hand = Hand::new(model.clone())?;
+//! let mut tracker = Tracker::new(model, set.clone(), TrackerConfig::default())?;
+//!
+//! // Two frames of a hand at rest moving along x; the index tip (marker 5) hides in the second.
+//! for (k, x) in [0.0, 2.0].into_iter().enumerate() {
+//!     let mut posture = hand.rest_posture(WristPose::default());
+//!     posture.wrist.translation.x = x;
+//!     let mut samples: Vec<Option<[f64; 3]>> = hand
+//!         .markers(&posture, &set)
+//!         .iter()
+//!         .map(|p| Some(p.to_array()))
+//!         .collect();
+//!     if k == 1 {
+//!         samples[5] = None;
+//!     }
+//!     let est = tracker.push_labeled(k as f64 * 0.01, &samples)?;
+//!     assert_eq!(est.wrist, WristSource::Rigid);
+//!     assert!(est.fit_error.unwrap() < 1e-6);
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # References
+//!
+//! C.-C. Lien, "A scalable model-based hand posture analysis system" (§4, §5b);
+//! I. K. Sethi & R. Jain, "Finding trajectories of feature points in a monocular image
+//! sequence", IEEE PAMI 9(1), 1987 (path coherence); C. L. Huang & C. H. Wu, Pattern
+//! Recognition 25(5), 1992; H. W. Kuhn 1955 and J. Munkres 1957 (assignment);
+//! Z. Michalewicz, *Genetic Algorithms + Data Structures = Evolution Programs* (modGA).
+#![deny(missing_docs)]
+
+pub mod assign;
+mod coherence;
+mod digit;
+mod error;
+mod tracker;
+pub mod wrist;
+
+pub use coherence::path_coherence;
+pub use error::TrackingError;
+pub use handpose_kinematics::IkMode;
+pub use tracker::{
+    Assignment, Event, MAX_POINTS, MarkerEstimate, MarkerStatus, PARTIAL_PRIOR_MM, PoseEstimate,
+    Tracker, TrackerConfig, WristSearch, WristSource, track_labeled, track_unlabeled,
+};
+
+/// Static assertion that a [`Tracker`] can be moved to another thread.
+const _: fn() = || {
+    fn assert_send<T: Send>() {}
+    assert_send::<Tracker>();
+};

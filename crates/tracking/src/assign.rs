@@ -1,0 +1,306 @@
+//! Assignment of markers (rows) to points (columns): the paper's greedy mapping and an
+//! optimal one-to-one assignment with explicit costs for "occluded" and "ghost".
+//!
+//! A cost matrix is `costs[marker][point]`. Entries that are NaN, infinite or above the
+//! `gate` are forbidden: such a pair is never assigned. A row shorter than the first row
+//! has its missing entries forbidden (nothing here panics on ragged input).
+//!
+//! The total cost of an assignment (what [`optimal`] minimises, [`total_cost`] evaluates) is
+//! the sum of the assigned entries, plus `occluded_cost` for every marker left without a
+//! point, plus `ghost_cost` for every point left without a marker.
+//!
+//! The optimal assignment pads the problem with one dummy column per marker ("occluded",
+//! cost `occluded_cost`) and folds the ghost cost into the real entries (`c − ghost_cost`:
+//! a point that gets a marker is no longer a ghost), then solves the rectangular problem
+//! with the shortest-augmenting-path Hungarian algorithm (Kuhn 1955, Munkres 1957; the
+//! potentials formulation of Jonker & Volgenant 1987) directly in `f64`, in
+//! `O(n² (n + m))` for `n` markers and `m` points. This is exactly the classical square
+//! padding (dummy rows for ghosts, dummy columns for occlusions, zero dummy–dummy block)
+//! with the dummy rows eliminated.
+
+/// The paper's mapping `M` made one-to-one (Lien §4.2): every pair within the gate, taken in
+/// increasing order of cost (ties: smaller marker index, then smaller point index), is
+/// assigned when both its marker and its point are still free. When no two points have the
+/// same nearest marker this is exactly "each new point to the marker of minimum cost"; a
+/// conflict is resolved in favour of the cheaper pair. Markers left without a point are the
+/// occluded ones; points left without a marker are new (reappearing markers, or ghosts).
+///
+/// Returns, per marker, the index of its point.
+pub fn greedy(costs: &[Vec<f64>], gate: f64) -> Vec<Option<usize>> {
+    let m = costs.first().map_or(0, Vec::len);
+    let mut pairs = Vec::new();
+    let mut out = vec![None; costs.len()];
+    let mut point_used = vec![false; m];
+    greedy_into(
+        costs.len(),
+        m,
+        |i, j| costs[i].get(j).copied().unwrap_or(f64::INFINITY),
+        gate,
+        &mut pairs,
+        &mut point_used,
+        &mut out,
+    );
+    out
+}
+
+pub(crate) fn greedy_into(
+    n: usize,
+    m: usize,
+    cost: impl Fn(usize, usize) -> f64,
+    gate: f64,
+    pairs: &mut Vec<(f64, usize, usize)>,
+    point_used: &mut Vec<bool>,
+    out: &mut Vec<Option<usize>>,
+) {
+    pairs.clear();
+    for i in 0..n {
+        for j in 0..m {
+            let c = cost(i, j);
+            if allowed(c, gate) {
+                pairs.push((c, i, j));
+            }
+        }
+    }
+    pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    out.clear();
+    out.resize(n, None);
+    point_used.clear();
+    point_used.resize(m, false);
+    for &(_, i, j) in pairs.iter() {
+        if out[i].is_none() && !point_used[j] {
+            out[i] = Some(j);
+            point_used[j] = true;
+        }
+    }
+}
+
+#[inline]
+fn allowed(c: f64, gate: f64) -> bool {
+    c.is_finite() && c <= gate
+}
+
+/// The optimal one-to-one assignment with the same cost for an occluded marker and for a
+/// ghost point (`unassigned_cost`): see [`optimal_with`].
+pub fn optimal(costs: &[Vec<f64>], gate: f64, unassigned_cost: f64) -> Vec<Option<usize>> {
+    optimal_with(costs, gate, unassigned_cost, unassigned_cost)
+}
+
+/// The one-to-one assignment of minimum [`total_cost`]: entries above `gate` (or not finite)
+/// are never used; a marker without a point costs `occluded_cost`, a point without a marker
+/// `ghost_cost`. So a pair is only made when its cost is below `occluded_cost + ghost_cost`
+/// (and the gate), and a conflict is resolved globally. Non-finite or negative unassigned
+/// costs are treated as a very large cost (`1e12`) and `0` respectively.
+///
+/// Returns, per marker, the index of its point.
+pub fn optimal_with(
+    costs: &[Vec<f64>],
+    gate: f64,
+    occluded_cost: f64,
+    ghost_cost: f64,
+) -> Vec<Option<usize>> {
+    let m = costs.first().map_or(0, Vec::len);
+    let mut h = Hungarian::default();
+    let mut out = Vec::new();
+    h.solve(
+        costs.len(),
+        m,
+        |i, j| costs[i].get(j).copied().unwrap_or(f64::INFINITY),
+        gate,
+        |_| occluded_cost,
+        ghost_cost,
+        &mut out,
+    );
+    out
+}
+
+/// The total cost of an assignment (per marker, its point): assigned entries, plus
+/// `occluded_cost` per marker without a point, plus `ghost_cost` per point without a marker.
+/// A forbidden entry (above the gate, non-finite, or out of range) or a point used twice
+/// makes the total infinite.
+pub fn total_cost(
+    costs: &[Vec<f64>],
+    assignment: &[Option<usize>],
+    gate: f64,
+    occluded_cost: f64,
+    ghost_cost: f64,
+) -> f64 {
+    let m = costs.first().map_or(0, Vec::len);
+    let mut used = vec![false; m];
+    let mut total = 0.0;
+    for (i, a) in assignment.iter().enumerate() {
+        match a {
+            None => total += occluded_cost,
+            Some(j) => {
+                let c = costs
+                    .get(i)
+                    .and_then(|r| r.get(*j))
+                    .copied()
+                    .unwrap_or(f64::INFINITY);
+                if !allowed(c, gate) || *j >= m || used[*j] {
+                    return f64::INFINITY;
+                }
+                used[*j] = true;
+                total += c;
+            }
+        }
+    }
+    total + ghost_cost * used.iter().filter(|u| !**u).count() as f64
+}
+
+fn sanitize_unassigned(c: f64) -> f64 {
+    if c.is_nan() || c == f64::INFINITY {
+        1e12
+    } else {
+        c.clamp(0.0, 1e12)
+    }
+}
+
+/// Reusable buffers of the Hungarian algorithm (no allocation once warmed up).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Hungarian {
+    a: Vec<f64>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    p: Vec<usize>,
+    way: Vec<usize>,
+    minv: Vec<f64>,
+    used: Vec<bool>,
+}
+
+impl Hungarian {
+    /// Solves the padded problem for `n` markers and `m` points with a per-row occluded
+    /// cost; `out[i]` = point of marker `i`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn solve(
+        &mut self,
+        n: usize,
+        m: usize,
+        cost: impl Fn(usize, usize) -> f64,
+        gate: f64,
+        occluded_cost: impl Fn(usize) -> f64,
+        ghost_cost: f64,
+        out: &mut Vec<Option<usize>>,
+    ) {
+        out.clear();
+        out.resize(n, None);
+        if n == 0 || m == 0 {
+            return;
+        }
+        let ghost = sanitize_unassigned(ghost_cost);
+        let cols = m + n;
+        // 1-based rows and columns as in the classical formulation; row 0 / column 0 are virtual.
+        self.a.clear();
+        self.a.resize(n * cols, f64::INFINITY);
+        for i in 0..n {
+            let row = &mut self.a[i * cols..(i + 1) * cols];
+            for (j, r) in row.iter_mut().enumerate().take(m) {
+                let c = cost(i, j);
+                if allowed(c, gate) {
+                    *r = c - ghost;
+                }
+            }
+            // Every dummy column is equivalent; giving each marker all of them keeps the
+            // problem feasible whatever the gate.
+            let occ = sanitize_unassigned(occluded_cost(i));
+            for r in row.iter_mut().skip(m) {
+                *r = occ;
+            }
+        }
+        let inf = f64::INFINITY;
+        self.u.clear();
+        self.u.resize(n + 1, 0.0);
+        self.v.clear();
+        self.v.resize(cols + 1, 0.0);
+        self.p.clear();
+        self.p.resize(cols + 1, 0);
+        self.way.clear();
+        self.way.resize(cols + 1, 0);
+        for i in 1..=n {
+            self.p[0] = i;
+            let mut j0 = 0usize;
+            self.minv.clear();
+            self.minv.resize(cols + 1, inf);
+            self.used.clear();
+            self.used.resize(cols + 1, false);
+            loop {
+                self.used[j0] = true;
+                let i0 = self.p[j0];
+                let mut delta = inf;
+                let mut j1 = 0usize;
+                let arow = &self.a[(i0 - 1) * cols..i0 * cols];
+                for j in 1..=cols {
+                    if !self.used[j] {
+                        let cur = arow[j - 1] - self.u[i0] - self.v[j];
+                        if cur < self.minv[j] {
+                            self.minv[j] = cur;
+                            self.way[j] = j0;
+                        }
+                        if self.minv[j] < delta {
+                            delta = self.minv[j];
+                            j1 = j;
+                        }
+                    }
+                }
+                if j1 == 0 {
+                    // Cannot happen (dummy columns are finite); leave the row unassigned.
+                    return;
+                }
+                for j in 0..=cols {
+                    if self.used[j] {
+                        self.u[self.p[j]] += delta;
+                        self.v[j] -= delta;
+                    } else {
+                        self.minv[j] -= delta;
+                    }
+                }
+                j0 = j1;
+                if self.p[j0] == 0 {
+                    break;
+                }
+            }
+            loop {
+                let j1 = self.way[j0];
+                self.p[j0] = self.p[j1];
+                j0 = j1;
+                if j0 == 0 {
+                    break;
+                }
+            }
+        }
+        for j in 1..=m {
+            let i = self.p[j];
+            if i > 0 {
+                out[i - 1] = Some(j - 1);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn greedy_and_optimal_differ_on_the_classic_case() {
+        // greedy takes (0,0)=1 and is left with (1,1)=10; optimal takes 2 + 2.
+        let c = vec![vec![1.0, 2.0], vec![2.0, 10.0]];
+        assert_eq!(greedy(&c, 100.0), vec![Some(0), Some(1)]);
+        assert_eq!(optimal(&c, 100.0, 50.0), vec![Some(1), Some(0)]);
+    }
+
+    #[test]
+    fn gate_and_unassigned_costs() {
+        let c = vec![vec![5.0, 30.0], vec![25.0, 4.0]];
+        assert_eq!(greedy(&c, 10.0), vec![Some(0), Some(1)]);
+        assert_eq!(optimal(&c, 10.0, 100.0), vec![Some(0), Some(1)]);
+        // a pair costing more than occluded + ghost is not made
+        assert_eq!(optimal(&c, 100.0, 1.9), vec![None, None]);
+        assert_eq!(optimal(&c, 100.0, 2.1), vec![None, Some(1)]);
+        // empty and ragged input
+        assert!(optimal(&[], 1.0, 1.0).is_empty());
+        assert_eq!(optimal(&[vec![], vec![]], 1.0, 1.0), vec![None, None]);
+        let ragged = vec![vec![1.0, 1.0], vec![0.5]];
+        assert_eq!(optimal(&ragged, 9.0, 9.0), vec![Some(1), Some(0)]);
+        assert_eq!(greedy(&[vec![f64::NAN]], 9.0), vec![None]);
+    }
+}
