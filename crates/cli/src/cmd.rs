@@ -1,0 +1,665 @@
+//! The commands. Each is a few calls into `handpose::pipeline`; this file only adds the
+//! paths to error messages, the progress bars and the summaries.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow, bail};
+use handpose::io::Format;
+use handpose::kinematics::{Digit, HandModel, MarkerSet, Side};
+use handpose::markers::{LengthUnit, MarkerSequence};
+use handpose::pipeline::{self, PipelineError, Report, TrackOptions};
+use handpose::synth::{DEFAULT_SCALE_RANGE, Motion, SynthParams, generate, random_scales, subject};
+use handpose::tracking::{Assignment, IkMode, TrackerConfig};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::ui::{Ui, out};
+use crate::{AssignmentArg, CalibrateArgs, MotionArg, SynthArgs, TrackArgs};
+
+/// An error about `path`: the message names the file once.
+fn at(path: &Path, e: PipelineError) -> anyhow::Error {
+    if e.path().is_some() {
+        anyhow!(e)
+    } else {
+        anyhow!("{}: {e}", path.display())
+    }
+}
+
+fn load(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
+    pipeline::load_markers(path, units).map_err(|e| at(path, e))
+}
+
+#[derive(Serialize)]
+struct InspectJson {
+    rate_hz: f64,
+    frames: usize,
+    units: &'static str,
+    first_frame_in_file: u64,
+    markers: Vec<MarkerGaps>,
+}
+
+#[derive(Serialize)]
+struct MarkerGaps {
+    name: String,
+    missing_frames: usize,
+    gaps: usize,
+    longest_gap: usize,
+}
+
+/// `handpose inspect`.
+pub fn inspect(input: &Path, json: bool, units: Option<LengthUnit>) -> Result<()> {
+    let seq = load(input, units)?;
+    let markers: Vec<MarkerGaps> = seq
+        .names()
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let g = seq.gap_stats(i);
+            MarkerGaps {
+                name: name.clone(),
+                missing_frames: g.missing_frames,
+                gaps: g.gaps,
+                longest_gap: g.longest_gap,
+            }
+        })
+        .collect();
+    let info = InspectJson {
+        rate_hz: seq.rate_hz(),
+        frames: seq.frame_count(),
+        units: "mm",
+        first_frame_in_file: seq.first_frame_in_file(),
+        markers,
+    };
+    if json {
+        out(&format!("{}\n", serde_json::to_string_pretty(&info)?));
+        return Ok(());
+    }
+    let mut text = String::new();
+    let mut line = |l: String| {
+        text.push_str(&l);
+        text.push('\n');
+    };
+    let duration = seq.frame_count() as f64 / seq.rate_hz();
+    line(format!("file:                {}", input.display()));
+    line(format!("rate_hz:             {}", info.rate_hz));
+    line(format!(
+        "frames:              {} ({duration:.3} s)",
+        info.frames
+    ));
+    line("units:               mm".to_string());
+    line(format!("first_frame_in_file: {}", info.first_frame_in_file));
+    let set = pipeline::resolve_markerset(None, seq.names()).ok();
+    match &set {
+        Some(s) => line(format!(
+            "marker set:          {} ({} of its {} markers present)",
+            s.name,
+            pipeline::matching_markers(s, seq.names()),
+            s.markers.len()
+        )),
+        None => line("marker set:          none of the shipped sets matches".to_string()),
+    }
+    let complete = seq
+        .frames()
+        .filter(|f| f.iter().all(Option::is_some))
+        .count();
+    line(format!(
+        "markers:             {} ({} frames with every marker)",
+        info.markers.len(),
+        complete
+    ));
+    let width = info
+        .markers
+        .iter()
+        .map(|m| m.name.len())
+        .max()
+        .unwrap_or(4)
+        .max(6);
+    line(format!(
+        "  {:<width$}  {:>14}  {:>5}  {:>11}",
+        "marker", "missing_frames", "gaps", "longest_gap"
+    ));
+    for m in &info.markers {
+        line(format!(
+            "  {:<width$}  {:>14}  {:>5}  {:>11}",
+            m.name, m.missing_frames, m.gaps, m.longest_gap
+        ));
+    }
+    out(&text);
+    Ok(())
+}
+
+/// `handpose convert`.
+pub fn convert(input: &Path, output: &Path, units: Option<LengthUnit>, ui: &Ui) -> Result<()> {
+    if Format::from_path(output).is_none() {
+        bail!(
+            "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
+            output.display()
+        );
+    }
+    let seq = load(input, units)?;
+    handpose::io::write_markers(output, &seq)?;
+    ui.say(&format!(
+        "{} -> {}: {} markers, {} frames at {} Hz",
+        input.display(),
+        output.display(),
+        seq.marker_count(),
+        seq.frame_count(),
+        seq.rate_hz()
+    ));
+    Ok(())
+}
+
+/// `handpose model`.
+pub fn model(json: bool, markerset: Option<&str>, side: Side) -> Result<()> {
+    if let Some(spec) = markerset {
+        let set = pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?;
+        if json {
+            out(&format!("{}\n", serde_json::to_string_pretty(&set)?));
+        } else if let Some((_, text)) = handpose::kinematics::markerset::BUILTIN_MARKER_SETS
+            .iter()
+            .find(|(n, _)| *n == spec)
+        {
+            // The shipped file, with the comments that say where each number comes from.
+            out(text);
+        } else {
+            // A marker-set file (already parsed and validated above): print it as it is.
+            let text =
+                std::fs::read_to_string(spec).with_context(|| format!("{spec}: cannot read"))?;
+            out(&text);
+        }
+        return Ok(());
+    }
+    let model = HandModel::average(side);
+    if json {
+        let text = handpose::io::model_json::to_json_string(&model, None, None)
+            .map_err(|e| anyhow!("default model: {e}"))?;
+        out(&text);
+    } else if side == Side::Right {
+        out(handpose::kinematics::model::DEFAULT_MODEL_RON);
+    } else {
+        out(&format!("{}\n", model.to_ron()));
+    }
+    Ok(())
+}
+
+fn motion(m: MotionArg) -> Motion {
+    match m {
+        MotionArg::Grasp => Motion::Grasp,
+        MotionArg::Fingers => Motion::Fingers,
+        MotionArg::Abduction => Motion::Abduction,
+        MotionArg::Wrist => Motion::Wrist,
+        MotionArg::Mixed => Motion::Mixed,
+    }
+}
+
+/// `handpose synth`.
+pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
+    if Format::from_path(&a.output).is_none() {
+        bail!(
+            "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
+            a.output.display()
+        );
+    }
+    let set = pipeline::resolve_markerset(Some(&a.markerset), &[]).map_err(|e| anyhow!(e))?;
+    let side = a.hand.side();
+    let scales = if a.scales == "random" {
+        random_scales(a.seed, DEFAULT_SCALE_RANGE)
+    } else {
+        handpose::io::model_json::read_scales(Path::new(&a.scales))?.scales
+    };
+    let model =
+        subject(&HandModel::average(side), &scales).map_err(|e| anyhow!("{}: {e}", a.scales))?;
+    let params = SynthParams {
+        seed: a.seed,
+        frames: a.frames,
+        rate_hz: a.rate,
+        motion: motion(a.motion),
+        noise_mm: a.noise_mm,
+        occlusions: a.occlusions,
+        ghosts: a.ghosts,
+        ..SynthParams::default()
+    };
+    let rec = generate(&model, &set, &params)
+        .map_err(|e| anyhow!("{}: cannot synthesise: {e}", a.output.display()))?;
+    let seq = pipeline::synthetic_sequence(&rec).map_err(|e| at(&a.output, e))?;
+    // Encode the truth before writing anything, so that a bad value writes no file.
+    let truth_text = match &a.truth {
+        Some(path) => Some((
+            path,
+            handpose::io::model_json::truth_to_json_string(
+                &rec.model,
+                Some(&rec.markerset),
+                params.rate_hz,
+                &rec.truth,
+            )
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?,
+        )),
+        None => None,
+    };
+    handpose::io::write_markers(&a.output, &seq)?;
+    if let Some((path, text)) = truth_text
+        && let Err(e) = handpose::io::write_atomically(path, |w| w.write_all(text.as_bytes()))
+    {
+        let _ = std::fs::remove_file(&a.output);
+        return Err(e.into());
+    }
+    let hidden: usize = rec.occlusion_intervals.iter().map(|o| o.frames.len()).sum();
+    ui.say(&format!(
+        "{}: {} markers ({}) + {} ghost columns, {} frames at {} Hz, {} occlusions ({} marker-frames hidden), motion {}",
+        a.output.display(),
+        set.markers.len(),
+        set.name,
+        seq.marker_count() - set.markers.len(),
+        params.frames,
+        params.rate_hz,
+        rec.occlusion_intervals.len(),
+        hidden,
+        params.motion.name()
+    ));
+    if let Some(t) = &a.truth {
+        ui.say(&format!(
+            "{}: subject model and true joint angles",
+            t.display()
+        ));
+    }
+    Ok(())
+}
+
+fn prepared(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
+    Ok(pipeline::strip_prefixes(&load(path, units)?))
+}
+
+/// `handpose calibrate`.
+pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
+    let range = match &a.frames {
+        Some(r) => Some(pipeline::parse_frame_range(r).map_err(|e| anyhow!("--frames: {e}"))?),
+        None => None,
+    };
+    let seq = prepared(&a.input, a.read.unit())?;
+    let set = pipeline::resolve_markerset(a.markerset.as_deref(), seq.names())
+        .map_err(|e| at(&a.input, e))?;
+    let seq = match range {
+        Some(r) => pipeline::select_frames(&seq, r).map_err(|e| at(&a.input, e))?,
+        None => seq,
+    };
+    let spinner = ui.spinner("calibrating");
+    spinner.set_message(format!(
+        "{} frames, marker set {}",
+        seq.frame_count(),
+        set.name
+    ));
+    let t = Instant::now();
+    let cal = pipeline::calibrate(&seq, &set, a.hand.side(), a.seed);
+    spinner.finish_and_clear();
+    let cal = cal.map_err(|e| at(&a.input, e))?;
+    let elapsed = t.elapsed().as_secs_f64();
+    let written =
+        pipeline::write_calibration(&a.output, &cal, None).map_err(|e| at(&a.output, e))?;
+    ui.say(&format!(
+        "{}: calibrated on {} frames of {} (marker set {}) in {elapsed:.2} s",
+        a.output.display(),
+        seq.frame_count(),
+        a.input.display(),
+        set.name
+    ));
+    for d in Digit::ALL {
+        let c = cal.digits.get(d);
+        let verdict = match &c.verdict {
+            handpose::calibration::Verdict::Determined => "determined".to_string(),
+            handpose::calibration::Verdict::Undetermined { reason } => {
+                format!("undetermined ({reason})")
+            }
+        };
+        let (s1, s2) = cal.model.scale(d);
+        let (l1, l2) = cal.model.segment_lengths_mm(d);
+        ui.say(&format!(
+            "  {:<6} s1 {s1:.3} s2 {s2:.3}  segments {l1:.1} / {l2:.1} mm  frames {:>5}  cost {:.4}  {verdict}",
+            d.name(),
+            c.frames_used,
+            c.cost.total
+        ));
+    }
+    let _ = written;
+    for f in pipeline::calibration_plot_paths(&a.output) {
+        ui.say(&format!("  plot: {}", f.display()));
+    }
+    Ok(())
+}
+
+/// Marker files named by the arguments: files as given, directories expanded to their
+/// marker files (sorted). The flag says whether this is a batch (one subdirectory each).
+fn expand_inputs(inputs: &[PathBuf]) -> Result<(Vec<PathBuf>, bool)> {
+    let mut out = Vec::new();
+    let mut batch = inputs.len() > 1;
+    for p in inputs {
+        if p.is_dir() {
+            batch = true;
+            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("{}: cannot list the directory", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && Format::from_path(f).is_some())
+                .collect();
+            files.sort();
+            if files.is_empty() {
+                bail!(
+                    "{}: no marker files (.c3d, .tsv, .trc, .csv) in the directory",
+                    p.display()
+                );
+            }
+            out.extend(files);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok((out, batch))
+}
+
+/// One output subdirectory name per input: the file stem, or the file name when stems clash.
+fn output_names(inputs: &[PathBuf]) -> Vec<String> {
+    let stem = |p: &PathBuf| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "input".into())
+    };
+    let stems: Vec<String> = inputs.iter().map(stem).collect();
+    let mut names: Vec<String> = inputs
+        .iter()
+        .zip(&stems)
+        .map(|(p, s)| {
+            if stems.iter().filter(|t| *t == s).count() > 1 {
+                p.file_name()
+                    .map(|n| n.to_string_lossy().replace('.', "_"))
+                    .unwrap_or_else(|| s.clone())
+            } else {
+                s.clone()
+            }
+        })
+        .collect();
+    // Same file name in different directories: number them.
+    for i in 0..names.len() {
+        let dup = names[..i].contains(&names[i]);
+        if dup {
+            names[i] = format!("{}_{}", names[i], i + 1);
+        }
+    }
+    names
+}
+
+struct TrackSetup {
+    model: HandModel,
+    model_set: Option<MarkerSet>,
+    markerset: Option<String>,
+    options: TrackOptions,
+    units: Option<LengthUnit>,
+}
+
+/// The marker set to track `seq` with: `--markerset`, else the model's calibrated set when
+/// it matches the labels at least as well as the best shipped set, else the best shipped set.
+fn choose_markerset(setup: &TrackSetup, seq: &MarkerSequence) -> Result<MarkerSet, PipelineError> {
+    if let Some(spec) = &setup.markerset {
+        return pipeline::resolve_markerset(Some(spec), seq.names());
+    }
+    let best = pipeline::resolve_markerset(None, seq.names());
+    match (&setup.model_set, best) {
+        (Some(m), Ok(b)) => Ok(
+            if pipeline::matching_markers(m, seq.names())
+                >= pipeline::matching_markers(&b, seq.names())
+            {
+                m.clone()
+            } else {
+                b
+            },
+        ),
+        (Some(m), Err(_)) if pipeline::matching_markers(m, seq.names()) > 0 => Ok(m.clone()),
+        (_, r) => r,
+    }
+}
+
+fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
+    let t0 = Instant::now();
+    let seq = prepared(input, setup.units)?;
+    let read_s = t0.elapsed().as_secs_f64();
+    let set = choose_markerset(setup, &seq).map_err(|e| at(input, e))?;
+    let name = input
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let bar = ui.bar(seq.frame_count() as u64, "tracking");
+    bar.set_message(name.clone());
+    let mut last = 0usize;
+    let tracked = pipeline::track(&seq, &setup.model, &set, &setup.options, &mut |k| {
+        if k - last >= 50 || k == seq.frame_count() {
+            bar.set_position(k as u64);
+            last = k;
+        }
+    });
+    bar.finish_and_clear();
+    let tracked = tracked.map_err(|e| at(input, e))?;
+    let mut report = pipeline::report(&tracked, &seq);
+    report.input = Some(input.display().to_string());
+    report.timings.read_s = Some(read_s);
+    pipeline::write_outputs(dir, &tracked, &report).map_err(|e| at(dir, e))?;
+    Ok(report)
+}
+
+fn summary(report: &Report, dir: &Path) -> String {
+    let mut s = format!(
+        "{}: {} frames ({}), fit error e(j) mean {:.4} max {:.4}, markers observed {} / predicted {} / missing {}, reappeared {}, ghosts rejected {}",
+        report.input.as_deref().unwrap_or("input"),
+        report.frames,
+        report.markerset,
+        report.fit_error.mean,
+        report.fit_error.max,
+        report.observed,
+        report.predicted,
+        report.missing,
+        report.reappeared,
+        report.ghosts_rejected,
+    );
+    if let Some(id) = &report.identification {
+        s.push_str(&format!(
+            ", identification {:.3} % of {} labeled samples",
+            100.0 * id.accuracy,
+            id.labeled_samples
+        ));
+    }
+    s.push_str(&format!(
+        ", {:.1} µs/frame -> {}",
+        report.timings.per_frame_us,
+        dir.display()
+    ));
+    s
+}
+
+fn tracker_config(a: &TrackArgs) -> TrackerConfig {
+    let d = TrackerConfig::default();
+    TrackerConfig {
+        mode: if a.paper {
+            IkMode::Paper
+        } else {
+            IkMode::Exact
+        },
+        seed: a.seed,
+        assignment: match a.assignment {
+            AssignmentArg::Optimal => Assignment::Optimal,
+            AssignmentArg::Greedy => Assignment::Greedy,
+        },
+        gate_mm: a.gate_mm.unwrap_or(d.gate_mm),
+        ghost_cost_mm: a.ghost_cost_mm.unwrap_or(d.ghost_cost_mm),
+        fit_link_markers: a.fit_link_markers,
+        ..d
+    }
+}
+
+/// `handpose track`.
+pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
+    let (inputs, batch) = expand_inputs(&a.inputs)?;
+    let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
+    let setup = TrackSetup {
+        model,
+        model_set,
+        markerset: a.markerset.clone(),
+        options: TrackOptions {
+            unlabeled: a.unlabeled,
+            config: tracker_config(a),
+        },
+        units: a.read.unit(),
+    };
+    if let Some(spec) = &setup.markerset {
+        // A bad --markerset is the same error for every input: say it once, up front.
+        pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?;
+    }
+    if !batch {
+        let report = track_one(&inputs[0], &a.output, &setup, ui)?;
+        ui.say(&summary(&report, &a.output));
+        return Ok(());
+    }
+    let names = output_names(&inputs);
+    let results: Vec<(PathBuf, Result<Report>)> = inputs
+        .par_iter()
+        .zip(names.par_iter())
+        .map(|(input, name)| {
+            let dir = a.output.join(name);
+            let r = track_one(input, &dir, &setup, ui);
+            (dir, r)
+        })
+        .collect();
+    let mut failed = 0;
+    for (dir, r) in &results {
+        match r {
+            Ok(report) => ui.say(&summary(report, dir)),
+            Err(e) => {
+                failed += 1;
+                crate::ui::print_error(e);
+            }
+        }
+    }
+    if failed > 0 {
+        // The per-input lines above said what; exit 1 without another line.
+        return Err(anyhow!(
+            "{}: {failed} of {} inputs failed (see above)",
+            a.output.display(),
+            results.len()
+        ));
+    }
+    Ok(())
+}
+
+/// The embedded demo's settings.
+const DEMO_SEED: u64 = 1;
+const DEMO_FRAMES: usize = 600;
+const DEMO_RATE_HZ: f64 = 100.0;
+const DEMO_OCCLUSIONS: usize = 8;
+const DEMO_GHOSTS: usize = 4;
+
+/// `handpose demo`.
+pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
+    let t0 = Instant::now();
+    let set = MarkerSet::builtin("glove13")?;
+    let truth = subject(
+        &HandModel::average(Side::Right),
+        &random_scales(DEMO_SEED, DEFAULT_SCALE_RANGE),
+    )?;
+    let params = SynthParams {
+        seed: DEMO_SEED,
+        frames: DEMO_FRAMES,
+        rate_hz: DEMO_RATE_HZ,
+        motion: Motion::Grasp,
+        noise_mm: 0.5,
+        occlusions: DEMO_OCCLUSIONS,
+        ghosts: DEMO_GHOSTS,
+        ..SynthParams::default()
+    };
+    let rec = generate(&truth, &set, &params)?;
+    let seq = pipeline::synthetic_sequence(&rec).map_err(|e| at(dir, e))?;
+
+    let spinner = ui.spinner("calibrating");
+    let t_cal = Instant::now();
+    let cal = pipeline::calibrate(&seq, &set, Side::Right, DEMO_SEED);
+    spinner.finish_and_clear();
+    let cal = cal.map_err(|e| anyhow!("demo: {e}"))?;
+    let calibrate_s = t_cal.elapsed().as_secs_f64();
+
+    let bar = ui.bar(seq.frame_count() as u64, "tracking");
+    let options = TrackOptions {
+        unlabeled: true,
+        config: TrackerConfig::default(),
+    };
+    let tracked = pipeline::track(&seq, &cal.model, &cal.markerset, &options, &mut |k| {
+        bar.set_position(k as u64)
+    });
+    bar.finish_and_clear();
+    let tracked = tracked.map_err(|e| anyhow!("demo: {e}"))?;
+    let mut report = pipeline::report(&tracked, &seq);
+    report.input = Some("input.csv".into());
+    report.timings.calibrate_s = Some(calibrate_s);
+
+    let written = pipeline::stage(dir, |stage| {
+        let mut names = pipeline::write_track_files(stage, &tracked, &report)?;
+        names.extend(pipeline::write_calibration_files(
+            stage,
+            "MODEL.json",
+            &cal,
+            Some(&truth),
+        )?);
+        handpose::io::write_markers(&stage.join("input.csv"), &seq)?;
+        names.push("input.csv".into());
+        handpose::io::model_json::write_truth(
+            &stage.join("truth.json"),
+            &rec.model,
+            Some(&rec.markerset),
+            params.rate_hz,
+            &rec.truth,
+        )?;
+        names.push("truth.json".into());
+        Ok(names)
+    })
+    .map_err(|e| at(dir, e))?;
+
+    let errors = pipeline::calibration_errors(&cal.model, &truth);
+    let mean_e = Digit::ALL.iter().map(|&d| *errors.get(d)).sum::<f64>() / 5.0;
+    ui.say(&format!(
+        "handpose demo: synthetic subject (seed {DEMO_SEED}), glove13, {} frames at {} Hz of grasping, {} occlusions, up to {} ghost points per frame",
+        params.frames,
+        params.rate_hz,
+        rec.occlusion_intervals.len(),
+        params.ghosts
+    ));
+    ui.say(&format!(
+        "calibration error E(i) (paper: mean below 0.05): {}  mean {mean_e:.4}",
+        Digit::ALL
+            .iter()
+            .map(|&d| format!("{} {:.4}", d.name(), errors.get(d)))
+            .collect::<Vec<_>>()
+            .join("  ")
+    ));
+    ui.say(&format!(
+        "fit error e(j): mean {:.4}, max {:.4} over {} frames",
+        report.fit_error.mean, report.fit_error.max, report.fit_error.frames
+    ));
+    if let Some(id) = &report.identification {
+        ui.say(&format!(
+            "identification (unlabeled after frame 0): {:.3} % of {} marker samples correct, {} wrong, {} missed; {} of {} ghost points rejected",
+            100.0 * id.accuracy,
+            id.labeled_samples,
+            id.wrong,
+            id.missed,
+            id.other_rejected,
+            id.other_points
+        ));
+    }
+    ui.say(&format!(
+        "markers: observed {}, predicted {}, missing {}; reappeared {}",
+        report.observed, report.predicted, report.missing, report.reappeared
+    ));
+    ui.say(&format!(
+        "wrote {} files into {} in {:.2} s (calibration {:.2} s, tracking {:.2} s)",
+        written.files.len(),
+        dir.display(),
+        t0.elapsed().as_secs_f64(),
+        calibrate_s,
+        report.timings.track_s
+    ));
+    Ok(())
+}

@@ -1,0 +1,1194 @@
+//! The analysis in a few calls: what `handpose calibrate` and `handpose track` do.
+//!
+//! 1. [`load_markers`] reads a marker file (any format of [`io`](crate::io)) in mm;
+//!    [`strip_prefixes`] turns Vicon-style `Subject:NAME` labels into `NAME`;
+//!    [`resolve_markerset`] picks the marker set (a shipped name, a RON/JSON file, or the
+//!    shipped set that best matches the labels).
+//! 2. [`calibrate`] scales the average hand to the subject on a grasping sequence.
+//! 3. [`track`] runs the [`Tracker`] over every frame, labeled or — with
+//!    [`TrackOptions::unlabeled`] — as anonymous point sets after the first frame (every
+//!    column of the file, hand or not, is a point: identification must find the hand's).
+//! 4. [`report`] summarises a run (fit error, marker counts, identification, residuals);
+//!    [`write_outputs`] writes `joints.csv`, `markers.csv`, `report.json`, `pose.bvh` and the
+//!    plots into a directory, whole or not at all.
+//!
+//! Functions that take a sequence rather than a path return errors without a path; the
+//! caller knows which file it was ([`PipelineError::path`] says whether one is included).
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use handpose_calibration::{
+    Calibration, CalibrationError, CalibrationParams, Verdict, calibration_error,
+};
+use handpose_io::tables::{JointTable, MarkerEstimate as TableEstimate, MarkerTable};
+use handpose_io::{IoError, LengthUnit, ReadOptions};
+use handpose_kinematics::{
+    DOF_NAMES, Digit, Digits, Hand, HandModel, KinematicsError, MarkerSet, Posture, Side,
+};
+use handpose_markers::{MarkerSequence, SequenceError};
+use handpose_plot::{DigitBar, HandView};
+use handpose_synth::Synthetic;
+use handpose_tracking::{
+    Event, IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerConfig, TrackingError, WristSource,
+};
+use serde::Serialize;
+
+/// Names of the shipped marker sets.
+pub const SHIPPED_MARKER_SETS: [&str; 3] = ["lien7", "dorsum3-tips", "glove13"];
+
+/// Everything the pipeline can refuse. Messages are one line, lowercase, and say what was
+/// wrong; [`PipelineError::path`] tells whether the message already names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// Reading or writing a file (the message starts with the path).
+    #[error("{0}")]
+    Io(#[from] IoError),
+    /// A file that is readable but wrong for its purpose (the message starts with the path).
+    #[error("{}: {what}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong.
+        what: String,
+    },
+    /// `--markerset` names neither a shipped set nor a readable marker-set file.
+    #[error(
+        "{spec}: not a shipped marker set (lien7, dorsum3-tips, glove13) nor a readable marker-set file ({why})"
+    )]
+    MarkerSet {
+        /// The name or path given.
+        spec: String,
+        /// Why the file could not be used.
+        why: String,
+    },
+    /// No shipped marker set has a name in common with the file's labels.
+    #[error(
+        "no marker of a shipped marker set (lien7, dorsum3-tips, glove13) among the labels {labels}; give --markerset"
+    )]
+    NoMarkerSet {
+        /// The labels (shortened).
+        labels: String,
+    },
+    /// The sequence has no frames.
+    #[error("the sequence has no frames")]
+    Empty,
+    /// A frame range outside the sequence.
+    #[error("{0}")]
+    Sequence(#[from] SequenceError),
+    /// The model or a marker set is invalid.
+    #[error("{0}")]
+    Kinematics(#[from] KinematicsError),
+    /// Calibration refused its input.
+    #[error("calibration: {0}")]
+    Calibration(#[from] CalibrationError),
+    /// Tracking refused its input.
+    #[error("tracking: {0}")]
+    Tracking(#[from] TrackingError),
+    /// A plot could not be drawn (the message starts with the path).
+    #[error("{}: {why}", path.display())]
+    Plot {
+        /// The picture's path.
+        path: PathBuf,
+        /// What failed.
+        why: String,
+    },
+}
+
+impl PipelineError {
+    /// The file the message names, if it names one.
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            PipelineError::Io(e) => Some(e.path()),
+            PipelineError::File { path, .. } | PipelineError::Plot { path, .. } => Some(path),
+            _ => None,
+        }
+    }
+}
+
+fn shorten(names: &[String]) -> String {
+    let mut s = names
+        .iter()
+        .take(12)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > 12 {
+        s.push_str(&format!(", ... ({} in all)", names.len()));
+    }
+    s
+}
+
+/// Reads a marker file (format from the extension) in mm; `units` overrides the file's unit.
+pub fn load_markers(
+    path: &Path,
+    units: Option<LengthUnit>,
+) -> Result<MarkerSequence, PipelineError> {
+    Ok(handpose_io::read_markers_with(
+        path,
+        &ReadOptions { units },
+    )?)
+}
+
+/// The part of a label after its last `:` (Vicon writes `Subject:NAME`).
+pub fn base_label(label: &str) -> &str {
+    label.rsplit(':').next().unwrap_or(label)
+}
+
+/// The sequence with every `Subject:NAME` label renamed `NAME`. Labels whose short form
+/// would clash with another label's keep their full name.
+pub fn strip_prefixes(seq: &MarkerSequence) -> MarkerSequence {
+    let short: Vec<&str> = seq.names().iter().map(|n| base_label(n)).collect();
+    if short.iter().zip(seq.names()).all(|(s, n)| *s == n.as_str()) {
+        return seq.clone();
+    }
+    let names: Vec<String> = seq
+        .names()
+        .iter()
+        .zip(&short)
+        .map(|(n, s)| {
+            let clash = short.iter().filter(|t| *t == s).count() > 1
+                || (s.is_empty())
+                || seq.names().iter().any(|m| m != n && m == s);
+            if clash { n.clone() } else { (*s).to_string() }
+        })
+        .collect();
+    match MarkerSequence::from_samples(names, seq.rate_hz(), seq.samples().to_vec()) {
+        Ok(mut s) => {
+            s.set_first_frame_in_file(seq.first_frame_in_file());
+            s
+        }
+        Err(_) => seq.clone(),
+    }
+}
+
+/// Reads a marker set from a RON file (or a JSON file of the same schema).
+pub fn read_markerset(path: &Path) -> Result<MarkerSet, PipelineError> {
+    let text = std::fs::read_to_string(path).map_err(|error| {
+        PipelineError::Io(IoError::Io {
+            path: path.to_path_buf(),
+            error,
+        })
+    })?;
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let set = if is_json {
+        let s: MarkerSet = serde_json::from_str(&text).map_err(|e| PipelineError::File {
+            path: path.to_path_buf(),
+            what: format!("not a marker set: {e}"),
+        })?;
+        s.validate().map(|_| s)
+    } else {
+        MarkerSet::from_ron(&text)
+    };
+    set.map_err(|e| PipelineError::File {
+        path: path.to_path_buf(),
+        what: e.to_string(),
+    })
+}
+
+/// The marker set to use: `spec` is a shipped name or a file; without it, the shipped set
+/// whose names best match `labels` (compared after their last `:`).
+pub fn resolve_markerset(
+    spec: Option<&str>,
+    labels: &[String],
+) -> Result<MarkerSet, PipelineError> {
+    match spec {
+        Some(name) if SHIPPED_MARKER_SETS.contains(&name) => Ok(MarkerSet::builtin(name)?),
+        Some(file) => {
+            let path = Path::new(file);
+            if !path.is_file() {
+                return Err(PipelineError::MarkerSet {
+                    spec: file.to_string(),
+                    why: "no such file".into(),
+                });
+            }
+            read_markerset(path)
+        }
+        None => {
+            let short: Vec<&str> = labels.iter().map(|l| base_label(l)).collect();
+            MarkerSet::best_match(&short).ok_or_else(|| PipelineError::NoMarkerSet {
+                labels: shorten(labels),
+            })
+        }
+    }
+}
+
+/// How many of the set's markers the labels name (after their last `:`).
+pub fn matching_markers(set: &MarkerSet, labels: &[String]) -> usize {
+    set.markers
+        .iter()
+        .filter(|m| labels.iter().any(|l| base_label(l) == m.name))
+        .count()
+}
+
+/// Parses a frame range `A..B` (0-based, `B` exclusive; either end may be left out).
+pub fn parse_frame_range(text: &str) -> Result<(Option<usize>, Option<usize>), String> {
+    let (a, b) = text
+        .split_once("..")
+        .ok_or_else(|| format!("expected A..B (0-based, B exclusive), got {text:?}"))?;
+    let num = |s: &str| -> Result<Option<usize>, String> {
+        let s = s.trim();
+        if s.is_empty() {
+            Ok(None)
+        } else {
+            s.parse()
+                .map(Some)
+                .map_err(|_| format!("expected a frame number, got {s:?}"))
+        }
+    };
+    let (a, b) = (num(a)?, num(b)?);
+    if let (Some(a), Some(b)) = (a, b)
+        && a >= b
+    {
+        return Err(format!("empty frame range {a}..{b}"));
+    }
+    Ok((a, b))
+}
+
+/// The frames `range` of `seq` (`None` ends: the sequence's own ends).
+pub fn select_frames(
+    seq: &MarkerSequence,
+    range: (Option<usize>, Option<usize>),
+) -> Result<MarkerSequence, PipelineError> {
+    let r: Range<usize> = range.0.unwrap_or(0)..range.1.unwrap_or(seq.frame_count());
+    Ok(seq.slice(r)?)
+}
+
+/// Calibrates the average hand of `side` to `seq` with the default parameters and `seed`.
+pub fn calibrate(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+    side: Side,
+    seed: u64,
+) -> Result<Calibration, PipelineError> {
+    let params = CalibrationParams {
+        seed,
+        ..CalibrationParams::default()
+    };
+    calibrate_with(seq, &HandModel::average(side), set, &params)
+}
+
+/// Calibrates `start` to `seq` with explicit parameters.
+pub fn calibrate_with(
+    seq: &MarkerSequence,
+    start: &HandModel,
+    set: &MarkerSet,
+    params: &CalibrationParams,
+) -> Result<Calibration, PipelineError> {
+    if seq.frame_count() == 0 {
+        return Err(PipelineError::Empty);
+    }
+    Ok(handpose_calibration::calibrate(seq, start, set, params)?)
+}
+
+/// Options of [`track`].
+#[derive(Debug, Clone, Default)]
+pub struct TrackOptions {
+    /// Trust the labels of the first frame only; every later frame is the anonymous set of
+    /// all its points (every column, hand marker or not), shuffled.
+    pub unlabeled: bool,
+    /// The tracker's parameters (IK mode, assignment, seed...).
+    pub config: TrackerConfig,
+}
+
+/// The result of [`track`].
+#[derive(Debug, Clone)]
+pub struct Tracked {
+    /// The model tracked with.
+    pub model: HandModel,
+    /// The marker set tracked with.
+    pub markerset: MarkerSet,
+    /// Frame rate, Hz.
+    pub rate_hz: f64,
+    /// One estimate per frame.
+    pub estimates: Vec<PoseEstimate>,
+    /// Per marker of the set: the sequence column of the same name.
+    pub columns: Vec<Option<usize>>,
+    /// Unlabeled mode: per frame, per point given to the tracker, the sequence column it
+    /// came from (frame 0: the set's markers in order).
+    pub sources: Option<Vec<Vec<usize>>>,
+    /// IK mode used.
+    pub mode: IkMode,
+    /// Wall time of the tracking.
+    pub elapsed: Duration,
+}
+
+/// A small deterministic generator for shuffling the anonymous points (SplitMix64).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+/// Tracks every frame of `seq` (see [`TrackOptions`]). `progress` is called with the
+/// number of frames done.
+pub fn track(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+    opts: &TrackOptions,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Tracked, PipelineError> {
+    let n = seq.frame_count();
+    if n == 0 {
+        return Err(PipelineError::Empty);
+    }
+    let columns: Vec<Option<usize>> = set
+        .markers
+        .iter()
+        .map(|m| seq.marker_index(&m.name))
+        .collect();
+    if columns.iter().all(Option::is_none) {
+        return Err(TrackingError::NoMatchingMarkers {
+            set: set.name.clone(),
+            names: shorten(seq.names()),
+        }
+        .into());
+    }
+    let start = Instant::now();
+    let mut tracker = Tracker::new(model.clone(), set.clone(), opts.config.clone())?;
+    let mut estimates = Vec::with_capacity(n);
+    let mut labeled = vec![None; columns.len()];
+    let mut sources = opts.unlabeled.then(|| Vec::with_capacity(n));
+    let mut rng = SplitMix(opts.config.seed ^ 0x5EED_0FA1_15E7);
+    let mut points: Vec<[f64; 3]> = Vec::new();
+    let mut src: Vec<usize> = Vec::new();
+    for k in 0..n {
+        let frame = seq.frame(k);
+        let t = seq.time_s(k);
+        let est = if k == 0 || !opts.unlabeled {
+            for (s, c) in labeled.iter_mut().zip(&columns) {
+                *s = c.and_then(|c| frame[c]);
+            }
+            if let Some(sources) = &mut sources {
+                sources.push(columns.iter().map(|c| c.unwrap_or(usize::MAX)).collect());
+            }
+            tracker.push_labeled(t, &labeled)?
+        } else {
+            points.clear();
+            src.clear();
+            for (c, s) in frame.iter().enumerate() {
+                if let Some(p) = s {
+                    points.push(*p);
+                    src.push(c);
+                }
+            }
+            // Fisher–Yates: the order of the points says nothing.
+            for i in (1..points.len()).rev() {
+                let j = rng.below(i + 1);
+                points.swap(i, j);
+                src.swap(i, j);
+            }
+            if let Some(sources) = &mut sources {
+                sources.push(src.clone());
+            }
+            tracker.push_unlabeled(t, &points)?
+        };
+        estimates.push(est);
+        progress(k + 1);
+    }
+    Ok(Tracked {
+        model: model.clone(),
+        markerset: set.clone(),
+        rate_hz: seq.rate_hz(),
+        estimates,
+        columns,
+        sources,
+        mode: opts.config.mode,
+        elapsed: start.elapsed(),
+    })
+}
+
+/// Mean and largest value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Stat {
+    /// Mean (`null` in JSON when there is no value).
+    pub mean: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Number of values.
+    pub count: usize,
+}
+
+impl Stat {
+    fn of(values: impl Iterator<Item = f64>) -> Stat {
+        let (mut sum, mut max, mut count) = (0.0, f64::NAN, 0usize);
+        for v in values {
+            sum += v;
+            max = if max.is_nan() { v } else { max.max(v) };
+            count += 1;
+        }
+        Stat {
+            mean: if count > 0 {
+                sum / count as f64
+            } else {
+                f64::NAN
+            },
+            max,
+            count,
+        }
+    }
+}
+
+/// Per-marker summary of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MarkerReport {
+    /// Marker name.
+    pub name: String,
+    /// Frames observed.
+    pub observed: usize,
+    /// Frames predicted.
+    pub predicted: usize,
+    /// Frames missing.
+    pub missing: usize,
+    /// Distance of the observed position from the fitted model's marker, mm.
+    pub residual_mm: Stat,
+}
+
+/// Identification summary of an unlabeled run, checked against the file's labels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Identification {
+    /// Hand-marker samples the file labels in the frames after the first.
+    pub labeled_samples: usize,
+    /// Of those, identified as the marker of the same label.
+    pub correct: usize,
+    /// Points identified as a marker the file labels differently (or as a non-hand column).
+    pub wrong: usize,
+    /// Labeled hand-marker samples the tracker did not identify.
+    pub missed: usize,
+    /// Points of columns that are not hand markers, and of those the ones rejected.
+    pub other_points: usize,
+    /// Non-hand points rejected (given to no marker).
+    pub other_rejected: usize,
+    /// `correct / labeled_samples`.
+    pub accuracy: f64,
+}
+
+/// Wrist sources: frames per [`WristSource`].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct WristCounts {
+    /// Rigid fit to three or more palm markers.
+    pub rigid: usize,
+    /// Two palm markers and the middle tip, closed form.
+    pub two_marker_plane: usize,
+    /// Two palm markers, modGA.
+    pub genetic: usize,
+    /// Predicted from previous frames.
+    pub predicted: usize,
+}
+
+/// Timings of a run, s.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Timings {
+    /// Reading the input.
+    pub read_s: Option<f64>,
+    /// Calibrating (demo).
+    pub calibrate_s: Option<f64>,
+    /// Tracking every frame.
+    pub track_s: f64,
+    /// Tracking time per frame, µs.
+    pub per_frame_us: f64,
+    /// Writing the outputs.
+    pub write_s: Option<f64>,
+}
+
+/// Fit-error summary: `mean` and `max` of the paper's `e(j)` over the frames that have it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FitErrorReport {
+    /// Mean over frames.
+    pub mean: f64,
+    /// Largest.
+    pub max: f64,
+    /// Median.
+    pub median: f64,
+    /// Frames with a value (a tip observed).
+    pub frames: usize,
+}
+
+/// `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// The input file (set by the caller).
+    pub input: Option<String>,
+    /// Marker set name.
+    pub markerset: String,
+    /// `right` or `left`.
+    pub hand: String,
+    /// IK mode: `exact` or `paper`.
+    pub mode: String,
+    /// Whether the run was unlabeled.
+    pub unlabeled: bool,
+    /// Frames tracked.
+    pub frames: usize,
+    /// Rate, Hz.
+    pub rate_hz: f64,
+    /// The paper's fit error e(j) = Σ d_i / Σ L_i.
+    pub fit_error: FitErrorReport,
+    /// Marker-frames observed.
+    pub observed: usize,
+    /// Marker-frames predicted.
+    pub predicted: usize,
+    /// Marker-frames missing.
+    pub missing: usize,
+    /// Points given to no marker.
+    pub ghosts_rejected: usize,
+    /// Markers re-identified after a gap.
+    pub reappeared: usize,
+    /// Markers lost.
+    pub disappeared: usize,
+    /// Unlabeled mode: identification checked against the file's labels.
+    pub identification: Option<Identification>,
+    /// Frames per wrist source.
+    pub wrist: WristCounts,
+    /// Per marker.
+    pub markers: Vec<MarkerReport>,
+    /// Timings.
+    pub timings: Timings,
+}
+
+/// Summarises a run of [`track`] on `seq`.
+pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
+    let est = &tracked.estimates;
+    let set = &tracked.markerset;
+    let hand = Hand::new(tracked.model.clone()).ok();
+    let mut fits: Vec<f64> = est.iter().filter_map(|e| e.fit_error).collect();
+    let fit = Stat::of(fits.iter().copied());
+    fits.sort_by(f64::total_cmp);
+    let median = if fits.is_empty() {
+        f64::NAN
+    } else {
+        fits[fits.len() / 2]
+    };
+    let mut counts = [0usize; 3];
+    let mut per_marker: Vec<([usize; 3], Vec<f64>)> = vec![([0; 3], Vec::new()); set.markers.len()];
+    let (mut ghosts, mut reappeared, mut disappeared) = (0, 0, 0);
+    let mut wrist = WristCounts::default();
+    for e in est {
+        let model_markers = hand.as_ref().map(|h| h.markers(&e.posture, set));
+        for (i, m) in e.markers.iter().enumerate() {
+            let s = match m.status {
+                MarkerStatus::Observed => 0,
+                MarkerStatus::Predicted => 1,
+                MarkerStatus::Missing => 2,
+            };
+            counts[s] += 1;
+            per_marker[i].0[s] += 1;
+            if let (MarkerStatus::Observed, Some(p), Some(mm)) =
+                (m.status, m.position, model_markers.as_ref())
+            {
+                let d = mm[i] - handpose_kinematics::glam::DVec3::from_array(p);
+                per_marker[i].1.push(d.length());
+            }
+        }
+        for ev in &e.events {
+            match ev {
+                Event::GhostRejected { .. } => ghosts += 1,
+                Event::Reappeared { .. } => reappeared += 1,
+                Event::Disappeared { .. } => disappeared += 1,
+            }
+        }
+        match e.wrist {
+            WristSource::Rigid => wrist.rigid += 1,
+            WristSource::TwoMarkerPlane => wrist.two_marker_plane += 1,
+            WristSource::Genetic => wrist.genetic += 1,
+            WristSource::Predicted => wrist.predicted += 1,
+        }
+    }
+    let markers = set
+        .markers
+        .iter()
+        .zip(per_marker)
+        .map(|(m, (c, r))| MarkerReport {
+            name: m.name.clone(),
+            observed: c[0],
+            predicted: c[1],
+            missing: c[2],
+            residual_mm: Stat::of(r.into_iter()),
+        })
+        .collect();
+    let identification = tracked
+        .sources
+        .as_ref()
+        .map(|sources| identification(tracked, sources, seq));
+    let frames = est.len();
+    let track_s = tracked.elapsed.as_secs_f64();
+    Report {
+        input: None,
+        markerset: set.name.clone(),
+        hand: tracked.model.side.name().to_string(),
+        mode: mode_name(tracked.mode).to_string(),
+        unlabeled: tracked.sources.is_some(),
+        frames,
+        rate_hz: tracked.rate_hz,
+        fit_error: FitErrorReport {
+            mean: fit.mean,
+            max: fit.max,
+            median,
+            frames: fit.count,
+        },
+        observed: counts[0],
+        predicted: counts[1],
+        missing: counts[2],
+        ghosts_rejected: ghosts,
+        reappeared,
+        disappeared,
+        identification,
+        wrist,
+        markers,
+        timings: Timings {
+            track_s,
+            per_frame_us: if frames > 0 {
+                track_s * 1e6 / frames as f64
+            } else {
+                0.0
+            },
+            ..Timings::default()
+        },
+    }
+}
+
+fn identification(
+    tracked: &Tracked,
+    sources: &[Vec<usize>],
+    seq: &MarkerSequence,
+) -> Identification {
+    let hand_columns: Vec<usize> = tracked.columns.iter().flatten().copied().collect();
+    let mut id = Identification {
+        labeled_samples: 0,
+        correct: 0,
+        wrong: 0,
+        missed: 0,
+        other_points: 0,
+        other_rejected: 0,
+        accuracy: f64::NAN,
+    };
+    for (k, e) in tracked.estimates.iter().enumerate().skip(1) {
+        let src = &sources[k];
+        let frame = seq.frame(k);
+        let mut taken = vec![false; src.len()];
+        for (i, m) in e.markers.iter().enumerate() {
+            let col = tracked.columns[i];
+            let labeled = col.is_some_and(|c| frame[c].is_some());
+            if labeled {
+                id.labeled_samples += 1;
+            }
+            match m.point.filter(|&p| p < src.len()) {
+                Some(p) => {
+                    taken[p] = true;
+                    if Some(src[p]) == col {
+                        id.correct += 1;
+                    } else {
+                        id.wrong += 1;
+                    }
+                }
+                None if labeled => id.missed += 1,
+                None => {}
+            }
+        }
+        for (p, &c) in src.iter().enumerate() {
+            if !hand_columns.contains(&c) {
+                id.other_points += 1;
+                if !taken[p] {
+                    id.other_rejected += 1;
+                }
+            }
+        }
+    }
+    if id.labeled_samples > 0 {
+        id.accuracy = id.correct as f64 / id.labeled_samples as f64;
+    }
+    id
+}
+
+/// The IK mode's name in reports.
+pub fn mode_name(mode: IkMode) -> &'static str {
+    match mode {
+        IkMode::Exact => "exact",
+        IkMode::Paper => "paper",
+    }
+}
+
+/// The joint table (degrees, mm) of a run.
+pub fn joint_table(tracked: &Tracked) -> JointTable {
+    JointTable {
+        names: DOF_NAMES.iter().map(|s| s.to_string()).collect(),
+        rate_hz: tracked.rate_hz,
+        rows: tracked
+            .estimates
+            .iter()
+            .map(|e| e.posture.to_dof_degrees().to_vec())
+            .collect(),
+    }
+}
+
+/// The marker table of a run.
+pub fn marker_table(tracked: &Tracked) -> MarkerTable {
+    MarkerTable {
+        names: tracked
+            .markerset
+            .markers
+            .iter()
+            .map(|m| m.name.clone())
+            .collect(),
+        rate_hz: tracked.rate_hz,
+        frames: tracked
+            .estimates
+            .iter()
+            .map(|e| {
+                e.markers
+                    .iter()
+                    .map(|m| match (m.status, m.position) {
+                        (MarkerStatus::Observed, Some(p)) => TableEstimate::Observed(p),
+                        (MarkerStatus::Predicted, Some(p)) => TableEstimate::Predicted(p),
+                        _ => TableEstimate::Missing,
+                    })
+                    .collect()
+            })
+            .collect(),
+    }
+}
+
+/// Frames shown in `posture.png`: the first, the one with the most markers not observed
+/// (the earliest of those), and the last.
+pub fn posture_frames(estimates: &[PoseEstimate]) -> Vec<usize> {
+    let mut out = Vec::new();
+    if estimates.is_empty() {
+        return out;
+    }
+    out.push(0);
+    let mut best = (0, 0);
+    for (k, e) in estimates.iter().enumerate() {
+        let u = e.unobserved_count();
+        if u > best.1 {
+            best = (k, u);
+        }
+    }
+    if best.1 > 0 && !out.contains(&best.0) {
+        out.push(best.0);
+    }
+    let last = estimates.len() - 1;
+    if !out.contains(&last) {
+        out.push(last);
+    }
+    out.sort_unstable();
+    out
+}
+
+/// A synthetic recording as one marker file: the labeled markers, then `ghost_01`...
+/// columns holding each frame's ghost points (so that tracking the file `--unlabeled` sees
+/// the same point sets as [`Synthetic::unlabeled`]).
+pub fn synthetic_sequence(rec: &Synthetic) -> Result<MarkerSequence, PipelineError> {
+    let ghosts = rec
+        .unlabeled_truth
+        .iter()
+        .map(|l| l.iter().filter(|x| x.is_none()).count())
+        .max()
+        .unwrap_or(0);
+    if ghosts == 0 {
+        return Ok(rec.labeled.clone());
+    }
+    let width = rec.labeled.marker_count() + ghosts;
+    let mut names = rec.labeled.names().to_vec();
+    let digits = ghosts.to_string().len().max(2);
+    names.extend((1..=ghosts).map(|g| format!("ghost_{g:0digits$}")));
+    let mut samples = Vec::with_capacity(rec.labeled.frame_count() * width);
+    for k in 0..rec.labeled.frame_count() {
+        samples.extend_from_slice(rec.labeled.frame(k));
+        let mut g: Vec<Option<[f64; 3]>> = rec.unlabeled[k]
+            .iter()
+            .zip(&rec.unlabeled_truth[k])
+            .filter(|(_, l)| l.is_none())
+            .map(|(p, _)| Some(*p))
+            .collect();
+        g.resize(ghosts, None);
+        samples.extend(g);
+    }
+    Ok(MarkerSequence::from_samples(
+        names,
+        rec.labeled.rate_hz(),
+        samples,
+    )?)
+}
+
+/// What [`write_outputs`] wrote.
+#[derive(Debug, Clone, Default)]
+pub struct Written {
+    /// The files, in the order written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Writes `joints.csv`, `markers.csv`, `report.json`, `pose.bvh`, `fit_error.png/.svg` and
+/// `posture.png/.svg` of a run into `dir` (created if needed). Everything is written into a
+/// hidden staging directory inside `dir` first and moved into place only when all of it
+/// succeeded: after a failure, `dir` holds none of the new files (and is removed again if
+/// this call created it).
+pub fn write_outputs(
+    dir: &Path,
+    tracked: &Tracked,
+    report: &Report,
+) -> Result<Written, PipelineError> {
+    stage(dir, |stage| write_track_files(stage, tracked, report))
+}
+
+/// Runs `f` on a staging directory inside `dir`, then moves every file it made into `dir`.
+pub fn stage(
+    dir: &Path,
+    f: impl FnOnce(&Path) -> Result<Vec<String>, PipelineError>,
+) -> Result<Written, PipelineError> {
+    let io_err = |path: &Path, error: std::io::Error| {
+        PipelineError::Io(IoError::Io {
+            path: path.to_path_buf(),
+            error,
+        })
+    };
+    let created = !dir.exists();
+    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+    let cleanup = |dir: &Path| {
+        if created {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    };
+    let staging = match stage_dir(dir) {
+        Ok(s) => s,
+        Err(e) => {
+            cleanup(dir);
+            return Err(io_err(dir, e));
+        }
+    };
+    let result = f(&staging);
+    let names = match result {
+        Ok(n) => n,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&staging);
+            cleanup(dir);
+            return Err(e);
+        }
+    };
+    let mut written = Written::default();
+    for name in names {
+        let to = dir.join(&name);
+        if let Err(e) = std::fs::rename(staging.join(&name), &to) {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(io_err(&to, e));
+        }
+        written.files.push(to);
+    }
+    let _ = std::fs::remove_dir_all(&staging);
+    Ok(written)
+}
+
+fn stage_dir(dir: &Path) -> std::io::Result<PathBuf> {
+    let pid = std::process::id();
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    for i in 0..100u32 {
+        let p = dir.join(format!(".handpose-staging-{pid}-{nanos}-{i}"));
+        match std::fs::create_dir(&p) {
+            Ok(()) => return Ok(p),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Err(std::io::Error::other("cannot create a staging directory"))
+}
+
+/// Writes `report.json` (pretty, with a final newline).
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), PipelineError> {
+    let mut text = serde_json::to_string_pretty(value).map_err(|e| PipelineError::File {
+        path: path.to_path_buf(),
+        what: format!("cannot serialise: {e}"),
+    })?;
+    text.push('\n');
+    Ok(handpose_io::write_atomically(path, |w| {
+        w.write_all(text.as_bytes())
+    })?)
+}
+
+/// Writes the files of [`write_outputs`] into `dir` (each whole or not at all, but not the
+/// set of them: use [`stage`] for that) and returns their names.
+pub fn write_track_files(
+    dir: &Path,
+    tracked: &Tracked,
+    report: &Report,
+) -> Result<Vec<String>, PipelineError> {
+    let stage = dir;
+    let mut names = Vec::new();
+    let mut put = |name: &str| {
+        names.push(name.to_string());
+        stage.join(name)
+    };
+    joint_table(tracked).write_file(&put("joints.csv"))?;
+    marker_table(tracked).write_file(&put("markers.csv"))?;
+    write_json(&put("report.json"), report)?;
+    let hand = Hand::new(tracked.model.clone())?;
+    let postures: Vec<Posture> = tracked.estimates.iter().map(|e| e.posture).collect();
+    handpose_io::bvh::write_bvh(&put("pose.bvh"), &hand, &postures, tracked.rate_hz)?;
+    let title = match &report.input {
+        Some(input) => format!("fit error e(j): {input}"),
+        None => "fit error e(j)".to_string(),
+    };
+    for ext in ["png", "svg"] {
+        fit_error_plot(&put(&format!("fit_error.{ext}")), tracked, &title)?;
+    }
+    let views = posture_views(&hand, tracked, &posture_frames(&tracked.estimates));
+    for ext in ["png", "svg"] {
+        let path = put(&format!("posture.{ext}"));
+        handpose_plot::posture_views(&path, &views).map_err(plot_err)?;
+    }
+    Ok(names)
+}
+
+fn plot_err(e: handpose_plot::PlotError) -> PipelineError {
+    PipelineError::Plot {
+        path: e.path().to_path_buf(),
+        why: e.to_string(),
+    }
+}
+
+/// Draws the paper's Fig. 8 kind of plot of a run: `e(j)` over time, frames with predicted
+/// markers shaded, the number of markers not observed below.
+pub fn fit_error_plot(path: &Path, tracked: &Tracked, title: &str) -> Result<(), PipelineError> {
+    let est = &tracked.estimates;
+    let time: Vec<f64> = (0..est.len()).map(|k| k as f64 / tracked.rate_hz).collect();
+    let fit: Vec<Option<f64>> = est.iter().map(|e| e.fit_error).collect();
+    let unobserved: Vec<usize> = est.iter().map(PoseEstimate::unobserved_count).collect();
+    handpose_plot::fit_error_plot(path, &time, &fit, &unobserved, title).map_err(plot_err)
+}
+
+/// The hand of each chosen frame for [`handpose_plot::posture_views`]: the fitted skeleton,
+/// observed markers, predicted markers with their names.
+pub fn posture_views(hand: &Hand, tracked: &Tracked, frames: &[usize]) -> Vec<HandView> {
+    frames
+        .iter()
+        .filter_map(|&k| tracked.estimates.get(k).map(|e| (k, e)))
+        .map(|(k, e)| {
+            let j = hand.joints(&e.posture);
+            let mut segments = Vec::new();
+            let mut joints = vec![j.wrist.to_array()];
+            for d in &j.digits {
+                segments.push((j.wrist.to_array(), d[0].to_array()));
+                for w in d.windows(2) {
+                    segments.push((w[0].to_array(), w[1].to_array()));
+                }
+                joints.extend(d.iter().map(|p| p.to_array()));
+            }
+            // The knuckle line, so the palm reads as a palm.
+            for w in j.digits[1..].windows(2) {
+                segments.push((w[0][0].to_array(), w[1][0].to_array()));
+            }
+            let mut view = HandView {
+                segments,
+                joints,
+                title: format!(
+                    "frame {k} (t = {:.2} s), {} of {} markers observed",
+                    k as f64 / tracked.rate_hz,
+                    e.markers.len() - e.unobserved_count(),
+                    e.markers.len()
+                ),
+                ..HandView::default()
+            };
+            for (m, def) in e.markers.iter().zip(&tracked.markerset.markers) {
+                match (m.status, m.position) {
+                    (MarkerStatus::Observed, Some(p)) => view.observed.push(p),
+                    (MarkerStatus::Predicted, Some(p)) => {
+                        view.predicted.push(p);
+                        view.missing_labels.push(def.name.clone());
+                    }
+                    _ => {}
+                }
+            }
+            view
+        })
+        .collect()
+}
+
+/// The `calibration` section of `MODEL.json`: per digit the scales, segment lengths, cost
+/// terms, frames used, flexion ranges and verdict; per marker the calibrated fit's residuals;
+/// and, when `truth` is given, the paper's calibration error E(i) per digit.
+pub fn calibration_extra(cal: &Calibration, truth: Option<&HandModel>) -> serde_json::Value {
+    use serde_json::{Value, json};
+    let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    let mut digits = serde_json::Map::new();
+    for d in Digit::ALL {
+        let c = cal.digits.get(d);
+        let (verdict, reason) = match &c.verdict {
+            Verdict::Determined => ("determined", Value::Null),
+            Verdict::Undetermined { reason } => ("undetermined", json!(reason)),
+        };
+        let mut v = json!({
+            "scales": [num(c.scales.0), num(c.scales.1)],
+            "segment_lengths_mm": [num(c.segment_lengths_mm.0), num(c.segment_lengths_mm.1)],
+            "cost": {
+                "total": num(c.cost.total), "fit": num(c.cost.fit), "mov": num(c.cost.mov),
+                "rat": num(c.cost.rat), "size": num(c.cost.size),
+            },
+            "frames_used": c.frames_used,
+            "flexion_range_deg": [num(c.flexion_range.0.to_degrees()), num(c.flexion_range.1.to_degrees())],
+            "cost_rise": num(c.cost_rise),
+            "evaluations": c.evaluations,
+            "verdict": verdict,
+            "reason": reason,
+        });
+        if let Some(t) = truth {
+            v["calibration_error"] = num(calibration_error(&cal.model, t, d));
+        }
+        digits.insert(d.name().to_string(), v);
+    }
+    let residuals: Vec<Value> = cal
+        .marker_residuals
+        .iter()
+        .map(|r| {
+            json!({ "name": r.name, "mean_mm": num(r.mean_mm), "max_mm": num(r.max_mm), "frames": r.frames })
+        })
+        .collect();
+    json!({
+        "digits": digits,
+        "marker_residuals": residuals,
+        "palm_frames": cal.palm_frames,
+        "palm_placed": cal.palm.is_some(),
+        "palm_placement_rms_mm": cal.palm.as_ref().map(|p| num(p.placement_rms_mm)),
+    })
+}
+
+/// The paper's calibration error `E(i)` of every digit of `calibrated` against `truth`.
+pub fn calibration_errors(calibrated: &HandModel, truth: &HandModel) -> Digits<f64> {
+    Digits::from_fn(|d| calibration_error(calibrated, truth, d))
+}
+
+/// The calibration picture's paths next to `model_path`: `NAME.calibration.png` and `.svg`.
+pub fn calibration_plot_paths(model_path: &Path) -> [PathBuf; 2] {
+    let stem = model_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "model".into());
+    ["png", "svg"].map(|ext| model_path.with_file_name(format!("{stem}.calibration.{ext}")))
+}
+
+/// Writes `MODEL.json` (the calibrated model and marker set, with [`calibration_extra`])
+/// and the per-digit calibration plot next to it, all or nothing. With `truth`, the plot
+/// shows the calibration error E(i) per digit against the paper's 0.05; otherwise the mean
+/// and largest residual of each digit's markers after calibration.
+pub fn write_calibration(
+    model_path: &Path,
+    cal: &Calibration,
+    truth: Option<&HandModel>,
+) -> Result<Written, PipelineError> {
+    let dir = match model_path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = model_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| PipelineError::File {
+            path: model_path.to_path_buf(),
+            what: "not a file name".into(),
+        })?;
+    stage(&dir, |stage| {
+        write_calibration_files(stage, &name, cal, truth)
+    })
+}
+
+/// Writes `dir/name` (the model JSON) and its calibration plots into `dir`; returns the
+/// file names (see [`write_calibration`]).
+pub fn write_calibration_files(
+    dir: &Path,
+    name: &str,
+    cal: &Calibration,
+    truth: Option<&HandModel>,
+) -> Result<Vec<String>, PipelineError> {
+    let extra = calibration_extra(cal, truth);
+    let model_path = dir.join(name);
+    handpose_io::model_json::write_model(
+        &model_path,
+        &cal.model,
+        Some(&cal.markerset),
+        Some(&extra),
+    )?;
+    let mut names = vec![name.to_string()];
+    for p in calibration_plot_paths(&model_path) {
+        calibration_plot(&p, cal, truth)?;
+        names.push(
+            p.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+        );
+    }
+    Ok(names)
+}
+
+/// The per-digit calibration plot (see [`write_calibration`]).
+pub fn calibration_plot(
+    path: &Path,
+    cal: &Calibration,
+    truth: Option<&HandModel>,
+) -> Result<(), PipelineError> {
+    let r = match truth {
+        Some(t) => {
+            let bars: Vec<DigitBar> = Digit::ALL
+                .iter()
+                .map(|&d| {
+                    let e = calibration_error(&cal.model, t, d);
+                    DigitBar::new(d.name(), e, e)
+                })
+                .collect();
+            handpose_plot::calibration_plot_with_reference(
+                path,
+                "calibration error E(i) = ½ Σ |l' − l| / l per digit",
+                "E(i)",
+                &bars,
+                Some(0.05),
+            )
+        }
+        None => {
+            let bars: Vec<DigitBar> = Digit::ALL
+                .iter()
+                .map(|&d| {
+                    let idx = cal.markerset.markers_of(d);
+                    let rs: Vec<_> = idx
+                        .iter()
+                        .filter_map(|&i| cal.marker_residuals.get(i))
+                        .filter(|r| r.frames > 0)
+                        .collect();
+                    let frames: usize = rs.iter().map(|r| r.frames).sum();
+                    let mean = if frames > 0 {
+                        rs.iter().map(|r| r.mean_mm * r.frames as f64).sum::<f64>() / frames as f64
+                    } else {
+                        f64::NAN
+                    };
+                    let max = rs.iter().map(|r| r.max_mm).fold(f64::NAN, f64::max);
+                    DigitBar::new(d.name(), mean, max)
+                })
+                .collect();
+            handpose_plot::calibration_plot(
+                path,
+                "calibrated model: marker residuals per digit (bar: mean, whisker: max)",
+                "residual (mm)",
+                &bars,
+            )
+        }
+    };
+    r.map_err(plot_err)
+}
+
+/// Reads a `MODEL.json` (as `calibrate` or `synth --truth` writes it): the model and, when
+/// present, the calibrated marker set.
+pub fn load_model(path: &Path) -> Result<(HandModel, Option<MarkerSet>), PipelineError> {
+    let f = handpose_io::model_json::read_model(path)?;
+    Ok((f.model, f.markerset))
+}
