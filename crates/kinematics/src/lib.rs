@@ -36,6 +36,7 @@
 //! ```
 
 pub mod chain;
+#[rustfmt::skip]
 mod generated;
 pub mod hand;
 pub mod ik;
