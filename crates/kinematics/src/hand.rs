@@ -202,12 +202,35 @@ impl Hand {
         mode: IkMode,
         hint: Option<&DigitAngles>,
     ) -> Result<DigitSolution, KinematicsError> {
+        let inverse = Self::checked_inverse(wrist)?;
+        self.solve_palm(d, self.palm_from(wrist, inverse, target), mode, hint)
+    }
+
+    /// The inverse rotation of a wrist pose, after checking that the pose is finite and
+    /// its rotation a unit quaternion.
+    fn checked_inverse(wrist: &WristPose) -> Result<glam::DQuat, KinematicsError> {
         if !(wrist.translation.is_finite() && wrist.rotation.is_finite())
-            || (wrist.rotation.length() - 1.0).abs() > 1e-6
+            || (wrist.rotation.length_squared() - 1.0).abs() > 2e-6
         {
             return Err(KinematicsError::InvalidWrist);
         }
-        let p = self.world_to_palm(wrist, target);
+        Ok(wrist.rotation.conjugate())
+    }
+
+    #[inline]
+    fn palm_from(&self, wrist: &WristPose, inverse: glam::DQuat, p: DVec3) -> DVec3 {
+        self.model.side.mirror(inverse * (p - wrist.translation))
+    }
+
+    /// Inverse kinematics of one digit for a tip-marker target in right-hand palm
+    /// coordinates (mirrored already for a left hand), with the chain's tables.
+    pub fn solve_palm(
+        &self,
+        d: Digit,
+        p: DVec3,
+        mode: IkMode,
+        hint: Option<&DigitAngles>,
+    ) -> Result<DigitSolution, KinematicsError> {
         let (paper, start) = &self.polys[d.index()];
         let polys = match mode {
             IkMode::Paper => Some(paper),
@@ -231,11 +254,13 @@ impl Hand {
                 previous.map_or(self.chains[i].rest(), |p| p.digits[i])
             }),
         };
+        let inverse = Self::checked_inverse(wrist)?;
         let mut digits = [None; 5];
         for d in Digit::ALL {
             if let Some(t) = tips[d.index()] {
                 let hint = previous.map(|p| p.digits[d.index()]);
-                let s = self.solve_digit(d, wrist, t, mode, hint.as_ref())?;
+                let p = self.palm_from(wrist, inverse, t);
+                let s = self.solve_palm(d, p, mode, hint.as_ref())?;
                 posture.digits[d.index()] = s.angles;
                 digits[d.index()] = Some(s);
             }

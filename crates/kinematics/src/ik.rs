@@ -150,11 +150,11 @@ impl DigitChain {
         // Abduction from the target's direction projected on the plane normal to `n`.
         let (pu, pw) = (v.dot(self.u0), v.dot(self.w0));
         let rho = pu.hypot(pw);
-        let scale = v.length() + 1.0;
+        let scale2 = v.length_squared() + 1.0;
         let hint_abd = hint.map_or(self.rest.abd, |h| h.abd);
         let mut abd = clamp_nan(hint_abd, lim.abd, self.rest.abd);
         let mut u = None;
-        let determined = rho > 1e-9 * scale;
+        let determined = rho * rho > 1e-18 * scale2;
         if determined {
             let mut a = pw.atan2(pu);
             let mut sign = 1.0;
@@ -177,10 +177,13 @@ impl DigitChain {
         let u = u.unwrap_or_else(|| self.forward(abd));
         let (x, y) = (v.dot(u), v.dot(self.n));
         let r = x.hypot(y);
-        let eta = (-y).atan2(x);
 
-        // Middle joint from the distance, and the tip in the first link's frame there.
-        let (mid, q, alpha) = if let Some(p) = paper {
+        // Middle joint from the distance, the tip `q` in the first link's frame there, and
+        // the base joint θ_base = η − α (the paper's Δθ step). In exact mode the difference
+        // of the two angles is one atan2 of the vectors (x, −y) and (q0, −q1), and its sine
+        // and cosine come for free.
+        let (mid, q, base_raw, elevation, mut sin_cos) = if let Some(p) = paper {
+            let eta = (-y).atan2(x);
             let mid = p.mid_from_distance(r);
             if mid <= p.range.0 && self.tip_distance(p.range.0) < r - 1e-9
                 || mid >= p.range.1 && self.tip_distance(p.range.1) > r + 1e-9
@@ -188,39 +191,40 @@ impl DigitChain {
                 clamped = true;
             }
             let (q, _) = self.tip_in_link0(mid);
-            (mid, q, p.elevation(mid))
-        } else {
-            let (mid, hit, q) = self.mid_exact(r, polys, hint.map(|h| h.flex[1]));
-            clamped |= hit;
-            (mid, q, (-q[1]).atan2(q[0]))
-        };
-
-        // Base joint: θ_base = η − α, checked against the limits (B1/B2 in paper mode).
-        let base_raw = wrap(eta - alpha);
-        let elevation = if let Some(p) = paper {
             let (b2, b1) = p.bounds(r);
-            if eta > b1 {
+            let check = if eta > b1 {
                 ElevationCheck::AboveUpper
             } else if eta < b2 {
                 ElevationCheck::BelowLower
             } else {
                 ElevationCheck::Within
-            }
-        } else if base_raw > lim.base.1 {
-            ElevationCheck::AboveUpper
-        } else if base_raw < lim.base.0 {
-            ElevationCheck::BelowLower
+            };
+            (mid, q, wrap(eta - p.elevation(mid)), check, None)
         } else {
-            ElevationCheck::Within
+            let (mid, hit, q) = self.mid_exact(r, polys, hint.map(|h| h.flex[1]));
+            clamped |= hit;
+            let (sn, cs) = (q[1] * x - q[0] * y, x * q[0] + y * q[1]);
+            let base = sn.atan2(cs);
+            let check = if base > lim.base.1 {
+                ElevationCheck::AboveUpper
+            } else if base < lim.base.0 {
+                ElevationCheck::BelowLower
+            } else {
+                ElevationCheck::Within
+            };
+            let norm = sn.hypot(cs);
+            let sc = (norm > 0.0).then(|| (sn / norm, cs / norm));
+            (mid, q, base, check, sc)
         };
         let base = base_raw.clamp(lim.base.0, lim.base.1);
         if base != base_raw {
             clamped = true;
+            sin_cos = None;
         }
         let angles = DigitAngles::coupled(abd, base, mid, self.coupling);
         // Residual without a second forward pass: the tip in the flexion plane is `q`
         // rotated by the base angle; the target's part off the plane adds in quadrature.
-        let (sb, cb) = base.sin_cos();
+        let (sb, cb) = sin_cos.unwrap_or_else(|| base.sin_cos());
         let (px, py) = (q[0] * cb + q[1] * sb, -q[0] * sb + q[1] * cb);
         let off_plane = v.dot(self.n.cross(u));
         let residual_mm = ((px - x).powi(2) + (py - y).powi(2) + off_plane * off_plane).sqrt();
