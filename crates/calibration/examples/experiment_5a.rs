@@ -69,7 +69,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let mut m = base.clone();
                 m.set_scale(d, c.scales.0, c.scales.1)?;
                 let err = calibration_error(&m, &truth, d);
-                let ms = total_ms * c.evaluations as f64 / evals.max(1) as f64;
+                // (Functionally fit digits run no search: the time is shared out equally.)
+                let ms = if evals == 0 {
+                    total_ms / 5.0
+                } else {
+                    total_ms * c.evaluations as f64 / evals as f64
+                };
                 e[d.index()][seed as usize] = err;
                 time_ms[d.index()] += ms / RUNS as f64;
                 let (t1, t2) = truth.scale(d);

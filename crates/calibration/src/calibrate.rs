@@ -3,12 +3,15 @@
 
 use handpose_genetic::{Bounds, minimize, refine};
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Attachment, Digit, DigitChain, Digits, HandModel, MarkerSet, WristPose};
+use handpose_kinematics::{
+    Attachment, Digit, DigitAngles, DigitChain, Digits, HandModel, MarkerSet, WristPose,
+};
 use handpose_markers::MarkerSequence;
 use rayon::prelude::*;
 
 use crate::cost::{DigitProblem, segment_lengths};
 use crate::frames::{self, PalmMethod};
+use crate::functional::{ChainPoint, fit_posture, solve_frame};
 use crate::palm::{self, PalmPlacement};
 use crate::{CalibrationError, CalibrationParams, CostTerms};
 
@@ -76,10 +79,13 @@ pub struct MarkerResidual {
 /// The result of [`calibrate`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
-    /// The start model with the calibrated scales of every determined digit.
+    /// The start model with the calibrated scales of every determined digit; with the
+    /// functional placement, the functionally fit digits' geometry (base joint, rest
+    /// direction, dorsal normal, links, tip marker) and scales (see the crate docs).
     pub model: HandModel,
-    /// The marker set; with the palm placement, its palm markers re-placed in the found
-    /// palm frame and its link markers' `along_fraction` set from the found radii.
+    /// The marker set; with the functional placement, its palm markers re-placed in the
+    /// found palm frame and its link markers' offsets (`along_fraction`, `dorsal_mm`) set
+    /// from the fitted geometry.
     pub markerset: MarkerSet,
     /// Per digit.
     pub digits: Digits<DigitCalibration>,
@@ -119,18 +125,42 @@ pub fn calibrate(
     frames::check_sequence(sequence)?;
     let columns = frames::match_columns(sequence, markerset);
 
-    // Beyond the paper: place the palm frame functionally when the set allows it.
+    // Beyond the paper: place the palm frame and fit the digits' geometry functionally
+    // when the set allows it.
     let mut set = markerset.clone();
     let mut placement = None;
     let mut s1_placed: Digits<Option<f64>> = Digits::default();
     let mut along_mm: Vec<(usize, f64)> = Vec::new();
+    let mut geometry_start = start.clone();
+    let mut local: Digits<Option<(f64, f64)>> = Digits::default();
     if params.place_palm
         && let Some(p) = palm::place(sequence, &columns, markerset, start)
     {
         set = p.markerset;
         along_mm = p.along_mm;
         s1_placed = p.placement.s1;
+        geometry_start = p.model;
+        for g in &p.placement.geometry {
+            *local.get_mut(g.digit) = Some(g.scales);
+        }
         placement = Some(p.placement);
+    }
+    let start_model = &geometry_start;
+    // The priors of the measure: the start hand, with a functionally fit digit's own
+    // geometry at its fitted scales as its "average" (so the ratio and length terms are
+    // centred on it).
+    let mut prior_model = start_model.clone();
+    for d in Digit::ALL {
+        if let Some((s1, s2)) = *local.get(d) {
+            let g = prior_model.digits.get_mut(d);
+            g.base_mm = (g.base_mm.0 * s1, g.base_mm.1 * s1, g.base_mm.2 * s1);
+            let s0 = match g.link0_scale {
+                handpose_kinematics::ScaleGroup::S1 => s1,
+                handpose_kinematics::ScaleGroup::S2 => s2,
+            };
+            g.links_mm = (g.links_mm.0 * s0, g.links_mm.1 * s2, g.links_mm.2 * s2);
+            *prior_model.scales.get_mut(d) = (1.0, 1.0);
+        }
     }
 
     let method = PalmMethod::choose(sequence, &set, start, &columns)?;
@@ -149,7 +179,15 @@ pub fn calibrate(
     for d in Digit::ALL {
         problems.push(if set.tip_of(d).is_some() {
             Some(DigitProblem::from_poses(
-                sequence, start, &set, &columns, &poses, d, params, &along_mm,
+                sequence,
+                start_model,
+                &prior_model,
+                &set,
+                &columns,
+                &poses,
+                d,
+                params,
+                &along_mm,
             )?)
         } else {
             None
@@ -158,9 +196,10 @@ pub fn calibrate(
     let run = |d: Digit| -> Result<DigitCalibration, CalibrationError> {
         calibrate_digit(
             problems[d.index()].as_ref(),
-            start,
+            start_model,
             d,
             *s1_placed.get(d),
+            *local.get(d),
             params,
         )
     };
@@ -187,7 +226,7 @@ pub fn calibrate(
         little: next()?,
     };
 
-    let mut model = start.clone();
+    let mut model = start_model.clone();
     for d in Digit::ALL {
         let c = digits.get(d);
         if c.verdict.is_determined() {
@@ -236,6 +275,7 @@ fn calibrate_digit(
     start: &HandModel,
     d: Digit,
     s1_placed: Option<f64>,
+    local: Option<(f64, f64)>,
     params: &CalibrationParams,
 ) -> Result<DigitCalibration, CalibrationError> {
     let start_scales = start.scale(d);
@@ -273,19 +313,34 @@ fn calibrate_digit(
     }
     let (lo, hi) = params.scale_bounds;
     let (lo1, hi1) = (lo, hi);
-    let bounds = Bounds::new(vec![lo1, lo], vec![hi1.max(lo1), hi])?;
-    let mut ga = params.ga.clone();
-    ga.seed = digit_seed(params.seed, d);
-    ga.parallel = false;
-    let config = ga.validate(&bounds)?;
-    let objective = |x: &[f64]| problem.cost(x[0], x[1]).total;
-    let seed_point = vec![
-        s1_placed.unwrap_or(start_scales.0).clamp(lo1, hi1.max(lo1)),
-        start_scales.1.clamp(lo, hi),
-    ];
-    let found = minimize(objective, &bounds, &config, &[seed_point])?;
-    let polished = refine(objective, &bounds, &found.best, &params.refine)?;
-    let (s1, s2) = (polished.best[0], polished.best[1]);
+    let search = Bounds::new(vec![lo1, lo], vec![hi1.max(lo1), hi])?;
+    let ((s1, s2), evaluations, bounds) = match local {
+        // A functionally fit digit: its geometry, scales included, is the subject's own
+        // (fit to all its markers); the scale search has nothing left to find. The
+        // flatness check runs in the model's whole scale range about it.
+        Some(found) => {
+            let r = handpose_kinematics::model::SCALE_RANGE;
+            (found, 0, Bounds::new(vec![r.0, r.0], vec![r.1, r.1])?)
+        }
+        None => {
+            let mut ga = params.ga.clone();
+            ga.seed = digit_seed(params.seed, d);
+            ga.parallel = false;
+            let config = ga.validate(&search)?;
+            let objective = |x: &[f64]| problem.cost(x[0], x[1]).total;
+            let seed_point = vec![
+                s1_placed.unwrap_or(start_scales.0).clamp(lo1, hi1.max(lo1)),
+                start_scales.1.clamp(lo, hi),
+            ];
+            let found = minimize(objective, &search, &config, &[seed_point])?;
+            let polished = refine(objective, &search, &found.best, &params.refine)?;
+            (
+                (polished.best[0], polished.best[1]),
+                found.evaluations + polished.evaluations,
+                search,
+            )
+        }
+    };
     let mut base = (f64::INFINITY, f64::NEG_INFINITY);
     let mut mid = (f64::INFINITY, f64::NEG_INFINITY);
     let cost = problem.evaluate(s1, s2, |_, sol| {
@@ -302,7 +357,16 @@ fn calibrate_digit(
         .sum::<f64>()
         / tips.len().max(1) as f64)
         .sqrt();
-    let cost_rise = flatness(problem, &bounds, (s1, s2), cost.total, params.flatness_step);
+    // A functionally fit digit's scales minimise the least-squares fit of all its markers,
+    // not this measure: there the check asks only that the measure be sensitive to them.
+    let cost_rise = flatness(
+        problem,
+        &bounds,
+        (s1, s2),
+        cost.total,
+        params.flatness_step,
+        local.is_some(),
+    );
     let verdict = if !cost.total.is_finite() {
         undetermined(format!(
             "the measure is not finite at its best point ({s1:.4}, {s2:.4})"
@@ -337,19 +401,21 @@ fn calibrate_digit(
         flexion_range,
         tip_excursion_mm,
         cost_rise,
-        evaluations: found.evaluations + polished.evaluations,
+        evaluations,
         verdict,
     })
 }
 
 /// Smallest rise of the measure from `best` to its 8 neighbours at `step`
-/// (clamped into the box; neighbours that coincide with `best` are skipped).
+/// (clamped into the box; neighbours that coincide with `best` are skipped); with
+/// `absolute`, the smallest change.
 fn flatness(
     problem: &DigitProblem,
     bounds: &Bounds,
     best: (f64, f64),
     value: f64,
     step: f64,
+    absolute: bool,
 ) -> f64 {
     let mut rise = f64::INFINITY;
     for (a, b) in [
@@ -368,12 +434,19 @@ fn flatness(
             continue;
         }
         let c = problem.cost(x[0], x[1]).total;
-        rise = rise.min(c - value);
+        rise = rise.min(if absolute {
+            (c - value).abs()
+        } else {
+            c - value
+        });
     }
     rise
 }
 
-/// Per marker: the calibrated model's fit over the frames with a palm frame.
+/// Per marker: the calibrated model's fit over the frames with a palm frame. Each digit's
+/// posture is the one that fits all its seen markers best (least squares, as a tracker
+/// fitting every marker does), started from the tip's inverse kinematics when the tip is
+/// seen and from the previous frame's posture otherwise.
 fn marker_residuals(
     seq: &MarkerSequence,
     columns: &[Option<usize>],
@@ -390,20 +463,75 @@ fn marker_residuals(
     }
     let mut acc: Vec<(f64, f64, usize)> = vec![(0.0, 0.0, 0); set.markers.len()];
     let tips: Vec<Option<usize>> = Digit::ALL.iter().map(|&d| set.tip_of(d)).collect();
+    // Per digit: its link markers (set index, place on the chain).
+    let links: Vec<Vec<(usize, ChainPoint)>> = Digit::ALL
+        .iter()
+        .map(|&d| {
+            let c = &chains[d.index()];
+            set.markers
+                .iter()
+                .enumerate()
+                .filter_map(|(i, m)| match m.attach {
+                    Attachment::Link {
+                        digit,
+                        link,
+                        along_fraction,
+                        dorsal_mm,
+                    } if digit == d => {
+                        let l = link.min(2);
+                        Some((
+                            i,
+                            ChainPoint::Link(l, along_fraction * c.links()[l], dorsal_mm),
+                        ))
+                    }
+                    _ => None,
+                })
+                .collect()
+        })
+        .collect();
+    let mut previous: [Option<DigitAngles>; 5] = [None; 5];
+    let mut points = Vec::new();
     for (k, pose) in poses.iter().enumerate() {
-        let Some(pose) = pose else { continue };
-        // Digit postures from the tips.
-        let mut angles = [None; 5];
+        let Some(pose) = pose else {
+            previous = [None; 5];
+            continue;
+        };
+        let mut angles: [Option<DigitAngles>; 5] = [None; 5];
         for d in Digit::ALL {
-            let Some(t) = tips[d.index()] else { continue };
-            let Some(w) = frames::sample(seq, k, columns[t]) else {
-                continue;
-            };
-            let p = frames::to_palm(side, pose, w);
-            if let Ok(sol) = chains[d.index()].solve(p, params.mode, None, None) {
-                angles[d.index()] = Some(sol);
+            let c = &chains[d.index()];
+            points.clear();
+            for &(i, p) in &links[d.index()] {
+                if let Some(w) = frames::sample(seq, k, columns[i]) {
+                    points.push((p, frames::to_palm(side, pose, w)));
+                }
             }
+            let tip = tips[d.index()]
+                .and_then(|t| frames::sample(seq, k, columns[t]))
+                .map(|w| frames::to_palm(side, pose, w));
+            let start = match tip {
+                Some(t) => {
+                    let first = points.first().map(|&(p, q)| (p, q));
+                    let marker = match first {
+                        Some((ChainPoint::Link(l, a, b), _)) => (l, a, b),
+                        _ => (0, 0.0, 0.0),
+                    };
+                    let Some((a, ..)) = solve_frame(c, marker, t, first.map(|f| f.1)) else {
+                        continue;
+                    };
+                    points.push((ChainPoint::Tip, t));
+                    a
+                }
+                None if points.is_empty() => continue,
+                None => previous[d.index()].unwrap_or_else(|| c.rest()),
+            };
+            let _ = params;
+            angles[d.index()] = Some(if points.len() > 1 || tip.is_none() {
+                fit_posture(c, &points, &start)
+            } else {
+                start
+            });
         }
+        previous = angles;
         for (i, m) in set.markers.iter().enumerate() {
             let Some(w) = frames::sample(seq, k, columns[i]) else {
                 continue;
@@ -413,16 +541,18 @@ fn marker_residuals(
                     let q = pose.to_world(side.mirror(DVec3::new(p.0, p.1, p.2)));
                     Some((q - w).length())
                 }
-                Attachment::Tip(d) => angles[d.index()].map(|s| s.residual_mm),
+                Attachment::Tip(d) => angles[d.index()].map(|a| {
+                    (chains[d.index()].tip_marker(&a) - frames::to_palm(side, pose, w)).length()
+                }),
                 Attachment::Link {
                     digit,
                     link,
                     along_fraction,
                     dorsal_mm,
-                } => angles[digit.index()].map(|s| {
+                } => angles[digit.index()].map(|a| {
                     let c = &chains[digit.index()];
                     let along = along_fraction * c.links()[link.min(2)];
-                    let q = c.link_point(&s.angles, link, along, dorsal_mm);
+                    let q = c.link_point(&a, link, along, dorsal_mm);
                     (q - frames::to_palm(side, pose, w)).length()
                 }),
             };

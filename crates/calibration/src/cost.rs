@@ -114,15 +114,27 @@ impl DigitProblem {
         let columns = frames::match_columns(sequence, markerset);
         let method = PalmMethod::choose(sequence, markerset, start, &columns)?;
         let (poses, _) = frames::palm_poses(sequence, &columns, &method, start.side);
-        Self::from_poses(sequence, start, markerset, &columns, &poses, d, params, &[])
+        Self::from_poses(
+            sequence,
+            start,
+            start,
+            markerset,
+            &columns,
+            &poses,
+            d,
+            params,
+            &[],
+        )
     }
 
     /// Builds the problem from per-frame palm poses. `along_mm` overrides link-marker
-    /// offsets (set index → mm along the link).
+    /// offsets (set index → mm along the link). `start` gives the geometry, `prior` the
+    /// average hand of the ratio and length terms.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn from_poses(
         seq: &MarkerSequence,
         start: &HandModel,
+        prior: &HandModel,
         set: &MarkerSet,
         columns: &[Option<usize>],
         poses: &[Option<handpose_kinematics::WristPose>],
@@ -177,7 +189,7 @@ impl DigitProblem {
             }
         }
         links.retain(|l| l.observed.iter().any(Option::is_some));
-        let (l1, l2) = segment_lengths(&geometry, 1.0, 1.0);
+        let (l1, l2) = segment_lengths(prior.digits.get(d), 1.0, 1.0);
         Ok(DigitProblem {
             digit: d,
             geometry,

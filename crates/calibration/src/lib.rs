@@ -40,7 +40,7 @@
 //!
 //! # Search and verdict
 //!
-//! [`calibrate`] minimises each digit's measure over the box `[0.6, 1.4]²`
+//! Without a functional geometry (below), [`calibrate`] minimises each digit's measure over the box `[0.6, 1.4]²`
 //! ([`CalibrationParams::scale_bounds`]) with `handpose_genetic::minimize` (seeded per digit
 //! from [`CalibrationParams::seed`]) and polishes with `handpose_genetic::refine`; the
 //! five digits run in parallel on rayon, bit-identically for any thread count. A digit is
@@ -57,29 +57,74 @@
 //! abduction is zero by construction; the previous frame's rotation resolves the mirror
 //! ambiguity).
 //!
-//! # Beyond the paper: placing the palm frame
+//! # Beyond the paper: functional placement and geometry
 //!
-//! A real recording gives no anatomical frame. With [`CalibrationParams::place_palm`] and a
-//! set with three or more rigid palm markers and proximal-phalanx markers on at least three
-//! fingers (glove13), [`calibrate`] first
+//! A real recording gives no anatomical frame, and a subject's hand in a glove differs from
+//! the average model in more than two scales per digit (measured on the Qualisys recording
+//! of `../shared/data/hand_embodiment`: with the average geometry and the best two scales
+//! per digit the markers stay 36–57 mm off). With [`CalibrationParams::place_palm`] and a
+//! set with three or more rigid palm markers and a link marker on at least three fingers
+//! (glove13), [`calibrate`] therefore fits each digit's geometry functionally:
 //!
-//! 1. builds a technical frame from the palm markers' mean shape (generalised Procrustes,
-//!    then Kabsch per frame);
-//! 2. finds each finger's MCP centre as the fixed point of its phalanx marker in that frame:
-//!    a linear least-squares circle fit when the positions are planar (pure flexion; a
-//!    circle is a plane section of the marker's sphere, so the centre is then moved along
-//!    the circle's axis to the point from which the flexion planes through the phalanx and
-//!    tip markers share one axis, the abduction axis), a sphere fit otherwise; fits that
-//!    sweep less than [`MIN_ARC_DEG`], move less than [`MIN_SPREAD_MM`] or leave the
-//!    circle/sphere by more than [`MAX_CENTRE_RMS_MM`] are rejected, with the reason, in
-//!    [`PalmPlacement::rejected`];
-//! 3. places the anatomical palm frame by a similarity (Umeyama: rotation, translation,
-//!    common scale `s1`) of the model's MCP centres to the found ones, re-places the palm
-//!    markers in it ([`Calibration::markerset`]) and sets the phalanx markers' distance
-//!    along their link from the found radius (the dorsal offset is the set's).
+//! 1. **Technical frame**: the palm markers' mean shape (generalised Procrustes), then a
+//!    Kabsch fit per frame; every digit marker is expressed in it (mirrored for a left
+//!    hand, so that the fits see a right hand).
+//! 2. **Flexion plane and MCP centre** per finger: the principal plane of the tip and link
+//!    marker paths (its normal is the flexion axis), and in it the circle of the link
+//!    marker (a plane section of the marker's sphere about the MCP; the plane through the
+//!    digit's markers contains the centre, which pins the centre along the circle's axis).
+//!    Fits that move less than [`MIN_SPREAD_MM`], sweep less than [`MIN_ARC_DEG`] or leave
+//!    the circle by more than [`MAX_CENTRE_RMS_MM`] are rejected, with the reason, in
+//!    [`PalmPlacement::rejected`]. The sense of flexion comes from the tip lying palmar of
+//!    the link marker's ray; the most extended frames give the rest direction (the link
+//!    direction at zero flexion, the marker's dorsal angle taken off) and the dorsal normal.
+//! 3. **Chain fit** per digit: a bundle adjustment of the whole chain — base joint centre,
+//!    rest direction and dorsal normal (a rotation), the first two link lengths, the tip
+//!    marker's offsets on the distal link, the link marker's offsets on its link — together
+//!    with every used frame's three angles (abduction, base and middle flexion; the last
+//!    joint coupled as in the model), on the residuals of the tip and link markers
+//!    (Levenberg–Marquardt, the frames' angles eliminated by the Schur complement, a Huber
+//!    weight per frame, the joint limits as a stiff penalty, at most 1200 evenly spaced
+//!    frames). A weak prior toward the initial geometry (base ±8 mm, ±0.15 rad, lengths
+//!    ±15 %, marker offsets ±3–5 mm; one standard deviation costs as much as 1 mm² in 20
+//!    frames) fixes what the data leave open, e.g. the split between the link lengths when
+//!    the middle joints barely move. The fingers start from step 2; the little finger's
+//!    link marker (further out on its proximal phalanx) is handled alike.
+//! 4. **Palm frame**: a similarity (Umeyama: rotation, translation, common scale) of the
+//!    average hand's MCP centres onto the fitted ones places the anatomical palm frame
+//!    (origin at the average hand's wrist, +y toward the middle MCP, +z dorsal); the palm
+//!    markers are re-placed in it ([`Calibration::markerset`]).
+//! 5. **Thumb**: the average thumb placed by that similarity is the start of the same chain
+//!    fit (its link marker on the proximal phalanx, so the marker's sphere is about the
+//!    moving thumb MCP, not the CMC: the chain fit handles that; wider priors: ±15 mm,
+//!    ±0.3 rad).
+//! 6. **Model**: each fitted digit's geometry is written into [`Calibration::model`]
+//!    (`base_mm`, `rest_direction`, `dorsal_normal`, `links_mm`, `tip_marker`) with
+//!    scales relative to the average hand — finger: `s1 = |base| / |average base|` (the
+//!    wrist–MCP distance), `s2` = the phalanges' summed length over the average's; thumb:
+//!    `s1` the metacarpal, `s2` the phalanges — so that `segment_lengths_mm` gives the
+//!    fitted lengths; the link markers' offsets go into [`Calibration::markerset`]. The
+//!    fit is reported in [`PalmPlacement::geometry`].
 //!
-//! Then the per-digit search runs as above (`s1` seeded by the similarity's scale).
-//! dorsum3-tips has no phalanx markers, so its palm markers keep the set's placement.
+//! A functionally fit digit's scales are those of its geometry: the modGA search is not run
+//! for it (it would only move the base joint along the ray from the wrist); the measure is
+//! evaluated there for the verdict, whose flatness check then asks only that the measure
+//! change at the neighbouring scales. Digits whose fit fails keep the average geometry and
+//! the search as before. dorsum3-tips has no link markers, so nothing is placed.
+//!
+//! [`Calibration::marker_residuals`] fits each digit's posture to all its seen markers
+//! (least squares from the tip's inverse kinematics, as a tracker fitting every marker
+//! does; from the previous frame's posture when the tip is hidden), so every observed
+//! frame of every marker counts. A tracker that builds its `Hand` from
+//! [`Calibration::model`] and [`Calibration::markerset`] uses the fitted geometry; it
+//! should fit each digit to all its markers too: from the tip alone (closed-form IK) the
+//! link markers of the real recording stay 1.7–3.1 mm off on average.
+//!
+//! Measured on the real recording (`examples/real_recording.rs`, `tests/real_recording.rs`;
+//! mean / max residual per marker, mm): the full 6000 frames 0.05–0.07 / ≤ 0.7 for the palm
+//! markers, tips 0.47–1.11 / 3.1–8.5, link markers 0.71–1.46 / 4.3–8.6 (worst mean: the
+//! thumb's link marker); the 800-frame excerpt: at most 0.71 mean (ring link marker). All
+//! five digits determined; about 0.6 s on the 2-core machine.
 //!
 //! # Defaults and how they were chosen
 //!
@@ -103,13 +148,15 @@
 //! | lien7 | 0.018 / 0.028 | 0.017 / 0.031 | 0.015 / 0.030 | 0.016 / 0.050 | 0.017 / 0.040 |
 //! | dorsum3-tips | 0.017 / 0.027 | 0.018 / 0.034 | 0.015 / 0.029 | 0.015 / 0.050 | 0.014 / 0.040 |
 //! | glove13, set placement | 0.003 / 0.011 | 0.003 / 0.010 | 0.003 / 0.008 | 0.004 / 0.013 | 0.008 / 0.016 |
-//! | glove13, palm placed | 0.024 / 0.073 | 0.038 / 0.057 | 0.030 / 0.056 | 0.026 / 0.057 | 0.037 / 0.063 |
+//! | glove13, palm placed | 0.023 / 0.038 | 0.026 / 0.042 | 0.022 / 0.057 | 0.023 / 0.048 | 0.028 / 0.049 |
 //!
 //! With tips only the error is that of the ratio prior (the subjects' `s2/s1` varies by about
 //! 3.5 %); on noise-free lien7 data it stays at that level. With glove13's phalanx markers
 //! and a known palm placement, noise-free data give the scales to better than 1e-3. The
-//! functional palm placement costs accuracy (one common `s1` places the frame; a per-finger
-//! `s1` with the pose is too poorly conditioned), but a real recording has no other.
+//! functional placement costs accuracy on these synthetic data (0.5 mm noise on 100 frames
+//! leaves a short arc's centre uncertain by a few millimetres, and `s1` is measured from an
+//! origin placed by one common scale), but a real recording has no other placement, and
+//! noise-free synthetic data give the fingers' segments to 0.3 %.
 //!
 //! # Speed
 //!
@@ -148,6 +195,7 @@ mod calibrate;
 mod cost;
 mod error;
 mod frames;
+mod functional;
 mod palm;
 mod params;
 
@@ -157,7 +205,7 @@ pub use calibrate::{
 pub use cost::{CostTerms, DigitProblem, digit_cost};
 pub use error::CalibrationError;
 pub use palm::{
-    CentreFit, CentreShape, MAX_CENTRE_RMS_MM, MIN_ARC_DEG, MIN_PLACEMENT_FRAMES, MIN_SPREAD_MM,
-    PalmPlacement,
+    CentreFit, CentreShape, GeometryFit, MAX_CENTRE_RMS_MM, MIN_ARC_DEG, MIN_PLACEMENT_FRAMES,
+    MIN_SPREAD_MM, PalmPlacement,
 };
 pub use params::{CalibrationParams, CostWeights, default_ga, default_refine};

@@ -1,18 +1,22 @@
-//! Beyond the paper: the palm frame placed functionally.
+//! Beyond the paper: the palm frame placed functionally, and each digit's geometry fit.
 //!
-//! A real recording gives no anatomical frame. With three or more rigid palm markers and
-//! markers on the fingers' proximal phalanges, the palm markers' mean shape gives a
-//! technical frame in every frame (Kabsch), each proximal-phalanx marker moves on a sphere
-//! (a circle when the abduction does not change) about its MCP centre in that frame, and
-//! the anatomical palm frame is the pose that puts the model's MCP centres `s1_i · m_i` on
-//! the found centres (rotation, translation and one `s1` per finger, least squares).
+//! A real recording gives no anatomical frame. With three or more rigid palm markers and a
+//! link marker on the fingers, the palm markers' mean shape gives a technical frame in every
+//! frame (Kabsch); in it each finger's flexion plane (the principal plane of its tip and
+//! link marker paths) and MCP centre (the link marker's circle in that plane) start the
+//! chain fit of [`crate::functional`]; the anatomical palm frame is the similarity that puts
+//! the average hand's MCP centres on the fitted ones, and the thumb's fit starts from the
+//! average thumb placed by it. See the crate docs.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Attachment, Digit, Digits, HandModel, MarkerSet, WristPose, fit_rigid};
+use handpose_kinematics::{
+    Attachment, Digit, DigitChain, Digits, HandModel, MarkerSet, WristPose, fit_rigid,
+};
 use handpose_markers::MarkerSequence;
-use handpose_tls::nalgebra::{DMatrix, DVector, Matrix3, SymmetricEigen, Vector3};
+use handpose_tls::nalgebra::{DMatrix, DVector};
 
 use crate::frames;
+use crate::functional::{self, ChainFit, DigitObs};
 
 /// Fewest frames for the mean shape and for a centre fit.
 pub const MIN_PLACEMENT_FRAMES: usize = 10;
@@ -28,7 +32,9 @@ pub const MAX_CENTRE_RMS_MM: f64 = 3.0;
 /// How a centre was fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CentreShape {
-    /// The positions span three dimensions (the abduction changed): a sphere.
+    /// The positions span three dimensions (the abduction changed): a sphere (not used by
+    /// the current placement, which fits the circle in the flexion plane and then the whole
+    /// chain).
     Sphere,
     /// The positions lie in a plane (pure flexion): a circle in that plane, whose centre is
     /// the MCP centre because the marker sits in the flexion plane.
@@ -69,17 +75,50 @@ pub struct PalmPlacement {
     pub centres: Vec<CentreFit>,
     /// Fingers whose centre was not fit, with the reason.
     pub rejected: Vec<(Digit, String)>,
-    /// The common `s1` of the fingers whose centre was found (the similarity's scale); it
-    /// seeds their scale search.
+    /// The common scale of the similarity that placed the palm frame, for the fingers whose
+    /// centre was found (their own `s1` is in [`GeometryFit::scales`]).
     pub s1: Digits<Option<f64>>,
     /// RMS distance between the model's MCP centres and the found ones after placement, mm.
     pub placement_rms_mm: f64,
     /// The re-placed palm marker positions in the palm frame, mm, by name.
     pub palm_positions_mm: Vec<(String, DVec3)>,
+    /// The digits whose geometry was fit functionally (in digit order).
+    pub geometry: Vec<GeometryFit>,
+}
+
+/// A digit's geometry fit functionally (see the crate docs), in the placed palm frame
+/// (right-hand coordinates).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeometryFit {
+    /// The digit.
+    pub digit: Digit,
+    /// The base joint centre (finger MCP, thumb CMC), mm.
+    pub base_mm: DVec3,
+    /// The straight digit's direction at zero abduction.
+    pub rest_direction: DVec3,
+    /// The nail-side normal of the flexion plane (the abduction axis).
+    pub dorsal_normal: DVec3,
+    /// The three link lengths, mm.
+    pub links_mm: [f64; 3],
+    /// The tip marker on the distal link: mm along it from its proximal joint, mm dorsal.
+    pub tip_offset_mm: (f64, f64),
+    /// The link marker on its link: mm along it, mm dorsal.
+    pub link_marker_offset_mm: (f64, f64),
+    /// Mean residual of the link marker at the tip's inverse kinematics over the fit's
+    /// frames, mm.
+    pub link_mean_mm: f64,
+    /// Mean tip residual (unreachable tips) over the fit's frames, mm.
+    pub tip_mean_mm: f64,
+    /// Frames with both markers.
+    pub frames: usize,
+    /// The scales `(s1, s2)` of the fitted digit relative to the start model.
+    pub scales: (f64, f64),
 }
 
 pub(crate) struct Placed {
     pub(crate) markerset: MarkerSet,
+    /// The start model with the functionally fit digits' geometry and scales.
+    pub(crate) model: HandModel,
     pub(crate) along_mm: Vec<(usize, f64)>,
     pub(crate) placement: PalmPlacement,
 }
@@ -91,155 +130,63 @@ fn lsq(a: DMatrix<f64>, b: DVector<f64>) -> Option<DVector<f64>> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
-fn na(v: DVec3) -> Vector3<f64> {
-    Vector3::new(v.x, v.y, v.z)
-}
-fn gl(v: &Vector3<f64>) -> DVec3 {
-    DVec3::new(v[0], v[1], v[2])
-}
-
-/// Smallest eigenvalue over the trace of `Σ ν ν^T` for the flexion-plane normals
-/// `ν_k = (q_k − c) × (t_k − c)`: zero when all the planes through `c`, the phalanx marker
-/// and the tip marker share one direction (the abduction axis).
-fn plane_spread(c: DVec3, pairs: &[(DVec3, DVec3)]) -> f64 {
-    let mut m = Matrix3::<f64>::zeros();
-    for (q, t) in pairs {
-        let v = na((*q - c).cross(*t - c));
-        m += v * v.transpose();
-    }
-    let tr = m.trace();
-    if tr.is_nan() || tr <= 0.0 {
-        return f64::INFINITY;
-    }
-    let e = SymmetricEigen::new(m).eigenvalues;
-    e.min() / tr
-}
-
-/// Fits the fixed point of the phalanx marker's positions `q` (technical frame). `pairs`
-/// holds (phalanx marker, tip marker) of the frames where both were seen: when the positions
-/// lie in a plane (a circle, which is a plane section of the marker's sphere), the MCP
-/// centre lies on the circle's axis, at the point from which the flexion planes through
-/// both markers share the abduction axis. `Err(reason)` when rejected.
-pub(crate) fn fit_centre(
+/// The circle of the link marker's positions `q` in the flexion plane (normal `w` through
+/// `mean`, the principal plane of the digit's tip and link marker paths): a circle is a
+/// plane section of the marker's sphere about the MCP centre, and the plane through the
+/// digit's markers contains that centre. Returns (centre, radius, RMS, arc in degrees);
+/// `Err(reason)` when rejected.
+pub(crate) fn plane_circle(
     q: &[DVec3],
-    pairs: &[(DVec3, DVec3)],
-) -> Result<(DVec3, f64, f64, f64, CentreShape), String> {
+    w: DVec3,
+    mean: DVec3,
+) -> Result<(DVec3, f64, f64, f64), String> {
     let m = q.len();
     if m < MIN_PLACEMENT_FRAMES {
         return Err(format!(
             "only {m} frame(s) with the marker and the palm shape (need {MIN_PLACEMENT_FRAMES})"
         ));
     }
-    let mean = q.iter().copied().sum::<DVec3>() / m as f64;
-    let mut cov = Matrix3::<f64>::zeros();
-    for p in q {
-        let d = na(*p - mean);
-        cov += d * d.transpose();
-    }
-    cov /= m as f64;
-    let eig = SymmetricEigen::new(cov);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let sd: Vec<f64> = order
-        .iter()
-        .map(|&i| eig.eigenvalues[i].max(0.0).sqrt())
-        .collect();
+    let (_, sd, _) = functional::pca(q);
     if sd[0].is_nan() || sd[0] < MIN_SPREAD_MM {
         return Err(format!(
             "moves too little about the palm: spread {:.2} mm (need {MIN_SPREAD_MM} mm)",
             sd[0]
         ));
     }
-    let e: Vec<DVec3> = order
-        .iter()
-        .map(|&i| gl(&eig.eigenvectors.column(i).into_owned()))
-        .collect();
-    // An arc (flexion with little abduction) leaves a sphere's centre undetermined along
-    // the arc's axis: the circle is used unless the sphere fits markedly better (a patch of
-    // the sphere, when the abduction changed independently of the flexion).
-    let circle = {
-        // Circle in the plane of the two main directions.
-        let mut a = DMatrix::<f64>::zeros(m, 3);
-        let mut b = DVector::<f64>::zeros(m);
-        for (k, p) in q.iter().enumerate() {
-            let d = *p - mean;
-            let (x, y) = (d.dot(e[0]), d.dot(e[1]));
-            a[(k, 0)] = 2.0 * x;
-            a[(k, 1)] = 2.0 * y;
-            a[(k, 2)] = 1.0;
-            b[k] = x * x + y * y;
-        }
-        let x = lsq(a, b).ok_or("circle fit failed")?;
-        let c0 = mean + e[0] * x[0] + e[1] * x[1];
-        let mut c = c0;
-        if pairs.len() >= MIN_PLACEMENT_FRAMES {
-            // Along the axis: coarse grid, then golden-section refinement.
-            let f = |h: f64| plane_spread(c0 + e[2] * h, pairs);
-            let (mut best_h, mut best) = (0.0, f(0.0));
-            let step = 0.25;
-            for i in -60..=60 {
-                let h = i as f64 * step;
-                let v = f(h);
-                if v < best {
-                    best = v;
-                    best_h = h;
-                }
-            }
-            let (mut a, mut b) = (best_h - step, best_h + step);
-            let g = 0.5 * (5f64.sqrt() - 1.0);
-            for _ in 0..40 {
-                let (x1, x2) = (b - g * (b - a), a + g * (b - a));
-                if f(x1) < f(x2) {
-                    b = x2;
-                } else {
-                    a = x1;
-                }
-            }
-            c = c0 + e[2] * (0.5 * (a + b));
-        }
-        (c, CentreShape::Circle)
+    let e0 = w.any_orthonormal_vector();
+    let e1 = w.cross(e0);
+    let mut a = DMatrix::<f64>::zeros(m, 3);
+    let mut b = DVector::<f64>::zeros(m);
+    for (k, p) in q.iter().enumerate() {
+        let d = *p - mean;
+        let (x, y) = (d.dot(e0), d.dot(e1));
+        a[(k, 0)] = 2.0 * x;
+        a[(k, 1)] = 2.0 * y;
+        a[(k, 2)] = 1.0;
+        b[k] = x * x + y * y;
+    }
+    let x = lsq(a, b).ok_or("circle fit failed")?;
+    let centre = mean + e0 * x[0] + e1 * x[1];
+    let flat = |p: DVec3| {
+        let d = p - centre;
+        d - w * d.dot(w)
     };
-    let sphere = {
-        let mut a = DMatrix::<f64>::zeros(m, 4);
-        let mut b = DVector::<f64>::zeros(m);
-        for (k, p) in q.iter().enumerate() {
-            let d = *p - mean;
-            a[(k, 0)] = 2.0 * d.x;
-            a[(k, 1)] = 2.0 * d.y;
-            a[(k, 2)] = 2.0 * d.z;
-            a[(k, 3)] = 1.0;
-            b[k] = d.length_squared();
-        }
-        let x = lsq(a, b).ok_or("sphere fit failed")?;
-        (mean + DVec3::new(x[0], x[1], x[2]), CentreShape::Sphere)
-    };
-    let spread = |c: DVec3| {
-        let r = q.iter().map(|p| (*p - c).length()).sum::<f64>() / m as f64;
-        q.iter()
-            .map(|p| ((*p - c).length() - r).powi(2))
-            .sum::<f64>()
-    };
-    let (centre, shape) = if spread(sphere.0) < 0.25 * spread(circle.0) {
-        sphere
-    } else {
-        circle
-    };
-    let radius = q.iter().map(|p| (*p - centre).length()).sum::<f64>() / m as f64;
+    let radius = q.iter().map(|p| flat(*p).length()).sum::<f64>() / m as f64;
     let rms = (q
         .iter()
-        .map(|p| ((*p - centre).length() - radius).powi(2))
+        .map(|p| (flat(*p).length() - radius).powi(2))
         .sum::<f64>()
         / m as f64)
         .sqrt();
     let dir = q
         .iter()
-        .map(|p| (*p - centre).normalize_or_zero())
+        .map(|p| flat(*p).normalize_or_zero())
         .sum::<DVec3>()
         .normalize_or_zero();
     let arc = 2.0
         * q.iter()
             .map(|p| {
-                (*p - centre)
+                flat(*p)
                     .normalize_or_zero()
                     .dot(dir)
                     .clamp(-1.0, 1.0)
@@ -252,12 +199,7 @@ pub(crate) fn fit_centre(
     }
     if rms > MAX_CENTRE_RMS_MM {
         return Err(format!(
-            "does not move about a fixed point: RMS {rms:.2} mm from the fitted {} (limit {MAX_CENTRE_RMS_MM} mm)",
-            if shape == CentreShape::Circle {
-                "circle"
-            } else {
-                "sphere"
-            }
+            "does not move about a fixed point: RMS {rms:.2} mm from the fitted circle (limit {MAX_CENTRE_RMS_MM} mm)"
         ));
     }
     if arc < MIN_ARC_DEG {
@@ -265,7 +207,7 @@ pub(crate) fn fit_centre(
             "sweeps only {arc:.1}° about the found centre (need {MIN_ARC_DEG}°)"
         ));
     }
-    Ok((centre, radius, rms, arc, shape))
+    Ok((centre, radius, rms, arc))
 }
 
 /// The similarity `(R, t, σ)` minimising `Σ |t + R σ m_i − c_i|²` (Umeyama). Returns the
@@ -407,28 +349,62 @@ pub(crate) fn place(
             None
         });
     }
-    // Centres.
+    // Per finger: the flexion plane and the MCP centre (circle of the link marker), then the
+    // whole chain's geometry fit in the technical frame.
+    let obs_of = |d: Digit, link: usize| -> DigitObs {
+        let tip = set.tip_of(d).and_then(|t| columns[t]);
+        let sample = |k: usize, c: Option<usize>| {
+            let t = tech[k]?;
+            frames::sample(seq, k, c).map(|w| side.mirror(t.to_palm(w)))
+        };
+        DigitObs {
+            tip: (0..n).map(|k| sample(k, tip)).collect(),
+            link: (0..n).map(|k| sample(k, columns[link])).collect(),
+        }
+    };
     let mut found = Vec::new();
     let mut rejected = Vec::new();
     for &(d, i) in &fingers {
-        let q: Vec<DVec3> = (0..n)
-            .filter_map(|k| {
-                let t = tech[k]?;
-                frames::sample(seq, k, columns[i]).map(|w| t.to_palm(w))
-            })
+        let obs = obs_of(d, i);
+        let q: Vec<DVec3> = obs.link.iter().flatten().copied().collect();
+        let both: Vec<DVec3> = obs
+            .tip
+            .iter()
+            .zip(&obs.link)
+            .filter_map(|(t, l)| Some([(*t)?, (*l)?]))
+            .flatten()
             .collect();
-        let tip = set.tip_of(d).and_then(|t| columns[t]);
-        let pairs: Vec<(DVec3, DVec3)> = (0..n)
-            .filter_map(|k| {
-                let t = tech[k]?;
-                let p = frames::sample(seq, k, columns[i])?;
-                let w = frames::sample(seq, k, tip)?;
-                Some((t.to_palm(p), t.to_palm(w)))
-            })
-            .collect();
-        match fit_centre(&q, &pairs) {
-            Ok(c) => found.push((d, i, c, q.len())),
-            Err(why) => rejected.push((d, format!("{}: {why}", set.markers[i].name))),
+        if both.len() < 2 * MIN_PLACEMENT_FRAMES {
+            rejected.push((
+                d,
+                format!(
+                    "{}: only {} frame(s) show it with the tip and the palm shape (need {MIN_PLACEMENT_FRAMES})",
+                    set.markers[i].name,
+                    both.len() / 2
+                ),
+            ));
+            continue;
+        }
+        let (mean, _, axes) = functional::pca(&both);
+        let circle = match plane_circle(&q, axes[2], mean) {
+            Ok(c) => c,
+            Err(why) => {
+                rejected.push((d, format!("{}: {why}", set.markers[i].name)));
+                continue;
+            }
+        };
+        let Some((_, link, _, dorsal)) = functional::link_marker(set, d) else {
+            continue;
+        };
+        let template = model.digits.get(d);
+        let Some(init) = functional::init_finger(template, d, circle.0, &obs, (link, dorsal))
+        else {
+            rejected.push((d, format!("{}: no initial geometry", set.markers[i].name)));
+            continue;
+        };
+        match functional::fit_chain(d, template, &init, &obs, MIN_PLACEMENT_FRAMES, false) {
+            Some(fit) => found.push((d, i, circle, q.len(), fit)),
+            None => rejected.push((d, format!("{}: the chain fit failed", set.markers[i].name))),
         }
     }
     if found.len() < 3 {
@@ -438,10 +414,10 @@ pub(crate) fn place(
         .iter()
         .map(|(d, ..)| {
             let g = model.digits.get(*d);
-            side.mirror(DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2))
+            DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2)
         })
         .collect();
-    let c: Vec<DVec3> = found.iter().map(|(_, _, c, _)| c.0).collect();
+    let c: Vec<DVec3> = found.iter().map(|f| f.4.fit.base).collect();
     let (pose, s, rms) = place_centres(&m, &c)?;
     let range = handpose_kinematics::model::SCALE_RANGE;
     if s.iter()
@@ -449,38 +425,134 @@ pub(crate) fn place(
     {
         return None;
     }
-    // Re-place the palm markers and the link markers.
+    let sigma = s[0];
+    // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
+    let inv = pose.rotation.inverse();
+    let to_palm = |p: DVec3| inv * (p - pose.translation);
+    let to_palm_fit = |f: &ChainFit| f.transformed(inv, -(inv * pose.translation));
+
+    // The thumb: the average thumb placed with the fingers' similarity, then fit.
+    let mut fits: Vec<(Digit, usize, ChainFit, functional::FitReport)> = Vec::new();
+    if let Some((ti, link, frac, dorsal)) = functional::link_marker(set, Digit::Thumb)
+        && columns[ti].is_some()
+        && set.tip_of(Digit::Thumb).is_some()
+    {
+        let g = model.digits.get(Digit::Thumb);
+        let v = |t: (f64, f64, f64)| DVec3::new(t.0, t.1, t.2);
+        let u0 = pose.rotation * v(g.rest_direction).normalize();
+        let n0 = v(g.dorsal_normal);
+        let n0 = pose.rotation
+            * (n0 - v(g.rest_direction).normalize() * n0.dot(v(g.rest_direction).normalize()))
+                .normalize();
+        let l = g.links_mm;
+        let links = [l.0 * sigma, l.1 * sigma, l.2 * sigma];
+        let init = ChainFit {
+            base: pose.to_world(v(g.base_mm) * sigma),
+            u0,
+            n: n0,
+            links,
+            tip: (
+                g.tip_marker.along_fraction * links[2],
+                g.tip_marker.dorsal_mm,
+            ),
+            marker: (link, frac * links[link], dorsal),
+        };
+        let obs = obs_of(Digit::Thumb, ti);
+        match functional::fit_chain(Digit::Thumb, g, &init, &obs, MIN_PLACEMENT_FRAMES, true) {
+            Some(rep) => fits.push((Digit::Thumb, ti, to_palm_fit(&rep.fit), rep)),
+            None => rejected.push((
+                Digit::Thumb,
+                format!("{}: the chain fit failed", set.markers[ti].name),
+            )),
+        }
+    }
+
+    // Re-place the palm markers.
     let mut markerset = set.clone();
     let mut palm_positions = Vec::new();
     for (j, &i) in palm.iter().enumerate() {
-        let p = side.mirror(pose.to_palm(shape[j]));
+        let p = to_palm(side.mirror(shape[j]));
         if let Attachment::Palm { position_mm } = &mut markerset.markers[i].attach {
             *position_mm = (p.x, p.y, p.z);
         }
         palm_positions.push((set.markers[i].name.clone(), p));
     }
-    let mut along_mm = Vec::new();
     let mut s1 = Digits::default();
     let mut centres = Vec::new();
-    for (k, (d, i, (centre, radius, crms, arc, shape), frames)) in found.into_iter().enumerate() {
-        *s1.get_mut(d) = Some(s[k]);
-        if let Attachment::Link { dorsal_mm, .. } = set.markers[i].attach {
-            along_mm.push((i, (radius * radius - dorsal_mm * dorsal_mm).max(0.0).sqrt()));
-        }
+    for (d, i, (centre, radius, crms, arc), frames, rep) in found {
+        *s1.get_mut(d) = Some(sigma);
         centres.push(CentreFit {
             digit: d,
             marker: set.markers[i].name.clone(),
-            centre_mm: side.mirror(pose.to_palm(centre)),
+            centre_mm: to_palm(centre),
             radius_mm: radius,
             rms_mm: crms,
             arc_deg: arc,
             frames,
-            shape,
+            shape: CentreShape::Circle,
+        });
+        fits.push((d, i, to_palm_fit(&rep.fit), rep));
+    }
+    // The functional model: per digit its fitted geometry, with scales relative to `model`.
+    let mut placed = model.clone();
+    let mut along_mm = Vec::new();
+    let mut geometry = Vec::new();
+    for (d, i, f, rep) in fits {
+        let g0 = model.digits.get(d);
+        let Some((g, scales)) = functional::to_model(g0, &f) else {
+            rejected.push((
+                d,
+                format!("{}: the fitted geometry is invalid", set.markers[i].name),
+            ));
+            continue;
+        };
+        let mut trial = placed.clone();
+        *trial.digits.get_mut(d) = g;
+        *trial.scales.get_mut(d) = scales;
+        if trial.validate().is_err()
+            || DigitChain::new(d, &g, scales.0, scales.1)
+                .and_then(|c| c.check_monotone())
+                .is_err()
+        {
+            rejected.push((
+                d,
+                format!("{}: the fitted geometry is invalid", set.markers[i].name),
+            ));
+            continue;
+        }
+        placed = trial;
+        let (link, along, dorsal) = f.marker;
+        if let Attachment::Link {
+            along_fraction,
+            dorsal_mm,
+            link: l,
+            ..
+        } = &mut markerset.markers[i].attach
+        {
+            *l = link;
+            *along_fraction = along / f.links[link];
+            *dorsal_mm = dorsal;
+        }
+        along_mm.push((i, along));
+        geometry.push(GeometryFit {
+            digit: d,
+            base_mm: f.base,
+            rest_direction: f.u0,
+            dorsal_normal: f.n,
+            links_mm: f.links,
+            tip_offset_mm: f.tip,
+            link_marker_offset_mm: (f.marker.1, f.marker.2),
+            link_mean_mm: rep.link_mean_mm,
+            tip_mean_mm: rep.tip_mean_mm,
+            frames: rep.frames,
+            scales,
         });
     }
+    geometry.sort_by_key(|g| g.digit.index());
     Some(Placed {
         markerset,
         along_mm,
+        model: placed,
         placement: PalmPlacement {
             palm_markers: palm.iter().map(|&i| set.markers[i].name.clone()).collect(),
             shape_rms_mm: shape_rms,
@@ -490,6 +562,7 @@ pub(crate) fn place(
             s1,
             placement_rms_mm: rms,
             palm_positions_mm: palm_positions,
+            geometry,
         },
     })
 }
@@ -500,30 +573,30 @@ mod tests {
     use handpose_kinematics::glam::DQuat;
 
     #[test]
-    fn circle_and_sphere_centres_are_found() {
+    fn circle_centres_are_found_in_the_flexion_plane() {
         let c = DVec3::new(3.0, -40.0, 12.0);
-        // A 90° arc of radius 28 (a circle), and a patch of a sphere.
+        // A 90° arc of radius 28 in the plane x = 3.
         let arc: Vec<DVec3> = (0..40)
             .map(|i| {
                 let a = (i as f64 / 39.0) * 90f64.to_radians();
                 c + DVec3::new(0.0, 28.0 * a.cos(), -28.0 * a.sin())
             })
             .collect();
-        let (got, r, rms, deg, shape) = fit_centre(&arc, &[]).unwrap();
-        assert_eq!(shape, CentreShape::Circle);
+        let (got, r, rms, deg) = plane_circle(&arc, DVec3::X, c + DVec3::Y * 5.0).unwrap();
         assert!((got - c).length() < 1e-9 && (r - 28.0).abs() < 1e-9 && rms < 1e-9);
         assert!((deg - 90.0).abs() < 1e-6, "{deg}");
-        let patch: Vec<DVec3> = (0..100)
+        // Too little motion; too short an arc.
+        let still = vec![c; 20];
+        let e = plane_circle(&still, DVec3::X, c).unwrap_err();
+        assert!(e.contains("too little"), "{e}");
+        let short: Vec<DVec3> = (0..40)
             .map(|i| {
-                let (a, b) = ((i % 10) as f64 * 0.1, (i / 10) as f64 * 0.1);
-                c + DVec3::new(a.sin() * b.cos(), a.cos() * b.cos(), b.sin()) * 30.0
+                let a = (i as f64 / 39.0) * 15f64.to_radians();
+                c + DVec3::new(0.0, 200.0 * a.cos(), -200.0 * a.sin())
             })
             .collect();
-        let (got, r, ..) = fit_centre(&patch, &[]).unwrap();
-        assert!((got - c).length() < 1e-6 && (r - 30.0).abs() < 1e-6);
-        // Too little motion.
-        let still = vec![c; 20];
-        assert!(fit_centre(&still, &[]).unwrap_err().contains("too little"));
+        let e = plane_circle(&short, DVec3::X, c).unwrap_err();
+        assert!(e.contains("sweeps only"), "{e}");
     }
 
     #[test]

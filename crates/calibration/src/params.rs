@@ -77,8 +77,9 @@ pub struct CalibrationParams {
     /// Seed of the optimiser (each digit derives its own from it).
     pub seed: u64,
     /// Beyond the paper: when the set has three or more rigid palm markers and markers on
-    /// the fingers' proximal phalanges, find the MCP centres functionally, place the palm
-    /// frame from them and re-place the palm and link markers (see the crate docs).
+    /// the fingers' proximal phalanges, fit each digit's geometry functionally (MCP centre,
+    /// flexion plane, link lengths and marker offsets), place the palm frame from the MCP
+    /// centres and re-place the palm and link markers (see the crate docs).
     pub place_palm: bool,
     /// Beyond the paper: add the residuals of markers on the digit's links (at the posture
     /// the tip's inverse kinematics gives) to `E_fit`'s `Σ d` (and their digit lengths to

@@ -404,3 +404,43 @@ fn palm_placement_recovers_the_glove_layout() {
         assert!(c.rms_mm < 0.1, "{c:?}");
     }
 }
+
+#[test]
+fn left_gloves_are_placed_functionally() {
+    // glove13 on a left hand: the functional fits see the mirrored data; the residuals and
+    // errors match the right hand's.
+    use handpose_kinematics::Side;
+    let truth = handpose_synth::subject(
+        &HandModel::average(Side::Left),
+        &handpose_synth::random_scales(12, handpose_synth::DEFAULT_SCALE_RANGE),
+    )
+    .unwrap();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let rec = handpose_synth::generate(
+        &truth,
+        &set,
+        &SynthParams {
+            seed: 12,
+            ..SynthParams::default()
+        },
+    )
+    .unwrap();
+    let cal = calibrate(
+        &rec.labeled,
+        &HandModel::average(Side::Left),
+        &set,
+        &CalibrationParams::default(),
+    )
+    .unwrap();
+    let placement = cal.palm.as_ref().expect("glove13 is placed");
+    assert_eq!(placement.geometry.len(), 5, "{:?}", placement.rejected);
+    for r in &cal.marker_residuals {
+        assert!(r.frames == 100 && r.mean_mm < 1.5, "{r:?}");
+    }
+    for d in Digit::ALL {
+        let e = common::digit_error_side(&cal, &truth, d, Side::Left);
+        eprintln!("{d:?}: E {e:.4}");
+        assert!(cal.digits.get(d).verdict.is_determined());
+        assert!(e < 0.08, "{d:?}: {e}");
+    }
+}

@@ -49,6 +49,7 @@ fn glove13_link_markers_determine_the_scales() {
     // With the set's own palm placement (the one the synthetic markers were made with):
     // measured mean 0.003–0.008, max 0.016.
     check("glove13", false, 0.012, 0.03);
-    // With the functional palm placement: measured mean 0.024–0.038, max 0.073.
-    check("glove13", true, 0.05, 0.1);
+    // With the functional placement and geometry: measured mean 0.022–0.028, max 0.057
+    // (before the per-digit geometry fit: mean 0.024–0.038, max 0.073).
+    check("glove13", true, 0.04, 0.08);
 }
