@@ -112,7 +112,8 @@ criterion_group!(tracking, benches);
 criterion_main!(tracking);
 
 // Results (2 cores shared with other builds, `--warm-up-time 1 --measurement-time 3`):
-// labeled_glove13_rigid            7.1–8.2 µs (link-marker least squares when they disagree)
-// labeled_glove13_rigid_tip_only   4.6–6.0 µs (the paper's tip-only fit)
-// unlabeled_glove13_upto20points  16.3–18.9 µs
-// labeled_lien7_genetic_wrist      166 µs
+// labeled_glove13_rigid            4.25–4.9 µs (link-marker least squares, closed-form Jacobian,
+//                                  in ~30 % of digit-frames; was 7.0–8.7 µs)
+// labeled_glove13_rigid_tip_only   3.4–3.5 µs (the paper's tip-only fit; was 4.4–6.0 µs)
+// unlabeled_glove13_upto20points  13.4–14.7 µs (was 16.3–18.9 µs)
+// labeled_lien7_genetic_wrist      150 µs (was 156–166 µs)

@@ -1,7 +1,8 @@
 //! Fitting a digit's angles to whatever of its markers is seen: a small damped Gauss–Newton
 //! over the digit's three free angles (abduction, base flexion, middle flexion; the last
 //! joint coupled), with a prior toward a given posture (the prediction) that fixes the
-//! angles the seen markers do not determine.
+//! angles the seen markers do not determine. The markers and their Jacobian come in closed
+//! form from one evaluation of the chain (four `sin_cos` for all of a digit's markers).
 
 use handpose_kinematics::glam::{DMat3, DVec3};
 use handpose_kinematics::{DigitAngles, DigitChain};
@@ -41,11 +42,280 @@ fn angles(chain: &DigitChain, x: [f64; 3], mid_abd: f64) -> DigitAngles {
     a
 }
 
+/// Most markers per digit of the closed-form paths ([`positions`], [`fit_digit`]); a digit
+/// with more takes the general path.
+pub(crate) const MAX_DIGIT_MARKERS: usize = 8;
+
+/// The digit's markers `points` at the angles `a` (right-hand palm frame) into `out`, one
+/// `sin_cos` per joint for all of them: the same operations as
+/// [`DigitChain::link_point`] (bit for bit), which is what a thumb with an MCP abduction
+/// (`mid_abd ≠ 0`) uses.
+pub(crate) fn positions(
+    chain: &DigitChain,
+    a: &DigitAngles,
+    points: &[DigitPoint],
+    out: &mut [DVec3; MAX_DIGIT_MARKERS],
+) {
+    if a.mid_abd != 0.0 || points.len() > MAX_DIGIT_MARKERS {
+        for (o, p) in out.iter_mut().zip(points) {
+            *o = p.position(chain, a);
+        }
+        return;
+    }
+    let (tip_along, tip_dorsal) = chain.tip_offset();
+    let link_of = |p: &DigitPoint| match *p {
+        DigitPoint::Tip => (2, tip_along, tip_dorsal),
+        DigitPoint::Link {
+            link,
+            along,
+            dorsal,
+        } => (link.min(2), along, dorsal),
+    };
+    let top = points.iter().map(|p| link_of(p).0).max().unwrap_or(0);
+    let [u0, w0, n] = chain.frame();
+    let (s, c) = a.abd.sin_cos();
+    let u = u0 * c + w0 * s;
+    let links = chain.links();
+    // Per link: (sin φ, cos φ) of its cumulative flexion, and the flexion-plane point of its
+    // proximal joint.
+    let mut sc = [(0.0, 1.0); 3];
+    let mut joint = [(0.0, 0.0); 3];
+    let mut phi = 0.0;
+    for k in 0..=top {
+        phi += a.flex[k];
+        sc[k] = phi.sin_cos();
+        if k < top {
+            let (s, c) = sc[k];
+            // e(φ) = (c, −s)
+            joint[k + 1] = (joint[k].0 + links[k] * c, joint[k].1 + links[k] * -s);
+        }
+    }
+    let base = chain.base();
+    for (o, p) in out.iter_mut().zip(points) {
+        let (link, along, dorsal) = link_of(p);
+        let (s, c) = sc[link];
+        let mut q = joint[link];
+        q.0 += along * c + dorsal * s;
+        q.1 += -along * s + dorsal * c;
+        *o = base + u * q.0 + n * q.1;
+    }
+}
+
 /// Minimises `Σ |marker_k(θ) − target_k|² + prior² |θ − θ_prior|²` over (abd, base, mid)
 /// from `start` (all in the right-hand palm frame, mm and radians; `prior` in mm per
 /// radian). At most `iterations` Gauss–Newton steps, each clamped into the joint limits.
 /// Returns the angles and the RMS marker residual (mm).
+///
+/// With `mid_abd = 0` (every digit the tracker solves) the markers and their Jacobian come
+/// in closed form from one evaluation of the chain ([`Planar`]: four `sin_cos` per
+/// evaluation for all the digit's markers); otherwise by forward differences.
 pub(crate) fn fit_digit(
+    chain: &DigitChain,
+    points: &[(DigitPoint, DVec3)],
+    start: &DigitAngles,
+    prior_angles: &DigitAngles,
+    prior: f64,
+    iterations: usize,
+) -> (DigitAngles, f64) {
+    if start.mid_abd != 0.0 || points.len() > MAX_DIGIT_MARKERS {
+        return fit_digit_numeric(chain, points, start, prior_angles, prior, iterations);
+    }
+    let planar = Planar::new(chain, points);
+    let p0 = [prior_angles.abd, prior_angles.flex[0], prior_angles.flex[1]];
+    // `DigitChain::clamp` of the three free angles: NaN to rest, then into the limits.
+    let lim = chain.limits();
+    let rest = chain.rest();
+    let ranges = [
+        (lim.abd, rest.abd),
+        (lim.base, rest.flex[0]),
+        (lim.mid, rest.flex[1]),
+    ];
+    let clamp = |x: [f64; 3]| {
+        std::array::from_fn(|k| {
+            let ((lo, hi), fallback) = ranges[k];
+            let v = if x[k].is_nan() { fallback } else { x[k] };
+            v.clamp(lo, hi)
+        })
+    };
+    let p2 = prior * prior;
+    let mut x = clamp([start.abd, start.flex[0], start.flex[1]]);
+    let mut cur = planar.eval(&x, &p0, p2);
+    for _ in 0..iterations {
+        let mut jtj = cur.jtj;
+        let mut jtr = cur.jtr;
+        for k in 0..3 {
+            jtj[k][k] += p2 + 1e-9;
+            jtr[k] += p2 * (x[k] - p0[k]);
+        }
+        let m = DMat3::from_cols_array_2d(&jtj);
+        let det = m.determinant();
+        if !(det.is_finite() && det.abs() > 1e-300) {
+            break;
+        }
+        let d = m.inverse() * DVec3::from_array(jtr);
+        let mut step = 1.0;
+        let mut improved = false;
+        for _ in 0..4 {
+            let cand = clamp([x[0] - step * d.x, x[1] - step * d.y, x[2] - step * d.z]);
+            let ec = planar.eval(&cand, &p0, p2);
+            if ec.f < cur.f {
+                let moved = (cand[0] - x[0])
+                    .abs()
+                    .max((cand[1] - x[1]).abs())
+                    .max((cand[2] - x[2]).abs());
+                x = cand;
+                cur = ec;
+                improved = moved > 1e-10;
+                break;
+            }
+            step *= 0.5;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let n = points.len().max(1) as f64;
+    (angles(chain, x, 0.0), (cur.ss / n).sqrt())
+}
+
+/// A digit's markers in closed form, for `mid_abd = 0`: the marker on link `L` at `along`
+/// mm and `dorsal` mm is `base + u(abd) P_x + n P_y` with the flexion-plane point
+/// `P = Σ_{k<L} l_k e(φ_k) + along e(φ_L) + dorsal ν(φ_L)`, `e(φ) = (cos φ, −sin φ)`,
+/// `ν(φ) = (sin φ, cos φ)`, `φ_0 = base`, `φ_1 = base + mid`, `φ_2 = base + (1 + κ) mid`
+/// − that is, [`DigitChain::link_point`]. Derivatives: `∂/∂abd = u'(abd) P_x`;
+/// `de/dφ = −ν`, `dν/dφ = e`, and `∂φ_k/∂base = 1`, `∂φ_k/∂mid = (0, 1, 1 + κ)_k`.
+struct Planar {
+    base: DVec3,
+    u0: DVec3,
+    w0: DVec3,
+    n: DVec3,
+    links: [f64; 3],
+    coupling: f64,
+    /// Highest link with a marker.
+    top: usize,
+    len: usize,
+    /// (link, along, dorsal, target) per marker.
+    pts: [(usize, f64, f64, DVec3); MAX_DIGIT_MARKERS],
+}
+
+/// The sums of one evaluation: `J^T J`, `J^T r` of the marker residuals, their sum of
+/// squares `ss` and the objective `f = ss + prior² |θ − θ_prior|²`.
+#[derive(Clone, Copy)]
+struct Eval {
+    f: f64,
+    ss: f64,
+    jtj: [[f64; 3]; 3],
+    jtr: [f64; 3],
+}
+
+impl Planar {
+    fn new(chain: &DigitChain, points: &[(DigitPoint, DVec3)]) -> Planar {
+        let [u0, w0, n] = chain.frame();
+        let (tip_along, tip_dorsal) = chain.tip_offset();
+        let mut pts = [(0, 0.0, 0.0, DVec3::ZERO); MAX_DIGIT_MARKERS];
+        let mut top = 0;
+        for (slot, (p, t)) in pts.iter_mut().zip(points) {
+            *slot = match *p {
+                DigitPoint::Tip => (2, tip_along, tip_dorsal, *t),
+                DigitPoint::Link {
+                    link,
+                    along,
+                    dorsal,
+                } => (link.min(2), along, dorsal, *t),
+            };
+            top = top.max(slot.0);
+        }
+        Planar {
+            base: chain.base(),
+            u0,
+            w0,
+            n,
+            links: chain.links(),
+            coupling: chain.coupling(),
+            top,
+            len: points.len(),
+            pts,
+        }
+    }
+
+    #[inline]
+    fn eval(&self, x: &[f64; 3], p0: &[f64; 3], p2: f64) -> Eval {
+        let (sa, ca) = x[0].sin_cos();
+        let u = self.u0 * ca + self.w0 * sa;
+        let du = self.w0 * ca - self.u0 * sa;
+        // ∂φ_k/∂mid, and φ_k = base + dmid_k · mid.
+        let dmid = [0.0, 1.0, 1.0 + self.coupling];
+        // Per link: (cos φ, sin φ), and the running sums of Σ l e(φ), Σ l ν(φ), and of
+        // Σ l ∂φ/∂mid ν(φ) over the links before it.
+        let mut sc = [(1.0, 0.0); 3];
+        for (l, s) in sc.iter_mut().enumerate().take(self.top + 1) {
+            let phi = if l == 0 { x[1] } else { x[1] + dmid[l] * x[2] };
+            let (sn, cs) = phi.sin_cos();
+            *s = (cs, sn);
+        }
+        let mut acc_e = [(0.0, 0.0); 3];
+        let mut acc_nu = [(0.0, 0.0); 3];
+        let mut acc_nu_mid = [(0.0, 0.0); 3];
+        for l in 1..=self.top {
+            let (c, s) = sc[l - 1];
+            let lk = self.links[l - 1];
+            acc_e[l] = (acc_e[l - 1].0 + lk * c, acc_e[l - 1].1 - lk * s);
+            acc_nu[l] = (acc_nu[l - 1].0 + lk * s, acc_nu[l - 1].1 + lk * c);
+            acc_nu_mid[l] = (
+                acc_nu_mid[l - 1].0 + lk * dmid[l - 1] * s,
+                acc_nu_mid[l - 1].1 + lk * dmid[l - 1] * c,
+            );
+        }
+        let mut out = Eval {
+            f: 0.0,
+            ss: 0.0,
+            jtj: [[0.0; 3]; 3],
+            jtr: [0.0; 3],
+        };
+        for &(l, along, dorsal, target) in &self.pts[..self.len] {
+            let (c, s) = sc[l];
+            // e(φ_L) = (c, −s), ν(φ_L) = (s, c).
+            let px = acc_e[l].0 + along * c + dorsal * s;
+            let py = acc_e[l].1 - along * s + dorsal * c;
+            // ∂P/∂base = −Σ l ν − along ν + dorsal e.
+            let bx = -acc_nu[l].0 - along * s + dorsal * c;
+            let by = -acc_nu[l].1 - along * c - dorsal * s;
+            let m = dmid[l];
+            let mx = -acc_nu_mid[l].0 + m * (-along * s + dorsal * c);
+            let my = -acc_nu_mid[l].1 + m * (-along * c - dorsal * s);
+            let r = self.base + u * px + self.n * py - target;
+            let cols = [du * px, u * bx + self.n * by, u * mx + self.n * my];
+            out.ss += r.length_squared();
+            for i in 0..3 {
+                out.jtr[i] += cols[i].dot(r);
+                for j in i..3 {
+                    out.jtj[i][j] += cols[i].dot(cols[j]);
+                }
+            }
+        }
+        for i in 1..3 {
+            for j in 0..i {
+                out.jtj[i][j] = out.jtj[j][i];
+            }
+        }
+        let mut prior_ss = 0.0;
+        for i in 0..3 {
+            let dp = x[i] - p0[i];
+            prior_ss += p2 * dp * dp;
+        }
+        out.f = out.ss + prior_ss;
+        out
+    }
+}
+
+/// Minimises `Σ |marker_k(θ) − target_k|² + prior² |θ − θ_prior|²` over (abd, base, mid)
+/// from `start` (all in the right-hand palm frame, mm and radians; `prior` in mm per
+/// radian). At most `iterations` Gauss–Newton steps, each clamped into the joint limits.
+/// Returns the angles and the RMS marker residual (mm).
+///
+/// Forward-difference Jacobian: the general path, for a thumb with an MCP abduction
+/// (`mid_abd ≠ 0`), which rotates the distal links about a moving axis.
+fn fit_digit_numeric(
     chain: &DigitChain,
     points: &[(DigitPoint, DVec3)],
     start: &DigitAngles,
@@ -138,6 +408,114 @@ pub(crate) fn fit_digit(
 mod tests {
     use super::*;
     use handpose_kinematics::{Digit, Hand, Side};
+
+    #[test]
+    fn closed_form_markers_and_jacobian_match_the_chain() {
+        let hand = Hand::average(Side::Right);
+        for d in Digit::ALL {
+            let c = hand.chain(d);
+            let pts: Vec<(DigitPoint, DVec3)> = [
+                DigitPoint::Tip,
+                DigitPoint::Link {
+                    link: 0,
+                    along: 12.0,
+                    dorsal: 8.0,
+                },
+                DigitPoint::Link {
+                    link: 1,
+                    along: 9.0,
+                    dorsal: 7.0,
+                },
+                DigitPoint::Link {
+                    link: 2,
+                    along: 4.0,
+                    dorsal: -3.0,
+                },
+            ]
+            .iter()
+            .map(|p| (*p, DVec3::new(1.0, 2.0, 3.0)))
+            .collect();
+            let x = [0.11, 0.42, 0.63];
+            let a = angles(c, x, 0.0);
+            // One marker at a time: its residual is the single term of `ss`, its Jacobian
+            // the diagonal of J^T J (squared column norms) and J^T r.
+            for (p, t) in &pts {
+                let one = Planar::new(c, &[(*p, *t)]);
+                let e = one.eval(&x, &x, 0.0);
+                let r = p.position(c, &a) - *t;
+                assert!((e.ss - r.length_squared()).abs() < 1e-9 * (1.0 + e.ss));
+                let h = 1e-6;
+                for k in 0..3 {
+                    let mut xk = x;
+                    xk[k] += h;
+                    let col = (p.position(c, &angles(c, xk, 0.0)) - (r + *t)) / h;
+                    assert!((e.jtr[k] - col.dot(r)).abs() < 1e-4 * (1.0 + e.jtr[k].abs()));
+                    assert!(
+                        (e.jtj[k][k] - col.length_squared()).abs() < 1e-4 * (1.0 + e.jtj[k][k])
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn positions_are_the_chains_link_points_bit_for_bit() {
+        let hand = Hand::average(Side::Right);
+        let pts = [
+            DigitPoint::Link {
+                link: 1,
+                along: 9.0,
+                dorsal: 7.0,
+            },
+            DigitPoint::Tip,
+            DigitPoint::Link {
+                link: 0,
+                along: 12.0,
+                dorsal: 8.0,
+            },
+        ];
+        for d in Digit::ALL {
+            let c = hand.chain(d);
+            for a in [
+                c.rest(),
+                DigitAngles::coupled(-0.12, 0.7, 1.1, c.coupling()),
+                DigitAngles {
+                    mid_abd: 0.2,
+                    ..c.rest()
+                },
+            ] {
+                for n in 1..=pts.len() {
+                    let mut out = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+                    positions(c, &a, &pts[..n], &mut out);
+                    for (p, o) in pts[..n].iter().zip(&out) {
+                        assert_eq!(p.position(c, &a), *o);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn closed_form_and_numeric_fits_agree() {
+        let hand = Hand::average(Side::Right);
+        let c = hand.chain(Digit::Middle);
+        let truth = DigitAngles::coupled(0.05, 0.4, 0.8, c.coupling());
+        let link = DigitPoint::Link {
+            link: 0,
+            along: 20.0,
+            dorsal: 8.0,
+        };
+        let noise = DVec3::new(0.3, -0.4, 0.2);
+        let pts = [
+            (DigitPoint::Tip, c.tip_marker(&truth) + noise),
+            (link, link.position(c, &truth) - noise),
+        ];
+        let start = c.rest();
+        let (a, rms) = fit_digit(c, &pts, &start, &start, 2.0, 8);
+        let (b, rms_b) = fit_digit_numeric(c, &pts, &start, &start, 2.0, 8);
+        assert!((rms - rms_b).abs() < 1e-4, "{rms} {rms_b}");
+        assert!((a.abd - b.abd).abs() < 1e-4 && (a.flex[1] - b.flex[1]).abs() < 1e-4);
+    }
 
     #[test]
     fn recovers_angles_from_a_tip_and_a_link_marker() {

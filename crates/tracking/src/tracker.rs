@@ -10,7 +10,7 @@ use handpose_markers::MarkerSequence;
 
 use crate::assign::{Hungarian, greedy_into};
 use crate::coherence::coherence_of_steps;
-use crate::digit::{DigitPoint, fit_digit};
+use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, fit_digit, positions};
 use crate::error::TrackingError;
 use crate::wrist::TwoMarker;
 
@@ -433,6 +433,11 @@ struct Scratch {
     model_pts: Vec<DVec3>,
     world_pts: Vec<DVec3>,
     digit_pts: Vec<(DigitPoint, DVec3)>,
+    /// Every marker of the set at the frame's fitted posture, right-hand palm frame,
+    /// without offsets.
+    marker_palm: Vec<DVec3>,
+    /// The observed markers in the right-hand palm frame of the frame's wrist fit.
+    obs_palm: Vec<Option<DVec3>>,
 }
 
 /// A streaming hand tracker: push frames in time order, get one [`PoseEstimate`] per frame.
@@ -449,8 +454,14 @@ pub struct Tracker {
     kinds: Vec<Kind>,
     palm: Vec<usize>,
     digit_markers: [Vec<usize>; 5],
+    /// Where each of `digit_markers` sits on its digit.
+    digit_points: [Vec<DigitPoint>; 5],
     tip: [Option<usize>; 5],
     digit_length: [f64; 5],
+    /// Per digit: the tip distance at the lower middle-joint limit and the middle angle
+    /// above the turning point where the tip distance falls back to it (the ends of the
+    /// two-solution range of a nearly straight digit).
+    two_solutions: [TwoSolutions; 5],
     /// Plane normal of the two-marker closed form (side's palm frame), when applicable.
     plane_normal: Option<DVec3>,
     state: Option<State>,
@@ -485,6 +496,7 @@ impl Tracker {
         }
         let mut kinds = Vec::with_capacity(markerset.markers.len());
         let mut digit_markers: [Vec<usize>; 5] = Default::default();
+        let mut digit_points: [Vec<DigitPoint>; 5] = Default::default();
         let mut tip = [None; 5];
         for (i, m) in markerset.markers.iter().enumerate() {
             let k = match m.attach {
@@ -511,12 +523,14 @@ impl Tracker {
                     )
                 }
             };
-            if let Kind::Digit(d, _) = k {
+            if let Kind::Digit(d, p) = k {
                 digit_markers[d.index()].push(i);
+                digit_points[d.index()].push(p);
             }
             kinds.push(k);
         }
         let digit_length = std::array::from_fn(|i| hand.chain(Digit::ALL[i]).links().iter().sum());
+        let two_solutions = std::array::from_fn(|i| TwoSolutions::new(hand.chain(Digit::ALL[i])));
         let plane_normal = two_marker_plane(&hand, &kinds, &palm);
         let ga = config.ga_config()?;
         Ok(Tracker {
@@ -527,8 +541,10 @@ impl Tracker {
             kinds,
             palm,
             digit_markers,
+            digit_points,
             tip,
             digit_length,
+            two_solutions,
             plane_normal,
             state: None,
             scratch: Scratch::default(),
@@ -1109,18 +1125,28 @@ impl Tracker {
             });
         }
 
+        // The observations in the palm frame, once (digit fits and offsets).
+        let mut obs_palm = std::mem::take(&mut self.scratch.obs_palm);
+        obs_palm.clear();
+        obs_palm.extend(
+            obs.iter()
+                .map(|o| o.map(|w| self.hand.world_to_palm(&wrist, w))),
+        );
+
         // Digits.
         let mut digits = pred.digits;
         let mut digit_seen = [false; 5];
         let mut dof_seen = [[false; 3]; 5];
         let mut pts = std::mem::take(&mut self.scratch.digit_pts);
+        // Per digit: its markers at the final angles, when already known.
+        let mut final_pos = [None; 5];
         for d in Digit::ALL {
             let di = d.index();
             let chain = self.hand.chain(d);
             pts.clear();
             for &i in &self.digit_markers[di] {
-                if let (Kind::Digit(_, p), Some(w)) = (self.kinds[i], obs[i]) {
-                    pts.push((p, self.hand.world_to_palm(&wrist, w)));
+                if let (Kind::Digit(_, p), Some(w)) = (self.kinds[i], obs_palm[i]) {
+                    pts.push((p, w));
                 }
             }
             if pts.is_empty() {
@@ -1134,9 +1160,7 @@ impl Tracker {
                 DigitPoint::Link { link, .. } => *link >= 1,
             });
             dof_seen[di] = [true, true, all];
-            let tip_target = self.tip[di]
-                .and_then(|i| obs[i])
-                .map(|w| self.hand.world_to_palm(&wrist, w));
+            let tip_target = self.tip[di].and_then(|i| obs_palm[i]);
             let hint = pred.digits[di];
             digits[di] = match tip_target {
                 Some(t) => {
@@ -1145,19 +1169,35 @@ impl Tracker {
                         IkMode::Paper => Some(paper),
                         _ => start.or(Some(paper)),
                     };
-                    let mut a = solve_tip(chain, t, self.config.mode, polys, &hint, &pts)?;
+                    let mut a = solve_tip(
+                        chain,
+                        &self.two_solutions[di],
+                        t,
+                        self.config.mode,
+                        polys,
+                        &hint,
+                        &pts,
+                    )?;
                     a.mid_abd = hint.mid_abd;
+                    let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+                    positions(chain, &a, &self.digit_points[di], &mut pos);
                     // Least squares over all seen markers, when the link markers disagree
                     // with the tip's solution by more than the noise.
-                    if self.config.fit_link_markers
-                        && pts.len() > 1
-                        && pts.iter().any(|(p, t)| {
+                    let disagree = self.digit_markers[di]
+                        .iter()
+                        .zip(&self.digit_points[di])
+                        .zip(&pos)
+                        .any(|((&i, p), m)| {
                             *p != DigitPoint::Tip
-                                && (p.position(chain, &a) - *t).length_squared()
-                                    > LINK_AGREEMENT_MM * LINK_AGREEMENT_MM
-                        })
-                    {
+                                && obs_palm[i].is_some_and(|t| {
+                                    (*m - t).length_squared()
+                                        > LINK_AGREEMENT_MM * LINK_AGREEMENT_MM
+                                })
+                        });
+                    if self.config.fit_link_markers && pts.len() > 1 && disagree {
                         a = fit_digit(chain, &pts, &a, &a, 1e-3, 4).0;
+                    } else {
+                        final_pos[di] = Some(pos);
                     }
                     a
                 }
@@ -1206,6 +1246,30 @@ impl Tracker {
         }
         let limit = self.config.max_prediction_s;
         let recent = |t: Option<f64>| t.is_some_and(|t| time_s - t <= limit);
+        // The model markers at the fitted posture, once: the predictions of the hidden
+        // markers, the fit error and the offsets all use them.
+        let mut marker_palm = std::mem::take(&mut self.scratch.marker_palm);
+        marker_palm.clear();
+        marker_palm.extend(self.kinds.iter().map(|&k| match k {
+            Kind::Palm(p) => p,
+            Kind::Digit(..) => DVec3::ZERO,
+        }));
+        for d in Digit::ALL {
+            let di = d.index();
+            let pos = final_pos[di].unwrap_or_else(|| {
+                let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+                positions(
+                    self.hand.chain(d),
+                    &digits[di],
+                    &self.digit_points[di],
+                    &mut pos,
+                );
+                pos
+            });
+            for (&i, p) in self.digit_markers[di].iter().zip(&pos) {
+                marker_palm[i] = *p;
+            }
+        }
         let mut estimated_world = std::mem::take(&mut self.scratch.world_pts);
         estimated_world.clear();
         for i in 0..n {
@@ -1215,7 +1279,6 @@ impl Tracker {
                 position: None,
                 point: point_of.and_then(|p| p[i]),
             };
-            let world_pred = self.predicted_world(i, &wrist, &digits);
             let e = match obs[i] {
                 Some(w) => {
                     estimated_world.push(w);
@@ -1225,6 +1288,11 @@ impl Tracker {
                     }
                 }
                 None => {
+                    let off = self
+                        .state
+                        .as_ref()
+                        .map_or(DVec3::ZERO, |s| s.markers[i].offset);
+                    let world_pred = self.hand.palm_to_world(&wrist, marker_palm[i] + off);
                     estimated_world.push(world_pred);
                     let supported = match k {
                         Kind::Palm(_) => recent(wrist_fit_time),
@@ -1265,9 +1333,7 @@ impl Tracker {
             if let Some(i) = self.tip[d.index()]
                 && let Some(w) = obs[i]
             {
-                let model = self
-                    .hand
-                    .palm_to_world(&wrist, self.hand.chain(d).tip_marker(&digits[d.index()]));
+                let model = self.hand.palm_to_world(&wrist, marker_palm[i]);
                 num += (model - w).length();
                 den += self.digit_length[d.index()];
             }
@@ -1316,9 +1382,8 @@ impl Tracker {
                     Kind::Palm(_) => source == WristSource::Rigid,
                     Kind::Digit(d, _) => self.tip[d.index()].is_some_and(|t| obs[t].is_some()),
                 };
-            if let Some(w) = obs[i].filter(|_| reliable) {
-                let model = self.model_palm(self.kinds[i], &digits);
-                let resid = self.hand.world_to_palm(&wrist, w) - model;
+            if let Some(w) = obs_palm[i].filter(|_| reliable) {
+                let resid = w - marker_palm[i];
                 if resid.is_finite() {
                     if t.offset_set {
                         t.offset += OFFSET_GAIN * (resid - t.offset);
@@ -1334,6 +1399,8 @@ impl Tracker {
             t.valid = (t.valid + 1).min(2);
         }
         self.scratch.world_pts = estimated_world;
+        self.scratch.marker_palm = marker_palm;
+        self.scratch.obs_palm = obs_palm;
         let new_tracks = tracks;
         let new_state = match self.state.take() {
             None => State {
@@ -1422,6 +1489,78 @@ impl Tracker {
     }
 }
 
+/// Where a digit's tip IK has two solutions: middle angles with `D(θ) ≥ D(lo)` (`D` the tip
+/// distance, `lo` the lower limit of the middle joint), that is `[lo, θ1]` with `D(θ1) =
+/// D(lo)` above the turning point, where `D` falls.
+#[derive(Debug, Clone, Copy)]
+struct TwoSolutions {
+    d_lo: f64,
+    /// `θ1`, to round-off (bisection).
+    theta1: f64,
+    /// Whether `θ1` decides (checked on a grid at construction); else `D` is always
+    /// evaluated.
+    use_theta1: bool,
+}
+
+/// Margin (rad) around [`TwoSolutions::theta1`] within which the tip distance is evaluated.
+const THETA1_MARGIN: f64 = 1e-5;
+
+impl TwoSolutions {
+    fn new(chain: &handpose_kinematics::DigitChain) -> TwoSolutions {
+        let (lo, hi) = chain.limits().mid;
+        let d_lo = chain.tip_distance(lo);
+        let (mut a, mut b) = (chain.mid_solvable_min().max(lo), hi);
+        let theta1 = if chain.tip_distance(b) >= d_lo {
+            hi
+        } else {
+            for _ in 0..100 {
+                let m = 0.5 * (a + b);
+                if m <= a || m >= b {
+                    break;
+                }
+                if chain.tip_distance(m) >= d_lo {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            a
+        };
+        // The shape the shortcut relies on (D ≥ D(lo) below θ1, clearly less above it),
+        // checked on a grid; a model that breaks it evaluates D every time.
+        let use_theta1 = (0..=400).all(|k| {
+            let t = lo + (hi - lo) * k as f64 / 400.0;
+            if t < theta1 - THETA1_MARGIN {
+                chain.tip_distance(t) >= d_lo - 1e-9
+            } else if t > theta1 + THETA1_MARGIN {
+                chain.tip_distance(t) < d_lo - 1e-9
+            } else {
+                true
+            }
+        });
+        TwoSolutions {
+            d_lo,
+            theta1,
+            use_theta1,
+        }
+    }
+
+    /// Whether `D(mid) ≥ D(lo) − 1e-9`: decided by `θ1` away from it (`D` rises to the
+    /// turning point, then falls), by `D` itself near it.
+    #[inline]
+    fn ambiguous(&self, chain: &handpose_kinematics::DigitChain, mid: f64) -> bool {
+        if !self.use_theta1 {
+            chain.tip_distance(mid) >= self.d_lo - 1e-9
+        } else if mid < self.theta1 - THETA1_MARGIN {
+            mid >= chain.limits().mid.0 || chain.tip_distance(mid) >= self.d_lo - 1e-9
+        } else if mid > self.theta1 + THETA1_MARGIN {
+            false
+        } else {
+            chain.tip_distance(mid) >= self.d_lo - 1e-9
+        }
+    }
+}
+
 /// Weight of the closeness to the prediction when choosing between the two IK branches of a
 /// nearly straight digit, mm per radian.
 const BRANCH_PRIOR_MM: f64 = 20.0;
@@ -1430,8 +1569,15 @@ const BRANCH_PRIOR_MM: f64 = 20.0;
 /// offset gives two solutions (the tip distance first rises with the middle joint, then
 /// falls); both are solved and the one that best fits the digit's seen link markers and
 /// stays closest to the prediction `hint` is kept.
+///
+/// The other branch is only solved when it can win: its score is at least its prior term
+/// on the abduction and the middle joint, `BRANCH_PRIOR_MM² · ((θ_abd − hint_abd)² +
+/// (θ_mid − hint_mid)²)`, where its abduction is the first solution's (the target's
+/// direction, or the hint's) and its middle angle lies on the other side of the turning
+/// point (or it equals the first solution, which then is kept anyway).
 fn solve_tip(
     chain: &handpose_kinematics::DigitChain,
+    two: &TwoSolutions,
     target: DVec3,
     mode: IkMode,
     polys: Option<&handpose_kinematics::ChainPolys>,
@@ -1442,17 +1588,7 @@ fn solve_tip(
     let lo = chain.limits().mid.0;
     let top = chain.mid_solvable_min();
     // Ambiguous where the tip distance is reachable on both branches: D(θ) ≥ D(lo).
-    if !(top > lo && chain.tip_distance(sol.angles.flex[1]) >= chain.tip_distance(lo) - 1e-9) {
-        return Ok(sol.angles);
-    }
-    let mut alt_hint = *hint;
-    alt_hint.flex[1] = if sol.angles.flex[1] < top {
-        top + 1e-3
-    } else {
-        lo + 0.5 * (top - lo)
-    };
-    let alt = chain.solve(target, mode, polys, Some(&alt_hint))?;
-    if (alt.angles.flex[1] - sol.angles.flex[1]).abs() < 1e-9 {
+    if !(top > lo && two.ambiguous(chain, sol.angles.flex[1])) {
         return Ok(sol.angles);
     }
     let score = |a: &DigitAngles, residual: f64| {
@@ -1469,7 +1605,31 @@ fn solve_tip(
         ];
         s + BRANCH_PRIOR_MM * BRANCH_PRIOR_MM * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
     };
-    if score(&alt.angles, alt.residual_mm) < score(&sol.angles, sol.residual_mm) {
+    let sol_score = score(&sol.angles, sol.residual_mm);
+    let falling = sol.angles.flex[1] >= top;
+    // The other branch's middle angles: [lo, top] below the turning point, [top, hi] above.
+    let gap = if falling {
+        hint.flex[1] - top
+    } else {
+        top - hint.flex[1]
+    };
+    // The abduction is the same on both branches (the target's direction, or the hint's).
+    let d_abd = sol.angles.abd - hint.abd;
+    let bound = BRANCH_PRIOR_MM * BRANCH_PRIOR_MM * (d_abd * d_abd + gap.max(0.0).powi(2));
+    if bound >= sol_score {
+        return Ok(sol.angles);
+    }
+    let mut alt_hint = *hint;
+    alt_hint.flex[1] = if falling {
+        lo + 0.5 * (top - lo)
+    } else {
+        top + 1e-3
+    };
+    let alt = chain.solve(target, mode, polys, Some(&alt_hint))?;
+    if (alt.angles.flex[1] - sol.angles.flex[1]).abs() < 1e-9 {
+        return Ok(sol.angles);
+    }
+    if score(&alt.angles, alt.residual_mm) < sol_score {
         Ok(alt.angles)
     } else {
         Ok(sol.angles)
@@ -1555,4 +1715,37 @@ pub fn track_unlabeled(
         out.push(tracker.push_unlabeled((k + 1) as f64 / rate_hz, pts)?);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use handpose_kinematics::{DigitChain, Side};
+
+    #[test]
+    fn the_two_solution_range_is_the_tip_distance_test() {
+        let model = HandModel::average(Side::Right);
+        for d in Digit::ALL {
+            for (s1, s2) in [(1.0, 1.0), (0.85, 1.1), (1.15, 0.9)] {
+                let c = DigitChain::new(d, model.digits.get(d), s1, s2).unwrap();
+                let two = TwoSolutions::new(&c);
+                assert!(two.use_theta1, "{d:?} {s1} {s2}");
+                let (lo, hi) = c.limits().mid;
+                let d_lo = c.tip_distance(lo);
+                let check = |t: f64| {
+                    assert_eq!(
+                        two.ambiguous(&c, t),
+                        c.tip_distance(t) >= d_lo - 1e-9,
+                        "{d:?} θ {t}"
+                    );
+                };
+                for k in 0..=20_000 {
+                    check(lo + (hi - lo) * k as f64 / 20_000.0);
+                }
+                for k in -200..=200 {
+                    check(two.theta1 + k as f64 * 1e-7);
+                }
+            }
+        }
+    }
 }
