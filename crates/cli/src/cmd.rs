@@ -487,7 +487,7 @@ fn tracker_config(a: &TrackArgs) -> TrackerConfig {
         },
         gate_mm: a.gate_mm.unwrap_or(d.gate_mm),
         ghost_cost_mm: a.ghost_cost_mm.unwrap_or(d.ghost_cost_mm),
-        fit_link_markers: a.fit_link_markers,
+        fit_link_markers: a.fit_link_markers || !a.tips_only,
         ..d
     }
 }

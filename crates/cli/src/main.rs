@@ -285,9 +285,14 @@ struct TrackArgs {
     /// tracker's, 15).
     #[arg(long = "ghost-cost-mm", value_name = "F")]
     ghost_cost_mm: Option<f64>,
-    /// Fit each digit to all its seen markers (tip and link markers), not to the tip alone.
-    #[arg(long = "fit-link-markers")]
+    /// Fit each digit to all its seen markers, tip and link markers (the default; kept for
+    /// scripts that pass it).
+    #[arg(long = "fit-link-markers", conflicts_with = "tips_only")]
     fit_link_markers: bool,
+    /// Solve each digit from its tip marker alone (the paper's method), ignoring link markers
+    /// except for identification.
+    #[arg(long = "tips-only")]
+    tips_only: bool,
     #[command(flatten)]
     read: ReadArgs,
 }

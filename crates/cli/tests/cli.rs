@@ -397,7 +397,17 @@ fn batch_tracks_each_input_into_its_own_directory() {
 
 /// `(observed rows equal to the file's labeled position, observed rows, labeled samples)`.
 fn compare_with_labels(markers_csv: &str) -> (usize, usize, usize) {
-    let seq = handpose::io::read_markers(&excerpt()).unwrap();
+    compare_with(
+        &handpose::io::read_markers(&excerpt()).unwrap(),
+        markers_csv,
+    )
+}
+
+/// (observed rows equal to the labeled sample, observed rows, labeled samples).
+fn compare_with(
+    seq: &handpose::markers::MarkerSequence,
+    markers_csv: &str,
+) -> (usize, usize, usize) {
     let mut equal = 0;
     let mut observed = 0;
     let mut labeled = 0;
@@ -458,16 +468,44 @@ fn tracks_the_real_excerpt_labeled_and_unlabeled() {
     eprintln!(
         "unlabeled excerpt: {equal} of {observed} observed rows equal the labels ({precision:.5}); {recall:.5} of {labeled} labeled samples identified"
     );
-    // Issue #6 targets 99.99 % on the real recording. With the current real-data
-    // calibration (tip residuals of tens of mm, see docs/results.md) the tracker reaches
-    // about 94 %; this floor keeps that from getting worse until calibration improves.
+    // Issue #6: at least 99.99 % of the hand points identified correctly at 100 Hz
+    // (measured on the excerpt: 100 %, 10255 of 10255).
     assert!(
-        precision >= 0.93,
+        precision >= 0.9999,
         "identified points are the labeled ones: {precision}"
     );
-    // Recall on the real excerpt depends on the calibration and the tracker's re-finding
-    // of markers after the real gaps; this floor is what they reach now (see report).
-    assert!(recall >= 0.85, "labeled samples identified: {recall}");
+    // Every labeled sample is found again, including after the real thumb gaps.
+    assert!(recall >= 0.9999, "labeled samples identified: {recall}");
+
+    // Decimated to the paper's 10 Hz: at least 99.9 % (issue #6).
+    let ten = handpose::io::read_markers(&excerpt())
+        .unwrap()
+        .decimate(10)
+        .unwrap();
+    handpose::io::write_markers(&d.join("ten.tsv"), &ten).unwrap();
+    ok(
+        d,
+        &[
+            "track",
+            "ten.tsv",
+            "--model",
+            "real.json",
+            "-o",
+            "ten",
+            "--unlabeled",
+        ],
+    );
+    check_track_dir(&d.join("ten"), 80, 13);
+    let (equal, observed, labeled) = compare_with(&ten, &read(&d.join("ten/markers.csv")));
+    let precision = equal as f64 / observed as f64;
+    let recall = equal as f64 / labeled as f64;
+    eprintln!(
+        "unlabeled excerpt at 10 Hz: {equal} of {observed} ({precision:.5}), recall {recall:.5}"
+    );
+    assert!(
+        precision >= 0.999 && recall >= 0.999,
+        "10 Hz: {precision} {recall}"
+    );
 }
 
 #[test]
