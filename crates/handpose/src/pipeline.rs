@@ -926,30 +926,45 @@ pub fn write_track_files(
     tracked: &Tracked,
     report: &Report,
 ) -> Result<Vec<String>, PipelineError> {
-    let stage = dir;
-    let mut names = Vec::new();
-    let mut put = |name: &str| {
-        names.push(name.to_string());
-        stage.join(name)
-    };
-    joint_table(tracked).write_file(&put("joints.csv"))?;
-    marker_table(tracked).write_file(&put("markers.csv"))?;
-    write_json(&put("report.json"), report)?;
+    // The outputs are independent: write them concurrently (the pictures dominate).
     let hand = Hand::new(tracked.model.clone())?;
     let postures: Vec<Posture> = tracked.estimates.iter().map(|e| e.posture).collect();
-    handpose_io::bvh::write_bvh(&put("pose.bvh"), &hand, &postures, tracked.rate_hz)?;
     let title = match &report.input {
         Some(input) => format!("fit error e(j): {input}"),
         None => "fit error e(j)".to_string(),
     };
-    for ext in ["png", "svg"] {
-        fit_error_plot(&put(&format!("fit_error.{ext}")), tracked, &title)?;
-    }
     let views = posture_views(&hand, tracked, &posture_frames(&tracked.estimates));
-    for ext in ["png", "svg"] {
-        let path = put(&format!("posture.{ext}"));
-        handpose_plot::posture_views(&path, &views).map_err(plot_err)?;
-    }
+    let names = [
+        "joints.csv",
+        "markers.csv",
+        "report.json",
+        "pose.bvh",
+        "fit_error.png",
+        "fit_error.svg",
+        "posture.png",
+        "posture.svg",
+    ];
+    let write = |name: &str| -> Result<(), PipelineError> {
+        let path = dir.join(name);
+        match name {
+            "joints.csv" => Ok(joint_table(tracked).write_file(&path)?),
+            "markers.csv" => Ok(marker_table(tracked).write_file(&path)?),
+            "report.json" => write_json(&path, report),
+            "pose.bvh" => Ok(handpose_io::bvh::write_bvh(
+                &path,
+                &hand,
+                &postures,
+                tracked.rate_hz,
+            )?),
+            "fit_error.png" | "fit_error.svg" => fit_error_plot(&path, tracked, &title),
+            _ => handpose_plot::posture_views(&path, &views).map_err(plot_err),
+        }
+    };
+    use rayon::prelude::*;
+    // Errors are reported in file order, whichever thread met them first.
+    let results: Vec<Result<(), PipelineError>> = names.par_iter().map(|n| write(n)).collect();
+    results.into_iter().collect::<Result<(), _>>()?;
+    let names: Vec<String> = names.iter().map(|n| n.to_string()).collect();
     Ok(names)
 }
 

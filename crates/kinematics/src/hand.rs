@@ -11,7 +11,7 @@ use crate::ik::{ChainPolys, DigitSolution, IkMode};
 use crate::markerset::{Attachment, MarkerDef, MarkerSet};
 use crate::model::{Digit, HandModel, Side};
 use crate::posture::{DigitAngles, Posture, WristPose};
-use crate::tables::{DigitTable, TableSettings, table_for};
+use crate::tables::{DigitTable, TableSettings, embedded_table, table_for};
 
 /// Joint centres of a posture in the world, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,9 +54,9 @@ impl Hand {
         let mut tables = Vec::with_capacity(5);
         for d in Digit::ALL {
             let paper = Arc::new(table_for(&model, d, &TableSettings::PAPER)?);
-            let start = table_for(&model, d, &TableSettings::EXACT_START)
-                .ok()
-                .map(Arc::new);
+            // Only the compiled-in quartic: exact mode starts from the chain's own inverse.
+            let start = embedded_table(d, model.digits.get(d), &TableSettings::EXACT_START)
+                .map(|t| Arc::new(t.clone()));
             tables.push(DigitTables { paper, start });
         }
         let tables: [DigitTables; 5] = tables

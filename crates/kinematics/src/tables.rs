@@ -334,6 +334,8 @@ fn measure(
     let mut e = TableError::default();
     let (mut n, mut sd, mut sa, mut sb, mut sp) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut nb = 0.0;
+    // The check samples come chain by chain: build each chain once.
+    let mut cached: Option<((u64, u64), DigitChain)> = None;
     for x in &check {
         let dr = (t.distance.eval(x.s, x.theta) - x.r).abs() * x.unit;
         let da = (t.elevation.eval(x.s, x.theta) - x.alpha)
@@ -349,12 +351,18 @@ fn measure(
         let th = invert_distance(&t.distance, x.s, x.r, t.angle_range);
         let alpha_hat = t.elevation.eval(x.s, th);
         let base_hat = x.alpha - alpha_hat;
-        let chain = DigitChain::new(
-            digit,
-            g,
-            if t.ratio_scale { x.unit } else { 1.0 },
-            if t.ratio_scale { x.s * x.unit } else { x.s },
-        )?;
+        let (s1, s2) = if t.ratio_scale {
+            (x.unit, x.s * x.unit)
+        } else {
+            (1.0, x.s)
+        };
+        let key = (s1.to_bits(), s2.to_bits());
+        if cached.as_ref().is_none_or(|(k, _)| *k != key) {
+            cached = Some((key, DigitChain::new(digit, g, s1, s2)?));
+        }
+        let Some((_, chain)) = cached.as_ref() else {
+            return Err(KinematicsError::Internal("chain cache"));
+        };
         let ([px, py], _) = chain.tip_in_link0(x.theta);
         let ([qx, qy], _) = chain.tip_in_link0(th);
         let (sn, cs) = (-base_hat).sin_cos();
