@@ -128,6 +128,54 @@ pub(crate) fn push_f64(buf: &mut String, v: f64) {
     let _ = write!(buf, "{v}");
 }
 
+/// How [`write_frame_rows`] writes a row.
+pub(crate) struct RowStyle {
+    /// Decimals of the time column, or `None` for shortest round-trip.
+    pub time_decimals: Option<usize>,
+    /// The cells written for a missing sample (with their leading separators).
+    pub missing: &'static str,
+    /// The line ending.
+    pub eol: &'static str,
+}
+
+/// Writes one tab-separated row per frame after what `buf` already holds: the frame number
+/// (`first` + index), the time, then x, y, z of every marker (full precision) or
+/// `style.missing`; `buf` goes to `w` in pieces of about 64 KiB.
+pub(crate) fn write_frame_rows(
+    w: &mut dyn std::io::Write,
+    mut buf: String,
+    seq: &handpose_markers::MarkerSequence,
+    first: u64,
+    style: &RowStyle,
+) -> std::io::Result<()> {
+    for (f, frame) in seq.frames().enumerate() {
+        let _ = write!(buf, "{}\t", first + f as u64);
+        match style.time_decimals {
+            Some(d) => {
+                let _ = write!(buf, "{:.*}", d, seq.time_s(f));
+            }
+            None => push_f64(&mut buf, seq.time_s(f)),
+        }
+        for s in frame {
+            match s {
+                Some(p) => {
+                    for v in p {
+                        buf.push('\t');
+                        push_f64(&mut buf, *v);
+                    }
+                }
+                None => buf.push_str(style.missing),
+            }
+        }
+        buf.push_str(style.eol);
+        if buf.len() > (1 << 16) {
+            w.write_all(buf.as_bytes())?;
+            buf.clear();
+        }
+    }
+    w.write_all(buf.as_bytes())
+}
+
 /// Number of lines an input can hold at most (for bounded reservations).
 pub(crate) fn line_bound(text: &str) -> usize {
     text.as_bytes().iter().filter(|&&b| b == b'\n').count() + 1

@@ -252,27 +252,17 @@ pub fn write(w: &mut dyn Write, seq: &MarkerSequence, file_name: &str) -> Result
         let _ = write!(buf, "\tX{i}\tY{i}\tZ{i}");
     }
     buf.push_str("\n\n");
-    for (f, frame) in seq.frames().enumerate() {
-        let _ = write!(buf, "{}\t", first + f as u64);
-        text::push_f64(&mut buf, seq.time_s(f));
-        for s in frame {
-            match s {
-                Some(p) => {
-                    for v in p {
-                        buf.push('\t');
-                        text::push_f64(&mut buf, *v);
-                    }
-                }
-                None => buf.push_str("\t\t\t"),
-            }
-        }
-        buf.push('\n');
-        if buf.len() > (1 << 16) {
-            w.write_all(buf.as_bytes())?;
-            buf.clear();
-        }
-    }
-    w.write_all(buf.as_bytes())?;
+    text::write_frame_rows(
+        w,
+        buf,
+        seq,
+        first,
+        &text::RowStyle {
+            time_decimals: None,
+            missing: "\t\t\t",
+            eol: "\n",
+        },
+    )?;
     Ok(())
 }
 

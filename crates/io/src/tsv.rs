@@ -386,27 +386,17 @@ pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), crate::error
     }
     buf.push_str("\t\r\n");
     let first = seq.first_frame_in_file().max(1);
-    for (f, frame) in seq.frames().enumerate() {
-        use std::fmt::Write as _;
-        let _ = write!(buf, "{}\t{:.5}", first + f as u64, seq.time_s(f));
-        for s in frame {
-            match s {
-                Some(p) => {
-                    for v in p {
-                        buf.push('\t');
-                        text::push_f64(&mut buf, *v);
-                    }
-                }
-                None => buf.push_str("\tnan\tnan\tnan"),
-            }
-        }
-        buf.push_str("\r\n");
-        if buf.len() > (1 << 16) {
-            w.write_all(buf.as_bytes())?;
-            buf.clear();
-        }
-    }
-    w.write_all(buf.as_bytes())?;
+    text::write_frame_rows(
+        w,
+        buf,
+        seq,
+        first,
+        &text::RowStyle {
+            time_decimals: Some(5),
+            missing: "\tnan\tnan\tnan",
+            eol: "\r\n",
+        },
+    )?;
     Ok(())
 }
 
