@@ -34,12 +34,7 @@ fn accuracy(h: &Hand) {
         let ts = targets(h, d);
         let c = h.chain(d);
         for mode in [IkMode::Exact, IkMode::Paper] {
-            let (p, s) = h.chain_polys(d);
-            let polys = if mode == IkMode::Paper {
-                Some(p)
-            } else {
-                s.or(Some(p))
-            };
+            let polys = Some(h.chain_polys(d));
             let errs: Vec<f64> = ts
                 .iter()
                 .map(|&t| c.solve(t, mode, polys, None).unwrap().residual_mm)
@@ -76,10 +71,10 @@ fn bench(c: &mut Criterion) {
     for d in [Digit::Thumb, Digit::Index] {
         let ts = targets(&h, d);
         let chain = h.chain(d);
-        let (paper, start) = h.chain_polys(d);
-        for (name, mode, polys) in [
-            ("handpose_exact", IkMode::Exact, start.or(Some(paper))),
-            ("handpose_paper", IkMode::Paper, Some(paper)),
+        let polys = Some(h.chain_polys(d));
+        for (name, mode) in [
+            ("handpose_exact", IkMode::Exact),
+            ("handpose_paper", IkMode::Paper),
         ] {
             g.bench_with_input(BenchmarkId::new(name, d.name()), &d, |b, _| {
                 let mut i = 0;

@@ -65,7 +65,6 @@ pub struct DigitProblem {
     digit: Digit,
     geometry: DigitGeometry,
     paper: DigitTable,
-    start: Option<DigitTable>,
     mode: IkMode,
     weights: CostWeights,
     frames: Vec<usize>,
@@ -147,7 +146,6 @@ impl DigitProblem {
         let mut unit = start.clone();
         unit.scales = handpose_kinematics::Digits::from_fn(|_| (1.0, 1.0));
         let paper = table_for(&unit, d, &TableSettings::PAPER)?;
-        let start_table = table_for(&unit, d, &TableSettings::EXACT_START).ok();
         let (tip, link_idx) = frames::digit_columns(set, d);
         let mut frames_used = Vec::new();
         let mut tips = Vec::new();
@@ -194,7 +192,6 @@ impl DigitProblem {
             digit: d,
             geometry,
             paper,
-            start: start_table,
             mode: params.mode,
             weights: params.weights,
             frames: frames_used,
@@ -254,11 +251,7 @@ impl DigitProblem {
             return CostTerms::INFINITE;
         };
         let paper = ChainPolys::new(&self.paper, &chain);
-        let start = self.start.as_ref().map(|t| ChainPolys::new(t, &chain));
-        let polys = match self.mode {
-            IkMode::Paper => Some(&paper),
-            IkMode::Exact => start.as_ref().or(Some(&paper)),
-        };
+        let polys = Some(&paper);
         let w = &self.weights;
         let (l1, l2) = segment_lengths(&self.geometry, s1, s2);
         let length = l1 + l2;

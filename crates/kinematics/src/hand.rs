@@ -11,7 +11,7 @@ use crate::ik::{ChainPolys, DigitSolution, IkMode};
 use crate::markerset::{Attachment, MarkerDef, MarkerSet};
 use crate::model::{Digit, HandModel, Side};
 use crate::posture::{DigitAngles, Posture, WristPose};
-use crate::tables::{DigitTable, TableSettings, embedded_table, table_for};
+use crate::tables::{DigitTable, TableSettings, table_for};
 
 /// Joint centres of a posture in the world, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,19 +31,13 @@ pub struct HandSolution {
     pub digits: [Option<DigitSolution>; 5],
 }
 
-#[derive(Debug, Clone)]
-struct DigitTables {
-    paper: Arc<DigitTable>,
-    start: Option<Arc<DigitTable>>,
-}
-
 /// A hand model compiled for kinematics: validated, with chains and solution tables.
 #[derive(Debug, Clone)]
 pub struct Hand {
     model: HandModel,
     chains: [DigitChain; 5],
-    polys: [(ChainPolys, Option<ChainPolys>); 5],
-    tables: [DigitTables; 5],
+    polys: [ChainPolys; 5],
+    tables: [Arc<DigitTable>; 5],
 }
 
 impl Hand {
@@ -53,30 +47,22 @@ impl Hand {
         model.validate()?;
         let mut tables = Vec::with_capacity(5);
         for d in Digit::ALL {
-            let paper = Arc::new(table_for(&model, d, &TableSettings::PAPER)?);
-            // Only the compiled-in quartic: exact mode starts from the chain's own inverse.
-            let start = embedded_table(d, model.digits.get(d), &TableSettings::EXACT_START)
-                .map(|t| Arc::new(t.clone()));
-            tables.push(DigitTables { paper, start });
+            tables.push(Arc::new(table_for(&model, d, &TableSettings::PAPER)?));
         }
-        let tables: [DigitTables; 5] = tables
+        let tables: [Arc<DigitTable>; 5] = tables
             .try_into()
             .map_err(|_| KinematicsError::Internal("table count"))?;
         Self::assemble(model, tables)
     }
 
-    fn assemble(model: HandModel, tables: [DigitTables; 5]) -> Result<Hand, KinematicsError> {
+    fn assemble(model: HandModel, tables: [Arc<DigitTable>; 5]) -> Result<Hand, KinematicsError> {
         let mut chains = Vec::with_capacity(5);
         let mut polys = Vec::with_capacity(5);
         for d in Digit::ALL {
             let (s1, s2) = model.scale(d);
             let c = DigitChain::new(d, model.digits.get(d), s1, s2)?;
             c.check_monotone()?;
-            let t = &tables[d.index()];
-            polys.push((
-                ChainPolys::new(&t.paper, &c),
-                t.start.as_ref().map(|s| ChainPolys::new(s, &c)),
-            ));
+            polys.push(ChainPolys::new(&tables[d.index()], &c));
             chains.push(c);
         }
         Ok(Hand {
@@ -101,16 +87,12 @@ impl Hand {
         let mut h = self.clone();
         h.model.set_scale(d, s1, s2)?;
         let c = DigitChain::new(d, h.model.digits.get(d), s1, s2)?;
-        let t = &h.tables[d.index()];
-        h.polys[d.index()] = (
-            ChainPolys::new(&t.paper, &c),
-            t.start.as_ref().map(|s| ChainPolys::new(s, &c)),
-        );
+        h.polys[d.index()] = ChainPolys::new(&h.tables[d.index()], &c);
         h.chains[d.index()] = c;
         Ok(h)
     }
 
-    /// The same hand with the digit's scales and the palm-marker placement of another model.
+    /// The model data (with the scales this hand was built or rescaled with).
     pub fn model(&self) -> &HandModel {
         &self.model
     }
@@ -127,13 +109,12 @@ impl Hand {
 
     /// The solution-function table (degree 2) of a digit.
     pub fn table(&self, d: Digit) -> &DigitTable {
-        &self.tables[d.index()].paper
+        &self.tables[d.index()]
     }
 
-    /// The chain's tables evaluated at its scale: (paper degree 2, exact-mode start).
-    pub fn chain_polys(&self, d: Digit) -> (&ChainPolys, Option<&ChainPolys>) {
-        let (p, s) = &self.polys[d.index()];
-        (p, s.as_ref())
+    /// The chain's paper-mode tables (degree 2) evaluated at its scale.
+    pub fn chain_polys(&self, d: Digit) -> &ChainPolys {
+        &self.polys[d.index()]
     }
 
     /// A point of the right-hand palm geometry in the world, with mirroring for a left hand.
@@ -231,12 +212,7 @@ impl Hand {
         mode: IkMode,
         hint: Option<&DigitAngles>,
     ) -> Result<DigitSolution, KinematicsError> {
-        let (paper, start) = &self.polys[d.index()];
-        let polys = match mode {
-            IkMode::Paper => Some(paper),
-            IkMode::Exact => start.as_ref().or(Some(paper)),
-        };
-        self.chains[d.index()].solve(p, mode, polys, hint)
+        self.chains[d.index()].solve(p, mode, Some(&self.polys[d.index()]), hint)
     }
 
     /// Whole-hand inverse kinematics given the wrist pose: each digit with a tip target is

@@ -124,7 +124,7 @@ impl DigitChain {
     /// Solves the digit for a tip-marker target given in the right-hand palm frame (mm).
     ///
     /// `polys` are the chain's solution-function tables (needed for [`IkMode::Paper`];
-    /// in exact mode they only give the start). `hint` supplies the abduction when the
+    /// exact mode ignores them and starts from the chain's own inverse of `D`). `hint` supplies the abduction when the
     /// target lies on the normal through the base (else the rest posture is used).
     pub fn solve(
         &self,
@@ -201,7 +201,7 @@ impl DigitChain {
             };
             (mid, q, wrap(eta - p.elevation(mid)), check, None)
         } else {
-            let (mid, hit, q) = self.mid_exact(r, polys, hint.map(|h| h.flex[1]));
+            let (mid, hit, q) = self.mid_exact(r, hint.map(|h| h.flex[1]));
             clamped |= hit;
             let (sn, cs) = (q[1] * x - q[0] * y, x * q[0] + y * q[1]);
             let base = sn.atan2(cs);
@@ -240,12 +240,7 @@ impl DigitChain {
     /// Exact θ_mid with `D(θ) = r`. `D` rises on `[lo, θ*]` (dorsal marker offset) and falls
     /// on `[θ*, hi]`; the falling branch is used unless the hint lies on the rising one and
     /// `r` can be reached there. Returns the angle and whether it was clamped to an end.
-    fn mid_exact(
-        &self,
-        r: f64,
-        polys: Option<&ChainPolys>,
-        hint_mid: Option<f64>,
-    ) -> (f64, bool, [f64; 2]) {
+    fn mid_exact(&self, r: f64, hint_mid: Option<f64>) -> (f64, bool, [f64; 2]) {
         let (lo, top, hi) = (self.limits.mid.0, self.mid_lo_eff, self.limits.mid.1);
         let [d_lo, d_top, d_hi] = self.d_ends;
         let at = |t: f64| self.tip_in_link0(t).0;
@@ -263,7 +258,6 @@ impl DigitChain {
         if r <= d_hi {
             return (hi, r < d_hi - 1e-9, at(hi));
         }
-        let _ = polys;
         let start = self.mid_start(r).clamp(top, hi);
         let (t, q) = self.newton_bracketed(r, (top, hi), false, start);
         (t, false, q)
@@ -271,9 +265,9 @@ impl DigitChain {
 
     /// Safeguarded Halley iteration for `D(θ) = r` on a bracket where `D` is monotone;
     /// returns the angle and the tip in the first link's frame at that angle. Cubic
-    /// convergence: from the quartic table's start (≤ 1° off) two evaluations reach
-    /// round-off; the last step updates the tip by its Taylor expansion instead of a third
-    /// evaluation.
+    /// convergence: from the chain's Hermite start (about 1e-6 rad off) one evaluation
+    /// usually reaches round-off; the last step updates the tip by its Taylor expansion
+    /// instead of another evaluation.
     fn newton_bracketed(
         &self,
         r: f64,

@@ -48,17 +48,6 @@ impl TableSettings {
         angle_steps: 45,
         method: Method::Tls,
     };
-    /// The quartic by ordinary least squares: the start of exact mode. (TLS is unstable at
-    /// degree 4 on these noise-free but not exactly polynomial data: for the thumb its
-    /// smallest singular values nearly coincide and the fit is off by centimetres; see
-    /// `docs/model.md`.)
-    pub const EXACT_START: TableSettings = TableSettings {
-        degree: 4,
-        scale_range: (0.7, 1.3),
-        scale_steps: 13,
-        angle_steps: 45,
-        method: Method::Ols,
-    };
     /// The same grid with another degree.
     pub fn with_degree(degree: u32) -> TableSettings {
         TableSettings {
@@ -553,10 +542,9 @@ pub fn table_for(
     }
 }
 
-/// The tables `cargo xtask tables` generates: the paper's quadratic by TLS (paper mode) and
-/// the quartic by OLS (the start of exact mode).
-pub const GENERATED_SETTINGS: [TableSettings; 2] =
-    [TableSettings::PAPER, TableSettings::EXACT_START];
+/// The tables `cargo xtask tables` generates: the paper's quadratic by TLS (paper mode;
+/// exact mode needs no table, it starts from each chain's own inverse of `D`).
+pub const GENERATED_SETTINGS: [TableSettings; 1] = [TableSettings::PAPER];
 
 /// Renders the generated Rust source for the given models (what `cargo xtask tables` writes).
 /// Deterministic: floats are printed round-trip exact, models in the order given.

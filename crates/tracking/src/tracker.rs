@@ -1164,11 +1164,7 @@ impl Tracker {
             let hint = pred.digits[di];
             digits[di] = match tip_target {
                 Some(t) => {
-                    let (paper, start) = self.hand.chain_polys(d);
-                    let polys = match self.config.mode {
-                        IkMode::Paper => Some(paper),
-                        _ => start.or(Some(paper)),
-                    };
+                    let polys = Some(self.hand.chain_polys(d));
                     let mut a = solve_tip(
                         chain,
                         &self.two_solutions[di],

@@ -106,11 +106,7 @@ impl TwoMarker<'_> {
                 continue;
             };
             let p = self.hand.world_to_palm(pose, t);
-            let (paper, start) = self.hand.chain_polys(d);
-            let polys = match self.mode {
-                IkMode::Paper => Some(paper),
-                _ => start.or(Some(paper)),
-            };
+            let polys = Some(self.hand.chain_polys(d));
             let chain = self.hand.chain(d);
             match chain.solve(p, self.mode, polys, Some(&self.hints[d.index()])) {
                 Ok(sol) => {
