@@ -141,41 +141,72 @@ pub(crate) fn fit_digit(
     let mut x = clamp([start.abd, start.flex[0], start.flex[1]]);
     let mut cur = planar.eval(&x, &p0, p2);
     for _ in 0..iterations {
-        let mut jtj = cur.jtj;
-        let mut jtr = cur.jtr;
-        for k in 0..3 {
-            jtj[k][k] += p2 + 1e-9;
-            jtr[k] += p2 * (x[k] - p0[k]);
-        }
-        let m = DMat3::from_cols_array_2d(&jtj);
-        let det = m.determinant();
-        if !(det.is_finite() && det.abs() > 1e-300) {
+        let Some(d) = prior_step(cur.jtj, cur.jtr, &x, &p0, p2) else {
             break;
-        }
-        let d = m.inverse() * DVec3::from_array(jtr);
-        let mut step = 1.0;
-        let mut improved = false;
-        for _ in 0..4 {
-            let cand = clamp([x[0] - step * d.x, x[1] - step * d.y, x[2] - step * d.z]);
-            let ec = planar.eval(&cand, &p0, p2);
-            if ec.f < cur.f {
-                let moved = (cand[0] - x[0])
-                    .abs()
-                    .max((cand[1] - x[1]).abs())
-                    .max((cand[2] - x[2]).abs());
-                x = cand;
-                cur = ec;
-                improved = moved > 1e-10;
-                break;
+        };
+        match line_search(&x, d, cur.f, clamp, |c| {
+            let e = planar.eval(c, &p0, p2);
+            (e.f, e)
+        }) {
+            Some((next, e, moved)) => {
+                x = next;
+                cur = e;
+                if !moved {
+                    break;
+                }
             }
-            step *= 0.5;
-        }
-        if !improved {
-            break;
+            None => break,
         }
     }
     let n = points.len().max(1) as f64;
     (angles(chain, x, 0.0), (cur.ss / n).sqrt())
+}
+
+/// The damped Gauss–Newton step of the digit fits: `J^T J + (prior² + 1e-9) I` against
+/// `J^T r + prior² (x − p0)`; `None` when the system is singular. The new point is `x − d`.
+fn prior_step(
+    mut jtj: [[f64; 3]; 3],
+    mut jtr: [f64; 3],
+    x: &[f64; 3],
+    p0: &[f64; 3],
+    p2: f64,
+) -> Option<DVec3> {
+    for k in 0..3 {
+        jtj[k][k] += p2 + 1e-9;
+        jtr[k] += p2 * (x[k] - p0[k]);
+    }
+    let m = DMat3::from_cols_array_2d(&jtj);
+    let det = m.determinant();
+    if !(det.is_finite() && det.abs() > 1e-300) {
+        return None;
+    }
+    Some(m.inverse() * DVec3::from_array(jtr))
+}
+
+/// Backtracking along `−d` (steps 1, ½, ¼, ⅛, each clamped): the first point whose
+/// objective (the first value `eval` returns) is below `f`, with whatever else `eval`
+/// computed there and whether the point moved by more than 1e-10 rad; `None` if none is.
+fn line_search<T>(
+    x: &[f64; 3],
+    d: DVec3,
+    f: f64,
+    clamp: impl Fn([f64; 3]) -> [f64; 3],
+    eval: impl Fn(&[f64; 3]) -> (f64, T),
+) -> Option<([f64; 3], T, bool)> {
+    let mut step = 1.0;
+    for _ in 0..4 {
+        let cand = clamp([x[0] - step * d.x, x[1] - step * d.y, x[2] - step * d.z]);
+        let (fc, extra) = eval(&cand);
+        if fc < f {
+            let moved = (cand[0] - x[0])
+                .abs()
+                .max((cand[1] - x[1]).abs())
+                .max((cand[2] - x[2]).abs());
+            return Some((cand, extra, moved > 1e-10));
+        }
+        step *= 0.5;
+    }
+    None
 }
 
 /// A digit's markers in closed form, for `mid_abd = 0`: the marker on link `L` at `along`
@@ -363,36 +394,21 @@ fn fit_digit_numeric(
                 }
             }
         }
-        let p2 = prior * prior;
-        for k in 0..3 {
-            jtj[k][k] += p2 + 1e-9;
-            jtr[k] += p2 * (x[k] - p0[k]);
-        }
-        let m = DMat3::from_cols_array_2d(&jtj);
-        let det = m.determinant();
-        if !(det.is_finite() && det.abs() > 1e-300) {
+        let Some(d) = prior_step(jtj, jtr, &x, &p0, prior * prior) else {
             break;
-        }
-        let d = m.inverse() * DVec3::from_array(jtr);
-        let mut step = 1.0;
-        let mut improved = false;
-        for _ in 0..4 {
-            let cand = clamp([x[0] - step * d.x, x[1] - step * d.y, x[2] - step * d.z]);
-            let fc = objective(&cand);
-            if fc < f {
-                let moved = (cand[0] - x[0])
-                    .abs()
-                    .max((cand[1] - x[1]).abs())
-                    .max((cand[2] - x[2]).abs());
-                x = cand;
+        };
+        match line_search(&x, d, f, clamp, |c| {
+            let v = objective(c);
+            (v, v)
+        }) {
+            Some((next, fc, moved)) => {
                 f = fc;
-                improved = moved > 1e-10;
-                break;
+                x = next;
+                if !moved {
+                    break;
+                }
             }
-            step *= 0.5;
-        }
-        if !improved {
-            break;
+            None => break,
         }
     }
     let a = angles(chain, x, mid_abd);
