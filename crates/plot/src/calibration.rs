@@ -10,6 +10,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::PlotError;
 use crate::output::{DrawResult, Figure, render};
+use crate::style::draw_legend;
 use crate::style::{
     BLUE, DARK, GREEN, TICKS, Ticked, VERMILLION, desc_font, extent, finite_runs, from_zero, grid,
     integer_ticks, legend_font, short, tick_font, tick_formatter, usable, with_title,
@@ -245,14 +246,7 @@ impl Figure for BarsFigure<'_> {
         if let Some(r) = self.reference {
             reference_line(&mut chart, (x0, x1), r, format!("reference {}", short(r)))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .margin(12)
-            .label_font(legend_font())
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK.mix(0.35))
-            .draw()?;
+        draw_legend(&mut chart)?;
         Ok(())
     }
 }
@@ -343,14 +337,7 @@ impl Figure for RunsFigure<'_> {
         if let Some(r) = self.reference {
             reference_line(&mut chart, (x0, x1), r, format!("reference {}", short(r)))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .margin(12)
-            .label_font(legend_font())
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK.mix(0.35))
-            .draw()?;
+        draw_legend(&mut chart)?;
         Ok(())
     }
 }

@@ -8,10 +8,10 @@ use plotters::prelude::*;
 
 use crate::PlotError;
 use crate::output::{DrawResult, Figure, render};
+use crate::style::draw_legend;
 use crate::style::{
     BLUE, DARK, TICKS, Ticked, VERMILLION, desc_font, extent, finite_runs, from_zero, grid,
-    integer_ticks, legend_font, padded, series_colour, shade, tick_font, tick_formatter, usable,
-    with_title,
+    integer_ticks, padded, series_colour, shade, tick_font, tick_formatter, usable, with_title,
 };
 
 /// One named curve of a [`line_chart`].
@@ -195,14 +195,7 @@ impl Figure for LineChart<'_> {
             }
         }
         if any_label {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .margin(12)
-                .label_font(legend_font())
-                .background_style(WHITE.mix(0.9))
-                .border_style(BLACK.mix(0.35))
-                .draw()?;
+            draw_legend(&mut chart)?;
         }
         Ok(())
     }
@@ -364,13 +357,7 @@ impl Figure for FitErrorFigure<'_> {
                 });
         }
 
-        top.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .margin(12)
-            .label_font(legend_font())
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK.mix(0.35))
-            .draw()?;
+        draw_legend(&mut top)?;
 
         // Lower panel: how many markers were predicted in each frame.
         let max_count = counts.iter().copied().max().unwrap_or(0).max(1);

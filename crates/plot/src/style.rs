@@ -74,6 +74,27 @@ pub(crate) fn legend_font() -> TextStyle<'static> {
     text(16)
 }
 
+/// Draws a chart's series legend in the one style every figure uses: upper right, in a
+/// light box.
+pub(crate) fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> crate::output::DrawResult
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .margin(12)
+        .label_font(legend_font())
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK.mix(0.35))
+        .draw()?;
+    Ok(())
+}
+
 /// Height of the strip holding a figure title.
 const TITLE_H: u32 = 46;
 
