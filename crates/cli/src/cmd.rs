@@ -392,6 +392,7 @@ struct TrackSetup {
     markerset: Option<String>,
     options: TrackOptions,
     units: Option<LengthUnit>,
+    view: bool,
 }
 
 /// The marker set to track `seq` with: `--markerset`, else the model's calibrated set when
@@ -440,6 +441,9 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     report.input = Some(input.display().to_string());
     report.timings.read_s = Some(read_s);
     pipeline::write_outputs(dir, &tracked, &report).map_err(|e| at(dir, e))?;
+    if setup.view {
+        crate::view::write_tracked(dir, &tracked, &seq, &input.display().to_string(), ui)?;
+    }
     Ok(report)
 }
 
@@ -505,6 +509,7 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
             config: tracker_config(a),
         },
         units: a.read.unit(),
+        view: a.view,
     };
     if let Some(spec) = &setup.markerset {
         // A bad --markerset is the same error for every input: say it once, up front.

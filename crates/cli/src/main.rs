@@ -1,11 +1,12 @@
 //! `handpose`: hand posture from optical motion-capture markers.
 //!
 //! The command line of `docs/cli.md`: `demo`, `synth`, `calibrate`, `track`, `inspect`,
-//! `convert`, `model`. Exit status 0 on success, 2 on a usage error (clap's), 1 on any other
+//! `convert`, `model`, `view`. Exit status 0 on success, 2 on a usage error (clap's), 1 on any other
 //! error with one line on stderr: `handpose: error: <path>: <what>`.
 
 mod cmd;
 mod ui;
+mod view;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -133,6 +134,10 @@ enum Command {
         after_help = "Examples:\n  handpose track take.c3d --model subject.json -o out\n  handpose track recording.tsv --model subject.json -o out --unlabeled\n  handpose track takes/ --model subject.json -o out --paper"
     )]
     Track(TrackArgs),
+    /// Write an interactive 3-D page of a tracked recording (DIR/view.html, self-contained):
+    /// skeleton, observed and predicted markers, fit error and events over time, joint angles.
+    #[command(after_help = "Example:\n  handpose view out --model subject.json")]
+    View(view::ViewArgs),
     /// Print a marker file's rate, frames, units, first frame and the gaps of every marker.
     #[command(after_help = "Example:\n  handpose inspect recording.tsv --json")]
     Inspect {
@@ -293,6 +298,9 @@ struct TrackArgs {
     /// except for identification.
     #[arg(long = "tips-only")]
     tips_only: bool,
+    /// Also write DIR/view.html, the interactive 3-D page of the result (see `handpose view`).
+    #[arg(long)]
+    view: bool,
     #[command(flatten)]
     read: ReadArgs,
 }
@@ -314,6 +322,7 @@ fn main() -> ExitCode {
         Command::Synth(a) => cmd::synth(&a, &ui),
         Command::Calibrate(a) => cmd::calibrate(&a, &ui),
         Command::Track(a) => cmd::track(&a, &ui),
+        Command::View(a) => view::view(&a, &ui),
         Command::Inspect { input, json, read } => cmd::inspect(&input, json, read.unit()),
         Command::Convert {
             input,

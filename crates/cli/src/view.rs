@@ -1,0 +1,206 @@
+//! `handpose view DIR` and `handpose track --view`: the interactive 3-D page of a tracked
+//! recording (`view.html`, one self-contained file; see the `handpose-view` crate).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow};
+use clap::Args;
+use handpose::io::IoError;
+use handpose::io::tables::{JointTable, MarkerTable};
+use handpose::kinematics::MarkerSet;
+use handpose::markers::MarkerSequence;
+use handpose::pipeline::{self, Tracked};
+use handpose_view::{Axis, EventKind, OtherPoints, ViewEvent, ViewInput};
+
+use crate::ui::Ui;
+
+/// `handpose view`'s arguments.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// The output directory of `handpose track` (joints.csv, markers.csv, report.json).
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+    /// The model tracked with (default: the `model` that DIR/report.json names).
+    #[arg(long, value_name = "MODEL.json")]
+    model: Option<PathBuf>,
+    /// The marker file tracked, for its non-hand points (grey dots; default: the `input`
+    /// that DIR/report.json names, when that file exists).
+    #[arg(long, value_name = "MARKERS")]
+    markers: Option<PathBuf>,
+    /// Which axis points up (default: chosen from the data, z when unclear).
+    #[arg(long, value_parser = ["x", "y", "z"], value_name = "AXIS")]
+    up: Option<String>,
+    /// The page to write.
+    #[arg(short, long, value_name = "FILE", default_value = "DIR/view.html")]
+    output: PathBuf,
+}
+
+fn read_table<T>(
+    path: &Path,
+    parse: fn(&[u8]) -> Result<T, handpose::io::ParseError>,
+) -> Result<T> {
+    let bytes = std::fs::read(path).map_err(|error| IoError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    Ok(parse(&bytes).map_err(|error| IoError::Parse {
+        path: path.to_path_buf(),
+        error,
+    })?)
+}
+
+/// The columns of `seq` that are not hand markers, as grey points (`None` if there are none
+/// or the frame counts differ).
+fn other_points(seq: &MarkerSequence, hand: &[String], frames: usize) -> Option<OtherPoints> {
+    let cols: Vec<usize> = (0..seq.marker_count())
+        .filter(|&c| !hand.contains(&seq.names()[c]))
+        .collect();
+    if cols.is_empty() || seq.frame_count() != frames {
+        return None;
+    }
+    Some(OtherPoints {
+        names: cols.iter().map(|&c| seq.names()[c].clone()).collect(),
+        frames: (0..frames)
+            .map(|k| cols.iter().map(|&c| seq.frame(k)[c]).collect())
+            .collect(),
+    })
+}
+
+/// Events that `report.json` lists under `events` (`[{frame, end?, kind, marker?, note?}]`,
+/// kind `reidentified` or `suspect`; disappearances and reappearances come from markers.csv).
+fn report_events(report: &serde_json::Value) -> Vec<ViewEvent> {
+    let Some(list) = report.get("events").and_then(|e| e.as_array()) else {
+        return Vec::new();
+    };
+    list.iter()
+        .filter_map(|e| {
+            let kind = EventKind::from_name(e.get("kind")?.as_str()?)?;
+            if matches!(kind, EventKind::Disappeared | EventKind::Reappeared) {
+                return None;
+            }
+            let text = |k: &str| e.get(k).and_then(|v| v.as_str()).map(str::to_string);
+            Some(ViewEvent {
+                frame: e.get("frame")?.as_u64()? as usize,
+                end: e.get("end").and_then(|v| v.as_u64()).map(|v| v as usize),
+                kind,
+                marker: text("marker"),
+                note: text("note"),
+            })
+        })
+        .collect()
+}
+
+/// `handpose view`.
+pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
+    let dir = &a.dir;
+    if !dir.is_dir() {
+        return Err(anyhow!(
+            "{}: not a directory (give the output directory of handpose track)",
+            dir.display()
+        ));
+    }
+    let joints = read_table(&dir.join("joints.csv"), JointTable::parse)?;
+    let markers = read_table(&dir.join("markers.csv"), MarkerTable::parse)?;
+    let report_path = dir.join("report.json");
+    let report: serde_json::Value = match std::fs::read_to_string(&report_path) {
+        Ok(text) => serde_json::from_str(&text)
+            .map_err(|e| anyhow!("{}: not JSON: {e}", report_path.display()))?,
+        Err(_) => serde_json::Value::Null,
+    };
+    let named = |key: &str| report.get(key).and_then(|v| v.as_str()).map(PathBuf::from);
+    let model_path = a.model.clone().or_else(|| named("model")).ok_or_else(|| {
+        anyhow!(
+            "{}: report.json names no model; give --model MODEL.json (the model tracked with)",
+            dir.display()
+        )
+    })?;
+    let (model, model_set) = pipeline::load_model(&model_path).map_err(|e| {
+        if e.path().is_some() {
+            anyhow!(e)
+        } else {
+            anyhow!("{}: {e}", model_path.display())
+        }
+    })?;
+    // The set tracked with: the model's calibrated one when it has markers.csv's markers,
+    // else the set report.json names, else the shipped set that best matches the names.
+    let set: Option<MarkerSet> = match model_set {
+        Some(s) if s.markers.iter().map(|m| &m.name).eq(markers.names.iter()) => Some(s),
+        _ => report
+            .get("markerset")
+            .and_then(|v| v.as_str())
+            .and_then(|n| pipeline::resolve_markerset(Some(n), &[]).ok())
+            .filter(|s| pipeline::matching_markers(s, &markers.names) > 0)
+            .or_else(|| pipeline::resolve_markerset(None, &markers.names).ok()),
+    };
+    let input = a.markers.clone().or_else(|| named("input"));
+    let others = match &input {
+        Some(p) if a.markers.is_some() || p.is_file() => {
+            let seq =
+                pipeline::strip_prefixes(&pipeline::load_markers(p, None).map_err(|e| anyhow!(e))?);
+            other_points(&seq, &markers.names, markers.frames.len())
+        }
+        _ => None,
+    };
+    let title = input
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|| dir.display().to_string());
+    let output = if a.output == Path::new("DIR/view.html") {
+        dir.join("view.html")
+    } else {
+        a.output.clone()
+    };
+    let mut view = ViewInput::new(&title, &model, &joints, &markers)
+        .with_events(report_events(&report))
+        .with_up(a.up.as_deref().and_then(Axis::from_name));
+    if let Some(s) = &set {
+        view = view.with_markerset(s);
+    }
+    if let Some(o) = &others {
+        view = view.with_others(o);
+    }
+    handpose_view::write_html(&output, &view).map_err(|e| page_error(e, dir))?;
+    say_written(ui, &output, markers.frames.len());
+    Ok(())
+}
+
+/// A page error as one line naming a file: write errors name the page, data errors `dir`.
+fn page_error(e: handpose_view::ViewError, dir: &Path) -> anyhow::Error {
+    match e {
+        handpose_view::ViewError::Io(e) => anyhow!(e),
+        e => anyhow!("{}: {e}", dir.display()),
+    }
+}
+
+fn say_written(ui: &Ui, path: &Path, frames: usize) {
+    let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    ui.say(&format!(
+        "{}: {frames} frames, {:.1} MB (open it in a browser)",
+        path.display(),
+        size as f64 / 1e6
+    ));
+}
+
+/// `track --view`: writes `dir/view.html` of a run from memory (the tracker's own e(j)).
+pub fn write_tracked(
+    dir: &Path,
+    tracked: &Tracked,
+    seq: &MarkerSequence,
+    title: &str,
+    ui: &Ui,
+) -> Result<()> {
+    let joints = pipeline::joint_table(tracked);
+    let markers = pipeline::marker_table(tracked);
+    let fit: Vec<Option<f64>> = tracked.estimates.iter().map(|e| e.fit_error).collect();
+    let others = other_points(seq, &markers.names, markers.frames.len());
+    let mut view = ViewInput::new(title, &tracked.model, &joints, &markers)
+        .with_markerset(&tracked.markerset)
+        .with_fit_error(&fit);
+    if let Some(o) = &others {
+        view = view.with_others(o);
+    }
+    let path = dir.join("view.html");
+    handpose_view::write_html(&path, &view).map_err(|e| page_error(e, dir))?;
+    say_written(ui, &path, markers.frames.len());
+    Ok(())
+}
