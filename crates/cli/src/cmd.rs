@@ -442,7 +442,7 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     report.timings.read_s = Some(read_s);
     pipeline::write_outputs(dir, &tracked, &report).map_err(|e| at(dir, e))?;
     if setup.view {
-        crate::view::write_tracked(dir, &tracked, &seq, &input.display().to_string(), ui)?;
+        crate::view::write_tracked(dir, &tracked, &seq, &report, ui)?;
     }
     Ok(report)
 }

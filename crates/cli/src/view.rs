@@ -9,7 +9,7 @@ use handpose::io::IoError;
 use handpose::io::tables::{JointTable, MarkerTable};
 use handpose::kinematics::MarkerSet;
 use handpose::markers::MarkerSequence;
-use handpose::pipeline::{self, Tracked};
+use handpose::pipeline::{self, Report, Tracked};
 use handpose_view::{Axis, EventKind, OtherPoints, ViewEvent, ViewInput};
 
 use crate::ui::Ui;
@@ -181,21 +181,30 @@ fn say_written(ui: &Ui, path: &Path, frames: usize) {
     ));
 }
 
-/// `track --view`: writes `dir/view.html` of a run from memory (the tracker's own e(j)).
+/// `track --view`: writes `dir/view.html` of a run from memory (the tracker's own e(j);
+/// the events of `report` as `view` reads them from report.json).
 pub fn write_tracked(
     dir: &Path,
     tracked: &Tracked,
     seq: &MarkerSequence,
-    title: &str,
+    report: &Report,
     ui: &Ui,
 ) -> Result<()> {
+    let title = report
+        .input
+        .clone()
+        .unwrap_or_else(|| dir.display().to_string());
+    let events = serde_json::to_value(report)
+        .map(|r| report_events(&r))
+        .unwrap_or_default();
     let joints = pipeline::joint_table(tracked);
     let markers = pipeline::marker_table(tracked);
     let fit: Vec<Option<f64>> = tracked.estimates.iter().map(|e| e.fit_error).collect();
     let others = other_points(seq, &markers.names, markers.frames.len());
-    let mut view = ViewInput::new(title, &tracked.model, &joints, &markers)
+    let mut view = ViewInput::new(&title, &tracked.model, &joints, &markers)
         .with_markerset(&tracked.markerset)
-        .with_fit_error(&fit);
+        .with_fit_error(&fit)
+        .with_events(events);
     if let Some(o) = &others {
         view = view.with_others(o);
     }
@@ -203,4 +212,29 @@ pub fn write_tracked(
     handpose_view::write_html(&path, &view).map_err(|e| page_error(e, dir))?;
     say_written(ui, &path, markers.frames.len());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_reidentifications_and_suspect_intervals_from_report_json() {
+        let report = serde_json::json!({ "events": [
+            { "frame": 12, "kind": "reidentified", "marker": "index_tip", "note": "swap with middle_tip" },
+            { "frame": 40, "end": 55, "kind": "suspect" },
+            { "frame": 3, "kind": "disappeared", "marker": "index_tip" },
+            { "frame": 7, "kind": "unknown" },
+            { "kind": "suspect" },
+        ]});
+        let ev = report_events(&report);
+        assert_eq!(ev.len(), 2, "{ev:?}");
+        assert_eq!((ev[0].frame, ev[0].kind), (12, EventKind::Reidentified));
+        assert_eq!(ev[0].marker.as_deref(), Some("index_tip"));
+        assert_eq!(
+            (ev[1].frame, ev[1].end, ev[1].kind),
+            (40, Some(55), EventKind::Suspect)
+        );
+        assert!(report_events(&serde_json::json!({ "frames": 3 })).is_empty());
+    }
 }
