@@ -132,7 +132,14 @@ pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
             .filter(|s| pipeline::matching_markers(s, &markers.names) > 0)
             .or_else(|| pipeline::resolve_markerset(None, &markers.names).ok()),
     };
-    let input = a.markers.clone().or_else(|| named("input"));
+    // report.json's input as `track` was given it: relative to where it ran, or to DIR.
+    let input = a.markers.clone().or_else(|| {
+        named("input").map(|p| match p.is_file() || p.is_absolute() {
+            true => p,
+            false if dir.join(&p).is_file() => dir.join(p),
+            false => p,
+        })
+    });
     let others = match &input {
         Some(p) if a.markers.is_some() || p.is_file() => {
             let seq =

@@ -334,9 +334,9 @@
     $('framelabel').textContent = frameLabel(k);
     const obs = M - nPred[k] - nMiss[k];
     $('frameinfo').innerHTML =
-      `<span class="k">frame</span><span>${k} of ${N} (t = ${fmtT(k)} s of ${fmtT(N - 1)} s)</span>` +
+      `<span class="k">frame</span><span>${k} of 0–${N - 1} · t = ${fmtT(k)} s</span>` +
       `<span class="k">fit error e(j)</span><span>${fmtFit(FIT[k])}</span>` +
-      `<span class="k">markers</span><span>${obs} observed · <span style="color:${C.pred}">${nPred[k]} predicted</span> · <span style="color:${C.miss}">${nMiss[k]} missing</span></span>`;
+      `<span class="k">markers</span><span>${obs} observed · <span style="color:${C.pred}">${nPred[k]} predicted</span> · <span style="color:${nMiss[k] ? C.miss : 'inherit'}">${nMiss[k]} missing</span></span>`;
     const ul = $('unobserved');
     ul.textContent = '';
     for (let i = 0; i < M; i++) {
@@ -392,10 +392,17 @@
     const x0 = TL.left * dpr, x1 = W - TL.right * dpr;
     // Predicted (amber) and missing (red) frames: shaded by the number of markers.
     const px = Math.max(1, (x1 - x0) / N);
-    for (let k = 0; k < N; k++) {
-      if (nPred[k]) { c.fillStyle = `rgba(255,176,0,${0.18 + 0.5 * Math.min(1, nPred[k] / 4)})`; c.fillRect(fx(k) - px / 2, top, px + 0.5, fh); }
-      if (nMiss[k]) { c.fillStyle = 'rgba(255,92,92,0.55)'; c.fillRect(fx(k) - px / 2, top + fh - 5 * dpr, px + 0.5, 5 * dpr); }
-    }
+    // Runs of frames with the same count: one rectangle each (no seams between frames).
+    const runs = (count, paint) => {
+      for (let k = 0; k < N;) {
+        let e = k + 1;
+        while (e < N && count[e] === count[k]) e++;
+        if (count[k]) paint(count[k], fx(k) - px / 2, fx(e - 1) + px / 2);
+        k = e;
+      }
+    };
+    runs(nPred, (n, a, b) => { c.fillStyle = `rgba(255,176,0,${0.22 + 0.5 * Math.min(1, n / 4)})`; c.fillRect(a, top, b - a, fh); });
+    runs(nMiss, (n, a, b) => { c.fillStyle = 'rgba(255,92,92,0.7)'; c.fillRect(a, top + fh - 5 * dpr, b - a, 5 * dpr); });
     // Fit error.
     c.strokeStyle = 'rgba(255,255,255,0.12)'; c.lineWidth = 1;
     c.beginPath(); c.moveTo(x0, top + fh); c.lineTo(x1, top + fh); c.stroke();
@@ -499,7 +506,13 @@
     c.fillText(b.toFixed(0), (PL.left - 4) * dpr, y0 + 4 * dpr); c.fillText(a.toFixed(0), (PL.left - 4) * dpr, y1 - 4 * dpr);
     c.textAlign = 'center'; c.textBaseline = 'bottom';
     c.fillText('0 s', pxOf(0) + 8 * dpr, H); c.fillText(`${fmtT(N - 1)} s`, pxOf(N - 1) - 16 * dpr, H);
-    for (let k = 0; k < N; k++) if (nPred[k]) { c.fillStyle = 'rgba(255,176,0,0.16)'; c.fillRect(pxOf(k), y0, Math.max(1, pxOf(1) - pxOf(0)), y1 - y0); }
+    c.fillStyle = 'rgba(255,176,0,0.16)';
+    for (let k = 0; k < N;) {
+      let e = k + 1;
+      while (e < N && (nPred[e] > 0) === (nPred[k] > 0)) e++;
+      if (nPred[k]) c.fillRect(pxOf(k), y0, Math.max(1 * dpr, pxOf(e) - pxOf(k)), y1 - y0);
+      k = e;
+    }
     c.strokeStyle = C.accent; c.lineWidth = 1.2 * dpr; c.beginPath();
     const cols = Math.max(1, Math.floor(pxOf(N - 1) - pxOf(0)));
     let pen = false;
