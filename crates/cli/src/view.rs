@@ -30,9 +30,9 @@ pub struct ViewArgs {
     /// Which axis points up (default: chosen from the data, z when unclear).
     #[arg(long, value_parser = ["x", "y", "z"], value_name = "AXIS")]
     up: Option<String>,
-    /// The page to write.
-    #[arg(short, long, value_name = "FILE", default_value = "DIR/view.html")]
-    output: PathBuf,
+    /// The page to write (default: DIR/view.html).
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
 }
 
 fn read_table<T>(
@@ -152,11 +152,7 @@ pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
         .as_ref()
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| dir.display().to_string());
-    let output = if a.output == Path::new("DIR/view.html") {
-        dir.join("view.html")
-    } else {
-        a.output.clone()
-    };
+    let output = a.output.clone().unwrap_or_else(|| dir.join("view.html"));
     let mut view = ViewInput::new(&title, &model, &joints, &markers)
         .with_events(report_events(&report))
         .with_up(a.up.as_deref().and_then(Axis::from_name));

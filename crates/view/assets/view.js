@@ -401,7 +401,7 @@
         k = e;
       }
     };
-    runs(nPred, (n, a, b) => { c.fillStyle = `rgba(255,176,0,${0.22 + 0.5 * Math.min(1, n / 4)})`; c.fillRect(a, top, b - a, fh); });
+    runs(nPred, (n, a, b) => { c.fillStyle = `rgba(255,176,0,${0.4 + 0.45 * Math.min(1, (n - 1) / 3)})`; c.fillRect(a, top, b - a, fh); });
     runs(nMiss, (n, a, b) => { c.fillStyle = 'rgba(255,92,92,0.7)'; c.fillRect(a, top + fh - 5 * dpr, b - a, 5 * dpr); });
     // Fit error.
     c.strokeStyle = 'rgba(255,255,255,0.12)'; c.lineWidth = 1;
@@ -506,7 +506,7 @@
     c.fillText(b.toFixed(0), (PL.left - 4) * dpr, y0 + 4 * dpr); c.fillText(a.toFixed(0), (PL.left - 4) * dpr, y1 - 4 * dpr);
     c.textAlign = 'center'; c.textBaseline = 'bottom';
     c.fillText('0 s', pxOf(0) + 8 * dpr, H); c.fillText(`${fmtT(N - 1)} s`, pxOf(N - 1) - 16 * dpr, H);
-    c.fillStyle = 'rgba(255,176,0,0.16)';
+    c.fillStyle = 'rgba(255,176,0,0.25)';
     for (let k = 0; k < N;) {
       let e = k + 1;
       while (e < N && (nPred[e] > 0) === (nPred[k] > 0)) e++;

@@ -1,0 +1,130 @@
+//! `handpose track --view` and `handpose view DIR` on the real excerpt: the page is written,
+//! self-contained and the same data either way; bad arguments give one-line errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn excerpt() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
+}
+
+fn run(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_handpose"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the handpose binary runs")
+}
+
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let o = run(dir, args);
+    assert!(
+        o.status.success(),
+        "handpose {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn fails(dir: &Path, args: &[&str], what: &str) {
+    let o = run(dir, args);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "handpose {args:?}: {err}");
+    assert_eq!(err.lines().count(), 1, "one line expected: {err:?}");
+    assert!(
+        err.starts_with("handpose: error: ") && err.contains(what),
+        "{err:?} should say {what:?}"
+    );
+}
+
+/// The embedded data of a page.
+fn data(page: &str) -> serde_json::Value {
+    let start =
+        page.find("type=\"application/json\">").unwrap() + "type=\"application/json\">".len();
+    let end = start + page[start..].find("</script>").unwrap();
+    serde_json::from_str(&page[start..end]).unwrap()
+}
+
+#[test]
+fn track_view_and_view_dir_write_the_same_page() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let model = ok(dir, &["model", "--json"]);
+    std::fs::write(dir.join("avg.json"), model).unwrap();
+    let input = excerpt();
+    let input = input.to_str().unwrap();
+    ok(
+        dir,
+        &[
+            "-q", "track", input, "--model", "avg.json", "-o", "out", "--view",
+        ],
+    );
+    let tracked = std::fs::read_to_string(dir.join("out/view.html")).unwrap();
+    let out = ok(
+        dir,
+        &["view", "out", "--model", "avg.json", "-o", "again.html"],
+    );
+    assert!(out.contains("again.html: 800 frames"), "{out}");
+    let again = std::fs::read_to_string(dir.join("again.html")).unwrap();
+    for page in [&tracked, &again] {
+        assert!(page.starts_with("<!DOCTYPE html>"));
+        assert!(
+            !page.contains("http://") && !page.contains("https://"),
+            "no network at view time"
+        );
+    }
+    let (a, b) = (data(&tracked), data(&again));
+    assert_eq!(a["frames"], 800);
+    // The same frames, markers, skeleton and events; e(j) is the tracker's in one and
+    // recomputed from the files in the other (equal to float32 precision, see crates/view).
+    for key in [
+        "frames",
+        "marker_names",
+        "marker_digit",
+        "other_names",
+        "events",
+        "up",
+    ] {
+        assert_eq!(a[key], b[key], "{key}");
+    }
+    for key in ["joints", "markers", "status", "dof", "others"] {
+        assert_eq!(a["data"][key], b["data"][key], "data.{key}");
+    }
+    // The excerpt's 8 non-hand columns (elbow, shoulder, pillow...) are the grey points.
+    assert_eq!(a["other_names"].as_array().unwrap().len(), 8);
+}
+
+#[test]
+fn view_refuses_bad_arguments_with_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    fails(dir, &["view", "nowhere"], "nowhere: not a directory");
+    std::fs::create_dir(dir.join("empty")).unwrap();
+    fails(dir, &["view", "empty", "--model", "m.json"], "joints.csv");
+    let model = ok(dir, &["model", "--json"]);
+    std::fs::write(dir.join("avg.json"), model).unwrap();
+    let input = excerpt();
+    ok(
+        dir,
+        &[
+            "-q",
+            "track",
+            input.to_str().unwrap(),
+            "--model",
+            "avg.json",
+            "-o",
+            "out",
+        ],
+    );
+    assert!(
+        !dir.join("out/view.html").exists(),
+        "no page without --view"
+    );
+    fails(dir, &["view", "out"], "give --model");
+    fails(
+        dir,
+        &["view", "out", "--model", "missing.json"],
+        "missing.json",
+    );
+}
