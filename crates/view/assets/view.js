@@ -537,10 +537,8 @@
   }
   plot.addEventListener('pointerdown', (ev) => {
     const r = plot.getBoundingClientRect();
-    const x = (ev.clientX - r.left) / (r.width - PL.left - PL.right);
     pause();
     setFrame(Math.round(((ev.clientX - r.left - PL.left) / (r.width - PL.left - PL.right)) * (N - 1)));
-    void x;
   });
 
   // ---------- controls ----------
@@ -584,6 +582,9 @@
       requestDraw();
     });
   }
+  // Buttons and boxes give the keyboard back after a click (space must not click them again).
+  document.querySelectorAll('#controls button, #controls input[type=checkbox], #controls select').forEach((el) =>
+    el.addEventListener(el.tagName === 'SELECT' ? 'change' : 'click', () => el.blur()));
   window.addEventListener('keydown', (e) => {
     if (e.target instanceof HTMLInputElement && e.target.type !== 'checkbox' && e.target !== slider) return;
     const step = e.shiftKey ? 10 : 1;

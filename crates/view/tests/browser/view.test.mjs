@@ -118,6 +118,14 @@ try {
   await page.waitForTimeout(600);
   const k4 = await api(() => { window.handposeView.pause(); return window.handposeView.getFrame(); });
   check(k4 > 5, `played 0.6 s: frame 0 → ${k4}`);
+  await page.click('#play');
+  const playing = await api(() => window.handposeView.isPlaying());
+  await page.keyboard.press(' ');
+  const paused = !(await api(() => window.handposeView.isPlaying()));
+  check(playing && paused, `play button plays (${playing}), space then pauses (${paused})`);
+  await page.locator('#dofs tr', { hasText: 'ip_flex' }).first().click();
+  const plotTitle = await page.locator('#plottitle').textContent();
+  check(plotTitle.startsWith('thumb_ip_flex over time'), `clicking the thumb ip_flex row plots it: "${plotTitle}"`);
   const ms = await api(() => {
     const v = window.handposeView, steps = Math.min(300, v.frameCount);
     const t = performance.now();
