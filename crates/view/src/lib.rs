@@ -106,6 +106,9 @@ pub enum ViewError {
         /// Frames of the recording.
         frames: usize,
     },
+    /// The page's data could not be encoded.
+    #[error("cannot encode the page's data: {0}")]
+    Encode(String),
     /// The model is invalid.
     #[error("{0}")]
     Kinematics(#[from] KinematicsError),
@@ -626,9 +629,8 @@ pub fn payload_json(input: &ViewInput) -> Result<String, ViewError> {
             others,
         },
     };
-    // serde_json cannot fail on this data (string keys, finite or NaN-free numbers: the rate
-    // was checked). `</` is escaped so that no string can close the <script> element.
-    let json = serde_json::to_string(&payload).unwrap_or_default();
+    // `</` is escaped so that no string can close the <script> element.
+    let json = serde_json::to_string(&payload).map_err(|e| ViewError::Encode(e.to_string()))?;
     Ok(json.replace("</", "<\\/"))
 }
 
