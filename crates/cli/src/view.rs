@@ -144,6 +144,15 @@ pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
         Some(p) if a.markers.is_some() || p.is_file() => {
             let seq =
                 pipeline::strip_prefixes(&pipeline::load_markers(p, None).map_err(|e| anyhow!(e))?);
+            if a.markers.is_some() && seq.frame_count() != markers.frames.len() {
+                return Err(anyhow!(
+                    "{}: {} frames, but {} has {}: not the file tracked",
+                    p.display(),
+                    seq.frame_count(),
+                    dir.join("markers.csv").display(),
+                    markers.frames.len()
+                ));
+            }
             other_points(&seq, &markers.names, markers.frames.len())
         }
         _ => None,

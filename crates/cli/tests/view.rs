@@ -122,6 +122,28 @@ fn view_refuses_bad_arguments_with_one_line() {
         "no page without --view"
     );
     fails(dir, &["view", "out"], "give --model");
+    let short = dir.join("short.tsv");
+    let text = std::fs::read_to_string(&input).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    std::fs::write(
+        &short,
+        lines[..lines.len() - 5]
+            .join("\n")
+            .replace("NO_OF_FRAMES\t800", "NO_OF_FRAMES\t795"),
+    )
+    .unwrap();
+    fails(
+        dir,
+        &[
+            "view",
+            "out",
+            "--model",
+            "avg.json",
+            "--markers",
+            "short.tsv",
+        ],
+        "not the file tracked",
+    );
     fails(
         dir,
         &["view", "out", "--model", "missing.json"],
