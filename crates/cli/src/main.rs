@@ -5,6 +5,7 @@
 //! error with one line on stderr: `handpose: error: <path>: <what>`.
 
 mod cmd;
+mod evaluate;
 mod ui;
 
 use std::path::PathBuf;
@@ -133,6 +134,12 @@ enum Command {
         after_help = "Examples:\n  handpose track take.c3d --model subject.json -o out\n  handpose track recording.tsv --model subject.json -o out --unlabeled\n  handpose track takes/ --model subject.json -o out --paper"
     )]
     Track(TrackArgs),
+    /// Inject gaps with known truth into a labeled recording, track it, and report
+    /// identification, the hidden markers' error and the joint deviation beside baselines.
+    #[command(
+        after_help = "Examples:\n  handpose evaluate recording.tsv --model subject.json\n  handpose evaluate recording.tsv --model subject.json --decimate 10 --unlabeled --distractors --seed 3 --json"
+    )]
+    Evaluate(evaluate::EvaluateArgs),
     /// Print a marker file's rate, frames, units, first frame and the gaps of every marker.
     #[command(after_help = "Example:\n  handpose inspect recording.tsv --json")]
     Inspect {
@@ -314,6 +321,7 @@ fn main() -> ExitCode {
         Command::Synth(a) => cmd::synth(&a, &ui),
         Command::Calibrate(a) => cmd::calibrate(&a, &ui),
         Command::Track(a) => cmd::track(&a, &ui),
+        Command::Evaluate(a) => evaluate::run(&a, &ui),
         Command::Inspect { input, json, read } => cmd::inspect(&input, json, read.unit()),
         Command::Convert {
             input,

@@ -15,6 +15,7 @@
 //! | [`synth`] | handpose-synth | synthetic subjects and recordings with ground truth | `synth` |
 //! | [`calibration`] | handpose-calibration | per-digit scale calibration (paper §3) | `calibration` |
 //! | [`tracking`] | handpose-tracking | the streaming [`Tracker`](tracking::Tracker) (paper §4) | `tracking` |
+//! | [`evaluate`] | handpose-evaluate | injected gaps with known truth: identification, gap error, baselines (`handpose evaluate`) | `evaluate` |
 //! | [`io`] | handpose-io | C3D, Qualisys TSV, TRC, CSV; result tables; model JSON; BVH | `io` |
 //! | [`plot`] | handpose-plot | fit-error, calibration and posture pictures (PNG, SVG) | `plot` |
 //! | [`pipeline`] | this crate | load → calibrate → track → write every output | `pipeline` |
@@ -59,6 +60,8 @@ pub use handpose_tls as tls;
 
 #[cfg(feature = "calibration")]
 pub use handpose_calibration as calibration;
+#[cfg(feature = "evaluate")]
+pub use handpose_evaluate as evaluate;
 #[cfg(feature = "genetic")]
 pub use handpose_genetic as genetic;
 #[cfg(feature = "io")]

@@ -1,0 +1,90 @@
+//! Gaps with known truth: where a marker was observed, pretend it was not.
+
+use handpose_kinematics::glam::DVec3;
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+/// One injected gap: `marker` (index in the marker set) hidden in frames
+/// `start..start + len`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct Gap {
+    /// First hidden frame.
+    pub start: usize,
+    /// Index of the marker in the marker set.
+    pub marker: usize,
+    /// Number of hidden frames.
+    pub len: usize,
+}
+
+impl Gap {
+    /// The hidden frames.
+    pub fn frames(&self) -> std::ops::Range<usize> {
+        self.start..self.start + self.len
+    }
+
+    /// The gap and the observed frame on either side of it.
+    fn with_margins(&self) -> std::ops::Range<usize> {
+        self.start.saturating_sub(1)..self.start + self.len + 1
+    }
+}
+
+/// How many draws [`inject_gaps`] makes per requested gap before it gives up.
+pub const ATTEMPTS_PER_GAP: usize = 1000;
+
+/// Draws up to `count` gaps on the markers `candidates` of `truth` (`truth[frame][marker]`):
+/// marker uniform among the candidates, length uniform in `min_len..=max_len` frames,
+/// start uniform. A gap is kept only if the marker is observed in every hidden frame and in
+/// the frame before and after it (so the truth is known and the gap ends in a
+/// reappearance), it does not touch frame 0 (the labeled first frame of an unlabeled run),
+/// and it neither overlaps nor touches another gap of the same marker (at least one
+/// observed frame between them). Gives up after [`ATTEMPTS_PER_GAP`]` · count` draws;
+/// returns the gaps sorted by start, then marker.
+pub fn inject_gaps(
+    truth: &[Vec<Option<DVec3>>],
+    candidates: &[usize],
+    count: usize,
+    min_len: usize,
+    max_len: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Gap> {
+    let n = truth.len();
+    let mut gaps: Vec<Gap> = Vec::with_capacity(count);
+    if candidates.is_empty() || min_len == 0 || max_len < min_len || n < min_len + 3 {
+        return gaps;
+    }
+    for _ in 0..count.saturating_mul(ATTEMPTS_PER_GAP) {
+        if gaps.len() == count {
+            break;
+        }
+        let marker = candidates[rng.random_range(0..candidates.len())];
+        let len = rng.random_range(min_len..=max_len);
+        if len + 2 >= n {
+            continue;
+        }
+        // start − 1 ≥ 0 and start + len ≤ n − 1.
+        let start = rng.random_range(1..n - len);
+        let gap = Gap { start, marker, len };
+        let observed = gap.with_margins().all(|k| truth[k][marker].is_some());
+        let clear = gaps
+            .iter()
+            .filter(|g| g.marker == marker)
+            .all(|g| gap.start + gap.len < g.start || g.start + g.len < gap.start);
+        if observed && clear {
+            gaps.push(gap);
+        }
+    }
+    gaps.sort();
+    gaps
+}
+
+/// `truth` with every gap's samples removed.
+pub fn apply_gaps(truth: &[Vec<Option<DVec3>>], gaps: &[Gap]) -> Vec<Vec<Option<DVec3>>> {
+    let mut out = truth.to_vec();
+    for g in gaps {
+        for k in g.frames() {
+            out[k][g.marker] = None;
+        }
+    }
+    out
+}

@@ -1,0 +1,501 @@
+//! The whole measurement: inject, track, score, compare.
+
+use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{Attachment, Digit, HandModel, MarkerSet};
+use handpose_markers::{MarkerSequence, SequenceError};
+use handpose_tracking::{MarkerStatus, PoseEstimate, Tracker, TrackerConfig, TrackingError};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::baselines::{BaselineParams, Baselines, Predictions};
+use crate::inject::{Gap, apply_gaps, inject_gaps};
+use crate::score::{
+    GapErrors, Given, Identification, MarkerKind, Summary, gap_errors, identification,
+    joint_deviation,
+};
+
+/// The random streams of a seed: one ChaCha8 stream per purpose, so that changing one
+/// option leaves the other draws unchanged.
+#[derive(Debug, Clone, Copy)]
+enum Stream {
+    Gaps = 1,
+    Shuffle = 2,
+}
+
+fn stream(seed: u64, which: Stream) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(which as u64);
+    rng
+}
+
+/// Which digit markers may be hidden.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Kinds {
+    /// Fingertip markers.
+    pub tips: bool,
+    /// Phalanx (link) markers.
+    pub links: bool,
+}
+
+impl Kinds {
+    fn allows(&self, k: MarkerKind) -> bool {
+        match k {
+            MarkerKind::Tip => self.tips,
+            MarkerKind::Link => self.links,
+        }
+    }
+}
+
+/// What to measure.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalOptions {
+    /// Gaps to inject.
+    pub gaps: usize,
+    /// Shortest gap, frames (of the decimated sequence).
+    pub min_len: usize,
+    /// Longest gap, frames (of the decimated sequence).
+    pub max_len: usize,
+    /// Seed of the gaps and of the shuffling of unlabeled points.
+    pub seed: u64,
+    /// Keep every `decimate`-th frame before injecting (1: all).
+    pub decimate: usize,
+    /// Track with the labels of the first frame only: every later frame is an anonymous,
+    /// shuffled set of the hand markers' points.
+    pub unlabeled: bool,
+    /// With `unlabeled`: the points of the file's other markers (not in the marker set) are
+    /// in every frame's anonymous set too, as distractors.
+    pub distractors: bool,
+    /// Which digit markers may be hidden.
+    pub kinds: Kinds,
+    /// Also score the two-sided baselines.
+    pub offline_baselines: bool,
+    /// The baselines' parameters.
+    pub baselines: BaselineParams,
+    /// The tracker's parameters.
+    pub tracker: TrackerConfig,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions {
+            gaps: 50,
+            min_len: 3,
+            max_len: 30,
+            seed: 0,
+            decimate: 1,
+            unlabeled: false,
+            distractors: false,
+            kinds: Kinds {
+                tips: true,
+                links: true,
+            },
+            offline_baselines: false,
+            baselines: BaselineParams::default(),
+            tracker: TrackerConfig::default(),
+        }
+    }
+}
+
+/// Everything [`evaluate`] can refuse; one line each.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// An option out of range.
+    #[error("{0}")]
+    Options(String),
+    /// The file has none of the marker set's digit markers of the kinds asked for.
+    #[error("no {kinds} marker of the marker set {set} in the file (its markers: {names})")]
+    NoCandidates {
+        /// `tip`, `link` or `tip or link`.
+        kinds: String,
+        /// The marker set.
+        set: String,
+        /// The file's markers (shortened).
+        names: String,
+    },
+    /// No gap of the asked lengths fits where the markers were observed.
+    #[error(
+        "no gap of {min_len}-{max_len} frames fits where a candidate marker is observed (with an observed frame either side) in {frames} frames"
+    )]
+    NoGaps {
+        /// Shortest length.
+        min_len: usize,
+        /// Longest length.
+        max_len: usize,
+        /// Frames of the (decimated) sequence.
+        frames: usize,
+    },
+    /// Decimation.
+    #[error("{0}")]
+    Sequence(#[from] SequenceError),
+    /// The tracker refused the data or the model.
+    #[error("tracking: {0}")]
+    Tracking(#[from] TrackingError),
+}
+
+/// One injected gap in the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GapReport {
+    /// Marker name.
+    pub marker: String,
+    /// Tip or link.
+    pub kind: MarkerKind,
+    /// First hidden frame (of the decimated sequence).
+    pub start: usize,
+    /// Hidden frames.
+    pub len: usize,
+}
+
+/// A predictor's name and its errors.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Scored {
+    /// The predictor.
+    pub name: String,
+    /// Its errors over the injected gaps.
+    pub error_mm: GapErrors,
+}
+
+/// The result of [`evaluate`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Evaluation {
+    /// Frames evaluated (after decimation).
+    pub frames: usize,
+    /// Their rate, Hz.
+    pub rate_hz: f64,
+    /// Decimation factor.
+    pub decimate: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Unlabeled run.
+    pub unlabeled: bool,
+    /// Unlabeled with the file's other markers as distractors.
+    pub distractors: bool,
+    /// Distractor points per frame (the file's markers outside the set), when used.
+    pub distractor_markers: usize,
+    /// The marker set.
+    pub markerset: String,
+    /// Gaps asked for.
+    pub gaps_requested: usize,
+    /// The gaps injected.
+    pub gaps: Vec<GapReport>,
+    /// Whether the back-of-hand frame exists (three palm markers); without, the baselines'
+    /// "hand frame" is the world.
+    pub hand_frame: bool,
+    /// Identification in the tracked run with gaps (frames after the first).
+    pub identification: Identification,
+    /// The tracker's predicted positions of the hidden markers.
+    pub tracker: GapErrors,
+    /// Per hidden frame, the mean absolute deviation over the gapped digit's angles from the
+    /// same file tracked without the injected gaps, degrees.
+    pub joint_deviation_deg: Summary,
+    /// The causal baselines on the same corrupted data.
+    pub baselines: Vec<Scored>,
+    /// The two-sided baselines (with [`EvalOptions::offline_baselines`]).
+    pub offline_baselines: Vec<Scored>,
+}
+
+fn shorten(names: &[String]) -> String {
+    let mut s = names
+        .iter()
+        .take(12)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > 12 {
+        s.push_str(&format!(", ... ({} in all)", names.len()));
+    }
+    s
+}
+
+/// The kind of each marker of the set (`None`: palm marker).
+pub fn marker_kinds(set: &MarkerSet) -> Vec<Option<MarkerKind>> {
+    set.markers
+        .iter()
+        .map(|m| match m.attach {
+            Attachment::Palm { .. } => None,
+            Attachment::Tip(_) => Some(MarkerKind::Tip),
+            Attachment::Link { .. } => Some(MarkerKind::Link),
+        })
+        .collect()
+}
+
+/// The tracked run of one version of the data.
+struct Run {
+    estimates: Vec<PoseEstimate>,
+    given: Vec<Vec<Given>>,
+}
+
+/// How both versions of the data are tracked.
+struct Setup<'a> {
+    model: &'a HandModel,
+    set: &'a MarkerSet,
+    config: &'a TrackerConfig,
+    rate_hz: f64,
+    unlabeled: bool,
+    /// Unlabeled with distractors: per frame, the file's other markers' points.
+    others: Option<&'a [Vec<DVec3>]>,
+}
+
+/// Tracks `hand[frame][marker]` (set order) labeled, or unlabeled with the distractors as
+/// extra anonymous points, shuffled by `rng`.
+fn track(
+    s: &Setup<'_>,
+    hand: &[Vec<Option<DVec3>>],
+    rng: &mut ChaCha8Rng,
+) -> Result<Run, TrackingError> {
+    let (model, set, config, rate_hz, unlabeled, others) =
+        (s.model, s.set, s.config, s.rate_hz, s.unlabeled, s.others);
+    let mut tracker = Tracker::new(model.clone(), set.clone(), config.clone())?;
+    let mut estimates = Vec::with_capacity(hand.len());
+    let mut given = Vec::with_capacity(hand.len());
+    let mut labeled: Vec<Option<[f64; 3]>> = Vec::new();
+    let mut points: Vec<[f64; 3]> = Vec::new();
+    let mut source: Vec<Option<usize>> = Vec::new();
+    for (k, frame) in hand.iter().enumerate() {
+        let t = k as f64 / rate_hz;
+        if k == 0 || !unlabeled {
+            labeled.clear();
+            labeled.extend(frame.iter().map(|p| p.map(|v| v.to_array())));
+            let est = tracker.push_labeled(t, &labeled)?;
+            given.push(
+                est.markers
+                    .iter()
+                    .enumerate()
+                    .map(|(i, m)| {
+                        if m.status == MarkerStatus::Observed && frame[i].is_some() {
+                            Given::Marker(i)
+                        } else {
+                            Given::Nothing
+                        }
+                    })
+                    .collect(),
+            );
+            estimates.push(est);
+            continue;
+        }
+        points.clear();
+        source.clear();
+        for (i, p) in frame.iter().enumerate() {
+            if let Some(p) = p {
+                points.push(p.to_array());
+                source.push(Some(i));
+            }
+        }
+        if let Some(others) = others {
+            for p in &others[k] {
+                points.push(p.to_array());
+                source.push(None);
+            }
+        }
+        // Fisher–Yates: the order of the points says nothing.
+        for i in (1..points.len()).rev() {
+            let j = rng.random_range(0..=i);
+            points.swap(i, j);
+            source.swap(i, j);
+        }
+        let est = tracker.push_unlabeled(t, &points)?;
+        given.push(
+            est.markers
+                .iter()
+                .map(|m| match m.point.and_then(|p| source.get(p)) {
+                    None => Given::Nothing,
+                    Some(Some(j)) => Given::Marker(*j),
+                    Some(None) => Given::Distractor,
+                })
+                .collect(),
+        );
+        estimates.push(est);
+    }
+    Ok(Run { estimates, given })
+}
+
+/// Injects gaps into `seq` (the user's labeled recording; markers named as in `set`),
+/// tracks it with `model`, and scores identification, the predicted hidden markers, the
+/// joint angles against the same data tracked without the injected gaps, and the baselines
+/// on the same corrupted data. Deterministic given the options.
+pub fn evaluate(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+    opts: &EvalOptions,
+) -> Result<Evaluation, EvalError> {
+    if opts.min_len == 0 || opts.max_len < opts.min_len {
+        return Err(EvalError::Options(format!(
+            "gap lengths must satisfy 1 <= min-len <= max-len, got {}..{}",
+            opts.min_len, opts.max_len
+        )));
+    }
+    if opts.decimate == 0 {
+        return Err(EvalError::Options("--decimate must be at least 1".into()));
+    }
+    if !(opts.kinds.tips || opts.kinds.links) {
+        return Err(EvalError::Options(
+            "no marker kind to hide (tips, links)".into(),
+        ));
+    }
+    let b = &opts.baselines;
+    if !(b.velocity_time_constant_s > 0.0
+        && b.velocity_time_constant_s.is_finite()
+        && b.blend_time_constant_s > 0.0
+        && b.ridge_mm2 >= 0.0
+        && b.ridge_mm2.is_finite())
+    {
+        return Err(EvalError::Options(
+            "baseline time constants must be positive and finite, the ridge penalty >= 0".into(),
+        ));
+    }
+    let seq = if opts.decimate > 1 {
+        seq.decimate(opts.decimate)?
+    } else {
+        seq.clone()
+    };
+    let n = seq.frame_count();
+    let rate = seq.rate_hz();
+    let columns: Vec<Option<usize>> = set
+        .markers
+        .iter()
+        .map(|m| seq.marker_index(&m.name))
+        .collect();
+    let kinds = marker_kinds(set);
+    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
+    let truth: Vec<Vec<Option<DVec3>>> = (0..n)
+        .map(|k| {
+            let f = seq.frame(k);
+            columns
+                .iter()
+                .map(|c| c.and_then(|c| f[c]).map(DVec3::from_array))
+                .collect()
+        })
+        .collect();
+    let candidates: Vec<usize> = (0..set.markers.len())
+        .filter(|&i| columns[i].is_some() && kinds[i].is_some_and(|k| opts.kinds.allows(k)))
+        .collect();
+    if candidates.is_empty() {
+        return Err(EvalError::NoCandidates {
+            kinds: match (opts.kinds.tips, opts.kinds.links) {
+                (true, true) => "tip or link",
+                (true, false) => "tip",
+                _ => "link",
+            }
+            .into(),
+            set: set.name.clone(),
+            names: shorten(seq.names()),
+        });
+    }
+    let gaps = inject_gaps(
+        &truth,
+        &candidates,
+        opts.gaps,
+        opts.min_len,
+        opts.max_len,
+        &mut stream(opts.seed, Stream::Gaps),
+    );
+    if gaps.is_empty() && opts.gaps > 0 {
+        return Err(EvalError::NoGaps {
+            min_len: opts.min_len,
+            max_len: opts.max_len,
+            frames: n,
+        });
+    }
+    let corrupted = apply_gaps(&truth, &gaps);
+    let others: Option<Vec<Vec<DVec3>>> = (opts.unlabeled && opts.distractors).then(|| {
+        let cols: Vec<usize> = (0..seq.marker_count())
+            .filter(|c| !columns.contains(&Some(*c)))
+            .collect();
+        (0..n)
+            .map(|k| {
+                let f = seq.frame(k);
+                cols.iter()
+                    .filter_map(|&c| f[c].map(DVec3::from_array))
+                    .collect()
+            })
+            .collect()
+    });
+    let distractor_markers = if others.is_some() {
+        seq.marker_count() - columns.iter().flatten().count()
+    } else {
+        0
+    };
+    let setup = Setup {
+        model,
+        set,
+        config: &opts.tracker,
+        rate_hz: rate,
+        unlabeled: opts.unlabeled,
+        others: others.as_deref(),
+    };
+    let gapped = track(&setup, &corrupted, &mut stream(opts.seed, Stream::Shuffle))?;
+    let clean = track(&setup, &truth, &mut stream(opts.seed, Stream::Shuffle))?;
+
+    let visible: Vec<Vec<bool>> = corrupted
+        .iter()
+        .map(|f| f.iter().map(Option::is_some).collect())
+        .collect();
+    let identification = identification(&visible, &gapped.given, 1);
+    let predicted: Predictions = gaps
+        .iter()
+        .map(|g| {
+            g.frames()
+                .map(|k| {
+                    gapped.estimates[k].markers[g.marker]
+                        .position
+                        .map(DVec3::from_array)
+                })
+                .collect()
+        })
+        .collect();
+    let tracker = gap_errors(&gaps, &kinds, &truth, &predicted);
+    let dof =
+        |r: &Run| -> Vec<[f64; 27]> { r.estimates.iter().map(|e| e.posture.to_dof()).collect() };
+    let joint_deviation_deg = joint_deviation(&gaps, &digit_of, &dof(&gapped), &dof(&clean));
+
+    let palm = set.palm_markers();
+    let fingers: Vec<usize> = (0..set.markers.len())
+        .filter(|&i| kinds[i].is_some() && columns[i].is_some())
+        .collect();
+    let base = Baselines::new(&corrupted, rate, &palm, &fingers, opts.baselines.clone());
+    let score = |name: &str, p: &Predictions| Scored {
+        name: name.to_string(),
+        error_mm: gap_errors(&gaps, &kinds, &truth, p),
+    };
+    let baselines = base
+        .causal(&gaps)
+        .iter()
+        .map(|(c, p)| score(c.name(), p))
+        .collect();
+    let offline_baselines = if opts.offline_baselines {
+        base.offline(&gaps)
+            .iter()
+            .map(|(c, p)| score(c.name(), p))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    Ok(Evaluation {
+        frames: n,
+        rate_hz: rate,
+        decimate: opts.decimate,
+        seed: opts.seed,
+        unlabeled: opts.unlabeled,
+        distractors: opts.unlabeled && opts.distractors,
+        distractor_markers,
+        markerset: set.name.clone(),
+        gaps_requested: opts.gaps,
+        gaps: gaps
+            .iter()
+            .map(|g: &Gap| GapReport {
+                marker: set.markers[g.marker].name.clone(),
+                kind: kinds[g.marker].unwrap_or(MarkerKind::Tip),
+                start: g.start,
+                len: g.len,
+            })
+            .collect(),
+        hand_frame: base.hand_frames().available,
+        identification,
+        tracker,
+        joint_deviation_deg,
+        baselines,
+        offline_baselines,
+    })
+}

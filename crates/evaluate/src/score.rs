@@ -1,0 +1,298 @@
+//! Scoring: what a tracker's labels and predicted positions are worth against the truth.
+
+use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{DOF_NAMES, Digit};
+use serde::Serialize;
+
+use crate::inject::Gap;
+
+/// Summary statistics of a set of values. Empty: `count` 0 and every statistic NaN
+/// (`null` in JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Summary {
+    /// Number of values.
+    pub count: usize,
+    /// Mean.
+    pub mean: f64,
+    /// Median (the mean of the two middle values for an even count).
+    pub median: f64,
+    /// 95th percentile, linear between order statistics (NumPy's default).
+    pub p95: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl Summary {
+    /// The summary of `values` (NaNs are not allowed; they sort last).
+    pub fn of(values: &[f64]) -> Summary {
+        let n = values.len();
+        if n == 0 {
+            return Summary {
+                count: 0,
+                mean: f64::NAN,
+                median: f64::NAN,
+                p95: f64::NAN,
+                max: f64::NAN,
+            };
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let quantile = |q: f64| {
+            let pos = q * (n - 1) as f64;
+            let lo = pos.floor() as usize;
+            let hi = pos.ceil() as usize;
+            v[lo] + (pos - lo as f64) * (v[hi] - v[lo])
+        };
+        Summary {
+            count: n,
+            mean: v.iter().sum::<f64>() / n as f64,
+            median: quantile(0.5),
+            p95: quantile(0.95),
+            max: v[n - 1],
+        }
+    }
+}
+
+/// The kind of a digit marker.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MarkerKind {
+    /// A fingertip marker.
+    Tip,
+    /// A marker on a phalanx (a `Link` attachment, `*_middle` in glove13).
+    Link,
+}
+
+/// Gap-length buckets (frames, inclusive) of the report: the three, and one each
+/// side for lengths outside them.
+pub const BUCKETS: [(usize, usize); 5] = [(1, 2), (3, 10), (11, 20), (21, 30), (31, usize::MAX)];
+
+/// The error of one gap-length bucket.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Bucket {
+    /// Shortest gap length of the bucket, frames.
+    pub min_len: usize,
+    /// Longest gap length of the bucket, frames (`null` in JSON: no limit).
+    pub max_len: Option<usize>,
+    /// Gaps in the bucket.
+    pub gaps: usize,
+    /// Error over their hidden frames, mm.
+    pub error_mm: Summary,
+}
+
+/// The error of a predictor of hidden markers over the injected gaps: per hidden frame the
+/// distance of the prediction from the true (removed) position, mm.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GapErrors {
+    /// Over every hidden frame that has a prediction.
+    pub all: Summary,
+    /// Over the fingertip markers' hidden frames.
+    pub tip: Summary,
+    /// Over the link (phalanx) markers' hidden frames.
+    pub link: Summary,
+    /// Per gap-length bucket (only the buckets that hold gaps).
+    pub buckets: Vec<Bucket>,
+    /// Hidden frames without a prediction (not in the statistics).
+    pub unpredicted: usize,
+}
+
+/// Scores `predictions[g][j]` (the predicted position of gap `g`'s marker in its `j`-th
+/// hidden frame) against `truth[frame][marker]`. `kinds[marker]` is the kind of each
+/// marker of the set (`None` for palm markers).
+pub fn gap_errors(
+    gaps: &[Gap],
+    kinds: &[Option<MarkerKind>],
+    truth: &[Vec<Option<DVec3>>],
+    predictions: &[Vec<Option<DVec3>>],
+) -> GapErrors {
+    assert_eq!(gaps.len(), predictions.len(), "one prediction list per gap");
+    let mut all = Vec::new();
+    let mut tip = Vec::new();
+    let mut link = Vec::new();
+    let mut per_bucket: Vec<(usize, Vec<f64>)> = vec![(0, Vec::new()); BUCKETS.len()];
+    let mut unpredicted = 0;
+    for (g, pred) in gaps.iter().zip(predictions) {
+        assert_eq!(pred.len(), g.len, "one prediction per hidden frame");
+        let b = BUCKETS
+            .iter()
+            .position(|&(lo, hi)| (lo..=hi).contains(&g.len))
+            .unwrap_or(0);
+        per_bucket[b].0 += 1;
+        for (k, p) in g.frames().zip(pred) {
+            let (Some(p), Some(t)) = (p, truth[k][g.marker]) else {
+                unpredicted += 1;
+                continue;
+            };
+            let e = (*p - t).length();
+            all.push(e);
+            per_bucket[b].1.push(e);
+            match kinds[g.marker] {
+                Some(MarkerKind::Tip) => tip.push(e),
+                Some(MarkerKind::Link) => link.push(e),
+                None => {}
+            }
+        }
+    }
+    GapErrors {
+        all: Summary::of(&all),
+        tip: Summary::of(&tip),
+        link: Summary::of(&link),
+        buckets: BUCKETS
+            .iter()
+            .zip(per_bucket)
+            .filter(|(_, (n, _))| *n > 0)
+            .map(|(&(lo, hi), (n, e))| Bucket {
+                min_len: lo,
+                max_len: (hi != usize::MAX).then_some(hi),
+                gaps: n,
+                error_mm: Summary::of(&e),
+            })
+            .collect(),
+        unpredicted,
+    }
+}
+
+/// What a tracker gave a marker in one frame, in terms of the truth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Given {
+    /// No input point (the marker is predicted or missing).
+    Nothing,
+    /// An input point that truly is this marker of the set.
+    Marker(usize),
+    /// An input point of no hand marker (a distractor).
+    Distractor,
+}
+
+/// Identification against the truth.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Identification {
+    /// Hand-marker points in the input (visible marker-frames scored).
+    pub points: usize,
+    /// Points given to their own marker.
+    pub correct: usize,
+    /// Marker-frames given a point of another marker or a distractor.
+    pub wrong: usize,
+    /// Visible marker-frames whose marker got no point.
+    pub missed: usize,
+    /// `correct / points`.
+    pub accuracy: f64,
+    /// The longest run of consecutive frames in which one marker carried a wrong point.
+    pub longest_wrong_run: usize,
+    /// Frames in which a marker is visible after a frame in which it was not.
+    pub reappearances: usize,
+    /// Of those, the ones whose point was given to the marker in that very frame.
+    pub reappearances_identified: usize,
+}
+
+/// Scores `given[frame][marker]` against `visible[frame][marker]` (the marker's point is in
+/// the input) over frames `from..`. A frame's visibility change from `from − 1` counts
+/// as a reappearance.
+pub fn identification(visible: &[Vec<bool>], given: &[Vec<Given>], from: usize) -> Identification {
+    assert_eq!(visible.len(), given.len(), "one row per frame");
+    let markers = visible.first().map_or(0, Vec::len);
+    let mut id = Identification {
+        points: 0,
+        correct: 0,
+        wrong: 0,
+        missed: 0,
+        accuracy: f64::NAN,
+        longest_wrong_run: 0,
+        reappearances: 0,
+        reappearances_identified: 0,
+    };
+    let mut run = vec![0usize; markers];
+    for k in from..visible.len() {
+        for i in 0..markers {
+            let vis = visible[k][i];
+            let right = given[k][i] == Given::Marker(i);
+            if vis {
+                id.points += 1;
+            }
+            match given[k][i] {
+                Given::Nothing => {
+                    if vis {
+                        id.missed += 1;
+                    }
+                    run[i] = 0;
+                }
+                _ if right => {
+                    id.correct += 1;
+                    run[i] = 0;
+                }
+                _ => {
+                    id.wrong += 1;
+                    run[i] += 1;
+                    id.longest_wrong_run = id.longest_wrong_run.max(run[i]);
+                }
+            }
+            if k > 0 && vis && !visible[k - 1][i] {
+                id.reappearances += 1;
+                if right {
+                    id.reappearances_identified += 1;
+                }
+            }
+        }
+    }
+    if id.points > 0 {
+        id.accuracy = id.correct as f64 / id.points as f64;
+    }
+    id
+}
+
+/// The indices into the 27 DOF ([`DOF_NAMES`]) of a digit's angles.
+pub fn digit_dofs(d: Digit) -> Vec<usize> {
+    let prefix = format!("{}_", d.name());
+    DOF_NAMES
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.starts_with(&prefix))
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Per hidden frame of every gap, the mean absolute difference (degrees) over the gapped
+/// marker's digit's angles between `with_gaps[frame]` and `without[frame]` (27 DOF in
+/// [`DOF_NAMES`] order, radians for the angles). `digit_of[marker]` is the digit of each
+/// marker of the set.
+pub fn joint_deviation(
+    gaps: &[Gap],
+    digit_of: &[Option<Digit>],
+    with_gaps: &[[f64; 27]],
+    without: &[[f64; 27]],
+) -> Summary {
+    let mut values = Vec::new();
+    for g in gaps {
+        let Some(d) = digit_of[g.marker] else {
+            continue;
+        };
+        let dofs = digit_dofs(d);
+        for k in g.frames() {
+            let sum: f64 = dofs
+                .iter()
+                .map(|&i| (with_gaps[k][i] - without[k][i]).abs())
+                .sum();
+            values.push((sum / dofs.len() as f64).to_degrees());
+        }
+    }
+    Summary::of(&values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summary_statistics() {
+        let s = Summary::of(&[4.0, 1.0, 3.0, 2.0]);
+        assert_eq!((s.count, s.mean, s.median, s.max), (4, 2.5, 2.5, 4.0));
+        // NumPy: np.percentile([1, 2, 3, 4], 95) = 3.85.
+        assert!((s.p95 - 3.85).abs() < 1e-12);
+        assert!(Summary::of(&[]).mean.is_nan());
+    }
+
+    #[test]
+    fn digit_dofs_follow_the_names() {
+        assert_eq!(digit_dofs(Digit::Thumb), vec![6, 7, 8, 9, 10]);
+        assert_eq!(digit_dofs(Digit::Little), vec![23, 24, 25, 26]);
+    }
+}

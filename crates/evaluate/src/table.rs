@@ -1,0 +1,146 @@
+//! The fixed-precision table of an [`Evaluation`] (what `handpose evaluate` prints).
+
+use std::fmt::{self, Display, Write as _};
+
+use crate::run::{Evaluation, Scored};
+use crate::score::{BUCKETS, GapErrors, Summary};
+
+fn mm(v: f64) -> String {
+    if v.is_nan() {
+        "-".into()
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn bucket_label(lo: usize, hi: usize) -> String {
+    if hi == usize::MAX {
+        format!("{lo}+")
+    } else {
+        format!("{lo}-{hi}")
+    }
+}
+
+fn header(used: &[(usize, usize)]) -> String {
+    let mut s = format!(
+        "  {:<28} {:>6} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}",
+        "gap error, mm", "frames", "mean", "median", "p95", "max", "tip", "link"
+    );
+    for &(lo, hi) in used {
+        let _ = write!(s, " {:>7}", bucket_label(lo, hi));
+    }
+    s
+}
+
+fn row(name: &str, e: &GapErrors, used: &[(usize, usize)]) -> String {
+    let a = &e.all;
+    let mut s = format!(
+        "  {:<28} {:>6} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}",
+        name,
+        a.count,
+        mm(a.mean),
+        mm(a.median),
+        mm(a.p95),
+        mm(a.max),
+        mm(e.tip.mean),
+        mm(e.link.mean)
+    );
+    for &(lo, _) in used {
+        let v = e
+            .buckets
+            .iter()
+            .find(|b| b.min_len == lo)
+            .map_or(f64::NAN, |b| b.error_mm.mean);
+        let _ = write!(s, " {:>7}", mm(v));
+    }
+    if e.unpredicted > 0 {
+        let _ = write!(s, "  ({} frames unpredicted)", e.unpredicted);
+    }
+    s
+}
+
+fn deg(s: &Summary) -> String {
+    format!(
+        "mean {} deg, median {}, p95 {}, max {} over {} hidden frames",
+        mm(s.mean),
+        mm(s.median),
+        mm(s.p95),
+        mm(s.max),
+        s.count
+    )
+}
+
+impl Display for Evaluation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mode = match (self.unlabeled, self.distractors) {
+            (false, _) => "labeled".to_string(),
+            (true, false) => "unlabeled".to_string(),
+            (true, true) => format!("unlabeled + {} distractor markers", self.distractor_markers),
+        };
+        let (lo, hi) = self.gaps.iter().fold((usize::MAX, 0), |(lo, hi), g| {
+            (lo.min(g.len), hi.max(g.len))
+        });
+        writeln!(
+            f,
+            "{} frames at {} Hz (decimate {}), marker set {}, {mode}, seed {}",
+            self.frames,
+            trim(self.rate_hz),
+            self.decimate,
+            self.markerset,
+            self.seed
+        )?;
+        writeln!(
+            f,
+            "{} gaps injected ({} asked), {}-{} frames, {} hidden frames",
+            self.gaps.len(),
+            self.gaps_requested,
+            if self.gaps.is_empty() { 0 } else { lo },
+            hi,
+            self.gaps.iter().map(|g| g.len).sum::<usize>()
+        )?;
+        let id = &self.identification;
+        writeln!(
+            f,
+            "identification: {} points, correct {} ({:.3} %), wrong {}, missed {}; longest wrong run {} frames; reappearances identified in their first frame {} / {}",
+            id.points,
+            id.correct,
+            100.0 * id.accuracy,
+            id.wrong,
+            id.missed,
+            id.longest_wrong_run,
+            id.reappearances_identified,
+            id.reappearances
+        )?;
+        let used: Vec<(usize, usize)> = BUCKETS
+            .iter()
+            .copied()
+            .filter(|(lo, _)| self.tracker.buckets.iter().any(|b| b.min_len == *lo))
+            .collect();
+        writeln!(f, "{}", header(&used))?;
+        writeln!(f, "{}", row("tracker", &self.tracker, &used))?;
+        let frame = if self.hand_frame {
+            ""
+        } else {
+            " [no hand frame: world]"
+        };
+        for Scored { name, error_mm } in &self.baselines {
+            writeln!(f, "{}", row(&format!("{name}{frame}"), error_mm, &used))?;
+        }
+        if !self.offline_baselines.is_empty() {
+            writeln!(f, "  two-sided baselines (for --offline):")?;
+            for Scored { name, error_mm } in &self.offline_baselines {
+                writeln!(f, "{}", row(name, error_mm, &used))?;
+            }
+        }
+        write!(
+            f,
+            "joint deviation of the gapped digit from the run without injected gaps: {}",
+            deg(&self.joint_deviation_deg)
+        )
+    }
+}
+
+fn trim(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
