@@ -60,9 +60,10 @@ pub use baselines::{BaselineParams, Baselines, Causal, Offline, Predictions};
 pub use frame::HandFrames;
 pub use inject::{ATTEMPTS_PER_GAP, Gap, apply_gaps, inject_gaps};
 pub use run::{
-    EvalError, EvalOptions, Evaluation, GapReport, Kinds, Scored, evaluate, marker_kinds,
+    EvalError, EvalOptions, Evaluation, GapReport, Kinds, Scored, WRONG_RUNS_LISTED,
+    WrongRunReport, evaluate, marker_kinds,
 };
 pub use score::{
-    Bucket, GapErrors, Given, Identification, MarkerKind, Summary, gap_errors, identification,
-    joint_deviation,
+    Bucket, GapErrors, Given, Identification, MarkerKind, Summary, WrongRun, gap_errors,
+    identification, joint_deviation, wrong_runs,
 };

@@ -12,7 +12,7 @@ use crate::baselines::{BaselineParams, Baselines, Predictions};
 use crate::inject::{Gap, apply_gaps, inject_gaps};
 use crate::score::{
     GapErrors, Given, Identification, MarkerKind, Summary, gap_errors, identification,
-    joint_deviation,
+    joint_deviation, wrong_runs,
 };
 
 /// The random streams of a seed: one ChaCha8 stream per purpose, so that changing one
@@ -147,6 +147,22 @@ pub struct GapReport {
     pub len: usize,
 }
 
+/// How many wrong-label runs an [`Evaluation`] lists.
+pub const WRONG_RUNS_LISTED: usize = 10;
+
+/// A run of a wrong label in the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WrongRunReport {
+    /// The marker that carried the wrong point.
+    pub marker: String,
+    /// First frame.
+    pub start: usize,
+    /// Frames.
+    pub len: usize,
+    /// Whose point it took in its first frame (`null`: a distractor's).
+    pub took: Option<String>,
+}
+
 /// A predictor's name and its errors.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Scored {
@@ -184,6 +200,8 @@ pub struct Evaluation {
     pub hand_frame: bool,
     /// Identification in the tracked run with gaps (frames after the first).
     pub identification: Identification,
+    /// The longest runs of a wrong label (at most [`WRONG_RUNS_LISTED`]), longest first.
+    pub wrong_runs: Vec<WrongRunReport>,
     /// The tracker's predicted positions of the hidden markers.
     pub tracker: GapErrors,
     /// Per hidden frame, the mean absolute deviation over the gapped digit's angles from the
@@ -433,6 +451,17 @@ pub fn evaluate(
         .map(|f| f.iter().map(Option::is_some).collect())
         .collect();
     let identification = identification(&visible, &gapped.given, 1);
+    let name = |i: usize| set.markers[i].name.clone();
+    let wrong_runs = wrong_runs(&gapped.given, 1)
+        .into_iter()
+        .take(WRONG_RUNS_LISTED)
+        .map(|r| WrongRunReport {
+            marker: name(r.marker),
+            start: r.start,
+            len: r.len,
+            took: r.took.map(name),
+        })
+        .collect();
     let predicted: Predictions = gaps
         .iter()
         .map(|g| {
@@ -493,6 +522,7 @@ pub fn evaluate(
             .collect(),
         hand_frame: base.hand_frames().available,
         identification,
+        wrong_runs,
         tracker,
         joint_deviation_deg,
         baselines,

@@ -239,6 +239,56 @@ pub fn identification(visible: &[Vec<bool>], given: &[Vec<Given>], from: usize) 
     id
 }
 
+/// A run of consecutive frames in which one marker carried a wrong point.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct WrongRun {
+    /// Index of the marker in the set.
+    pub marker: usize,
+    /// First frame of the run.
+    pub start: usize,
+    /// Frames.
+    pub len: usize,
+    /// The point it carried in the first frame: the marker (index in the set) it truly is,
+    /// or `None` for a distractor.
+    pub took: Option<usize>,
+}
+
+/// Every run of wrong labels in `given[frame][marker]` over frames `from..`, longest first
+/// (then by start and marker).
+pub fn wrong_runs(given: &[Vec<Given>], from: usize) -> Vec<WrongRun> {
+    let markers = given.first().map_or(0, Vec::len);
+    let mut runs = Vec::new();
+    let mut open: Vec<Option<WrongRun>> = vec![None; markers];
+    for k in from..=given.len() {
+        for (i, slot) in open.iter_mut().enumerate() {
+            let g = given.get(k).map_or(Given::Nothing, |f| f[i]);
+            let wrong = matches!(g, Given::Distractor) || matches!(g, Given::Marker(j) if j != i);
+            match (wrong, slot.as_mut()) {
+                (true, Some(r)) => r.len += 1,
+                (true, None) => {
+                    *slot = Some(WrongRun {
+                        marker: i,
+                        start: k,
+                        len: 1,
+                        took: match g {
+                            Given::Marker(j) => Some(j),
+                            _ => None,
+                        },
+                    })
+                }
+                (false, _) => runs.extend(slot.take()),
+            }
+        }
+    }
+    runs.sort_by(|a, b| {
+        b.len
+            .cmp(&a.len)
+            .then(a.start.cmp(&b.start))
+            .then(a.marker.cmp(&b.marker))
+    });
+    runs
+}
+
 /// The indices into the 27 DOF ([`DOF_NAMES`]) of a digit's angles.
 pub fn digit_dofs(d: Digit) -> Vec<usize> {
     let prefix = format!("{}_", d.name());

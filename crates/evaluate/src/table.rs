@@ -111,6 +111,16 @@ impl Display for Evaluation {
             id.reappearances_identified,
             id.reappearances
         )?;
+        for r in self.wrong_runs.iter().take(3) {
+            writeln!(
+                f,
+                "  wrong label: {} from frame {} for {} frames (took {}'s point)",
+                r.marker,
+                r.start,
+                r.len,
+                r.took.as_deref().unwrap_or("a distractor")
+            )?;
+        }
         let used: Vec<(usize, usize)> = BUCKETS
             .iter()
             .copied()
