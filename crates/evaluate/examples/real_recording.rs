@@ -29,6 +29,14 @@ fn range(values: &[f64]) -> String {
     format!("{mean:.2} ({lo:.2}–{hi:.2})")
 }
 
+/// The tracker's errors (`None`) or causal baseline `b`'s.
+fn errors_of(e: &Evaluation, which: Option<usize>) -> &GapErrors {
+    match which {
+        None => &e.tracker,
+        Some(b) => &e.baselines[b].error_mm,
+    }
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let input = args.first().map_or_else(
@@ -181,28 +189,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| | predictor | {} |", labels.join(" | "));
     println!("|---|---|---|---|---|");
     for ((name, ..), runs) in conditions.iter().zip(&all) {
-        let bucket = |get: &dyn Fn(&Evaluation) -> &GapErrors, lo: usize| {
+        let bucket = |which: Option<usize>, lo: usize| -> f64 {
             let (mut sum, mut n) = (0.0, 0usize);
             for e in runs {
-                if let Some(b) = get(e).buckets.iter().find(|b| b.min_len == lo) {
+                if let Some(b) = errors_of(e, which).buckets.iter().find(|b| b.min_len == lo) {
                     sum += b.error_mm.mean * b.error_mm.count as f64;
                     n += b.error_mm.count;
                 }
             }
             sum / n as f64
         };
-        let mut rows: Vec<(String, Box<dyn Fn(&Evaluation) -> &GapErrors>)> =
-            vec![("tracker".into(), Box::new(|e: &Evaluation| &e.tracker))];
+        // `None`: the tracker; `Some(b)`: causal baseline `b`.
+        let mut rows: Vec<(String, Option<usize>)> = vec![("tracker".into(), None)];
         for b in 0..runs[0].baselines.len() {
-            rows.push((
-                runs[0].baselines[b].name.clone(),
-                Box::new(move |e: &Evaluation| &e.baselines[b].error_mm),
-            ));
+            rows.push((runs[0].baselines[b].name.clone(), Some(b)));
         }
-        for (label, get) in &rows {
+        for (label, which) in &rows {
             let cells: Vec<String> = [3, 11, 21]
                 .iter()
-                .map(|&lo| format!("{:.2}", bucket(get.as_ref(), lo)))
+                .map(|&lo| format!("{:.2}", bucket(*which, lo)))
                 .collect();
             println!("| {name} | {label} | {} |", cells.join(" | "));
         }
