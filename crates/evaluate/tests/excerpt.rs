@@ -1,0 +1,144 @@
+//! `evaluate` on the vendored real excerpt (fixtures/hand_embodiment/recording_excerpt.tsv,
+//! 800 frames at 100 Hz, glove13 plus 8 arm, back and pillow markers), with the model
+//! calibrated on it as `handpose calibrate` does. The floors are what the tracker achieves
+//! today (measured with `handpose evaluate fixtures/hand_embodiment/recording_excerpt.tsv
+//! --model excerpt.json --seed S [...]`), so a change that makes it worse fails here.
+
+use std::path::Path;
+
+use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_evaluate::{EvalOptions, Evaluation, evaluate};
+use handpose_kinematics::{HandModel, MarkerSet};
+use handpose_markers::MarkerSequence;
+use handpose_tracking::TrackerConfig;
+
+fn setup() -> (MarkerSequence, HandModel, MarkerSet) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+    let seq = handpose_io::read_markers(&path).unwrap();
+    let cal = calibrate(
+        &seq,
+        &HandModel::average_right(),
+        &MarkerSet::builtin("glove13").unwrap(),
+        &CalibrationParams::default(),
+    )
+    .unwrap();
+    (seq, cal.model, cal.markerset)
+}
+
+fn run(
+    (seq, model, set): &(MarkerSequence, HandModel, MarkerSet),
+    seed: u64,
+    decimate: usize,
+    gaps: usize,
+    unlabeled: bool,
+) -> Evaluation {
+    let opts = EvalOptions {
+        gaps,
+        seed,
+        decimate,
+        unlabeled,
+        distractors: unlabeled,
+        offline_baselines: true,
+        tracker: TrackerConfig {
+            seed,
+            ..TrackerConfig::default()
+        },
+        ..EvalOptions::default()
+    };
+    let e = evaluate(seq, model, set, &opts).unwrap();
+    eprintln!("{e}");
+    e
+}
+
+fn hold(e: &Evaluation) -> f64 {
+    e.baselines[0].error_mm.all.mean
+}
+
+#[test]
+fn floors_on_the_real_excerpt() {
+    let data = setup();
+    for seed in [0, 1] {
+        // 100 Hz, labeled: every point is its own, the hidden markers are predicted in every
+        // frame, better than holding them in the hand frame (measured: 1.82 vs 3.84 mm,
+        // 2.39 vs 6.77 mm).
+        let e = run(&data, seed, 1, 50, false);
+        assert_eq!(e.gaps.len(), 50);
+        assert_eq!(e.identification.accuracy, 1.0);
+        assert_eq!(e.tracker.unpredicted, 0);
+        assert_eq!(
+            e.tracker.all.count,
+            e.gaps.iter().map(|g| g.len).sum::<usize>()
+        );
+        assert!(
+            e.tracker.all.mean < hold(&e),
+            "seed {seed}: {} vs hold {}",
+            e.tracker.all.mean,
+            hold(&e)
+        );
+        assert!(
+            e.tracker.all.mean < 3.0,
+            "seed {seed}: {}",
+            e.tracker.all.mean
+        );
+        // The joint angles in the gaps stay within a few degrees of the run without gaps.
+        assert!(
+            e.joint_deviation_deg.mean < 3.0,
+            "{}",
+            e.joint_deviation_deg.mean
+        );
+
+        // 100 Hz, unlabeled with the 8 distractor markers (measured: 99.968 % and a wrong
+        // run of 3 frames on seed 0, 100 % on seed 1).
+        let u = run(&data, seed, 1, 50, true);
+        assert_eq!(u.distractor_markers, 8);
+        assert!(
+            u.identification.accuracy >= 0.9995,
+            "seed {seed}: {}",
+            u.identification.accuracy
+        );
+        assert!(
+            u.identification.longest_wrong_run <= 3,
+            "seed {seed}: {}",
+            u.identification.longest_wrong_run
+        );
+        assert!(
+            u.identification.reappearances_identified + 1 >= u.identification.reappearances,
+            "seed {seed}: {:?}",
+            u.identification
+        );
+        assert!(
+            u.tracker.all.mean < hold(&u),
+            "seed {seed}: {} vs hold {}",
+            u.tracker.all.mean,
+            hold(&u)
+        );
+
+        // 10 Hz (80 frames), 10 gaps (measured: 3.52 vs 10.81 mm, 4.57 vs 22.85 mm).
+        let t = run(&data, seed, 10, 10, false);
+        assert_eq!(t.frames, 80);
+        assert!(
+            t.tracker.all.mean < 0.5 * hold(&t),
+            "seed {seed}: {} vs hold {}",
+            t.tracker.all.mean,
+            hold(&t)
+        );
+        let tu = run(&data, seed, 10, 10, true);
+        assert!(
+            tu.identification.accuracy >= 0.998,
+            "seed {seed}: {}",
+            tu.identification.accuracy
+        );
+    }
+}
+
+/// The same options give the same evaluation, bit for bit.
+#[test]
+fn deterministic_per_seed() {
+    let data = setup();
+    let a = run(&data, 7, 1, 20, true);
+    let b = run(&data, 7, 1, 20, true);
+    assert_eq!(a, b);
+    let c = run(&data, 8, 1, 20, true);
+    assert_ne!(a.gaps, c.gaps);
+}
