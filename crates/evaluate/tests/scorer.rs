@@ -79,9 +79,7 @@ proptest! {
         for g in &gaps {
             prop_assert!((lo..=hi).contains(&g.len));
             prop_assert!(g.start >= 1 && g.start + g.len < 300);
-            for k in g.start - 1..=g.start + g.len {
-                prop_assert!(truth[k][g.marker].is_some());
-            }
+            prop_assert!(truth[g.start - 1..=g.start + g.len].iter().all(|f| f[g.marker].is_some()));
             for h in gaps.iter().filter(|h| h.marker == g.marker && *h != g) {
                 prop_assert!(g.start + g.len < h.start || h.start + h.len < g.start);
             }
