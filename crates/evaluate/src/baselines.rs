@@ -7,10 +7,13 @@
 //!   decaying with [`BaselineParams::velocity_time_constant_s`].
 //! * [`Causal::Ridge`]: a per-subject linear model — ridge regression of the hidden marker's
 //!   hand-frame position on the hand-frame positions of the finger markers seen in the
-//!   predicted frame, fit on the frames before the gap in which every finger marker was seen
-//!   (in the spirit of Gløersen & Federolf 2016's PCA gap filling).
+//!   predicted frame, fit on the frames before the gap in which the marker and all of those
+//!   were seen (in the spirit of Gløersen & Federolf 2016's PCA gap filling).
 //! * [`Causal::RidgeVelocity`]: the two blended, the damped velocity's weight
 //!   `exp(−t / blend_time_constant_s)` at `t` seconds into the gap.
+//! * [`Causal::RidgeOffset`]: the ridge prediction plus the ridge's own error at the last
+//!   sighting (the same fit, from the fingers seen then), fading as
+//!   `exp(−t / offset_time_constant_s)`: the regression's per-posture bias removed.
 //!
 //! Two-sided (they see the whole file; what `--offline` filling competes with):
 //!
@@ -20,14 +23,15 @@
 //!   [`BaselineParams::knots`] seen frames either side.
 //! * [`Offline::PchipHand`]: PCHIP in the back-of-hand frame through the same frames.
 //! * [`Offline::RidgePchip`]: ridge regression on the whole file (as above, every frame in
-//!   which all finger markers were seen) plus its residual at the knots interpolated across
-//!   the gap by PCHIP.
+//!   which the marker and the predicting markers were seen) plus its residual at the knots
+//!   interpolated across the gap by PCHIP.
 //!
 //! Every baseline reads the true labels (an unlabeled run's identification is not theirs to
 //! make); a baseline that cannot predict a frame (no earlier sighting, too few rows for a
 //! fit) falls back to the hold or to PCHIP, so every hidden frame gets a prediction.
 
 use std::collections::HashMap;
+use std::ops::Range;
 
 use handpose_kinematics::glam::DVec3;
 use serde::Serialize;
@@ -44,6 +48,8 @@ pub struct BaselineParams {
     pub velocity_time_constant_s: f64,
     /// Time constant of the damped velocity's weight in the blend, s.
     pub blend_time_constant_s: f64,
+    /// Time constant of the fading of the ridge's last-sighting error, s.
+    pub offset_time_constant_s: f64,
     /// Ridge penalty per training row on the centred normal equations, mm².
     pub ridge_mm2: f64,
     /// A ridge fit needs `3 · inputs + min_extra_rows` training rows.
@@ -57,7 +63,8 @@ impl Default for BaselineParams {
         BaselineParams {
             velocity_time_constant_s: 0.1,
             blend_time_constant_s: 0.1,
-            ridge_mm2: 1.0,
+            offset_time_constant_s: 1.0,
+            ridge_mm2: 0.1,
             min_extra_rows: 20,
             knots: 5,
         }
@@ -75,15 +82,18 @@ pub enum Causal {
     Ridge,
     /// Ridge blended with the damped velocity.
     RidgeVelocity,
+    /// Ridge plus its error at the last sighting, fading.
+    RidgeOffset,
 }
 
 impl Causal {
     /// All of them, in report order.
-    pub const ALL: [Causal; 4] = [
+    pub const ALL: [Causal; 5] = [
         Causal::HoldHand,
         Causal::DampedVelocity,
         Causal::Ridge,
         Causal::RidgeVelocity,
+        Causal::RidgeOffset,
     ];
 
     /// The name in reports.
@@ -93,6 +103,7 @@ impl Causal {
             Causal::DampedVelocity => "damped velocity (hand)",
             Causal::Ridge => "ridge, causal",
             Causal::RidgeVelocity => "ridge + damped velocity",
+            Causal::RidgeOffset => "ridge + last-sighting offset",
         }
     }
 }
@@ -130,6 +141,9 @@ impl Offline {
     }
 }
 
+/// Ridge fits by (target finger, input mask, training frames), with their input columns.
+type FitCache = HashMap<(usize, u128, usize, usize), Option<(RidgeFit, Vec<usize>)>>;
+
 /// Predictions per gap, per hidden frame (world, mm).
 pub type Predictions = Vec<Vec<Option<DVec3>>>;
 
@@ -139,8 +153,21 @@ pub struct Baselines<'a> {
     samples: &'a [Vec<Option<DVec3>>],
     frames: HandFrames,
     fingers: Vec<usize>,
+    /// Per frame, the regression row of the finger markers.
+    rows: Vec<Row>,
     dt: f64,
     params: BaselineParams,
+}
+
+/// One frame's finger markers in the back-of-hand frame.
+#[derive(Debug, Clone)]
+struct Row {
+    /// Hand-frame coordinates of every finger marker (0 where not seen).
+    x: Vec<f64>,
+    /// Bit `c`: finger marker `c` seen.
+    mask: u128,
+    /// The frame has its own back-of-hand frame (palm markers seen).
+    framed: bool,
 }
 
 impl<'a> Baselines<'a> {
@@ -154,10 +181,32 @@ impl<'a> Baselines<'a> {
         fingers: &[usize],
         params: BaselineParams,
     ) -> Baselines<'a> {
+        let frames = HandFrames::from_palm(samples, palm);
+        let fingers: Vec<usize> = fingers.iter().copied().take(128).collect();
+        let rows = samples
+            .iter()
+            .enumerate()
+            .map(|(k, f)| {
+                let mut x = vec![0.0; 3 * fingers.len()];
+                let mut mask = 0u128;
+                for (c, &m) in fingers.iter().enumerate() {
+                    if let Some(p) = f[m] {
+                        x[3 * c..3 * c + 3].copy_from_slice(&frames.to_hand(k, p).to_array());
+                        mask |= 1 << c;
+                    }
+                }
+                Row {
+                    x,
+                    mask,
+                    framed: frames.own(k).is_some(),
+                }
+            })
+            .collect();
         Baselines {
             samples,
-            frames: HandFrames::from_palm(samples, palm),
-            fingers: fingers.to_vec(),
+            frames,
+            fingers,
+            rows,
             dt: 1.0 / rate_hz,
             params,
         }
@@ -172,60 +221,65 @@ impl<'a> Baselines<'a> {
         self.samples[k][m].map(|p| self.frames.to_hand(k, p))
     }
 
-    /// The regression row of frame `k` (hand-frame coordinates of every finger marker, 0
-    /// where not seen) and the mask of the finger markers seen.
-    fn row(&self, k: usize) -> (Vec<f64>, u128) {
-        let mut x = vec![0.0; 3 * self.fingers.len()];
-        let mut mask = 0u128;
-        for (c, &m) in self.fingers.iter().enumerate() {
-            if let Some(h) = self.hand(k, m) {
-                x[3 * c..3 * c + 3].copy_from_slice(&h.to_array());
-                mask |= 1 << c;
-            }
-        }
-        (x, mask)
-    }
-
-    fn complete(&self, k: usize) -> Option<Vec<f64>> {
-        let (x, mask) = self.row(k);
-        let all = if self.fingers.len() >= 128 {
-            u128::MAX
-        } else {
-            (1u128 << self.fingers.len()) - 1
-        };
-        (mask == all && self.frames.own(k).is_some()).then_some(x)
-    }
-
-    fn fit(&self, gram: &Gram, target: usize, mask: u128) -> Option<RidgeFit> {
+    /// The ridge fit of finger `target` (index into the finger markers) on the fingers of
+    /// `mask`, over the frames `train` in which the back-of-hand frame, the target and
+    /// every one of those fingers were seen; with the columns of its inputs.
+    fn fit(
+        &self,
+        target: usize,
+        mask: u128,
+        train: Range<usize>,
+    ) -> Option<(RidgeFit, Vec<usize>)> {
         let inputs: Vec<usize> = (0..self.fingers.len())
             .filter(|&c| c != target && mask & (1 << c) != 0)
-            .flat_map(|c| 3 * c..3 * c + 3)
             .collect();
-        let outputs = [3 * target, 3 * target + 1, 3 * target + 2];
-        gram.fit(
-            &inputs,
-            &outputs,
+        if inputs.is_empty() {
+            return None;
+        }
+        let need = inputs.iter().fold(1u128 << target, |m, &c| m | 1 << c);
+        let cols: Vec<usize> = inputs
+            .iter()
+            .chain(std::iter::once(&target))
+            .flat_map(|&c| 3 * c..3 * c + 3)
+            .collect();
+        let p = cols.len() - 3;
+        let mut gram = Gram::new(cols.len());
+        let mut x = vec![0.0; cols.len()];
+        for row in &self.rows[train] {
+            if row.framed && row.mask & need == need {
+                for (v, &c) in x.iter_mut().zip(&cols) {
+                    *v = row.x[c];
+                }
+                gram.add(&x);
+            }
+        }
+        let fit = gram.fit(
+            &(0..p).collect::<Vec<_>>(),
+            &[p, p + 1, p + 2],
             self.params.ridge_mm2,
-            inputs.len() + self.params.min_extra_rows,
-        )
+            p + self.params.min_extra_rows,
+        )?;
+        Some((fit, cols[..p].to_vec()))
     }
 
-    /// Ridge predictions (hand frame) of marker `target` (finger index) in `frames`.
+    /// Ridge predictions (hand frame) of finger `target` in `frames`, each from the fingers
+    /// seen in that frame, fit on the frames `train`.
     fn ridge(
         &self,
-        gram: &Gram,
         target: usize,
         frames: impl Iterator<Item = usize>,
+        train: Range<usize>,
+        cache: &mut FitCache,
     ) -> Vec<Option<DVec3>> {
-        let mut cache: HashMap<u128, Option<RidgeFit>> = HashMap::new();
         frames
             .map(|k| {
-                let (x, mask) = self.row(k);
-                let mask = mask & !(1 << target);
+                let row = &self.rows[k];
+                let mask = row.mask & !(1 << target);
                 let fit = cache
-                    .entry(mask)
-                    .or_insert_with(|| self.fit(gram, target, mask));
-                fit.as_ref().map(|f| {
+                    .entry((target, mask, train.start, train.end))
+                    .or_insert_with(|| self.fit(target, mask, train.clone()));
+                fit.as_ref().map(|(f, cols)| {
+                    let x: Vec<f64> = cols.iter().map(|&c| row.x[c]).collect();
                     let y = f.predict(&x);
                     DVec3::new(y[0], y[1], y[2])
                 })
@@ -248,25 +302,11 @@ impl<'a> Baselines<'a> {
 
     /// Every causal baseline's predictions of `gaps`, in [`Causal::ALL`] order.
     pub fn causal(&self, gaps: &[Gap]) -> Vec<(Causal, Predictions)> {
-        // The Gram matrix of the complete frames before each gap's start.
-        let mut order: Vec<usize> = (0..gaps.len()).collect();
-        order.sort_by_key(|&g| gaps[g].start);
-        let mut grams = vec![Gram::new(3 * self.fingers.len()); gaps.len()];
-        let mut gram = Gram::new(3 * self.fingers.len());
-        let mut next = 0;
-        for k in 0..self.samples.len() {
-            while next < order.len() && gaps[order[next]].start == k {
-                grams[order[next]] = gram.clone();
-                next += 1;
-            }
-            if let Some(x) = self.complete(k) {
-                gram.add(&x);
-            }
-        }
+        let mut cache = HashMap::new();
         let d = (-self.dt / self.params.velocity_time_constant_s).exp();
         let mut out: Vec<(Causal, Predictions)> =
             Causal::ALL.iter().map(|&c| (c, Vec::new())).collect();
-        for (g, gap) in gaps.iter().enumerate() {
+        for gap in gaps {
             let Some((last, prev)) = self.history(gap.marker, gap.start) else {
                 for o in &mut out {
                     o.1.push(vec![None; gap.len]);
@@ -278,10 +318,15 @@ impl<'a> Baselines<'a> {
                 .and_then(|p| self.hand(p, gap.marker))
                 .map_or(DVec3::ZERO, |h| h_last - h);
             let ridge = match self.finger(gap.marker) {
-                Some(t) => self.ridge(&grams[g], t, gap.frames()),
+                Some(t) => self.ridge(t, gap.frames(), 0..gap.start, &mut cache),
                 None => vec![None; gap.len],
             };
-            let mut preds: [Vec<Option<DVec3>>; 4] = Default::default();
+            // The ridge's error at the last sighting (same fit, the fingers seen then).
+            let offset = self.finger(gap.marker).and_then(|t| {
+                self.ridge(t, std::iter::once(last), 0..gap.start, &mut cache)[0]
+                    .map(|r| h_last - r)
+            });
+            let mut preds: [Vec<Option<DVec3>>; 5] = Default::default();
             for (j, k) in gap.frames().enumerate() {
                 let steps = (k - last) as f64;
                 let hold = h_last;
@@ -292,7 +337,13 @@ impl<'a> Baselines<'a> {
                     Some(r) => dv * w + r * (1.0 - w),
                     None => dv,
                 };
-                for (p, h) in preds.iter_mut().zip([hold, dv, r, blend]) {
+                let fade = (-steps * self.dt / self.params.offset_time_constant_s).exp();
+                let corrected = match (ridge[j], offset) {
+                    (Some(r), Some(o)) => r + o * fade,
+                    (Some(r), None) => r,
+                    (None, _) => hold,
+                };
+                for (p, h) in preds.iter_mut().zip([hold, dv, r, blend, corrected]) {
                     p.push(Some(self.frames.to_world(k, h)));
                 }
             }
@@ -323,12 +374,8 @@ impl<'a> Baselines<'a> {
 
     /// Every two-sided baseline's predictions of `gaps`, in [`Offline::ALL`] order.
     pub fn offline(&self, gaps: &[Gap]) -> Vec<(Offline, Predictions)> {
-        let mut gram = Gram::new(3 * self.fingers.len());
-        for k in 0..self.samples.len() {
-            if let Some(x) = self.complete(k) {
-                gram.add(&x);
-            }
-        }
+        let mut cache = HashMap::new();
+        let all = 0..self.samples.len();
         let mut out: Vec<(Offline, Predictions)> =
             Offline::ALL.iter().map(|&c| (c, Vec::new())).collect();
         for gap in gaps {
@@ -355,11 +402,13 @@ impl<'a> Baselines<'a> {
             // Whole-file ridge at the knots and in the gap, and PCHIP of its residual.
             let ridge = self.finger(gap.marker).and_then(|t| {
                 let at_knots: Option<Vec<DVec3>> = self
-                    .ridge(&gram, t, knots.iter().copied())
+                    .ridge(t, knots.iter().copied(), all.clone(), &mut cache)
                     .into_iter()
                     .collect();
-                let in_gap: Option<Vec<DVec3>> =
-                    self.ridge(&gram, t, gap.frames()).into_iter().collect();
+                let in_gap: Option<Vec<DVec3>> = self
+                    .ridge(t, gap.frames(), all.clone(), &mut cache)
+                    .into_iter()
+                    .collect();
                 let residual: Vec<DVec3> =
                     hand.iter().zip(at_knots?).map(|(h, r)| *h - r).collect();
                 Some((

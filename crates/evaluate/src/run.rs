@@ -356,6 +356,7 @@ pub fn evaluate(
     if !(b.velocity_time_constant_s > 0.0
         && b.velocity_time_constant_s.is_finite()
         && b.blend_time_constant_s > 0.0
+        && b.offset_time_constant_s > 0.0
         && b.ridge_mm2 >= 0.0
         && b.ridge_mm2.is_finite())
     {
