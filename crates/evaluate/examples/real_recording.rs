@@ -201,8 +201,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         // `None`: the tracker; `Some(b)`: causal baseline `b`.
         let mut rows: Vec<(String, Option<usize>)> = vec![("tracker".into(), None)];
-        for b in 0..runs[0].baselines.len() {
-            rows.push((runs[0].baselines[b].name.clone(), Some(b)));
+        // The baselines read the labels: the unlabeled rows would repeat the labeled ones.
+        if !name.contains("unlabeled") {
+            for b in 0..runs[0].baselines.len() {
+                rows.push((runs[0].baselines[b].name.clone(), Some(b)));
+            }
         }
         for (label, which) in &rows {
             let cells: Vec<String> = [3, 11, 21]

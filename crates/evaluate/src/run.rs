@@ -170,6 +170,9 @@ pub struct Scored {
     pub name: String,
     /// Its errors over the injected gaps.
     pub error_mm: GapErrors,
+    /// Its error over the hidden frames the tracker predicted (the tracker's statistics are
+    /// over those alone; they differ from `error_mm.all` when the tracker gave up on some).
+    pub on_tracker_frames_mm: Summary,
 }
 
 /// The result of [`evaluate`].
@@ -485,9 +488,17 @@ pub fn evaluate(
         .filter(|&i| kinds[i].is_some() && columns[i].is_some())
         .collect();
     let base = Baselines::new(&corrupted, rate, &palm, &fingers, opts.baselines.clone());
-    let score = |name: &str, p: &Predictions| Scored {
-        name: name.to_string(),
-        error_mm: gap_errors(&gaps, &kinds, &truth, p),
+    let score = |name: &str, p: &Predictions| {
+        let masked: Predictions = p
+            .iter()
+            .zip(&predicted)
+            .map(|(b, t)| b.iter().zip(t).map(|(b, t)| t.and(*b)).collect())
+            .collect();
+        Scored {
+            name: name.to_string(),
+            error_mm: gap_errors(&gaps, &kinds, &truth, p),
+            on_tracker_frames_mm: gap_errors(&gaps, &kinds, &truth, &masked).all,
+        }
     };
     let baselines = base
         .causal(&gaps)

@@ -133,12 +133,25 @@ impl Display for Evaluation {
         } else {
             " [no hand frame: world]"
         };
-        for Scored { name, error_mm } in &self.baselines {
+        for Scored { name, error_mm, .. } in &self.baselines {
             writeln!(f, "{}", row(&format!("{name}{frame}"), error_mm, &used))?;
+        }
+        if self.tracker.unpredicted > 0 {
+            let means: Vec<String> = self
+                .baselines
+                .iter()
+                .map(|b| format!("{} {}", b.name, mm(b.on_tracker_frames_mm.mean)))
+                .collect();
+            writeln!(
+                f,
+                "  baselines' mean over the {} frames the tracker predicted: {}",
+                self.tracker.all.count,
+                means.join(", ")
+            )?;
         }
         if !self.offline_baselines.is_empty() {
             writeln!(f, "  two-sided baselines (for --offline):")?;
-            for Scored { name, error_mm } in &self.offline_baselines {
+            for Scored { name, error_mm, .. } in &self.offline_baselines {
                 writeln!(f, "{}", row(name, error_mm, &used))?;
             }
         }
