@@ -168,6 +168,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &|e| e.baselines[b].error_mm.all.mean,
             &range,
         );
+        line(
+            &format!("{name}, on the frames the tracker predicted"),
+            &|e| e.baselines[b].on_tracker_frames_mm.mean,
+            &range,
+        );
     }
     for b in 0..all[0][0].offline_baselines.len() {
         let name = all[0][0].offline_baselines[b].name.clone();
