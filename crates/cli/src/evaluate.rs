@@ -2,7 +2,6 @@
 //! and scored beside simple baselines (the library: `handpose::evaluate`).
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use anyhow::{Result, anyhow};
 use clap::{Args, ValueEnum};
@@ -116,7 +115,6 @@ pub fn run(a: &EvaluateArgs, ui: &Ui) -> Result<()> {
         ..EvalOptions::default()
     };
     let spinner = ui.spinner("evaluating");
-    let t = Instant::now();
     let eval = evaluate(&seq, &model, &set, &opts);
     spinner.finish_and_clear();
     let eval = eval.map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
@@ -124,9 +122,6 @@ pub fn run(a: &EvaluateArgs, ui: &Ui) -> Result<()> {
         out(&format!("{}\n", serde_json::to_string_pretty(&eval)?));
     } else {
         out(&format!("{}: {eval}\n", a.input.display()));
-    }
-    if !a.json {
-        ui.say(&format!("evaluated in {:.2} s", t.elapsed().as_secs_f64()));
     }
     Ok(())
 }

@@ -1,0 +1,185 @@
+//! `handpose evaluate` on the vendored real excerpt: the table, the JSON, determinism and
+//! one-line errors (the measurement itself is tested in crates/evaluate).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn excerpt() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
+}
+
+fn run(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_handpose"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the handpose binary runs")
+}
+
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let o = run(dir, args);
+    assert!(
+        o.status.success(),
+        "handpose {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Exit status `code` with one `handpose: error:` line (status 1) naming `what`, or clap's
+/// usage error (status 2).
+fn fails(dir: &Path, args: &[&str], code: i32, what: &str) {
+    let o = run(dir, args);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(code), "handpose {args:?}: {err}");
+    assert!(err.contains(what), "{err:?} should name {what:?}");
+    if code == 1 {
+        assert_eq!(err.lines().count(), 1, "{err:?}");
+        assert!(err.starts_with("handpose: error: "), "{err:?}");
+    }
+}
+
+#[test]
+fn evaluates_the_real_excerpt() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let x = excerpt();
+    let x = x.to_str().unwrap();
+    ok(d, &["calibrate", x, "-o", "real.json", "--quiet"]);
+    let args = [
+        "evaluate",
+        x,
+        "--model",
+        "real.json",
+        "--gaps",
+        "20",
+        "--seed",
+        "3",
+        "--unlabeled",
+        "--distractors",
+        "--baselines-offline",
+    ];
+    let table = ok(d, &args);
+    for line in [
+        "800 frames at 100 Hz",
+        "unlabeled + 8 distractor markers",
+        "20 gaps injected",
+        "identification:",
+        "  tracker ",
+        "  hold (hand frame) ",
+        "  ridge + last-sighting offset ",
+        "  ridge, whole file + PCHIP ",
+        "joint deviation",
+    ] {
+        assert!(table.contains(line), "{line:?} missing from\n{table}");
+    }
+    // Deterministic per seed: the same table again.
+    assert_eq!(ok(d, &args), table);
+
+    let mut json_args = args.to_vec();
+    json_args.push("--json");
+    let e: serde_json::Value = serde_json::from_str(&ok(d, &json_args)).unwrap();
+    assert_eq!(e["frames"], 800);
+    assert_eq!(e["gaps"].as_array().unwrap().len(), 20);
+    let hidden: u64 = e["gaps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["len"].as_u64().unwrap())
+        .sum();
+    assert_eq!(
+        e["tracker"]["all"]["count"].as_u64().unwrap()
+            + e["tracker"]["unpredicted"].as_u64().unwrap(),
+        hidden
+    );
+    assert_eq!(e["baselines"].as_array().unwrap().len(), 5);
+    assert_eq!(e["offline_baselines"].as_array().unwrap().len(), 4);
+    assert!(e["identification"]["accuracy"].as_f64().unwrap() > 0.99);
+
+    // Tips only, decimated: every gap on a tip, lengths within the asked range.
+    let e: serde_json::Value = serde_json::from_str(&ok(
+        d,
+        &[
+            "evaluate",
+            x,
+            "--model",
+            "real.json",
+            "--decimate",
+            "10",
+            "--gaps",
+            "5",
+            "--min-len",
+            "2",
+            "--max-len",
+            "6",
+            "--markers",
+            "tips",
+            "--json",
+        ],
+    ))
+    .unwrap();
+    assert_eq!(e["frames"], 80);
+    for g in e["gaps"].as_array().unwrap() {
+        assert_eq!(g["kind"], "tip");
+        assert!((2..=6).contains(&g["len"].as_u64().unwrap()));
+    }
+}
+
+#[test]
+fn bad_evaluate_input_is_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let x = excerpt();
+    let x = x.to_str().unwrap();
+    fails(d, &["evaluate", x, "--model", "nope.json"], 1, "nope.json");
+    std::fs::write(d.join("m.json"), ok(d, &["model", "--json"])).unwrap();
+    fails(
+        d,
+        &[
+            "evaluate",
+            x,
+            "--model",
+            "m.json",
+            "--min-len",
+            "5",
+            "--max-len",
+            "3",
+        ],
+        1,
+        "min-len",
+    );
+    fails(
+        d,
+        &["evaluate", x, "--model", "m.json", "--decimate", "0"],
+        1,
+        "decimate",
+    );
+    fails(
+        d,
+        &[
+            "evaluate",
+            x,
+            "--model",
+            "m.json",
+            "--min-len",
+            "900",
+            "--max-len",
+            "900",
+        ],
+        1,
+        "no gap of 900-900 frames",
+    );
+    fails(
+        d,
+        &["evaluate", x, "--model", "m.json", "--distractors"],
+        2,
+        "--unlabeled",
+    );
+    fails(
+        d,
+        &["evaluate", x, "--model", "m.json", "--markers", "toes"],
+        2,
+        "toes",
+    );
+}
