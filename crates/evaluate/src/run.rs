@@ -145,6 +145,11 @@ pub struct GapReport {
     pub start: usize,
     /// Hidden frames.
     pub len: usize,
+    /// The tracker's mean error over the gap's predicted frames, mm (`null`: none).
+    pub tracker_mm: f64,
+    /// Each causal baseline's mean error over the gap, mm, in the order of
+    /// [`Evaluation::baselines`].
+    pub baselines_mm: Vec<f64>,
 }
 
 /// How many wrong-label runs an [`Evaluation`] lists.
@@ -500,11 +505,17 @@ pub fn evaluate(
             on_tracker_frames_mm: gap_errors(&gaps, &kinds, &truth, &masked).all,
         }
     };
-    let baselines = base
-        .causal(&gaps)
-        .iter()
-        .map(|(c, p)| score(c.name(), p))
-        .collect();
+    let causal = base.causal(&gaps);
+    let baselines = causal.iter().map(|(c, p)| score(c.name(), p)).collect();
+    // Mean error of one gap's predictions.
+    let gap_mean = |g: &Gap, p: &[Option<DVec3>]| {
+        let e: Vec<f64> = g
+            .frames()
+            .zip(p)
+            .filter_map(|(k, p)| Some((p.as_ref()? - truth[k][g.marker]?).length()))
+            .collect();
+        Summary::of(&e).mean
+    };
     let offline_baselines = if opts.offline_baselines {
         base.offline(&gaps)
             .iter()
@@ -525,11 +536,14 @@ pub fn evaluate(
         gaps_requested: opts.gaps,
         gaps: gaps
             .iter()
-            .map(|g: &Gap| GapReport {
+            .enumerate()
+            .map(|(i, g)| GapReport {
                 marker: set.markers[g.marker].name.clone(),
                 kind: kinds[g.marker].unwrap_or(MarkerKind::Tip),
                 start: g.start,
                 len: g.len,
+                tracker_mm: gap_mean(g, &predicted[i]),
+                baselines_mm: causal.iter().map(|(_, p)| gap_mean(g, &p[i])).collect(),
             })
             .collect(),
         hand_frame: base.hand_frames().available,
