@@ -115,18 +115,27 @@
 
 pub mod assign;
 mod coherence;
+mod compiled;
+mod config;
 mod digit;
 mod error;
+mod estimate;
+mod fit;
+mod identify;
+mod sequence;
+mod state;
+mod tip;
 mod tracker;
 pub mod wrist;
 
 pub use coherence::path_coherence;
+pub use config::{Assignment, TrackerConfig, WristSearch};
 pub use error::TrackingError;
+pub use estimate::{Event, MarkerEstimate, MarkerStatus, PoseEstimate, WristSource};
+pub use fit::PARTIAL_PRIOR_MM;
 pub use handpose_kinematics::IkMode;
-pub use tracker::{
-    Assignment, Event, MAX_POINTS, MarkerEstimate, MarkerStatus, PARTIAL_PRIOR_MM, PoseEstimate,
-    Tracker, TrackerConfig, WristSearch, WristSource, track_labeled, track_unlabeled,
-};
+pub use sequence::{track_labeled, track_unlabeled};
+pub use tracker::{MAX_POINTS, Tracker};
 
 /// Static assertion that a [`Tracker`] can be moved to another thread.
 const _: fn() = || {

@@ -1,0 +1,256 @@
+//! Stages *fit wrist* (paper §4.1) and *fit digits*: the frame's posture from its
+//! observations, started from the prediction.
+
+use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose, fit_rigid};
+
+use crate::compiled::{Compiled, Kind};
+use crate::config::WristSearch;
+use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, fit_digit, positions};
+use crate::error::TrackingError;
+use crate::estimate::WristSource;
+use crate::state::{State, offset_of};
+use crate::tip::solve_tip;
+use crate::wrist::{TEMPORAL_MM, TEMPORAL_PARTIAL_RIGID_MM, TwoMarker};
+
+/// Prior of the partial-digit fit (seen link markers, hidden tip), mm per radian: how
+/// strongly the angles the seen markers do not determine stay at the prediction.
+pub const PARTIAL_PRIOR_MM: f64 = 2.0;
+
+/// Distance (mm) within which a link marker agrees with the tip's IK solution (no least
+/// squares needed).
+const LINK_AGREEMENT_MM: f64 = 2.0;
+
+/// RMS residual (mm) of a partial-digit fit above which it is restarted from rest.
+const PARTIAL_RESTART_MM: f64 = 2.0;
+
+/// Working memory of the fits.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct FitScratch {
+    model_pts: Vec<DVec3>,
+    world_pts: Vec<DVec3>,
+    digit_pts: Vec<(DigitPoint, DVec3)>,
+}
+
+/// Stage *fit wrist*: the wrist pose from the observed palm markers `obs` and its source
+/// (rigid with three or more, the two-marker search with two, else the prediction `pred`,
+/// translated to a single seen palm marker). Reads the offsets of `st` (`None`: the first
+/// frame, which must have two palm markers).
+pub(crate) fn fit_wrist(
+    c: &Compiled,
+    st: Option<&State>,
+    frame: usize,
+    obs: &[Option<DVec3>],
+    pred: &Posture,
+    s: &mut FitScratch,
+) -> Result<(WristPose, WristSource), TrackingError> {
+    let first = st.is_none();
+    let (model, world) = (&mut s.model_pts, &mut s.world_pts);
+    // Palm offsets are not used here: a common drift of them could not be observed.
+    c.palm_pairs(|i| obs[i], model, world);
+    let mut result = None;
+    if model.len() >= 3
+        && let Ok(f) = fit_rigid(model, world, None)
+    {
+        result = Some((f.pose, WristSource::Rigid));
+    }
+    if result.is_none() && model.len() >= 2 {
+        let tips = std::array::from_fn(|d| c.tip[d].and_then(|i| obs[i]));
+        let problem = TwoMarker {
+            hand: &c.hand,
+            mode: c.config.mode,
+            model: [model[0], model[1]],
+            world: [world[0], world[1]],
+            tips,
+            hints: pred.digits,
+            reference: pred.wrist.rotation,
+            has_reference: !first,
+            temporal_mm: if c.palm.len() >= 3 {
+                TEMPORAL_PARTIAL_RIGID_MM
+            } else {
+                TEMPORAL_MM
+            },
+            plane_normal: c.plane_normal,
+        };
+        let seed = c
+            .config
+            .seed
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(frame as u64);
+        let ga = c.ga.with_seed(seed);
+        let closed_only = c.config.wrist_search == WristSearch::ClosedForm;
+        if let Some(fit) = problem.solve(&ga, closed_only) {
+            let src = if fit.closed_form {
+                WristSource::TwoMarkerPlane
+            } else {
+                WristSource::Genetic
+            };
+            result = Some((fit.pose, src));
+        }
+    }
+    let n_palm = model.len();
+    let (w, src) = match result {
+        Some(r) => r,
+        None if first => {
+            return Err(TrackingError::NoWrist {
+                frame,
+                why: format!(
+                    "{n_palm} palm marker(s) seen, at least two are needed in the first frame"
+                ),
+            });
+        }
+        None => {
+            // Predicted; one palm marker still pins the translation.
+            let mut w = pred.wrist;
+            if n_palm == 1
+                && let Some(&i) = c.palm.iter().find(|&&i| obs[i].is_some())
+                && let Some(o) = obs[i]
+            {
+                let p = c.predicted_world(i, &w, &pred.digits, offset_of(st, i));
+                w.translation += o - p;
+            }
+            (w, WristSource::Predicted)
+        }
+    };
+    if !(w.translation.is_finite() && w.rotation.is_finite()) {
+        return Err(TrackingError::NoWrist {
+            frame,
+            why: "the wrist fit is not finite".into(),
+        });
+    }
+    Ok((w, src))
+}
+
+/// The digits of a frame.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DigitsFit {
+    pub(crate) digits: [DigitAngles; 5],
+    /// Per digit: any of its markers observed.
+    pub(crate) seen: [bool; 5],
+    /// Per digit and free angle (abd, base, middle): determined by the observations.
+    pub(crate) dof_seen: [[bool; 3]; 5],
+    /// Per digit: its markers at the final angles, when already computed.
+    pub(crate) final_pos: [Option<[DVec3; MAX_DIGIT_MARKERS]>; 5],
+}
+
+/// Stage *fit digits*: each digit from its observed markers in the palm frame `obs_palm`
+/// (tip IK, least squares over the link markers, or the partial fit), started from the
+/// prediction `pred`; a digit with nothing seen keeps its prediction. Reads the offsets
+/// of `st`.
+pub(crate) fn fit_digits(
+    c: &Compiled,
+    st: Option<&State>,
+    obs_palm: &[Option<DVec3>],
+    pred: &[DigitAngles; 5],
+    s: &mut FitScratch,
+) -> Result<DigitsFit, TrackingError> {
+    let mut out = DigitsFit {
+        digits: *pred,
+        seen: [false; 5],
+        dof_seen: [[false; 3]; 5],
+        final_pos: [None; 5],
+    };
+    for d in Digit::ALL {
+        let di = d.index();
+        let pts = &mut s.digit_pts;
+        pts.clear();
+        for &i in &c.digit_markers[di] {
+            if let (Kind::Digit(_, p), Some(w)) = (c.kinds[i], obs_palm[i]) {
+                pts.push((p, w));
+            }
+        }
+        if pts.is_empty() {
+            continue;
+        }
+        out.seen[di] = true;
+        // A tip, or a marker beyond the first link, determines all three angles; a
+        // marker on the first link only the abduction and the base flexion.
+        let all = pts.iter().any(|(p, _)| match p {
+            DigitPoint::Tip => true,
+            DigitPoint::Link { link, .. } => *link >= 1,
+        });
+        out.dof_seen[di] = [true, true, all];
+        let hint = pred[di];
+        out.digits[di] = match c.tip[di].and_then(|i| obs_palm[i]) {
+            Some(t) => {
+                let (a, pos) = fit_seen_tip(c, d, t, &hint, pts, obs_palm)?;
+                out.final_pos[di] = pos;
+                a
+            }
+            None => fit_hidden_tip(c, st, d, &hint, pts, obs_palm),
+        };
+    }
+    Ok(out)
+}
+
+/// A digit whose tip `t` is seen: the tip IK (branch chosen), re-fit by least squares to
+/// all seen markers `pts` when a link marker disagrees with it by more than the noise.
+/// Returns the angles and, when not re-fit, the digit's markers at them.
+fn fit_seen_tip(
+    c: &Compiled,
+    d: Digit,
+    t: DVec3,
+    hint: &DigitAngles,
+    pts: &[(DigitPoint, DVec3)],
+    obs_palm: &[Option<DVec3>],
+) -> Result<(DigitAngles, Option<[DVec3; MAX_DIGIT_MARKERS]>), TrackingError> {
+    let di = d.index();
+    let chain = c.hand.chain(d);
+    let polys = Some(c.hand.chain_polys(d));
+    let mut a = solve_tip(
+        chain,
+        &c.two_solutions[di],
+        t,
+        c.config.mode,
+        polys,
+        hint,
+        pts,
+    )?;
+    a.mid_abd = hint.mid_abd;
+    let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    positions(chain, &a, &c.digit_points[di], &mut pos);
+    let disagree = c.digit_markers[di]
+        .iter()
+        .zip(&c.digit_points[di])
+        .zip(&pos)
+        .any(|((&i, p), m)| {
+            *p != DigitPoint::Tip
+                && obs_palm[i].is_some_and(|t| {
+                    (*m - t).length_squared() > LINK_AGREEMENT_MM * LINK_AGREEMENT_MM
+                })
+        });
+    if c.config.fit_link_markers && pts.len() > 1 && disagree {
+        Ok((fit_digit(chain, pts, &a, &a, 1e-3, 4).0, None))
+    } else {
+        Ok((a, Some(pos)))
+    }
+}
+
+/// A digit whose tip is hidden and a link marker seen: its targets `pts` corrected by
+/// their model offsets (learned while the tip was seen), the rest held at the prediction.
+fn fit_hidden_tip(
+    c: &Compiled,
+    st: Option<&State>,
+    d: Digit,
+    hint: &DigitAngles,
+    pts: &mut [(DigitPoint, DVec3)],
+    obs_palm: &[Option<DVec3>],
+) -> DigitAngles {
+    let chain = c.hand.chain(d);
+    let mut j = 0;
+    for &i in &c.digit_markers[d.index()] {
+        if obs_palm[i].is_some() {
+            pts[j].1 -= offset_of(st, i);
+            j += 1;
+        }
+    }
+    let (a, rms) = fit_digit(chain, pts, hint, hint, PARTIAL_PRIOR_MM, 8);
+    if rms > PARTIAL_RESTART_MM {
+        // A wrong local solution (or a wrong prediction): try from rest.
+        let rest = chain.rest();
+        let (b, rms_b) = fit_digit(chain, pts, &rest, hint, PARTIAL_PRIOR_MM, 8);
+        if rms_b < rms { b } else { a }
+    } else {
+        a
+    }
+}

@@ -1,0 +1,160 @@
+//! Stage *identify* (unlabeled frames, paper §4.2): which anonymous point is which marker.
+
+use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{DigitAngles, Posture, WristPose, fit_rigid};
+
+use crate::assign::{Hungarian, greedy_into};
+use crate::coherence::coherence_of_steps;
+use crate::compiled::Compiled;
+use crate::config::Assignment;
+use crate::state::State;
+use crate::wrist::TwoMarker;
+
+/// Working memory of the identification.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct IdentifyScratch {
+    pred_world: Vec<DVec3>,
+    costs: Vec<f64>,
+    pairs: Vec<(f64, usize, usize)>,
+    point_used: Vec<bool>,
+    hungarian: Hungarian,
+    pub(crate) model_pts: Vec<DVec3>,
+    pub(crate) world_pts: Vec<DVec3>,
+}
+
+/// Identifies `points` against the predictions at `digits`, in the palm frame `wrist_seen`
+/// for markers seen in the last frame and `wrist_hidden` for the others. Reads the marker
+/// tracks of `st`; writes per marker the index of its point (or `None`) into `out`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn identify(
+    c: &Compiled,
+    st: &State,
+    wrist_seen: &WristPose,
+    wrist_hidden: &WristPose,
+    digits: &[DigitAngles; 5],
+    now: f64,
+    points: &[[f64; 3]],
+    s: &mut IdentifyScratch,
+    out: &mut Vec<Option<usize>>,
+) {
+    let n = c.len();
+    let m = points.len();
+    let cfg = &c.config;
+    s.pred_world.clear();
+    for (i, t) in st.markers.iter().enumerate() {
+        let p = if t.seen && now - st.time <= cfg.world_track_max_interval_s {
+            t.world[1] + t.vel * (now - st.time)
+        } else if t.seen {
+            c.predicted_world(i, wrist_seen, digits, t.offset)
+        } else {
+            c.predicted_world(i, wrist_hidden, digits, t.offset)
+        };
+        s.pred_world.push(p);
+    }
+    let costs = &mut s.costs;
+    costs.clear();
+    costs.resize(n * m, f64::INFINITY);
+    let gate = cfg.gate_mm;
+    let ghost_cost = cfg.ghost_cost_mm;
+    let scale = cfg.coherence_scale_mm;
+    let weights = cfg.coherence_weights;
+    for (i, t) in st.markers.iter().enumerate() {
+        let path = (t.valid >= 2).then_some((t.world[0], t.world[1]));
+        for (j, p) in points.iter().enumerate() {
+            let p = DVec3::from_array(*p);
+            let d = (p - s.pred_world[i]).length();
+            if d > gate {
+                continue;
+            }
+            let mut cost = d;
+            if scale > 0.0
+                && let Some((a, b)) = path
+            {
+                let psi = coherence_of_steps((b - a).to_array(), (p - b).to_array(), weights);
+                if psi.is_finite() {
+                    cost += scale * psi;
+                }
+            }
+            costs[i * m + j] = cost;
+        }
+    }
+    // A marker seen in the last frame costs `ghost_cost` to lose; one already hidden
+    // `hidden_cost_mm` to stay hidden.
+    let hidden_cost = cfg.hidden_cost_mm;
+    let occluded = |i: usize| {
+        if st.markers[i].seen {
+            ghost_cost
+        } else {
+            hidden_cost
+        }
+    };
+    let costs = &s.costs;
+    match cfg.assignment {
+        Assignment::Optimal => s.hungarian.solve(
+            n,
+            m,
+            |i, j| costs[i * m + j],
+            gate,
+            occluded,
+            ghost_cost,
+            out,
+        ),
+        Assignment::Greedy => {
+            // The same acceptance as the optimal assignment, pair by pair: a pair is
+            // taken only if it is cheaper than leaving both unassigned.
+            greedy_into(
+                n,
+                m,
+                |i, j| {
+                    let cost = costs[i * m + j];
+                    if cost < occluded(i) + ghost_cost {
+                        cost
+                    } else {
+                        f64::INFINITY
+                    }
+                },
+                gate,
+                &mut s.pairs,
+                &mut s.point_used,
+                out,
+            );
+        }
+    }
+    out.truncate(n);
+}
+
+/// After a first identification, the wrist fit to the identified palm markers (rigid
+/// with three or more; with two, the prediction turned onto the marker axis).
+pub(crate) fn refit_wrist(
+    c: &Compiled,
+    pred: &Posture,
+    points: &[[f64; 3]],
+    point_of: &[Option<usize>],
+    s: &mut IdentifyScratch,
+) -> Option<WristPose> {
+    let (model, world) = (&mut s.model_pts, &mut s.world_pts);
+    c.palm_pairs(
+        |i| point_of[i].map(|j| DVec3::from_array(points[j])),
+        model,
+        world,
+    );
+    if model.len() >= 3 {
+        fit_rigid(model, world, None).ok().map(|f| f.pose)
+    } else if model.len() == 2 {
+        TwoMarker {
+            hand: &c.hand,
+            mode: c.config.mode,
+            model: [model[0], model[1]],
+            world: [world[0], world[1]],
+            tips: [None; 5],
+            hints: pred.digits,
+            reference: pred.wrist.rotation,
+            has_reference: true,
+            temporal_mm: 0.0,
+            plane_normal: None,
+        }
+        .aligned_reference()
+    } else {
+        None
+    }
+}

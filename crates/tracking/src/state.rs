@@ -1,0 +1,270 @@
+//! The per-frame state the tracker carries from one frame to the next: the last posture,
+//! the velocities used for prediction, and per marker its track and model offset.
+
+use handpose_kinematics::glam::{DQuat, DVec3};
+use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose};
+
+use crate::compiled::{Compiled, Kind};
+use crate::estimate::WristSource;
+
+/// Smoothing of the per-marker model offsets (fraction of the new residual taken per frame).
+const OFFSET_GAIN: f64 = 0.05;
+
+/// Largest model offset of a marker, mm: a larger residual is a bad fit, not a placement.
+const OFFSET_MAX_MM: f64 = 10.0;
+
+/// One marker's track.
+#[derive(Debug, Clone)]
+pub(crate) struct MarkerTrack {
+    /// Observed in the last frame.
+    pub(crate) seen: bool,
+    /// Model offset (right-hand palm frame): observed − model, smoothed.
+    pub(crate) offset: DVec3,
+    offset_set: bool,
+    /// Estimated world positions at the last two frames (`[k−1, k]`), `valid` of them valid.
+    pub(crate) world: [DVec3; 2],
+    pub(crate) valid: u8,
+    /// Smoothed world velocity over consecutive observations, mm/s.
+    pub(crate) vel: DVec3,
+    /// Time of the last observation.
+    pub(crate) last_seen: Option<f64>,
+    /// Observed in the last two frames (the velocity is current).
+    vel_set: bool,
+}
+
+impl MarkerTrack {
+    const NEW: MarkerTrack = MarkerTrack {
+        seen: false,
+        offset: DVec3::ZERO,
+        offset_set: false,
+        world: [DVec3::ZERO; 2],
+        valid: 0,
+        vel: DVec3::ZERO,
+        vel_set: false,
+        last_seen: None,
+    };
+}
+
+/// What the tracker knows after a frame.
+#[derive(Debug, Clone)]
+pub(crate) struct State {
+    pub(crate) frame: usize,
+    pub(crate) time: f64,
+    pub(crate) posture: Posture,
+    /// World translation velocity (mm/s) and angular velocity (rad/s).
+    wrist_vel: (DVec3, DVec3),
+    wrist_vel_set: bool,
+    /// Last time the wrist was fit from palm markers.
+    pub(crate) wrist_fit_time: Option<f64>,
+    /// Per digit: (abd, base, mid) velocity, rad/s.
+    digit_vel: [[f64; 3]; 5],
+    digit_vel_set: [bool; 5],
+    /// Per digit and free angle (abd, base, middle): determined by observations in the
+    /// last frame.
+    dof_seen: [[bool; 3]; 5],
+    /// Per digit: last time any of its markers was observed.
+    pub(crate) digit_obs_time: [Option<f64>; 5],
+    pub(crate) markers: Vec<MarkerTrack>,
+}
+
+/// The outcome of a frame's fit that the state update needs.
+pub(crate) struct FrameFit<'a> {
+    pub(crate) time: f64,
+    pub(crate) posture: Posture,
+    pub(crate) source: WristSource,
+    pub(crate) dof_seen: [[bool; 3]; 5],
+    pub(crate) wrist_fit_time: Option<f64>,
+    pub(crate) digit_obs_time: [Option<f64>; 5],
+    /// Per marker: the observation (world, and in the frame's palm frame).
+    pub(crate) obs: &'a [Option<DVec3>],
+    pub(crate) obs_palm: &'a [Option<DVec3>],
+    /// Per marker: the model at the fitted posture (palm frame, no offset).
+    pub(crate) marker_palm: &'a [DVec3],
+    /// Per marker: the reported world position (observed or predicted).
+    pub(crate) estimated_world: &'a [DVec3],
+}
+
+/// The offset of marker `i` (zero before the first frame).
+#[inline]
+pub(crate) fn offset_of(st: Option<&State>, i: usize) -> DVec3 {
+    st.map_or(DVec3::ZERO, |s| s.markers[i].offset)
+}
+
+/// Velocity kept after `dt` seconds without observations.
+fn decay(c: &Compiled, dt: f64) -> f64 {
+    if c.config.damping >= 1.0 {
+        1.0
+    } else {
+        c.config.damping.powf(dt / 0.1)
+    }
+}
+
+fn smoothing_gain(c: &Compiled, dt: f64) -> f64 {
+    let tau = c.config.velocity_smoothing_s;
+    if tau <= 0.0 {
+        1.0
+    } else {
+        1.0 - (-dt / tau).exp()
+    }
+}
+
+impl State {
+    /// Stage *predict*: the posture at `dt` after the state — the wrist at constant
+    /// velocity, the digits extrapolated from their angle velocity, clamped, and (while
+    /// hidden) eased to rest. Reads the state's posture and velocities.
+    pub(crate) fn predict(&self, c: &Compiled, dt: f64) -> Posture {
+        let w = &self.posture.wrist;
+        let wrist = WristPose {
+            translation: w.translation + self.wrist_vel.0 * dt,
+            rotation: (DQuat::from_scaled_axis(self.wrist_vel.1 * dt) * w.rotation).normalize(),
+        };
+        let ease = if c.config.rest_time_constant_s.is_finite() {
+            (-dt / c.config.rest_time_constant_s).exp()
+        } else {
+            1.0
+        };
+        let digits = std::array::from_fn(|i| {
+            let ch = c.hand.chain(Digit::ALL[i]);
+            let a = &self.posture.digits[i];
+            let v = self.digit_vel[i];
+            let mut x = [
+                a.abd + v[0] * dt,
+                a.flex[0] + v[1] * dt,
+                a.flex[1] + v[2] * dt,
+            ];
+            let r = ch.rest();
+            let rx = [r.abd, r.flex[0], r.flex[1]];
+            for k in 0..3 {
+                if !self.dof_seen[i][k] {
+                    x[k] = rx[k] + (x[k] - rx[k]) * ease;
+                }
+            }
+            let mut p = DigitAngles::coupled(x[0], x[1], x[2], ch.coupling());
+            p.mid_abd = a.mid_abd;
+            ch.clamp(&p)
+        });
+        Posture { wrist, digits }
+    }
+
+    /// Stage *update state*, first frame: the state of a fit with no history.
+    pub(crate) fn first(c: &Compiled, frame: usize, fit: &FrameFit<'_>) -> State {
+        let mut markers = vec![MarkerTrack::NEW; c.len()];
+        update_tracks(c, &mut markers, fit, 0.0, 1.0);
+        State {
+            frame,
+            time: fit.time,
+            posture: fit.posture,
+            wrist_vel: (DVec3::ZERO, DVec3::ZERO),
+            wrist_vel_set: false,
+            wrist_fit_time: fit.wrist_fit_time,
+            digit_vel: [[0.0; 3]; 5],
+            digit_vel_set: [false; 5],
+            dof_seen: fit.dof_seen,
+            digit_obs_time: fit.digit_obs_time,
+            markers,
+        }
+    }
+
+    /// Stage *update state*: the marker tracks and offsets, the wrist and digit velocities
+    /// (smoothed over fitted frames, damped while unobserved), the posture and the times.
+    pub(crate) fn advance(&mut self, c: &Compiled, frame: usize, fit: &FrameFit<'_>) {
+        let dt = fit.time - self.time;
+        let decay = decay(c, dt);
+        let gain = smoothing_gain(c, dt);
+        update_tracks(c, &mut self.markers, fit, dt, gain);
+        let wrist = fit.posture.wrist;
+        let wrist_fit = fit.source != WristSource::Predicted;
+        let (mut lin, mut ang) = self.wrist_vel;
+        if wrist_fit && self.wrist_fit_time == Some(self.time) {
+            let il = (wrist.translation - self.posture.wrist.translation) / dt;
+            let mut dq = wrist.rotation * self.posture.wrist.rotation.inverse();
+            if dq.w < 0.0 {
+                dq = -dq;
+            }
+            let ia = dq.to_scaled_axis() / dt;
+            let g = if self.wrist_vel_set { gain } else { 1.0 };
+            lin += g * (il - lin);
+            ang += g * (ia - ang);
+            self.wrist_vel_set = true;
+        } else if !wrist_fit {
+            lin *= decay;
+            ang *= decay;
+        }
+        self.wrist_vel = (lin, ang);
+        for d in 0..5 {
+            let a = &fit.posture.digits[d];
+            let o = &self.posture.digits[d];
+            let v = &mut self.digit_vel[d];
+            let lim = c.hand.chain(Digit::ALL[d]).limits();
+            let x = [a.abd, a.flex[0], a.flex[1]];
+            let xo = [o.abd, o.flex[0], o.flex[1]];
+            let r = [lim.abd, lim.base, lim.mid];
+            let g = if self.digit_vel_set[d] { gain } else { 1.0 };
+            let mut updated = false;
+            for k in 0..3 {
+                if fit.dof_seen[d][k] && self.dof_seen[d][k] {
+                    v[k] += g * ((x[k] - xo[k]) / dt - v[k]);
+                    updated = true;
+                } else if !fit.dof_seen[d][k] {
+                    v[k] *= decay;
+                    if x[k] <= r[k].0 || x[k] >= r[k].1 {
+                        v[k] = 0.0;
+                    }
+                }
+            }
+            self.digit_vel_set[d] |= updated;
+        }
+        self.frame = frame;
+        self.time = fit.time;
+        self.posture = fit.posture;
+        self.wrist_fit_time = fit.wrist_fit_time;
+        self.dof_seen = fit.dof_seen;
+        self.digit_obs_time = fit.digit_obs_time;
+    }
+}
+
+/// The marker tracks: world velocity over consecutive observations, last seen time, the
+/// model offsets (from reliable frames), the last two estimated positions.
+fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, dt: f64, gain: f64) {
+    let wrist_fit = fit.source != WristSource::Predicted;
+    for (i, t) in tracks.iter_mut().enumerate() {
+        let obs = fit.obs[i];
+        match (t.seen, obs) {
+            (true, Some(w)) if dt > 0.0 => {
+                let inst = (w - t.world[1]) / dt;
+                let g = if t.vel_set { gain } else { 1.0 };
+                t.vel += g * (inst - t.vel);
+                t.vel_set = true;
+            }
+            _ => {
+                t.vel = DVec3::ZERO;
+                t.vel_set = false;
+            }
+        }
+        if obs.is_some() {
+            t.last_seen = Some(fit.time);
+        }
+        // Offsets are learned from reliable frames only: a fitted wrist and, for a
+        // digit marker, its digit's tip seen (the fit does not depend on the marker).
+        let reliable = wrist_fit
+            && match c.kinds[i] {
+                Kind::Palm(_) => fit.source == WristSource::Rigid,
+                Kind::Digit(d, _) => c.tip[d.index()].is_some_and(|t| fit.obs[t].is_some()),
+            };
+        if let Some(w) = fit.obs_palm[i].filter(|_| reliable) {
+            let resid = w - fit.marker_palm[i];
+            if resid.is_finite() {
+                if t.offset_set {
+                    t.offset += OFFSET_GAIN * (resid - t.offset);
+                } else {
+                    t.offset = resid;
+                    t.offset_set = true;
+                }
+                t.offset = t.offset.clamp_length_max(OFFSET_MAX_MM);
+            }
+        }
+        t.seen = obs.is_some();
+        t.world = [t.world[1], fit.estimated_world[i]];
+        t.valid = (t.valid + 1).min(2);
+    }
+}
