@@ -115,6 +115,13 @@ fn main() {
         }
         let r = &sums.0;
         println!(
+            "{rate} Hz: tips {:.2} mm ({} samples), link markers {:.2} mm ({})",
+            mean(&r.kind[0]),
+            r.kind[0].len(),
+            mean(&r.kind[1]),
+            r.kind[1].len()
+        );
+        println!(
             "| {rate} Hz | all | {:.3} | {} | {} | {}/{} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
             100.0 * r.correct as f64 / r.points as f64,
             r.points - r.correct,
@@ -146,6 +153,8 @@ struct Result1 {
     hold: Vec<f64>,
     bucket: [Vec<f64>; 3],
     hold_bucket: [Vec<f64>; 3],
+    /// Prediction error of tips and of link markers.
+    kind: [Vec<f64>; 2],
 }
 
 #[derive(Default)]
@@ -164,6 +173,9 @@ impl Summary {
         for b in 0..3 {
             s.bucket[b].extend(&r.bucket[b]);
             s.hold_bucket[b].extend(&r.hold_bucket[b]);
+        }
+        for b in 0..2 {
+            s.kind[b].extend(&r.kind[b]);
         }
     }
 }
@@ -265,6 +277,17 @@ fn run(
             let truth_here = input[k][i].is_some();
             let got = e.markers[i].point.map(|j| src[j]);
             let wrong = got.is_some_and(|c| c != i);
+            if std::env::var_os("REAL_GAPS_VERBOSE").is_some()
+                && (wrong || (truth_here && got != Some(i)))
+            {
+                eprintln!(
+                    "seed {seed} frame {k} marker {} got {:?} truth_here {truth_here} hidden_prev {} e {:?}",
+                    set.markers[i].name,
+                    got,
+                    input[k - 1][i].is_none(),
+                    e.fit_error
+                );
+            }
             wrong_run[i] = if wrong { wrong_run[i] + 1 } else { 0 };
             out.longest_wrong = out.longest_wrong.max(wrong_run[i]);
             if truth_here && input[k - 1][i].is_none() {
@@ -306,6 +329,21 @@ fn run(
                     let d = (DVec3::from_array(p) - truth).length();
                     out.err.push(d);
                     out.bucket[b].push(d);
+                    if std::env::var_os("REAL_GAPS_ERRORS").is_some() && d > 5.0 {
+                        let others: Vec<&str> = (3..n)
+                            .filter(|&m| input[f][m].is_none())
+                            .map(|m| set.markers[m].name.as_str())
+                            .collect();
+                        eprintln!(
+                            "err {d:.1} seed {seed} frame {f} {} gap {start}+{len} hidden {others:?}",
+                            set.markers[i].name
+                        );
+                    }
+                    let tip = matches!(
+                        set.markers[i].attach,
+                        handpose_kinematics::Attachment::Tip(_)
+                    );
+                    out.kind[usize::from(!tip)].push(d);
                 }
                 if let (Some(h), Some((o, r))) = (hold, hand_frame(&frames[f])) {
                     let d = (o + r * h - truth).length();

@@ -57,6 +57,20 @@ pub enum Event {
         /// Index of the point in the frame.
         point: usize,
     },
+    /// The check of the identification against the model (unlabeled mode) changed the
+    /// marker's point: a point taken from it because its digit's chain could not hold it
+    /// (a swap or a stolen point), or a point given to it because it fits its digit's chain.
+    Reidentified {
+        /// Index of the marker in the set.
+        marker: usize,
+    },
+    /// An observed tip is farther than [`SUSPECT_MM`](crate::SUSPECT_MM) from the digit
+    /// fit to it (its part of the fit error `e(j)` is high): the observation, the
+    /// identification or the model is in doubt in this frame.
+    Suspect {
+        /// Index of the marker in the set.
+        marker: usize,
+    },
 }
 
 /// The tracker's estimate for one frame.

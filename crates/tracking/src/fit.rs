@@ -159,25 +159,29 @@ pub(crate) fn fit_digits(
                 pts.push((p, w));
             }
         }
+        let hint = pred[di];
+        let tip = c.tip[di].and_then(|i| obs_palm[i]);
         if pts.is_empty() {
             continue;
         }
         out.seen[di] = true;
         // A tip, or a marker beyond the first link, determines all three angles; a
         // marker on the first link only the abduction and the base flexion.
-        let all = pts.iter().any(|(p, _)| match p {
-            DigitPoint::Tip => true,
-            DigitPoint::Link { link, .. } => *link >= 1,
+        let all = c.digit_markers[di].iter().any(|&i| {
+            obs_palm[i].is_some()
+                && match c.kinds[i] {
+                    Kind::Digit(_, DigitPoint::Link { link, .. }) => link >= 1,
+                    _ => true,
+                }
         });
         out.dof_seen[di] = [true, true, all];
-        let hint = pred[di];
-        out.digits[di] = match c.tip[di].and_then(|i| obs_palm[i]) {
+        out.digits[di] = match tip {
             Some(t) => {
                 let (a, pos) = fit_seen_tip(c, d, t, &hint, pts, obs_palm)?;
                 out.final_pos[di] = pos;
                 a
             }
-            None => fit_hidden_tip(c, st, d, &hint, pts, obs_palm),
+            None => fit_hidden_tip(c, st, d, &hint, pts, obs_palm, &[]),
         };
     }
     Ok(out)
@@ -226,8 +230,9 @@ fn fit_seen_tip(
     }
 }
 
-/// A digit whose tip is hidden and a link marker seen: its targets `pts` corrected by
-/// their model offsets (learned while the tip was seen), the rest held at the prediction.
+/// A digit whose tip is hidden: its seen markers and the predicted positions of its hidden
+/// ones (`pts`, in that order), corrected by their model offsets (learned while the tip was
+/// seen), the rest held at the prediction.
 fn fit_hidden_tip(
     c: &Compiled,
     st: Option<&State>,
@@ -235,14 +240,16 @@ fn fit_hidden_tip(
     hint: &DigitAngles,
     pts: &mut [(DigitPoint, DVec3)],
     obs_palm: &[Option<DVec3>],
+    hidden: &[Option<DVec3>],
 ) -> DigitAngles {
     let chain = c.hand.chain(d);
-    let mut j = 0;
-    for &i in &c.digit_markers[d.index()] {
-        if obs_palm[i].is_some() {
-            pts[j].1 -= offset_of(st, i);
-            j += 1;
-        }
+    let markers = &c.digit_markers[d.index()];
+    let seen = markers.iter().filter(|&&i| obs_palm[i].is_some());
+    let predicted = markers
+        .iter()
+        .filter(|&&i| hidden.get(i).is_some_and(Option::is_some));
+    for (p, &i) in pts.iter_mut().zip(seen.chain(predicted)) {
+        p.1 -= offset_of(st, i);
     }
     let (a, rms) = fit_digit(chain, pts, hint, hint, PARTIAL_PRIOR_MM, 8);
     if rms > PARTIAL_RESTART_MM {
@@ -252,5 +259,38 @@ fn fit_hidden_tip(
         if rms_b < rms { b } else { a }
     } else {
         a
+    }
+}
+
+/// Stage *refit digits to the predicted hidden markers*: each digit whose tip is hidden and
+/// whose hidden markers have a predicted position (`hidden`, palm frame) is fit again to its
+/// seen markers and those predictions, started from its first fit.
+pub(crate) fn refit_hidden(
+    c: &Compiled,
+    st: Option<&State>,
+    obs_palm: &[Option<DVec3>],
+    hidden: &[Option<DVec3>],
+    fit: &mut DigitsFit,
+    s: &mut FitScratch,
+) {
+    for d in Digit::ALL {
+        let di = d.index();
+        if c.tip[di].is_some_and(|i| obs_palm[i].is_some())
+            || !c.digit_markers[di].iter().any(|&i| hidden[i].is_some())
+        {
+            continue;
+        }
+        let pts = &mut s.digit_pts;
+        pts.clear();
+        for source in [obs_palm, hidden] {
+            for &i in &c.digit_markers[di] {
+                if let (Kind::Digit(_, p), Some(w)) = (c.kinds[i], source[i]) {
+                    pts.push((p, w));
+                }
+            }
+        }
+        let hint = fit.digits[di];
+        fit.digits[di] = fit_hidden_tip(c, st, d, &hint, pts, obs_palm, hidden);
+        fit.final_pos[di] = None;
     }
 }

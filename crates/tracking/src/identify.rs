@@ -13,7 +13,7 @@ use crate::wrist::TwoMarker;
 /// Working memory of the identification.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct IdentifyScratch {
-    pred_world: Vec<DVec3>,
+    pub(crate) pred_world: Vec<DVec3>,
     costs: Vec<f64>,
     pairs: Vec<(f64, usize, usize)>,
     point_used: Vec<bool>,

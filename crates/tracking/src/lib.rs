@@ -122,10 +122,13 @@ mod error;
 mod estimate;
 mod fit;
 mod identify;
+mod occlusion;
 mod sequence;
 mod state;
+mod subject;
 mod tip;
 mod tracker;
+mod verify;
 pub mod wrist;
 
 pub use coherence::path_coherence;
@@ -136,6 +139,7 @@ pub use fit::PARTIAL_PRIOR_MM;
 pub use handpose_kinematics::IkMode;
 pub use sequence::{track_labeled, track_unlabeled};
 pub use tracker::{MAX_POINTS, Tracker};
+pub use verify::{CONSISTENT_MM, REACQUIRE_GATE_MM, SUSPECT_MM};
 
 /// Static assertion that a [`Tracker`] can be moved to another thread.
 const _: fn() = || {

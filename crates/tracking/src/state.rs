@@ -6,12 +6,17 @@ use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose};
 
 use crate::compiled::{Compiled, Kind};
 use crate::estimate::WristSource;
+use crate::subject::SubjectModel;
 
 /// Smoothing of the per-marker model offsets (fraction of the new residual taken per frame).
 const OFFSET_GAIN: f64 = 0.05;
 
 /// Largest model offset of a marker, mm: a larger residual is a bad fit, not a placement.
 const OFFSET_MAX_MM: f64 = 10.0;
+
+/// Smoothing of the palm-frame velocity of a marker (fraction of the new difference taken
+/// per frame).
+const PALM_VEL_GAIN: f64 = 0.5;
 
 /// One marker's track.
 #[derive(Debug, Clone)]
@@ -30,6 +35,10 @@ pub(crate) struct MarkerTrack {
     pub(crate) last_seen: Option<f64>,
     /// Observed in the last two frames (the velocity is current).
     vel_set: bool,
+    /// The last palm-frame observation (in a frame whose wrist was fit) and its time.
+    pub(crate) palm_last: Option<(DVec3, f64)>,
+    /// Smoothed palm-frame velocity at the last observation, mm/s.
+    pub(crate) palm_vel: DVec3,
 }
 
 impl MarkerTrack {
@@ -42,6 +51,8 @@ impl MarkerTrack {
         vel: DVec3::ZERO,
         vel_set: false,
         last_seen: None,
+        palm_last: None,
+        palm_vel: DVec3::ZERO,
     };
 }
 
@@ -65,6 +76,8 @@ pub(crate) struct State {
     /// Per digit: last time any of its markers was observed.
     pub(crate) digit_obs_time: [Option<f64>; 5],
     pub(crate) markers: Vec<MarkerTrack>,
+    /// The online linear model of this subject's digit markers.
+    pub(crate) subject: SubjectModel,
 }
 
 /// The outcome of a frame's fit that the state update needs.
@@ -150,6 +163,13 @@ impl State {
     pub(crate) fn first(c: &Compiled, frame: usize, fit: &FrameFit<'_>) -> State {
         let mut markers = vec![MarkerTrack::NEW; c.len()];
         update_tracks(c, &mut markers, fit, 0.0, 1.0);
+        let digit_markers = (0..c.len())
+            .filter(|&i| matches!(c.kinds[i], Kind::Digit(..)))
+            .collect();
+        let mut subject = SubjectModel::new(digit_markers);
+        if fit.source == WristSource::Rigid {
+            subject.learn(fit.obs_palm);
+        }
         State {
             frame,
             time: fit.time,
@@ -162,6 +182,7 @@ impl State {
             dof_seen: fit.dof_seen,
             digit_obs_time: fit.digit_obs_time,
             markers,
+            subject,
         }
     }
 
@@ -172,6 +193,9 @@ impl State {
         let decay = decay(c, dt);
         let gain = smoothing_gain(c, dt);
         update_tracks(c, &mut self.markers, fit, dt, gain);
+        if fit.source == WristSource::Rigid {
+            self.subject.learn(fit.obs_palm);
+        }
         let wrist = fit.posture.wrist;
         let wrist_fit = fit.source != WristSource::Predicted;
         let (mut lin, mut ang) = self.wrist_vel;
@@ -262,6 +286,16 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
                 }
                 t.offset = t.offset.clamp_length_max(OFFSET_MAX_MM);
             }
+        }
+        if let Some(p) = fit.obs_palm[i].filter(|_| wrist_fit) {
+            match t.palm_last {
+                Some((q, tq)) if t.seen && fit.time > tq => {
+                    let inst = (p - q) / (fit.time - tq);
+                    t.palm_vel += PALM_VEL_GAIN * (inst - t.palm_vel);
+                }
+                _ => t.palm_vel = DVec3::ZERO,
+            }
+            t.palm_last = Some((p, fit.time));
         }
         t.seen = obs.is_some();
         t.world = [t.world[1], fit.estimated_world[i]];

@@ -9,9 +9,12 @@ use crate::config::TrackerConfig;
 use crate::digit::{MAX_DIGIT_MARKERS, positions};
 use crate::error::TrackingError;
 use crate::estimate::{Event, MarkerEstimate, MarkerStatus, PoseEstimate, WristSource};
-use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist};
+use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
+use crate::occlusion::predict_hidden;
 use crate::state::{FrameFit, State, offset_of};
+use crate::subject::SubjectCache;
+use crate::verify::{Frame, VerifyScratch, verify};
 
 /// Most points accepted in one unlabeled frame.
 pub const MAX_POINTS: usize = 10_000;
@@ -31,6 +34,7 @@ struct Input {
 #[derive(Debug, Clone, Default)]
 struct Scratch {
     identify: IdentifyScratch,
+    verify: VerifyScratch,
     fit: FitScratch,
     /// The observed markers in the right-hand palm frame of the frame's wrist fit.
     obs_palm: Vec<Option<DVec3>>,
@@ -39,6 +43,11 @@ struct Scratch {
     marker_palm: Vec<DVec3>,
     /// Every marker's reported world position (observed or predicted).
     estimated_world: Vec<DVec3>,
+    /// Per hidden digit marker: its predicted palm-frame position.
+    hidden_palm: Vec<Option<DVec3>>,
+    /// Per hidden digit marker: the subject regression's prediction and variance.
+    subject: Vec<Option<(DVec3, f64)>>,
+    subject_cache: SubjectCache,
 }
 
 /// A streaming hand tracker: push frames in time order, get one [`PoseEstimate`] per frame.
@@ -210,14 +219,16 @@ impl Tracker {
         };
         let c = &self.compiled;
         let input = &mut self.input;
-        identify_frame(c, st, time_s, points, &mut self.scratch.identify, input);
-        let ghosts: Vec<Event> = input
-            .taken
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| !**t)
-            .map(|(j, _)| Event::GhostRejected { point: j })
-            .collect();
+        let mut events = Vec::new();
+        identify_frame(c, st, time_s, points, &mut self.scratch, input, &mut events);
+        events.extend(
+            input
+                .taken
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| !**t)
+                .map(|(j, _)| Event::GhostRejected { point: j }),
+        );
         let r = step(
             c,
             Some(st),
@@ -226,7 +237,7 @@ impl Tracker {
             Some(&input.point_of),
             &mut self.scratch,
         )?;
-        Ok(self.commit(r, ghosts))
+        Ok(self.commit(r, events))
     }
 
     fn check_time(&self, frame: usize, time_s: f64) -> Result<(), TrackingError> {
@@ -277,17 +288,21 @@ impl Tracker {
 
 /// Stage *identify*: the frame's points identified against the prediction (twice with
 /// [`TrackerConfig::second_pass`], the second time with the hidden markers predicted in the
-/// wrist re-fit to the identified palm markers). Writes `input`: per marker its point and
-/// observation, per point whether it was taken.
+/// wrist re-fit to the identified palm markers), then verified against the model
+/// ([`verify`]). Writes `input`: per marker its point and observation, per point whether
+/// it was taken; and the re-identification events.
 fn identify_frame(
     c: &Compiled,
     st: &State,
     time_s: f64,
     points: &[[f64; 3]],
-    s: &mut IdentifyScratch,
+    scratch: &mut Scratch,
     input: &mut Input,
+    events: &mut Vec<Event>,
 ) {
+    let s = &mut scratch.identify;
     let pred = st.predict(c, time_s - st.time);
+    let mut wrist = pred.wrist;
     let point_of = &mut input.point_of;
     identify(
         c,
@@ -303,6 +318,7 @@ fn identify_frame(
     if c.config.second_pass
         && let Some(w) = refit_wrist(c, &pred, points, point_of, s)
     {
+        wrist = w;
         identify(
             c,
             st,
@@ -315,6 +331,13 @@ fn identify_frame(
             point_of,
         );
     }
+    let frame = Frame {
+        wrist: &wrist,
+        digits: &pred.digits,
+        predicted: &s.pred_world,
+        points,
+    };
+    verify(c, st, &frame, point_of, &mut scratch.verify, events);
     input.obs.clear();
     input.obs.resize(c.len(), None);
     input.taken.clear();
@@ -357,12 +380,39 @@ fn step(
         obs.iter()
             .map(|o| o.map(|w| c.hand.world_to_palm(&wrist, w))),
     );
-    let fit = fit_digits(c, st, &s.obs_palm, &pred.digits, &mut s.fit)?;
+    let mut fit = fit_digits(c, st, &s.obs_palm, &pred.digits, &mut s.fit)?;
+    model_markers(c, &fit, &mut s.marker_palm);
+    match st {
+        Some(st) => {
+            predict_hidden(
+                c,
+                st,
+                &mut s.subject_cache,
+                time_s,
+                &s.obs_palm,
+                &s.marker_palm,
+                &mut s.subject,
+                &mut s.hidden_palm,
+            );
+            refit_hidden(
+                c,
+                Some(st),
+                &s.obs_palm,
+                &s.hidden_palm,
+                &mut fit,
+                &mut s.fit,
+            );
+            model_markers(c, &fit, &mut s.marker_palm);
+        }
+        None => {
+            s.hidden_palm.clear();
+            s.hidden_palm.resize(c.len(), None);
+        }
+    }
     let posture = Posture {
         wrist,
         digits: fit.digits,
     };
-    model_markers(c, &fit, &mut s.marker_palm);
     let wrist_fit_time = if source != WristSource::Predicted {
         Some(time_s)
     } else {
@@ -475,9 +525,8 @@ fn estimate_markers(
                 }
             }
             None => {
-                let world_pred = c
-                    .hand
-                    .palm_to_world(wrist, s.marker_palm[i] + offset_of(st, i));
+                let palm = s.hidden_palm[i].unwrap_or(s.marker_palm[i] + offset_of(st, i));
+                let world_pred = c.hand.palm_to_world(wrist, palm);
                 s.estimated_world.push(world_pred);
                 if support.supports(c.kinds[i]) {
                     MarkerEstimate {

@@ -1,0 +1,219 @@
+//! Stage *verify identification*: every frame's assignment checked against the model, so
+//! that a wrong label cannot persist. For each digit with its tip and a link marker
+//! identified, the chain residual — how far the link marker lies from where the tip's
+//! inverse kinematics puts it (plus the tip's own IK residual, out of reach) — must stay
+//! below [`SUSPECT_MM`]; a digit above it holds a swapped or stolen point, and the marker
+//! whose loss costs less (the one that was hidden before, or the one farther from its
+//! prediction) gives its point up. Then each hidden marker of a digit with another marker
+//! identified may take a point no marker took, within [`REACQUIRE_GATE_MM`] of its
+//! prediction, if the chain residual with it is below [`CONSISTENT_MM`] (the point that
+//! fits best): a marker whose prediction drifted while hidden is found again in the frame
+//! it reappears.
+
+use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{Digit, DigitAngles, WristPose};
+
+use crate::compiled::{Compiled, Kind};
+use crate::digit::DigitPoint;
+use crate::estimate::Event;
+use crate::state::State;
+use crate::tip::solve_tip;
+
+/// Chain residual (mm) above which a reappearing marker's point is offered to the hidden
+/// markers of other digits.
+pub const SUSPECT_MM: f64 = 8.0;
+/// Chain residual (mm) above which a reappearing marker's point is dropped when no other
+/// marker takes it (the calibrated chain fits correct points within about 19 mm at worst
+/// on the real recording, p99 4–10 mm).
+pub const DROP_MM: f64 = 20.0;
+/// Chain residual (mm) below which a point may be given to a hidden marker.
+pub const CONSISTENT_MM: f64 = 6.0;
+/// Largest distance (mm) from its prediction at which a hidden marker is found again.
+pub const REACQUIRE_GATE_MM: f64 = 80.0;
+
+/// Working memory of the verification.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct VerifyScratch {
+    taken: Vec<bool>,
+    pts: Vec<(DigitPoint, DVec3)>,
+}
+
+/// The inputs of the verification.
+pub(crate) struct Frame<'a> {
+    /// The palm frame the points are judged in (the wrist re-fit to the identified palm
+    /// markers, or the prediction).
+    pub(crate) wrist: &'a WristPose,
+    /// The predicted digit angles (IK hints).
+    pub(crate) digits: &'a [DigitAngles; 5],
+    /// Per marker: its predicted world position.
+    pub(crate) predicted: &'a [DVec3],
+    pub(crate) points: &'a [[f64; 3]],
+}
+
+/// Checks and repairs `point_of` (per marker, its point); pushes an
+/// [`Event::Reidentified`] per marker whose point it changed and an [`Event::Suspect`] per
+/// digit marker whose chain residual stays above [`SUSPECT_MM`].
+pub(crate) fn verify(
+    c: &Compiled,
+    st: &State,
+    f: &Frame<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    let palm = |j: usize| {
+        c.hand
+            .world_to_palm(f.wrist, DVec3::from_array(f.points[j]))
+    };
+    let _occluded = |i: usize| {
+        if st.markers[i].seen {
+            c.config.ghost_cost_mm
+        } else {
+            c.config.hidden_cost_mm
+        }
+    };
+    // A marker that reappears with a point its digit's chain does not hold gives it to a
+    // hidden marker of another digit whose chain holds it clearly better, or drops it when
+    // no chain could hold it.
+    for i in 0..c.len() {
+        let (Some(j), Kind::Digit(d, _)) = (point_of[i], c.kinds[i]) else {
+            continue;
+        };
+        if st.markers[i].seen {
+            continue;
+        }
+        let Some(r) = residual(c, st, f, d, None, point_of, &palm, &mut s.pts) else {
+            continue;
+        };
+        if r <= CONSISTENT_MM {
+            continue;
+        }
+        let mut best: Option<(f64, usize)> = None;
+        for (k, &kind) in c.kinds.iter().enumerate() {
+            let Kind::Digit(e, _) = kind else { continue };
+            if e == d || (point_of[k].is_some() && st.markers[k].seen) {
+                continue;
+            }
+            if let Some(rk) = residual(c, st, f, e, Some((k, j)), point_of, &palm, &mut s.pts)
+                && rk < SUSPECT_MM
+                && rk < 0.5 * r
+                && best.is_none_or(|(b, _)| rk < b)
+            {
+                best = Some((rk, k));
+            }
+        }
+        if let Some((_, k)) = best {
+            point_of[i] = None;
+            point_of[k] = Some(j);
+            events.push(Event::Reidentified { marker: i });
+            events.push(Event::Reidentified { marker: k });
+        } else if r > DROP_MM {
+            point_of[i] = None;
+            events.push(Event::Reidentified { marker: i });
+        }
+    }
+    reacquire(c, st, f, point_of, s, events, &palm);
+}
+
+/// Gives the points no marker took to hidden markers whose digit's chain they fit.
+fn reacquire(
+    c: &Compiled,
+    st: &State,
+    f: &Frame<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+    palm: &impl Fn(usize) -> DVec3,
+) {
+    s.taken.clear();
+    s.taken.resize(f.points.len(), false);
+    for j in point_of.iter().flatten() {
+        s.taken[*j] = true;
+    }
+    for d in Digit::ALL {
+        let di = d.index();
+        if !c.digit_markers[di].iter().any(|&i| point_of[i].is_some()) {
+            continue;
+        }
+        for k in 0..c.digit_markers[di].len() {
+            let i = c.digit_markers[di][k];
+            if point_of[i].is_some() {
+                continue;
+            }
+            let mut best: Option<(f64, usize)> = None;
+            for j in 0..f.points.len() {
+                if s.taken[j]
+                    || (DVec3::from_array(f.points[j]) - f.predicted[i]).length()
+                        > REACQUIRE_GATE_MM
+                {
+                    continue;
+                }
+                if let Some(r) = residual(c, st, f, d, Some((i, j)), point_of, palm, &mut s.pts)
+                    && r < CONSISTENT_MM
+                    && best.is_none_or(|(b, _)| r < b)
+                {
+                    best = Some((r, j));
+                }
+            }
+            if let Some((_, j)) = best {
+                point_of[i] = Some(j);
+                s.taken[j] = true;
+                events.push(Event::Reidentified { marker: i });
+            }
+        }
+    }
+}
+
+/// The chain residual of digit `d` with its identified points (and `extra`: marker `i`
+/// given point `j`): the largest distance of a link marker from the tip's IK solution,
+/// combined with the tip's own residual. `None` when the tip or every link marker lacks a
+/// point.
+#[allow(clippy::too_many_arguments)]
+fn residual(
+    c: &Compiled,
+    st: &State,
+    f: &Frame<'_>,
+    d: Digit,
+    extra: Option<(usize, usize)>,
+    point_of: &[Option<usize>],
+    palm: &impl Fn(usize) -> DVec3,
+    pts: &mut Vec<(DigitPoint, DVec3)>,
+) -> Option<f64> {
+    let di = d.index();
+    let tip = c.tip[di]?;
+    let point = |i: usize| match extra {
+        Some((e, j)) if e == i => Some(j),
+        _ => point_of[i],
+    };
+    let tip_target = palm(point(tip)?) - st.markers[tip].offset;
+    pts.clear();
+    pts.push((DigitPoint::Tip, tip_target));
+    for &i in &c.digit_markers[di] {
+        if i != tip
+            && let (Kind::Digit(_, p), Some(j)) = (c.kinds[i], point(i))
+        {
+            pts.push((p, palm(j) - st.markers[i].offset));
+        }
+    }
+    if pts.len() < 2 {
+        return None;
+    }
+    let chain = c.hand.chain(d);
+    let hint = &f.digits[di];
+    let a = solve_tip(
+        chain,
+        &c.two_solutions[di],
+        tip_target,
+        c.config.mode,
+        Some(c.hand.chain_polys(d)),
+        hint,
+        pts,
+    )
+    .ok()?;
+    let tip_res = (chain.tip_marker(&a) - tip_target).length();
+    let link_res = pts[1..]
+        .iter()
+        .map(|(p, t)| (p.position(chain, &a) - *t).length())
+        .fold(0.0, f64::max);
+    Some(tip_res.hypot(link_res))
+}
