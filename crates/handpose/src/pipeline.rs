@@ -598,6 +598,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
                 Event::GhostRejected { .. } => ghosts += 1,
                 Event::Reappeared { .. } => reappeared += 1,
                 Event::Disappeared { .. } => disappeared += 1,
+                Event::Reidentified { .. } | Event::Suspect { .. } => {}
             }
         }
         match e.wrist {

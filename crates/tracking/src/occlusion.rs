@@ -9,21 +9,26 @@
 //! * **subject** — the ridge regression of the marker on the digit markers seen in this
 //!   frame, learned online from this subject's frames ([`crate::subject`]).
 //!
-//! The blend is the inverse-variance mean, each source's variance growing with the time
-//! the marker has been hidden `t`: own path `σ_P² = K_PATH · t³` (a random walk in
-//! acceleration), model `σ_M² = M0 + K_MODEL · t`, subject `σ_R² = s²_R + R0` with `s²_R`
-//! the regression's residual variance so far. The blend then drives the digit fit as a
+//! The blend is the inverse-variance mean, each source's nominal variance growing with the
+//! time the marker has been hidden `t` — own path `σ_P² = P0 + K_PATH · t³` (a random walk
+//! in acceleration), model `σ_M² = M0 + K_MODEL · t`, subject `σ_R² = s²_R + R0` with `s²_R`
+//! the regression's residual variance so far — times a scale learned from how right each
+//! source would have been whenever a marker reappeared (the squared error over the nominal
+//! variance, smoothed): the source that has been right recently carries the prediction. The blend then drives the digit fit as a
 //! pseudo-observation of the hidden marker (the chain constraints from the digit's seen
 //! markers still hold) and is the reported position.
 
+use handpose_kinematics::DigitAngles;
 use handpose_kinematics::glam::DVec3;
 
 use crate::compiled::{Compiled, Kind};
-use crate::state::State;
+use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, fit_digit};
+use crate::fit::PARTIAL_PRIOR_MM;
+use crate::state::{MarkerTrack, State};
 use crate::subject::SubjectCache;
 
 /// Own path: variance growth, mm² / s³.
-const K_PATH: f64 = 1.0e4;
+const K_PATH: f64 = 1.0e5;
 /// Own path: variance floor, mm².
 const P0: f64 = 0.05;
 /// Model: variance at the start of a gap, mm².
@@ -36,10 +41,44 @@ const R0: f64 = 0.5;
 /// Time constant (s) of the decay of the own path's velocity.
 const PATH_TAU_S: f64 = 0.15;
 
+/// The sources, in the order of [`State::source_scale`]: own path, model, subject.
+pub(crate) const SOURCES: usize = 3;
+
+/// Gain of the per-source error scales (fraction of a new reappearance's ratio taken).
+const SCALE_GAIN: f64 = 0.1;
+
+/// Bounds of a source's error scale.
+const SCALE_RANGE: (f64, f64) = (0.05, 100.0);
+
+/// Working memory of [`judge_sources`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct JudgeScratch {
+    palm: Vec<Option<DVec3>>,
+    subject: Vec<Option<(DVec3, f64)>>,
+}
+
+/// The three sources' predictions of hidden marker `i` with their nominal variances per
+/// axis (before the learned scales), in [`SOURCES`] order.
+fn sources(
+    t: &MarkerTrack,
+    gap: f64,
+    last: DVec3,
+    model: DVec3,
+    subject: Option<(DVec3, f64)>,
+) -> [Option<(DVec3, f64)>; SOURCES] {
+    let decay = PATH_TAU_S * (1.0 - (-gap / PATH_TAU_S).exp());
+    [
+        Some((last + t.palm_vel * decay, P0 + K_PATH * gap * gap * gap)),
+        Some((model + t.offset, M0 + K_MODEL * gap)),
+        subject.map(|(p, var)| (p, var + R0)),
+    ]
+}
+
 /// Per digit marker hidden in this frame and seen before, its predicted palm-frame position
-/// into `out` (`None` elsewhere). Reads the state's tracks and subject model, the frame's
-/// palm-frame observations `obs_palm` and the model's markers `marker_palm` at the posture
-/// fit to the seen markers.
+/// into `out` (`None` elsewhere): the sources weighted by the inverse of their nominal
+/// variance times the state's learned scale. Reads the state's tracks, scales and subject
+/// model, the frame's palm-frame observations `obs_palm` and the model's markers
+/// `marker_palm` at the posture fit to the seen markers.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn predict_hidden(
     c: &Compiled,
@@ -75,21 +114,107 @@ pub(crate) fn predict_hidden(
         let gap = (time_s - last_time).max(0.0);
         let mut num = DVec3::ZERO;
         let mut den = 0.0;
-        let mut add = |p: DVec3, var: f64| {
-            let w = 1.0 / var.max(1e-6);
-            num += w * p;
-            den += w;
-        };
-        let decay = PATH_TAU_S * (1.0 - (-gap / PATH_TAU_S).exp());
-        add(last + t.palm_vel * decay, P0 + K_PATH * gap * gap * gap);
-        let model = marker_palm[i] + t.offset;
-        add(model, M0 + K_MODEL * gap);
-        if let Some((p, var)) = subject[i] {
-            add(p, var + R0);
+        for (k, src) in sources(t, gap, last, marker_palm[i], subject[i])
+            .into_iter()
+            .enumerate()
+        {
+            if let Some((p, var)) = src {
+                let w = 1.0 / (var * st.source_scale[k]).max(1e-6);
+                num += w * p;
+                den += w;
+            }
         }
         let p = num / den;
         if p.is_finite() {
             out[i] = Some(p);
         }
+    }
+}
+
+/// How right each source would have been for the digit markers that reappear in this
+/// frame: per reappearance and source, `(source, squared error per axis / nominal
+/// variance)` into `out`. The model is judged by the digit fit to its other seen markers
+/// (started from the predicted angles `pred_digits`), the subject regression by the frame's
+/// other markers.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn judge_sources(
+    c: &Compiled,
+    st: &State,
+    cache: &mut SubjectCache,
+    time_s: f64,
+    obs_palm: &[Option<DVec3>],
+    pred_digits: &[DigitAngles; 5],
+    tmp: &mut JudgeScratch,
+    out: &mut Vec<(usize, f64)>,
+) {
+    out.clear();
+    for i in 0..c.len() {
+        let t = &st.markers[i];
+        let (Some(obs), Kind::Digit(..), false, Some((last, last_time))) =
+            (obs_palm[i], c.kinds[i], t.seen, t.palm_last)
+        else {
+            continue;
+        };
+        let JudgeScratch { palm, subject } = tmp;
+        palm.clear();
+        palm.extend_from_slice(obs_palm);
+        palm[i] = None;
+        subject.clear();
+        subject.resize(c.len(), None);
+        st.subject.predict(cache, palm, subject);
+        let model = model_without(c, st, i, obs_palm, pred_digits);
+        let gap = (time_s - last_time).max(0.0);
+        for (k, src) in sources(t, gap, last, model, subject[i])
+            .into_iter()
+            .enumerate()
+        {
+            if let Some((p, var)) = src {
+                let ratio = (p - obs).length_squared() / 3.0 / var.max(1e-6);
+                if ratio.is_finite() {
+                    out.push((k, ratio));
+                }
+            }
+        }
+    }
+}
+
+/// Marker `i` (palm frame, no offset) at its digit's angles fit to the digit's other seen
+/// markers, as [`crate::fit`] does with the marker hidden (the prediction where none is).
+fn model_without(
+    c: &Compiled,
+    st: &State,
+    i: usize,
+    obs_palm: &[Option<DVec3>],
+    pred_digits: &[DigitAngles; 5],
+) -> DVec3 {
+    let Kind::Digit(d, point) = c.kinds[i] else {
+        return c.model_palm(c.kinds[i], pred_digits);
+    };
+    let di = d.index();
+    let chain = c.hand.chain(d);
+    let mut pts = [(DigitPoint::Tip, DVec3::ZERO); MAX_DIGIT_MARKERS];
+    let mut n = 0;
+    for &k in &c.digit_markers[di] {
+        if k != i
+            && n < MAX_DIGIT_MARKERS
+            && let (Kind::Digit(_, p), Some(w)) = (c.kinds[k], obs_palm[k])
+        {
+            pts[n] = (p, w - st.markers[k].offset);
+            n += 1;
+        }
+    }
+    let hint = &pred_digits[di];
+    let a = if n == 0 {
+        *hint
+    } else {
+        fit_digit(chain, &pts[..n], hint, hint, PARTIAL_PRIOR_MM, 8).0
+    };
+    point.position(chain, &a)
+}
+
+/// The learned scales after this frame's judgements.
+pub(crate) fn update_scales(scale: &mut [f64; SOURCES], judged: &[(usize, f64)]) {
+    for &(k, ratio) in judged {
+        scale[k] = (scale[k] + SCALE_GAIN * (ratio - scale[k])).clamp(SCALE_RANGE.0, SCALE_RANGE.1);
     }
 }

@@ -6,6 +6,7 @@ use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose};
 
 use crate::compiled::{Compiled, Kind};
 use crate::estimate::WristSource;
+use crate::occlusion::{SOURCES, update_scales};
 use crate::subject::SubjectModel;
 
 /// Smoothing of the per-marker model offsets (fraction of the new residual taken per frame).
@@ -14,9 +15,8 @@ const OFFSET_GAIN: f64 = 0.05;
 /// Largest model offset of a marker, mm: a larger residual is a bad fit, not a placement.
 const OFFSET_MAX_MM: f64 = 10.0;
 
-/// Smoothing of the palm-frame velocity of a marker (fraction of the new difference taken
-/// per frame).
-const PALM_VEL_GAIN: f64 = 0.5;
+/// Time constant (s) of the smoothing of a marker's palm-frame velocity.
+const PALM_VEL_SMOOTHING_S: f64 = 0.05;
 
 /// One marker's track.
 #[derive(Debug, Clone)]
@@ -78,6 +78,9 @@ pub(crate) struct State {
     pub(crate) markers: Vec<MarkerTrack>,
     /// The online linear model of this subject's digit markers.
     pub(crate) subject: SubjectModel,
+    /// Per source of the hidden-marker prediction (own path, model, subject): the learned
+    /// scale of its nominal variance.
+    pub(crate) source_scale: [f64; SOURCES],
 }
 
 /// The outcome of a frame's fit that the state update needs.
@@ -95,6 +98,8 @@ pub(crate) struct FrameFit<'a> {
     pub(crate) marker_palm: &'a [DVec3],
     /// Per marker: the reported world position (observed or predicted).
     pub(crate) estimated_world: &'a [DVec3],
+    /// How right each source of the hidden-marker prediction would have been.
+    pub(crate) judged: &'a [(usize, f64)],
 }
 
 /// The offset of marker `i` (zero before the first frame).
@@ -183,6 +188,7 @@ impl State {
             digit_obs_time: fit.digit_obs_time,
             markers,
             subject,
+            source_scale: [1.0; SOURCES],
         }
     }
 
@@ -196,6 +202,7 @@ impl State {
         if fit.source == WristSource::Rigid {
             self.subject.learn(fit.obs_palm);
         }
+        update_scales(&mut self.source_scale, fit.judged);
         let wrist = fit.posture.wrist;
         let wrist_fit = fit.source != WristSource::Predicted;
         let (mut lin, mut ang) = self.wrist_vel;
@@ -291,7 +298,8 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
             match t.palm_last {
                 Some((q, tq)) if t.seen && fit.time > tq => {
                     let inst = (p - q) / (fit.time - tq);
-                    t.palm_vel += PALM_VEL_GAIN * (inst - t.palm_vel);
+                    let g = 1.0 - (-(fit.time - tq) / PALM_VEL_SMOOTHING_S).exp();
+                    t.palm_vel += g * (inst - t.palm_vel);
                 }
                 _ => t.palm_vel = DVec3::ZERO,
             }

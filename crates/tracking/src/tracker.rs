@@ -11,10 +11,10 @@ use crate::error::TrackingError;
 use crate::estimate::{Event, MarkerEstimate, MarkerStatus, PoseEstimate, WristSource};
 use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
-use crate::occlusion::predict_hidden;
+use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
 use crate::state::{FrameFit, State, offset_of};
 use crate::subject::SubjectCache;
-use crate::verify::{Frame, VerifyScratch, verify};
+use crate::verify::{Frame, SUSPECT_MM, VerifyScratch, verify};
 
 /// Most points accepted in one unlabeled frame.
 pub const MAX_POINTS: usize = 10_000;
@@ -48,6 +48,9 @@ struct Scratch {
     /// Per hidden digit marker: the subject regression's prediction and variance.
     subject: Vec<Option<(DVec3, f64)>>,
     subject_cache: SubjectCache,
+    /// The sources' judgements at this frame's reappearances.
+    judged: Vec<(usize, f64)>,
+    judge_tmp: JudgeScratch,
 }
 
 /// A streaming hand tracker: push frames in time order, get one [`PoseEstimate`] per frame.
@@ -276,6 +279,7 @@ impl Tracker {
             obs_palm: &s.obs_palm,
             marker_palm: &s.marker_palm,
             estimated_world: &s.estimated_world,
+            judged: &s.judged,
         };
         match &mut self.state {
             Some(st) => st.advance(&self.compiled, estimate.frame, &fit),
@@ -403,10 +407,21 @@ fn step(
                 &mut s.fit,
             );
             model_markers(c, &fit, &mut s.marker_palm);
+            judge_sources(
+                c,
+                st,
+                &mut s.subject_cache,
+                time_s,
+                &s.obs_palm,
+                &pred.digits,
+                &mut s.judge_tmp,
+                &mut s.judged,
+            );
         }
         None => {
             s.hidden_palm.clear();
             s.hidden_palm.resize(c.len(), None);
+            s.judged.clear();
         }
     }
     let posture = Posture {
@@ -430,14 +445,14 @@ fn step(
         wrist_fit_time,
         digit_obs_time,
     };
-    let (markers, events) = estimate_markers(c, st, &wrist, obs, point_of, &support, s);
+    let (markers, mut events) = estimate_markers(c, st, &wrist, obs, point_of, &support, s);
     Ok(Step {
         estimate: PoseEstimate {
             frame,
             time_s,
             posture,
             markers,
-            fit_error: fit_error(c, &wrist, obs, &s.marker_palm),
+            fit_error: fit_error(c, &wrist, obs, &s.marker_palm, &mut events),
             wrist: source,
             events,
         },
@@ -557,12 +572,14 @@ fn estimate_markers(
     (markers, events)
 }
 
-/// The paper's fit error `e(j) = Σ d_i / Σ L_i` over the digits whose tip is observed.
+/// The paper's fit error `e(j) = Σ d_i / Σ L_i` over the digits whose tip is observed; an
+/// [`Event::Suspect`] per tip with `d_i` above [`SUSPECT_MM`].
 fn fit_error(
     c: &Compiled,
     wrist: &WristPose,
     obs: &[Option<DVec3>],
     marker_palm: &[DVec3],
+    events: &mut Vec<Event>,
 ) -> Option<f64> {
     let mut num = 0.0;
     let mut den = 0.0;
@@ -571,7 +588,11 @@ fn fit_error(
             && let Some(w) = obs[i]
         {
             let model = c.hand.palm_to_world(wrist, marker_palm[i]);
-            num += (model - w).length();
+            let dist = (model - w).length();
+            if dist > SUSPECT_MM {
+                events.push(Event::Suspect { marker: i });
+            }
+            num += dist;
             den += c.digit_length[d.index()];
         }
     }
