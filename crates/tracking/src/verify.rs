@@ -65,13 +65,32 @@ pub(crate) fn verify(
         c.hand
             .world_to_palm(f.wrist, DVec3::from_array(f.points[j]))
     };
-    let _occluded = |i: usize| {
-        if st.markers[i].seen {
-            c.config.ghost_cost_mm
-        } else {
-            c.config.hidden_cost_mm
+    // A digit whose chain cannot hold its points at all (a point stolen from another
+    // object, followed by the marker's own track): the marker farther from where the model
+    // puts it in the hand frame gives its point up.
+    for d in Digit::ALL {
+        let Some(r) = residual(c, st, f, d, None, point_of, &palm, &mut s.pts) else {
+            continue;
+        };
+        if r <= DROP_MM {
+            continue;
         }
-    };
+        let model_dist = |i: usize| {
+            point_of[i].map_or(f64::NEG_INFINITY, |j| {
+                let p = c.predicted_world(i, f.wrist, f.digits, st.markers[i].offset);
+                (DVec3::from_array(f.points[j]) - p).length()
+            })
+        };
+        let worst = c.digit_markers[d.index()]
+            .iter()
+            .copied()
+            .max_by(|&a, &b| model_dist(a).total_cmp(&model_dist(b)));
+        if let Some(i) = worst
+            && point_of[i].take().is_some()
+        {
+            events.push(Event::Reidentified { marker: i });
+        }
+    }
     // A marker that reappears with a point its digit's chain does not hold gives it to a
     // hidden marker of another digit whose chain holds it clearly better, or drops it when
     // no chain could hold it.
