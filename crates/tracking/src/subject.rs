@@ -185,3 +185,59 @@ impl SubjectModel {
         Some(Fit { at: n, beta, var })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Four markers in a plane-like linear relation: marker 3 = marker 0 + marker 1 −
+    /// marker 2 + (1, 2, 3), so the regression recovers it from the other three.
+    fn frame(k: usize) -> Vec<Option<DVec3>> {
+        let t = k as f64 * 0.1;
+        let a = DVec3::new(t.sin() * 100.0, t.cos() * 70.0, 30.0 * (0.2 * t).sin());
+        let b = DVec3::new(
+            (1.3 * t).cos() * 50.0,
+            20.0 * (0.9 * t).cos(),
+            (0.7 * t).sin() * 90.0,
+        );
+        let c = DVec3::new(
+            40.0 * (0.3 * t).cos(),
+            (0.4 * t).sin() * 60.0,
+            (2.1 * t).cos() * 40.0,
+        );
+        vec![
+            Some(a),
+            Some(b),
+            Some(c),
+            Some(a + b - c + DVec3::new(1.0, 2.0, 3.0)),
+        ]
+    }
+
+    #[test]
+    fn a_linear_relation_is_learned_and_predicts_the_hidden_marker() {
+        let mut m = SubjectModel::new(vec![0, 1, 2, 3]);
+        let mut cache = SubjectCache::default();
+        let mut out = vec![None; 4];
+        for k in 0..20 {
+            m.learn(&frame(k));
+        }
+        let mut probe = frame(500);
+        let truth = probe[3].unwrap();
+        probe[3] = None;
+        m.predict(&mut cache, &probe, &mut out);
+        assert!(out[3].is_none(), "predicted before {MIN_FRAMES} frames");
+        for k in 20..400 {
+            m.learn(&frame(k));
+        }
+        m.predict(&mut cache, &probe, &mut out);
+        let (p, var) = out[3].expect("a prediction");
+        assert!((p - truth).length() < 1.0, "{p} vs {truth}");
+        // The marker itself varies by thousands of mm² per axis.
+        assert!(var < 20.0, "residual variance {var}");
+        assert!(out[..3].iter().all(Option::is_none));
+        // A frame with a marker missing is not learned.
+        let before = m.count;
+        m.learn(&probe);
+        assert_eq!(m.count, before);
+    }
+}
