@@ -10,8 +10,9 @@
 //!   frame, learned online from this subject's frames ([`crate::subject`]).
 //!
 //! The blend is the inverse-variance mean, each source's nominal variance growing with the
-//! time the marker has been hidden `t` — own path `σ_P² = P0 + K_PATH · t³` (a random walk
-//! in acceleration), model `σ_M² = M0 + K_MODEL · t`, subject `σ_R² = s²_R + R0` with `s²_R`
+//! time the marker has been hidden `t` — own path `σ_P² = P0 + σ_v² · τ(t)² + K_PATH · t³`
+//! (the noise of its velocity `σ_v²` over the damped horizon `τ(t)`, and a random walk in
+//! acceleration), model `σ_M² = M0 + K_MODEL · t`, subject `σ_R² = s²_R + R0` with `s²_R`
 //! the regression's residual variance so far — times a scale learned from how right each
 //! source would have been whenever a marker reappeared (the squared error over the nominal
 //! variance, smoothed): the source that has been right recently carries the prediction. The blend then drives the digit fit as a
@@ -68,7 +69,10 @@ fn sources(
 ) -> [Option<(DVec3, f64)>; SOURCES] {
     let decay = PATH_TAU_S * (1.0 - (-gap / PATH_TAU_S).exp());
     [
-        Some((last + t.palm_vel * decay, P0 + K_PATH * gap * gap * gap)),
+        Some((
+            last + t.palm_vel * decay,
+            P0 + t.palm_vel_var * decay * decay + K_PATH * gap * gap * gap,
+        )),
         Some((model + t.offset, M0 + K_MODEL * gap)),
         subject.map(|(p, var)| (p, var + R0)),
     ]

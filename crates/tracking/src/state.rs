@@ -39,6 +39,9 @@ pub(crate) struct MarkerTrack {
     pub(crate) palm_last: Option<(DVec3, f64)>,
     /// Smoothed palm-frame velocity at the last observation, mm/s.
     pub(crate) palm_vel: DVec3,
+    /// Variance per axis of the smoothed palm-frame velocity, (mm/s)²: the smoothed squared
+    /// innovation, scaled by the smoothing's noise gain `g / (2 − g)`.
+    pub(crate) palm_vel_var: f64,
 }
 
 impl MarkerTrack {
@@ -53,6 +56,7 @@ impl MarkerTrack {
         last_seen: None,
         palm_last: None,
         palm_vel: DVec3::ZERO,
+        palm_vel_var: 0.0,
     };
 }
 
@@ -299,7 +303,9 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
                 Some((q, tq)) if t.seen && fit.time > tq => {
                     let inst = (p - q) / (fit.time - tq);
                     let g = 1.0 - (-(fit.time - tq) / PALM_VEL_SMOOTHING_S).exp();
+                    let innovation = (inst - t.palm_vel).length_squared() / 3.0;
                     t.palm_vel += g * (inst - t.palm_vel);
+                    t.palm_vel_var += g * (innovation * g / (2.0 - g) - t.palm_vel_var);
                 }
                 _ => t.palm_vel = DVec3::ZERO,
             }
