@@ -29,7 +29,7 @@ pub enum WristSearch {
 }
 
 /// Tracker parameters. Build with struct update syntax from [`Default`]; checked by
-/// [`TrackerConfig::validate`] (and by [`Tracker::new`]).
+/// [`TrackerConfig::validate`] (and by [`Tracker::new`](crate::Tracker::new)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackerConfig {
     /// Inverse-kinematics mode of the digit fits (exact by default; [`IkMode::Paper`] for
@@ -62,7 +62,7 @@ pub struct TrackerConfig {
     /// (0: the last difference, as the paper).
     pub velocity_smoothing_s: f64,
     /// A hidden marker whose digit (or the wrist) has had no observation for longer than
-    /// this (s) is reported [`MarkerStatus::Missing`].
+    /// this (s) is reported [`MarkerStatus::Missing`](crate::MarkerStatus::Missing).
     pub max_prediction_s: f64,
     /// Fit a digit to all its seen markers (tip and link markers, least squares) rather than
     /// to its tip alone when the tip is seen.

@@ -44,14 +44,23 @@
 //!    [`TrackerConfig::second_pass`], the wrist is re-fit to the identified palm markers and
 //!    the hidden markers re-predicted in that frame before a second assignment. Points given
 //!    to no marker are reported as [`Event::GhostRejected`].
-//! 3. **Wrist fit** (§4.1): Kabsch ([`fit_rigid`](handpose_kinematics::fit_rigid)) with three
+//! 3. **Verification** of the identification against the model (`verify` module): a digit
+//!    whose chain cannot hold its points at all (chain residual above 20 mm: the link
+//!    marker far from where the tip's IK puts it) gives up the point farther from the
+//!    hand-frame model; a reappearing marker whose chain residual exceeds
+//!    [`CONSISTENT_MM`] gives its point to a hidden marker of another digit whose chain
+//!    holds it clearly better (or drops it above 20 mm); a hidden marker of a digit with
+//!    another marker seen takes a point no marker took, within [`REACQUIRE_GATE_MM`] of its
+//!    prediction, when its chain holds it within [`CONSISTENT_MM`]. Each change is an
+//!    [`Event::Reidentified`].
+//! 4. **Wrist fit** (§4.1): Kabsch ([`fit_rigid`](handpose_kinematics::fit_rigid)) with three
 //!    or more palm markers ([`WristSource::Rigid`]); with two, the modGA search of the
 //!    alignment measure ([`wrist`] module docs) seeded by the closed form
 //!    [`fit_two_markers_and_plane`](handpose_kinematics::fit_two_markers_and_plane) (middle
 //!    tip seen) and by the prediction ([`WristSource::Genetic`]; or the closed form alone
 //!    with [`WristSearch::ClosedForm`]: [`WristSource::TwoMarkerPlane`]); with fewer, the
 //!    prediction ([`WristSource::Predicted`]), translated to a single seen palm marker.
-//! 4. **Digits**: a seen tip is solved by the closed-form inverse kinematics
+//! 5. **Digits**: a seen tip is solved by the closed-form inverse kinematics
 //!    ([`TrackerConfig::mode`]) started from the prediction. A digit whose tip is hidden
 //!    but a link marker seen is fit by a damped Gauss–Newton over its three angles (abd,
 //!    base, middle; the last joint coupled) to the seen markers, with a prior of
@@ -65,11 +74,23 @@
 //!    prediction best is kept. A digit with nothing seen keeps its prediction. Which of a
 //!    digit's angles were determined is tracked: only those update their velocity.
 //!
-//! What is measured (seeded synthetic sequences with ground truth, `examples/identification.rs`,
-//! asserted in `tests/accuracy.rs`): at about 5 % of markers occluded and up to 3 ghosts per
-//! frame, ≥ 99.99 % of points identified at 100 Hz and ≥ 99.3 % at 10 Hz (glove13 and
-//! lien7); over 300 ms fingertip gaps the prediction is off by about 5 mm where holding
-//! the marker in the hand frame is off by 9–10 mm.
+//! 6. **Hidden digit markers** (`occlusion` module): each is predicted in the palm frame
+//!    from three sources — the model (the digit fit to its seen markers, plus the marker's
+//!    offset), the marker's own palm-frame path (last position plus damped velocity), and
+//!    an online ridge regression of this subject's digit markers on those seen in the
+//!    frame (`subject` module) — blended by inverse variance, each source's variance
+//!    growing with the gap and scaled by how right the source was at past reappearances.
+//!    A digit whose tip is hidden is re-fit to its seen markers and these predictions,
+//!    which are the reported positions.
+//! 7. **Markers, fit error, events**: every marker's estimate, `e(j)`, and an
+//!    [`Event::Suspect`] per observed tip farther than [`SUSPECT_MM`] from its digit's fit;
+//!    then the **state update** (tracks, offsets, velocities, the subject model).
+//!
+//! What is measured: on seeded synthetic sequences with ground truth
+//! (`examples/identification.rs`; asserted in `tests/accuracy.rs`: ≥ 99.9 % at 100 Hz,
+//! ≥ 99 % at 10 Hz, prediction over 300 ms gaps below the hand-frame hold); on the real
+//! recording with injected gaps (`examples/real_gaps.rs`, and `handpose evaluate`). The
+//! figures are in `docs/results.md`.
 //!
 //! Units: millimetres, radians, seconds. Determinism: the output depends only on the
 //! input and [`TrackerConfig::seed`] (bit for bit, on any thread); a [`Tracker`] is `Send`.
