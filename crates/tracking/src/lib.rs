@@ -45,11 +45,11 @@
 //!    the hidden markers re-predicted in that frame before a second assignment. Points given
 //!    to no marker are reported as [`Event::GhostRejected`].
 //! 3. **Verification** of the identification against the model (`verify` module): a digit
-//!    whose chain cannot hold its points at all (chain residual above 20 mm: the link
+//!    whose chain cannot hold its points at all (chain residual above [`STUCK_MM`]: the link
 //!    marker far from where the tip's IK puts it) gives up the point farther from the
 //!    hand-frame model; a reappearing marker whose chain residual exceeds
 //!    [`CONSISTENT_MM`] gives its point to a hidden marker of another digit whose chain
-//!    holds it clearly better (or drops it above 20 mm); a hidden marker of a digit with
+//!    holds it clearly better (or drops it above [`DROP_MM`]); a hidden marker of a digit with
 //!    another marker seen takes a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //!    prediction, when its chain holds it within [`CONSISTENT_MM`]. Each change is an
 //!    [`Event::Reidentified`].
@@ -160,7 +160,7 @@ pub use fit::PARTIAL_PRIOR_MM;
 pub use handpose_kinematics::IkMode;
 pub use sequence::{track_labeled, track_unlabeled};
 pub use tracker::{MAX_POINTS, Tracker};
-pub use verify::{CONSISTENT_MM, REACQUIRE_GATE_MM, SUSPECT_MM};
+pub use verify::{CONSISTENT_MM, DROP_MM, REACQUIRE_GATE_MM, STUCK_MM, SUSPECT_MM};
 
 /// Static assertion that a [`Tracker`] can be moved to another thread.
 const _: fn() = || {

@@ -26,6 +26,10 @@ pub const SUSPECT_MM: f64 = 8.0;
 /// marker takes it (the calibrated chain fits correct points within about 19 mm at worst
 /// on the real recording, p99 4–10 mm).
 pub const DROP_MM: f64 = 20.0;
+/// Chain residual (mm) above which a digit gives up a point in any frame (correct points
+/// reach 20.4 mm on the vendored excerpt of the real recording, calibrated on itself, where
+/// its ring chain fits worst).
+pub const STUCK_MM: f64 = 25.0;
 /// Chain residual (mm) below which a point may be given to a hidden marker.
 pub const CONSISTENT_MM: f64 = 6.0;
 /// Largest distance (mm) from its prediction at which a hidden marker is found again.
@@ -65,14 +69,14 @@ pub(crate) fn verify(
         c.hand
             .world_to_palm(f.wrist, DVec3::from_array(f.points[j]))
     };
-    // A digit whose chain cannot hold its points at all (a point stolen from another
-    // object, followed by the marker's own track): the marker farther from where the model
-    // puts it in the hand frame gives its point up.
+    // A digit whose chain cannot hold its points at all (residual above `STUCK_MM`: a point
+    // stolen from another object, followed by the marker's own track): the marker farther
+    // from where the model puts it in the hand frame gives its point up.
     for d in Digit::ALL {
         let Some(r) = residual(c, st, f, d, None, point_of, &palm, &mut s.pts) else {
             continue;
         };
-        if r <= DROP_MM {
+        if r <= STUCK_MM {
             continue;
         }
         let model_dist = |i: usize| {
