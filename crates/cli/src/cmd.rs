@@ -394,33 +394,17 @@ struct TrackSetup {
     units: Option<LengthUnit>,
 }
 
-/// The marker set to track `seq` with: `--markerset`, else the model's calibrated set when
-/// it matches the labels at least as well as the best shipped set, else the best shipped set.
-fn choose_markerset(setup: &TrackSetup, seq: &MarkerSequence) -> Result<MarkerSet, PipelineError> {
-    if let Some(spec) = &setup.markerset {
-        return pipeline::resolve_markerset(Some(spec), seq.names());
-    }
-    let best = pipeline::resolve_markerset(None, seq.names());
-    match (&setup.model_set, best) {
-        (Some(m), Ok(b)) => Ok(
-            if pipeline::matching_markers(m, seq.names())
-                >= pipeline::matching_markers(&b, seq.names())
-            {
-                m.clone()
-            } else {
-                b
-            },
-        ),
-        (Some(m), Err(_)) if pipeline::matching_markers(m, seq.names()) > 0 => Ok(m.clone()),
-        (_, r) => r,
-    }
-}
-
 fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
     let t0 = Instant::now();
     let seq = prepared(input, setup.units)?;
     let read_s = t0.elapsed().as_secs_f64();
-    let set = choose_markerset(setup, &seq).map_err(|e| at(input, e))?;
+    let chosen = pipeline::choose_track_markerset(
+        setup.markerset.as_deref(),
+        setup.model_set.as_ref(),
+        seq.names(),
+    )
+    .map_err(|e| at(input, e))?;
+    let set = chosen.set;
     let name = input
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -439,16 +423,26 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     let mut report = pipeline::report(&tracked, &seq);
     report.input = Some(input.display().to_string());
     report.timings.read_s = Some(read_s);
+    report.markerset = chosen.choice;
+    if let Some(w) = chosen.warning {
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+        report.warnings.push(w);
+    }
     pipeline::write_outputs(dir, &tracked, &report).map_err(|e| at(dir, e))?;
     Ok(report)
 }
 
 fn summary(report: &Report, dir: &Path) -> String {
     let mut s = format!(
-        "{}: {} frames ({}), fit error e(j) mean {:.4} max {:.4}, markers observed {} / predicted {} / missing {}, reappeared {}, ghosts rejected {}",
+        "{}: {} frames ({}, {} placement), fit error e(j) mean {:.4} max {:.4}, markers observed {} / predicted {} / missing {}, reappeared {}, ghosts rejected {}",
         report.input.as_deref().unwrap_or("input"),
         report.frames,
-        report.markerset,
+        report.markerset.name,
+        match report.markerset.placement {
+            pipeline::Placement::Calibrated => "calibrated",
+            pipeline::Placement::Default => "default",
+            pipeline::Placement::File => "file",
+        },
         report.fit_error.mean,
         report.fit_error.max,
         report.observed,
@@ -594,6 +588,7 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
     let mut report = pipeline::report(&tracked, &seq);
     report.input = Some("input.csv".into());
     report.timings.calibrate_s = Some(calibrate_s);
+    report.markerset.placement = pipeline::Placement::Calibrated;
 
     let written = pipeline::stage(dir, |stage| {
         let mut names = pipeline::write_track_files(stage, &tracked, &report)?;

@@ -71,6 +71,11 @@ pub fn print_error(e: &anyhow::Error) {
     eprintln!("handpose: error: {msg}");
 }
 
+/// Prints `handpose: warning: <message>` as one line on stderr (also with `--quiet`).
+pub fn warn(msg: &str) {
+    eprintln!("handpose: warning: {}", msg.replace(['\n', '\r'], " "));
+}
+
 /// Writes `text` to stdout; a closed pipe (`handpose inspect x | head`) is not an error.
 pub fn out(text: &str) {
     use std::io::Write;

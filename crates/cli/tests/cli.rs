@@ -698,5 +698,6 @@ fn vicon_subject_prefixes_are_matched() {
     std::fs::write(d.join("vicon.csv"), out).unwrap();
     ok(d, &["track", "vicon.csv", "--model", "m.json", "-o", "o"]);
     let r = check_track_dir(&d.join("o"), 40, 7);
-    assert_eq!(r["markerset"], "lien7");
+    assert_eq!(r["markerset"]["name"], "lien7");
+    assert_eq!(r["markerset"]["placement"], "calibrated");
 }

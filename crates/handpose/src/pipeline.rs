@@ -225,6 +225,111 @@ pub fn matching_markers(set: &MarkerSet, labels: &[String]) -> usize {
         .count()
 }
 
+/// Where the marker positions on the hand come from in a run of `track`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Placement {
+    /// The placement stored in MODEL.json by `calibrate` (the subject's own).
+    Calibrated,
+    /// The shipped set's default placement on the average hand.
+    Default,
+    /// A marker-set file given with `--markerset FILE`.
+    File,
+}
+
+/// The marker set a run used, as `report.json` records it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct MarkerSetChoice {
+    /// The set's name.
+    pub name: String,
+    /// Where its placement came from.
+    pub placement: Placement,
+}
+
+/// The marker set to track with and why (see [`choose_track_markerset`]).
+#[derive(Debug, Clone)]
+pub struct ChosenSet {
+    /// The set.
+    pub set: MarkerSet,
+    /// Its name and placement, for `report.json`.
+    pub choice: MarkerSetChoice,
+    /// A warning for the user when the choice does not match the model (the model was
+    /// calibrated for another set, or a file overrides the calibrated placement).
+    pub warning: Option<String>,
+}
+
+/// The marker set `track` uses. `spec` is `--markerset` (a shipped name or a file),
+/// `model_set` the set stored in MODEL.json, `labels` the file's marker names.
+///
+/// * Naming the set the model was calibrated for (or naming none, when the file has its
+///   markers) uses the model's calibrated placement.
+/// * Another shipped set uses its default placement, with a warning that the model was
+///   calibrated for a different set.
+/// * A file uses the file's placement, with a warning when the model has a calibrated one.
+pub fn choose_track_markerset(
+    spec: Option<&str>,
+    model_set: Option<&MarkerSet>,
+    labels: &[String],
+) -> Result<ChosenSet, PipelineError> {
+    let chosen = |set: MarkerSet, placement: Placement, warning: Option<String>| ChosenSet {
+        choice: MarkerSetChoice {
+            name: set.name.clone(),
+            placement,
+        },
+        set,
+        warning,
+    };
+    let other_set = |m: &MarkerSet, set: &MarkerSet| {
+        format!(
+            "the model was calibrated for marker set {}, not {}: tracking with {}'s default placement on the calibrated hand",
+            m.name, set.name, set.name
+        )
+    };
+    match (spec, model_set) {
+        (Some(name), Some(m)) if name == m.name => {
+            Ok(chosen(m.clone(), Placement::Calibrated, None))
+        }
+        (Some(name), m) if SHIPPED_MARKER_SETS.contains(&name) => {
+            let set = MarkerSet::builtin(name)?;
+            let warning = m.map(|m| other_set(m, &set));
+            Ok(chosen(set, Placement::Default, warning))
+        }
+        (Some(file), m) => {
+            let set = resolve_markerset(Some(file), labels)?;
+            let warning = m.map(|m| {
+                if m.name == set.name {
+                    format!(
+                        "{file}: its placement of {} replaces the one the model was calibrated with",
+                        set.name
+                    )
+                } else {
+                    format!(
+                        "{file}: the model was calibrated for marker set {}, not {}: tracking with the file's placement",
+                        m.name, set.name
+                    )
+                }
+            });
+            Ok(chosen(set, Placement::File, warning))
+        }
+        (None, Some(m)) => {
+            let best = resolve_markerset(None, labels);
+            match best {
+                Ok(b) if matching_markers(&b, labels) > matching_markers(m, labels) => {
+                    let warning = Some(other_set(m, &b));
+                    Ok(chosen(b, Placement::Default, warning))
+                }
+                Err(_) if matching_markers(m, labels) == 0 => Err(best.unwrap_err()),
+                _ => Ok(chosen(m.clone(), Placement::Calibrated, None)),
+            }
+        }
+        (None, None) => Ok(chosen(
+            resolve_markerset(None, labels)?,
+            Placement::Default,
+            None,
+        )),
+    }
+}
+
 /// Parses a frame range `A..B` (0-based, `B` exclusive; either end may be left out).
 pub fn parse_frame_range(text: &str) -> Result<(Option<usize>, Option<usize>), String> {
     let (a, b) = text
@@ -523,8 +628,11 @@ pub struct FitErrorReport {
 pub struct Report {
     /// The input file (set by the caller).
     pub input: Option<String>,
-    /// Marker set name.
-    pub markerset: String,
+    /// The marker set: its name and where its placement came from (set by the caller;
+    /// [`report`] says `default`).
+    pub markerset: MarkerSetChoice,
+    /// Warnings about the inputs (printed on stderr too).
+    pub warnings: Vec<String>,
     /// `right` or `left`.
     pub hand: String,
     /// IK mode: `exact` or `paper`.
@@ -627,7 +735,11 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
     let track_s = tracked.elapsed.as_secs_f64();
     Report {
         input: None,
-        markerset: set.name.clone(),
+        markerset: MarkerSetChoice {
+            name: set.name.clone(),
+            placement: Placement::Default,
+        },
+        warnings: Vec::new(),
         hand: tracked.model.side.name().to_string(),
         mode: mode_name(tracked.mode).to_string(),
         unlabeled: tracked.sources.is_some(),
