@@ -14,7 +14,7 @@ use handpose::tracking::{Assignment, IkMode, TrackerConfig};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::ui::{Ui, out};
+use crate::ui::{Ui, out, usage};
 use crate::{AssignmentArg, CalibrateArgs, MotionArg, SynthArgs, TrackArgs};
 
 /// An error about `path`: the message names the file once.
@@ -28,6 +28,46 @@ fn at(path: &Path, e: PipelineError) -> anyhow::Error {
 
 fn load(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
     pipeline::load_markers(path, units).map_err(|e| at(path, e))
+}
+
+/// Refuses `-` as an output path: every output is a file (or a directory) of its own.
+fn not_stdout(path: &Path, what: &str) -> Result<()> {
+    if path.as_os_str() == "-" {
+        return Err(usage(format!(
+            "{what} -: writing to stdout is not supported; give a file name"
+        )));
+    }
+    Ok(())
+}
+
+/// Whether `a` and `b` are the same existing file, through whatever paths (symbolic links,
+/// `..`, hard links).
+fn same_file(a: &Path, b: &Path) -> bool {
+    let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
+        return false;
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        ma.dev() == mb.dev() && ma.ino() == mb.ino()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (ma, mb);
+        matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    }
+}
+
+/// Refuses to write `output` when it is one of the `inputs`.
+fn not_an_input(output: &Path, inputs: &[&Path]) -> Result<()> {
+    if let Some(i) = inputs.iter().find(|i| same_file(output, i)) {
+        return Err(usage(format!(
+            "{}: the output is the input {}; give another output path",
+            output.display(),
+            i.display()
+        )));
+    }
+    Ok(())
 }
 
 #[derive(Serialize)]
@@ -131,14 +171,17 @@ pub fn inspect(input: &Path, json: bool, units: Option<LengthUnit>) -> Result<()
 
 /// `handpose convert`.
 pub fn convert(input: &Path, output: &Path, units: Option<LengthUnit>, ui: &Ui) -> Result<()> {
+    not_stdout(output, "OUT")?;
     if Format::from_path(output).is_none() {
         bail!(
             "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
             output.display()
         );
     }
+    not_an_input(output, &[input])?;
     let seq = load(input, units)?;
-    handpose::io::write_markers(output, &seq)?;
+    pipeline::write_file_staged(output, |p| Ok(handpose::io::write_markers(p, &seq)?))
+        .map_err(|e| at(output, e))?;
     ui.say(&format!(
         "{} -> {}: {} markers, {} frames at {} Hz",
         input.display(),
@@ -195,11 +238,21 @@ fn motion(m: MotionArg) -> Motion {
 
 /// `handpose synth`.
 pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
+    not_stdout(&a.output, "-o")?;
     if Format::from_path(&a.output).is_none() {
         bail!(
             "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
             a.output.display()
         );
+    }
+    if let Some(t) = &a.truth {
+        not_stdout(t, "--truth")?;
+        if t == &a.output {
+            return Err(usage(format!(
+                "{}: --truth and -o name the same file",
+                t.display()
+            )));
+        }
     }
     let set = pipeline::resolve_markerset(Some(&a.markerset), &[]).map_err(|e| anyhow!(e))?;
     let side = a.hand.side();
@@ -220,6 +273,7 @@ pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
         ghosts: a.ghosts,
         ..SynthParams::default()
     };
+    params.validate().map_err(|e| usage(e.to_string()))?;
     let rec = generate(&model, &set, &params)
         .map_err(|e| anyhow!("{}: cannot synthesise: {e}", a.output.display()))?;
     let seq = pipeline::synthetic_sequence(&rec).map_err(|e| at(&a.output, e))?;
@@ -237,12 +291,17 @@ pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
         )),
         None => None,
     };
-    handpose::io::write_markers(&a.output, &seq)?;
+    pipeline::write_file_staged(&a.output, |p| Ok(handpose::io::write_markers(p, &seq)?))
+        .map_err(|e| at(&a.output, e))?;
     if let Some((path, text)) = truth_text
-        && let Err(e) = handpose::io::write_atomically(path, |w| w.write_all(text.as_bytes()))
+        && let Err(e) = pipeline::write_file_staged(path, |p| {
+            Ok(handpose::io::write_atomically(p, |w| {
+                w.write_all(text.as_bytes())
+            })?)
+        })
     {
         let _ = std::fs::remove_file(&a.output);
-        return Err(e.into());
+        return Err(at(path, e));
     }
     let hidden: usize = rec.occlusion_intervals.iter().map(|o| o.frames.len()).sum();
     ui.say(&format!(
@@ -273,9 +332,13 @@ fn prepared(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
 /// `handpose calibrate`.
 pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
     let range = match &a.frames {
-        Some(r) => Some(pipeline::parse_frame_range(r).map_err(|e| anyhow!("--frames: {e}"))?),
+        Some(r) => {
+            Some(pipeline::parse_frame_range(r).map_err(|e| usage(format!("--frames: {e}")))?)
+        }
         None => None,
     };
+    not_stdout(&a.output, "-o")?;
+    not_an_input(&a.output, &[&a.input])?;
     let seq = prepared(&a.input, a.read.unit())?;
     let set = pipeline::resolve_markerset(a.markerset.as_deref(), seq.names())
         .map_err(|e| at(&a.input, e))?;
@@ -395,6 +458,9 @@ struct TrackSetup {
 }
 
 fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
+    for name in pipeline::TRACK_FILES {
+        not_an_input(&dir.join(name), &[input])?;
+    }
     let t0 = Instant::now();
     let seq = prepared(input, setup.units)?;
     let read_s = t0.elapsed().as_secs_f64();
@@ -488,6 +554,9 @@ fn tracker_config(a: &TrackArgs) -> TrackerConfig {
 
 /// `handpose track`.
 pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
+    not_stdout(&a.output, "-o")?;
+    let config = tracker_config(a);
+    config.validate().map_err(|e| usage(e.to_string()))?;
     let (inputs, batch) = expand_inputs(&a.inputs)?;
     let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
     let setup = TrackSetup {
@@ -496,7 +565,7 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
         markerset: a.markerset.clone(),
         options: TrackOptions {
             unlabeled: a.unlabeled,
-            config: tracker_config(a),
+            config,
         },
         units: a.read.unit(),
     };
@@ -549,6 +618,7 @@ const DEMO_GHOSTS: usize = 4;
 
 /// `handpose demo`.
 pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
+    not_stdout(dir, "-o")?;
     let t0 = Instant::now();
     let set = MarkerSet::builtin("glove13")?;
     let truth = subject(

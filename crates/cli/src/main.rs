@@ -1,7 +1,8 @@
 //! `handpose`: hand posture from optical motion-capture markers.
 //!
 //! The command line of `docs/cli.md`: `demo`, `synth`, `calibrate`, `track`, `inspect`,
-//! `convert`, `model`. Exit status 0 on success, 2 on a usage error (clap's), 1 on any other
+//! `convert`, `model`. Exit status 0 on success, 2 on a usage error (clap's, or a value out
+//! of range, or an output that is an input: [`ui::Usage`]), 1 on any other
 //! error with one line on stderr: `handpose: error: <path>: <what>`.
 
 mod cmd;
@@ -190,10 +191,20 @@ struct SynthArgs {
     #[arg(long, default_value_t = 0, value_name = "N")]
     seed: u64,
     /// Number of frames.
-    #[arg(long, default_value_t = 1000, value_name = "N")]
+    #[arg(
+        allow_negative_numbers = true,
+        long,
+        default_value_t = 1000,
+        value_name = "N"
+    )]
     frames: usize,
     /// Sampling rate, Hz.
-    #[arg(long, default_value_t = 100.0, value_name = "HZ")]
+    #[arg(
+        allow_negative_numbers = true,
+        long,
+        default_value_t = 100.0,
+        value_name = "HZ"
+    )]
     rate: f64,
     /// Marker set: lien7, dorsum3-tips, glove13 or a marker-set RON file.
     #[arg(long, default_value = "glove13", value_name = "NAME|FILE")]
@@ -206,7 +217,12 @@ struct SynthArgs {
     #[arg(long, default_value = "random", value_name = "random|FILE.json")]
     scales: String,
     /// Standard deviation of the Gaussian noise per coordinate, mm.
-    #[arg(long = "noise-mm", default_value_t = 0.5, value_name = "F")]
+    #[arg(
+        allow_negative_numbers = true,
+        long = "noise-mm",
+        default_value_t = 0.5,
+        value_name = "F"
+    )]
     noise_mm: f64,
     /// Number of occlusion intervals (0.1–0.3 s each; tips are likelier).
     #[arg(long, default_value_t = 0, value_name = "N")]
@@ -279,11 +295,15 @@ struct TrackArgs {
     assignment: AssignmentArg,
     /// Identification: largest cost (mm) at which a point may be given to a marker
     /// (default: the tracker's, 40).
-    #[arg(long = "gate-mm", value_name = "F")]
+    #[arg(allow_negative_numbers = true, long = "gate-mm", value_name = "F")]
     gate_mm: Option<f64>,
     /// Identification: cost (mm) of an occluded marker and of a ghost point (default: the
     /// tracker's, 15).
-    #[arg(long = "ghost-cost-mm", value_name = "F")]
+    #[arg(
+        allow_negative_numbers = true,
+        long = "ghost-cost-mm",
+        value_name = "F"
+    )]
     ghost_cost_mm: Option<f64>,
     /// Fit each digit to all its seen markers, tip and link markers (the default; kept for
     /// scripts that pass it).
@@ -307,7 +327,21 @@ enum AssignmentArg {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // `handpose track --version` says `handpose 0.1.0`, like `handpose --version`.
+    let matches = <Cli as clap::CommandFactory>::command()
+        .mut_subcommands(|s| s.display_name("handpose"))
+        .get_matches();
+    let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
+    // Ctrl-C: remove the staging directories and the output directories this run created,
+    // then exit 130 (the shell's status for SIGINT).
+    let _ = ctrlc::set_handler(|| {
+        handpose::pipeline::remove_on_interrupt();
+        eprintln!("handpose: interrupted; no partial output left");
+        std::process::exit(130);
+    });
     let ui = ui::Ui::new(cli.quiet);
     let result = match cli.command {
         Command::Demo { output } => cmd::demo(&output, &ui),
@@ -330,7 +364,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             ui::print_error(&e);
-            ExitCode::FAILURE
+            if e.is::<ui::Usage>() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

@@ -65,10 +65,44 @@ impl Ui {
     }
 }
 
+/// A usage error found after parsing (a value out of range, an output that is an input):
+/// exit status 2, like clap's own.
+#[derive(Debug)]
+pub struct Usage(pub String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
+
+/// A [`Usage`] error as an `anyhow::Error`.
+pub fn usage(msg: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(Usage(msg.into()))
+}
+
+/// The one-line message of `e`: its chain joined by `: `, leaving out a cause whose text
+/// the message already holds (an error that prints its source would otherwise say it twice).
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut msg = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if msg.contains(&text) {
+            continue;
+        }
+        if !msg.is_empty() {
+            msg.push_str(": ");
+        }
+        msg.push_str(&text);
+    }
+    msg.replace(['\n', '\r'], " ")
+}
+
 /// Prints `handpose: error: <message>` as one line on stderr.
 pub fn print_error(e: &anyhow::Error) {
-    let msg = format!("{e:#}").replace(['\n', '\r'], " ");
-    eprintln!("handpose: error: {msg}");
+    eprintln!("handpose: error: {}", error_line(e));
 }
 
 /// Prints `handpose: warning: <message>` as one line on stderr (also with `--quiet`).

@@ -608,17 +608,19 @@ fn errors_exit_1_with_one_line_naming_the_file() {
         &["track", "a.csv", "--model", "bad.json", "-o", "o"],
         "bad.json",
     );
-    fails(
+    // A value out of range is a usage error (issue #9): exit 2.
+    let o = run(
         d,
         &["calibrate", "a.csv", "-o", "c.json", "--frames", "9..3"],
-        "--frames",
     );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--frames"));
     // No half-written output after any of these failures.
     assert!(!d.join("o").exists());
     assert!(!d.join("c.json").exists());
     assert!(!d.join("b.csv").exists());
-    // A tracker parameter the tracker refuses: the output directory is not left behind.
-    fails(
+    // A tracker parameter the tracker refuses: a usage error, and no output directory.
+    let o = run(
         d,
         &[
             "track",
@@ -629,8 +631,8 @@ fn errors_exit_1_with_one_line_naming_the_file() {
             "o",
             "--gate-mm=-1",
         ],
-        "a.csv",
     );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(!d.join("o").exists());
     // A directory that exists keeps only what it had.
     std::fs::create_dir(d.join("keep")).unwrap();

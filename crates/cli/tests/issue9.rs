@@ -33,6 +33,19 @@ fn ok(dir: &Path, args: &[&str]) -> Output {
     o
 }
 
+/// Runs and requires `status` with exactly one line on stderr that contains `what`.
+fn fails_with(dir: &Path, args: &[&str], status: i32, what: &str) -> String {
+    let o = run(dir, args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(status), "handpose {args:?}: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert!(
+        lines.iter().any(|l| l.contains(what)),
+        "{args:?}: {err:?} should say {what:?}"
+    );
+    err
+}
+
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -170,4 +183,168 @@ fn model_of_another_marker_set_warns() {
         ],
     );
     assert!(stderr(&o).contains("calibrated for marker set lien7"));
+}
+
+/// Items 6 and 11: one message per error; every usage error exits 2, negative numbers are
+/// values, subcommands say `handpose <version>`, `-o -` is refused.
+#[test]
+fn usage_errors_exit_2_and_errors_say_it_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let err = fails_with(d, &["inspect", "nope.tsv"], 1, "nope.tsv");
+    assert_eq!(
+        err.matches("No such file").count(),
+        1,
+        "the cause is said once: {err}"
+    );
+    ok(
+        d,
+        &[
+            "synth", "-o", "a.csv", "--frames", "30", "--truth", "m.json",
+        ],
+    );
+    fails_with(d, &["synth", "-o", "b.csv", "--noise-mm", "-1"], 2, "noise");
+    fails_with(d, &["synth", "-o", "b.csv", "--noise-mm=-1"], 2, "noise");
+    fails_with(d, &["synth", "-o", "b.csv", "--rate", "-5"], 2, "rate");
+    fails_with(d, &["synth", "-o", "b.csv", "--frames", "0"], 2, "frames");
+    fails_with(
+        d,
+        &["calibrate", "a.csv", "-o", "c.json", "--frames", "10..5"],
+        2,
+        "--frames",
+    );
+    fails_with(
+        d,
+        &[
+            "track",
+            "a.csv",
+            "--model",
+            "m.json",
+            "-o",
+            "o",
+            "--gate-mm",
+            "-1",
+        ],
+        2,
+        "gate_mm",
+    );
+    fails_with(d, &["inspect", "a.csv", "--units", "furlong"], 2, "furlong");
+    for args in [
+        &["synth", "-o", "-"][..],
+        &["convert", "a.csv", "-"],
+        &["track", "a.csv", "--model", "m.json", "-o", "-"],
+        &["calibrate", "a.csv", "-o", "-"],
+    ] {
+        fails_with(d, args, 2, "stdout");
+    }
+    assert!(!d.join("-").exists());
+    assert!(!d.join("b.csv").exists());
+    assert!(!d.join("o").exists());
+    for sub in ["track", "synth", "convert"] {
+        let o = ok(d, &[sub, "--version"]);
+        assert_eq!(
+            String::from_utf8_lossy(&o.stdout).trim(),
+            format!("handpose {}", env!("CARGO_PKG_VERSION"))
+        );
+    }
+}
+
+/// Item 4: an output that is the input (through any path) is refused; an output directory
+/// that is a file says so.
+#[test]
+fn output_that_is_the_input_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    ok(
+        d,
+        &[
+            "synth", "-o", "a.csv", "--frames", "30", "--truth", "m.json",
+        ],
+    );
+    let before = read(&d.join("a.csv"));
+    std::fs::create_dir(d.join("sub")).unwrap();
+    std::os::unix::fs::symlink(d.join("a.csv"), d.join("link.csv")).unwrap();
+    for out in ["a.csv", "./a.csv", "sub/../a.csv", "link.csv"] {
+        fails_with(d, &["convert", "a.csv", out], 2, "is the input");
+    }
+    std::fs::hard_link(d.join("a.csv"), d.join("hard.csv")).unwrap();
+    fails_with(d, &["convert", "hard.csv", "a.csv"], 2, "is the input");
+    assert_eq!(read(&d.join("a.csv")), before);
+    // Tracking into the directory the input sits in, under an output's name.
+    std::fs::create_dir(d.join("out")).unwrap();
+    std::fs::copy(d.join("a.csv"), d.join("out/markers.csv")).unwrap();
+    fails_with(
+        d,
+        &["track", "out/markers.csv", "--model", "m.json", "-o", "out"],
+        2,
+        "is the input",
+    );
+    std::fs::write(d.join("file"), "x").unwrap();
+    fails_with(
+        d,
+        &["track", "a.csv", "--model", "m.json", "-o", "file"],
+        1,
+        "not a directory",
+    );
+    assert_eq!(read(&d.join("file")), "x");
+}
+
+/// Item 9: Ctrl-C while `track` writes leaves neither the staging directory nor the
+/// directory it created.
+#[test]
+fn ctrl_c_leaves_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    ok(
+        d,
+        &[
+            "synth", "-o", "big.csv", "--frames", "60000", "--truth", "m.json", "-q",
+        ],
+    );
+    let mut child = Command::new(env!("CARGO_BIN_EXE_handpose"))
+        .args(["track", "big.csv", "--model", "m.json", "-o", "out", "-q"])
+        .current_dir(d)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = d.join("out");
+    let t0 = std::time::Instant::now();
+    let staging = loop {
+        let found = std::fs::read_dir(&out).ok().and_then(|mut r| {
+            r.find_map(|e| {
+                let e = e.ok()?;
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".handpose-staging")
+                    .then(|| e.path())
+            })
+        });
+        if let Some(s) = found {
+            break s;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "track finished before it could be interrupted"
+        );
+        assert!(
+            t0.elapsed().as_secs() < 300,
+            "no staging directory appeared"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    };
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(!staging.exists(), "{} left", staging.display());
+    assert!(!out.exists(), "the created output directory is left");
+    let mut left: Vec<String> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["big.csv", "m.json"]);
 }

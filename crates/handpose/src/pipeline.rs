@@ -942,6 +942,18 @@ pub struct Written {
     pub files: Vec<PathBuf>,
 }
 
+/// The files `track` writes into its output directory, always.
+pub const TRACK_FILES: [&str; 8] = [
+    "joints.csv",
+    "markers.csv",
+    "report.json",
+    "pose.bvh",
+    "fit_error.png",
+    "fit_error.svg",
+    "posture.png",
+    "posture.svg",
+];
+
 /// Writes `joints.csv`, `markers.csv`, `report.json`, `pose.bvh`, `fit_error.png/.svg` and
 /// `posture.png/.svg` of a run into `dir` (created if needed). Everything is written into a
 /// hidden staging directory inside `dir` first and moved into place only when all of it
@@ -966,40 +978,118 @@ pub fn stage(
             error,
         })
     };
+    if dir.exists() && !dir.is_dir() {
+        return Err(PipelineError::File {
+            path: dir.to_path_buf(),
+            what:
+                "exists and is not a directory; give a directory (new or existing) for the outputs"
+                    .into(),
+        });
+    }
     let created = !dir.exists();
     std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-    let cleanup = |dir: &Path| {
-        if created {
-            let _ = std::fs::remove_dir_all(dir);
-        }
-    };
-    let staging = match stage_dir(dir) {
-        Ok(s) => s,
-        Err(e) => {
-            cleanup(dir);
-            return Err(io_err(dir, e));
-        }
-    };
-    let result = f(&staging);
-    let names = match result {
-        Ok(n) => n,
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&staging);
-            cleanup(dir);
-            return Err(e);
-        }
-    };
+    // Removed on every way out, and by [`remove_on_interrupt`] on Ctrl-C.
+    let _created = created.then(|| Litter::register(dir.to_path_buf()));
+    let staging = stage_dir(dir).map_err(|e| io_err(dir, e))?;
+    let _staging = Litter::register(staging.clone());
+    let names = f(&staging)?;
     let mut written = Written::default();
     for name in names {
         let to = dir.join(&name);
-        if let Err(e) = std::fs::rename(staging.join(&name), &to) {
-            let _ = std::fs::remove_dir_all(&staging);
-            return Err(io_err(&to, e));
-        }
+        std::fs::rename(staging.join(&name), &to).map_err(|e| io_err(&to, e))?;
         written.files.push(to);
     }
-    let _ = std::fs::remove_dir_all(&staging);
+    if let Some(c) = _created {
+        c.keep();
+    }
     Ok(written)
+}
+
+/// Writes the one file `path` through a staging directory beside it ([`stage`]): `f`
+/// receives the path to write. Nothing is left behind on failure or Ctrl-C.
+pub fn write_file_staged(
+    path: &Path,
+    f: impl FnOnce(&Path) -> Result<(), PipelineError>,
+) -> Result<(), PipelineError> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| PipelineError::File {
+            path: path.to_path_buf(),
+            what: "not a file name".into(),
+        })?;
+    stage(&dir, |st| {
+        f(&st.join(&name))?;
+        Ok(vec![name])
+    })
+    .map(|_| ())
+}
+
+/// Paths that a run made and must not leave behind if it stops early: staging directories
+/// and output directories it created. Dropping a [`Litter`] removes its path; `keep`
+/// forgets it; [`remove_on_interrupt`] removes every registered path (from a signal handler).
+static LITTER: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// A registered path that is removed when this guard drops (unless kept).
+struct Litter(Option<PathBuf>);
+
+impl Litter {
+    fn register(path: PathBuf) -> Litter {
+        if let Ok(mut l) = LITTER.lock() {
+            l.push(path.clone());
+        }
+        Litter(Some(path))
+    }
+
+    fn forget(path: &Path) {
+        if let Ok(mut l) = LITTER.lock()
+            && let Some(i) = l.iter().rposition(|p| p == path)
+        {
+            l.remove(i);
+        }
+    }
+
+    fn keep(mut self) {
+        if let Some(p) = self.0.take() {
+            Litter::forget(&p);
+        }
+    }
+}
+
+impl Drop for Litter {
+    fn drop(&mut self) {
+        if let Some(p) = self.0.take() {
+            Litter::forget(&p);
+            let _ = std::fs::remove_dir_all(&p);
+        }
+    }
+}
+
+/// Removes every staging directory and every output directory created by a [`stage`] that
+/// has not finished, newest first, and returns how many. For a Ctrl-C handler: call it, then
+/// exit. The registry stays locked afterwards, so a writer still running cannot register
+/// anything new (it blocks until the process exits).
+pub fn remove_on_interrupt() -> usize {
+    let guard = match LITTER.lock() {
+        Ok(g) => g,
+        Err(p) => p.into_inner(),
+    };
+    let mut n = 0;
+    for p in guard.iter().rev() {
+        // A writer may still be creating files inside: try a few times.
+        for _ in 0..5 {
+            if std::fs::remove_dir_all(p).is_ok() || !p.exists() {
+                n += 1;
+                break;
+            }
+        }
+    }
+    std::mem::forget(guard);
+    n
 }
 
 fn stage_dir(dir: &Path) -> std::io::Result<PathBuf> {
@@ -1046,16 +1136,7 @@ pub fn write_track_files(
         None => "fit error e(j)".to_string(),
     };
     let views = posture_views(&hand, tracked, &posture_frames(&tracked.estimates));
-    let names = [
-        "joints.csv",
-        "markers.csv",
-        "report.json",
-        "pose.bvh",
-        "fit_error.png",
-        "fit_error.svg",
-        "posture.png",
-        "posture.svg",
-    ];
+    let names = TRACK_FILES;
     let write = |name: &str| -> Result<(), PipelineError> {
         let path = dir.join(name);
         match name {
