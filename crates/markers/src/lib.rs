@@ -6,6 +6,13 @@
 //! `handpose-synth` makes, and what calibration and tracking consume. It knows
 //! nothing of files, hand models or threads.
 //!
+//! Every present sample is either *measured* (seen by the capture system) or
+//! *computed* (gap-filled, interpolated or predicted): [`MarkerSequence::set_sample`]
+//! and [`MarkerSequence::push_frame_flagged`] store the flag,
+//! [`MarkerSequence::is_computed`] reads it, and slicing, decimating, selecting
+//! and renaming keep it. A sequence in which nothing was computed stores no
+//! flags at all (the mask is allocated on the first computed sample).
+//!
 //! # Example
 //!
 //! ```
@@ -75,6 +82,28 @@ pub enum SequenceError {
     /// A decimation step of zero.
     #[error("decimation step must be at least 1")]
     ZeroStep,
+    /// A (frame, marker) index outside the sequence.
+    #[error(
+        "sample (frame {frame}, marker {marker}) is outside {frames} frames x {markers} markers"
+    )]
+    BadIndex {
+        /// Requested 0-based frame.
+        frame: usize,
+        /// Requested 0-based marker.
+        marker: usize,
+        /// Number of frames in the sequence.
+        frames: usize,
+        /// Number of markers in the sequence.
+        markers: usize,
+    },
+    /// A list of per-sample flags whose length does not match the samples.
+    #[error("{got} computed flags given for {expected} samples")]
+    FlagCount {
+        /// Number of samples.
+        expected: usize,
+        /// Number of flags given.
+        got: usize,
+    },
 }
 
 /// Summary of the gaps of one marker, as `handpose inspect` reports it.
@@ -141,13 +170,32 @@ impl LengthUnit {
 /// Named marker trajectories at a fixed rate, in millimetres.
 ///
 /// Samples are stored frame-major: all markers of frame 0, then frame 1, ...
-/// Every stored coordinate is finite; a missing sample is `None`.
-#[derive(Debug, Clone, PartialEq)]
+/// Every stored coordinate is finite; a missing sample is `None`. A present
+/// sample is measured unless flagged computed (see the crate documentation);
+/// a missing sample is never computed.
+///
+/// Equality compares names, rate, first frame number, samples and the
+/// computed flags (an all-measured sequence equals one whose mask was never
+/// allocated).
+#[derive(Debug, Clone)]
 pub struct MarkerSequence {
     names: Vec<String>,
     rate_hz: f64,
     first_frame_in_file: u64,
     samples: Vec<Sample>,
+    /// Frame-major computed flags: empty while no sample is computed,
+    /// otherwise exactly `samples.len()` long.
+    computed: Vec<bool>,
+}
+
+impl PartialEq for MarkerSequence {
+    fn eq(&self, other: &Self) -> bool {
+        self.names == other.names
+            && self.rate_hz == other.rate_hz
+            && self.first_frame_in_file == other.first_frame_in_file
+            && self.samples == other.samples
+            && (0..self.samples.len()).all(|i| self.flag(i) == other.flag(i))
+    }
 }
 
 fn check_rate(rate_hz: f64) -> Result<(), SequenceError> {
@@ -181,6 +229,7 @@ impl MarkerSequence {
             rate_hz,
             first_frame_in_file: 0,
             samples: Vec::new(),
+            computed: Vec::new(),
         })
     }
 
@@ -246,7 +295,157 @@ impl MarkerSequence {
             self.check_sample(index, m, s)?;
         }
         self.samples.extend_from_slice(frame);
+        if !self.computed.is_empty() {
+            self.computed.resize(self.samples.len(), false);
+        }
         Ok(())
+    }
+
+    /// Appends one frame with a computed flag per sample (`computed[m]` for
+    /// marker `m`; a flag on a missing sample is ignored). Checks like
+    /// [`push_frame`](Self::push_frame).
+    pub fn push_frame_flagged(
+        &mut self,
+        frame: &[Sample],
+        computed: &[bool],
+    ) -> Result<(), SequenceError> {
+        if computed.len() != frame.len() {
+            return Err(SequenceError::FlagCount {
+                expected: frame.len(),
+                got: computed.len(),
+            });
+        }
+        let start = self.samples.len();
+        self.push_frame(frame)?;
+        for (m, (&c, s)) in computed.iter().zip(frame).enumerate() {
+            if c && s.is_some() {
+                self.set_flag(start + m, true);
+            }
+        }
+        Ok(())
+    }
+
+    /// A sequence from frame-major samples and their computed flags (same
+    /// length; flags on missing samples are ignored). Checks like
+    /// [`from_samples`](Self::from_samples).
+    pub fn from_samples_flagged(
+        names: Vec<String>,
+        rate_hz: f64,
+        samples: Vec<Sample>,
+        computed: Vec<bool>,
+    ) -> Result<Self, SequenceError> {
+        if computed.len() != samples.len() {
+            return Err(SequenceError::FlagCount {
+                expected: samples.len(),
+                got: computed.len(),
+            });
+        }
+        let mut seq = Self::from_samples(names, rate_hz, samples)?;
+        if computed
+            .iter()
+            .zip(&seq.samples)
+            .any(|(&c, s)| c && s.is_some())
+        {
+            seq.computed = computed
+                .iter()
+                .zip(&seq.samples)
+                .map(|(&c, s)| c && s.is_some())
+                .collect();
+        }
+        Ok(seq)
+    }
+
+    /// Replaces one sample and its provenance (`computed`: gap-filled or
+    /// predicted rather than measured; ignored when `sample` is `None`).
+    /// Errors, leaving the sequence unchanged, when the index is out of range
+    /// or a coordinate is not finite.
+    pub fn set_sample(
+        &mut self,
+        frame: usize,
+        marker: usize,
+        sample: Sample,
+        computed: bool,
+    ) -> Result<(), SequenceError> {
+        let frames = self.frame_count();
+        let markers = self.names.len();
+        if frame >= frames || marker >= markers {
+            return Err(SequenceError::BadIndex {
+                frame,
+                marker,
+                frames,
+                markers,
+            });
+        }
+        self.check_sample(frame, marker, &sample)?;
+        let i = frame * markers + marker;
+        self.samples[i] = sample;
+        self.set_flag(i, computed && sample.is_some());
+        Ok(())
+    }
+
+    fn flag(&self, i: usize) -> bool {
+        self.computed.get(i).copied().unwrap_or(false)
+    }
+
+    fn set_flag(&mut self, i: usize, value: bool) {
+        if self.computed.is_empty() {
+            if !value {
+                return;
+            }
+            self.computed = vec![false; self.samples.len()];
+        }
+        self.computed[i] = value;
+    }
+
+    /// Whether a sample is computed (gap-filled or predicted); `false` for a
+    /// measured or missing sample and for an index out of range.
+    pub fn is_computed(&self, frame: usize, marker: usize) -> bool {
+        if marker >= self.names.len() || self.computed.is_empty() {
+            return false;
+        }
+        self.flag(frame * self.names.len() + marker)
+    }
+
+    /// Number of computed samples of one marker (0 for an unknown index).
+    pub fn computed_count(&self, marker: usize) -> usize {
+        let w = self.names.len();
+        if marker >= w || self.computed.is_empty() {
+            return 0;
+        }
+        self.computed
+            .iter()
+            .skip(marker)
+            .step_by(w)
+            .filter(|&&c| c)
+            .count()
+    }
+
+    /// Whether any sample of the sequence is computed.
+    pub fn any_computed(&self) -> bool {
+        self.computed.iter().any(|&c| c)
+    }
+
+    /// The frame-major computed flags, `None` when no sample was ever flagged
+    /// (every present sample measured).
+    pub fn computed_mask(&self) -> Option<&[bool]> {
+        (!self.computed.is_empty()).then_some(self.computed.as_slice())
+    }
+
+    /// The same sequence with new marker names (one per marker, checked like
+    /// [`new`](Self::new)); samples, flags and frame numbering are kept.
+    pub fn with_names(&self, names: Vec<String>) -> Result<Self, SequenceError> {
+        if names.len() != self.names.len() {
+            return Err(SequenceError::FrameWidth {
+                frame: 0,
+                expected: self.names.len(),
+                got: names.len(),
+            });
+        }
+        check_names(&names)?;
+        Ok(Self {
+            names,
+            ..self.clone()
+        })
     }
 
     /// Reserves room for `frames` more frames (callers must bound `frames` by
@@ -381,6 +580,11 @@ impl MarkerSequence {
             rate_hz: self.rate_hz,
             first_frame_in_file: self.first_frame_in_file + range.start as u64,
             samples: self.samples[range.start * w..range.end * w].to_vec(),
+            computed: if self.computed.is_empty() {
+                Vec::new()
+            } else {
+                self.computed[range.start * w..range.end * w].to_vec()
+            },
         })
     }
 
@@ -391,14 +595,19 @@ impl MarkerSequence {
         }
         let w = self.names.len();
         let mut samples = Vec::with_capacity(self.samples.len() / step + w);
+        let mut computed = Vec::new();
         for f in (0..self.frame_count()).step_by(step) {
             samples.extend_from_slice(&self.samples[f * w..(f + 1) * w]);
+            if !self.computed.is_empty() {
+                computed.extend_from_slice(&self.computed[f * w..(f + 1) * w]);
+            }
         }
         Ok(Self {
             names: self.names.clone(),
             rate_hz: self.rate_hz / step as f64,
             first_frame_in_file: self.first_frame_in_file,
             samples,
+            computed,
         })
     }
 
@@ -414,16 +623,24 @@ impl MarkerSequence {
         let new_names: Vec<String> = names.iter().map(|n| (*n).to_string()).collect();
         check_names(&new_names)?;
         let mut samples = Vec::with_capacity(self.frame_count() * idx.len());
+        let mut computed = Vec::new();
         for f in 0..self.frame_count() {
             for &m in &idx {
                 samples.push(self.sample(f, m));
+                if !self.computed.is_empty() {
+                    computed.push(self.is_computed(f, m));
+                }
             }
+        }
+        if !computed.iter().any(|&c| c) {
+            computed = Vec::new();
         }
         Ok(Self {
             names: new_names,
             rate_hz: self.rate_hz,
             first_frame_in_file: self.first_frame_in_file,
             samples,
+            computed,
         })
     }
 }
@@ -500,6 +717,78 @@ mod tests {
         assert_eq!(b.sample(2, 0), Some([2.0; 3]));
         assert!(s.select(&["zz"]).is_err());
         assert!(s.decimate(0).is_err());
+    }
+
+    #[test]
+    fn computed_flags_survive_reshaping() {
+        let mut s = seq3();
+        assert_eq!(s.computed_mask(), None);
+        assert!(!s.any_computed());
+        // Fill the gap of "a" at frame 1 and of "b" at frame 0.
+        s.set_sample(1, 0, Some([0.5; 3]), true).unwrap();
+        s.set_sample(0, 1, Some([2.0; 3]), true).unwrap();
+        assert!(s.is_computed(1, 0) && s.is_computed(0, 1));
+        assert!(!s.is_computed(0, 0) && !s.is_computed(3, 1) && !s.is_computed(9, 9));
+        assert_eq!((s.computed_count(0), s.computed_count(1)), (1, 1));
+        // A frame pushed later is measured.
+        s.push_frame(&[Some([3.0; 3]), Some([3.0; 3])]).unwrap();
+        assert!(!s.is_computed(4, 0));
+        let sl = s.slice(1..3).unwrap();
+        assert!(sl.is_computed(0, 0) && !sl.is_computed(1, 0));
+        assert_eq!(sl.computed_count(1), 0);
+        let d = s.decimate(2).unwrap();
+        assert_eq!((d.computed_count(0), d.computed_count(1)), (0, 1));
+        assert!(d.is_computed(0, 1));
+        let b = s.select(&["b", "a"]).unwrap();
+        assert!(b.is_computed(0, 0) && b.is_computed(1, 1));
+        let r = s.with_names(vec!["x".into(), "y".into()]).unwrap();
+        assert!(r.is_computed(1, 0));
+        // Overwriting with a measured sample or a gap clears the flag.
+        s.set_sample(1, 0, Some([0.5; 3]), false).unwrap();
+        s.set_sample(0, 1, None, true).unwrap();
+        assert!(!s.any_computed());
+        assert_eq!(s.computed_count(1), 0);
+        // Equal to a sequence that never had a mask.
+        let mut t = seq3();
+        t.set_sample(1, 0, Some([0.5; 3]), false).unwrap();
+        t.push_frame(&[Some([3.0; 3]), Some([3.0; 3])]).unwrap();
+        assert_eq!(s, t);
+    }
+
+    #[test]
+    fn set_sample_checks_like_push_frame() {
+        let mut s = seq3();
+        let before = s.clone();
+        assert!(matches!(
+            s.set_sample(4, 0, Some([0.0; 3]), true),
+            Err(SequenceError::BadIndex { frame: 4, .. })
+        ));
+        assert!(matches!(
+            s.set_sample(0, 2, None, false),
+            Err(SequenceError::BadIndex { marker: 2, .. })
+        ));
+        assert!(matches!(
+            s.set_sample(0, 0, Some([f64::NAN, 0.0, 0.0]), true),
+            Err(SequenceError::NonFinite { frame: 0, .. })
+        ));
+        assert_eq!(s, before);
+        assert_eq!(s.computed_mask(), None);
+        assert!(matches!(
+            s.push_frame_flagged(&[None, None], &[true]),
+            Err(SequenceError::FlagCount { .. })
+        ));
+        s.push_frame_flagged(&[None, Some([1.0; 3])], &[true, true])
+            .unwrap();
+        assert!(!s.is_computed(4, 0) && s.is_computed(4, 1));
+        let f = MarkerSequence::from_samples_flagged(
+            vec!["a".into()],
+            1.0,
+            vec![Some([0.0; 3]), None],
+            vec![true, true],
+        )
+        .unwrap();
+        assert_eq!(f.computed_count(0), 1);
+        assert!(!f.is_computed(1, 0));
     }
 
     #[test]
