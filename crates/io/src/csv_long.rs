@@ -9,7 +9,11 @@
 //! ```
 //!
 //! One row per frame and marker, frames 0-based and in order, x, y, z empty
-//! where the marker is missing (`nan` is accepted as missing too). Frame 0
+//! where the marker is missing (`nan` is accepted as missing too). An
+//! optional seventh column `status` gives each sample's provenance:
+//! `observed` (measured), `filled` (computed: gap-filled or predicted) or
+//! `missing` (x, y, z empty); `predicted` is read as `filled`, so the
+//! `markers.csv` that `handpose track` writes is a marker file too. Frame 0
 //! lists every marker; every later frame lists the same markers (in any
 //! order) exactly once. The rate is recovered from `time_s` (`frame / rate`)
 //! and each row's time is checked against it to within half a frame; a file
@@ -17,7 +21,8 @@
 //! are mm (a units override rescales them). `first_frame_in_file` is the first
 //! row's frame number (0).
 //!
-//! The writer writes exactly this, floats in Rust's shortest round-trip form.
+//! The writer writes exactly this, floats in Rust's shortest round-trip form,
+//! with the `status` column when (and only when) some sample is computed.
 
 use std::collections::HashMap;
 use std::io::Write;
@@ -29,6 +34,11 @@ use crate::text;
 
 /// The header line, as the contract gives it.
 pub const HEADER: [&str; 6] = ["frame", "time_s", "marker", "x_mm", "y_mm", "z_mm"];
+
+/// The header with the provenance column.
+pub const HEADER_WITH_STATUS: [&str; 7] = [
+    "frame", "time_s", "marker", "x_mm", "y_mm", "z_mm", "status",
+];
 
 /// Rate used for a file with one frame (whose times cannot say the rate).
 pub const SINGLE_FRAME_RATE_HZ: f64 = 100.0;
@@ -88,15 +98,18 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
         ));
     }
     let header: Vec<&str> = rec.iter().map(str::trim).collect();
-    if header != HEADER {
+    let with_status = header == HEADER_WITH_STATUS;
+    if header != HEADER && !with_status {
         return Err(ParseError::new(
             1,
             ParseErrorKind::Unexpected {
-                expected: HEADER.join(","),
+                expected: format!("{} (and optionally ,status)", HEADER.join(",")),
                 found: quote(&header.join(",")),
             },
         ));
     }
+    let width = if with_status { 7 } else { 6 };
+    let mut computed: Vec<bool> = Vec::new();
 
     let mut names: Vec<String> = Vec::new();
     let mut index: HashMap<String, usize> = HashMap::new();
@@ -118,11 +131,11 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
         if rec.len() == 1 && rec[0].trim().is_empty() {
             continue;
         }
-        if rec.len() != 6 {
+        if rec.len() != width {
             return Err(ParseError::new(
                 line,
                 ParseErrorKind::FieldCount {
-                    expected: 6,
+                    expected: width,
                     found: rec.len(),
                 },
             ));
@@ -148,6 +161,11 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
             scale,
             marker,
         )?;
+        let is_filled = if with_status {
+            status(&rec[6], s.is_some(), line)?
+        } else {
+            false
+        };
         match current {
             None => {
                 if frame != 0 {
@@ -184,6 +202,9 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
                 seen_count = 0;
                 current = Some(frame);
                 samples.extend(std::iter::repeat_n(None, names.len()));
+                if with_status {
+                    computed.extend(std::iter::repeat_n(false, names.len()));
+                }
                 times.push(last_time);
             }
             Some(c) => {
@@ -209,6 +230,9 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
             index.insert(marker.to_string(), names.len());
             names.push(marker.to_string());
             samples.push(s);
+            if with_status {
+                computed.push(is_filled);
+            }
         } else {
             let Some(&m) = index.get(marker) else {
                 return Err(ParseError::new(
@@ -231,6 +255,9 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
             seen_count += 1;
             let base = samples.len() - names.len();
             samples[base + m] = s;
+            if with_status {
+                computed[base + m] = is_filled;
+            }
         }
     }
     let Some(last) = current else {
@@ -278,9 +305,52 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
             ));
         }
     }
-    let seq = MarkerSequence::from_samples(names, rate, samples)
-        .map_err(|e| ParseError::new(1, ParseErrorKind::Sequence(e)))?;
+    let seq = if with_status {
+        MarkerSequence::from_samples_flagged(names, rate, samples, computed)
+    } else {
+        MarkerSequence::from_samples(names, rate, samples)
+    }
+    .map_err(|e| ParseError::new(1, ParseErrorKind::Sequence(e)))?;
     Ok(seq)
+}
+
+/// The `status` cell: `Ok(true)` for a computed sample. `present`: x, y, z
+/// are given (they must be for `observed` / `filled` and must not be for
+/// `missing`).
+fn status(cell: &str, present: bool, line: usize) -> Result<bool, ParseError> {
+    let word = cell.trim();
+    let (filled, wants_position) = match word {
+        "observed" | "measured" => (false, true),
+        "filled" | "predicted" | "computed" => (true, true),
+        "missing" => (false, false),
+        _ => {
+            return Err(ParseError::new(
+                line,
+                ParseErrorKind::Unexpected {
+                    expected: "status observed, filled, predicted or missing".into(),
+                    found: quote(word),
+                },
+            ));
+        }
+    };
+    if wants_position != present {
+        return Err(ParseError::new(
+            line,
+            ParseErrorKind::Unexpected {
+                expected: if present {
+                    "empty x, y, z for status missing".into()
+                } else {
+                    format!("x, y, z for status {word}")
+                },
+                found: if present {
+                    "a position".into()
+                } else {
+                    "empty cells".into()
+                },
+            },
+        ));
+    }
+    Ok(filled)
 }
 
 /// Writes a sequence as long CSV (header, then one row per frame and marker).
@@ -292,7 +362,12 @@ pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), WriteError> 
         csv::ErrorKind::Io(e) => WriteError::Io(e),
         other => WriteError::Io(std::io::Error::other(format!("{other:?}"))),
     };
-    wtr.write_record(HEADER).map_err(map)?;
+    let with_status = seq.any_computed();
+    if with_status {
+        wtr.write_record(HEADER_WITH_STATUS).map_err(map)?;
+    } else {
+        wtr.write_record(HEADER).map_err(map)?;
+    }
     let mut f_buf = String::new();
     let mut t_buf = String::new();
     let mut c = [String::new(), String::new(), String::new()];
@@ -301,22 +376,33 @@ pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), WriteError> 
         text::push_f64(&mut f_buf, f as f64);
         t_buf.clear();
         text::push_f64(&mut t_buf, seq.time_s(f));
-        for (name, s) in seq.names().iter().zip(frame) {
+        for (m, (name, s)) in seq.names().iter().zip(frame).enumerate() {
             for (k, cell) in c.iter_mut().enumerate() {
                 cell.clear();
                 if let Some(p) = s {
                     text::push_f64(cell, p[k]);
                 }
             }
-            wtr.write_record([
+            let cells = [
                 f_buf.as_bytes(),
                 t_buf.as_bytes(),
                 name.as_bytes(),
                 c[0].as_bytes(),
                 c[1].as_bytes(),
                 c[2].as_bytes(),
-            ])
-            .map_err(map)?;
+            ];
+            if with_status {
+                let word: &[u8] = match (s, seq.is_computed(f, m)) {
+                    (None, _) => b"missing",
+                    (Some(_), true) => b"filled",
+                    (Some(_), false) => b"observed",
+                };
+                let [a, b, c0, c1, c2, c3] = cells;
+                wtr.write_record([a, b, c0, c1, c2, c3, word])
+                    .map_err(map)?;
+            } else {
+                wtr.write_record(cells).map_err(map)?;
+            }
         }
     }
     wtr.flush()?;
@@ -357,6 +443,38 @@ mod tests {
         write(&mut out, &s).unwrap();
         let back = from_bytes(&out).unwrap();
         assert_eq!(back, s);
+    }
+
+    #[test]
+    fn status_column_carries_provenance() {
+        let mut s = parse(SMALL).unwrap();
+        let mut out = Vec::new();
+        write(&mut out, &s).unwrap();
+        assert!(out.starts_with(b"frame,time_s,marker,x_mm,y_mm,z_mm\n"));
+        s.set_sample(0, 1, Some([4.0, 5.0, 6.5]), true).unwrap();
+        out.clear();
+        write(&mut out, &s).unwrap();
+        let text = String::from_utf8(out.clone()).unwrap();
+        assert!(text.starts_with("frame,time_s,marker,x_mm,y_mm,z_mm,status\n0,0,tip,1.5,2,3,observed\n0,0,base,4,5,6.5,filled\n"), "{text}");
+        let back = from_bytes(&out).unwrap();
+        assert_eq!(back, s);
+        assert!(back.is_computed(0, 1) && !back.is_computed(1, 1));
+        // The markers.csv of `track`.
+        let track = "frame,time_s,marker,x_mm,y_mm,z_mm,status\n\
+            0,0,tip,1,2,3,observed\n0,0,base,,,,missing\n\
+            1,0.01,tip,1,2,3,predicted\n1,0.01,base,4,5,6,observed\n";
+        let t = parse(track).unwrap();
+        assert_eq!(t.sample(0, 1), None);
+        assert!(t.is_computed(1, 0) && !t.is_computed(1, 1));
+        for (bad, line) in [
+            (track.replace("1,2,3,predicted", "1,2,3,guessed"), 4),
+            (track.replace(",,,missing", ",,,observed"), 3),
+            (track.replace("4,5,6,observed", "4,5,6,missing"), 5),
+            (track.replace(",missing\n", "\n"), 3),
+        ] {
+            let e = parse(&bad).unwrap_err();
+            assert_eq!(e.line, line, "{bad}: {e}");
+        }
     }
 
     #[test]

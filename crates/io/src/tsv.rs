@@ -29,8 +29,9 @@
 //! The `Frame` column of the first row becomes the sequence's
 //! `first_frame_in_file`; times are not used.
 //!
-//! Writing produces the same 11 header lines, the column header and CRLF line
-//! ends; coordinates are written in Rust's shortest round-trip form (lossless),
+//! Writing produces the same 11 header lines (`TRAJECTORY_TYPES` `Mixed` for a
+//! marker with any computed sample, `Measured` otherwise), the column header
+//! and CRLF line ends; coordinates are written in Rust's shortest round-trip form (lossless),
 //! missing samples as `nan nan nan`, frames numbered from the sequence's first
 //! frame (at least 1, as QTM counts).
 
@@ -373,7 +374,13 @@ pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), crate::error
     line(
         &mut buf,
         "TRAJECTORY_TYPES",
-        &mut std::iter::repeat_n("Measured".to_string(), m),
+        &mut (0..m).map(|i| {
+            if seq.computed_count(i) > 0 {
+                "Mixed".to_string()
+            } else {
+                "Measured".to_string()
+            }
+        }),
     );
     buf.push_str("Frame\tTime");
     for name in seq.names() {

@@ -123,3 +123,119 @@ proptest! {
         }
     }
 }
+
+/// A sequence with some present samples flagged computed.
+fn flagged(f32_values: bool) -> impl Strategy<Value = MarkerSequence> {
+    sequence(f32_values).prop_flat_map(|s| {
+        let n = s.samples().len();
+        proptest::collection::vec(any::<bool>(), n).prop_map(move |flags| {
+            MarkerSequence::from_samples_flagged(
+                s.names().to_vec(),
+                s.rate_hz(),
+                s.samples().to_vec(),
+                flags,
+            )
+            .unwrap()
+        })
+    })
+}
+
+fn flags(s: &MarkerSequence) -> Vec<bool> {
+    (0..s.frame_count())
+        .flat_map(|f| (0..s.marker_count()).map(move |m| (f, m)))
+        .map(|(f, m)| s.is_computed(f, m))
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// C3D keeps every sample's provenance (residual 0 computed, > 0 measured).
+    #[test]
+    fn c3d_keeps_computed_flags(
+        s in flagged(true),
+        p in prop::sample::select(c3d::Processor::ALL.to_vec()),
+        integer in any::<bool>(),
+    ) {
+        let format = if integer { c3d::PointFormat::Integer { scale: 40.0 } } else { c3d::PointFormat::Float };
+        let f = c3d::read(&c3d::encode(&s, &c3d::WriteOptions { processor: p, format }).unwrap()).unwrap();
+        for (i, (r, pt)) in f.residuals.iter().zip(&f.points).enumerate() {
+            let computed = s.is_computed(i / s.marker_count(), i % s.marker_count());
+            match pt {
+                None => prop_assert_eq!(*r, -1.0),
+                Some(_) if computed => prop_assert_eq!(*r, 0.0),
+                Some(_) => prop_assert!(*r > 0.0, "measured sample with residual {}", r),
+            }
+        }
+        let back = f.to_sequence(None).unwrap();
+        prop_assert_eq!(flags(&back), flags(&s));
+    }
+
+    /// The long CSV keeps every sample's provenance (`status` column).
+    #[test]
+    fn csv_keeps_computed_flags(s in flagged(false).prop_filter("frames", |s| s.frame_count() > 1)) {
+        let mut out = Vec::new();
+        csv_long::write(&mut out, &s).unwrap();
+        let back = csv_long::from_bytes(&out).unwrap();
+        prop_assert_eq!(back.samples(), s.samples());
+        prop_assert_eq!(flags(&back), flags(&s));
+        prop_assert_eq!(&back, &s);
+    }
+
+    /// QTM TSV holds provenance per marker only: `Mixed` exactly for the
+    /// markers with a computed sample. TRC holds none (OpenSim's format has
+    /// no field for it): the samples survive, the flags do not.
+    #[test]
+    fn tsv_marks_mixed_trajectories_and_trc_keeps_samples(s in flagged(false).prop_filter("no zero triple", no_zero_triples)) {
+        let mut out = Vec::new();
+        tsv::write(&mut out, &s).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let f = tsv::parse_file(&text, None).unwrap();
+        let types: Vec<&str> = f.header_values("TRAJECTORY_TYPES").unwrap_or_default().iter().map(String::as_str).collect();
+        let want: Vec<&str> = (0..s.marker_count())
+            .map(|m| if s.computed_count(m) > 0 { "Mixed" } else { "Measured" })
+            .collect();
+        prop_assert_eq!(types, want);
+        prop_assert_eq!(f.sequence.samples(), s.samples());
+        let mut out = Vec::new();
+        trc::write(&mut out, &s, "p.trc").unwrap();
+        let back = trc::from_bytes(&out).unwrap();
+        prop_assert_eq!(back.samples(), s.samples());
+    }
+}
+
+/// `markers.csv` of `handpose track` reads as a marker file: predicted
+/// samples come back computed, missing ones as gaps.
+#[test]
+fn track_markers_csv_is_a_marker_file() {
+    use handpose_io::tables::{MarkerEstimate, MarkerTable};
+    let table = MarkerTable {
+        names: vec!["tip".into(), "base".into()],
+        rate_hz: 50.0,
+        frames: vec![
+            vec![
+                MarkerEstimate::Observed([1.0, 2.0, 3.0]),
+                MarkerEstimate::Missing,
+            ],
+            vec![
+                MarkerEstimate::Predicted([1.5, 2.0, 3.0]),
+                MarkerEstimate::Observed([4.0, 5.0, 6.0]),
+            ],
+        ],
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("markers.csv");
+    table.write_file(&path).unwrap();
+    let s = handpose_io::read_markers(&path).unwrap();
+    assert_eq!(s.names(), ["tip", "base"]);
+    assert_eq!(s.rate_hz(), 50.0);
+    assert_eq!(s.sample(0, 1), None);
+    assert_eq!(s.sample(1, 0), Some([1.5, 2.0, 3.0]));
+    assert!(s.is_computed(1, 0));
+    assert!(!s.is_computed(0, 0) && !s.is_computed(1, 1));
+    // And on to C3D with the flag as residual 0.
+    let c3d_path = dir.path().join("filled.c3d");
+    handpose_io::write_markers(&c3d_path, &s).unwrap();
+    let back = handpose_io::read_markers(&c3d_path).unwrap();
+    assert_eq!(flags(&back), flags(&s));
+}

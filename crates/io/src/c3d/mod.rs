@@ -23,13 +23,17 @@
 //! `POINT:FRAMES`, and holds 29.
 //!
 //! A sample is missing when its residual word is negative (or a float
-//! coordinate is NaN). Every count is checked against the bytes present
+//! coordinate is NaN); a valid sample whose residual (the low byte of the
+//! residual word) is 0 is *computed* (interpolated or gap-filled), any other
+//! is measured. Every count is checked against the bytes present
 //! before anything is allocated: a header claiming 2^31 frames in a 2 KB file
 //! is a [`C3dError`], never an out-of-memory.
 //!
 //! Writing ([`write()`], [`encode`]) produces a file with `POINT`, `ANALOG` (no
 //! channels) and `TRIAL` groups, in float or integer form, in any processor
-//! format; missing samples are written with residual -1.
+//! format; missing samples are written with residual -1, computed samples
+//! with residual 0 and measured ones with residual word 1 (one `|POINT:SCALE|`
+//! unit: the writer knows no real residual, and 0 would claim "computed").
 
 mod number;
 #[cfg(test)]
@@ -331,6 +335,9 @@ pub struct C3dFile {
     pub points: Vec<Sample>,
     /// Frame-major residuals in file units (`-1` where invalid).
     pub residuals: Vec<f32>,
+    /// Frame-major provenance: `true` where a valid sample's residual byte is
+    /// 0, the C3D mark of a computed (interpolated, gap-filled) point.
+    pub computed: Vec<bool>,
 }
 
 impl C3dFile {
@@ -379,6 +386,7 @@ impl C3dFile {
     }
 
     /// The points as a marker sequence in mm. `units` overrides `POINT:UNITS`.
+    /// A valid sample whose residual is 0 is a computed sample.
     ///
     /// Marker names are the labels; an empty label becomes `point<N>` (1-based)
     /// and a repeated label gets `_2`, `_3`... so that names are unique.
@@ -393,8 +401,13 @@ impl C3dFile {
             .iter()
             .map(|s| s.map(|p| [p[0] * f, p[1] * f, p[2] * f]))
             .collect();
-        let mut seq = MarkerSequence::from_samples(names, self.rate_hz, samples)
-            .map_err(|e| err(0, C3dErrorKind::Sequence(e)))?;
+        let mut seq = MarkerSequence::from_samples_flagged(
+            names,
+            self.rate_hz,
+            samples,
+            self.computed.clone(),
+        )
+        .map_err(|e| err(0, C3dErrorKind::Sequence(e)))?;
         seq.set_first_frame_in_file(u64::from(self.first_frame));
         Ok(seq)
     }
@@ -678,6 +691,7 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
     let n = frames_to_read * point_count;
     let mut points: Vec<Sample> = Vec::with_capacity(n);
     let mut residuals: Vec<f32> = Vec::with_capacity(n);
+    let mut computed: Vec<bool> = Vec::with_capacity(n);
     let abs_scale = f64::from(scale.abs());
     for f in 0..frames_to_read {
         let base = data_off + f * stride;
@@ -691,6 +705,7 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
                 if r < 0.0 || r.is_nan() || x.is_nan() || y.is_nan() || z.is_nan() {
                     points.push(None);
                     residuals.push(-1.0);
+                    computed.push(false);
                     continue;
                 }
                 for v in [x, y, z] {
@@ -708,6 +723,7 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
                 points.push(Some([f64::from(x), f64::from(y), f64::from(z)]));
                 let word4 = if r < 65536.0 { r as u32 } else { 0 };
                 residuals.push(((word4 & 0xff) as f64 * abs_scale) as f32);
+                computed.push(word4 & 0xff == 0);
             } else {
                 let x = b.i16(o, "a point")?;
                 let y = b.i16(o + 2, "a point")?;
@@ -716,11 +732,13 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
                 if r < 0 {
                     points.push(None);
                     residuals.push(-1.0);
+                    computed.push(false);
                     continue;
                 }
                 let s = f64::from(scale);
                 points.push(Some([f64::from(x) * s, f64::from(y) * s, f64::from(z) * s]));
                 residuals.push(((r & 0xff) as f64 * abs_scale) as f32);
+                computed.push(r & 0xff == 0);
             }
         }
     }
@@ -739,6 +757,7 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
         analog_samples_per_frame: analog_spf as usize,
         points,
         residuals,
+        computed,
     })
 }
 

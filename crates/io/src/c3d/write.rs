@@ -340,6 +340,8 @@ pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, Writ
     let names = seq.names();
     for (f, frame) in seq.frames().enumerate() {
         for (m, s) in frame.iter().enumerate() {
+            // Residual word: 1 for measured, 0 for computed (the C3D convention).
+            let residual = i16::from(!seq.is_computed(f, m));
             let out_of_range = |v: f64, what: &str| WriteError::OutOfRange {
                 frame: f,
                 marker: names[m].clone(),
@@ -354,7 +356,7 @@ pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, Writ
                             .ok_or_else(|| out_of_range(v, "a c3d float"))?;
                         out.extend_from_slice(&b);
                     }
-                    out.extend_from_slice(&p.f32_to(0.0).unwrap_or([0; 4]));
+                    out.extend_from_slice(&p.f32_to(f32::from(residual)).unwrap_or([0; 4]));
                 }
                 (PointFormat::Float, None) => {
                     for _ in 0..3 {
@@ -373,7 +375,7 @@ pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, Writ
                         }
                         out.extend_from_slice(&p.i16_to(q as i16));
                     }
-                    out.extend_from_slice(&p.i16_to(0));
+                    out.extend_from_slice(&p.i16_to(residual));
                 }
                 (PointFormat::Integer { .. }, None) => {
                     for _ in 0..3 {
