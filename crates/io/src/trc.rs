@@ -21,8 +21,12 @@
 //! empty cells may be absent only by trailing tabs being present, i.e. the row
 //! is not cut short).
 //!
-//! Writing produces exactly the layout above: mm, full round-trip precision,
-//! frames numbered from the sequence's first frame (at least 1).
+//! Writing produces the layout above the way OpenSim's own `TRCFileAdapter`
+//! writes it: every data row ends with a tab, so a missing sample is three
+//! empty fields between tabs wherever it is (OpenSim's reader drops one
+//! trailing empty field and then wants `2 + 3 NumMarkers` fields in every
+//! row); mm, full round-trip precision, frames numbered from the sequence's
+//! first frame (at least 1).
 
 use std::io::Write;
 
@@ -260,7 +264,10 @@ pub fn write(w: &mut dyn Write, seq: &MarkerSequence, file_name: &str) -> Result
         &text::RowStyle {
             time_decimals: None,
             missing: "\t\t\t",
-            eol: "\n",
+            // Every row ends with a tab, as OpenSim's TRCFileAdapter writes
+            // it: its tokenizer drops one trailing empty field, so without
+            // the tab a row whose last marker is missing loses a column.
+            eol: "\t\n",
         },
     )?;
     Ok(())
@@ -305,6 +312,37 @@ mod tests {
         write(&mut out, &s, "x.trc").unwrap();
         let back = from_bytes(&out).unwrap();
         assert_eq!(back, s);
+    }
+
+    /// OpenSim's `FileAdapter::tokenize` (Common/FileAdapter.cpp): split at
+    /// every delimiter, keep empty fields, but drop the empty one after a
+    /// final delimiter.
+    fn opensim_tokenize(line: &str) -> Vec<&str> {
+        let mut t: Vec<&str> = line.split(['\t', '\r']).collect();
+        if t.last() == Some(&"") {
+            t.pop();
+        }
+        t
+    }
+
+    #[test]
+    fn opensim_reads_every_row_whole_even_when_the_last_marker_is_missing() {
+        let mut s = MarkerSequence::new(vec!["a".into(), "b".into(), "c".into()], 100.0).unwrap();
+        s.push_frame(&[Some([1.0; 3]), Some([2.0; 3]), Some([3.0; 3])])
+            .unwrap();
+        s.push_frame(&[Some([1.0; 3]), Some([2.0; 3]), None])
+            .unwrap();
+        s.push_frame(&[None, None, None]).unwrap();
+        s.push_frame(&[None, Some([2.0; 3]), None]).unwrap();
+        let mut out = Vec::new();
+        write(&mut out, &s, "gaps.trc").unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let rows: Vec<&str> = text.lines().skip(6).collect();
+        assert_eq!(rows.len(), 4);
+        for row in rows {
+            assert_eq!(opensim_tokenize(row).len(), 2 + 3 * 3, "{row:?}");
+        }
+        assert_eq!(parse(&text).unwrap().samples(), s.samples());
     }
 
     #[test]
