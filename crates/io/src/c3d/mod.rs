@@ -32,8 +32,12 @@
 //! Writing ([`write()`], [`encode`]) produces a file with `POINT`, `ANALOG` (no
 //! channels) and `TRIAL` groups, in float or integer form, in any processor
 //! format; missing samples are written with residual -1, computed samples
-//! with residual 0 and measured ones with residual word 1 (one `|POINT:SCALE|`
-//! unit: the writer knows no real residual, and 0 would claim "computed").
+//! with residual word 0 and measured ones with residual word 0x0101 (a
+//! residual of one `|POINT:SCALE|` unit in both bytes: the C3D guide and the
+//! `c3d` Python package read the residual from the low byte, ezc3d 1.7 from
+//! the high byte; the writer knows no real residual, and 0 would claim
+//! "computed"). With no analog data, `ANALOG:RATE` is 0 like header word 10,
+//! and `POINT:DESCRIPTIONS` holds one (blank) description per label.
 
 mod number;
 #[cfg(test)]

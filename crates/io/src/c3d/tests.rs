@@ -384,3 +384,76 @@ fn dec_header_floats_are_converted() {
     assert_eq!(&b[20..24], &[ieee[2], ieee[3], ieee[0], ieee[1]]);
     assert_eq!(read(&b).unwrap().header.frame_rate, 120.0);
 }
+
+/// What the `c3d` Python package (0.6, `Reader._check_metadata`) and ezc3d
+/// require of a file's header and parameters, and the residual convention.
+#[test]
+fn written_files_satisfy_the_c3d_package_and_ezc3d() {
+    for p in [Processor::Intel, Processor::Dec] {
+        for format in [PointFormat::Float, PointFormat::Integer { scale: 0.5 }] {
+            let mut s = small();
+            s.set_sample(0, 1, Some([4.0, 5.0, 6.0]), true).unwrap();
+            let bytes = encode(
+                &s,
+                &WriteOptions {
+                    processor: p,
+                    format,
+                },
+            )
+            .unwrap();
+            let f = read(&bytes).unwrap();
+            let h = f.header;
+            assert_eq!(
+                u64::from(h.point_count),
+                f.parameter("POINT", "USED").unwrap().first_count().unwrap()
+            );
+            assert_eq!(h.scale, f.scale);
+            assert_eq!(f64::from(h.frame_rate), f.rate_hz);
+            let analog_rate = f.parameter("ANALOG", "RATE").unwrap().first_f64().unwrap();
+            assert_eq!(
+                f64::from(h.analog_samples_per_frame),
+                analog_rate / f.rate_hz,
+                "header word 10 must be ANALOG:RATE / POINT:RATE"
+            );
+            let used = f
+                .parameter("ANALOG", "USED")
+                .unwrap()
+                .first_count()
+                .unwrap();
+            assert_eq!(
+                u64::from(h.analog_per_frame),
+                used * u64::from(h.analog_samples_per_frame)
+            );
+            assert_eq!(
+                u64::from(h.data_block),
+                f.parameter("POINT", "DATA_START")
+                    .unwrap()
+                    .first_count()
+                    .unwrap()
+            );
+            let desc = f
+                .parameter("POINT", "DESCRIPTIONS")
+                .expect("POINT:DESCRIPTIONS");
+            assert_eq!(desc.dims.get(1).copied(), Some(s.marker_count()));
+            // Residuals: measured > 0, computed 0, missing -1.
+            let r = &f.residuals;
+            assert!(r[0] > 0.0 && r[2] > 0.0 && r[3] > 0.0, "{r:?}");
+            assert_eq!((r[1], r[4]), (0.0, -1.0));
+            // The measured residual word has both bytes set (ezc3d reads the high one).
+            let word_off = usize::from(h.data_block - 1) * 512
+                + if matches!(format, PointFormat::Float) {
+                    12
+                } else {
+                    6
+                };
+            let word = if matches!(format, PointFormat::Float) {
+                p.f32_from(bytes[word_off..word_off + 4].try_into().unwrap()) as i32
+            } else {
+                i32::from(p.i16_from(bytes[word_off..word_off + 2].try_into().unwrap()))
+            };
+            assert_eq!(word, 0x0101);
+            let back = f.to_sequence(None).unwrap();
+            assert!(back.is_computed(0, 1) && !back.is_computed(0, 0));
+        }
+    }
+}

@@ -209,12 +209,25 @@ fn point_groups(
         };
         point.push(char_param(&pname, chunk));
     }
+    // One (empty) description per label, as readers such as the `c3d`
+    // Python package expect.
+    let blank = vec![""; names.len()];
+    for (k, chunk) in blank.chunks(255).enumerate() {
+        let pname = if k == 0 {
+            "DESCRIPTIONS".to_string()
+        } else {
+            format!("DESCRIPTIONS{}", k + 1)
+        };
+        point.push(char_param(&pname, chunk));
+    }
     if names.is_empty() {
-        point.push(Parameter::new(
-            "LABELS",
-            vec![1, 0],
-            ParameterData::Char(Vec::new()),
-        ));
+        for pname in ["LABELS", "DESCRIPTIONS"] {
+            point.push(Parameter::new(
+                pname,
+                vec![1, 0],
+                ParameterData::Char(Vec::new()),
+            ));
+        }
     }
     let last = u64::from(first) + frames as u64 - u64::from(frames > 0);
     let last = u32::try_from(last).map_err(|_| WriteError::TooLarge {
@@ -236,10 +249,9 @@ fn point_groups(
             name: "ANALOG".into(),
             description: "analog data parameters".into(),
             locked: false,
-            parameters: vec![
-                int_param("USED", vec![0]),
-                float_param("RATE", seq.rate_hz() as f32),
-            ],
+            // No analog data: ANALOG:RATE 0, consistent with header word
+            // 10 (analog samples per frame) = 0, which the `c3d` package checks.
+            parameters: vec![int_param("USED", vec![0]), float_param("RATE", 0.0)],
         },
         Group {
             id: 3,
@@ -340,8 +352,11 @@ pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, Writ
     let names = seq.names();
     for (f, frame) in seq.frames().enumerate() {
         for (m, s) in frame.iter().enumerate() {
-            // Residual word: 1 for measured, 0 for computed (the C3D convention).
-            let residual = i16::from(!seq.is_computed(f, m));
+            // Residual word: 0 for computed (the C3D convention), 0x0101 for
+            // measured: residual 1 in the low byte, as the C3D guide and the
+            // `c3d` package read it, and in the high byte, where ezc3d 1.7
+            // reads it (the other byte is the camera mask for each reader).
+            let residual: i16 = if seq.is_computed(f, m) { 0 } else { 0x0101 };
             let out_of_range = |v: f64, what: &str| WriteError::OutOfRange {
                 frame: f,
                 marker: names[m].clone(),
