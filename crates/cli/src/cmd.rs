@@ -226,6 +226,45 @@ pub fn model(json: bool, markerset: Option<&str>, side: Side) -> Result<()> {
     Ok(())
 }
 
+/// `handpose model --osim`.
+pub fn osim(
+    out: &Path,
+    model: Option<&Path>,
+    markerset: Option<&str>,
+    side: Side,
+    ui: &Ui,
+) -> Result<()> {
+    not_stdout(out, "--osim")?;
+    let (model, model_set) = match model {
+        Some(p) => {
+            not_an_input(out, &[p])?;
+            let (m, s) = pipeline::load_model(p).map_err(|e| at(p, e))?;
+            (m, s)
+        }
+        None => (HandModel::average(side), None),
+    };
+    let set = match (markerset, model_set) {
+        (Some(spec), _) => pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?,
+        (None, Some(s)) => s,
+        (None, None) => MarkerSet::builtin("glove13")?,
+    };
+    let hand =
+        handpose::kinematics::Hand::new(model).map_err(|e| anyhow!("{}: {e}", out.display()))?;
+    pipeline::write_file_staged(out, |p| {
+        Ok(handpose::io::osim::write_osim(p, &hand, Some(&set))?)
+    })
+    .map_err(|e| at(out, e))?;
+    ui.say(&format!(
+        "{}: OpenSim model of the {} hand ({}), 27 coordinates, {} markers ({})",
+        out.display(),
+        hand.model().side.name(),
+        hand.model().name,
+        set.markers.len(),
+        set.name
+    ));
+    Ok(())
+}
+
 fn motion(m: MotionArg) -> Motion {
     match m {
         MotionArg::Grasp => Motion::Grasp,
@@ -455,11 +494,20 @@ struct TrackSetup {
     markerset: Option<String>,
     options: TrackOptions,
     units: Option<LengthUnit>,
+    markers_out: Option<PathBuf>,
 }
 
 fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
-    for name in pipeline::TRACK_FILES {
+    let filled = Format::from_path(input).map(|f| format!("markers_filled.{}", f.extension()));
+    for name in pipeline::TRACK_FILES
+        .iter()
+        .copied()
+        .chain(filled.as_deref())
+    {
         not_an_input(&dir.join(name), &[input])?;
+    }
+    if let Some(out) = &setup.markers_out {
+        not_an_input(out, &[input])?;
     }
     let t0 = Instant::now();
     let seq = prepared(input, setup.units)?;
@@ -494,7 +542,20 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
         crate::ui::warn(&format!("{}: {w}", input.display()));
         report.warnings.push(w);
     }
-    pipeline::write_outputs(dir, &tracked, &report).map_err(|e| at(dir, e))?;
+    let filled = pipeline::filled_sequence(&tracked, &seq).map_err(|e| at(input, e))?;
+    let format = Format::from_path(input).unwrap_or(Format::Csv);
+    let filled_name = format!("markers_filled.{}", format.extension());
+    pipeline::stage(dir, |stage| {
+        let mut names = pipeline::write_track_files(stage, &tracked, &report)?;
+        handpose::io::write_markers(&stage.join(&filled_name), &filled)?;
+        names.push(filled_name.clone());
+        Ok(names)
+    })
+    .map_err(|e| at(dir, e))?;
+    if let Some(out) = &setup.markers_out {
+        pipeline::write_file_staged(out, |p| Ok(handpose::io::write_markers(p, &filled)?))
+            .map_err(|e| at(out, e))?;
+    }
     Ok(report)
 }
 
@@ -568,10 +629,25 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
             config,
         },
         units: a.read.unit(),
+        markers_out: a.markers_out.clone(),
     };
     if let Some(spec) = &setup.markerset {
         // A bad --markerset is the same error for every input: say it once, up front.
         pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?;
+    }
+    if let Some(out) = &a.markers_out {
+        not_stdout(out, "--markers-out")?;
+        if Format::from_path(out).is_none() {
+            return Err(usage(format!(
+                "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
+                out.display()
+            )));
+        }
+        if batch {
+            return Err(usage(
+                "--markers-out names one file: give it with one input only (each input's DIR/<name>/markers_filled.* is written anyway)",
+            ));
+        }
     }
     if !batch {
         let report = track_one(&inputs[0], &a.output, &setup, ui)?;

@@ -174,6 +174,15 @@ enum Command {
         /// Print the model of this hand.
         #[arg(long, value_enum, default_value = "right")]
         hand: HandSide,
+        /// Write the model as an OpenSim model (.osim) instead of printing it: bodies per
+        /// segment, the 27 DOF as coordinates (the names of joints.mot), the marker set's
+        /// markers on their bodies.
+        #[arg(long, value_name = "OUT.osim")]
+        osim: Option<PathBuf>,
+        /// With --osim: the (calibrated) model to write, as `calibrate` writes it
+        /// (default: the average hand of --hand); its marker set unless --markerset.
+        #[arg(long, value_name = "MODEL.json", requires = "osim")]
+        model: Option<PathBuf>,
     },
 }
 
@@ -276,6 +285,10 @@ struct TrackArgs {
     /// the labels).
     #[arg(long, value_name = "NAME|FILE")]
     markerset: Option<String>,
+    /// Also write the markers with the predicted samples (marked as computed) to FILE
+    /// (.c3d .tsv .trc .csv), besides DIR/markers_filled.<input's extension>.
+    #[arg(long = "markers-out", value_name = "FILE")]
+    markers_out: Option<PathBuf>,
     /// Trust the file's labels in the first frame only: every later frame is an anonymous
     /// set of points (all columns, hand or not), identified by path coherence and
     /// assignment; points of no hand marker are rejected.
@@ -355,9 +368,23 @@ fn main() -> ExitCode {
             read,
         } => cmd::convert(&input, &output, read.unit(), &ui),
         Command::Model {
+            osim: Some(out),
+            markerset,
+            hand,
+            model,
+            ..
+        } => cmd::osim(
+            &out,
+            model.as_deref(),
+            markerset.as_deref(),
+            hand.side(),
+            &ui,
+        ),
+        Command::Model {
             json,
             markerset,
             hand,
+            ..
         } => cmd::model(json, markerset.as_deref(), hand.side()),
     };
     match result {

@@ -348,3 +348,134 @@ fn ctrl_c_leaves_nothing() {
     left.sort();
     assert_eq!(left, ["big.csv", "m.json"]);
 }
+
+/// Items 7, 8 and 12: `track` writes the filled markers in the input's format (predicted
+/// samples computed) and `joints.mot`; `markers.csv` is a marker file; joints.csv holds
+/// floats; `model --osim` has the 27 coordinates and the set's markers.
+#[test]
+fn track_writes_filled_markers_mot_and_floats() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    ok(
+        d,
+        &[
+            "synth",
+            "-o",
+            "a.tsv",
+            "--frames",
+            "200",
+            "--occlusions",
+            "6",
+            "--truth",
+            "m.json",
+            "--seed",
+            "3",
+        ],
+    );
+    ok(
+        d,
+        &[
+            "track",
+            "a.tsv",
+            "--model",
+            "m.json",
+            "-o",
+            "o",
+            "--markers-out",
+            "f.c3d",
+            "-q",
+        ],
+    );
+    let r = json(&d.join("o/report.json"));
+    let predicted = r["predicted"].as_u64().unwrap() as usize;
+    assert!(predicted > 0, "the occlusions give predicted samples");
+    let input = handpose::io::read_markers(&d.join("a.tsv")).unwrap();
+    for file in ["o/markers_filled.tsv", "f.c3d"] {
+        let filled = handpose::io::read_markers(&d.join(file)).unwrap();
+        assert_eq!(filled.names(), input.names(), "{file}");
+        let (mut added, mut computed) = (0, 0);
+        for k in 0..filled.frame_count() {
+            for m in 0..filled.marker_count() {
+                let (a, b) = (input.frame(k)[m], filled.frame(k)[m]);
+                if let Some(a) = a {
+                    // C3D stores f32: equal to 1e-3 mm.
+                    let b = b.expect("a measured sample is kept");
+                    assert!(
+                        (0..3).all(|i| (a[i] - b[i]).abs() < 1e-3),
+                        "{file}: measured samples kept"
+                    );
+                }
+                if a.is_none() && b.is_some() {
+                    added += 1;
+                }
+                if filled.is_computed(k, m) {
+                    computed += 1;
+                    assert!(a.is_none() && b.is_some(), "{file}: frame {k} marker {m}");
+                }
+            }
+        }
+        assert_eq!(added, predicted, "{file}: every predicted sample");
+        if file.ends_with(".c3d") {
+            // C3D says it per sample (residual 0); QTM's TSV per marker (`Mixed`).
+            assert_eq!(
+                computed, predicted,
+                "{file}: predicted samples marked computed"
+            );
+        }
+    }
+    let tsv = read(&d.join("o/markers_filled.tsv"));
+    let types = tsv
+        .lines()
+        .find(|l| l.starts_with("TRAJECTORY_TYPES"))
+        .unwrap();
+    assert!(types.contains("Mixed"), "{types}");
+    // markers.csv is a marker file for every command.
+    let o = ok(d, &["inspect", "o/markers.csv", "--json"]);
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(info["frames"], 200);
+    ok(d, &["convert", "o/markers.csv", "from_markers.trc"]);
+
+    // joints.mot: OpenSim's Storage header, then time and the 27 DOF.
+    let mot = read(&d.join("o/joints.mot"));
+    let mut lines = mot.lines();
+    let header: Vec<&str> = lines.by_ref().take(7).collect();
+    assert_eq!(
+        header[..6],
+        [
+            "joints",
+            "version=1",
+            "nRows=200",
+            "nColumns=28",
+            "inDegrees=yes",
+            "endheader"
+        ]
+    );
+    let names = header[6].split('\t').collect::<Vec<_>>();
+    assert_eq!(names[0], "time");
+    assert_eq!(names[1..], handpose::kinematics::DOF_NAMES);
+    assert_eq!(lines.clone().count(), 200);
+    assert!(lines.all(|l| l.split('\t').count() == 28));
+
+    // joints.csv: every value a float (`0.0`, not `0`).
+    let joints = read(&d.join("o/joints.csv"));
+    for line in joints.lines().skip(1) {
+        for cell in line.split(',').skip(1) {
+            assert!(
+                cell.is_empty() || cell.contains('.') || cell.contains('e') || cell == "NaN",
+                "{cell:?} in {line}"
+            );
+        }
+    }
+
+    // model --osim: the 27 coordinates, the model's marker set on its bodies.
+    ok(
+        d,
+        &["model", "--osim", "hand.osim", "--model", "m.json", "-q"],
+    );
+    let osim = read(&d.join("hand.osim"));
+    for n in handpose::kinematics::DOF_NAMES {
+        assert!(osim.contains(&format!("<Coordinate name=\"{n}\">")), "{n}");
+    }
+    assert_eq!(osim.matches("<Marker name=").count(), 13);
+    fails_with(d, &["model", "--osim", "-"], 2, "stdout");
+}

@@ -846,6 +846,45 @@ pub fn joint_table(tracked: &Tracked) -> JointTable {
     }
 }
 
+/// The joint angles of a run as OpenSim coordinates (`joints.mot`): the 27 DOF of the
+/// model `handpose model --osim` writes, in degrees, the wrist translation in m and the
+/// wrist rotation as intrinsic X-Y-Z Euler angles ([`handpose_io::osim::coordinates`]).
+pub fn mot_table(tracked: &Tracked) -> handpose_io::mot::MotTable {
+    handpose_io::mot::MotTable {
+        name: "joints".into(),
+        names: DOF_NAMES.iter().map(|s| s.to_string()).collect(),
+        in_degrees: true,
+        times: (0..tracked.estimates.len())
+            .map(|k| k as f64 / tracked.rate_hz)
+            .collect(),
+        rows: tracked
+            .estimates
+            .iter()
+            .map(|e| handpose_io::osim::coordinates(&e.posture).to_vec())
+            .collect(),
+    }
+}
+
+/// The input with the gaps of the hand markers filled by the run's predictions, each
+/// predicted sample marked as computed (C3D residual 0, QTM `Mixed`, CSV `predicted`).
+/// Measured samples and every other column are the input's own.
+pub fn filled_sequence(
+    tracked: &Tracked,
+    seq: &MarkerSequence,
+) -> Result<MarkerSequence, PipelineError> {
+    let mut out = seq.clone();
+    for (k, e) in tracked.estimates.iter().enumerate() {
+        for (m, col) in e.markers.iter().zip(&tracked.columns) {
+            if let (MarkerStatus::Predicted, Some(p), Some(c)) = (m.status, m.position, *col)
+                && seq.frame(k)[c].is_none()
+            {
+                out.set_sample(k, c, Some(p), true)?;
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// The marker table of a run.
 pub fn marker_table(tracked: &Tracked) -> MarkerTable {
     MarkerTable {
@@ -943,8 +982,9 @@ pub struct Written {
 }
 
 /// The files `track` writes into its output directory, always.
-pub const TRACK_FILES: [&str; 8] = [
+pub const TRACK_FILES: [&str; 9] = [
     "joints.csv",
+    "joints.mot",
     "markers.csv",
     "report.json",
     "pose.bvh",
@@ -954,8 +994,8 @@ pub const TRACK_FILES: [&str; 8] = [
     "posture.svg",
 ];
 
-/// Writes `joints.csv`, `markers.csv`, `report.json`, `pose.bvh`, `fit_error.png/.svg` and
-/// `posture.png/.svg` of a run into `dir` (created if needed). Everything is written into a
+/// Writes `joints.csv`, `joints.mot`, `markers.csv`, `report.json`, `pose.bvh`,
+/// `fit_error.png/.svg` and `posture.png/.svg` of a run into `dir` (created if needed). Everything is written into a
 /// hidden staging directory inside `dir` first and moved into place only when all of it
 /// succeeded: after a failure, `dir` holds none of the new files (and is removed again if
 /// this call created it).
@@ -1141,6 +1181,7 @@ pub fn write_track_files(
         let path = dir.join(name);
         match name {
             "joints.csv" => Ok(joint_table(tracked).write_file(&path)?),
+            "joints.mot" => Ok(mot_table(tracked).write_file(&path)?),
             "markers.csv" => Ok(marker_table(tracked).write_file(&path)?),
             "report.json" => write_json(&path, report),
             "pose.bvh" => Ok(handpose_io::bvh::write_bvh(

@@ -52,7 +52,7 @@
 //!                           rows: vec![vec![12.5], vec![13.0]] };
 //! joints.write_file(&dir.path().join("joints.csv"))?;
 //! let text = std::fs::read_to_string(dir.path().join("joints.csv"))?;
-//! assert_eq!(text, "frame,time_s,index_mcp_flex\n0,0,12.5\n1,0.01,13\n");
+//! assert_eq!(text, "frame,time_s,index_mcp_flex\n0,0.0,12.5\n1,0.01,13.0\n");
 //!
 //! // Bad input says where.
 //! std::fs::write(dir.path().join("bad.csv"), "frame,time_s,marker,x_mm,y_mm,z_mm\n0,0,a,1,x,3\n")?;
@@ -70,6 +70,8 @@ pub mod c3d;
 pub mod csv_long;
 mod error;
 pub mod model_json;
+pub mod mot;
+pub mod osim;
 pub mod tables;
 mod text;
 pub mod trc;

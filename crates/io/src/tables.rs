@@ -166,12 +166,17 @@ impl JointTable {
         for (f, row) in self.rows.iter().enumerate() {
             cells[0] = f.to_string();
             cells[1].clear();
-            text::push_f64(&mut cells[1], f as f64 / self.rate_hz);
+            // Floats always as floats (`0.0`, not `0`): pandas and others type the column
+            // from its text (issue #9).
+            let _ = std::fmt::Write::write_fmt(
+                &mut cells[1],
+                format_args!("{:?}", f as f64 / self.rate_hz),
+            );
             for (c, v) in row.iter().enumerate() {
                 let cell = &mut cells[c + 2];
                 cell.clear();
                 if !v.is_nan() {
-                    text::push_f64(cell, *v);
+                    let _ = std::fmt::Write::write_fmt(cell, format_args!("{v:?}"));
                 }
             }
             wtr.write_record(&cells).map_err(csv_write_err)?;
@@ -568,7 +573,8 @@ mod tests {
         let text = String::from_utf8(out.clone()).unwrap();
         let mut lines = text.lines();
         assert_eq!(lines.next(), Some("frame,time_s,wrist_x,index_mcp_flex"));
-        assert_eq!(lines.next(), Some("0,0,0.3333333333333333,-0"));
+        // Floats as floats (issue #9): pandas types a column of `0` as integers.
+        assert_eq!(lines.next(), Some("0,0.0,0.3333333333333333,-0.0"));
         assert!(lines.next().unwrap().starts_with("1,0.03333333333333333,,"));
         let back = JointTable::parse(&out).unwrap();
         assert_eq!(back.names, t.names);
