@@ -385,6 +385,14 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
         Some(r) => pipeline::select_frames(&seq, r).map_err(|e| at(&a.input, e))?,
         None => seq,
     };
+    if let Some(w) = pipeline::chirality_warning(
+        &seq,
+        &HandModel::average(a.hand.side()),
+        &set,
+        &TrackerConfig::default(),
+    ) {
+        crate::ui::warn(&format!("{}: {w}", a.input.display()));
+    }
     let spinner = ui.spinner("calibrating");
     spinner.set_message(format!(
         "{} frames, marker set {}",
@@ -526,6 +534,16 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     let bar = ui.bar(seq.frame_count() as u64, "tracking");
     bar.set_message(name.clone());
     let mut last = 0usize;
+    let mut warnings: Vec<String> = chosen.warning.into_iter().collect();
+    warnings.extend(pipeline::chirality_warning(
+        &seq,
+        &setup.model,
+        &set,
+        &setup.options.config,
+    ));
+    for w in &warnings {
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+    }
     let tracked = pipeline::track(&seq, &setup.model, &set, &setup.options, &mut |k| {
         if k - last >= 50 || k == seq.frame_count() {
             bar.set_position(k as u64);
@@ -538,10 +556,7 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     report.input = Some(input.display().to_string());
     report.timings.read_s = Some(read_s);
     report.markerset = chosen.choice;
-    if let Some(w) = chosen.warning {
-        crate::ui::warn(&format!("{}: {w}", input.display()));
-        report.warnings.push(w);
-    }
+    report.warnings = warnings;
     let filled = pipeline::filled_sequence(&tracked, &seq).map_err(|e| at(input, e))?;
     let format = Format::from_path(input).unwrap_or(Format::Csv);
     let filled_name = format!("markers_filled.{}", format.extension());

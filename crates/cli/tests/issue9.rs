@@ -479,3 +479,63 @@ fn track_writes_filled_markers_mot_and_floats() {
     assert_eq!(osim.matches("<Marker name=").count(), 13);
     fails_with(d, &["model", "--osim", "-"], 2, "stdout");
 }
+
+/// Item 10: a left hand processed as right is said (from the markers' chirality), on
+/// `calibrate` and `track`; the right hand tracked as right is not.
+#[test]
+fn left_hand_processed_as_right_warns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    ok(
+        d,
+        &[
+            "synth",
+            "-o",
+            "left.csv",
+            "--hand",
+            "left",
+            "--frames",
+            "150",
+            "--truth",
+            "left.json",
+        ],
+    );
+    ok(
+        d,
+        &[
+            "synth",
+            "-o",
+            "right.csv",
+            "--frames",
+            "150",
+            "--truth",
+            "right.json",
+        ],
+    );
+    let o = ok(d, &["calibrate", "left.csv", "-o", "c.json", "-q"]);
+    assert!(
+        stderr(&o).contains("fit a left hand better"),
+        "{}",
+        stderr(&o)
+    );
+    let o = ok(
+        d,
+        &[
+            "track",
+            "left.csv",
+            "--model",
+            "right.json",
+            "-o",
+            "o",
+            "-q",
+        ],
+    );
+    assert!(stderr(&o).contains("--hand left"), "{}", stderr(&o));
+    let r = json(&d.join("o/report.json"));
+    assert!(r["warnings"][0].as_str().unwrap().contains("left hand"));
+    for (file, model) in [("left.csv", "left.json"), ("right.csv", "right.json")] {
+        let o = ok(d, &["track", file, "--model", model, "-o", "ok", "-q"]);
+        assert!(stderr(&o).is_empty(), "{file}: {}", stderr(&o));
+        std::fs::remove_dir_all(d.join("ok")).unwrap();
+    }
+}

@@ -517,6 +517,47 @@ pub fn track(
     })
 }
 
+/// Frames [`chirality_warning`] tracks.
+const CHIRALITY_FRAMES: usize = 200;
+
+/// A warning when the markers fit the other hand much better: the first frames of `seq`
+/// (up to 200) are tracked, labeled, with `model` and with its mirror image, and the
+/// warning is given when the mirror's mean fit error e(j) is below half of the model's.
+/// A left hand processed as right (or the reverse) shows this way: the palm markers'
+/// chirality does not match the model's. `None` when the hands agree or either run fails.
+pub fn chirality_warning(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+    config: &TrackerConfig,
+) -> Option<String> {
+    let n = seq.frame_count().min(CHIRALITY_FRAMES);
+    let head = seq.slice(0..n).ok()?;
+    let opts = TrackOptions {
+        unlabeled: false,
+        config: config.clone(),
+    };
+    let fit = |m: &HandModel| -> Option<f64> {
+        let t = track(&head, m, set, &opts, &mut |_| {}).ok()?;
+        let r = report(&t, &head);
+        r.fit_error.mean.is_finite().then_some(r.fit_error.mean)
+    };
+    let mut mirrored = model.clone();
+    mirrored.side = match model.side {
+        Side::Right => Side::Left,
+        Side::Left => Side::Right,
+    };
+    let (this, other) = (fit(model)?, fit(&mirrored)?);
+    (other < 0.5 * this).then(|| {
+        format!(
+            "the markers fit a {} hand better than the model's {} hand (fit error e(j) {other:.4} vs {this:.4} over the first {n} frames): is this the other hand? (--hand {})",
+            mirrored.side.name(),
+            model.side.name(),
+            mirrored.side.name()
+        )
+    })
+}
+
 /// Mean and largest value.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Stat {
