@@ -9,7 +9,8 @@
 //! Files: `synthetic-float.c3d` and `synthetic-int.c3d` (gaps, a missing last
 //! marker, computed samples), `excerpt.c3d` (the real-recording excerpt of
 //! `fixtures/`), and, when `../shared/data/c3d-samples` is present, each
-//! vendor file converted C3D to C3D (`vendor-<name>`).
+//! vendor file converted C3D to C3D with its analog data and parameter
+//! groups (`vendor-<name>`, its source path in `vendor-<name>.source`).
 
 use std::path::{Path, PathBuf};
 
@@ -80,7 +81,21 @@ fn main() {
             continue;
         }
         let out = dir.join(format!("vendor-{name}"));
-        write_markers(&out, &read_markers(&src).unwrap()).unwrap();
+        // C3D to C3D with the source's groups and analog data.
+        let file = handpose_io::read_marker_file(&src, &Default::default()).unwrap();
+        let dropped = handpose_io::write_marker_file(
+            &out,
+            &file.sequence,
+            &file.metadata,
+            &WriteOptions::default(),
+        )
+        .unwrap();
+        assert!(dropped.is_empty(), "{name}: {dropped:?}");
+        std::fs::write(
+            out.with_extension("source"),
+            src.to_string_lossy().as_bytes(),
+        )
+        .unwrap();
         let back = read_markers(&out).unwrap();
         write_markers(&out.with_extension("csv"), &back).unwrap();
         println!("{}", out.display());

@@ -135,7 +135,7 @@ pub enum WriteError {
         found: usize,
     },
     /// A value is infinite (tables write NaN as an empty cell, but not infinity).
-    #[error("row {row}, column {column:?}: value {value} is not finite")]
+    #[error("row {row}, column {column:?}: value {} is not finite", crate::short_f64(*.value))]
     NonFinite {
         /// 0-based row (frame) index.
         row: usize,
@@ -145,7 +145,7 @@ pub enum WriteError {
         value: f64,
     },
     /// A rate that is not finite and positive.
-    #[error("rate must be finite and positive, got {0}")]
+    #[error("rate must be finite and positive, got {}", crate::short_f64(*.0))]
     BadRate(f64),
     /// A column or marker name the format cannot hold.
     #[error("name {name:?} cannot be written: {reason}")]
@@ -156,7 +156,7 @@ pub enum WriteError {
         reason: &'static str,
     },
     /// A sample does not fit the chosen C3D point format.
-    #[error("frame {frame}, marker {marker:?}: {value} does not fit {format}")]
+    #[error("frame {frame}, marker {marker:?}: {} does not fit {format}", crate::short_f64(*.value))]
     OutOfRange {
         /// 0-based frame index.
         frame: usize,
@@ -232,6 +232,19 @@ pub enum IoError {
         /// Byte offset and what was wrong.
         error: C3dError,
     },
+    /// A coordinate beyond ±[`MAX_COORDINATE_MM`](crate::MAX_COORDINATE_MM):
+    /// not a marker position.
+    #[error("{}: frame {frame}, marker {marker:?}: coordinate {} mm is beyond ±1e6 mm (1 km), not a marker position", path.display(), crate::short_f64(*.value))]
+    Implausible {
+        /// The file.
+        path: PathBuf,
+        /// 0-based frame index.
+        frame: usize,
+        /// Marker name.
+        marker: String,
+        /// The coordinate in mm.
+        value: f64,
+    },
     /// The data cannot be written in the requested format.
     #[error("{}: {error}", path.display())]
     Write {
@@ -260,6 +273,7 @@ impl IoError {
             | Self::Parse { path, .. }
             | Self::C3d { path, .. }
             | Self::Write { path, .. }
+            | Self::Implausible { path, .. }
             | Self::Json { path, .. } => path,
         }
     }

@@ -13,6 +13,15 @@
 //! [`read_markers`] and [`write_markers`] dispatch on the extension
 //! (case-insensitive); [`read_markers_with`] takes [`ReadOptions`] (a units
 //! override for files whose numbers are not what they say, or say nothing).
+//! [`read_marker_file`] also returns the format's header [`Metadata`] and
+//! the reader's warnings (a truncated C3D), and [`write_marker_file`] writes
+//! the metadata back (TSV to TSV keeps every header field, C3D to C3D its
+//! analog data and parameter groups), returning what it could not keep.
+//!
+//! A reader never invents, drops or moves a sample without saying so, and
+//! its work is near-linear in the size of its input (see
+//! docs/architecture.md). Rates outside [`MIN_RATE_HZ`]..=[`MAX_RATE_HZ`]
+//! and coordinates beyond ±[`MAX_COORDINATE_MM`] are errors.
 //! Each module also has functions on bytes or text, without a path.
 //! [`tables`] writes and reads `joints.csv` and `markers.csv`;
 //! [`model_json`] writes and reads `MODEL.json` and `TRUTH.json` (the hand
@@ -82,6 +91,43 @@ pub use error::{IoError, ParseError, ParseErrorKind, WriteError};
 pub use handpose_markers::{LengthUnit, MarkerSequence};
 pub use model_json::JsonError;
 
+/// Lowest sampling rate a reader accepts, in hertz.
+pub const MIN_RATE_HZ: f64 = 0.01;
+/// Highest sampling rate a reader accepts, in hertz (motion capture runs
+/// at up to some kHz; anything near this is a corrupt field).
+pub const MAX_RATE_HZ: f64 = 1.0e6;
+/// Largest coordinate magnitude a reader accepts, in mm (1 km): beyond it a
+/// value is not a marker position but a corrupt or sentinel field.
+pub const MAX_COORDINATE_MM: f64 = 1.0e6;
+
+/// The accepted rate range, as error messages state it.
+pub(crate) const RATE_RANGE_TEXT: &str = "a rate from 0.01 Hz to 1e6 Hz";
+
+/// Whether a rate is inside [`MIN_RATE_HZ`, `MAX_RATE_HZ`].
+pub fn plausible_rate(rate_hz: f64) -> bool {
+    (MIN_RATE_HZ..=MAX_RATE_HZ).contains(&rate_hz)
+}
+
+/// A float for a message: shortest form, with an exponent when it is very
+/// large or small (never a 300-digit decimal).
+pub fn short_f64(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// The first coordinate of a sequence beyond ±[`MAX_COORDINATE_MM`]: frame,
+/// marker and value, or `None` when every coordinate is plausible.
+pub fn implausible_coordinate(seq: &MarkerSequence) -> Option<(usize, usize, f64)> {
+    let w = seq.marker_count().max(1);
+    seq.samples().iter().enumerate().find_map(|(i, s)| {
+        s.and_then(|p| p.into_iter().find(|v| v.abs() > MAX_COORDINATE_MM))
+            .map(|v| (i / w, i % w, v))
+    })
+}
+
 /// The marker file formats, as chosen by extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Format {
@@ -145,12 +191,47 @@ pub fn read_markers(path: &Path) -> Result<MarkerSequence, IoError> {
 
 /// Reads a marker file with options (see [`ReadOptions`]).
 pub fn read_markers_with(path: &Path, opts: &ReadOptions) -> Result<MarkerSequence, IoError> {
+    read_marker_file(path, opts).map(|f| f.sequence)
+}
+
+/// A marker file as read: the format-agnostic sequence, the format's own
+/// header metadata beside it, and what the reader could not read as claimed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MarkerFile {
+    /// The marker data in mm.
+    pub sequence: MarkerSequence,
+    /// The format's header metadata, for writing the same format back.
+    pub metadata: Metadata,
+    /// One line per thing the file claims but does not hold (a truncated
+    /// C3D: frames present of frames claimed); a caller should show them.
+    pub warnings: Vec<String>,
+}
+
+/// Header metadata of a marker file that a [`MarkerSequence`] does not hold.
+///
+/// Writing a sequence with the metadata of its own format keeps every
+/// header field ([`write_marker_file`]); writing it to another format drops
+/// it, and says what was dropped.
+#[derive(Debug, Clone, PartialEq, Default)]
+#[non_exhaustive]
+pub enum Metadata {
+    /// Nothing beyond the sequence (TRC, long CSV, or a sequence made in memory).
+    #[default]
+    None,
+    /// A QTM TSV header: every entry, in file order.
+    Tsv(tsv::TsvHeader),
+    /// A C3D file's parameter groups and analog data.
+    C3d(Box<c3d::C3dExtras>),
+}
+
+/// Reads a marker file with its metadata and warnings.
+pub fn read_marker_file(path: &Path, opts: &ReadOptions) -> Result<MarkerFile, IoError> {
     let format = format_of(path)?;
     let bytes = std::fs::read(path).map_err(|error| IoError::Io {
         path: path.to_path_buf(),
         error,
     })?;
-    read_markers_from(&bytes, format, opts).map_err(|e| e.with_path(path))
+    read_marker_file_from(&bytes, format, opts).map_err(|e| e.with_path(path))
 }
 
 /// An error of [`read_markers_from`]: the file's own error, without a path.
@@ -163,6 +244,16 @@ pub enum FormatError {
     /// A C3D error.
     #[error("{0}")]
     C3d(c3d::C3dError),
+    /// A coordinate beyond ±[`MAX_COORDINATE_MM`].
+    #[error("frame {frame}, marker {marker:?}: coordinate {} mm is beyond ±1e6 mm (1 km), not a marker position", short_f64(*.value))]
+    Implausible {
+        /// 0-based frame index.
+        frame: usize,
+        /// Marker name.
+        marker: String,
+        /// The coordinate in mm.
+        value: f64,
+    },
 }
 
 impl FormatError {
@@ -172,6 +263,16 @@ impl FormatError {
         match self {
             Self::Parse(error) => IoError::Parse { path, error },
             Self::C3d(error) => IoError::C3d { path, error },
+            Self::Implausible {
+                frame,
+                marker,
+                value,
+            } => IoError::Implausible {
+                path,
+                frame,
+                marker,
+                value,
+            },
         }
     }
 }
@@ -182,19 +283,58 @@ pub fn read_markers_from(
     format: Format,
     opts: &ReadOptions,
 ) -> Result<MarkerSequence, FormatError> {
-    match format {
-        Format::C3d => c3d::read(bytes)
-            .and_then(|f| f.to_sequence(opts.units))
-            .map_err(FormatError::C3d),
-        Format::Tsv => text::utf8(bytes)
-            .and_then(|t| tsv::parse_file(t, opts.units))
-            .map(|f| f.sequence)
-            .map_err(FormatError::Parse),
-        Format::Trc => text::utf8(bytes)
-            .and_then(|t| trc::parse_with(t, opts.units))
-            .map_err(FormatError::Parse),
-        Format::Csv => csv_long::parse_with(bytes, opts.units).map_err(FormatError::Parse),
+    read_marker_file_from(bytes, format, opts).map(|f| f.sequence)
+}
+
+/// Reads marker data of a known format from memory, with its metadata.
+/// Every reader's result is checked for coordinates beyond
+/// ±[`MAX_COORDINATE_MM`] (an error).
+pub fn read_marker_file_from(
+    bytes: &[u8],
+    format: Format,
+    opts: &ReadOptions,
+) -> Result<MarkerFile, FormatError> {
+    let file = match format {
+        Format::C3d => {
+            let f = c3d::read(bytes).map_err(FormatError::C3d)?;
+            let sequence = f.to_sequence(opts.units).map_err(FormatError::C3d)?;
+            MarkerFile {
+                sequence,
+                warnings: f.warnings(),
+                metadata: Metadata::C3d(Box::new(f.extras())),
+            }
+        }
+        Format::Tsv => {
+            let f = text::utf8(bytes)
+                .and_then(|t| tsv::parse_file(t, opts.units))
+                .map_err(FormatError::Parse)?;
+            MarkerFile {
+                sequence: f.sequence,
+                metadata: Metadata::Tsv(f.header),
+                warnings: Vec::new(),
+            }
+        }
+        Format::Trc => MarkerFile {
+            sequence: text::utf8(bytes)
+                .and_then(|t| trc::parse_with(t, opts.units))
+                .map_err(FormatError::Parse)?,
+            metadata: Metadata::None,
+            warnings: Vec::new(),
+        },
+        Format::Csv => MarkerFile {
+            sequence: csv_long::parse_with(bytes, opts.units).map_err(FormatError::Parse)?,
+            metadata: Metadata::None,
+            warnings: Vec::new(),
+        },
+    };
+    if let Some((frame, m, value)) = implausible_coordinate(&file.sequence) {
+        return Err(FormatError::Implausible {
+            frame,
+            marker: file.sequence.names()[m].clone(),
+            value,
+        });
     }
+    Ok(file)
 }
 
 /// Writes a sequence (format from the extension) whole or not at all.
@@ -209,16 +349,51 @@ pub fn write_markers_c3d(
     seq: &MarkerSequence,
     c3d_opts: &c3d::WriteOptions,
 ) -> Result<(), IoError> {
+    write_marker_file(path, seq, &Metadata::None, c3d_opts).map(|_| ())
+}
+
+/// Writes a sequence with the metadata it was read with (format from the
+/// extension), whole or not at all. Metadata of the same format is written
+/// back (every TSV header field; C3D parameter groups and analog data, see
+/// [`c3d::encode_with`]). Returns one line per thing that could not be
+/// written: metadata of another format, or C3D data that no longer matches
+/// the sequence (e.g. analog channels of a sliced take).
+pub fn write_marker_file(
+    path: &Path,
+    seq: &MarkerSequence,
+    metadata: &Metadata,
+    c3d_opts: &c3d::WriteOptions,
+) -> Result<Vec<String>, IoError> {
     let format = format_of(path)?;
     let werr = |error: WriteError| IoError::Write {
         path: path.to_path_buf(),
         error,
     };
+    let mut dropped = Vec::new();
+    match (metadata, format) {
+        (Metadata::Tsv(h), f) if f != Format::Tsv => dropped.extend(tsv::header_dropped(h)),
+        (Metadata::C3d(x), f) if f != Format::C3d => dropped.extend(x.contents()),
+        _ => {}
+    }
     // Encode fully in memory first so that a format error writes nothing.
     let mut bytes = Vec::new();
     match format {
-        Format::C3d => bytes = c3d::encode(seq, c3d_opts).map_err(werr)?,
-        Format::Tsv => tsv::write(&mut bytes, seq).map_err(werr)?,
+        Format::C3d => {
+            let extras = match metadata {
+                Metadata::C3d(x) => Some(x.as_ref()),
+                _ => None,
+            };
+            let (b, d) = c3d::encode_with(seq, c3d_opts, extras).map_err(werr)?;
+            bytes = b;
+            dropped.extend(d);
+        }
+        Format::Tsv => {
+            let header = match metadata {
+                Metadata::Tsv(h) => Some(h.as_slice()),
+                _ => None,
+            };
+            tsv::write_with_header(&mut bytes, seq, header).map_err(werr)?;
+        }
         Format::Trc => {
             let name = path
                 .file_name()
@@ -228,5 +403,6 @@ pub fn write_markers_c3d(
         }
         Format::Csv => csv_long::write(&mut bytes, seq).map_err(werr)?,
     }
-    write_atomically(path, |w| w.write_all(&bytes))
+    write_atomically(path, |w| w.write_all(&bytes))?;
+    Ok(dropped)
 }

@@ -180,3 +180,50 @@ pub(crate) fn write_frame_rows(
 pub(crate) fn line_bound(text: &str) -> usize {
     text.as_bytes().iter().filter(|&&b| b == b'\n').count() + 1
 }
+
+/// Checks that a row's frame number is the first one plus the row index.
+pub(crate) fn check_frame_number(
+    number: u64,
+    first: u64,
+    row: usize,
+    line: usize,
+) -> Result<(), ParseError> {
+    let want = first.saturating_add(row as u64);
+    if number != want {
+        return Err(ParseError::new(
+            line,
+            ParseErrorKind::Unexpected {
+                expected: format!(
+                    "frame number {want} (frames follow each other; a skipped or repeated frame would shift the time base)"
+                ),
+                found: number.to_string(),
+            },
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that a row's time is the first row's time plus `row / rate`, to
+/// within half a frame period. `first` holds the first row's time once seen.
+pub(crate) fn check_time(
+    field: &str,
+    row: usize,
+    rate: f64,
+    first: &mut Option<f64>,
+    line: usize,
+    column: usize,
+) -> Result<(), ParseError> {
+    let t = number(field, line, column)?;
+    let t0 = *first.get_or_insert(t);
+    let want = t0 + row as f64 / rate;
+    if (t - want).abs() > 0.5 / rate {
+        return Err(ParseError::new(
+            line,
+            ParseErrorKind::Unexpected {
+                expected: format!("time {} (row {row} at {rate} Hz)", crate::short_f64(want)),
+                found: quote(field.trim()),
+            },
+        ));
+    }
+    Ok(())
+}

@@ -27,7 +27,12 @@
 //! for x, y and z together; an exact `0 0 0` triple (older exports' gap) is
 //! missing too. Coordinates are millimetres unless an override says otherwise.
 //! The `Frame` column of the first row becomes the sequence's
-//! `first_frame_in_file`; times are not used.
+//! `first_frame_in_file`; later frame numbers must follow it one by one, and
+//! the `Time` column must advance by one frame period per row (to within
+//! half a period): a skipped frame is an error, not a shorter take.
+//! `FREQUENCY` must be from 0.01 Hz to 1 MHz. [`parse_file`] keeps every
+//! header entry ([`TsvHeader`]) so that [`write_with_header`] writes them
+//! back.
 //!
 //! Writing produces the same 11 header lines (`TRAJECTORY_TYPES` `Mixed` for a
 //! marker with any computed sample, `Measured` otherwise), the column header
@@ -42,11 +47,43 @@ use handpose_markers::{LengthUnit, MarkerSequence, Sample};
 use crate::error::{ParseError, ParseErrorKind, quote};
 use crate::text;
 
+/// The header of a TSV file: every `KEY<TAB>values...` entry in file order
+/// (trailing empty fields dropped; a key such as `EVENT` may repeat).
+pub type TsvHeader = Vec<(String, Vec<String>)>;
+
+/// The header keys the writer derives from the sequence itself.
+const DERIVED_KEYS: [&str; 5] = [
+    "NO_OF_FRAMES",
+    "NO_OF_MARKERS",
+    "FREQUENCY",
+    "MARKER_NAMES",
+    "TRAJECTORY_TYPES",
+];
+
+/// The entries of a header that another format cannot hold, one line
+/// (`TSV header fields not written: TIME_STAMP, NO_OF_CAMERAS, ...`), or
+/// nothing when all are derived from the data.
+pub fn header_dropped(header: &[(String, Vec<String>)]) -> Option<String> {
+    let mut keys: Vec<&str> = Vec::new();
+    for (k, _) in header {
+        if !DERIVED_KEYS.contains(&k.as_str()) && !keys.contains(&k.as_str()) {
+            keys.push(k);
+        }
+    }
+    let mixed = header
+        .iter()
+        .any(|(k, v)| k == "TRAJECTORY_TYPES" && v.iter().any(|t| t != "Measured"));
+    if mixed {
+        keys.push("TRAJECTORY_TYPES (gap-filled markers)");
+    }
+    (!keys.is_empty()).then(|| format!("TSV header fields not written: {}", keys.join(", ")))
+}
+
 /// A parsed TSV file: its header entries and its marker data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TsvFile {
     /// Header entries in file order: key and its values (trailing empty fields dropped).
-    pub header: Vec<(String, Vec<String>)>,
+    pub header: TsvHeader,
     /// The marker data in mm.
     pub sequence: MarkerSequence,
 }
@@ -124,11 +161,11 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
             "FREQUENCY" => {
                 let v = values.first().map(String::as_str).unwrap_or("");
                 let r = text::number(v, ln, 2)?;
-                if r <= 0.0 {
+                if !crate::plausible_rate(r) {
                     return Err(ParseError::new(
                         ln,
                         ParseErrorKind::Unexpected {
-                            expected: "a positive FREQUENCY".into(),
+                            expected: format!("a FREQUENCY {}", &crate::RATE_RANGE_TEXT[7..]),
                             found: quote(v),
                         },
                     ));
@@ -185,6 +222,8 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
     // Optional column header.
     let mut lead: Option<usize> = None;
     let mut frame_col: Option<usize> = None;
+    let mut time_col: Option<usize> = None;
+    let mut first_time: Option<f64> = None;
     if let Some(&(ln, line)) = lines.peek() {
         let mut fields: Vec<&str> = line.split('\t').collect();
         text::trim_trailing_empty(&mut fields);
@@ -221,6 +260,7 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
                 }
             }
             frame_col = fields[..l].iter().position(|f| f.trim() == "Frame");
+            time_col = fields[..l].iter().position(|f| f.trim() == "Time");
             lead = Some(l);
         }
     }
@@ -252,6 +292,7 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
                 }
                 if l == 2 {
                     frame_col = Some(0);
+                    time_col = Some(1);
                 }
                 lead = Some(l);
                 l
@@ -266,11 +307,9 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
                 },
             ));
         }
-        if rows == 0
-            && let Some(c) = frame_col
-        {
+        if let Some(c) = frame_col {
             let f = fields[c].trim();
-            first_frame = f.parse::<u64>().map_err(|_| {
+            let number = f.parse::<u64>().map_err(|_| {
                 ParseError::new(
                     ln,
                     ParseErrorKind::Unexpected {
@@ -279,6 +318,15 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
                     },
                 )
             })?;
+            if rows == 0 {
+                first_frame = number;
+            } else {
+                text::check_frame_number(number, first_frame, rows, ln)?;
+            }
+            // The Time column (when there is one) follows the frame numbers.
+            if let Some(t) = time_col {
+                text::check_time(fields[t], rows, rate, &mut first_time, ln, t + 1)?;
+            }
         }
         for (i, name) in names.iter().enumerate() {
             let c = l + 3 * i;
@@ -327,61 +375,104 @@ pub(crate) fn check_tab_name(name: &str) -> Result<(), crate::error::WriteError>
 
 /// Writes a sequence in the QTM TSV dialect described in the module docs.
 pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), crate::error::WriteError> {
+    write_with_header(w, seq, None)
+}
+
+/// Writes a sequence with the header of the file it was read from: every
+/// entry in its order and with its values, except those derived from the
+/// data (`NO_OF_FRAMES`, `NO_OF_MARKERS`, `FREQUENCY`, `MARKER_NAMES`,
+/// `TRAJECTORY_TYPES`). `TRAJECTORY_TYPES` keeps each marker's type from the
+/// header (by name) and is `Mixed` for a marker with a computed sample.
+/// Without a header, the 11 lines of a QTM export with neutral values.
+pub fn write_with_header(
+    w: &mut dyn Write,
+    seq: &MarkerSequence,
+    header: Option<&[(String, Vec<String>)]>,
+) -> Result<(), crate::error::WriteError> {
     for name in seq.names() {
         check_tab_name(name)?;
     }
     let n = seq.frame_count();
     let m = seq.marker_count();
+    let default_header: TsvHeader = [
+        ("NO_OF_FRAMES", vec![]),
+        ("NO_OF_CAMERAS", vec!["0"]),
+        ("NO_OF_MARKERS", vec![]),
+        ("FREQUENCY", vec![]),
+        ("NO_OF_ANALOG", vec!["0"]),
+        ("ANALOG_FREQUENCY", vec!["0"]),
+        ("DESCRIPTION", vec!["--"]),
+        ("TIME_STAMP", vec!["1970-01-01, 00:00:00.000", "0.00000000"]),
+        ("DATA_INCLUDED", vec!["3D"]),
+        ("MARKER_NAMES", vec![]),
+        ("TRAJECTORY_TYPES", vec![]),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v.into_iter().map(String::from).collect()))
+    .collect();
+    let header = header.unwrap_or(&default_header);
+    let old_types: std::collections::HashMap<&str, &str> = header
+        .iter()
+        .find(|(k, _)| k == "MARKER_NAMES")
+        .zip(header.iter().find(|(k, _)| k == "TRAJECTORY_TYPES"))
+        .map(|((_, names), (_, types))| {
+            names
+                .iter()
+                .map(String::as_str)
+                .zip(types.iter().map(String::as_str))
+                .collect()
+        })
+        .unwrap_or_default();
+    let derived = |key: &str| -> Vec<String> {
+        match key {
+            "NO_OF_FRAMES" => vec![n.to_string()],
+            "NO_OF_MARKERS" => vec![m.to_string()],
+            "FREQUENCY" => vec![format!("{}", seq.rate_hz())],
+            "MARKER_NAMES" => seq.names().to_vec(),
+            _ => (0..m)
+                .map(|i| {
+                    if seq.computed_count(i) > 0 {
+                        "Mixed".to_string()
+                    } else {
+                        old_types
+                            .get(seq.names()[i].as_str())
+                            .map_or("Measured", |t| t)
+                            .to_string()
+                    }
+                })
+                .collect(),
+        }
+    };
     let mut buf = String::with_capacity(1 << 16);
-    let line = |buf: &mut String, key: &str, values: &mut dyn Iterator<Item = String>| {
+    let line = |buf: &mut String, key: &str, values: &[String]| {
         buf.push_str(key);
         for v in values {
             buf.push('\t');
-            buf.push_str(&v);
+            buf.push_str(v);
         }
         buf.push_str("\r\n");
     };
-    line(
-        &mut buf,
-        "NO_OF_FRAMES",
-        &mut std::iter::once(n.to_string()),
-    );
-    line(&mut buf, "NO_OF_CAMERAS", &mut std::iter::once("0".into()));
-    line(
-        &mut buf,
-        "NO_OF_MARKERS",
-        &mut std::iter::once(m.to_string()),
-    );
-    line(
-        &mut buf,
-        "FREQUENCY",
-        &mut std::iter::once(format!("{}", seq.rate_hz())),
-    );
-    line(&mut buf, "NO_OF_ANALOG", &mut std::iter::once("0".into()));
-    line(
-        &mut buf,
-        "ANALOG_FREQUENCY",
-        &mut std::iter::once("0".into()),
-    );
-    line(&mut buf, "DESCRIPTION", &mut std::iter::once("--".into()));
-    line(
-        &mut buf,
-        "TIME_STAMP",
-        &mut ["1970-01-01, 00:00:00.000".to_string(), "0.00000000".into()].into_iter(),
-    );
-    line(&mut buf, "DATA_INCLUDED", &mut std::iter::once("3D".into()));
-    line(&mut buf, "MARKER_NAMES", &mut seq.names().iter().cloned());
-    line(
-        &mut buf,
-        "TRAJECTORY_TYPES",
-        &mut (0..m).map(|i| {
-            if seq.computed_count(i) > 0 {
-                "Mixed".to_string()
-            } else {
-                "Measured".to_string()
-            }
-        }),
-    );
+    for (key, values) in header {
+        if key.contains(['\t', '\n', '\r']) || values.iter().any(|v| v.contains(['\t', '\n', '\r']))
+        {
+            return Err(crate::error::WriteError::BadName {
+                name: quote(key),
+                reason: "tsv header entries cannot hold tabs or line breaks",
+            });
+        }
+        if DERIVED_KEYS.contains(&key.as_str()) {
+            line(&mut buf, key, &derived(key));
+        } else {
+            line(&mut buf, key, values);
+        }
+    }
+    // Derived entries the given header lacked (MARKER_NAMES and FREQUENCY
+    // are always there in a header read from a file).
+    for key in DERIVED_KEYS {
+        if !header.iter().any(|(k, _)| k == key) {
+            line(&mut buf, key, &derived(key));
+        }
+    }
     buf.push_str("Frame\tTime");
     for name in seq.names() {
         for axis in ["X", "Y", "Z"] {

@@ -158,3 +158,149 @@ fn real_tsv_has_documented_gaps() {
         assert_eq!(back.names(), seq.names(), "{ext}");
     }
 }
+
+/// #9 item 4: TSV to TSV keeps every QTM header field, `TRAJECTORY_TYPES`
+/// included (a computed sample makes its marker `Mixed`).
+#[test]
+fn real_tsv_to_tsv_keeps_the_qtm_header() {
+    let Some(dir) = data_dir() else { return };
+    let src = dir.join("hand_embodiment/recording.tsv");
+    let f = handpose_io::read_marker_file(&src, &Default::default()).unwrap();
+    let handpose_io::Metadata::Tsv(header) = &f.metadata else {
+        panic!("no TSV metadata");
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("copy.tsv");
+    let dropped =
+        handpose_io::write_marker_file(&out, &f.sequence, &f.metadata, &Default::default())
+            .unwrap();
+    assert!(dropped.is_empty(), "{dropped:?}");
+    let text_in = std::fs::read_to_string(&src).unwrap();
+    let text_out = std::fs::read_to_string(&out).unwrap();
+    let header_lines = |t: &str| -> Vec<String> {
+        t.lines()
+            .take(header.len())
+            .map(|l| l.trim_end_matches(['\t', '\r']).to_string())
+            .collect()
+    };
+    // Every header line, byte for byte (TIME_STAMP, NO_OF_CAMERAS, TRAJECTORY_TYPES...).
+    assert_eq!(header_lines(&text_out), header_lines(&text_in));
+    assert!(text_in.contains("NO_OF_CAMERAS\t7"));
+    let back = read_markers(&out).unwrap();
+    assert_eq!(back, f.sequence);
+    // A gap-filled sample makes its marker Mixed; the others keep their types.
+    let mut filled = f.sequence.clone();
+    let m = filled.marker_index("thumb_tip").unwrap();
+    let gap = filled.gap_intervals(m)[0].start;
+    filled
+        .set_sample(gap, m, Some([1.0, 2.0, 3.0]), true)
+        .unwrap();
+    handpose_io::write_marker_file(&out, &filled, &f.metadata, &Default::default()).unwrap();
+    let g = handpose_io::tsv::parse_file(&std::fs::read_to_string(&out).unwrap(), None).unwrap();
+    let types = g.header_values("TRAJECTORY_TYPES").unwrap();
+    let old = f_types(header);
+    for (i, t) in types.iter().enumerate() {
+        if i == m {
+            assert_eq!(t, "Mixed");
+        } else {
+            assert_eq!(t, &old[i]);
+        }
+    }
+    // To another format: the fields that cannot go are named.
+    let dropped = handpose_io::write_marker_file(
+        &tmp.path().join("x.trc"),
+        &f.sequence,
+        &f.metadata,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(dropped[0].contains("TIME_STAMP"), "{dropped:?}");
+}
+
+fn f_types(header: &[(String, Vec<String>)]) -> Vec<String> {
+    header
+        .iter()
+        .find(|(k, _)| k == "TRAJECTORY_TYPES")
+        .map(|(_, v)| v.clone())
+        .unwrap()
+}
+
+/// #9 item 5: C3D to C3D carries analog channels and every parameter group.
+#[test]
+fn real_c3d_to_c3d_carries_analog_and_groups() {
+    let Some(dir) = data_dir() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    for name in ["Vicon.c3d", "Qualisys.c3d", "Optotrak.c3d"] {
+        let src = dir.join("c3d-samples").join(name);
+        let f = handpose_io::read_marker_file(&src, &Default::default()).unwrap();
+        let out = tmp.path().join(name);
+        let dropped =
+            handpose_io::write_marker_file(&out, &f.sequence, &f.metadata, &Default::default())
+                .unwrap();
+        assert!(dropped.is_empty(), "{name}: {dropped:?}");
+        let a = c3d::read(&std::fs::read(&src).unwrap()).unwrap();
+        let b = c3d::read(&std::fs::read(&out).unwrap()).unwrap();
+        assert_eq!(b.analog_channels, a.analog_channels, "{name}");
+        assert_eq!(
+            b.analog_samples_per_frame, a.analog_samples_per_frame,
+            "{name}"
+        );
+        assert_eq!(b.analog, a.analog, "{name}");
+        assert_eq!(b.to_sequence(None).unwrap(), f.sequence, "{name}");
+        for g in &a.groups {
+            if g.name.is_empty() {
+                continue;
+            }
+            let h = b
+                .group(&g.name)
+                .unwrap_or_else(|| panic!("{name}: group {} lost", g.name));
+            let derived = [
+                "USED",
+                "RATE",
+                "SCALE",
+                "DATA_START",
+                "FRAMES",
+                "LONG_FRAMES",
+                "UNITS",
+                "ACTUAL_START_FIELD",
+                "ACTUAL_END_FIELD",
+            ];
+            for p in &g.parameters {
+                if derived.contains(&p.name.as_str()) || p.name.starts_with("LABELS") {
+                    continue;
+                }
+                let q = h
+                    .parameter(&p.name)
+                    .unwrap_or_else(|| panic!("{name}: {}:{} lost", g.name, p.name));
+                assert_eq!(q.data, p.data, "{name}: {}:{}", g.name, p.name);
+            }
+        }
+    }
+    // Vicon: 38 analog channels x 11 600 samples.
+    let v = c3d::read(&std::fs::read(tmp.path().join("Vicon.c3d")).unwrap()).unwrap();
+    assert_eq!(v.analog_channels, 38);
+    assert_eq!(v.analog.len(), 38 * 11_600);
+    // A sliced take cannot keep the analog data: it says so.
+    let f = handpose_io::read_marker_file(&dir.join("c3d-samples/Vicon.c3d"), &Default::default())
+        .unwrap();
+    let part = f.sequence.slice(10..20).unwrap();
+    let dropped = handpose_io::write_marker_file(
+        &tmp.path().join("part.c3d"),
+        &part,
+        &f.metadata,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(
+        dropped.iter().any(|d| d.starts_with("38 analog channels")),
+        "{dropped:?}"
+    );
+    // Optotrak is truncated: the read says so.
+    let o =
+        handpose_io::read_marker_file(&dir.join("c3d-samples/Optotrak.c3d"), &Default::default())
+            .unwrap();
+    assert_eq!(
+        o.warnings,
+        ["truncated c3d: the data section holds 29 of the 1149 frames the file claims"]
+    );
+}

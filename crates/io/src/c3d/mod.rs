@@ -5,8 +5,9 @@
 //! dimensions including zero ones such as Vicon's `EVENT:LABELS` `[32, 0]`,
 //! locked entries with negative name lengths), and 3-D point data in float or
 //! integer form (`POINT:SCALE`), in the Intel, DEC (VAX floats) and MIPS
-//! processor formats. Analog data is stepped over (`ANALOG:USED` channels,
-//! `ANALOG:RATE / POINT:RATE` samples per frame), not kept.
+//! processor formats. Analog data (`ANALOG:USED` channels, `ANALOG:RATE /
+//! POINT:RATE` samples per frame) is kept as stored in [`C3dFile::analog`],
+//! so that C3D to C3D carries it through ([`C3dExtras`]).
 //!
 //! Which field wins when they disagree:
 //! - points: `POINT:USED`, else header word 2;
@@ -19,8 +20,12 @@
 //!
 //! A data section that ends before the claimed frames is read up to its last
 //! complete frame, as ezc3d does ([`C3dFile::frames_claimed`] keeps the
-//! claim): the Optotrak sample says 1149 frames in its header *and* in
-//! `POINT:FRAMES`, and holds 29.
+//! claim, [`C3dFile::warnings`] says it): the Optotrak sample says 1149
+//! frames in its header *and* in `POINT:FRAMES`, and holds 29. The zero bytes
+//! padding the last 512-byte block never become frames (complete all-zero
+//! frames in the last block of a short file are padding), and a data section
+//! without one complete frame of a non-empty claim is an error. Rates outside
+//! 0.01 Hz to 1 MHz are errors.
 //!
 //! A sample is missing when its residual word is negative (or a float
 //! coordinate is NaN); a valid sample whose residual (the low byte of the
@@ -45,7 +50,7 @@ mod tests;
 mod write;
 
 pub use number::Processor;
-pub use write::{PointFormat, WriteOptions, encode, write};
+pub use write::{PointFormat, WriteOptions, encode, encode_with, write};
 
 use handpose_markers::{LengthUnit, MarkerSequence, Sample, SequenceError};
 
@@ -342,6 +347,10 @@ pub struct C3dFile {
     /// Frame-major provenance: `true` where a valid sample's residual byte is
     /// 0, the C3D mark of a computed (interpolated, gap-filled) point.
     pub computed: Vec<bool>,
+    /// Analog samples as stored (not scaled by `ANALOG:SCALE` / `OFFSET`):
+    /// per frame, `analog_samples_per_frame` sub-samples of
+    /// `analog_channels` channels each (channel fastest), frame after frame.
+    pub analog: Vec<f32>,
 }
 
 impl C3dFile {
@@ -368,6 +377,20 @@ impl C3dFile {
             return None;
         }
         self.points[frame * self.labels.len() + point]
+    }
+
+    /// What the reader could not read as the file claims, in one line each
+    /// (a data section that ends before the claimed frames); empty for a
+    /// whole file.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.frames_claimed > self.frame_count as u64 {
+            w.push(format!(
+                "truncated c3d: the data section holds {} of the {} frames the file claims",
+                self.frame_count, self.frames_claimed
+            ));
+        }
+        w
     }
 
     /// Number of invalid (missing) samples over all frames and points.
@@ -417,8 +440,82 @@ impl C3dFile {
     }
 }
 
+/// What a C3D file holds beyond its points, for writing it back
+/// ([`encode_with`]): its parameter groups and its analog data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct C3dExtras {
+    /// The marker names the points were read as ([`C3dFile::to_sequence`]):
+    /// parameters about the points are kept only for these same markers.
+    pub labels: Vec<String>,
+    /// 3-D frame rate of the source, in hertz.
+    pub rate_hz: f64,
+    /// Frames read from the source.
+    pub frame_count: usize,
+    /// Every parameter group of the source, in file order.
+    pub groups: Vec<Group>,
+    /// Analog channels.
+    pub analog_channels: usize,
+    /// Analog samples per 3-D frame and channel.
+    pub analog_samples_per_frame: usize,
+    /// The analog samples as stored (see [`C3dFile::analog`]).
+    pub analog: Vec<f32>,
+}
+
+/// Groups the writer builds itself (their other parameters are carried).
+pub(crate) const OWN_GROUPS: [&str; 3] = ["POINT", "ANALOG", "TRIAL"];
+
+impl C3dExtras {
+    /// One line per kind of content a format other than C3D cannot hold:
+    /// analog channels, and parameter groups beyond POINT, ANALOG and TRIAL.
+    pub fn contents(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.analog_channels > 0 {
+            out.push(format!(
+                "{} analog channels ({} samples each) not written",
+                self.analog_channels,
+                self.frame_count * self.analog_samples_per_frame
+            ));
+        }
+        let names: Vec<&str> = self
+            .groups
+            .iter()
+            .filter(|g| {
+                !g.name.is_empty() && !OWN_GROUPS.iter().any(|o| g.name.eq_ignore_ascii_case(o))
+            })
+            .map(|g| g.name.as_str())
+            .collect();
+        if !names.is_empty() {
+            out.push(format!(
+                "c3d parameter groups not written: {}",
+                names.join(", ")
+            ));
+        }
+        out
+    }
+}
+
+impl C3dFile {
+    /// The groups and analog data of the file, for [`encode_with`].
+    pub fn extras(&self) -> C3dExtras {
+        C3dExtras {
+            labels: unique_names(&self.labels),
+            rate_hz: self.rate_hz,
+            frame_count: self.frame_count,
+            groups: self.groups.clone(),
+            analog_channels: self.analog_channels,
+            analog_samples_per_frame: self.analog_samples_per_frame,
+            analog: self.analog.clone(),
+        }
+    }
+}
+
 fn unique_names(labels: &[String]) -> Vec<String> {
-    let mut used = std::collections::HashSet::new();
+    use std::collections::{HashMap, HashSet};
+    let mut used: HashSet<String> = HashSet::with_capacity(labels.len());
+    // Per base name, the next suffix to try: each base's suffixes are tried in
+    // increasing order once over the whole list, so renaming n copies of one
+    // label is O(n), not O(n^2).
+    let mut next: HashMap<String, usize> = HashMap::new();
     let mut out = Vec::with_capacity(labels.len());
     for (i, l) in labels.iter().enumerate() {
         let base = if l.is_empty() {
@@ -427,10 +524,15 @@ fn unique_names(labels: &[String]) -> Vec<String> {
             l.clone()
         };
         let mut name = base.clone();
-        let mut k = 2;
-        while used.contains(&name) {
-            name = format!("{base}_{k}");
-            k += 1;
+        if used.contains(&name) {
+            let k = next.entry(base.clone()).or_insert(2);
+            loop {
+                name = format!("{base}_{k}");
+                *k += 1;
+                if !used.contains(&name) {
+                    break;
+                }
+            }
         }
         used.insert(name.clone());
         out.push(name);
@@ -567,14 +669,14 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
     let rate = find("POINT", "RATE")
         .and_then(Parameter::first_f64)
         .unwrap_or(f64::from(header.frame_rate));
-    if !(rate.is_finite() && rate > 0.0) {
+    if !crate::plausible_rate(rate) {
         let off = find("POINT", "RATE").map_or(20, |p| p.offset as usize);
         return Err(err(
             off,
             C3dErrorKind::BadValue {
                 what: "POINT:RATE".into(),
-                found: rate.to_string(),
-                expected: "a finite positive rate",
+                found: format!("{} Hz", crate::short_f64(rate)),
+                expected: crate::RATE_RANGE_TEXT,
             },
         ));
     }
@@ -597,10 +699,15 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
             p.first_count().unwrap_or(header_frames)
         }
         Some(p) if p.first_count().is_some_and(|f| f < 65535) => p.first_count().unwrap_or(0),
-        other => long_frames
-            .or(trial_frames)
-            .or(other.and_then(Parameter::first_count))
-            .unwrap_or(header_frames),
+        other => match (long_frames, trial_frames) {
+            // LONG_FRAMES is a float: above 2^24 it cannot hold every count,
+            // the TRIAL fields (32-bit integers) can.
+            (Some(l), Some(t)) if l.abs_diff(t) <= (t >> 23) => t,
+            (l, t) => l
+                .or(t)
+                .or(other.and_then(Parameter::first_count))
+                .unwrap_or(header_frames),
+        },
     };
     let first_frame = match trial_start {
         Some(s) if s > 65535 => s,
@@ -678,9 +785,43 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
     // frame, as ezc3d does (the Optotrak sample claims 1149 frames in both
     // header and POINT:FRAMES and holds 29).
     let frames_claimed = frames;
-    let frames = available
+    let mut frames = available
         .checked_div(stride)
         .map_or(frames, |present| frames.min(present));
+    if frames < frames_claimed && stride > 0 {
+        if frames == 0 {
+            return Err(err(
+                data_off.min(usize::MAX as u64) as usize,
+                C3dErrorKind::Truncated {
+                    what: format!(
+                        "one of the {frames_claimed} frames claimed ({point_count} points{})",
+                        if analog_bytes > 0 {
+                            " and analog data"
+                        } else {
+                            ""
+                        }
+                    ),
+                    needed: stride,
+                    available,
+                },
+            ));
+        }
+        // The zero bytes that pad the last 512-byte block are not frames:
+        // when the data ends before the claim, complete frames made only of
+        // zero bytes that start in the file's last block are padding.
+        let file_len = bytes.len() as u64;
+        let last_block = file_len.saturating_sub(1) / 512 * 512;
+        while frames > 0 {
+            let start = data_off + (frames - 1) * stride;
+            let end = start + stride;
+            let zero = bytes[start as usize..end as usize].iter().all(|&b| b == 0);
+            if zero && start + stride > last_block {
+                frames -= 1;
+            } else {
+                break;
+            }
+        }
+    }
     // From here every count fits in the file.
     let frames = frames as usize;
     let data_off = data_off as usize;
@@ -696,9 +837,30 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
     let mut points: Vec<Sample> = Vec::with_capacity(n);
     let mut residuals: Vec<f32> = Vec::with_capacity(n);
     let mut computed: Vec<bool> = Vec::with_capacity(n);
+    let analog_unsigned = find("ANALOG", "FORMAT")
+        .and_then(|p| p.as_strings().into_iter().next())
+        .is_some_and(|f| f.eq_ignore_ascii_case("UNSIGNED"));
+    let analog_per_frame = (analog_channels * analog_spf) as usize;
+    let mut analog: Vec<f32> = Vec::with_capacity(frames * analog_per_frame);
     let abs_scale = f64::from(scale.abs());
-    for f in 0..frames_to_read {
+    // With no bytes per frame there is nothing to read in any frame.
+    let frames_with_data = if stride == 0 { 0 } else { frames };
+    for f in 0..frames_with_data {
         let base = data_off + f * stride;
+        let abase = base + point_count * 4 * word;
+        for k in 0..analog_per_frame {
+            let o = abase + k * word;
+            analog.push(if is_float {
+                b.f32(o, "analog data")?
+            } else if analog_unsigned {
+                f32::from(b.u16(o, "analog data")?)
+            } else {
+                f32::from(b.i16(o, "analog data")?)
+            });
+        }
+        if f >= frames_to_read {
+            continue;
+        }
         for p in 0..point_count {
             let o = base + p * 4 * word;
             if is_float {
@@ -762,13 +924,21 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
         points,
         residuals,
         computed,
+        analog,
     })
 }
 
 /// Labels from `POINT:LABELS`, `LABELS2`, ...; padded with empty strings to `n`.
+/// One pass over the group (a map by name), not one scan per `LABELSk`.
 fn point_labels(groups: &[Group], n: usize) -> Vec<String> {
     let mut labels = Vec::with_capacity(n.min(1 << 16));
     if let Some(g) = groups.iter().find(|g| g.name.eq_ignore_ascii_case("POINT")) {
+        let by_name: std::collections::HashMap<String, &Parameter> = g
+            .parameters
+            .iter()
+            .rev() // the first of duplicated names wins, as `Group::parameter` finds it
+            .map(|p| (p.name.to_ascii_uppercase(), p))
+            .collect();
         let mut k = 1;
         while labels.len() < n {
             let name = if k == 1 {
@@ -776,7 +946,7 @@ fn point_labels(groups: &[Group], n: usize) -> Vec<String> {
             } else {
                 format!("LABELS{k}")
             };
-            let Some(p) = g.parameter(&name) else { break };
+            let Some(p) = by_name.get(&name) else { break };
             for s in p.as_strings() {
                 if labels.len() < n {
                     labels.push(s);

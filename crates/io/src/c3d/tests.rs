@@ -306,17 +306,26 @@ fn absurd_counts_do_not_allocate() {
     assert!(b.len() <= 2048);
     let r = read(&b).unwrap();
     assert_eq!(r.frames_claimed, 0x7fff_ffff);
-    // Reads the frames present: the 3 written and the zero block padding after them.
+    // Reads the 3 frames present; the zero bytes padding the block are not frames.
     let data = (f.header.data_block as usize - 1) * 512;
-    assert_eq!(r.frame_count, (b.len() - data) / 32);
+    assert!((b.len() - data) / 32 > 3, "the padding holds whole frames");
+    assert_eq!(r.frame_count, 3);
     assert_eq!(r.points.len(), r.frame_count * 2);
-    // 65535 points of 2^16 frames: the product is checked before any allocation.
+    assert_eq!(r.to_sequence(None).unwrap(), f.to_sequence(None).unwrap());
+    assert_eq!(
+        r.warnings(),
+        ["truncated c3d: the data section holds 3 of the 2147483647 frames the file claims"]
+    );
+    // 65535 points: not one frame of them in the file, an error (not an empty take).
     let mut b = good.clone();
     let o = data_offset(&f, "POINT", "USED");
     b[o..o + 2].copy_from_slice(&(-1i16).to_le_bytes());
-    let r = read(&b).unwrap();
-    assert_eq!(r.frame_count, 0);
-    assert_eq!(r.labels.len(), 65535);
+    let e = read(&b).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("one of the 3 frames claimed (65535 points)"),
+        "{e}"
+    );
     // A float POINT:USED of 1e18.
     let used = f.parameter("POINT", "USED").unwrap();
     let ty = used.offset as usize + 2 + used.name.len() + 2;

@@ -4,7 +4,7 @@ use std::io::Write;
 
 use handpose_markers::MarkerSequence;
 
-use super::{Group, Parameter, ParameterData, Processor};
+use super::{C3dExtras, Group, OWN_GROUPS, Parameter, ParameterData, Processor};
 use crate::error::{WriteError, quote};
 
 /// How 3-D points are stored.
@@ -266,12 +266,196 @@ fn point_groups(
     ])
 }
 
+/// Analog data to write after each frame's points.
+struct AnalogOut<'a> {
+    /// Values per frame (channels x samples per frame).
+    per_frame: usize,
+    samples_per_frame: usize,
+    values: &'a [f32],
+    unsigned: bool,
+}
+
+/// Whether a parameter name is one the writer makes for POINT.
+fn own_point_parameter(name: &str) -> bool {
+    let n = name.to_ascii_uppercase();
+    let numbered = |base: &str| {
+        n.strip_prefix(base)
+            .is_some_and(|rest| rest.chars().all(|c| c.is_ascii_digit()))
+    };
+    matches!(
+        n.as_str(),
+        "USED" | "SCALE" | "RATE" | "DATA_START" | "FRAMES" | "LONG_FRAMES" | "UNITS"
+    ) || numbered("LABELS")
+        || numbered("DESCRIPTIONS")
+}
+
+/// Adds what `extras` holds to the writer's own groups; returns the analog
+/// data to write and what could not be kept.
+fn merge_extras<'a>(
+    groups: &mut Vec<Group>,
+    seq: &MarkerSequence,
+    extras: &'a C3dExtras,
+    opts: &WriteOptions,
+) -> (Option<AnalogOut<'a>>, Vec<String>) {
+    let mut dropped = Vec::new();
+    let find = |name: &str| {
+        extras
+            .groups
+            .iter()
+            .find(|g| g.name.eq_ignore_ascii_case(name))
+    };
+    let same_points = extras.labels == seq.names();
+    // POINT: parameters about the points, kept for the same points only.
+    if let Some(src) = find("POINT") {
+        let extra: Vec<&Parameter> = src
+            .parameters
+            .iter()
+            .filter(|p| !own_point_parameter(&p.name))
+            .collect();
+        if same_points {
+            let descriptions: Vec<&Parameter> = src
+                .parameters
+                .iter()
+                .filter(|p| p.name.to_ascii_uppercase().starts_with("DESCRIPTIONS"))
+                .collect();
+            if !descriptions.is_empty() {
+                groups[0]
+                    .parameters
+                    .retain(|p| !p.name.starts_with("DESCRIPTIONS"));
+                groups[0]
+                    .parameters
+                    .extend(descriptions.into_iter().cloned());
+            }
+            groups[0].parameters.extend(extra.into_iter().cloned());
+        } else if !extra.is_empty() {
+            let names: Vec<&str> = extra.iter().map(|p| p.name.as_str()).collect();
+            dropped.push(format!(
+                "POINT parameters of the source's markers not written (the markers changed): {}",
+                names.join(", ")
+            ));
+        }
+    }
+    // ANALOG: carried when the frames are the source's frames.
+    let ch = extras.analog_channels;
+    let spf = extras.analog_samples_per_frame;
+    let mut analog = None;
+    if ch > 0 {
+        let per_frame = ch * spf;
+        let unsigned = find("ANALOG")
+            .and_then(|g| g.parameter("FORMAT"))
+            .and_then(|p| p.as_strings().into_iter().next())
+            .is_some_and(|f| f.eq_ignore_ascii_case("UNSIGNED"));
+        let same_frames = extras.frame_count == seq.frame_count()
+            && (extras.rate_hz as f32) == (seq.rate_hz() as f32)
+            && extras.analog.len() == per_frame * seq.frame_count();
+        let representable = match opts.format {
+            PointFormat::Float => extras
+                .analog
+                .iter()
+                .all(|&v| opts.processor.f32_to(v).is_some()),
+            PointFormat::Integer { .. } => extras.analog.iter().all(|&v| {
+                v.fract() == 0.0
+                    && if unsigned {
+                        (0.0..=65535.0).contains(&v)
+                    } else {
+                        (-32768.0..=32767.0).contains(&v)
+                    }
+            }),
+        };
+        let rate = (spf as f64 * seq.rate_hz()) as f32;
+        if same_frames && representable && spf <= 65535 && per_frame <= 65535 {
+            if let Some(src) = find("ANALOG") {
+                let mut params: Vec<Parameter> = src
+                    .parameters
+                    .iter()
+                    .filter(|p| {
+                        !p.name.eq_ignore_ascii_case("USED") && !p.name.eq_ignore_ascii_case("RATE")
+                    })
+                    .cloned()
+                    .collect();
+                params.insert(0, int_param("USED", vec![ch as u16 as i16]));
+                params.insert(1, float_param("RATE", rate));
+                groups[1].parameters = params;
+                groups[1].description = src.description.clone();
+            }
+            analog = Some(AnalogOut {
+                per_frame,
+                samples_per_frame: spf,
+                values: &extras.analog,
+                unsigned,
+            });
+        } else {
+            dropped.push(format!(
+                "{ch} analog channels ({} samples each) not written: {}",
+                extras.frame_count * spf,
+                if !same_frames {
+                    "the frames are not the source's frames"
+                } else {
+                    "their values do not fit the output's number format"
+                }
+            ));
+        }
+    }
+    // TRIAL: everything but the frame range, which is the sequence's.
+    if let Some(src) = find("TRIAL") {
+        groups[2].parameters.extend(
+            src.parameters
+                .iter()
+                .filter(|p| {
+                    !p.name.eq_ignore_ascii_case("ACTUAL_START_FIELD")
+                        && !p.name.eq_ignore_ascii_case("ACTUAL_END_FIELD")
+                })
+                .cloned(),
+        );
+    }
+    // Every other group, verbatim; force plates only with their analog data.
+    let mut id = 4u8;
+    for g in &extras.groups {
+        if g.name.is_empty() || OWN_GROUPS.iter().any(|o| g.name.eq_ignore_ascii_case(o)) {
+            continue;
+        }
+        if g.name.eq_ignore_ascii_case("FORCE_PLATFORM") && analog.is_none() && ch > 0 {
+            dropped
+                .push("c3d group FORCE_PLATFORM not written (its analog channels were not)".into());
+            continue;
+        }
+        if id > 127 {
+            dropped.push(format!(
+                "c3d group {} not written (more than 127 groups)",
+                g.name
+            ));
+            continue;
+        }
+        let mut g = g.clone();
+        g.id = id;
+        id += 1;
+        groups.push(g);
+    }
+    (analog, dropped)
+}
+
 /// Encodes a sequence (mm) as a complete C3D file in memory.
 ///
 /// The header's first frame is the sequence's `first_frame_in_file` (at
 /// least 1, as C3D counts from 1). More than 65535 frames are recorded in
 /// `POINT:LONG_FRAMES` and `TRIAL:ACTUAL_*_FIELD`.
 pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, WriteError> {
+    encode_with(seq, opts, None).map(|(bytes, _)| bytes)
+}
+
+/// Encodes a sequence with what its source C3D held beyond the points
+/// ([`C3dExtras`], from [`C3dFile::extras`](super::C3dFile::extras)), as
+/// ezc3d does when it rewrites a file: analog channels (when the sequence
+/// has the source's frames and rate), every parameter group other than
+/// POINT / ANALOG / TRIAL verbatim (events, subjects, force plates,
+/// manufacturer...), TRIAL and POINT parameters other than those the writer
+/// derives (POINT ones only while the markers are the source's). Returns the
+/// bytes and one line per thing that could not be kept.
+pub fn encode_with(
+    seq: &MarkerSequence,
+    opts: &WriteOptions,
+    extras: Option<&C3dExtras>,
+) -> Result<(Vec<u8>, Vec<String>), WriteError> {
     let p = opts.processor;
     let n = seq.marker_count();
     let frames = seq.frame_count();
@@ -304,8 +488,16 @@ pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, Writ
             max: u64::from(u32::MAX),
         })?;
     // Parameter size does not depend on the data start value: measure, then build.
+    let build = |data_start: u16| -> Result<_, WriteError> {
+        let mut groups = point_groups(seq, scale, data_start, first)?;
+        let (analog, dropped) = match extras {
+            Some(x) => merge_extras(&mut groups, seq, x, opts),
+            None => (None, Vec::new()),
+        };
+        Ok((groups, analog, dropped))
+    };
     let mut params = Vec::new();
-    encode_parameters(&point_groups(seq, scale, 0, first)?, p, &mut params)?;
+    encode_parameters(&build(0)?.0, p, &mut params)?;
     let data_block = 2 + params.len() / 512;
     let data_block16 = u16::try_from(data_block).map_err(|_| WriteError::TooLarge {
         what: "the c3d data start block",
@@ -313,15 +505,13 @@ pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, Writ
         max: 65535,
     })?;
     params.clear();
-    encode_parameters(
-        &point_groups(seq, scale, data_block16, first)?,
-        p,
-        &mut params,
-    )?;
+    let (groups, analog, dropped) = build(data_block16)?;
+    encode_parameters(&groups, p, &mut params)?;
 
     let word = if scale < 0.0 { 4 } else { 2 };
+    let analog_per_frame = analog.as_ref().map_or(0, |a| a.per_frame);
     let data_len = frames
-        .checked_mul(n * 4 * word)
+        .checked_mul(n * 4 * word + analog_per_frame * word)
         .ok_or(WriteError::TooLarge {
             what: "the c3d data section (bytes)",
             value: u64::MAX,
@@ -337,13 +527,17 @@ pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, Writ
     };
     let last = u64::from(first) + frames as u64 - u64::from(frames > 0);
     put16(&mut h, 2, n as u16);
-    put16(&mut h, 3, 0);
+    put16(&mut h, 3, analog_per_frame as u16);
     put16(&mut h, 4, first.min(65535) as u16);
     put16(&mut h, 5, last.min(65535) as u16);
     put16(&mut h, 6, 0);
     h[12..16].copy_from_slice(&p.f32_to(scale).unwrap_or([0; 4]));
     put16(&mut h, 9, data_block16);
-    put16(&mut h, 10, 0);
+    put16(
+        &mut h,
+        10,
+        analog.as_ref().map_or(0, |a| a.samples_per_frame as u16),
+    );
     h[20..24].copy_from_slice(&p.f32_to(rate).unwrap_or([0; 4]));
     out.extend_from_slice(&h);
     out.extend_from_slice(&params);
@@ -400,10 +594,22 @@ pub fn encode(seq: &MarkerSequence, opts: &WriteOptions) -> Result<Vec<u8>, Writ
                 }
             }
         }
+        if let Some(a) = &analog {
+            // Checked representable in `merge_extras`.
+            for &v in &a.values[f * a.per_frame..(f + 1) * a.per_frame] {
+                match opts.format {
+                    PointFormat::Float => out.extend_from_slice(&p.f32_to(v).unwrap_or([0; 4])),
+                    PointFormat::Integer { .. } if a.unsigned => {
+                        out.extend_from_slice(&p.i16_to(v as u16 as i16));
+                    }
+                    PointFormat::Integer { .. } => out.extend_from_slice(&p.i16_to(v as i16)),
+                }
+            }
+        }
     }
     let padded = out.len().div_ceil(512) * 512;
     out.resize(padded, 0);
-    Ok(out)
+    Ok((out, dropped))
 }
 
 /// Writes a sequence as C3D (see [`encode`]).

@@ -127,6 +127,22 @@ def check_file(c3d_path, failures):
     analogs = e["data"]["analogs"]
     if a_used and analogs.shape[1] != a_used:
         fail(f"ezc3d: ANALOG:USED {a_used} but {analogs.shape[1]} channels")
+    source = os.path.splitext(c3d_path)[0] + ".source"
+    if os.path.exists(source):
+        with open(source) as f:
+            src = ezc3d.c3d(f.read().strip())
+        sa = src["data"]["analogs"]
+        if sa.shape != analogs.shape or not np.allclose(sa, analogs, rtol=0, atol=1e-6, equal_nan=True):
+            fail(f"ezc3d: analog data {analogs.shape} differs from the source's {sa.shape}")
+        for group in src["parameters"]:
+            if group not in e["parameters"]:
+                fail(f"ezc3d: group {group} of the source is missing")
+        with open(c3d_path, "rb") as h, warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # checked above
+            r = c3d.Reader(h)
+            n_analog = sum(1 for _, _, a in r.read_frames() if a.size)
+        if a_used and n_analog != len(expected):
+            fail(f"c3d package: analog data in {n_analog} of {len(expected)} frames")
     print(f"ok {name}: {len(order)} markers x {len(expected)} frames, {a_used} analog channels")
 
 
