@@ -283,12 +283,15 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
         SINGLE_FRAME_RATE_HZ
     } else {
         let r = lf as f64 / lt;
-        if !(r.is_finite() && r > 0.0) {
+        if !crate::plausible_rate(r) {
             return Err(ParseError::new(
                 lline,
                 ParseErrorKind::Unexpected {
-                    expected: "time_s increasing with frame (time_s = frame / rate)".into(),
-                    found: format!("time_s {lt} at frame {lf}"),
+                    expected: format!(
+                        "time_s increasing with frame (time_s = frame / rate, {})",
+                        crate::RATE_RANGE_TEXT
+                    ),
+                    found: format!("time_s {} at frame {lf}", crate::short_f64(lt)),
                 },
             ));
         }

@@ -110,11 +110,15 @@ pub fn plausible_rate(rate_hz: f64) -> bool {
 
 /// A float for a message: shortest form, with an exponent when it is very
 /// large or small (never a 300-digit decimal).
+/// A value read from a 32-bit float is shown in its shortest `f32` form.
 pub fn short_f64(v: f64) -> String {
-    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
+    let exp = v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs());
+    let f = v as f32;
+    match (exp, f64::from(f) == v) {
+        (true, true) => format!("{f:e}"),
+        (true, false) => format!("{v:e}"),
+        (false, true) => format!("{f}"),
+        (false, false) => format!("{v}"),
     }
 }
 

@@ -16,7 +16,10 @@
 //! the rows, `Units` (mm when absent) is converted to mm unless overridden,
 //! `OrigDataStartFrame` (else the first `Frame#`) becomes
 //! `first_frame_in_file`. Marker names are the non-empty fields of the fourth
-//! line after `Frame#` and `Time`. Blank lines are skipped; an empty cell or
+//! line after `Frame#` and `Time`. `DataRate` must be from 0.01 Hz to 1 MHz;
+//! `Frame#` numbers must follow each other one by one and `Time` must advance
+//! by one period per row (to within half a period), so a skipped frame is an
+//! error, not a silently shorter time base. Blank lines are skipped; an empty cell or
 //! `NaN` is missing (x, y, z together). Rows must have every column (trailing
 //! empty cells may be absent only by trailing tabs being present, i.e. the row
 //! is not cut short).
@@ -100,6 +103,15 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
         .or_else(|| get("CameraRate"))
         .ok_or(ParseError::new(vln, ParseErrorKind::MissingKey("DataRate")))?;
     let rate = text::number(rate_field.1, vln, rate_field.0)?;
+    if !crate::plausible_rate(rate) {
+        return Err(ParseError::new(
+            vln,
+            ParseErrorKind::Unexpected {
+                expected: format!("a DataRate {}", &crate::RATE_RANGE_TEXT[7..]),
+                found: quote(rate_field.1),
+            },
+        ));
+    }
     let count = |k: &'static str| -> Result<Option<usize>, ParseError> {
         match get(k) {
             None => Ok(None),
@@ -162,6 +174,8 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
         Vec::with_capacity(text::line_bound(text).min(text.len() / (width + 1)) * n);
     let mut rows = 0usize;
     let mut first_frame: Option<u64> = orig_start;
+    let mut first_row_frame: Option<u64> = None;
+    let mut first_time: Option<f64> = None;
     let mut fields: Vec<&str> = Vec::with_capacity(width + 2);
     for (ln, line) in it {
         if line.trim().is_empty() {
@@ -183,10 +197,17 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
                 },
             ));
         }
-        if first_frame.is_none() {
-            first_frame = fields[0].trim().parse::<u64>().ok();
+        // Frame numbers follow each other, times advance one period per row.
+        let number = fields[0].trim().parse::<u64>().ok();
+        match (number, first_row_frame) {
+            (Some(n), None) if rows == 0 => first_row_frame = Some(n),
+            (Some(n), Some(first)) => text::check_frame_number(n, first, rows, ln)?,
+            _ => {}
         }
-        text::number(fields[1], ln, 2)?;
+        if first_frame.is_none() {
+            first_frame = number;
+        }
+        text::check_time(fields[1], rows, rate, &mut first_time, ln, 2)?;
         for (i, name) in names.iter().enumerate() {
             let c = 2 + 3 * i;
             let s = text::triple(

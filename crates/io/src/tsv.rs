@@ -490,7 +490,9 @@ pub fn write_with_header(
         seq,
         first,
         &text::RowStyle {
-            time_decimals: Some(5),
+            // QTM's 5 decimals, more when a period is shorter than 20 us (so
+            // the times read back within the reader's half-period check).
+            time_decimals: Some(5.max(seq.rate_hz().log10().ceil().max(0.0) as usize + 2)),
             missing: "\tnan\tnan\tnan",
             eol: "\r\n",
         },
@@ -558,6 +560,28 @@ mod tests {
         assert!(text.starts_with("NO_OF_FRAMES\t3\r\n"));
         let back = parse(&text).unwrap();
         assert_eq!(back, s);
+    }
+
+    #[test]
+    fn frames_and_times_are_checked_and_high_rates_round_trip() {
+        let e = parse(&SMALL.replace("3\t0.02000", "4\t0.03000")).unwrap_err();
+        assert_eq!(e.line, 8);
+        assert!(e.to_string().contains("expected frame number 3"), "{e}");
+        let e = parse(&SMALL.replace("3\t0.02000", "3\t0.05000")).unwrap_err();
+        assert!(e.to_string().contains("expected time 0.02"), "{e}");
+        for rate in [0.01, 1000.0, 250_000.0, 1e6] {
+            let mut s = MarkerSequence::new(vec!["a".into()], rate).unwrap();
+            for f in 0..30 {
+                s.push_frame(&[Some([f as f64, 1.0, 2.0])]).unwrap();
+            }
+            let mut out = Vec::new();
+            write(&mut out, &s).unwrap();
+            assert_eq!(
+                from_bytes(&out).unwrap().samples(),
+                s.samples(),
+                "{rate} Hz"
+            );
+        }
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! Bad input: the `tests/bad/` corpus (each file's expected error in
-//! `tests/bad/expected.txt`) and property tests feeding arbitrary and mutated
+//! Bad input: the `tests/bad/` corpus (each file's expected error, or the
+//! correct read, in `tests/bad/expected.txt`, each within 1 s) and property tests feeding arbitrary and mutated
 //! files to every reader (no panic, no runaway allocation).
 
 use std::collections::BTreeMap;
@@ -52,9 +52,41 @@ fn check_bad(file: &Path, message: &str) {
     let first = rest.trim_start_matches(|c: char| !c.is_alphabetic());
     let first = first.split(": ").last().unwrap_or(first);
     assert!(
-        !first.starts_with(char::is_uppercase) || first.starts_with("NO_"),
+        !first.starts_with(char::is_uppercase)
+            || first
+                .split(' ')
+                .next()
+                .is_some_and(|w| w.chars().all(|c| !c.is_lowercase())),
         "{text}"
     );
+}
+
+/// A file of the corpus that must read correctly: `summary` is
+/// `F frames, M markers` then, separated by `; `, each warning the reader gives
+/// and `sample FRAME MARKER X Y Z` checks.
+fn check_read(file: &Path, summary: &str) {
+    let f = handpose_io::read_marker_file(file, &ReadOptions::default())
+        .unwrap_or_else(|e| panic!("{}: expected a read, got {e}", file.display()));
+    let mut parts = summary.split("; ");
+    let counts = format!(
+        "{} frames, {} markers",
+        f.sequence.frame_count(),
+        f.sequence.marker_count()
+    );
+    assert_eq!(parts.next(), Some(counts.as_str()), "{}", file.display());
+    let mut warnings = Vec::new();
+    for p in parts {
+        if let Some(w) = p.strip_prefix("warning: ") {
+            warnings.push(w.to_string());
+        } else if let Some(s) = p.strip_prefix("sample ") {
+            let v: Vec<f64> = s.split(' ').map(|x| x.parse().unwrap()).collect();
+            let got = f.sequence.sample(v[0] as usize, v[1] as usize);
+            assert_eq!(got, Some([v[2], v[3], v[4]]), "{}: {p}", file.display());
+        } else {
+            panic!("unknown check {p:?} in expected.txt");
+        }
+    }
+    assert_eq!(f.warnings, warnings, "{}", file.display());
 }
 
 #[test]
@@ -70,7 +102,16 @@ fn bad_corpus_gives_the_expected_errors() {
         let message = want
             .get(&name)
             .unwrap_or_else(|| panic!("{name} has no line in tests/bad/expected.txt"));
-        check_bad(&path, message);
+        let start = std::time::Instant::now();
+        match message.strip_prefix("ok: ") {
+            Some(summary) => check_read(&path, summary),
+            None => check_bad(&path, message),
+        }
+        let took = start.elapsed();
+        assert!(
+            took < std::time::Duration::from_secs(1),
+            "{name} took {took:?} (at most 1 s per bad input)"
+        );
         seen += 1;
     }
     assert_eq!(seen, want.len(), "expected.txt names files that are absent");

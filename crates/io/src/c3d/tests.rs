@@ -466,3 +466,39 @@ fn written_files_satisfy_the_c3d_package_and_ezc3d() {
         }
     }
 }
+
+/// Issue 14 item 6: above 2^24 frames `POINT:LONG_FRAMES` (a float) cannot
+/// hold the count; the 32-bit TRIAL fields can and win.
+#[test]
+fn frame_counts_above_2_pow_24_come_from_the_trial_fields() {
+    for n in [(1u32 << 24) + 1, (1 << 24) + 3, (1 << 25) + 1] {
+        let pair = |v: u32| vec![(v & 0xffff) as u16 as i16, (v >> 16) as u16 as i16];
+        let groups = [
+            Group {
+                id: 1,
+                name: "POINT".into(),
+                description: String::new(),
+                locked: false,
+                parameters: vec![
+                    Parameter::new("USED", vec![], ParameterData::Int16(vec![0])),
+                    Parameter::new("FRAMES", vec![], ParameterData::Int16(vec![-1])),
+                    Parameter::new("LONG_FRAMES", vec![], ParameterData::Float(vec![n as f32])),
+                    Parameter::new("RATE", vec![], ParameterData::Float(vec![100.0])),
+                ],
+            },
+            Group {
+                id: 3,
+                name: "TRIAL".into(),
+                description: String::new(),
+                locked: false,
+                parameters: vec![
+                    Parameter::new("ACTUAL_START_FIELD", vec![2], ParameterData::Int16(pair(1))),
+                    Parameter::new("ACTUAL_END_FIELD", vec![2], ParameterData::Int16(pair(n))),
+                ],
+            },
+        ];
+        assert_ne!(n as f32 as u32, n, "the float cannot hold {n}");
+        let f = read(&file_with_groups(&groups, Processor::Intel)).unwrap();
+        assert_eq!(f.frames_claimed, u64::from(n));
+    }
+}
