@@ -306,17 +306,26 @@ fn absurd_counts_do_not_allocate() {
     assert!(b.len() <= 2048);
     let r = read(&b).unwrap();
     assert_eq!(r.frames_claimed, 0x7fff_ffff);
-    // Reads the frames present: the 3 written and the zero block padding after them.
+    // Reads the 3 frames present; the zero bytes padding the block are not frames.
     let data = (f.header.data_block as usize - 1) * 512;
-    assert_eq!(r.frame_count, (b.len() - data) / 32);
+    assert!((b.len() - data) / 32 > 3, "the padding holds whole frames");
+    assert_eq!(r.frame_count, 3);
     assert_eq!(r.points.len(), r.frame_count * 2);
-    // 65535 points of 2^16 frames: the product is checked before any allocation.
+    assert_eq!(r.to_sequence(None).unwrap(), f.to_sequence(None).unwrap());
+    assert_eq!(
+        r.warnings(),
+        ["truncated c3d: the data section holds 3 of the 2147483647 frames the file claims"]
+    );
+    // 65535 points: not one frame of them in the file, an error (not an empty take).
     let mut b = good.clone();
     let o = data_offset(&f, "POINT", "USED");
     b[o..o + 2].copy_from_slice(&(-1i16).to_le_bytes());
-    let r = read(&b).unwrap();
-    assert_eq!(r.frame_count, 0);
-    assert_eq!(r.labels.len(), 65535);
+    let e = read(&b).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("one of the 3 frames claimed (65535 points)"),
+        "{e}"
+    );
     // A float POINT:USED of 1e18.
     let used = f.parameter("POINT", "USED").unwrap();
     let ty = used.offset as usize + 2 + used.name.len() + 2;
@@ -455,5 +464,41 @@ fn written_files_satisfy_the_c3d_package_and_ezc3d() {
             let back = f.to_sequence(None).unwrap();
             assert!(back.is_computed(0, 1) && !back.is_computed(0, 0));
         }
+    }
+}
+
+/// Issue 14 item 6: above 2^24 frames `POINT:LONG_FRAMES` (a float) cannot
+/// hold the count; the 32-bit TRIAL fields can and win.
+#[test]
+fn frame_counts_above_2_pow_24_come_from_the_trial_fields() {
+    for n in [(1u32 << 24) + 1, (1 << 24) + 3, (1 << 25) + 1] {
+        let pair = |v: u32| vec![(v & 0xffff) as u16 as i16, (v >> 16) as u16 as i16];
+        let groups = [
+            Group {
+                id: 1,
+                name: "POINT".into(),
+                description: String::new(),
+                locked: false,
+                parameters: vec![
+                    Parameter::new("USED", vec![], ParameterData::Int16(vec![0])),
+                    Parameter::new("FRAMES", vec![], ParameterData::Int16(vec![-1])),
+                    Parameter::new("LONG_FRAMES", vec![], ParameterData::Float(vec![n as f32])),
+                    Parameter::new("RATE", vec![], ParameterData::Float(vec![100.0])),
+                ],
+            },
+            Group {
+                id: 3,
+                name: "TRIAL".into(),
+                description: String::new(),
+                locked: false,
+                parameters: vec![
+                    Parameter::new("ACTUAL_START_FIELD", vec![2], ParameterData::Int16(pair(1))),
+                    Parameter::new("ACTUAL_END_FIELD", vec![2], ParameterData::Int16(pair(n))),
+                ],
+            },
+        ];
+        assert_ne!(n as f32 as u32, n, "the float cannot hold {n}");
+        let f = read(&file_with_groups(&groups, Processor::Intel)).unwrap();
+        assert_eq!(f.frames_claimed, u64::from(n));
     }
 }
