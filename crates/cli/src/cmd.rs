@@ -26,8 +26,17 @@ fn at(path: &Path, e: PipelineError) -> anyhow::Error {
     }
 }
 
+/// Reads a marker file, printing the reader's warnings (a truncated C3D...).
+fn load_file(path: &Path, units: Option<LengthUnit>) -> Result<handpose::io::MarkerFile> {
+    let file = pipeline::load_marker_file(path, units).map_err(|e| at(path, e))?;
+    for w in &file.warnings {
+        crate::ui::warn(&format!("{}: {w}", path.display()));
+    }
+    Ok(file)
+}
+
 fn load(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
-    pipeline::load_markers(path, units).map_err(|e| at(path, e))
+    Ok(load_file(path, units)?.sequence)
 }
 
 /// Refuses `-` as an output path: every output is a file (or a directory) of its own.
@@ -179,9 +188,22 @@ pub fn convert(input: &Path, output: &Path, units: Option<LengthUnit>, ui: &Ui) 
         );
     }
     not_an_input(output, &[input])?;
-    let seq = load(input, units)?;
-    pipeline::write_file_staged(output, |p| Ok(handpose::io::write_markers(p, &seq)?))
-        .map_err(|e| at(output, e))?;
+    let file = load_file(input, units)?;
+    let seq = &file.sequence;
+    let mut dropped = Vec::new();
+    pipeline::write_file_staged(output, |p| {
+        dropped = handpose::io::write_marker_file(
+            p,
+            seq,
+            &file.metadata,
+            &handpose::io::c3d::WriteOptions::default(),
+        )?;
+        Ok(())
+    })
+    .map_err(|e| at(output, e))?;
+    for d in &dropped {
+        crate::ui::warn(&format!("{}: {d}", output.display()));
+    }
     ui.say(&format!(
         "{} -> {}: {} markers, {} frames at {} Hz",
         input.display(),
@@ -518,7 +540,8 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
         not_an_input(out, &[input])?;
     }
     let t0 = Instant::now();
-    let seq = prepared(input, setup.units)?;
+    let file = load_file(input, setup.units)?;
+    let seq = pipeline::strip_prefixes(&file.sequence);
     let read_s = t0.elapsed().as_secs_f64();
     let chosen = pipeline::choose_track_markerset(
         setup.markerset.as_deref(),
@@ -556,20 +579,40 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     report.input = Some(input.display().to_string());
     report.timings.read_s = Some(read_s);
     report.markerset = chosen.choice;
-    report.warnings = warnings;
-    let filled = pipeline::filled_sequence(&tracked, &seq).map_err(|e| at(input, e))?;
+    report.warnings = file.warnings.clone();
+    report.warnings.extend(warnings);
+    // The filled markers under the file's own labels, with its own header.
+    let filled = pipeline::filled_sequence(&tracked, &seq)
+        .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
+        .map_err(|e| at(input, e))?;
     let format = Format::from_path(input).unwrap_or(Format::Csv);
     let filled_name = format!("markers_filled.{}", format.extension());
+    let c3d = handpose::io::c3d::WriteOptions::default();
     pipeline::stage(dir, |stage| {
+        let dropped = handpose::io::write_marker_file(
+            &stage.join(&filled_name),
+            &filled,
+            &file.metadata,
+            &c3d,
+        )?;
+        report
+            .warnings
+            .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
         let mut names = pipeline::write_track_files(stage, &tracked, &report)?;
-        handpose::io::write_markers(&stage.join(&filled_name), &filled)?;
         names.push(filled_name.clone());
         Ok(names)
     })
     .map_err(|e| at(dir, e))?;
     if let Some(out) = &setup.markers_out {
-        pipeline::write_file_staged(out, |p| Ok(handpose::io::write_markers(p, &filled)?))
-            .map_err(|e| at(out, e))?;
+        let mut dropped = Vec::new();
+        pipeline::write_file_staged(out, |p| {
+            dropped = handpose::io::write_marker_file(p, &filled, &file.metadata, &c3d)?;
+            Ok(())
+        })
+        .map_err(|e| at(out, e))?;
+        for d in dropped {
+            crate::ui::warn(&format!("{}: {d}", out.display()));
+        }
     }
     Ok(report)
 }

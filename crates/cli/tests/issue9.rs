@@ -539,3 +539,36 @@ fn left_hand_processed_as_right_warns() {
         std::fs::remove_dir_all(d.join("ok")).unwrap();
     }
 }
+
+/// Item 10: a truncated C3D is read with a warning (present vs declared frames) that
+/// report.json keeps; converting to a format that cannot hold a header says what is dropped.
+#[test]
+fn truncated_c3d_is_said() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    ok(
+        d,
+        &[
+            "synth", "-o", "a.c3d", "--frames", "200", "--truth", "m.json",
+        ],
+    );
+    let bytes = std::fs::read(d.join("a.c3d")).unwrap();
+    std::fs::write(d.join("cut.c3d"), &bytes[..bytes.len() * 6 / 10]).unwrap();
+    let o = ok(d, &["inspect", "cut.c3d"]);
+    let err = stderr(&o);
+    assert!(
+        err.contains("handpose: warning: cut.c3d") && err.contains("of the 200 frames"),
+        "{err}"
+    );
+    ok(
+        d,
+        &["track", "cut.c3d", "--model", "m.json", "-o", "o", "-q"],
+    );
+    let r = json(&d.join("o/report.json"));
+    let w = r["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("of the 200 frames")),
+        "{w:?}"
+    );
+}

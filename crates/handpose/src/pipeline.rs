@@ -132,6 +132,15 @@ pub fn load_markers(
     )?)
 }
 
+/// Reads a marker file with its header metadata (to write the same format back) and the
+/// reader's warnings (e.g. a truncated C3D: frames present of frames declared).
+pub fn load_marker_file(
+    path: &Path,
+    units: Option<LengthUnit>,
+) -> Result<handpose_io::MarkerFile, PipelineError> {
+    Ok(handpose_io::read_marker_file(path, &ReadOptions { units })?)
+}
+
 /// The part of a label after its last `:` (Vicon writes `Subject:NAME`).
 pub fn base_label(label: &str) -> &str {
     label.rsplit(':').next().unwrap_or(label)
