@@ -574,7 +574,8 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
         }
     });
     bar.finish_and_clear();
-    let tracked = tracked.map_err(|e| at(input, e))?;
+    let mut tracked = tracked.map_err(|e| at(input, e))?;
+    tracked.up_axis = Format::from_path(input).and_then(pipeline::up_axis_of);
     let mut report = pipeline::report(&tracked, &seq);
     report.input = Some(input.display().to_string());
     report.timings.read_s = Some(read_s);

@@ -429,6 +429,19 @@ pub struct Tracked {
     pub mode: IkMode,
     /// Wall time of the tracking.
     pub elapsed: Duration,
+    /// The data's vertical axis (0 x, 1 y, 2 z) for naming the posture views; `None`: y.
+    /// [`track`] leaves it `None`; [`up_axis_of`] gives a format's usual one.
+    pub up_axis: Option<usize>,
+}
+
+/// The usual vertical axis of a marker format's data: z for QTM TSV and C3D (Qualisys,
+/// Vicon), y for OpenSim's TRC, unknown (`None`) for the long CSV.
+pub fn up_axis_of(format: handpose_io::Format) -> Option<usize> {
+    match format {
+        handpose_io::Format::Tsv | handpose_io::Format::C3d => Some(2),
+        handpose_io::Format::Trc => Some(1),
+        _ => None,
+    }
 }
 
 /// A small deterministic generator for shuffling the anonymous points (SplitMix64).
@@ -523,6 +536,7 @@ pub fn track(
         sources,
         mode: opts.config.mode,
         elapsed: start.elapsed(),
+        up_axis: None,
     })
 }
 
@@ -1299,6 +1313,7 @@ pub fn posture_views(hand: &Hand, tracked: &Tracked, frames: &[usize]) -> Vec<Ha
                     e.markers.len() - e.unobserved_count(),
                     e.markers.len()
                 ),
+                up_axis: tracked.up_axis,
                 ..HandView::default()
             };
             for (m, def) in e.markers.iter().zip(&tracked.markerset.markers) {

@@ -8,11 +8,11 @@ use plotters::prelude::*;
 
 use crate::PlotError;
 use crate::output::{DrawResult, Figure, render};
-use crate::style::draw_legend;
 use crate::style::{
     BLUE, DARK, TICKS, Ticked, VERMILLION, desc_font, extent, finite_runs, from_zero, grid,
     integer_ticks, padded, series_colour, shade, tick_font, tick_formatter, usable, with_title,
 };
+use crate::style::{draw_legend, draw_legend_at};
 
 /// One named curve of a [`line_chart`].
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -201,6 +201,22 @@ impl Figure for LineChart<'_> {
     }
 }
 
+/// Most samples drawn with a dot each in the fit-error plot.
+const MAX_DOTS: usize = 300;
+
+/// The upper corner of the fit-error plot away from its highest value: upper left when the
+/// peak is in the right half of `[x0, x1]`, else upper right.
+fn legend_corner(points: &[(f64, f64)], x0: f64, x1: f64) -> SeriesLabelPosition {
+    let peak = points
+        .iter()
+        .filter(|p| usable(p.0) && usable(p.1))
+        .max_by(|a, b| a.1.total_cmp(&b.1));
+    match peak {
+        Some(&(t, _)) if t > 0.5 * (x0 + x1) => SeriesLabelPosition::UpperLeft,
+        _ => SeriesLabelPosition::UpperRight,
+    }
+}
+
 struct FitErrorFigure<'a> {
     time_s: &'a [f64],
     fit_error: &'a [Option<f64>],
@@ -287,7 +303,15 @@ impl Figure for FitErrorFigure<'_> {
         // A lone frame would fill the whole axis: show it with some context.
         let lone = spans.iter().flatten().count() < 2;
         let (x0, x1) = padded(extent(xs), if lone { 2.0 } else { 0.0 });
-        let (y0, y1) = from_zero(extent(points.iter().map(|p| p.1)), 0.15);
+        // Headroom above the peak for the legend, which goes in the upper corner away from
+        // the peak (issue #9: it covered the highest peak).
+        let (y0, y1) = from_zero(extent(points.iter().map(|p| p.1)), 0.45);
+        let legend_corner = legend_corner(&points, x0, x1);
+        // Lines stay inside the plot (issue #9: they ran below 0).
+        let points: Vec<(f64, f64)> = points
+            .into_iter()
+            .map(|(t, e)| (t, if e.is_nan() { e } else { e.clamp(y0, y1) }))
+            .collect();
 
         let mut top = ChartBuilder::on(&upper)
             .margin(12)
@@ -321,19 +345,24 @@ impl Figure for FitErrorFigure<'_> {
         }
 
         let runs = finite_runs(&points);
+        // A dot per sample only when there are few (issue #9: one on each of 6000 samples);
+        // a lone sample between gaps is always a dot.
+        let dots = points.len() <= MAX_DOTS;
         top.draw_series(
             runs.iter()
                 .filter(|r| r.len() >= 2)
                 .map(|r| PathElement::new(r.clone(), BLUE.stroke_width(2))),
         )?
         .label("fit error e(j)")
-        .legend(|(x, y)| {
+        .legend(move |(x, y)| {
+            let dot = if dots { 3 } else { 0 };
             EmptyElement::at((x, y))
                 + PathElement::new(vec![(0, 0), (24, 0)], BLUE.stroke_width(2))
-                + Circle::new((12, 0), 3, BLUE.filled())
+                + Circle::new((12, 0), dot, BLUE.filled())
         });
         top.draw_series(
             runs.iter()
+                .filter(|r| dots || r.len() == 1)
                 .flatten()
                 .map(|&p| Circle::new(p, 3, BLUE.filled())),
         )?;
@@ -357,7 +386,7 @@ impl Figure for FitErrorFigure<'_> {
                 });
         }
 
-        draw_legend(&mut top)?;
+        draw_legend_at(&mut top, legend_corner)?;
 
         // Lower panel: how many markers were predicted in each frame.
         let max_count = counts.iter().copied().max().unwrap_or(0).max(1);
@@ -410,6 +439,34 @@ mod tests {
         let spans = frame_spans(&[0.0, 1.0, 2.0, 3.0, 4.0]);
         let iv = flagged_intervals(&spans, |i| i == 1 || i == 2 || i == 4);
         assert_eq!(iv, vec![(0.5, 2.5), (3.5, 4.5)]);
+    }
+
+    #[test]
+    fn legend_goes_away_from_the_peak() {
+        let late = [(0.0, 0.1), (9.0, 0.5), (10.0, 0.2)];
+        assert!(matches!(
+            legend_corner(&late, 0.0, 10.0),
+            SeriesLabelPosition::UpperLeft
+        ));
+        let early = [(1.0, 0.9), (9.0, 0.5), (f64::NAN, 9.0)];
+        assert!(matches!(
+            legend_corner(&early, 0.0, 10.0),
+            SeriesLabelPosition::UpperRight
+        ));
+    }
+
+    #[test]
+    fn long_runs_get_no_dot_per_sample() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.svg");
+        let n = 6000;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 / 100.0).collect();
+        let e: Vec<Option<f64>> = (0..n)
+            .map(|k| Some(0.01 + 0.001 * (k % 7) as f64))
+            .collect();
+        fit_error_plot(&path, &t, &e, &vec![0; n], "t").unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(svg.matches("<circle").count() < 10, "a dot on every sample");
     }
 
     #[test]

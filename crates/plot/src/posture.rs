@@ -26,14 +26,18 @@ pub struct HandView {
     pub missing_labels: Vec<String>,
     /// Row title, e.g. `"frame 42 (t = 4.2 s)"`.
     pub title: String,
+    /// The data's vertical axis: 0 = x, 1 = y (OpenSim, the default), 2 = z (QTM, Vicon).
+    /// The views are named and laid out from it.
+    pub up_axis: Option<usize>,
 }
 
 /// Draws each [`HandView`] as a row of three orthographic views into `path`
 /// (`.png` or `.svg`, 1200 × 400·rows px).
 ///
-/// The views are front (x horizontal, y vertical), side (z horizontal,
-/// y vertical, so it shares the front view's vertical axis) and top
-/// (x horizontal, z vertical). Within a row all three views share one
+/// With the y axis up ([`HandView::up_axis`]), the views are front (x horizontal,
+/// y vertical), side (z horizontal, y vertical, so it shares the front view's
+/// vertical axis) and top (x horizontal, z vertical); with z up, front (x–z),
+/// side (y–z) and top (x–y). Within a row all three views share one
 /// millimetre-per-pixel scale with equal aspect. Skeleton bones are dark
 /// lines, joints small dots, observed markers filled blue circles, predicted
 /// markers hollow vermillion squares; each row carries a legend. Points with
@@ -57,30 +61,56 @@ const HEAD_H: u32 = 56;
 
 /// One orthographic projection: which coordinates go right and up.
 struct Projection {
-    name: &'static str,
+    name: String,
     right: usize,
     up: usize,
 }
 
-const PROJECTIONS: [Projection; 3] = [
-    Projection {
-        name: "front view (x–y)",
-        right: 0,
-        up: 1,
-    },
-    Projection {
-        name: "side view (z–y)",
-        right: 2,
-        up: 1,
-    },
-    Projection {
-        name: "top view (x–z)",
-        right: 0,
-        up: 2,
-    },
-];
-
 const AXIS_NAMES: [&str; 3] = ["x (mm)", "y (mm)", "z (mm)"];
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Front, side and top views for data whose vertical axis is `up` (0, 1 or 2; other
+/// values mean y): front (first horizontal axis, up), side (second horizontal axis, up),
+/// top (first horizontal, second horizontal).
+fn projections(up: usize) -> [Projection; 3] {
+    let up = if up > 2 { 1 } else { up };
+    let mut horizontal = (0..3).filter(|&a| a != up);
+    let h1 = horizontal.next().unwrap_or(0);
+    let h2 = horizontal.next().unwrap_or(2);
+    let p = |kind: &str, right: usize, up: usize| Projection {
+        name: format!("{kind} view ({}–{})", AXES[right], AXES[up]),
+        right,
+        up,
+    };
+    [p("front", h1, up), p("side", h2, up), p("top", h1, h2)]
+}
+
+/// Pixel offsets (from each anchor) for labels of `widths` × `height` px placed up and to
+/// the right of their anchors, moved down in steps of `height` until no two overlap.
+fn spread_labels(anchors: &[(i32, i32)], widths: &[i32], height: i32) -> Vec<(i32, i32)> {
+    let mut placed: Vec<(i32, i32, i32)> = Vec::new(); // x, y (top), width
+    let mut order: Vec<usize> = (0..anchors.len()).collect();
+    order.sort_by_key(|&i| (anchors[i].1, anchors[i].0));
+    let mut out = vec![(7, -6); anchors.len()];
+    for i in order {
+        let (ax, ay) = anchors[i];
+        let w = widths.get(i).copied().unwrap_or(0);
+        let mut dy = -6;
+        for _ in 0..anchors.len() + 1 {
+            let (x, y) = (ax + 7, ay + dy - height);
+            let clash = placed.iter().any(|&(px, py, pw)| {
+                x < px + pw && px < x + w && y < py + height && py < y + height
+            });
+            if !clash {
+                break;
+            }
+            dy += height;
+        }
+        placed.push((ax + 7, ay + dy - height, w));
+        out[i] = (7, dy);
+    }
+    out
+}
 
 /// Whether a point can be drawn (every coordinate usable).
 fn finite(p: &[f64; 3]) -> bool {
@@ -149,7 +179,7 @@ where
     draw_head(&head, view)?;
     let (centre, half) = bounding_cube(view);
     let panels = body.split_evenly((1, 3));
-    for (panel, projection) in panels.iter().zip(&PROJECTIONS) {
+    for (panel, projection) in panels.iter().zip(&projections(view.up_axis.unwrap_or(1))) {
         draw_panel(panel, view, projection, centre, half)?;
     }
     Ok(())
@@ -231,7 +261,7 @@ fn draw_panel<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let area = panel.titled(projection.name, text(17))?;
+    let area = panel.titled(&projection.name, text(17))?;
     let builder = || {
         let mut b = ChartBuilder::on(&area);
         b.margin(6)
@@ -299,15 +329,29 @@ where
         let font = text(12)
             .color(&VERMILLION)
             .pos(Pos::new(HPos::Left, VPos::Bottom));
-        chart.draw_series(
-            view.predicted
-                .iter()
-                .zip(&view.missing_labels)
-                .filter(|(p, _)| finite(p))
-                .map(|(p, name)| {
-                    EmptyElement::at(project(p)) + Text::new(name.clone(), (7, -6), font.clone())
-                }),
-        )?;
+        // Labels of nearby squares are moved apart (issue #9: they overlapped).
+        let shown: Vec<(&[f64; 3], &String)> = view
+            .predicted
+            .iter()
+            .zip(&view.missing_labels)
+            .filter(|(p, _)| finite(p))
+            .collect();
+        let anchors: Vec<(i32, i32)> = shown
+            .iter()
+            .map(|(p, _)| chart.backend_coord(&project(p)))
+            .collect();
+        let widths: Vec<i32> = shown
+            .iter()
+            .map(|(_, n)| {
+                area.estimate_text_size(n, &font)
+                    .map(|(w, _)| w as i32)
+                    .unwrap_or(7 * n.len() as i32)
+            })
+            .collect();
+        let offsets = spread_labels(&anchors, &widths, 14);
+        chart.draw_series(shown.iter().zip(offsets).map(|((p, name), off)| {
+            EmptyElement::at(project(p)) + Text::new((*name).clone(), off, font.clone())
+        }))?;
     }
     Ok(())
 }
@@ -315,6 +359,40 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn views_follow_the_up_axis() {
+        let names = |up| projections(up).map(|p| p.name);
+        assert_eq!(
+            names(1),
+            ["front view (x–y)", "side view (z–y)", "top view (x–z)"]
+        );
+        assert_eq!(
+            names(2),
+            ["front view (x–z)", "side view (y–z)", "top view (x–y)"]
+        );
+    }
+
+    #[test]
+    fn labels_of_close_markers_do_not_overlap() {
+        let anchors = [(100, 100), (102, 101), (300, 100), (101, 99)];
+        let widths = [60, 60, 60, 60];
+        let off = spread_labels(&anchors, &widths, 14);
+        let boxes: Vec<(i32, i32)> = anchors
+            .iter()
+            .zip(&off)
+            .map(|(a, o)| (a.0 + o.0, a.1 + o.1 - 14))
+            .collect();
+        for i in 0..4 {
+            for j in 0..i {
+                let (a, b) = (boxes[i], boxes[j]);
+                let overlap = a.0 < b.0 + 60 && b.0 < a.0 + 60 && a.1 < b.1 + 14 && b.1 < a.1 + 14;
+                assert!(!overlap, "labels {i} and {j} overlap: {boxes:?}");
+            }
+        }
+        // A label far from the others stays where it was.
+        assert_eq!(off[2], (7, -6));
+    }
 
     #[test]
     fn cube_of_nothing_is_a_default_box() {

@@ -84,9 +84,22 @@ where
     DB::ErrorType: 'static,
     CT: CoordTranslate,
 {
+    draw_legend_at(chart, SeriesLabelPosition::UpperRight)
+}
+
+/// [`draw_legend`] in a chosen corner.
+pub(crate) fn draw_legend_at<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> crate::output::DrawResult
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    CT: CoordTranslate,
+{
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position)
         .margin(12)
         .label_font(legend_font())
         .background_style(WHITE.mix(0.9))

@@ -28,6 +28,7 @@ fn hand() -> HandView {
         predicted: vec![[30.0, 170.0, -12.0]],
         missing_labels: vec!["M4".into()],
         title: "frame 3".into(),
+        up_axis: None,
     }
 }
 
@@ -157,6 +158,7 @@ fn cases() -> Vec<(&'static str, Writer)> {
                 missing_labels: vec!["a".into(), "b".into()],
                 segments: vec![([0.0; 3], [f64::NAN; 3])],
                 title: String::new(),
+                up_axis: Some(2),
             };
             posture_views(p, &[view])
         }),
