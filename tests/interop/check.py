@@ -13,6 +13,10 @@ Converts, calibrates and tracks the vendored real excerpt
 * pandas: joints.csv has every DOF as float64, markers.csv its contract's columns;
 * bvhio: pose.bvh parses with one frame per tracked frame.
 
+The whole real recording (../shared/data/hand_embodiment/recording.tsv) goes through the
+same checks when it is there. The vendor C3D files hold no hand, so they are converted
+(and their C3D / TRC loaded) but not calibrated or tracked.
+
 Usage: check.py HANDPOSE_BINARY WORKDIR. Exit 0 when every check passes, 1 otherwise.
 """
 
@@ -27,6 +31,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[2]
 EXCERPT = ROOT / "fixtures/hand_embodiment/recording_excerpt.tsv"
 VENDOR = ROOT.parent / "shared/data/c3d-samples"
+REAL = ROOT.parent / "shared/data/hand_embodiment/recording.tsv"
 DOF = [
     "wrist_tx", "wrist_ty", "wrist_tz", "wrist_rx", "wrist_ry", "wrist_rz",
     "thumb_cmc_flex", "thumb_cmc_abd", "thumb_mcp_flex", "thumb_mcp_abd", "thumb_ip_flex",
@@ -224,6 +229,25 @@ def main():
     check_trc(d / "filled.trc")
     check_c3d(d / "filled.c3d", d / "filled.csv")
     check_track_dir(out, d, d / "model.json")
+
+    # The whole real recording (6000 frames), when the shared data is there: its TRC, the
+    # filled TRC and C3D and the .mot in OpenSim.
+    if REAL.is_file():
+        print("recording (real, whole):")
+        rd = work / "recording"
+        rd.mkdir(parents=True, exist_ok=True)
+        hp("convert", REAL, rd / "m.trc", cwd=rd)
+        check_trc(rd / "m.trc")
+        hp("calibrate", REAL, "-o", rd / "model.json", cwd=rd)
+        hp("track", REAL, "--model", rd / "model.json", "-o", rd / "track",
+           "--markers-out", rd / "filled.trc", cwd=rd)
+        hp("convert", rd / "track/markers_filled.tsv", rd / "filled.c3d", cwd=rd)
+        hp("convert", rd / "track/markers_filled.tsv", rd / "filled.csv", cwd=rd)
+        check_trc(rd / "filled.trc")
+        check_c3d(rd / "filled.c3d", rd / "filled.csv")
+        check_track_dir(rd / "track", rd, rd / "model.json")
+    else:
+        print(f"skip: the whole real recording ({REAL}) absent")
 
     vendors = sorted(VENDOR.glob("*.c3d")) if VENDOR.is_dir() else []
     if not vendors:
