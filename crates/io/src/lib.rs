@@ -305,7 +305,7 @@ pub fn read_marker_file_from(
             MarkerFile {
                 sequence,
                 warnings: f.warnings(),
-                metadata: Metadata::C3d(Box::new(f.extras())),
+                metadata: Metadata::C3d(Box::new(f.into_extras())),
             }
         }
         Format::Tsv => {

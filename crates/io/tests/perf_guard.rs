@@ -1,5 +1,6 @@
 //! Performance guard (issue 14): inputs that used to take quadratic time
-//! read in well under a second, also in the test profile.
+//! read in well under a second of CPU time, also in the test profile (CPU
+//! time of the reading thread, so that a loaded machine does not fail it).
 //!
 //! - 65 535 identical point labels (a 66 KB C3D): renaming them `A`, `A_2`,
 //!   ... once took 161 s;
@@ -71,10 +72,25 @@ fn c3d_with_point_parameters(point_count: u16, params: &[Vec<u8>]) -> Vec<u8> {
     h
 }
 
+/// CPU time of the calling thread (Linux `/proc/thread-self/schedstat`), so
+/// that the bound holds on a loaded machine; `None` elsewhere.
+fn thread_cpu_time() -> Option<Duration> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(Duration::from_nanos(ns))
+}
+
+/// Time to read `bytes` as C3D: this thread's CPU time where the system
+/// tells it, else wall-clock time.
 fn time_read(bytes: &[u8]) -> (Duration, handpose_io::MarkerSequence) {
+    let cpu = thread_cpu_time();
     let start = Instant::now();
     let seq = read_markers_from(bytes, Format::C3d, &ReadOptions::default()).unwrap();
-    (start.elapsed(), seq)
+    let took = match (cpu, thread_cpu_time()) {
+        (Some(a), Some(b)) => b.saturating_sub(a),
+        _ => start.elapsed(),
+    };
+    (took, seq)
 }
 
 #[test]
@@ -99,6 +115,7 @@ fn sixty_five_thousand_duplicate_labels_read_in_under_a_second() {
     assert_eq!(seq.names()[0], "A");
     assert_eq!(seq.names()[1], "A_2");
     assert_eq!(seq.names()[65534], "A_65535");
+    println!("read in {took:?} of CPU time");
     assert!(took < Duration::from_secs(1), "took {took:?}");
 }
 
@@ -120,5 +137,6 @@ fn a_hundred_and_sixty_thousand_label_parameters_read_in_under_a_second() {
     let (took, seq) = time_read(&bytes);
     assert_eq!(seq.marker_count(), 1000);
     assert_eq!(seq.names()[999], "point1000");
+    println!("read in {took:?} of CPU time");
     assert!(took < Duration::from_secs(1), "took {took:?}");
 }

@@ -495,6 +495,19 @@ impl C3dExtras {
 }
 
 impl C3dFile {
+    /// The groups and analog data of the file, for [`encode_with`], without copying them.
+    pub fn into_extras(self) -> C3dExtras {
+        C3dExtras {
+            labels: unique_names(&self.labels),
+            rate_hz: self.rate_hz,
+            frame_count: self.frame_count,
+            groups: self.groups,
+            analog_channels: self.analog_channels,
+            analog_samples_per_frame: self.analog_samples_per_frame,
+            analog: self.analog,
+        }
+    }
+
     /// The groups and analog data of the file, for [`encode_with`].
     pub fn extras(&self) -> C3dExtras {
         C3dExtras {

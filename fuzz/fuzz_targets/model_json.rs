@@ -1,0 +1,10 @@
+//! The MODEL.json reader on arbitrary text: never panics.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    if let Ok(text) = std::str::from_utf8(data) {
+        let _ = handpose_io::model_json::from_json_str(text);
+        let _ = handpose_io::model_json::scales_from_json_str(text);
+    }
+});

@@ -1,0 +1,9 @@
+//! The TRUTH.json reader on arbitrary text: never panics.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    if let Ok(text) = std::str::from_utf8(data) {
+        let _ = handpose_io::model_json::truth_from_json_str(text);
+    }
+});
