@@ -930,7 +930,7 @@ pub fn mot_table(tracked: &Tracked) -> handpose_io::mot::MotTable {
 }
 
 /// The input with the gaps of the hand markers filled by the run's predictions, each
-/// predicted sample marked as computed (C3D residual 0, QTM `Mixed`, CSV `predicted`).
+/// predicted sample marked as computed (C3D residual 0, QTM `Mixed`, CSV `filled`).
 /// Measured samples and every other column are the input's own.
 pub fn filled_sequence(
     tracked: &Tracked,
