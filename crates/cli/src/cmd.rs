@@ -14,7 +14,7 @@ use handpose::tracking::{Assignment, IkMode, TrackerConfig};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::ui::{Ui, out};
+use crate::ui::{Ui, out, usage};
 use crate::{AssignmentArg, CalibrateArgs, MotionArg, SynthArgs, TrackArgs};
 
 /// An error about `path`: the message names the file once.
@@ -26,8 +26,57 @@ fn at(path: &Path, e: PipelineError) -> anyhow::Error {
     }
 }
 
+/// Reads a marker file, printing the reader's warnings (a truncated C3D...).
+fn load_file(path: &Path, units: Option<LengthUnit>) -> Result<handpose::io::MarkerFile> {
+    let file = pipeline::load_marker_file(path, units).map_err(|e| at(path, e))?;
+    for w in &file.warnings {
+        crate::ui::warn(&format!("{}: {w}", path.display()));
+    }
+    Ok(file)
+}
+
 fn load(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
-    pipeline::load_markers(path, units).map_err(|e| at(path, e))
+    Ok(load_file(path, units)?.sequence)
+}
+
+/// Refuses `-` as an output path: every output is a file (or a directory) of its own.
+fn not_stdout(path: &Path, what: &str) -> Result<()> {
+    if path.as_os_str() == "-" {
+        return Err(usage(format!(
+            "{what} -: writing to stdout is not supported; give a file name"
+        )));
+    }
+    Ok(())
+}
+
+/// Whether `a` and `b` are the same existing file, through whatever paths (symbolic links,
+/// `..`, hard links).
+fn same_file(a: &Path, b: &Path) -> bool {
+    let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
+        return false;
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        ma.dev() == mb.dev() && ma.ino() == mb.ino()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (ma, mb);
+        matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    }
+}
+
+/// Refuses to write `output` when it is one of the `inputs`.
+fn not_an_input(output: &Path, inputs: &[&Path]) -> Result<()> {
+    if let Some(i) = inputs.iter().find(|i| same_file(output, i)) {
+        return Err(usage(format!(
+            "{}: the output is the input {}; give another output path",
+            output.display(),
+            i.display()
+        )));
+    }
+    Ok(())
 }
 
 #[derive(Serialize)]
@@ -131,14 +180,30 @@ pub fn inspect(input: &Path, json: bool, units: Option<LengthUnit>) -> Result<()
 
 /// `handpose convert`.
 pub fn convert(input: &Path, output: &Path, units: Option<LengthUnit>, ui: &Ui) -> Result<()> {
+    not_stdout(output, "OUT")?;
     if Format::from_path(output).is_none() {
         bail!(
             "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
             output.display()
         );
     }
-    let seq = load(input, units)?;
-    handpose::io::write_markers(output, &seq)?;
+    not_an_input(output, &[input])?;
+    let file = load_file(input, units)?;
+    let seq = &file.sequence;
+    let mut dropped = Vec::new();
+    pipeline::write_file_staged(output, |p| {
+        dropped = handpose::io::write_marker_file(
+            p,
+            seq,
+            &file.metadata,
+            &handpose::io::c3d::WriteOptions::default(),
+        )?;
+        Ok(())
+    })
+    .map_err(|e| at(output, e))?;
+    for d in &dropped {
+        crate::ui::warn(&format!("{}: {d}", output.display()));
+    }
     ui.say(&format!(
         "{} -> {}: {} markers, {} frames at {} Hz",
         input.display(),
@@ -183,6 +248,45 @@ pub fn model(json: bool, markerset: Option<&str>, side: Side) -> Result<()> {
     Ok(())
 }
 
+/// `handpose model --osim`.
+pub fn osim(
+    out: &Path,
+    model: Option<&Path>,
+    markerset: Option<&str>,
+    side: Side,
+    ui: &Ui,
+) -> Result<()> {
+    not_stdout(out, "--osim")?;
+    let (model, model_set) = match model {
+        Some(p) => {
+            not_an_input(out, &[p])?;
+            let (m, s) = pipeline::load_model(p).map_err(|e| at(p, e))?;
+            (m, s)
+        }
+        None => (HandModel::average(side), None),
+    };
+    let set = match (markerset, model_set) {
+        (Some(spec), _) => pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?,
+        (None, Some(s)) => s,
+        (None, None) => MarkerSet::builtin("glove13")?,
+    };
+    let hand =
+        handpose::kinematics::Hand::new(model).map_err(|e| anyhow!("{}: {e}", out.display()))?;
+    pipeline::write_file_staged(out, |p| {
+        Ok(handpose::io::osim::write_osim(p, &hand, Some(&set))?)
+    })
+    .map_err(|e| at(out, e))?;
+    ui.say(&format!(
+        "{}: OpenSim model of the {} hand ({}), 27 coordinates, {} markers ({})",
+        out.display(),
+        hand.model().side.name(),
+        hand.model().name,
+        set.markers.len(),
+        set.name
+    ));
+    Ok(())
+}
+
 fn motion(m: MotionArg) -> Motion {
     match m {
         MotionArg::Grasp => Motion::Grasp,
@@ -195,11 +299,21 @@ fn motion(m: MotionArg) -> Motion {
 
 /// `handpose synth`.
 pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
+    not_stdout(&a.output, "-o")?;
     if Format::from_path(&a.output).is_none() {
         bail!(
             "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
             a.output.display()
         );
+    }
+    if let Some(t) = &a.truth {
+        not_stdout(t, "--truth")?;
+        if t == &a.output {
+            return Err(usage(format!(
+                "{}: --truth and -o name the same file",
+                t.display()
+            )));
+        }
     }
     let set = pipeline::resolve_markerset(Some(&a.markerset), &[]).map_err(|e| anyhow!(e))?;
     let side = a.hand.side();
@@ -220,6 +334,7 @@ pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
         ghosts: a.ghosts,
         ..SynthParams::default()
     };
+    params.validate().map_err(|e| usage(e.to_string()))?;
     let rec = generate(&model, &set, &params)
         .map_err(|e| anyhow!("{}: cannot synthesise: {e}", a.output.display()))?;
     let seq = pipeline::synthetic_sequence(&rec).map_err(|e| at(&a.output, e))?;
@@ -237,12 +352,17 @@ pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
         )),
         None => None,
     };
-    handpose::io::write_markers(&a.output, &seq)?;
+    pipeline::write_file_staged(&a.output, |p| Ok(handpose::io::write_markers(p, &seq)?))
+        .map_err(|e| at(&a.output, e))?;
     if let Some((path, text)) = truth_text
-        && let Err(e) = handpose::io::write_atomically(path, |w| w.write_all(text.as_bytes()))
+        && let Err(e) = pipeline::write_file_staged(path, |p| {
+            Ok(handpose::io::write_atomically(p, |w| {
+                w.write_all(text.as_bytes())
+            })?)
+        })
     {
         let _ = std::fs::remove_file(&a.output);
-        return Err(e.into());
+        return Err(at(path, e));
     }
     let hidden: usize = rec.occlusion_intervals.iter().map(|o| o.frames.len()).sum();
     ui.say(&format!(
@@ -273,9 +393,13 @@ fn prepared(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
 /// `handpose calibrate`.
 pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
     let range = match &a.frames {
-        Some(r) => Some(pipeline::parse_frame_range(r).map_err(|e| anyhow!("--frames: {e}"))?),
+        Some(r) => {
+            Some(pipeline::parse_frame_range(r).map_err(|e| usage(format!("--frames: {e}")))?)
+        }
         None => None,
     };
+    not_stdout(&a.output, "-o")?;
+    not_an_input(&a.output, &[&a.input])?;
     let seq = prepared(&a.input, a.read.unit())?;
     let set = pipeline::resolve_markerset(a.markerset.as_deref(), seq.names())
         .map_err(|e| at(&a.input, e))?;
@@ -283,6 +407,14 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
         Some(r) => pipeline::select_frames(&seq, r).map_err(|e| at(&a.input, e))?,
         None => seq,
     };
+    if let Some(w) = pipeline::chirality_warning(
+        &seq,
+        &HandModel::average(a.hand.side()),
+        &set,
+        &TrackerConfig::default(),
+    ) {
+        crate::ui::warn(&format!("{}: {w}", a.input.display()));
+    }
     let spinner = ui.spinner("calibrating");
     spinner.set_message(format!(
         "{} frames, marker set {}",
@@ -393,35 +525,32 @@ struct TrackSetup {
     options: TrackOptions,
     units: Option<LengthUnit>,
     view: bool,
-}
-
-/// The marker set to track `seq` with: `--markerset`, else the model's calibrated set when
-/// it matches the labels at least as well as the best shipped set, else the best shipped set.
-fn choose_markerset(setup: &TrackSetup, seq: &MarkerSequence) -> Result<MarkerSet, PipelineError> {
-    if let Some(spec) = &setup.markerset {
-        return pipeline::resolve_markerset(Some(spec), seq.names());
-    }
-    let best = pipeline::resolve_markerset(None, seq.names());
-    match (&setup.model_set, best) {
-        (Some(m), Ok(b)) => Ok(
-            if pipeline::matching_markers(m, seq.names())
-                >= pipeline::matching_markers(&b, seq.names())
-            {
-                m.clone()
-            } else {
-                b
-            },
-        ),
-        (Some(m), Err(_)) if pipeline::matching_markers(m, seq.names()) > 0 => Ok(m.clone()),
-        (_, r) => r,
-    }
+    markers_out: Option<PathBuf>,
 }
 
 fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
+    let filled = Format::from_path(input).map(|f| format!("markers_filled.{}", f.extension()));
+    for name in pipeline::TRACK_FILES
+        .iter()
+        .copied()
+        .chain(filled.as_deref())
+    {
+        not_an_input(&dir.join(name), &[input])?;
+    }
+    if let Some(out) = &setup.markers_out {
+        not_an_input(out, &[input])?;
+    }
     let t0 = Instant::now();
-    let seq = prepared(input, setup.units)?;
+    let file = load_file(input, setup.units)?;
+    let seq = pipeline::strip_prefixes(&file.sequence);
     let read_s = t0.elapsed().as_secs_f64();
-    let set = choose_markerset(setup, &seq).map_err(|e| at(input, e))?;
+    let chosen = pipeline::choose_track_markerset(
+        setup.markerset.as_deref(),
+        setup.model_set.as_ref(),
+        seq.names(),
+    )
+    .map_err(|e| at(input, e))?;
+    let set = chosen.set;
     let name = input
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -429,6 +558,16 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     let bar = ui.bar(seq.frame_count() as u64, "tracking");
     bar.set_message(name.clone());
     let mut last = 0usize;
+    let mut warnings: Vec<String> = chosen.warning.into_iter().collect();
+    warnings.extend(pipeline::chirality_warning(
+        &seq,
+        &setup.model,
+        &set,
+        &setup.options.config,
+    ));
+    for w in &warnings {
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+    }
     let tracked = pipeline::track(&seq, &setup.model, &set, &setup.options, &mut |k| {
         if k - last >= 50 || k == seq.frame_count() {
             bar.set_position(k as u64);
@@ -436,11 +575,47 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
         }
     });
     bar.finish_and_clear();
-    let tracked = tracked.map_err(|e| at(input, e))?;
+    let mut tracked = tracked.map_err(|e| at(input, e))?;
+    tracked.up_axis = Format::from_path(input).and_then(pipeline::up_axis_of);
     let mut report = pipeline::report(&tracked, &seq);
     report.input = Some(input.display().to_string());
     report.timings.read_s = Some(read_s);
-    pipeline::write_outputs(dir, &tracked, &report).map_err(|e| at(dir, e))?;
+    report.markerset = chosen.choice;
+    report.warnings = file.warnings.clone();
+    report.warnings.extend(warnings);
+    // The filled markers under the file's own labels, with its own header.
+    let filled = pipeline::filled_sequence(&tracked, &seq)
+        .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
+        .map_err(|e| at(input, e))?;
+    let format = Format::from_path(input).unwrap_or(Format::Csv);
+    let filled_name = format!("markers_filled.{}", format.extension());
+    let c3d = handpose::io::c3d::WriteOptions::default();
+    pipeline::stage(dir, |stage| {
+        let dropped = handpose::io::write_marker_file(
+            &stage.join(&filled_name),
+            &filled,
+            &file.metadata,
+            &c3d,
+        )?;
+        report
+            .warnings
+            .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
+        let mut names = pipeline::write_track_files(stage, &tracked, &report)?;
+        names.push(filled_name.clone());
+        Ok(names)
+    })
+    .map_err(|e| at(dir, e))?;
+    if let Some(out) = &setup.markers_out {
+        let mut dropped = Vec::new();
+        pipeline::write_file_staged(out, |p| {
+            dropped = handpose::io::write_marker_file(p, &filled, &file.metadata, &c3d)?;
+            Ok(())
+        })
+        .map_err(|e| at(out, e))?;
+        for d in dropped {
+            crate::ui::warn(&format!("{}: {d}", out.display()));
+        }
+    }
     if setup.view {
         crate::view::write_tracked(dir, &tracked, &seq, &report, ui)?;
     }
@@ -449,10 +624,15 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
 
 fn summary(report: &Report, dir: &Path) -> String {
     let mut s = format!(
-        "{}: {} frames ({}), fit error e(j) mean {:.4} max {:.4}, markers observed {} / predicted {} / missing {}, reappeared {}, ghosts rejected {}",
+        "{}: {} frames ({}, {} placement), fit error e(j) mean {:.4} max {:.4}, markers observed {} / predicted {} / missing {}, reappeared {}, ghosts rejected {}",
         report.input.as_deref().unwrap_or("input"),
         report.frames,
-        report.markerset,
+        report.markerset.name,
+        match report.markerset.placement {
+            pipeline::Placement::Calibrated => "calibrated",
+            pipeline::Placement::Default => "default",
+            pipeline::Placement::File => "file",
+        },
         report.fit_error.mean,
         report.fit_error.max,
         report.observed,
@@ -498,6 +678,9 @@ fn tracker_config(a: &TrackArgs) -> TrackerConfig {
 
 /// `handpose track`.
 pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
+    not_stdout(&a.output, "-o")?;
+    let config = tracker_config(a);
+    config.validate().map_err(|e| usage(e.to_string()))?;
     let (inputs, batch) = expand_inputs(&a.inputs)?;
     let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
     let setup = TrackSetup {
@@ -506,14 +689,29 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
         markerset: a.markerset.clone(),
         options: TrackOptions {
             unlabeled: a.unlabeled,
-            config: tracker_config(a),
+            config,
         },
         units: a.read.unit(),
         view: a.view,
+        markers_out: a.markers_out.clone(),
     };
     if let Some(spec) = &setup.markerset {
         // A bad --markerset is the same error for every input: say it once, up front.
         pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?;
+    }
+    if let Some(out) = &a.markers_out {
+        not_stdout(out, "--markers-out")?;
+        if Format::from_path(out).is_none() {
+            return Err(usage(format!(
+                "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
+                out.display()
+            )));
+        }
+        if batch {
+            return Err(usage(
+                "--markers-out names one file: give it with one input only (each input's DIR/<name>/markers_filled.* is written anyway)",
+            ));
+        }
     }
     if !batch {
         let report = track_one(&inputs[0], &a.output, &setup, ui)?;
@@ -560,6 +758,7 @@ const DEMO_GHOSTS: usize = 4;
 
 /// `handpose demo`.
 pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
+    not_stdout(dir, "-o")?;
     let t0 = Instant::now();
     let set = MarkerSet::builtin("glove13")?;
     let truth = subject(
@@ -599,6 +798,7 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
     let mut report = pipeline::report(&tracked, &seq);
     report.input = Some("input.csv".into());
     report.timings.calibrate_s = Some(calibrate_s);
+    report.markerset.placement = pipeline::Placement::Calibrated;
 
     let written = pipeline::stage(dir, |stage| {
         let mut names = pipeline::write_track_files(stage, &tracked, &report)?;

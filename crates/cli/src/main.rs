@@ -1,7 +1,8 @@
 //! `handpose`: hand posture from optical motion-capture markers.
 //!
 //! The command line of `docs/cli.md`: `demo`, `synth`, `calibrate`, `track`, `inspect`,
-//! `convert`, `model`, `view`. Exit status 0 on success, 2 on a usage error (clap's), 1 on any other
+//! `convert`, `model`, `view`, `evaluate`. Exit status 0 on success, 2 on a usage error (clap's, or a value out
+//! of range, or an output that is an input: [`ui::Usage`]), 1 on any other
 //! error with one line on stderr: `handpose: error: <path>: <what>`.
 
 mod cmd;
@@ -185,6 +186,15 @@ enum Command {
         /// Print the model of this hand.
         #[arg(long, value_enum, default_value = "right")]
         hand: HandSide,
+        /// Write the model as an OpenSim model (.osim) instead of printing it: bodies per
+        /// segment, the 27 DOF as coordinates (the names of joints.mot), the marker set's
+        /// markers on their bodies.
+        #[arg(long, value_name = "OUT.osim")]
+        osim: Option<PathBuf>,
+        /// With --osim: the (calibrated) model to write, as `calibrate` writes it
+        /// (default: the average hand of --hand); its marker set unless --markerset.
+        #[arg(long, value_name = "MODEL.json", requires = "osim")]
+        model: Option<PathBuf>,
     },
 }
 
@@ -202,10 +212,20 @@ struct SynthArgs {
     #[arg(long, default_value_t = 0, value_name = "N")]
     seed: u64,
     /// Number of frames.
-    #[arg(long, default_value_t = 1000, value_name = "N")]
+    #[arg(
+        allow_negative_numbers = true,
+        long,
+        default_value_t = 1000,
+        value_name = "N"
+    )]
     frames: usize,
     /// Sampling rate, Hz.
-    #[arg(long, default_value_t = 100.0, value_name = "HZ")]
+    #[arg(
+        allow_negative_numbers = true,
+        long,
+        default_value_t = 100.0,
+        value_name = "HZ"
+    )]
     rate: f64,
     /// Marker set: lien7, dorsum3-tips, glove13 or a marker-set RON file.
     #[arg(long, default_value = "glove13", value_name = "NAME|FILE")]
@@ -218,7 +238,12 @@ struct SynthArgs {
     #[arg(long, default_value = "random", value_name = "random|FILE.json")]
     scales: String,
     /// Standard deviation of the Gaussian noise per coordinate, mm.
-    #[arg(long = "noise-mm", default_value_t = 0.5, value_name = "F")]
+    #[arg(
+        allow_negative_numbers = true,
+        long = "noise-mm",
+        default_value_t = 0.5,
+        value_name = "F"
+    )]
     noise_mm: f64,
     /// Number of occlusion intervals (0.1–0.3 s each; tips are likelier).
     #[arg(long, default_value_t = 0, value_name = "N")]
@@ -272,6 +297,10 @@ struct TrackArgs {
     /// the labels).
     #[arg(long, value_name = "NAME|FILE")]
     markerset: Option<String>,
+    /// Also write the markers with the predicted samples (marked as computed) to FILE
+    /// (.c3d .tsv .trc .csv), besides DIR/markers_filled.<input's extension>.
+    #[arg(long = "markers-out", value_name = "FILE")]
+    markers_out: Option<PathBuf>,
     /// Trust the file's labels in the first frame only: every later frame is an anonymous
     /// set of points (all columns, hand or not), identified by path coherence and
     /// assignment; points of no hand marker are rejected.
@@ -291,11 +320,15 @@ struct TrackArgs {
     assignment: AssignmentArg,
     /// Identification: largest cost (mm) at which a point may be given to a marker
     /// (default: the tracker's, 40).
-    #[arg(long = "gate-mm", value_name = "F")]
+    #[arg(allow_negative_numbers = true, long = "gate-mm", value_name = "F")]
     gate_mm: Option<f64>,
     /// Identification: cost (mm) of an occluded marker and of a ghost point (default: the
     /// tracker's, 15).
-    #[arg(long = "ghost-cost-mm", value_name = "F")]
+    #[arg(
+        allow_negative_numbers = true,
+        long = "ghost-cost-mm",
+        value_name = "F"
+    )]
     ghost_cost_mm: Option<f64>,
     /// Fit each digit to all its seen markers, tip and link markers (the default; kept for
     /// scripts that pass it).
@@ -322,7 +355,21 @@ enum AssignmentArg {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // `handpose track --version` says `handpose 0.1.0`, like `handpose --version`.
+    let matches = <Cli as clap::CommandFactory>::command()
+        .mut_subcommands(|s| s.display_name("handpose"))
+        .get_matches();
+    let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
+    // Ctrl-C: remove the staging directories and the output directories this run created,
+    // then exit 130 (the shell's status for SIGINT).
+    let _ = ctrlc::set_handler(|| {
+        handpose::pipeline::remove_on_interrupt();
+        eprintln!("handpose: interrupted; no partial output left");
+        std::process::exit(130);
+    });
     let ui = ui::Ui::new(cli.quiet);
     let result = match cli.command {
         Command::Demo { output } => cmd::demo(&output, &ui),
@@ -338,16 +385,34 @@ fn main() -> ExitCode {
             read,
         } => cmd::convert(&input, &output, read.unit(), &ui),
         Command::Model {
+            osim: Some(out),
+            markerset,
+            hand,
+            model,
+            ..
+        } => cmd::osim(
+            &out,
+            model.as_deref(),
+            markerset.as_deref(),
+            hand.side(),
+            &ui,
+        ),
+        Command::Model {
             json,
             markerset,
             hand,
+            ..
         } => cmd::model(json, markerset.as_deref(), hand.side()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             ui::print_error(&e);
-            ExitCode::FAILURE
+            if e.is::<ui::Usage>() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

@@ -132,6 +132,15 @@ pub fn load_markers(
     )?)
 }
 
+/// Reads a marker file with its header metadata (to write the same format back) and the
+/// reader's warnings (e.g. a truncated C3D: frames present of frames declared).
+pub fn load_marker_file(
+    path: &Path,
+    units: Option<LengthUnit>,
+) -> Result<handpose_io::MarkerFile, PipelineError> {
+    Ok(handpose_io::read_marker_file(path, &ReadOptions { units })?)
+}
+
 /// The part of a label after its last `:` (Vicon writes `Subject:NAME`).
 pub fn base_label(label: &str) -> &str {
     label.rsplit(':').next().unwrap_or(label)
@@ -225,6 +234,111 @@ pub fn matching_markers(set: &MarkerSet, labels: &[String]) -> usize {
         .count()
 }
 
+/// Where the marker positions on the hand come from in a run of `track`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Placement {
+    /// The placement stored in MODEL.json by `calibrate` (the subject's own).
+    Calibrated,
+    /// The shipped set's default placement on the average hand.
+    Default,
+    /// A marker-set file given with `--markerset FILE`.
+    File,
+}
+
+/// The marker set a run used, as `report.json` records it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct MarkerSetChoice {
+    /// The set's name.
+    pub name: String,
+    /// Where its placement came from.
+    pub placement: Placement,
+}
+
+/// The marker set to track with and why (see [`choose_track_markerset`]).
+#[derive(Debug, Clone)]
+pub struct ChosenSet {
+    /// The set.
+    pub set: MarkerSet,
+    /// Its name and placement, for `report.json`.
+    pub choice: MarkerSetChoice,
+    /// A warning for the user when the choice does not match the model (the model was
+    /// calibrated for another set, or a file overrides the calibrated placement).
+    pub warning: Option<String>,
+}
+
+/// The marker set `track` uses. `spec` is `--markerset` (a shipped name or a file),
+/// `model_set` the set stored in MODEL.json, `labels` the file's marker names.
+///
+/// * Naming the set the model was calibrated for (or naming none, when the file has its
+///   markers) uses the model's calibrated placement.
+/// * Another shipped set uses its default placement, with a warning that the model was
+///   calibrated for a different set.
+/// * A file uses the file's placement, with a warning when the model has a calibrated one.
+pub fn choose_track_markerset(
+    spec: Option<&str>,
+    model_set: Option<&MarkerSet>,
+    labels: &[String],
+) -> Result<ChosenSet, PipelineError> {
+    let chosen = |set: MarkerSet, placement: Placement, warning: Option<String>| ChosenSet {
+        choice: MarkerSetChoice {
+            name: set.name.clone(),
+            placement,
+        },
+        set,
+        warning,
+    };
+    let other_set = |m: &MarkerSet, set: &MarkerSet| {
+        format!(
+            "the model was calibrated for marker set {}, not {}: tracking with {}'s default placement on the calibrated hand",
+            m.name, set.name, set.name
+        )
+    };
+    match (spec, model_set) {
+        (Some(name), Some(m)) if name == m.name => {
+            Ok(chosen(m.clone(), Placement::Calibrated, None))
+        }
+        (Some(name), m) if SHIPPED_MARKER_SETS.contains(&name) => {
+            let set = MarkerSet::builtin(name)?;
+            let warning = m.map(|m| other_set(m, &set));
+            Ok(chosen(set, Placement::Default, warning))
+        }
+        (Some(file), m) => {
+            let set = resolve_markerset(Some(file), labels)?;
+            let warning = m.map(|m| {
+                if m.name == set.name {
+                    format!(
+                        "{file}: its placement of {} replaces the one the model was calibrated with",
+                        set.name
+                    )
+                } else {
+                    format!(
+                        "{file}: the model was calibrated for marker set {}, not {}: tracking with the file's placement",
+                        m.name, set.name
+                    )
+                }
+            });
+            Ok(chosen(set, Placement::File, warning))
+        }
+        (None, Some(m)) => {
+            let best = resolve_markerset(None, labels);
+            match best {
+                Ok(b) if matching_markers(&b, labels) > matching_markers(m, labels) => {
+                    let warning = Some(other_set(m, &b));
+                    Ok(chosen(b, Placement::Default, warning))
+                }
+                Err(_) if matching_markers(m, labels) == 0 => Err(best.unwrap_err()),
+                _ => Ok(chosen(m.clone(), Placement::Calibrated, None)),
+            }
+        }
+        (None, None) => Ok(chosen(
+            resolve_markerset(None, labels)?,
+            Placement::Default,
+            None,
+        )),
+    }
+}
+
 /// Parses a frame range `A..B` (0-based, `B` exclusive; either end may be left out).
 pub fn parse_frame_range(text: &str) -> Result<(Option<usize>, Option<usize>), String> {
     let (a, b) = text
@@ -315,6 +429,19 @@ pub struct Tracked {
     pub mode: IkMode,
     /// Wall time of the tracking.
     pub elapsed: Duration,
+    /// The data's vertical axis (0 x, 1 y, 2 z) for naming the posture views; `None`: y.
+    /// [`track`] leaves it `None`; [`up_axis_of`] gives a format's usual one.
+    pub up_axis: Option<usize>,
+}
+
+/// The usual vertical axis of a marker format's data: z for QTM TSV and C3D (Qualisys,
+/// Vicon), y for OpenSim's TRC, unknown (`None`) for the long CSV.
+pub fn up_axis_of(format: handpose_io::Format) -> Option<usize> {
+    match format {
+        handpose_io::Format::Tsv | handpose_io::Format::C3d => Some(2),
+        handpose_io::Format::Trc => Some(1),
+        _ => None,
+    }
 }
 
 /// A small deterministic generator for shuffling the anonymous points (SplitMix64).
@@ -409,6 +536,48 @@ pub fn track(
         sources,
         mode: opts.config.mode,
         elapsed: start.elapsed(),
+        up_axis: None,
+    })
+}
+
+/// Frames [`chirality_warning`] tracks.
+const CHIRALITY_FRAMES: usize = 200;
+
+/// A warning when the markers fit the other hand much better: the first frames of `seq`
+/// (up to 200) are tracked, labeled, with `model` and with its mirror image, and the
+/// warning is given when the mirror's mean fit error e(j) is below half of the model's.
+/// A left hand processed as right (or the reverse) shows this way: the palm markers'
+/// chirality does not match the model's. `None` when the hands agree or either run fails.
+pub fn chirality_warning(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+    config: &TrackerConfig,
+) -> Option<String> {
+    let n = seq.frame_count().min(CHIRALITY_FRAMES);
+    let head = seq.slice(0..n).ok()?;
+    let opts = TrackOptions {
+        unlabeled: false,
+        config: config.clone(),
+    };
+    let fit = |m: &HandModel| -> Option<f64> {
+        let t = track(&head, m, set, &opts, &mut |_| {}).ok()?;
+        let r = report(&t, &head);
+        r.fit_error.mean.is_finite().then_some(r.fit_error.mean)
+    };
+    let mut mirrored = model.clone();
+    mirrored.side = match model.side {
+        Side::Right => Side::Left,
+        Side::Left => Side::Right,
+    };
+    let (this, other) = (fit(model)?, fit(&mirrored)?);
+    (other < 0.5 * this).then(|| {
+        format!(
+            "the markers fit a {} hand better than the model's {} hand (fit error e(j) {other:.4} vs {this:.4} over the first {n} frames): is this the other hand? (--hand {})",
+            mirrored.side.name(),
+            model.side.name(),
+            mirrored.side.name()
+        )
     })
 }
 
@@ -523,8 +692,11 @@ pub struct FitErrorReport {
 pub struct Report {
     /// The input file (set by the caller).
     pub input: Option<String>,
-    /// Marker set name.
-    pub markerset: String,
+    /// The marker set: its name and where its placement came from (set by the caller;
+    /// [`report`] says `default`).
+    pub markerset: MarkerSetChoice,
+    /// Warnings about the inputs (printed on stderr too).
+    pub warnings: Vec<String>,
     /// `right` or `left`.
     pub hand: String,
     /// IK mode: `exact` or `paper`.
@@ -628,7 +800,11 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
     let track_s = tracked.elapsed.as_secs_f64();
     Report {
         input: None,
-        markerset: set.name.clone(),
+        markerset: MarkerSetChoice {
+            name: set.name.clone(),
+            placement: Placement::Default,
+        },
+        warnings: Vec::new(),
         hand: tracked.model.side.name().to_string(),
         mode: mode_name(tracked.mode).to_string(),
         unlabeled: tracked.sources.is_some(),
@@ -735,6 +911,45 @@ pub fn joint_table(tracked: &Tracked) -> JointTable {
     }
 }
 
+/// The joint angles of a run as OpenSim coordinates (`joints.mot`): the 27 DOF of the
+/// model `handpose model --osim` writes, in degrees, the wrist translation in m and the
+/// wrist rotation as intrinsic X-Y-Z Euler angles ([`handpose_io::osim::coordinates`]).
+pub fn mot_table(tracked: &Tracked) -> handpose_io::mot::MotTable {
+    handpose_io::mot::MotTable {
+        name: "joints".into(),
+        names: DOF_NAMES.iter().map(|s| s.to_string()).collect(),
+        in_degrees: true,
+        times: (0..tracked.estimates.len())
+            .map(|k| k as f64 / tracked.rate_hz)
+            .collect(),
+        rows: tracked
+            .estimates
+            .iter()
+            .map(|e| handpose_io::osim::coordinates(&e.posture).to_vec())
+            .collect(),
+    }
+}
+
+/// The input with the gaps of the hand markers filled by the run's predictions, each
+/// predicted sample marked as computed (C3D residual 0, QTM `Mixed`, CSV `filled`).
+/// Measured samples and every other column are the input's own.
+pub fn filled_sequence(
+    tracked: &Tracked,
+    seq: &MarkerSequence,
+) -> Result<MarkerSequence, PipelineError> {
+    let mut out = seq.clone();
+    for (k, e) in tracked.estimates.iter().enumerate() {
+        for (m, col) in e.markers.iter().zip(&tracked.columns) {
+            if let (MarkerStatus::Predicted, Some(p), Some(c)) = (m.status, m.position, *col)
+                && seq.frame(k)[c].is_none()
+            {
+                out.set_sample(k, c, Some(p), true)?;
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// The marker table of a run.
 pub fn marker_table(tracked: &Tracked) -> MarkerTable {
     MarkerTable {
@@ -831,8 +1046,21 @@ pub struct Written {
     pub files: Vec<PathBuf>,
 }
 
-/// Writes `joints.csv`, `markers.csv`, `report.json`, `pose.bvh`, `fit_error.png/.svg` and
-/// `posture.png/.svg` of a run into `dir` (created if needed). Everything is written into a
+/// The files `track` writes into its output directory, always.
+pub const TRACK_FILES: [&str; 9] = [
+    "joints.csv",
+    "joints.mot",
+    "markers.csv",
+    "report.json",
+    "pose.bvh",
+    "fit_error.png",
+    "fit_error.svg",
+    "posture.png",
+    "posture.svg",
+];
+
+/// Writes `joints.csv`, `joints.mot`, `markers.csv`, `report.json`, `pose.bvh`,
+/// `fit_error.png/.svg` and `posture.png/.svg` of a run into `dir` (created if needed). Everything is written into a
 /// hidden staging directory inside `dir` first and moved into place only when all of it
 /// succeeded: after a failure, `dir` holds none of the new files (and is removed again if
 /// this call created it).
@@ -855,40 +1083,118 @@ pub fn stage(
             error,
         })
     };
+    if dir.exists() && !dir.is_dir() {
+        return Err(PipelineError::File {
+            path: dir.to_path_buf(),
+            what:
+                "exists and is not a directory; give a directory (new or existing) for the outputs"
+                    .into(),
+        });
+    }
     let created = !dir.exists();
     std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-    let cleanup = |dir: &Path| {
-        if created {
-            let _ = std::fs::remove_dir_all(dir);
-        }
-    };
-    let staging = match stage_dir(dir) {
-        Ok(s) => s,
-        Err(e) => {
-            cleanup(dir);
-            return Err(io_err(dir, e));
-        }
-    };
-    let result = f(&staging);
-    let names = match result {
-        Ok(n) => n,
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&staging);
-            cleanup(dir);
-            return Err(e);
-        }
-    };
+    // Removed on every way out, and by [`remove_on_interrupt`] on Ctrl-C.
+    let _created = created.then(|| Litter::register(dir.to_path_buf()));
+    let staging = stage_dir(dir).map_err(|e| io_err(dir, e))?;
+    let _staging = Litter::register(staging.clone());
+    let names = f(&staging)?;
     let mut written = Written::default();
     for name in names {
         let to = dir.join(&name);
-        if let Err(e) = std::fs::rename(staging.join(&name), &to) {
-            let _ = std::fs::remove_dir_all(&staging);
-            return Err(io_err(&to, e));
-        }
+        std::fs::rename(staging.join(&name), &to).map_err(|e| io_err(&to, e))?;
         written.files.push(to);
     }
-    let _ = std::fs::remove_dir_all(&staging);
+    if let Some(c) = _created {
+        c.keep();
+    }
     Ok(written)
+}
+
+/// Writes the one file `path` through a staging directory beside it ([`stage`]): `f`
+/// receives the path to write. Nothing is left behind on failure or Ctrl-C.
+pub fn write_file_staged(
+    path: &Path,
+    f: impl FnOnce(&Path) -> Result<(), PipelineError>,
+) -> Result<(), PipelineError> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| PipelineError::File {
+            path: path.to_path_buf(),
+            what: "not a file name".into(),
+        })?;
+    stage(&dir, |st| {
+        f(&st.join(&name))?;
+        Ok(vec![name])
+    })
+    .map(|_| ())
+}
+
+/// Paths that a run made and must not leave behind if it stops early: staging directories
+/// and output directories it created. Dropping a [`Litter`] removes its path; `keep`
+/// forgets it; [`remove_on_interrupt`] removes every registered path (from a signal handler).
+static LITTER: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// A registered path that is removed when this guard drops (unless kept).
+struct Litter(Option<PathBuf>);
+
+impl Litter {
+    fn register(path: PathBuf) -> Litter {
+        if let Ok(mut l) = LITTER.lock() {
+            l.push(path.clone());
+        }
+        Litter(Some(path))
+    }
+
+    fn forget(path: &Path) {
+        if let Ok(mut l) = LITTER.lock()
+            && let Some(i) = l.iter().rposition(|p| p == path)
+        {
+            l.remove(i);
+        }
+    }
+
+    fn keep(mut self) {
+        if let Some(p) = self.0.take() {
+            Litter::forget(&p);
+        }
+    }
+}
+
+impl Drop for Litter {
+    fn drop(&mut self) {
+        if let Some(p) = self.0.take() {
+            Litter::forget(&p);
+            let _ = std::fs::remove_dir_all(&p);
+        }
+    }
+}
+
+/// Removes every staging directory and every output directory created by a [`stage`] that
+/// has not finished, newest first, and returns how many. For a Ctrl-C handler: call it, then
+/// exit. The registry stays locked afterwards, so a writer still running cannot register
+/// anything new (it blocks until the process exits).
+pub fn remove_on_interrupt() -> usize {
+    let guard = match LITTER.lock() {
+        Ok(g) => g,
+        Err(p) => p.into_inner(),
+    };
+    let mut n = 0;
+    for p in guard.iter().rev() {
+        // A writer may still be creating files inside: try a few times.
+        for _ in 0..5 {
+            if std::fs::remove_dir_all(p).is_ok() || !p.exists() {
+                n += 1;
+                break;
+            }
+        }
+    }
+    std::mem::forget(guard);
+    n
 }
 
 fn stage_dir(dir: &Path) -> std::io::Result<PathBuf> {
@@ -935,20 +1241,12 @@ pub fn write_track_files(
         None => "fit error e(j)".to_string(),
     };
     let views = posture_views(&hand, tracked, &posture_frames(&tracked.estimates));
-    let names = [
-        "joints.csv",
-        "markers.csv",
-        "report.json",
-        "pose.bvh",
-        "fit_error.png",
-        "fit_error.svg",
-        "posture.png",
-        "posture.svg",
-    ];
+    let names = TRACK_FILES;
     let write = |name: &str| -> Result<(), PipelineError> {
         let path = dir.join(name);
         match name {
             "joints.csv" => Ok(joint_table(tracked).write_file(&path)?),
+            "joints.mot" => Ok(mot_table(tracked).write_file(&path)?),
             "markers.csv" => Ok(marker_table(tracked).write_file(&path)?),
             "report.json" => write_json(&path, report),
             "pose.bvh" => Ok(handpose_io::bvh::write_bvh(
@@ -1016,6 +1314,7 @@ pub fn posture_views(hand: &Hand, tracked: &Tracked, frames: &[usize]) -> Vec<Ha
                     e.markers.len() - e.unobserved_count(),
                     e.markers.len()
                 ),
+                up_axis: tracked.up_axis,
                 ..HandView::default()
             };
             for (m, def) in e.markers.iter().zip(&tracked.markerset.markers) {

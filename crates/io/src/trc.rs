@@ -16,13 +16,20 @@
 //! the rows, `Units` (mm when absent) is converted to mm unless overridden,
 //! `OrigDataStartFrame` (else the first `Frame#`) becomes
 //! `first_frame_in_file`. Marker names are the non-empty fields of the fourth
-//! line after `Frame#` and `Time`. Blank lines are skipped; an empty cell or
+//! line after `Frame#` and `Time`. `DataRate` must be from 0.01 Hz to 1 MHz;
+//! `Frame#` numbers must follow each other one by one and `Time` must advance
+//! by one period per row (to within half a period), so a skipped frame is an
+//! error, not a silently shorter time base. Blank lines are skipped; an empty cell or
 //! `NaN` is missing (x, y, z together). Rows must have every column (trailing
 //! empty cells may be absent only by trailing tabs being present, i.e. the row
 //! is not cut short).
 //!
-//! Writing produces exactly the layout above: mm, full round-trip precision,
-//! frames numbered from the sequence's first frame (at least 1).
+//! Writing produces the layout above the way OpenSim's own `TRCFileAdapter`
+//! writes it: every data row ends with a tab, so a missing sample is three
+//! empty fields between tabs wherever it is (OpenSim's reader drops one
+//! trailing empty field and then wants `2 + 3 NumMarkers` fields in every
+//! row); mm, full round-trip precision, frames numbered from the sequence's
+//! first frame (at least 1).
 
 use std::io::Write;
 
@@ -96,6 +103,15 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
         .or_else(|| get("CameraRate"))
         .ok_or(ParseError::new(vln, ParseErrorKind::MissingKey("DataRate")))?;
     let rate = text::number(rate_field.1, vln, rate_field.0)?;
+    if !crate::plausible_rate(rate) {
+        return Err(ParseError::new(
+            vln,
+            ParseErrorKind::Unexpected {
+                expected: format!("a DataRate {}", &crate::RATE_RANGE_TEXT[7..]),
+                found: quote(rate_field.1),
+            },
+        ));
+    }
     let count = |k: &'static str| -> Result<Option<usize>, ParseError> {
         match get(k) {
             None => Ok(None),
@@ -158,6 +174,8 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
         Vec::with_capacity(text::line_bound(text).min(text.len() / (width + 1)) * n);
     let mut rows = 0usize;
     let mut first_frame: Option<u64> = orig_start;
+    let mut first_row_frame: Option<u64> = None;
+    let mut first_time: Option<f64> = None;
     let mut fields: Vec<&str> = Vec::with_capacity(width + 2);
     for (ln, line) in it {
         if line.trim().is_empty() {
@@ -179,10 +197,17 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
                 },
             ));
         }
-        if first_frame.is_none() {
-            first_frame = fields[0].trim().parse::<u64>().ok();
+        // Frame numbers follow each other, times advance one period per row.
+        let number = fields[0].trim().parse::<u64>().ok();
+        match (number, first_row_frame) {
+            (Some(n), None) if rows == 0 => first_row_frame = Some(n),
+            (Some(n), Some(first)) => text::check_frame_number(n, first, rows, ln)?,
+            _ => {}
         }
-        text::number(fields[1], ln, 2)?;
+        if first_frame.is_none() {
+            first_frame = number;
+        }
+        text::check_time(fields[1], rows, rate, &mut first_time, ln, 2)?;
         for (i, name) in names.iter().enumerate() {
             let c = 2 + 3 * i;
             let s = text::triple(
@@ -260,7 +285,10 @@ pub fn write(w: &mut dyn Write, seq: &MarkerSequence, file_name: &str) -> Result
         &text::RowStyle {
             time_decimals: None,
             missing: "\t\t\t",
-            eol: "\n",
+            // Every row ends with a tab, as OpenSim's TRCFileAdapter writes
+            // it: its tokenizer drops one trailing empty field, so without
+            // the tab a row whose last marker is missing loses a column.
+            eol: "\t\n",
         },
     )?;
     Ok(())
@@ -305,6 +333,37 @@ mod tests {
         write(&mut out, &s, "x.trc").unwrap();
         let back = from_bytes(&out).unwrap();
         assert_eq!(back, s);
+    }
+
+    /// OpenSim's `FileAdapter::tokenize` (Common/FileAdapter.cpp): split at
+    /// every delimiter, keep empty fields, but drop the empty one after a
+    /// final delimiter.
+    fn opensim_tokenize(line: &str) -> Vec<&str> {
+        let mut t: Vec<&str> = line.split(['\t', '\r']).collect();
+        if t.last() == Some(&"") {
+            t.pop();
+        }
+        t
+    }
+
+    #[test]
+    fn opensim_reads_every_row_whole_even_when_the_last_marker_is_missing() {
+        let mut s = MarkerSequence::new(vec!["a".into(), "b".into(), "c".into()], 100.0).unwrap();
+        s.push_frame(&[Some([1.0; 3]), Some([2.0; 3]), Some([3.0; 3])])
+            .unwrap();
+        s.push_frame(&[Some([1.0; 3]), Some([2.0; 3]), None])
+            .unwrap();
+        s.push_frame(&[None, None, None]).unwrap();
+        s.push_frame(&[None, Some([2.0; 3]), None]).unwrap();
+        let mut out = Vec::new();
+        write(&mut out, &s, "gaps.trc").unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let rows: Vec<&str> = text.lines().skip(6).collect();
+        assert_eq!(rows.len(), 4);
+        for row in rows {
+            assert_eq!(opensim_tokenize(row).len(), 2 + 3 * 3, "{row:?}");
+        }
+        assert_eq!(parse(&text).unwrap().samples(), s.samples());
     }
 
     #[test]

@@ -306,17 +306,26 @@ fn absurd_counts_do_not_allocate() {
     assert!(b.len() <= 2048);
     let r = read(&b).unwrap();
     assert_eq!(r.frames_claimed, 0x7fff_ffff);
-    // Reads the frames present: the 3 written and the zero block padding after them.
+    // Reads the 3 frames present; the zero bytes padding the block are not frames.
     let data = (f.header.data_block as usize - 1) * 512;
-    assert_eq!(r.frame_count, (b.len() - data) / 32);
+    assert!((b.len() - data) / 32 > 3, "the padding holds whole frames");
+    assert_eq!(r.frame_count, 3);
     assert_eq!(r.points.len(), r.frame_count * 2);
-    // 65535 points of 2^16 frames: the product is checked before any allocation.
+    assert_eq!(r.to_sequence(None).unwrap(), f.to_sequence(None).unwrap());
+    assert_eq!(
+        r.warnings(),
+        ["truncated c3d: the data section holds 3 of the 2147483647 frames the file claims"]
+    );
+    // 65535 points: not one frame of them in the file, an error (not an empty take).
     let mut b = good.clone();
     let o = data_offset(&f, "POINT", "USED");
     b[o..o + 2].copy_from_slice(&(-1i16).to_le_bytes());
-    let r = read(&b).unwrap();
-    assert_eq!(r.frame_count, 0);
-    assert_eq!(r.labels.len(), 65535);
+    let e = read(&b).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("one of the 3 frames claimed (65535 points)"),
+        "{e}"
+    );
     // A float POINT:USED of 1e18.
     let used = f.parameter("POINT", "USED").unwrap();
     let ty = used.offset as usize + 2 + used.name.len() + 2;
@@ -383,4 +392,113 @@ fn dec_header_floats_are_converted() {
     let ieee = 480.0f32.to_bits().to_le_bytes();
     assert_eq!(&b[20..24], &[ieee[2], ieee[3], ieee[0], ieee[1]]);
     assert_eq!(read(&b).unwrap().header.frame_rate, 120.0);
+}
+
+/// What the `c3d` Python package (0.6, `Reader._check_metadata`) and ezc3d
+/// require of a file's header and parameters, and the residual convention.
+#[test]
+fn written_files_satisfy_the_c3d_package_and_ezc3d() {
+    for p in [Processor::Intel, Processor::Dec] {
+        for format in [PointFormat::Float, PointFormat::Integer { scale: 0.5 }] {
+            let mut s = small();
+            s.set_sample(0, 1, Some([4.0, 5.0, 6.0]), true).unwrap();
+            let bytes = encode(
+                &s,
+                &WriteOptions {
+                    processor: p,
+                    format,
+                },
+            )
+            .unwrap();
+            let f = read(&bytes).unwrap();
+            let h = f.header;
+            assert_eq!(
+                u64::from(h.point_count),
+                f.parameter("POINT", "USED").unwrap().first_count().unwrap()
+            );
+            assert_eq!(h.scale, f.scale);
+            assert_eq!(f64::from(h.frame_rate), f.rate_hz);
+            let analog_rate = f.parameter("ANALOG", "RATE").unwrap().first_f64().unwrap();
+            assert_eq!(
+                f64::from(h.analog_samples_per_frame),
+                analog_rate / f.rate_hz,
+                "header word 10 must be ANALOG:RATE / POINT:RATE"
+            );
+            let used = f
+                .parameter("ANALOG", "USED")
+                .unwrap()
+                .first_count()
+                .unwrap();
+            assert_eq!(
+                u64::from(h.analog_per_frame),
+                used * u64::from(h.analog_samples_per_frame)
+            );
+            assert_eq!(
+                u64::from(h.data_block),
+                f.parameter("POINT", "DATA_START")
+                    .unwrap()
+                    .first_count()
+                    .unwrap()
+            );
+            let desc = f
+                .parameter("POINT", "DESCRIPTIONS")
+                .expect("POINT:DESCRIPTIONS");
+            assert_eq!(desc.dims.get(1).copied(), Some(s.marker_count()));
+            // Residuals: measured > 0, computed 0, missing -1.
+            let r = &f.residuals;
+            assert!(r[0] > 0.0 && r[2] > 0.0 && r[3] > 0.0, "{r:?}");
+            assert_eq!((r[1], r[4]), (0.0, -1.0));
+            // The measured residual word has both bytes set (ezc3d reads the high one).
+            let word_off = usize::from(h.data_block - 1) * 512
+                + if matches!(format, PointFormat::Float) {
+                    12
+                } else {
+                    6
+                };
+            let word = if matches!(format, PointFormat::Float) {
+                p.f32_from(bytes[word_off..word_off + 4].try_into().unwrap()) as i32
+            } else {
+                i32::from(p.i16_from(bytes[word_off..word_off + 2].try_into().unwrap()))
+            };
+            assert_eq!(word, 0x0101);
+            let back = f.to_sequence(None).unwrap();
+            assert!(back.is_computed(0, 1) && !back.is_computed(0, 0));
+        }
+    }
+}
+
+/// Issue 14 item 6: above 2^24 frames `POINT:LONG_FRAMES` (a float) cannot
+/// hold the count; the 32-bit TRIAL fields can and win.
+#[test]
+fn frame_counts_above_2_pow_24_come_from_the_trial_fields() {
+    for n in [(1u32 << 24) + 1, (1 << 24) + 3, (1 << 25) + 1] {
+        let pair = |v: u32| vec![(v & 0xffff) as u16 as i16, (v >> 16) as u16 as i16];
+        let groups = [
+            Group {
+                id: 1,
+                name: "POINT".into(),
+                description: String::new(),
+                locked: false,
+                parameters: vec![
+                    Parameter::new("USED", vec![], ParameterData::Int16(vec![0])),
+                    Parameter::new("FRAMES", vec![], ParameterData::Int16(vec![-1])),
+                    Parameter::new("LONG_FRAMES", vec![], ParameterData::Float(vec![n as f32])),
+                    Parameter::new("RATE", vec![], ParameterData::Float(vec![100.0])),
+                ],
+            },
+            Group {
+                id: 3,
+                name: "TRIAL".into(),
+                description: String::new(),
+                locked: false,
+                parameters: vec![
+                    Parameter::new("ACTUAL_START_FIELD", vec![2], ParameterData::Int16(pair(1))),
+                    Parameter::new("ACTUAL_END_FIELD", vec![2], ParameterData::Int16(pair(n))),
+                ],
+            },
+        ];
+        assert_ne!(n as f32 as u32, n, "the float cannot hold {n}");
+        let f = read(&file_with_groups(&groups, Processor::Intel)).unwrap();
+        assert_eq!(f.frames_claimed, u64::from(n));
+    }
 }
