@@ -520,6 +520,8 @@ fn output_names(inputs: &[PathBuf]) -> Vec<String> {
 
 struct TrackSetup {
     model: HandModel,
+    /// The model file, absolute where it can be (report.json's `model`).
+    model_path: PathBuf,
     model_set: Option<MarkerSet>,
     markerset: Option<String>,
     options: TrackOptions,
@@ -579,6 +581,7 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     tracked.up_axis = Format::from_path(input).and_then(pipeline::up_axis_of);
     let mut report = pipeline::report(&tracked, &seq);
     report.input = Some(input.display().to_string());
+    report.model = Some(setup.model_path.display().to_string());
     report.timings.read_s = Some(read_s);
     report.markerset = chosen.choice;
     report.warnings = file.warnings.clone();
@@ -685,6 +688,7 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
     let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
     let setup = TrackSetup {
         model,
+        model_path: std::fs::canonicalize(&a.model).unwrap_or_else(|_| a.model.clone()),
         model_set,
         markerset: a.markerset.clone(),
         options: TrackOptions {

@@ -127,7 +127,7 @@ pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
         Some(s) if s.markers.iter().map(|m| &m.name).eq(markers.names.iter()) => Some(s),
         _ => report
             .get("markerset")
-            .and_then(|v| v.as_str())
+            .and_then(|v| v.get("name").unwrap_or(v).as_str())
             .and_then(|n| pipeline::resolve_markerset(Some(n), &[]).ok())
             .filter(|s| pipeline::matching_markers(s, &markers.names) > 0)
             .or_else(|| pipeline::resolve_markerset(None, &markers.names).ok()),

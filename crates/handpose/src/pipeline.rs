@@ -246,6 +246,76 @@ pub enum Placement {
     File,
 }
 
+/// One entry of `report.json`'s `events`: `{frame, end?, kind, marker}`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ReportEvent {
+    /// First frame (0-based).
+    pub frame: usize,
+    /// Last frame of an interval (suspect), absent for a single-frame event.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub end: Option<usize>,
+    /// `reidentified` or `suspect`.
+    pub kind: &'static str,
+    /// The marker's name.
+    pub marker: String,
+}
+
+/// `report.json`'s events of `est`: every re-identification, and each run of consecutive
+/// suspect frames of one marker as one interval.
+fn report_events<'a>(
+    frames: impl IntoIterator<Item = &'a [Event]>,
+    names: &[String],
+) -> Vec<ReportEvent> {
+    let mut out = Vec::new();
+    // Open suspect interval per marker: (first frame, last frame).
+    let mut open: Vec<Option<(usize, usize)>> = vec![None; names.len()];
+    let close = |out: &mut Vec<ReportEvent>, m: usize, (a, b): (usize, usize)| {
+        out.push(ReportEvent {
+            frame: a,
+            end: (b > a).then_some(b),
+            kind: "suspect",
+            marker: names[m].clone(),
+        });
+    };
+    for (k, events) in frames.into_iter().enumerate() {
+        let mut suspect_now = vec![false; names.len()];
+        for ev in events {
+            match *ev {
+                Event::Reidentified { marker } if marker < names.len() => {
+                    out.push(ReportEvent {
+                        frame: k,
+                        end: None,
+                        kind: "reidentified",
+                        marker: names[marker].clone(),
+                    });
+                }
+                Event::Suspect { marker } if marker < names.len() => {
+                    suspect_now[marker] = true;
+                }
+                _ => {}
+            }
+        }
+        for (m, now) in suspect_now.into_iter().enumerate() {
+            match (open[m], now) {
+                (Some((a, _)), true) => open[m] = Some((a, k)),
+                (None, true) => open[m] = Some((k, k)),
+                (Some(iv), false) => {
+                    close(&mut out, m, iv);
+                    open[m] = None;
+                }
+                (None, false) => {}
+            }
+        }
+    }
+    for (m, iv) in open.into_iter().enumerate() {
+        if let Some(iv) = iv {
+            close(&mut out, m, iv);
+        }
+    }
+    out.sort_by_key(|e| e.frame);
+    out
+}
+
 /// The marker set a run used, as `report.json` records it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct MarkerSetChoice {
@@ -692,6 +762,8 @@ pub struct FitErrorReport {
 pub struct Report {
     /// The input file (set by the caller).
     pub input: Option<String>,
+    /// The model file tracked with (set by the caller); `handpose view DIR` reads it.
+    pub model: Option<String>,
     /// The marker set: its name and where its placement came from (set by the caller;
     /// [`report`] says `default`).
     pub markerset: MarkerSetChoice,
@@ -721,6 +793,11 @@ pub struct Report {
     pub reappeared: usize,
     /// Markers lost.
     pub disappeared: usize,
+    /// Points re-identified by the check of the labels against the model (unlabeled).
+    pub reidentified: usize,
+    /// Re-identifications and suspect intervals (an observed tip far from its fit), in
+    /// frame order; what `handpose view` marks on its timeline.
+    pub events: Vec<ReportEvent>,
     /// Unlabeled mode: identification checked against the file's labels.
     pub identification: Option<Identification>,
     /// Frames per wrist source.
@@ -798,8 +875,13 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
         .map(|sources| identification(tracked, sources, seq));
     let frames = est.len();
     let track_s = tracked.elapsed.as_secs_f64();
+    let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+    let events = report_events(est.iter().map(|e| e.events.as_slice()), &names);
     Report {
         input: None,
+        model: None,
+        reidentified: events.iter().filter(|e| e.kind == "reidentified").count(),
+        events,
         markerset: MarkerSetChoice {
             name: set.name.clone(),
             placement: Placement::Default,
@@ -1506,4 +1588,36 @@ pub fn calibration_plot(
 pub fn load_model(path: &Path) -> Result<(HandModel, Option<MarkerSet>), PipelineError> {
     let f = handpose_io::model_json::read_model(path)?;
     Ok((f.model, f.markerset))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn suspect_frames_merge_into_intervals_and_reidentifications_stay_single() {
+        let names = vec!["a".to_string(), "b".to_string()];
+        let s = |marker| Event::Suspect { marker };
+        let frames: Vec<Vec<Event>> = vec![
+            vec![s(0)],
+            vec![s(0), Event::Reidentified { marker: 1 }],
+            vec![s(1)],
+            vec![],
+            vec![s(0), s(7)], // an index outside the set is ignored
+        ];
+        let ev = report_events(frames.iter().map(Vec::as_slice), &names);
+        let got: Vec<_> = ev
+            .iter()
+            .map(|e| (e.frame, e.end, e.kind, e.marker.as_str()))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                (0, Some(1), "suspect", "a"),
+                (1, None, "reidentified", "b"),
+                (2, None, "suspect", "b"),
+                (4, None, "suspect", "a"),
+            ]
+        );
+    }
 }
