@@ -18,18 +18,46 @@ use handpose_kinematics::{
 use handpose_tls::nalgebra::{DMatrix, DVector, Matrix3, SymmetricEigen, Vector3};
 
 /// Largest number of frames the geometry fit uses (evenly spaced over the usable ones).
-pub(crate) const MAX_FIT_FRAMES: usize = 1200;
+pub(crate) const MAX_FIT_FRAMES: usize = 600;
 /// Huber threshold of the per-frame residual, mm.
 const HUBER_MM: f64 = 4.0;
 /// Effective number of independent frames of a recording for the prior's weight.
 const M_EFF: f64 = 20.0;
 
+/// Prior standard deviation of a parameter the data do not determine: it stays at its
+/// initial value (relative to the parameter's scale, effectively fixed).
+const FIXED_SD: f64 = 1e-6;
+
+/// Prior standard deviation of a link marker's place along its link about the marker set's
+/// fraction of the (fitted) link, mm.
+const MARKER_ALONG_SD_MM: f64 = 1.0;
+
 /// Prior standard deviations of the parameters about the initial geometry: base (mm),
-/// rotation (rad), first two links and the tip's distance along the distal link
-/// (relative), tip dorsal offset, link-marker offsets (mm). The thumb's initial geometry is
-/// the average hand's placed by the fingers, so it gets wider ones.
-fn prior_sd(init: &ChainFit, thumb_like: bool) -> [f64; NP] {
+/// rotation (rad), the phalanx scale (as mm of the first link: every link and the tip's
+/// distance along the distal link scale together), the second link's own change and the
+/// tip's distance along the distal link beyond that scale (fixed: the split of the chain's
+/// length between its links is not observed — the middle joints of a grasp barely move —
+/// and comes from the anthropometric proportions), the tip marker's dorsal offset (fixed:
+/// it trades against the middle joint's flexion), the link marker's distance along its link
+/// (observed: its circle's radius) and dorsal offset (fixed: it trades against the base
+/// flexion's zero). The thumb's initial geometry is the average hand's placed by the
+/// fingers at the hand's scale; its metacarpal (below the link marker, which sits on the
+/// proximal phalanx) is not observed and stays at that scale, so its first link is fixed
+/// and its phalanges scale together.
+fn prior_sd(init: &ChainFit, opts: FitOptions) -> [f64; NP] {
+    let thumb_like = opts.thumb_like;
     let (b, r) = if thumb_like { (15.0, 0.3) } else { (8.0, 0.15) };
+    let free_scale = |sd: f64| if opts.fix_lengths { FIXED_SD } else { sd };
+    let scale = if thumb_like {
+        FIXED_SD
+    } else {
+        free_scale(0.15 * init.links[0])
+    };
+    let phalanges = if thumb_like {
+        free_scale(0.15 * init.links[1])
+    } else {
+        FIXED_SD
+    };
     [
         b,
         b,
@@ -37,13 +65,25 @@ fn prior_sd(init: &ChainFit, thumb_like: bool) -> [f64; NP] {
         r,
         r,
         r,
-        0.15 * init.links[0],
-        0.15 * init.links[1],
-        0.2 * init.tip.0,
-        3.0,
-        5.0,
-        3.0,
+        scale,
+        phalanges,
+        FIXED_SD,
+        FIXED_SD,
+        MARKER_ALONG_SD_MM,
+        FIXED_SD,
     ]
+}
+
+/// How [`fit_chain`] fits a digit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct FitOptions {
+    /// The thumb (or a digit like it): wider priors, the first link (metacarpal) fixed and
+    /// the phalanges scaled together.
+    pub(crate) thumb_like: bool,
+    /// At most this many frames (evenly spaced over the usable ones).
+    pub(crate) max_frames: usize,
+    /// The link lengths stay at the initial geometry's (a length the data do not pin).
+    pub(crate) fix_lengths: bool,
 }
 
 /// A digit's geometry in some right-hand frame (technical or palm), mm.
@@ -99,6 +139,8 @@ pub(crate) struct DigitObs {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct FitReport {
     pub(crate) fit: ChainFit,
+    /// The robust (Huber-weighted) squared residual per fitted frame at the fit, mm².
+    pub(crate) cost_per_frame: f64,
     /// Mean link-marker residual over the frames with both markers, mm.
     pub(crate) link_mean_mm: f64,
     /// Mean tip residual (unreachable tips), mm.
@@ -173,16 +215,26 @@ const NP: usize = 12;
 /// The geometry at parameter vector `x` (offsets from `init`).
 fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64) -> ChainFit {
     let rot = DQuat::from_scaled_axis(DVec3::new(x[3], x[4], x[5]));
-    let l0 = init.links[0] + x[6];
-    let l1 = init.links[1] + x[7];
-    let tip_along = init.tip.0 + x[8];
+    // x[6]: every link (and the tip's place along the distal link) scaled with the first;
+    // x[7]: the second link and the tip's place beyond that (the thumb's phalanges).
+    let f0 = 1.0 + x[6] / init.links[0];
+    let f1 = 1.0 + x[7] / init.links[1];
+    let l0 = init.links[0] * f0;
+    let l1 = init.links[1] * f0 * f1;
+    let tip_along = init.tip.0 * f0 * f1 + x[8];
     ChainFit {
         base: init.base + DVec3::new(x[0], x[1], x[2]),
         u0: rot * init.u0,
         n: rot * init.n,
         links: [l0, l1, (tip_along / tip_fraction).max(1.0)],
         tip: (tip_along, init.tip.1 + x[9]),
-        marker: (init.marker.0, init.marker.1 + x[10], init.marker.2 + x[11]),
+        // The link marker's place along its link scales with the link (from the marker
+        // set's fraction); x[10] moves it beyond that.
+        marker: (
+            init.marker.0,
+            init.marker.1 * if init.marker.0 == 0 { f0 } else { f0 * f1 } + x[10],
+            init.marker.2 + x[11],
+        ),
     }
 }
 
@@ -253,8 +305,9 @@ pub(crate) fn fit_chain(
     init: &ChainFit,
     obs: &DigitObs,
     min_frames: usize,
-    thumb_like: bool,
+    opts: FitOptions,
 ) -> Option<FitReport> {
+    let max_frames = opts.max_frames;
     let usable: Vec<(DVec3, DVec3)> = obs
         .tip
         .iter()
@@ -264,15 +317,22 @@ pub(crate) fn fit_chain(
     if usable.len() < min_frames.max(NP) {
         return None;
     }
-    let step = usable.len().div_ceil(MAX_FIT_FRAMES);
+    let step = usable.len().div_ceil(max_frames.max(1));
     let frames: Vec<(DVec3, DVec3)> = usable.iter().step_by(step).copied().collect();
     let m = frames.len();
     let tip_fraction = template.tip_marker.along_fraction.max(0.1);
     // The pull toward the initial geometry: a deviation of one prior standard deviation
     // costs as much as one squared millimetre in each of `M_EFF` frames (the frames'
     // residuals are far from independent: a recording has a few grasps).
-    let sd = prior_sd(init, thumb_like);
-    let weight: [f64; NP] = std::array::from_fn(|j| (m as f64 / M_EFF).sqrt() / sd[j]);
+    let sd = prior_sd(init, opts);
+    let free: [bool; NP] = std::array::from_fn(|j| sd[j] > FIXED_SD);
+    let weight: [f64; NP] = std::array::from_fn(|j| {
+        if free[j] {
+            (m as f64 / M_EFF).sqrt() / sd[j]
+        } else {
+            0.0
+        }
+    });
     let h = |j: usize| if (3..6).contains(&j) { 1e-6 } else { 1e-4 };
     let ht = 1e-6;
 
@@ -311,6 +371,9 @@ pub(crate) fn fit_chain(
         let c = chain_of(digit, template, &f)?;
         let perturbed: Vec<Option<Perturbed>> = (0..NP)
             .map(|j| {
+                if !free[j] {
+                    return None;
+                }
                 let (mut xp, mut xm) = (x, x);
                 xp[j] += h(j);
                 xm[j] -= h(j);
@@ -323,7 +386,7 @@ pub(crate) fn fit_chain(
                 ))
             })
             .collect();
-        if perturbed.iter().any(Option::is_none) {
+        if (0..NP).any(|j| free[j] && perturbed[j].is_none()) {
             break;
         }
         let mut a = DMatrix::<f64>::zeros(NP, NP);
@@ -376,8 +439,14 @@ pub(crate) fn fit_chain(
             ));
         }
         for j in 0..NP {
-            a[(j, j)] += weight[j] * weight[j];
-            g[j] += weight[j] * weight[j] * x[j];
+            if free[j] {
+                a[(j, j)] += weight[j] * weight[j];
+                g[j] += weight[j] * weight[j] * x[j];
+            } else {
+                // A fixed parameter: its row and column are empty; keep it where it is.
+                a[(j, j)] = 1.0;
+                g[j] = 0.0;
+            }
         }
         let mut improved = false;
         for _ in 0..12 {
@@ -450,8 +519,10 @@ pub(crate) fn fit_chain(
         tip_sum += (p[0] - t).length();
         link_sum += (p[1] - l).length();
     }
+    let data_cost = total(&x, &theta)? - (0..NP).map(|j| (weight[j] * x[j]).powi(2)).sum::<f64>();
     Some(FitReport {
         fit,
+        cost_per_frame: data_cost / m as f64,
         link_mean_mm: link_sum / m as f64,
         tip_mean_mm: tip_sum / m as f64,
         frames: usable.len(),
@@ -484,7 +555,7 @@ pub(crate) fn init_finger(
     digit: Digit,
     centre: DVec3,
     obs: &DigitObs,
-    marker: (usize, f64),
+    marker: (usize, f64, f64),
 ) -> Option<ChainFit> {
     let pairs: Vec<(DVec3, DVec3)> = obs
         .tip
@@ -540,7 +611,7 @@ pub(crate) fn init_finger(
         return None;
     }
     let radius = (ext_link - c).length();
-    let (link, dorsal0) = marker;
+    let (link, fraction, dorsal0) = marker;
     let dorsal = dorsal0.min(0.8 * radius);
     let along = (radius * radius - dorsal * dorsal).max(1.0).sqrt();
     // The link direction: the marker direction turned palmar by the marker's dorsal angle.
@@ -562,7 +633,9 @@ pub(crate) fn init_finger(
             template.tip_marker.along_fraction * links[2],
             template.tip_marker.dorsal_mm,
         ),
-        marker: (link, along, dorsal),
+        // The marker set's placement of the link marker on its link: the data pin the
+        // marker's distance from the base joint only weakly (see `prior_sd`).
+        marker: (link, fraction * links[link.min(2)], dorsal),
     })
 }
 

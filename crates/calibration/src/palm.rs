@@ -29,6 +29,106 @@ pub const MIN_ARC_DEG: f64 = 20.0;
 /// Largest RMS distance of the marker from the fitted sphere/circle, mm.
 pub const MAX_CENTRE_RMS_MM: f64 = 3.0;
 
+/// Distances of a finger's link marker from its MCP centre from which the chain fit is
+/// started (besides the circle's own), mm.
+const START_RADII_MM: [f64; 3] = [24.0, 36.0, 48.0];
+/// Frames the starts of the chain fit use (evenly spaced).
+const START_FRAMES: usize = 150;
+
+/// Blocks of contiguous frames whose separate fits give a length's standard error.
+pub const BLOCKS: usize = 4;
+/// A length is determined when the data pin it within this fraction (twice its standard
+/// error).
+pub const LENGTH_TOLERANCE: f64 = 0.02;
+
+fn finger_opts(max_frames: usize, fix_lengths: bool) -> functional::FitOptions {
+    functional::FitOptions {
+        thumb_like: false,
+        max_frames,
+        fix_lengths,
+    }
+}
+
+fn thumb_opts(fix_lengths: bool) -> functional::FitOptions {
+    functional::FitOptions {
+        thumb_like: true,
+        max_frames: functional::MAX_FIT_FRAMES,
+        fix_lengths,
+    }
+}
+
+fn spread_reason(rel: f64) -> String {
+    format!(
+        "the data pin the phalanges only to ±{:.1} % (twice the standard error over {BLOCKS} blocks of frames; need ±{:.0} %): from the average hand at the hand's scale",
+        200.0 * rel,
+        100.0 * LENGTH_TOLERANCE
+    )
+}
+
+/// The summed length of a digit's phalanges (segment 2) in a fit, mm.
+fn phalanx_sum(f: &ChainFit, d: Digit) -> f64 {
+    if d.is_thumb() {
+        f.links[1] + f.links[2]
+    } else {
+        f.links.iter().sum()
+    }
+}
+
+/// The same in the start model at its scales, mm.
+fn phalanx_sum_model(model: &HandModel, d: Digit) -> f64 {
+    model.segment_lengths_mm(d).1
+}
+
+/// The fit with its phalanges (and the markers' places along them) scaled to sum `target` mm.
+fn rescaled(f: &ChainFit, d: Digit, target: f64) -> ChainFit {
+    let k = target / phalanx_sum(f, d).max(1e-9);
+    let first = if d.is_thumb() { 1.0 } else { k };
+    let mut g = *f;
+    g.links = [f.links[0] * first, f.links[1] * k, f.links[2] * k];
+    g.tip.0 *= k;
+    g.marker.1 *= if g.marker.0 == 0 { first } else { k };
+    g
+}
+
+/// Relative standard error of the phalanges' summed length: the fit, from `fit`, on each
+/// of [`BLOCKS`] contiguous blocks of the frames; the spread of the sums over √[`BLOCKS`]
+/// and their mean. Infinite when a block fails.
+fn block_spread(
+    d: Digit,
+    template: &handpose_kinematics::DigitGeometry,
+    fit: &ChainFit,
+    obs: &DigitObs,
+    opts: functional::FitOptions,
+) -> f64 {
+    let n = obs.tip.len();
+    let mut sums = Vec::with_capacity(BLOCKS);
+    for b in 0..BLOCKS {
+        let (lo, hi) = (b * n / BLOCKS, (b + 1) * n / BLOCKS);
+        let keep = |v: &Vec<Option<DVec3>>| -> Vec<Option<DVec3>> {
+            v.iter()
+                .enumerate()
+                .map(|(k, p)| if (lo..hi).contains(&k) { *p } else { None })
+                .collect()
+        };
+        let part = DigitObs {
+            tip: keep(&obs.tip),
+            link: keep(&obs.link),
+        };
+        let o = functional::FitOptions {
+            max_frames: START_FRAMES,
+            ..opts
+        };
+        match functional::fit_chain(d, template, fit, &part, MIN_PLACEMENT_FRAMES, o) {
+            Some(rep) => sums.push(phalanx_sum(&rep.fit, d)),
+            None => return f64::INFINITY,
+        }
+    }
+    let k = sums.len() as f64;
+    let mean = sums.iter().sum::<f64>() / k;
+    let var = sums.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0);
+    (var / k).sqrt() / mean
+}
+
 /// How a centre was fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CentreShape {
@@ -75,9 +175,15 @@ pub struct PalmPlacement {
     pub centres: Vec<CentreFit>,
     /// Fingers whose centre was not fit, with the reason.
     pub rejected: Vec<(Digit, String)>,
-    /// The common scale of the similarity that placed the palm frame, for the fingers whose
-    /// centre was found (their own `s1` is in [`GeometryFit::scales`]).
+    /// The hand's scale for the fingers whose centre was found (their own `s1` is in
+    /// [`GeometryFit::scales`]): [`PalmPlacement::hand_scale`].
     pub s1: Digits<Option<f64>>,
+    /// The hand's scale relative to the average hand: the fingers' phalanx lengths over the
+    /// average's, pooled with the weights of their standard errors. The wrist (the palm
+    /// frame's origin) is placed at this scale: the average hand's MCP centres scaled by it
+    /// are fit rigidly onto the fitted ones, so the wrist–MCP segments (not observed by a
+    /// glove without a wrist marker) are the average hand's at this scale.
+    pub hand_scale: f64,
     /// RMS distance between the model's MCP centres and the found ones after placement, mm.
     pub placement_rms_mm: f64,
     /// The re-placed palm marker positions in the palm frame, mm, by name.
@@ -113,6 +219,13 @@ pub struct GeometryFit {
     pub frames: usize,
     /// The scales `(s1, s2)` of the fitted digit relative to the start model.
     pub scales: (f64, f64),
+    /// Relative standard error of the phalanges' summed length (segment 2): the spread of
+    /// the fits on [`BLOCKS`] contiguous blocks of the frames over √[`BLOCKS`].
+    pub phalanx_rel_se: f64,
+    /// `None` when the data pin the phalanges within [`LENGTH_TOLERANCE`] (twice the
+    /// standard error); else why they were taken from the prior (the average hand's at the
+    /// hand's scale, [`PalmPlacement::hand_scale`]).
+    pub phalanges_from_prior: Option<String>,
 }
 
 pub(crate) struct Placed {
@@ -208,56 +321,6 @@ pub(crate) fn plane_circle(
         ));
     }
     Ok((centre, radius, rms, arc))
-}
-
-/// The similarity `(R, t, σ)` minimising `Σ |t + R σ m_i − c_i|²` (Umeyama). Returns the
-/// pose (model → technical frame), `σ` per point and the RMS. (A separate `s1` per finger
-/// with the pose is too poorly conditioned: the MCP rays from the wrist spread by only about
-/// 40°, so the wrist position along them trades against the scales.)
-pub(crate) fn place_centres(
-    model: &[DVec3],
-    centres: &[DVec3],
-) -> Option<(WristPose, Vec<f64>, f64)> {
-    let n = model.len();
-    if n < 3 || centres.len() != n {
-        return None;
-    }
-    let mm = model.iter().copied().sum::<DVec3>() / n as f64;
-    let cm = centres.iter().copied().sum::<DVec3>() / n as f64;
-    let sm: f64 = model.iter().map(|p| (*p - mm).length_squared()).sum();
-    let sc: f64 = centres.iter().map(|p| (*p - cm).length_squared()).sum();
-    if !(sm > 0.0 && sc > 0.0) {
-        return None;
-    }
-    let sigma0 = (sc / sm).sqrt();
-    let scaled: Vec<DVec3> = model.iter().map(|p| *p * sigma0).collect();
-    let fit = fit_rigid(&scaled, centres, None).ok()?;
-    let rot = fit.pose.rotation;
-    let sigma: f64 = model
-        .iter()
-        .zip(centres)
-        .map(|(m, c)| (*c - cm).dot(rot * (*m - mm)))
-        .sum::<f64>()
-        / sm;
-    let t = cm - rot * (mm * sigma);
-    let s = vec![sigma; n];
-    let resid = |rot: handpose_kinematics::glam::DQuat, t: DVec3, s: &[f64]| -> f64 {
-        model
-            .iter()
-            .zip(centres)
-            .zip(s)
-            .map(|((m, c), si)| (t + rot * (*m * *si) - *c).length_squared())
-            .sum::<f64>()
-    };
-    let rms = (resid(rot, t, &s) / n as f64).sqrt();
-    Some((
-        WristPose {
-            translation: t,
-            rotation: rot,
-        },
-        s,
-        rms,
-    ))
 }
 
 /// Places the palm frame when the set allows it (three or more recorded palm markers and at
@@ -393,17 +456,53 @@ pub(crate) fn place(
                 continue;
             }
         };
-        let Some((_, link, _, dorsal)) = functional::link_marker(set, d) else {
+        let Some((_, link, fraction, dorsal)) = functional::link_marker(set, d) else {
             continue;
         };
         let template = model.digits.get(d);
-        let Some(init) = functional::init_finger(template, d, circle.0, &obs, (link, dorsal))
-        else {
+        // The circle's centre is poorly pinned along its mean radius (a marker that does
+        // not move on an exact circle, steps of a millimetre when the camera set changes):
+        // the chain fit starts from the circle's centre and from centres at other radii
+        // along that direction, on a subset of the frames, and the best start is refined on
+        // all of them.
+        let mean_q = q.iter().copied().sum::<DVec3>() / q.len() as f64;
+        let radial = mean_q - circle.0;
+        let mut best: Option<functional::FitReport> = None;
+        for r in START_RADII_MM.iter().map(|r| Some(*r)).chain([None]) {
+            let centre = match r {
+                Some(r) if radial.length() > 1e-6 => mean_q - radial * (r / circle.1.max(1.0)),
+                Some(_) => continue,
+                None => circle.0,
+            };
+            let Some(init) =
+                functional::init_finger(template, d, centre, &obs, (link, fraction, dorsal))
+            else {
+                continue;
+            };
+            if let Some(rep) = functional::fit_chain(
+                d,
+                template,
+                &init,
+                &obs,
+                MIN_PLACEMENT_FRAMES,
+                finger_opts(START_FRAMES, false),
+            ) && best
+                .as_ref()
+                .is_none_or(|b| rep.cost_per_frame < b.cost_per_frame)
+            {
+                best = Some(rep);
+            }
+        }
+        let Some(start) = best else {
             rejected.push((d, format!("{}: no initial geometry", set.markers[i].name)));
             continue;
         };
-        match functional::fit_chain(d, template, &init, &obs, MIN_PLACEMENT_FRAMES, false) {
-            Some(fit) => found.push((d, i, circle, q.len(), fit)),
+        let opts = finger_opts(functional::MAX_FIT_FRAMES, false);
+        match functional::fit_chain(d, template, &start.fit, &obs, MIN_PLACEMENT_FRAMES, opts) {
+            Some(fit) => {
+                let spread = block_spread(d, template, &fit.fit, &obs, opts);
+                found.push((d, i, circle, q.len(), fit, spread, obs));
+            }
             None => rejected.push((d, format!("{}: the chain fit failed", set.markers[i].name))),
         }
     }
@@ -417,22 +516,58 @@ pub(crate) fn place(
             DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2)
         })
         .collect();
-    let c: Vec<DVec3> = found.iter().map(|f| f.4.fit.base).collect();
-    let (pose, s, rms) = place_centres(&m, &c)?;
+    // The hand's scale: the fingers' phalanx lengths relative to the average hand's, pooled
+    // with the weights of their block uncertainties (what the markers observe best).
+    let (mut num, mut den) = (0.0, 0.0);
+    for f in &found {
+        let w = 1.0 / f.5.max(0.005).powi(2);
+        num += w * phalanx_sum(&f.4.fit, f.0) / phalanx_sum_model(model, f.0);
+        den += w;
+    }
     let range = handpose_kinematics::model::SCALE_RANGE;
-    if s.iter()
-        .any(|v| !(v.is_finite() && *v > range.0 && *v < range.1))
-    {
+    let sigma = num / den;
+    if !(sigma.is_finite() && sigma > range.0 && sigma < range.1) {
         return None;
     }
-    let sigma = s[0];
+    // A finger whose phalanges the data do not pin within the tolerance takes them from the
+    // prior at the hand's scale (the average hand's proportions), refit with them fixed.
+    let mut verdicts: Vec<(Digit, Option<String>)> = Vec::new();
+    for f in found.iter_mut() {
+        let (d, rel) = (f.0, f.5);
+        if rel * 2.0 <= LENGTH_TOLERANCE {
+            verdicts.push((d, None));
+            continue;
+        }
+        let why = spread_reason(rel);
+        let template = model.digits.get(d);
+        let init = rescaled(&f.4.fit, d, sigma * phalanx_sum_model(model, d));
+        if let Some(rep) = functional::fit_chain(
+            d,
+            template,
+            &init,
+            &f.6,
+            MIN_PLACEMENT_FRAMES,
+            finger_opts(functional::MAX_FIT_FRAMES, true),
+        ) {
+            f.4 = rep;
+        }
+        verdicts.push((d, Some(why)));
+    }
+    let c: Vec<DVec3> = found.iter().map(|f| f.4.fit.base).collect();
+    // The palm frame: the average hand's MCP centres at the hand's scale placed rigidly on
+    // the fitted ones (the wrist is not observed: its place relative to the MCPs is the
+    // average hand's at this scale).
+    let scaled: Vec<DVec3> = m.iter().map(|p| *p * sigma).collect();
+    let rigid = fit_rigid(&scaled, &c, None).ok()?;
+    let pose = rigid.pose;
+    let rms = rigid.rms_mm;
     // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
     let inv = pose.rotation.inverse();
     let to_palm = |p: DVec3| inv * (p - pose.translation);
     let to_palm_fit = |f: &ChainFit| f.transformed(inv, -(inv * pose.translation));
 
     // The thumb: the average thumb placed with the fingers' similarity, then fit.
-    let mut fits: Vec<(Digit, usize, ChainFit, functional::FitReport)> = Vec::new();
+    let mut fits: Vec<(Digit, usize, ChainFit, functional::FitReport, f64)> = Vec::new();
     if let Some((ti, link, frac, dorsal)) = functional::link_marker(set, Digit::Thumb)
         && columns[ti].is_some()
         && set.tip_of(Digit::Thumb).is_some()
@@ -458,8 +593,31 @@ pub(crate) fn place(
             marker: (link, frac * links[link], dorsal),
         };
         let obs = obs_of(Digit::Thumb, ti);
-        match functional::fit_chain(Digit::Thumb, g, &init, &obs, MIN_PLACEMENT_FRAMES, true) {
-            Some(rep) => fits.push((Digit::Thumb, ti, to_palm_fit(&rep.fit), rep)),
+        let opts = thumb_opts(false);
+        let fitted =
+            functional::fit_chain(Digit::Thumb, g, &init, &obs, MIN_PLACEMENT_FRAMES, opts).map(
+                |rep| {
+                    let rel = block_spread(Digit::Thumb, g, &rep.fit, &obs, opts);
+                    if rel * 2.0 <= LENGTH_TOLERANCE {
+                        (rep, rel, None)
+                    } else {
+                        let fixed = functional::fit_chain(
+                            Digit::Thumb,
+                            g,
+                            &init,
+                            &obs,
+                            MIN_PLACEMENT_FRAMES,
+                            thumb_opts(true),
+                        );
+                        (fixed.unwrap_or(rep), rel, Some(spread_reason(rel)))
+                    }
+                },
+            );
+        match fitted {
+            Some((rep, rel, why)) => {
+                verdicts.push((Digit::Thumb, why));
+                fits.push((Digit::Thumb, ti, to_palm_fit(&rep.fit), rep, rel));
+            }
             None => rejected.push((
                 Digit::Thumb,
                 format!("{}: the chain fit failed", set.markers[ti].name),
@@ -479,7 +637,7 @@ pub(crate) fn place(
     }
     let mut s1 = Digits::default();
     let mut centres = Vec::new();
-    for (d, i, (centre, radius, crms, arc), frames, rep) in found {
+    for (d, i, (centre, radius, crms, arc), frames, rep, spread, _) in found {
         *s1.get_mut(d) = Some(sigma);
         centres.push(CentreFit {
             digit: d,
@@ -491,13 +649,14 @@ pub(crate) fn place(
             frames,
             shape: CentreShape::Circle,
         });
-        fits.push((d, i, to_palm_fit(&rep.fit), rep));
+        let _ = spread;
+        fits.push((d, i, to_palm_fit(&rep.fit), rep, spread));
     }
     // The functional model: per digit its fitted geometry, with scales relative to `model`.
     let mut placed = model.clone();
     let mut along_mm = Vec::new();
     let mut geometry = Vec::new();
-    for (d, i, f, rep) in fits {
+    for (d, i, f, rep, spread) in fits {
         let g0 = model.digits.get(d);
         let Some((g, scales)) = functional::to_model(g0, &f) else {
             rejected.push((
@@ -546,6 +705,8 @@ pub(crate) fn place(
             tip_mean_mm: rep.tip_mean_mm,
             frames: rep.frames,
             scales,
+            phalanx_rel_se: spread,
+            phalanges_from_prior: verdicts.iter().find(|v| v.0 == d).and_then(|v| v.1.clone()),
         });
     }
     geometry.sort_by_key(|g| g.digit.index());
@@ -560,6 +721,7 @@ pub(crate) fn place(
             centres,
             rejected,
             s1,
+            hand_scale: sigma,
             placement_rms_mm: rms,
             palm_positions_mm: palm_positions,
             geometry,
@@ -570,7 +732,6 @@ pub(crate) fn place(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use handpose_kinematics::glam::DQuat;
 
     #[test]
     fn circle_centres_are_found_in_the_flexion_plane() {
@@ -597,21 +758,5 @@ mod tests {
             .collect();
         let e = plane_circle(&short, DVec3::X, c).unwrap_err();
         assert!(e.contains("sweeps only"), "{e}");
-    }
-
-    #[test]
-    fn similarity_is_recovered() {
-        let model = [
-            DVec3::new(-20.0, 82.0, 0.0),
-            DVec3::new(0.0, 84.0, 0.0),
-            DVec3::new(19.0, 75.0, 0.0),
-            DVec3::new(33.0, 61.0, 0.0),
-        ];
-        let rot = DQuat::from_euler(handpose_kinematics::glam::EulerRot::XYZ, 0.3, -0.2, 1.0);
-        let t = DVec3::new(5.0, -7.0, 30.0);
-        let c: Vec<DVec3> = model.iter().map(|m| t + rot * (*m * 1.1)).collect();
-        let (pose, s, rms) = place_centres(&model, &c).unwrap();
-        assert!(rms < 1e-9 && s.iter().all(|v| (v - 1.1).abs() < 1e-9));
-        assert!(pose.rotation.angle_between(rot) < 1e-9 && (pose.translation - t).length() < 1e-9);
     }
 }

@@ -377,8 +377,7 @@ fn left_hands_are_mirrored() {
 #[test]
 fn palm_placement_recovers_the_glove_layout() {
     // Noise-free glove13: the re-placed palm markers against the set's own positions (which
-    // the synthetic markers were made with). Measured: within 4 mm, the common s1 within 2 %
-    // of the fingers' mean.
+    // the synthetic markers were made with). Measured: within 4 mm.
     let rec = common::recording("glove13", 0, synth(0.0, Motion::Grasp));
     let cal = common::run(&rec, &CalibrationParams::default());
     let placement = cal.palm.as_ref().expect("glove13 allows the placement");
@@ -392,14 +391,16 @@ fn palm_placement_recovers_the_glove_layout() {
         );
         assert!((*p - want).length() < 4.0, "{name}: {p:?} vs {want:?}");
     }
-    let mean_s1 = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little]
+    // The hand's scale comes from the phalanges the glove observes: within 2 % of the
+    // fingers' mean s2.
+    let mean_s2 = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little]
         .iter()
-        .map(|&d| rec.model.scale(d).0)
+        .map(|&d| rec.model.scale(d).1)
         .sum::<f64>()
         / 4.0;
-    let s1 = placement.s1.index.unwrap();
-    eprintln!("common s1 {s1:.4}, fingers' mean {mean_s1:.4}");
-    assert!((s1 / mean_s1 - 1.0).abs() < 0.02);
+    let h = placement.hand_scale;
+    eprintln!("hand scale {h:.4}, fingers' mean s2 {mean_s2:.4}");
+    assert!((h / mean_s2 - 1.0).abs() < 0.02);
     for c in &placement.centres {
         assert!(c.rms_mm < 0.1, "{c:?}");
     }

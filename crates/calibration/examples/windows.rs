@@ -1,0 +1,145 @@
+//! Calibrates the real glove recording on disjoint windows and prints every digit's segment
+//! lengths per window and their spread `(max − min) / mean` (issue #10, item 1).
+//!
+//! ```text
+//! cargo run --release -p handpose-calibration --example windows [-- PATH [WINDOW_FRAMES]]
+//! ```
+//!
+//! Without `PATH`: `../shared/data/hand_embodiment/recording.tsv` in windows of 1500 frames
+//! (`0..1500`, `1500..3000`, `3000..4500`, `4500..6000`), else the vendored excerpt in two
+//! halves.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_kinematics::{Digit, DigitAngles, DigitChain, HandModel, MarkerSet};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let full = root.join("../../../shared/data/hand_embodiment/recording.tsv");
+    let (path, default_window) = match std::env::args().nth(1) {
+        Some(p) => (PathBuf::from(p), 1500),
+        None if full.exists() => (full, 1500),
+        None => (
+            root.join("../../fixtures/hand_embodiment/recording_excerpt.tsv"),
+            400,
+        ),
+    };
+    let window: usize = match std::env::args().nth(2) {
+        Some(w) => w.parse()?,
+        None => default_window,
+    };
+    let seq = handpose_io::read_markers(&path)?;
+    let set = MarkerSet::builtin("glove13")?;
+    let start = HandModel::average_right();
+    let mut rows: Vec<[(f64, f64); 5]> = Vec::new();
+    println!("# Windows of {window} frames of `{}`\n", path.display());
+    println!("| window | thumb | index | middle | ring | little | hand length | time |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut a = 0;
+    while a + window <= seq.frame_count() {
+        let part = seq.slice(a..a + window)?;
+        let t0 = Instant::now();
+        let cal = calibrate(&part, &start, &set, &CalibrationParams::default())?;
+        let secs = t0.elapsed().as_secs_f64();
+        let mut row = [(0.0, 0.0); 5];
+        let mut cells = Vec::new();
+        for d in Digit::ALL {
+            let c = cal.digits.get(d);
+            row[d.index()] = c.segment_lengths_mm;
+            cells.push(format!(
+                "{:.1} / {:.1} {}",
+                c.segment_lengths_mm.0,
+                c.segment_lengths_mm.1,
+                if c.verdict.is_determined() { "" } else { "(u)" }
+            ));
+        }
+        println!(
+            "| {a}..{} | {} | {:.0} mm | {secs:.2} s |",
+            a + window,
+            cells.join(" | "),
+            hand_length(&cal.model)?
+        );
+        if std::env::var_os("WINDOWS_GEOMETRY").is_some()
+            && let Some(p) = &cal.palm
+        {
+            for c in &p.centres {
+                println!(
+                    "|  | {} circle radius {:.1} rms {:.2} arc {:.0}° |",
+                    c.digit.name(),
+                    c.radius_mm,
+                    c.rms_mm,
+                    c.arc_deg
+                );
+            }
+            println!("|  | hand scale {:.3} |", p.hand_scale);
+            for g in &p.geometry {
+                println!(
+                    "|  | {} phalanges ±{:.1} % {} |",
+                    g.digit.name(),
+                    200.0 * g.phalanx_rel_se,
+                    if g.phalanges_from_prior.is_some() {
+                        "from prior"
+                    } else {
+                        "determined"
+                    }
+                );
+                println!(
+                    "|  | {} base ({:.1}, {:.1}, {:.1}) links {:.1} {:.1} {:.1} tip {:.1},{:.1} link marker {:.1},{:.1} fit tip/link {:.2}/{:.2} |",
+                    g.digit.name(),
+                    g.base_mm.x,
+                    g.base_mm.y,
+                    g.base_mm.z,
+                    g.links_mm[0],
+                    g.links_mm[1],
+                    g.links_mm[2],
+                    g.tip_offset_mm.0,
+                    g.tip_offset_mm.1,
+                    g.link_marker_offset_mm.0,
+                    g.link_marker_offset_mm.1,
+                    g.tip_mean_mm,
+                    g.link_mean_mm
+                );
+            }
+        }
+        rows.push(row);
+        a += window;
+    }
+    let spread = |v: &[f64]| {
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                (l.min(x), h.max(x))
+            });
+        100.0 * (hi - lo) / (v.iter().sum::<f64>() / v.len() as f64)
+    };
+    println!("\n| segment | thumb | index | middle | ring | little |\n|---|---|---|---|---|---|");
+    for (s, name) in [(0, "1 (base → MP)"), (1, "2 (phalanges)")] {
+        let cells: Vec<String> = Digit::ALL
+            .iter()
+            .map(|d| {
+                let v: Vec<f64> = rows
+                    .iter()
+                    .map(|r| {
+                        if s == 0 {
+                            r[d.index()].0
+                        } else {
+                            r[d.index()].1
+                        }
+                    })
+                    .collect();
+                format!("{:.1} %", spread(&v))
+            })
+            .collect();
+        println!("| {name} | {} |", cells.join(" | "));
+    }
+    Ok(())
+}
+
+/// Wrist (palm-frame origin) to the middle fingertip at the zero posture, mm.
+fn hand_length(model: &HandModel) -> Result<f64, Box<dyn std::error::Error>> {
+    let (s1, s2) = model.scale(Digit::Middle);
+    let chain = DigitChain::new(Digit::Middle, model.digits.get(Digit::Middle), s1, s2)?;
+    Ok(chain.joint_positions(&DigitAngles::default())[3].length())
+}
