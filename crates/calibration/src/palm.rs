@@ -65,6 +65,116 @@ fn spread_reason(rel: f64) -> String {
     )
 }
 
+/// Quantile of a finger's tip-to-link-marker distance taken as the chain's reach when its
+/// middle joint moves.
+const REACH_QUANTILE: f64 = 0.95;
+/// Quantile of that distance taken as the straight digit's when the middle joint barely
+/// moves.
+const OPEN_QUANTILE: f64 = 0.8;
+/// The middle joint moves when the tip-to-link-marker distance's 5–95 % range exceeds
+/// this fraction of its 95 % quantile.
+const MIDDLE_MOVES_FRACTION: f64 = 0.1;
+
+/// Whether a finger's middle joint moves over the sequence (see [`MIDDLE_MOVES_FRACTION`]).
+fn middle_moves(obs: &DigitObs) -> bool {
+    let mut dist: Vec<f64> = obs
+        .tip
+        .iter()
+        .zip(&obs.link)
+        .filter_map(|(t, l)| Some(((*t)? - (*l)?).length()))
+        .collect();
+    let p5 = quantile(&mut dist, 0.05);
+    let p95 = quantile(&mut dist, 0.95);
+    p95 - p5 > MIDDLE_MOVES_FRACTION * p95
+}
+
+/// Steps over the middle joint's range when searching the chain's reach.
+const REACH_STEPS: usize = 200;
+
+/// The quantile `q` of `v` (sorted in place); NaN when empty.
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// A finger's phalanx scale (relative to `template`) from the observed tip-to-link-marker
+/// distance of the open hand ([`OPEN_QUANTILE`] over the frames with both markers): the
+/// scale at which the template chain with its middle joint straight, the link marker at
+/// `marker` (link, fraction of the link, dorsal mm), puts the two markers that far apart.
+/// Also the relative standard error of that scale: the spread of the quantile over
+/// [`BLOCKS`] contiguous blocks of the frames over √[`BLOCKS`]. `None` without frames.
+fn observed_phalanx_scale(
+    d: Digit,
+    template: &handpose_kinematics::DigitGeometry,
+    obs: &DigitObs,
+    marker: (usize, f64, f64),
+    moves: bool,
+) -> Option<(f64, f64)> {
+    let dist: Vec<f64> = obs
+        .tip
+        .iter()
+        .zip(&obs.link)
+        .filter_map(|(t, l)| Some(((*t)? - (*l)?).length()))
+        .collect();
+    if dist.len() < BLOCKS * MIN_PLACEMENT_FRAMES {
+        return None;
+    }
+    // The chain's largest tip-to-link-marker distance over the middle joint's range (a
+    // dorsal tip marker moves away from the link marker over the first degrees of flexion).
+    //
+    // Two cases ([`middle_moves`]): the middle joint moves through its range (`moves`: the
+    // upper end of the distances, [`REACH_QUANTILE`], is the chain's reach), or it barely
+    // moves and its angle is not observed (as on the real glove recording): the open
+    // hand's distance, [`OPEN_QUANTILE`], is then the straight digit's (the zero posture).
+    let q_used = if moves { REACH_QUANTILE } else { OPEN_QUANTILE };
+    let model_distance = |s: f64| -> Option<f64> {
+        let c = DigitChain::new(d, template, 1.0, s).ok()?;
+        let (link, fraction, dorsal) = marker;
+        let (lo, hi) = c.limits().mid;
+        if !moves {
+            let a = handpose_kinematics::DigitAngles::default();
+            let q = c.link_point(&a, link, fraction * c.links()[link.min(2)], dorsal);
+            return Some((c.tip_marker(&a) - q).length());
+        }
+        let mut best: f64 = 0.0;
+        for k in 0..=REACH_STEPS {
+            let mid = lo + (hi - lo) * k as f64 / REACH_STEPS as f64;
+            let a = handpose_kinematics::DigitAngles::coupled(0.0, 0.0, mid, c.coupling());
+            let q = c.link_point(&a, link, fraction * c.links()[link.min(2)], dorsal);
+            best = best.max((c.tip_marker(&a) - q).length());
+        }
+        Some(best)
+    };
+    let scale_for = |target: f64| -> Option<f64> {
+        // The distance grows with the scale (the dorsal offsets do not scale): bisection.
+        let (mut lo, mut hi) = (0.5, 2.0);
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if model_distance(mid)? < target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(0.5 * (lo + hi))
+    };
+    let s = scale_for(quantile(&mut dist.clone(), q_used))?;
+    let n = dist.len();
+    let blocks: Vec<f64> = (0..BLOCKS)
+        .filter_map(|b| {
+            let mut part = dist[b * n / BLOCKS..(b + 1) * n / BLOCKS].to_vec();
+            scale_for(quantile(&mut part, q_used))
+        })
+        .collect();
+    let k = blocks.len() as f64;
+    let mean = blocks.iter().sum::<f64>() / k;
+    let var = blocks.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0);
+    Some((s, (var / k).sqrt() / mean))
+}
+
 /// The summed length of a digit's phalanges (segment 2) in a fit, mm.
 fn phalanx_sum(f: &ChainFit, d: Digit) -> f64 {
     if d.is_thumb() {
@@ -465,10 +575,30 @@ pub(crate) fn place(
         // the chain fit starts from the circle's centre and from centres at other radii
         // along that direction, on a subset of the frames, and the best start is refined on
         // all of them.
+        // The phalanges' length from the tip-to-link-marker distance (see
+        // `observed_phalanx_scale`), the link marker at the set's place on its link.
+        let candidates: Vec<(f64, f64)> = [middle_moves(&obs)]
+            .into_iter()
+            .filter_map(|moves| {
+                observed_phalanx_scale(d, template, &obs, (link, fraction, dorsal), moves)
+            })
+            .collect();
+        if candidates.is_empty() {
+            rejected.push((
+                d,
+                format!("{}: no tip-to-marker distance", set.markers[i].name),
+            ));
+            continue;
+        }
         let mean_q = q.iter().copied().sum::<DVec3>() / q.len() as f64;
         let radial = mean_q - circle.0;
-        let mut best: Option<functional::FitReport> = None;
-        for r in START_RADII_MM.iter().map(|r| Some(*r)).chain([None]) {
+        let mut best: Option<(functional::FitReport, (f64, f64))> = None;
+        for (r, observed) in START_RADII_MM
+            .iter()
+            .map(|r| Some(*r))
+            .chain([None])
+            .flat_map(|r| candidates.iter().map(move |c| (r, *c)))
+        {
             let centre = match r {
                 Some(r) if radial.length() > 1e-6 => mean_q - radial * (r / circle.1.max(1.0)),
                 Some(_) => continue,
@@ -479,30 +609,28 @@ pub(crate) fn place(
             else {
                 continue;
             };
+            let init = rescaled(&init, d, observed.0 * phalanx_sum_model(model, d));
             if let Some(rep) = functional::fit_chain(
                 d,
                 template,
                 &init,
                 &obs,
                 MIN_PLACEMENT_FRAMES,
-                finger_opts(START_FRAMES, false),
+                finger_opts(START_FRAMES, true),
             ) && best
                 .as_ref()
-                .is_none_or(|b| rep.cost_per_frame < b.cost_per_frame)
+                .is_none_or(|b| rep.cost_per_frame < b.0.cost_per_frame)
             {
-                best = Some(rep);
+                best = Some((rep, observed));
             }
         }
-        let Some(start) = best else {
+        let Some((start, observed)) = best else {
             rejected.push((d, format!("{}: no initial geometry", set.markers[i].name)));
             continue;
         };
-        let opts = finger_opts(functional::MAX_FIT_FRAMES, false);
+        let opts = finger_opts(functional::MAX_FIT_FRAMES, true);
         match functional::fit_chain(d, template, &start.fit, &obs, MIN_PLACEMENT_FRAMES, opts) {
-            Some(fit) => {
-                let spread = block_spread(d, template, &fit.fit, &obs, opts);
-                found.push((d, i, circle, q.len(), fit, spread, obs));
-            }
+            Some(fit) => found.push((d, i, circle, q.len(), fit, observed.1, obs)),
             None => rejected.push((d, format!("{}: the chain fit failed", set.markers[i].name))),
         }
     }

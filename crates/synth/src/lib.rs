@@ -55,7 +55,10 @@ pub use generate::{
     RATE_RANGE_HZ, SynthParams, Synthetic, generate,
 };
 pub use motion::{LIMIT_MARGIN_DEG, Motion, MotionVariation, motion_posture};
-pub use scales::{DEFAULT_SCALE_RANGE, random_scales, subject};
+pub use scales::{
+    DEFAULT_SCALE_RANGE, REALISTIC_SD_DIGIT, REALISTIC_SD_HAND, REALISTIC_SD_RATIO, random_scales,
+    realistic_scales, subject,
+};
 
 use handpose_kinematics::KinematicsError;
 #[cfg(doc)]

@@ -52,6 +52,29 @@ pub fn random_scales(seed: u64, range: (f64, f64)) -> Digits<(f64, f64)> {
     })
 }
 
+/// Standard deviation of the hand-size factor of [`realistic_scales`].
+pub const REALISTIC_SD_HAND: f64 = 0.08;
+/// Standard deviation of a digit's factor around the hand's in [`realistic_scales`].
+pub const REALISTIC_SD_DIGIT: f64 = 0.03;
+/// Standard deviation of a digit's `s1/s2` ratio in [`realistic_scales`].
+pub const REALISTIC_SD_RATIO: f64 = 0.05;
+
+/// Random per-digit scale factors `(s1, s2)` of a subject drawn like real people, seeded:
+/// a hand-size factor `h` (normal about 1, sd [`REALISTIC_SD_HAND`]), each digit's
+/// `d = h (1 + sd_digit · g)` ([`REALISTIC_SD_DIGIT`]) and its ratio
+/// `s1/s2 = 1 + sd_ratio · g` ([`REALISTIC_SD_RATIO`]), with `s2 = d` and `s1 = d · ratio`;
+/// each clamped into (0.6, 1.5), inside the model's accepted range. The result is always
+/// accepted by [`subject`].
+pub fn realistic_scales(seed: u64) -> Digits<(f64, f64)> {
+    let mut g = Gauss::new(stream(seed, Stream::Scales));
+    let hand = 1.0 + REALISTIC_SD_HAND * g.next();
+    Digits::from_fn(|_| {
+        let digit = hand * (1.0 + REALISTIC_SD_DIGIT * g.next());
+        let ratio = 1.0 + REALISTIC_SD_RATIO * g.next();
+        ((digit * ratio).clamp(0.6, 1.5), digit.clamp(0.6, 1.5))
+    })
+}
+
 /// The base model with these scales, validated (every scale in range, every chain
 /// invertible by the closed-form inverse kinematics).
 pub fn subject(base: &HandModel, scales: &Digits<(f64, f64)>) -> Result<HandModel, SynthError> {
@@ -71,6 +94,28 @@ pub fn subject(base: &HandModel, scales: &Digits<(f64, f64)>) -> Result<HandMode
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn realistic_scales_spread_like_people() {
+        // Over many subjects: the hand factor's spread near 8 %, the ratio's near 5 %.
+        let n = 400;
+        let (mut sum, mut sq, mut rsq) = (0.0, 0.0, 0.0);
+        for seed in 0..n {
+            let s = realistic_scales(seed);
+            let m = Digit::ALL.iter().map(|&d| s.get(d).1).sum::<f64>() / 5.0;
+            sum += m;
+            sq += m * m;
+            let (s1, s2) = s.index;
+            rsq += (s1 / s2 - 1.0).powi(2);
+            assert!(subject(&HandModel::average_right(), &s).is_ok());
+        }
+        let mean = sum / n as f64;
+        let sd = (sq / n as f64 - mean * mean).sqrt();
+        let rsd = (rsq / n as f64).sqrt();
+        assert!((mean - 1.0).abs() < 0.02, "{mean}");
+        assert!((sd - 0.08).abs() < 0.015, "{sd}");
+        assert!((rsd - 0.05).abs() < 0.01, "{rsd}");
+    }
 
     #[test]
     fn bad_ranges_fall_back() {
