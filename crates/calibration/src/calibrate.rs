@@ -36,6 +36,39 @@ impl Verdict {
     }
 }
 
+/// Whether the data pin one segment length of a digit (issue #10: within 2 %).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SegmentVerdict {
+    /// The data pin the length within the tolerance (twice its relative standard error
+    /// at most 2 %); otherwise the length is taken from the prior.
+    pub determined: bool,
+    /// The length's relative standard error when measured (NaN when not).
+    pub rel_se: f64,
+    /// Where the length comes from, in words (empty when determined).
+    pub reason: String,
+}
+
+impl SegmentVerdict {
+    fn from_prior(reason: String) -> SegmentVerdict {
+        SegmentVerdict {
+            determined: false,
+            rel_se: f64::NAN,
+            reason,
+        }
+    }
+
+    /// `determined` or `from prior (reason)`, as the summaries print it.
+    pub fn describe(&self) -> String {
+        if self.determined && self.rel_se.is_finite() {
+            format!("determined (±{:.1} %)", 200.0 * self.rel_se)
+        } else if self.determined {
+            "determined".to_string()
+        } else {
+            format!("from prior ({})", self.reason)
+        }
+    }
+}
+
 /// The calibration of one digit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DigitCalibration {
@@ -60,6 +93,8 @@ pub struct DigitCalibration {
     pub evaluations: usize,
     /// Whether the data determine the scales.
     pub verdict: Verdict,
+    /// Per segment (below and above the MP joint): whether the data pin its length.
+    pub segments: [SegmentVerdict; 2],
 }
 
 /// The fit of one marker with the calibrated model, over the frames where it was observed
@@ -226,6 +261,15 @@ pub fn calibrate(
         little: next()?,
     };
 
+    let mut digits = digits;
+    for d in Digit::ALL {
+        let has_link = crate::functional::link_marker(&set, d).is_some();
+        let geometry = placement
+            .as_ref()
+            .and_then(|p| p.geometry.iter().find(|g| g.digit == d));
+        let c = digits.get_mut(d);
+        c.segments = segment_verdicts(d, c, geometry, placement.as_ref(), has_link);
+    }
     let mut model = start_model.clone();
     for d in Digit::ALL {
         let c = digits.get(d);
@@ -265,6 +309,70 @@ pub fn calibrate(
     })
 }
 
+/// The per-segment verdicts of a digit (see [`SegmentVerdict`]).
+fn segment_verdicts(
+    d: Digit,
+    c: &DigitCalibration,
+    geometry: Option<&crate::GeometryFit>,
+    placement: Option<&PalmPlacement>,
+    has_link: bool,
+) -> [SegmentVerdict; 2] {
+    if !c.verdict.is_determined() {
+        let why = match &c.verdict {
+            Verdict::Undetermined { reason } => reason.clone(),
+            Verdict::Determined => String::new(),
+        };
+        return [
+            SegmentVerdict::from_prior(format!("start model: {why}")),
+            SegmentVerdict::from_prior(format!("start model: {why}")),
+        ];
+    }
+    match (geometry, placement) {
+        (Some(g), Some(p)) => {
+            let first = if d.is_thumb() {
+                format!(
+                    "the metacarpal lies below the thumb's markers: the average hand's at the hand's scale {:.3}",
+                    p.hand_scale
+                )
+            } else {
+                format!(
+                    "no wrist or forearm marker: the wrist is placed with the average hand's MCP layout at the hand's scale {:.3} (from the phalanges)",
+                    p.hand_scale
+                )
+            };
+            let second = match &g.phalanges_from_prior {
+                None => SegmentVerdict {
+                    determined: true,
+                    rel_se: g.phalanx_rel_se,
+                    reason: String::new(),
+                },
+                Some(why) => SegmentVerdict {
+                    determined: false,
+                    rel_se: g.phalanx_rel_se,
+                    reason: why.clone(),
+                },
+            };
+            [SegmentVerdict::from_prior(first), second]
+        }
+        _ if !has_link => {
+            let why = "a tip marker alone gives the digit's reach; the split between the segments comes from the ratio prior".to_string();
+            [
+                SegmentVerdict::from_prior(why.clone()),
+                SegmentVerdict::from_prior(why),
+            ]
+        }
+        _ => {
+            // Link markers with the set's own palm placement: the measure's minimum.
+            let ok = SegmentVerdict {
+                determined: true,
+                rel_se: f64::NAN,
+                reason: String::new(),
+            };
+            [ok.clone(), ok]
+        }
+    }
+}
+
 fn undetermined(reason: String) -> Verdict {
     Verdict::Undetermined { reason }
 }
@@ -290,6 +398,7 @@ fn calibrate_digit(
         cost_rise: f64::NAN,
         evaluations: 0,
         verdict,
+        segments: Default::default(),
     };
     let Some(problem) = problem else {
         return Ok(idle(
@@ -403,6 +512,7 @@ fn calibrate_digit(
         cost_rise,
         evaluations,
         verdict,
+        segments: Default::default(),
     })
 }
 

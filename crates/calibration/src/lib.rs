@@ -200,10 +200,12 @@ mod palm;
 mod params;
 
 pub use calibrate::{
-    Calibration, DigitCalibration, MarkerResidual, Verdict, calibrate, calibration_error,
+    Calibration, DigitCalibration, MarkerResidual, SegmentVerdict, Verdict, calibrate,
+    calibration_error,
 };
 pub use cost::{CostTerms, DigitProblem, digit_cost};
 pub use error::CalibrationError;
+pub use palm::{BLOCKS, LENGTH_TOLERANCE};
 pub use palm::{
     CentreFit, CentreShape, GeometryFit, MAX_CENTRE_RMS_MM, MIN_ARC_DEG, MIN_PLACEMENT_FRAMES,
     MIN_SPREAD_MM, PalmPlacement,

@@ -59,24 +59,64 @@ fn thumb_opts(fix_lengths: bool) -> functional::FitOptions {
 
 fn spread_reason(rel: f64) -> String {
     format!(
-        "the data pin the phalanges only to ±{:.1} % (twice the standard error over {BLOCKS} blocks of frames; need ±{:.0} %): from the average hand at the hand's scale",
+        "the data pin the phalanges only to ±{:.1} % (twice the standard error over {BLOCKS} blocks of frames; need ±{:.0} %): combined with the average hand's at the hand's scale (sd {:.0} %) by their precisions",
         200.0 * rel,
-        100.0 * LENGTH_TOLERANCE
+        100.0 * LENGTH_TOLERANCE,
+        100.0 * PRIOR_DIGIT_SD
     )
+}
+
+/// Standard deviation of a digit's phalanx scale about the hand's (the prior; adult hands,
+/// as `handpose_synth::REALISTIC_SD_DIGIT`).
+pub const PRIOR_DIGIT_SD: f64 = 0.03;
+
+/// The observed scale `observed` (relative standard error `rel`) combined with the prior
+/// `hand` (relative sd [`PRIOR_DIGIT_SD`]) by their precisions.
+fn posterior(observed: f64, rel: f64, hand: f64) -> f64 {
+    if !rel.is_finite() {
+        return hand;
+    }
+    let wo = 1.0 / rel.max(1e-6).powi(2);
+    let wp = 1.0 / PRIOR_DIGIT_SD.powi(2);
+    (wo * observed + wp * hand) / (wo + wp)
 }
 
 /// Quantile of a finger's tip-to-link-marker distance taken as the chain's reach when its
 /// middle joint moves.
-const REACH_QUANTILE: f64 = 0.95;
+const REACH_QUANTILE: f64 = 0.9;
 /// Quantile of that distance taken as the straight digit's when the middle joint barely
 /// moves.
 const OPEN_QUANTILE: f64 = 0.8;
-/// The middle joint moves when the tip-to-link-marker distance's 5–95 % range exceeds
-/// this fraction of its 95 % quantile.
-const MIDDLE_MOVES_FRACTION: f64 = 0.1;
+/// The middle joint moves when the tip-to-link-marker distance's 5–95 % range, relative to
+/// its 95 % quantile, exceeds this fraction of the relative change of that distance over
+/// the template chain's whole middle-joint range. Measured: synthetic grasps 0.46–0.84
+/// (the little finger lowest), the real glove recording 0.02–0.31.
+const MIDDLE_MOVES_FRACTION: f64 = 0.4;
 
 /// Whether a finger's middle joint moves over the sequence (see [`MIDDLE_MOVES_FRACTION`]).
-fn middle_moves(obs: &DigitObs) -> bool {
+fn middle_moves(
+    d: Digit,
+    template: &handpose_kinematics::DigitGeometry,
+    obs: &DigitObs,
+    marker: (usize, f64, f64),
+) -> bool {
+    let Ok(c) = DigitChain::new(d, template, 1.0, 1.0) else {
+        return false;
+    };
+    let (link, fraction, dorsal) = marker;
+    let at = |mid: f64| {
+        let a = handpose_kinematics::DigitAngles::coupled(0.0, 0.0, mid, c.coupling());
+        let q = c.link_point(&a, link, fraction * c.links()[link.min(2)], dorsal);
+        (c.tip_marker(&a) - q).length()
+    };
+    let (lo, hi) = c.limits().mid;
+    let (mut dmin, mut dmax) = (f64::INFINITY, 0.0f64);
+    for k in 0..=REACH_STEPS {
+        let v = at(lo + (hi - lo) * k as f64 / REACH_STEPS as f64);
+        dmin = dmin.min(v);
+        dmax = dmax.max(v);
+    }
+    let expected = (dmax - dmin) / dmax;
     let mut dist: Vec<f64> = obs
         .tip
         .iter()
@@ -85,7 +125,7 @@ fn middle_moves(obs: &DigitObs) -> bool {
         .collect();
     let p5 = quantile(&mut dist, 0.05);
     let p95 = quantile(&mut dist, 0.95);
-    p95 - p5 > MIDDLE_MOVES_FRACTION * p95
+    p95 - p5 > MIDDLE_MOVES_FRACTION * expected * p95
 }
 
 /// Steps over the middle joint's range when searching the chain's reach.
@@ -577,7 +617,7 @@ pub(crate) fn place(
         // all of them.
         // The phalanges' length from the tip-to-link-marker distance (see
         // `observed_phalanx_scale`), the link marker at the set's place on its link.
-        let candidates: Vec<(f64, f64)> = [middle_moves(&obs)]
+        let candidates: Vec<(f64, f64)> = [middle_moves(d, template, &obs, (link, fraction, dorsal))]
             .into_iter()
             .filter_map(|moves| {
                 observed_phalanx_scale(d, template, &obs, (link, fraction, dorsal), moves)
@@ -657,18 +697,24 @@ pub(crate) fn place(
     if !(sigma.is_finite() && sigma > range.0 && sigma < range.1) {
         return None;
     }
-    // A finger whose phalanges the data do not pin within the tolerance takes them from the
-    // prior at the hand's scale (the average hand's proportions), refit with them fixed.
+    // Each finger's phalanges: the observed scale combined with the prior (the hand's scale,
+    // a digit varying by [`PRIOR_DIGIT_SD`] about it) by their precisions; refit with the
+    // combined lengths fixed when they differ from the observed. Determined when the data
+    // alone pin them within the tolerance.
     let mut verdicts: Vec<(Digit, Option<String>)> = Vec::new();
     for f in found.iter_mut() {
         let (d, rel) = (f.0, f.5);
-        if rel * 2.0 <= LENGTH_TOLERANCE {
-            verdicts.push((d, None));
+        let observed = phalanx_sum(&f.4.fit, d) / phalanx_sum_model(model, d);
+        let combined = posterior(observed, rel, sigma);
+        verdicts.push((
+            d,
+            (rel * 2.0 > LENGTH_TOLERANCE).then(|| spread_reason(rel)),
+        ));
+        if (combined / observed - 1.0).abs() < 1e-4 {
             continue;
         }
-        let why = spread_reason(rel);
         let template = model.digits.get(d);
-        let init = rescaled(&f.4.fit, d, sigma * phalanx_sum_model(model, d));
+        let init = rescaled(&f.4.fit, d, combined * phalanx_sum_model(model, d));
         if let Some(rep) = functional::fit_chain(
             d,
             template,
@@ -679,7 +725,6 @@ pub(crate) fn place(
         ) {
             f.4 = rep;
         }
-        verdicts.push((d, Some(why)));
     }
     let c: Vec<DVec3> = found.iter().map(|f| f.4.fit.base).collect();
     // The palm frame: the average hand's MCP centres at the hand's scale placed rigidly on
@@ -722,25 +767,28 @@ pub(crate) fn place(
         };
         let obs = obs_of(Digit::Thumb, ti);
         let opts = thumb_opts(false);
-        let fitted =
-            functional::fit_chain(Digit::Thumb, g, &init, &obs, MIN_PLACEMENT_FRAMES, opts).map(
-                |rep| {
-                    let rel = block_spread(Digit::Thumb, g, &rep.fit, &obs, opts);
-                    if rel * 2.0 <= LENGTH_TOLERANCE {
-                        (rep, rel, None)
-                    } else {
-                        let fixed = functional::fit_chain(
-                            Digit::Thumb,
-                            g,
-                            &init,
-                            &obs,
-                            MIN_PLACEMENT_FRAMES,
-                            thumb_opts(true),
-                        );
-                        (fixed.unwrap_or(rep), rel, Some(spread_reason(rel)))
-                    }
-                },
-            );
+        let fitted = functional::fit_chain(Digit::Thumb, g, &init, &obs, MIN_PLACEMENT_FRAMES, opts)
+            .map(|rep| {
+                let rel = block_spread(Digit::Thumb, g, &rep.fit, &obs, opts);
+                let why = (rel * 2.0 > LENGTH_TOLERANCE).then(|| spread_reason(rel));
+                let sum = phalanx_sum_model(model, Digit::Thumb);
+                let observed = phalanx_sum(&rep.fit, Digit::Thumb) / sum;
+                let combined = posterior(observed, rel, sigma);
+                if (combined / observed - 1.0).abs() < 1e-4 {
+                    (rep, rel, why)
+                } else {
+                    let start = rescaled(&rep.fit, Digit::Thumb, combined * sum);
+                    let fixed = functional::fit_chain(
+                        Digit::Thumb,
+                        g,
+                        &start,
+                        &obs,
+                        MIN_PLACEMENT_FRAMES,
+                        thumb_opts(true),
+                    );
+                    (fixed.unwrap_or(rep), rel, why)
+                }
+            });
         match fitted {
             Some((rep, rel, why)) => {
                 verdicts.push((Digit::Thumb, why));

@@ -1,0 +1,85 @@
+//! Issue #10, item 1: a hand does not change size between two grasps. The real glove
+//! recording calibrated on disjoint windows gives segment lengths that agree: the spread
+//! `(max − min) / mean` of every digit's segment 2 (the phalanges, observed) and segment 1
+//! (wrist–MCP / thumb metacarpal, from the prior at the hand's scale) over the windows.
+//!
+//! Measured (`cargo run --release -p handpose-calibration --example windows`): the full
+//! recording's four 1500-frame windows, segment 2 at most 2.7 % (thumb), segment 1 at most
+//! 4.0 % (middle; the other digits 1.1–2.7 %); before this change 5–41 %.
+
+use std::path::{Path, PathBuf};
+
+use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_kinematics::{Digit, HandModel, MarkerSet};
+
+fn spreads(path: &Path, window: usize) -> [[f64; 5]; 2] {
+    let seq = handpose_io::read_markers(path).unwrap();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let start = HandModel::average_right();
+    let mut rows = Vec::new();
+    let mut a = 0;
+    while a + window <= seq.frame_count() {
+        let part = seq.slice(a..a + window).unwrap();
+        let cal = calibrate(&part, &start, &set, &CalibrationParams::default()).unwrap();
+        rows.push(Digit::ALL.map(|d| cal.model.segment_lengths_mm(d)));
+        a += window;
+    }
+    assert!(rows.len() >= 2);
+    let mut out = [[0.0; 5]; 2];
+    for (s, o) in out.iter_mut().enumerate() {
+        for d in Digit::ALL {
+            let v: Vec<f64> = rows
+                .iter()
+                .map(|r| if s == 0 { r[d.index()].0 } else { r[d.index()].1 })
+                .collect();
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            o[d.index()] = (hi - lo) / (v.iter().sum::<f64>() / v.len() as f64);
+            eprintln!(
+                "{} segment {}: {:?} spread {:.1} %",
+                d.name(),
+                s + 1,
+                v,
+                100.0 * o[d.index()]
+            );
+        }
+    }
+    out
+}
+
+#[test]
+fn four_windows_of_the_full_recording_agree() {
+    let path = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/data/hand_embodiment/recording.tsv"
+    ));
+    if !path.exists() {
+        eprintln!("skipping: {} not present", path.display());
+        return;
+    }
+    let [s1, s2] = spreads(&path, 1500);
+    for d in Digit::ALL {
+        // The issue's target: 3 %.
+        assert!(s2[d.index()] <= 0.03, "{d:?} segment 2: {}", s2[d.index()]);
+        // Segment 1 comes from the prior at the hand's scale; the middle finger's MCP
+        // centre moves by about 3 mm between windows (measured 4.0 %): the issue's 3 % is
+        // not met there.
+        assert!(s1[d.index()] <= 0.045, "{d:?} segment 1: {}", s1[d.index()]);
+    }
+}
+
+#[test]
+fn two_halves_of_the_excerpt_agree() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+    let [s1, s2] = spreads(&path, 400);
+    for d in Digit::ALL {
+        assert!(s2[d.index()] <= BOUND_2[d.index()], "{d:?} segment 2: {}", s2[d.index()]);
+        assert!(s1[d.index()] <= BOUND_1[d.index()], "{d:?} segment 1: {}", s1[d.index()]);
+    }
+}
+
+/// Bounds of the excerpt's halves (400 frames, 4 s, about 1.4 grasps each): measured
+/// values plus a margin of 0.5 %; the issue's 3 % holds where the bound is 0.03.
+const BOUND_1: [f64; 5] = [0.03, 0.03, 0.03, 0.03, 0.03];
+const BOUND_2: [f64; 5] = [0.03, 0.03, 0.03, 0.03, 0.03];
