@@ -42,8 +42,8 @@ pub struct SegmentVerdict {
     /// The data pin the length within the tolerance (twice its relative standard error
     /// at most 2 %); otherwise the length is taken from the prior.
     pub determined: bool,
-    /// The length's relative standard error when measured (NaN when not).
-    pub rel_se: f64,
+    /// The length's relative standard error when measured.
+    pub rel_se: Option<f64>,
     /// Where the length comes from, in words (empty when determined).
     pub reason: String,
 }
@@ -52,15 +52,15 @@ impl SegmentVerdict {
     fn from_prior(reason: String) -> SegmentVerdict {
         SegmentVerdict {
             determined: false,
-            rel_se: f64::NAN,
+            rel_se: None,
             reason,
         }
     }
 
     /// `determined` or `from prior (reason)`, as the summaries print it.
     pub fn describe(&self) -> String {
-        if self.determined && self.rel_se.is_finite() {
-            format!("determined (±{:.1} %)", 200.0 * self.rel_se)
+        if let (true, Some(se)) = (self.determined, self.rel_se) {
+            format!("determined (±{:.1} %)", 200.0 * se)
         } else if self.determined {
             "determined".to_string()
         } else {
@@ -343,12 +343,12 @@ fn segment_verdicts(
             let second = match &g.phalanges_from_prior {
                 None => SegmentVerdict {
                     determined: true,
-                    rel_se: g.phalanx_rel_se,
+                    rel_se: Some(g.phalanx_rel_se).filter(|v| v.is_finite()),
                     reason: String::new(),
                 },
                 Some(why) => SegmentVerdict {
                     determined: false,
-                    rel_se: g.phalanx_rel_se,
+                    rel_se: Some(g.phalanx_rel_se).filter(|v| v.is_finite()),
                     reason: why.clone(),
                 },
             };
@@ -365,7 +365,7 @@ fn segment_verdicts(
             // Link markers with the set's own palm placement: the measure's minimum.
             let ok = SegmentVerdict {
                 determined: true,
-                rel_se: f64::NAN,
+                rel_se: None,
                 reason: String::new(),
             };
             [ok.clone(), ok]

@@ -30,7 +30,7 @@ const FIXED_SD: f64 = 1e-6;
 
 /// Prior standard deviation of a link marker's place along its link about the marker set's
 /// fraction of the (fitted) link, mm.
-const MARKER_ALONG_SD_MM: f64 = 1.0;
+const MARKER_ALONG_SD_MM: f64 = 0.5;
 
 /// Prior standard deviations of the parameters about the initial geometry: base (mm),
 /// rotation (rad), the phalanx scale (as mm of the first link: every link and the tip's

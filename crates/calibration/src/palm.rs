@@ -617,12 +617,13 @@ pub(crate) fn place(
         // all of them.
         // The phalanges' length from the tip-to-link-marker distance (see
         // `observed_phalanx_scale`), the link marker at the set's place on its link.
-        let candidates: Vec<(f64, f64)> = [middle_moves(d, template, &obs, (link, fraction, dorsal))]
-            .into_iter()
-            .filter_map(|moves| {
-                observed_phalanx_scale(d, template, &obs, (link, fraction, dorsal), moves)
-            })
-            .collect();
+        let candidates: Vec<(f64, f64)> =
+            [middle_moves(d, template, &obs, (link, fraction, dorsal))]
+                .into_iter()
+                .filter_map(|moves| {
+                    observed_phalanx_scale(d, template, &obs, (link, fraction, dorsal), moves)
+                })
+                .collect();
         if candidates.is_empty() {
             rejected.push((
                 d,
@@ -767,28 +768,30 @@ pub(crate) fn place(
         };
         let obs = obs_of(Digit::Thumb, ti);
         let opts = thumb_opts(false);
-        let fitted = functional::fit_chain(Digit::Thumb, g, &init, &obs, MIN_PLACEMENT_FRAMES, opts)
-            .map(|rep| {
-                let rel = block_spread(Digit::Thumb, g, &rep.fit, &obs, opts);
-                let why = (rel * 2.0 > LENGTH_TOLERANCE).then(|| spread_reason(rel));
-                let sum = phalanx_sum_model(model, Digit::Thumb);
-                let observed = phalanx_sum(&rep.fit, Digit::Thumb) / sum;
-                let combined = posterior(observed, rel, sigma);
-                if (combined / observed - 1.0).abs() < 1e-4 {
-                    (rep, rel, why)
-                } else {
-                    let start = rescaled(&rep.fit, Digit::Thumb, combined * sum);
-                    let fixed = functional::fit_chain(
-                        Digit::Thumb,
-                        g,
-                        &start,
-                        &obs,
-                        MIN_PLACEMENT_FRAMES,
-                        thumb_opts(true),
-                    );
-                    (fixed.unwrap_or(rep), rel, why)
-                }
-            });
+        let fitted =
+            functional::fit_chain(Digit::Thumb, g, &init, &obs, MIN_PLACEMENT_FRAMES, opts).map(
+                |rep| {
+                    let rel = block_spread(Digit::Thumb, g, &rep.fit, &obs, opts);
+                    let why = (rel * 2.0 > LENGTH_TOLERANCE).then(|| spread_reason(rel));
+                    let sum = phalanx_sum_model(model, Digit::Thumb);
+                    let observed = phalanx_sum(&rep.fit, Digit::Thumb) / sum;
+                    let combined = posterior(observed, rel, sigma);
+                    if (combined / observed - 1.0).abs() < 1e-4 {
+                        (rep, rel, why)
+                    } else {
+                        let start = rescaled(&rep.fit, Digit::Thumb, combined * sum);
+                        let fixed = functional::fit_chain(
+                            Digit::Thumb,
+                            g,
+                            &start,
+                            &obs,
+                            MIN_PLACEMENT_FRAMES,
+                            thumb_opts(true),
+                        );
+                        (fixed.unwrap_or(rep), rel, why)
+                    }
+                },
+            );
         match fitted {
             Some((rep, rel, why)) => {
                 verdicts.push((Digit::Thumb, why));

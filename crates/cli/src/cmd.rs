@@ -319,6 +319,11 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
             c.frames_used,
             c.cost.total
         ));
+        ui.say(&format!(
+            "         segment 1: {}; segment 2: {}",
+            c.segments[0].describe(),
+            c.segments[1].describe()
+        ));
     }
     let _ = written;
     for f in pipeline::calibration_plot_paths(&a.output) {

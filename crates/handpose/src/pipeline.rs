@@ -1058,6 +1058,7 @@ pub fn calibration_extra(cal: &Calibration, truth: Option<&HandModel>) -> serde_
             "evaluations": c.evaluations,
             "verdict": verdict,
             "reason": reason,
+            "segments": c.segments.iter().map(|v| json!({"determined": v.determined, "rel_se": v.rel_se.map_or(Value::Null, num), "reason": v.reason})).collect::<Vec<_>>(),
         });
         if let Some(t) = truth {
             v["calibration_error"] = num(calibration_error(&cal.model, t, d));
