@@ -78,33 +78,51 @@
 //!    [`PalmPlacement::rejected`]. The sense of flexion comes from the tip lying palmar of
 //!    the link marker's ray; the most extended frames give the rest direction (the link
 //!    direction at zero flexion, the marker's dorsal angle taken off) and the dorsal normal.
-//! 3. **Chain fit** per digit: a bundle adjustment of the whole chain — base joint centre,
-//!    rest direction and dorsal normal (a rotation), the first two link lengths, the tip
-//!    marker's offsets on the distal link, the link marker's offsets on its link — together
-//!    with every used frame's three angles (abduction, base and middle flexion; the last
-//!    joint coupled as in the model), on the residuals of the tip and link markers
-//!    (Levenberg–Marquardt, the frames' angles eliminated by the Schur complement, a Huber
-//!    weight per frame, the joint limits as a stiff penalty, at most 1200 evenly spaced
-//!    frames). A weak prior toward the initial geometry (base ±8 mm, ±0.15 rad, lengths
-//!    ±15 %, marker offsets ±3–5 mm; one standard deviation costs as much as 1 mm² in 20
-//!    frames) fixes what the data leave open, e.g. the split between the link lengths when
-//!    the middle joints barely move. The fingers start from step 2; the little finger's
-//!    link marker (further out on its proximal phalanx) is handled alike.
-//! 4. **Palm frame**: a similarity (Umeyama: rotation, translation, common scale) of the
-//!    average hand's MCP centres onto the fitted ones places the anatomical palm frame
-//!    (origin at the average hand's wrist, +y toward the middle MCP, +z dorsal); the palm
-//!    markers are re-placed in it ([`Calibration::markerset`]).
-//! 5. **Thumb**: the average thumb placed by that similarity is the start of the same chain
-//!    fit (its link marker on the proximal phalanx, so the marker's sphere is about the
-//!    moving thumb MCP, not the CMC: the chain fit handles that; wider priors: ±15 mm,
-//!    ±0.3 rad).
-//! 6. **Model**: each fitted digit's geometry is written into [`Calibration::model`]
+//! 3. **What the markers determine** (issue #10; measured on the real recording and on
+//!    synthetic gloves): the tip-to-link-marker distance is observed to about 1 %, the MCP
+//!    centre's position along the finger only to several millimetres (a marker that does
+//!    not move on an exact circle, millimetre steps when the camera set changes), and the
+//!    split of the chain's length between its links and the middle joint's angle not at all
+//!    when the middle joint barely moves. So each finger's **phalanges** are scaled together
+//!    (the average hand's proportions) to the observed tip-to-link-marker distance (the open
+//!    hand's, as the straight digit, when the middle joint barely moves; the chain's reach
+//!    otherwise — see docs/model.md, "Zero posture"), with the link marker at the set's place
+//!    on its link; their standard error is the spread of that estimate over [`BLOCKS`]
+//!    contiguous blocks of the frames, and they are combined with the prior (the hand's
+//!    scale, sd [`PRIOR_DIGIT_SD`] per digit) by precision. They are **determined** when
+//!    twice the standard error is at most [`LENGTH_TOLERANCE`] (2 %).
+//! 4. **Chain fit** per digit, with those lengths fixed: a bundle adjustment of the MCP
+//!    centre, rest direction and dorsal normal (a rotation) and the link marker's place
+//!    along its link (±0.5 mm about the set's), together with every used frame's three
+//!    angles (abduction, base and middle flexion; the last joint coupled) on the residuals
+//!    of the tip and link markers (Levenberg–Marquardt, the frames' angles eliminated by the
+//!    Schur complement, a Huber weight per frame, the joint limits as a stiff penalty, at
+//!    most 600 evenly spaced frames), started from the link marker's circle and from
+//!    centres at 24, 36 and 48 mm along its mean radius (the best start on 150 frames wins).
+//! 5. **Palm frame**: the hand's scale `h` is the fingers' phalanx scales pooled by their
+//!    precisions; the average hand's MCP centres scaled by `h` are fit rigidly onto the
+//!    fitted ones, which places the anatomical palm frame (origin at the wrist, +y toward
+//!    the middle MCP, +z dorsal). The wrist is not observed: the wrist–MCP segments are the
+//!    average hand's at scale `h`, reported **from prior**. The palm markers are re-placed
+//!    in this frame ([`Calibration::markerset`]).
+//! 6. **Thumb**: the average thumb placed at scale `h` starts the same chain fit; its
+//!    metacarpal lies below its markers (the link marker is on the proximal phalanx) and
+//!    stays at scale `h` (from prior); its phalanges scale together, free, with the same
+//!    block standard error and combination with the prior.
+//! 7. **Model**: each fitted digit's geometry is written into [`Calibration::model`]
 //!    (`base_mm`, `rest_direction`, `dorsal_normal`, `links_mm`, `tip_marker`) with
 //!    scales relative to the average hand — finger: `s1 = |base| / |average base|` (the
 //!    wrist–MCP distance), `s2` = the phalanges' summed length over the average's; thumb:
 //!    `s1` the metacarpal, `s2` the phalanges — so that `segment_lengths_mm` gives the
 //!    fitted lengths; the link markers' offsets go into [`Calibration::markerset`]. The
-//!    fit is reported in [`PalmPlacement::geometry`].
+//!    fit is reported in [`PalmPlacement::geometry`], the per-segment verdicts in
+//!    [`DigitCalibration::segments`].
+//!
+//! Repeatability on the real recording (`examples/windows.rs`, `tests/repeatability.rs`):
+//! four disjoint 15 s windows agree within 1.0–2.8 % on segment 2 (before: 5–24 %, the
+//! thumb 12 %) and within 1.1–3.6 % on segment 1 (before: up to 41 % for the thumb).
+//! On synthetic subjects drawn like real people (`examples/synthetic_subjects.rs`) segment 2
+//! is within 0.4 % for every digit.
 //!
 //! A functionally fit digit's scales are those of its geometry: the modGA search is not run
 //! for it (it would only move the base joint along the ray from the wrist); the measure is
@@ -205,7 +223,7 @@ pub use calibrate::{
 };
 pub use cost::{CostTerms, DigitProblem, digit_cost};
 pub use error::CalibrationError;
-pub use palm::{BLOCKS, LENGTH_TOLERANCE};
+pub use palm::{BLOCKS, LENGTH_TOLERANCE, PRIOR_DIGIT_SD};
 pub use palm::{
     CentreFit, CentreShape, GeometryFit, MAX_CENTRE_RMS_MM, MIN_ARC_DEG, MIN_PLACEMENT_FRAMES,
     MIN_SPREAD_MM, PalmPlacement,

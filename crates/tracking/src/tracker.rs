@@ -22,8 +22,11 @@ pub const MAX_POINTS: usize = 10_000;
 pub const PARTIAL_PRIOR_MM: f64 = 2.0;
 
 /// Distance (mm) within which a link marker agrees with the tip's IK solution (no least
-/// squares needed).
-const LINK_AGREEMENT_MM: f64 = 2.0;
+/// squares needed). Zero: every frame with a seen link marker is fit to all the digit's
+/// markers, so the posture does not switch between the tip's exact solution and the least
+/// squares as the disagreement crosses a threshold (issue #10: 5° spikes and stuck values
+/// on the real glove recording).
+const LINK_AGREEMENT_MM: f64 = 0.0;
 
 /// RMS residual (mm) of a partial-digit fit above which it is restarted from rest.
 const PARTIAL_RESTART_MM: f64 = 2.0;

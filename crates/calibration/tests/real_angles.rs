@@ -1,0 +1,125 @@
+//! Issue #10, item 4: joint angles that behave on the real glove recording, tracked with
+//! the calibrated model and the default options. Counted over the digit DOF the markers
+//! drive (not `thumb_mcp_abd`, which the inverse kinematics holds at 0, nor the coupled
+//! DIP / thumb IP): frames in runs of ten or more frames at one exact value while both of
+//! the digit's markers are observed; one-frame spikes (a step above 5° and back above 5°);
+//! jumps above 5° in the frame one of the digit's markers reappears.
+//!
+//! Measured on the full recording (the same checks on `track`'s `joints.csv` before this
+//! change: see docs/results.md; after: the bounds below). The issue's target (none of each) is
+//! not met: the thumb's CMC flexion stays at its −20° limit and fingers' PIP at 0° in runs,
+//! and the ring finger's MCP flexion spikes at frames 876–883.
+
+use std::path::{Path, PathBuf};
+
+use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_kinematics::{Digit, HandModel, MarkerSet};
+use handpose_tracking::{TrackerConfig, track_labeled};
+
+/// (stuck frames, spikes, reappearance jumps).
+fn checks(path: &Path) -> (usize, usize, usize) {
+    let seq = handpose_io::read_markers(path).unwrap();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let cal = calibrate(
+        &seq,
+        &HandModel::average_right(),
+        &set,
+        &CalibrationParams::default(),
+    )
+    .unwrap();
+    let config = TrackerConfig {
+        fit_link_markers: true,
+        ..TrackerConfig::default()
+    };
+    let est = track_labeled(&cal.model, &cal.markerset, &seq, &config).unwrap();
+    let n = est.len();
+    let seen = |d: Digit, k: usize| {
+        ["tip", "middle"].iter().all(|s| {
+            seq.marker_index(&format!("{}_{s}", d.name()))
+                .is_some_and(|c| seq.sample(k, c).is_some())
+        })
+    };
+    let (mut stuck, mut spikes, mut jumps) = (0, 0, 0);
+    for d in Digit::ALL {
+        // abduction, base flexion, middle flexion (thumb: CMC abduction, CMC flexion, MCP).
+        for j in 0..3 {
+            let v: Vec<f64> = est
+                .iter()
+                .map(|e| {
+                    let a = e.posture.digit(d);
+                    [a.abd, a.flex[0], a.flex[1]][j].to_degrees()
+                })
+                .collect();
+            let mut run = 1;
+            for k in 1..=n {
+                if k < n && v[k] == v[k - 1] && seen(d, k) {
+                    run += 1;
+                    continue;
+                }
+                if run >= 10 {
+                    stuck += run;
+                }
+                run = 1;
+            }
+            for k in 1..n.saturating_sub(1) {
+                let (a, b) = (v[k] - v[k - 1], v[k + 1] - v[k]);
+                if a.abs() > 5.0 && b.abs() > 5.0 && a * b < 0.0 {
+                    spikes += 1;
+                }
+            }
+            for s in ["tip", "middle"] {
+                let Some(c) = seq.marker_index(&format!("{}_{s}", d.name())) else {
+                    continue;
+                };
+                for k in 1..n {
+                    if seq.sample(k, c).is_some()
+                        && seq.sample(k - 1, c).is_none()
+                        && (v[k] - v[k - 1]).abs() > 5.0
+                    {
+                        jumps += 1;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{}: stuck frames {stuck}, spikes {spikes}, reappearance jumps {jumps}",
+        path.display()
+    );
+    (stuck, spikes, jumps)
+}
+
+#[test]
+fn the_full_recording_angles_behave() {
+    let path = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/data/hand_embodiment/recording.tsv"
+    ));
+    if !path.exists() {
+        eprintln!("skipping: {} not present", path.display());
+        return;
+    }
+    let (stuck, spikes, jumps) = checks(&path);
+    assert!(stuck <= STUCK_BOUND, "{stuck}");
+    assert!(spikes <= SPIKE_BOUND, "{spikes}");
+    assert!(jumps <= JUMP_BOUND, "{jumps}");
+}
+
+#[test]
+fn the_excerpt_angles_behave() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+    let (stuck, spikes, jumps) = checks(&path);
+    assert!(stuck <= EXCERPT_STUCK_BOUND, "{stuck}");
+    assert!(spikes <= EXCERPT_SPIKE_BOUND, "{spikes}");
+    assert!(jumps <= EXCERPT_JUMP_BOUND, "{jumps}");
+}
+
+// Regression bounds: the measured counts (printed by the tests) plus 10 %.
+// Measured: full recording 1398, 25, 8; excerpt 202, 3, 6.
+const STUCK_BOUND: usize = 1540;
+const SPIKE_BOUND: usize = 28;
+const JUMP_BOUND: usize = 9;
+const EXCERPT_STUCK_BOUND: usize = 223;
+const EXCERPT_SPIKE_BOUND: usize = 4;
+const EXCERPT_JUMP_BOUND: usize = 7;
