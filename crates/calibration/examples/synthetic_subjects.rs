@@ -2,7 +2,10 @@
 //! (`handpose_synth::realistic_scales`: hand size sd 8 %, each digit sd 3 % around it, its
 //! `s1/s2` ratio sd 5 %), grasping at 100 Hz for 10 s with 0.3 mm noise, no occlusion (issue
 //! #10, item 3). Prints per marker set and digit the mean and max over the subjects of the
-//! paper's `E(i)` and of the relative error of segment 2 (the phalanges).
+//! paper's `E(i)` and of the relative error of segment 2 (the phalanges), and the digit joint
+//! angles' mean absolute error (abduction, base and middle flexion, over the frames) when
+//! the recording is tracked (labeled, link markers fitted) with the calibrated model and
+//! with the true model.
 //!
 //! ```text
 //! cargo run --release -p handpose-calibration --example synthetic_subjects [-- FIRST_SEED COUNT]
@@ -12,7 +15,54 @@
 
 use handpose_calibration::{CalibrationParams, calibrate, calibration_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
-use handpose_synth::{Motion, SynthParams, generate, realistic_scales, subject};
+use handpose_synth::{Motion, SynthParams, Synthetic, generate, realistic_scales, subject};
+use handpose_tracking::{TrackerConfig, track_labeled};
+
+/// Per digit, the mean absolute error (degrees) of its three driven angles over the frames,
+/// tracked with `model` and `set`.
+fn angle_errors(
+    model: &HandModel,
+    set: &MarkerSet,
+    rec: &Synthetic,
+) -> Result<[f64; 5], Box<dyn std::error::Error>> {
+    let config = TrackerConfig {
+        fit_link_markers: true,
+        ..TrackerConfig::default()
+    };
+    let est = track_labeled(model, set, &rec.labeled, &config)?;
+    let mut out = [0.0; 5];
+    for d in Digit::ALL {
+        let mut sum = 0.0;
+        for (e, t) in est.iter().zip(&rec.truth) {
+            let (a, b) = (e.posture.digit(d), t.digit(d));
+            sum += (a.abd - b.abd).abs()
+                + (a.flex[0] - b.flex[0]).abs()
+                + (a.flex[1] - b.flex[1]).abs();
+        }
+        out[d.index()] = (sum / (3.0 * est.len() as f64)).to_degrees();
+        if std::env::var_os("ANGLE_DEBUG").is_some() {
+            let m = est.len() as f64;
+            let signed = |j: usize| {
+                est.iter()
+                    .zip(&rec.truth)
+                    .map(|(e, t)| {
+                        let (a, b) = (e.posture.digit(d), t.digit(d));
+                        [a.abd - b.abd, a.flex[0] - b.flex[0], a.flex[1] - b.flex[1]][j]
+                    })
+                    .sum::<f64>()
+                    .to_degrees()
+                    / m
+            };
+            eprintln!(
+                "{d:?} signed mean error abd {:.2} base {:.2} mid {:.2}",
+                signed(0),
+                signed(1),
+                signed(2)
+            );
+        }
+    }
+    Ok(out)
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let first: u64 = std::env::args().nth(1).map_or(Ok(0), |s| s.parse())?;
@@ -29,6 +79,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let set = MarkerSet::builtin(set_name)?;
         let mut e = [(0.0f64, 0.0f64); 5];
         let mut e2 = [(0.0f64, 0.0f64); 5];
+        let mut ang_cal = [(0.0f64, 0.0f64); 5];
+        let mut ang_true = [(0.0f64, 0.0f64); 5];
         for seed in first..first + count {
             let truth = subject(&average, &realistic_scales(seed))?;
             let rec = generate(
@@ -44,6 +96,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 },
             )?;
             let cal = calibrate(&rec.labeled, &average, &set, &CalibrationParams::default())?;
+            let with_cal = angle_errors(&cal.model, &cal.markerset, &rec)?;
+            let with_true = angle_errors(&truth, &set, &rec)?;
+            for i in 0..5 {
+                ang_cal[i] = (
+                    ang_cal[i].0 + with_cal[i] / count as f64,
+                    ang_cal[i].1.max(with_cal[i]),
+                );
+                ang_true[i] = (
+                    ang_true[i].0 + with_true[i] / count as f64,
+                    ang_true[i].1.max(with_true[i]),
+                );
+            }
             for d in Digit::ALL {
                 let err = calibration_error(&cal.model, &truth, d);
                 let (a, b) = (
@@ -58,6 +122,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         for (name, v) in [("E(i)", e), ("segment 2", e2)] {
             let cells: Vec<String> = v.iter().map(|(m, x)| format!("{m:.4} / {x:.4}")).collect();
+            println!("| {set_name} | {name} | {} |", cells.join(" | "));
+        }
+        for (name, v) in [
+            ("angles °, calibrated", ang_cal),
+            ("angles °, true model", ang_true),
+        ] {
+            let cells: Vec<String> = v.iter().map(|(m, x)| format!("{m:.2} / {x:.2}")).collect();
             println!("| {set_name} | {name} | {} |", cells.join(" | "));
         }
     }

@@ -274,6 +274,10 @@ fn frame_residual(p: [DVec3; 2], tip: DVec3, link: DVec3) -> ([f64; 6], f64) {
     ([a.x, a.y, a.z, b.x, b.y, b.z], w)
 }
 
+/// Fraction of a fit's frames, those with the least base flexion, whose mean base flexion is
+/// the zero (see [`fit_chain`]).
+const EXTENDED_FRACTION: f64 = 0.05;
+
 /// Weight of a joint-limit excess in the bundle adjustment, mm per radian: the model's
 /// inverse kinematics clamps into the limits, so the fit must respect them.
 const LIMIT_MM_PER_RAD: f64 = 200.0;
@@ -511,7 +515,26 @@ pub(crate) fn fit_chain(
             break;
         }
     }
-    let fit = at(init, &x, tip_fraction);
+    let mut fit = at(init, &x, tip_fraction);
+    // The zero of the base flexion: a rotation of the rest direction about the flexion axis
+    // and a constant offset of every frame's base flexion give the same markers, so the data
+    // leave it open. It is defined as the calibration sequence's most extended posture: the
+    // mean base flexion of the [`EXTENDED_FRACTION`] of the frames with the least is zero.
+    // (Fingers only: the rotation is exact at zero abduction, and a thumb is far from it;
+    // its zero stays the average thumb's, placed with the hand.)
+    let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
+    base.sort_by(f64::total_cmp);
+    let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
+    let zero = base[..k].iter().sum::<f64>() / k as f64;
+    if zero.is_finite() && !opts.thumb_like {
+        let (sz, cz) = zero.sin_cos();
+        let (u0, n) = (fit.u0, fit.n);
+        fit.u0 = (u0 * cz - n * sz).normalize();
+        fit.n = (u0 * sz + n * cz).normalize();
+        for t in &mut theta {
+            t[1] -= zero;
+        }
+    }
     let c = chain_of(digit, template, &fit)?;
     let (mut tip_sum, mut link_sum) = (0.0, 0.0);
     for (k, &(t, l)) in frames.iter().enumerate() {

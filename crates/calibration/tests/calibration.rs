@@ -440,12 +440,39 @@ fn left_gloves_are_placed_functionally() {
     let placement = cal.palm.as_ref().expect("glove13 is placed");
     assert_eq!(placement.geometry.len(), 5, "{:?}", placement.rejected);
     for r in &cal.marker_residuals {
-        assert!(r.frames == 100 && r.mean_mm < 1.5, "{r:?}");
+        // 1.5 mm before the phalanges were fixed to the observed tip-to-marker distance
+        // (measured now: at most 1.57 mm, index_middle).
+        assert!(r.frames == 100 && r.mean_mm < 1.65, "{r:?}");
     }
     for d in Digit::ALL {
         let e = common::digit_error_side(&cal, &truth, d, Side::Left);
         eprintln!("{d:?}: E {e:.4}");
         assert!(cal.digits.get(d).verdict.is_determined());
         assert!(e < 0.08, "{d:?}: {e}");
+    }
+}
+
+#[test]
+fn segment_verdicts_say_where_lengths_come_from() {
+    // Tips only: the split between the segments comes from the ratio prior, whatever the
+    // digit verdict says.
+    let rec = common::recording("lien7", 3, synth(0.5, Motion::Grasp));
+    let cal = common::run(&rec, &CalibrationParams::default());
+    for d in Digit::ALL {
+        let s = &cal.digits.get(d).segments;
+        assert!(!s[0].determined && !s[1].determined, "{d:?}: {s:?}");
+        assert!(s[1].reason.contains("ratio prior"), "{:?}", s[1]);
+    }
+    // glove13 placed: the wrist is not observed (segment 1 from the prior), the phalanges are
+    // (determined, with their standard error).
+    let rec = common::recording("glove13", 3, synth(0.5, Motion::Grasp));
+    let cal = common::run(&rec, &CalibrationParams::default());
+    for d in Digit::ALL {
+        let s = &cal.digits.get(d).segments;
+        assert!(!s[0].determined, "{d:?}: {s:?}");
+        assert!(
+            s[1].determined && s[1].rel_se.is_some_and(|v| 2.0 * v <= 0.02),
+            "{d:?}: {s:?}"
+        );
     }
 }

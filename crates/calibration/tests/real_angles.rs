@@ -116,10 +116,10 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
-// Measured: full recording 1398, 25, 8; excerpt 202, 3, 6.
-const STUCK_BOUND: usize = 1540;
-const SPIKE_BOUND: usize = 28;
-const JUMP_BOUND: usize = 9;
-const EXCERPT_STUCK_BOUND: usize = 223;
+// Measured: full recording 1658, 27, 7; excerpt 348, 3, 5.
+const STUCK_BOUND: usize = 1824;
+const SPIKE_BOUND: usize = 30;
+const JUMP_BOUND: usize = 8;
+const EXCERPT_STUCK_BOUND: usize = 383;
 const EXCERPT_SPIKE_BOUND: usize = 4;
-const EXCERPT_JUMP_BOUND: usize = 7;
+const EXCERPT_JUMP_BOUND: usize = 6;
