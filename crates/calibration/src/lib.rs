@@ -140,9 +140,9 @@
 //!
 //! Measured on the real recording (`examples/real_recording.rs`, `tests/real_recording.rs`;
 //! mean / max residual per marker, mm): the full 6000 frames 0.05–0.07 / ≤ 0.7 for the palm
-//! markers, tips 0.47–1.11 / 3.1–8.5, link markers 0.71–1.46 / 4.3–8.6 (worst mean: the
-//! thumb's link marker); the 800-frame excerpt: at most 0.71 mean (ring link marker). All
-//! five digits determined; about 0.6 s on the 2-core machine.
+//! markers, tips 0.51–1.26 / 2.8–13.0, link markers 0.93–1.85 / 5.5–13.1 (worst mean: the
+//! ring's link marker; before issue #10's fixed phalanx lengths 0.71–1.46). About 1.4 s on
+//! the loaded 2-core machine.
 //!
 //! # Defaults and how they were chosen
 //!

@@ -4,8 +4,9 @@
 //! excerpt always; on the full 6000-frame file when `../shared/data` is present.
 //!
 //! Measured (the mean and max per marker are printed by the test and by
-//! `examples/real_recording.rs`): the excerpt's worst marker mean 0.71 mm (ring_middle),
-//! the full file's 1.46 mm (thumb_middle); the bound is the issue's 2 mm.
+//! `examples/real_recording.rs`): the full file's worst marker mean 1.85 mm (ring_middle;
+//! 1.46 mm before issue #10 fixed the phalanges to the observed tip-to-marker distance);
+//! the bound is the issue's 2 mm.
 
 use std::path::{Path, PathBuf};
 
