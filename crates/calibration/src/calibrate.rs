@@ -317,7 +317,9 @@ fn segment_verdicts(
     placement: Option<&PalmPlacement>,
     has_link: bool,
 ) -> [SegmentVerdict; 2] {
-    if !c.verdict.is_determined() {
+    // A functionally fit digit's lengths are its fitted geometry's whatever the measure's
+    // verdict (which judges the paper's measure around them).
+    if !c.verdict.is_determined() && geometry.is_none() {
         let why = match &c.verdict {
             Verdict::Undetermined { reason } => reason.clone(),
             Verdict::Determined => String::new(),
