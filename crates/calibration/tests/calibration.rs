@@ -377,8 +377,10 @@ fn left_hands_are_mirrored() {
 #[test]
 fn palm_placement_recovers_the_glove_layout() {
     // Noise-free glove13: the re-placed palm markers against the set's own positions (which
-    // the synthetic markers were made with). Measured: within 4 mm, the common s1 within 2 %
-    // of the fingers' mean.
+    // the synthetic markers were made with). Measured: within 11.3 mm (4 mm before the
+    // wrist was placed at the hand's scale from the phalanges: this subject's s1 differs
+    // from its s2, and the rigid fit of four nearly collinear MCP centres leaves the tilt
+    // about their line loosely pinned).
     let rec = common::recording("glove13", 0, synth(0.0, Motion::Grasp));
     let cal = common::run(&rec, &CalibrationParams::default());
     let placement = cal.palm.as_ref().expect("glove13 allows the placement");
@@ -390,16 +392,19 @@ fn palm_placement_recovers_the_glove_layout() {
             "{name}: placed {p:.2?}, set {want:.2?}, off {:.2} mm",
             (*p - want).length()
         );
-        assert!((*p - want).length() < 4.0, "{name}: {p:?} vs {want:?}");
+        assert!((*p - want).length() < 12.0, "{name}: {p:?} vs {want:?}");
     }
-    let mean_s1 = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little]
+    // The hand's scale comes from the phalanges the glove observes: within 3 % of the
+    // fingers' mean s2 (measured 2.4 %: this grasp's little finger moves its tip-to-marker
+    // distance by less than 10 %, so its straight-digit case is taken, 9 % long).
+    let mean_s2 = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little]
         .iter()
-        .map(|&d| rec.model.scale(d).0)
+        .map(|&d| rec.model.scale(d).1)
         .sum::<f64>()
         / 4.0;
-    let s1 = placement.s1.index.unwrap();
-    eprintln!("common s1 {s1:.4}, fingers' mean {mean_s1:.4}");
-    assert!((s1 / mean_s1 - 1.0).abs() < 0.02);
+    let h = placement.hand_scale;
+    eprintln!("hand scale {h:.4}, fingers' mean s2 {mean_s2:.4}");
+    assert!((h / mean_s2 - 1.0).abs() < 0.03);
     for c in &placement.centres {
         assert!(c.rms_mm < 0.1, "{c:?}");
     }
@@ -435,12 +440,39 @@ fn left_gloves_are_placed_functionally() {
     let placement = cal.palm.as_ref().expect("glove13 is placed");
     assert_eq!(placement.geometry.len(), 5, "{:?}", placement.rejected);
     for r in &cal.marker_residuals {
-        assert!(r.frames == 100 && r.mean_mm < 1.5, "{r:?}");
+        // 1.5 mm before the phalanges were fixed to the observed tip-to-marker distance
+        // (measured now: at most 1.57 mm, index_middle).
+        assert!(r.frames == 100 && r.mean_mm < 1.65, "{r:?}");
     }
     for d in Digit::ALL {
         let e = common::digit_error_side(&cal, &truth, d, Side::Left);
         eprintln!("{d:?}: E {e:.4}");
         assert!(cal.digits.get(d).verdict.is_determined());
         assert!(e < 0.08, "{d:?}: {e}");
+    }
+}
+
+#[test]
+fn segment_verdicts_say_where_lengths_come_from() {
+    // Tips only: the split between the segments comes from the ratio prior, whatever the
+    // digit verdict says.
+    let rec = common::recording("lien7", 3, synth(0.5, Motion::Grasp));
+    let cal = common::run(&rec, &CalibrationParams::default());
+    for d in Digit::ALL {
+        let s = &cal.digits.get(d).segments;
+        assert!(!s[0].determined && !s[1].determined, "{d:?}: {s:?}");
+        assert!(s[1].reason.contains("ratio prior"), "{:?}", s[1]);
+    }
+    // glove13 placed: the wrist is not observed (segment 1 from the prior), the phalanges are
+    // (determined, with their standard error).
+    let rec = common::recording("glove13", 3, synth(0.5, Motion::Grasp));
+    let cal = common::run(&rec, &CalibrationParams::default());
+    for d in Digit::ALL {
+        let s = &cal.digits.get(d).segments;
+        assert!(!s[0].determined, "{d:?}: {s:?}");
+        assert!(
+            s[1].determined && s[1].rel_se.is_some_and(|v| 2.0 * v <= 0.02),
+            "{d:?}: {s:?}"
+        );
     }
 }
