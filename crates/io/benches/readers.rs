@@ -3,7 +3,7 @@
 //! - `tsv`: the real 3.1 MB QTM recording (../shared/data), else the vendored
 //!   800-frame excerpt;
 //! - `c3d`: the Vicon sample (../shared/data, 2.2 MB: 51 points × 580 frames
-//!   and 38 analog channels stepped over), when present;
+//!   and 38 analog channels, kept since the C3D to C3D carry-through), when present;
 //! - `trc`, `csv`: files written from the excerpt into a temporary directory.
 //!
 //! Run: `cargo bench -p handpose-io -- --warm-up-time 1 --measurement-time 3`.

@@ -456,6 +456,27 @@ pub fn encode_with(
     opts: &WriteOptions,
     extras: Option<&C3dExtras>,
 ) -> Result<(Vec<u8>, Vec<String>), WriteError> {
+    match (encode_inner(seq, opts, extras), extras) {
+        // The source's parameters cannot be written back (an entry or the
+        // section too large for the writer): write the points, and say so.
+        (Err(WriteError::TooLarge { what, .. }), Some(x)) if what.contains("parameter") => {
+            let (bytes, mut dropped) = encode_inner(seq, opts, None)?;
+            dropped.extend(
+                x.contents()
+                    .into_iter()
+                    .map(|c| format!("{c} ({what} too large)")),
+            );
+            Ok((bytes, dropped))
+        }
+        (r, _) => r,
+    }
+}
+
+fn encode_inner(
+    seq: &MarkerSequence,
+    opts: &WriteOptions,
+    extras: Option<&C3dExtras>,
+) -> Result<(Vec<u8>, Vec<String>), WriteError> {
     let p = opts.processor;
     let n = seq.marker_count();
     let frames = seq.frame_count();
