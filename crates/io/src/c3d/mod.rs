@@ -416,7 +416,7 @@ impl C3dFile {
     /// A valid sample whose residual is 0 is a computed sample.
     ///
     /// Marker names are the labels; an empty label becomes `point<N>` (1-based)
-    /// and a repeated label gets `_2`, `_3`... so that names are unique.
+    /// and a repeated label gets the first free `_2`, `_3`... suffix (a label the file has keeps it), so that names are unique.
     pub fn to_sequence(&self, units: Option<LengthUnit>) -> Result<MarkerSequence, C3dError> {
         let f = match units {
             Some(u) => u.to_mm(),
@@ -524,30 +524,41 @@ impl C3dFile {
 
 fn unique_names(labels: &[String]) -> Vec<String> {
     use std::collections::{HashMap, HashSet};
-    let mut used: HashSet<String> = HashSet::with_capacity(labels.len());
-    // Per base name, the next suffix to try: each base's suffixes are tried in
-    // increasing order once over the whole list, so renaming n copies of one
-    // label is O(n), not O(n^2).
-    let mut next: HashMap<String, usize> = HashMap::new();
-    let mut out = Vec::with_capacity(labels.len());
-    for (i, l) in labels.iter().enumerate() {
-        let base = if l.is_empty() {
-            format!("point{}", i + 1)
-        } else {
-            l.clone()
-        };
-        let mut name = base.clone();
-        if used.contains(&name) {
-            let k = next.entry(base.clone()).or_insert(2);
-            loop {
-                name = format!("{base}_{k}");
-                *k += 1;
-                if !used.contains(&name) {
-                    break;
-                }
+    // The first occurrence of a name keeps it; a repeat gets the first free
+    // `_2`, `_3`... suffix. Each base's suffix counter only moves forward, so
+    // renaming n copies of one label is O(n), not O(n^2); one allocation per
+    // name that keeps its label.
+    let bases: Vec<std::borrow::Cow<'_, str>> = labels
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if l.is_empty() {
+                std::borrow::Cow::Owned(format!("point{}", i + 1))
+            } else {
+                std::borrow::Cow::Borrowed(l.as_str())
             }
+        })
+        .collect();
+    let taken: HashSet<&str> = bases.iter().map(|b| b.as_ref()).collect();
+    let mut first_seen: HashSet<&str> = HashSet::with_capacity(bases.len());
+    let mut generated: HashSet<String> = HashSet::new();
+    let mut next: HashMap<&str, usize> = HashMap::new();
+    let mut out = Vec::with_capacity(bases.len());
+    for b in &bases {
+        let b = b.as_ref();
+        if first_seen.insert(b) {
+            out.push(b.to_string());
+            continue;
         }
-        used.insert(name.clone());
+        let k = next.entry(b).or_insert(2);
+        let name = loop {
+            let candidate = format!("{b}_{k}");
+            *k += 1;
+            if !taken.contains(candidate.as_str()) && !generated.contains(&candidate) {
+                break candidate;
+            }
+        };
+        generated.insert(name.clone());
         out.push(name);
     }
     out
@@ -946,11 +957,18 @@ pub fn read(bytes: &[u8]) -> Result<C3dFile, C3dError> {
 fn point_labels(groups: &[Group], n: usize) -> Vec<String> {
     let mut labels = Vec::with_capacity(n.min(1 << 16));
     if let Some(g) = groups.iter().find(|g| g.name.eq_ignore_ascii_case("POINT")) {
-        let by_name: std::collections::HashMap<String, &Parameter> = g
+        let by_name: std::collections::HashMap<std::borrow::Cow<'_, str>, &Parameter> = g
             .parameters
             .iter()
             .rev() // the first of duplicated names wins, as `Group::parameter` finds it
-            .map(|p| (p.name.to_ascii_uppercase(), p))
+            .map(|p| {
+                let key = if p.name.bytes().any(|c| c.is_ascii_lowercase()) {
+                    std::borrow::Cow::Owned(p.name.to_ascii_uppercase())
+                } else {
+                    std::borrow::Cow::Borrowed(p.name.as_str())
+                };
+                (key, p)
+            })
             .collect();
         let mut k = 1;
         while labels.len() < n {
@@ -959,7 +977,9 @@ fn point_labels(groups: &[Group], n: usize) -> Vec<String> {
             } else {
                 format!("LABELS{k}")
             };
-            let Some(p) = by_name.get(&name) else { break };
+            let Some(p) = by_name.get(name.as_str()) else {
+                break;
+            };
             for s in p.as_strings() {
                 if labels.len() < n {
                     labels.push(s);

@@ -185,7 +185,8 @@ fn many_labels_use_labels2_and_unique_names() {
     assert_eq!(f.labels, names);
     assert_eq!(
         unique_names(&["x".into(), "".into(), "x".into(), "x_2".into()]),
-        ["x", "point2", "x_2", "x_2_2"]
+        // A label the file has keeps it; a repeat takes the first free suffix.
+        ["x", "point2", "x_3", "x_2"]
     );
 }
 
