@@ -303,9 +303,9 @@ pub fn read_marker_file_from(
             let f = c3d::read(bytes).map_err(FormatError::C3d)?;
             let sequence = f.to_sequence(opts.units).map_err(FormatError::C3d)?;
             MarkerFile {
-                sequence,
                 warnings: f.warnings(),
-                metadata: Metadata::C3d(Box::new(f.into_extras())),
+                metadata: Metadata::C3d(Box::new(f.into_extras_named(sequence.names().to_vec()))),
+                sequence,
             }
         }
         Format::Tsv => {

@@ -497,8 +497,15 @@ impl C3dExtras {
 impl C3dFile {
     /// The groups and analog data of the file, for [`encode_with`], without copying them.
     pub fn into_extras(self) -> C3dExtras {
+        let labels = unique_names(&self.labels);
+        self.into_extras_named(labels)
+    }
+
+    /// [`into_extras`](Self::into_extras) with the marker names already made
+    /// by [`to_sequence`](Self::to_sequence) (saves making them again).
+    pub fn into_extras_named(self, labels: Vec<String>) -> C3dExtras {
         C3dExtras {
-            labels: unique_names(&self.labels),
+            labels,
             rate_hz: self.rate_hz,
             frame_count: self.frame_count,
             groups: self.groups,
