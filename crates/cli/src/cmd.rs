@@ -438,7 +438,15 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
     for d in Digit::ALL {
         let c = cal.digits.get(d);
         let verdict = match &c.verdict {
-            handpose::calibration::Verdict::Determined => "determined".to_string(),
+            // The digit was fit; say which of its two segments the data determined.
+            handpose::calibration::Verdict::Determined => {
+                match (c.segments[0].determined, c.segments[1].determined) {
+                    (true, true) => "determined".to_string(),
+                    (false, true) => "segment 2 determined, segment 1 from prior".to_string(),
+                    (true, false) => "segment 1 determined, segment 2 from prior".to_string(),
+                    (false, false) => "fitted, both segments from prior".to_string(),
+                }
+            }
             handpose::calibration::Verdict::Undetermined { reason } => {
                 format!("undetermined ({reason})")
             }

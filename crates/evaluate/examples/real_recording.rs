@@ -5,7 +5,7 @@
 //! ```text
 //! handpose calibrate ../shared/data/hand_embodiment/recording.tsv -o /tmp/real.json
 //! cargo run --release -p handpose-evaluate --example real_recording -- \
-//!     ../shared/data/hand_embodiment/recording.tsv /tmp/real.json
+//!     ../shared/data/hand_embodiment/recording.tsv /tmp/real.json [FIRST_SEED]
 //! ```
 //!
 //! Without MODEL.json the model is calibrated here exactly as `handpose calibrate` does
@@ -19,8 +19,9 @@ use handpose_evaluate::{EvalOptions, Evaluation, GapErrors, evaluate};
 use handpose_kinematics::{HandModel, MarkerSet};
 use handpose_tracking::TrackerConfig;
 
-/// The seeds of the docs' table.
-const SEEDS: std::ops::Range<u64> = 0..10;
+/// The first of the 10 seeds when none is given (the third argument): the docs' table
+/// uses 100..110, seeds no one tuned on.
+const FIRST_SEED: u64 = 100;
 
 fn range(values: &[f64]) -> String {
     let mean = values.iter().sum::<f64>() / values.len() as f64;
@@ -68,6 +69,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             (cal.model, cal.markerset)
         }
     };
+    let first: u64 = match args.get(2) {
+        Some(s) => s.parse()?,
+        None => FIRST_SEED,
+    };
+    let seeds = first..first + 10;
     let conditions = [
         ("100 Hz labeled", 1, false),
         ("100 Hz unlabeled + distractors", 1, true),
@@ -78,7 +84,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut all: Vec<Vec<Evaluation>> = Vec::new();
     for &(_, decimate, unlabeled) in &conditions {
         let mut runs = Vec::new();
-        for seed in SEEDS {
+        for seed in seeds.clone() {
             let opts = EvalOptions {
                 seed,
                 decimate,
@@ -97,13 +103,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     eprintln!(
         "{} evaluations in {:.2} s",
-        conditions.len() as u64 * (SEEDS.end - SEEDS.start),
+        conditions.len() as u64 * (seeds.end - seeds.start),
         t.elapsed().as_secs_f64()
     );
     println!(
         "Seeds {}..{} (gaps, shuffle and tracker seed); every cell: mean over the seeds (min–max).\n",
-        SEEDS.start,
-        SEEDS.end - 1
+        seeds.start,
+        seeds.end - 1
     );
     print!("| |");
     for (name, ..) in &conditions {
