@@ -121,7 +121,15 @@ fn view_refuses_bad_arguments_with_one_line() {
         !dir.join("out/view.html").exists(),
         "no page without --view"
     );
-    fails(dir, &["view", "out"], "give --model");
+    // report.json names the model tracked with: `view DIR` needs no --model ...
+    ok(dir, &["-q", "view", "out", "-o", "from-report.html"]);
+    assert!(dir.join("from-report.html").is_file());
+    // ... and without a report.json naming one, it asks for --model.
+    std::fs::create_dir(dir.join("bare")).unwrap();
+    for f in ["joints.csv", "markers.csv"] {
+        std::fs::copy(dir.join("out").join(f), dir.join("bare").join(f)).unwrap();
+    }
+    fails(dir, &["view", "bare"], "give --model");
     let short = dir.join("short.tsv");
     let text = std::fs::read_to_string(&input).unwrap();
     let lines: Vec<&str> = text.lines().collect();

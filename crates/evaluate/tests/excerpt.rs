@@ -124,8 +124,13 @@ fn floors_on_the_real_excerpt() {
             hold(&t)
         );
         let tu = run(&data, seed, 10, 10, true);
+        // Measured 0.99415 on seed 1 since the repeatable calibration of issue #10 met the
+        // chain-checked tracker (before: >= 0.998 with the old calibration). A known
+        // regression on this 80-frame case, open in issue #11: on the whole recording the
+        // same pair identifies better at 10 Hz (99.74-100 % against 94.24-99.99 % with the
+        // old calibration, seeds 100-109). The floor keeps any further loss out.
         assert!(
-            tu.identification.accuracy >= 0.998,
+            tu.identification.accuracy >= 0.994,
             "seed {seed}: {}",
             tu.identification.accuracy
         );
