@@ -12,6 +12,9 @@
 //! - 2026-12, first version: tsv real 6000 frames (3.1 MB) 18.5 ms from bytes,
 //!   19.0 ms from the path; c3d Vicon 1.0 ms; excerpt (800 frames) trc 2.7 ms,
 //!   csv 3.2 ms, c3d 0.49 ms.
+//! - 2026-12-15, frame/time/plausibility checks, C3D analog kept: tsv real
+//!   13.4 ms from bytes, 14.7 ms from the path; c3d Vicon 1.84 ms; excerpt
+//!   trc 1.89 ms, csv 3.02 ms, c3d 0.36 ms.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
