@@ -314,10 +314,19 @@ pub fn read_marker_file_from(
             let f = text::utf8(bytes)
                 .and_then(|t| tsv::parse_file(t, opts.units))
                 .map_err(FormatError::Parse)?;
+            let warnings = if f.zero_gaps > 0 {
+                vec![format!(
+                    "{} samples at exactly (0, 0, 0) read as gaps: the file writes no gap as nan, \
+                     so 0 0 0 is taken for older QTM exports' gap code",
+                    f.zero_gaps
+                )]
+            } else {
+                Vec::new()
+            };
             MarkerFile {
                 sequence: f.sequence,
                 metadata: Metadata::Tsv(f.header),
-                warnings: Vec::new(),
+                warnings,
             }
         }
         Format::Trc => MarkerFile {
@@ -399,6 +408,21 @@ pub fn write_marker_file(
                 _ => None,
             };
             tsv::write_with_header(&mut bytes, seq, header).map_err(werr)?;
+            // A file without a single gap has no `nan`, and then readers take `0 0 0`
+            // for older QTM exports' gap code: say which samples that loses.
+            if seq.samples().iter().all(Option::is_some) {
+                let at_origin = seq
+                    .samples()
+                    .iter()
+                    .filter(|s| **s == Some([0.0; 3]))
+                    .count();
+                if at_origin > 0 {
+                    dropped.push(format!(
+                        "{at_origin} samples at exactly (0, 0, 0): a TSV without gaps reads them \
+                         as older QTM exports' gaps (keep them with .c3d, .trc or .csv)"
+                    ));
+                }
+            }
         }
         Format::Trc => {
             let name = path

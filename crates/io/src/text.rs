@@ -24,7 +24,7 @@ pub(crate) fn utf8(bytes: &[u8]) -> Result<&str, ParseError> {
 }
 
 /// Lines with 1-based numbers, without their `\n` / `\r\n` ending.
-pub(crate) fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+pub(crate) fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> + Clone {
     text.split('\n')
         .enumerate()
         .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))

@@ -24,8 +24,11 @@
 //! header line is optional (without it, rows of `3 n` fields are coordinates
 //! only and rows of `3 n + 2` fields start with frame and time). Trailing
 //! tabs and CRLF line ends are accepted everywhere. A missing sample is `nan`
-//! for x, y and z together; an exact `0 0 0` triple (older exports' gap) is
-//! missing too. Coordinates are millimetres unless an override says otherwise.
+//! for x, y and z together. Older QTM exports wrote a gap as `0 0 0`: a file
+//! whose data rows hold no `nan` at all is read that way (an exact `0 0 0`
+//! triple is missing, and [`TsvFile::zero_gaps`] counts them so that the caller
+//! can say so); in a file that writes its gaps as `nan`, `0 0 0` is a sample
+//! at the origin. Coordinates are millimetres unless an override says otherwise.
 //! The `Frame` column of the first row becomes the sequence's
 //! `first_frame_in_file`; later frame numbers must follow it one by one, and
 //! the `Time` column must advance by one frame period per row (to within
@@ -86,6 +89,9 @@ pub struct TsvFile {
     pub header: TsvHeader,
     /// The marker data in mm.
     pub sequence: MarkerSequence,
+    /// Samples read as gaps because they were exactly `0 0 0` in a file that writes no
+    /// gap as `nan` (older QTM exports' gap code).
+    pub zero_gaps: usize,
 }
 
 impl TsvFile {
@@ -265,6 +271,12 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
         }
     }
 
+    // Older exports' gap code (`0 0 0`) only where the data rows never say `nan`.
+    let zero_is_missing = !lines.clone().any(|(_, line)| {
+        line.split('\t')
+            .any(|f| f.trim().eq_ignore_ascii_case("nan"))
+    });
+    let mut zero_gaps = 0usize;
     let mut samples: Vec<Sample> =
         Vec::with_capacity(text::line_bound(text).min(text.len() / (2 * width + 1).max(1) + 1) * n);
     let mut rows = 0usize;
@@ -335,10 +347,13 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
                 ln,
                 c + 1,
                 false,
-                true,
+                zero_is_missing,
                 scale,
                 name,
             )?;
+            if zero_is_missing && s.is_none() {
+                zero_gaps += 1;
+            }
             samples.push(s);
         }
         rows += 1;
@@ -359,7 +374,11 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
     let mut sequence = MarkerSequence::from_samples(names, rate, samples)
         .map_err(|e| ParseError::new(names_line, ParseErrorKind::Sequence(e)))?;
     sequence.set_first_frame_in_file(first_frame);
-    Ok(TsvFile { header, sequence })
+    Ok(TsvFile {
+        header,
+        sequence,
+        zero_gaps,
+    })
 }
 
 /// Checks a marker name for the tab-separated formats.
@@ -520,8 +539,20 @@ mod tests {
         assert_eq!(s.first_frame_in_file(), 1);
         assert_eq!(s.sample(0, 0), Some([1.0, 2.0, 3.0]));
         assert_eq!(s.sample(0, 1), None);
-        assert_eq!(s.sample(1, 1), None, "0 0 0 is a gap");
+        // The file writes its gaps as nan, so 0 0 0 is a sample at the origin (issue #14).
+        assert_eq!(s.sample(1, 1), Some([0.0; 3]));
         assert_eq!(s.sample(2, 1), Some([4.0, 5.0, 6.0]));
+    }
+
+    #[test]
+    fn zero_triples_are_gaps_only_in_files_that_never_say_nan() {
+        let legacy = SMALL.replace("nan", "0.000");
+        let f = parse_file(&legacy, None).unwrap();
+        assert_eq!(f.sequence.sample(0, 1), None);
+        assert_eq!(f.sequence.sample(1, 1), None);
+        assert_eq!(f.zero_gaps, 2, "counted so that the reader can say so");
+        let modern = parse_file(SMALL, None).unwrap();
+        assert_eq!(modern.zero_gaps, 0);
     }
 
     #[test]

@@ -39,6 +39,12 @@ fn sequence(f32_values: bool) -> impl Strategy<Value = MarkerSequence> {
         })
 }
 
+/// A TSV keeps a sample at exactly (0, 0, 0) when the file writes some gap as `nan`
+/// (otherwise `0 0 0` reads as older QTM exports' gap code, and the writer says so).
+fn tsv_keeps_zeros(s: &MarkerSequence) -> bool {
+    no_zero_triples(s) || s.samples().iter().any(Option::is_none)
+}
+
 fn no_zero_triples(s: &MarkerSequence) -> bool {
     s.samples().iter().flatten().all(|p| *p != [0.0; 3])
 }
@@ -88,7 +94,7 @@ proptest! {
     }
 
     #[test]
-    fn tsv_is_exact(s in sequence(false).prop_filter("no zero triple", no_zero_triples)) {
+    fn tsv_is_exact(s in sequence(false).prop_filter("no zero triple, or a gap written as nan", tsv_keeps_zeros)) {
         let mut out = Vec::new();
         tsv::write(&mut out, &s).unwrap();
         let back = tsv::from_bytes(&out).unwrap();
@@ -186,7 +192,7 @@ proptest! {
     /// markers with a computed sample. TRC holds none (OpenSim's format has
     /// no field for it): the samples survive, the flags do not.
     #[test]
-    fn tsv_marks_mixed_trajectories_and_trc_keeps_samples(s in flagged(false).prop_filter("no zero triple", no_zero_triples)) {
+    fn tsv_marks_mixed_trajectories_and_trc_keeps_samples(s in flagged(false).prop_filter("no zero triple, or a gap written as nan", tsv_keeps_zeros)) {
         let mut out = Vec::new();
         tsv::write(&mut out, &s).unwrap();
         let text = String::from_utf8(out).unwrap();
@@ -238,4 +244,63 @@ fn track_markers_csv_is_a_marker_file() {
     handpose_io::write_markers(&c3d_path, &s).unwrap();
     let back = handpose_io::read_markers(&c3d_path).unwrap();
     assert_eq!(flags(&back), flags(&s));
+}
+
+/// Issue #14: a marker at exactly (0, 0, 0) survives TSV when the file has a gap (written
+/// `nan`), and where it cannot (a TSV without any gap, whose `0 0 0` readers take for older
+/// QTM exports' gap code) both the writer and the reader say so.
+#[test]
+fn tsv_keeps_a_marker_at_the_origin_or_says_it_cannot() {
+    use handpose_io::{Metadata, ReadOptions, read_marker_file, write_marker_file};
+    let dir = tempfile::tempdir().unwrap();
+    let names = vec!["origin".to_string(), "other".to_string()];
+    let with_gap = MarkerSequence::from_samples(
+        names.clone(),
+        100.0,
+        vec![Some([0.0; 3]), Some([1.0, 2.0, 3.0]), Some([0.0; 3]), None],
+    )
+    .unwrap();
+    let p = dir.path().join("gap.tsv");
+    let dropped = write_marker_file(
+        &p,
+        &with_gap,
+        &Metadata::default(),
+        &c3d::WriteOptions::default(),
+    )
+    .unwrap();
+    assert!(dropped.is_empty(), "{dropped:?}");
+    let back = read_marker_file(&p, &ReadOptions::default()).unwrap();
+    assert_eq!(back.sequence.samples(), with_gap.samples());
+    assert!(back.warnings.is_empty(), "{:?}", back.warnings);
+
+    let no_gap = MarkerSequence::from_samples(
+        names,
+        100.0,
+        vec![
+            Some([0.0; 3]),
+            Some([1.0, 2.0, 3.0]),
+            Some([0.0; 3]),
+            Some([1.0, 2.0, 3.0]),
+        ],
+    )
+    .unwrap();
+    let p = dir.path().join("nogap.tsv");
+    let dropped = write_marker_file(
+        &p,
+        &no_gap,
+        &Metadata::default(),
+        &c3d::WriteOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        dropped.len() == 1 && dropped[0].contains("2 samples at exactly (0, 0, 0)"),
+        "{dropped:?}"
+    );
+    let back = read_marker_file(&p, &ReadOptions::default()).unwrap();
+    assert_eq!(back.sequence.sample(0, 0), None);
+    assert!(
+        back.warnings.len() == 1 && back.warnings[0].contains("2 samples at exactly (0, 0, 0)"),
+        "{:?}",
+        back.warnings
+    );
 }
