@@ -19,6 +19,7 @@
 use std::io::Write;
 use std::path::Path;
 
+use crate::tables::check_row;
 use crate::{IoError, WriteError};
 
 /// A table of one row per time: `time` then one column per name.
@@ -63,20 +64,7 @@ impl MotTable {
                     value: *t,
                 });
             }
-            if row.len() != self.names.len() {
-                return Err(WriteError::RowWidth {
-                    row: r,
-                    expected: self.names.len(),
-                    found: row.len(),
-                });
-            }
-            if let Some((c, v)) = row.iter().enumerate().find(|(_, v)| v.is_infinite()) {
-                return Err(WriteError::NonFinite {
-                    row: r,
-                    column: self.names[c].clone(),
-                    value: *v,
-                });
-            }
+            check_row(r, row, &self.names)?;
         }
         Ok(())
     }

@@ -115,6 +115,26 @@ fn check_rate(rate: f64) -> Result<(), WriteError> {
     }
 }
 
+/// Row `r` of a table of `names` columns can be written: as wide as the names, no
+/// infinities (NaN is an empty field).
+pub(crate) fn check_row(r: usize, row: &[f64], names: &[String]) -> Result<(), WriteError> {
+    if row.len() != names.len() {
+        return Err(WriteError::RowWidth {
+            row: r,
+            expected: names.len(),
+            found: row.len(),
+        });
+    }
+    if let Some((c, v)) = row.iter().enumerate().find(|(_, v)| v.is_infinite()) {
+        return Err(WriteError::NonFinite {
+            row: r,
+            column: names[c].clone(),
+            value: *v,
+        });
+    }
+    Ok(())
+}
+
 fn csv_write_err(e: csv::Error) -> WriteError {
     match e.into_kind() {
         csv::ErrorKind::Io(e) => WriteError::Io(e),
@@ -135,20 +155,7 @@ impl JointTable {
             }
         }
         for (r, row) in self.rows.iter().enumerate() {
-            if row.len() != self.names.len() {
-                return Err(WriteError::RowWidth {
-                    row: r,
-                    expected: self.names.len(),
-                    found: row.len(),
-                });
-            }
-            if let Some((c, v)) = row.iter().enumerate().find(|(_, v)| v.is_infinite()) {
-                return Err(WriteError::NonFinite {
-                    row: r,
-                    column: self.names[c].clone(),
-                    value: *v,
-                });
-            }
+            check_row(r, row, &self.names)?;
         }
         Ok(())
     }
