@@ -1,26 +1,15 @@
 //! The `handpose` binary against the contract of `docs/cli.md`: files, headers, row counts,
 //! exit statuses and one-line errors. Every test runs the built binary in a temp dir.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
+
+mod common;
+use common::{excerpt, run};
 
 use handpose::kinematics::DOF_NAMES;
 
 const MARKERS_HEADER: &str = "frame,time_s,marker,x_mm,y_mm,z_mm,status";
-
-fn excerpt() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
-}
-
-/// Runs `handpose` with `args` in `dir`.
-fn run(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_handpose"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the handpose binary runs")
-}
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()

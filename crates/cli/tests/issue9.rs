@@ -2,21 +2,11 @@
 //! exit statuses, outputs that are inputs, interruptions, mismatched inputs) and the files
 //! other tools read (`joints.mot`, the filled marker file, `model --osim`).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-fn excerpt() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
-}
-
-fn run(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_handpose"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the handpose binary runs")
-}
+mod common;
+use common::{excerpt, run};
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()

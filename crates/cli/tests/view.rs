@@ -1,21 +1,10 @@
 //! `handpose track --view` and `handpose view DIR` on the real excerpt: the page is written,
 //! self-contained and the same data either way; bad arguments give one-line errors.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn excerpt() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
-}
-
-fn run(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_handpose"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the handpose binary runs")
-}
+mod common;
+use common::{excerpt, run};
 
 fn ok(dir: &Path, args: &[&str]) -> String {
     let o = run(dir, args);
