@@ -191,7 +191,7 @@ pub fn convert(input: &Path, output: &Path, units: Option<LengthUnit>, ui: &Ui) 
     let file = load_file(input, units)?;
     let seq = &file.sequence;
     let mut dropped = Vec::new();
-    pipeline::write_file_staged(output, |p| {
+    handpose::io::atomic::write_file_staged(output, |p| {
         dropped = handpose::io::write_marker_file(
             p,
             seq,
@@ -221,12 +221,9 @@ pub fn model(json: bool, markerset: Option<&str>, side: Side) -> Result<()> {
         let set = pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?;
         if json {
             out(&format!("{}\n", serde_json::to_string_pretty(&set)?));
-        } else if let Some((_, text)) = handpose::kinematics::markerset::BUILTIN_MARKER_SETS
-            .iter()
-            .find(|(n, _)| *n == spec)
-        {
+        } else if let Some(b) = handpose::kinematics::BuiltinMarkerSet::from_name(spec) {
             // The shipped file, with the comments that say where each number comes from.
-            out(text);
+            out(b.ron());
         } else {
             // A marker-set file (already parsed and validated above): print it as it is.
             let text =
@@ -272,7 +269,7 @@ pub fn osim(
     };
     let hand =
         handpose::kinematics::Hand::new(model).map_err(|e| anyhow!("{}: {e}", out.display()))?;
-    pipeline::write_file_staged(out, |p| {
+    handpose::io::atomic::write_file_staged(out, |p| {
         Ok(handpose::io::osim::write_osim(p, &hand, Some(&set))?)
     })
     .map_err(|e| at(out, e))?;
@@ -337,7 +334,9 @@ pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
     params.validate().map_err(|e| usage(e.to_string()))?;
     let rec = generate(&model, &set, &params)
         .map_err(|e| anyhow!("{}: cannot synthesise: {e}", a.output.display()))?;
-    let seq = pipeline::synthetic_sequence(&rec).map_err(|e| at(&a.output, e))?;
+    let seq = rec
+        .with_ghost_columns()
+        .map_err(|e| at(&a.output, e.into()))?;
     // Encode the truth before writing anything, so that a bad value writes no file.
     let truth_text = match &a.truth {
         Some(path) => Some((
@@ -352,10 +351,12 @@ pub fn synth(a: &SynthArgs, ui: &Ui) -> Result<()> {
         )),
         None => None,
     };
-    pipeline::write_file_staged(&a.output, |p| Ok(handpose::io::write_markers(p, &seq)?))
-        .map_err(|e| at(&a.output, e))?;
+    handpose::io::atomic::write_file_staged(&a.output, |p| {
+        Ok(handpose::io::write_markers(p, &seq)?)
+    })
+    .map_err(|e| at(&a.output, e))?;
     if let Some((path, text)) = truth_text
-        && let Err(e) = pipeline::write_file_staged(path, |p| {
+        && let Err(e) = handpose::io::atomic::write_file_staged(path, |p| {
             Ok(handpose::io::write_atomically(p, |w| {
                 w.write_all(text.as_bytes())
             })?)
@@ -390,12 +391,43 @@ fn prepared(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
     Ok(pipeline::strip_prefixes(&load(path, units)?))
 }
 
+/// Parses a frame range `A..B` (0-based, `B` exclusive; either end may be left out).
+fn parse_frame_range(text: &str) -> Result<(Option<usize>, Option<usize>), String> {
+    let (a, b) = text
+        .split_once("..")
+        .ok_or_else(|| format!("expected A..B (0-based, B exclusive), got {text:?}"))?;
+    let num = |s: &str| -> Result<Option<usize>, String> {
+        let s = s.trim();
+        if s.is_empty() {
+            Ok(None)
+        } else {
+            s.parse()
+                .map(Some)
+                .map_err(|_| format!("expected a frame number, got {s:?}"))
+        }
+    };
+    let (a, b) = (num(a)?, num(b)?);
+    if let (Some(a), Some(b)) = (a, b)
+        && a >= b
+    {
+        return Err(format!("empty frame range {a}..{b}"));
+    }
+    Ok((a, b))
+}
+
+/// The frames `range` of `seq` (`None` ends: the sequence's own ends).
+fn select_frames(
+    seq: &MarkerSequence,
+    range: (Option<usize>, Option<usize>),
+) -> Result<MarkerSequence, PipelineError> {
+    let r: std::ops::Range<usize> = range.0.unwrap_or(0)..range.1.unwrap_or(seq.frame_count());
+    Ok(seq.slice(r)?)
+}
+
 /// `handpose calibrate`.
 pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
     let range = match &a.frames {
-        Some(r) => {
-            Some(pipeline::parse_frame_range(r).map_err(|e| usage(format!("--frames: {e}")))?)
-        }
+        Some(r) => Some(parse_frame_range(r).map_err(|e| usage(format!("--frames: {e}")))?),
         None => None,
     };
     not_stdout(&a.output, "-o")?;
@@ -404,7 +436,7 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
     let set = pipeline::resolve_markerset(a.markerset.as_deref(), seq.names())
         .map_err(|e| at(&a.input, e))?;
     let seq = match range {
-        Some(r) => pipeline::select_frames(&seq, r).map_err(|e| at(&a.input, e))?,
+        Some(r) => select_frames(&seq, r).map_err(|e| at(&a.input, e))?,
         None => seq,
     };
     if let Some(w) = pipeline::chirality_warning(
@@ -606,7 +638,7 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     let format = Format::from_path(input).unwrap_or(Format::Csv);
     let filled_name = format!("markers_filled.{}", format.extension());
     let c3d = handpose::io::c3d::WriteOptions::default();
-    pipeline::stage(dir, |stage| {
+    handpose::io::atomic::write_dir_atomically(dir, |stage| {
         let dropped = handpose::io::write_marker_file(
             &stage.join(&filled_name),
             &filled,
@@ -623,7 +655,7 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     .map_err(|e| at(dir, e))?;
     if let Some(out) = &setup.markers_out {
         let mut dropped = Vec::new();
-        pipeline::write_file_staged(out, |p| {
+        handpose::io::atomic::write_file_staged(out, |p| {
             dropped = handpose::io::write_marker_file(p, &filled, &file.metadata, &c3d)?;
             Ok(())
         })
@@ -793,7 +825,7 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
         ..SynthParams::default()
     };
     let rec = generate(&truth, &set, &params)?;
-    let seq = pipeline::synthetic_sequence(&rec).map_err(|e| at(dir, e))?;
+    let seq = rec.with_ghost_columns().map_err(|e| at(dir, e.into()))?;
 
     let spinner = ui.spinner("calibrating");
     let t_cal = Instant::now();
@@ -817,7 +849,7 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
     report.timings.calibrate_s = Some(calibrate_s);
     report.markerset.placement = pipeline::Placement::Calibrated;
 
-    let written = pipeline::stage(dir, |stage| {
+    let written = handpose::io::atomic::write_dir_atomically(dir, |stage| {
         let mut names = pipeline::write_track_files(stage, &tracked, &report)?;
         names.extend(pipeline::write_calibration_files(
             stage,
@@ -877,7 +909,7 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
     ));
     ui.say(&format!(
         "wrote {} files into {} in {:.2} s (calibration {:.2} s, tracking {:.2} s)",
-        written.files.len(),
+        written.len(),
         dir.display(),
         t0.elapsed().as_secs_f64(),
         calibrate_s,

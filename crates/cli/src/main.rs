@@ -366,7 +366,7 @@ fn main() -> ExitCode {
     // Ctrl-C: remove the staging directories and the output directories this run created,
     // then exit 130 (the shell's status for SIGINT).
     let _ = ctrlc::set_handler(|| {
-        handpose::pipeline::remove_on_interrupt();
+        handpose::io::atomic::remove_on_interrupt();
         eprintln!("handpose: interrupted; no partial output left");
         std::process::exit(130);
     });

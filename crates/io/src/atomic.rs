@@ -6,9 +6,16 @@
 //! process dies), the destination is untouched and the temporary file is
 //! removed (on failure) or left as an obviously named `.<name>.*.tmp` file (on
 //! a crash).
+//!
+//! A set of files is written whole or not at all by [`write_dir_atomically`]: into a
+//! hidden staging directory (`tempfile`) inside the destination, moved into place only
+//! when every file succeeded. [`write_file_staged`] does the same for one file whose
+//! writer needs a path of its own (plots, C3D), and [`remove_on_interrupt`] removes what
+//! unfinished runs left, from a Ctrl-C handler.
 
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use crate::error::IoError;
 
@@ -52,6 +59,141 @@ pub fn write_atomically(
     tmp.as_file().sync_all().map_err(io_err)?;
     tmp.persist(path).map_err(|e| io_err(e.error))?;
     Ok(())
+}
+
+/// Paths that a run made and must not leave behind if it stops early: staging directories
+/// and output directories it created. Dropping a [`Litter`] removes its path; `keep`
+/// forgets it; [`remove_on_interrupt`] removes every registered path (from a signal handler).
+static LITTER: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// A registered path that is removed when this guard drops (unless kept).
+struct Litter(Option<PathBuf>);
+
+impl Litter {
+    fn register(path: PathBuf) -> Litter {
+        if let Ok(mut l) = LITTER.lock() {
+            l.push(path.clone());
+        }
+        Litter(Some(path))
+    }
+
+    fn forget(path: &Path) {
+        if let Ok(mut l) = LITTER.lock()
+            && let Some(i) = l.iter().rposition(|p| p == path)
+        {
+            l.remove(i);
+        }
+    }
+
+    fn keep(mut self) {
+        if let Some(p) = self.0.take() {
+            Litter::forget(&p);
+        }
+    }
+}
+
+impl Drop for Litter {
+    fn drop(&mut self) {
+        if let Some(p) = self.0.take() {
+            Litter::forget(&p);
+            let _ = std::fs::remove_dir_all(&p);
+        }
+    }
+}
+
+/// Removes every staging directory and every output directory created by a
+/// [`write_dir_atomically`] that has not finished, newest first, and returns how many. For a
+/// Ctrl-C handler: call it, then exit. The registry stays locked afterwards, so a writer
+/// still running cannot register anything new (it blocks until the process exits).
+pub fn remove_on_interrupt() -> usize {
+    let guard = match LITTER.lock() {
+        Ok(g) => g,
+        Err(p) => p.into_inner(),
+    };
+    let mut n = 0;
+    for p in guard.iter().rev() {
+        // A writer may still be creating files inside: try a few times.
+        for _ in 0..5 {
+            if std::fs::remove_dir_all(p).is_ok() || !p.exists() {
+                n += 1;
+                break;
+            }
+        }
+    }
+    std::mem::forget(guard);
+    n
+}
+
+/// Runs `f` on a fresh staging directory inside `dir` (created if needed), then moves every
+/// file `f` names into `dir` and returns their paths, in `f`'s order.
+///
+/// After a failure of `f` (or a Ctrl-C, with [`remove_on_interrupt`]), `dir` holds none of
+/// the new files, and is removed again if this call created it.
+pub fn write_dir_atomically<E: From<IoError>>(
+    dir: &Path,
+    f: impl FnOnce(&Path) -> Result<Vec<String>, E>,
+) -> Result<Vec<PathBuf>, E> {
+    let io_err = |path: &Path, error: std::io::Error| IoError::Io {
+        path: path.to_path_buf(),
+        error,
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(IoError::NotADirectory {
+            path: dir.to_path_buf(),
+        }
+        .into());
+    }
+    let created = !dir.exists();
+    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+    // Removed on every way out, and by [`remove_on_interrupt`] on Ctrl-C.
+    let created = created.then(|| Litter::register(dir.to_path_buf()));
+    let staging = tempfile::Builder::new()
+        .prefix(".handpose-staging-")
+        .tempdir_in(dir)
+        .map_err(|e| io_err(dir, e))?
+        .keep();
+    let _staging = Litter::register(staging.clone());
+    let names = f(&staging)?;
+    let mut written = Vec::with_capacity(names.len());
+    for name in names {
+        let to = dir.join(&name);
+        std::fs::rename(staging.join(&name), &to).map_err(|e| io_err(&to, e))?;
+        written.push(to);
+    }
+    if let Some(c) = created {
+        c.keep();
+    }
+    Ok(written)
+}
+
+/// Writes the one file `path` through a staging directory beside it
+/// ([`write_dir_atomically`]): `f` receives the path to write. Nothing is left behind on
+/// failure or Ctrl-C.
+pub fn write_file_staged<E: From<IoError>>(
+    path: &Path,
+    f: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    let (dir, name) = split_file_path(path)?;
+    write_dir_atomically(&dir, |st| {
+        f(&st.join(&name))?;
+        Ok(vec![name])
+    })
+    .map(|_| ())
+}
+
+/// A file path's directory (`.` when it has none) and file name.
+pub fn split_file_path(path: &Path) -> Result<(PathBuf, String), IoError> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| IoError::NotAFileName {
+            path: path.to_path_buf(),
+        })?;
+    Ok((dir, name))
 }
 
 #[cfg(test)]
@@ -117,5 +259,51 @@ mod tests {
         let e = write_atomically(&p, |w| w.write_all(b"x")).unwrap_err();
         assert!(matches!(e, IoError::Io { .. }));
         assert!(e.to_string().contains("out.txt"));
+    }
+
+    #[test]
+    fn a_staged_directory_is_written_whole_or_not_at_all() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("out");
+        let files = write_dir_atomically(&dir, |st| -> Result<_, IoError> {
+            std::fs::write(st.join("a.txt"), b"a").unwrap();
+            std::fs::write(st.join("b.txt"), b"b").unwrap();
+            Ok(vec!["a.txt".to_string(), "b.txt".to_string()])
+        })
+        .unwrap();
+        assert_eq!(files, vec![dir.join("a.txt"), dir.join("b.txt")]);
+        assert_eq!(entries(&dir), vec!["a.txt", "b.txt"]);
+
+        // A failure leaves the new directory removed, an existing one as it was.
+        let new = root.path().join("new");
+        let r = write_dir_atomically(&new, |st| -> Result<Vec<String>, IoError> {
+            std::fs::write(st.join("c.txt"), b"c").unwrap();
+            Err(IoError::NotAFileName { path: st.into() })
+        });
+        assert!(r.is_err());
+        assert!(!new.exists());
+        let r = write_dir_atomically(&dir, |_| -> Result<Vec<String>, IoError> {
+            Err(IoError::NotAFileName { path: "x".into() })
+        });
+        assert!(r.is_err());
+        assert_eq!(entries(&dir), vec!["a.txt", "b.txt"]);
+    }
+
+    #[test]
+    fn a_file_is_not_a_directory_for_outputs() {
+        let root = tempfile::tempdir().unwrap();
+        let f = root.path().join("f");
+        std::fs::write(&f, b"x").unwrap();
+        let e = write_dir_atomically(&f, |_| -> Result<Vec<String>, IoError> { Ok(vec![]) })
+            .unwrap_err();
+        assert!(e.to_string().ends_with(
+            "f: exists and is not a directory; give a directory (new or existing) for the outputs"
+        ));
+        write_file_staged(&root.path().join("g.txt"), |p| -> Result<(), IoError> {
+            std::fs::write(p, b"g").unwrap();
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(entries(root.path()), vec!["f", "g.txt"]);
     }
 }

@@ -5,6 +5,7 @@
 
 use std::path::PathBuf;
 
+use handpose_kinematics::KinematicsError;
 use handpose_markers::SequenceError;
 
 use crate::c3d::C3dError;
@@ -22,6 +23,18 @@ pub(crate) fn quote(s: &str) -> String {
         out.push('…');
         out
     }
+}
+
+/// What is wrong with a marker-set document (the path is added by [`IoError::MarkerSet`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MarkerSetError {
+    /// A JSON file that is not a marker set (serde_json's message and position).
+    #[error("not a marker set: {0}")]
+    Json(String),
+    /// RON that does not parse, or a marker set that does not validate.
+    #[error("{0}")]
+    Invalid(#[from] KinematicsError),
 }
 
 /// An error while reading a text format (TSV, TRC, CSV, tables), with its line.
@@ -262,6 +275,26 @@ pub enum IoError {
         /// Where (line, column) and what was wrong.
         error: JsonError,
     },
+    /// A marker-set file (RON or JSON) that is not a valid marker set.
+    #[error("{}: {error}", path.display())]
+    MarkerSet {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong.
+        error: MarkerSetError,
+    },
+    /// An output directory that exists as something else.
+    #[error("{}: exists and is not a directory; give a directory (new or existing) for the outputs", path.display())]
+    NotADirectory {
+        /// The path.
+        path: PathBuf,
+    },
+    /// An output path without a file name (`..`, `/`).
+    #[error("{}: not a file name", path.display())]
+    NotAFileName {
+        /// The path.
+        path: PathBuf,
+    },
 }
 
 impl IoError {
@@ -274,7 +307,10 @@ impl IoError {
             | Self::C3d { path, .. }
             | Self::Write { path, .. }
             | Self::Implausible { path, .. }
-            | Self::Json { path, .. } => path,
+            | Self::Json { path, .. }
+            | Self::MarkerSet { path, .. }
+            | Self::NotADirectory { path }
+            | Self::NotAFileName { path } => path,
         }
     }
 }

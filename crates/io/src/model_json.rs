@@ -81,6 +81,11 @@ use serde_json::Value;
 use crate::atomic::write_atomically;
 use crate::error::IoError;
 
+mod calibration;
+pub use calibration::{
+    CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, finite,
+};
+
 /// The `format` string this module writes and accepts.
 pub const FORMAT: &str = "handpose-model/1";
 

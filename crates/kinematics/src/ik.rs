@@ -22,6 +22,17 @@ pub enum IkMode {
     Exact,
 }
 
+impl IkMode {
+    /// The mode's name in reports and on the command line: `paper` or `exact`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            IkMode::Exact => "exact",
+            IkMode::Paper => "paper",
+        }
+    }
+}
+
 /// Where the target's elevation η lies relative to the feasible band `[B2, B1]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ElevationCheck {

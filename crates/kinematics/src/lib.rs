@@ -50,7 +50,7 @@ pub use chain::{ChainLimits, DigitChain};
 pub use glam;
 pub use hand::{Hand, HandJoints, HandSolution};
 pub use ik::{ChainPolys, DigitSolution, ElevationCheck, IkMode};
-pub use markerset::{Attachment, MarkerDef, MarkerSet};
+pub use markerset::{Attachment, BuiltinMarkerSet, MarkerDef, MarkerSet};
 pub use model::{Digit, DigitGeometry, Digits, HandModel, ScaleGroup, Side};
 pub use posture::{DOF_NAMES, DigitAngles, Posture, WristPose};
 pub use rigid::{RigidFit, fit_rigid, fit_two_markers_and_plane};
@@ -83,7 +83,7 @@ pub enum KinematicsError {
         why: String,
     },
     /// No shipped marker set has this name.
-    #[error("unknown marker set {0:?} (shipped: lien7, dorsum3-tips, glove13)")]
+    #[error("unknown marker set {:?} (shipped: {})", .0, BuiltinMarkerSet::names_list())]
     UnknownMarkerSet(String),
     /// A scale factor outside the accepted range.
     #[error("{} scale {which} must be in [{min}, {max}], got {value}", digit.name())]

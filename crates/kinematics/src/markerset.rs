@@ -58,21 +58,68 @@ pub struct MarkerSet {
     pub markers: Vec<MarkerDef>,
 }
 
-/// The RON texts of the shipped marker sets, by name.
-pub const BUILTIN_MARKER_SETS: [(&str, &str); 3] = [
-    (
-        "lien7",
-        include_str!("../../../fixtures/markersets/lien7.ron"),
-    ),
-    (
-        "dorsum3-tips",
-        include_str!("../../../fixtures/markersets/dorsum3-tips.ron"),
-    ),
-    (
-        "glove13",
-        include_str!("../../../fixtures/markersets/glove13.ron"),
-    ),
-];
+/// The shipped marker sets: the one place their names are spelled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BuiltinMarkerSet {
+    /// `lien7`: the paper's seven markers (two on the palm, the five tips).
+    Lien7,
+    /// `dorsum3-tips`: three dorsum markers and the five tips.
+    Dorsum3Tips,
+    /// `glove13`: thirteen markers of a marker glove.
+    Glove13,
+}
+
+impl BuiltinMarkerSet {
+    /// Every shipped set, in the order the documentation lists them.
+    pub const ALL: [BuiltinMarkerSet; 3] = [
+        BuiltinMarkerSet::Lien7,
+        BuiltinMarkerSet::Dorsum3Tips,
+        BuiltinMarkerSet::Glove13,
+    ];
+
+    /// The set's name (`lien7`, `dorsum3-tips`, `glove13`).
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            BuiltinMarkerSet::Lien7 => "lien7",
+            BuiltinMarkerSet::Dorsum3Tips => "dorsum3-tips",
+            BuiltinMarkerSet::Glove13 => "glove13",
+        }
+    }
+
+    /// The shipped set of this name, if there is one.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<BuiltinMarkerSet> {
+        BuiltinMarkerSet::ALL.into_iter().find(|b| b.name() == name)
+    }
+
+    /// The names of every shipped set, comma-separated (for messages and help texts).
+    #[must_use]
+    pub fn names_list() -> String {
+        BuiltinMarkerSet::ALL.map(BuiltinMarkerSet::name).join(", ")
+    }
+
+    /// The set's RON text, compiled in.
+    #[must_use]
+    pub const fn ron(self) -> &'static str {
+        match self {
+            BuiltinMarkerSet::Lien7 => include_str!("../data/markersets/lien7.ron"),
+            BuiltinMarkerSet::Dorsum3Tips => include_str!("../data/markersets/dorsum3-tips.ron"),
+            BuiltinMarkerSet::Glove13 => include_str!("../data/markersets/glove13.ron"),
+        }
+    }
+
+    /// The parsed set (the embedded texts are checked by a unit test).
+    pub fn load(self) -> Result<MarkerSet, KinematicsError> {
+        MarkerSet::from_ron(self.ron())
+    }
+}
+
+impl std::fmt::Display for BuiltinMarkerSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 impl MarkerSet {
     /// Parses and validates a marker set from RON text.
@@ -85,18 +132,16 @@ impl MarkerSet {
 
     /// One of the shipped sets by name.
     pub fn builtin(name: &str) -> Result<MarkerSet, KinematicsError> {
-        BUILTIN_MARKER_SETS
-            .iter()
-            .find(|(n, _)| *n == name)
+        BuiltinMarkerSet::from_name(name)
             .ok_or_else(|| KinematicsError::UnknownMarkerSet(name.to_string()))
-            .and_then(|(_, text)| MarkerSet::from_ron(text))
+            .and_then(BuiltinMarkerSet::load)
     }
 
     /// All shipped sets.
     pub fn builtins() -> Vec<MarkerSet> {
-        BUILTIN_MARKER_SETS
+        BuiltinMarkerSet::ALL
             .iter()
-            .filter_map(|(_, t)| MarkerSet::from_ron(t).ok())
+            .filter_map(|b| b.load().ok())
             .collect()
     }
 
@@ -213,6 +258,19 @@ impl MarkerSet {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_builtin_loads_under_its_own_name() {
+        for b in BuiltinMarkerSet::ALL {
+            assert_eq!(b.load().unwrap().name, b.name());
+            assert_eq!(BuiltinMarkerSet::from_name(b.name()), Some(b));
+        }
+        assert_eq!(BuiltinMarkerSet::from_name("nope"), None);
+        assert_eq!(
+            BuiltinMarkerSet::names_list(),
+            "lien7, dorsum3-tips, glove13"
+        );
+    }
 
     #[test]
     fn builtins_parse() {

@@ -214,7 +214,7 @@ pub struct HandModel {
 }
 
 /// The RON text of the default right hand, compiled in.
-pub const DEFAULT_MODEL_RON: &str = include_str!("../../../fixtures/models/average_right.ron");
+pub const DEFAULT_MODEL_RON: &str = include_str!("../data/models/average_right.ron");
 
 /// Range of scale factors a model accepts.
 pub const SCALE_RANGE: (f64, f64) = (0.5, 2.0);

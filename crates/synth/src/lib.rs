@@ -46,6 +46,7 @@
 #![deny(missing_docs)]
 
 mod generate;
+mod ghosts;
 mod motion;
 mod rng;
 mod scales;

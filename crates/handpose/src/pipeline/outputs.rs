@@ -1,0 +1,187 @@
+//! The files of a run: the joint and marker tables, the filled input, and
+//! [`write_outputs`], which writes all of them into a directory, whole or not at all.
+
+use std::path::{Path, PathBuf};
+
+use handpose_io::report_json::Report;
+use handpose_io::tables::{JointTable, MarkerEstimate as TableEstimate, MarkerTable};
+use handpose_kinematics::{DOF_NAMES, Hand, Posture};
+use handpose_markers::MarkerSequence;
+use handpose_tracking::{MarkerStatus, PoseEstimate};
+
+use super::plots::{fit_error_plot, plot_err, posture_views};
+use super::{PipelineError, Tracked};
+
+/// The joint table (degrees, mm) of a run.
+pub fn joint_table(tracked: &Tracked) -> JointTable {
+    JointTable {
+        names: DOF_NAMES.iter().map(|s| s.to_string()).collect(),
+        rate_hz: tracked.rate_hz,
+        rows: tracked
+            .estimates
+            .iter()
+            .map(|e| e.posture.to_dof_degrees().to_vec())
+            .collect(),
+    }
+}
+
+/// The joint angles of a run as OpenSim coordinates (`joints.mot`): the 27 DOF of the
+/// model `handpose model --osim` writes, in degrees, the wrist translation in m and the
+/// wrist rotation as intrinsic X-Y-Z Euler angles ([`handpose_io::osim::coordinates`]).
+pub fn mot_table(tracked: &Tracked) -> handpose_io::mot::MotTable {
+    handpose_io::mot::MotTable {
+        name: "joints".into(),
+        names: DOF_NAMES.iter().map(|s| s.to_string()).collect(),
+        in_degrees: true,
+        times: (0..tracked.estimates.len())
+            .map(|k| k as f64 / tracked.rate_hz)
+            .collect(),
+        rows: tracked
+            .estimates
+            .iter()
+            .map(|e| handpose_io::osim::coordinates(&e.posture).to_vec())
+            .collect(),
+    }
+}
+
+/// The input with the gaps of the hand markers filled by the run's predictions, each
+/// predicted sample marked as computed (C3D residual 0, QTM `Mixed`, CSV `filled`).
+/// Measured samples and every other column are the input's own.
+pub fn filled_sequence(
+    tracked: &Tracked,
+    seq: &MarkerSequence,
+) -> Result<MarkerSequence, PipelineError> {
+    let mut out = seq.clone();
+    for (k, e) in tracked.estimates.iter().enumerate() {
+        for (m, col) in e.markers.iter().zip(&tracked.columns) {
+            if let (MarkerStatus::Predicted, Some(p), Some(c)) = (m.status, m.position, *col)
+                && seq.frame(k)[c].is_none()
+            {
+                out.set_sample(k, c, Some(p), true)?;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The marker table of a run.
+pub fn marker_table(tracked: &Tracked) -> MarkerTable {
+    MarkerTable {
+        names: tracked
+            .markerset
+            .markers
+            .iter()
+            .map(|m| m.name.clone())
+            .collect(),
+        rate_hz: tracked.rate_hz,
+        frames: tracked
+            .estimates
+            .iter()
+            .map(|e| {
+                e.markers
+                    .iter()
+                    .map(|m| match (m.status, m.position) {
+                        (MarkerStatus::Observed, Some(p)) => TableEstimate::Observed(p),
+                        (MarkerStatus::Predicted, Some(p)) => TableEstimate::Predicted(p),
+                        _ => TableEstimate::Missing,
+                    })
+                    .collect()
+            })
+            .collect(),
+    }
+}
+
+/// Frames shown in `posture.png`: the first, the one with the most markers not observed
+/// (the earliest of those), and the last.
+pub fn posture_frames(estimates: &[PoseEstimate]) -> Vec<usize> {
+    let mut out = Vec::new();
+    if estimates.is_empty() {
+        return out;
+    }
+    out.push(0);
+    let mut best = (0, 0);
+    for (k, e) in estimates.iter().enumerate() {
+        let u = e.unobserved_count();
+        if u > best.1 {
+            best = (k, u);
+        }
+    }
+    if best.1 > 0 && !out.contains(&best.0) {
+        out.push(best.0);
+    }
+    let last = estimates.len() - 1;
+    if !out.contains(&last) {
+        out.push(last);
+    }
+    out.sort_unstable();
+    out
+}
+
+/// The files `track` writes into its output directory, always.
+pub const TRACK_FILES: [&str; 9] = [
+    "joints.csv",
+    "joints.mot",
+    "markers.csv",
+    "report.json",
+    "pose.bvh",
+    "fit_error.png",
+    "fit_error.svg",
+    "posture.png",
+    "posture.svg",
+];
+
+/// Writes `joints.csv`, `joints.mot`, `markers.csv`, `report.json`, `pose.bvh`,
+/// `fit_error.png/.svg` and `posture.png/.svg` of a run into `dir` (created if needed). Everything is written into a
+/// hidden staging directory inside `dir` first and moved into place only when all of it
+/// succeeded ([`handpose_io::atomic::write_dir_atomically`]): after a failure, `dir` holds none of the new files (and is removed again if
+/// this call created it).
+pub fn write_outputs(
+    dir: &Path,
+    tracked: &Tracked,
+    report: &Report,
+) -> Result<Vec<PathBuf>, PipelineError> {
+    handpose_io::atomic::write_dir_atomically(dir, |stage| {
+        write_track_files(stage, tracked, report)
+    })
+}
+
+/// Writes the files of [`write_outputs`] into `dir` (each whole or not at all, but not the
+/// set of them: use [`handpose_io::atomic::write_dir_atomically`] for that) and returns their names.
+pub fn write_track_files(
+    dir: &Path,
+    tracked: &Tracked,
+    report: &Report,
+) -> Result<Vec<String>, PipelineError> {
+    // The outputs are independent: write them concurrently (the pictures dominate).
+    let hand = Hand::new(tracked.model.clone())?;
+    let postures: Vec<Posture> = tracked.estimates.iter().map(|e| e.posture).collect();
+    let title = match &report.input {
+        Some(input) => format!("fit error e(j): {input}"),
+        None => "fit error e(j)".to_string(),
+    };
+    let views = posture_views(&hand, tracked, &posture_frames(&tracked.estimates));
+    let names = TRACK_FILES;
+    let write = |name: &str| -> Result<(), PipelineError> {
+        let path = dir.join(name);
+        match name {
+            "joints.csv" => Ok(joint_table(tracked).write_file(&path)?),
+            "joints.mot" => Ok(mot_table(tracked).write_file(&path)?),
+            "markers.csv" => Ok(marker_table(tracked).write_file(&path)?),
+            "report.json" => Ok(handpose_io::report_json::write(&path, report)?),
+            "pose.bvh" => Ok(handpose_io::bvh::write_bvh(
+                &path,
+                &hand,
+                &postures,
+                tracked.rate_hz,
+            )?),
+            "fit_error.png" | "fit_error.svg" => fit_error_plot(&path, tracked, &title),
+            _ => handpose_plot::posture_views(&path, &views).map_err(plot_err),
+        }
+    };
+    use rayon::prelude::*;
+    // Errors are reported in file order, whichever thread met them first.
+    let results: Vec<Result<(), PipelineError>> = names.par_iter().map(|n| write(n)).collect();
+    results.into_iter().collect::<Result<(), _>>()?;
+    let names: Vec<String> = names.iter().map(|n| n.to_string()).collect();
+    Ok(names)
+}
