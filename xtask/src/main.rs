@@ -14,9 +14,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use handpose_kinematics::HandModel;
 use handpose_kinematics::tables::Method;
-use handpose_kinematics::tables::{
-    GENERATED_PATH, GENERATED_SETTINGS, TableSettings, fit_hand_tables, render_generated,
-};
+use handpose_kinematics::tables::{GENERATED_SETTINGS, TableSettings, fit_hand_tables};
+
+mod codegen;
+use codegen::{GENERATED_PATH, render_generated};
 
 fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

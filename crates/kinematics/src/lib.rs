@@ -37,6 +37,7 @@
 
 pub mod chain;
 #[rustfmt::skip]
+#[cfg(feature = "embedded-tables")]
 mod generated;
 pub mod hand;
 pub mod ik;
