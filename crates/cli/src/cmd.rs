@@ -717,8 +717,8 @@ fn tracker_config(a: &TrackArgs) -> TrackerConfig {
             AssignmentArg::Optimal => Assignment::Optimal,
             AssignmentArg::Greedy => Assignment::Greedy,
         },
-        gate_mm: a.gate_mm.unwrap_or(d.gate_mm),
-        ghost_cost_mm: a.ghost_cost_mm.unwrap_or(d.ghost_cost_mm),
+        gate_mm: a.gate_mm,
+        ghost_cost_mm: a.ghost_cost_mm,
         fit_link_markers: a.fit_link_markers || !a.tips_only,
         ..d
     }

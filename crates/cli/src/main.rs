@@ -313,23 +313,27 @@ struct TrackArgs {
     #[arg(long)]
     paper: bool,
     /// Seed of the wrist search (modGA) and of the shuffling of unlabeled points.
-    #[arg(long, default_value_t = 0, value_name = "N")]
+    #[arg(long, default_value_t = handpose::tracking::TrackerConfig::default().seed, value_name = "N")]
     seed: u64,
     /// Identification: the paper's greedy mapping or the optimal one-to-one assignment.
     #[arg(long, value_enum, default_value = "optimal")]
     assignment: AssignmentArg,
-    /// Identification: largest cost (mm) at which a point may be given to a marker
-    /// (default: the tracker's, 40).
-    #[arg(allow_negative_numbers = true, long = "gate-mm", value_name = "F")]
-    gate_mm: Option<f64>,
-    /// Identification: cost (mm) of an occluded marker and of a ghost point (default: the
-    /// tracker's, 15).
+    /// Identification: largest cost (mm) at which a point may be given to a marker.
+    #[arg(
+        allow_negative_numbers = true,
+        long = "gate-mm",
+        value_name = "F",
+        default_value_t = handpose::tracking::TrackerConfig::default().gate_mm
+    )]
+    gate_mm: f64,
+    /// Identification: cost (mm) of an occluded marker and of a ghost point.
     #[arg(
         allow_negative_numbers = true,
         long = "ghost-cost-mm",
-        value_name = "F"
+        value_name = "F",
+        default_value_t = handpose::tracking::TrackerConfig::default().ghost_cost_mm
     )]
-    ghost_cost_mm: Option<f64>,
+    ghost_cost_mm: f64,
     /// Fit each digit to all its seen markers, tip and link markers (the default; kept for
     /// scripts that pass it).
     #[arg(long = "fit-link-markers", conflicts_with = "tips_only")]

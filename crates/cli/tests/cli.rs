@@ -697,3 +697,74 @@ fn vicon_subject_prefixes_are_matched() {
     assert_eq!(r["markerset"]["name"], "lien7");
     assert_eq!(r["markerset"]["placement"], "calibrated");
 }
+
+/// The `[default: X]` of every option of `handpose SUB --help`, by long flag.
+fn help_defaults(sub: &str) -> Vec<(String, String)> {
+    let dir = tempfile::tempdir().unwrap();
+    let help = ok(dir.path(), &[sub, "--help"]);
+    let mut out = Vec::new();
+    let mut flag: Option<String> = None;
+    for line in help.lines() {
+        let t = line.trim_start();
+        if t.starts_with('-') {
+            flag = t
+                .split([' ', ','])
+                .find(|w| w.starts_with("--"))
+                .map(str::to_string);
+        }
+        if let (Some(f), Some(i)) = (&flag, t.find("[default: ")) {
+            let rest = &t[i + "[default: ".len()..];
+            out.push((f.clone(), rest[..rest.find(']').unwrap()].to_string()));
+        }
+    }
+    out
+}
+
+/// docs/cli.md's option tables, per subcommand: (flag, default column).
+fn documented_defaults() -> Vec<(String, String, String)> {
+    let text = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/cli.md"));
+    let mut out = Vec::new();
+    let mut sub = String::new();
+    for line in text.lines() {
+        if let Some(h) = line.strip_prefix("## `handpose ") {
+            sub = h.split([' ', '`']).next().unwrap().to_string();
+        } else if line.starts_with("## ") {
+            sub.clear();
+        } else if let Some(row) = line.strip_prefix("| `")
+            && !sub.is_empty()
+        {
+            let cells: Vec<&str> = row.split(" | ").collect();
+            let Some(flag) = cells[0].split([' ', '`', ',']).find(|w| w.starts_with("--")) else {
+                continue;
+            };
+            if cells.len() > 1 {
+                out.push((sub.clone(), flag.to_string(), cells[1].replace('`', "")));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn docs_cli_md_defaults_equal_the_help_output() {
+    let documented = documented_defaults();
+    let mut compared = 0;
+    for sub in ["synth", "calibrate", "track"] {
+        for (flag, default) in help_defaults(sub) {
+            let Some((_, _, doc)) = documented
+                .iter()
+                .find(|(s, f, _)| s == sub && *f == flag)
+            else {
+                continue;
+            };
+            assert_eq!(
+                doc, &default,
+                "docs/cli.md says `handpose {sub} {flag}` defaults to {doc}, --help says {default}"
+            );
+            compared += 1;
+        }
+    }
+    // Twelve today (track's --gate-mm and --ghost-cost-mm among them): a parser that
+    // stopped finding rows must not pass by comparing nothing.
+    assert!(compared >= 12, "only {compared} defaults compared");
+}

@@ -1,0 +1,333 @@
+//! The architecture invariants of docs/architecture.md, checked by `cargo test` (after
+//! rust-analyzer's `tidy`): dependency boundaries on the resolved graph, no printing in
+//! library code, no `include_str!` reaching outside its crate, and no bootstrapping of
+//! `cargo xtask tables`. `.ci/check-boundaries` runs the first of these.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives in the workspace root")
+        .to_path_buf()
+}
+
+/// `cargo tree -p krate` with `args`, one package name (or line) per line.
+fn cargo_tree(krate: &str, args: &[&str]) -> Vec<String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .current_dir(root())
+        .args(["tree", "--offline", "-p", krate, "--prefix", "none"])
+        .args(args)
+        .output()
+        .expect("cargo tree runs");
+    assert!(
+        out.status.success(),
+        "cargo tree -p {krate}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+/// (crate, forbidden normal dependencies, why): a pattern ends in `*` for a prefix.
+const BOUNDARIES: &[(&str, &[&str], &str)] = &[
+    (
+        "handpose-markers",
+        &[
+            "handpose-*",
+            "glam",
+            "nalgebra",
+            "rayon",
+            "serde",
+            "csv",
+            "plotters",
+            "clap",
+            "indicatif",
+            "anyhow",
+        ],
+        "the marker-sequence type stands alone",
+    ),
+    (
+        "handpose-tls",
+        &[
+            "handpose-*",
+            "rayon",
+            "serde",
+            "glam",
+            "csv",
+            "plotters",
+            "clap",
+            "anyhow",
+        ],
+        "regression knows no hand",
+    ),
+    (
+        "handpose-genetic",
+        &[
+            "handpose-*",
+            "serde",
+            "glam",
+            "nalgebra",
+            "csv",
+            "plotters",
+            "clap",
+            "anyhow",
+        ],
+        "the optimiser knows no hand",
+    ),
+    (
+        "handpose-kinematics",
+        &[
+            "handpose-markers",
+            "handpose-io",
+            "handpose-genetic",
+            "rayon",
+            "csv",
+            "plotters",
+            "clap",
+            "indicatif",
+            "anyhow",
+            "tempfile",
+        ],
+        "kinematics knows nothing of files, threads or marker data",
+    ),
+    (
+        "handpose-synth",
+        &["handpose-io", "rayon", "csv", "plotters", "clap", "anyhow"],
+        "synthesis writes no files",
+    ),
+    (
+        "handpose-calibration",
+        &[
+            "handpose-io",
+            "handpose-tracking",
+            "csv",
+            "plotters",
+            "clap",
+            "indicatif",
+            "anyhow",
+        ],
+        "calibration knows no file formats",
+    ),
+    (
+        "handpose-tracking",
+        &[
+            "handpose-io",
+            "handpose-calibration",
+            "csv",
+            "plotters",
+            "clap",
+            "indicatif",
+            "anyhow",
+        ],
+        "tracking knows no file formats",
+    ),
+    (
+        "handpose-evaluate",
+        &[
+            "handpose-io",
+            "handpose-calibration",
+            "handpose-plot",
+            "handpose",
+            "csv",
+            "plotters",
+            "clap",
+            "indicatif",
+            "anyhow",
+        ],
+        "evaluation measures the tracker, it reads no files",
+    ),
+    (
+        "handpose-io",
+        &[
+            "handpose-tracking",
+            "handpose-calibration",
+            "handpose-genetic",
+            "plotters",
+            "clap",
+            "indicatif",
+            "anyhow",
+            "rayon",
+        ],
+        "io knows formats, not algorithms",
+    ),
+    (
+        "handpose-view",
+        &[
+            "handpose-tracking",
+            "handpose-calibration",
+            "handpose-genetic",
+            "handpose-synth",
+            "plotters",
+            "clap",
+            "anyhow",
+            "rayon",
+        ],
+        "the viewer takes tables and a model",
+    ),
+    (
+        "handpose-plot",
+        &["handpose-*", "clap", "anyhow"],
+        "plots take plain data",
+    ),
+];
+
+fn matches(pattern: &str, name: &str) -> bool {
+    match pattern.strip_suffix('*') {
+        Some(prefix) => name.starts_with(prefix),
+        None => name == pattern,
+    }
+}
+
+#[test]
+fn dependency_boundaries() {
+    let mut violations = Vec::new();
+    for (krate, forbidden, why) in BOUNDARIES {
+        let deps = cargo_tree(krate, &["-e", "normal", "--format", "{p}"]);
+        let mut names: Vec<&str> = deps
+            .iter()
+            .filter_map(|l| l.split_whitespace().next())
+            .filter(|n| n != krate)
+            .collect();
+        names.sort_unstable();
+        names.dedup();
+        let hits: Vec<&str> = names
+            .into_iter()
+            .filter(|n| forbidden.iter().any(|p| matches(p, n)))
+            .collect();
+        if !hits.is_empty() {
+            violations.push(format!("{krate} depends on {}: {why}", hits.join(", ")));
+        }
+    }
+    assert!(
+        violations.is_empty(),
+        "boundaries violated:\n{}",
+        violations.join("\n")
+    );
+}
+
+#[test]
+fn xtask_builds_kinematics_without_the_file_it_regenerates() {
+    let features = cargo_tree("xtask", &["-e", "features", "-i", "handpose-kinematics"]);
+    assert!(
+        !features.iter().any(|l| l.contains("\"embedded-tables\"")),
+        "xtask enables kinematics' embedded-tables:\n{}",
+        features.join("\n")
+    );
+}
+
+/// Every `.rs` file under `dir`, recursively.
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// The workspace's crate directories (`crates/*` and `xtask`).
+fn crate_dirs() -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(root().join("crates"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.join("Cargo.toml").is_file())
+        .collect();
+    dirs.push(root().join("xtask"));
+    dirs.sort();
+    dirs
+}
+
+#[test]
+fn only_the_cli_and_xtask_print() {
+    let mut offenders = Vec::new();
+    for dir in crate_dirs() {
+        let name = dir.file_name().unwrap().to_string_lossy().into_owned();
+        if name == "cli" || name == "xtask" {
+            continue;
+        }
+        let mut files = Vec::new();
+        rust_files(&dir.join("src"), &mut files);
+        for f in files {
+            let text = std::fs::read_to_string(&f).unwrap();
+            for (i, line) in text.lines().enumerate() {
+                let code = line.trim_start();
+                if code.starts_with("//") {
+                    continue; // doc examples may print
+                }
+                if ["println!", "eprintln!", "print!(", "eprint!(", "dbg!("]
+                    .iter()
+                    .any(|m| code.contains(m))
+                {
+                    offenders.push(format!("{}:{}: {code}", f.display(), i + 1));
+                }
+            }
+        }
+    }
+    assert!(
+        offenders.is_empty(),
+        "library code prints (return the text, let the CLI print it):\n{}",
+        offenders.join("\n")
+    );
+}
+
+/// `path` with its `.` and `..` components resolved lexically (links not followed).
+fn normalize(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in path.components() {
+        match c {
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            std::path::Component::CurDir => {}
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+#[test]
+fn include_str_stays_inside_its_crate() {
+    let mut offenders = Vec::new();
+    let mut seen = 0;
+    for dir in crate_dirs() {
+        let crate_dir = normalize(&dir);
+        let mut files = Vec::new();
+        for sub in ["src", "tests", "examples", "benches"] {
+            rust_files(&dir.join(sub), &mut files);
+        }
+        for f in files {
+            let text = std::fs::read_to_string(&f).unwrap();
+            for m in ["include_str!(\"", "include_bytes!(\""] {
+                for (at, _) in text.match_indices(m) {
+                    let rest = &text[at + m.len()..];
+                    let Some(end) = rest.find('"') else { continue };
+                    let target = f.parent().unwrap().join(&rest[..end]);
+                    seen += 1;
+                    // Lexically: a symbolic link into the crate does not make a file outside
+                    // it part of the package.
+                    let inside = normalize(&target).starts_with(&crate_dir);
+                    if !inside {
+                        offenders.push(format!("{}: {}", f.display(), &rest[..end]));
+                    }
+                }
+            }
+        }
+    }
+    assert!(seen > 0, "no include_str! found: the scan is broken");
+    assert!(
+        offenders.is_empty(),
+        "include_str!/include_bytes! outside the crate (cargo package drops it):\n{}",
+        offenders.join("\n")
+    );
+}
