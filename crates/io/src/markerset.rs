@@ -41,8 +41,9 @@ impl Syntax {
 pub fn parse(text: &str, syntax: Syntax) -> Result<MarkerSet, MarkerSetError> {
     match syntax {
         Syntax::Json => {
-            let set: MarkerSet =
-                serde_json::from_str(text).map_err(|e| MarkerSetError::Json(e.to_string()))?;
+            let set: MarkerSet = serde_json::from_str::<crate::model_json::MarkerSetJson>(text)
+                .map_err(|e| MarkerSetError::Json(e.to_string()))?
+                .into();
             set.validate()?;
             Ok(set)
         }

@@ -82,9 +82,12 @@ use crate::atomic::write_atomically;
 use crate::error::IoError;
 
 mod calibration;
+mod schema;
 pub use calibration::{
     CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, finite,
 };
+pub(crate) use schema::MarkerSetSection as MarkerSetJson;
+use schema::{MarkerSetSection, ModelSection, PerDigit};
 
 /// The `format` string this module writes and accepts.
 pub const FORMAT: &str = "handpose-model/1";
@@ -262,10 +265,10 @@ struct DigitSummaryOut {
 struct DocOut<'a> {
     format: &'static str,
     hand: HandName,
-    digits: Digits<DigitSummaryOut>,
-    model: &'a HandModel,
+    digits: PerDigit<DigitSummaryOut>,
+    model: ModelSection,
     #[serde(skip_serializing_if = "Option::is_none")]
-    markerset: Option<&'a MarkerSet>,
+    markerset: Option<MarkerSetSection>,
     #[serde(skip_serializing_if = "Option::is_none")]
     calibration: Option<&'a Value>,
 }
@@ -280,9 +283,9 @@ struct DigitSummaryIn {
 struct DocIn {
     format: Option<String>,
     hand: HandName,
-    digits: Digits<DigitSummaryIn>,
-    model: Option<HandModel>,
-    markerset: Option<MarkerSet>,
+    digits: PerDigit<DigitSummaryIn>,
+    model: Option<ModelSection>,
+    markerset: Option<MarkerSetSection>,
     calibration: Option<Value>,
 }
 
@@ -295,7 +298,7 @@ struct ScalesOnly {
 struct ScalesDocIn {
     format: Option<String>,
     hand: Option<HandName>,
-    digits: Digits<ScalesOnly>,
+    digits: PerDigit<ScalesOnly>,
 }
 
 #[derive(Deserialize)]
@@ -381,7 +384,7 @@ fn doc_out<'a>(
     DocOut {
         format: FORMAT,
         hand: model.side.into(),
-        digits: Digits::from_fn(|d| {
+        digits: PerDigit::from_fn(|d| {
             let (s1, s2) = model.scale(d);
             let (l1, l2) = model.segment_lengths_mm(d);
             DigitSummaryOut {
@@ -389,8 +392,8 @@ fn doc_out<'a>(
                 segment_lengths_mm: [l1, l2],
             }
         }),
-        model,
-        markerset,
+        model: model.into(),
+        markerset: markerset.map(MarkerSetSection::from),
         calibration: extra,
     }
 }
@@ -535,7 +538,9 @@ fn pair(v: [f64; 2]) -> String {
 
 fn model_from_doc(doc: DocIn) -> Result<ModelFile, JsonError> {
     check_format(doc.format.as_deref())?;
-    let Some(model) = doc.model else {
+    let digits = doc.digits.into_digits(|x| x);
+    let markerset: Option<MarkerSet> = doc.markerset.map(MarkerSet::from);
+    let Some(model) = doc.model.map(HandModel::from) else {
         return Err(JsonError::Missing(
             "\"model\" (the whole hand model; a file of only \"hand\" and \"digits\" is read by read_scales)",
         ));
@@ -550,7 +555,7 @@ fn model_from_doc(doc: DocIn) -> Result<ModelFile, JsonError> {
         });
     }
     for d in Digit::ALL {
-        let s = doc.digits.get(d);
+        let s = digits.get(d);
         let (s1, s2) = model.scale(d);
         if s.scales != [s1, s2] {
             return Err(JsonError::Disagrees {
@@ -571,12 +576,12 @@ fn model_from_doc(doc: DocIn) -> Result<ModelFile, JsonError> {
             }
         }
     }
-    if let Some(set) = &doc.markerset {
+    if let Some(set) = &markerset {
         set.validate().map_err(JsonError::Model)?;
     }
     Ok(ModelFile {
         model,
-        markerset: doc.markerset,
+        markerset,
         extra: doc.calibration,
     })
 }
@@ -625,9 +630,10 @@ pub fn truth_from_json_str(text: &str) -> Result<TruthFile, JsonError> {
 pub fn scales_from_json_str(text: &str) -> Result<ScalesFile, JsonError> {
     let doc: ScalesDocIn = parse(text)?;
     check_format(doc.format.as_deref())?;
+    let digits = doc.digits.into_digits(|x| x);
     let mut scratch = HandModel::average_right();
     for d in Digit::ALL {
-        let [s1, s2] = doc.digits.get(d).scales;
+        let [s1, s2] = digits.get(d).scales;
         scratch.set_scale(d, s1, s2).map_err(JsonError::Model)?;
     }
     Ok(ScalesFile {

@@ -460,3 +460,30 @@ proptest! {
         prop_assert!(from_json_str(&text).is_err());
     }
 }
+
+/// The schema of `MODEL.json` is pinned: renaming a field of `HandModel` or `MarkerSet`
+/// (or of anything they hold) must not change the file. If the model data itself changed
+/// on purpose, regenerate the golden file with
+/// `HANDPOSE_BLESS=1 cargo test -p handpose-io the_json_of_a_fixed_model_is_pinned`.
+#[test]
+fn the_json_of_a_fixed_model_is_pinned() {
+    let golden_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/golden/model_average_right_lien7.json");
+    let text = to_json_string(
+        &HandModel::average(Side::Right),
+        Some(&MarkerSet::builtin("lien7").unwrap()),
+        None,
+    )
+    .unwrap();
+    if std::env::var_os("HANDPOSE_BLESS").is_some() {
+        std::fs::write(&golden_path, &text).unwrap();
+    }
+    let golden = std::fs::read_to_string(&golden_path).unwrap();
+    assert!(
+        text == golden,
+        "MODEL.json of the average right hand with lien7 differs from {}",
+        golden_path.display()
+    );
+    let back = from_json_str(&golden).unwrap();
+    assert_eq!(back.model, HandModel::average(Side::Right));
+}
