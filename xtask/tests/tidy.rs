@@ -331,3 +331,82 @@ fn include_str_stays_inside_its_crate() {
         offenders.join("\n")
     );
 }
+
+/// The modules of `src` (files and directories directly under it, the root excluded) and,
+/// per module, the modules it names as `crate::NAME`.
+fn module_graph(src: &Path) -> Vec<(String, Vec<String>)> {
+    let mut modules: Vec<(String, Vec<PathBuf>)> = Vec::new();
+    for e in std::fs::read_dir(src).unwrap().flatten() {
+        let p = e.path();
+        let stem = p.file_stem().unwrap().to_string_lossy().into_owned();
+        if stem == "lib" || stem == "main" {
+            continue;
+        }
+        let mut files = Vec::new();
+        if p.is_dir() {
+            rust_files(&p, &mut files);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            files.push(p.clone());
+        }
+        match modules.iter_mut().find(|(n, _)| *n == stem) {
+            Some((_, f)) => f.extend(files),
+            None => modules.push((stem, files)),
+        }
+    }
+    let names: Vec<String> = modules.iter().map(|(n, _)| n.clone()).collect();
+    modules
+        .into_iter()
+        .map(|(name, files)| {
+            let text: String = files
+                .iter()
+                .filter(|f| !f.ends_with("tests.rs"))
+                .map(|f| std::fs::read_to_string(f).unwrap())
+                .collect();
+            let uses = names
+                .iter()
+                .filter(|m| **m != name && text.contains(&format!("crate::{m}")))
+                .cloned()
+                .collect();
+            (name, uses)
+        })
+        .collect()
+}
+
+#[test]
+fn io_has_no_module_cycles() {
+    let graph = module_graph(&root().join("crates/io/src"));
+    assert!(graph.len() > 5, "the scan found {} modules", graph.len());
+    // Depth-first search for a back edge.
+    fn visit<'a>(
+        g: &'a [(String, Vec<String>)],
+        m: &'a str,
+        path: &mut Vec<&'a str>,
+        done: &mut Vec<&'a str>,
+    ) -> Option<String> {
+        if let Some(i) = path.iter().position(|p| *p == m) {
+            return Some(format!("{} -> {m}", path[i..].join(" -> ")));
+        }
+        if done.contains(&m) {
+            return None;
+        }
+        path.push(m);
+        let (_, uses) = g.iter().find(|(n, _)| n == m)?;
+        for u in uses {
+            if let Some(c) = visit(g, u, path, done) {
+                return Some(c);
+            }
+        }
+        path.pop();
+        done.push(m);
+        None
+    }
+    let mut done = Vec::new();
+    for (m, _) in &graph {
+        let cycle = visit(&graph, m, &mut Vec::new(), &mut done);
+        assert!(
+            cycle.is_none(),
+            "module cycle in handpose-io: {}",
+            cycle.unwrap()
+        );
+    }
+}

@@ -734,7 +734,10 @@ fn documented_defaults() -> Vec<(String, String, String)> {
             && !sub.is_empty()
         {
             let cells: Vec<&str> = row.split(" | ").collect();
-            let Some(flag) = cells[0].split([' ', '`', ',']).find(|w| w.starts_with("--")) else {
+            let Some(flag) = cells[0]
+                .split([' ', '`', ','])
+                .find(|w| w.starts_with("--"))
+            else {
                 continue;
             };
             if cells.len() > 1 {
@@ -751,9 +754,7 @@ fn docs_cli_md_defaults_equal_the_help_output() {
     let mut compared = 0;
     for sub in ["synth", "calibrate", "track"] {
         for (flag, default) in help_defaults(sub) {
-            let Some((_, _, doc)) = documented
-                .iter()
-                .find(|(s, f, _)| s == sub && *f == flag)
+            let Some((_, _, doc)) = documented.iter().find(|(s, f, _)| s == sub && *f == flag)
             else {
                 continue;
             };

@@ -2,14 +2,14 @@
 //!
 //! Messages are lowercase and carry the inner detail themselves (no `source()`
 //! chain), so a caller can print one line: `path: line 14: column 5: ...`.
+//!
+//! Every error type of the crate is defined here, so that this module is a leaf: the format
+//! modules use it (and re-export their own type), it uses none of them.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use handpose_kinematics::KinematicsError;
 use handpose_markers::SequenceError;
-
-use crate::c3d::C3dError;
-use crate::model_json::JsonError;
 
 /// Longest excerpt of offending input quoted in an error message.
 const QUOTE_MAX: usize = 40;
@@ -35,6 +35,159 @@ pub enum MarkerSetError {
     /// RON that does not parse, or a marker set that does not validate.
     #[error("{0}")]
     Invalid(#[from] KinematicsError),
+}
+
+/// An error in a C3D file, with the byte offset where it was found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("byte {offset}: {kind}")]
+pub struct C3dError {
+    /// Offset from the start of the file.
+    pub offset: u64,
+    /// What was wrong.
+    pub kind: C3dErrorKind,
+}
+
+/// What was wrong in a C3D file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum C3dErrorKind {
+    /// The file ends before something it announces.
+    #[error("file ends early: {what} needs {needed} bytes, {available} present")]
+    Truncated {
+        /// What was being read.
+        what: String,
+        /// Bytes needed from the offset.
+        needed: u64,
+        /// Bytes present from the offset.
+        available: u64,
+    },
+    /// The header's second byte is not the C3D key 0x50.
+    #[error("not a c3d file: expected key 0x50 in the second header byte, found {0:#04x}")]
+    NotC3d(u8),
+    /// The header points to a parameter block that cannot be one.
+    #[error("parameter section block {0} is invalid, expected 2 or more")]
+    BadParameterBlock(u8),
+    /// An unknown processor type.
+    #[error("unknown processor type {0}, expected 84 (intel), 85 (dec) or 86 (mips)")]
+    BadProcessor(u8),
+    /// A parameter with an unknown data type.
+    #[error("parameter {name:?} has data type {found}, expected -1, 1, 2 or 4")]
+    BadParameterType {
+        /// Parameter name.
+        name: String,
+        /// The type byte.
+        found: i8,
+    },
+    /// A value that does not make sense (rate, frame count...).
+    #[error("{what} is {found}, expected {expected}")]
+    BadValue {
+        /// Which value.
+        what: String,
+        /// Its value.
+        found: String,
+        /// What it should be.
+        expected: &'static str,
+    },
+    /// A coordinate is infinite.
+    #[error("frame {frame}, point {point}: coordinate {value} is not finite")]
+    NonFinite {
+        /// 0-based frame index.
+        frame: usize,
+        /// 0-based point index.
+        point: usize,
+        /// The value.
+        value: f32,
+    },
+    /// `POINT:UNITS` is not a unit the reader knows.
+    #[error("unknown POINT:UNITS {0:?}, expected mm, cm, m or in")]
+    UnknownUnit(String),
+    /// The points do not make a valid marker sequence.
+    #[error("{0}")]
+    Sequence(SequenceError),
+}
+
+/// What is wrong with a `MODEL.json` / `TRUTH.json` document (the path is added by
+/// [`IoError::Json`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum JsonError {
+    /// Not JSON, or not the schema (a missing field, a wrong type, an unknown DOF
+    /// name, a number out of range): serde_json's message and position (1-based).
+    #[error("line {line}, column {column}: {message}")]
+    Syntax {
+        /// 1-based line (0 when the error has no position).
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What serde_json found wrong.
+        message: String,
+    },
+    /// `format` names another format or version.
+    #[error("format {found:?} is not supported, expected {expected:?}")]
+    UnsupportedFormat {
+        /// The file's `format`.
+        found: String,
+        /// [`FORMAT`].
+        expected: &'static str,
+    },
+    /// A section the reader needs is absent.
+    #[error("missing {0}")]
+    Missing(&'static str),
+    /// The summary (`hand`, `digits`) disagrees with the model.
+    #[error("{field} is {file}, but the model says {model}")]
+    Disagrees {
+        /// The summary field, e.g. `digits.index.scales`.
+        field: String,
+        /// Its value in the file.
+        file: String,
+        /// The model's value.
+        model: String,
+    },
+    /// The model, the marker set or a scale factor is invalid.
+    #[error("{0}")]
+    Model(KinematicsError),
+    /// `rate_hz` is not finite and positive.
+    #[error("rate_hz must be finite and positive, got {0}")]
+    BadRate(f64),
+    /// A frame of `TRUTH.json` (or a posture to write) is inconsistent.
+    #[error("frame {index}: {why}")]
+    Frame {
+        /// 0-based index in `frames` (or in the postures written).
+        index: usize,
+        /// What is wrong.
+        why: String,
+    },
+    /// A value to write is NaN or infinite (JSON cannot hold it).
+    #[error("frame {frame}, {name}: value {value} is not finite (json has no nan or infinity)")]
+    NonFinite {
+        /// 0-based frame index.
+        frame: usize,
+        /// The DOF name.
+        name: &'static str,
+        /// The value.
+        value: f64,
+    },
+}
+
+impl JsonError {
+    /// Attaches the file path.
+    pub fn with_path(self, path: &Path) -> IoError {
+        IoError::Json {
+            path: path.to_path_buf(),
+            error: self,
+        }
+    }
+
+    pub(crate) fn syntax(e: &serde_json::Error) -> Self {
+        let full = e.to_string();
+        let suffix = format!(" at line {} column {}", e.line(), e.column());
+        let message = full.strip_suffix(&suffix).unwrap_or(&full).to_string();
+        JsonError::Syntax {
+            line: e.line(),
+            column: e.column(),
+            message,
+        }
+    }
 }
 
 /// An error while reading a text format (TSV, TRC, CSV, tables), with its line.

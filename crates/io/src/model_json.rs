@@ -70,9 +70,7 @@
 use std::fmt;
 use std::path::Path;
 
-use handpose_kinematics::{
-    DOF_NAMES, Digit, Digits, HandModel, KinematicsError, MarkerSet, Posture, Side,
-};
+use handpose_kinematics::{DOF_NAMES, Digit, Digits, HandModel, MarkerSet, Posture, Side};
 use serde::de::{self, MapAccess, Visitor};
 use serde::ser::SerializeMap;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -96,89 +94,7 @@ pub const FORMAT: &str = "handpose-model/1";
 /// hand-written files; files written here agree exactly).
 pub const SEGMENT_LENGTH_TOLERANCE_MM: f64 = 1e-6;
 
-/// What is wrong with a `MODEL.json` / `TRUTH.json` document (the path is added by
-/// [`IoError::Json`]).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum JsonError {
-    /// Not JSON, or not the schema (a missing field, a wrong type, an unknown DOF
-    /// name, a number out of range): serde_json's message and position (1-based).
-    #[error("line {line}, column {column}: {message}")]
-    Syntax {
-        /// 1-based line (0 when the error has no position).
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// What serde_json found wrong.
-        message: String,
-    },
-    /// `format` names another format or version.
-    #[error("format {found:?} is not supported, expected {expected:?}")]
-    UnsupportedFormat {
-        /// The file's `format`.
-        found: String,
-        /// [`FORMAT`].
-        expected: &'static str,
-    },
-    /// A section the reader needs is absent.
-    #[error("missing {0}")]
-    Missing(&'static str),
-    /// The summary (`hand`, `digits`) disagrees with the model.
-    #[error("{field} is {file}, but the model says {model}")]
-    Disagrees {
-        /// The summary field, e.g. `digits.index.scales`.
-        field: String,
-        /// Its value in the file.
-        file: String,
-        /// The model's value.
-        model: String,
-    },
-    /// The model, the marker set or a scale factor is invalid.
-    #[error("{0}")]
-    Model(KinematicsError),
-    /// `rate_hz` is not finite and positive.
-    #[error("rate_hz must be finite and positive, got {0}")]
-    BadRate(f64),
-    /// A frame of `TRUTH.json` (or a posture to write) is inconsistent.
-    #[error("frame {index}: {why}")]
-    Frame {
-        /// 0-based index in `frames` (or in the postures written).
-        index: usize,
-        /// What is wrong.
-        why: String,
-    },
-    /// A value to write is NaN or infinite (JSON cannot hold it).
-    #[error("frame {frame}, {name}: value {value} is not finite (json has no nan or infinity)")]
-    NonFinite {
-        /// 0-based frame index.
-        frame: usize,
-        /// The DOF name.
-        name: &'static str,
-        /// The value.
-        value: f64,
-    },
-}
-
-impl JsonError {
-    /// Attaches the file path.
-    pub fn with_path(self, path: &Path) -> IoError {
-        IoError::Json {
-            path: path.to_path_buf(),
-            error: self,
-        }
-    }
-
-    fn syntax(e: &serde_json::Error) -> Self {
-        let full = e.to_string();
-        let suffix = format!(" at line {} column {}", e.line(), e.column());
-        let message = full.strip_suffix(&suffix).unwrap_or(&full).to_string();
-        JsonError::Syntax {
-            line: e.line(),
-            column: e.column(),
-            message,
-        }
-    }
-}
+pub use crate::error::JsonError;
 
 /// A `MODEL.json` as read: everything needed to rebuild the model exactly.
 #[derive(Debug, Clone, PartialEq)]

@@ -52,76 +52,9 @@ mod write;
 pub use number::Processor;
 pub use write::{PointFormat, WriteOptions, encode, encode_with, write};
 
-use handpose_markers::{LengthUnit, MarkerSequence, Sample, SequenceError};
+use handpose_markers::{LengthUnit, MarkerSequence, Sample};
 
-/// An error in a C3D file, with the byte offset where it was found.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("byte {offset}: {kind}")]
-pub struct C3dError {
-    /// Offset from the start of the file.
-    pub offset: u64,
-    /// What was wrong.
-    pub kind: C3dErrorKind,
-}
-
-/// What was wrong in a C3D file.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum C3dErrorKind {
-    /// The file ends before something it announces.
-    #[error("file ends early: {what} needs {needed} bytes, {available} present")]
-    Truncated {
-        /// What was being read.
-        what: String,
-        /// Bytes needed from the offset.
-        needed: u64,
-        /// Bytes present from the offset.
-        available: u64,
-    },
-    /// The header's second byte is not the C3D key 0x50.
-    #[error("not a c3d file: expected key 0x50 in the second header byte, found {0:#04x}")]
-    NotC3d(u8),
-    /// The header points to a parameter block that cannot be one.
-    #[error("parameter section block {0} is invalid, expected 2 or more")]
-    BadParameterBlock(u8),
-    /// An unknown processor type.
-    #[error("unknown processor type {0}, expected 84 (intel), 85 (dec) or 86 (mips)")]
-    BadProcessor(u8),
-    /// A parameter with an unknown data type.
-    #[error("parameter {name:?} has data type {found}, expected -1, 1, 2 or 4")]
-    BadParameterType {
-        /// Parameter name.
-        name: String,
-        /// The type byte.
-        found: i8,
-    },
-    /// A value that does not make sense (rate, frame count...).
-    #[error("{what} is {found}, expected {expected}")]
-    BadValue {
-        /// Which value.
-        what: String,
-        /// Its value.
-        found: String,
-        /// What it should be.
-        expected: &'static str,
-    },
-    /// A coordinate is infinite.
-    #[error("frame {frame}, point {point}: coordinate {value} is not finite")]
-    NonFinite {
-        /// 0-based frame index.
-        frame: usize,
-        /// 0-based point index.
-        point: usize,
-        /// The value.
-        value: f32,
-    },
-    /// `POINT:UNITS` is not a unit the reader knows.
-    #[error("unknown POINT:UNITS {0:?}, expected mm, cm, m or in")]
-    UnknownUnit(String),
-    /// The points do not make a valid marker sequence.
-    #[error("{0}")]
-    Sequence(SequenceError),
-}
+pub use crate::error::{C3dError, C3dErrorKind};
 
 fn err(offset: usize, kind: C3dErrorKind) -> C3dError {
     C3dError {
