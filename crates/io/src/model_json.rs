@@ -8,7 +8,7 @@
 //!   "digits": {                                       // the contract's summary
 //!     "thumb":  { "scales": [s1, s2], "segment_lengths_mm": [l1, l2] },
 //!     "index":  { ... }, "middle": { ... }, "ring": { ... }, "little": { ... } },
-//!   "model": { ... },          // the whole HandModel (serde form): rebuilds the model exactly
+//!   "model": { ... },          // the whole HandModel (io's schema.rs): rebuilds it exactly
 //!   "markerset": { ... },      // optional: the MarkerSet (calibrated palm-marker placement)
 //!   "calibration": { ... },    // optional: free-form (costs, verdicts, residuals)
 //!   // TRUTH.json only:
