@@ -209,7 +209,7 @@ struct SynthArgs {
     #[arg(long, value_name = "TRUTH.json")]
     truth: Option<PathBuf>,
     /// Seed of every random choice (subject, motion variation, noise, occlusions, ghosts).
-    #[arg(long, default_value_t = 0, value_name = "N")]
+    #[arg(long, default_value_t = handpose::synth::SynthParams::default().seed, value_name = "N")]
     seed: u64,
     /// Number of frames.
     #[arg(
@@ -228,7 +228,7 @@ struct SynthArgs {
     )]
     rate: f64,
     /// Marker set: lien7, dorsum3-tips, glove13 or a marker-set RON file.
-    #[arg(long, default_value = "glove13", value_name = "NAME|FILE")]
+    #[arg(long, default_value = handpose::kinematics::BuiltinMarkerSet::Glove13.name(), value_name = "NAME|FILE")]
     markerset: String,
     /// Which hand.
     #[arg(long, value_enum, default_value = "right")]
@@ -241,15 +241,15 @@ struct SynthArgs {
     #[arg(
         allow_negative_numbers = true,
         long = "noise-mm",
-        default_value_t = 0.5,
+        default_value_t = handpose::synth::SynthParams::default().noise_mm,
         value_name = "F"
     )]
     noise_mm: f64,
     /// Number of occlusion intervals (0.1–0.3 s each; tips are likelier).
-    #[arg(long, default_value_t = 0, value_name = "N")]
+    #[arg(long, default_value_t = handpose::synth::SynthParams::default().occlusions, value_name = "N")]
     occlusions: usize,
     /// Largest number of ghost points per frame (a third of them persistent distractors).
-    #[arg(long, default_value_t = 0, value_name = "N")]
+    #[arg(long, default_value_t = handpose::synth::SynthParams::default().ghosts, value_name = "N")]
     ghosts: usize,
     /// The motion.
     #[arg(long, value_enum, default_value = "grasp")]
