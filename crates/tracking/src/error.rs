@@ -73,7 +73,7 @@ pub enum TrackingError {
         /// The limit ([`crate::MAX_POINTS`]).
         max: usize,
     },
-    /// A frame without any observation (no sample, or no point).
+    /// A first frame without any observation (later empty frames are predicted).
     #[error("frame {frame}: the frame is empty (no marker observed)")]
     EmptyFrame {
         /// 0-based frame index.

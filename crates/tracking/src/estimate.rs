@@ -64,6 +64,14 @@ pub enum Event {
         /// Index of the marker in the set.
         marker: usize,
     },
+    /// A labeled sample was rejected as a glitch: no posture of the hand puts it where it
+    /// is, given the frame's other samples (see
+    /// [`GLITCH_MARGIN_MM`](crate::GLITCH_MARGIN_MM)). It was not fitted; the marker is
+    /// reported as not observed.
+    Rejected {
+        /// Index of the marker in the set.
+        marker: usize,
+    },
     /// An observed tip is farther than [`SUSPECT_MM`](crate::SUSPECT_MM) from the digit
     /// fit to it (its part of the fit error `e(j)` is high): the observation, the
     /// identification or the model is in doubt in this frame.

@@ -142,8 +142,10 @@ mod digit;
 mod error;
 mod estimate;
 mod fit;
+mod glitch;
 mod identify;
 mod occlusion;
+mod reacquire;
 mod sequence;
 mod state;
 mod subject;
@@ -157,7 +159,11 @@ pub use config::{Assignment, TrackerConfig, WristSearch};
 pub use error::TrackingError;
 pub use estimate::{Event, MarkerEstimate, MarkerStatus, PoseEstimate, WristSource};
 pub use fit::PARTIAL_PRIOR_MM;
+pub use glitch::GLITCH_MARGIN_MM;
 pub use handpose_kinematics::IkMode;
+pub use reacquire::{
+    LOST_AFTER_S, MAX_CANDIDATES, MAX_SEARCH_POINTS, MIN_UNANCHORED, SHAPE_TOLERANCE_MM, SUPPORT_MM,
+};
 pub use sequence::{track_labeled, track_unlabeled};
 pub use tracker::{MAX_POINTS, Tracker};
 pub use verify::{CONSISTENT_MM, DROP_MM, REACQUIRE_GATE_MM, STUCK_MM, SUSPECT_MM};

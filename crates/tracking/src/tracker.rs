@@ -10,8 +10,10 @@ use crate::digit::{MAX_DIGIT_MARKERS, positions};
 use crate::error::TrackingError;
 use crate::estimate::{Event, MarkerEstimate, MarkerStatus, PoseEstimate, WristSource};
 use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
+use crate::glitch::reject_glitches;
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
 use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
+use crate::reacquire;
 use crate::state::{FrameFit, State, offset_of};
 use crate::subject::SubjectCache;
 use crate::verify::{Frame, SUSPECT_MM, VerifyScratch, verify};
@@ -133,12 +135,16 @@ impl Tracker {
     }
 
     /// Tracks one labeled frame: `samples` in marker-set order, `None` for a marker not seen.
+    /// A sample that no posture can put where it is, given the others (a glitch, see
+    /// [`GLITCH_MARGIN_MM`](crate::GLITCH_MARGIN_MM)), is not fitted: the marker is
+    /// treated as not seen and the estimate has an [`Event::Rejected`]. After the first
+    /// frame, a frame with no sample (the hand hidden) is predicted.
     ///
     /// # Errors
     /// [`TrackingError::SampleCount`], [`TrackingError::NonFiniteSample`],
-    /// [`TrackingError::EmptyFrame`], [`TrackingError::NonFiniteTime`],
-    /// [`TrackingError::TimeNotIncreasing`], and on the first frame
-    /// [`TrackingError::NoWrist`] when fewer than two palm markers are seen.
+    /// [`TrackingError::NonFiniteTime`], [`TrackingError::TimeNotIncreasing`], and on the
+    /// first frame [`TrackingError::EmptyFrame`] and [`TrackingError::NoWrist`] when fewer
+    /// than two palm markers are seen.
     pub fn push_labeled(
         &mut self,
         time_s: f64,
@@ -163,12 +169,14 @@ impl Tracker {
                 });
             }
         }
-        if samples.iter().all(Option::is_none) {
+        if self.state.is_none() && samples.iter().all(Option::is_none) {
             return Err(TrackingError::EmptyFrame { frame });
         }
         let obs = &mut self.input.obs;
         obs.clear();
         obs.extend(samples.iter().map(|s| s.map(DVec3::from_array)));
+        let mut rejected = Vec::new();
+        reject_glitches(&self.compiled, obs, &mut rejected);
         let r = step(
             &self.compiled,
             self.state.as_ref(),
@@ -177,15 +185,20 @@ impl Tracker {
             None,
             &mut self.scratch,
         )?;
-        Ok(self.commit(r, Vec::new()))
+        let events = rejected
+            .into_iter()
+            .map(|marker| Event::Rejected { marker })
+            .collect();
+        Ok(self.commit(r, events))
     }
 
     /// Tracks one unlabeled frame: an anonymous set of points, which may include points of
-    /// other objects. The points are identified (see the crate docs), ghosts rejected.
+    /// other objects. The points are identified (see the crate docs), ghosts rejected. An
+    /// empty set (the hand hidden) is predicted.
     ///
     /// # Errors
     /// [`TrackingError::FirstFrameUnlabeled`] before any labeled frame,
-    /// [`TrackingError::EmptyFrame`], [`TrackingError::TooManyPoints`],
+    /// [`TrackingError::TooManyPoints`],
     /// [`TrackingError::NonFinitePoint`], [`TrackingError::NonFiniteTime`],
     /// [`TrackingError::TimeNotIncreasing`].
     pub fn push_unlabeled(
@@ -196,9 +209,6 @@ impl Tracker {
         let frame = self.frames();
         if self.state.is_none() {
             return Err(TrackingError::FirstFrameUnlabeled);
-        }
-        if points.is_empty() {
-            return Err(TrackingError::EmptyFrame { frame });
         }
         if points.len() > MAX_POINTS {
             return Err(TrackingError::TooManyPoints {
@@ -305,7 +315,17 @@ fn identify_frame(
     events: &mut Vec<Event>,
 ) {
     let s = &mut scratch.identify;
-    let pred = st.predict(c, time_s - st.time);
+    let mut pred = st.predict(c, time_s - st.time);
+    // A lost palm is searched for by its shape (issue #14: a hand hidden for seconds).
+    let lost = reacquire::palm_lost(c, st);
+    let found = if lost {
+        reacquire::reacquire(c, st, &pred, points)
+    } else {
+        None
+    };
+    if let Some(w) = found {
+        pred.wrist = w;
+    }
     let mut wrist = pred.wrist;
     let point_of = &mut input.point_of;
     identify(
@@ -319,6 +339,11 @@ fn identify_frame(
         s,
         point_of,
     );
+    // Lost and not found: only markers on their own world track keep their points.
+    let guessing = lost && found.is_none();
+    if guessing {
+        reacquire::keep_tracked(c, st, time_s, point_of);
+    }
     if c.config.second_pass
         && let Some(w) = refit_wrist(c, &pred, points, point_of, s)
     {
@@ -342,6 +367,10 @@ fn identify_frame(
         points,
     };
     verify(c, st, &frame, point_of, &mut scratch.verify, events);
+    if guessing {
+        reacquire::keep_tracked(c, st, time_s, point_of);
+    }
+    reacquire::drop_unanchored(c, point_of);
     input.obs.clear();
     input.obs.resize(c.len(), None);
     input.taken.clear();

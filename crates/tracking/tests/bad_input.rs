@@ -76,10 +76,9 @@ fn bad_frames_are_errors() {
         Err(TrackingError::TimeNotIncreasing { .. })
     ));
     // unlabeled: empty, NaN, too many points
-    assert_eq!(
-        t.push_unlabeled(1.1, &[]),
-        Err(TrackingError::EmptyFrame { frame: 1 })
-    );
+    // an empty frame after the first is the hand hidden: predicted (issue #14)
+    let hidden = t.clone().push_unlabeled(1.1, &[]).unwrap();
+    assert_eq!(hidden.wrist, handpose_tracking::WristSource::Predicted);
     assert!(matches!(
         t.push_unlabeled(1.1, &[[0.0, 0.0, f64::INFINITY]]),
         Err(TrackingError::NonFinitePoint { point: 0, .. })
