@@ -254,7 +254,7 @@ pub struct ReportEvent {
     /// Last frame of an interval (suspect), absent for a single-frame event.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub end: Option<usize>,
-    /// `reidentified` or `suspect`.
+    /// `reidentified`, `suspect` or `rejected` (a labeled sample not fitted as a glitch).
     pub kind: &'static str,
     /// The marker's name.
     pub marker: String,
@@ -291,6 +291,14 @@ fn report_events<'a>(
                 }
                 Event::Suspect { marker } if marker < names.len() => {
                     suspect_now[marker] = true;
+                }
+                Event::Rejected { marker } if marker < names.len() => {
+                    out.push(ReportEvent {
+                        frame: k,
+                        end: None,
+                        kind: "rejected",
+                        marker: names[marker].clone(),
+                    });
                 }
                 _ => {}
             }
@@ -795,8 +803,10 @@ pub struct Report {
     pub disappeared: usize,
     /// Points re-identified by the check of the labels against the model (unlabeled).
     pub reidentified: usize,
-    /// Re-identifications and suspect intervals (an observed tip far from its fit), in
-    /// frame order; what `handpose view` marks on its timeline.
+    /// Labeled samples rejected as glitches (not fitted; events of kind `rejected`).
+    pub rejected: usize,
+    /// Re-identifications, suspect intervals (an observed tip far from its fit) and
+    /// rejected glitches, in frame order; what `handpose view` marks on its timeline.
     pub events: Vec<ReportEvent>,
     /// Unlabeled mode: identification checked against the file's labels.
     pub identification: Option<Identification>,
@@ -847,7 +857,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
                 Event::GhostRejected { .. } => ghosts += 1,
                 Event::Reappeared { .. } => reappeared += 1,
                 Event::Disappeared { .. } => disappeared += 1,
-                Event::Reidentified { .. } | Event::Suspect { .. } => {}
+                Event::Reidentified { .. } | Event::Suspect { .. } | Event::Rejected { .. } => {}
             }
         }
         match e.wrist {
@@ -881,6 +891,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
         input: None,
         model: None,
         reidentified: events.iter().filter(|e| e.kind == "reidentified").count(),
+        rejected: events.iter().filter(|e| e.kind == "rejected").count(),
         events,
         markerset: MarkerSetChoice {
             name: set.name.clone(),
