@@ -448,6 +448,11 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
                 }
             }
             handpose::calibration::Verdict::Undetermined { reason } => {
+                crate::ui::warn(&format!(
+                    "{}: the {} is not determined by the data ({reason}): MODEL.json keeps the start model's scales for it",
+                    a.input.display(),
+                    d.name()
+                ));
                 format!("undetermined ({reason})")
             }
         };
@@ -599,6 +604,15 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     report.markerset = chosen.choice;
     report.warnings = file.warnings.clone();
     report.warnings.extend(warnings);
+    // Glitches the tracker did not fit (issue #14): one warning, the events list each.
+    if let Some(first) = report.events.iter().find(|e| e.kind == "rejected") {
+        let w = format!(
+            "{} sample(s) rejected as glitches, not fitted: no hand posture puts them where they are (first: {} in frame {}; all under events of kind \"rejected\" in report.json)",
+            report.rejected, first.marker, first.frame
+        );
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+        report.warnings.push(w);
+    }
     // The filled markers under the file's own labels, with its own header.
     let filled = pipeline::filled_sequence(&tracked, &seq)
         .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
