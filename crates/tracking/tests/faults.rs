@@ -602,3 +602,110 @@ fn labeled_frames_with_the_hand_hidden_are_predicted() {
     let e = t.push_unlabeled(10.0, &[]).unwrap();
     assert_eq!(e.wrist, WristSource::Predicted);
 }
+
+/// Per marker, the point it took, through `map` (the index of that point in the
+/// reference order).
+fn taken(est: &PoseEstimate, map: &[usize]) -> Vec<Option<usize>> {
+    est.markers
+        .iter()
+        .map(|m| m.point.map(|j| map[j]))
+        .collect()
+}
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A synthetic recording with occlusions and ghosts (100 Hz, 20 frames) per seed.
+    fn recording(seed: u64) -> handpose_synth::Synthetic {
+        generate(
+            &HandModel::average(Side::Right),
+            &MarkerSet::builtin("glove13").unwrap(),
+            &SynthParams {
+                seed,
+                frames: 20,
+                rate_hz: 100.0,
+                motion: Motion::Mixed,
+                occlusions: 6,
+                ghosts: 2,
+                ..SynthParams::default()
+            },
+        )
+        .unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+        /// Any order of a frame's points gives the same labels (and the same posture).
+        #[test]
+        fn point_order_does_not_change_labels(seed in 0u64..1000, shuffle_seed in any::<u64>()) {
+            let syn = recording(seed);
+            let new = || Tracker::new(syn.model.clone(), syn.markerset.clone(), TrackerConfig::default()).unwrap();
+            let (mut a, mut b) = (new(), new());
+            a.push_labeled(0.0, syn.labeled.frame(0)).unwrap();
+            b.push_labeled(0.0, syn.labeled.frame(0)).unwrap();
+            for k in 1..20 {
+                let t = syn.labeled.time_s(k);
+                let n = syn.unlabeled[k].len();
+                let mut f = Frame {
+                    time_s: t,
+                    points: syn.unlabeled[k].clone(),
+                    truth: (0..n).map(Some).collect(),
+                };
+                shuffle(&mut f, shuffle_seed ^ k as u64);
+                // truth[j] is now the original index of shuffled point j.
+                let map: Vec<usize> = f.truth.iter().map(|t| t.unwrap()).collect();
+                let ea = a.push_unlabeled(t, &syn.unlabeled[k]).unwrap();
+                let eb = b.push_unlabeled(t, &f.points).unwrap();
+                let identity: Vec<usize> = (0..n).collect();
+                prop_assert_eq!(taken(&ea, &identity), taken(&eb, &map), "frame {}", k);
+                prop_assert_eq!(ea.posture, eb.posture, "frame {}", k);
+            }
+        }
+
+        /// A distractor far from the hand (0.5–2 m from every point of the frame) never
+        /// changes a label: every marker takes the same point with and without it.
+        #[test]
+        fn far_distractor_does_not_change_labels(
+            seed in 0u64..1000,
+            dir in prop::array::uniform3(-1.0f64..1.0),
+            dist in 500.0f64..2000.0,
+        ) {
+            let norm = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+            prop_assume!(norm > 0.1);
+            let syn = recording(seed);
+            let new = || Tracker::new(syn.model.clone(), syn.markerset.clone(), TrackerConfig::default()).unwrap();
+            let (mut a, mut b) = (new(), new());
+            a.push_labeled(0.0, syn.labeled.frame(0)).unwrap();
+            b.push_labeled(0.0, syn.labeled.frame(0)).unwrap();
+            for k in 1..20 {
+                let t = syn.labeled.time_s(k);
+                let pts = &syn.unlabeled[k];
+                let n = pts.len();
+                // From the frame's centroid, `dist` beyond its farthest point.
+                let c = pts.iter().fold([0.0; 3], |s, p| [s[0] + p[0], s[1] + p[1], s[2] + p[2]]);
+                let c = c.map(|v| v / n.max(1) as f64);
+                let r = pts
+                    .iter()
+                    .map(|p| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt())
+                    .fold(0.0, f64::max);
+                let far = [0, 1, 2].map(|i| c[i] + dir[i] / norm * (r + dist));
+                let mut with = pts.clone();
+                with.insert(k % (n + 1), far);
+                let at = k % (n + 1);
+                // Map the indices of `with` back to those of `pts`.
+                let map: Vec<usize> = (0..=n)
+                    .map(|j| if j < at { j } else if j == at { usize::MAX } else { j - 1 })
+                    .collect();
+                let ea = a.push_unlabeled(t, pts).unwrap();
+                let eb = b.push_unlabeled(t, &with).unwrap();
+                let identity: Vec<usize> = (0..n).collect();
+                prop_assert_eq!(taken(&ea, &identity), taken(&eb, &map), "frame {}", k);
+                let ghost = Event::GhostRejected { point: at };
+                prop_assert!(eb.events.contains(&ghost), "frame {}", k);
+                prop_assert_eq!(ea.posture, eb.posture, "frame {}", k);
+            }
+        }
+    }
+}
