@@ -44,6 +44,11 @@
 //!    [`TrackerConfig::second_pass`], the wrist is re-fit to the identified palm markers and
 //!    the hidden markers re-predicted in that frame before a second assignment. Points given
 //!    to no marker are reported as [`Event::GhostRejected`].
+//!    When every palm marker was hidden in the last frame (the hand lost), the palm is
+//!    first searched for by its shape among the points (`reacquire` module,
+//!    [`SHAPE_TOLERANCE_MM`]) and the identification made in the palm frame found; until
+//!    it is found, markers hidden in the last frame take no point (issue #14: a hand hidden
+//!    for seconds comes back far from its prediction).
 //! 3. **Verification** of the identification against the model (`verify` module): a digit
 //!    whose chain cannot hold its points at all (chain residual above [`STUCK_MM`]: the link
 //!    marker far from where the tip's IK puts it) gives up the point farther from the
@@ -53,6 +58,9 @@
 //!    another marker seen takes a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //!    prediction, when its chain holds it within [`CONSISTENT_MM`]. Each change is an
 //!    [`Event::Reidentified`].
+//!    Labeled frames instead drop glitches: a sample farther from most of the frame's
+//!    samples than any posture allows ([`GLITCH_MARGIN_MM`]) is not fitted and reported as
+//!    [`Event::Rejected`].
 //! 4. **Wrist fit** (§4.1): Kabsch ([`fit_rigid`](handpose_kinematics::fit_rigid)) with three
 //!    or more palm markers ([`WristSource::Rigid`]); with two, the modGA search of the
 //!    alignment measure ([`wrist`] module docs) seeded by the closed form
