@@ -32,7 +32,7 @@ pub struct ReportEvent {
     /// Last frame of an interval (suspect), absent for a single-frame event.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub end: Option<usize>,
-    /// `reidentified` or `suspect`.
+    /// `reidentified`, `suspect` or `rejected` (a labeled sample not fitted as a glitch).
     pub kind: &'static str,
     /// The marker's name.
     pub marker: String,
@@ -192,8 +192,10 @@ pub struct Report {
     pub disappeared: usize,
     /// Points re-identified by the check of the labels against the model (unlabeled).
     pub reidentified: usize,
-    /// Re-identifications and suspect intervals (an observed tip far from its fit), in
-    /// frame order; what `handpose view` marks on its timeline.
+    /// Labeled samples rejected as glitches (not fitted; events of kind `rejected`).
+    pub rejected: usize,
+    /// Re-identifications, suspect intervals (an observed tip far from its fit) and
+    /// rejected glitches, in frame order; what `handpose view` marks on its timeline.
     pub events: Vec<ReportEvent>,
     /// Unlabeled mode: identification checked against the file's labels.
     pub identification: Option<Identification>,

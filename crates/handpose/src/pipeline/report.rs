@@ -45,6 +45,14 @@ fn report_events<'a>(
                 Event::Suspect { marker } if marker < names.len() => {
                     suspect_now[marker] = true;
                 }
+                Event::Rejected { marker } if marker < names.len() => {
+                    out.push(ReportEvent {
+                        frame: k,
+                        end: None,
+                        kind: "rejected",
+                        marker: names[marker].clone(),
+                    });
+                }
                 _ => {}
             }
         }
@@ -149,7 +157,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
                 Event::GhostRejected { .. } => ghosts += 1,
                 Event::Reappeared { .. } => reappeared += 1,
                 Event::Disappeared { .. } => disappeared += 1,
-                Event::Reidentified { .. } | Event::Suspect { .. } => {}
+                Event::Reidentified { .. } | Event::Suspect { .. } | Event::Rejected { .. } => {}
             }
         }
         match e.wrist {
@@ -183,6 +191,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
         input: None,
         model: None,
         reidentified: events.iter().filter(|e| e.kind == "reidentified").count(),
+        rejected: events.iter().filter(|e| e.kind == "rejected").count(),
         events,
         markerset: MarkerSetChoice {
             name: set.name.clone(),
