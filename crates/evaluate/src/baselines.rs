@@ -33,13 +33,12 @@
 use std::collections::HashMap;
 use std::ops::Range;
 
+use handpose_fill::interp::{pchip3, spline3};
+use handpose_fill::ridge::RidgeFit;
+use handpose_fill::rows::{Design, HandRows};
+use handpose_fill::{Gap, HandFrames};
 use handpose_kinematics::glam::DVec3;
 use serde::Serialize;
-
-use crate::frame::HandFrames;
-use crate::inject::Gap;
-use crate::interp::{NaturalSpline, Pchip};
-use crate::ridge::{Gram, RidgeFit};
 
 /// Parameters of the baselines.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -141,8 +140,8 @@ impl Offline {
     }
 }
 
-/// Ridge fits by (target finger, input mask, training frames), with their input columns.
-type FitCache = HashMap<(usize, u128, usize, usize), Option<(RidgeFit, Vec<usize>)>>;
+/// Ridge fits by (target finger, input mask, training frames), with their design.
+type FitCache = HashMap<(usize, u128, usize, usize), Option<(RidgeFit, Design)>>;
 
 /// Predictions per gap, per hidden frame (world, mm).
 pub type Predictions = Vec<Vec<Option<DVec3>>>;
@@ -150,24 +149,9 @@ pub type Predictions = Vec<Vec<Option<DVec3>>>;
 /// The baselines over one corrupted recording.
 #[derive(Debug, Clone)]
 pub struct Baselines<'a> {
-    samples: &'a [Vec<Option<DVec3>>],
-    frames: HandFrames,
-    fingers: Vec<usize>,
-    /// Per frame, the regression row of the finger markers.
-    rows: Vec<Row>,
+    rows: HandRows<'a>,
     dt: f64,
     params: BaselineParams,
-}
-
-/// One frame's finger markers in the back-of-hand frame.
-#[derive(Debug, Clone)]
-struct Row {
-    /// Hand-frame coordinates of every finger marker (0 where not seen).
-    x: Vec<f64>,
-    /// Bit `c`: finger marker `c` seen.
-    mask: u128,
-    /// The frame has its own back-of-hand frame (palm markers seen).
-    framed: bool,
 }
 
 impl<'a> Baselines<'a> {
@@ -181,32 +165,8 @@ impl<'a> Baselines<'a> {
         fingers: &[usize],
         params: BaselineParams,
     ) -> Baselines<'a> {
-        let frames = HandFrames::from_palm(samples, palm);
-        let fingers: Vec<usize> = fingers.iter().copied().take(128).collect();
-        let rows = samples
-            .iter()
-            .enumerate()
-            .map(|(k, f)| {
-                let mut x = vec![0.0; 3 * fingers.len()];
-                let mut mask = 0u128;
-                for (c, &m) in fingers.iter().enumerate() {
-                    if let Some(p) = f[m] {
-                        x[3 * c..3 * c + 3].copy_from_slice(&frames.to_hand(k, p).to_array());
-                        mask |= 1 << c;
-                    }
-                }
-                Row {
-                    x,
-                    mask,
-                    framed: frames.own(k).is_some(),
-                }
-            })
-            .collect();
         Baselines {
-            samples,
-            frames,
-            fingers,
-            rows,
+            rows: HandRows::new(samples, palm, fingers),
             dt: 1.0 / rate_hz,
             params,
         }
@@ -214,56 +174,16 @@ impl<'a> Baselines<'a> {
 
     /// The back-of-hand frames.
     pub fn hand_frames(&self) -> &HandFrames {
-        &self.frames
+        self.rows.hand_frames()
     }
 
     fn hand(&self, k: usize, m: usize) -> Option<DVec3> {
-        self.samples[k][m].map(|p| self.frames.to_hand(k, p))
-    }
-
-    /// The ridge fit of finger `target` (index into the finger markers) on the fingers of
-    /// `mask`, over the frames `train` in which the back-of-hand frame, the target and
-    /// every one of those fingers were seen; with the columns of its inputs.
-    fn fit(
-        &self,
-        target: usize,
-        mask: u128,
-        train: Range<usize>,
-    ) -> Option<(RidgeFit, Vec<usize>)> {
-        let inputs: Vec<usize> = (0..self.fingers.len())
-            .filter(|&c| c != target && mask & (1 << c) != 0)
-            .collect();
-        if inputs.is_empty() {
-            return None;
-        }
-        let need = inputs.iter().fold(1u128 << target, |m, &c| m | 1 << c);
-        let cols: Vec<usize> = inputs
-            .iter()
-            .chain(std::iter::once(&target))
-            .flat_map(|&c| 3 * c..3 * c + 3)
-            .collect();
-        let p = cols.len() - 3;
-        let mut gram = Gram::new(cols.len());
-        let mut x = vec![0.0; cols.len()];
-        for row in &self.rows[train] {
-            if row.framed && row.mask & need == need {
-                for (v, &c) in x.iter_mut().zip(&cols) {
-                    *v = row.x[c];
-                }
-                gram.add(&x);
-            }
-        }
-        let fit = gram.fit(
-            &(0..p).collect::<Vec<_>>(),
-            &[p, p + 1, p + 2],
-            self.params.ridge_mm2,
-            p + self.params.min_extra_rows,
-        )?;
-        Some((fit, cols[..p].to_vec()))
+        self.rows.hand(k, m)
     }
 
     /// Ridge predictions (hand frame) of finger `target` in `frames`, each from the fingers
-    /// seen in that frame, fit on the frames `train`.
+    /// seen in that frame, fit on the frames `train` in which the back-of-hand frame, the
+    /// target and every one of those fingers were seen.
     fn ridge(
         &self,
         target: usize,
@@ -273,22 +193,26 @@ impl<'a> Baselines<'a> {
     ) -> Vec<Option<DVec3>> {
         frames
             .map(|k| {
-                let row = &self.rows[k];
-                let mask = row.mask & !(1 << target);
+                let mask = self.rows.mask(k) & !(1 << target);
                 let fit = cache
                     .entry((target, mask, train.start, train.end))
-                    .or_insert_with(|| self.fit(target, mask, train.clone()));
-                fit.as_ref().map(|(f, cols)| {
-                    let x: Vec<f64> = cols.iter().map(|&c| row.x[c]).collect();
-                    let y = f.predict(&x);
-                    DVec3::new(y[0], y[1], y[2])
-                })
+                    .or_insert_with(|| {
+                        let d = self.rows.design(target, mask)?;
+                        let f = self.rows.fit(
+                            &d,
+                            train.clone(),
+                            self.params.ridge_mm2,
+                            self.params.min_extra_rows,
+                        )?;
+                        Some((f, d))
+                    });
+                fit.as_ref().map(|(f, d)| self.rows.predict(d, f, k))
             })
             .collect()
     }
 
     fn finger(&self, marker: usize) -> Option<usize> {
-        self.fingers.iter().position(|&m| m == marker)
+        self.rows.finger(marker)
     }
 
     /// The last seen frame before `start` and the seen frame before it, if any.
@@ -344,7 +268,7 @@ impl<'a> Baselines<'a> {
                     (None, _) => hold,
                 };
                 for (p, h) in preds.iter_mut().zip([hold, dv, r, blend, corrected]) {
-                    p.push(Some(self.frames.to_world(k, h)));
+                    p.push(Some(self.hand_frames().to_world(k, h)));
                 }
             }
             for (o, p) in out.iter_mut().zip(preds) {
@@ -357,7 +281,7 @@ impl<'a> Baselines<'a> {
     /// The seen frames next to a gap: up to [`BaselineParams::knots`] contiguous seen frames
     /// before it and after it.
     fn knots(&self, gap: &Gap) -> (Vec<usize>, Vec<usize>) {
-        let seen = |k: usize| self.samples[k][gap.marker].is_some();
+        let seen = |k: usize| self.rows.samples()[k][gap.marker].is_some();
         let w = self.params.knots.max(1);
         let mut left: Vec<usize> = (0..gap.start)
             .rev()
@@ -365,7 +289,7 @@ impl<'a> Baselines<'a> {
             .take_while(|&k| seen(k))
             .collect();
         left.reverse();
-        let right: Vec<usize> = (gap.start + gap.len..self.samples.len())
+        let right: Vec<usize> = (gap.start + gap.len..self.rows.len())
             .take(w)
             .take_while(|&k| seen(k))
             .collect();
@@ -375,7 +299,7 @@ impl<'a> Baselines<'a> {
     /// Every two-sided baseline's predictions of `gaps`, in [`Offline::ALL`] order.
     pub fn offline(&self, gaps: &[Gap]) -> Vec<(Offline, Predictions)> {
         let mut cache = HashMap::new();
-        let all = 0..self.samples.len();
+        let all = 0..self.rows.len();
         let mut out: Vec<(Offline, Predictions)> =
             Offline::ALL.iter().map(|&c| (c, Vec::new())).collect();
         for gap in gaps {
@@ -390,15 +314,15 @@ impl<'a> Baselines<'a> {
             let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
             let world: Vec<DVec3> = knots
                 .iter()
-                .map(|&k| self.samples[k][gap.marker].unwrap_or_default())
+                .map(|&k| self.rows.samples()[k][gap.marker].unwrap_or_default())
                 .collect();
             let hand: Vec<DVec3> = knots
                 .iter()
                 .map(|&k| self.hand(k, gap.marker).unwrap_or_default())
                 .collect();
             let ends = [left.last(), right.first()];
-            let spline = Interp3::new(&ts, &world, NaturalSpline::new, NaturalSpline::eval);
-            let pchip = Interp3::new(&ts, &hand, Pchip::new, Pchip::eval);
+            let spline = spline3(&ts, &world).expect("knots at distinct increasing frames");
+            let pchip = pchip3(&ts, &hand).expect("knots at distinct increasing frames");
             // Whole-file ridge at the knots and in the gap, and PCHIP of its residual.
             let ridge = self.finger(gap.marker).and_then(|t| {
                 let at_knots: Option<Vec<DVec3>> = self
@@ -411,10 +335,7 @@ impl<'a> Baselines<'a> {
                     .collect();
                 let residual: Vec<DVec3> =
                     hand.iter().zip(at_knots?).map(|(h, r)| *h - r).collect();
-                Some((
-                    in_gap?,
-                    Interp3::new(&ts, &residual, Pchip::new, Pchip::eval),
-                ))
+                Some((in_gap?, pchip3(&ts, &residual)?))
             });
             let mut preds: [Vec<Option<DVec3>>; 4] = Default::default();
             for (j, k) in gap.frames().enumerate() {
@@ -422,13 +343,13 @@ impl<'a> Baselines<'a> {
                 let linear = match ends {
                     [Some(&a), Some(&b)] => {
                         let (pa, pb) = (
-                            self.samples[a][gap.marker].unwrap_or_default(),
-                            self.samples[b][gap.marker].unwrap_or_default(),
+                            self.rows.samples()[a][gap.marker].unwrap_or_default(),
+                            self.rows.samples()[b][gap.marker].unwrap_or_default(),
                         );
                         pa + (pb - pa) * ((t - a as f64) / (b - a) as f64)
                     }
                     [Some(&a), None] | [None, Some(&a)] => {
-                        self.samples[a][gap.marker].unwrap_or_default()
+                        self.rows.samples()[a][gap.marker].unwrap_or_default()
                     }
                     [None, None] => unreachable!("knots is not empty"),
                 };
@@ -436,46 +357,13 @@ impl<'a> Baselines<'a> {
                 let rp = ridge.as_ref().map_or(p_hand, |(r, res)| r[j] + res.eval(t));
                 preds[0].push(Some(linear));
                 preds[1].push(Some(spline.eval(t)));
-                preds[2].push(Some(self.frames.to_world(k, p_hand)));
-                preds[3].push(Some(self.frames.to_world(k, rp)));
+                preds[2].push(Some(self.hand_frames().to_world(k, p_hand)));
+                preds[3].push(Some(self.hand_frames().to_world(k, rp)));
             }
             for (o, p) in out.iter_mut().zip(preds) {
                 o.1.push(p);
             }
         }
         out
-    }
-}
-
-/// A one-dimensional interpolant per coordinate.
-struct Interp3<I> {
-    axes: [I; 3],
-    eval: fn(&I, f64) -> f64,
-}
-
-impl<I> Interp3<I> {
-    /// Knot abscissae are distinct frame numbers, so construction cannot fail.
-    fn new(
-        ts: &[f64],
-        ps: &[DVec3],
-        make: fn(&[f64], &[f64]) -> Option<I>,
-        eval: fn(&I, f64) -> f64,
-    ) -> Interp3<I> {
-        let axis = |a: usize| {
-            let ys: Vec<f64> = ps.iter().map(|p| p[a]).collect();
-            make(ts, &ys).expect("knots at distinct increasing frames")
-        };
-        Interp3 {
-            axes: [axis(0), axis(1), axis(2)],
-            eval,
-        }
-    }
-
-    fn eval(&self, t: f64) -> DVec3 {
-        DVec3::new(
-            (self.eval)(&self.axes[0], t),
-            (self.eval)(&self.axes[1], t),
-            (self.eval)(&self.axes[2], t),
-        )
     }
 }

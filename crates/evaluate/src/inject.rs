@@ -3,30 +3,12 @@
 use handpose_kinematics::glam::DVec3;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
 
-/// One injected gap: `marker` (index in the marker set) hidden in frames
-/// `start..start + len`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-pub struct Gap {
-    /// First hidden frame.
-    pub start: usize,
-    /// Index of the marker in the marker set.
-    pub marker: usize,
-    /// Number of hidden frames.
-    pub len: usize,
-}
+pub use handpose_fill::Gap;
 
-impl Gap {
-    /// The hidden frames.
-    pub fn frames(&self) -> std::ops::Range<usize> {
-        self.start..self.start + self.len
-    }
-
-    /// The gap and the observed frame on either side of it.
-    fn with_margins(&self) -> std::ops::Range<usize> {
-        self.start.saturating_sub(1)..self.start + self.len + 1
-    }
+/// The gap and the observed frame on either side of it.
+fn with_margins(g: &Gap) -> std::ops::Range<usize> {
+    g.start.saturating_sub(1)..g.start + g.len + 1
 }
 
 /// How many draws [`inject_gaps`] makes per requested gap before it gives up.
@@ -65,7 +47,7 @@ pub fn inject_gaps(
         // start − 1 ≥ 0 and start + len ≤ n − 1.
         let start = rng.random_range(1..n - len);
         let gap = Gap { start, marker, len };
-        let observed = gap.with_margins().all(|k| truth[k][marker].is_some());
+        let observed = with_margins(&gap).all(|k| truth[k][marker].is_some());
         let clear = gaps
             .iter()
             .filter(|g| g.marker == marker)

@@ -48,17 +48,16 @@
 #![deny(missing_docs)]
 
 mod baselines;
-mod frame;
 mod inject;
-pub mod interp;
-pub mod ridge;
+mod offline;
 mod run;
 pub mod score;
 mod table;
 
 pub use baselines::{BaselineParams, Baselines, Causal, Offline, Predictions};
-pub use frame::HandFrames;
+pub use handpose_fill::{FillParams, HandFrames, Method, interp, ridge};
 pub use inject::{ATTEMPTS_PER_GAP, Gap, apply_gaps, inject_gaps};
+pub use offline::{FILL_NAME, OfflineEvaluation, OfflineGap, OfflineScored, evaluate_offline};
 pub use run::{
     EvalError, EvalOptions, Evaluation, GapReport, Kinds, Scored, WRONG_RUNS_LISTED,
     WrongRunReport, evaluate, marker_kinds,

@@ -1,5 +1,6 @@
 //! The whole measurement: inject, track, score, compare.
 
+use handpose_fill::FillParams;
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Attachment, Digit, HandModel, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
@@ -72,6 +73,8 @@ pub struct EvalOptions {
     pub offline_baselines: bool,
     /// The baselines' parameters.
     pub baselines: BaselineParams,
+    /// The parameters of handpose's two-sided fill ([`crate::evaluate_offline`]).
+    pub fill: FillParams,
     /// The tracker's parameters.
     pub tracker: TrackerConfig,
 }
@@ -92,6 +95,7 @@ impl Default for EvalOptions {
             },
             offline_baselines: false,
             baselines: BaselineParams::default(),
+            fill: FillParams::default(),
             tracker: TrackerConfig::default(),
         }
     }
@@ -336,16 +340,25 @@ fn track(
     Ok(Run { estimates, given })
 }
 
-/// Injects gaps into `seq` (the user's labeled recording; markers named as in `set`),
-/// tracks it with `model`, and scores identification, the predicted hidden markers, the
-/// joint angles against the same data tracked without the injected gaps, and the baselines
-/// on the same corrupted data. Deterministic given the options.
-pub fn evaluate(
+/// The data of one measurement: the (decimated) sequence in set order, the gaps and the
+/// corrupted copy.
+pub(crate) struct Prepared {
+    pub(crate) seq: MarkerSequence,
+    pub(crate) n: usize,
+    pub(crate) rate: f64,
+    pub(crate) columns: Vec<Option<usize>>,
+    pub(crate) kinds: Vec<Option<MarkerKind>>,
+    pub(crate) truth: Vec<Vec<Option<DVec3>>>,
+    pub(crate) gaps: Vec<Gap>,
+    pub(crate) corrupted: Vec<Vec<Option<DVec3>>>,
+}
+
+/// Checks the options, decimates, and injects the gaps (steps 1 and 2 of the protocol).
+pub(crate) fn prepare(
     seq: &MarkerSequence,
-    model: &HandModel,
     set: &MarkerSet,
     opts: &EvalOptions,
-) -> Result<Evaluation, EvalError> {
+) -> Result<Prepared, EvalError> {
     if opts.min_len == 0 || opts.max_len < opts.min_len {
         return Err(EvalError::Options(format!(
             "gap lengths must satisfy 1 <= min-len <= max-len, got {}..{}",
@@ -385,7 +398,6 @@ pub fn evaluate(
         .map(|m| seq.marker_index(&m.name))
         .collect();
     let kinds = marker_kinds(set);
-    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
     let truth: Vec<Vec<Option<DVec3>>> = (0..n)
         .map(|k| {
             let f = seq.frame(k);
@@ -426,6 +438,39 @@ pub fn evaluate(
         });
     }
     let corrupted = apply_gaps(&truth, &gaps);
+    Ok(Prepared {
+        seq,
+        n,
+        rate,
+        columns,
+        kinds,
+        truth,
+        gaps,
+        corrupted,
+    })
+}
+
+/// Injects gaps into `seq` (the user's labeled recording; markers named as in `set`),
+/// tracks it with `model`, and scores identification, the predicted hidden markers, the
+/// joint angles against the same data tracked without the injected gaps, and the baselines
+/// on the same corrupted data. Deterministic given the options.
+pub fn evaluate(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+    opts: &EvalOptions,
+) -> Result<Evaluation, EvalError> {
+    let Prepared {
+        seq,
+        n,
+        rate,
+        columns,
+        kinds,
+        truth,
+        gaps,
+        corrupted,
+    } = prepare(seq, set, opts)?;
+    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
     let others: Option<Vec<Vec<DVec3>>> = (opts.unlabeled && opts.distractors).then(|| {
         let cols: Vec<usize> = (0..seq.marker_count())
             .filter(|c| !columns.contains(&Some(*c)))

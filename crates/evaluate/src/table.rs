@@ -5,7 +5,7 @@ use std::fmt::{self, Display, Write as _};
 use crate::run::{Evaluation, Scored};
 use crate::score::{BUCKETS, GapErrors, Summary};
 
-fn mm(v: f64) -> String {
+pub(crate) fn mm(v: f64) -> String {
     if v.is_nan() {
         "-".into()
     } else {
@@ -21,7 +21,7 @@ fn bucket_label(lo: usize, hi: usize) -> String {
     }
 }
 
-fn header(used: &[(usize, usize)]) -> String {
+pub(crate) fn header(used: &[(usize, usize)]) -> String {
     let mut s = format!(
         "  {:<28} {:>6} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}",
         "gap error, mm", "frames", "mean", "median", "p95", "max", "tip", "link"
@@ -32,7 +32,7 @@ fn header(used: &[(usize, usize)]) -> String {
     s
 }
 
-fn row(name: &str, e: &GapErrors, used: &[(usize, usize)]) -> String {
+pub(crate) fn row(name: &str, e: &GapErrors, used: &[(usize, usize)]) -> String {
     let a = &e.all;
     let mut s = format!(
         "  {:<28} {:>6} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}",
@@ -57,6 +57,15 @@ fn row(name: &str, e: &GapErrors, used: &[(usize, usize)]) -> String {
         let _ = write!(s, "  ({} frames unpredicted)", e.unpredicted);
     }
     s
+}
+
+/// The buckets of [`BUCKETS`] that hold gaps in `e`.
+pub(crate) fn used_buckets(e: &GapErrors) -> Vec<(usize, usize)> {
+    BUCKETS
+        .iter()
+        .copied()
+        .filter(|(lo, _)| e.buckets.iter().any(|b| b.min_len == *lo))
+        .collect()
 }
 
 fn deg(s: &Summary) -> String {
@@ -121,11 +130,7 @@ impl Display for Evaluation {
                 r.took.as_deref().unwrap_or("a distractor")
             )?;
         }
-        let used: Vec<(usize, usize)> = BUCKETS
-            .iter()
-            .copied()
-            .filter(|(lo, _)| self.tracker.buckets.iter().any(|b| b.min_len == *lo))
-            .collect();
+        let used = used_buckets(&self.tracker);
         writeln!(f, "{}", header(&used))?;
         writeln!(f, "{}", row("tracker", &self.tracker, &used))?;
         let frame = if self.hand_frame {
@@ -163,7 +168,7 @@ impl Display for Evaluation {
     }
 }
 
-fn trim(v: f64) -> String {
+pub(crate) fn trim(v: f64) -> String {
     let s = format!("{v:.3}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }

@@ -1,14 +1,16 @@
-//! Ridge regression from accumulated sums: the Gram matrix of the rows seen so far, from
-//! which a fit of any subset of outputs on any subset of inputs is solved (centred, the
-//! intercept not penalised).
+//! Ridge regression from accumulated sums: the (weighted) Gram matrix of the rows seen so
+//! far, from which a fit of any subset of outputs on any subset of inputs is solved
+//! (centred, the intercept not penalised). Rows can be removed again (a negative weight),
+//! which is how a fit that leaves out a stretch of frames is made from the whole file's.
 
 use nalgebra::{DMatrix, DVector};
 
-/// Sums over rows `x` of `x` and `x xᵀ`.
+/// Weighted sums over rows `x` of `x` and `x xᵀ`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gram {
     dim: usize,
     rows: usize,
+    weight: f64,
     sum: Vec<f64>,
     outer: Vec<f64>,
 }
@@ -28,25 +30,49 @@ impl Gram {
         Gram {
             dim,
             rows: 0,
+            weight: 0.0,
             sum: vec![0.0; dim],
             outer: vec![0.0; dim * dim],
         }
     }
 
-    /// Number of rows added.
+    /// Number of rows added (less those removed).
     pub fn rows(&self) -> usize {
         self.rows
     }
 
+    /// The dimension of a row.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
     /// Adds a row (`x.len()` must be the dimension).
     pub fn add(&mut self, x: &[f64]) {
+        self.add_weighted(x, 1.0);
+    }
+
+    /// Removes a row added before (the sums are exact up to rounding).
+    pub fn remove(&mut self, x: &[f64]) {
+        assert_eq!(x.len(), self.dim, "row length");
+        self.rows = self.rows.saturating_sub(1);
+        self.accumulate(x, -1.0);
+    }
+
+    /// Adds a row with weight `w > 0` (a weighted least-squares row).
+    pub fn add_weighted(&mut self, x: &[f64], w: f64) {
         assert_eq!(x.len(), self.dim, "row length");
         self.rows += 1;
+        self.accumulate(x, w);
+    }
+
+    fn accumulate(&mut self, x: &[f64], w: f64) {
+        self.weight += w;
         for i in 0..self.dim {
-            self.sum[i] += x[i];
+            self.sum[i] += w * x[i];
+            let wi = w * x[i];
             let row = &mut self.outer[i * self.dim..(i + 1) * self.dim];
             for j in i..self.dim {
-                row[j] += x[i] * x[j];
+                row[j] += wi * x[j];
             }
         }
     }
@@ -57,8 +83,9 @@ impl Gram {
     }
 
     /// The ridge fit of columns `outputs` on columns `inputs` with penalty
-    /// `lambda_per_row · rows` on the centred normal equations; `None` with fewer than
-    /// `min_rows` rows, no inputs, or a singular system.
+    /// `lambda_per_row · W` (`W` the total weight, the row count when unweighted) on the
+    /// centred normal equations; `None` with fewer than `min_rows` rows, no inputs, or a
+    /// singular system.
     pub fn fit(
         &self,
         inputs: &[usize],
@@ -66,10 +93,10 @@ impl Gram {
         lambda_per_row: f64,
         min_rows: usize,
     ) -> Option<RidgeFit> {
-        if self.rows < min_rows.max(2) || inputs.is_empty() {
+        if self.rows < min_rows.max(2) || inputs.is_empty() || self.weight <= 0.0 {
             return None;
         }
-        let n = self.rows as f64;
+        let n = self.weight;
         let mean = |c: usize| self.sum[c] / n;
         let p = inputs.len();
         let mut sxx = DMatrix::<f64>::zeros(p, p);
@@ -139,5 +166,38 @@ mod tests {
             .predict(&[20.0, 0.0, 0.0])[0];
         let exact = 3.0 + 40.0;
         assert!(shrunk < exact);
+    }
+
+    #[test]
+    fn removing_rows_equals_never_adding_them_and_weights_count() {
+        let row = |k: usize| {
+            let a = (k as f64 * 0.37).sin() * 10.0;
+            let b = (k as f64 * 0.11).cos() * 5.0;
+            [a, b, 1.0 + a - b + (k as f64 * 1.7).sin()]
+        };
+        let (mut all, mut some) = (Gram::new(3), Gram::new(3));
+        for k in 0..60 {
+            all.add(&row(k));
+            if !(10..20).contains(&k) {
+                some.add(&row(k));
+            }
+        }
+        for k in 10..20 {
+            all.remove(&row(k));
+        }
+        assert_eq!(all.rows(), some.rows());
+        let x = [1.0, 2.0, 0.0];
+        let a = all.fit(&[0, 1], &[2], 0.1, 5).unwrap().predict(&x)[0];
+        let b = some.fit(&[0, 1], &[2], 0.1, 5).unwrap().predict(&x)[0];
+        assert_abs_diff_eq!(a, b, epsilon = 1e-9);
+        // Weight 2 on every row is the same fit as weight 1 (the penalty scales with W).
+        let mut twice = Gram::new(3);
+        for k in 0..60 {
+            if !(10..20).contains(&k) {
+                twice.add_weighted(&row(k), 2.0);
+            }
+        }
+        let c = twice.fit(&[0, 1], &[2], 0.1, 5).unwrap().predict(&x)[0];
+        assert_abs_diff_eq!(a, c, epsilon = 1e-9);
     }
 }

@@ -2,6 +2,8 @@
 //! linear, the natural cubic spline and PCHIP (Fritsch & Carlson 1980, with the end slopes
 //! of SciPy's `PchipInterpolator`). Outside the knots each evaluates its end piece.
 
+use handpose_kinematics::glam::DVec3;
+
 /// The index `i` of the piece `[xs[i], xs[i+1]]` that holds `x` (the end pieces outside).
 fn piece(xs: &[f64], x: f64) -> usize {
     let n = xs.len();
@@ -156,6 +158,53 @@ impl Pchip {
             + (-2.0 * t3 + 3.0 * t2) * ys[i + 1]
             + (t3 - t2) * h * d[i + 1]
     }
+}
+
+/// A one-dimensional interpolant per coordinate of a 3-D point (PCHIP, the natural
+/// spline), through knots at strictly increasing abscissae.
+#[derive(Debug, Clone)]
+pub struct Interp3<I> {
+    axes: [I; 3],
+    eval: fn(&I, f64) -> f64,
+}
+
+impl<I> Interp3<I> {
+    /// The interpolant through `(ts, ps)` made by `make` per coordinate and evaluated by
+    /// `eval`; `None` when `make` refuses the knots (empty, not increasing, lengths differ).
+    pub fn new(
+        ts: &[f64],
+        ps: &[DVec3],
+        make: fn(&[f64], &[f64]) -> Option<I>,
+        eval: fn(&I, f64) -> f64,
+    ) -> Option<Interp3<I>> {
+        let axis = |a: usize| {
+            let ys: Vec<f64> = ps.iter().map(|p| p[a]).collect();
+            make(ts, &ys)
+        };
+        Some(Interp3 {
+            axes: [axis(0)?, axis(1)?, axis(2)?],
+            eval,
+        })
+    }
+
+    /// The value at `t`.
+    pub fn eval(&self, t: f64) -> DVec3 {
+        DVec3::new(
+            (self.eval)(&self.axes[0], t),
+            (self.eval)(&self.axes[1], t),
+            (self.eval)(&self.axes[2], t),
+        )
+    }
+}
+
+/// PCHIP per coordinate through `(ts, ps)`.
+pub fn pchip3(ts: &[f64], ps: &[DVec3]) -> Option<Interp3<Pchip>> {
+    Interp3::new(ts, ps, Pchip::new, Pchip::eval)
+}
+
+/// The natural cubic spline per coordinate through `(ts, ps)`.
+pub fn spline3(ts: &[f64], ps: &[DVec3]) -> Option<Interp3<NaturalSpline>> {
+    Interp3::new(ts, ps, NaturalSpline::new, NaturalSpline::eval)
 }
 
 #[cfg(test)]

@@ -1,0 +1,214 @@
+//! `handpose evaluate --offline` on the real recording, 10 seeds × {100 Hz, 10 Hz}: handpose's
+//! two-sided fill beside the two-sided baselines, aggregated into the table of docs/results.md
+//! ("Offline filling (issue #12)").
+//!
+//! ```text
+//! handpose calibrate ../shared/data/hand_embodiment/recording.tsv -o /tmp/real.json
+//! cargo run --release -p handpose-evaluate --example offline_fill -- \
+//!     ../shared/data/hand_embodiment/recording.tsv /tmp/real.json [FIRST_SEED] [VARIANT...]
+//! ```
+//!
+//! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
+//! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
+//! (`method=ridge|local-ridge|ridge-blend|pchip|auto`, `ridge=F`, `local=F`, `knots=N`,
+//! `cv=N`, `end=linear|pchip`); each prints one line of means instead of the tables.
+
+use std::path::Path;
+
+use handpose_evaluate::{EvalOptions, FillParams, Method, OfflineEvaluation, evaluate_offline};
+use handpose_fill::{EndCorrection, Quadratic};
+use handpose_kinematics::MarkerSet;
+
+fn variant(spec: &str) -> Result<FillParams, String> {
+    let mut p = FillParams::default();
+    for kv in spec.split(',').filter(|s| !s.is_empty()) {
+        let (k, v) = kv.split_once('=').ok_or(format!("{kv}: want key=value"))?;
+        let bad = |e: &dyn std::fmt::Display| format!("{kv}: {e}");
+        match k {
+            "method" => {
+                p.method = match v {
+                    "auto" => None,
+                    "ridge" => Some(Method::Ridge),
+                    "ridge-frames" => Some(Method::RidgeFrames),
+                    "local-ridge" => Some(Method::LocalRidge),
+                    "ridge-blend" => Some(Method::RidgeBlend),
+                    "pchip" => Some(Method::Pchip),
+                    _ => return Err(format!("{kv}: unknown method")),
+                }
+            }
+            "ridge" => p.ridge_mm2 = v.parse().map_err(|e| bad(&e))?,
+            "local" => p.local_s = v.parse().map_err(|e| bad(&e))?,
+            "knots" => p.knots = v.parse().map_err(|e| bad(&e))?,
+            "cv" => p.cv_windows = v.parse().map_err(|e| bad(&e))?,
+            "quad" => {
+                p.quadratic = match v {
+                    "off" => Quadratic::Off,
+                    "digit" => Quadratic::SameDigit,
+                    "all" => Quadratic::All,
+                    _ => return Err(format!("{kv}: want off, digit or all")),
+                }
+            }
+            "combine" => p.combine = v.parse().map_err(|e| bad(&e))?,
+            "power" => p.combine_power = v.parse().map_err(|e| bad(&e))?,
+            "radius" => p.cv_radius_s = v.parse().map_err(|e| bad(&e))?,
+            "end" => {
+                p.end_correction = match v {
+                    "linear" => EndCorrection::Linear,
+                    "pchip" => EndCorrection::Pchip,
+                    _ => return Err(format!("{kv}: unknown end correction")),
+                }
+            }
+            _ => return Err(format!("{k}: unknown parameter")),
+        }
+    }
+    Ok(p)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.len() < 2 {
+        return Err("usage: offline_fill RECORDING MODEL.json [FIRST_SEED] [VARIANT...]".into());
+    }
+    let seq = handpose_io::read_markers(Path::new(&args[0]))?;
+    let f = handpose_io::model_json::read_model(Path::new(&args[1]))?;
+    let set = match f.markerset {
+        Some(s) => s,
+        None => MarkerSet::builtin("glove13")?,
+    };
+    let first: u64 = args.get(2).map_or(Ok(100), |s| s.parse())?;
+    let seeds = first..first + 10;
+    let rates = [("100 Hz", 1usize), ("10 Hz", 10)];
+    let run = |fill: &FillParams, decimate: usize| -> Result<Vec<OfflineEvaluation>, String> {
+        seeds
+            .clone()
+            .map(|seed| {
+                let opts = EvalOptions {
+                    seed,
+                    decimate,
+                    fill: fill.clone(),
+                    ..EvalOptions::default()
+                };
+                evaluate_offline(&seq, &set, &opts).map_err(|e| e.to_string())
+            })
+            .collect()
+    };
+    let mean_of = |runs: &[OfflineEvaluation], which: Option<usize>| -> (f64, f64, f64) {
+        // Pooled over every hidden frame of the 10 seeds: mean; and the seeds' mean median, p95.
+        let get = |e: &OfflineEvaluation| match which {
+            None => e.fill.error_mm.clone(),
+            Some(b) => e.baselines[b].error_mm.clone(),
+        };
+        let (mut s, mut c, mut med, mut p95) = (0.0, 0usize, 0.0, 0.0);
+        for e in runs {
+            let g = get(e);
+            s += g.all.mean * g.all.count as f64;
+            c += g.all.count;
+            med += g.all.median;
+            p95 += g.all.p95;
+        }
+        let k = runs.len() as f64;
+        (s / c as f64, med / k, p95 / k)
+    };
+    if args.len() > 3 {
+        for spec in &args[3..] {
+            let p = variant(spec)?;
+            let t = std::time::Instant::now();
+            let mut line = format!("{spec:<40}");
+            for &(name, d) in &rates {
+                let runs = run(&p, d)?;
+                let (m, _, p95) = mean_of(&runs, None);
+                let bucket = |lo: usize| bucket_mean(&runs, None, lo);
+                line.push_str(&format!(
+                    " | {name}: mean {m:.3} p95 {p95:.2} buckets {:.3} {:.3} {:.3}",
+                    bucket(3),
+                    bucket(11),
+                    bucket(21)
+                ));
+            }
+            println!("{line} ({:.1} s)", t.elapsed().as_secs_f64());
+        }
+        return Ok(());
+    }
+    let fill = FillParams::default();
+    println!(
+        "Seeds {}..{} (gaps), 50 gaps of 3-30 frames each; mean pooled over all hidden frames of the 10 seeds, median and p95 the seeds' mean.\n",
+        seeds.start,
+        seeds.end - 1
+    );
+    let all: Vec<Vec<OfflineEvaluation>> = rates
+        .iter()
+        .map(|&(_, d)| run(&fill, d))
+        .collect::<Result<_, _>>()?;
+    println!("| predictor | 100 Hz mean / median / p95 mm | 10 Hz mean / median / p95 mm |");
+    println!("|---|---|---|");
+    let mut whichs: Vec<(String, Option<usize>)> = vec![(all[0][0].fill.name.clone(), None)];
+    for (b, s) in all[0][0].baselines.iter().enumerate() {
+        whichs.push((s.name.clone(), Some(b)));
+    }
+    for (name, w) in &whichs {
+        let cells: Vec<String> = all
+            .iter()
+            .map(|runs| {
+                let (m, med, p95) = mean_of(runs, *w);
+                format!("{m:.3} / {med:.3} / {p95:.2}")
+            })
+            .collect();
+        let bold = if w.is_none() { "**" } else { "" };
+        println!("| {bold}{name}{bold} | {} |", cells.join(" | "));
+    }
+    println!(
+        "\nPer gap-length bucket (frames), mean error over the 10 seeds' hidden frames (mm):\n"
+    );
+    println!("| rate | predictor | 3–10 | 11–20 | 21–30 |");
+    println!("|---|---|---|---|---|");
+    for ((rate, _), runs) in rates.iter().zip(&all) {
+        for (name, w) in &whichs {
+            let cells: Vec<String> = [3, 11, 21]
+                .iter()
+                .map(|&lo| format!("{:.3}", bucket_mean(runs, *w, lo)))
+                .collect();
+            println!("| {rate} | {name} | {} |", cells.join(" | "));
+        }
+    }
+    println!();
+    for ((rate, _), runs) in rates.iter().zip(&all) {
+        let mut counts: Vec<(Method, usize)> = Vec::new();
+        let (mut est, mut n) = (0.0, 0usize);
+        for e in runs {
+            for &(m, c) in &e.methods {
+                match counts.iter_mut().find(|(x, _)| *x == m) {
+                    Some(x) => x.1 += c,
+                    None => counts.push((m, c)),
+                }
+            }
+            est += e.estimate_error_mm.mean * e.estimate_error_mm.count as f64;
+            n += e.estimate_error_mm.count;
+        }
+        let c: Vec<String> = counts
+            .iter()
+            .map(|(m, c)| format!("{} {c}", m.name()))
+            .collect();
+        println!(
+            "{rate}: methods chosen {}; |estimated − actual| gap error {:.3} mm (mean over {n} gaps)",
+            c.join(", "),
+            est / n as f64
+        );
+    }
+    Ok(())
+}
+
+/// Mean error of bucket `lo` over the runs' hidden frames (the fill: `None`).
+fn bucket_mean(runs: &[OfflineEvaluation], which: Option<usize>, lo: usize) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for e in runs {
+        let g = match which {
+            None => &e.fill.error_mm,
+            Some(b) => &e.baselines[b].error_mm,
+        };
+        if let Some(b) = g.buckets.iter().find(|b| b.min_len == lo) {
+            sum += b.error_mm.mean * b.error_mm.count as f64;
+            n += b.error_mm.count;
+        }
+    }
+    sum / n as f64
+}

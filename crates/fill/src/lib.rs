@@ -1,0 +1,219 @@
+//! Offline gap filling of labeled hand markers: every gap of every marker of the marker set
+//! filled from both sides, never moving an observed sample, the filled samples flagged
+//! computed (what `handpose fill` and `handpose track --offline` run).
+//!
+//! # The methods
+//!
+//! Every marker is expressed in the back-of-hand frame (the rigid fit of the palm markers,
+//! [`HandFrames`]). For a gap of a digit marker, the regression rows are the digit markers'
+//! hand-frame coordinates per frame ([`HandRows`]), and the predictor set is the digits seen
+//! in *every* frame of the gap (one fit for the whole gap, so the fill has no jumps):
+//!
+//! * [`Method::Ridge`]: ridge regression of the marker on those digits over every frame of
+//!   the file in which all of them were seen (the subject's own coupling between markers),
+//!   plus its residual (observed − predicted) at the last frame before and the first after
+//!   the gap, blended linearly across it: the fill meets both observed ends.
+//! * [`Method::LocalRidge`]: the same regression fit on the frames near the gap, weighted by
+//!   a Gaussian of their time from it (the coupling of this stretch of the motion).
+//! * [`Method::RidgeBlend`]: their mean.
+//! * [`Method::Pchip`]: PCHIP of the marker's own hand-frame path through the seen frames
+//!   either side (palm markers, or digits with no predictor seen throughout the gap).
+//!
+//! Per gap, each method is tried on up to [`FillParams::cv_windows`] observed stretches of
+//! the same marker and length nearby (hidden one at a time, exactly as the gap is), and the
+//! one with the least mean error fills the gap; that error is the gap's
+//! [`FilledGap::estimated_error_mm`]. Gaps longer than [`FillParams::max_gap_s`] stay
+//! missing and are listed; a gap at the start or end of the file is filled from its one
+//! side.
+//!
+//! # Example
+//!
+//! ```
+//! use handpose_fill::{FillParams, fill};
+//! use handpose_kinematics::MarkerSet;
+//! use handpose_markers::MarkerSequence;
+//!
+//! let set = MarkerSet::builtin("glove13")?;
+//! let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+//! let mut seq = MarkerSequence::new(names, 100.0)?;
+//! for k in 0..200 {
+//!     let t = k as f64 * 0.01;
+//!     let frame: Vec<Option<[f64; 3]>> = (0..set.markers.len())
+//!         .map(|m| (m != 5 || !(80..90).contains(&k))
+//!             .then(|| [m as f64 * 20.0 + t.sin(), (m % 3) as f64 * 15.0 + t, (m % 2) as f64 * 7.0]))
+//!         .collect();
+//!     seq.push_frame(&frame)?;
+//! }
+//! let filled = fill(&seq, &set, &FillParams::default())?;
+//! assert_eq!(filled.gaps.len(), 1);
+//! assert!(filled.gaps[0].method.is_some());
+//! assert!(filled.sequence.is_computed(85, 5) && !filled.sequence.is_computed(79, 5));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+mod engine;
+pub mod frame;
+mod gap;
+pub mod interp;
+pub mod ridge;
+pub mod rows;
+pub mod smooth;
+
+use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{Attachment, MarkerSet};
+use handpose_markers::{MarkerSequence, SequenceError};
+use serde::Serialize;
+
+pub use engine::{EndCorrection, FillParams, Filler, Method, Prediction, Quadratic};
+pub use frame::HandFrames;
+pub use gap::{Gap, find_gaps};
+pub use rows::HandRows;
+
+/// Everything [`fill`] can refuse; one line each.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FillError {
+    /// A parameter out of range.
+    #[error("{0}")]
+    Params(String),
+    /// The file has no marker of the set.
+    #[error("no marker of the marker set {0} in the file")]
+    NoMarkers(String),
+    /// Writing a filled sample.
+    #[error("{0}")]
+    Sequence(#[from] SequenceError),
+}
+
+/// One gap of the input in the report (`FILLED.gaps.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FilledGap {
+    /// Marker name.
+    pub marker: String,
+    /// First missing frame (0-based index in the sequence).
+    pub first_frame: usize,
+    /// Missing frames.
+    pub len: usize,
+    /// How it was filled (`None`: left missing, see `reason`).
+    pub method: Option<Method>,
+    /// The method's mean error on nearby observed stretches of the same length, mm.
+    pub estimated_error_mm: Option<f64>,
+    /// Why a gap was left missing (longer than the maximum, or nothing to fill it from).
+    pub reason: Option<String>,
+}
+
+/// The result of [`fill`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Filled {
+    /// The input with the filled samples set and flagged computed.
+    pub sequence: MarkerSequence,
+    /// Every gap of the set's markers, sorted by first frame, then set order.
+    pub gaps: Vec<FilledGap>,
+}
+
+impl Filled {
+    /// Gaps filled.
+    pub fn filled(&self) -> usize {
+        self.gaps.iter().filter(|g| g.method.is_some()).count()
+    }
+
+    /// Samples filled.
+    pub fn filled_samples(&self) -> usize {
+        self.gaps
+            .iter()
+            .filter(|g| g.method.is_some())
+            .map(|g| g.len)
+            .sum()
+    }
+}
+
+/// The digit markers and the palm markers of `set` (indices).
+pub fn split_markers(set: &MarkerSet) -> (Vec<usize>, Vec<usize>) {
+    let palm = set.palm_markers();
+    let fingers = (0..set.markers.len())
+        .filter(|&i| !matches!(set.markers[i].attach, Attachment::Palm { .. }))
+        .collect();
+    (palm, fingers)
+}
+
+/// Per marker of `set`, its digit as a number (`None`: palm), for [`Filler::with_digits`].
+pub fn digit_numbers(set: &MarkerSet) -> Vec<Option<usize>> {
+    set.markers
+        .iter()
+        .map(|m| m.attach.digit().map(|d| d as usize))
+        .collect()
+}
+
+/// Fills every gap of the markers of `set` in `seq` (matched by name) up to
+/// [`FillParams::max_gap_s`], from both sides (see the crate documentation). Observed
+/// samples and markers outside the set are untouched; every filled sample is flagged
+/// computed. Deterministic.
+pub fn fill(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+    params: &FillParams,
+) -> Result<Filled, FillError> {
+    params.check().map_err(FillError::Params)?;
+    let columns: Vec<Option<usize>> = set
+        .markers
+        .iter()
+        .map(|m| seq.marker_index(&m.name))
+        .collect();
+    if columns.iter().all(Option::is_none) {
+        return Err(FillError::NoMarkers(set.name.clone()));
+    }
+    let n = seq.frame_count();
+    let samples: Vec<Vec<Option<DVec3>>> = (0..n)
+        .map(|k| {
+            let f = seq.frame(k);
+            columns
+                .iter()
+                .map(|c| c.and_then(|c| f[c]).map(DVec3::from_array))
+                .collect()
+        })
+        .collect();
+    let (palm, fingers) = split_markers(set);
+    let present: Vec<usize> = fingers
+        .into_iter()
+        .filter(|&i| columns[i].is_some())
+        .collect();
+    let filler = Filler::new(&samples, seq.rate_hz(), &palm, &present, params.clone())
+        .with_digits(&digit_numbers(set));
+    let max_len = (params.max_gap_s * seq.rate_hz()).round();
+    let mut out = seq.clone();
+    let mut gaps = Vec::new();
+    for gap in find_gaps(&samples, set.markers.len()) {
+        let Some(col) = columns[gap.marker] else {
+            continue;
+        };
+        let mut report = FilledGap {
+            marker: set.markers[gap.marker].name.clone(),
+            first_frame: gap.start,
+            len: gap.len,
+            method: None,
+            estimated_error_mm: None,
+            reason: None,
+        };
+        if gap.len as f64 > max_len {
+            report.reason = Some(format!("longer than the maximum gap ({} frames)", max_len));
+        } else {
+            match filler.fill_gap(&gap) {
+                Some(p) => {
+                    for (k, pos) in gap.frames().zip(&p.positions) {
+                        if pos.is_finite() {
+                            out.set_sample(k, col, Some(pos.to_array()), true)?;
+                        }
+                    }
+                    report.method = Some(p.method);
+                    report.estimated_error_mm = p.estimated_error_mm;
+                }
+                None => report.reason = Some("no method could predict it".into()),
+            }
+        }
+        gaps.push(report);
+    }
+    Ok(Filled {
+        sequence: out,
+        gaps,
+    })
+}
