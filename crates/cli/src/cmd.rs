@@ -18,7 +18,7 @@ use crate::ui::{Ui, out, usage};
 use crate::{AssignmentArg, CalibrateArgs, MotionArg, SynthArgs, TrackArgs};
 
 /// An error about `path`: the message names the file once.
-fn at(path: &Path, e: PipelineError) -> anyhow::Error {
+pub(crate) fn at(path: &Path, e: PipelineError) -> anyhow::Error {
     if e.path().is_some() {
         anyhow!(e)
     } else {
@@ -27,7 +27,10 @@ fn at(path: &Path, e: PipelineError) -> anyhow::Error {
 }
 
 /// Reads a marker file, printing the reader's warnings (a truncated C3D...).
-fn load_file(path: &Path, units: Option<LengthUnit>) -> Result<handpose::io::MarkerFile> {
+pub(crate) fn load_file(
+    path: &Path,
+    units: Option<LengthUnit>,
+) -> Result<handpose::io::MarkerFile> {
     let file = pipeline::load_marker_file(path, units).map_err(|e| at(path, e))?;
     for w in &file.warnings {
         crate::ui::warn(&format!("{}: {w}", path.display()));
@@ -40,7 +43,7 @@ fn load(path: &Path, units: Option<LengthUnit>) -> Result<MarkerSequence> {
 }
 
 /// Refuses `-` as an output path: every output is a file (or a directory) of its own.
-fn not_stdout(path: &Path, what: &str) -> Result<()> {
+pub(crate) fn not_stdout(path: &Path, what: &str) -> Result<()> {
     if path.as_os_str() == "-" {
         return Err(usage(format!(
             "{what} -: writing to stdout is not supported; give a file name"
@@ -68,7 +71,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 /// Refuses to write `output` when it is one of the `inputs`.
-fn not_an_input(output: &Path, inputs: &[&Path]) -> Result<()> {
+pub(crate) fn not_an_input(output: &Path, inputs: &[&Path]) -> Result<()> {
     if let Some(i) = inputs.iter().find(|i| same_file(output, i)) {
         return Err(usage(format!(
             "{}: the output is the input {}; give another output path",
@@ -697,6 +700,16 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
     not_stdout(&a.output, "-o")?;
     let config = tracker_config(a);
     config.validate().map_err(|e| usage(e.to_string()))?;
+    if a.offline && a.unlabeled {
+        return Err(usage(
+            "--offline reads the file's labels: fill an unlabeled file first (handpose fill --unlabeled), then track the filled file --offline",
+        ));
+    }
+    if let Some(hz) = a.smooth_hz
+        && !(hz > 0.0 && hz.is_finite())
+    {
+        return Err(usage(format!("--smooth-hz must be positive, got {hz}")));
+    }
     let (inputs, batch) = expand_inputs(&a.inputs)?;
     let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
     let setup = TrackSetup {
@@ -707,6 +720,8 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
         options: TrackOptions {
             unlabeled: a.unlabeled,
             config,
+            offline: a.offline,
+            smooth_hz: a.smooth_hz,
         },
         units: a.read.unit(),
         view: a.view,
@@ -806,6 +821,7 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
     let options = TrackOptions {
         unlabeled: true,
         config: TrackerConfig::default(),
+        ..TrackOptions::default()
     };
     let tracked = pipeline::track(&seq, &cal.model, &cal.markerset, &options, &mut |k| {
         bar.set_position(k as u64)

@@ -1,12 +1,13 @@
 //! `handpose`: hand posture from optical motion-capture markers.
 //!
 //! The command line of `docs/cli.md`: `demo`, `synth`, `calibrate`, `track`, `inspect`,
-//! `convert`, `model`, `view`, `evaluate`. Exit status 0 on success, 2 on a usage error (clap's, or a value out
+//! `convert`, `model`, `view`, `evaluate`, `fill`. Exit status 0 on success, 2 on a usage error (clap's, or a value out
 //! of range, or an output that is an input: [`ui::Usage`]), 1 on any other
 //! error with one line on stderr: `handpose: error: <path>: <what>`.
 
 mod cmd;
 mod evaluate;
+mod fill;
 mod ui;
 mod view;
 
@@ -146,6 +147,14 @@ enum Command {
         after_help = "Examples:\n  handpose evaluate recording.tsv --model subject.json\n  handpose evaluate recording.tsv --model subject.json --decimate 10 --unlabeled --distractors --seed 3 --json"
     )]
     Evaluate(evaluate::EvaluateArgs),
+    /// Fill every gap of the marker set's markers up to --max-gap-s from both sides (the
+    /// subject's coupling between markers, the marker's own path), never moving an observed
+    /// sample; write FILLED with the filled samples marked as computed and FILLED's
+    /// <stem>.gaps.csv (marker, first frame, length, method, estimated error).
+    #[command(
+        after_help = "Examples:\n  handpose fill recording.tsv --model subject.json -o filled.trc\n  handpose fill take.c3d --model subject.json -o filled.c3d --max-gap-s 0.5 --unlabeled"
+    )]
+    Fill(fill::FillArgs),
     /// Print a marker file's rate, frames, units, first frame and the gaps of every marker.
     #[command(after_help = "Example:\n  handpose inspect recording.tsv --json")]
     Inspect {
@@ -341,6 +350,15 @@ struct TrackArgs {
     /// Also write DIR/view.html, the interactive 3-D page of the result (see `handpose view`).
     #[arg(long)]
     view: bool,
+    /// The offline (two-sided) estimate: every gap filled from both sides first (as
+    /// `handpose fill`, gaps up to 1 s), then the filled file tracked; report.json's
+    /// `offline` says so. Needs labels (not with --unlabeled).
+    #[arg(long)]
+    offline: bool,
+    /// With --offline: low-pass the finger joint angles zero-phase at F Hz (second-order
+    /// Butterworth run forward and backward: fourth-order response, no lag; off by default).
+    #[arg(long = "smooth-hz", value_name = "F", requires = "offline")]
+    smooth_hz: Option<f64>,
     #[command(flatten)]
     read: ReadArgs,
 }
@@ -378,6 +396,7 @@ fn main() -> ExitCode {
         Command::Track(a) => cmd::track(&a, &ui),
         Command::View(a) => view::view(&a, &ui),
         Command::Evaluate(a) => evaluate::run(&a, &ui),
+        Command::Fill(a) => fill::run(&a, &ui),
         Command::Inspect { input, json, read } => cmd::inspect(&input, json, read.unit()),
         Command::Convert {
             input,

@@ -217,3 +217,92 @@ pub fn fill(
         gaps,
     })
 }
+
+/// What made a track's joints, for `report.json`: the offline (two-sided) estimate of
+/// `handpose track --offline`, which fills the markers and then tracks the filled file.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OfflineInfo {
+    /// Always `"offline"`: the gaps were filled from both sides before tracking.
+    pub estimate: &'static str,
+    /// Gaps filled.
+    pub gaps_filled: usize,
+    /// Samples filled.
+    pub samples_filled: usize,
+    /// Gaps left missing (longer than the maximum, or nothing to fill them from).
+    pub gaps_left: usize,
+    /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
+    pub smooth_hz: Option<f64>,
+}
+
+impl OfflineInfo {
+    /// The summary of a fill, with the smoothing asked for.
+    pub fn of(filled: &Filled, smooth_hz: Option<f64>) -> OfflineInfo {
+        OfflineInfo {
+            estimate: "offline",
+            gaps_filled: filled.filled(),
+            samples_filled: filled.filled_samples(),
+            gaps_left: filled.gaps.len() - filled.filled(),
+            smooth_hz,
+        }
+    }
+}
+
+/// The fill of `track --offline`: [`fill`] with the default parameters, refusing
+/// `unlabeled` (the two-sided fill reads the file's labels: identify first with
+/// `handpose fill --unlabeled`) and a smoothing cut-off that is not positive.
+pub fn fill_for_tracking(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+    unlabeled: bool,
+    smooth_hz: Option<f64>,
+) -> Result<Filled, FillError> {
+    if unlabeled {
+        return Err(FillError::Params(
+            "the offline estimate reads the file's labels: fill an unlabeled file first (handpose fill --unlabeled), then track the filled file --offline".into(),
+        ));
+    }
+    if let Some(hz) = smooth_hz
+        && !(hz > 0.0 && hz < seq.rate_hz() / 2.0)
+    {
+        return Err(FillError::Params(format!(
+            "the smoothing cut-off must be above 0 and below half the frame rate ({} Hz), got {hz} Hz",
+            seq.rate_hz() / 2.0
+        )));
+    }
+    fill(seq, set, &FillParams::default())
+}
+
+/// Index of the first finger joint angle among the 27 DOF (the six before are the wrist
+/// pose, which [`smooth_joint_angles`] leaves alone).
+pub const FIRST_JOINT_DOF: usize = 6;
+
+/// Low-passes every finger joint angle of `postures` (one per frame at `rate_hz`) zero-phase
+/// ([`smooth::Biquad::filtfilt`]: second-order Butterworth forward and backward) with
+/// cut-off `cutoff_hz`; the wrist pose is not filtered. A one-line reason when the cut-off
+/// is not in `(0, rate_hz / 2)`.
+pub fn smooth_joint_angles<'p>(
+    postures: impl IntoIterator<Item = &'p mut handpose_kinematics::Posture>,
+    rate_hz: f64,
+    cutoff_hz: f64,
+) -> Result<(), String> {
+    let mut postures: Vec<&mut handpose_kinematics::Posture> = postures.into_iter().collect();
+    let f = smooth::Biquad::butterworth_lowpass(cutoff_hz, rate_hz).ok_or_else(|| {
+        format!(
+            "the smoothing cut-off must be above 0 and below half the frame rate ({} Hz), got {cutoff_hz} Hz",
+            rate_hz / 2.0
+        )
+    })?;
+    let dofs: Vec<[f64; 27]> = postures.iter().map(|p| p.to_dof()).collect();
+    let mut out = dofs.clone();
+    for j in FIRST_JOINT_DOF..27 {
+        let mut x: Vec<f64> = dofs.iter().map(|d| d[j]).collect();
+        f.filtfilt(&mut x);
+        for (o, v) in out.iter_mut().zip(x) {
+            o[j] = v;
+        }
+    }
+    for (p, d) in postures.iter_mut().zip(&out) {
+        p.digits = handpose_kinematics::Posture::from_dof(d).digits;
+    }
+    Ok(())
+}

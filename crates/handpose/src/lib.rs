@@ -62,6 +62,8 @@ pub use handpose_tls as tls;
 pub use handpose_calibration as calibration;
 #[cfg(feature = "evaluate")]
 pub use handpose_evaluate as evaluate;
+#[cfg(feature = "fill")]
+pub use handpose_fill as fill;
 #[cfg(feature = "genetic")]
 pub use handpose_genetic as genetic;
 #[cfg(feature = "io")]

@@ -87,6 +87,9 @@ pub enum PipelineError {
     /// Tracking refused its input.
     #[error("tracking: {0}")]
     Tracking(#[from] TrackingError),
+    /// Offline filling (`track --offline`) refused its input or options.
+    #[error("offline filling: {0}")]
+    Fill(#[from] handpose_fill::FillError),
     /// A plot could not be drawn (the message starts with the path).
     #[error("{}: {why}", path.display())]
     Plot {
@@ -477,6 +480,13 @@ pub struct TrackOptions {
     pub unlabeled: bool,
     /// The tracker's parameters (IK mode, assignment, seed...).
     pub config: TrackerConfig,
+    /// Offline (two-sided) estimate: every gap of the set's markers is filled from both
+    /// sides first ([`handpose_fill::fill`], default parameters), and the filled file is
+    /// tracked labeled. Needs labels (not with `unlabeled`).
+    pub offline: bool,
+    /// With `offline`: the cut-off of a zero-phase low-pass of the finger joint angles, Hz
+    /// ([`handpose_fill::smooth_joint_angles`]).
+    pub smooth_hz: Option<f64>,
 }
 
 /// The result of [`track`].
@@ -502,6 +512,8 @@ pub struct Tracked {
     /// The data's vertical axis (0 x, 1 y, 2 z) for naming the posture views; `None`: y.
     /// [`track`] leaves it `None`; [`up_axis_of`] gives a format's usual one.
     pub up_axis: Option<usize>,
+    /// Set when the joints are the offline estimate ([`TrackOptions::offline`]).
+    pub offline: Option<handpose_fill::OfflineInfo>,
 }
 
 /// The usual vertical axis of a marker format's data: z for QTM TSV and C3D (Qualisys,
@@ -539,6 +551,31 @@ pub fn track(
     opts: &TrackOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Tracked, PipelineError> {
+    if opts.offline {
+        // Fill from both sides, then track the filled file; the filled samples stay
+        // "predicted" in the outputs.
+        let filled = handpose_fill::fill_for_tracking(seq, set, opts.unlabeled, opts.smooth_hz)?;
+        let causal = TrackOptions {
+            offline: false,
+            smooth_hz: None,
+            ..opts.clone()
+        };
+        let mut t = track(&filled.sequence, model, set, &causal, progress)?;
+        for (k, e) in t.estimates.iter_mut().enumerate() {
+            for (m, c) in e.markers.iter_mut().zip(&t.columns) {
+                if c.is_some_and(|c| filled.sequence.is_computed(k, c)) {
+                    m.status = MarkerStatus::Predicted;
+                }
+            }
+        }
+        if let Some(hz) = opts.smooth_hz {
+            let postures = t.estimates.iter_mut().map(|e| &mut e.posture);
+            handpose_fill::smooth_joint_angles(postures, seq.rate_hz(), hz)
+                .map_err(handpose_fill::FillError::Params)?;
+        }
+        t.offline = Some(handpose_fill::OfflineInfo::of(&filled, opts.smooth_hz));
+        return Ok(t);
+    }
     let n = seq.frame_count();
     if n == 0 {
         return Err(PipelineError::Empty);
@@ -607,6 +644,7 @@ pub fn track(
         mode: opts.config.mode,
         elapsed: start.elapsed(),
         up_axis: None,
+        offline: None,
     })
 }
 
@@ -627,8 +665,8 @@ pub fn chirality_warning(
     let n = seq.frame_count().min(CHIRALITY_FRAMES);
     let head = seq.slice(0..n).ok()?;
     let opts = TrackOptions {
-        unlabeled: false,
         config: config.clone(),
+        ..TrackOptions::default()
     };
     let fit = |m: &HandModel| -> Option<f64> {
         let t = track(&head, m, set, &opts, &mut |_| {}).ok()?;
@@ -806,6 +844,9 @@ pub struct Report {
     pub markers: Vec<MarkerReport>,
     /// Timings.
     pub timings: Timings,
+    /// `null`: the causal estimate (each frame from the frames up to it); else the offline
+    /// one of `track --offline` (gaps filled from both sides, optional smoothing).
+    pub offline: Option<handpose_fill::OfflineInfo>,
 }
 
 /// Summarises a run of [`track`] on `seq`.
@@ -916,6 +957,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             },
             ..Timings::default()
         },
+        offline: tracked.offline.clone(),
     }
 }
 

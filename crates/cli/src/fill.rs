@@ -1,0 +1,255 @@
+//! `handpose fill`: every gap of the marker set's markers filled from both sides
+//! (the library: `handpose::fill`), written with the filled samples marked as computed,
+//! plus a per-gap report `FILLED.gaps.csv`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow};
+use clap::Args;
+use handpose::fill::{FillParams, Filled, fill};
+use handpose::io::Format;
+use handpose::markers::MarkerSequence;
+use handpose::pipeline::{self, TrackOptions};
+use handpose::tracking::{MarkerStatus, TrackerConfig};
+
+use crate::ReadArgs;
+use crate::cmd::{at, load_file, not_an_input, not_stdout};
+use crate::ui::{Ui, usage};
+
+/// `handpose fill`.
+#[derive(Debug, Args)]
+pub struct FillArgs {
+    /// The marker file (.c3d, .tsv, .trc, .csv).
+    #[arg(value_name = "MARKERS")]
+    input: PathBuf,
+    /// The (calibrated) model, as `calibrate` writes it (its marker set is used).
+    #[arg(long, value_name = "MODEL.json")]
+    model: PathBuf,
+    /// The filled file (.c3d .tsv .trc .csv, from the extension); the per-gap report is
+    /// written beside it as <stem>.gaps.csv.
+    #[arg(short, long, value_name = "FILLED")]
+    output: PathBuf,
+    /// Longest gap to fill, seconds; longer gaps stay missing and are listed.
+    #[arg(long = "max-gap-s", default_value_t = 1.0, value_name = "S")]
+    max_gap_s: f64,
+    /// Marker set: lien7, dorsum3-tips, glove13 or a RON file (default: the model's
+    /// calibrated set when the file has its markers, else the shipped set that best matches).
+    #[arg(long, value_name = "NAME|FILE")]
+    markerset: Option<String>,
+    /// The file's labels are trusted in the first frame only: the markers are identified
+    /// by the tracker first (as `track --unlabeled`), then filled. The set's markers are
+    /// written as identified, the file's other columns as they were.
+    #[arg(long)]
+    unlabeled: bool,
+    /// Seed of the tracker's wrist search and shuffling (with --unlabeled).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    seed: u64,
+    #[command(flatten)]
+    read: ReadArgs,
+}
+
+/// `FILLED.gaps.csv` beside `FILLED`: the output's stem with `.gaps.csv`.
+pub fn gaps_path(output: &Path) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "filled".into());
+    output.with_file_name(format!("{stem}.gaps.csv"))
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The per-gap report: one row per gap of the set's markers in the input.
+fn gaps_csv(filled: &Filled, seq: &MarkerSequence) -> String {
+    let mut s = String::from(
+        "marker,first_frame,first_frame_in_file,time_s,length,method,estimated_error_mm,status\n",
+    );
+    for g in &filled.gaps {
+        let _ = writeln!(
+            s,
+            "{},{},{},{:.6},{},{},{},{}",
+            csv_field(&g.marker),
+            g.first_frame,
+            seq.first_frame_in_file() + g.first_frame as u64,
+            seq.time_s(g.first_frame),
+            g.len,
+            g.method.map_or("", |m| m.name()),
+            g.estimated_error_mm
+                .map_or(String::new(), |e| format!("{e:.3}")),
+            match (&g.method, &g.reason) {
+                (Some(_), _) => "filled".to_string(),
+                (None, Some(r)) => csv_field(&format!("missing: {r}")),
+                (None, None) => "missing".to_string(),
+            }
+        );
+    }
+    s
+}
+
+/// `handpose fill`.
+pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
+    not_stdout(&a.output, "-o")?;
+    if Format::from_path(&a.output).is_none() {
+        return Err(usage(format!(
+            "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
+            a.output.display()
+        )));
+    }
+    if a.max_gap_s.is_nan() || a.max_gap_s < 0.0 {
+        return Err(usage(format!(
+            "--max-gap-s must be >= 0, got {}",
+            a.max_gap_s
+        )));
+    }
+    let report_path = gaps_path(&a.output);
+    not_an_input(&a.output, &[&a.input, &a.model])?;
+    not_an_input(&report_path, &[&a.input, &a.model])?;
+    let t0 = std::time::Instant::now();
+    let file = load_file(&a.input, a.read.unit())?;
+    let seq = pipeline::strip_prefixes(&file.sequence);
+    let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
+    let chosen =
+        pipeline::choose_track_markerset(a.markerset.as_deref(), model_set.as_ref(), seq.names())
+            .map_err(|e| at(&a.input, e))?;
+    if let Some(w) = &chosen.warning {
+        crate::ui::warn(&format!("{}: {w}", a.input.display()));
+    }
+    let set = chosen.set;
+    let (input, names) = if a.unlabeled {
+        let opts = TrackOptions {
+            unlabeled: true,
+            config: TrackerConfig {
+                seed: a.seed,
+                ..TrackerConfig::default()
+            },
+            ..TrackOptions::default()
+        };
+        let spinner = ui.spinner("identifying");
+        let tracked = pipeline::track(&seq, &model, &set, &opts, &mut |_| {});
+        spinner.finish_and_clear();
+        let tracked = tracked.map_err(|e| at(&a.input, e))?;
+        let id = identified_sequence(&tracked, &seq)
+            .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+        let names = id.names().to_vec();
+        (id, names)
+    } else {
+        (seq.clone(), file.sequence.names().to_vec())
+    };
+    let params = FillParams {
+        max_gap_s: a.max_gap_s,
+        ..FillParams::default()
+    };
+    let filled = fill(&input, &set, &params).map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+    let out = filled
+        .sequence
+        .with_names(names)
+        .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+    let mut dropped = Vec::new();
+    pipeline::write_file_staged(&a.output, |p| {
+        dropped = handpose::io::write_marker_file(
+            p,
+            &out,
+            &file.metadata,
+            &handpose::io::c3d::WriteOptions::default(),
+        )?;
+        Ok(())
+    })
+    .map_err(|e| at(&a.output, e))?;
+    for d in &dropped {
+        crate::ui::warn(&format!("{}: {d}", a.output.display()));
+    }
+    let csv = gaps_csv(&filled, &input);
+    pipeline::write_file_staged(&report_path, |p| {
+        std::fs::write(p, csv.as_bytes()).map_err(|error| {
+            pipeline::PipelineError::Io(handpose::io::IoError::Io {
+                path: p.to_path_buf(),
+                error,
+            })
+        })
+    })
+    .map_err(|e| at(&report_path, e))?;
+    let left: Vec<&handpose::fill::FilledGap> =
+        filled.gaps.iter().filter(|g| g.method.is_none()).collect();
+    let estimates: Vec<f64> = filled
+        .gaps
+        .iter()
+        .filter_map(|g| g.estimated_error_mm)
+        .collect();
+    let est = if estimates.is_empty() {
+        String::new()
+    } else {
+        format!(
+            ", estimated error mean {:.2} mm (from nearby observed stretches)",
+            estimates.iter().sum::<f64>() / estimates.len() as f64
+        )
+    };
+    ui.say(&format!(
+        "{} -> {}: marker set {}, filled {} gaps ({} samples){est}; {} gaps left missing; per gap: {} ({:.2} s)",
+        a.input.display(),
+        a.output.display(),
+        set.name,
+        filled.filled(),
+        filled.filled_samples(),
+        left.len(),
+        report_path.display(),
+        t0.elapsed().as_secs_f64()
+    ));
+    for g in left.iter().take(5) {
+        ui.say(&format!(
+            "  left missing: {} from frame {} for {} frames ({})",
+            g.marker,
+            g.first_frame,
+            g.len,
+            g.reason.as_deref().unwrap_or("")
+        ));
+    }
+    if left.len() > 5 {
+        ui.say(&format!(
+            "  ... and {} more (see {})",
+            left.len() - 5,
+            report_path.display()
+        ));
+    }
+    Ok(())
+}
+
+/// The set's markers as an unlabeled run identified them: per frame, the observed point
+/// the tracker gave each marker (its source column's sample), under the set's names;
+/// then the input's columns not named as a marker of the set, untouched.
+fn identified_sequence(
+    tracked: &pipeline::Tracked,
+    seq: &MarkerSequence,
+) -> Result<MarkerSequence, handpose::markers::SequenceError> {
+    let set = &tracked.markerset;
+    let others: Vec<usize> = (0..seq.marker_count())
+        .filter(|&c| !set.markers.iter().any(|m| m.name == seq.names()[c]))
+        .collect();
+    let mut names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+    names.extend(others.iter().map(|&c| seq.names()[c].clone()));
+    let mut out = MarkerSequence::new(names, seq.rate_hz())?;
+    out.set_first_frame_in_file(seq.first_frame_in_file());
+    let sources = tracked.sources.as_deref();
+    for (k, e) in tracked.estimates.iter().enumerate() {
+        let frame = seq.frame(k);
+        let mut row: Vec<Option<[f64; 3]>> = e
+            .markers
+            .iter()
+            .map(|m| {
+                let col = sources?.get(k)?.get(m.point?)?;
+                (m.status == MarkerStatus::Observed)
+                    .then(|| frame.get(*col).copied().flatten())
+                    .flatten()
+            })
+            .collect();
+        row.extend(others.iter().map(|&c| frame[c]));
+        out.push_frame(&row)?;
+    }
+    Ok(out)
+}
