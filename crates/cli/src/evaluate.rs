@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, anyhow};
 use clap::{Args, ValueEnum};
-use handpose::evaluate::{EvalOptions, Kinds, evaluate};
+use handpose::evaluate::{EvalOptions, Kinds, evaluate, evaluate_offline};
 use handpose::pipeline;
 use handpose::tracking::TrackerConfig;
 
@@ -70,6 +70,11 @@ pub struct EvaluateArgs {
     /// targets of offline filling.
     #[arg(long = "baselines-offline")]
     baselines_offline: bool,
+    /// Score handpose's offline (two-sided) fill, as `handpose fill` makes it, beside the
+    /// two-sided baselines on the same injected gaps (labels from the file; nothing is
+    /// tracked, so --unlabeled does not apply).
+    #[arg(long, conflicts_with_all = ["unlabeled", "baselines_offline"])]
+    offline: bool,
     /// Print the evaluation as JSON instead of the table.
     #[arg(long)]
     json: bool,
@@ -114,6 +119,16 @@ pub fn run(a: &EvaluateArgs, ui: &Ui) -> Result<()> {
         },
         ..EvalOptions::default()
     };
+    if a.offline {
+        let eval = evaluate_offline(&seq, &set, &opts)
+            .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+        if a.json {
+            out(&format!("{}\n", serde_json::to_string_pretty(&eval)?));
+        } else {
+            out(&format!("{}: {eval}\n", a.input.display()));
+        }
+        return Ok(());
+    }
     let spinner = ui.spinner("evaluating");
     let eval = evaluate(&seq, &model, &set, &opts);
     spinner.finish_and_clear();

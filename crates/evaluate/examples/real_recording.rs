@@ -15,7 +15,9 @@
 use std::path::{Path, PathBuf};
 
 use handpose_calibration::{CalibrationParams, calibrate};
-use handpose_evaluate::{EvalOptions, Evaluation, GapErrors, evaluate};
+use handpose_evaluate::{
+    EvalOptions, Evaluation, FILL_NAME, GapErrors, OfflineEvaluation, evaluate, evaluate_offline,
+};
 use handpose_kinematics::{HandModel, MarkerSet};
 use handpose_tracking::TrackerConfig;
 
@@ -188,6 +190,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &range,
         );
     }
+    // handpose's two-sided fill on the same gaps (the labels are the file's: the labeled and
+    // unlabeled columns of a rate share it).
+    let offline: Vec<Vec<OfflineEvaluation>> = conditions
+        .iter()
+        .map(|&(_, decimate, _)| {
+            seeds
+                .clone()
+                .map(|seed| {
+                    let opts = EvalOptions {
+                        seed,
+                        decimate,
+                        ..EvalOptions::default()
+                    };
+                    evaluate_offline(&seq, &set, &opts)
+                })
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .collect::<Result<_, _>>()?;
+    print!("| two-sided: **{FILL_NAME}** (offline), mean mm |");
+    for runs in &offline {
+        let v: Vec<f64> = runs.iter().map(|e| e.fill.error_mm.all.mean).collect();
+        print!(" {} |", range(&v));
+    }
+    println!();
     line(
         "joint deviation in the gaps, deg (mean)",
         &|e| e.joint_deviation_deg.mean,

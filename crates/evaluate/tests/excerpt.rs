@@ -147,3 +147,52 @@ fn deterministic_per_seed() {
     let c = run(&data, 8, 1, 20, true);
     assert_ne!(a.gaps, c.gaps);
 }
+
+/// handpose's two-sided fill on the excerpt beside the best two-sided baseline (ridge +
+/// PCHIP) on the same gaps, seeds 0..4, 30 gaps of 3–30 frames each at 100 Hz. The floor
+/// is today's pooled mean, 0.50 mm (`cargo test -p handpose-evaluate --test excerpt offline
+/// -- --nocapture` prints it), with a 10 % margin; the fill must also beat ridge + PCHIP
+/// (0.76 mm) on the pooled frames. (At 10 Hz the excerpt has 80 frames, too few rows for a
+/// regression: both fall back to PCHIP; the 10 Hz figures are the full recording's, in
+/// docs/results.md.)
+#[test]
+fn offline_fill_floors_on_the_real_excerpt() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+    let seq = handpose_io::read_markers(&path).unwrap();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    for (decimate, gaps, max_len, floor) in [(1, 30, 30, OFFLINE_FLOOR_100HZ)] {
+        let (mut ours, mut base, mut n) = (0.0, 0.0, 0usize);
+        for seed in 0..4 {
+            let opts = EvalOptions {
+                gaps,
+                max_len,
+                seed,
+                decimate,
+                ..EvalOptions::default()
+            };
+            let e = handpose_evaluate::evaluate_offline(&seq, &set, &opts).unwrap();
+            eprintln!("{e}");
+            let c = e.fill.error_mm.all.count;
+            ours += e.fill.error_mm.all.mean * c as f64;
+            base += e.baselines[3].error_mm.all.mean * c as f64;
+            n += c;
+            assert_eq!(e.fill.error_mm.unpredicted, 0);
+        }
+        let (ours, base) = (ours / n as f64, base / n as f64);
+        eprintln!(
+            "decimate {decimate}: fill {ours:.3} mm, ridge + PCHIP {base:.3} mm over {n} frames"
+        );
+        assert!(
+            ours <= floor,
+            "decimate {decimate}: fill {ours:.3} mm above its floor {floor}"
+        );
+        assert!(
+            ours < base,
+            "decimate {decimate}: fill {ours:.3} mm not better than ridge + PCHIP {base:.3}"
+        );
+    }
+}
+
+/// Floor of [`offline_fill_floors_on_the_real_excerpt`] at 100 Hz, mm.
+const OFFLINE_FLOOR_100HZ: f64 = 0.55;

@@ -1,0 +1,203 @@
+//! `fill` on the vendored real excerpt (fixtures/hand_embodiment/recording_excerpt.tsv, 800
+//! frames at 100 Hz, glove13 and 8 other markers) with gaps cut into it: observed samples
+//! are never moved, short gaps never left NaN, long gaps left and listed, and a filled file
+//! round-trips through every format with its computed flags.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use handpose_fill::{FillParams, fill};
+use handpose_kinematics::MarkerSet;
+use handpose_markers::MarkerSequence;
+use proptest::prelude::*;
+
+fn excerpt() -> &'static MarkerSequence {
+    static SEQ: OnceLock<MarkerSequence> = OnceLock::new();
+    SEQ.get_or_init(|| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+        handpose_io::read_markers(&path).unwrap()
+    })
+}
+
+fn set() -> MarkerSet {
+    MarkerSet::builtin("glove13").unwrap()
+}
+
+/// `seq` with marker column `col` removed in `start..start + len` (clipped to the file).
+fn cut(seq: &MarkerSequence, cuts: &[(usize, usize, usize)]) -> MarkerSequence {
+    let mut out = seq.clone();
+    for &(col, start, len) in cuts {
+        for k in start..(start + len).min(seq.frame_count()) {
+            out.set_sample(k, col, None, false).unwrap();
+        }
+    }
+    out
+}
+
+/// Column indices of the set's markers in the excerpt.
+fn set_columns(seq: &MarkerSequence) -> Vec<usize> {
+    set()
+        .markers
+        .iter()
+        .filter_map(|m| seq.marker_index(&m.name))
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
+
+    /// Observed samples are bit-identical after filling, every column outside the set is
+    /// untouched, every filled sample is flagged computed and finite, and every gap no
+    /// longer than the maximum is filled (none is left NaN).
+    #[test]
+    fn never_moves_an_observed_sample_and_fills_every_short_gap(
+        cuts in prop::collection::vec((0usize..13, 0usize..800, 1usize..60), 1..8),
+        max_gap_s in 0.1f64..1.0,
+    ) {
+        let seq = excerpt();
+        let cols = set_columns(seq);
+        let cuts: Vec<(usize, usize, usize)> =
+            cuts.iter().map(|&(m, s, l)| (cols[m % cols.len()], s, l)).collect();
+        let gapped = cut(seq, &cuts);
+        let params = FillParams { max_gap_s, ..FillParams::default() };
+        let filled = fill(&gapped, &set(), &params).unwrap();
+        let out = &filled.sequence;
+        prop_assert_eq!(out.names(), gapped.names());
+        let max_len = (max_gap_s * seq.rate_hz()).round() as usize;
+        for k in 0..gapped.frame_count() {
+            for c in 0..gapped.marker_count() {
+                let before = gapped.frame(k)[c];
+                let after = out.frame(k)[c];
+                match before {
+                    Some(b) => {
+                        let a = after.unwrap();
+                        prop_assert!(
+                            a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                            "observed sample moved at frame {k} column {c}"
+                        );
+                        prop_assert!(!out.is_computed(k, c));
+                    }
+                    None if !cols.contains(&c) => prop_assert!(after.is_none()),
+                    None => {
+                        if let Some(a) = after {
+                            prop_assert!(a.iter().all(|v| v.is_finite()));
+                            prop_assert!(out.is_computed(k, c));
+                        }
+                    }
+                }
+            }
+        }
+        for g in &filled.gaps {
+            let col = out.marker_index(&g.marker).unwrap();
+            let seen = (0..gapped.frame_count()).any(|k| gapped.frame(k)[col].is_some());
+            if g.len <= max_len && seen {
+                prop_assert!(g.method.is_some(), "gap {g:?} not filled");
+                for k in g.first_frame..g.first_frame + g.len {
+                    prop_assert!(out.frame(k)[col].is_some(), "NaN left at {k} in {g:?}");
+                }
+            }
+            if g.len > max_len {
+                prop_assert!(g.method.is_none() && g.reason.is_some());
+                for k in g.first_frame..g.first_frame + g.len {
+                    prop_assert!(out.frame(k)[col].is_none());
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_filled_file_round_trips_through_every_format_with_its_computed_flags() {
+    let seq = excerpt();
+    let cols = set_columns(seq);
+    let gapped = cut(
+        seq,
+        &[(cols[5], 100, 20), (cols[8], 300, 7), (cols[0], 500, 12)],
+    );
+    let filled = fill(&gapped, &set(), &FillParams::default()).unwrap();
+    let out = &filled.sequence;
+    assert_eq!(filled.filled(), filled.gaps.len());
+    assert!(out.any_computed());
+    let dir = tempfile::tempdir().unwrap();
+    for ext in ["c3d", "trc", "tsv", "csv"] {
+        let path = dir.path().join(format!("filled.{ext}"));
+        handpose_io::write_markers(&path, out).unwrap();
+        let file = handpose_io::read_marker_file(&path, &Default::default()).unwrap();
+        let back = &file.sequence;
+        assert_eq!(back.frame_count(), out.frame_count(), "{ext}");
+        // Per sample in C3D (residual 0) and the long CSV (`status` `filled`); per marker in
+        // QTM TSV (`TRAJECTORY_TYPES` `Mixed`); TRC has no field for it.
+        let per_sample = matches!(ext, "c3d" | "csv");
+        if ext == "tsv" {
+            let handpose_io::Metadata::Tsv(header) = &file.metadata else {
+                panic!("tsv without header")
+            };
+            let types = &header
+                .iter()
+                .find(|(k, _)| k == "TRAJECTORY_TYPES")
+                .expect("TRAJECTORY_TYPES")
+                .1;
+            for c in 0..out.marker_count() {
+                let want = if out.computed_count(c) > 0 {
+                    "Mixed"
+                } else {
+                    "Measured"
+                };
+                assert_eq!(types[c], want, "tsv: {}", out.names()[c]);
+            }
+        }
+        for c in 0..out.marker_count() {
+            let name = &out.names()[c];
+            let b = back
+                .marker_index(name)
+                .unwrap_or_else(|| panic!("{ext}: {name} lost"));
+            for k in 0..out.frame_count() {
+                if per_sample {
+                    assert_eq!(
+                        back.is_computed(k, b),
+                        out.is_computed(k, c),
+                        "{ext}: computed flag of {name} at frame {k}"
+                    );
+                }
+                match (out.frame(k)[c], back.frame(k)[b]) {
+                    (Some(p), Some(q)) => {
+                        let d = p
+                            .iter()
+                            .zip(&q)
+                            .map(|(x, y)| (x - y).abs())
+                            .fold(0.0, f64::max);
+                        // TRC and TSV are written with finite decimals, C3D as f32.
+                        assert!(d < 0.01, "{ext}: {name} at {k} moved by {d} mm");
+                    }
+                    (None, None) => {}
+                    (p, q) => panic!("{ext}: {name} at {k}: {p:?} became {q:?}"),
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_parameters_and_a_file_without_the_set_are_one_line_errors() {
+    let seq = excerpt();
+    let e = fill(
+        seq,
+        &set(),
+        &FillParams {
+            max_gap_s: -1.0,
+            ..FillParams::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("longest gap"), "{e}");
+    let other = seq
+        .with_names((0..seq.marker_count()).map(|i| format!("m{i}")).collect())
+        .unwrap();
+    let e = fill(&other, &set(), &FillParams::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no marker of the marker set glove13"), "{e}");
+    assert!(!e.contains('\n'));
+}
