@@ -31,7 +31,12 @@ pub struct FillArgs {
     #[arg(short, long, value_name = "FILLED")]
     output: PathBuf,
     /// Longest gap to fill, seconds; longer gaps stay missing and are listed.
-    #[arg(long = "max-gap-s", default_value_t = 1.0, value_name = "S")]
+    #[arg(
+        allow_negative_numbers = true,
+        long = "max-gap-s",
+        default_value_t = 1.0,
+        value_name = "S"
+    )]
     max_gap_s: f64,
     /// Marker set: lien7, dorsum3-tips, glove13 or a RON file (default: the model's
     /// calibrated set when the file has its markers, else the shipped set that best matches).
@@ -241,10 +246,16 @@ fn identified_sequence(
         let mut row: Vec<Option<[f64; 3]>> = e
             .markers
             .iter()
-            .map(|m| {
-                let col = sources?.get(k)?.get(m.point?)?;
+            .enumerate()
+            .map(|(i, m)| {
+                // Frame 0 is given labeled: its points are the set's own columns.
+                let col = match m.point {
+                    Some(p) => *sources?.get(k)?.get(p)?,
+                    None if k == 0 => tracked.columns[i]?,
+                    None => return None,
+                };
                 (m.status == MarkerStatus::Observed)
-                    .then(|| frame.get(*col).copied().flatten())
+                    .then(|| frame.get(col).copied().flatten())
                     .flatten()
             })
             .collect();

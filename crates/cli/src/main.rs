@@ -357,7 +357,12 @@ struct TrackArgs {
     offline: bool,
     /// With --offline: low-pass the finger joint angles zero-phase at F Hz (second-order
     /// Butterworth run forward and backward: fourth-order response, no lag; off by default).
-    #[arg(long = "smooth-hz", value_name = "F", requires = "offline")]
+    #[arg(
+        allow_negative_numbers = true,
+        long = "smooth-hz",
+        value_name = "F",
+        requires = "offline"
+    )]
     smooth_hz: Option<f64>,
     #[command(flatten)]
     read: ReadArgs,

@@ -1,0 +1,262 @@
+//! `handpose fill`, `track --offline` and `evaluate --offline` on the vendored real excerpt:
+//! the outputs, the per-gap report, and the refusals (the filling itself is tested in
+//! crates/fill and crates/evaluate).
+
+use std::path::Path;
+
+mod common;
+use common::{excerpt, run};
+
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let o = run(dir, args);
+    assert!(
+        o.status.success(),
+        "handpose {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Exit status `code`, stderr naming `what` (status 1: one `handpose: error:` line).
+fn fails(dir: &Path, args: &[&str], code: i32, what: &str) {
+    let o = run(dir, args);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(code), "handpose {args:?}: {err}");
+    assert!(err.contains(what), "{err:?} should name {what:?}");
+    if code == 1 {
+        assert_eq!(err.lines().count(), 1, "{err:?}");
+    }
+}
+
+#[test]
+fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let x = excerpt();
+    let x = x.to_str().unwrap();
+    ok(d, &["calibrate", x, "-o", "real.json", "--quiet"]);
+
+    // Every format; the report is named from the output's stem.
+    for out in ["filled.c3d", "filled.trc", "filled.tsv", "filled.csv"] {
+        let said = ok(d, &["fill", x, "--model", "real.json", "-o", out]);
+        assert!(said.contains("filled 5 gaps (145 samples)"), "{said}");
+        assert!(said.contains("0 gaps left missing"), "{said}");
+        assert!(d.join(out).is_file());
+    }
+    let csv = std::fs::read_to_string(d.join("filled.gaps.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "marker,first_frame,first_frame_in_file,time_s,length,method,estimated_error_mm,status"
+        )
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 5);
+    for r in &rows {
+        assert_eq!(r.len(), 8, "{r:?}");
+        assert_eq!(r[7], "filled");
+        assert!(!r[5].is_empty());
+        let e: f64 = r[6].parse().unwrap();
+        assert!(e.is_finite() && e >= 0.0);
+    }
+    // The long CSV marks every filled sample `filled`, and only those.
+    let long = std::fs::read_to_string(d.join("filled.csv")).unwrap();
+    assert_eq!(
+        long.matches(",filled").count(),
+        145,
+        "filled samples in the long CSV"
+    );
+
+    // A maximum shorter than every gap leaves them all, listed with the reason.
+    let said = ok(
+        d,
+        &[
+            "fill",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "none.trc",
+            "--max-gap-s",
+            "0.05",
+        ],
+    );
+    assert!(said.contains("filled 0 gaps"), "{said}");
+    let csv = std::fs::read_to_string(d.join("none.gaps.csv")).unwrap();
+    assert_eq!(
+        csv.matches("missing: longer than the maximum gap").count(),
+        5
+    );
+
+    // Identified by the tracker first: the same gaps.
+    let said = ok(
+        d,
+        &[
+            "fill",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "u.c3d",
+            "--unlabeled",
+        ],
+    );
+    assert!(said.contains("filled 5 gaps (145 samples)"), "{said}");
+
+    // The offline track says so in report.json, with the smoothing.
+    ok(
+        d,
+        &[
+            "track",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "off",
+            "--offline",
+            "--smooth-hz",
+            "6",
+            "-q",
+        ],
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("off/report.json")).unwrap()).unwrap();
+    assert_eq!(report["offline"]["estimate"], "offline");
+    assert_eq!(report["offline"]["samples_filled"], 145);
+    assert_eq!(report["offline"]["smooth_hz"], 6.0);
+    assert_eq!(report["predicted"], 145);
+    ok(
+        d,
+        &["track", x, "--model", "real.json", "-o", "causal", "-q"],
+    );
+    let causal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("causal/report.json")).unwrap())
+            .unwrap();
+    assert!(causal["offline"].is_null());
+
+    // evaluate --offline: the table and the JSON.
+    let table = ok(
+        d,
+        &[
+            "evaluate",
+            x,
+            "--model",
+            "real.json",
+            "--offline",
+            "--gaps",
+            "10",
+            "--seed",
+            "2",
+        ],
+    );
+    for line in [
+        "offline (two-sided",
+        "  handpose fill ",
+        "  ridge, whole file + PCHIP ",
+        "methods chosen:",
+    ] {
+        assert!(table.contains(line), "{line:?} missing from\n{table}");
+    }
+    let json: serde_json::Value = serde_json::from_str(&ok(
+        d,
+        &[
+            "evaluate",
+            x,
+            "--model",
+            "real.json",
+            "--offline",
+            "--gaps",
+            "10",
+            "--seed",
+            "2",
+            "--json",
+        ],
+    ))
+    .unwrap();
+    assert_eq!(json["fill"]["name"], "handpose fill");
+    assert_eq!(json["baselines"].as_array().unwrap().len(), 4);
+    assert_eq!(json["gaps"].as_array().unwrap().len(), 10);
+
+    // Refusals: output = input, unknown extension, bad maximum, offline without labels,
+    // smoothing without offline, a cut-off at or above Nyquist.
+    fails(
+        d,
+        &["fill", x, "--model", "real.json", "-o", x],
+        2,
+        "the output is the input",
+    );
+    fails(
+        d,
+        &["fill", x, "--model", "real.json", "-o", "f.xyz"],
+        2,
+        "unknown marker file extension",
+    );
+    fails(
+        d,
+        &[
+            "fill",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "f.trc",
+            "--max-gap-s",
+            "-1",
+        ],
+        2,
+        "--max-gap-s",
+    );
+    fails(
+        d,
+        &[
+            "track",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "o2",
+            "--offline",
+            "--unlabeled",
+        ],
+        2,
+        "--offline reads the file's labels",
+    );
+    fails(
+        d,
+        &[
+            "track",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "o3",
+            "--smooth-hz",
+            "5",
+        ],
+        2,
+        "--offline",
+    );
+    fails(
+        d,
+        &[
+            "track",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "o4",
+            "--offline",
+            "--smooth-hz",
+            "60",
+        ],
+        1,
+        "below half the frame rate",
+    );
+    fails(
+        d,
+        &["fill", "nope.trc", "--model", "real.json", "-o", "f.trc"],
+        1,
+        "nope.trc",
+    );
+}
