@@ -138,13 +138,14 @@ fn a_filled_file_round_trips_through_every_format_with_its_computed_flags() {
                 .find(|(k, _)| k == "TRAJECTORY_TYPES")
                 .expect("TRAJECTORY_TYPES")
                 .1;
-            for c in 0..out.marker_count() {
+            assert_eq!(types.len(), out.marker_count());
+            for (c, t) in types.iter().enumerate() {
                 let want = if out.computed_count(c) > 0 {
                     "Mixed"
                 } else {
                     "Measured"
                 };
-                assert_eq!(types[c], want, "tsv: {}", out.names()[c]);
+                assert_eq!(t, want, "tsv: {}", out.names()[c]);
             }
         }
         for c in 0..out.marker_count() {
