@@ -48,6 +48,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                     _ => return Err(format!("{kv}: want off, digit or all")),
                 }
             }
+            "rows" => p.max_rows = v.parse().map_err(|e| bad(&e))?,
             "combine" => p.combine = v.parse().map_err(|e| bad(&e))?,
             "power" => p.combine_power = v.parse().map_err(|e| bad(&e))?,
             "radius" => p.cv_radius_s = v.parse().map_err(|e| bad(&e))?,

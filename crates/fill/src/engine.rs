@@ -95,6 +95,9 @@ pub struct FillParams {
     pub ridge_mm2: f64,
     /// A fit needs `3 · inputs + min_extra_rows` training rows.
     pub min_extra_rows: usize,
+    /// The whole-file fits train on every k-th frame, k the smallest that leaves at most
+    /// this many (speed; 100 Hz frames next to each other say nearly the same).
+    pub max_rows: usize,
     /// Seen frames used each side of a gap by PCHIP and the PCHIP end correction.
     pub knots: usize,
     /// Standard deviation of the Gaussian time weight of [`Method::LocalRidge`], s (the
@@ -126,6 +129,7 @@ impl Default for FillParams {
             max_gap_s: 1.0,
             ridge_mm2: 0.02,
             min_extra_rows: 20,
+            max_rows: 2000,
             knots: 5,
             local_s: 0.5,
             end_correction: EndCorrection::Linear,
@@ -331,13 +335,29 @@ impl<'a> Filler<'a> {
         )
     }
 
+    /// The frames that train the whole-file fits: every `stride`-th, at most about
+    /// [`FillParams::max_rows`] of them (neighbouring frames of a fast recording say
+    /// nearly the same).
+    fn whole_file_frames(&self) -> impl Iterator<Item = (usize, f64)> + use<> {
+        (0..self.rows.len())
+            .step_by(self.stride())
+            .map(|k| (k, 1.0))
+    }
+
+    fn stride(&self) -> usize {
+        self.rows
+            .len()
+            .div_ceil(self.params.max_rows.max(1))
+            .max(1)
+    }
+
     fn whole_file(&self, key: (usize, u128)) -> Option<(Design, Gram)> {
         self.grams
             .borrow_mut()
             .entry(key)
             .or_insert_with(|| {
                 let d = self.design(key.0, key.1)?;
-                let g = self.rows.gram(&d, (0..self.rows.len()).map(|k| (k, 1.0)));
+                let g = self.rows.gram(&d, self.whole_file_frames());
                 Some((d, g))
             })
             .clone()
@@ -370,7 +390,10 @@ impl<'a> Filler<'a> {
             (d, g)
         } else {
             let (d, g) = self.whole_file((target, mask))?;
-            let g = self.rows.without(&d, &g, hidden.clone());
+            let stride = self.stride();
+            let g = self
+                .rows
+                .without(&d, &g, hidden.clone().filter(|k| k % stride == 0));
             (d, g)
         };
         let fit = self

@@ -213,8 +213,8 @@ impl<'a> HandRows<'a> {
         g
     }
 
-    /// `g` without the unit-weight rows of `frames` (those that trained it).
-    pub fn without(&self, d: &Design, g: &Gram, frames: Range<usize>) -> Gram {
+    /// `g` without the unit-weight rows of `frames` (they must have trained it).
+    pub fn without(&self, d: &Design, g: &Gram, frames: impl IntoIterator<Item = usize>) -> Gram {
         let mut g = g.clone();
         let mut x = Vec::with_capacity(d.cols.len());
         for k in frames {
