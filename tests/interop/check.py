@@ -11,7 +11,9 @@ Converts, calibrates and tracks the vendored real excerpt
 * ezc3d and the `c3d` package: every C3D we write, values equal to our CSV within
   1e-3 mm, gaps as NaN;
 * pandas: joints.csv has every DOF as float64, markers.csv its contract's columns;
-* bvhio: pose.bvh parses with one frame per tracked frame.
+* bvhio: pose.bvh parses with one frame per tracked frame;
+* `handpose fill`'s TRC in OpenSim and its C3D in ezc3d and `c3d`, the filled samples with
+  residual 0 exactly where our CSV says `filled` (issue #12).
 
 The whole real recording (../shared/data/hand_embodiment/recording.tsv) goes through the
 same checks when it is there. The vendor C3D files hold no hand, so they are converted
@@ -125,6 +127,38 @@ def check_c3d(c3d_path, csv_path):
     check(not bad, f"c3d package reads {c3d_path.name} = CSV {bad[:3]}")
 
 
+def check_computed(c3d_path, csv_path):
+    """ezc3d sees the filled samples (our CSV's `status` `filled`) as computed: residual 0
+    exactly there, and at no measured sample (issue #12)."""
+    import ezc3d
+    df = pd.read_csv(csv_path)
+    e = ezc3d.c3d(str(c3d_path))
+    labels = [l.strip() for l in e["parameters"]["POINT"]["LABELS"]["value"]]
+    res = e["data"]["meta_points"]["residuals"][0]  # markers x frames
+    bad = []
+    filled = 0
+    for name, g in df.groupby("marker", sort=False):
+        i = labels.index(name)
+        g = g.sort_values("frame")
+        want = (g["status"] == "filled").to_numpy()
+        present = g["x_mm"].notna().to_numpy()
+        got = (res[i, :] == 0) & present
+        filled += int(want.sum())
+        if not np.array_equal(want, got):
+            bad.append(f"{name}: {int(want.sum())} filled vs {int(got.sum())} residual 0")
+    check(not bad and filled > 0,
+          f"ezc3d: {c3d_path.name}'s {filled} filled samples have residual 0, no other {bad[:3]}")
+
+
+def check_fill(src, d, model_json):
+    """`handpose fill` to TRC (OpenSim) and C3D (ezc3d, c3d) with the computed samples marked."""
+    for ext in ["trc", "c3d", "csv"]:
+        hp("fill", src, "--model", model_json, "-o", d / f"fill.{ext}", cwd=d)
+    check_trc(d / "fill.trc")
+    check_c3d(d / "fill.c3d", d / "fill.csv")
+    check_computed(d / "fill.c3d", d / "fill.csv")
+
+
 def check_trc(trc_path):
     import opensim as osim
     try:
@@ -229,6 +263,7 @@ def main():
     check_trc(d / "filled.trc")
     check_c3d(d / "filled.c3d", d / "filled.csv")
     check_track_dir(out, d, d / "model.json")
+    check_fill(EXCERPT, d, d / "model.json")
 
     # The whole real recording (6000 frames), when the shared data is there: its TRC, the
     # filled TRC and C3D and the .mot in OpenSim.
@@ -246,6 +281,7 @@ def main():
         check_trc(rd / "filled.trc")
         check_c3d(rd / "filled.c3d", rd / "filled.csv")
         check_track_dir(rd / "track", rd, rd / "model.json")
+        check_fill(REAL, rd, rd / "model.json")
     else:
         print(f"skip: the whole real recording ({REAL}) absent")
 

@@ -55,13 +55,16 @@ fn bench(c: &mut Criterion) {
         })
         .collect();
     g.throughput(Throughput::Elements(postures.len() as u64));
-    g.bench_function("zero-phase Butterworth of 21 joint angles, per frame", |b| {
-        b.iter(|| {
-            let mut p = postures.clone();
-            smooth_joint_angles(p.iter_mut(), 100.0, 6.0).unwrap();
-            black_box(p)
-        })
-    });
+    g.bench_function(
+        "zero-phase Butterworth of 21 joint angles, per frame",
+        |b| {
+            b.iter(|| {
+                let mut p = postures.clone();
+                smooth_joint_angles(p.iter_mut(), 100.0, 6.0).unwrap();
+                black_box(p)
+            })
+        },
+    );
     g.finish();
 }
 

@@ -95,6 +95,8 @@ pub struct FillParams {
     pub ridge_mm2: f64,
     /// A fit needs `3 · inputs + min_extra_rows` training rows.
     pub min_extra_rows: usize,
+    /// Half-width of the moving average over a regression's fill, frames (0: none).
+    pub smooth_frames: usize,
     /// The whole-file fits train on every k-th frame, k the smallest that leaves at most
     /// this many (speed; 100 Hz frames next to each other say nearly the same).
     pub max_rows: usize,
@@ -130,6 +132,7 @@ impl Default for FillParams {
             ridge_mm2: 0.02,
             min_extra_rows: 20,
             max_rows: 2000,
+            smooth_frames: 0,
             knots: 5,
             local_s: 0.5,
             end_correction: EndCorrection::Linear,
@@ -345,10 +348,7 @@ impl<'a> Filler<'a> {
     }
 
     fn stride(&self) -> usize {
-        self.rows
-            .len()
-            .div_ceil(self.params.max_rows.max(1))
-            .max(1)
+        self.rows.len().div_ceil(self.params.max_rows.max(1)).max(1)
     }
 
     fn whole_file(&self, key: (usize, u128)) -> Option<(Design, Gram)> {
@@ -497,11 +497,12 @@ impl<'a> Filler<'a> {
         hidden: Range<usize>,
         pattern: &[u128],
     ) -> Option<Vec<DVec3>> {
+        let smooth = |p: Option<Vec<DVec3>>| p.map(|p| self.smooth(marker, &hidden, p));
         match method {
             Method::Pchip => self.pchip(marker, &hidden),
-            Method::Ridge => self.ridge(marker, &hidden, pattern, false, false),
-            Method::RidgeFrames => self.ridge(marker, &hidden, pattern, false, true),
-            Method::LocalRidge => self.ridge(marker, &hidden, pattern, true, false),
+            Method::Ridge => smooth(self.ridge(marker, &hidden, pattern, false, false)),
+            Method::RidgeFrames => smooth(self.ridge(marker, &hidden, pattern, false, true)),
+            Method::LocalRidge => smooth(self.ridge(marker, &hidden, pattern, true, false)),
             Method::Weighted => {
                 let g = Gap {
                     start: hidden.start,
@@ -516,6 +517,32 @@ impl<'a> Filler<'a> {
                 Some(a.iter().zip(&b).map(|(a, b)| (*a + *b) * 0.5).collect())
             }
         }
+    }
+
+    /// A centred moving average of `2 · FillParams::smooth_frames + 1` frames over the fill
+    /// of `hidden`, the observed samples next to it taking part (so the ends still meet
+    /// them): the regression's per-frame noise (it reads the other markers' noise) averaged.
+    fn smooth(&self, marker: usize, hidden: &Range<usize>, p: Vec<DVec3>) -> Vec<DVec3> {
+        let h = self.params.smooth_frames;
+        if h == 0 || p.len() < 2 {
+            return p;
+        }
+        let n = self.rows.len();
+        let at = |k: usize| -> Option<DVec3> {
+            if hidden.contains(&k) {
+                Some(p[k - hidden.start])
+            } else {
+                self.rows.samples()[k][marker].filter(|_| self.seen(k, marker, hidden))
+            }
+        };
+        hidden
+            .clone()
+            .map(|k| {
+                let (lo, hi) = (k.saturating_sub(h), (k + h + 1).min(n));
+                let v: Vec<DVec3> = (lo..hi).filter_map(at).collect();
+                v.iter().sum::<DVec3>() / v.len() as f64
+            })
+            .collect()
     }
 
     /// Observed stretches of `gap.len` frames of the gap's marker near it, with a seen
