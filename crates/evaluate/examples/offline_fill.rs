@@ -49,6 +49,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                 }
             }
             "smooth" => p.smooth_frames = v.parse().map_err(|e| bad(&e))?,
+            "localmin" => p.local_min_frames = v.parse().map_err(|e| bad(&e))?,
             "rows" => p.max_rows = v.parse().map_err(|e| bad(&e))?,
             "combine" => p.combine = v.parse().map_err(|e| bad(&e))?,
             "power" => p.combine_power = v.parse().map_err(|e| bad(&e))?,

@@ -105,6 +105,9 @@ pub struct FillParams {
     /// Standard deviation of the Gaussian time weight of [`Method::LocalRidge`], s (the
     /// frames within three of it train the fit).
     pub local_s: f64,
+    /// The Gaussian's standard deviation is at least this many frames (at a low frame rate
+    /// [`FillParams::local_s`] alone would leave too few rows).
+    pub local_min_frames: f64,
     /// How the regression's residual at the gap's ends is carried across it.
     pub end_correction: EndCorrection,
     /// One method for every gap, or `None`: per gap the method that best reproduces
@@ -135,6 +138,7 @@ impl Default for FillParams {
             smooth_frames: 0,
             knots: 5,
             local_s: 0.5,
+            local_min_frames: 0.0,
             end_correction: EndCorrection::Linear,
             method: None,
             cv_windows: 4,
@@ -159,6 +163,12 @@ impl FillParams {
             return Err(format!(
                 "the ridge penalty must be finite and >= 0, got {}",
                 self.ridge_mm2
+            ));
+        }
+        if !(self.local_min_frames >= 0.0 && self.local_min_frames.is_finite()) {
+            return Err(format!(
+                "the local fit's least width must be >= 0 frames, got {}",
+                self.local_min_frames
             ));
         }
         if !(self.local_s > 0.0 && self.local_s.is_finite()) {
@@ -374,7 +384,7 @@ impl<'a> Filler<'a> {
     ) -> Option<(Design, RidgeFit)> {
         let (d, gram) = if local {
             let d = self.design(target, mask)?;
-            let sigma = self.params.local_s * self.rate_hz;
+            let sigma = (self.params.local_s * self.rate_hz).max(self.params.local_min_frames);
             let reach = (3.0 * sigma).ceil() as usize;
             let lo = hidden.start.saturating_sub(reach);
             let hi = (hidden.end + reach).min(self.rows.len());
@@ -719,5 +729,69 @@ impl<'a> Filler<'a> {
             method: Method::Weighted,
             estimated_error_mm: Some(self.cv_error(gap.marker, &windows, &cv)),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three palm markers fixed, two digit markers: marker 4 a fixed linear function of
+    /// marker 3 plus a slow drift (what the end matching removes).
+    fn recording(n: usize) -> Vec<Vec<Option<DVec3>>> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let a = DVec3::new(10.0 * t.sin(), 5.0 * (1.3 * t).cos(), 2.0 * (0.7 * t).sin());
+                let b =
+                    DVec3::new(2.0 * a.x - a.y, 0.5 * a.z + 3.0, a.x + a.y) + DVec3::X * 0.01 * t;
+                vec![
+                    Some(DVec3::new(0.0, 0.0, 0.0)),
+                    Some(DVec3::new(50.0, 0.0, 0.0)),
+                    Some(DVec3::new(0.0, 40.0, 0.0)),
+                    Some(a + DVec3::new(100.0, 0.0, 0.0)),
+                    Some(b + DVec3::new(120.0, 0.0, 0.0)),
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn each_regression_recovers_a_linear_coupling_and_meets_both_ends() {
+        let truth = recording(1500);
+        let mut s = truth.clone();
+        let gap = Gap {
+            start: 700,
+            marker: 4,
+            len: 40,
+        };
+        for k in gap.frames() {
+            s[k][4] = None;
+        }
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let pattern = vec![u128::MAX; gap.len];
+        for m in [
+            Method::Ridge,
+            Method::RidgeFrames,
+            Method::LocalRidge,
+            Method::RidgeBlend,
+        ] {
+            let p = f.predict(m, 4, gap.frames(), &pattern).unwrap();
+            let worst = gap
+                .frames()
+                .zip(&p)
+                .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
+                .fold(0.0, f64::max);
+            assert!(worst < 0.01, "{m:?}: {worst} mm");
+        }
+        let p = f.fill_gap(&gap).unwrap();
+        assert!(p.estimated_error_mm.unwrap() < 0.01);
+        // A marker never seen on either side cannot be filled.
+        let mut blind = s.clone();
+        for f in blind.iter_mut() {
+            f[4] = None;
+        }
+        let f = Filler::new(&blind, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        assert!(f.fill_gap(&gap).is_none());
     }
 }
