@@ -142,6 +142,23 @@ const BOUNDARIES: &[(&str, &[&str], &str)] = &[
         "evaluation measures the tracker, it reads no files",
     ),
     (
+        "handpose-fill",
+        &[
+            "handpose-io",
+            "handpose-tracking",
+            "handpose-calibration",
+            "handpose-plot",
+            "handpose",
+            "csv",
+            "plotters",
+            "clap",
+            "indicatif",
+            "anyhow",
+            "rayon",
+        ],
+        "filling reads no files and knows no tracker",
+    ),
+    (
         "handpose-io",
         &[
             "handpose-tracking",

@@ -205,6 +205,24 @@ pub struct Report {
     pub markers: Vec<MarkerReport>,
     /// Timings.
     pub timings: Timings,
+    /// `null`: the causal estimate (each frame from the frames up to it); else the offline
+    /// one of `track --offline` (gaps filled from both sides, optional smoothing).
+    pub offline: Option<OfflineEstimate>,
+}
+
+/// `report.json`'s `offline`: how `track --offline` made the joints.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OfflineEstimate {
+    /// Always `"offline"`: the gaps were filled from both sides before tracking.
+    pub estimate: &'static str,
+    /// Gaps filled.
+    pub gaps_filled: usize,
+    /// Samples filled.
+    pub samples_filled: usize,
+    /// Gaps left missing (longer than the maximum, or nothing to fill them from).
+    pub gaps_left: usize,
+    /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
+    pub smooth_hz: Option<f64>,
 }
 
 /// Writes `value` as pretty JSON with a final newline, whole or not at all.

@@ -4,8 +4,8 @@
 //! headline figure); [`chirality_warning`] says when the markers fit the other hand.
 
 use handpose_io::report_json::{
-    FitErrorReport, Identification, MarkerReport, MarkerSetChoice, Placement, Report, ReportEvent,
-    Stat, Timings, WristCounts,
+    FitErrorReport, Identification, MarkerReport, MarkerSetChoice, OfflineEstimate, Placement,
+    Report, ReportEvent, Stat, Timings, WristCounts,
 };
 use handpose_kinematics::{Hand, HandModel, MarkerSet, Side};
 use handpose_markers::MarkerSequence;
@@ -94,8 +94,8 @@ pub fn chirality_warning(
     let n = seq.frame_count().min(CHIRALITY_FRAMES);
     let head = seq.slice(0..n).ok()?;
     let opts = TrackOptions {
-        unlabeled: false,
         config: config.clone(),
+        ..TrackOptions::default()
     };
     let fit = |m: &HandModel| -> Option<f64> {
         let t = track(&head, m, set, &opts, &mut |_| {}).ok()?;
@@ -227,6 +227,13 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             },
             ..Timings::default()
         },
+        offline: tracked.offline.as_ref().map(|o| OfflineEstimate {
+            estimate: o.estimate,
+            gaps_filled: o.gaps_filled,
+            samples_filled: o.samples_filled,
+            gaps_left: o.gaps_left,
+            smooth_hz: o.smooth_hz,
+        }),
     }
 }
 
@@ -341,6 +348,7 @@ mod tests {
             mode: IkMode::Exact,
             elapsed: std::time::Duration::ZERO,
             up_axis: None,
+            offline: None,
         };
         (tracked, seq)
     }
