@@ -1,5 +1,6 @@
 //! The paper's calibration measure for one digit (eq. 4 with the terms of §3.1 a–c).
 
+use handpose_kinematics::branches::{Branches, solve_branches};
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::tables::{DigitTable, TableSettings, table_for};
 use handpose_kinematics::{
@@ -261,14 +262,10 @@ impl DigitProblem {
         let mut dsum = 0.0;
         let mut lsum = 0.0;
         let mut mov = 0.0;
-        let (mid_lo, mid_top) = (chain.limits().mid.0, chain.mid_solvable_min());
-        let rising = DigitAngles {
-            flex: [0.0, mid_lo, 0.0],
-            ..DigitAngles::default()
-        };
-        let d_lo = chain.tip_distance(mid_lo);
-        let link_residual = |k: usize, sol: &DigitSolution| -> (f64, usize) {
-            let mut d = 0.0;
+        let branches = Branches::new(&chain);
+        // Summed distances and squared distances of the frame's link markers at `a`.
+        let link_residual = |k: usize, a: &DigitAngles| -> (f64, f64, usize) {
+            let (mut d, mut d2) = (0.0, 0.0);
             let mut count = 0;
             for obs in &self.links {
                 if let Some(p) = obs.observed[k] {
@@ -276,31 +273,24 @@ impl DigitProblem {
                         Along::Fraction(f) => f * links[obs.link],
                         Along::Mm(mm) => mm,
                     };
-                    let q = chain.link_point(&sol.angles, obs.link, along, obs.dorsal_mm);
+                    let q = chain.link_point(a, obs.link, along, obs.dorsal_mm);
                     d += (q - p).length();
+                    d2 += (q - p).length_squared();
                     count += 1;
                 }
             }
-            (d, count)
+            (d, d2, count)
         };
         for (k, &target) in self.tips.iter().enumerate() {
-            let Ok(mut sol) = chain.solve(target, self.mode, polys, None) else {
+            // A dorsal tip offset gives a nearly straight digit two solutions: the links
+            // choose between them (the one choice the tracker makes too).
+            let misfit = |a: &DigitAngles| link_residual(k, a).1;
+            let Ok(sol) = solve_branches(
+                &chain, &branches, target, self.mode, polys, None, 0.0, misfit,
+            ) else {
                 return CostTerms::INFINITE;
             };
-            let (mut dl, count) = link_residual(k, &sol);
-            // A dorsal tip offset gives a nearly straight digit two solutions: the links
-            // choose between them.
-            if count > 0
-                && mid_top > mid_lo
-                && (target - base).length() >= d_lo - 1.0
-                && let Ok(other) = chain.solve(target, self.mode, polys, Some(&rising))
-            {
-                let (dl2, _) = link_residual(k, &other);
-                if dl2 + other.residual_mm < dl + sol.residual_mm {
-                    sol = other;
-                    dl = dl2;
-                }
-            }
+            let (dl, _, count) = link_residual(k, &sol.angles);
             let d = sol.residual_mm + dl;
             let l = length * (1 + count) as f64;
             dsum += d;

@@ -10,6 +10,7 @@
 //! kinematics gives (the measure's own residual), with a robust (Huber) weight per frame
 //! and a weak pull toward the initial guess for what the data leave open.
 
+use handpose_kinematics::branches::{Branches, solve_branches};
 use handpose_kinematics::glam::{DQuat, DVec3};
 use handpose_kinematics::model::TipMarker;
 use handpose_kinematics::{
@@ -173,7 +174,8 @@ pub(crate) fn pca(p: &[DVec3]) -> (DVec3, [f64; 3], [DVec3; 3]) {
 }
 
 /// The tip's inverse kinematics and the link marker's prediction at that posture, choosing
-/// between the two solutions of a nearly straight digit by the link marker (as the measure).
+/// between the two solutions of a nearly straight digit by the link marker
+/// ([`solve_branches`], as the measure and the tracker).
 #[inline]
 pub(crate) fn solve_frame(
     chain: &DigitChain,
@@ -181,29 +183,26 @@ pub(crate) fn solve_frame(
     tip: DVec3,
     link: Option<DVec3>,
 ) -> Option<(DigitAngles, f64, Option<DVec3>)> {
-    let sol = chain.solve(tip, IkMode::Exact, None, None).ok()?;
     let (l, along, dorsal) = marker;
     let predict = |a: &DigitAngles| chain.link_point(a, l, along, dorsal);
-    let Some(obs) = link else {
-        return Some((sol.angles, sol.residual_mm, None));
-    };
-    let p = predict(&sol.angles);
-    let mut best = (sol.angles, sol.residual_mm, p, (p - obs).length());
-    let (lo, top) = (chain.limits().mid.0, chain.mid_solvable_min());
-    if top > lo && (tip - chain.base()).length() >= chain.tip_distance(lo) - 1.0 {
-        let rising = DigitAngles {
-            flex: [0.0, lo, 0.0],
-            ..DigitAngles::default()
-        };
-        if let Ok(other) = chain.solve(tip, IkMode::Exact, None, Some(&rising)) {
-            let q = predict(&other.angles);
-            let e = (q - obs).length();
-            if e + other.residual_mm < best.3 + best.1 {
-                best = (other.angles, other.residual_mm, q, e);
-            }
-        }
-    }
-    Some((best.0, best.1, Some(best.2)))
+    let misfit = |a: &DigitAngles| link.map_or(0.0, |o| (predict(a) - o).length_squared());
+    let branches = Branches::new(chain);
+    let sol = solve_branches(
+        chain,
+        &branches,
+        tip,
+        IkMode::Exact,
+        None,
+        None,
+        0.0,
+        misfit,
+    )
+    .ok()?;
+    Some((
+        sol.angles,
+        sol.residual_mm,
+        link.map(|_| predict(&sol.angles)),
+    ))
 }
 
 /// The chain and link marker at a parameter plus and minus its difference step.

@@ -58,6 +58,7 @@ fn checks(path: &Path) -> (usize, usize, usize) {
                 }
                 if run >= 10 {
                     stuck += run;
+                    eprintln!("stuck {d:?} {j} frames {}..{k} at {:.4}", k - run, v[k - 1]);
                 }
                 run = 1;
             }
@@ -65,6 +66,12 @@ fn checks(path: &Path) -> (usize, usize, usize) {
                 let (a, b) = (v[k] - v[k - 1], v[k + 1] - v[k]);
                 if a.abs() > 5.0 && b.abs() > 5.0 && a * b < 0.0 {
                     spikes += 1;
+                    eprintln!(
+                        "spike {d:?} {j} frame {k}: {:.2} {:.2} {:.2}",
+                        v[k - 1],
+                        v[k],
+                        v[k + 1]
+                    );
                 }
             }
             for s in ["tip", "middle"] {
@@ -77,6 +84,11 @@ fn checks(path: &Path) -> (usize, usize, usize) {
                         && (v[k] - v[k - 1]).abs() > 5.0
                     {
                         jumps += 1;
+                        eprintln!(
+                            "jump {d:?} {j} {s} frame {k}: {:.2} -> {:.2}",
+                            v[k - 1],
+                            v[k]
+                        );
                     }
                 }
             }

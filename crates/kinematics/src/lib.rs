@@ -35,6 +35,7 @@
 //! # Ok::<(), handpose_kinematics::KinematicsError>(())
 //! ```
 
+pub mod branches;
 pub mod chain;
 #[rustfmt::skip]
 mod generated;

@@ -102,7 +102,8 @@ impl Compiled {
             kinds.push(k);
         }
         let digit_length = std::array::from_fn(|i| hand.chain(Digit::ALL[i]).links().iter().sum());
-        let two_solutions = std::array::from_fn(|i| TwoSolutions::new(hand.chain(Digit::ALL[i])));
+        let two_solutions =
+            std::array::from_fn(|i| TwoSolutions::with_shortcut(hand.chain(Digit::ALL[i])));
         let plane_normal = two_marker_plane(&hand, &kinds, &palm);
         let ga = config.ga_config()?;
         Ok(Compiled {
