@@ -7,8 +7,9 @@
 //!
 //! Measured on the full recording (the same checks on `track`'s `joints.csv` before this
 //! change: see docs/results.md; after: the bounds below). The target (none of each) is
-//! not met: the thumb's CMC flexion stays at its −20° limit and fingers' PIP at 0° in runs,
-//! and the ring finger's MCP flexion spikes at frames 876–883.
+//! not met: fingers' PIP sit at 0° and the ring finger's MCP at 90° and abduction at ±20° in
+//! runs, and most spikes (the ring finger's at frames 876–883) follow one-frame jumps of the
+//! real ring link marker's reconstruction (3–7 mm, its distance to the tip 58 ↔ 62 mm).
 
 use std::path::{Path, PathBuf};
 
@@ -128,10 +129,10 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
-// Measured: full recording 1658, 27, 7; excerpt 348, 3, 5.
-const STUCK_BOUND: usize = 1824;
+// Measured: full recording 1150, 27, 5; excerpt 229, 3, 6.
+const STUCK_BOUND: usize = 1265;
 const SPIKE_BOUND: usize = 30;
-const JUMP_BOUND: usize = 8;
-const EXCERPT_STUCK_BOUND: usize = 383;
+const JUMP_BOUND: usize = 6;
+const EXCERPT_STUCK_BOUND: usize = 252;
 const EXCERPT_SPIKE_BOUND: usize = 4;
 const EXCERPT_JUMP_BOUND: usize = 6;
