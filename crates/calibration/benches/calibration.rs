@@ -68,5 +68,26 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// The real glove recording (6000 frames, glove13), calibrated as `handpose calibrate`
+/// does (default parameters, both cores): the budget is 1 s (issue #10). Skipped when
+/// `../shared` is absent.
+fn real(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/hand_embodiment/recording.tsv");
+    let Ok(seq) = handpose_io::read_markers(&path) else {
+        eprintln!("skipping: {} not present", path.display());
+        return;
+    };
+    let base = HandModel::average_right();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let params = CalibrationParams::default();
+    let mut group = c.benchmark_group("real_recording");
+    group.sample_size(10);
+    group.bench_function("glove13_6000_frames", |b| {
+        b.iter(|| calibrate(black_box(&seq), &base, &set, &params).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, real);
 criterion_main!(benches);

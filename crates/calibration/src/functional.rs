@@ -16,7 +16,7 @@ use handpose_kinematics::model::TipMarker;
 use handpose_kinematics::{
     Attachment, Digit, DigitAngles, DigitChain, DigitGeometry, IkMode, MarkerSet, ScaleGroup,
 };
-use handpose_tls::nalgebra::{DMatrix, DVector, Matrix3, SymmetricEigen, Vector3};
+use handpose_tls::nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
 
 /// Largest number of frames the geometry fit uses (evenly spaced over the usable ones).
 pub(crate) const MAX_FIT_FRAMES: usize = 600;
@@ -392,13 +392,14 @@ pub(crate) fn fit_chain(
         if (0..NP).any(|j| free[j] && perturbed[j].is_none()) {
             break;
         }
-        let mut a = DMatrix::<f64>::zeros(NP, NP);
-        let mut g = DVector::<f64>::zeros(NP);
-        let mut blocks: Vec<(DMatrix<f64>, Matrix3<f64>, Vector3<f64>)> = Vec::with_capacity(m);
+        let mut a = SMatrix::<f64, NP, NP>::zeros();
+        let mut g = SVector::<f64, NP>::zeros();
+        let mut blocks: Vec<(SMatrix<f64, NP, 3>, Matrix3<f64>, Vector3<f64>)> =
+            Vec::with_capacity(m);
         for (k, &(t, l)) in frames.iter().enumerate() {
             let p = markers_at(&c, f.marker, theta[k]);
             let (r, w) = frame_residual(p, t, l);
-            let mut jg = DMatrix::<f64>::zeros(6, NP);
+            let mut jg = SMatrix::<f64, 6, NP>::zeros();
             for (j, pj) in perturbed.iter().enumerate() {
                 let Some((cp, mp, cm, mm)) = pj else { continue };
                 let (qp, qm) = (markers_at(cp, *mp, theta[k]), markers_at(cm, *mm, theta[k]));
@@ -409,7 +410,7 @@ pub(crate) fn fit_chain(
                     jg[(3 * i + 2, j)] = d.z;
                 }
             }
-            let mut jt = DMatrix::<f64>::zeros(6, 3);
+            let mut jt = SMatrix::<f64, 6, 3>::zeros();
             for j in 0..3 {
                 let mut tp = theta[k];
                 tp[j] += ht;
@@ -421,12 +422,12 @@ pub(crate) fn fit_chain(
                     jt[(3 * i + 2, j)] = d.z;
                 }
             }
-            let rv = DVector::from_iterator(6, r.iter().map(|v| v * w));
-            a += jg.transpose() * &jg;
-            g += jg.transpose() * &rv;
-            let b = jg.transpose() * &jt; // NP × 3
-            let mut d = jt.transpose() * &jt;
-            let mut gt = jt.transpose() * &rv;
+            let rv = SVector::<f64, 6>::from_iterator(r.iter().map(|v| v * w));
+            a += jg.transpose() * jg;
+            g += jg.transpose() * rv;
+            let b = jg.transpose() * jt; // NP × 3
+            let mut d = jt.transpose() * jt;
+            let mut gt = jt.transpose() * rv;
             // Joint limits: a residual on the angles alone.
             for (i, e) in limit_excess(&c, theta[k]).iter().enumerate() {
                 if *e != 0.0 {
@@ -435,11 +436,7 @@ pub(crate) fn fit_chain(
                     gt[i] += k2 * e;
                 }
             }
-            blocks.push((
-                b,
-                Matrix3::from_iterator(d.iter().copied()),
-                Vector3::new(gt[0], gt[1], gt[2]),
-            ));
+            blocks.push((b, d, gt));
         }
         for j in 0..NP {
             if free[j] {
@@ -453,11 +450,11 @@ pub(crate) fn fit_chain(
         }
         let mut improved = false;
         for _ in 0..12 {
-            let mut s = a.clone();
+            let mut s = a;
             for j in 0..NP {
                 s[(j, j)] += lambda * (a[(j, j)] + 1e-9);
             }
-            let mut rhs = -g.clone();
+            let mut rhs = -g;
             let mut dinv = Vec::with_capacity(m);
             let mut ok = true;
             for (b, d, gt) in &blocks {
@@ -469,9 +466,9 @@ pub(crate) fn fit_chain(
                     ok = false;
                     break;
                 };
-                let bd = b * DMatrix::from_iterator(3, 3, di.iter().copied());
-                s -= &bd * b.transpose();
-                rhs += &bd * DVector::from_iterator(3, gt.iter().copied());
+                let bd = b * di;
+                s -= bd * b.transpose();
+                rhs += bd * gt;
                 dinv.push(di);
             }
             if !ok {
@@ -491,9 +488,7 @@ pub(crate) fn fit_chain(
                 .zip(&dinv)
                 .zip(&theta)
                 .map(|(((b, _, gt), di), th)| {
-                    let btd = b.transpose() * &dg;
-                    let v = Vector3::new(gt[0] + btd[0], gt[1] + btd[1], gt[2] + btd[2]);
-                    let dt = -(di * v);
+                    let dt = -(di * (gt + b.transpose() * dg));
                     [th[0] + dt[0], th[1] + dt[1], th[2] + dt[2]]
                 })
                 .collect();

@@ -14,6 +14,7 @@ use handpose_kinematics::{
 };
 use handpose_markers::MarkerSequence;
 use handpose_tls::nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 
 use crate::frames;
 use crate::functional::{self, ChainFit, DigitObs};
@@ -575,9 +576,9 @@ pub(crate) fn place(
             link: (0..n).map(|k| sample(k, columns[link])).collect(),
         }
     };
-    let mut found = Vec::new();
-    let mut rejected = Vec::new();
-    for &(d, i) in &fingers {
+    // The fingers are independent: fit on rayon (in the fingers' order, bit-identically
+    // for any thread count).
+    let per_finger = |&(d, i): &(Digit, usize)| {
         let obs = obs_of(d, i);
         let q: Vec<DVec3> = obs.link.iter().flatten().copied().collect();
         let both: Vec<DVec3> = obs
@@ -588,7 +589,7 @@ pub(crate) fn place(
             .flatten()
             .collect();
         if both.len() < 2 * MIN_PLACEMENT_FRAMES {
-            rejected.push((
+            return Err((
                 d,
                 format!(
                     "{}: only {} frame(s) show it with the tip and the palm shape (need {MIN_PLACEMENT_FRAMES})",
@@ -596,18 +597,16 @@ pub(crate) fn place(
                     both.len() / 2
                 ),
             ));
-            continue;
         }
         let (mean, _, axes) = functional::pca(&both);
         let circle = match plane_circle(&q, axes[2], mean) {
             Ok(c) => c,
             Err(why) => {
-                rejected.push((d, format!("{}: {why}", set.markers[i].name)));
-                continue;
+                return Err((d, format!("{}: {why}", set.markers[i].name)));
             }
         };
         let Some((_, link, fraction, dorsal)) = functional::link_marker(set, d) else {
-            continue;
+            return Ok(None);
         };
         let template = model.digits.get(d);
         // The circle's centre is poorly pinned along its mean radius (a marker that does
@@ -625,11 +624,10 @@ pub(crate) fn place(
                 })
                 .collect();
         if candidates.is_empty() {
-            rejected.push((
+            return Err((
                 d,
                 format!("{}: no tip-to-marker distance", set.markers[i].name),
             ));
-            continue;
         }
         let mean_q = q.iter().copied().sum::<DVec3>() / q.len() as f64;
         let radial = mean_q - circle.0;
@@ -666,13 +664,21 @@ pub(crate) fn place(
             }
         }
         let Some((start, observed)) = best else {
-            rejected.push((d, format!("{}: no initial geometry", set.markers[i].name)));
-            continue;
+            return Err((d, format!("{}: no initial geometry", set.markers[i].name)));
         };
         let opts = finger_opts(functional::MAX_FIT_FRAMES, true);
         match functional::fit_chain(d, template, &start.fit, &obs, MIN_PLACEMENT_FRAMES, opts) {
-            Some(fit) => found.push((d, i, circle, q.len(), fit, observed.1, obs)),
-            None => rejected.push((d, format!("{}: the chain fit failed", set.markers[i].name))),
+            Some(fit) => Ok(Some((d, i, circle, q.len(), fit, observed.1, obs))),
+            None => Err((d, format!("{}: the chain fit failed", set.markers[i].name))),
+        }
+    };
+    let mut found = Vec::new();
+    let mut rejected = Vec::new();
+    for r in fingers.par_iter().map(per_finger).collect::<Vec<_>>() {
+        match r {
+            Ok(Some(f)) => found.push(f),
+            Ok(None) => {}
+            Err(e) => rejected.push(e),
         }
     }
     if found.len() < 3 {
