@@ -10,12 +10,13 @@
 //! kinematics gives (the measure's own residual), with a robust (Huber) weight per frame
 //! and a weak pull toward the initial guess for what the data leave open.
 
+use handpose_kinematics::branches::{Branches, solve_branches};
 use handpose_kinematics::glam::{DQuat, DVec3};
 use handpose_kinematics::model::TipMarker;
 use handpose_kinematics::{
     Attachment, Digit, DigitAngles, DigitChain, DigitGeometry, IkMode, MarkerSet, ScaleGroup,
 };
-use handpose_tls::nalgebra::{DMatrix, DVector, Matrix3, SymmetricEigen, Vector3};
+use handpose_tls::nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
 
 /// Largest number of frames the geometry fit uses (evenly spaced over the usable ones).
 pub(crate) const MAX_FIT_FRAMES: usize = 600;
@@ -173,7 +174,8 @@ pub(crate) fn pca(p: &[DVec3]) -> (DVec3, [f64; 3], [DVec3; 3]) {
 }
 
 /// The tip's inverse kinematics and the link marker's prediction at that posture, choosing
-/// between the two solutions of a nearly straight digit by the link marker (as the measure).
+/// between the two solutions of a nearly straight digit by the link marker
+/// ([`solve_branches`], as the measure and the tracker).
 #[inline]
 pub(crate) fn solve_frame(
     chain: &DigitChain,
@@ -181,29 +183,26 @@ pub(crate) fn solve_frame(
     tip: DVec3,
     link: Option<DVec3>,
 ) -> Option<(DigitAngles, f64, Option<DVec3>)> {
-    let sol = chain.solve(tip, IkMode::Exact, None, None).ok()?;
     let (l, along, dorsal) = marker;
     let predict = |a: &DigitAngles| chain.link_point(a, l, along, dorsal);
-    let Some(obs) = link else {
-        return Some((sol.angles, sol.residual_mm, None));
-    };
-    let p = predict(&sol.angles);
-    let mut best = (sol.angles, sol.residual_mm, p, (p - obs).length());
-    let (lo, top) = (chain.limits().mid.0, chain.mid_solvable_min());
-    if top > lo && (tip - chain.base()).length() >= chain.tip_distance(lo) - 1.0 {
-        let rising = DigitAngles {
-            flex: [0.0, lo, 0.0],
-            ..DigitAngles::default()
-        };
-        if let Ok(other) = chain.solve(tip, IkMode::Exact, None, Some(&rising)) {
-            let q = predict(&other.angles);
-            let e = (q - obs).length();
-            if e + other.residual_mm < best.3 + best.1 {
-                best = (other.angles, other.residual_mm, q, e);
-            }
-        }
-    }
-    Some((best.0, best.1, Some(best.2)))
+    let misfit = |a: &DigitAngles| link.map_or(0.0, |o| (predict(a) - o).length_squared());
+    let branches = Branches::new(chain);
+    let sol = solve_branches(
+        chain,
+        &branches,
+        tip,
+        IkMode::Exact,
+        None,
+        None,
+        0.0,
+        misfit,
+    )
+    .ok()?;
+    Some((
+        sol.angles,
+        sol.residual_mm,
+        link.map(|_| predict(&sol.angles)),
+    ))
 }
 
 /// The chain and link marker at a parameter plus and minus its difference step.
@@ -393,13 +392,14 @@ pub(crate) fn fit_chain(
         if (0..NP).any(|j| free[j] && perturbed[j].is_none()) {
             break;
         }
-        let mut a = DMatrix::<f64>::zeros(NP, NP);
-        let mut g = DVector::<f64>::zeros(NP);
-        let mut blocks: Vec<(DMatrix<f64>, Matrix3<f64>, Vector3<f64>)> = Vec::with_capacity(m);
+        let mut a = SMatrix::<f64, NP, NP>::zeros();
+        let mut g = SVector::<f64, NP>::zeros();
+        let mut blocks: Vec<(SMatrix<f64, NP, 3>, Matrix3<f64>, Vector3<f64>)> =
+            Vec::with_capacity(m);
         for (k, &(t, l)) in frames.iter().enumerate() {
             let p = markers_at(&c, f.marker, theta[k]);
             let (r, w) = frame_residual(p, t, l);
-            let mut jg = DMatrix::<f64>::zeros(6, NP);
+            let mut jg = SMatrix::<f64, 6, NP>::zeros();
             for (j, pj) in perturbed.iter().enumerate() {
                 let Some((cp, mp, cm, mm)) = pj else { continue };
                 let (qp, qm) = (markers_at(cp, *mp, theta[k]), markers_at(cm, *mm, theta[k]));
@@ -410,7 +410,7 @@ pub(crate) fn fit_chain(
                     jg[(3 * i + 2, j)] = d.z;
                 }
             }
-            let mut jt = DMatrix::<f64>::zeros(6, 3);
+            let mut jt = SMatrix::<f64, 6, 3>::zeros();
             for j in 0..3 {
                 let mut tp = theta[k];
                 tp[j] += ht;
@@ -422,12 +422,12 @@ pub(crate) fn fit_chain(
                     jt[(3 * i + 2, j)] = d.z;
                 }
             }
-            let rv = DVector::from_iterator(6, r.iter().map(|v| v * w));
-            a += jg.transpose() * &jg;
-            g += jg.transpose() * &rv;
-            let b = jg.transpose() * &jt; // NP × 3
-            let mut d = jt.transpose() * &jt;
-            let mut gt = jt.transpose() * &rv;
+            let rv = SVector::<f64, 6>::from_iterator(r.iter().map(|v| v * w));
+            a += jg.transpose() * jg;
+            g += jg.transpose() * rv;
+            let b = jg.transpose() * jt; // NP × 3
+            let mut d = jt.transpose() * jt;
+            let mut gt = jt.transpose() * rv;
             // Joint limits: a residual on the angles alone.
             for (i, e) in limit_excess(&c, theta[k]).iter().enumerate() {
                 if *e != 0.0 {
@@ -436,11 +436,7 @@ pub(crate) fn fit_chain(
                     gt[i] += k2 * e;
                 }
             }
-            blocks.push((
-                b,
-                Matrix3::from_iterator(d.iter().copied()),
-                Vector3::new(gt[0], gt[1], gt[2]),
-            ));
+            blocks.push((b, d, gt));
         }
         for j in 0..NP {
             if free[j] {
@@ -454,11 +450,11 @@ pub(crate) fn fit_chain(
         }
         let mut improved = false;
         for _ in 0..12 {
-            let mut s = a.clone();
+            let mut s = a;
             for j in 0..NP {
                 s[(j, j)] += lambda * (a[(j, j)] + 1e-9);
             }
-            let mut rhs = -g.clone();
+            let mut rhs = -g;
             let mut dinv = Vec::with_capacity(m);
             let mut ok = true;
             for (b, d, gt) in &blocks {
@@ -470,9 +466,9 @@ pub(crate) fn fit_chain(
                     ok = false;
                     break;
                 };
-                let bd = b * DMatrix::from_iterator(3, 3, di.iter().copied());
-                s -= &bd * b.transpose();
-                rhs += &bd * DVector::from_iterator(3, gt.iter().copied());
+                let bd = b * di;
+                s -= bd * b.transpose();
+                rhs += bd * gt;
                 dinv.push(di);
             }
             if !ok {
@@ -492,9 +488,7 @@ pub(crate) fn fit_chain(
                 .zip(&dinv)
                 .zip(&theta)
                 .map(|(((b, _, gt), di), th)| {
-                    let btd = b.transpose() * &dg;
-                    let v = Vector3::new(gt[0] + btd[0], gt[1] + btd[1], gt[2] + btd[2]);
-                    let dt = -(di * v);
+                    let dt = -(di * (gt + b.transpose() * dg));
                     [th[0] + dt[0], th[1] + dt[1], th[2] + dt[2]]
                 })
                 .collect();
@@ -516,25 +510,7 @@ pub(crate) fn fit_chain(
         }
     }
     let mut fit = at(init, &x, tip_fraction);
-    // The zero of the base flexion: a rotation of the rest direction about the flexion axis
-    // and a constant offset of every frame's base flexion give the same markers, so the data
-    // leave it open. It is defined as the calibration sequence's most extended posture: the
-    // mean base flexion of the [`EXTENDED_FRACTION`] of the frames with the least is zero.
-    // (Fingers only: the rotation is exact at zero abduction, and a thumb is far from it;
-    // its zero stays the average thumb's, placed with the hand.)
-    let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
-    base.sort_by(f64::total_cmp);
-    let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
-    let zero = base[..k].iter().sum::<f64>() / k as f64;
-    if zero.is_finite() && !opts.thumb_like {
-        let (sz, cz) = zero.sin_cos();
-        let (u0, n) = (fit.u0, fit.n);
-        fit.u0 = (u0 * cz - n * sz).normalize();
-        fit.n = (u0 * sz + n * cz).normalize();
-        for t in &mut theta {
-            t[1] -= zero;
-        }
-    }
+    // Residuals and cost of the fit itself (before its zero is chosen, which moves no marker).
     let c = chain_of(digit, template, &fit)?;
     let (mut tip_sum, mut link_sum) = (0.0, 0.0);
     for (k, &(t, l)) in frames.iter().enumerate() {
@@ -543,6 +519,31 @@ pub(crate) fn fit_chain(
         link_sum += (p[1] - l).length();
     }
     let data_cost = total(&x, &theta)? - (0..NP).map(|j| (weight[j] * x[j]).powi(2)).sum::<f64>();
+    // The zero of the base flexion: a rotation of the rest direction and dorsal normal about
+    // the flexion axis and a constant offset of every frame's base flexion give the same
+    // markers (exactly at the abduction whose flexion axis is rotated about, to second order
+    // in the abduction's difference elsewhere), so the data leave it open. It is defined as
+    // the calibration sequence's most extended posture: the mean base flexion of the
+    // [`EXTENDED_FRACTION`] of the frames with the least is zero, the rotation made about
+    // the flexion axis at those frames' mean abduction. For the thumb too: the average
+    // thumb placed with the hand put the real recording's open thumb beyond the CMC's
+    // extension limit (issue #10).
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&i, &j| theta[i][1].total_cmp(&theta[j][1]));
+    let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
+    let zero = order[..k].iter().map(|&i| theta[i][1]).sum::<f64>() / k as f64;
+    let abd = order[..k].iter().map(|&i| theta[i][0]).sum::<f64>() / k as f64;
+    if zero.is_finite() && abd.is_finite() {
+        let (u0, n) = (fit.u0, fit.n);
+        let (sa, ca) = abd.sin_cos();
+        let u = u0 * ca + n.cross(u0) * sa;
+        let (sz, cz) = zero.sin_cos();
+        // The rotation taking the flexion plane's forward direction at `abd` to its
+        // direction at base flexion `zero` (about `n × u`, the flexion axis there).
+        let rot = DQuat::from_rotation_arc(u, (u * cz - n * sz).normalize());
+        fit.u0 = (rot * u0).normalize();
+        fit.n = (rot * n).normalize();
+    }
     Some(FitReport {
         fit,
         cost_per_frame: data_cost / m as f64,
