@@ -78,10 +78,13 @@
 //!    from three sources — the model (the digit fit to its seen markers, plus the marker's
 //!    offset), the marker's own palm-frame path (last position plus damped velocity), and
 //!    an online ridge regression of this subject's digit markers on those seen in the
-//!    frame (`subject` module) — blended by inverse variance, each source's variance
-//!    growing with the gap and scaled by how right the source was at past reappearances.
-//!    A digit whose tip is hidden is re-fit to its seen markers and these predictions,
-//!    which are the reported positions.
+//!    frame (`subject` module), corrected by the regression's error at the marker's last
+//!    sighting (fading over 1 s). The corrected regression carries the prediction whenever
+//!    it exists (it beat every blend on the real recording); before it has learned enough,
+//!    the sources are blended by inverse variance, each variance growing with the gap and
+//!    scaled by how right the source was at past reappearances. A digit whose tip is
+//!    hidden is re-fit to its seen markers and these predictions, which are the reported
+//!    positions.
 //! 7. **Markers, fit error, events**: every marker's estimate, `e(j)`, and an
 //!    [`Event::Suspect`] per observed tip farther than [`SUSPECT_MM`] from its digit's fit;
 //!    then the **state update** (tracks, offsets, velocities, the subject model).

@@ -1,5 +1,5 @@
 //! Stage *predict hidden markers*: where each hidden digit marker is, in the palm frame of
-//! the frame's wrist fit, from three sources blended by how far each can be trusted:
+//! the frame's wrist fit, from three sources:
 //!
 //! * **model** — the kinematic estimate: the forward kinematics of the digit angles fit to
 //!   the digit's seen markers (the chain constraints; the prediction for what they do not
@@ -7,17 +7,24 @@
 //! * **own path** — the marker's last palm-frame observation continued by its damped
 //!   palm-frame velocity;
 //! * **subject** — the ridge regression of the marker on the digit markers seen in this
-//!   frame, learned online from this subject's frames ([`crate::subject`]).
+//!   frame, learned online from this subject's frames ([`crate::subject`]), plus the
+//!   regression's own error at the marker's last sighting (from the markers seen then),
+//!   fading as `exp(−t / 1 s)`: the per-posture bias of the regression removed.
 //!
-//! The blend is the inverse-variance mean, each source's nominal variance growing with the
-//! time the marker has been hidden `t` — own path `σ_P² = P0 + σ_v² · τ(t)² + K_PATH · t³`
-//! (the noise of its velocity `σ_v²` over the damped horizon `τ(t)`, and a random walk in
-//! acceleration), model `σ_M² = M0 + K_MODEL · t`, subject `σ_R² = s²_R + R0` with `s²_R`
-//! the regression's residual variance so far — times a scale learned from how right each
-//! source would have been whenever a marker reappeared (the squared error over the nominal
-//! variance, smoothed): the source that has been right recently carries the prediction. The blend then drives the digit fit as a
-//! pseudo-observation of the hidden marker (the chain constraints from the digit's seen
-//! markers still hold) and is the reported position.
+//! The corrected regression carries the prediction whenever it exists (the regression has
+//! learned enough and the marker's last sighting was in a frame with a fitted wrist): on
+//! the real recording with injected gaps (seeds 0–9) it gave 0.76 mm at 100 Hz and 2.97 mm
+//! at 10 Hz alone, and every inverse-variance blend with the other two sources tried was
+//! worse (0.80–0.83 mm at 100 Hz). Otherwise the sources are blended by inverse variance,
+//! each source's nominal variance growing with the time the marker has been hidden `t` —
+//! own path `σ_P² = P0 + σ_v² · τ(t)² + K_PATH · t³` (the noise of its velocity `σ_v²`
+//! over the damped horizon `τ(t)`, and a random walk in acceleration), model
+//! `σ_M² = M0 + K_MODEL · t`, subject `σ_R² = s²_R + R0` with `s²_R` the regression's
+//! residual variance so far — times a scale learned from how right each source would have
+//! been whenever a marker reappeared (the squared error over the nominal variance,
+//! smoothed). The prediction then drives the digit fit as a pseudo-observation of the
+//! hidden marker (the chain constraints from the digit's seen markers still hold) and is
+//! the reported position.
 
 use handpose_kinematics::DigitAngles;
 use handpose_kinematics::glam::DVec3;
@@ -38,6 +45,12 @@ const M0: f64 = 4.0;
 const K_MODEL: f64 = 20.0;
 /// Subject regression: variance added to its residual variance, mm².
 const R0: f64 = 0.5;
+/// Subject regression corrected by its error at the last sighting: variance at the start
+/// of a gap, mm².
+const RO0: f64 = 0.1;
+
+/// Time constant (s) of the fading of the subject regression's last-sighting error.
+const SUBJECT_OFFSET_TAU_S: f64 = 1.0;
 
 /// Time constant (s) of the decay of the own path's velocity.
 const PATH_TAU_S: f64 = 0.15;
@@ -66,16 +79,39 @@ fn sources(
     last: DVec3,
     model: DVec3,
     subject: Option<(DVec3, f64)>,
+    subject_offset: Option<DVec3>,
 ) -> [Option<(DVec3, f64)>; SOURCES] {
     let decay = PATH_TAU_S * (1.0 - (-gap / PATH_TAU_S).exp());
+    let fade = (-gap / SUBJECT_OFFSET_TAU_S).exp();
+    let subject = subject.map(|(p, var)| match subject_offset {
+        Some(o) => (p + o * fade, RO0 + (var + R0) * (1.0 - fade * fade)),
+        None => (p, var + R0),
+    });
     [
         Some((
             last + t.palm_vel * decay,
             P0 + t.palm_vel_var * decay * decay + K_PATH * gap * gap * gap,
         )),
         Some((model + t.offset, M0 + K_MODEL * gap)),
-        subject.map(|(p, var)| (p, var + R0)),
+        subject,
     ]
+}
+
+/// Index of the subject regression in [`SOURCES`] order.
+const SUBJECT: usize = 2;
+
+/// The inverse-variance mean of the sources, each variance times its learned scale.
+fn blend(srcs: &[Option<(DVec3, f64)>; SOURCES], scale: &[f64; SOURCES]) -> DVec3 {
+    let mut num = DVec3::ZERO;
+    let mut den = 0.0;
+    for (k, src) in srcs.iter().enumerate() {
+        if let Some((p, var)) = *src {
+            let w = 1.0 / (var * scale[k]).max(1e-6);
+            num += w * p;
+            den += w;
+        }
+    }
+    num / den
 }
 
 /// Per digit marker hidden in this frame and seen before, its predicted palm-frame position
@@ -91,7 +127,9 @@ pub(crate) fn predict_hidden(
     time_s: f64,
     obs_palm: &[Option<DVec3>],
     marker_palm: &[DVec3],
+    tmp: &mut JudgeScratch,
     subject: &mut Vec<Option<(DVec3, f64)>>,
+    offsets: &mut Vec<Option<DVec3>>,
     out: &mut Vec<Option<DVec3>>,
 ) {
     let n = c.len();
@@ -99,6 +137,8 @@ pub(crate) fn predict_hidden(
     out.resize(n, None);
     subject.clear();
     subject.resize(n, None);
+    offsets.clear();
+    offsets.resize(n, None);
     if !obs_palm
         .iter()
         .zip(&c.kinds)
@@ -116,23 +156,44 @@ pub(crate) fn predict_hidden(
             continue;
         };
         let gap = (time_s - last_time).max(0.0);
-        let mut num = DVec3::ZERO;
-        let mut den = 0.0;
-        for (k, src) in sources(t, gap, last, marker_palm[i], subject[i])
-            .into_iter()
-            .enumerate()
-        {
-            if let Some((p, var)) = src {
-                let w = 1.0 / (var * st.source_scale[k]).max(1e-6);
-                num += w * p;
-                den += w;
-            }
-        }
-        let p = num / den;
+        let offset = if t.seen {
+            offsets[i] = last_sighting_offset(st, cache, i, tmp);
+            offsets[i]
+        } else {
+            t.subject_offset
+        };
+        let srcs = sources(t, gap, last, marker_palm[i], subject[i], offset);
+        let p = match (offset, srcs[SUBJECT]) {
+            // The regression corrected by its last-sighting error carries the prediction
+            // whenever it exists: on the real recording with injected gaps it beat every
+            // blend with the other two (docs/results.md, issue #11).
+            (Some(_), Some((p, _))) => p,
+            _ => blend(&srcs, &st.source_scale),
+        };
         if p.is_finite() {
             out[i] = Some(p);
         }
     }
+}
+
+/// The subject regression's error at marker `i`'s sighting in the state's last frame
+/// (observed − the regression from the other markers seen then); `None` when that frame's
+/// wrist was not fit or the regression cannot predict yet.
+fn last_sighting_offset(
+    st: &State,
+    cache: &mut SubjectCache,
+    i: usize,
+    tmp: &mut JudgeScratch,
+) -> Option<DVec3> {
+    let seen = st.last_palm.get(i).copied().flatten()?;
+    let JudgeScratch { palm, subject } = tmp;
+    palm.clear();
+    palm.extend_from_slice(&st.last_palm);
+    palm[i] = None;
+    subject.clear();
+    subject.resize(palm.len(), None);
+    st.subject.predict(cache, palm, subject);
+    subject[i].map(|(p, _)| seen - p).filter(|o| o.is_finite())
 }
 
 /// How right each source would have been for the digit markers that reappear in this
@@ -168,7 +229,7 @@ pub(crate) fn judge_sources(
         st.subject.predict(cache, palm, subject);
         let model = model_without(c, st, i, obs_palm, pred_digits);
         let gap = (time_s - last_time).max(0.0);
-        for (k, src) in sources(t, gap, last, model, subject[i])
+        for (k, src) in sources(t, gap, last, model, subject[i], t.subject_offset)
             .into_iter()
             .enumerate()
         {

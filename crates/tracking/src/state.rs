@@ -42,6 +42,9 @@ pub(crate) struct MarkerTrack {
     /// Variance per axis of the smoothed palm-frame velocity, (mm/s)²: the smoothed squared
     /// innovation, scaled by the smoothing's noise gain `g / (2 − g)`.
     pub(crate) palm_vel_var: f64,
+    /// The subject regression's error at the marker's last sighting (observed − regression
+    /// from the other digit markers seen then), palm frame; set when the marker disappears.
+    pub(crate) subject_offset: Option<DVec3>,
 }
 
 impl MarkerTrack {
@@ -57,6 +60,7 @@ impl MarkerTrack {
         palm_last: None,
         palm_vel: DVec3::ZERO,
         palm_vel_var: 0.0,
+        subject_offset: None,
     };
 }
 
@@ -85,6 +89,9 @@ pub(crate) struct State {
     /// Per source of the hidden-marker prediction (own path, model, subject): the learned
     /// scale of its nominal variance.
     pub(crate) source_scale: [f64; SOURCES],
+    /// The last frame's digit and palm observations in its palm frame (all `None` when its
+    /// wrist was not fit): the regression's inputs at a marker's last sighting.
+    pub(crate) last_palm: Vec<Option<DVec3>>,
 }
 
 /// The outcome of a frame's fit that the state update needs.
@@ -104,6 +111,9 @@ pub(crate) struct FrameFit<'a> {
     pub(crate) estimated_world: &'a [DVec3],
     /// How right each source of the hidden-marker prediction would have been.
     pub(crate) judged: &'a [(usize, f64)],
+    /// Per marker that disappeared in this frame: the subject regression's error at its
+    /// last sighting.
+    pub(crate) subject_offset: &'a [Option<DVec3>],
 }
 
 /// The offset of marker `i` (zero before the first frame).
@@ -193,7 +203,9 @@ impl State {
             markers,
             subject,
             source_scale: [1.0; SOURCES],
+            last_palm: Vec::new(),
         }
+        .with_last_palm(fit)
     }
 
     /// Stage *update state*: the marker tracks and offsets, the wrist and digit velocities
@@ -255,6 +267,22 @@ impl State {
         self.wrist_fit_time = fit.wrist_fit_time;
         self.dof_seen = fit.dof_seen;
         self.digit_obs_time = fit.digit_obs_time;
+        self.set_last_palm(fit);
+    }
+
+    fn with_last_palm(mut self, fit: &FrameFit<'_>) -> State {
+        self.set_last_palm(fit);
+        self
+    }
+
+    /// The frame's palm-frame observations when its wrist was fit, else none.
+    fn set_last_palm(&mut self, fit: &FrameFit<'_>) {
+        self.last_palm.clear();
+        if fit.source == WristSource::Predicted {
+            self.last_palm.resize(fit.obs_palm.len(), None);
+        } else {
+            self.last_palm.extend_from_slice(fit.obs_palm);
+        }
     }
 }
 
@@ -310,6 +338,11 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
                 _ => t.palm_vel = DVec3::ZERO,
             }
             t.palm_last = Some((p, fit.time));
+        }
+        if obs.is_some() {
+            t.subject_offset = None;
+        } else if let Some(o) = fit.subject_offset.get(i).copied().flatten() {
+            t.subject_offset = Some(o);
         }
         t.seen = obs.is_some();
         t.world = [t.world[1], fit.estimated_world[i]];

@@ -1,36 +1,62 @@
 //! What this subject's hand does: a linear model of how the digit markers move together,
-//! learned online. Over the frames in which every digit marker was seen (and the wrist fit
-//! to the palm markers), the mean and covariance of their palm-frame positions are
-//! accumulated; a hidden marker is then predicted by ridge regression on the markers seen
-//! in the frame, `x̂_h = μ_h + C_hV (C_VV + λI)⁻¹ (x_V − μ_V)` (in the spirit of the PCA gap
-//! filling of Gløersen & Federolf 2016, but causal). The regression's residual variance
-//! `tr(C_hh − C_hV (C_VV + λI)⁻¹ C_Vh) / 3` says how well it has fit so far.
+//! learned online. Over the frames in which the wrist was fit to the palm markers, the
+//! moments (count, sum, sum of products) of the digit markers' palm-frame positions are
+//! accumulated per *pattern* of hidden markers (every digit marker seen, or one or a few
+//! hidden). A hidden marker `h` is predicted by ridge regression on the markers `V` seen in
+//! the frame, `x̂_h = μ_h + C_hV (C_VV + λI)⁻¹ (x_V − μ_V)`, with the moments of every
+//! frame in which `h` and all of `V` were seen (the patterns that hide none of them) — as
+//! the causal ridge baseline of `handpose evaluate` does, and in the spirit of the PCA gap
+//! filling of Gløersen & Federolf 2016, but streaming: a posture in which some marker is
+//! always hidden (a fist hiding the thumb tip) still teaches how the others move together.
+//! The regression's residual variance `tr(C_hh − C_hV (C_VV + λI)⁻¹ C_Vh) / 3` says how
+//! well it has fit so far.
 
 use std::collections::BTreeMap;
 
 use handpose_kinematics::glam::DVec3;
 use nalgebra::{DMatrix, DVector};
 
-/// Ridge parameter λ, mm².
-const RIDGE_MM2: f64 = 3.0;
+/// Ridge parameter λ, mm² (added to the diagonal of the inputs' covariance).
+const RIDGE_MM2: f64 = 0.1;
 
-/// Frames with every digit marker seen before the model predicts.
-const MIN_FRAMES: f64 = 30.0;
+/// Training frames a regression needs beyond three per input coordinate.
+const MIN_FRAMES: f64 = 20.0;
 
-/// A cached regression is refit once this many more frames have been accumulated (or the
-/// count has grown by a quarter).
-const REFIT_FRAMES: f64 = 200.0;
+/// A cached regression in continued use (a marker staying hidden) is refit once this many
+/// more of its training frames have been accumulated (or their count has grown by a
+/// quarter); one not used in the previous frame (a new gap) is refit on any new frame.
+const REFIT_FRAMES: f64 = 50.0;
 
-/// One regression: the markers seen (`visible`, a mask over the model's markers) predicting
-/// the others.
+/// Most markers hidden in a frame that is learned.
+const MAX_HIDDEN_LEARNED: u32 = 3;
+
+/// Most patterns of hidden markers kept (a frame with a new pattern beyond these is not
+/// learned: bounded memory and refit cost whatever the input).
+const MAX_PATTERNS: usize = 48;
+
+/// The moments of the frames with one pattern of hidden markers (their coordinates zero).
+#[derive(Debug, Clone)]
+struct Moments {
+    count: f64,
+    sum: DVector<f64>,
+    outer: DMatrix<f64>,
+}
+
+/// One regression: the markers seen (a mask over the model's markers) predicting one
+/// hidden marker.
 #[derive(Debug, Clone)]
 struct Fit {
-    /// Frames accumulated when it was fit.
+    /// Training frames when it was fit.
     at: f64,
-    /// `(3|V|) × (3|H|)` coefficients.
+    /// [`SubjectModel::frames`] when it was last used.
+    used: u64,
+    /// The training frames' mean of the inputs (`3|V|`) and of the target.
+    mean_v: DVector<f64>,
+    mean_h: DVec3,
+    /// `(3|V|) × 3` coefficients.
     beta: DMatrix<f64>,
-    /// Per hidden marker (in model order): residual variance per axis, mm².
-    var: Vec<f64>,
+    /// Residual variance per axis over the training frames, mm².
+    var: f64,
 }
 
 /// The online linear model of the digit markers.
@@ -38,15 +64,21 @@ struct Fit {
 pub(crate) struct SubjectModel {
     /// The set's digit markers this model covers (at most 64).
     markers: Vec<usize>,
-    count: f64,
-    sum: DVector<f64>,
-    outer: DMatrix<f64>,
+    /// Per mask of hidden markers (positions in `markers`), its frames' moments.
+    patterns: BTreeMap<u64, Moments>,
+    /// Frames offered to [`SubjectModel::learn`] (learned or not): the model's clock.
+    frames: u64,
+    /// Working memory of [`SubjectModel::learn`].
+    x: DVector<f64>,
 }
 
-/// The regressions fit so far, per mask of seen markers (working memory: refit when stale).
+/// The regressions fit so far, per (mask of seen markers, target) (working memory: refit
+/// when stale).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct SubjectCache {
-    fits: BTreeMap<u64, Fit>,
+    fits: BTreeMap<(u64, usize), Option<Fit>>,
+    /// Scratch of a prediction: the inputs, centred.
+    xv: Vec<f64>,
 }
 
 impl SubjectModel {
@@ -57,32 +89,52 @@ impl SubjectModel {
         let d = 3 * markers.len();
         SubjectModel {
             markers,
-            count: 0.0,
-            sum: DVector::zeros(d),
-            outer: DMatrix::zeros(d, d),
+            patterns: BTreeMap::new(),
+            frames: 0,
+            x: DVector::zeros(d),
         }
     }
 
-    /// Accumulates a frame in which every marker was seen (palm-frame positions `palm`,
-    /// indexed by set marker); a frame with one missing is skipped.
+    /// Accumulates a frame (palm-frame positions `palm`, indexed by set marker; a
+    /// non-finite position counts as hidden) unless more than [`MAX_HIDDEN_LEARNED`]
+    /// markers are hidden or its pattern is new and [`MAX_PATTERNS`] are kept.
     pub(crate) fn learn(&mut self, palm: &[Option<DVec3>]) {
-        if self.markers.is_empty() {
+        self.frames += 1;
+        let mut hidden = 0u64;
+        for (k, &i) in self.markers.iter().enumerate() {
+            let p = palm[i].filter(|p| p.is_finite());
+            if p.is_none() {
+                hidden |= 1 << k;
+            }
+            let p = p.unwrap_or(DVec3::ZERO);
+            self.x[3 * k] = p.x;
+            self.x[3 * k + 1] = p.y;
+            self.x[3 * k + 2] = p.z;
+        }
+        if self.markers.is_empty() || hidden.count_ones() > MAX_HIDDEN_LEARNED {
             return;
         }
-        let d = 3 * self.markers.len();
-        let mut x = DVector::zeros(d);
-        for (k, &i) in self.markers.iter().enumerate() {
-            let Some(p) = palm[i] else { return };
-            if !p.is_finite() {
-                return;
-            }
-            x[3 * k] = p.x;
-            x[3 * k + 1] = p.y;
-            x[3 * k + 2] = p.z;
+        if !self.patterns.contains_key(&hidden) && self.patterns.len() >= MAX_PATTERNS {
+            return;
         }
-        self.count += 1.0;
-        self.sum += &x;
-        self.outer.ger(1.0, &x, &x, 1.0);
+        let d = self.x.len();
+        let m = self.patterns.entry(hidden).or_insert_with(|| Moments {
+            count: 0.0,
+            sum: DVector::zeros(d),
+            outer: DMatrix::zeros(d, d),
+        });
+        m.count += 1.0;
+        m.sum += &self.x;
+        m.outer.ger(1.0, &self.x, &self.x, 1.0);
+    }
+
+    /// Frames learned in which every marker of `need` (a mask) was seen.
+    fn frames_seeing(&self, need: u64) -> f64 {
+        self.patterns
+            .iter()
+            .filter(|(h, _)| *h & need == 0)
+            .map(|(_, m)| m.count)
+            .sum()
     }
 
     /// Predicts each marker of the model that is hidden in `palm` from those seen: per set
@@ -93,96 +145,110 @@ impl SubjectModel {
         palm: &[Option<DVec3>],
         out: &mut [Option<(DVec3, f64)>],
     ) {
-        if self.count < MIN_FRAMES {
-            return;
-        }
         let mut mask = 0u64;
         for (k, &i) in self.markers.iter().enumerate() {
             if palm[i].is_some() {
                 mask |= 1 << k;
             }
         }
-        let all = if self.markers.len() == 64 {
-            u64::MAX
-        } else {
-            (1u64 << self.markers.len()) - 1
-        };
-        if mask == all {
+        if mask == 0 {
             return;
         }
-        let stale = cache.fits.get(&mask).is_none_or(|f| {
-            f.at > self.count || self.count - f.at >= REFIT_FRAMES.min(0.25 * f.at)
-        });
-        if stale {
-            match self.fit(mask) {
-                Some(f) => {
-                    cache.fits.insert(mask, f);
-                }
-                None => return,
+        for (h, &i) in self.markers.iter().enumerate() {
+            if mask & (1 << h) != 0 {
+                continue;
             }
-        }
-        let Some(fit) = cache.fits.get(&mask) else {
-            return;
-        };
-        let n = self.count;
-        let mean = |r: usize| self.sum[r] / n;
-        let (vis, hid) = self.split(mask);
-        let mut xv = DVector::zeros(3 * vis.len());
-        for (a, &k) in vis.iter().enumerate() {
-            let Some(p) = palm[self.markers[k]] else {
-                return;
+            let have = self.frames_seeing(mask | 1 << h);
+            let key = (mask, h);
+            let now = self.frames;
+            let stale = cache.fits.get(&key).is_none_or(|f| match f {
+                None => have > 0.0,
+                Some(f) if f.used + 1 < now => have != f.at,
+                Some(f) => f.at > have || have - f.at >= REFIT_FRAMES.min(0.25 * f.at),
+            });
+            if stale {
+                let f = self.fit(mask, h, have);
+                cache.fits.insert(key, f);
+            }
+            let Some(Some(fit)) = cache.fits.get_mut(&key) else {
+                continue;
             };
-            for c in 0..3 {
-                xv[3 * a + c] = p[c] - mean(3 * k + c);
+            fit.used = now;
+            let xv = &mut cache.xv;
+            xv.clear();
+            for (k, &j) in self.markers.iter().enumerate() {
+                if mask & (1 << k) != 0
+                    && let Some(p) = palm[j]
+                {
+                    xv.extend_from_slice(&p.to_array());
+                }
             }
-        }
-        let y = fit.beta.tr_mul(&xv);
-        for (b, &k) in hid.iter().enumerate() {
-            let p = DVec3::new(
-                mean(3 * k) + y[3 * b],
-                mean(3 * k + 1) + y[3 * b + 1],
-                mean(3 * k + 2) + y[3 * b + 2],
-            );
-            if p.is_finite() {
-                out[self.markers[k]] = Some((p, fit.var[b]));
+            if xv.len() != fit.mean_v.len() {
+                continue;
+            }
+            let mut y = fit.mean_h;
+            for (r, (x, m)) in xv.iter().zip(fit.mean_v.iter()).enumerate() {
+                let dx = x - m;
+                y.x += fit.beta[(r, 0)] * dx;
+                y.y += fit.beta[(r, 1)] * dx;
+                y.z += fit.beta[(r, 2)] * dx;
+            }
+            if y.is_finite() {
+                out[i] = Some((y, fit.var));
             }
         }
     }
 
-    /// The model's markers seen and hidden under `mask` (positions in `markers`).
-    fn split(&self, mask: u64) -> (Vec<usize>, Vec<usize>) {
-        (0..self.markers.len()).partition(|&k| mask & (1 << k) != 0)
-    }
-
-    fn fit(&self, mask: u64) -> Option<Fit> {
-        let n = self.count;
-        let (vis, hid) = self.split(mask);
-        let cov = |r: usize, c: usize| self.outer[(r, c)] / n - self.sum[r] * self.sum[c] / (n * n);
-        let rows = |ks: &[usize]| -> Vec<usize> {
-            ks.iter()
-                .flat_map(|&k| [3 * k, 3 * k + 1, 3 * k + 2])
-                .collect()
-        };
-        let (rv, rh) = (rows(&vis), rows(&hid));
-        let cvv = DMatrix::from_fn(rv.len(), rv.len(), |a, b| {
-            cov(rv[a], rv[b]) + if a == b { RIDGE_MM2 } else { 0.0 }
-        });
-        let cvh = DMatrix::from_fn(rv.len(), rh.len(), |a, b| cov(rv[a], rh[b]));
-        let beta = if rv.is_empty() {
-            DMatrix::zeros(0, rh.len())
-        } else {
-            cvv.cholesky()?.solve(&cvh)
-        };
-        let explained = cvh.tr_mul(&beta);
-        let var = (0..hid.len())
-            .map(|b| {
-                let t: f64 = (0..3)
-                    .map(|c| cov(rh[3 * b + c], rh[3 * b + c]) - explained[(3 * b + c, 3 * b + c)])
-                    .sum();
-                (t / 3.0).max(0.0)
-            })
+    /// The regression of marker `h` on the markers of `mask`, from the `have` frames that
+    /// saw all of them; `None` with too few frames or a singular system.
+    fn fit(&self, mask: u64, h: usize, have: f64) -> Option<Fit> {
+        let vis: Vec<usize> = (0..self.markers.len())
+            .filter(|&k| mask & (1 << k) != 0)
             .collect();
-        Some(Fit { at: n, beta, var })
+        let p = 3 * vis.len();
+        if have < (p as f64 + MIN_FRAMES).max(1.0) {
+            return None;
+        }
+        let rows: Vec<usize> = vis
+            .iter()
+            .chain(std::iter::once(&h))
+            .flat_map(|&k| [3 * k, 3 * k + 1, 3 * k + 2])
+            .collect();
+        let d = rows.len();
+        let need = mask | 1 << h;
+        let mut sum = DVector::<f64>::zeros(d);
+        let mut outer = DMatrix::<f64>::zeros(d, d);
+        for (hidden, m) in &self.patterns {
+            if hidden & need != 0 {
+                continue;
+            }
+            for (a, &ra) in rows.iter().enumerate() {
+                sum[a] += m.sum[ra];
+                for (b, &rb) in rows.iter().enumerate() {
+                    outer[(a, b)] += m.outer[(ra, rb)];
+                }
+            }
+        }
+        let mean = &sum / have;
+        let cov = DMatrix::from_fn(d, d, |a, b| outer[(a, b)] / have - mean[a] * mean[b]);
+        let cvv = DMatrix::from_fn(p, p, |a, b| {
+            cov[(a, b)] + if a == b { RIDGE_MM2 } else { 0.0 }
+        });
+        let cvh = cov.view((0, p), (p, 3)).clone_owned();
+        let beta = cvv.cholesky()?.solve(&cvh);
+        let explained = cvh.tr_mul(&beta);
+        let var = (0..3)
+            .map(|c| cov[(p + c, p + c)] - explained[(c, c)])
+            .sum::<f64>()
+            / 3.0;
+        Some(Fit {
+            at: have,
+            used: self.frames,
+            mean_v: mean.rows(0, p).clone_owned(),
+            mean_h: DVec3::new(mean[p], mean[p + 1], mean[p + 2]),
+            beta,
+            var: var.max(0.0),
+        })
     }
 }
 
@@ -225,7 +291,7 @@ mod tests {
         let truth = probe[3].unwrap();
         probe[3] = None;
         m.predict(&mut cache, &probe, &mut out);
-        assert!(out[3].is_none(), "predicted before {MIN_FRAMES} frames");
+        assert!(out[3].is_none(), "predicted too early");
         for k in 20..400 {
             m.learn(&frame(k));
         }
@@ -235,9 +301,41 @@ mod tests {
         // The marker itself varies by thousands of mm² per axis.
         assert!(var < 20.0, "residual variance {var}");
         assert!(out[..3].iter().all(Option::is_none));
-        // A frame with a marker missing is not learned.
-        let before = m.count;
+        // A frame with a marker missing is learned under its own pattern, and teaches the
+        // regressions that do not need that marker.
+        let before = m.frames_seeing(0b0111);
         m.learn(&probe);
-        assert_eq!(m.count, before);
+        assert_eq!(m.frames_seeing(0b0111), before + 1.0);
+        assert_eq!(m.frames_seeing(0b1111), before);
+    }
+
+    #[test]
+    fn frames_with_a_marker_always_hidden_still_teach_the_others() {
+        // Marker 2 is never seen; marker 3 = marker 0 + marker 1 − c must be learned from
+        // those frames alone (a model of complete frames would never predict).
+        let mut m = SubjectModel::new(vec![0, 1, 2, 3]);
+        let mut cache = SubjectCache::default();
+        let hide = |k: usize| {
+            let mut f = frame(k);
+            f[2] = None;
+            f
+        };
+        for k in 0..400 {
+            m.learn(&hide(k));
+        }
+        let mut probe = hide(700);
+        let mut out = vec![None; 4];
+        m.predict(&mut cache, &probe, &mut out);
+        assert!(out[2].is_none(), "never seen, never predicted");
+        assert!(out[3].is_none(), "seen in this frame");
+        let truth = probe[3].take().unwrap();
+        m.predict(&mut cache, &probe, &mut out);
+        // Marker 3 depends on marker 2 too: from 0 and 1 alone it is known up to c's spread.
+        let (p, var) = out[3].expect("a prediction from the frames that hid marker 2");
+        assert!(var.is_finite() && var > 0.0);
+        assert!(
+            (p - truth).length() < 4.0 * (3.0 * var).sqrt(),
+            "{p} vs {truth}, var {var}"
+        );
     }
 }

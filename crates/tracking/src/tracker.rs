@@ -48,6 +48,8 @@ struct Scratch {
     /// Per hidden digit marker: the subject regression's prediction and variance.
     subject: Vec<Option<(DVec3, f64)>>,
     subject_cache: SubjectCache,
+    /// Per marker disappearing in this frame: the subject regression's last-sighting error.
+    subject_offset: Vec<Option<DVec3>>,
     /// The sources' judgements at this frame's reappearances.
     judged: Vec<(usize, f64)>,
     judge_tmp: JudgeScratch,
@@ -280,6 +282,7 @@ impl Tracker {
             marker_palm: &s.marker_palm,
             estimated_world: &s.estimated_world,
             judged: &s.judged,
+            subject_offset: &s.subject_offset,
         };
         match &mut self.state {
             Some(st) => st.advance(&self.compiled, estimate.frame, &fit),
@@ -395,7 +398,9 @@ fn step(
                 time_s,
                 &s.obs_palm,
                 &s.marker_palm,
+                &mut s.judge_tmp,
                 &mut s.subject,
+                &mut s.subject_offset,
                 &mut s.hidden_palm,
             );
             refit_hidden(
@@ -422,6 +427,7 @@ fn step(
             s.hidden_palm.clear();
             s.hidden_palm.resize(c.len(), None);
             s.judged.clear();
+            s.subject_offset.clear();
         }
     }
     let posture = Posture {
