@@ -464,7 +464,7 @@ fn tracks_the_real_excerpt_labeled_and_unlabeled() {
     // frames before the chain check re-identifies it: 3 wrong of 10242 (99.971 %). This
     // floor keeps any further loss out; the target stays 99.99 %.
     assert!(
-        precision >= 0.9997,
+        precision >= 0.9999,
         "identified points are the labeled ones: {precision}"
     );
     // Every labeled sample is found again, including after the real thumb gaps (the same

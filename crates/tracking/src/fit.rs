@@ -97,9 +97,7 @@ pub(crate) fn fit_wrist(
         None if first => {
             return Err(TrackingError::NoWrist {
                 frame,
-                why: format!(
-                    "{n_palm} palm marker(s) seen, at least two are needed in the first frame"
-                ),
+                why: crate::wrist::no_wrist_why(world),
             });
         }
         None => {

@@ -4,7 +4,11 @@
 //! inverse kinematics puts it (plus the tip's own IK residual, out of reach) — must stay
 //! below [`SUSPECT_MM`]; a digit above it holds a swapped or stolen point, and the marker
 //! whose loss costs less (the one that was hidden before, or the one farther from its
-//! prediction) gives its point up. Then each hidden marker of a digit with another marker
+//! prediction) gives its point up — unless its tip would fit a point no marker took near
+//! the tip's prediction, which it then takes instead (a tip that jumped to a neighbour's
+//! reappearing point). A reappearing marker whose chain does not hold its point gives it to
+//! a hidden marker of another digit whose chain holds it clearly better and whose
+//! prediction the point is no farther from. Then each hidden marker of a digit with another marker
 //! identified may take a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //! prediction, if the chain residual with it is below [`CONSISTENT_MM`] (the point that
 //! fits best): a marker whose prediction drifted while hidden is found again in the frame
@@ -76,6 +80,9 @@ pub(crate) fn verify(
         let Some(r) = residual(c, st, f, d, None, point_of, &palm, &mut s.pts) else {
             continue;
         };
+        if r > SUSPECT_MM && repair_tip(c, st, f, d, r, point_of, s, events, &palm) {
+            continue;
+        }
         if r <= STUCK_MM {
             continue;
         }
@@ -96,8 +103,8 @@ pub(crate) fn verify(
         }
     }
     // A marker that reappears with a point its digit's chain does not hold gives it to a
-    // hidden marker of another digit whose chain holds it clearly better, or drops it when
-    // no chain could hold it.
+    // hidden marker of another digit whose chain holds it clearly better and whose
+    // prediction it is no farther from, or drops it when no chain could hold it.
     for i in 0..c.len() {
         let (Some(j), Kind::Digit(d, _)) = (point_of[i], c.kinds[i]) else {
             continue;
@@ -115,6 +122,12 @@ pub(crate) fn verify(
         for (k, &kind) in c.kinds.iter().enumerate() {
             let Kind::Digit(e, _) = kind else { continue };
             if e == d || (point_of[k].is_some() && st.markers[k].seen) {
+                continue;
+            }
+            // ... and that is at least as close to its prediction: a chain that fits worse
+            // than another (the ring chain of the real recording) keeps its own tip.
+            let to = |m: usize| (DVec3::from_array(f.points[j]) - f.predicted[m]).length();
+            if to(k) > to(i) {
                 continue;
             }
             if let Some(rk) = residual(c, st, f, e, Some((k, j)), point_of, &palm, &mut s.pts)
@@ -136,6 +149,59 @@ pub(crate) fn verify(
         }
     }
     reacquire(c, st, f, point_of, s, events, &palm);
+}
+
+/// Digit `d`'s chain does not hold its points (residual `r` above [`SUSPECT_MM`]) but would
+/// hold a point no marker took, near its tip's prediction, in place of its tip's point (a
+/// tip that jumped to a neighbour's reappearing point while its own stayed free): the tip
+/// takes that point (the best, below [`CONSISTENT_MM`] and half of `r`). Returns whether
+/// it did.
+#[allow(clippy::too_many_arguments)]
+fn repair_tip(
+    c: &Compiled,
+    st: &State,
+    f: &Frame<'_>,
+    d: Digit,
+    r: f64,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+    palm: &impl Fn(usize) -> DVec3,
+) -> bool {
+    let Some(tip) = c.tip[d.index()] else {
+        return false;
+    };
+    if point_of[tip].is_none() {
+        return false;
+    }
+    s.taken.clear();
+    s.taken.resize(f.points.len(), false);
+    for j in point_of.iter().flatten() {
+        s.taken[*j] = true;
+    }
+    let mut best: Option<(f64, usize)> = None;
+    for j in 0..f.points.len() {
+        if s.taken[j]
+            || (DVec3::from_array(f.points[j]) - f.predicted[tip]).length() > REACQUIRE_GATE_MM
+        {
+            continue;
+        }
+        if let Some(rj) = residual(c, st, f, d, Some((tip, j)), point_of, palm, &mut s.pts)
+            && rj < CONSISTENT_MM
+            && rj < 0.5 * r
+            && best.is_none_or(|(b, _)| rj < b)
+        {
+            best = Some((rj, j));
+        }
+    }
+    match best {
+        Some((_, j)) => {
+            point_of[tip] = Some(j);
+            events.push(Event::Reidentified { marker: tip });
+            true
+        }
+        None => false,
+    }
 }
 
 /// Gives the points no marker took to hidden markers whose digit's chain they fit.

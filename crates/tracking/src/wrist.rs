@@ -194,3 +194,43 @@ impl TwoMarker<'_> {
         Some(self.pose_at(r0, f, 0.0))
     }
 }
+
+/// Palm markers closer together than this (mm) are coincident: they cannot orient the hand.
+const COINCIDENT_MM: f64 = 1e-3;
+
+/// Why no wrist could be fit to the palm markers seen at `world` in the first frame (the
+/// text of [`TrackingError::NoWrist`](crate::TrackingError::NoWrist)): too few, coincident,
+/// collinear, or no pose found.
+pub(crate) fn no_wrist_why(world: &[DVec3]) -> String {
+    let n = world.len();
+    if n < 2 {
+        return format!("{n} palm marker(s) seen, at least two are needed in the first frame");
+    }
+    let (mut far, mut a, mut b) = (0.0, 0, 0);
+    for i in 0..n {
+        for j in i + 1..n {
+            let d = (world[i] - world[j]).length();
+            if d > far {
+                (far, a, b) = (d, i, j);
+            }
+        }
+    }
+    if far < COINCIDENT_MM {
+        return format!(
+            "the {n} palm markers seen are coincident (all within {far:.1e} mm of each other), \
+             a degenerate palm that cannot orient the hand"
+        );
+    }
+    let axis = (world[b] - world[a]) / far;
+    let off_line = world
+        .iter()
+        .map(|p| (*p - world[a]).reject_from_normalized(axis).length())
+        .fold(0.0, f64::max);
+    if n >= 3 && off_line < COINCIDENT_MM {
+        return format!(
+            "the {n} palm markers seen are collinear (within {off_line:.1e} mm of one line), \
+             a degenerate palm, and the two-marker search found no wrist"
+        );
+    }
+    format!("no wrist pose fits the {n} palm markers seen (rigid fit and two-marker search)")
+}

@@ -65,6 +65,18 @@ fn bad_frames_are_errors() {
         t.push_labeled(0.0, &nopalm),
         Err(TrackingError::NoWrist { frame: 0, .. })
     ));
+    // coincident palm markers (issue #14 item 9): say so, not "at least two are needed"
+    let mut same = frame.clone();
+    same[1] = same[0];
+    same[2] = same[0];
+    let e = t.push_labeled(0.0, &same).unwrap_err();
+    assert!(matches!(e, TrackingError::NoWrist { frame: 0, .. }), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("frame 0: cannot fit the wrist: the 3 palm markers seen are coincident"),
+        "{msg}"
+    );
+    assert!(!msg.contains("at least two"), "{msg}");
     // a good frame, then time going backwards or standing still
     t.push_labeled(1.0, &frame).unwrap();
     assert!(matches!(
