@@ -13,7 +13,7 @@
 //!
 //! The corrected regression carries the prediction whenever it exists (the regression has
 //! learned enough and the marker's last sighting was in a frame with a fitted wrist): on
-//! the real recording with injected gaps (seeds 0–9) it gave 0.76 mm at 100 Hz and 2.97 mm
+//! the real recording with injected gaps (seeds 0–9) it gave 0.76 mm at 100 Hz and 2.99 mm
 //! at 10 Hz alone, and every inverse-variance blend with the other two sources tried was
 //! worse (0.80–0.83 mm at 100 Hz). Otherwise the sources are blended by inverse variance,
 //! each source's nominal variance growing with the time the marker has been hidden `t` —
