@@ -457,12 +457,8 @@ fn tracks_the_real_excerpt_labeled_and_unlabeled() {
     eprintln!(
         "unlabeled excerpt: {equal} of {observed} observed rows equal the labels ({precision:.5}); {recall:.5} of {labeled} labeled samples identified"
     );
-    // Issue #6 asked for at least 99.99 % at 100 Hz (measured then: 100 %). Known
-    // regression, open in issue #11: with the repeatable calibration of issue #10 and the
-    // chain-checked tracker, middle_tip and ring_tip reappear together from their real gaps
-    // (excerpt frames ~168-170) and the hidden middle_tip takes ring_tip's point for 3
-    // frames before the chain check re-identifies it: 3 wrong of 10242 (99.971 %). This
-    // floor keeps any further loss out; the target stays 99.99 %.
+    // Issue #6 asked for at least 99.99 % at 100 Hz. Measured 100 % again since issue #11's
+    // fix of the middle_tip/ring_tip swap at excerpt frames ~170-172 (99.971 % before).
     assert!(
         precision >= 0.9999,
         "identified points are the labeled ones: {precision}"
