@@ -123,8 +123,8 @@ impl Branches {
 ///
 /// The twin is not solved when it cannot win: its score is at least its prior term, in
 /// which the abduction is the first solution's (the target's direction, or the hint's) and
-/// the middle angle lies on the other side of `top` (and at least zero: a first solution
-/// that fits everything exactly is kept).
+/// the middle angle lies on the other side of `top`, plus its residual off the flexion plane
+/// (the first solution's): without other markers and a hint the first solution is kept.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_branches(
     chain: &DigitChain,
@@ -137,7 +137,16 @@ pub fn solve_branches(
     mut misfit: impl FnMut(&DigitAngles) -> f64,
 ) -> Result<DigitSolution, KinematicsError> {
     let sol = chain.solve(target, mode, polys, hint)?;
-    if !branches.ambiguous(chain, sol.angles.flex[1]) {
+    // A cheap sufficient test first: in exact mode `D(θ)` is the target's in-plane distance,
+    // at most `|target − base|`, unless `θ` is clamped at the upper limit.
+    let mid = sol.angles.flex[1];
+    if mode == IkMode::Exact
+        && mid < chain.limits().mid.1
+        && (target - chain.base()).length() < branches.d_lo - D_TOLERANCE_MM
+    {
+        return Ok(sol);
+    }
+    if !branches.ambiguous(chain, mid) {
         return Ok(sol);
     }
     let (lo, top) = (branches.lo, branches.top);
@@ -152,16 +161,23 @@ pub fn solve_branches(
     };
     let sol_score = score(&sol.angles, sol.residual_mm);
     let falling = sol.angles.flex[1] >= top;
-    // A lower bound of the twin's score: its prior term (zero without a hint).
-    let bound = hint.map_or(0.0, |h| {
-        let gap = if falling {
-            h.flex[1] - top
-        } else {
-            top - h.flex[1]
-        };
-        let d_abd = sol.angles.abd - h.abd;
-        w2 * (d_abd * d_abd + gap.max(0.0).powi(2))
-    });
+    // A lower bound of the twin's score: its prior term (zero without a hint) plus its
+    // residual off the flexion plane, which it shares with the first solution (the same
+    // abduction).
+    let [u0, w0, n] = chain.frame();
+    let (sa, ca) = sol.angles.abd.sin_cos();
+    let off = (target - chain.base()).dot(n.cross(u0 * ca + w0 * sa));
+    let off_plane = off * off;
+    let bound = off_plane
+        + hint.map_or(0.0, |h| {
+            let gap = if falling {
+                h.flex[1] - top
+            } else {
+                top - h.flex[1]
+            };
+            let d_abd = sol.angles.abd - h.abd;
+            w2 * (d_abd * d_abd + gap.max(0.0).powi(2))
+        });
     if bound >= sol_score {
         return Ok(sol);
     }

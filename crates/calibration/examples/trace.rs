@@ -1,0 +1,90 @@
+//! Diagnostic of the real-recording angle checks (issue #10): calibrates a glove13 file,
+//! tracks it labeled with link markers fitted (as `tests/real_angles.rs`), and prints per
+//! frame of `FROM..TO` one digit's angles (degrees), the distances of its observed tip and
+//! link marker from the fitted base joint in the palm frame, and their residuals (mm).
+//!
+//! ```text
+//! cargo run --release -p handpose-calibration --example trace -- PATH DIGIT FROM TO
+//! ```
+#![allow(clippy::needless_range_loop)]
+use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_kinematics::{Digit, HandModel, MarkerSet};
+use handpose_tracking::{TrackerConfig, track_labeled};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let a: Vec<String> = std::env::args().collect();
+    if a.len() != 5 {
+        return Err(
+            "usage: trace PATH DIGIT FROM TO (DIGIT: thumb, index, middle, ring, little)".into(),
+        );
+    }
+    let seq = handpose_io::read_markers(std::path::Path::new(&a[1]))?;
+    let d = Digit::ALL
+        .into_iter()
+        .find(|d| d.name() == a[2])
+        .ok_or("unknown digit")?;
+    let (f0, f1): (usize, usize) = (a[3].parse()?, a[4].parse()?);
+    let set = MarkerSet::builtin("glove13")?;
+    let cal = calibrate(
+        &seq,
+        &HandModel::average_right(),
+        &set,
+        &CalibrationParams::default(),
+    )?;
+    let config = TrackerConfig {
+        fit_link_markers: true,
+        ..TrackerConfig::default()
+    };
+    let est = track_labeled(&cal.model, &cal.markerset, &seq, &config)?;
+    let hand = handpose_kinematics::Hand::new(cal.model.clone())?;
+    let chain = hand.chain(d);
+    eprintln!(
+        "links {:?} tip {:?} limits {:?} base {:?} top {:.4}",
+        chain.links(),
+        chain.tip_offset(),
+        chain.limits(),
+        chain.base(),
+        chain.mid_solvable_min()
+    );
+    let ms = &cal.markerset;
+    let idx = |s: &str| {
+        ms.markers
+            .iter()
+            .position(|m| m.name == format!("{}_{s}", d.name()))
+    };
+    let (ti, li) = (
+        idx("tip").ok_or("no tip marker")?,
+        idx("middle").ok_or("no link marker")?,
+    );
+    for k in f0..f1.min(est.len()) {
+        let e = &est[k];
+        let g = e.posture.digit(d);
+        let obs = |i: usize| {
+            let c = seq.marker_index(&ms.markers[i].name)?;
+            seq.sample(k, c).map(|p| {
+                hand.world_to_palm(&e.posture.wrist, handpose_kinematics::glam::DVec3::from(p))
+            })
+        };
+        let mt = hand.marker_in_palm(&e.posture.digits, &ms.markers[ti]);
+        let ml = hand.marker_in_palm(&e.posture.digits, &ms.markers[li]);
+        let (t, l) = (obs(ti), obs(li));
+        println!(
+            "{k} {:?} abd {:.2} f0 {:.2} f1 {:.2} | tip r {} res {} | link r {} res {}",
+            e.wrist,
+            g.abd.to_degrees(),
+            g.flex[0].to_degrees(),
+            g.flex[1].to_degrees(),
+            t.map_or("-".into(), |t| format!(
+                "{:.1}",
+                (t - chain.base()).length()
+            )),
+            t.map_or("-".into(), |t| format!("{:.1}", (t - mt).length())),
+            l.map_or("-".into(), |t| format!(
+                "{:.1}",
+                (t - chain.base()).length()
+            )),
+            l.map_or("-".into(), |t| format!("{:.1}", (t - ml).length())),
+        );
+    }
+    Ok(())
+}
