@@ -519,30 +519,24 @@ pub(crate) fn fit_chain(
         link_sum += (p[1] - l).length();
     }
     let data_cost = total(&x, &theta)? - (0..NP).map(|j| (weight[j] * x[j]).powi(2)).sum::<f64>();
-    // The zero of the base flexion: a rotation of the rest direction and dorsal normal about
-    // the flexion axis and a constant offset of every frame's base flexion give the same
-    // markers (exactly at the abduction whose flexion axis is rotated about, to second order
-    // in the abduction's difference elsewhere), so the data leave it open. It is defined as
-    // the calibration sequence's most extended posture: the mean base flexion of the
-    // [`EXTENDED_FRACTION`] of the frames with the least is zero, the rotation made about
-    // the flexion axis at those frames' mean abduction. For the thumb too: the average
-    // thumb placed with the hand put the real recording's open thumb beyond the CMC's
-    // extension limit (issue #10).
-    let mut order: Vec<usize> = (0..m).collect();
-    order.sort_by(|&i, &j| theta[i][1].total_cmp(&theta[j][1]));
+    // The zero of the base flexion: a rotation of the rest direction about the flexion axis
+    // and a constant offset of every frame's base flexion give the same markers, so the data
+    // leave it open. It is defined as the calibration sequence's most extended posture: the
+    // mean base flexion of the [`EXTENDED_FRACTION`] of the frames with the least is zero.
+    // (Fingers only: the rotation is exact at zero abduction, and a thumb is far from it;
+    // its zero stays the average thumb's, placed with the hand. Defining the thumb's the
+    // same way, about its flexion axis at the extended frames' abduction, freed
+    // `thumb_cmc_flex` from its −20° limit on the real recording but cost the unlabeled
+    // identification of the decimated excerpt 0.7 % (issue #10): not done.)
+    let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
+    base.sort_by(f64::total_cmp);
     let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
-    let zero = order[..k].iter().map(|&i| theta[i][1]).sum::<f64>() / k as f64;
-    let abd = order[..k].iter().map(|&i| theta[i][0]).sum::<f64>() / k as f64;
-    if zero.is_finite() && abd.is_finite() {
-        let (u0, n) = (fit.u0, fit.n);
-        let (sa, ca) = abd.sin_cos();
-        let u = u0 * ca + n.cross(u0) * sa;
+    let zero = base[..k].iter().sum::<f64>() / k as f64;
+    if zero.is_finite() && !opts.thumb_like {
         let (sz, cz) = zero.sin_cos();
-        // The rotation taking the flexion plane's forward direction at `abd` to its
-        // direction at base flexion `zero` (about `n × u`, the flexion axis there).
-        let rot = DQuat::from_rotation_arc(u, (u * cz - n * sz).normalize());
-        fit.u0 = (rot * u0).normalize();
-        fit.n = (rot * n).normalize();
+        let (u0, n) = (fit.u0, fit.n);
+        fit.u0 = (u0 * cz - n * sz).normalize();
+        fit.n = (u0 * sz + n * cz).normalize();
     }
     Some(FitReport {
         fit,
