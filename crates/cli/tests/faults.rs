@@ -307,3 +307,40 @@ fn calibration_without_motion_warns_and_keeps_the_start_scales() {
         assert_eq!(und, want, "{name}: {err}");
     }
 }
+
+/// The index's markers (index_tip, index_middle: markers 12 and 13) held where they are in
+/// frame 0's palm frame while the rest of the hand moves as recorded: a warning for the
+/// index, which MODEL.json calls undetermined; the fingers that move stay determined.
+#[test]
+fn calibration_with_an_index_that_never_moves_warns_for_it() {
+    use handpose::kinematics::fit_rigid;
+    use handpose::kinematics::glam::DVec3;
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let (header, mut rows) = excerpt_rows();
+    let at = |r: &[String], m: usize| -> DVec3 {
+        let v: Vec<f64> = (0..3).map(|i| r[2 + 3 * m + i].parse().unwrap()).collect();
+        DVec3::new(v[0], v[1], v[2])
+    };
+    let palm0: Vec<DVec3> = (0..3).map(|m| at(&rows[0], m)).collect();
+    let index0: Vec<DVec3> = [11, 12].iter().map(|&m| at(&rows[0], m)).collect();
+    for r in &mut rows {
+        let palm: Vec<DVec3> = (0..3).map(|m| at(r, m)).collect();
+        if palm.iter().any(|p| !p.is_finite()) {
+            continue;
+        }
+        let fit = fit_rigid(&palm0, &palm, None).unwrap();
+        for (j, &m) in [11usize, 12].iter().enumerate() {
+            let p = fit.pose.rotation * index0[j] + fit.pose.translation;
+            for (i, v) in p.to_array().iter().enumerate() {
+                r[2 + 3 * m + i] = format!("{v:.3}");
+            }
+        }
+    }
+    let (err, model) = calibrate(d, "held_index", &header, &rows);
+    assert_eq!(
+        undetermined(&err, &model),
+        vec!["index".to_string()],
+        "{err}"
+    );
+}
