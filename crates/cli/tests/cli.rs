@@ -2,51 +2,13 @@
 //! exit statuses and one-line errors. Every test runs the built binary in a temp dir.
 
 use std::path::Path;
-use std::process::Output;
 
 mod common;
-use common::{excerpt, run};
+use common::{excerpt, fails, ok, run, stderr};
 
 use handpose::kinematics::DOF_NAMES;
 
 const MARKERS_HEADER: &str = "frame,time_s,marker,x_mm,y_mm,z_mm,status";
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Runs and requires exit status 0.
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let o = run(dir, args);
-    assert!(
-        o.status.success(),
-        "handpose {args:?} failed with {:?}: {}",
-        o.status.code(),
-        stderr(&o)
-    );
-    stdout(&o)
-}
-
-/// Runs and requires exit status 1 with exactly one `handpose: error:` line naming `what`.
-fn fails(dir: &Path, args: &[&str], what: &str) -> String {
-    let o = run(dir, args);
-    assert_eq!(
-        o.status.code(),
-        Some(1),
-        "handpose {args:?}: {}",
-        stderr(&o)
-    );
-    let err = stderr(&o);
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "one line expected, got {err:?}");
-    assert!(lines[0].starts_with("handpose: error: "), "{err:?}");
-    assert!(lines[0].contains(what), "{err:?} should name {what:?}");
-    err
-}
 
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))

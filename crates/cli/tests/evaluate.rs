@@ -1,33 +1,8 @@
 //! `handpose evaluate` on the vendored real excerpt: the table, the JSON, determinism and
 //! one-line errors (the measurement itself is tested in crates/evaluate).
 
-use std::path::Path;
-
 mod common;
-use common::{excerpt, run};
-
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let o = run(dir, args);
-    assert!(
-        o.status.success(),
-        "handpose {args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// Exit status `code` with one `handpose: error:` line (status 1) naming `what`, or clap's
-/// usage error (status 2).
-fn fails(dir: &Path, args: &[&str], code: i32, what: &str) {
-    let o = run(dir, args);
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(code), "handpose {args:?}: {err}");
-    assert!(err.contains(what), "{err:?} should name {what:?}");
-    if code == 1 {
-        assert_eq!(err.lines().count(), 1, "{err:?}");
-        assert!(err.starts_with("handpose: error: "), "{err:?}");
-    }
-}
+use common::{excerpt, exits, ok};
 
 #[test]
 fn evaluates_the_real_excerpt() {
@@ -121,9 +96,9 @@ fn bad_evaluate_input_is_one_line() {
     let d = tmp.path();
     let x = excerpt();
     let x = x.to_str().unwrap();
-    fails(d, &["evaluate", x, "--model", "nope.json"], 1, "nope.json");
+    exits(d, &["evaluate", x, "--model", "nope.json"], 1, "nope.json");
     std::fs::write(d.join("m.json"), ok(d, &["model", "--json"])).unwrap();
-    fails(
+    exits(
         d,
         &[
             "evaluate",
@@ -138,13 +113,13 @@ fn bad_evaluate_input_is_one_line() {
         1,
         "min-len",
     );
-    fails(
+    exits(
         d,
         &["evaluate", x, "--model", "m.json", "--decimate", "0"],
         1,
         "decimate",
     );
-    fails(
+    exits(
         d,
         &[
             "evaluate",
@@ -159,13 +134,13 @@ fn bad_evaluate_input_is_one_line() {
         1,
         "no gap of 900-900 frames",
     );
-    fails(
+    exits(
         d,
         &["evaluate", x, "--model", "m.json", "--distractors"],
         2,
         "--unlabeled",
     );
-    fails(
+    exits(
         d,
         &["evaluate", x, "--model", "m.json", "--markers", "toes"],
         2,

@@ -10,28 +10,12 @@
 //!   warning per undetermined digit, which keeps the start model's scales.
 
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
 mod common;
-use common::{excerpt, run};
+use common::{excerpt, run, stderr, succeeds};
 
 /// The hand markers of the excerpt: the first 13 of its 21 columns (glove13).
 const HAND_MARKERS: usize = 13;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(dir: &Path, args: &[&str]) -> Output {
-    let o = run(dir, args);
-    assert!(
-        o.status.success(),
-        "handpose {args:?} failed with {:?}: {}",
-        o.status.code(),
-        stderr(&o)
-    );
-    o
-}
 
 fn json(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -76,7 +60,7 @@ fn write_tsv(path: &Path, header: &[String], rows: &[Vec<String>]) {
 /// The model calibrated on the excerpt, in `dir`.
 fn model(dir: &Path) -> PathBuf {
     let m = dir.join("model.json");
-    ok(
+    succeeds(
         dir,
         &[
             "calibrate",
@@ -117,7 +101,7 @@ fn whole_hand_hidden_3_s_is_tracked_through() {
         if unlabeled {
             args.push("--unlabeled");
         }
-        ok(d, &args);
+        succeeds(d, &args);
         let r = json(&out.join("report.json"));
         assert_eq!(r["frames"], 800);
         // 300 frames × 13 markers not observed: predicted for 1 s, then missing.
@@ -153,7 +137,7 @@ fn glitch_1m_away_is_rejected_and_reported() {
     let input = d.join("glitch.tsv");
     write_tsv(&input, &header, &rows);
     let out = d.join("out");
-    let o = ok(
+    let o = succeeds(
         d,
         &[
             "track",
@@ -249,7 +233,7 @@ fn calibrate(
     let input = d.join(format!("{name}.tsv"));
     write_tsv(&input, header, rows);
     let m = d.join(format!("{name}.json"));
-    let o = ok(
+    let o = succeeds(
         d,
         &[
             "calibrate",

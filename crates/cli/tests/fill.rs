@@ -2,31 +2,8 @@
 //! the outputs, the per-gap report, and the refusals (the filling itself is tested in
 //! crates/fill and crates/evaluate).
 
-use std::path::Path;
-
 mod common;
-use common::{excerpt, run};
-
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let o = run(dir, args);
-    assert!(
-        o.status.success(),
-        "handpose {args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// Exit status `code`, stderr naming `what` (status 1: one `handpose: error:` line).
-fn fails(dir: &Path, args: &[&str], code: i32, what: &str) {
-    let o = run(dir, args);
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(code), "handpose {args:?}: {err}");
-    assert!(err.contains(what), "{err:?} should name {what:?}");
-    if code == 1 {
-        assert_eq!(err.lines().count(), 1, "{err:?}");
-    }
-}
+use common::{excerpt, exits, ok};
 
 #[test]
 fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
@@ -180,19 +157,19 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
 
     // Refusals: output = input, unknown extension, bad maximum, offline without labels,
     // smoothing without offline, a cut-off at or above Nyquist.
-    fails(
+    exits(
         d,
         &["fill", x, "--model", "real.json", "-o", x],
         2,
         "the output is the input",
     );
-    fails(
+    exits(
         d,
         &["fill", x, "--model", "real.json", "-o", "f.xyz"],
         2,
         "unknown marker file extension",
     );
-    fails(
+    exits(
         d,
         &[
             "fill",
@@ -207,7 +184,7 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
         2,
         "--max-gap-s",
     );
-    fails(
+    exits(
         d,
         &[
             "track",
@@ -222,7 +199,7 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
         2,
         "--offline reads the file's labels",
     );
-    fails(
+    exits(
         d,
         &[
             "track",
@@ -237,7 +214,7 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
         2,
         "--offline",
     );
-    fails(
+    exits(
         d,
         &[
             "track",
@@ -253,7 +230,7 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
         1,
         "below half the frame rate",
     );
-    fails(
+    exits(
         d,
         &["fill", "nope.trc", "--model", "real.json", "-o", "f.trc"],
         1,

@@ -3,25 +3,10 @@
 //! other tools read (`joints.mot`, the filled marker file, `model --osim`).
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 mod common;
-use common::{excerpt, run};
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(dir: &Path, args: &[&str]) -> Output {
-    let o = run(dir, args);
-    assert!(
-        o.status.success(),
-        "handpose {args:?} failed with {:?}: {}",
-        o.status.code(),
-        stderr(&o)
-    );
-    o
-}
+use common::{excerpt, run, stderr, succeeds};
 
 /// Runs and requires `status` with exactly one line on stderr that contains `what`.
 fn fails_with(dir: &Path, args: &[&str], status: i32, what: &str) -> String {
@@ -52,7 +37,7 @@ fn markerset_flag_keeps_the_calibrated_placement() {
     let d = tmp.path();
     let x = excerpt();
     let x = x.to_str().unwrap();
-    ok(
+    succeeds(
         d,
         &[
             "calibrate",
@@ -64,8 +49,8 @@ fn markerset_flag_keeps_the_calibrated_placement() {
             "-q",
         ],
     );
-    ok(d, &["track", x, "--model", "m.json", "-o", "plain", "-q"]);
-    let named = ok(
+    succeeds(d, &["track", x, "--model", "m.json", "-o", "plain", "-q"]);
+    let named = succeeds(
         d,
         &[
             "track",
@@ -97,9 +82,9 @@ fn markerset_flag_keeps_the_calibrated_placement() {
     assert_eq!(plain["markerset"]["placement"], "calibrated");
 
     // A marker-set file: the file's placement, said in report.json and on stderr.
-    let set = ok(d, &["model", "--markerset", "glove13"]);
+    let set = succeeds(d, &["model", "--markerset", "glove13"]);
     std::fs::write(d.join("g.ron"), &set.stdout).unwrap();
-    let o = ok(
+    let o = succeeds(
         d,
         &[
             "track",
@@ -124,7 +109,7 @@ fn markerset_flag_keeps_the_calibrated_placement() {
 fn model_of_another_marker_set_warns() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    ok(
+    succeeds(
         d,
         &[
             "synth",
@@ -138,7 +123,7 @@ fn model_of_another_marker_set_warns() {
             "lien.json",
         ],
     );
-    ok(
+    succeeds(
         d,
         &[
             "synth",
@@ -150,7 +135,7 @@ fn model_of_another_marker_set_warns() {
             "glove13",
         ],
     );
-    let o = ok(d, &["track", "g.csv", "--model", "lien.json", "-o", "o"]);
+    let o = succeeds(d, &["track", "g.csv", "--model", "lien.json", "-o", "o"]);
     let err = stderr(&o);
     assert!(
         err.contains("warning") && err.contains("calibrated for marker set lien7"),
@@ -159,7 +144,7 @@ fn model_of_another_marker_set_warns() {
     let r = json(&d.join("o/report.json"));
     assert_eq!(r["markerset"]["name"], "glove13");
     assert_eq!(r["markerset"]["placement"], "default");
-    let o = ok(
+    let o = succeeds(
         d,
         &[
             "track",
@@ -187,7 +172,7 @@ fn usage_errors_exit_2_and_errors_say_it_once() {
         1,
         "the cause is said once: {err}"
     );
-    ok(
+    succeeds(
         d,
         &[
             "synth", "-o", "a.csv", "--frames", "30", "--truth", "m.json",
@@ -231,7 +216,7 @@ fn usage_errors_exit_2_and_errors_say_it_once() {
     assert!(!d.join("b.csv").exists());
     assert!(!d.join("o").exists());
     for sub in ["track", "synth", "convert"] {
-        let o = ok(d, &[sub, "--version"]);
+        let o = succeeds(d, &[sub, "--version"]);
         assert_eq!(
             String::from_utf8_lossy(&o.stdout).trim(),
             format!("handpose {}", env!("CARGO_PKG_VERSION"))
@@ -245,7 +230,7 @@ fn usage_errors_exit_2_and_errors_say_it_once() {
 fn output_that_is_the_input_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    ok(
+    succeeds(
         d,
         &[
             "synth", "-o", "a.csv", "--frames", "30", "--truth", "m.json",
@@ -285,7 +270,7 @@ fn output_that_is_the_input_is_refused() {
 fn ctrl_c_leaves_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    ok(
+    succeeds(
         d,
         &[
             "synth", "-o", "big.csv", "--frames", "60000", "--truth", "m.json", "-q",
@@ -346,7 +331,7 @@ fn ctrl_c_leaves_nothing() {
 fn track_writes_filled_markers_mot_and_floats() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    ok(
+    succeeds(
         d,
         &[
             "synth",
@@ -362,7 +347,7 @@ fn track_writes_filled_markers_mot_and_floats() {
             "3",
         ],
     );
-    ok(
+    succeeds(
         d,
         &[
             "track",
@@ -420,10 +405,10 @@ fn track_writes_filled_markers_mot_and_floats() {
         .unwrap();
     assert!(types.contains("Mixed"), "{types}");
     // markers.csv is a marker file for every command.
-    let o = ok(d, &["inspect", "o/markers.csv", "--json"]);
+    let o = succeeds(d, &["inspect", "o/markers.csv", "--json"]);
     let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(info["frames"], 200);
-    ok(d, &["convert", "o/markers.csv", "from_markers.trc"]);
+    succeeds(d, &["convert", "o/markers.csv", "from_markers.trc"]);
 
     // joints.mot: OpenSim's Storage header, then time and the 27 DOF.
     let mot = read(&d.join("o/joints.mot"));
@@ -458,7 +443,7 @@ fn track_writes_filled_markers_mot_and_floats() {
     }
 
     // model --osim: the 27 coordinates, the model's marker set on its bodies.
-    ok(
+    succeeds(
         d,
         &["model", "--osim", "hand.osim", "--model", "m.json", "-q"],
     );
@@ -476,7 +461,7 @@ fn track_writes_filled_markers_mot_and_floats() {
 fn left_hand_processed_as_right_warns() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    ok(
+    succeeds(
         d,
         &[
             "synth",
@@ -490,7 +475,7 @@ fn left_hand_processed_as_right_warns() {
             "left.json",
         ],
     );
-    ok(
+    succeeds(
         d,
         &[
             "synth",
@@ -502,13 +487,13 @@ fn left_hand_processed_as_right_warns() {
             "right.json",
         ],
     );
-    let o = ok(d, &["calibrate", "left.csv", "-o", "c.json", "-q"]);
+    let o = succeeds(d, &["calibrate", "left.csv", "-o", "c.json", "-q"]);
     assert!(
         stderr(&o).contains("fit a left hand better"),
         "{}",
         stderr(&o)
     );
-    let o = ok(
+    let o = succeeds(
         d,
         &[
             "track",
@@ -524,7 +509,7 @@ fn left_hand_processed_as_right_warns() {
     let r = json(&d.join("o/report.json"));
     assert!(r["warnings"][0].as_str().unwrap().contains("left hand"));
     for (file, model) in [("left.csv", "left.json"), ("right.csv", "right.json")] {
-        let o = ok(d, &["track", file, "--model", model, "-o", "ok", "-q"]);
+        let o = succeeds(d, &["track", file, "--model", model, "-o", "ok", "-q"]);
         assert!(stderr(&o).is_empty(), "{file}: {}", stderr(&o));
         std::fs::remove_dir_all(d.join("ok")).unwrap();
     }
@@ -536,7 +521,7 @@ fn left_hand_processed_as_right_warns() {
 fn truncated_c3d_is_said() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    ok(
+    succeeds(
         d,
         &[
             "synth", "-o", "a.c3d", "--frames", "200", "--truth", "m.json",
@@ -544,13 +529,13 @@ fn truncated_c3d_is_said() {
     );
     let bytes = std::fs::read(d.join("a.c3d")).unwrap();
     std::fs::write(d.join("cut.c3d"), &bytes[..bytes.len() * 6 / 10]).unwrap();
-    let o = ok(d, &["inspect", "cut.c3d"]);
+    let o = succeeds(d, &["inspect", "cut.c3d"]);
     let err = stderr(&o);
     assert!(
         err.contains("handpose: warning: cut.c3d") && err.contains("of the 200 frames"),
         "{err}"
     );
-    ok(
+    succeeds(
         d,
         &["track", "cut.c3d", "--model", "m.json", "-o", "o", "-q"],
     );

@@ -1,31 +1,8 @@
 //! `handpose track --view` and `handpose view DIR` on the real excerpt: the page is written,
 //! self-contained and the same data either way; bad arguments give one-line errors.
 
-use std::path::Path;
-
 mod common;
-use common::{excerpt, run};
-
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let o = run(dir, args);
-    assert!(
-        o.status.success(),
-        "handpose {args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn fails(dir: &Path, args: &[&str], what: &str) {
-    let o = run(dir, args);
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(1), "handpose {args:?}: {err}");
-    assert_eq!(err.lines().count(), 1, "one line expected: {err:?}");
-    assert!(
-        err.starts_with("handpose: error: ") && err.contains(what),
-        "{err:?} should say {what:?}"
-    );
-}
+use common::{excerpt, fails, ok};
 
 /// The embedded data of a page.
 fn data(page: &str) -> serde_json::Value {
