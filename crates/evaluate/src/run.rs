@@ -392,21 +392,8 @@ pub(crate) fn prepare(
     };
     let n = seq.frame_count();
     let rate = seq.rate_hz();
-    let columns: Vec<Option<usize>> = set
-        .markers
-        .iter()
-        .map(|m| seq.marker_index(&m.name))
-        .collect();
+    let (columns, truth) = handpose_fill::set_samples(&seq, set);
     let kinds = marker_kinds(set);
-    let truth: Vec<Vec<Option<DVec3>>> = (0..n)
-        .map(|k| {
-            let f = seq.frame(k);
-            columns
-                .iter()
-                .map(|c| c.and_then(|c| f[c]).map(DVec3::from_array))
-                .collect()
-        })
-        .collect();
     let candidates: Vec<usize> = (0..set.markers.len())
         .filter(|&i| columns[i].is_some() && kinds[i].is_some_and(|k| opts.kinds.allows(k)))
         .collect();

@@ -144,6 +144,29 @@ pub fn digit_numbers(set: &MarkerSet) -> Vec<Option<usize>> {
         .collect()
 }
 
+/// The sequence column of each of `set`'s markers (`None`: not in the file), and per frame
+/// the samples of the set's markers in set order (`None`: missing or not in the file).
+pub fn set_samples(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+) -> (Vec<Option<usize>>, Vec<Vec<Option<DVec3>>>) {
+    let columns: Vec<Option<usize>> = set
+        .markers
+        .iter()
+        .map(|m| seq.marker_index(&m.name))
+        .collect();
+    let samples = (0..seq.frame_count())
+        .map(|k| {
+            let f = seq.frame(k);
+            columns
+                .iter()
+                .map(|c| c.and_then(|c| f[c]).map(DVec3::from_array))
+                .collect()
+        })
+        .collect();
+    (columns, samples)
+}
+
 /// Fills every gap of the markers of `set` in `seq` (matched by name) up to
 /// [`FillParams::max_gap_s`], from both sides (see the crate documentation). Observed
 /// samples and markers outside the set are untouched; every filled sample is flagged
@@ -154,24 +177,10 @@ pub fn fill(
     params: &FillParams,
 ) -> Result<Filled, FillError> {
     params.check().map_err(FillError::Params)?;
-    let columns: Vec<Option<usize>> = set
-        .markers
-        .iter()
-        .map(|m| seq.marker_index(&m.name))
-        .collect();
+    let (columns, samples) = set_samples(seq, set);
     if columns.iter().all(Option::is_none) {
         return Err(FillError::NoMarkers(set.name.clone()));
     }
-    let n = seq.frame_count();
-    let samples: Vec<Vec<Option<DVec3>>> = (0..n)
-        .map(|k| {
-            let f = seq.frame(k);
-            columns
-                .iter()
-                .map(|c| c.and_then(|c| f[c]).map(DVec3::from_array))
-                .collect()
-        })
-        .collect();
     let (palm, fingers) = split_markers(set);
     let present: Vec<usize> = fingers
         .into_iter()
