@@ -1,0 +1,332 @@
+//! `handpose track`: one or a batch of marker files tracked into joint angles.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow, bail};
+use handpose::io::Format;
+use handpose::kinematics::{HandModel, MarkerSet};
+use handpose::markers::LengthUnit;
+use handpose::pipeline::{self, Report, TrackOptions};
+use handpose::tracking::{Assignment, IkMode, TrackerConfig};
+use rayon::prelude::*;
+
+use crate::ui::{Ui, usage};
+use crate::{AssignmentArg, TrackArgs};
+
+use super::{at, load_file, not_an_input, not_stdout};
+
+/// Marker files named by the arguments: files as given, directories expanded to their
+/// marker files (sorted). The flag says whether this is a batch (one subdirectory each).
+fn expand_inputs(inputs: &[PathBuf]) -> Result<(Vec<PathBuf>, bool)> {
+    let mut out = Vec::new();
+    let mut batch = inputs.len() > 1;
+    for p in inputs {
+        if p.is_dir() {
+            batch = true;
+            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("{}: cannot list the directory", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && Format::from_path(f).is_some())
+                .collect();
+            files.sort();
+            if files.is_empty() {
+                bail!(
+                    "{}: no marker files (.c3d, .tsv, .trc, .csv) in the directory",
+                    p.display()
+                );
+            }
+            out.extend(files);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok((out, batch))
+}
+
+/// One output subdirectory name per input: the file stem, or the file name when stems clash.
+fn output_names(inputs: &[PathBuf]) -> Vec<String> {
+    let stem = |p: &PathBuf| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "input".into())
+    };
+    let stems: Vec<String> = inputs.iter().map(stem).collect();
+    let mut names: Vec<String> = inputs
+        .iter()
+        .zip(&stems)
+        .map(|(p, s)| {
+            if stems.iter().filter(|t| *t == s).count() > 1 {
+                p.file_name()
+                    .map(|n| n.to_string_lossy().replace('.', "_"))
+                    .unwrap_or_else(|| s.clone())
+            } else {
+                s.clone()
+            }
+        })
+        .collect();
+    // Same file name in different directories: number them.
+    for i in 0..names.len() {
+        let dup = names[..i].contains(&names[i]);
+        if dup {
+            names[i] = format!("{}_{}", names[i], i + 1);
+        }
+    }
+    names
+}
+
+struct TrackSetup {
+    model: HandModel,
+    /// The model file, absolute where it can be (report.json's `model`).
+    model_path: PathBuf,
+    model_set: Option<MarkerSet>,
+    markerset: Option<String>,
+    options: TrackOptions,
+    units: Option<LengthUnit>,
+    view: bool,
+    markers_out: Option<PathBuf>,
+}
+
+fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
+    let filled = Format::from_path(input).map(|f| format!("markers_filled.{}", f.extension()));
+    for name in pipeline::TRACK_FILES
+        .iter()
+        .copied()
+        .chain(filled.as_deref())
+    {
+        not_an_input(&dir.join(name), &[input])?;
+    }
+    if let Some(out) = &setup.markers_out {
+        not_an_input(out, &[input])?;
+    }
+    let t0 = Instant::now();
+    let file = load_file(input, setup.units)?;
+    let seq = pipeline::strip_prefixes(&file.sequence);
+    let read_s = t0.elapsed().as_secs_f64();
+    let chosen = pipeline::choose_track_markerset(
+        setup.markerset.as_deref(),
+        setup.model_set.as_ref(),
+        seq.names(),
+    )
+    .map_err(|e| at(input, e))?;
+    let set = chosen.set;
+    let name = input
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let bar = ui.bar(seq.frame_count() as u64, "tracking");
+    bar.set_message(name.clone());
+    let mut last = 0usize;
+    let mut warnings: Vec<String> = chosen.warning.into_iter().collect();
+    warnings.extend(pipeline::chirality_warning(
+        &seq,
+        &setup.model,
+        &set,
+        &setup.options.config,
+    ));
+    for w in &warnings {
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+    }
+    let tracked = pipeline::track(&seq, &setup.model, &set, &setup.options, &mut |k| {
+        if k - last >= 50 || k == seq.frame_count() {
+            bar.set_position(k as u64);
+            last = k;
+        }
+    });
+    bar.finish_and_clear();
+    let mut tracked = tracked.map_err(|e| at(input, e))?;
+    tracked.up_axis = Format::from_path(input).and_then(pipeline::up_axis_of);
+    let mut report = pipeline::report(&tracked, &seq);
+    report.input = Some(input.display().to_string());
+    report.model = Some(setup.model_path.display().to_string());
+    report.timings.read_s = Some(read_s);
+    report.markerset = chosen.choice;
+    report.warnings = file.warnings.clone();
+    report.warnings.extend(warnings);
+    // Glitches the tracker did not fit (issue #14): one warning, the events list each.
+    if let Some(first) = report.events.iter().find(|e| e.kind == "rejected") {
+        let w = format!(
+            "{} sample(s) rejected as glitches, not fitted: no hand posture puts them where they are (first: {} in frame {}; all under events of kind \"rejected\" in report.json)",
+            report.rejected, first.marker, first.frame
+        );
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+        report.warnings.push(w);
+    }
+    // The filled markers under the file's own labels, with its own header.
+    let filled = pipeline::filled_sequence(&tracked, &seq)
+        .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
+        .map_err(|e| at(input, e))?;
+    let format = Format::from_path(input).unwrap_or(Format::Csv);
+    let filled_name = format!("markers_filled.{}", format.extension());
+    let c3d = handpose::io::c3d::WriteOptions::default();
+    handpose::io::atomic::write_dir_atomically(dir, |stage| {
+        let dropped = handpose::io::write_marker_file(
+            &stage.join(&filled_name),
+            &filled,
+            &file.metadata,
+            &c3d,
+        )?;
+        report
+            .warnings
+            .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
+        let mut names = pipeline::write_track_files(stage, &tracked, &report)?;
+        names.push(filled_name.clone());
+        Ok(names)
+    })
+    .map_err(|e| at(dir, e))?;
+    if let Some(out) = &setup.markers_out {
+        let mut dropped = Vec::new();
+        handpose::io::atomic::write_file_staged(out, |p| {
+            dropped = handpose::io::write_marker_file(p, &filled, &file.metadata, &c3d)?;
+            Ok(())
+        })
+        .map_err(|e| at(out, e))?;
+        for d in dropped {
+            crate::ui::warn(&format!("{}: {d}", out.display()));
+        }
+    }
+    if setup.view {
+        crate::view::write_tracked(dir, &tracked, &seq, &report, ui)?;
+    }
+    Ok(report)
+}
+
+fn summary(report: &Report, dir: &Path) -> String {
+    let mut s = format!(
+        "{}: {} frames ({}, {} placement), fit error e(j) mean {:.4} max {:.4}, markers observed {} / predicted {} / missing {}, reappeared {}, ghosts rejected {}",
+        report.input.as_deref().unwrap_or("input"),
+        report.frames,
+        report.markerset.name,
+        match report.markerset.placement {
+            pipeline::Placement::Calibrated => "calibrated",
+            pipeline::Placement::Default => "default",
+            pipeline::Placement::File => "file",
+        },
+        report.fit_error.mean,
+        report.fit_error.max,
+        report.observed,
+        report.predicted,
+        report.missing,
+        report.reappeared,
+        report.ghosts_rejected,
+    );
+    if let Some(id) = &report.identification {
+        s.push_str(&format!(
+            ", identification {:.3} % of {} labeled samples",
+            100.0 * id.accuracy,
+            id.labeled_samples
+        ));
+    }
+    s.push_str(&format!(
+        ", {:.1} µs/frame -> {}",
+        report.timings.per_frame_us,
+        dir.display()
+    ));
+    s
+}
+
+fn tracker_config(a: &TrackArgs) -> TrackerConfig {
+    let d = TrackerConfig::default();
+    TrackerConfig {
+        mode: if a.paper {
+            IkMode::Paper
+        } else {
+            IkMode::Exact
+        },
+        seed: a.seed,
+        assignment: match a.assignment {
+            AssignmentArg::Optimal => Assignment::Optimal,
+            AssignmentArg::Greedy => Assignment::Greedy,
+        },
+        gate_mm: a.gate_mm,
+        ghost_cost_mm: a.ghost_cost_mm,
+        fit_link_markers: a.fit_link_markers || !a.tips_only,
+        ..d
+    }
+}
+
+/// `handpose track`.
+pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
+    not_stdout(&a.output, "-o")?;
+    let config = tracker_config(a);
+    config.validate().map_err(|e| usage(e.to_string()))?;
+    if a.offline && a.unlabeled {
+        return Err(usage(
+            "--offline reads the file's labels: fill an unlabeled file first (handpose fill --unlabeled), then track the filled file --offline",
+        ));
+    }
+    if let Some(hz) = a.smooth_hz
+        && !(hz > 0.0 && hz.is_finite())
+    {
+        return Err(usage(format!("--smooth-hz must be positive, got {hz}")));
+    }
+    let (inputs, batch) = expand_inputs(&a.inputs)?;
+    let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
+    let setup = TrackSetup {
+        model,
+        model_path: std::fs::canonicalize(&a.model).unwrap_or_else(|_| a.model.clone()),
+        model_set,
+        markerset: a.markerset.clone(),
+        options: TrackOptions {
+            unlabeled: a.unlabeled,
+            config,
+            offline: a.offline,
+            smooth_hz: a.smooth_hz,
+        },
+        units: a.read.unit(),
+        view: a.view,
+        markers_out: a.markers_out.clone(),
+    };
+    if let Some(spec) = &setup.markerset {
+        // A bad --markerset is the same error for every input: say it once, up front.
+        pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?;
+    }
+    if let Some(out) = &a.markers_out {
+        not_stdout(out, "--markers-out")?;
+        if Format::from_path(out).is_none() {
+            return Err(usage(format!(
+                "{}: unknown marker file extension, expected .c3d, .tsv, .trc or .csv",
+                out.display()
+            )));
+        }
+        if batch {
+            return Err(usage(
+                "--markers-out names one file: give it with one input only (each input's DIR/<name>/markers_filled.* is written anyway)",
+            ));
+        }
+    }
+    if !batch {
+        let report = track_one(&inputs[0], &a.output, &setup, ui)?;
+        ui.say(&summary(&report, &a.output));
+        return Ok(());
+    }
+    let names = output_names(&inputs);
+    let results: Vec<(PathBuf, Result<Report>)> = inputs
+        .par_iter()
+        .zip(names.par_iter())
+        .map(|(input, name)| {
+            let dir = a.output.join(name);
+            let r = track_one(input, &dir, &setup, ui);
+            (dir, r)
+        })
+        .collect();
+    let mut failed = 0;
+    for (dir, r) in &results {
+        match r {
+            Ok(report) => ui.say(&summary(report, dir)),
+            Err(e) => {
+                failed += 1;
+                crate::ui::print_error(e);
+            }
+        }
+    }
+    if failed > 0 {
+        // The per-input lines above said what; exit 1 without another line.
+        return Err(anyhow!(
+            "{}: {failed} of {} inputs failed (see above)",
+            a.output.display(),
+            results.len()
+        ));
+    }
+    Ok(())
+}
