@@ -36,7 +36,8 @@ def test_read_markers_equals_cli_convert(tmp_path, excerpt):
     assert list(ours.columns) == list(cli.columns)
     pd.testing.assert_frame_equal(ours, cli, check_exact=True, check_dtype=False)
     # The same file written from Python is the same bytes.
-    excerpt.write(tmp_path / "ours.csv")
+    with pytest.warns(UserWarning, match="TSV header fields not written"):
+        excerpt.write(tmp_path / "ours.csv")
     assert (tmp_path / "ours.csv").read_bytes() == out.read_bytes()
 
 

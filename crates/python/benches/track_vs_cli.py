@@ -1,0 +1,91 @@
+"""handpose.track from Python against the `handpose track` command on the same file.
+
+    python crates/python/benches/track_vs_cli.py RECORDING MODEL.json [--cli PATH] [--repeats N]
+
+Times, each the minimum (and median) of N runs after one warm-up:
+
+* whole job: `handpose track RECORDING --model MODEL.json -o DIR -q` as a process, against
+  `read_markers` + `Model.load` + `track` + `Tracked.write(DIR)` in this process (the same
+  files written by the same Rust code);
+* the call: `handpose.track(markers, model)` plus fetching `joints`, against the tracking
+  time the Rust side measures inside that call (report.json's `timings.track_s`), and
+  against the command's own `timings.track_s`.
+
+The overhead printed is (Python - command) / command of the whole job's minima.
+"""
+
+import argparse
+import json
+import pathlib
+import statistics
+import subprocess
+import tempfile
+import time
+
+import handpose
+
+
+def timed(f, repeats):
+    f()  # warm-up (file cache, page faults)
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        f()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def summary(ts):
+    return f"min {1e3 * min(ts):8.1f} ms   median {1e3 * statistics.median(ts):8.1f} ms"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("recording")
+    ap.add_argument("model")
+    here = pathlib.Path(__file__).resolve().parents[3]
+    ap.add_argument("--cli", default=str(here / "target" / "release" / "handpose"))
+    ap.add_argument("--repeats", type=int, default=10)
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = pathlib.Path(tmp)
+        cli_track_s = []
+
+        def cli():
+            subprocess.run([a.cli, "track", a.recording, "--model", a.model, "-o", str(tmp / "cli"), "-q"], check=True)
+            cli_track_s.append(json.loads((tmp / "cli" / "report.json").read_text())["timings"]["track_s"])
+
+        def python_job():
+            markers = handpose.read_markers(a.recording)
+            model = handpose.Model.load(a.model)
+            handpose.track(markers, model).write(tmp / "py")
+
+        markers = handpose.read_markers(a.recording)
+        model = handpose.Model.load(a.model)
+        py_track_s = []
+
+        def python_call():
+            t = handpose.track(markers, model)
+            t.joints
+            py_track_s.append(t.report["timings"]["track_s"])
+
+        job_cli = timed(cli, a.repeats)
+        job_py = timed(python_job, a.repeats)
+        call_py = timed(python_call, a.repeats)
+        for name in ["joints.csv", "markers.csv", "pose.bvh", "joints.mot"]:
+            assert (tmp / "py" / name).read_bytes() == (tmp / "cli" / name).read_bytes(), name
+    frames = markers.frame_count
+    print(f"{a.recording}: {frames} frames x {len(markers.names)} markers, {a.repeats} runs each")
+    print(f"whole job, command (process)        {summary(job_cli)}")
+    print(f"whole job, Python (read+track+write) {summary(job_py)}")
+    print(f"handpose.track() + .joints           {summary(call_py)}")
+    print(f"  tracking inside it (timings.track_s) {summary(py_track_s[1:])}")
+    print(f"  the command's timings.track_s        {summary(cli_track_s[1:])}")
+    over = (min(job_py) - min(job_cli)) / min(job_cli)
+    print(f"overhead of Python over the command, whole job (minima): {100 * over:+.1f} %")
+    over_call = (min(call_py) - min(py_track_s[1:])) / min(py_track_s[1:])
+    print(f"track() wall over the tracking it runs (minima): {100 * over_call:+.1f} %")
+
+
+if __name__ == "__main__":
+    main()
