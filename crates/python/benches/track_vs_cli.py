@@ -2,14 +2,15 @@
 
     python crates/python/benches/track_vs_cli.py RECORDING MODEL.json [--cli PATH] [--repeats N]
 
-Times, each the minimum (and median) of N runs after one warm-up:
+Times, each the minimum (and median) of N rounds after one warm-up round, the runs
+interleaved:
 
 * whole job: `handpose track RECORDING --model MODEL.json -o DIR -q` as a process, against
   `read_markers` + `Model.load` + `track` + `Tracked.write(DIR)` in this process (the same
   files written by the same Rust code);
-* the call: `handpose.track(markers, model)` plus fetching `joints`, against the tracking
-  time the Rust side measures inside that call (report.json's `timings.track_s`), and
-  against the command's own `timings.track_s`.
+* the call: `handpose.track(markers, model)` plus fetching `joints`, beside the tracking
+  time the Rust side measures inside that call (report.json's `timings.track_s`) and the
+  command's own `timings.track_s`.
 
 The overhead printed is (Python - command) / command of the whole job's minima.
 """
@@ -25,13 +26,17 @@ import time
 import handpose
 
 
-def timed(f, repeats):
-    f()  # warm-up (file cache, page faults)
-    out = []
+def timed(fs, repeats):
+    """Times of each function, the functions run in turn in every round (so that a change
+    of the machine's load hits them alike), after one warm-up round."""
+    for f in fs:
+        f()  # warm-up (file cache, page faults)
+    out = [[] for _ in fs]
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        f()
-        out.append(time.perf_counter() - t0)
+        for f, ts in zip(fs, out):
+            t0 = time.perf_counter()
+            f()
+            ts.append(time.perf_counter() - t0)
     return out
 
 
@@ -69,9 +74,7 @@ def main():
             t.joints
             py_track_s.append(t.report["timings"]["track_s"])
 
-        job_cli = timed(cli, a.repeats)
-        job_py = timed(python_job, a.repeats)
-        call_py = timed(python_call, a.repeats)
+        job_cli, job_py, call_py = timed([cli, python_job, python_call], a.repeats)
         for name in ["joints.csv", "markers.csv", "pose.bvh", "joints.mot"]:
             assert (tmp / "py" / name).read_bytes() == (tmp / "cli" / name).read_bytes(), name
     frames = markers.frame_count
@@ -83,8 +86,10 @@ def main():
     print(f"  the command's timings.track_s        {summary(cli_track_s[1:])}")
     over = (min(job_py) - min(job_cli)) / min(job_cli)
     print(f"overhead of Python over the command, whole job (minima): {100 * over:+.1f} %")
-    over_call = (min(call_py) - min(py_track_s[1:])) / min(py_track_s[1:])
-    print(f"track() wall over the tracking it runs (minima): {100 * over_call:+.1f} %")
+    # The rest of track() is what the command does around its tracking too: the chirality
+    # check (the first 200 frames tracked with the model and its mirror), the report.
+    rest = min(call_py) - min(py_track_s[1:])
+    print(f"track() beyond its tracking loop (chirality check, report; the command's too): {1e3 * rest:.1f} ms")
 
 
 if __name__ == "__main__":
