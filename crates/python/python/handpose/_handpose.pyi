@@ -1,6 +1,7 @@
 """Type stubs of the compiled module ``handpose._handpose`` (see docs/python.md)."""
 
 import os
+import pathlib
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -55,7 +56,7 @@ class Markers:
     def computed(self) -> npt.NDArray[np.bool_]:
         """frames x markers: which samples are computed (filled), not measured."""
     @property
-    def path(self) -> Optional[str]:
+    def path(self) -> Optional[pathlib.Path]:
         """The file read from (None in memory)."""
     def to_pandas(self) -> Any:
         """The long marker CSV as a pandas DataFrame (frame, time_s, marker, x_mm, y_mm,
@@ -145,7 +146,7 @@ class Tracked:
         """joints.csv as a pandas DataFrame."""
     def markers_to_pandas(self) -> Any:
         """markers.csv as a pandas DataFrame."""
-    def write(self, dir: _Path) -> List[str]:
+    def write(self, dir: _Path) -> List[pathlib.Path]:
         """Writes the outputs of ``handpose track`` into ``dir``."""
     def __len__(self) -> int: ...
 
