@@ -1,7 +1,8 @@
 //! The architecture invariants of docs/architecture.md, checked by `cargo test` (after
 //! rust-analyzer's `tidy`): dependency boundaries on the resolved graph, no printing in
-//! library code, no `include_str!` reaching outside its crate, and no bootstrapping of
-//! `cargo xtask tables`. `.ci/check-boundaries` runs the first of these.
+//! library code, no `include_str!` reaching outside its crate, no bootstrapping of
+//! `cargo xtask tables`, no module cycles in io, and no library file or function too long
+//! (parsed with `syn`). `.ci/check-boundaries` runs the first of these.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -426,4 +427,225 @@ fn io_has_no_module_cycles() {
             cycle.unwrap()
         );
     }
+}
+
+/// The longest library source file, in lines, not counting `#[cfg(test)]` modules.
+const MAX_FILE_LINES: usize = 600;
+/// The longest library function, in lines from `fn` to its closing brace.
+const MAX_FN_LINES: usize = 100;
+
+/// Today's offenders in crates that others are splitting (issue 15), each with its length
+/// now: `(path, Some(fn_name) or None for the file, lines)`. An entry allows its item up to
+/// that length and no further; an entry whose item is back under the limit fails the check
+/// until it is removed. Every other crate passes without an entry; empty this list.
+const SIZE_ALLOWLIST: &[(&str, Option<&str>, usize)] = &[
+    (
+        "crates/calibration/src/calibrate/digit.rs",
+        Some("calibrate_digit"),
+        137,
+    ),
+    (
+        "crates/calibration/src/calibrate/mod.rs",
+        Some("calibrate"),
+        160,
+    ),
+    (
+        "crates/calibration/src/calibrate/residuals.rs",
+        Some("marker_residuals"),
+        129,
+    ),
+    (
+        "crates/calibration/src/functional/chain_fit.rs",
+        Some("fit_chain"),
+        244,
+    ),
+    ("crates/calibration/src/palm/place.rs", Some("place"), 437),
+    ("crates/evaluate/src/run.rs", Some("evaluate"), 146),
+    ("crates/fill/src/engine.rs", None, 734),
+    ("crates/io/src/c3d/mod.rs", None, 1054),
+    ("crates/io/src/c3d/mod.rs", Some("read"), 346),
+    ("crates/io/src/c3d/mod.rs", Some("read_parameters"), 118),
+    ("crates/io/src/c3d/write.rs", None, 645),
+    ("crates/io/src/c3d/write.rs", Some("encode_parameters"), 113),
+    ("crates/io/src/c3d/write.rs", Some("merge_extras"), 142),
+    ("crates/io/src/c3d/write.rs", Some("encode_inner"), 160),
+    ("crates/io/src/csv_long.rs", Some("parse_with"), 237),
+    ("crates/io/src/osim.rs", Some("to_osim_string"), 217),
+    ("crates/io/src/tables.rs", Some("parse"), 141),
+    ("crates/io/src/trc.rs", Some("parse_with"), 169),
+    ("crates/io/src/tsv.rs", Some("parse_file"), 245),
+    ("crates/io/src/tsv.rs", Some("write_with_header"), 115),
+    ("crates/tracking/src/assign.rs", Some("solve"), 103),
+    ("crates/tracking/src/tracker.rs", None, 635),
+];
+
+/// Whether `attrs` contain `#[cfg(test)]` (or a `cfg` naming `test`, e.g. `all(test, ..)`).
+fn is_cfg_test(attrs: &[syn::Attribute]) -> bool {
+    attrs.iter().any(|a| {
+        a.path().is_ident("cfg")
+            && matches!(&a.meta, syn::Meta::List(l)
+                if l.tokens.clone().into_iter().any(|t| t.to_string() == "test"))
+    })
+}
+
+/// The first line of an item: its first attribute (doc comments included) or `start`.
+fn first_line(attrs: &[syn::Attribute], start: proc_macro2::Span) -> usize {
+    attrs
+        .first()
+        .map_or(start, |a| a.pound_token.span)
+        .start()
+        .line
+}
+
+/// Collects the functions over [`MAX_FN_LINES`] and the lines of `#[cfg(test)]` items.
+#[derive(Default)]
+struct SizeVisitor {
+    /// `(line, name, lines)` of each function longer than the limit.
+    long_fns: Vec<(usize, String, usize)>,
+    /// Lines inside `#[cfg(test)]` items, which do not count towards the file's length.
+    test_lines: usize,
+}
+
+impl SizeVisitor {
+    fn function(&mut self, name: &syn::Ident, sig: &syn::Signature, block: &syn::Block) {
+        let start = sig.fn_token.span.start().line;
+        let lines = block.brace_token.span.close().end().line - start + 1;
+        if lines > MAX_FN_LINES {
+            self.long_fns.push((start, name.to_string(), lines));
+        }
+    }
+}
+
+impl<'ast> syn::visit::Visit<'ast> for SizeVisitor {
+    fn visit_item(&mut self, item: &'ast syn::Item) {
+        let (attrs, span) = match item {
+            syn::Item::Mod(m) => match &m.content {
+                Some((brace, _)) => (&m.attrs, Some((m.mod_token.span, brace.span.close()))),
+                None => (&m.attrs, None),
+            },
+            syn::Item::Fn(f) => (
+                &f.attrs,
+                Some((f.sig.fn_token.span, f.block.brace_token.span.close())),
+            ),
+            syn::Item::Impl(i) => (
+                &i.attrs,
+                Some((i.impl_token.span, i.brace_token.span.close())),
+            ),
+            _ => return syn::visit::visit_item(self, item),
+        };
+        if is_cfg_test(attrs) {
+            if let Some((start, end)) = span {
+                self.test_lines += end.end().line - first_line(attrs, start) + 1;
+            }
+            return;
+        }
+        syn::visit::visit_item(self, item);
+    }
+
+    fn visit_item_fn(&mut self, f: &'ast syn::ItemFn) {
+        self.function(&f.sig.ident, &f.sig, &f.block);
+        syn::visit::visit_item_fn(self, f);
+    }
+
+    fn visit_impl_item_fn(&mut self, f: &'ast syn::ImplItemFn) {
+        if is_cfg_test(&f.attrs) {
+            return;
+        }
+        self.function(&f.sig.ident, &f.sig, &f.block);
+        syn::visit::visit_impl_item_fn(self, f);
+    }
+
+    fn visit_trait_item_fn(&mut self, f: &'ast syn::TraitItemFn) {
+        if let Some(block) = &f.default {
+            self.function(&f.sig.ident, &f.sig, block);
+        }
+        syn::visit::visit_trait_item_fn(self, f);
+    }
+}
+
+/// Whether `path` is test code or generated: a `tests.rs` file, a file under a `tests/`
+/// directory, or a file whose first line says `@generated` (the coefficient tables).
+fn exempt_from_size(path: &Path, text: &str) -> bool {
+    path.file_stem().is_some_and(|s| s == "tests")
+        || path.components().any(|c| c.as_os_str() == "tests")
+        || text
+            .lines()
+            .next()
+            .is_some_and(|l| l.contains("@generated"))
+}
+
+/// No library source file (`crates/*/src/**`) over [`MAX_FILE_LINES`] lines and no library
+/// function over [`MAX_FN_LINES`] lines (issue 15). Tests do not count: `tests.rs` files,
+/// files under a `tests/` directory and `#[cfg(test)]` items are skipped, and so are
+/// generated files (`@generated` on the first line). A function's length runs from `fn` to
+/// its closing brace, nested closures and items included; a file's length is its line count
+/// less its `#[cfg(test)]` items. Offenders are listed as `path:line fn_name N lines`.
+#[test]
+fn library_files_and_functions_are_short() {
+    let root = root();
+    let mut offenders = Vec::new();
+    let mut measured: Vec<(String, Option<String>, usize, usize)> = Vec::new();
+    let mut parsed = 0;
+    for dir in crate_dirs() {
+        if dir.ends_with("xtask") {
+            continue;
+        }
+        let mut files = Vec::new();
+        rust_files(&dir.join("src"), &mut files);
+        files.sort();
+        for f in files {
+            let text = std::fs::read_to_string(&f).unwrap();
+            let rel = f.strip_prefix(&root).unwrap().display().to_string();
+            if exempt_from_size(f.strip_prefix(&root).unwrap(), &text) {
+                continue;
+            }
+            let file = syn::parse_file(&text).unwrap_or_else(|e| panic!("{rel}: {e}"));
+            parsed += 1;
+            let mut v = SizeVisitor::default();
+            syn::visit::Visit::visit_file(&mut v, &file);
+            let lines = text.lines().count() - v.test_lines;
+            if lines > MAX_FILE_LINES {
+                measured.push((rel.clone(), None, 1, lines));
+            }
+            for (line, name, n) in v.long_fns {
+                measured.push((rel.clone(), Some(name), line, n));
+            }
+        }
+    }
+    assert!(parsed > 50, "the size check parsed only {parsed} files");
+    for (path, name, line, n) in &measured {
+        let allowed = SIZE_ALLOWLIST
+            .iter()
+            .find(|(p, f, _)| p == path && f.as_deref() == name.as_deref())
+            .map(|&(_, _, max)| max);
+        if allowed.is_some_and(|max| *n <= max) {
+            continue;
+        }
+        let what = name.as_deref().unwrap_or("(file)");
+        let limit = if name.is_some() {
+            MAX_FN_LINES
+        } else {
+            MAX_FILE_LINES
+        };
+        let grew = allowed.map_or(String::new(), |max| format!(", grew from {max}"));
+        offenders.push(format!(
+            "{path}:{line} {what} {n} lines (limit {limit}{grew})"
+        ));
+    }
+    for (path, name, max) in SIZE_ALLOWLIST {
+        if !measured
+            .iter()
+            .any(|(p, f, _, _)| p == path && f.as_deref() == *name)
+        {
+            let what = name.unwrap_or("(file)");
+            offenders.push(format!(
+                "{path} {what}: allowlisted at {max} lines but now within the limit: remove the entry"
+            ));
+        }
+    }
+    assert!(
+        offenders.is_empty(),
+        "library code too long (split it into modules or functions named for their step):\n{}",
+        offenders.join("\n")
+    );
 }
