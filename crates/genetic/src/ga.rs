@@ -211,12 +211,20 @@ where
     ///    with uniform random immigrants;
     /// 4. offspring and immigrants are evaluated (in parallel if asked).
     pub fn step(&mut self) {
+        let s = self.select_survivors();
+        self.breed_offspring(s);
+        self.add_immigrants(s);
+        self.evaluate_next(s);
+    }
+
+    /// Step 1 of [`Ga::step`]: copies the distinct survivors into the front of the next
+    /// population and returns how many there are.
+    fn select_survivors(&mut self) -> usize {
         let params = self.config.params();
         let (p, d) = (params.population, self.dim);
         let want = p - params.replaced;
         let k = params.tournament;
 
-        // 1. Distinct survivors.
         self.available.clear();
         self.available.extend(0..p);
         self.available.swap_remove(self.best);
@@ -246,8 +254,15 @@ where
             self.next[slot * d..(slot + 1) * d].copy_from_slice(&self.pop[w * d..(w + 1) * d]);
             self.next_values[slot] = self.values[w];
         }
+        s
+    }
 
-        // 2. Offspring.
+    /// Step 2 of [`Ga::step`]: the `r` offspring after the `s` survivors, bred by crossover and
+    /// mutation.
+    fn breed_offspring(&mut self, s: usize) {
+        let params = self.config.params();
+        let (p, d) = (params.population, self.dim);
+        let k = params.tournament;
         let t = self.generation as f64;
         let horizon = params.max_generations as f64;
         let decay = if params.max_generations == 0 {
@@ -326,8 +341,13 @@ where
             }
             c += if two { 2 } else { 1 };
         }
+    }
 
-        // 3. Immigrants for a collapsed population.
+    /// Step 3 of [`Ga::step`]: uniform random immigrants after the survivors and offspring,
+    /// filling the shortfall of a collapsed population.
+    fn add_immigrants(&mut self, s: usize) {
+        let params = self.config.params();
+        let (p, d, r) = (params.population, self.dim, params.replaced);
         for slot in s + r..p {
             for i in 0..d {
                 let u: f64 = self.rng.random();
@@ -335,8 +355,13 @@ where
                 self.next[slot * d + i] = (lo + u * (hi - lo)).min(hi);
             }
         }
+    }
 
-        // 4. Evaluation.
+    /// Step 4 of [`Ga::step`]: evaluates the newcomers, makes the next population the current
+    /// one and updates the best individual, the history and the stall count.
+    fn evaluate_next(&mut self, s: usize) {
+        let params = self.config.params();
+        let (p, d) = (params.population, self.dim);
         evaluate(
             &self.objective,
             &self.next[s * d..],
