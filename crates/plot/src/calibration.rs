@@ -143,6 +143,63 @@ where
     Ok(())
 }
 
+/// The bars (mean) with their whiskers (max) from `base`, and each mean printed above them.
+fn draw_bars<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<Ticked, RangedCoordf64>>,
+    bars: &[DigitBar],
+    base: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let half = 0.3;
+    chart
+        .draw_series(bars.iter().enumerate().filter_map(|(i, b)| {
+            let x = i as f64;
+            usable(b.mean).then(|| {
+                Rectangle::new(
+                    [(x - half, base), (x + half, b.mean)],
+                    BLUE.mix(0.85).filled(),
+                )
+            })
+        }))?
+        .label("mean")
+        .legend(|(x, y)| Rectangle::new([(x, y - 7), (x + 24, y + 7)], BLUE.mix(0.85).filled()));
+
+    let whisker = DARK.stroke_width(2);
+    chart
+        .draw_series(bars.iter().enumerate().filter_map(|(i, b)| {
+            let x = i as f64;
+            let from = if usable(b.mean) { b.mean } else { base };
+            usable(b.max).then(|| {
+                PathElement::new(
+                    vec![(x, from), (x, b.max), (x - 0.12, b.max), (x + 0.12, b.max)],
+                    whisker,
+                )
+            })
+        }))?
+        .label("max")
+        .legend(move |(x, y)| {
+            EmptyElement::at((x, y))
+                + PathElement::new(vec![(12, 7), (12, -7)], whisker)
+                + PathElement::new(vec![(5, -7), (19, -7)], whisker)
+        });
+
+    // Mean value printed above each whisker (or bar).
+    let above = legend_font().pos(Pos::new(HPos::Center, VPos::Bottom));
+    chart.draw_series(bars.iter().enumerate().filter_map(|(i, b)| {
+        let top = [b.max, b.mean]
+            .into_iter()
+            .filter(|v| usable(*v))
+            .fold(f64::NAN, f64::max);
+        (usable(b.mean) && top.is_finite()).then(|| {
+            EmptyElement::at((i as f64, top))
+                + Text::new(format!("mean {}", short(b.mean)), (0, -5), above.clone())
+        })
+    }))?;
+    Ok(())
+}
+
 impl Figure for BarsFigure<'_> {
     fn size(&self) -> (u32, u32) {
         (900, 600)
@@ -194,55 +251,7 @@ impl Figure for BarsFigure<'_> {
             .axis_style(DARK)
             .draw()?;
 
-        let base = 0.0f64.clamp(y0, y1);
-        let half = 0.3;
-        chart
-            .draw_series(self.bars.iter().enumerate().filter_map(|(i, b)| {
-                let x = i as f64;
-                usable(b.mean).then(|| {
-                    Rectangle::new(
-                        [(x - half, base), (x + half, b.mean)],
-                        BLUE.mix(0.85).filled(),
-                    )
-                })
-            }))?
-            .label("mean")
-            .legend(|(x, y)| {
-                Rectangle::new([(x, y - 7), (x + 24, y + 7)], BLUE.mix(0.85).filled())
-            });
-
-        let whisker = DARK.stroke_width(2);
-        chart
-            .draw_series(self.bars.iter().enumerate().filter_map(|(i, b)| {
-                let x = i as f64;
-                let from = if usable(b.mean) { b.mean } else { base };
-                usable(b.max).then(|| {
-                    PathElement::new(
-                        vec![(x, from), (x, b.max), (x - 0.12, b.max), (x + 0.12, b.max)],
-                        whisker,
-                    )
-                })
-            }))?
-            .label("max")
-            .legend(move |(x, y)| {
-                EmptyElement::at((x, y))
-                    + PathElement::new(vec![(12, 7), (12, -7)], whisker)
-                    + PathElement::new(vec![(5, -7), (19, -7)], whisker)
-            });
-
-        // Mean value printed above each whisker (or bar).
-        let above = legend_font().pos(Pos::new(HPos::Center, VPos::Bottom));
-        chart.draw_series(self.bars.iter().enumerate().filter_map(|(i, b)| {
-            let top = [b.max, b.mean]
-                .into_iter()
-                .filter(|v| usable(*v))
-                .fold(f64::NAN, f64::max);
-            (usable(b.mean) && top.is_finite()).then(|| {
-                EmptyElement::at((i as f64, top))
-                    + Text::new(format!("mean {}", short(b.mean)), (0, -5), above.clone())
-            })
-        }))?;
-
+        draw_bars(&mut chart, self.bars, 0.0f64.clamp(y0, y1))?;
         if let Some(r) = self.reference {
             reference_line(&mut chart, (x0, x1), r, format!("reference {}", short(r)))?;
         }

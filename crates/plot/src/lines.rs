@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::PlotError;
@@ -287,22 +288,39 @@ impl Figure for FitErrorFigure<'_> {
     {
         let area = with_title(root, self.title)?;
         let (upper, lower) = area.split_vertically(area.dim_in_pixel().1 * 68 / 100);
-
-        let counts = self.predicted_markers;
         let spans = frame_spans(self.time_s);
-        let occluded = flagged_intervals(&spans, |i| counts.get(i).is_some_and(|&c| c > 0));
-        let error = |i: usize| self.fit_error[i].filter(|e| usable(*e));
+        let xs = spans.iter().flatten().flat_map(|&(lo, hi)| [lo, hi]);
+        // A lone frame would fill the whole axis: show it with some context.
+        let lone = spans.iter().flatten().count() < 2;
+        let x = padded(extent(xs), if lone { 2.0 } else { 0.0 });
+        self.draw_fit_error(&upper, &spans, x)?;
+        self.draw_predicted_counts(&lower, &spans, x)
+    }
+}
+
+/// The axes of the fit-error panel.
+type ErrorChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+impl FitErrorFigure<'_> {
+    /// The upper panel: the fit error over time, the occluded intervals shaded, the frames
+    /// without a fit ticked, and the legend.
+    fn draw_fit_error<DB: DrawingBackend>(
+        &self,
+        upper: &DrawingArea<DB, Shift>,
+        spans: &[Option<(f64, f64)>],
+        (x0, x1): (f64, f64),
+    ) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let counts = self.predicted_markers;
+        let occluded = flagged_intervals(spans, |i| counts.get(i).is_some_and(|&c| c > 0));
         let points: Vec<(f64, f64)> = self
             .time_s
             .iter()
             .enumerate()
-            .map(|(i, &t)| (t, error(i).unwrap_or(f64::NAN)))
+            .map(|(i, &t)| (t, self.error(i).unwrap_or(f64::NAN)))
             .collect();
-
-        let xs = spans.iter().flatten().flat_map(|&(lo, hi)| [lo, hi]);
-        // A lone frame would fill the whole axis: show it with some context.
-        let lone = spans.iter().flatten().count() < 2;
-        let (x0, x1) = padded(extent(xs), if lone { 2.0 } else { 0.0 });
         // Headroom above the peak for the legend, which goes in the upper corner away from
         // the peak (issue #9: it covered the highest peak).
         let (y0, y1) = from_zero(extent(points.iter().map(|p| p.1)), 0.45);
@@ -313,7 +331,7 @@ impl Figure for FitErrorFigure<'_> {
             .map(|(t, e)| (t, if e.is_nan() { e } else { e.clamp(y0, y1) }))
             .collect();
 
-        let mut top = ChartBuilder::on(&upper)
+        let mut top = ChartBuilder::on(upper)
             .margin(12)
             .margin_right(30)
             .x_label_area_size(40)
@@ -343,32 +361,29 @@ impl Figure for FitErrorFigure<'_> {
                 .label("markers occluded (predicted)")
                 .legend(|(x, y)| Rectangle::new([(x, y - 7), (x + 24, y + 7)], shade().filled()));
         }
+        draw_error_curve(&mut top, &points)?;
+        self.draw_no_fit_ticks(&mut top, points.len(), y0)?;
+        draw_legend_at(&mut top, legend_corner)
+    }
 
-        let runs = finite_runs(&points);
-        // A dot per sample only when there are few (issue #9: one on each of 6000 samples);
-        // a lone sample between gaps is always a dot.
-        let dots = points.len() <= MAX_DOTS;
-        top.draw_series(
-            runs.iter()
-                .filter(|r| r.len() >= 2)
-                .map(|r| PathElement::new(r.clone(), BLUE.stroke_width(2))),
-        )?
-        .label("fit error e(j)")
-        .legend(move |(x, y)| {
-            let dot = if dots { 3 } else { 0 };
-            EmptyElement::at((x, y))
-                + PathElement::new(vec![(0, 0), (24, 0)], BLUE.stroke_width(2))
-                + Circle::new((12, 0), dot, BLUE.filled())
-        });
-        top.draw_series(
-            runs.iter()
-                .filter(|r| dots || r.len() == 1)
-                .flatten()
-                .map(|&p| Circle::new(p, 3, BLUE.filled())),
-        )?;
+    /// The fit error of frame `i`, `None` when there is none or it is not finite.
+    fn error(&self, i: usize) -> Option<f64> {
+        self.fit_error[i].filter(|e| usable(*e))
+    }
 
-        let no_fit: Vec<f64> = (0..points.len())
-            .filter(|&i| error(i).is_none() && usable(self.time_s[i]))
+    /// A tick at the bottom of the panel for every frame (of the first `frames`) with a
+    /// time but no fit error.
+    fn draw_no_fit_ticks<'a, DB: DrawingBackend + 'a>(
+        &self,
+        top: &mut ErrorChart<'a, DB>,
+        frames: usize,
+        y0: f64,
+    ) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let no_fit: Vec<f64> = (0..frames)
+            .filter(|&i| self.error(i).is_none() && usable(self.time_s[i]))
             .map(|i| self.time_s[i])
             .collect();
         if !no_fit.is_empty() {
@@ -385,13 +400,24 @@ impl Figure for FitErrorFigure<'_> {
                     )
                 });
         }
+        Ok(())
+    }
 
-        draw_legend_at(&mut top, legend_corner)?;
-
-        // Lower panel: how many markers were predicted in each frame.
+    /// The lower panel: how many markers were predicted in each frame.
+    fn draw_predicted_counts<DB: DrawingBackend>(
+        &self,
+        lower: &DrawingArea<DB, Shift>,
+        spans: &[Option<(f64, f64)>],
+        (x0, x1): (f64, f64),
+    ) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let counts = self.predicted_markers;
+        let fx = tick_formatter(x0, x1);
         let max_count = counts.iter().copied().max().unwrap_or(0).max(1);
         let ticks = integer_ticks(0, max_count as i64, 5);
-        let mut bottom = ChartBuilder::on(&lower)
+        let mut bottom = ChartBuilder::on(lower)
             .margin(12)
             .margin_right(30)
             .margin_top(4)
@@ -418,6 +444,38 @@ impl Figure for FitErrorFigure<'_> {
         }))?;
         Ok(())
     }
+}
+
+/// The fit error as lines through its finite runs, with a dot per sample when there are few
+/// (issue #9: one on each of 6000 samples); a lone sample between gaps is always a dot.
+fn draw_error_curve<'a, DB: DrawingBackend + 'a>(
+    top: &mut ErrorChart<'a, DB>,
+    points: &[(f64, f64)],
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let runs = finite_runs(points);
+    let dots = points.len() <= MAX_DOTS;
+    top.draw_series(
+        runs.iter()
+            .filter(|r| r.len() >= 2)
+            .map(|r| PathElement::new(r.clone(), BLUE.stroke_width(2))),
+    )?
+    .label("fit error e(j)")
+    .legend(move |(x, y)| {
+        let dot = if dots { 3 } else { 0 };
+        EmptyElement::at((x, y))
+            + PathElement::new(vec![(0, 0), (24, 0)], BLUE.stroke_width(2))
+            + Circle::new((12, 0), dot, BLUE.filled())
+    });
+    top.draw_series(
+        runs.iter()
+            .filter(|r| dots || r.len() == 1)
+            .flatten()
+            .map(|&p| Circle::new(p, 3, BLUE.filled())),
+    )?;
+    Ok(())
 }
 
 #[cfg(test)]

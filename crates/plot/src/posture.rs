@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -325,11 +326,25 @@ where
             .filter(|p| finite(p))
             .map(|p| Circle::new(project(p), 3, BLACK.filled())),
     )?;
+    draw_missing_labels(&area, &mut chart, view, projection)
+}
+
+/// The names of the predicted markers beside their squares, when the view has one per
+/// square; labels of nearby squares are moved apart (issue #9: they overlapped).
+fn draw_missing_labels<'a, DB: DrawingBackend + 'a>(
+    area: &DrawingArea<DB, Shift>,
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    view: &HandView,
+    projection: &Projection,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let project = |p: &[f64; 3]| (p[projection.right], p[projection.up]);
     if view.missing_labels.len() == view.predicted.len() {
         let font = text(12)
             .color(&VERMILLION)
             .pos(Pos::new(HPos::Left, VPos::Bottom));
-        // Labels of nearby squares are moved apart (issue #9: they overlapped).
         let shown: Vec<(&[f64; 3], &String)> = view
             .predicted
             .iter()
