@@ -131,6 +131,22 @@ fn wrap(a: f64) -> f64 {
     }
 }
 
+/// The flexion half of [`DigitChain::solve`], before the base joint is clamped.
+struct Flexion {
+    /// θ_mid.
+    mid: f64,
+    /// The tip in the first link's frame at θ_mid.
+    q: [f64; 2],
+    /// θ_base, unclamped.
+    base_raw: f64,
+    /// Where the elevation lies against its bounds.
+    elevation: ElevationCheck,
+    /// Sine and cosine of θ_base, when they came for free.
+    sin_cos: Option<(f64, f64)>,
+    /// Whether θ_mid was clamped.
+    clamped: bool,
+}
+
 impl DigitChain {
     /// Solves the digit for a tip-marker target given in the right-hand palm frame (mm).
     ///
@@ -156,9 +172,48 @@ impl DigitChain {
             _ => None,
         };
         let lim = self.limits;
-        let mut clamped = false;
         let v = target - self.base;
-        // Abduction from the target's direction projected on the plane normal to `n`.
+        let (abd, u, mut clamped, determined) = self.abduction(v, hint);
+        let (x, y) = (v.dot(u), v.dot(self.n));
+        let r = x.hypot(y);
+
+        // Middle joint from the distance, the tip `q` in the first link's frame there, and
+        // the base joint θ_base = η − α (the paper's Δθ step).
+        let f = match paper {
+            Some(p) => self.flexion_paper(p, x, y, r),
+            None => self.flexion_exact(x, y, r, hint),
+        };
+        let (mid, q, base_raw, elevation, mut sin_cos) =
+            (f.mid, f.q, f.base_raw, f.elevation, f.sin_cos);
+        clamped |= f.clamped;
+        let base = base_raw.clamp(lim.base.0, lim.base.1);
+        if base != base_raw {
+            clamped = true;
+            sin_cos = None;
+        }
+        let angles = DigitAngles::coupled(abd, base, mid, self.coupling);
+        // Residual without a second forward pass: the tip in the flexion plane is `q`
+        // rotated by the base angle; the target's part off the plane adds in quadrature.
+        let (sb, cb) = sin_cos.unwrap_or_else(|| base.sin_cos());
+        let (px, py) = (q[0] * cb + q[1] * sb, -q[0] * sb + q[1] * cb);
+        let off_plane = v.dot(self.n.cross(u));
+        let residual_mm = ((px - x).powi(2) + (py - y).powi(2) + off_plane * off_plane).sqrt();
+        Ok(DigitSolution {
+            angles,
+            residual_mm,
+            clamped,
+            elevation,
+            abduction_determined: determined,
+        })
+    }
+
+    /// The abduction of `v` (target minus base) from its direction projected on the plane
+    /// normal to `n`, clamped to the limits (the hint's, else the rest's, when the target is
+    /// on the normal), with the flexion plane's in-plane direction; whether it was clamped
+    /// and whether the target determined it.
+    fn abduction(&self, v: DVec3, hint: Option<&DigitAngles>) -> (f64, DVec3, bool, bool) {
+        let lim = self.limits;
+        let mut clamped = false;
         let (pu, pw) = (v.dot(self.u0), v.dot(self.w0));
         let rho = pu.hypot(pw);
         let scale2 = v.length_squared() + 1.0;
@@ -186,66 +241,63 @@ impl DigitChain {
             }
         }
         let u = u.unwrap_or_else(|| self.forward(abd));
-        let (x, y) = (v.dot(u), v.dot(self.n));
-        let r = x.hypot(y);
+        (abd, u, clamped, determined)
+    }
 
-        // Middle joint from the distance, the tip `q` in the first link's frame there, and
-        // the base joint θ_base = η − α (the paper's Δθ step). In exact mode the difference
-        // of the two angles is one atan2 of the vectors (x, −y) and (q0, −q1), and its sine
-        // and cosine come for free.
-        let (mid, q, base_raw, elevation, mut sin_cos) = if let Some(p) = paper {
-            let eta = (-y).atan2(x);
-            let mid = p.mid_from_distance(r);
-            if mid <= p.range.0 && self.tip_distance(p.range.0) < r - 1e-9
-                || mid >= p.range.1 && self.tip_distance(p.range.1) > r + 1e-9
-            {
-                clamped = true;
-            }
-            let (q, _) = self.tip_in_link0(mid);
-            let (b2, b1) = p.bounds(r);
-            let check = if eta > b1 {
-                ElevationCheck::AboveUpper
-            } else if eta < b2 {
-                ElevationCheck::BelowLower
-            } else {
-                ElevationCheck::Within
-            };
-            (mid, q, wrap(eta - p.elevation(mid)), check, None)
-        } else {
-            let (mid, hit, q) = self.mid_exact(r, hint.map(|h| h.flex[1]));
-            clamped |= hit;
-            let (sn, cs) = (q[1] * x - q[0] * y, x * q[0] + y * q[1]);
-            let base = sn.atan2(cs);
-            let check = if base > lim.base.1 {
-                ElevationCheck::AboveUpper
-            } else if base < lim.base.0 {
-                ElevationCheck::BelowLower
-            } else {
-                ElevationCheck::Within
-            };
-            let norm = sn.hypot(cs);
-            let sc = (norm > 0.0).then(|| (sn / norm, cs / norm));
-            (mid, q, base, check, sc)
-        };
-        let base = base_raw.clamp(lim.base.0, lim.base.1);
-        if base != base_raw {
+    /// Paper mode's flexion: θ_mid from the solution function of the distance `r`, the
+    /// elevation checked against the tables' bounds.
+    fn flexion_paper(&self, p: &ChainPolys, x: f64, y: f64, r: f64) -> Flexion {
+        let mut clamped = false;
+        let eta = (-y).atan2(x);
+        let mid = p.mid_from_distance(r);
+        if mid <= p.range.0 && self.tip_distance(p.range.0) < r - 1e-9
+            || mid >= p.range.1 && self.tip_distance(p.range.1) > r + 1e-9
+        {
             clamped = true;
-            sin_cos = None;
         }
-        let angles = DigitAngles::coupled(abd, base, mid, self.coupling);
-        // Residual without a second forward pass: the tip in the flexion plane is `q`
-        // rotated by the base angle; the target's part off the plane adds in quadrature.
-        let (sb, cb) = sin_cos.unwrap_or_else(|| base.sin_cos());
-        let (px, py) = (q[0] * cb + q[1] * sb, -q[0] * sb + q[1] * cb);
-        let off_plane = v.dot(self.n.cross(u));
-        let residual_mm = ((px - x).powi(2) + (py - y).powi(2) + off_plane * off_plane).sqrt();
-        Ok(DigitSolution {
-            angles,
-            residual_mm,
+        let (q, _) = self.tip_in_link0(mid);
+        let (b2, b1) = p.bounds(r);
+        let check = if eta > b1 {
+            ElevationCheck::AboveUpper
+        } else if eta < b2 {
+            ElevationCheck::BelowLower
+        } else {
+            ElevationCheck::Within
+        };
+        Flexion {
+            mid,
+            q,
+            base_raw: wrap(eta - p.elevation(mid)),
+            elevation: check,
+            sin_cos: None,
             clamped,
-            elevation,
-            abduction_determined: determined,
-        })
+        }
+    }
+
+    /// Exact mode's flexion: θ_mid with `D(θ) = r`; the difference of the two angles is one
+    /// atan2 of the vectors (x, −y) and (q0, −q1), and its sine and cosine come for free.
+    fn flexion_exact(&self, x: f64, y: f64, r: f64, hint: Option<&DigitAngles>) -> Flexion {
+        let lim = self.limits;
+        let (mid, hit, q) = self.mid_exact(r, hint.map(|h| h.flex[1]));
+        let (sn, cs) = (q[1] * x - q[0] * y, x * q[0] + y * q[1]);
+        let base = sn.atan2(cs);
+        let check = if base > lim.base.1 {
+            ElevationCheck::AboveUpper
+        } else if base < lim.base.0 {
+            ElevationCheck::BelowLower
+        } else {
+            ElevationCheck::Within
+        };
+        let norm = sn.hypot(cs);
+        let sc = (norm > 0.0).then(|| (sn / norm, cs / norm));
+        Flexion {
+            mid,
+            q,
+            base_raw: base,
+            elevation: check,
+            sin_cos: sc,
+            clamped: hit,
+        }
     }
 
     /// Exact θ_mid with `D(θ) = r`. `D` rises on `[lo, θ*]` (dorsal marker offset) and falls

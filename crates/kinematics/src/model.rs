@@ -278,11 +278,6 @@ impl HandModel {
 
     /// Checks every number: finite, positive lengths, ordered limits, non-degenerate frames, scales in range.
     pub fn validate(&self) -> Result<(), KinematicsError> {
-        let bad = |digit: Digit, field: &str, why: String| KinematicsError::InvalidModel {
-            digit: Some(digit),
-            field: field.to_string(),
-            why,
-        };
         if !(self.hand_length_mm.is_finite() && self.hand_length_mm > 0.0) {
             return Err(KinematicsError::InvalidModel {
                 digit: None,
@@ -292,101 +287,134 @@ impl HandModel {
         }
         for d in Digit::ALL {
             let g = self.digits.get(d);
-            let finite3 =
-                |t: (f64, f64, f64)| t.0.is_finite() && t.1.is_finite() && t.2.is_finite();
-            if !finite3(g.base_mm) {
-                return Err(bad(d, "base_mm", format!("not finite: {:?}", g.base_mm)));
-            }
-            let u = v3(g.rest_direction);
-            let n = v3(g.dorsal_normal);
-            if !finite3(g.rest_direction) || u.length() < 1e-6 {
-                return Err(bad(
-                    d,
-                    "rest_direction",
-                    format!(
-                        "must be a finite non-zero vector, got {:?}",
-                        g.rest_direction
-                    ),
-                ));
-            }
-            if !finite3(g.dorsal_normal) || n.length() < 1e-6 {
-                return Err(bad(
-                    d,
-                    "dorsal_normal",
-                    format!(
-                        "must be a finite non-zero vector, got {:?}",
-                        g.dorsal_normal
-                    ),
-                ));
-            }
-            if u.normalize().cross(n.normalize()).length() < 0.5 {
-                return Err(bad(
-                    d,
-                    "dorsal_normal",
-                    "is nearly parallel to rest_direction (more than 60° off perpendicular)".into(),
-                ));
-            }
-            let l = g.links_mm;
-            for (i, len) in [l.0, l.1, l.2].into_iter().enumerate() {
-                if !(len.is_finite() && len > 0.0) {
-                    return Err(bad(
-                        d,
-                        "links_mm",
-                        format!("link {i} must be finite and positive, got {len}"),
-                    ));
-                }
-            }
-            if !(g.coupling.is_finite() && (0.0..=2.0).contains(&g.coupling)) {
-                return Err(bad(
-                    d,
-                    "coupling",
-                    format!("must be in [0, 2], got {}", g.coupling),
-                ));
-            }
-            let t = g.tip_marker;
-            if !(t.along_fraction.is_finite() && (0.0..=1.5).contains(&t.along_fraction)) {
-                return Err(bad(
-                    d,
-                    "tip_marker.along_fraction",
-                    format!("must be in [0, 1.5], got {}", t.along_fraction),
-                ));
-            }
-            if !(t.dorsal_mm.is_finite() && t.dorsal_mm.abs() <= 50.0) {
-                return Err(bad(
-                    d,
-                    "tip_marker.dorsal_mm",
-                    format!("must be finite and within ±50 mm, got {}", t.dorsal_mm),
-                ));
-            }
-            for (name, (lo, hi)) in [
-                ("limits.abd_deg", g.limits.abd_deg),
-                ("limits.base_flex_deg", g.limits.base_flex_deg),
-                ("limits.mid_flex_deg", g.limits.mid_flex_deg),
-            ] {
-                if !(lo.is_finite() && hi.is_finite() && lo < hi && lo >= -180.0 && hi <= 180.0) {
-                    return Err(bad(
-                        d,
-                        name,
-                        format!("must be finite with lower < upper within ±180°, got ({lo}, {hi})"),
-                    ));
-                }
-            }
-            if g.limits.abd_deg.0 <= -90.0 || g.limits.abd_deg.1 >= 90.0 {
-                return Err(bad(
-                    d,
-                    "limits.abd_deg",
-                    "must lie inside (-90°, 90°)".into(),
-                ));
-            }
-            let r = g.rest_deg;
-            if !(r.abd.is_finite() && r.base_flex.is_finite() && r.mid_flex.is_finite()) {
-                return Err(bad(d, "rest_deg", "not finite".into()));
-            }
+            check_frame(d, g)?;
+            check_lengths(d, g)?;
+            check_limits(d, g)?;
             let (s1, s2) = self.scale(d);
             check_scale(d, s1, s2)?;
         }
         Ok(())
     }
+}
+
+/// The [`KinematicsError::InvalidModel`] of digit `d`'s `field`.
+fn invalid(d: Digit, field: &str, why: String) -> KinematicsError {
+    KinematicsError::InvalidModel {
+        digit: Some(d),
+        field: field.to_string(),
+        why,
+    }
+}
+
+/// [`HandModel::validate`] of a digit's frame: a finite base, finite non-zero rest and dorsal
+/// directions, not nearly parallel.
+fn check_frame(d: Digit, g: &DigitGeometry) -> Result<(), KinematicsError> {
+    let finite3 = |t: (f64, f64, f64)| t.0.is_finite() && t.1.is_finite() && t.2.is_finite();
+    if !finite3(g.base_mm) {
+        return Err(invalid(
+            d,
+            "base_mm",
+            format!("not finite: {:?}", g.base_mm),
+        ));
+    }
+    let u = v3(g.rest_direction);
+    let n = v3(g.dorsal_normal);
+    if !finite3(g.rest_direction) || u.length() < 1e-6 {
+        return Err(invalid(
+            d,
+            "rest_direction",
+            format!(
+                "must be a finite non-zero vector, got {:?}",
+                g.rest_direction
+            ),
+        ));
+    }
+    if !finite3(g.dorsal_normal) || n.length() < 1e-6 {
+        return Err(invalid(
+            d,
+            "dorsal_normal",
+            format!(
+                "must be a finite non-zero vector, got {:?}",
+                g.dorsal_normal
+            ),
+        ));
+    }
+    if u.normalize().cross(n.normalize()).length() < 0.5 {
+        return Err(invalid(
+            d,
+            "dorsal_normal",
+            "is nearly parallel to rest_direction (more than 60° off perpendicular)".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// [`HandModel::validate`] of a digit's lengths: positive links, the coupling in [0, 2] and
+/// the tip marker's place.
+fn check_lengths(d: Digit, g: &DigitGeometry) -> Result<(), KinematicsError> {
+    let l = g.links_mm;
+    for (i, len) in [l.0, l.1, l.2].into_iter().enumerate() {
+        if !(len.is_finite() && len > 0.0) {
+            return Err(invalid(
+                d,
+                "links_mm",
+                format!("link {i} must be finite and positive, got {len}"),
+            ));
+        }
+    }
+    if !(g.coupling.is_finite() && (0.0..=2.0).contains(&g.coupling)) {
+        return Err(invalid(
+            d,
+            "coupling",
+            format!("must be in [0, 2], got {}", g.coupling),
+        ));
+    }
+    let t = g.tip_marker;
+    if !(t.along_fraction.is_finite() && (0.0..=1.5).contains(&t.along_fraction)) {
+        return Err(invalid(
+            d,
+            "tip_marker.along_fraction",
+            format!("must be in [0, 1.5], got {}", t.along_fraction),
+        ));
+    }
+    if !(t.dorsal_mm.is_finite() && t.dorsal_mm.abs() <= 50.0) {
+        return Err(invalid(
+            d,
+            "tip_marker.dorsal_mm",
+            format!("must be finite and within ±50 mm, got {}", t.dorsal_mm),
+        ));
+    }
+    Ok(())
+}
+
+/// [`HandModel::validate`] of a digit's joint limits (ordered, within ±180°, abduction inside
+/// ±90°) and its finite rest posture.
+fn check_limits(d: Digit, g: &DigitGeometry) -> Result<(), KinematicsError> {
+    for (name, (lo, hi)) in [
+        ("limits.abd_deg", g.limits.abd_deg),
+        ("limits.base_flex_deg", g.limits.base_flex_deg),
+        ("limits.mid_flex_deg", g.limits.mid_flex_deg),
+    ] {
+        if !(lo.is_finite() && hi.is_finite() && lo < hi && lo >= -180.0 && hi <= 180.0) {
+            return Err(invalid(
+                d,
+                name,
+                format!("must be finite with lower < upper within ±180°, got ({lo}, {hi})"),
+            ));
+        }
+    }
+    if g.limits.abd_deg.0 <= -90.0 || g.limits.abd_deg.1 >= 90.0 {
+        return Err(invalid(
+            d,
+            "limits.abd_deg",
+            "must lie inside (-90°, 90°)".into(),
+        ));
+    }
+    let r = g.rest_deg;
+    if !(r.abd.is_finite() && r.base_flex.is_finite() && r.mid_flex.is_finite()) {
+        return Err(invalid(d, "rest_deg", "not finite".into()));
+    }
+    Ok(())
 }
 
 pub(crate) fn check_scale(d: Digit, s1: f64, s2: f64) -> Result<(), KinematicsError> {
