@@ -9,7 +9,7 @@ use handpose_io::report_json::{
 };
 use handpose_kinematics::{Hand, HandModel, MarkerSet, Side};
 use handpose_markers::MarkerSequence;
-use handpose_tracking::{Event, MarkerStatus, TrackerConfig, WristSource};
+use handpose_tracking::{Event, MarkerStatus, PoseEstimate, TrackerConfig, WristSource};
 
 use super::{TrackOptions, Tracked, track};
 
@@ -123,6 +123,62 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
     let est = &tracked.estimates;
     let set = &tracked.markerset;
     let hand = Hand::new(tracked.model.clone()).ok();
+    let t = tally(est, set, hand.as_ref());
+    let identification = tracked
+        .sources
+        .as_ref()
+        .map(|sources| identification(tracked, sources, seq));
+    let frames = est.len();
+    let track_s = tracked.elapsed.as_secs_f64();
+    let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+    let events = report_events(est.iter().map(|e| e.events.as_slice()), &names);
+    Report {
+        input: None,
+        model: None,
+        reidentified: events.iter().filter(|e| e.kind == "reidentified").count(),
+        rejected: events.iter().filter(|e| e.kind == "rejected").count(),
+        events,
+        markerset: MarkerSetChoice {
+            name: set.name.clone(),
+            placement: Placement::Default,
+        },
+        warnings: Vec::new(),
+        hand: tracked.model.side.name().to_string(),
+        mode: tracked.mode.name().to_string(),
+        unlabeled: tracked.sources.is_some(),
+        frames,
+        rate_hz: tracked.rate_hz,
+        fit_error: fit_error_report(est),
+        observed: t.counts[0],
+        predicted: t.counts[1],
+        missing: t.counts[2],
+        ghosts_rejected: t.ghosts,
+        reappeared: t.reappeared,
+        disappeared: t.disappeared,
+        identification,
+        wrist: t.wrist,
+        markers: marker_reports(set, t.per_marker),
+        timings: Timings {
+            track_s,
+            per_frame_us: if frames > 0 {
+                track_s * 1e6 / frames as f64
+            } else {
+                0.0
+            },
+            ..Timings::default()
+        },
+        offline: tracked.offline.as_ref().map(|o| OfflineEstimate {
+            estimate: o.estimate,
+            gaps_filled: o.gaps_filled,
+            samples_filled: o.samples_filled,
+            gaps_left: o.gaps_left,
+            smooth_hz: o.smooth_hz,
+        }),
+    }
+}
+
+/// The fit error's mean, max, median and count over the frames that have one.
+fn fit_error_report(est: &[PoseEstimate]) -> FitErrorReport {
     let mut fits: Vec<f64> = est.iter().filter_map(|e| e.fit_error).collect();
     let fit = Stat::of(fits.iter().copied());
     fits.sort_by(f64::total_cmp);
@@ -131,12 +187,38 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
     } else {
         fits[fits.len() / 2]
     };
+    FitErrorReport {
+        mean: fit.mean,
+        max: fit.max,
+        median,
+        frames: fit.count,
+    }
+}
+
+/// What [`report`] counts over the frames.
+struct Tally {
+    /// Observed, predicted and missing marker samples.
+    counts: [usize; 3],
+    /// Per marker: the same counts and the residuals of its observed samples (mm).
+    per_marker: Vec<([usize; 3], Vec<f64>)>,
+    /// Ghost points rejected.
+    ghosts: usize,
+    /// Reappearance events.
+    reappeared: usize,
+    /// Disappearance events.
+    disappeared: usize,
+    /// Frames per wrist source.
+    wrist: WristCounts,
+}
+
+/// Counts marker states, residuals, events and wrist sources over the frames.
+fn tally(est: &[PoseEstimate], set: &MarkerSet, hand: Option<&Hand>) -> Tally {
     let mut counts = [0usize; 3];
     let mut per_marker: Vec<([usize; 3], Vec<f64>)> = vec![([0; 3], Vec::new()); set.markers.len()];
     let (mut ghosts, mut reappeared, mut disappeared) = (0, 0, 0);
     let mut wrist = WristCounts::default();
     for e in est {
-        let model_markers = hand.as_ref().map(|h| h.markers(&e.posture, set));
+        let model_markers = hand.map(|h| h.markers(&e.posture, set));
         for (i, m) in e.markers.iter().enumerate() {
             let s = match m.status {
                 MarkerStatus::Observed => 0,
@@ -167,8 +249,19 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             WristSource::Predicted => wrist.predicted += 1,
         }
     }
-    let markers = set
-        .markers
+    Tally {
+        counts,
+        per_marker,
+        ghosts,
+        reappeared,
+        disappeared,
+        wrist,
+    }
+}
+
+/// The per-marker section of the report.
+fn marker_reports(set: &MarkerSet, per_marker: Vec<([usize; 3], Vec<f64>)>) -> Vec<MarkerReport> {
+    set.markers
         .iter()
         .zip(per_marker)
         .map(|(m, (c, r))| MarkerReport {
@@ -178,63 +271,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             missing: c[2],
             residual_mm: Stat::of(r.into_iter()),
         })
-        .collect();
-    let identification = tracked
-        .sources
-        .as_ref()
-        .map(|sources| identification(tracked, sources, seq));
-    let frames = est.len();
-    let track_s = tracked.elapsed.as_secs_f64();
-    let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
-    let events = report_events(est.iter().map(|e| e.events.as_slice()), &names);
-    Report {
-        input: None,
-        model: None,
-        reidentified: events.iter().filter(|e| e.kind == "reidentified").count(),
-        rejected: events.iter().filter(|e| e.kind == "rejected").count(),
-        events,
-        markerset: MarkerSetChoice {
-            name: set.name.clone(),
-            placement: Placement::Default,
-        },
-        warnings: Vec::new(),
-        hand: tracked.model.side.name().to_string(),
-        mode: tracked.mode.name().to_string(),
-        unlabeled: tracked.sources.is_some(),
-        frames,
-        rate_hz: tracked.rate_hz,
-        fit_error: FitErrorReport {
-            mean: fit.mean,
-            max: fit.max,
-            median,
-            frames: fit.count,
-        },
-        observed: counts[0],
-        predicted: counts[1],
-        missing: counts[2],
-        ghosts_rejected: ghosts,
-        reappeared,
-        disappeared,
-        identification,
-        wrist,
-        markers,
-        timings: Timings {
-            track_s,
-            per_frame_us: if frames > 0 {
-                track_s * 1e6 / frames as f64
-            } else {
-                0.0
-            },
-            ..Timings::default()
-        },
-        offline: tracked.offline.as_ref().map(|o| OfflineEstimate {
-            estimate: o.estimate,
-            gaps_filled: o.gaps_filled,
-            samples_filled: o.samples_filled,
-            gaps_left: o.gaps_left,
-            smooth_hz: o.smooth_hz,
-        }),
-    }
+        .collect()
 }
 
 /// Identification of an unlabeled run against the file's labels: for every frame after
