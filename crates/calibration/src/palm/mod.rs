@@ -11,6 +11,8 @@
 mod circle;
 mod phalanges;
 mod place;
+mod thumb;
+mod write;
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, Digits, HandModel, MarkerSet};
