@@ -155,6 +155,251 @@ fn limit_excess(chain: &DigitChain, t: [f64; 3]) -> [f64; 3] {
     [ex(t[0], l.abd), ex(t[1], l.base), ex(t[2], l.mid)]
 }
 
+/// The bundle adjustment's data: the used frames, the initial geometry and the prior.
+struct Problem<'a> {
+    digit: Digit,
+    template: &'a DigitGeometry,
+    init: &'a ChainFit,
+    /// The used frames' (tip, link marker).
+    frames: Vec<(DVec3, DVec3)>,
+    tip_fraction: f64,
+    /// Which parameters are free.
+    free: [bool; NP],
+    /// The prior's weight per parameter (0 for a fixed one).
+    weight: [f64; NP],
+}
+
+/// The normal equations of one Levenberg–Marquardt iteration: the geometry block and
+/// gradient, and per frame (geometry × angle block, angle block, angle gradient).
+type Normal = (
+    SMatrix<f64, NP, NP>,
+    SVector<f64, NP>,
+    Vec<(SMatrix<f64, NP, 3>, Matrix3<f64>, Vector3<f64>)>,
+);
+
+/// Difference step of parameter `j` (rotations in rad, the rest in mm).
+fn h(j: usize) -> f64 {
+    if (3..6).contains(&j) { 1e-6 } else { 1e-4 }
+}
+
+/// Difference step of the angles, rad.
+const HT: f64 = 1e-6;
+
+impl Problem<'_> {
+    fn at(&self, x: &[f64; NP]) -> ChainFit {
+        at(self.init, x, self.tip_fraction)
+    }
+
+    fn chain(&self, f: &ChainFit) -> Option<DigitChain> {
+        chain_of(self.digit, self.template, f)
+    }
+
+    /// The prior's part of the cost at `x`.
+    fn prior_cost(&self, x: &[f64; NP]) -> f64 {
+        (0..NP)
+            .map(|j| (self.weight[j] * x[j]).powi(2))
+            .sum::<f64>()
+    }
+
+    /// The whole cost at geometry `x` and angles `theta`; `None` when not finite or the
+    /// chain is refused.
+    fn total(&self, x: &[f64; NP], theta: &[[f64; 3]]) -> Option<f64> {
+        let f = self.at(x);
+        let c = self.chain(&f)?;
+        let mut sum = 0.0;
+        for (k, &(t, l)) in self.frames.iter().enumerate() {
+            let (r, w) = frame_residual(markers_at(&c, f.marker, theta[k]), t, l);
+            sum += w * w * r.iter().map(|v| v * v).sum::<f64>();
+            sum += limit_excess(&c, theta[k])
+                .iter()
+                .map(|e| (LIMIT_MM_PER_RAD * e).powi(2))
+                .sum::<f64>();
+        }
+        for (w, xj) in self.weight.iter().zip(x) {
+            sum += (w * xj).powi(2);
+        }
+        sum.is_finite().then_some(sum)
+    }
+
+    /// The normal equations at `x`, `theta`; `None` when a perturbed chain is refused.
+    fn normal(&self, x: &[f64; NP], theta: &[[f64; 3]]) -> Option<Normal> {
+        let f = self.at(x);
+        let c = self.chain(&f)?;
+        let perturbed: Vec<Option<Perturbed>> = (0..NP)
+            .map(|j| {
+                if !self.free[j] {
+                    return None;
+                }
+                let (mut xp, mut xm) = (*x, *x);
+                xp[j] += h(j);
+                xm[j] -= h(j);
+                let (fp, fm) = (self.at(&xp), self.at(&xm));
+                Some((self.chain(&fp)?, fp.marker, self.chain(&fm)?, fm.marker))
+            })
+            .collect();
+        if (0..NP).any(|j| self.free[j] && perturbed[j].is_none()) {
+            return None;
+        }
+        let mut a = SMatrix::<f64, NP, NP>::zeros();
+        let mut g = SVector::<f64, NP>::zeros();
+        let mut blocks = Vec::with_capacity(self.frames.len());
+        for (k, &(t, l)) in self.frames.iter().enumerate() {
+            let p = markers_at(&c, f.marker, theta[k]);
+            let (r, w) = frame_residual(p, t, l);
+            let mut jg = SMatrix::<f64, 6, NP>::zeros();
+            for (j, pj) in perturbed.iter().enumerate() {
+                let Some((cp, mp, cm, mm)) = pj else { continue };
+                let (qp, qm) = (markers_at(cp, *mp, theta[k]), markers_at(cm, *mm, theta[k]));
+                for i in 0..2 {
+                    let d = (qp[i] - qm[i]) * (w / (2.0 * h(j)));
+                    jg[(3 * i, j)] = d.x;
+                    jg[(3 * i + 1, j)] = d.y;
+                    jg[(3 * i + 2, j)] = d.z;
+                }
+            }
+            let mut jt = SMatrix::<f64, 6, 3>::zeros();
+            for j in 0..3 {
+                let mut tp = theta[k];
+                tp[j] += HT;
+                let q = markers_at(&c, f.marker, tp);
+                for i in 0..2 {
+                    let d = (q[i] - p[i]) * (w / HT);
+                    jt[(3 * i, j)] = d.x;
+                    jt[(3 * i + 1, j)] = d.y;
+                    jt[(3 * i + 2, j)] = d.z;
+                }
+            }
+            let rv = SVector::<f64, 6>::from_iterator(r.iter().map(|v| v * w));
+            a += jg.transpose() * jg;
+            g += jg.transpose() * rv;
+            let b = jg.transpose() * jt; // NP × 3
+            let mut d = jt.transpose() * jt;
+            let mut gt = jt.transpose() * rv;
+            // Joint limits: a residual on the angles alone.
+            for (i, e) in limit_excess(&c, theta[k]).iter().enumerate() {
+                if *e != 0.0 {
+                    let k2 = LIMIT_MM_PER_RAD * LIMIT_MM_PER_RAD;
+                    d[(i, i)] += k2;
+                    gt[i] += k2 * e;
+                }
+            }
+            blocks.push((b, d, gt));
+        }
+        for j in 0..NP {
+            if self.free[j] {
+                a[(j, j)] += self.weight[j] * self.weight[j];
+                g[j] += self.weight[j] * self.weight[j] * x[j];
+            } else {
+                // A fixed parameter: its row and column are empty; keep it where it is.
+                a[(j, j)] = 1.0;
+                g[j] = 0.0;
+            }
+        }
+        Some((a, g, blocks))
+    }
+
+    /// The damped step at `lambda` from `x`, `theta` (the angles eliminated by their Schur
+    /// complement); `None` when a block or the reduced system is singular.
+    fn step(
+        &self,
+        (a, g, blocks): &Normal,
+        lambda: f64,
+        x: &[f64; NP],
+        theta: &[[f64; 3]],
+    ) -> Option<([f64; NP], Vec<[f64; 3]>)> {
+        let mut s = *a;
+        for j in 0..NP {
+            s[(j, j)] += lambda * (a[(j, j)] + 1e-9);
+        }
+        let mut rhs = -g;
+        let mut dinv = Vec::with_capacity(blocks.len());
+        for (b, d, gt) in blocks {
+            let mut dl = *d;
+            for i in 0..3 {
+                dl[(i, i)] += lambda * d[(i, i)] + 1e-6;
+            }
+            let di = dl.try_inverse()?;
+            let bd = b * di;
+            s -= bd * b.transpose();
+            rhs += bd * gt;
+            dinv.push(di);
+        }
+        let dg = s.lu().solve(&rhs)?;
+        let mut xn = *x;
+        for j in 0..NP {
+            xn[j] += dg[j];
+        }
+        let thn: Vec<[f64; 3]> = blocks
+            .iter()
+            .zip(&dinv)
+            .zip(theta)
+            .map(|(((b, _, gt), di), th)| {
+                let dt = -(di * (gt + b.transpose() * dg));
+                [th[0] + dt[0], th[1] + dt[1], th[2] + dt[2]]
+            })
+            .collect();
+        Some((xn, thn))
+    }
+
+    /// Levenberg–Marquardt from `x`, `theta` (at most 100 iterations); returns the cost.
+    fn minimise(&self, x: &mut [f64; NP], theta: &mut Vec<[f64; 3]>) -> Option<f64> {
+        let mut cost = self.total(x, theta)?;
+        let mut lambda = 1e-3;
+        for _ in 0..100 {
+            self.chain(&self.at(x))?;
+            let Some(normal) = self.normal(x, theta) else {
+                break;
+            };
+            let mut improved = false;
+            for _ in 0..12 {
+                let Some((xn, thn)) = self.step(&normal, lambda, x, theta) else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                if let Some(cn) = self.total(&xn, &thn)
+                    && cn < cost
+                {
+                    let rel = (cost - cn) / cost.max(1e-300);
+                    *x = xn;
+                    *theta = thn;
+                    cost = cn;
+                    lambda = (lambda / 3.0).max(1e-9);
+                    improved = rel > 1e-9;
+                    break;
+                }
+                lambda *= 4.0;
+            }
+            if !improved {
+                break;
+            }
+        }
+        Some(cost)
+    }
+}
+
+/// The zero of the base flexion: a rotation of the rest direction about the flexion axis
+/// and a constant offset of every frame's base flexion give the same markers, so the data
+/// leave it open. It is defined as the calibration sequence's most extended posture: the
+/// mean base flexion of the [`EXTENDED_FRACTION`] of the frames with the least is zero.
+/// (Fingers only: the rotation is exact at zero abduction, and a thumb is far from it;
+/// its zero stays the average thumb's, placed with the hand. Defining the thumb's the
+/// same way, about its flexion axis at the extended frames' abduction, freed
+/// `thumb_cmc_flex` from its −20° limit on the real recording but cost the unlabeled
+/// identification of the decimated excerpt 0.7 % (issue #10): not done.)
+fn zero_base_flexion(fit: &mut ChainFit, theta: &[[f64; 3]]) {
+    let m = theta.len();
+    let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
+    base.sort_by(f64::total_cmp);
+    let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
+    let zero = base[..k].iter().sum::<f64>() / k as f64;
+    if zero.is_finite() {
+        let (sz, cz) = zero.sin_cos();
+        let (u0, n) = (fit.u0, fit.n);
+        fit.u0 = (u0 * cz - n * sz).normalize();
+        fit.n = (u0 * sz + n * cz).normalize();
+    }
+}
+
 /// Fits the geometry of `digit` to its observations, from `init`: a bundle adjustment of
 /// the geometry and every used frame's angles (abduction, base and middle flexion) on the
 /// tip and link markers' residuals, Levenberg–Marquardt with the frames' angles eliminated
@@ -181,7 +426,6 @@ pub(crate) fn fit_chain(
     let step = usable.len().div_ceil(max_frames.max(1));
     let frames: Vec<(DVec3, DVec3)> = usable.iter().step_by(step).copied().collect();
     let m = frames.len();
-    let tip_fraction = template.tip_marker.along_fraction.max(0.1);
     // The pull toward the initial geometry: a deviation of one prior standard deviation
     // costs as much as one squared millimetre in each of `M_EFF` frames (the frames'
     // residuals are far from independent: a recording has a few grasps).
@@ -194,12 +438,19 @@ pub(crate) fn fit_chain(
             0.0
         }
     });
-    let h = |j: usize| if (3..6).contains(&j) { 1e-6 } else { 1e-4 };
-    let ht = 1e-6;
-
+    let problem = Problem {
+        digit,
+        template,
+        init,
+        frames,
+        tip_fraction: template.tip_marker.along_fraction.max(0.1),
+        free,
+        weight,
+    };
     // Start angles: the tip's inverse kinematics at the initial geometry.
     let chain0 = chain_of(digit, template, init)?;
-    let mut theta: Vec<[f64; 3]> = frames
+    let mut theta: Vec<[f64; 3]> = problem
+        .frames
         .iter()
         .map(|&(t, l)| {
             let a = solve_frame(&chain0, init.marker, t, Some(l))
@@ -208,193 +459,19 @@ pub(crate) fn fit_chain(
         })
         .collect();
     let mut x = [0.0f64; NP];
-    let total = |x: &[f64; NP], theta: &[[f64; 3]]| -> Option<f64> {
-        let f = at(init, x, tip_fraction);
-        let c = chain_of(digit, template, &f)?;
-        let mut sum = 0.0;
-        for (k, &(t, l)) in frames.iter().enumerate() {
-            let (r, w) = frame_residual(markers_at(&c, f.marker, theta[k]), t, l);
-            sum += w * w * r.iter().map(|v| v * v).sum::<f64>();
-            sum += limit_excess(&c, theta[k])
-                .iter()
-                .map(|e| (LIMIT_MM_PER_RAD * e).powi(2))
-                .sum::<f64>();
-        }
-        for j in 0..NP {
-            sum += (weight[j] * x[j]).powi(2);
-        }
-        sum.is_finite().then_some(sum)
-    };
-    let mut cost = total(&x, &theta)?;
-    let mut lambda = 1e-3;
-    for _ in 0..100 {
-        let f = at(init, &x, tip_fraction);
-        let c = chain_of(digit, template, &f)?;
-        let perturbed: Vec<Option<Perturbed>> = (0..NP)
-            .map(|j| {
-                if !free[j] {
-                    return None;
-                }
-                let (mut xp, mut xm) = (x, x);
-                xp[j] += h(j);
-                xm[j] -= h(j);
-                let (fp, fm) = (at(init, &xp, tip_fraction), at(init, &xm, tip_fraction));
-                Some((
-                    chain_of(digit, template, &fp)?,
-                    fp.marker,
-                    chain_of(digit, template, &fm)?,
-                    fm.marker,
-                ))
-            })
-            .collect();
-        if (0..NP).any(|j| free[j] && perturbed[j].is_none()) {
-            break;
-        }
-        let mut a = SMatrix::<f64, NP, NP>::zeros();
-        let mut g = SVector::<f64, NP>::zeros();
-        let mut blocks: Vec<(SMatrix<f64, NP, 3>, Matrix3<f64>, Vector3<f64>)> =
-            Vec::with_capacity(m);
-        for (k, &(t, l)) in frames.iter().enumerate() {
-            let p = markers_at(&c, f.marker, theta[k]);
-            let (r, w) = frame_residual(p, t, l);
-            let mut jg = SMatrix::<f64, 6, NP>::zeros();
-            for (j, pj) in perturbed.iter().enumerate() {
-                let Some((cp, mp, cm, mm)) = pj else { continue };
-                let (qp, qm) = (markers_at(cp, *mp, theta[k]), markers_at(cm, *mm, theta[k]));
-                for i in 0..2 {
-                    let d = (qp[i] - qm[i]) * (w / (2.0 * h(j)));
-                    jg[(3 * i, j)] = d.x;
-                    jg[(3 * i + 1, j)] = d.y;
-                    jg[(3 * i + 2, j)] = d.z;
-                }
-            }
-            let mut jt = SMatrix::<f64, 6, 3>::zeros();
-            for j in 0..3 {
-                let mut tp = theta[k];
-                tp[j] += ht;
-                let q = markers_at(&c, f.marker, tp);
-                for i in 0..2 {
-                    let d = (q[i] - p[i]) * (w / ht);
-                    jt[(3 * i, j)] = d.x;
-                    jt[(3 * i + 1, j)] = d.y;
-                    jt[(3 * i + 2, j)] = d.z;
-                }
-            }
-            let rv = SVector::<f64, 6>::from_iterator(r.iter().map(|v| v * w));
-            a += jg.transpose() * jg;
-            g += jg.transpose() * rv;
-            let b = jg.transpose() * jt; // NP × 3
-            let mut d = jt.transpose() * jt;
-            let mut gt = jt.transpose() * rv;
-            // Joint limits: a residual on the angles alone.
-            for (i, e) in limit_excess(&c, theta[k]).iter().enumerate() {
-                if *e != 0.0 {
-                    let k2 = LIMIT_MM_PER_RAD * LIMIT_MM_PER_RAD;
-                    d[(i, i)] += k2;
-                    gt[i] += k2 * e;
-                }
-            }
-            blocks.push((b, d, gt));
-        }
-        for j in 0..NP {
-            if free[j] {
-                a[(j, j)] += weight[j] * weight[j];
-                g[j] += weight[j] * weight[j] * x[j];
-            } else {
-                // A fixed parameter: its row and column are empty; keep it where it is.
-                a[(j, j)] = 1.0;
-                g[j] = 0.0;
-            }
-        }
-        let mut improved = false;
-        for _ in 0..12 {
-            let mut s = a;
-            for j in 0..NP {
-                s[(j, j)] += lambda * (a[(j, j)] + 1e-9);
-            }
-            let mut rhs = -g;
-            let mut dinv = Vec::with_capacity(m);
-            let mut ok = true;
-            for (b, d, gt) in &blocks {
-                let mut dl = *d;
-                for i in 0..3 {
-                    dl[(i, i)] += lambda * d[(i, i)] + 1e-6;
-                }
-                let Some(di) = dl.try_inverse() else {
-                    ok = false;
-                    break;
-                };
-                let bd = b * di;
-                s -= bd * b.transpose();
-                rhs += bd * gt;
-                dinv.push(di);
-            }
-            if !ok {
-                lambda *= 10.0;
-                continue;
-            }
-            let Some(dg) = s.lu().solve(&rhs) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let mut xn = x;
-            for j in 0..NP {
-                xn[j] += dg[j];
-            }
-            let thn: Vec<[f64; 3]> = blocks
-                .iter()
-                .zip(&dinv)
-                .zip(&theta)
-                .map(|(((b, _, gt), di), th)| {
-                    let dt = -(di * (gt + b.transpose() * dg));
-                    [th[0] + dt[0], th[1] + dt[1], th[2] + dt[2]]
-                })
-                .collect();
-            if let Some(cn) = total(&xn, &thn)
-                && cn < cost
-            {
-                let rel = (cost - cn) / cost.max(1e-300);
-                x = xn;
-                theta = thn;
-                cost = cn;
-                lambda = (lambda / 3.0).max(1e-9);
-                improved = rel > 1e-9;
-                break;
-            }
-            lambda *= 4.0;
-        }
-        if !improved {
-            break;
-        }
-    }
-    let mut fit = at(init, &x, tip_fraction);
+    problem.minimise(&mut x, &mut theta)?;
+    let mut fit = problem.at(&x);
     // Residuals and cost of the fit itself (before its zero is chosen, which moves no marker).
-    let c = chain_of(digit, template, &fit)?;
+    let c = problem.chain(&fit)?;
     let (mut tip_sum, mut link_sum) = (0.0, 0.0);
-    for (k, &(t, l)) in frames.iter().enumerate() {
+    for (k, &(t, l)) in problem.frames.iter().enumerate() {
         let p = markers_at(&c, fit.marker, theta[k]);
         tip_sum += (p[0] - t).length();
         link_sum += (p[1] - l).length();
     }
-    let data_cost = total(&x, &theta)? - (0..NP).map(|j| (weight[j] * x[j]).powi(2)).sum::<f64>();
-    // The zero of the base flexion: a rotation of the rest direction about the flexion axis
-    // and a constant offset of every frame's base flexion give the same markers, so the data
-    // leave it open. It is defined as the calibration sequence's most extended posture: the
-    // mean base flexion of the [`EXTENDED_FRACTION`] of the frames with the least is zero.
-    // (Fingers only: the rotation is exact at zero abduction, and a thumb is far from it;
-    // its zero stays the average thumb's, placed with the hand. Defining the thumb's the
-    // same way, about its flexion axis at the extended frames' abduction, freed
-    // `thumb_cmc_flex` from its −20° limit on the real recording but cost the unlabeled
-    // identification of the decimated excerpt 0.7 % (issue #10): not done.)
-    let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
-    base.sort_by(f64::total_cmp);
-    let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
-    let zero = base[..k].iter().sum::<f64>() / k as f64;
-    if zero.is_finite() && !opts.thumb_like {
-        let (sz, cz) = zero.sin_cos();
-        let (u0, n) = (fit.u0, fit.n);
-        fit.u0 = (u0 * cz - n * sz).normalize();
-        fit.n = (u0 * sz + n * cz).normalize();
+    let data_cost = problem.total(&x, &theta)? - problem.prior_cost(&x);
+    if !opts.thumb_like {
+        zero_base_flexion(&mut fit, &theta);
     }
     Some(FitReport {
         fit,
