@@ -129,10 +129,66 @@ pub(super) fn calibrate_digit(
             )),
         ));
     }
+    let ((s1, s2), evaluations, bounds) =
+        search_scales(problem, start_scales, d, s1_placed, local, params)?;
+    let mut base = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut mid = (f64::INFINITY, f64::NEG_INFINITY);
+    let cost = problem.evaluate(s1, s2, |_, sol| {
+        let f = sol.angles.flex;
+        base = (base.0.min(f[0]), base.1.max(f[0]));
+        mid = (mid.0.min(f[1]), mid.1.max(f[1]));
+    });
+    let flexion_range = ((base.1 - base.0).max(0.0), (mid.1 - mid.0).max(0.0));
+    let tip_excursion_mm = tip_excursion(problem);
+    // A functionally fit digit's scales minimise the least-squares fit of all its markers,
+    // not this measure: there the check asks only that the measure be sensitive to them.
+    let cost_rise = flatness(
+        problem,
+        &bounds,
+        (s1, s2),
+        cost.total,
+        params.flatness_step,
+        local.is_some(),
+    );
+    let verdict = judge(
+        d,
+        (s1, s2),
+        &cost,
+        frames,
+        tip_excursion_mm,
+        flexion_range,
+        cost_rise,
+        params,
+    );
+    Ok(DigitCalibration {
+        scales: (s1, s2),
+        segment_lengths_mm: segment_lengths(g, s1, s2),
+        cost,
+        frames_used: frames,
+        flexion_range,
+        tip_excursion_mm,
+        cost_rise,
+        evaluations,
+        verdict,
+        segments: Default::default(),
+    })
+}
+
+/// The scales of digit `d`: a functionally fit digit's own (`local`), else the measure's
+/// minimum (modGA, then refinement). Returns them, the evaluations spent and the box of the
+/// flatness check.
+fn search_scales(
+    problem: &DigitProblem,
+    start_scales: (f64, f64),
+    d: Digit,
+    s1_placed: Option<f64>,
+    local: Option<(f64, f64)>,
+    params: &CalibrationParams,
+) -> Result<((f64, f64), usize, Bounds), CalibrationError> {
     let (lo, hi) = params.scale_bounds;
     let (lo1, hi1) = (lo, hi);
     let search = Bounds::new(vec![lo1, lo], vec![hi1.max(lo1), hi])?;
-    let ((s1, s2), evaluations, bounds) = match local {
+    Ok(match local {
         // A functionally fit digit: its geometry, scales included, is the subject's own
         // (fit to all its markers); the scale search has nothing left to find. The
         // flatness check runs in the model's whole scale range about it.
@@ -158,34 +214,34 @@ pub(super) fn calibrate_digit(
                 search,
             )
         }
-    };
-    let mut base = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut mid = (f64::INFINITY, f64::NEG_INFINITY);
-    let cost = problem.evaluate(s1, s2, |_, sol| {
-        let f = sol.angles.flex;
-        base = (base.0.min(f[0]), base.1.max(f[0]));
-        mid = (mid.0.min(f[1]), mid.1.max(f[1]));
-    });
-    let flexion_range = ((base.1 - base.0).max(0.0), (mid.1 - mid.0).max(0.0));
+    })
+}
+
+/// RMS distance of the tip marker from its mean position in the palm frame, mm.
+fn tip_excursion(problem: &DigitProblem) -> f64 {
     let tips = problem.tips();
     let mean_tip = tips.iter().copied().sum::<DVec3>() / tips.len().max(1) as f64;
-    let tip_excursion_mm = (tips
+    (tips
         .iter()
         .map(|p| (*p - mean_tip).length_squared())
         .sum::<f64>()
         / tips.len().max(1) as f64)
-        .sqrt();
-    // A functionally fit digit's scales minimise the least-squares fit of all its markers,
-    // not this measure: there the check asks only that the measure be sensitive to them.
-    let cost_rise = flatness(
-        problem,
-        &bounds,
-        (s1, s2),
-        cost.total,
-        params.flatness_step,
-        local.is_some(),
-    );
-    let verdict = if !cost.total.is_finite() {
+        .sqrt()
+}
+
+/// Whether the search's scales `(s1, s2)` of digit `d` are determined (see [`Verdict`]).
+#[allow(clippy::too_many_arguments)]
+fn judge(
+    d: Digit,
+    (s1, s2): (f64, f64),
+    cost: &CostTerms,
+    frames: usize,
+    tip_excursion_mm: f64,
+    flexion_range: (f64, f64),
+    cost_rise: f64,
+    params: &CalibrationParams,
+) -> Verdict {
+    if !cost.total.is_finite() {
         undetermined(format!(
             "the measure is not finite at its best point ({s1:.4}, {s2:.4})"
         ))
@@ -210,19 +266,7 @@ pub(super) fn calibrate_digit(
         ))
     } else {
         Verdict::Determined
-    };
-    Ok(DigitCalibration {
-        scales: (s1, s2),
-        segment_lengths_mm: segment_lengths(g, s1, s2),
-        cost,
-        frames_used: frames,
-        flexion_range,
-        tip_excursion_mm,
-        cost_rise,
-        evaluations,
-        verdict,
-        segments: Default::default(),
-    })
+    }
 }
 
 /// Smallest rise of the measure from `best` to its 8 neighbours at `step`

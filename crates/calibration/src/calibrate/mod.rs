@@ -157,41 +157,16 @@ pub fn calibrate(
 
     // Beyond the paper: place the palm frame and fit the digits' geometry functionally
     // when the set allows it.
-    let mut set = markerset.clone();
-    let mut placement = None;
-    let mut s1_placed: Digits<Option<f64>> = Digits::default();
-    let mut along_mm: Vec<(usize, f64)> = Vec::new();
-    let mut geometry_start = start.clone();
-    let mut local: Digits<Option<(f64, f64)>> = Digits::default();
-    if params.place_palm
-        && let Some(p) = palm::place(sequence, &columns, markerset, start)
-    {
-        set = p.markerset;
-        along_mm = p.along_mm;
-        s1_placed = p.placement.s1;
-        geometry_start = p.model;
-        for g in &p.placement.geometry {
-            *local.get_mut(g.digit) = Some(g.scales);
-        }
-        placement = Some(p.placement);
-    }
+    let Functional {
+        mut set,
+        placement,
+        s1_placed,
+        along_mm,
+        model: geometry_start,
+        local,
+    } = functional_placement(sequence, &columns, markerset, start, params);
     let start_model = &geometry_start;
-    // The priors of the measure: the start hand, with a functionally fit digit's own
-    // geometry at its fitted scales as its "average" (so the ratio and length terms are
-    // centred on it).
-    let mut prior_model = start_model.clone();
-    for d in Digit::ALL {
-        if let Some((s1, s2)) = *local.get(d) {
-            let g = prior_model.digits.get_mut(d);
-            g.base_mm = (g.base_mm.0 * s1, g.base_mm.1 * s1, g.base_mm.2 * s1);
-            let s0 = match g.link0_scale {
-                handpose_kinematics::ScaleGroup::S1 => s1,
-                handpose_kinematics::ScaleGroup::S2 => s2,
-            };
-            g.links_mm = (g.links_mm.0 * s0, g.links_mm.1 * s2, g.links_mm.2 * s2);
-            *prior_model.scales.get_mut(d) = (1.0, 1.0);
-        }
-    }
+    let prior_model = prior_model(start_model, &local);
 
     let method = PalmMethod::choose(sequence, &set, start, &columns)?;
     let (poses, palm_marker_frames) = frames::palm_poses(sequence, &columns, &method, start.side);
@@ -238,25 +213,7 @@ pub fn calibrate(
     } else {
         Digit::ALL.iter().map(|&d| run(d)).collect()
     };
-    let mut out = Vec::with_capacity(5);
-    for r in results {
-        out.push(r?);
-    }
-    let mut it = out.into_iter();
-    let mut next = || {
-        it.next().ok_or(CalibrationError::Model(
-            handpose_kinematics::KinematicsError::Internal("digit count"),
-        ))
-    };
-    let digits = Digits {
-        thumb: next()?,
-        index: next()?,
-        middle: next()?,
-        ring: next()?,
-        little: next()?,
-    };
-
-    let mut digits = digits;
+    let mut digits = digits_of(results)?;
     for d in Digit::ALL {
         let has_link = crate::functional::link_marker(&set, d).is_some();
         let geometry = placement
@@ -272,8 +229,115 @@ pub fn calibrate(
             model.set_scale(d, c.scales.0, c.scales.1)?;
         }
     }
-    // Link markers placed in mm get their fraction of the calibrated link.
-    for &(i, mm) in &along_mm {
+    set_link_fractions(&mut set, &model, &along_mm)?;
+    let marker_residuals = marker_residuals(sequence, &columns, &set, &model, &poses)?;
+    Ok(Calibration {
+        model,
+        markerset: set,
+        digits,
+        palm: placement,
+        marker_residuals,
+        palm_frames,
+    })
+}
+
+/// What the functional placement gives the calibration (the set and start model unchanged
+/// when it is not asked for or the set does not allow it).
+struct Functional {
+    /// The marker set, its palm and link markers re-placed.
+    set: MarkerSet,
+    placement: Option<PalmPlacement>,
+    /// The hand's scale for the placed fingers.
+    s1_placed: Digits<Option<f64>>,
+    /// The link markers' places along their links, mm.
+    along_mm: Vec<(usize, f64)>,
+    /// The start model with the fitted digits' geometry.
+    model: HandModel,
+    /// The fitted digits' scales.
+    local: Digits<Option<(f64, f64)>>,
+}
+
+/// Places the palm frame and fits the digits' geometry when `params` ask for it and the set
+/// allows it (see [`crate::palm`]).
+fn functional_placement(
+    sequence: &MarkerSequence,
+    columns: &[Option<usize>],
+    markerset: &MarkerSet,
+    start: &HandModel,
+    params: &CalibrationParams,
+) -> Functional {
+    let mut out = Functional {
+        set: markerset.clone(),
+        placement: None,
+        s1_placed: Digits::default(),
+        along_mm: Vec::new(),
+        model: start.clone(),
+        local: Digits::default(),
+    };
+    if params.place_palm
+        && let Some(p) = palm::place(sequence, columns, markerset, start)
+    {
+        out.set = p.markerset;
+        out.along_mm = p.along_mm;
+        out.s1_placed = p.placement.s1;
+        out.model = p.model;
+        for g in &p.placement.geometry {
+            *out.local.get_mut(g.digit) = Some(g.scales);
+        }
+        out.placement = Some(p.placement);
+    }
+    out
+}
+
+/// The priors of the measure: the start hand, with a functionally fit digit's own geometry
+/// at its fitted scales as its "average" (so the ratio and length terms are centred on it).
+fn prior_model(start_model: &HandModel, local: &Digits<Option<(f64, f64)>>) -> HandModel {
+    let mut prior_model = start_model.clone();
+    for d in Digit::ALL {
+        if let Some((s1, s2)) = *local.get(d) {
+            let g = prior_model.digits.get_mut(d);
+            g.base_mm = (g.base_mm.0 * s1, g.base_mm.1 * s1, g.base_mm.2 * s1);
+            let s0 = match g.link0_scale {
+                handpose_kinematics::ScaleGroup::S1 => s1,
+                handpose_kinematics::ScaleGroup::S2 => s2,
+            };
+            g.links_mm = (g.links_mm.0 * s0, g.links_mm.1 * s2, g.links_mm.2 * s2);
+            *prior_model.scales.get_mut(d) = (1.0, 1.0);
+        }
+    }
+    prior_model
+}
+
+/// The five digits' results in digit order, the first error if any.
+fn digits_of(
+    results: Vec<Result<DigitCalibration, CalibrationError>>,
+) -> Result<Digits<DigitCalibration>, CalibrationError> {
+    let mut out = Vec::with_capacity(5);
+    for r in results {
+        out.push(r?);
+    }
+    let mut it = out.into_iter();
+    let mut next = || {
+        it.next().ok_or(CalibrationError::Model(
+            handpose_kinematics::KinematicsError::Internal("digit count"),
+        ))
+    };
+    Ok(Digits {
+        thumb: next()?,
+        index: next()?,
+        middle: next()?,
+        ring: next()?,
+        little: next()?,
+    })
+}
+
+/// Link markers placed in mm get their fraction of the calibrated link.
+fn set_link_fractions(
+    set: &mut MarkerSet,
+    model: &HandModel,
+    along_mm: &[(usize, f64)],
+) -> Result<(), CalibrationError> {
+    for &(i, mm) in along_mm {
         if let Attachment::Link {
             digit,
             link,
@@ -293,15 +357,7 @@ pub fn calibrate(
             }
         }
     }
-    let marker_residuals = marker_residuals(sequence, &columns, &set, &model, &poses, params)?;
-    Ok(Calibration {
-        model,
-        markerset: set,
-        digits,
-        palm: placement,
-        marker_residuals,
-        palm_frames,
-    })
+    Ok(())
 }
 
 /// The paper's accuracy measure `E(i) = ½ Σ_j |l'_ij − l_ij| / l_ij` (§5a) of digit `d`:

@@ -6,9 +6,9 @@ use handpose_kinematics::{
 };
 use handpose_markers::MarkerSequence;
 
+use crate::CalibrationError;
 use crate::frames::{self};
 use crate::functional::{ChainPoint, fit_posture, solve_frame};
-use crate::{CalibrationError, CalibrationParams};
 
 use super::MarkerResidual;
 
@@ -22,7 +22,6 @@ pub(super) fn marker_residuals(
     set: &MarkerSet,
     model: &HandModel,
     poses: &[Option<WristPose>],
-    params: &CalibrationParams,
 ) -> Result<Vec<MarkerResidual>, CalibrationError> {
     let side = model.side;
     let mut chains = Vec::with_capacity(5);
@@ -32,8 +31,58 @@ pub(super) fn marker_residuals(
     }
     let mut acc: Vec<(f64, f64, usize)> = vec![(0.0, 0.0, 0); set.markers.len()];
     let tips: Vec<Option<usize>> = Digit::ALL.iter().map(|&d| set.tip_of(d)).collect();
-    // Per digit: its link markers (set index, place on the chain).
-    let links: Vec<Vec<(usize, ChainPoint)>> = Digit::ALL
+    let links = link_points(set, &chains);
+    let mut previous: [Option<DigitAngles>; 5] = [None; 5];
+    let mut points = Vec::new();
+    for (k, pose) in poses.iter().enumerate() {
+        let Some(pose) = pose else {
+            previous = [None; 5];
+            continue;
+        };
+        let mut angles: [Option<DigitAngles>; 5] = [None; 5];
+        for d in Digit::ALL {
+            let tip = tips[d.index()]
+                .and_then(|t| frames::sample(seq, k, columns[t]))
+                .map(|w| frames::to_palm(side, pose, w));
+            points.clear();
+            for &(i, p) in &links[d.index()] {
+                if let Some(w) = frames::sample(seq, k, columns[i]) {
+                    points.push((p, frames::to_palm(side, pose, w)));
+                }
+            }
+            angles[d.index()] =
+                digit_posture(&chains[d.index()], &mut points, tip, previous[d.index()]);
+        }
+        previous = angles;
+        for (i, m) in set.markers.iter().enumerate() {
+            let Some(w) = frames::sample(seq, k, columns[i]) else {
+                continue;
+            };
+            let e = marker_error(&m.attach, &chains, &angles, side, pose, w);
+            if let Some(e) = e {
+                let a = &mut acc[i];
+                a.0 += e;
+                a.1 = a.1.max(e);
+                a.2 += 1;
+            }
+        }
+    }
+    Ok(set
+        .markers
+        .iter()
+        .zip(acc)
+        .map(|(m, (sum, max, n))| MarkerResidual {
+            name: m.name.clone(),
+            mean_mm: if n > 0 { sum / n as f64 } else { f64::NAN },
+            max_mm: if n > 0 { max } else { f64::NAN },
+            frames: n,
+        })
+        .collect())
+}
+
+/// Per digit: its link markers (set index, place on the chain).
+fn link_points(set: &MarkerSet, chains: &[DigitChain]) -> Vec<Vec<(usize, ChainPoint)>> {
+    Digit::ALL
         .iter()
         .map(|&d| {
             let c = &chains[d.index()];
@@ -57,91 +106,67 @@ pub(super) fn marker_residuals(
                 })
                 .collect()
         })
-        .collect();
-    let mut previous: [Option<DigitAngles>; 5] = [None; 5];
-    let mut points = Vec::new();
-    for (k, pose) in poses.iter().enumerate() {
-        let Some(pose) = pose else {
-            previous = [None; 5];
-            continue;
-        };
-        let mut angles: [Option<DigitAngles>; 5] = [None; 5];
-        for d in Digit::ALL {
-            let c = &chains[d.index()];
-            points.clear();
-            for &(i, p) in &links[d.index()] {
-                if let Some(w) = frames::sample(seq, k, columns[i]) {
-                    points.push((p, frames::to_palm(side, pose, w)));
-                }
-            }
-            let tip = tips[d.index()]
-                .and_then(|t| frames::sample(seq, k, columns[t]))
-                .map(|w| frames::to_palm(side, pose, w));
-            let start = match tip {
-                Some(t) => {
-                    let first = points.first().map(|&(p, q)| (p, q));
-                    let marker = match first {
-                        Some((ChainPoint::Link(l, a, b), _)) => (l, a, b),
-                        _ => (0, 0.0, 0.0),
-                    };
-                    let Some((a, ..)) = solve_frame(c, marker, t, first.map(|f| f.1)) else {
-                        continue;
-                    };
-                    points.push((ChainPoint::Tip, t));
-                    a
-                }
-                None if points.is_empty() => continue,
-                None => previous[d.index()].unwrap_or_else(|| c.rest()),
+        .collect()
+}
+
+/// A digit's posture in one frame from its seen link markers `points` and tip `tip` (palm
+/// frame): the least-squares fit of all of them, started from the tip's inverse kinematics
+/// when the tip is seen and from `previous` (else the rest posture) otherwise. `None` when
+/// nothing is seen or the tip's inverse kinematics fails.
+fn digit_posture(
+    c: &DigitChain,
+    points: &mut Vec<(ChainPoint, DVec3)>,
+    tip: Option<DVec3>,
+    previous: Option<DigitAngles>,
+) -> Option<DigitAngles> {
+    let start = match tip {
+        Some(t) => {
+            let first = points.first().map(|&(p, q)| (p, q));
+            let marker = match first {
+                Some((ChainPoint::Link(l, a, b), _)) => (l, a, b),
+                _ => (0, 0.0, 0.0),
             };
-            let _ = params;
-            angles[d.index()] = Some(if points.len() > 1 || tip.is_none() {
-                fit_posture(c, &points, &start)
-            } else {
-                start
-            });
+            let (a, ..) = solve_frame(c, marker, t, first.map(|f| f.1))?;
+            points.push((ChainPoint::Tip, t));
+            a
         }
-        previous = angles;
-        for (i, m) in set.markers.iter().enumerate() {
-            let Some(w) = frames::sample(seq, k, columns[i]) else {
-                continue;
-            };
-            let e = match m.attach {
-                Attachment::Palm { position_mm: p } => {
-                    let q = pose.to_world(side.mirror(DVec3::new(p.0, p.1, p.2)));
-                    Some((q - w).length())
-                }
-                Attachment::Tip(d) => angles[d.index()].map(|a| {
-                    (chains[d.index()].tip_marker(&a) - frames::to_palm(side, pose, w)).length()
-                }),
-                Attachment::Link {
-                    digit,
-                    link,
-                    along_fraction,
-                    dorsal_mm,
-                } => angles[digit.index()].map(|a| {
-                    let c = &chains[digit.index()];
-                    let along = along_fraction * c.links()[link.min(2)];
-                    let q = c.link_point(&a, link, along, dorsal_mm);
-                    (q - frames::to_palm(side, pose, w)).length()
-                }),
-            };
-            if let Some(e) = e {
-                let a = &mut acc[i];
-                a.0 += e;
-                a.1 = a.1.max(e);
-                a.2 += 1;
-            }
+        None if points.is_empty() => return None,
+        None => previous.unwrap_or_else(|| c.rest()),
+    };
+    Some(if points.len() > 1 || tip.is_none() {
+        fit_posture(c, points, &start)
+    } else {
+        start
+    })
+}
+
+/// Distance of a marker's observation `w` (world) from the model's marker at the frame's
+/// palm pose and digit angles, mm; `None` when its digit has no posture.
+fn marker_error(
+    attach: &Attachment,
+    chains: &[DigitChain],
+    angles: &[Option<DigitAngles>; 5],
+    side: handpose_kinematics::Side,
+    pose: &WristPose,
+    w: DVec3,
+) -> Option<f64> {
+    match *attach {
+        Attachment::Palm { position_mm: p } => {
+            let q = pose.to_world(side.mirror(DVec3::new(p.0, p.1, p.2)));
+            Some((q - w).length())
         }
+        Attachment::Tip(d) => angles[d.index()]
+            .map(|a| (chains[d.index()].tip_marker(&a) - frames::to_palm(side, pose, w)).length()),
+        Attachment::Link {
+            digit,
+            link,
+            along_fraction,
+            dorsal_mm,
+        } => angles[digit.index()].map(|a| {
+            let c = &chains[digit.index()];
+            let along = along_fraction * c.links()[link.min(2)];
+            let q = c.link_point(&a, link, along, dorsal_mm);
+            (q - frames::to_palm(side, pose, w)).length()
+        }),
     }
-    Ok(set
-        .markers
-        .iter()
-        .zip(acc)
-        .map(|(m, (sum, max, n))| MarkerResidual {
-            name: m.name.clone(),
-            mean_mm: if n > 0 { sum / n as f64 } else { f64::NAN },
-            max_mm: if n > 0 { max } else { f64::NAN },
-            frames: n,
-        })
-        .collect())
 }
