@@ -271,18 +271,8 @@ pub(crate) fn place(
     let mut s1 = Digits::default();
     let mut centres = Vec::new();
     for f in found {
-        let (centre, radius, crms, arc) = f.circle;
         *s1.get_mut(f.digit) = Some(sigma);
-        centres.push(CentreFit {
-            digit: f.digit,
-            marker: set.markers[f.marker].name.clone(),
-            centre_mm: to_palm(centre),
-            radius_mm: radius,
-            rms_mm: crms,
-            arc_deg: arc,
-            frames: f.frames,
-            shape: CentreShape::Circle,
-        });
+        centres.push(centre_fit(&f, set, to_palm));
         let palm_fit = f.report.fit.transformed(inv, -(inv * pose.translation));
         fits.push((f.digit, f.marker, palm_fit, f.report, f.spread));
     }
@@ -495,4 +485,19 @@ fn replace_palm_markers(
         palm_positions.push((markerset.markers[i].name.clone(), p));
     }
     palm_positions
+}
+
+/// A finger's MCP centre (its link marker's circle) in the palm frame (`to_palm`).
+fn centre_fit(f: &FingerFit, set: &MarkerSet, to_palm: impl Fn(DVec3) -> DVec3) -> CentreFit {
+    let (centre, radius, crms, arc) = f.circle;
+    CentreFit {
+        digit: f.digit,
+        marker: set.markers[f.marker].name.clone(),
+        centre_mm: to_palm(centre),
+        radius_mm: radius,
+        rms_mm: crms,
+        arc_deg: arc,
+        frames: f.frames,
+        shape: CentreShape::Circle,
+    }
 }
