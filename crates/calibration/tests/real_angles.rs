@@ -7,8 +7,9 @@
 //!
 //! Measured on the full recording (the same checks on `track`'s `joints.csv` before this
 //! change: see docs/results.md; after: the bounds below). The target (none of each) is
-//! not met: the thumb's CMC flexion sits at its −20° limit, fingers' PIP at 0° and the ring
-//! finger's MCP at 90° and abduction at ±20° in runs, and most spikes (the ring finger's at frames 876–883) follow one-frame jumps of the
+//! not met: the thumb's CMC flexion sits at its −20° limit and the ring
+//! finger's MCP at 90° and abduction at ±20° in runs (the fingers' PIP no longer sits at
+//! 0°: its lower limit is the calibration's observed range, down to −15°), and most spikes (the ring finger's at frames 876–883) follow one-frame jumps of the
 //! real ring link marker's reconstruction (3–7 mm, its distance to the tip 58 ↔ 62 mm).
 
 use std::path::{Path, PathBuf};
@@ -129,10 +130,11 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
-// Measured: full recording 1645, 27, 5; excerpt 340, 3, 6.
-const STUCK_BOUND: usize = 1810;
+// Measured: full recording 1073, 27, 2 (before the fingers' PIP lower limit came from the
+// data: 1656, 26, 2); excerpt 70, 4, 4 (before: 340, 3, 4).
+const STUCK_BOUND: usize = 1180;
 const SPIKE_BOUND: usize = 30;
-const JUMP_BOUND: usize = 6;
-const EXCERPT_STUCK_BOUND: usize = 374;
-const EXCERPT_SPIKE_BOUND: usize = 4;
-const EXCERPT_JUMP_BOUND: usize = 6;
+const JUMP_BOUND: usize = 3;
+const EXCERPT_STUCK_BOUND: usize = 77;
+const EXCERPT_SPIKE_BOUND: usize = 5;
+const EXCERPT_JUMP_BOUND: usize = 5;

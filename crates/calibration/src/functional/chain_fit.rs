@@ -386,7 +386,7 @@ impl Problem<'_> {
 /// same way, about its flexion axis at the extended frames' abduction, freed
 /// `thumb_cmc_flex` from its −20° limit on the real recording but cost the unlabeled
 /// identification of the decimated excerpt 0.7 % (issue #10): not done.)
-fn zero_base_flexion(fit: &mut ChainFit, theta: &[[f64; 3]]) {
+fn zero_base_flexion(fit: &mut ChainFit, theta: &[[f64; 3]]) -> f64 {
     let m = theta.len();
     let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
     base.sort_by(f64::total_cmp);
@@ -397,7 +397,33 @@ fn zero_base_flexion(fit: &mut ChainFit, theta: &[[f64; 3]]) {
         let (u0, n) = (fit.u0, fit.n);
         fit.u0 = (u0 * cz - n * sz).normalize();
         fit.n = (u0 * sz + n * cz).normalize();
+        zero
+    } else {
+        0.0
     }
+}
+
+/// How far below the average hand's lower limits the fit lets the thumb's CMC flexion and
+/// a finger's middle (PIP) flexion go, degrees. The average thumb's CMC zero is not this
+/// subject's (its placement is the average's with the hand), and a glove's extended finger
+/// shows the PIP and DIP (coupled to it) a few degrees hyperextended: clamping the fit at
+/// the average's limits held these DOF at the limit in whole grasps (issue #10). The
+/// calibrated model's lower limit is the observed range's ([`FitReport::observed_low`]),
+/// never below the average's by more than this.
+pub(crate) const LOWER_SLACK_DEG: (f64, f64) = (0.0, 15.0);
+
+/// Quantile of the fitted angles that [`FitReport::observed_low`] reports.
+const LOW_QUANTILE: f64 = 0.002;
+
+/// `template` with the lower limits the fit uses (see [`LOWER_SLACK_DEG`]).
+fn relaxed(template: &DigitGeometry, thumb_like: bool) -> DigitGeometry {
+    let mut g = *template;
+    if thumb_like {
+        g.limits.base_flex_deg.0 -= LOWER_SLACK_DEG.0;
+    } else {
+        g.limits.mid_flex_deg.0 -= LOWER_SLACK_DEG.1;
+    }
+    g
 }
 
 /// Fits the geometry of `digit` to its observations, from `init`: a bundle adjustment of
@@ -413,6 +439,7 @@ pub(crate) fn fit_chain(
     min_frames: usize,
     opts: FitOptions,
 ) -> Option<FitReport> {
+    let template = &relaxed(template, opts.thumb_like);
     let max_frames = opts.max_frames;
     let usable: Vec<(DVec3, DVec3)> = obs
         .tip
@@ -470,10 +497,18 @@ pub(crate) fn fit_chain(
         link_sum += (p[1] - l).length();
     }
     let data_cost = problem.total(&x, &theta)? - problem.prior_cost(&x);
-    if !opts.thumb_like {
-        zero_base_flexion(&mut fit, &theta);
-    }
+    let zero = if opts.thumb_like {
+        0.0
+    } else {
+        zero_base_flexion(&mut fit, &theta)
+    };
+    let low = |j: usize, shift: f64| {
+        let mut v: Vec<f64> = theta.iter().map(|t| t[j] - shift).collect();
+        v.sort_by(f64::total_cmp);
+        v[((LOW_QUANTILE * m as f64) as usize).min(m - 1)]
+    };
     Some(FitReport {
+        observed_low: (low(1, zero), low(2, 0.0)),
         fit,
         cost_per_frame: data_cost / m as f64,
         link_mean_mm: link_sum / m as f64,

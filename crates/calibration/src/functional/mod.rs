@@ -19,7 +19,7 @@ use handpose_kinematics::model::TipMarker;
 use handpose_kinematics::{Attachment, Digit, DigitGeometry, MarkerSet, ScaleGroup};
 use handpose_tls::nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
-pub(crate) use chain_fit::fit_chain;
+pub(crate) use chain_fit::{LOWER_SLACK_DEG, fit_chain};
 pub(crate) use init::init_finger;
 pub(crate) use posture::{ChainPoint, fit_posture, solve_frame};
 
@@ -99,6 +99,9 @@ pub(crate) struct FitReport {
     pub(crate) tip_mean_mm: f64,
     /// Frames used by the fit.
     pub(crate) frames: usize,
+    /// Low quantiles of the fitted base flexion (at the fit's zero) and middle flexion over
+    /// the frames, radians: the observed range's lower end.
+    pub(crate) observed_low: (f64, f64),
 }
 
 fn na(v: DVec3) -> Vector3<f64> {

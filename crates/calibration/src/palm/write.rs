@@ -1,7 +1,7 @@
 //! The model written from the placement's fits: each digit's geometry and scales, and its
 //! link marker's place.
 
-use handpose_kinematics::{Attachment, Digit, DigitChain, HandModel, MarkerSet};
+use handpose_kinematics::{Attachment, Digit, DigitChain, DigitGeometry, HandModel, MarkerSet};
 
 use crate::functional::{self, ChainFit, FitReport};
 
@@ -34,10 +34,11 @@ pub(super) fn write_model(
                 ),
             )
         };
-        let Some((g, scales)) = functional::to_model(g0, &f) else {
+        let Some((mut g, scales)) = functional::to_model(g0, &f) else {
             rejected.push(invalid());
             continue;
         };
+        observed_lower_limits(&mut g, d, rep.observed_low);
         let mut trial = placed.clone();
         *trial.digits.get_mut(d) = g;
         *trial.scales.get_mut(d) = scales;
@@ -81,4 +82,66 @@ pub(super) fn write_model(
     }
     geometry.sort_by_key(|g| g.digit.index());
     (placed, along_mm, geometry)
+}
+
+/// Margin below the observed lower end of an angle at which the calibrated model's lower
+/// limit is set, degrees.
+const LIMIT_MARGIN_DEG: f64 = 3.0;
+
+/// The calibrated lower limits of the thumb's CMC flexion and a finger's middle flexion:
+/// the average hand's unless the fit observed the digit beyond them (see
+/// [`functional::LOWER_SLACK_DEG`]).
+fn observed_lower_limits(g: &mut DigitGeometry, d: Digit, observed_low: (f64, f64)) {
+    let set = |lim: &mut (f64, f64), observed: f64, slack: f64| {
+        let want = observed.to_degrees() - LIMIT_MARGIN_DEG;
+        if want.is_finite() && want < lim.0 {
+            lim.0 = want.max(lim.0 - slack);
+        }
+    };
+    let slack = functional::LOWER_SLACK_DEG;
+    if d.is_thumb() {
+        set(&mut g.limits.base_flex_deg, observed_low.0, slack.0);
+    } else {
+        set(&mut g.limits.mid_flex_deg, observed_low.1, slack.1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limits(d: Digit, observed_low_deg: (f64, f64)) -> DigitGeometry {
+        let mut g = *HandModel::average_right().digits.get(d);
+        let low = (
+            observed_low_deg.0.to_radians(),
+            observed_low_deg.1.to_radians(),
+        );
+        observed_lower_limits(&mut g, d, low);
+        g
+    }
+
+    #[test]
+    fn a_finger_pip_limit_follows_the_observed_hyperextension_within_the_slack() {
+        let avg = *HandModel::average_right().digits.get(Digit::Ring);
+        // Observed within the average's range: unchanged.
+        let g = limits(Digit::Ring, (-5.0, 4.0));
+        assert_eq!(g.limits, avg.limits);
+        // Observed 8° hyperextended: the limit 3° beyond it.
+        let g = limits(Digit::Ring, (-5.0, -8.0));
+        assert!((g.limits.mid_flex_deg.0 - (-11.0)).abs() < 1e-9);
+        assert_eq!(g.limits.base_flex_deg, avg.limits.base_flex_deg);
+        // Far beyond: at most the slack below the average's.
+        let g = limits(Digit::Ring, (-5.0, -60.0));
+        let floor = avg.limits.mid_flex_deg.0 - functional::LOWER_SLACK_DEG.1;
+        assert!((g.limits.mid_flex_deg.0 - floor).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_thumb_cmc_limit_moves_only_within_its_slack() {
+        let avg = *HandModel::average_right().digits.get(Digit::Thumb);
+        let g = limits(Digit::Thumb, (-70.0, -30.0));
+        let floor = avg.limits.base_flex_deg.0 - functional::LOWER_SLACK_DEG.0;
+        assert!(g.limits.base_flex_deg.0 >= floor - 1e-9);
+        assert_eq!(g.limits.mid_flex_deg, avg.limits.mid_flex_deg);
+    }
 }
