@@ -19,8 +19,13 @@ use nalgebra::{DMatrix, DVector};
 /// Ridge parameter λ, mm² (added to the diagonal of the inputs' covariance).
 const RIDGE_MM2: f64 = 0.1;
 
-/// Training frames a regression needs beyond three per input coordinate.
-const MIN_FRAMES: f64 = 20.0;
+/// Training frames a regression needs: its input coordinates less this many (at least
+/// one; the ridge keeps the system solvable with fewer frames than inputs). On the real
+/// recording with injected gaps at 10 Hz (seeds 0–9) requiring 20 frames *more* than the
+/// inputs gave 2.88 mm, as many 2.64, 20 fewer 2.39 and one 2.47: early in a file the
+/// young regression corrected at the last sighting still beats the blend of the model and
+/// the own path it falls back on (docs/results.md, issue #11).
+const FRAMES_BELOW_INPUTS: f64 = 20.0;
 
 /// A cached regression in continued use (a marker staying hidden) is refit once this many
 /// more of its training frames have been accumulated (or their count has grown by a
@@ -206,7 +211,7 @@ impl SubjectModel {
             .filter(|&k| mask & (1 << k) != 0)
             .collect();
         let p = 3 * vis.len();
-        if have < (p as f64 + MIN_FRAMES).max(1.0) {
+        if have < (p as f64 - FRAMES_BELOW_INPUTS).max(1.0) {
             return None;
         }
         let rows: Vec<usize> = vis
@@ -284,15 +289,12 @@ mod tests {
         let mut m = SubjectModel::new(vec![0, 1, 2, 3]);
         let mut cache = SubjectCache::default();
         let mut out = vec![None; 4];
-        for k in 0..20 {
-            m.learn(&frame(k));
-        }
         let mut probe = frame(500);
         let truth = probe[3].unwrap();
         probe[3] = None;
         m.predict(&mut cache, &probe, &mut out);
-        assert!(out[3].is_none(), "predicted too early");
-        for k in 20..400 {
+        assert!(out[3].is_none(), "predicted with nothing learned");
+        for k in 0..400 {
             m.learn(&frame(k));
         }
         m.predict(&mut cache, &probe, &mut out);
