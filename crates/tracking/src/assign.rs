@@ -186,8 +186,33 @@ impl Hungarian {
         if n == 0 || m == 0 {
             return;
         }
-        let ghost = sanitize_unassigned(ghost_cost);
         let cols = m + n;
+        self.fill(n, m, cost, gate, occluded_cost, ghost_cost);
+        if !self.augment(n, cols) {
+            return;
+        }
+        for j in 1..=m {
+            let i = self.p[j];
+            if i > 0 {
+                out[i - 1] = Some(j - 1);
+            }
+        }
+    }
+
+    /// The reduced cost matrix of [`Hungarian::solve`] into `self.a` (`n` rows, `m + n`
+    /// columns): a real column costs `cost − ghost` inside the gate, every dummy column the
+    /// row's occlusion cost.
+    fn fill(
+        &mut self,
+        n: usize,
+        m: usize,
+        cost: impl Fn(usize, usize) -> f64,
+        gate: f64,
+        occluded_cost: impl Fn(usize) -> f64,
+        ghost_cost: f64,
+    ) {
+        let cols = m + n;
+        let ghost = sanitize_unassigned(ghost_cost);
         // 1-based rows and columns as in the classical formulation; row 0 / column 0 are virtual.
         self.a.clear();
         self.a.resize(n * cols, f64::INFINITY);
@@ -206,6 +231,12 @@ impl Hungarian {
                 *r = occ;
             }
         }
+    }
+
+    /// The shortest-augmenting-path passes over `self.a` (`n` rows, `cols` columns): the
+    /// column of each row into `self.p`. `false` if a row found no column (cannot happen
+    /// with finite dummy columns).
+    fn augment(&mut self, n: usize, cols: usize) -> bool {
         let inf = f64::INFINITY;
         self.u.clear();
         self.u.resize(n + 1, 0.0);
@@ -243,7 +274,7 @@ impl Hungarian {
                 }
                 if j1 == 0 {
                     // Cannot happen (dummy columns are finite); leave the row unassigned.
-                    return;
+                    return false;
                 }
                 for j in 0..=cols {
                     if self.used[j] {
@@ -267,12 +298,7 @@ impl Hungarian {
                 }
             }
         }
-        for j in 1..=m {
-            let i = self.p[j];
-            if i > 0 {
-                out[i - 1] = Some(j - 1);
-            }
-        }
+        true
     }
 }
 

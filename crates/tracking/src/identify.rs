@@ -40,44 +40,18 @@ pub(crate) fn identify(
     let n = c.len();
     let m = points.len();
     let cfg = &c.config;
-    s.pred_world.clear();
-    for (i, t) in st.markers.iter().enumerate() {
-        let p = if t.seen && now - st.time <= cfg.world_track_max_interval_s {
-            t.world[1] + t.vel * (now - st.time)
-        } else if t.seen {
-            c.predicted_world(i, wrist_seen, digits, t.offset)
-        } else {
-            c.predicted_world(i, wrist_hidden, digits, t.offset)
-        };
-        s.pred_world.push(p);
-    }
-    let costs = &mut s.costs;
-    costs.clear();
-    costs.resize(n * m, f64::INFINITY);
+    predict_world(
+        c,
+        st,
+        wrist_seen,
+        wrist_hidden,
+        digits,
+        now,
+        &mut s.pred_world,
+    );
+    fill_costs(c, st, points, &s.pred_world, &mut s.costs);
     let gate = cfg.gate_mm;
     let ghost_cost = cfg.ghost_cost_mm;
-    let scale = cfg.coherence_scale_mm;
-    let weights = cfg.coherence_weights;
-    for (i, t) in st.markers.iter().enumerate() {
-        let path = (t.valid >= 2).then_some((t.world[0], t.world[1]));
-        for (j, p) in points.iter().enumerate() {
-            let p = DVec3::from_array(*p);
-            let d = (p - s.pred_world[i]).length();
-            if d > gate {
-                continue;
-            }
-            let mut cost = d;
-            if scale > 0.0
-                && let Some((a, b)) = path
-            {
-                let psi = coherence_of_steps((b - a).to_array(), (p - b).to_array(), weights);
-                if psi.is_finite() {
-                    cost += scale * psi;
-                }
-            }
-            costs[i * m + j] = cost;
-        }
-    }
     // A marker seen in the last frame costs `ghost_cost` to lose; one already hidden
     // `hidden_cost_mm` to stay hidden.
     let hidden_cost = cfg.hidden_cost_mm;
@@ -121,6 +95,72 @@ pub(crate) fn identify(
         }
     }
     out.truncate(n);
+}
+
+/// Every marker's predicted world position for the identification into `out`: a marker
+/// seen in the last frame on its own world track (within
+/// [`TrackerConfig::world_track_max_interval_s`](crate::TrackerConfig::world_track_max_interval_s)), else the model at
+/// `digits` in the palm frame `wrist_seen` (seen last frame) or `wrist_hidden` (hidden).
+fn predict_world(
+    c: &Compiled,
+    st: &State,
+    wrist_seen: &WristPose,
+    wrist_hidden: &WristPose,
+    digits: &[DigitAngles; 5],
+    now: f64,
+    out: &mut Vec<DVec3>,
+) {
+    let cfg = &c.config;
+    out.clear();
+    for (i, t) in st.markers.iter().enumerate() {
+        let p = if t.seen && now - st.time <= cfg.world_track_max_interval_s {
+            t.world[1] + t.vel * (now - st.time)
+        } else if t.seen {
+            c.predicted_world(i, wrist_seen, digits, t.offset)
+        } else {
+            c.predicted_world(i, wrist_hidden, digits, t.offset)
+        };
+        out.push(p);
+    }
+}
+
+/// The marker × point costs (row-major, `∞` outside the gate) into `costs`: the distance
+/// to the marker's prediction `pred_world`, plus the path coherence of the step to the
+/// point times [`TrackerConfig::coherence_scale_mm`](crate::TrackerConfig::coherence_scale_mm).
+fn fill_costs(
+    c: &Compiled,
+    st: &State,
+    points: &[[f64; 3]],
+    pred_world: &[DVec3],
+    costs: &mut Vec<f64>,
+) {
+    let cfg = &c.config;
+    let m = points.len();
+    costs.clear();
+    costs.resize(c.len() * m, f64::INFINITY);
+    let gate = cfg.gate_mm;
+    let scale = cfg.coherence_scale_mm;
+    let weights = cfg.coherence_weights;
+    for (i, t) in st.markers.iter().enumerate() {
+        let path = (t.valid >= 2).then_some((t.world[0], t.world[1]));
+        for (j, p) in points.iter().enumerate() {
+            let p = DVec3::from_array(*p);
+            let d = (p - pred_world[i]).length();
+            if d > gate {
+                continue;
+            }
+            let mut cost = d;
+            if scale > 0.0
+                && let Some((a, b)) = path
+            {
+                let psi = coherence_of_steps((b - a).to_array(), (p - b).to_array(), weights);
+                if psi.is_finite() {
+                    cost += scale * psi;
+                }
+            }
+            costs[i * m + j] = cost;
+        }
+    }
 }
 
 /// After a first identification, the wrist fit to the identified palm markers (rigid

@@ -155,6 +155,7 @@ mod estimate;
 mod fit;
 mod glitch;
 mod identify;
+mod markers;
 mod occlusion;
 mod reacquire;
 mod sequence;

@@ -2,21 +2,21 @@
 //! working memory, and the frame as a sequence of named stages.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, Hand, HandModel, MarkerSet, Posture, WristPose};
+use handpose_kinematics::{DigitAngles, Hand, HandModel, MarkerSet, Posture, WristPose};
 
-use crate::compiled::{Compiled, Kind};
+use crate::compiled::Compiled;
 use crate::config::TrackerConfig;
-use crate::digit::{MAX_DIGIT_MARKERS, positions};
 use crate::error::TrackingError;
-use crate::estimate::{Event, MarkerEstimate, MarkerStatus, PoseEstimate, WristSource};
+use crate::estimate::{Event, PoseEstimate, WristSource};
 use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
 use crate::glitch::reject_glitches;
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
+use crate::markers::{Support, estimate_markers, fit_error, model_markers};
 use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
 use crate::reacquire;
-use crate::state::{FrameFit, State, offset_of};
+use crate::state::{FrameFit, State};
 use crate::subject::SubjectCache;
-use crate::verify::{Frame, SUSPECT_MM, VerifyScratch, verify};
+use crate::verify::{Frame, VerifyScratch, verify};
 
 /// Most points accepted in one unlabeled frame.
 pub const MAX_POINTS: usize = 10_000;
@@ -34,7 +34,7 @@ struct Input {
 
 /// Working memory of the stages (no meaning between frames).
 #[derive(Debug, Clone, Default)]
-struct Scratch {
+pub(crate) struct Scratch {
     identify: IdentifyScratch,
     verify: VerifyScratch,
     fit: FitScratch,
@@ -42,11 +42,11 @@ struct Scratch {
     obs_palm: Vec<Option<DVec3>>,
     /// Every marker of the set at the frame's fitted posture, right-hand palm frame,
     /// without offsets.
-    marker_palm: Vec<DVec3>,
+    pub(crate) marker_palm: Vec<DVec3>,
     /// Every marker's reported world position (observed or predicted).
-    estimated_world: Vec<DVec3>,
+    pub(crate) estimated_world: Vec<DVec3>,
     /// Per hidden digit marker: its predicted palm-frame position.
-    hidden_palm: Vec<Option<DVec3>>,
+    pub(crate) hidden_palm: Vec<Option<DVec3>>,
     /// Per hidden digit marker: the subject regression's prediction and variance.
     subject: Vec<Option<(DVec3, f64)>>,
     subject_cache: SubjectCache,
@@ -418,47 +418,7 @@ fn step(
     );
     let mut fit = fit_digits(c, st, &s.obs_palm, &pred.digits, &mut s.fit)?;
     model_markers(c, &fit, &mut s.marker_palm);
-    match st {
-        Some(st) => {
-            predict_hidden(
-                c,
-                st,
-                &mut s.subject_cache,
-                time_s,
-                &s.obs_palm,
-                &s.marker_palm,
-                &mut s.judge_tmp,
-                &mut s.subject,
-                &mut s.subject_offset,
-                &mut s.hidden_palm,
-            );
-            refit_hidden(
-                c,
-                Some(st),
-                &s.obs_palm,
-                &s.hidden_palm,
-                &mut fit,
-                &mut s.fit,
-            );
-            model_markers(c, &fit, &mut s.marker_palm);
-            judge_sources(
-                c,
-                st,
-                &mut s.subject_cache,
-                time_s,
-                &s.obs_palm,
-                &pred.digits,
-                &mut s.judge_tmp,
-                &mut s.judged,
-            );
-        }
-        None => {
-            s.hidden_palm.clear();
-            s.hidden_palm.resize(c.len(), None);
-            s.judged.clear();
-            s.subject_offset.clear();
-        }
-    }
+    predict_stage(c, st, time_s, &pred.digits, &mut fit, s);
     let posture = Posture {
         wrist,
         digits: fit.digits,
@@ -497,139 +457,51 @@ fn step(
     })
 }
 
-/// Every marker of the set at the fitted posture (right-hand palm frame, no offsets) into
-/// `out`: the predictions of the hidden markers, the fit error and the offsets use them.
-fn model_markers(c: &Compiled, fit: &DigitsFit, out: &mut Vec<DVec3>) {
-    out.clear();
-    out.extend(c.kinds.iter().map(|&k| match k {
-        Kind::Palm(p) => p,
-        Kind::Digit(..) => DVec3::ZERO,
-    }));
-    for d in Digit::ALL {
-        let di = d.index();
-        let pos = fit.final_pos[di].unwrap_or_else(|| {
-            let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
-            positions(
-                c.hand.chain(d),
-                &fit.digits[di],
-                &c.digit_points[di],
-                &mut pos,
-            );
-            pos
-        });
-        for (&i, p) in c.digit_markers[di].iter().zip(&pos) {
-            out[i] = *p;
-        }
-    }
-}
-
-/// When a hidden marker is still reported: the wrist and (for a digit marker) its digit
-/// observed within the last `limit` seconds.
-struct Support {
-    time_s: f64,
-    limit: f64,
-    wrist_fit_time: Option<f64>,
-    digit_obs_time: [Option<f64>; 5],
-}
-
-impl Support {
-    fn recent(&self, t: Option<f64>) -> bool {
-        t.is_some_and(|t| self.time_s - t <= self.limit)
-    }
-
-    fn supports(&self, k: Kind) -> bool {
-        match k {
-            Kind::Palm(_) => self.recent(self.wrist_fit_time),
-            Kind::Digit(d, _) => {
-                self.recent(self.wrist_fit_time) && self.recent(self.digit_obs_time[d.index()])
-            }
-        }
-    }
-}
-
-/// Stage *markers*: every marker's estimate (observed, predicted at the fitted posture plus
-/// its offset, or missing) and the disappear/reappear events. Writes the reported world
-/// positions into `s.estimated_world`.
-fn estimate_markers(
+/// Stage *predict hidden markers* (with a state): the hidden digit markers predicted
+/// ([`predict_hidden`]), the digits with a hidden tip re-fit to them ([`refit_hidden`]),
+/// the model's markers at the re-fit posture, and the sources judged at this frame's
+/// reappearances ([`judge_sources`]). Reads the state and the frame's palm-frame
+/// observations; writes `fit` and the scratch's predictions and judgements.
+fn predict_stage(
     c: &Compiled,
     st: Option<&State>,
-    wrist: &WristPose,
-    obs: &[Option<DVec3>],
-    point_of: Option<&[Option<usize>]>,
-    support: &Support,
+    time_s: f64,
+    pred_digits: &[DigitAngles; 5],
+    fit: &mut DigitsFit,
     s: &mut Scratch,
-) -> (Vec<MarkerEstimate>, Vec<Event>) {
-    let n = c.len();
-    let mut markers = Vec::with_capacity(n);
-    let mut events = Vec::new();
-    s.estimated_world.clear();
-    for i in 0..n {
-        let point = point_of.and_then(|p| p[i]);
-        let e = match obs[i] {
-            Some(w) => {
-                s.estimated_world.push(w);
-                MarkerEstimate {
-                    status: MarkerStatus::Observed,
-                    position: Some(w.to_array()),
-                    point,
-                }
-            }
-            None => {
-                let palm = s.hidden_palm[i].unwrap_or(s.marker_palm[i] + offset_of(st, i));
-                let world_pred = c.hand.palm_to_world(wrist, palm);
-                s.estimated_world.push(world_pred);
-                if support.supports(c.kinds[i]) {
-                    MarkerEstimate {
-                        status: MarkerStatus::Predicted,
-                        position: Some(world_pred.to_array()),
-                        point,
-                    }
-                } else {
-                    MarkerEstimate {
-                        status: MarkerStatus::Missing,
-                        position: None,
-                        point,
-                    }
-                }
-            }
-        };
-        if let Some(st) = st {
-            let was = st.markers[i].seen;
-            let is = obs[i].is_some();
-            if was && !is {
-                events.push(Event::Disappeared { marker: i });
-            } else if !was && is {
-                events.push(Event::Reappeared { marker: i });
-            }
+) {
+    match st {
+        Some(st) => {
+            predict_hidden(
+                c,
+                st,
+                &mut s.subject_cache,
+                time_s,
+                &s.obs_palm,
+                &s.marker_palm,
+                &mut s.judge_tmp,
+                &mut s.subject,
+                &mut s.subject_offset,
+                &mut s.hidden_palm,
+            );
+            refit_hidden(c, Some(st), &s.obs_palm, &s.hidden_palm, fit, &mut s.fit);
+            model_markers(c, fit, &mut s.marker_palm);
+            judge_sources(
+                c,
+                st,
+                &mut s.subject_cache,
+                time_s,
+                &s.obs_palm,
+                pred_digits,
+                &mut s.judge_tmp,
+                &mut s.judged,
+            );
         }
-        markers.push(e);
-    }
-    (markers, events)
-}
-
-/// The paper's fit error `e(j) = Σ d_i / Σ L_i` over the digits whose tip is observed; an
-/// [`Event::Suspect`] per tip with `d_i` above [`SUSPECT_MM`].
-fn fit_error(
-    c: &Compiled,
-    wrist: &WristPose,
-    obs: &[Option<DVec3>],
-    marker_palm: &[DVec3],
-    events: &mut Vec<Event>,
-) -> Option<f64> {
-    let mut num = 0.0;
-    let mut den = 0.0;
-    for d in Digit::ALL {
-        if let Some(i) = c.tip[d.index()]
-            && let Some(w) = obs[i]
-        {
-            let model = c.hand.palm_to_world(wrist, marker_palm[i]);
-            let dist = (model - w).length();
-            if dist > SUSPECT_MM {
-                events.push(Event::Suspect { marker: i });
-            }
-            num += dist;
-            den += c.digit_length[d.index()];
+        None => {
+            s.hidden_palm.clear();
+            s.hidden_palm.resize(c.len(), None);
+            s.judged.clear();
+            s.subject_offset.clear();
         }
     }
-    (den > 0.0).then(|| num / den)
 }
