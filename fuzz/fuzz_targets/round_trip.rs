@@ -2,7 +2,7 @@
 //! (0 C3D, 1 TSV, 2 TRC, 3 long CSV), the rest is the file. Whatever reads
 //! is written in the same format and must read back with the same names,
 //! samples and computed flags (C3D: after one float write, which rounds the
-//! coordinates of integer files to f32, a second trip is exact), and rate.
+//! coordinates to f32, a second trip is exact), and rate.
 #![no_main]
 use handpose_io::{Format, ReadOptions, read_marker_file_from};
 use handpose_markers::MarkerSequence;
@@ -75,6 +75,14 @@ fuzz_target!(|data: &[u8]| {
         let third = read_marker_file_from(&b2, format, &opts).expect("reads again");
         same(&second.sequence, &third.sequence, format);
         assert_eq!(first.sequence.names(), second.sequence.names());
+        // The first write stores each coordinate as the nearest f32.
+        let rounded: Vec<_> = first
+            .sequence
+            .samples()
+            .iter()
+            .map(|s| s.map(|p| p.map(|v| f64::from(v as f32))))
+            .collect();
+        assert_eq!(rounded, second.sequence.samples());
         assert_eq!(flags(&first.sequence), flags(&second.sequence));
     } else {
         same(&first.sequence, &second.sequence, format);

@@ -503,3 +503,64 @@ fn frame_counts_above_2_pow_24_come_from_the_trial_fields() {
         assert_eq!(f.frames_claimed, u64::from(n));
     }
 }
+
+/// The `round_trip` fuzz finding of session 3 (flags [true, true, false,
+/// false] read back as others): a file whose analog channels are given by
+/// header words 3 and 10 alone (no ANALOG group) was rewritten with its
+/// analog samples after each frame's points but with the writer's default
+/// ANALOG:USED = 0, so the next read took frames 16 bytes long instead of
+/// 24 and read points out of the analog samples.
+#[test]
+fn analog_channels_of_the_header_alone_are_rewritten_with_analog_used() {
+    let p = Processor::Intel;
+    let groups = vec![Group {
+        id: 1,
+        name: "POINT".into(),
+        description: String::new(),
+        locked: false,
+        parameters: vec![
+            Parameter::new("USED", vec![], ParameterData::Int16(vec![1])),
+            Parameter::new("SCALE", vec![], ParameterData::Float(vec![-1.0])),
+            Parameter::new("RATE", vec![], ParameterData::Float(vec![50.0])),
+        ],
+    }];
+    let mut b = file_with_groups(&groups, p);
+    // Header: 1 point, 2 analog values per frame, 1 analog sample per
+    // frame, frames 1 to 4, float.
+    b[2..4].copy_from_slice(&p.i16_to(1));
+    b[4..6].copy_from_slice(&p.i16_to(2));
+    b[6..8].copy_from_slice(&p.i16_to(1));
+    b[8..10].copy_from_slice(&p.i16_to(4));
+    b[12..16].copy_from_slice(&p.f32_to(-1.0).unwrap());
+    b[18..20].copy_from_slice(&p.i16_to(1));
+    // Frames 0 and 1 computed (residual 0), 2 and 3 measured (0x0101).
+    for (f, r) in [0.0f32, 0.0, 257.0, 257.0].into_iter().enumerate() {
+        for v in [f as f32, 1.0, 2.0, r, 7.0, 8.0] {
+            b.extend_from_slice(&p.f32_to(v).unwrap());
+        }
+    }
+    let first = read(&b).unwrap();
+    assert_eq!(
+        (first.analog_channels, first.analog_samples_per_frame),
+        (2, 1)
+    );
+    let s1 = first.to_sequence(None).unwrap();
+    let flags = |s: &MarkerSequence| {
+        (0..s.frame_count())
+            .map(|f| s.is_computed(f, 0))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(flags(&s1), [true, true, false, false]);
+    let (bytes, dropped) =
+        encode_with(&s1, &WriteOptions::default(), Some(&first.extras())).unwrap();
+    assert!(dropped.is_empty(), "{dropped:?}");
+    let second = read(&bytes).unwrap();
+    assert_eq!(
+        (second.analog_channels, second.analog_samples_per_frame),
+        (2, 1)
+    );
+    assert_eq!(second.analog, first.analog);
+    let s2 = second.to_sequence(None).unwrap();
+    assert_eq!(s2.samples(), s1.samples());
+    assert_eq!(flags(&s2), flags(&s1));
+}

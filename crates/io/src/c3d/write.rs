@@ -364,20 +364,28 @@ fn merge_extras<'a>(
         };
         let rate = (spf as f64 * seq.rate_hz()) as f32;
         if same_frames && representable && spf <= 65535 && per_frame <= 65535 {
+            // ANALOG:USED and RATE describe the data written after each
+            // frame's points, whether or not the source had an ANALOG group
+            // (its channels may come from header words 3 and 10 alone):
+            // without them a reader takes USED = 0, and every frame after the
+            // first starts inside the previous one's analog samples.
+            let mut params = vec![
+                int_param("USED", vec![ch as u16 as i16]),
+                float_param("RATE", rate),
+            ];
             if let Some(src) = find("ANALOG") {
-                let mut params: Vec<Parameter> = src
-                    .parameters
-                    .iter()
-                    .filter(|p| {
-                        !p.name.eq_ignore_ascii_case("USED") && !p.name.eq_ignore_ascii_case("RATE")
-                    })
-                    .cloned()
-                    .collect();
-                params.insert(0, int_param("USED", vec![ch as u16 as i16]));
-                params.insert(1, float_param("RATE", rate));
-                groups[1].parameters = params;
+                params.extend(
+                    src.parameters
+                        .iter()
+                        .filter(|p| {
+                            !p.name.eq_ignore_ascii_case("USED")
+                                && !p.name.eq_ignore_ascii_case("RATE")
+                        })
+                        .cloned(),
+                );
                 groups[1].description = src.description.clone();
             }
+            groups[1].parameters = params;
             analog = Some(AnalogOut {
                 per_frame,
                 samples_per_frame: spf,
