@@ -1,4 +1,7 @@
-//! Byte-level number formats of the three C3D processor types.
+//! Byte-level number formats of the three C3D processor types, and
+//! bounds-checked reads in them.
+
+use super::{C3dError, C3dErrorKind, err};
 
 /// The processor type of a C3D file: how its integers and floats are stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -125,5 +128,45 @@ mod tests {
                 prop_assert!(v.abs() >= 2f32.powi(126));
             }
         }
+    }
+}
+
+/// Bounds-checked reads in the file's processor format.
+pub(super) struct Bytes<'a> {
+    pub(super) b: &'a [u8],
+    pub(super) p: Processor,
+}
+
+impl Bytes<'_> {
+    pub(super) fn slice(&self, off: usize, n: usize, what: &str) -> Result<&[u8], C3dError> {
+        let end = off.checked_add(n);
+        match end {
+            Some(e) if e <= self.b.len() => Ok(&self.b[off..e]),
+            _ => Err(err(
+                off,
+                C3dErrorKind::Truncated {
+                    what: what.to_string(),
+                    needed: n as u64,
+                    available: self.b.len().saturating_sub(off) as u64,
+                },
+            )),
+        }
+    }
+    pub(super) fn u8(&self, off: usize, what: &str) -> Result<u8, C3dError> {
+        Ok(self.slice(off, 1, what)?[0])
+    }
+    pub(super) fn i8(&self, off: usize, what: &str) -> Result<i8, C3dError> {
+        Ok(self.u8(off, what)? as i8)
+    }
+    pub(super) fn i16(&self, off: usize, what: &str) -> Result<i16, C3dError> {
+        let s = self.slice(off, 2, what)?;
+        Ok(self.p.i16_from([s[0], s[1]]))
+    }
+    pub(super) fn u16(&self, off: usize, what: &str) -> Result<u16, C3dError> {
+        Ok(self.i16(off, what)? as u16)
+    }
+    pub(super) fn f32(&self, off: usize, what: &str) -> Result<f32, C3dError> {
+        let s = self.slice(off, 4, what)?;
+        Ok(self.p.f32_from([s[0], s[1], s[2], s[3]]))
     }
 }

@@ -1,6 +1,6 @@
 //! Unit tests of the C3D reader and writer on files built here.
 
-use super::write::encode_parameters;
+use super::parameters::encode_parameters;
 use super::*;
 use crate::error::WriteError;
 
