@@ -88,40 +88,12 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
         .from_reader(bytes);
     let mut rec = csv::StringRecord::new();
     let mut line = 1usize;
-    let got = rdr.read_record(&mut rec).map_err(|e| csv_error(e, line))?;
-    if !got {
-        return Err(ParseError::new(
-            0,
-            ParseErrorKind::Empty {
-                expected: "the header frame,time_s,marker,x_mm,y_mm,z_mm",
-            },
-        ));
-    }
-    let header: Vec<&str> = rec.iter().map(str::trim).collect();
-    let with_status = header == HEADER_WITH_STATUS;
-    if header != HEADER && !with_status {
-        return Err(ParseError::new(
-            1,
-            ParseErrorKind::Unexpected {
-                expected: format!("{} (and optionally ,status)", HEADER.join(",")),
-                found: quote(&header.join(",")),
-            },
-        ));
-    }
+    let with_status = read_header(&mut rdr, &mut rec)?;
     let width = if with_status { 7 } else { 6 };
-    let mut computed: Vec<bool> = Vec::new();
-
-    let mut names: Vec<String> = Vec::new();
-    let mut index: HashMap<String, usize> = HashMap::new();
-    let mut samples: Vec<Sample> = Vec::new();
-    // Per frame: which markers were seen (frame >= 1).
-    let mut seen: Vec<bool> = Vec::new();
-    let mut seen_count = 0usize;
-    let mut current: Option<u64> = None;
-    let mut frame0_done = false;
-    let mut last_time = (0u64, 0.0f64, 1usize);
-    let mut times: Vec<(u64, f64, usize)> = Vec::new();
-
+    let mut take = Take {
+        with_status,
+        ..Take::default()
+    };
     loop {
         let got = rdr.read_record(&mut rec).map_err(|e| csv_error(e, line))?;
         if !got {
@@ -166,7 +138,66 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
         } else {
             false
         };
-        match current {
+        take.frame_row(frame, line)?;
+        take.last_time = (frame, t, line);
+        take.sample(marker, s, is_filled, line)?;
+    }
+    take.finish(line)
+}
+
+/// Reads the header row: `Ok(true)` when it has the `status` column.
+fn read_header(
+    rdr: &mut csv::Reader<&[u8]>,
+    rec: &mut csv::StringRecord,
+) -> Result<bool, ParseError> {
+    let got = rdr.read_record(rec).map_err(|e| csv_error(e, 1))?;
+    if !got {
+        return Err(ParseError::new(
+            0,
+            ParseErrorKind::Empty {
+                expected: "the header frame,time_s,marker,x_mm,y_mm,z_mm",
+            },
+        ));
+    }
+    let header: Vec<&str> = rec.iter().map(str::trim).collect();
+    let with_status = header == HEADER_WITH_STATUS;
+    if header != HEADER && !with_status {
+        return Err(ParseError::new(
+            1,
+            ParseErrorKind::Unexpected {
+                expected: format!("{} (and optionally ,status)", HEADER.join(",")),
+                found: quote(&header.join(",")),
+            },
+        ));
+    }
+    Ok(with_status)
+}
+
+/// The take read so far: frame 0 names the markers, each later frame has
+/// one row per marker in any order.
+#[derive(Default)]
+struct Take {
+    with_status: bool,
+    names: Vec<String>,
+    index: HashMap<String, usize>,
+    samples: Vec<Sample>,
+    computed: Vec<bool>,
+    /// Which markers the current frame has had a row for (frame >= 1).
+    seen: Vec<bool>,
+    seen_count: usize,
+    current: Option<u64>,
+    frame0_done: bool,
+    /// Frame, time and line of the last row.
+    last_time: (u64, f64, usize),
+    /// The last row of every finished frame.
+    times: Vec<(u64, f64, usize)>,
+}
+
+impl Take {
+    /// A row of frame `frame`: frame 0 first, then the current frame or the
+    /// next one once the current one has a row for every marker.
+    fn frame_row(&mut self, frame: u64, line: usize) -> Result<(), ParseError> {
+        match self.current {
             None => {
                 if frame != 0 {
                     return Err(ParseError::new(
@@ -177,17 +208,18 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
                         },
                     ));
                 }
-                current = Some(0);
+                self.current = Some(0);
             }
             Some(c) if frame == c => {}
             Some(c) if frame == c + 1 => {
                 if c == 0 {
-                    frame0_done = true;
-                    seen = vec![false; names.len()];
-                } else if seen_count != names.len() {
-                    let absent = names
+                    self.frame0_done = true;
+                    self.seen = vec![false; self.names.len()];
+                } else if self.seen_count != self.names.len() {
+                    let absent = self
+                        .names
                         .iter()
-                        .zip(&seen)
+                        .zip(&self.seen)
                         .find(|(_, s)| !**s)
                         .map_or(String::new(), |(n, _)| n.clone());
                     return Err(ParseError::new(
@@ -198,14 +230,15 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
                         },
                     ));
                 }
-                seen.iter_mut().for_each(|s| *s = false);
-                seen_count = 0;
-                current = Some(frame);
-                samples.extend(std::iter::repeat_n(None, names.len()));
-                if with_status {
-                    computed.extend(std::iter::repeat_n(false, names.len()));
+                self.seen.iter_mut().for_each(|s| *s = false);
+                self.seen_count = 0;
+                self.current = Some(frame);
+                let n = self.names.len();
+                self.samples.extend(std::iter::repeat_n(None, n));
+                if self.with_status {
+                    self.computed.extend(std::iter::repeat_n(false, n));
                 }
-                times.push(last_time);
+                self.times.push(self.last_time);
             }
             Some(c) => {
                 return Err(ParseError::new(
@@ -217,104 +250,125 @@ pub fn parse_with(bytes: &[u8], units: Option<LengthUnit>) -> Result<MarkerSeque
                 ));
             }
         }
-        last_time = (frame, t, line);
-        if !frame0_done {
-            if marker.is_empty() || index.contains_key(marker) {
+        Ok(())
+    }
+
+    /// A marker's sample in the current frame: in frame 0 a new marker,
+    /// later one listed in frame 0 and not seen yet in this frame.
+    fn sample(
+        &mut self,
+        marker: &str,
+        s: Sample,
+        is_filled: bool,
+        line: usize,
+    ) -> Result<(), ParseError> {
+        if !self.frame0_done {
+            if marker.is_empty() || self.index.contains_key(marker) {
                 let e = if marker.is_empty() {
-                    handpose_markers::SequenceError::EmptyName(names.len())
+                    handpose_markers::SequenceError::EmptyName(self.names.len())
                 } else {
                     handpose_markers::SequenceError::DuplicateName(marker.to_string())
                 };
                 return Err(ParseError::new(line, ParseErrorKind::Sequence(e)));
             }
-            index.insert(marker.to_string(), names.len());
-            names.push(marker.to_string());
-            samples.push(s);
-            if with_status {
-                computed.push(is_filled);
+            self.index.insert(marker.to_string(), self.names.len());
+            self.names.push(marker.to_string());
+            self.samples.push(s);
+            if self.with_status {
+                self.computed.push(is_filled);
             }
-        } else {
-            let Some(&m) = index.get(marker) else {
+            return Ok(());
+        }
+        let Some(&m) = self.index.get(marker) else {
+            return Err(ParseError::new(
+                line,
+                ParseErrorKind::Unexpected {
+                    expected: "a marker listed in frame 0".into(),
+                    found: quote(marker),
+                },
+            ));
+        };
+        if self.seen[m] {
+            return Err(ParseError::new(
+                line,
+                ParseErrorKind::Sequence(handpose_markers::SequenceError::DuplicateName(
+                    marker.to_string(),
+                )),
+            ));
+        }
+        self.seen[m] = true;
+        self.seen_count += 1;
+        let base = self.samples.len() - self.names.len();
+        self.samples[base + m] = s;
+        if self.with_status {
+            self.computed[base + m] = is_filled;
+        }
+        Ok(())
+    }
+
+    /// The sequence: the last frame complete, the rate from the last row's
+    /// time, every frame's time on that rate.
+    fn finish(mut self, line: usize) -> Result<MarkerSequence, ParseError> {
+        let Some(last) = self.current else {
+            return Err(ParseError::new(
+                line,
+                ParseErrorKind::Empty {
+                    expected: "at least one frame row",
+                },
+            ));
+        };
+        if self.frame0_done && self.seen_count != self.names.len() {
+            return Err(ParseError::new(
+                line,
+                ParseErrorKind::Unexpected {
+                    expected: format!("a row for every marker in frame {last}"),
+                    found: format!("{} of {}", self.seen_count, self.names.len()),
+                },
+            ));
+        }
+        self.times.push(self.last_time);
+        let rate = rate_of(self.last_time)?;
+        for &(f, t, l) in &self.times {
+            if (t - f as f64 / rate).abs() > 0.5 / rate {
                 return Err(ParseError::new(
-                    line,
+                    l,
                     ParseErrorKind::Unexpected {
-                        expected: "a marker listed in frame 0".into(),
-                        found: quote(marker),
+                        expected: format!("time_s {} (frame {f} at {rate} Hz)", f as f64 / rate),
+                        found: t.to_string(),
                     },
                 ));
-            };
-            if seen[m] {
-                return Err(ParseError::new(
-                    line,
-                    ParseErrorKind::Sequence(handpose_markers::SequenceError::DuplicateName(
-                        marker.to_string(),
-                    )),
-                ));
-            }
-            seen[m] = true;
-            seen_count += 1;
-            let base = samples.len() - names.len();
-            samples[base + m] = s;
-            if with_status {
-                computed[base + m] = is_filled;
             }
         }
+        if self.with_status {
+            MarkerSequence::from_samples_flagged(self.names, rate, self.samples, self.computed)
+        } else {
+            MarkerSequence::from_samples(self.names, rate, self.samples)
+        }
+        .map_err(|e| ParseError::new(1, ParseErrorKind::Sequence(e)))
     }
-    let Some(last) = current else {
+}
+
+/// The rate from the last row (`time_s = frame / rate`): a plausible rate,
+/// rounded to an integer within rounding of one; a single frame has
+/// [`SINGLE_FRAME_RATE_HZ`].
+fn rate_of((lf, lt, lline): (u64, f64, usize)) -> Result<f64, ParseError> {
+    if lf == 0 {
+        return Ok(SINGLE_FRAME_RATE_HZ);
+    }
+    let r = lf as f64 / lt;
+    if !crate::plausible_rate(r) {
         return Err(ParseError::new(
-            line,
-            ParseErrorKind::Empty {
-                expected: "at least one frame row",
-            },
-        ));
-    };
-    if frame0_done && seen_count != names.len() {
-        return Err(ParseError::new(
-            line,
+            lline,
             ParseErrorKind::Unexpected {
-                expected: format!("a row for every marker in frame {last}"),
-                found: format!("{seen_count} of {}", names.len()),
+                expected: format!(
+                    "time_s increasing with frame (time_s = frame / rate, {})",
+                    crate::RATE_RANGE_TEXT
+                ),
+                found: format!("time_s {} at frame {lf}", crate::short_f64(lt)),
             },
         ));
     }
-    times.push(last_time);
-    let (lf, lt, lline) = last_time;
-    let rate = if lf == 0 {
-        SINGLE_FRAME_RATE_HZ
-    } else {
-        let r = lf as f64 / lt;
-        if !crate::plausible_rate(r) {
-            return Err(ParseError::new(
-                lline,
-                ParseErrorKind::Unexpected {
-                    expected: format!(
-                        "time_s increasing with frame (time_s = frame / rate, {})",
-                        crate::RATE_RANGE_TEXT
-                    ),
-                    found: format!("time_s {} at frame {lf}", crate::short_f64(lt)),
-                },
-            ));
-        }
-        clean_rate(r)
-    };
-    for &(f, t, l) in &times {
-        if (t - f as f64 / rate).abs() > 0.5 / rate {
-            return Err(ParseError::new(
-                l,
-                ParseErrorKind::Unexpected {
-                    expected: format!("time_s {} (frame {f} at {rate} Hz)", f as f64 / rate),
-                    found: t.to_string(),
-                },
-            ));
-        }
-    }
-    let seq = if with_status {
-        MarkerSequence::from_samples_flagged(names, rate, samples, computed)
-    } else {
-        MarkerSequence::from_samples(names, rate, samples)
-    }
-    .map_err(|e| ParseError::new(1, ParseErrorKind::Sequence(e)))?;
-    Ok(seq)
+    Ok(clean_rate(r))
 }
 
 /// The `status` cell: `Ok(true)` for a computed sample. `present`: x, y, z

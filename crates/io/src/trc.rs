@@ -92,8 +92,47 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
             },
         ));
     }
-    let (_, keys) = next_line(&mut it, &mut last, "the DataRate... key line")?;
-    let (vln, values) = next_line(&mut it, &mut last, "the header value line")?;
+    let h = read_header_values(&mut it, &mut last, units)?;
+    let (names, nln) = read_names(&mut it, &mut last, h.num_markers)?;
+    let (samples, rows, first_frame) = read_rows(it, text, &names, &h, &mut last)?;
+    if let Some(claimed) = h.num_frames
+        && claimed != rows
+    {
+        return Err(ParseError::new(
+            h.line,
+            ParseErrorKind::Inconsistent {
+                key: "NumFrames".into(),
+                claimed: claimed.to_string(),
+                actual: format!("the file has {rows} frame rows (up to line {last})"),
+            },
+        ));
+    }
+    let mut seq = MarkerSequence::from_samples(names, h.rate, samples)
+        .map_err(|e| ParseError::new(nln, ParseErrorKind::Sequence(e)))?;
+    seq.set_first_frame_in_file(first_frame.unwrap_or(0));
+    Ok(seq)
+}
+
+/// The header's key and value lines (`DataRate`, `NumMarkers`, ...).
+struct HeaderValues {
+    /// The value line.
+    line: usize,
+    rate: f64,
+    num_markers: usize,
+    num_frames: Option<usize>,
+    orig_start: Option<u64>,
+    /// Millimetres per file unit.
+    scale: f64,
+}
+
+/// Reads the key line and the value line under it.
+fn read_header_values<'a>(
+    it: &mut impl Iterator<Item = (usize, &'a str)>,
+    last: &mut usize,
+    units: Option<LengthUnit>,
+) -> Result<HeaderValues, ParseError> {
+    let (_, keys) = next_line(it, last, "the DataRate... key line")?;
+    let (vln, values) = next_line(it, last, "the header value line")?;
     let get = |k: &str| -> Option<(usize, &str)> {
         keys.iter()
             .position(|x| x.eq_ignore_ascii_case(k))
@@ -140,7 +179,24 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
             .to_mm(),
     };
 
-    let (nln, name_fields) = next_line(&mut it, &mut last, "the Frame# Time <names> line")?;
+    Ok(HeaderValues {
+        line: vln,
+        rate,
+        num_markers,
+        num_frames,
+        orig_start,
+        scale,
+    })
+}
+
+/// The `Frame#  Time  <names>` line (as many names as `NumMarkers` says)
+/// and the `X1 Y1 Z1` line under it.
+fn read_names<'a>(
+    it: &mut impl Iterator<Item = (usize, &'a str)>,
+    last: &mut usize,
+    num_markers: usize,
+) -> Result<(Vec<String>, usize), ParseError> {
+    let (nln, name_fields) = next_line(it, last, "the Frame# Time <names> line")?;
     if name_fields.len() < 2 {
         return Err(ParseError::new(
             nln,
@@ -166,14 +222,26 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
         ));
     }
     // X1 Y1 Z1 line.
-    next_line(&mut it, &mut last, "the X1 Y1 Z1 line")?;
+    next_line(it, last, "the X1 Y1 Z1 line")?;
+    Ok((names, nln))
+}
 
+/// Reads the frame rows: the samples, the row count and the first frame
+/// number (`OrigDataStartFrame`, else the first row's).
+fn read_rows<'a>(
+    it: impl Iterator<Item = (usize, &'a str)>,
+    text: &str,
+    names: &[String],
+    h: &HeaderValues,
+    last: &mut usize,
+) -> Result<(Vec<Sample>, usize, Option<u64>), ParseError> {
+    let (rate, scale) = (h.rate, h.scale);
     let n = names.len();
     let width = 2 + 3 * n;
     let mut samples: Vec<Sample> =
         Vec::with_capacity(text::line_bound(text).min(text.len() / (width + 1)) * n);
     let mut rows = 0usize;
-    let mut first_frame: Option<u64> = orig_start;
+    let mut first_frame: Option<u64> = h.orig_start;
     let mut first_row_frame: Option<u64> = None;
     let mut first_time: Option<f64> = None;
     let mut fields: Vec<&str> = Vec::with_capacity(width + 2);
@@ -181,7 +249,7 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
         if line.trim().is_empty() {
             continue;
         }
-        last = ln;
+        *last = ln;
         fields.clear();
         fields.extend(line.split('\t'));
         // Trailing tabs beyond the last column are allowed; empty cells inside are missing.
@@ -223,22 +291,7 @@ pub fn parse_with(text: &str, units: Option<LengthUnit>) -> Result<MarkerSequenc
         }
         rows += 1;
     }
-    if let Some(claimed) = num_frames
-        && claimed != rows
-    {
-        return Err(ParseError::new(
-            vln,
-            ParseErrorKind::Inconsistent {
-                key: "NumFrames".into(),
-                claimed: claimed.to_string(),
-                actual: format!("the file has {rows} frame rows (up to line {last})"),
-            },
-        ));
-    }
-    let mut seq = MarkerSequence::from_samples(names, rate, samples)
-        .map_err(|e| ParseError::new(nln, ParseErrorKind::Sequence(e)))?;
-    seq.set_first_frame_in_file(first_frame.unwrap_or(0));
-    Ok(seq)
+    Ok((samples, rows, first_frame))
 }
 
 /// Writes a sequence as TRC; `file_name` goes into the first line as OpenSim expects.

@@ -1,0 +1,137 @@
+//! `joints.csv`: joint values per frame.
+
+use std::io::Write;
+use std::path::Path;
+
+use super::{
+    check_frame, check_rate, check_row, csv_err, csv_write_err, into_io, rate_from_times, reader,
+};
+use crate::error::{IoError, ParseError, ParseErrorKind, WriteError, quote};
+use crate::text;
+
+/// Joint values per frame (degrees for angles, mm for translations).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointTable {
+    /// Column (DOF) names, in order.
+    pub names: Vec<String>,
+    /// Frame rate in hertz (gives `time_s`).
+    pub rate_hz: f64,
+    /// One row per frame, one value per name.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl JointTable {
+    /// Checks the table can be written (rate, row widths, no infinities).
+    pub fn validate(&self) -> Result<(), WriteError> {
+        check_rate(self.rate_hz)?;
+        for name in &self.names {
+            if name.is_empty() {
+                return Err(WriteError::BadName {
+                    name: String::new(),
+                    reason: "column names must not be empty",
+                });
+            }
+        }
+        for (r, row) in self.rows.iter().enumerate() {
+            check_row(r, row, &self.names)?;
+        }
+        Ok(())
+    }
+
+    /// Writes the table as CSV (validating first, so nothing is written on error).
+    pub fn write(&self, w: &mut dyn Write) -> Result<(), WriteError> {
+        self.validate()?;
+        let mut wtr = csv::WriterBuilder::new()
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_writer(w);
+        let mut header = vec!["frame", "time_s"];
+        header.extend(self.names.iter().map(String::as_str));
+        wtr.write_record(&header).map_err(csv_write_err)?;
+        let mut cells: Vec<String> = vec![String::new(); self.names.len() + 2];
+        for (f, row) in self.rows.iter().enumerate() {
+            cells[0] = f.to_string();
+            cells[1].clear();
+            // Floats always as floats (`0.0`, not `0`): pandas and others type the column
+            // from its text (issue #9).
+            let _ = std::fmt::Write::write_fmt(
+                &mut cells[1],
+                format_args!("{:?}", f as f64 / self.rate_hz),
+            );
+            for (c, v) in row.iter().enumerate() {
+                let cell = &mut cells[c + 2];
+                cell.clear();
+                if !v.is_nan() {
+                    let _ = std::fmt::Write::write_fmt(cell, format_args!("{v:?}"));
+                }
+            }
+            wtr.write_record(&cells).map_err(csv_write_err)?;
+        }
+        wtr.flush()?;
+        Ok(())
+    }
+
+    /// Writes the table to `path` atomically.
+    pub fn write_file(&self, path: &Path) -> Result<(), IoError> {
+        self.validate().map_err(|error| IoError::Write {
+            path: path.to_path_buf(),
+            error,
+        })?;
+        crate::atomic::write_atomically(path, |w| self.write(w).map_err(into_io))
+    }
+
+    /// Parses a `joints.csv` (the rate is recovered from `time_s`; 100 Hz for one row).
+    pub fn parse(bytes: &[u8]) -> Result<Self, ParseError> {
+        let mut rdr = reader(bytes);
+        let mut rec = csv::StringRecord::new();
+        if !rdr.read_record(&mut rec).map_err(|e| csv_err(e, 1))? {
+            return Err(ParseError::new(
+                0,
+                ParseErrorKind::Empty {
+                    expected: "the header frame,time_s,...",
+                },
+            ));
+        }
+        if rec.len() < 2 || &rec[0] != "frame" || &rec[1] != "time_s" {
+            return Err(ParseError::new(
+                1,
+                ParseErrorKind::Unexpected {
+                    expected: "frame,time_s,<names>".into(),
+                    found: quote(&rec.iter().collect::<Vec<_>>().join(",")),
+                },
+            ));
+        }
+        let names: Vec<String> = rec.iter().skip(2).map(str::to_string).collect();
+        let mut rows = Vec::new();
+        let mut times = Vec::new();
+        let mut line = 1;
+        while rdr.read_record(&mut rec).map_err(|e| csv_err(e, line))? {
+            line = rec.position().map_or(line + 1, |p| p.line() as usize);
+            if rec.len() != names.len() + 2 {
+                return Err(ParseError::new(
+                    line,
+                    ParseErrorKind::FieldCount {
+                        expected: names.len() + 2,
+                        found: rec.len(),
+                    },
+                ));
+            }
+            check_frame(&rec[0], rows.len(), line)?;
+            times.push((text::number(&rec[1], line, 2)?, line));
+            let mut row = Vec::with_capacity(names.len());
+            for c in 2..rec.len() {
+                row.push(if rec[c].trim().is_empty() {
+                    f64::NAN
+                } else {
+                    text::number(&rec[c], line, c + 1)?
+                });
+            }
+            rows.push(row);
+        }
+        let rate_hz = rate_from_times(&times)?;
+        Ok(Self {
+            names,
+            rate_hz,
+            rows,
+        })
+    }
+}
