@@ -74,16 +74,13 @@ fn v(p: DVec3) -> String {
 /// The model's `.osim` text (see the module documentation). `set`: the markers to place.
 pub fn to_osim_string(hand: &Hand, set: Option<&MarkerSet>) -> String {
     let model = hand.model();
-    let side = model.side;
-    // Points mirror; rotation axes mirror and reverse (a reflection turns a rotation about
-    // a into one about -M a).
-    let pt = |p: DVec3| side.mirror(p) / 1000.0;
-    let axis = |a: DVec3| match side {
-        Side::Right => a,
-        Side::Left => -side.mirror(a),
-    };
+    let side = Mirror(model.side);
     let mut s = String::new();
-    let name = format!("handpose_{}_{}", model.name.replace(' ', "_"), side.name());
+    let name = format!(
+        "handpose_{}_{}",
+        model.name.replace(' ', "_"),
+        model.side.name()
+    );
     let _ = writeln!(s, r#"<?xml version="1.0" encoding="UTF-8" ?>"#);
     let _ = writeln!(s, r#"<OpenSimDocument Version="40000">"#);
     let _ = writeln!(s, r#"  <Model name="{}">"#, xml(&name));
@@ -105,6 +102,49 @@ pub fn to_osim_string(hand: &Hand, set: Option<&MarkerSet>) -> String {
     s.push_str("      </objects>\n    </BodySet>\n");
     // Joints.
     s.push_str("    <JointSet name=\"jointset\">\n      <objects>\n");
+    wrist_joint(&mut s);
+    for d in Digit::ALL {
+        digit_joints(&mut s, hand, d, side);
+    }
+    s.push_str("      </objects>\n    </JointSet>\n");
+    // Markers.
+    if let Some(set) = set {
+        marker_set(&mut s, hand, set, side);
+    }
+    s.push_str("  </Model>\n</OpenSimDocument>\n");
+    debug_assert_eq!(
+        DOF_NAMES
+            .iter()
+            .filter(|n| s.contains(&format!("<Coordinate name=\"{n}\">")))
+            .count(),
+        27
+    );
+    s
+}
+
+/// The model's side in OpenSim's right-handed metres: points mirror, and
+/// rotation axes mirror and reverse (a reflection turns a rotation about a
+/// into one about -M a).
+#[derive(Clone, Copy)]
+struct Mirror(Side);
+
+impl Mirror {
+    /// A point (mm) in metres, mirrored for a left hand.
+    fn pt(self, p: DVec3) -> DVec3 {
+        self.0.mirror(p) / 1000.0
+    }
+
+    /// A rotation axis, mirrored and reversed for a left hand.
+    fn axis(self, a: DVec3) -> DVec3 {
+        match self.0 {
+            Side::Right => a,
+            Side::Left => -self.0.mirror(a),
+        }
+    }
+}
+
+/// The wrist: three rotations and three translations of the palm.
+fn wrist_joint(s: &mut String) {
     let big = 10.0;
     let pi = std::f64::consts::PI;
     let wrist_coords = [
@@ -116,7 +156,7 @@ pub fn to_osim_string(hand: &Hand, set: Option<&MarkerSet>) -> String {
         ("wrist_tz", (-big, big)),
     ];
     joint(
-        &mut s,
+        s,
         &Joint {
             name: "wrist",
             parent: "/ground",
@@ -128,166 +168,168 @@ pub fn to_osim_string(hand: &Hand, set: Option<&MarkerSet>) -> String {
             translations: true,
         },
     );
-    for d in Digit::ALL {
-        let c = hand.chain(d);
-        let [u0, w0, n] = c.frame();
-        let links = c.links();
-        let lim = c.limits();
-        let coupling = c.coupling();
-        let dn = d.name();
-        let names: [String; 5] = if d.is_thumb() {
-            [
-                "thumb_cmc_abd".into(),
-                "thumb_cmc_flex".into(),
-                "thumb_mcp_abd".into(),
-                "thumb_mcp_flex".into(),
-                "thumb_ip_flex".into(),
-            ]
-        } else {
-            [
-                format!("{dn}_mcp_abd"),
-                format!("{dn}_mcp_flex"),
-                String::new(),
-                format!("{dn}_pip_flex"),
-                format!("{dn}_dip_flex"),
-            ]
-        };
-        let joints = if d.is_thumb() {
-            ["thumb_cmc", "thumb_mcp", "thumb_ip"]
-        } else {
-            ["mcp", "pip", "dip"]
-        };
-        let jname = |k: usize| {
-            if d.is_thumb() {
-                joints[k].to_string()
-            } else {
-                format!("{dn}_{}", joints[k])
-            }
-        };
-        let third = (lim.mid.0 * coupling).min(lim.mid.1 * coupling);
-        let third_hi = (lim.mid.0 * coupling).max(lim.mid.1 * coupling);
-        let half = std::f64::consts::FRAC_PI_2;
-        let locations = [pt(c.base()), pt(u0 * links[0]), pt(u0 * links[1])];
-        let (u0, w0, n) = (axis(u0), axis(w0), axis(n));
-        let parents = [
-            "/bodyset/palm".to_string(),
-            format!("/bodyset/{dn}_proximal"),
-            format!("/bodyset/{dn}_middle"),
-        ];
-        let children = BODIES.map(|b| format!("/bodyset/{dn}_{b}"));
-        // Base joint: abduction then flexion.
-        let base_coords = [(names[0].as_str(), lim.abd), (names[1].as_str(), lim.base)];
+}
+
+/// A digit's three joints (base: abduction and flexion; middle: flexion,
+/// the thumb's also abduction; last: coupled flexion).
+fn digit_joints(s: &mut String, hand: &Hand, d: Digit, side: Mirror) {
+    let pt = |p: DVec3| side.pt(p);
+    let axis = |a: DVec3| side.axis(a);
+    let c = hand.chain(d);
+    let [u0, w0, n] = c.frame();
+    let links = c.links();
+    let lim = c.limits();
+    let coupling = c.coupling();
+    let dn = d.name();
+    let names = coordinate_names(d);
+    let jname = |k: usize| joint_name(d, k);
+    let third = (lim.mid.0 * coupling).min(lim.mid.1 * coupling);
+    let third_hi = (lim.mid.0 * coupling).max(lim.mid.1 * coupling);
+    let half = std::f64::consts::FRAC_PI_2;
+    let locations = [pt(c.base()), pt(u0 * links[0]), pt(u0 * links[1])];
+    let (u0, w0, n) = (axis(u0), axis(w0), axis(n));
+    let parents = [
+        "/bodyset/palm".to_string(),
+        format!("/bodyset/{dn}_proximal"),
+        format!("/bodyset/{dn}_middle"),
+    ];
+    let children = BODIES.map(|b| format!("/bodyset/{dn}_{b}"));
+    // Base joint: abduction then flexion.
+    let base_coords = [(names[0].as_str(), lim.abd), (names[1].as_str(), lim.base)];
+    joint(
+        s,
+        &Joint {
+            name: &jname(0),
+            parent: &parents[0],
+            child: &children[0],
+            location: locations[0],
+            coords: &base_coords,
+            rotations: [n, w0, u0],
+            n_rot: 2,
+            translations: false,
+        },
+    );
+    let mid_coords_thumb = [
+        (names[2].as_str(), (-half, half)),
+        (names[3].as_str(), lim.mid),
+    ];
+    let mid_coords = [(names[3].as_str(), lim.mid)];
+    if d.is_thumb() {
         joint(
-            &mut s,
+            s,
             &Joint {
-                name: &jname(0),
-                parent: &parents[0],
-                child: &children[0],
-                location: locations[0],
-                coords: &base_coords,
+                name: &jname(1),
+                parent: &parents[1],
+                child: &children[1],
+                location: locations[1],
+                coords: &mid_coords_thumb,
                 rotations: [n, w0, u0],
                 n_rot: 2,
                 translations: false,
             },
         );
-        let mid_coords_thumb = [
-            (names[2].as_str(), (-half, half)),
-            (names[3].as_str(), lim.mid),
-        ];
-        let mid_coords = [(names[3].as_str(), lim.mid)];
-        if d.is_thumb() {
-            joint(
-                &mut s,
-                &Joint {
-                    name: &jname(1),
-                    parent: &parents[1],
-                    child: &children[1],
-                    location: locations[1],
-                    coords: &mid_coords_thumb,
-                    rotations: [n, w0, u0],
-                    n_rot: 2,
-                    translations: false,
-                },
-            );
-        } else {
-            joint(
-                &mut s,
-                &Joint {
-                    name: &jname(1),
-                    parent: &parents[1],
-                    child: &children[1],
-                    location: locations[1],
-                    coords: &mid_coords,
-                    rotations: [w0, n, u0],
-                    n_rot: 1,
-                    translations: false,
-                },
-            );
-        }
-        let last_coords = [(names[4].as_str(), (third, third_hi))];
+    } else {
         joint(
-            &mut s,
+            s,
             &Joint {
-                name: &jname(2),
-                parent: &parents[2],
-                child: &children[2],
-                location: locations[2],
-                coords: &last_coords,
+                name: &jname(1),
+                parent: &parents[1],
+                child: &children[1],
+                location: locations[1],
+                coords: &mid_coords,
                 rotations: [w0, n, u0],
                 n_rot: 1,
                 translations: false,
             },
         );
     }
-    s.push_str("      </objects>\n    </JointSet>\n");
-    // Markers.
-    if let Some(set) = set {
-        s.push_str("    <MarkerSet name=\"markerset\">\n      <objects>\n");
-        for m in &set.markers {
-            let (frame, p) = match m.attach {
-                Attachment::Palm { position_mm: p } => {
-                    ("palm".to_string(), pt(DVec3::new(p.0, p.1, p.2)))
-                }
-                Attachment::Tip(d) => {
-                    let c = hand.chain(d);
-                    let (along, dorsal) = c.tip_offset();
-                    let [u0, _, n] = c.frame();
-                    (format!("{}_distal", d.name()), pt(u0 * along + n * dorsal))
-                }
-                Attachment::Link {
-                    digit,
-                    link,
-                    along_fraction,
-                    dorsal_mm,
-                } => {
-                    let c = hand.chain(digit);
-                    let link = link.min(2);
-                    let [u0, _, n] = c.frame();
-                    let along = along_fraction * c.links()[link];
-                    (
-                        format!("{}_{}", digit.name(), BODIES[link]),
-                        pt(u0 * along + n * dorsal_mm),
-                    )
-                }
-            };
-            let _ = writeln!(
-                s,
-                "        <Marker name=\"{}\">\n          <socket_parent_frame>/bodyset/{frame}</socket_parent_frame>\n          <location>{}</location>\n          <fixed>false</fixed>\n        </Marker>",
-                xml(&m.name),
-                v(p)
-            );
-        }
-        s.push_str("      </objects>\n    </MarkerSet>\n");
-    }
-    s.push_str("  </Model>\n</OpenSimDocument>\n");
-    debug_assert_eq!(
-        DOF_NAMES
-            .iter()
-            .filter(|n| s.contains(&format!("<Coordinate name=\"{n}\">")))
-            .count(),
-        27
+    let last_coords = [(names[4].as_str(), (third, third_hi))];
+    joint(
+        s,
+        &Joint {
+            name: &jname(2),
+            parent: &parents[2],
+            child: &children[2],
+            location: locations[2],
+            coords: &last_coords,
+            rotations: [w0, n, u0],
+            n_rot: 1,
+            translations: false,
+        },
     );
-    s
+}
+
+/// The five coordinate names of a digit's joints (base abduction and
+/// flexion, middle abduction (thumb only, else empty) and flexion, last flexion).
+fn coordinate_names(d: Digit) -> [String; 5] {
+    let dn = d.name();
+    if d.is_thumb() {
+        [
+            "thumb_cmc_abd".into(),
+            "thumb_cmc_flex".into(),
+            "thumb_mcp_abd".into(),
+            "thumb_mcp_flex".into(),
+            "thumb_ip_flex".into(),
+        ]
+    } else {
+        [
+            format!("{dn}_mcp_abd"),
+            format!("{dn}_mcp_flex"),
+            String::new(),
+            format!("{dn}_pip_flex"),
+            format!("{dn}_dip_flex"),
+        ]
+    }
+}
+
+/// The name of a digit's joint `k` (0 base, 1 middle, 2 last).
+fn joint_name(d: Digit, k: usize) -> String {
+    if d.is_thumb() {
+        ["thumb_cmc", "thumb_mcp", "thumb_ip"][k].to_string()
+    } else {
+        format!("{}_{}", d.name(), ["mcp", "pip", "dip"][k])
+    }
+}
+
+/// The marker set, each marker on its body.
+fn marker_set(s: &mut String, hand: &Hand, set: &MarkerSet, side: Mirror) {
+    let pt = |p: DVec3| side.pt(p);
+    s.push_str("    <MarkerSet name=\"markerset\">\n      <objects>\n");
+    for m in &set.markers {
+        let (frame, p) = match m.attach {
+            Attachment::Palm { position_mm: p } => {
+                ("palm".to_string(), pt(DVec3::new(p.0, p.1, p.2)))
+            }
+            Attachment::Tip(d) => {
+                let c = hand.chain(d);
+                let (along, dorsal) = c.tip_offset();
+                let [u0, _, n] = c.frame();
+                (format!("{}_distal", d.name()), pt(u0 * along + n * dorsal))
+            }
+            Attachment::Link {
+                digit,
+                link,
+                along_fraction,
+                dorsal_mm,
+            } => {
+                let c = hand.chain(digit);
+                let link = link.min(2);
+                let [u0, _, n] = c.frame();
+                let along = along_fraction * c.links()[link];
+                (
+                    format!("{}_{}", digit.name(), BODIES[link]),
+                    pt(u0 * along + n * dorsal_mm),
+                )
+            }
+        };
+        let _ = writeln!(
+            s,
+            "        <Marker name=\"{}\">\n          <socket_parent_frame>/bodyset/{frame}</socket_parent_frame>\n          <location>{}</location>\n          <fixed>false</fixed>\n        </Marker>",
+            xml(&m.name),
+            v(p)
+        );
+    }
+    s.push_str("      </objects>\n    </MarkerSet>\n");
 }
 
 fn xml(text: &str) -> String {

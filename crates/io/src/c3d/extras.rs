@@ -3,8 +3,8 @@
 
 use handpose_markers::MarkerSequence;
 
+use super::options::{PointFormat, WriteOptions};
 use super::parameters::{float_param, int_param};
-use super::write::{PointFormat, WriteOptions};
 use super::{C3dFile, Group, Parameter, labels::unique_names};
 
 /// What a C3D file holds beyond its points, for writing it back

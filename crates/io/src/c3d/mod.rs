@@ -47,6 +47,7 @@
 mod extras;
 mod labels;
 mod number;
+mod options;
 mod parameters;
 mod read;
 #[cfg(test)]
@@ -55,9 +56,10 @@ mod write;
 
 pub use extras::C3dExtras;
 pub use number::Processor;
+pub use options::{PointFormat, WriteOptions};
 pub use parameters::{Group, Parameter, ParameterData};
 pub use read::read;
-pub use write::{PointFormat, WriteOptions, encode, encode_with, write};
+pub use write::{encode, encode_with, write};
 
 use handpose_markers::{LengthUnit, MarkerSequence, Sample};
 

@@ -102,35 +102,6 @@ pub(crate) fn f32_to_dec(v: f32) -> Option<[u8; 4]> {
     Some([c[2], c[3], c[0], c[1]])
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use proptest::prelude::*;
-
-    #[test]
-    fn dec_known_values() {
-        // 1.0 in VAX F is 0x4080_0000 stored as words [0x4080, 0x0000].
-        assert_eq!(dec_to_f32([0x80, 0x40, 0, 0]), 1.0);
-        assert_eq!(f32_to_dec(1.0), Some([0x80, 0x40, 0, 0]));
-        assert_eq!(dec_to_f32([0, 0, 0, 0]), 0.0);
-        assert!(dec_to_f32([0, 0x80, 0, 0]).is_nan());
-        assert_eq!(f32_to_dec(-2.5).map(dec_to_f32), Some(-2.5));
-        assert_eq!(f32_to_dec(f32::MAX), None);
-    }
-
-    proptest! {
-        #[test]
-        fn dec_round_trips_normal_floats(v in proptest::num::f32::NORMAL) {
-            if let Some(b) = f32_to_dec(v) {
-                prop_assert_eq!(dec_to_f32(b), v);
-            } else {
-                // VAX F tops out at 2^127 (IEEE exponents 253 and 254 have no VAX F equivalent).
-                prop_assert!(v.abs() >= 2f32.powi(126));
-            }
-        }
-    }
-}
-
 /// Bounds-checked reads in the file's processor format.
 pub(super) struct Bytes<'a> {
     pub(super) b: &'a [u8],
@@ -168,5 +139,34 @@ impl Bytes<'_> {
     pub(super) fn f32(&self, off: usize, what: &str) -> Result<f32, C3dError> {
         let s = self.slice(off, 4, what)?;
         Ok(self.p.f32_from([s[0], s[1], s[2], s[3]]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn dec_known_values() {
+        // 1.0 in VAX F is 0x4080_0000 stored as words [0x4080, 0x0000].
+        assert_eq!(dec_to_f32([0x80, 0x40, 0, 0]), 1.0);
+        assert_eq!(f32_to_dec(1.0), Some([0x80, 0x40, 0, 0]));
+        assert_eq!(dec_to_f32([0, 0, 0, 0]), 0.0);
+        assert!(dec_to_f32([0, 0x80, 0, 0]).is_nan());
+        assert_eq!(f32_to_dec(-2.5).map(dec_to_f32), Some(-2.5));
+        assert_eq!(f32_to_dec(f32::MAX), None);
+    }
+
+    proptest! {
+        #[test]
+        fn dec_round_trips_normal_floats(v in proptest::num::f32::NORMAL) {
+            if let Some(b) = f32_to_dec(v) {
+                prop_assert_eq!(dec_to_f32(b), v);
+            } else {
+                // VAX F tops out at 2^127 (IEEE exponents 253 and 254 have no VAX F equivalent).
+                prop_assert!(v.abs() >= 2f32.powi(126));
+            }
+        }
     }
 }
