@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, anyhow};
 use clap::{Args, ValueEnum};
-use handpose::evaluate::{EvalOptions, Kinds, evaluate, evaluate_offline};
+use handpose::evaluate::{EvalOptions, Kinds, evaluate, evaluate_offline_tracked};
 use handpose::pipeline;
 use handpose::tracking::TrackerConfig;
 
@@ -71,8 +71,9 @@ pub struct EvaluateArgs {
     #[arg(long = "baselines-offline")]
     baselines_offline: bool,
     /// Score handpose's offline (two-sided) fill, as `handpose fill` makes it, beside the
-    /// two-sided baselines on the same injected gaps (labels from the file; nothing is
-    /// tracked, so --unlabeled does not apply).
+    /// two-sided baselines on the same injected gaps (labels from the file, so --unlabeled
+    /// does not apply), and the joints of the filled file tracked labeled against the run
+    /// without the injected gaps.
     #[arg(long, conflicts_with_all = ["unlabeled", "baselines_offline"])]
     offline: bool,
     /// Print the evaluation as JSON instead of the table.
@@ -120,7 +121,7 @@ pub fn run(a: &EvaluateArgs, ui: &Ui) -> Result<()> {
         ..EvalOptions::default()
     };
     if a.offline {
-        let eval = evaluate_offline(&seq, &set, &opts)
+        let eval = evaluate_offline_tracked(&seq, &model, &set, &opts)
             .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
         if a.json {
             out(&format!("{}\n", serde_json::to_string_pretty(&eval)?));

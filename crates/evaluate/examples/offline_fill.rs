@@ -10,12 +10,14 @@
 //!
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
-//! (`method=ridge|local-ridge|ridge-blend|pchip|auto`, `ridge=F`, `local=F`, `knots=N`,
-//! `cv=N`, `end=linear|pchip`); each prints one line of means instead of the tables.
+//! (`method=ridge|local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|auto`, `ridge=F`,
+//! `local=F`, `knots=N`, `cv=N`, `end=linear|pchip`, `digit=MM`, ...); each prints one line of means instead of the tables.
 
 use std::path::Path;
 
-use handpose_evaluate::{EvalOptions, FillParams, Method, OfflineEvaluation, evaluate_offline};
+use handpose_evaluate::{
+    EvalOptions, FillParams, Method, OfflineEvaluation, evaluate_offline, evaluate_offline_tracked,
+};
 use handpose_fill::{EndCorrection, Quadratic};
 use handpose_kinematics::MarkerSet;
 
@@ -33,6 +35,8 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                     "local-ridge" => Some(Method::LocalRidge),
                     "ridge-blend" => Some(Method::RidgeBlend),
                     "pchip" => Some(Method::Pchip),
+                    "ridge-digit" => Some(Method::RidgeDigit),
+                    "pchip-digit" => Some(Method::PchipDigit),
                     _ => return Err(format!("{kv}: unknown method")),
                 }
             }
@@ -54,6 +58,8 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "combine" => p.combine = v.parse().map_err(|e| bad(&e))?,
             "power" => p.combine_power = v.parse().map_err(|e| bad(&e))?,
             "radius" => p.cv_radius_s = v.parse().map_err(|e| bad(&e))?,
+            "everydigit" => p.every_fit_in_digit_frame = v.parse().map_err(|e| bad(&e))?,
+            "digit" => p.digit_frame_max_rms_mm = v.parse().map_err(|e| bad(&e))?,
             "end" => {
                 p.end_correction = match v {
                     "linear" => EndCorrection::Linear,
@@ -81,7 +87,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let first: u64 = args.get(2).map_or(Ok(100), |s| s.parse())?;
     let seeds = first..first + 10;
     let rates = [("100 Hz", 1usize), ("10 Hz", 10)];
-    let run = |fill: &FillParams, decimate: usize| -> Result<Vec<OfflineEvaluation>, String> {
+    let model = &f.model;
+    // `tracked`: also the joints (the filled file tracked, against the file without gaps).
+    let run = |fill: &FillParams,
+               decimate: usize,
+               tracked: bool|
+     -> Result<Vec<OfflineEvaluation>, String> {
         seeds
             .clone()
             .map(|seed| {
@@ -91,7 +102,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     fill: fill.clone(),
                     ..EvalOptions::default()
                 };
-                evaluate_offline(&seq, &set, &opts).map_err(|e| e.to_string())
+                if tracked {
+                    evaluate_offline_tracked(&seq, model, &set, &opts)
+                } else {
+                    evaluate_offline(&seq, &set, &opts)
+                }
+                .map_err(|e| e.to_string())
             })
             .collect()
     };
@@ -118,11 +134,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let t = std::time::Instant::now();
             let mut line = format!("{spec:<40}");
             for &(name, d) in &rates {
-                let runs = run(&p, d)?;
+                let runs = run(&p, d, false)?;
                 let (m, _, p95) = mean_of(&runs, None);
                 let bucket = |lo: usize| bucket_mean(&runs, None, lo);
+                let missed: usize = runs.iter().map(|e| e.fill.error_mm.unpredicted).sum();
                 line.push_str(&format!(
-                    " | {name}: mean {m:.3} p95 {p95:.2} buckets {:.3} {:.3} {:.3}",
+                    " | {name}: mean {m:.3} p95 {p95:.2} unpredicted {missed} buckets {:.3} {:.3} {:.3}",
                     bucket(3),
                     bucket(11),
                     bucket(21)
@@ -140,7 +157,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let all: Vec<Vec<OfflineEvaluation>> = rates
         .iter()
-        .map(|&(_, d)| run(&fill, d))
+        .map(|&(_, d)| run(&fill, d, true))
         .collect::<Result<_, _>>()?;
     println!("| predictor | 100 Hz mean / median / p95 mm | 10 Hz mean / median / p95 mm |");
     println!("|---|---|---|");
@@ -195,6 +212,53 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "{rate}: methods chosen {}; |estimated − actual| gap error {:.3} mm (mean over {n} gaps)",
             c.join(", "),
             est / n as f64
+        );
+    }
+    println!(
+        "\nPer marker, the mean of the gaps' mean errors (mm), handpose fill / ridge + PCHIP:\n"
+    );
+    let mut names: Vec<String> = Vec::new();
+    for e in all.iter().flatten() {
+        for g in &e.gaps {
+            if !names.contains(&g.marker) {
+                names.push(g.marker.clone());
+            }
+        }
+    }
+    names.sort();
+    println!("| marker | 100 Hz gaps | 100 Hz | 10 Hz gaps | 10 Hz |");
+    println!("|---|---|---|---|---|");
+    for m in &names {
+        let cells: Vec<String> = all
+            .iter()
+            .map(|runs| {
+                let last = runs[0].baselines.len() - 1;
+                let gs: Vec<_> = runs
+                    .iter()
+                    .flat_map(|e| &e.gaps)
+                    .filter(|g| &g.marker == m)
+                    .collect();
+                let k = gs.len() as f64;
+                let fill = gs.iter().map(|g| g.fill_mm).sum::<f64>() / k;
+                let base = gs.iter().map(|g| g.baselines_mm[last]).sum::<f64>() / k;
+                format!("{} | {fill:.3} / {base:.3}", gs.len())
+            })
+            .collect();
+        println!("| {m} | {} |", cells.join(" | "));
+    }
+    println!("\n| rate | joint deviation, mean | p95 (seeds' mean) | max | hidden frames |");
+    println!("|---|---|---|---|---|");
+    for ((rate, _), runs) in rates.iter().zip(&all) {
+        let (mut sum, mut n, mut p95, mut max) = (0.0, 0usize, 0.0, 0.0f64);
+        for j in runs.iter().filter_map(|e| e.joint_deviation_deg.as_ref()) {
+            sum += j.mean * j.count as f64;
+            n += j.count;
+            p95 += j.p95 / runs.len() as f64;
+            max = max.max(j.max);
+        }
+        println!(
+            "| {rate} | {:.3}° | {p95:.2}° | {max:.2}° | {n} |",
+            sum / n as f64
         );
     }
     Ok(())

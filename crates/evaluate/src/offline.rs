@@ -3,15 +3,19 @@
 
 use std::fmt::{self, Display};
 
-use handpose_fill::{Filler, Method, digit_numbers, split_markers};
-use handpose_kinematics::MarkerSet;
+use handpose_fill::{Filler, Method, Prediction, digit_numbers, split_markers};
+use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_markers::MarkerSequence;
 use serde::Serialize;
 
 use crate::baselines::{Baselines, Predictions};
-use crate::run::{EvalError, EvalOptions, Prepared, prepare};
-use crate::score::{GapErrors, MarkerKind, Summary, gap_errors};
-use crate::table::{header, row, trim, used_buckets};
+use crate::inject::Gap;
+use crate::run::{
+    EvalError, EvalOptions, Prepared, Setup, Stream, gap_mean, prepare, run_dofs, stream, track,
+};
+use crate::score::{GapErrors, MarkerKind, Summary, gap_errors, joint_deviation};
+use crate::table::{Protocol, header, row, used_buckets, write_protocol_header};
 
 /// The name of handpose's own fill in the offline table.
 pub const FILL_NAME: &str = "handpose fill";
@@ -75,14 +79,41 @@ pub struct OfflineEvaluation {
     /// Over the gaps, the mean of |estimated − actual| gap error, mm (how good the
     /// estimate in `FILLED.gaps.csv` is).
     pub estimate_error_mm: Summary,
+    /// With a model ([`evaluate_offline_tracked`]): per hidden frame, the mean absolute
+    /// deviation over the gapped digit's angles of the filled file tracked labeled from the
+    /// same file tracked without the injected gaps, degrees.
+    pub joint_deviation_deg: Option<Summary>,
 }
 
 /// Injects gaps into `seq` exactly as [`crate::evaluate`] does (same seed, same gaps), and
 /// scores handpose's two-sided fill ([`EvalOptions::fill`]; every gap filled whatever its
 /// length) beside the two-sided baselines. The labels are read from the file (nothing is
-/// tracked). Deterministic given the options.
+/// tracked: [`OfflineEvaluation::joint_deviation_deg`] is `None`; see
+/// [`evaluate_offline_tracked`]). Deterministic given the options.
 pub fn evaluate_offline(
     seq: &MarkerSequence,
+    set: &MarkerSet,
+    opts: &EvalOptions,
+) -> Result<OfflineEvaluation, EvalError> {
+    offline(seq, None, set, opts)
+}
+
+/// [`evaluate_offline`], and also the joints: the filled data tracked labeled with `model`
+/// (what `handpose track --offline` does) against the same file tracked without the
+/// injected gaps, over the gapped digit's angles in the hidden frames
+/// ([`OfflineEvaluation::joint_deviation_deg`]).
+pub fn evaluate_offline_tracked(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+    opts: &EvalOptions,
+) -> Result<OfflineEvaluation, EvalError> {
+    offline(seq, Some(model), set, opts)
+}
+
+fn offline(
+    seq: &MarkerSequence,
+    model: Option<&HandModel>,
     set: &MarkerSet,
     opts: &EvalOptions,
 ) -> Result<OfflineEvaluation, EvalError> {
@@ -104,7 +135,7 @@ pub fn evaluate_offline(
         .collect();
     let filler = Filler::new(&corrupted, rate, &palm, &fingers, opts.fill.clone())
         .with_digits(&digit_numbers(set));
-    let fills: Vec<_> = gaps.iter().map(|g| filler.fill_gap(g)).collect();
+    let fills: Vec<Option<Prediction>> = gaps.iter().map(|g| filler.fill_gap(g)).collect();
     let ours: Predictions = gaps
         .iter()
         .zip(&fills)
@@ -115,21 +146,6 @@ pub fn evaluate_offline(
         .collect();
     let base = Baselines::new(&corrupted, rate, &palm, &fingers, opts.baselines.clone());
     let offline = base.offline(&gaps);
-    let gap_mean = |g: &handpose_fill::Gap, p: &[Option<handpose_kinematics::glam::DVec3>]| {
-        let e: Vec<f64> = g
-            .frames()
-            .zip(p)
-            .filter_map(|(k, p)| Some((p.as_ref()? - truth[k][g.marker]?).length()))
-            .collect();
-        Summary::of(&e).mean
-    };
-    let mut methods: Vec<(Method, usize)> = Vec::new();
-    for f in fills.iter().flatten() {
-        match methods.iter_mut().find(|(m, _)| *m == f.method) {
-            Some(e) => e.1 += 1,
-            None => methods.push((f.method, 1)),
-        }
-    }
     let reports: Vec<OfflineGap> = gaps
         .iter()
         .enumerate()
@@ -140,15 +156,22 @@ pub fn evaluate_offline(
             len: g.len,
             method: fills[i].as_ref().map(|f| f.method),
             estimated_error_mm: fills[i].as_ref().and_then(|f| f.estimated_error_mm),
-            fill_mm: gap_mean(g, &ours[i]),
-            baselines_mm: offline.iter().map(|(_, p)| gap_mean(g, &p[i])).collect(),
+            fill_mm: gap_mean(&truth, g, &ours[i]),
+            baselines_mm: offline
+                .iter()
+                .map(|(_, p)| gap_mean(&truth, g, &p[i]))
+                .collect(),
         })
         .collect();
-    let estimate: Vec<f64> = reports
-        .iter()
-        .filter_map(|r| Some((r.estimated_error_mm? - r.fill_mm).abs()))
-        .filter(|v| v.is_finite())
-        .collect();
+    let joint_deviation_deg = match model {
+        Some(model) => {
+            let filled = with_fills(&corrupted, &gaps, &ours);
+            Some(filled_joint_deviation(
+                model, set, opts, rate, &gaps, &truth, &filled,
+            )?)
+        }
+        None => None,
+    };
     Ok(OfflineEvaluation {
         frames: n,
         rate_hz: rate,
@@ -156,6 +179,7 @@ pub fn evaluate_offline(
         seed: opts.seed,
         markerset: set.name.clone(),
         gaps_requested: opts.gaps,
+        estimate_error_mm: estimate_error(&reports),
         gaps: reports,
         hand_frame: base.hand_frames().available,
         fill: OfflineScored {
@@ -169,33 +193,92 @@ pub fn evaluate_offline(
                 error_mm: gap_errors(&gaps, &kinds, &truth, p),
             })
             .collect(),
-        methods,
-        estimate_error_mm: Summary::of(&estimate),
+        methods: method_counts(&fills),
+        joint_deviation_deg,
     })
+}
+
+/// Per method chosen, how many gaps (in order of first use).
+fn method_counts(fills: &[Option<Prediction>]) -> Vec<(Method, usize)> {
+    let mut methods: Vec<(Method, usize)> = Vec::new();
+    for f in fills.iter().flatten() {
+        match methods.iter_mut().find(|(m, _)| *m == f.method) {
+            Some(e) => e.1 += 1,
+            None => methods.push((f.method, 1)),
+        }
+    }
+    methods
+}
+
+/// Over the gaps with an estimate, |estimated − actual| gap error, mm.
+fn estimate_error(reports: &[OfflineGap]) -> Summary {
+    let e: Vec<f64> = reports
+        .iter()
+        .filter_map(|r| Some((r.estimated_error_mm? - r.fill_mm).abs()))
+        .filter(|v| v.is_finite())
+        .collect();
+    Summary::of(&e)
+}
+
+/// `corrupted` with each gap's predictions written into it.
+fn with_fills(
+    corrupted: &[Vec<Option<DVec3>>],
+    gaps: &[Gap],
+    fills: &Predictions,
+) -> Vec<Vec<Option<DVec3>>> {
+    let mut out = corrupted.to_vec();
+    for (g, p) in gaps.iter().zip(fills) {
+        for (k, p) in g.frames().zip(p) {
+            out[k][g.marker] = *p;
+        }
+    }
+    out
+}
+
+/// The gapped digit's angle deviation in the hidden frames between `filled` and `truth`,
+/// each tracked labeled with `model` and [`EvalOptions::tracker`].
+fn filled_joint_deviation(
+    model: &HandModel,
+    set: &MarkerSet,
+    opts: &EvalOptions,
+    rate: f64,
+    gaps: &[Gap],
+    truth: &[Vec<Option<DVec3>>],
+    filled: &[Vec<Option<DVec3>>],
+) -> Result<Summary, EvalError> {
+    let setup = Setup {
+        model,
+        set,
+        config: &opts.tracker,
+        rate_hz: rate,
+        unlabeled: false,
+        others: None,
+    };
+    let ours = track(&setup, filled, &mut stream(opts.seed, Stream::Shuffle))?;
+    let clean = track(&setup, truth, &mut stream(opts.seed, Stream::Shuffle))?;
+    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
+    Ok(joint_deviation(
+        gaps,
+        &digit_of,
+        &run_dofs(&ours),
+        &run_dofs(&clean),
+    ))
 }
 
 impl Display for OfflineEvaluation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let (lo, hi) = self.gaps.iter().fold((usize::MAX, 0), |(lo, hi), g| {
-            (lo.min(g.len), hi.max(g.len))
-        });
-        writeln!(
+        write_protocol_header(
             f,
-            "{} frames at {} Hz (decimate {}), marker set {}, offline (two-sided, labels from the file), seed {}",
-            self.frames,
-            trim(self.rate_hz),
-            self.decimate,
-            self.markerset,
-            self.seed
-        )?;
-        writeln!(
-            f,
-            "{} gaps injected ({} asked), {}-{} frames, {} hidden frames",
-            self.gaps.len(),
-            self.gaps_requested,
-            if self.gaps.is_empty() { 0 } else { lo },
-            hi,
-            self.gaps.iter().map(|g| g.len).sum::<usize>()
+            &Protocol {
+                frames: self.frames,
+                rate_hz: self.rate_hz,
+                decimate: self.decimate,
+                markerset: &self.markerset,
+                mode: "offline (two-sided, labels from the file)",
+                seed: self.seed,
+                gap_lens: self.gaps.iter().map(|g| g.len).collect(),
+                requested: self.gaps_requested,
+            },
         )?;
         let used = used_buckets(&self.fill.error_mm);
         writeln!(f, "{}", header(&used))?;
@@ -214,6 +297,14 @@ impl Display for OfflineEvaluation {
             methods.join(", "),
             crate::table::mm(self.estimate_error_mm.mean),
             self.estimate_error_mm.count
-        )
+        )?;
+        if let Some(j) = &self.joint_deviation_deg {
+            write!(
+                f,
+                "\njoint deviation of the gapped digit, filled then tracked, from the run without injected gaps: {}",
+                crate::table::deg(j)
+            )?;
+        }
+        Ok(())
     }
 }

@@ -19,12 +19,12 @@ use crate::score::{
 /// The random streams of a seed: one ChaCha8 stream per purpose, so that changing one
 /// option leaves the other draws unchanged.
 #[derive(Debug, Clone, Copy)]
-enum Stream {
+pub(crate) enum Stream {
     Gaps = 1,
     Shuffle = 2,
 }
 
-fn stream(seed: u64, which: Stream) -> ChaCha8Rng {
+pub(crate) fn stream(seed: u64, which: Stream) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(which as u64);
     rng
@@ -251,25 +251,25 @@ pub fn marker_kinds(set: &MarkerSet) -> Vec<Option<MarkerKind>> {
 }
 
 /// The tracked run of one version of the data.
-struct Run {
-    estimates: Vec<PoseEstimate>,
-    given: Vec<Vec<Given>>,
+pub(crate) struct Run {
+    pub(crate) estimates: Vec<PoseEstimate>,
+    pub(crate) given: Vec<Vec<Given>>,
 }
 
 /// How both versions of the data are tracked.
-struct Setup<'a> {
-    model: &'a HandModel,
-    set: &'a MarkerSet,
-    config: &'a TrackerConfig,
-    rate_hz: f64,
-    unlabeled: bool,
+pub(crate) struct Setup<'a> {
+    pub(crate) model: &'a HandModel,
+    pub(crate) set: &'a MarkerSet,
+    pub(crate) config: &'a TrackerConfig,
+    pub(crate) rate_hz: f64,
+    pub(crate) unlabeled: bool,
     /// Unlabeled with distractors: per frame, the file's other markers' points.
-    others: Option<&'a [Vec<DVec3>]>,
+    pub(crate) others: Option<&'a [Vec<DVec3>]>,
 }
 
 /// Tracks `hand[frame][marker]` (set order) labeled, or unlabeled with the distractors as
 /// extra anonymous points, shuffled by `rng`.
-fn track(
+pub(crate) fn track(
     s: &Setup<'_>,
     hand: &[Vec<Option<DVec3>>],
     rng: &mut ChaCha8Rng,
@@ -437,6 +437,53 @@ pub(crate) fn prepare(
     })
 }
 
+/// The file's other markers' points per frame (the distractors of an unlabeled run), and
+/// how many markers they are.
+fn distractor_points(seq: &MarkerSequence, columns: &[Option<usize>]) -> (Vec<Vec<DVec3>>, usize) {
+    let cols: Vec<usize> = (0..seq.marker_count())
+        .filter(|c| !columns.contains(&Some(*c)))
+        .collect();
+    let points = (0..seq.frame_count())
+        .map(|k| {
+            let f = seq.frame(k);
+            cols.iter()
+                .filter_map(|&c| f[c].map(DVec3::from_array))
+                .collect()
+        })
+        .collect();
+    (points, cols.len())
+}
+
+/// What a tracked run predicted for each hidden frame of each gap.
+fn tracked_predictions(gaps: &[Gap], run: &Run) -> Predictions {
+    gaps.iter()
+        .map(|g| {
+            g.frames()
+                .map(|k| {
+                    run.estimates[k].markers[g.marker]
+                        .position
+                        .map(DVec3::from_array)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The joint angles of every frame of a tracked run.
+pub(crate) fn run_dofs(r: &Run) -> Vec<[f64; 27]> {
+    r.estimates.iter().map(|e| e.posture.to_dof()).collect()
+}
+
+/// The mean error of one gap's predictions against `truth`, mm (NaN: none predicted).
+pub(crate) fn gap_mean(truth: &[Vec<Option<DVec3>>], g: &Gap, p: &[Option<DVec3>]) -> f64 {
+    let e: Vec<f64> = g
+        .frames()
+        .zip(p)
+        .filter_map(|(k, p)| Some((p.as_ref()? - truth[k][g.marker]?).length()))
+        .collect();
+    Summary::of(&e).mean
+}
+
 /// Injects gaps into `seq` (the user's labeled recording; markers named as in `set`),
 /// tracks it with `model`, and scores identification, the predicted hidden markers, the
 /// joint angles against the same data tracked without the injected gaps, and the baselines
@@ -457,24 +504,11 @@ pub fn evaluate(
         gaps,
         corrupted,
     } = prepare(seq, set, opts)?;
-    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
-    let others: Option<Vec<Vec<DVec3>>> = (opts.unlabeled && opts.distractors).then(|| {
-        let cols: Vec<usize> = (0..seq.marker_count())
-            .filter(|c| !columns.contains(&Some(*c)))
-            .collect();
-        (0..n)
-            .map(|k| {
-                let f = seq.frame(k);
-                cols.iter()
-                    .filter_map(|&c| f[c].map(DVec3::from_array))
-                    .collect()
-            })
-            .collect()
-    });
-    let distractor_markers = if others.is_some() {
-        seq.marker_count() - columns.iter().flatten().count()
+    let (others, distractor_markers) = if opts.unlabeled && opts.distractors {
+        let (p, m) = distractor_points(&seq, &columns);
+        (Some(p), m)
     } else {
-        0
+        (None, 0)
     };
     let setup = Setup {
         model,
@@ -503,59 +537,24 @@ pub fn evaluate(
             took: r.took.map(name),
         })
         .collect();
-    let predicted: Predictions = gaps
-        .iter()
-        .map(|g| {
-            g.frames()
-                .map(|k| {
-                    gapped.estimates[k].markers[g.marker]
-                        .position
-                        .map(DVec3::from_array)
-                })
-                .collect()
-        })
-        .collect();
+    let predicted = tracked_predictions(&gaps, &gapped);
     let tracker = gap_errors(&gaps, &kinds, &truth, &predicted);
-    let dof =
-        |r: &Run| -> Vec<[f64; 27]> { r.estimates.iter().map(|e| e.posture.to_dof()).collect() };
-    let joint_deviation_deg = joint_deviation(&gaps, &digit_of, &dof(&gapped), &dof(&clean));
-
-    let palm = set.palm_markers();
-    let fingers: Vec<usize> = (0..set.markers.len())
-        .filter(|&i| kinds[i].is_some() && columns[i].is_some())
-        .collect();
-    let base = Baselines::new(&corrupted, rate, &palm, &fingers, opts.baselines.clone());
-    let score = |name: &str, p: &Predictions| {
-        let masked: Predictions = p
-            .iter()
-            .zip(&predicted)
-            .map(|(b, t)| b.iter().zip(t).map(|(b, t)| t.and(*b)).collect())
-            .collect();
-        Scored {
-            name: name.to_string(),
-            error_mm: gap_errors(&gaps, &kinds, &truth, p),
-            on_tracker_frames_mm: gap_errors(&gaps, &kinds, &truth, &masked).all,
-        }
-    };
-    let causal = base.causal(&gaps);
-    let baselines = causal.iter().map(|(c, p)| score(c.name(), p)).collect();
-    // Mean error of one gap's predictions.
-    let gap_mean = |g: &Gap, p: &[Option<DVec3>]| {
-        let e: Vec<f64> = g
-            .frames()
-            .zip(p)
-            .filter_map(|(k, p)| Some((p.as_ref()? - truth[k][g.marker]?).length()))
-            .collect();
-        Summary::of(&e).mean
-    };
-    let offline_baselines = if opts.offline_baselines {
-        base.offline(&gaps)
-            .iter()
-            .map(|(c, p)| score(c.name(), p))
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
+    let joint_deviation_deg =
+        joint_deviation(&gaps, &digit_of, &run_dofs(&gapped), &run_dofs(&clean));
+    let compared = compare_baselines(
+        set,
+        opts,
+        &Scoring {
+            rate,
+            columns: &columns,
+            kinds: &kinds,
+            truth: &truth,
+            gaps: &gaps,
+            corrupted: &corrupted,
+            predicted: &predicted,
+        },
+    );
     Ok(Evaluation {
         frames: n,
         rate_hz: rate,
@@ -566,24 +565,87 @@ pub fn evaluate(
         distractor_markers,
         markerset: set.name.clone(),
         gaps_requested: opts.gaps,
-        gaps: gaps
-            .iter()
-            .enumerate()
-            .map(|(i, g)| GapReport {
-                marker: set.markers[g.marker].name.clone(),
-                kind: kinds[g.marker].unwrap_or(MarkerKind::Tip),
-                start: g.start,
-                len: g.len,
-                tracker_mm: gap_mean(g, &predicted[i]),
-                baselines_mm: causal.iter().map(|(_, p)| gap_mean(g, &p[i])).collect(),
-            })
-            .collect(),
-        hand_frame: base.hand_frames().available,
+        gaps: compared.gaps,
+        hand_frame: compared.hand_frame,
         identification,
         wrong_runs,
         tracker,
         joint_deviation_deg,
+        baselines: compared.baselines,
+        offline_baselines: compared.offline_baselines,
+    })
+}
+
+/// What the baselines are scored on: the injected gaps, the truth and the corrupted data
+/// (set order), and the tracker's predictions of the hidden frames.
+struct Scoring<'a> {
+    rate: f64,
+    columns: &'a [Option<usize>],
+    kinds: &'a [Option<MarkerKind>],
+    truth: &'a [Vec<Option<DVec3>>],
+    gaps: &'a [Gap],
+    corrupted: &'a [Vec<Option<DVec3>>],
+    predicted: &'a Predictions,
+}
+
+/// The baselines' scores and the per-gap report.
+struct Compared {
+    gaps: Vec<GapReport>,
+    hand_frame: bool,
+    baselines: Vec<Scored>,
+    offline_baselines: Vec<Scored>,
+}
+
+/// Scores the causal (and, with [`EvalOptions::offline_baselines`], the two-sided)
+/// baselines on the same gaps, and reports each gap.
+fn compare_baselines(set: &MarkerSet, opts: &EvalOptions, s: &Scoring<'_>) -> Compared {
+    let palm = set.palm_markers();
+    let fingers: Vec<usize> = (0..set.markers.len())
+        .filter(|&i| s.kinds[i].is_some() && s.columns[i].is_some())
+        .collect();
+    let base = Baselines::new(s.corrupted, s.rate, &palm, &fingers, opts.baselines.clone());
+    let score = |name: &str, p: &Predictions| {
+        let masked: Predictions = p
+            .iter()
+            .zip(s.predicted)
+            .map(|(b, t)| b.iter().zip(t).map(|(b, t)| t.and(*b)).collect())
+            .collect();
+        Scored {
+            name: name.to_string(),
+            error_mm: gap_errors(s.gaps, s.kinds, s.truth, p),
+            on_tracker_frames_mm: gap_errors(s.gaps, s.kinds, s.truth, &masked).all,
+        }
+    };
+    let causal = base.causal(s.gaps);
+    let baselines = causal.iter().map(|(c, p)| score(c.name(), p)).collect();
+    let offline_baselines = if opts.offline_baselines {
+        base.offline(s.gaps)
+            .iter()
+            .map(|(c, p)| score(c.name(), p))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let gaps = s
+        .gaps
+        .iter()
+        .enumerate()
+        .map(|(i, g)| GapReport {
+            marker: set.markers[g.marker].name.clone(),
+            kind: s.kinds[g.marker].unwrap_or(MarkerKind::Tip),
+            start: g.start,
+            len: g.len,
+            tracker_mm: gap_mean(s.truth, g, &s.predicted[i]),
+            baselines_mm: causal
+                .iter()
+                .map(|(_, p)| gap_mean(s.truth, g, &p[i]))
+                .collect(),
+        })
+        .collect();
+    Compared {
+        gaps,
+        hand_frame: base.hand_frames().available,
         baselines,
         offline_baselines,
-    })
+    }
 }

@@ -68,7 +68,7 @@ pub(crate) fn used_buckets(e: &GapErrors) -> Vec<(usize, usize)> {
         .collect()
 }
 
-fn deg(s: &Summary) -> String {
+pub(crate) fn deg(s: &Summary) -> String {
     format!(
         "mean {} deg, median {}, p95 {}, max {} over {} hidden frames",
         mm(s.mean),
@@ -86,26 +86,18 @@ impl Display for Evaluation {
             (true, false) => "unlabeled".to_string(),
             (true, true) => format!("unlabeled + {} distractor markers", self.distractor_markers),
         };
-        let (lo, hi) = self.gaps.iter().fold((usize::MAX, 0), |(lo, hi), g| {
-            (lo.min(g.len), hi.max(g.len))
-        });
-        writeln!(
+        write_protocol_header(
             f,
-            "{} frames at {} Hz (decimate {}), marker set {}, {mode}, seed {}",
-            self.frames,
-            trim(self.rate_hz),
-            self.decimate,
-            self.markerset,
-            self.seed
-        )?;
-        writeln!(
-            f,
-            "{} gaps injected ({} asked), {}-{} frames, {} hidden frames",
-            self.gaps.len(),
-            self.gaps_requested,
-            if self.gaps.is_empty() { 0 } else { lo },
-            hi,
-            self.gaps.iter().map(|g| g.len).sum::<usize>()
+            &Protocol {
+                frames: self.frames,
+                rate_hz: self.rate_hz,
+                decimate: self.decimate,
+                markerset: &self.markerset,
+                mode: &mode,
+                seed: self.seed,
+                gap_lens: self.gaps.iter().map(|g| g.len).collect(),
+                requested: self.gaps_requested,
+            },
         )?;
         let id = &self.identification;
         writeln!(
@@ -166,6 +158,48 @@ impl Display for Evaluation {
             deg(&self.joint_deviation_deg)
         )
     }
+}
+
+/// What the first two lines of a table say: the data, the mode, the seed and the gaps.
+pub(crate) struct Protocol<'a> {
+    pub(crate) frames: usize,
+    pub(crate) rate_hz: f64,
+    pub(crate) decimate: usize,
+    pub(crate) markerset: &'a str,
+    /// `labeled`, `unlabeled`, `offline (...)`.
+    pub(crate) mode: &'a str,
+    pub(crate) seed: u64,
+    /// The injected gaps' lengths.
+    pub(crate) gap_lens: Vec<usize>,
+    /// Gaps asked for.
+    pub(crate) requested: usize,
+}
+
+/// The two lines that open every evaluation table (data and mode; the gaps injected).
+pub(crate) fn write_protocol_header(f: &mut fmt::Formatter<'_>, p: &Protocol<'_>) -> fmt::Result {
+    let (lo, hi) = p
+        .gap_lens
+        .iter()
+        .fold((usize::MAX, 0), |(lo, hi), &l| (lo.min(l), hi.max(l)));
+    writeln!(
+        f,
+        "{} frames at {} Hz (decimate {}), marker set {}, {}, seed {}",
+        p.frames,
+        trim(p.rate_hz),
+        p.decimate,
+        p.markerset,
+        p.mode,
+        p.seed
+    )?;
+    writeln!(
+        f,
+        "{} gaps injected ({} asked), {}-{} frames, {} hidden frames",
+        p.gap_lens.len(),
+        p.requested,
+        if p.gap_lens.is_empty() { 0 } else { lo },
+        hi,
+        p.gap_lens.iter().sum::<usize>()
+    )
 }
 
 pub(crate) fn trim(v: f64) -> String {

@@ -196,3 +196,48 @@ fn offline_fill_floors_on_the_real_excerpt() {
 
 /// Floor of [`offline_fill_floors_on_the_real_excerpt`] at 100 Hz, mm.
 const OFFLINE_FLOOR_100HZ: f64 = 0.55;
+
+/// The joints of the offline estimate on the excerpt at 100 Hz (seeds 0..3, 30 gaps of
+/// 3–30 frames): the filled file tracked labeled against the file tracked without the
+/// injected gaps, over the gapped digit's angles in the hidden frames. Issue #12's target
+/// is 0.5° (mean); the floor is today's pooled mean (printed with `--nocapture`) with a
+/// margin, and never above the target.
+#[test]
+fn offline_joints_within_the_target_on_the_real_excerpt() {
+    let (seq, model, set) = setup();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for seed in 0..3 {
+        let opts = EvalOptions {
+            gaps: 30,
+            seed,
+            tracker: TrackerConfig {
+                seed,
+                ..TrackerConfig::default()
+            },
+            ..EvalOptions::default()
+        };
+        let e = handpose_evaluate::evaluate_offline_tracked(&seq, &model, &set, &opts).unwrap();
+        let text = e.to_string();
+        assert!(text.contains("joint deviation of the gapped digit, filled then tracked"));
+        let j = e.joint_deviation_deg.unwrap();
+        assert_eq!(j.count, e.gaps.iter().map(|g| g.len).sum::<usize>());
+        sum += j.mean * j.count as f64;
+        n += j.count;
+        // Without a model nothing is tracked.
+        assert!(
+            handpose_evaluate::evaluate_offline(&seq, &set, &opts)
+                .unwrap()
+                .joint_deviation_deg
+                .is_none()
+        );
+    }
+    let mean = sum / n as f64;
+    eprintln!("offline joints: mean {mean:.3} deg over {n} hidden frames");
+    assert!(
+        mean <= OFFLINE_JOINTS_FLOOR_DEG,
+        "offline joints {mean:.3} deg above the floor {OFFLINE_JOINTS_FLOOR_DEG}"
+    );
+}
+
+/// Floor of [`offline_joints_within_the_target_on_the_real_excerpt`], degrees.
+const OFFLINE_JOINTS_FLOOR_DEG: f64 = 0.5;

@@ -52,10 +52,12 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod digit;
 mod engine;
 pub mod frame;
 mod gap;
 pub mod interp;
+mod params;
 pub mod ridge;
 pub mod rows;
 pub mod smooth;
@@ -65,9 +67,10 @@ use handpose_kinematics::{Attachment, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
 use serde::Serialize;
 
-pub use engine::{EndCorrection, FillParams, Filler, Method, Prediction, Quadratic};
+pub use engine::{Filler, Prediction};
 pub use frame::HandFrames;
 pub use gap::{Gap, find_gaps};
+pub use params::{EndCorrection, FillParams, Method, Quadratic};
 pub use rows::HandRows;
 
 /// Everything [`fill`] can refuse; one line each.

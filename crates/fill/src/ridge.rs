@@ -46,6 +46,22 @@ impl Gram {
         self.dim
     }
 
+    /// The sums of the columns `cols` alone (in that order): the Gram matrix of the same
+    /// rows cut to those columns.
+    pub fn select(&self, cols: &[usize]) -> Gram {
+        let dim = cols.len();
+        let mut g = Gram::new(dim);
+        g.rows = self.rows;
+        g.weight = self.weight;
+        for (a, &i) in cols.iter().enumerate() {
+            g.sum[a] = self.sum[i];
+            for (b, &j) in cols.iter().enumerate().skip(a) {
+                g.outer[a * dim + b] = self.outer(i, j);
+            }
+        }
+        g
+    }
+
     /// Adds a row (`x.len()` must be the dimension).
     pub fn add(&mut self, x: &[f64]) {
         self.add_weighted(x, 1.0);
@@ -190,6 +206,24 @@ mod tests {
         let a = all.fit(&[0, 1], &[2], 0.1, 5).unwrap().predict(&x)[0];
         let b = some.fit(&[0, 1], &[2], 0.1, 5).unwrap().predict(&x)[0];
         assert_abs_diff_eq!(a, b, epsilon = 1e-9);
+        // The Gram of some columns is that of the rows cut to them.
+        let mut cut = Gram::new(2);
+        for k in 0..60 {
+            let r = row(k);
+            cut.add(&[r[2], r[0]]);
+        }
+        let mut full = Gram::new(3);
+        (0..60).for_each(|k| full.add(&row(k)));
+        let sel = full.select(&[2, 0]);
+        assert_eq!(sel.rows(), cut.rows());
+        for (a, b) in sel
+            .outer
+            .iter()
+            .zip(&cut.outer)
+            .chain(sel.sum.iter().zip(&cut.sum))
+        {
+            assert_abs_diff_eq!(a, b, epsilon = 1e-9);
+        }
         // Weight 2 on every row is the same fit as weight 1 (the penalty scales with W).
         let mut twice = Gram::new(3);
         for k in 0..60 {

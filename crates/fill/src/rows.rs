@@ -6,6 +6,7 @@ use std::ops::Range;
 
 use handpose_kinematics::glam::DVec3;
 
+use crate::digit::Sphere;
 use crate::frame::HandFrames;
 use crate::ridge::{Gram, RidgeFit};
 
@@ -17,7 +18,9 @@ pub const MAX_FINGERS: usize = 128;
 struct Row {
     /// Hand-frame coordinates of every digit marker (0 where not seen), `3 · fingers`
     /// columns; then per digit marker the six products of its coordinates' departures from
-    /// their whole-file means (`x², y², z², xy, xz, yz`, /100 mm), `6 · fingers` columns.
+    /// their whole-file means (`x², y², z², xy, xz, yz`, /100 mm), `6 · fingers` columns;
+    /// then per digit marker its coordinates in its digit frame
+    /// ([`HandRows::with_digit_frames`]; 0 where none), `3 · fingers` columns.
     x: Vec<f64>,
     /// Bit `c`: digit marker `c` seen.
     mask: u128,
@@ -32,6 +35,9 @@ pub struct HandRows<'a> {
     frames: HandFrames,
     fingers: Vec<usize>,
     rows: Vec<Row>,
+    /// Per digit marker (column), the digit marker whose phalanx frame it can be expressed
+    /// in, with that marker's sphere.
+    partners: Vec<Option<(usize, Sphere)>>,
 }
 
 /// Which columns one regression reads: the inputs' hand-frame coordinates, then the
@@ -42,6 +48,11 @@ pub struct Design {
     cols: Vec<usize>,
     /// The digit markers that must be seen in a training row.
     need: u128,
+    /// The target (column).
+    target: usize,
+    /// The target in its digit frame ([`HandRows::with_digit_frames`]) rather than the
+    /// back-of-hand frame.
+    in_digit_frame: bool,
 }
 
 impl Design {
@@ -63,7 +74,7 @@ impl<'a> HandRows<'a> {
             .iter()
             .enumerate()
             .map(|(k, f)| {
-                let mut x = vec![0.0; 9 * nf];
+                let mut x = vec![0.0; 12 * nf];
                 let mut mask = 0u128;
                 for (c, &m) in fingers.iter().enumerate() {
                     if let Some(p) = f[m] {
@@ -108,7 +119,67 @@ impl<'a> HandRows<'a> {
             frames,
             fingers,
             rows,
+            partners: vec![None; nf],
         }
+    }
+
+    /// Gives each digit marker (column `c`) with `partner[c]` a digit frame: the sphere of
+    /// the partner's path ([`Sphere::fit`], kept when its rms is at most `max_rms_mm`), in
+    /// whose turning frame the marker's coordinates become regression columns and PCHIP
+    /// knots ([`HandRows::design_in`], [`HandRows::digit_local`]).
+    pub fn with_digit_frames(mut self, partner: &[Option<usize>], max_rms_mm: f64) -> Self {
+        let nf = self.fingers.len();
+        let mut spheres: Vec<Option<Option<Sphere>>> = vec![None; nf];
+        for c in 0..nf {
+            let Some(p) = partner
+                .get(c)
+                .copied()
+                .flatten()
+                .filter(|&p| p < nf && p != c)
+            else {
+                continue;
+            };
+            let s = *spheres[p].get_or_insert_with(|| {
+                let pts: Vec<DVec3> = (0..self.rows.len())
+                    .filter(|&k| self.rows[k].mask & (1 << p) != 0)
+                    .map(|k| DVec3::from_slice(&self.rows[k].x[3 * p..3 * p + 3]))
+                    .collect();
+                Sphere::fit(&pts).filter(|s| s.rms_mm <= max_rms_mm)
+            });
+            let Some(s) = s else { continue };
+            self.partners[c] = Some((p, s));
+            for r in self.rows.iter_mut() {
+                let both = (1u128 << c) | (1u128 << p);
+                if r.mask & both == both {
+                    let at = |j: usize| DVec3::from_slice(&r.x[3 * j..3 * j + 3]);
+                    let l = s.to_local(at(p), at(c));
+                    r.x[9 * nf + 3 * c..9 * nf + 3 * c + 3].copy_from_slice(&l.to_array());
+                }
+            }
+        }
+        self
+    }
+
+    /// The digit marker (column) whose phalanx frame column `c` has, if any.
+    pub fn partner(&self, c: usize) -> Option<usize> {
+        self.partners.get(c).copied().flatten().map(|(p, _)| p)
+    }
+
+    /// `marker` (column `c`) in its digit frame in `frame`, when it and its partner are seen.
+    pub fn digit_local(&self, frame: usize, c: usize) -> Option<DVec3> {
+        let (p, _) = self.partners.get(c).copied().flatten()?;
+        let both = (1u128 << c) | (1u128 << p);
+        let r = &self.rows[frame];
+        let nf = self.fingers.len();
+        (r.mask & both == both).then(|| DVec3::from_slice(&r.x[9 * nf + 3 * c..9 * nf + 3 * c + 3]))
+    }
+
+    /// `l`, column `c`'s digit-frame coordinates, in the back-of-hand frame of `frame`
+    /// (its partner must be seen there).
+    pub fn digit_to_hand(&self, frame: usize, c: usize, l: DVec3) -> Option<DVec3> {
+        let (p, s) = self.partners.get(c).copied().flatten()?;
+        let r = &self.rows[frame];
+        (r.mask & (1 << p) != 0).then(|| s.to_hand(DVec3::from_slice(&r.x[3 * p..3 * p + 3]), l))
     }
 
     /// The samples the rows were made of.
@@ -160,6 +231,23 @@ impl<'a> HandRows<'a> {
     /// [`HandRows::design`] with also the quadratic terms of the inputs in `quadratic`
     /// (bit `c`: digit marker `c`; only those in `mask` count).
     pub fn design_quadratic(&self, target: usize, mask: u128, quadratic: u128) -> Option<Design> {
+        self.design_in(target, mask, quadratic, false)
+    }
+
+    /// [`HandRows::design_quadratic`], with `in_digit_frame` the target in its digit frame
+    /// (its partner then also needed in every row; `None` without a digit frame).
+    pub fn design_in(
+        &self,
+        target: usize,
+        mask: u128,
+        quadratic: u128,
+        in_digit_frame: bool,
+    ) -> Option<Design> {
+        let partner = if in_digit_frame {
+            Some(self.partner(target).filter(|&p| mask & (1 << p) != 0)?)
+        } else {
+            None
+        };
         let inputs: Vec<usize> = (0..self.fingers.len())
             .filter(|&c| c != target && mask & (1 << c) != 0)
             .collect();
@@ -167,7 +255,13 @@ impl<'a> HandRows<'a> {
             return None;
         }
         let nf = self.fingers.len();
-        let need = inputs.iter().fold(1u128 << target, |m, &c| m | 1 << c);
+        let need = inputs.iter().fold(1u128 << target, |m, &c| m | 1 << c)
+            | partner.map_or(0, |p| 1u128 << p);
+        let out = if in_digit_frame {
+            9 * nf + 3 * target
+        } else {
+            3 * target
+        };
         let cols = inputs
             .iter()
             .flat_map(|&c| 3 * c..3 * c + 3)
@@ -177,9 +271,14 @@ impl<'a> HandRows<'a> {
                     .filter(|&&c| quadratic & (1 << c) != 0)
                     .flat_map(|&c| 3 * nf + 6 * c..3 * nf + 6 * c + 6),
             )
-            .chain(3 * target..3 * target + 3)
+            .chain(out..out + 3)
             .collect();
-        Some(Design { cols, need })
+        Some(Design {
+            cols,
+            need,
+            target,
+            in_digit_frame,
+        })
     }
 
     /// Whether `frame` can train `d`: its own hand frame, the target and every input seen.
@@ -190,7 +289,7 @@ impl<'a> HandRows<'a> {
 
     /// Whether `frame` can be predicted by `d`: every input seen.
     pub fn predicts(&self, d: &Design, frame: usize) -> bool {
-        let inputs = d.need & !(1u128 << (d.cols[d.cols.len() - 1] / 3));
+        let inputs = d.need & !(1u128 << d.target);
         self.rows[frame].mask & inputs == inputs
     }
 
@@ -208,6 +307,47 @@ impl<'a> HandRows<'a> {
             if w > 0.0 && self.trains(d, k) {
                 self.row_into(d, k, &mut x);
                 g.add_weighted(&x, w);
+            }
+        }
+        g
+    }
+
+    /// The unit-weight Gram matrix of every column over the frames of `frames` in which
+    /// every digit marker is seen and the hand has its own frame (what
+    /// [`HandRows::gram_from_full`] cuts designs from).
+    pub fn full_gram(&self, frames: impl IntoIterator<Item = usize>) -> Gram {
+        let all = self.all_fingers();
+        let dim = self.rows.first().map_or(0, |r| r.x.len());
+        let mut g = Gram::new(dim);
+        for k in frames {
+            let r = &self.rows[k];
+            if r.framed && r.mask == all {
+                g.add(&r.x);
+            }
+        }
+        g
+    }
+
+    fn all_fingers(&self) -> u128 {
+        (0..self.fingers.len()).fold(0u128, |m, c| m | 1 << c)
+    }
+
+    /// [`HandRows::gram`] of `d` over the unit-weight `frames`, from `full` (the
+    /// [`HandRows::full_gram`] of the same frames): its columns cut, plus the frames that
+    /// train `d` without every digit marker seen.
+    pub fn gram_from_full(
+        &self,
+        d: &Design,
+        full: &Gram,
+        frames: impl IntoIterator<Item = usize>,
+    ) -> Gram {
+        let all = self.all_fingers();
+        let mut g = full.select(&d.cols);
+        let mut x = Vec::with_capacity(d.cols.len());
+        for k in frames {
+            if self.rows[k].mask != all && self.trains(d, k) {
+                self.row_into(d, k, &mut x);
+                g.add(&x);
             }
         }
         g
@@ -244,7 +384,26 @@ impl<'a> HandRows<'a> {
         )
     }
 
-    /// The prediction of `d`'s target (hand frame) in `frame` (its inputs must be seen).
+    /// `marker`'s observed value in `frame` in the coordinates of `d`'s target (hand or
+    /// digit frame).
+    pub fn observed(&self, d: &Design, frame: usize, marker: usize) -> Option<DVec3> {
+        if d.in_digit_frame {
+            self.digit_local(frame, d.target)
+        } else {
+            self.hand(frame, marker)
+        }
+    }
+
+    /// `y`, in the coordinates of `d`'s target, in the back-of-hand frame of `frame`.
+    pub fn target_to_hand(&self, d: &Design, frame: usize, y: DVec3) -> DVec3 {
+        if d.in_digit_frame {
+            self.digit_to_hand(frame, d.target, y).unwrap_or(DVec3::NAN)
+        } else {
+            y
+        }
+    }
+
+    /// The prediction of `d`'s target (its coordinates) in `frame` (its inputs must be seen).
     pub fn predict(&self, d: &Design, fit: &RidgeFit, frame: usize) -> DVec3 {
         let mut x = Vec::with_capacity(d.cols.len());
         self.row_into(d, frame, &mut x);

@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! handpose calibrate ../shared/data/hand_embodiment/recording.tsv -o /tmp/real.json
-//! cargo run --release -p handpose-evaluate --example real_recording -- \
+//! cargo run --release -p handpose-evaluate --example occlusion_real -- \
 //!     ../shared/data/hand_embodiment/recording.tsv /tmp/real.json [FIRST_SEED]
 //! ```
 //!

@@ -1,0 +1,320 @@
+//! The two-sided prediction of one gap, by each method, and the per-gap choice among them
+//! by how well each reproduces nearby observed stretches of the same marker: the filler and
+//! PCHIP here, the regressions in [`regress`], the choice in [`choose`].
+
+mod choose;
+mod regress;
+
+use std::cell::{OnceCell, RefCell};
+use std::collections::HashMap;
+use std::ops::Range;
+
+use handpose_kinematics::glam::DVec3;
+
+use crate::gap::Gap;
+use crate::interp::pchip3;
+use crate::params::{FillParams, Method, Quadratic};
+use crate::ridge::Gram;
+use crate::rows::{Design, HandRows};
+
+use regress::{Fit, GramCache};
+
+/// One gap's fill.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// Per missing frame, the filled position (world, mm).
+    pub positions: Vec<DVec3>,
+    /// The method used.
+    pub method: Method,
+    /// The chosen method's mean error over the nearby observed stretches it was tried on,
+    /// mm (`None`: none was found).
+    pub estimated_error_mm: Option<f64>,
+}
+
+/// The two-sided filler of one recording (`samples[frame][marker]`, marker-set order).
+#[derive(Debug)]
+pub struct Filler<'a> {
+    rows: HandRows<'a>,
+    rate_hz: f64,
+    params: FillParams,
+    /// Whole-file Gram matrices by (target digit, input mask, in the digit frame).
+    grams: RefCell<GramCache>,
+    /// The whole-file Gram matrix of every column over the frames with every digit marker
+    /// seen, which the whole-file fits are cut from.
+    full: OnceCell<Gram>,
+    /// Per digit marker (column index), the digit markers on the same digit (bits).
+    same_digit: Vec<u128>,
+}
+
+impl<'a> Filler<'a> {
+    /// A filler of `samples` at `rate_hz`: `palm` the palm markers (the back-of-hand
+    /// frame), `fingers` the digit markers (the regression's inputs).
+    pub fn new(
+        samples: &'a [Vec<Option<DVec3>>],
+        rate_hz: f64,
+        palm: &[usize],
+        fingers: &[usize],
+        params: FillParams,
+    ) -> Filler<'a> {
+        Filler {
+            rows: HandRows::new(samples, palm, fingers),
+            rate_hz,
+            params,
+            grams: RefCell::new(HashMap::new()),
+            full: OnceCell::new(),
+            same_digit: Vec::new(),
+        }
+    }
+
+    /// Tells the filler which digit each marker is on (`digit_of[marker]`, any numbering;
+    /// `None`: palm): with [`FillParams::quadratic`] a marker's regression then has the
+    /// quadratic terms of the other markers of its digit.
+    pub fn with_digits(mut self, digit_of: &[Option<usize>]) -> Self {
+        let f = self.rows.fingers();
+        self.same_digit = f
+            .iter()
+            .map(|&m| {
+                (0..f.len())
+                    .filter(|&c| {
+                        f[c] != m
+                            && digit_of.get(f[c]).copied().flatten().is_some()
+                            && digit_of.get(f[c]) == digit_of.get(m)
+                    })
+                    .fold(0u128, |b, c| b | 1 << c)
+            })
+            .collect();
+        let partner: Vec<Option<usize>> = self
+            .same_digit
+            .iter()
+            .map(|&b| (b != 0).then(|| b.trailing_zeros() as usize))
+            .collect();
+        self.rows = self
+            .rows
+            .with_digit_frames(&partner, self.params.digit_frame_max_rms_mm);
+        self
+    }
+
+    fn design(&self, target: usize, mask: u128, digit_frame: bool) -> Option<Design> {
+        let q = match self.params.quadratic {
+            Quadratic::Off => 0,
+            Quadratic::SameDigit => self.same_digit.get(target).copied().unwrap_or(0),
+            Quadratic::All => mask,
+        };
+        if digit_frame || self.params.every_fit_in_digit_frame {
+            if let Some(d) = self.rows.design_in(target, mask, q, true) {
+                return Some(d);
+            }
+            if digit_frame {
+                return None;
+            }
+        }
+        self.rows.design_in(target, mask, q, false)
+    }
+
+    /// The regression rows (and the back-of-hand frames).
+    pub fn rows(&self) -> &HandRows<'a> {
+        &self.rows
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FillParams {
+        &self.params
+    }
+
+    fn seen(&self, k: usize, marker: usize, hidden: &Range<usize>) -> bool {
+        !hidden.contains(&k) && self.rows.samples()[k][marker].is_some()
+    }
+
+    /// Up to [`FillParams::knots`] contiguous seen frames before and after `hidden`.
+    fn knots(&self, marker: usize, hidden: &Range<usize>) -> (Vec<usize>, Vec<usize>) {
+        let w = self.params.knots.max(1);
+        let n = self.rows.len();
+        let mut left: Vec<usize> = (0..hidden.start)
+            .rev()
+            .take(w)
+            .take_while(|&k| self.seen(k, marker, hidden))
+            .collect();
+        left.reverse();
+        let right: Vec<usize> = (hidden.end..n)
+            .take(w)
+            .take_while(|&k| self.seen(k, marker, hidden))
+            .collect();
+        (left, right)
+    }
+
+    /// PCHIP in the hand frame (hold when only one side is seen).
+    fn pchip(&self, marker: usize, hidden: &Range<usize>) -> Option<Vec<DVec3>> {
+        let (left, right) = self.knots(marker, hidden);
+        let knots: Vec<usize> = left.iter().chain(&right).copied().collect();
+        let hand: Vec<DVec3> = knots
+            .iter()
+            .map(|&k| self.rows.hand(k, marker))
+            .collect::<Option<_>>()?;
+        let frames = self.rows.hand_frames();
+        if left.is_empty() || right.is_empty() {
+            let h = if left.is_empty() {
+                *hand.first()?
+            } else {
+                *hand.last()?
+            };
+            return Some(hidden.clone().map(|k| frames.to_world(k, h)).collect());
+        }
+        let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+        let p = pchip3(&ts, &hand)?;
+        Some(
+            hidden
+                .clone()
+                .map(|k| frames.to_world(k, p.eval(k as f64)))
+                .collect(),
+        )
+    }
+
+    /// PCHIP in the digit frame (needs the partner seen in every hidden frame and knot).
+    fn pchip_digit(&self, marker: usize, hidden: &Range<usize>) -> Option<Vec<DVec3>> {
+        let c = self.rows.finger(marker)?;
+        let (left, right) = self.knots(marker, hidden);
+        if left.is_empty() || right.is_empty() {
+            return None;
+        }
+        let knots: Vec<usize> = left.iter().chain(&right).copied().collect();
+        let local: Vec<DVec3> = knots
+            .iter()
+            .map(|&k| self.rows.digit_local(k, c))
+            .collect::<Option<_>>()?;
+        let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+        let p = pchip3(&ts, &local)?;
+        let frames = self.rows.hand_frames();
+        hidden
+            .clone()
+            .map(|k| {
+                let h = self.rows.digit_to_hand(k, c, p.eval(k as f64))?;
+                Some(frames.to_world(k, h))
+            })
+            .collect()
+    }
+
+    /// `method`'s prediction of `marker` in the frames `hidden` (as if it were not seen
+    /// there), in the world; `None` when the method cannot predict (no seen frame either
+    /// side; a regression without inputs or rows). `pattern[j]`: the digits the `j`-th
+    /// hidden frame may use (`u128::MAX`: all it has).
+    pub fn predict(
+        &self,
+        method: Method,
+        marker: usize,
+        hidden: Range<usize>,
+        pattern: &[u128],
+    ) -> Option<Vec<DVec3>> {
+        let smooth = |p: Option<Vec<DVec3>>| p.map(|p| self.smooth(marker, &hidden, p));
+        match method {
+            Method::Pchip => self.pchip(marker, &hidden),
+            Method::PchipDigit => self.pchip_digit(marker, &hidden),
+            Method::Ridge => smooth(self.ridge(marker, &hidden, pattern, Fit::WHOLE)),
+            Method::RidgeFrames => smooth(self.ridge(marker, &hidden, pattern, Fit::FRAMES)),
+            Method::LocalRidge => smooth(self.ridge(marker, &hidden, pattern, Fit::LOCAL)),
+            Method::RidgeDigit => smooth(self.ridge(marker, &hidden, pattern, Fit::DIGIT)),
+            Method::Weighted => {
+                let g = Gap {
+                    start: hidden.start,
+                    marker,
+                    len: hidden.len(),
+                };
+                self.fill_gap(&g).map(|p| p.positions)
+            }
+            Method::RidgeBlend => {
+                let a = self.ridge(marker, &hidden, pattern, Fit::WHOLE)?;
+                let b = self.ridge(marker, &hidden, pattern, Fit::LOCAL)?;
+                Some(a.iter().zip(&b).map(|(a, b)| (*a + *b) * 0.5).collect())
+            }
+        }
+    }
+
+    /// A centred moving average of `2 · FillParams::smooth_frames + 1` frames over the fill
+    /// of `hidden`, the observed samples next to it taking part (so the ends still meet
+    /// them): the regression's per-frame noise (it reads the other markers' noise) averaged.
+    fn smooth(&self, marker: usize, hidden: &Range<usize>, p: Vec<DVec3>) -> Vec<DVec3> {
+        let h = self.params.smooth_frames;
+        if h == 0 || p.len() < 2 {
+            return p;
+        }
+        let n = self.rows.len();
+        let at = |k: usize| -> Option<DVec3> {
+            if hidden.contains(&k) {
+                Some(p[k - hidden.start])
+            } else {
+                self.rows.samples()[k][marker].filter(|_| self.seen(k, marker, hidden))
+            }
+        };
+        hidden
+            .clone()
+            .map(|k| {
+                let (lo, hi) = (k.saturating_sub(h), (k + h + 1).min(n));
+                let v: Vec<DVec3> = (lo..hi).filter_map(at).collect();
+                v.iter().sum::<DVec3>() / v.len() as f64
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three palm markers fixed, two digit markers: marker 4 a fixed linear function of
+    /// marker 3 plus a slow drift (what the end matching removes).
+    fn recording(n: usize) -> Vec<Vec<Option<DVec3>>> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let a = DVec3::new(10.0 * t.sin(), 5.0 * (1.3 * t).cos(), 2.0 * (0.7 * t).sin());
+                let b =
+                    DVec3::new(2.0 * a.x - a.y, 0.5 * a.z + 3.0, a.x + a.y) + DVec3::X * 0.01 * t;
+                vec![
+                    Some(DVec3::new(0.0, 0.0, 0.0)),
+                    Some(DVec3::new(50.0, 0.0, 0.0)),
+                    Some(DVec3::new(0.0, 40.0, 0.0)),
+                    Some(a + DVec3::new(100.0, 0.0, 0.0)),
+                    Some(b + DVec3::new(120.0, 0.0, 0.0)),
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn each_regression_recovers_a_linear_coupling_and_meets_both_ends() {
+        let truth = recording(1500);
+        let mut s = truth.clone();
+        let gap = Gap {
+            start: 700,
+            marker: 4,
+            len: 40,
+        };
+        for k in gap.frames() {
+            s[k][4] = None;
+        }
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let pattern = vec![u128::MAX; gap.len];
+        for m in [
+            Method::Ridge,
+            Method::RidgeFrames,
+            Method::LocalRidge,
+            Method::RidgeBlend,
+        ] {
+            let p = f.predict(m, 4, gap.frames(), &pattern).unwrap();
+            let worst = gap
+                .frames()
+                .zip(&p)
+                .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
+                .fold(0.0, f64::max);
+            assert!(worst < 0.01, "{m:?}: {worst} mm");
+        }
+        let p = f.fill_gap(&gap).unwrap();
+        assert!(p.estimated_error_mm.unwrap() < 0.01);
+        // A marker never seen on either side cannot be filled.
+        let mut blind = s.clone();
+        for f in blind.iter_mut() {
+            f[4] = None;
+        }
+        let f = Filler::new(&blind, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        assert!(f.fill_gap(&gap).is_none());
+    }
+}

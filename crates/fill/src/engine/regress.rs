@@ -1,0 +1,224 @@
+//! The regressions: whole-file and local (time-weighted) ridge fits of a digit marker on
+//! the other digits, and their residual at the gap's ends carried across it.
+
+use std::collections::HashMap;
+use std::ops::Range;
+
+use handpose_kinematics::glam::DVec3;
+
+use super::Filler;
+use crate::interp::{Interp3, Pchip, pchip3};
+use crate::params::EndCorrection;
+use crate::ridge::{Gram, RidgeFit};
+use crate::rows::Design;
+
+/// Whole-file Gram matrices by (target digit, input mask, in the digit frame), with their
+/// design.
+pub(super) type GramCache = HashMap<(usize, u128, bool), Option<(Design, Gram)>>;
+
+/// Which regression: trained on the whole file or near the gap, one predictor set for the
+/// gap or one per frame, the target in the back-of-hand or its digit frame.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Fit {
+    local: bool,
+    per_frame: bool,
+    digit: bool,
+}
+
+impl Fit {
+    pub(super) const WHOLE: Fit = Fit {
+        local: false,
+        per_frame: false,
+        digit: false,
+    };
+    pub(super) const FRAMES: Fit = Fit {
+        per_frame: true,
+        ..Fit::WHOLE
+    };
+    pub(super) const LOCAL: Fit = Fit {
+        local: true,
+        ..Fit::WHOLE
+    };
+    pub(super) const DIGIT: Fit = Fit {
+        digit: true,
+        ..Fit::WHOLE
+    };
+}
+
+/// A regression's residual carried across a gap.
+#[derive(Debug)]
+enum Correction {
+    Constant(DVec3),
+    /// Linear between (frame, residual) before and after.
+    Linear((usize, DVec3), (usize, DVec3)),
+    Pchip(Interp3<Pchip>),
+}
+
+impl Correction {
+    fn at(&self, k: usize) -> DVec3 {
+        match self {
+            Correction::Constant(r) => *r,
+            Correction::Linear((a, ra), (b, rb)) => {
+                let t = (k as f64 - *a as f64) / (*b as f64 - *a as f64);
+                *ra + (*rb - *ra) * t
+            }
+            Correction::Pchip(p) => p.eval(k as f64),
+        }
+    }
+}
+
+impl Filler<'_> {
+    /// The frames that train the whole-file fits: every `stride`-th, at most about
+    /// [`FillParams::max_rows`](crate::FillParams::max_rows) of them (neighbouring frames of a fast recording say
+    /// nearly the same).
+    fn whole_file_frames(&self) -> impl Iterator<Item = (usize, f64)> + use<> {
+        (0..self.rows.len())
+            .step_by(self.stride())
+            .map(|k| (k, 1.0))
+    }
+
+    fn stride(&self) -> usize {
+        self.rows.len().div_ceil(self.params.max_rows.max(1)).max(1)
+    }
+
+    fn whole_file(&self, key: (usize, u128, bool)) -> Option<(Design, Gram)> {
+        self.grams
+            .borrow_mut()
+            .entry(key)
+            .or_insert_with(|| {
+                let d = self.design(key.0, key.1, key.2)?;
+                let full = self.full.get_or_init(|| {
+                    self.rows
+                        .full_gram(self.whole_file_frames().map(|(k, _)| k))
+                });
+                let g =
+                    self.rows
+                        .gram_from_full(&d, full, self.whole_file_frames().map(|(k, _)| k));
+                Some((d, g))
+            })
+            .clone()
+    }
+
+    /// The fit of `target` on the digits of `mask`, trained on the whole file or (`local`)
+    /// the frames near `hidden`, never on `hidden` itself.
+    fn fit_for(
+        &self,
+        target: usize,
+        mask: u128,
+        hidden: &Range<usize>,
+        fit: Fit,
+    ) -> Option<(Design, RidgeFit)> {
+        let (d, gram) = if fit.local {
+            let d = self.design(target, mask, fit.digit)?;
+            let sigma = (self.params.local_s * self.rate_hz).max(self.params.local_min_frames);
+            let reach = (3.0 * sigma).ceil() as usize;
+            let lo = hidden.start.saturating_sub(reach);
+            let hi = (hidden.end + reach).min(self.rows.len());
+            let weights = (lo..hi).filter(|k| !hidden.contains(k)).map(|k| {
+                let dist = if k < hidden.start {
+                    hidden.start - k
+                } else {
+                    k + 1 - hidden.end
+                } as f64;
+                (k, (-0.5 * (dist / sigma).powi(2)).exp())
+            });
+            let g = self.rows.gram(&d, weights);
+            (d, g)
+        } else {
+            let (d, g) = self.whole_file((target, mask, fit.digit))?;
+            let stride = self.stride();
+            let g = self
+                .rows
+                .without(&d, &g, hidden.clone().filter(|k| k % stride == 0));
+            (d, g)
+        };
+        let fit = self
+            .rows
+            .solve(&d, &gram, self.params.ridge_mm2, self.params.min_extra_rows)?;
+        Some((d, fit))
+    }
+
+    /// The regression prediction of the hidden frames, in the world. The digits a frame may
+    /// use are those seen in it and in `pattern` (per hidden frame: the gap's own pattern
+    /// of seen digits, so that a stretch tried for cross-validation is predicted from what
+    /// the gap itself has); `per_frame`: each frame from its own digits (one fit per
+    /// distinct set), else every frame from the digits allowed throughout. Each fit's
+    /// residual at the gap's ends is carried across it ([`FillParams::end_correction`](crate::FillParams::end_correction)).
+    pub(super) fn ridge(
+        &self,
+        marker: usize,
+        hidden: &Range<usize>,
+        pattern: &[u128],
+        how: Fit,
+    ) -> Option<Vec<DVec3>> {
+        let target = self.rows.finger(marker)?;
+        let (left, right) = self.knots(marker, hidden);
+        let masks: Vec<u128> = hidden
+            .clone()
+            .zip(pattern)
+            .map(|(k, p)| self.rows.mask(k) & p & !(1u128 << target))
+            .collect();
+        let all = masks.iter().fold(u128::MAX, |a, m| a & m);
+        let mut by_mask: Vec<(u128, Design, RidgeFit, Correction)> = Vec::new();
+        let frames = self.rows.hand_frames();
+        let mut out = Vec::with_capacity(hidden.len());
+        for (k, &m) in hidden.clone().zip(&masks) {
+            let mask = if how.per_frame { m } else { all };
+            if mask == 0 {
+                return None;
+            }
+            let i = match by_mask.iter().position(|e| e.0 == mask) {
+                Some(i) => i,
+                None => {
+                    let (d, fit) = self.fit_for(target, mask, hidden, how)?;
+                    let c = self.correction(marker, &d, &fit, &left, &right)?;
+                    by_mask.push((mask, d, fit, c));
+                    by_mask.len() - 1
+                }
+            };
+            let (_, d, fit, c) = &by_mask[i];
+            let y = self.rows.predict(d, fit, k) + c.at(k);
+            out.push(frames.to_world(k, self.rows.target_to_hand(d, k, y)));
+        }
+        Some(out)
+    }
+
+    /// The residual (observed − predicted) of a fit at the knots that it can predict,
+    /// carried across the gap.
+    fn correction(
+        &self,
+        marker: usize,
+        d: &Design,
+        fit: &RidgeFit,
+        left: &[usize],
+        right: &[usize],
+    ) -> Option<Correction> {
+        let residual = |ks: &[usize]| -> Vec<(usize, DVec3)> {
+            ks.iter()
+                .filter(|&&k| self.rows.predicts(d, k))
+                .filter_map(|&k| {
+                    let h = self.rows.observed(d, k, marker)?;
+                    Some((k, h - self.rows.predict(d, fit, k)))
+                })
+                .collect()
+        };
+        let (rl, rr) = (residual(left), residual(right));
+        Some(
+            match (
+                self.params.end_correction,
+                rl.last().copied(),
+                rr.first().copied(),
+            ) {
+                (_, None, None) => Correction::Constant(DVec3::ZERO),
+                (_, Some((_, r)), None) | (_, None, Some((_, r))) => Correction::Constant(r),
+                (EndCorrection::Linear, Some(a), Some(b)) => Correction::Linear(a, b),
+                (EndCorrection::Pchip, Some(_), Some(_)) => {
+                    let all: Vec<(usize, DVec3)> = rl.iter().chain(&rr).copied().collect();
+                    let ts: Vec<f64> = all.iter().map(|(k, _)| *k as f64).collect();
+                    let ps: Vec<DVec3> = all.iter().map(|(_, r)| *r).collect();
+                    Correction::Pchip(pchip3(&ts, &ps)?)
+                }
+            },
+        )
+    }
+}

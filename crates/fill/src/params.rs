@@ -1,0 +1,199 @@
+//! The parameters of the filling and the names of its methods.
+
+use serde::Serialize;
+
+/// How a gap was filled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// PCHIP of the marker's own path in the back-of-hand frame through
+    /// [`FillParams::knots`] seen frames either side.
+    Pchip,
+    /// Ridge regression of the marker's hand-frame position on the digit markers seen
+    /// throughout the gap, fit on the whole file, plus its residual at the two ends of the
+    /// gap blended linearly across it (the prediction meets both observed ends).
+    Ridge,
+    /// The whole-file regression with each missing frame predicted from the digits seen in
+    /// it (one fit per distinct set, each with its own end correction): more inputs where
+    /// other markers are missing in part of the gap, at the price of steps between sets.
+    RidgeFrames,
+    /// The same regression fit on the frames near the gap only, weighted by a Gaussian of
+    /// their time from it ([`FillParams::local_s`]), plus the same end correction.
+    LocalRidge,
+    /// The mean of [`Method::Ridge`] and [`Method::LocalRidge`].
+    RidgeBlend,
+    /// [`Method::Ridge`] with the marker in its digit frame (the frame of its digit's
+    /// phalanx marker turning about the joint fitted to that marker's path,
+    /// [`crate::digit`]): the regression and the end matching see only the motion beyond
+    /// that phalanx.
+    RidgeDigit,
+    /// [`Method::Pchip`] in the digit frame.
+    PchipDigit,
+    /// The mean of every method that could predict the gap and the stretches near it,
+    /// weighted by the inverse of their error there (power [`FillParams::combine_power`]).
+    Weighted,
+}
+
+impl Method {
+    /// Every single method, in the order of preference when no stretch nearby tells them
+    /// apart ([`Method::Weighted`] combines them).
+    pub const ALL: [Method; 7] = [
+        Method::RidgeBlend,
+        Method::LocalRidge,
+        Method::Ridge,
+        Method::RidgeFrames,
+        Method::RidgeDigit,
+        Method::Pchip,
+        Method::PchipDigit,
+    ];
+
+    /// The name in reports (`gaps.csv`'s `method`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Pchip => "pchip",
+            Method::Ridge => "ridge",
+            Method::RidgeFrames => "ridge-frames",
+            Method::LocalRidge => "local-ridge",
+            Method::RidgeBlend => "ridge-blend",
+            Method::RidgeDigit => "ridge-digit",
+            Method::PchipDigit => "pchip-digit",
+            Method::Weighted => "weighted",
+        }
+    }
+}
+
+/// How the residual of a regression at the observed frames next to a gap is carried
+/// across it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndCorrection {
+    /// Linear between the residuals of the last frame before and the first after.
+    Linear,
+    /// PCHIP through the residuals of [`FillParams::knots`] frames either side.
+    Pchip,
+}
+
+/// Which inputs of a regression also enter with their quadratic terms (the six products of
+/// their hand-frame coordinates' departures from the mean).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Quadratic {
+    /// None: a linear regression.
+    Off,
+    /// The other markers on the marker's digit (needs [`Filler::with_digits`]).
+    SameDigit,
+    /// Every input.
+    All,
+}
+
+/// Parameters of the filling.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FillParams {
+    /// Gaps longer than this stay missing (and are listed), s.
+    pub max_gap_s: f64,
+    /// Ridge penalty per unit of training weight on the centred normal equations, mm².
+    pub ridge_mm2: f64,
+    /// A fit needs `3 · inputs + min_extra_rows` training rows.
+    pub min_extra_rows: usize,
+    /// Half-width of the moving average over a regression's fill, frames (0: none).
+    pub smooth_frames: usize,
+    /// The whole-file fits train on every k-th frame, k the smallest that leaves at most
+    /// this many (speed; 100 Hz frames next to each other say nearly the same).
+    pub max_rows: usize,
+    /// Seen frames used each side of a gap by PCHIP and the PCHIP end correction.
+    pub knots: usize,
+    /// Standard deviation of the Gaussian time weight of [`Method::LocalRidge`], s (the
+    /// frames within three of it train the fit).
+    pub local_s: f64,
+    /// The Gaussian's standard deviation is at least this many frames (at a low frame rate
+    /// [`FillParams::local_s`] alone would leave too few rows).
+    pub local_min_frames: f64,
+    /// How the regression's residual at the gap's ends is carried across it.
+    pub end_correction: EndCorrection,
+    /// One method for every gap, or `None`: per gap the method that best reproduces
+    /// [`FillParams::cv_windows`] observed stretches of the same length nearby.
+    pub method: Option<Method>,
+    /// Observed stretches per gap that the methods are tried on (0: no choice, the first of
+    /// [`Method::ALL`] that can predict, and no error estimate).
+    pub cv_windows: usize,
+    /// How far from the gap the stretches are looked for, s.
+    pub cv_radius_s: f64,
+    /// Without [`FillParams::method`]: combine the methods ([`Method::Weighted`]) rather
+    /// than keep the best alone.
+    pub combine: bool,
+    /// The power of the inverse error in the weights of [`Method::Weighted`].
+    pub combine_power: f64,
+    /// Which inputs of the regressions also enter with their quadratic terms (the joints'
+    /// rotations make the coupling between markers curved).
+    pub quadratic: Quadratic,
+    /// A digit frame ([`Method::RidgeDigit`], [`Method::PchipDigit`]) is made from a
+    /// phalanx marker whose path fits a sphere to this rms or better, mm (0: none).
+    pub digit_frame_max_rms_mm: f64,
+    /// Every regression of a marker with a digit frame fits it in that frame (not only
+    /// [`Method::RidgeDigit`]).
+    pub every_fit_in_digit_frame: bool,
+}
+
+impl Default for FillParams {
+    fn default() -> Self {
+        FillParams {
+            max_gap_s: 1.0,
+            ridge_mm2: 0.02,
+            min_extra_rows: 20,
+            max_rows: 2000,
+            smooth_frames: 0,
+            knots: 5,
+            local_s: 0.5,
+            local_min_frames: 0.0,
+            end_correction: EndCorrection::Linear,
+            method: None,
+            cv_windows: 4,
+            cv_radius_s: 10.0,
+            combine: true,
+            combine_power: 2.0,
+            quadratic: Quadratic::All,
+            digit_frame_max_rms_mm: 3.0,
+            every_fit_in_digit_frame: false,
+        }
+    }
+}
+
+impl FillParams {
+    /// A one-line reason when a parameter is out of range.
+    pub fn check(&self) -> Result<(), String> {
+        if self.max_gap_s.is_nan() || self.max_gap_s < 0.0 {
+            return Err(format!(
+                "the longest gap to fill must be >= 0 s, got {}",
+                self.max_gap_s
+            ));
+        }
+        if !(self.ridge_mm2 >= 0.0 && self.ridge_mm2.is_finite()) {
+            return Err(format!(
+                "the ridge penalty must be finite and >= 0, got {}",
+                self.ridge_mm2
+            ));
+        }
+        if !(self.local_min_frames >= 0.0 && self.local_min_frames.is_finite()) {
+            return Err(format!(
+                "the local fit's least width must be >= 0 frames, got {}",
+                self.local_min_frames
+            ));
+        }
+        if !(self.local_s > 0.0 && self.local_s.is_finite()) {
+            return Err(format!(
+                "the local fit's time scale must be positive, got {} s",
+                self.local_s
+            ));
+        }
+        if !(self.cv_radius_s >= 0.0 && self.cv_radius_s.is_finite()) {
+            return Err(format!(
+                "the cross-validation radius must be >= 0 s, got {}",
+                self.cv_radius_s
+            ));
+        }
+        if self.knots == 0 {
+            return Err("at least one knot each side of a gap".into());
+        }
+        Ok(())
+    }
+}
