@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, anyhow};
 use clap::Args;
 use handpose::fill::{FillParams, Filled, fill};
-use handpose::io::Format;
+use handpose::io::{Format, Metadata};
+use handpose::kinematics::{HandModel, MarkerSet};
 use handpose::markers::MarkerSequence;
 use handpose::pipeline::{self, TrackOptions};
 use handpose::tracking::{MarkerStatus, TrackerConfig};
@@ -100,6 +101,41 @@ fn gaps_csv(filled: &Filled, seq: &MarkerSequence) -> String {
 
 /// `handpose fill`.
 pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
+    let report_path = check_args(a)?;
+    let t0 = std::time::Instant::now();
+    let file = load_file(&a.input, a.read.unit())?;
+    let seq = pipeline::strip_prefixes(&file.sequence);
+    let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
+    let chosen =
+        pipeline::choose_track_markerset(a.markerset.as_deref(), model_set.as_ref(), seq.names())
+            .map_err(|e| at(&a.input, e))?;
+    if let Some(w) = &chosen.warning {
+        crate::ui::warn(&format!("{}: {w}", a.input.display()));
+    }
+    let set = chosen.set;
+    let (input, names) = if a.unlabeled {
+        identify(a, ui, &seq, &model, &set)?
+    } else {
+        (seq.clone(), file.sequence.names().to_vec())
+    };
+    let params = FillParams {
+        max_gap_s: a.max_gap_s,
+        ..FillParams::default()
+    };
+    let filled = fill(&input, &set, &params).map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+    let out = filled
+        .sequence
+        .with_names(names)
+        .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+    write_filled(a, &out, &file.metadata)?;
+    write_gap_report(&report_path, &filled, &input)?;
+    say_summary(a, ui, &set.name, &filled, &report_path, t0);
+    Ok(())
+}
+
+/// Checks the output's format, `--max-gap-s` and that no output overwrites an input;
+/// returns the gap report's path.
+fn check_args(a: &FillArgs) -> Result<PathBuf> {
     not_stdout(&a.output, "-o")?;
     if Format::from_path(&a.output).is_none() {
         return Err(usage(format!(
@@ -116,52 +152,44 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
     let report_path = gaps_path(&a.output);
     not_an_input(&a.output, &[&a.input, &a.model])?;
     not_an_input(&report_path, &[&a.input, &a.model])?;
-    let t0 = std::time::Instant::now();
-    let file = load_file(&a.input, a.read.unit())?;
-    let seq = pipeline::strip_prefixes(&file.sequence);
-    let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
-    let chosen =
-        pipeline::choose_track_markerset(a.markerset.as_deref(), model_set.as_ref(), seq.names())
-            .map_err(|e| at(&a.input, e))?;
-    if let Some(w) = &chosen.warning {
-        crate::ui::warn(&format!("{}: {w}", a.input.display()));
-    }
-    let set = chosen.set;
-    let (input, names) = if a.unlabeled {
-        let opts = TrackOptions {
-            unlabeled: true,
-            config: TrackerConfig {
-                seed: a.seed,
-                ..TrackerConfig::default()
-            },
-            ..TrackOptions::default()
-        };
-        let spinner = ui.spinner("identifying");
-        let tracked = pipeline::track(&seq, &model, &set, &opts, &mut |_| {});
-        spinner.finish_and_clear();
-        let tracked = tracked.map_err(|e| at(&a.input, e))?;
-        let id = identified_sequence(&tracked, &seq)
-            .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
-        let names = id.names().to_vec();
-        (id, names)
-    } else {
-        (seq.clone(), file.sequence.names().to_vec())
+    Ok(report_path)
+}
+
+/// The set's markers as an unlabeled run (seeded by `--seed`) identifies them, and the
+/// names to write them under.
+fn identify(
+    a: &FillArgs,
+    ui: &Ui,
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+) -> Result<(MarkerSequence, Vec<String>)> {
+    let opts = TrackOptions {
+        unlabeled: true,
+        config: TrackerConfig {
+            seed: a.seed,
+            ..TrackerConfig::default()
+        },
+        ..TrackOptions::default()
     };
-    let params = FillParams {
-        max_gap_s: a.max_gap_s,
-        ..FillParams::default()
-    };
-    let filled = fill(&input, &set, &params).map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
-    let out = filled
-        .sequence
-        .with_names(names)
-        .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+    let spinner = ui.spinner("identifying");
+    let tracked = pipeline::track(seq, model, set, &opts, &mut |_| {});
+    spinner.finish_and_clear();
+    let tracked = tracked.map_err(|e| at(&a.input, e))?;
+    let id =
+        identified_sequence(&tracked, seq).map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+    let names = id.names().to_vec();
+    Ok((id, names))
+}
+
+/// Writes the filled file (staged), warning about what its format drops.
+fn write_filled(a: &FillArgs, out: &MarkerSequence, metadata: &Metadata) -> Result<()> {
     let mut dropped = Vec::new();
     handpose::io::atomic::write_file_staged(&a.output, |p| {
         dropped = handpose::io::write_marker_file(
             p,
-            &out,
-            &file.metadata,
+            out,
+            metadata,
             &handpose::io::c3d::WriteOptions::default(),
         )?;
         Ok(())
@@ -170,8 +198,13 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
     for d in &dropped {
         crate::ui::warn(&format!("{}: {d}", a.output.display()));
     }
-    let csv = gaps_csv(&filled, &input);
-    handpose::io::atomic::write_file_staged(&report_path, |p| {
+    Ok(())
+}
+
+/// Writes the per-gap report (staged).
+fn write_gap_report(report_path: &Path, filled: &Filled, input: &MarkerSequence) -> Result<()> {
+    let csv = gaps_csv(filled, input);
+    handpose::io::atomic::write_file_staged(report_path, |p| {
         std::fs::write(p, csv.as_bytes()).map_err(|error| {
             pipeline::PipelineError::Io(handpose::io::IoError::Io {
                 path: p.to_path_buf(),
@@ -179,7 +212,19 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
             })
         })
     })
-    .map_err(|e| at(&report_path, e))?;
+    .map_err(|e| at(report_path, e))?;
+    Ok(())
+}
+
+/// The one-line summary, and the first gaps left missing.
+fn say_summary(
+    a: &FillArgs,
+    ui: &Ui,
+    set_name: &str,
+    filled: &Filled,
+    report_path: &Path,
+    t0: std::time::Instant,
+) {
     let left: Vec<&handpose::fill::FilledGap> =
         filled.gaps.iter().filter(|g| g.method.is_none()).collect();
     let estimates: Vec<f64> = filled
@@ -199,7 +244,7 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
         "{} -> {}: marker set {}, filled {} gaps ({} samples){est}; {} gaps left missing; per gap: {} ({:.2} s)",
         a.input.display(),
         a.output.display(),
-        set.name,
+        set_name,
         filled.filled(),
         filled.filled_samples(),
         left.len(),
@@ -222,7 +267,6 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
             report_path.display()
         ));
     }
-    Ok(())
 }
 
 /// The set's markers as an unlabeled run identified them: per frame, the observed point

@@ -5,8 +5,10 @@ use std::time::Instant;
 
 use anyhow::{Result, anyhow};
 use handpose::kinematics::{Digit, HandModel, MarkerSet, Side};
-use handpose::pipeline::{self, TrackOptions};
-use handpose::synth::{DEFAULT_SCALE_RANGE, Motion, SynthParams, generate, random_scales, subject};
+use handpose::pipeline::{self, Report, TrackOptions};
+use handpose::synth::{
+    DEFAULT_SCALE_RANGE, Motion, SynthParams, Synthetic, generate, random_scales, subject,
+};
 use handpose::tracking::TrackerConfig;
 
 use crate::ui::Ui;
@@ -87,8 +89,22 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
     })
     .map_err(|e| at(dir, e))?;
 
-    let errors = pipeline::calibration_errors(&cal.model, &truth);
-    let mean_e = Digit::ALL.iter().map(|&d| *errors.get(d)).sum::<f64>() / 5.0;
+    say_input(ui, &params, &rec);
+    say_calibration(ui, &cal.model, &truth);
+    say_tracking(ui, &report);
+    ui.say(&format!(
+        "wrote {} files into {} in {:.2} s (calibration {:.2} s, tracking {:.2} s)",
+        written.len(),
+        dir.display(),
+        t0.elapsed().as_secs_f64(),
+        calibrate_s,
+        report.timings.track_s
+    ));
+    Ok(())
+}
+
+/// The demo's input: the synthetic recording's settings.
+fn say_input(ui: &Ui, params: &SynthParams, rec: &Synthetic) {
     ui.say(&format!(
         "handpose demo: synthetic subject (seed {DEMO_SEED}), glove13, {} frames at {} Hz of grasping, {} occlusions, up to {} ghost points per frame",
         params.frames,
@@ -96,6 +112,12 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
         rec.occlusion_intervals.len(),
         params.ghosts
     ));
+}
+
+/// The calibration error E(i) of the calibrated model against the subject, per digit.
+fn say_calibration(ui: &Ui, model: &HandModel, truth: &HandModel) {
+    let errors = pipeline::calibration_errors(model, truth);
+    let mean_e = Digit::ALL.iter().map(|&d| *errors.get(d)).sum::<f64>() / 5.0;
     ui.say(&format!(
         "calibration error E(i) (paper: mean below 0.05): {}  mean {mean_e:.4}",
         Digit::ALL
@@ -104,6 +126,10 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
             .collect::<Vec<_>>()
             .join("  ")
     ));
+}
+
+/// The tracking run's fit error, identification and marker counts.
+fn say_tracking(ui: &Ui, report: &Report) {
     ui.say(&format!(
         "fit error e(j): mean {:.4}, max {:.4} over {} frames",
         report.fit_error.mean, report.fit_error.max, report.fit_error.frames
@@ -123,13 +149,4 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
         "markers: observed {}, predicted {}, missing {}; reappeared {}",
         report.observed, report.predicted, report.missing, report.reappeared
     ));
-    ui.say(&format!(
-        "wrote {} files into {} in {:.2} s (calibration {:.2} s, tracking {:.2} s)",
-        written.len(),
-        dir.display(),
-        t0.elapsed().as_secs_f64(),
-        calibrate_s,
-        report.timings.track_s
-    ));
-    Ok(())
 }

@@ -87,7 +87,8 @@ struct TrackSetup {
     markers_out: Option<PathBuf>,
 }
 
-fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
+/// Refuses outputs (the run's files in `dir`, `--markers-out`) that would overwrite the input.
+fn check_outputs(input: &Path, dir: &Path, setup: &TrackSetup) -> Result<()> {
     let filled = Format::from_path(input).map(|f| format!("markers_filled.{}", f.extension()));
     for name in pipeline::TRACK_FILES
         .iter()
@@ -99,6 +100,25 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     if let Some(out) = &setup.markers_out {
         not_an_input(out, &[input])?;
     }
+    Ok(())
+}
+
+/// Glitches the tracker did not fit (issue #14): one warning, the events list each.
+fn warn_rejected(input: &Path, report: &mut Report) {
+    if let Some(first) = report.events.iter().find(|e| e.kind == "rejected") {
+        let w = format!(
+            "{} sample(s) rejected as glitches, not fitted: no hand posture puts them where they are (first: {} in frame {}; all under events of kind \"rejected\" in report.json)",
+            report.rejected, first.marker, first.frame
+        );
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+        report.warnings.push(w);
+    }
+}
+
+/// Tracks one input into `dir`: reads it, chooses the marker set, tracks, reports and writes
+/// the run's files (and `--markers-out`, and the view with `--view`).
+fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
+    check_outputs(input, dir, setup)?;
     let t0 = Instant::now();
     let file = load_file(input, setup.units)?;
     let seq = pipeline::strip_prefixes(&file.sequence);
@@ -143,15 +163,7 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     report.markerset = chosen.choice;
     report.warnings = file.warnings.clone();
     report.warnings.extend(warnings);
-    // Glitches the tracker did not fit (issue #14): one warning, the events list each.
-    if let Some(first) = report.events.iter().find(|e| e.kind == "rejected") {
-        let w = format!(
-            "{} sample(s) rejected as glitches, not fitted: no hand posture puts them where they are (first: {} in frame {}; all under events of kind \"rejected\" in report.json)",
-            report.rejected, first.marker, first.frame
-        );
-        crate::ui::warn(&format!("{}: {w}", input.display()));
-        report.warnings.push(w);
-    }
+    warn_rejected(input, &mut report);
     // The filled markers under the file's own labels, with its own header.
     let filled = pipeline::filled_sequence(&tracked, &seq)
         .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
