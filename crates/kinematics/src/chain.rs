@@ -126,45 +126,55 @@ impl DigitChain {
     }
 
     /// The digit.
+    #[must_use]
     pub fn digit(&self) -> Digit {
         self.digit
     }
     /// Base joint centre (MCP / CMC) in the right-hand palm frame, mm.
+    #[must_use]
     pub fn base(&self) -> DVec3 {
         self.base
     }
     /// The digit's base frame in the right-hand palm frame: forward (rest direction),
     /// lateral (`dorsal × forward`, the direction of positive abduction) and dorsal.
+    #[must_use]
     pub fn frame(&self) -> [DVec3; 3] {
         [self.u0, self.w0, self.n]
     }
     /// The tip marker's offset on the distal link: (mm along it from its proximal joint, mm dorsal).
+    #[must_use]
     pub fn tip_offset(&self) -> (f64, f64) {
         (self.tip_along, self.tip_dorsal)
     }
     /// Scaled link lengths, mm.
+    #[must_use]
     pub fn links(&self) -> [f64; 3] {
         self.links
     }
     /// The scales `(s1, s2)` the chain was built with.
+    #[must_use]
     pub fn scales(&self) -> (f64, f64) {
         self.scales
     }
     /// Joint limits, radians.
+    #[must_use]
     pub fn limits(&self) -> ChainLimits {
         self.limits
     }
     /// Coupling κ of the last joint.
+    #[must_use]
     pub fn coupling(&self) -> f64 {
         self.coupling
     }
     /// The rest posture.
+    #[must_use]
     pub fn rest(&self) -> DigitAngles {
         self.rest
     }
     /// Lower end of the middle-joint range used by the inverse kinematics: above it the
     /// tip-marker distance `D` decreases strictly (a dorsal marker offset makes `D` rise
     /// slightly at first, so a nearly straight digit has two solutions; the more flexed is taken).
+    #[must_use]
     pub fn mid_solvable_min(&self) -> f64 {
         self.mid_lo_eff
     }
@@ -237,12 +247,14 @@ impl DigitChain {
     }
 
     /// Exact distance from the base joint to the tip marker, mm, for a middle-joint angle.
+    #[must_use]
     pub fn tip_distance(&self, mid: f64) -> f64 {
         let ([x, y], _) = self.tip_in_link0(mid);
         x.hypot(y)
     }
 
     /// Exact elevation offset α(θ_mid): the angle of the tip marker below the first link, radians.
+    #[must_use]
     pub fn elevation_offset(&self, mid: f64) -> f64 {
         let ([x, y], _) = self.tip_in_link0(mid);
         (-y).atan2(x)
@@ -303,6 +315,7 @@ impl DigitChain {
     }
 
     /// Joint centres (base, two middle joints, chain end) in the right-hand palm frame.
+    #[must_use]
     pub fn joint_positions(&self, a: &DigitAngles) -> [DVec3; 4] {
         let u = self.forward(a.abd);
         let n = self.n;
@@ -334,6 +347,7 @@ impl DigitChain {
 
     /// A marker on link `link` (0 = first link) at `along` mm from the link's proximal joint
     /// and `dorsal` mm toward the nail side, in the right-hand palm frame.
+    #[must_use]
     pub fn link_point(&self, a: &DigitAngles, link: usize, along: f64, dorsal: f64) -> DVec3 {
         let link = link.min(2);
         let u = self.forward(a.abd);
@@ -362,11 +376,13 @@ impl DigitChain {
     }
 
     /// The fingertip marker in the right-hand palm frame.
+    #[must_use]
     pub fn tip_marker(&self, a: &DigitAngles) -> DVec3 {
         self.link_point(a, 2, self.tip_along, self.tip_dorsal)
     }
 
     /// Whether the angles respect the limits (the last joint is not checked: it is coupled).
+    #[must_use]
     pub fn within_limits(&self, a: &DigitAngles) -> bool {
         let l = self.limits;
         let inside = |v: f64, r: (f64, f64)| v >= r.0 && v <= r.1;
@@ -374,6 +390,7 @@ impl DigitChain {
     }
 
     /// The angles clamped into the limits, with the last joint re-coupled.
+    #[must_use]
     pub fn clamp(&self, a: &DigitAngles) -> DigitAngles {
         let l = self.limits;
         let abd = clamp_nan(a.abd, l.abd, self.rest.abd);

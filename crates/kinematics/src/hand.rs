@@ -78,6 +78,7 @@ impl Hand {
     }
 
     /// The default right (or left) hand at scale 1.
+    #[must_use]
     pub fn average(side: Side) -> Hand {
         Hand::new(HandModel::average(side)).expect("default model compiles")
     }
@@ -93,41 +94,49 @@ impl Hand {
     }
 
     /// The model data (with the scales this hand was built or rescaled with).
+    #[must_use]
     pub fn model(&self) -> &HandModel {
         &self.model
     }
 
     /// Left or right.
+    #[must_use]
     pub fn side(&self) -> Side {
         self.model.side
     }
 
     /// The chain of a digit.
+    #[must_use]
     pub fn chain(&self, d: Digit) -> &DigitChain {
         &self.chains[d.index()]
     }
 
     /// The solution-function table (degree 2) of a digit.
+    #[must_use]
     pub fn table(&self, d: Digit) -> &DigitTable {
         &self.tables[d.index()]
     }
 
     /// The chain's paper-mode tables (degree 2) evaluated at its scale.
+    #[must_use]
     pub fn chain_polys(&self, d: Digit) -> &ChainPolys {
         &self.polys[d.index()]
     }
 
     /// A point of the right-hand palm geometry in the world, with mirroring for a left hand.
+    #[must_use]
     pub fn palm_to_world(&self, wrist: &WristPose, p: DVec3) -> DVec3 {
         wrist.to_world(self.model.side.mirror(p))
     }
 
     /// A world point in right-hand palm coordinates (mirrored for a left hand).
+    #[must_use]
     pub fn world_to_palm(&self, wrist: &WristPose, p: DVec3) -> DVec3 {
         self.model.side.mirror(wrist.to_palm(p))
     }
 
     /// Joint centres of a posture in the world.
+    #[must_use]
     pub fn joints(&self, posture: &Posture) -> HandJoints {
         let w = &posture.wrist;
         let mut digits = [[DVec3::ZERO; 4]; 5];
@@ -144,6 +153,7 @@ impl Hand {
     }
 
     /// A marker's position for a posture, in the right-hand palm frame.
+    #[must_use]
     pub fn marker_in_palm(&self, digits: &[DigitAngles; 5], m: &MarkerDef) -> DVec3 {
         match m.attach {
             Attachment::Palm { position_mm: p } => DVec3::new(p.0, p.1, p.2),
@@ -162,11 +172,13 @@ impl Hand {
     }
 
     /// A marker's position for a posture, in the world.
+    #[must_use]
     pub fn marker(&self, posture: &Posture, m: &MarkerDef) -> DVec3 {
         self.palm_to_world(&posture.wrist, self.marker_in_palm(&posture.digits, m))
     }
 
     /// Every marker of a set for a posture, in the world, in the set's order.
+    #[must_use]
     pub fn markers(&self, posture: &Posture, set: &MarkerSet) -> Vec<DVec3> {
         set.markers
             .iter()
@@ -245,6 +257,7 @@ impl Hand {
     }
 
     /// The rest posture at a wrist pose.
+    #[must_use]
     pub fn rest_posture(&self, wrist: WristPose) -> Posture {
         Posture {
             wrist,

@@ -74,6 +74,7 @@ pub struct ChainPolys {
 
 impl ChainPolys {
     /// Evaluates `table` at the scale of `chain`.
+    #[must_use]
     pub fn new(table: &DigitTable, chain: &DigitChain) -> ChainPolys {
         let (s, unit) = table_coords(table.ratio_scale, chain.scales());
         let n = table.distance.degree as usize;
@@ -103,16 +104,19 @@ impl ChainPolys {
 
     /// θ_mid from the distance `r` (mm), clamped to the table's range.
     #[inline]
+    #[must_use]
     pub fn mid_from_distance(&self, r: f64) -> f64 {
         invert_poly(&self.distance[..=self.degree], r / self.unit, self.range)
     }
     /// The tabulated elevation offset α(θ), radians.
     #[inline]
+    #[must_use]
     pub fn elevation(&self, mid: f64) -> f64 {
         Self::horner(&self.elevation[..=self.degree], mid)
     }
     /// The bounding surfaces `(B2, B1)` at distance `r` (mm), radians.
     #[inline]
+    #[must_use]
     pub fn bounds(&self, r: f64) -> (f64, f64) {
         let x = r / self.unit;
         (

@@ -31,6 +31,7 @@ pub enum Attachment {
 
 impl Attachment {
     /// The digit a marker moves with, or `None` for palm markers.
+    #[must_use]
     pub fn digit(&self) -> Option<Digit> {
         match self {
             Attachment::Palm { .. } => None,
@@ -138,6 +139,7 @@ impl MarkerSet {
     }
 
     /// All shipped sets.
+    #[must_use]
     pub fn builtins() -> Vec<MarkerSet> {
         BuiltinMarkerSet::ALL
             .iter()
@@ -167,11 +169,13 @@ impl MarkerSet {
     }
 
     /// Index of a marker by name.
+    #[must_use]
     pub fn index_of(&self, name: &str) -> Option<usize> {
         self.markers.iter().position(|m| m.name == name)
     }
 
     /// Indices of the palm markers.
+    #[must_use]
     pub fn palm_markers(&self) -> Vec<usize> {
         (0..self.markers.len())
             .filter(|&i| matches!(self.markers[i].attach, Attachment::Palm { .. }))
@@ -179,6 +183,7 @@ impl MarkerSet {
     }
 
     /// Index of the tip marker of a digit, if the set has one.
+    #[must_use]
     pub fn tip_of(&self, d: Digit) -> Option<usize> {
         self.markers
             .iter()
@@ -186,6 +191,7 @@ impl MarkerSet {
     }
 
     /// Indices of all markers that move with a digit.
+    #[must_use]
     pub fn markers_of(&self, d: Digit) -> Vec<usize> {
         (0..self.markers.len())
             .filter(|&i| self.markers[i].attach.digit() == Some(d))
@@ -193,6 +199,7 @@ impl MarkerSet {
     }
 
     /// Palm-frame position of a palm marker (right-hand coordinates).
+    #[must_use]
     pub fn palm_position(&self, i: usize) -> Option<DVec3> {
         match self.markers.get(i)?.attach {
             Attachment::Palm { position_mm: p } => Some(DVec3::new(p.0, p.1, p.2)),

@@ -31,11 +31,13 @@ impl Digit {
     ];
 
     /// Position in [`Digit::ALL`].
+    #[must_use]
     pub fn index(self) -> usize {
         self as usize
     }
 
     /// Lower-case name as used in DOF and marker names (`thumb`, `index`, ...).
+    #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             Digit::Thumb => "thumb",
@@ -47,11 +49,13 @@ impl Digit {
     }
 
     /// The digit with this lower-case name.
+    #[must_use]
     pub fn from_name(name: &str) -> Option<Digit> {
         Digit::ALL.into_iter().find(|d| d.name() == name)
     }
 
     /// Whether this is the thumb.
+    #[must_use]
     pub fn is_thumb(self) -> bool {
         self == Digit::Thumb
     }
@@ -69,6 +73,7 @@ pub enum Side {
 
 impl Side {
     /// `right` or `left`.
+    #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             Side::Right => "right",
@@ -76,6 +81,7 @@ impl Side {
         }
     }
     /// Mirrors a palm-frame point of the right-hand geometry into this side's palm frame.
+    #[must_use]
     pub fn mirror(self, p: DVec3) -> DVec3 {
         match self {
             Side::Right => p,
@@ -225,12 +231,14 @@ pub(crate) fn v3(t: (f64, f64, f64)) -> DVec3 {
 
 impl HandModel {
     /// The default ("average") right hand: [`DEFAULT_MODEL_RON`].
+    #[must_use]
     pub fn average_right() -> HandModel {
         // The embedded file is checked by a unit test, so this cannot fail at run time.
         HandModel::from_ron(DEFAULT_MODEL_RON).expect("embedded default model is valid")
     }
 
     /// The default hand of the given side.
+    #[must_use]
     pub fn average(side: Side) -> HandModel {
         let mut m = HandModel::average_right();
         m.side = side;
@@ -246,12 +254,14 @@ impl HandModel {
     }
 
     /// The model as RON text (pretty-printed).
+    #[must_use]
     pub fn to_ron(&self) -> String {
         ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
             .unwrap_or_else(|e| format!("// could not serialise: {e}"))
     }
 
     /// The scale factors `(s1, s2)` of a digit.
+    #[must_use]
     pub fn scale(&self, d: Digit) -> (f64, f64) {
         *self.scales.get(d)
     }
@@ -266,6 +276,7 @@ impl HandModel {
     /// The lengths of the paper's two segments of a digit, mm, after scaling:
     /// below the MP joint (finger: wrist→MCP distance; thumb: CMC offset + metacarpal... the
     /// metacarpal) and above it (the phalanges, summed).
+    #[must_use]
     pub fn segment_lengths_mm(&self, d: Digit) -> (f64, f64) {
         let g = self.digits.get(d);
         let (s1, s2) = self.scale(d);

@@ -56,14 +56,17 @@ impl Default for WristPose {
 
 impl WristPose {
     /// A palm-frame point in the world.
+    #[must_use]
     pub fn to_world(&self, p: DVec3) -> DVec3 {
         self.translation + self.rotation * p
     }
     /// A world point in the palm frame.
+    #[must_use]
     pub fn to_palm(&self, p: DVec3) -> DVec3 {
         self.rotation.inverse() * (p - self.translation)
     }
     /// The rotation as a rotation vector (axis × angle, radians).
+    #[must_use]
     pub fn rotation_vector(&self) -> DVec3 {
         let q = if self.rotation.w < 0.0 {
             -self.rotation
@@ -73,6 +76,7 @@ impl WristPose {
         q.to_scaled_axis()
     }
     /// A pose from a translation and a rotation vector (radians).
+    #[must_use]
     pub fn from_rotation_vector(translation: DVec3, rv: DVec3) -> WristPose {
         WristPose {
             translation,
@@ -97,6 +101,7 @@ pub struct DigitAngles {
 
 impl DigitAngles {
     /// Angles with the last joint coupled to the middle one: `flex[2] = coupling · mid`.
+    #[must_use]
     pub fn coupled(abd: f64, base: f64, mid: f64, coupling: f64) -> DigitAngles {
         DigitAngles {
             abd,
@@ -105,6 +110,7 @@ impl DigitAngles {
         }
     }
     /// Whether every angle is finite.
+    #[must_use]
     pub fn is_finite(&self) -> bool {
         self.abd.is_finite() && self.mid_abd.is_finite() && self.flex.iter().all(|v| v.is_finite())
     }
@@ -121,11 +127,13 @@ pub struct Posture {
 
 impl Posture {
     /// The angles of one digit.
+    #[must_use]
     pub fn digit(&self, d: Digit) -> &DigitAngles {
         &self.digits[d.index()]
     }
 
     /// The 27 DOF in [`DOF_NAMES`] order, internal units (mm, radians).
+    #[must_use]
     pub fn to_dof(&self) -> [f64; 27] {
         let mut out = [0.0; 27];
         let t = self.wrist.translation;
@@ -141,6 +149,7 @@ impl Posture {
     }
 
     /// The 27 DOF for tables: translations mm, every angle (wrist rotation vector too) in degrees.
+    #[must_use]
     pub fn to_dof_degrees(&self) -> [f64; 27] {
         let mut v = self.to_dof();
         for x in &mut v[3..] {
@@ -150,6 +159,7 @@ impl Posture {
     }
 
     /// A posture from the 27 DOF in [`DOF_NAMES`] order, internal units (mm, radians).
+    #[must_use]
     pub fn from_dof(v: &[f64; 27]) -> Posture {
         let wrist = WristPose::from_rotation_vector(
             DVec3::new(v[0], v[1], v[2]),
@@ -173,6 +183,7 @@ impl Posture {
     }
 
     /// A posture from the 27 DOF with angles in degrees (the inverse of [`Posture::to_dof_degrees`]).
+    #[must_use]
     pub fn from_dof_degrees(v: &[f64; 27]) -> Posture {
         let mut r = *v;
         for x in &mut r[3..] {

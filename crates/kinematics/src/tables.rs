@@ -47,6 +47,7 @@ impl TableSettings {
         method: Method::Tls,
     };
     /// The same grid with another degree.
+    #[must_use]
     pub fn with_degree(degree: u32) -> TableSettings {
         TableSettings {
             degree,
@@ -81,6 +82,7 @@ pub struct TableError {
 impl TableError {
     /// The bound paper-mode IK is tested against: 1.25 × the measured worst position error
     /// plus 0.05 mm (the check grid is finite, random targets fall between its points).
+    #[must_use]
     pub fn position_bound_mm(&self) -> f64 {
         1.25 * self.position_max_mm + 0.05
     }
@@ -122,6 +124,7 @@ pub struct HandTables {
 
 impl HandTables {
     /// The table of one digit.
+    #[must_use]
     pub fn digit(&self, d: Digit) -> &DigitTable {
         &self.digits[d.index()]
     }
@@ -129,6 +132,7 @@ impl HandTables {
 
 /// FNV-1a over the numbers a digit's tables depend on (links, coupling, tip marker, flexion
 /// limits, scale group) and the table settings. Base position and directions do not matter.
+#[must_use]
 pub fn digit_fingerprint(g: &DigitGeometry, settings: &TableSettings) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |bits: u64| {
@@ -377,6 +381,7 @@ fn measure(
 /// Inverts `r = D(s, θ)` for θ inside `range`: the paper's closed-form quadratic root for
 /// degree 2, a safeguarded Newton iteration on the polynomial otherwise. Targets outside
 /// the table's reach are clamped to the nearer end of the range.
+#[must_use]
 pub fn invert_distance(d: &BivariatePoly, s: f64, r: f64, range: (f64, f64)) -> f64 {
     let mut c = [0.0; 9];
     d.coefficients_in_y(s, &mut c[..=d.degree as usize]);
@@ -522,6 +527,7 @@ fn embedded_all() -> &'static [(u32, DigitTable)] {
 }
 
 /// The compiled-in table for a digit geometry at these settings, if `cargo xtask tables` made one.
+#[must_use]
 pub fn embedded_table(
     digit: Digit,
     g: &DigitGeometry,

@@ -88,6 +88,7 @@ pub const DEGENERATE_TOLERANCE: f64 = 1e-12;
 
 /// Singular values at or below `max(rows, columns) · ε · largest` count as
 /// zero in the rank check.
+#[must_use]
 pub fn rank_tolerance(rows: usize, columns: usize, largest: f64) -> f64 {
     rows.max(columns) as f64 * f64::EPSILON * largest
 }

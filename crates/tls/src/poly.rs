@@ -26,6 +26,7 @@ pub struct BivariatePoly {
 impl BivariatePoly {
     /// The terms `(power of x, power of y)` in coefficient order
     /// (`degree` clamped to [`MAX_DEGREE`]).
+    #[must_use]
     pub fn terms(degree: u32) -> Vec<(u32, u32)> {
         let degree = degree.min(MAX_DEGREE);
         (0..=degree)
@@ -35,6 +36,7 @@ impl BivariatePoly {
     }
 
     /// The number of terms, `(n + 1)(n + 2) / 2` (`degree` clamped to [`MAX_DEGREE`]).
+    #[must_use]
     pub fn term_count(degree: u32) -> usize {
         let n = degree.min(MAX_DEGREE) as usize;
         (n + 1) * (n + 2) / 2
@@ -65,12 +67,14 @@ impl BivariatePoly {
     }
 
     /// `p(x, y)`, by nested Horner schemes (no allocation).
+    #[must_use]
     pub fn eval(&self, x: f64, y: f64) -> f64 {
         let n = self.n();
         (0..=n).rev().fold(0.0, |acc, k| acc * y + self.in_y(x, k))
     }
 
     /// `∂p/∂x (x, y)`.
+    #[must_use]
     pub fn d_dx(&self, x: f64, y: f64) -> f64 {
         let n = self.n();
         (0..=n).rev().fold(0.0, |acc, k| {
@@ -82,6 +86,7 @@ impl BivariatePoly {
     }
 
     /// `∂p/∂y (x, y)`.
+    #[must_use]
     pub fn d_dy(&self, x: f64, y: f64) -> f64 {
         let n = self.n();
         (1..=n)
