@@ -18,11 +18,15 @@
 //! * [`Method::RidgeBlend`]: their mean.
 //! * [`Method::Pchip`]: PCHIP of the marker's own hand-frame path through the seen frames
 //!   either side (palm markers, or digits with no predictor seen throughout the gap).
+//! * [`Method::RidgeDigit`], [`Method::PchipDigit`]: the whole-file ridge and PCHIP with the
+//!   marker in its *digit frame* ([`digit`]: the frame of its digit's other marker, turning
+//!   about the joint fitted to that marker's path), when that marker is seen throughout.
 //!
 //! Per gap, each method is tried on up to [`FillParams::cv_windows`] observed stretches of
 //! the same marker and length nearby (hidden one at a time, exactly as the gap is), and the
-//! one with the least mean error fills the gap; that error is the gap's
-//! [`FilledGap::estimated_error_mm`]. Gaps longer than [`FillParams::max_gap_s`] stay
+//! methods are mixed by the inverse square of their mean error there ([`Method::Weighted`];
+//! with [`FillParams::combine`] off the best one alone fills the gap); the mix's error there
+//! is the gap's [`FilledGap::estimated_error_mm`]. Gaps longer than [`FillParams::max_gap_s`] stay
 //! missing and are listed; a gap at the start or end of the file is filled from its one
 //! side.
 //!
