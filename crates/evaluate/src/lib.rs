@@ -53,6 +53,7 @@ mod offline;
 mod run;
 pub mod score;
 mod table;
+mod track;
 
 pub use baselines::{BaselineParams, Baselines, Causal, Offline, Predictions};
 pub use handpose_fill::{FillParams, HandFrames, Method, interp, ridge};
