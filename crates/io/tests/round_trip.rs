@@ -304,3 +304,59 @@ fn tsv_keeps_a_marker_at_the_origin_or_says_it_cannot() {
         back.warnings
     );
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+
+    /// Filled samples keep their provenance through every format a C3D
+    /// file is converted to, with its metadata as `convert` passes it: C3D
+    /// back to C3D (residual 0), long CSV (`status` `filled`), QTM TSV
+    /// (`TRAJECTORY_TYPES` `Mixed` for exactly the markers with a filled
+    /// sample); TRC keeps the samples (it has no field for provenance).
+    #[test]
+    fn filled_samples_keep_their_flag_through_every_format(
+        s in flagged(true).prop_filter("frames, and no zero triple for TSV", |s| s.frame_count() > 1 && tsv_keeps_zeros(s)),
+    ) {
+        use handpose_io::{Format, Metadata, ReadOptions, read_marker_file_from};
+        let opts = ReadOptions::default();
+        let c3d_bytes = c3d::encode(&s, &c3d::WriteOptions::default()).unwrap();
+        let first = read_marker_file_from(&c3d_bytes, Format::C3d, &opts).unwrap();
+        prop_assert_eq!(flags(&first.sequence), flags(&s));
+        let Metadata::C3d(extras) = &first.metadata else {
+            panic!("a C3D read gives C3D metadata")
+        };
+        // C3D -> C3D with the source's groups.
+        let (again, _) = c3d::encode_with(&first.sequence, &c3d::WriteOptions::default(), Some(extras)).unwrap();
+        let again = read_marker_file_from(&again, Format::C3d, &opts).unwrap();
+        prop_assert_eq!(again.sequence.samples(), s.samples());
+        prop_assert_eq!(flags(&again.sequence), flags(&s));
+        // C3D -> long CSV.
+        let mut out = Vec::new();
+        csv_long::write(&mut out, &first.sequence).unwrap();
+        let csv = read_marker_file_from(&out, Format::Csv, &opts).unwrap();
+        prop_assert_eq!(csv.sequence.samples(), s.samples());
+        prop_assert_eq!(flags(&csv.sequence), flags(&s));
+        // C3D -> TSV: Mixed exactly for the markers with a filled sample.
+        let mut out = Vec::new();
+        tsv::write_with_header(&mut out, &first.sequence, None).unwrap();
+        let tsv_file = read_marker_file_from(&out, Format::Tsv, &opts).unwrap();
+        prop_assert_eq!(tsv_file.sequence.samples(), s.samples());
+        let Metadata::Tsv(header) = &tsv_file.metadata else {
+            panic!("a TSV read gives its header")
+        };
+        let types: Vec<&str> = header
+            .iter()
+            .find(|(k, _)| k == "TRAJECTORY_TYPES")
+            .map(|(_, v)| v.iter().map(String::as_str).collect())
+            .unwrap_or_default();
+        let want: Vec<&str> = (0..s.marker_count())
+            .map(|m| if s.computed_count(m) > 0 { "Mixed" } else { "Measured" })
+            .collect();
+        prop_assert_eq!(types, want);
+        // C3D -> TRC: the samples.
+        let mut out = Vec::new();
+        trc::write(&mut out, &first.sequence, "p.trc").unwrap();
+        let trc_file = read_marker_file_from(&out, Format::Trc, &opts).unwrap();
+        prop_assert_eq!(trc_file.sequence.samples(), s.samples());
+    }
+}
