@@ -434,50 +434,11 @@ const MAX_FILE_LINES: usize = 600;
 /// The longest library function, in lines from `fn` to its closing brace.
 const MAX_FN_LINES: usize = 100;
 
-/// Today's offenders in crates that others are splitting (issue 15), each with its length
-/// now: `(path, Some(fn_name) or None for the file, lines)`. An entry allows its item up to
-/// that length and no further; an entry whose item is back under the limit fails the check
-/// until it is removed. Every other crate passes without an entry; empty this list.
-const SIZE_ALLOWLIST: &[(&str, Option<&str>, usize)] = &[
-    (
-        "crates/calibration/src/calibrate/digit.rs",
-        Some("calibrate_digit"),
-        137,
-    ),
-    (
-        "crates/calibration/src/calibrate/mod.rs",
-        Some("calibrate"),
-        160,
-    ),
-    (
-        "crates/calibration/src/calibrate/residuals.rs",
-        Some("marker_residuals"),
-        129,
-    ),
-    (
-        "crates/calibration/src/functional/chain_fit.rs",
-        Some("fit_chain"),
-        244,
-    ),
-    ("crates/calibration/src/palm/place.rs", Some("place"), 437),
-    ("crates/evaluate/src/run.rs", Some("evaluate"), 146),
-    ("crates/fill/src/engine.rs", None, 734),
-    ("crates/io/src/c3d/mod.rs", None, 1054),
-    ("crates/io/src/c3d/mod.rs", Some("read"), 346),
-    ("crates/io/src/c3d/mod.rs", Some("read_parameters"), 118),
-    ("crates/io/src/c3d/write.rs", None, 645),
-    ("crates/io/src/c3d/write.rs", Some("encode_parameters"), 113),
-    ("crates/io/src/c3d/write.rs", Some("merge_extras"), 142),
-    ("crates/io/src/c3d/write.rs", Some("encode_inner"), 160),
-    ("crates/io/src/csv_long.rs", Some("parse_with"), 237),
-    ("crates/io/src/osim.rs", Some("to_osim_string"), 217),
-    ("crates/io/src/tables.rs", Some("parse"), 141),
-    ("crates/io/src/trc.rs", Some("parse_with"), 169),
-    ("crates/io/src/tsv.rs", Some("parse_file"), 245),
-    ("crates/io/src/tsv.rs", Some("write_with_header"), 115),
-    ("crates/tracking/src/assign.rs", Some("solve"), 103),
-    ("crates/tracking/src/tracker.rs", None, 635),
-];
+/// Items allowed over the limits, each with its length: `(path, Some(fn_name) or None for
+/// the file, lines)`. An entry allows its item up to that length and no further; an entry
+/// whose item is back under the limit fails the check until it is removed. Empty: every
+/// library file and function is within the limits.
+const SIZE_ALLOWLIST: &[(&str, Option<&str>, usize)] = &[];
 
 /// Whether `attrs` contain `#[cfg(test)]` (or a `cfg` naming `test`, e.g. `all(test, ..)`).
 fn is_cfg_test(attrs: &[syn::Attribute]) -> bool {

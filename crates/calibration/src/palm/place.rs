@@ -2,7 +2,9 @@
 //! frame from the fitted MCP centres, the thumb, and the model written from the fits.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Attachment, Digit, Digits, HandModel, MarkerSet, WristPose, fit_rigid};
+use handpose_kinematics::{
+    Attachment, Digit, Digits, HandModel, MarkerSet, RigidFit, WristPose, fit_rigid,
+};
 use handpose_markers::MarkerSequence;
 use rayon::prelude::*;
 
@@ -233,18 +235,7 @@ pub(crate) fn place(
     }
     let sigma = hand_scale(&found, model)?;
     let mut verdicts = apply_phalanx_prior(&mut found, model, sigma);
-    // The palm frame: the average hand's MCP centres at the hand's scale placed rigidly on
-    // the fitted ones (the wrist is not observed: its place relative to the MCPs is the
-    // average hand's at this scale).
-    let m: Vec<DVec3> = found
-        .iter()
-        .map(|f| {
-            let g = model.digits.get(f.digit);
-            DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2) * sigma
-        })
-        .collect();
-    let c: Vec<DVec3> = found.iter().map(|f| f.report.fit.base).collect();
-    let rigid = fit_rigid(&m, &c, None).ok()?;
+    let rigid = palm_frame(&found, model, sigma)?;
     let pose = rigid.pose;
     // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
     let inv = pose.rotation.inverse();
@@ -295,6 +286,21 @@ pub(crate) fn place(
             geometry,
         },
     })
+}
+
+/// The palm frame: the average hand's MCP centres at the hand's scale `sigma` placed
+/// rigidly on the fitted ones (the wrist is not observed: its place relative to the MCPs is
+/// the average hand's at this scale). `None` when the rigid fit fails.
+fn palm_frame(found: &[FingerFit], model: &HandModel, sigma: f64) -> Option<RigidFit> {
+    let m: Vec<DVec3> = found
+        .iter()
+        .map(|f| {
+            let g = model.digits.get(f.digit);
+            DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2) * sigma
+        })
+        .collect();
+    let c: Vec<DVec3> = found.iter().map(|f| f.report.fit.base).collect();
+    fit_rigid(&m, &c, None).ok()
 }
 
 /// One finger: the flexion plane and the MCP centre (circle of the link marker `i`), then
