@@ -12,7 +12,7 @@ use handpose::io::{Format, Metadata};
 use handpose::kinematics::{HandModel, MarkerSet};
 use handpose::markers::MarkerSequence;
 use handpose::pipeline::{self, TrackOptions};
-use handpose::tracking::{MarkerStatus, TrackerConfig};
+use handpose::tracking::TrackerConfig;
 
 use crate::ReadArgs;
 use crate::cmd::{at, load_file, not_an_input, not_stdout};
@@ -176,8 +176,9 @@ fn identify(
     let tracked = pipeline::track(seq, model, set, &opts, &mut |_| {});
     spinner.finish_and_clear();
     let tracked = tracked.map_err(|e| at(&a.input, e))?;
-    let id =
-        identified_sequence(&tracked, seq).map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+    let id = tracked
+        .identified_sequence(seq)
+        .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
     let names = id.names().to_vec();
     Ok((id, names))
 }
@@ -267,44 +268,4 @@ fn say_summary(
             report_path.display()
         ));
     }
-}
-
-/// The set's markers as an unlabeled run identified them: per frame, the observed point
-/// the tracker gave each marker (its source column's sample), under the set's names;
-/// then the input's columns not named as a marker of the set, untouched.
-fn identified_sequence(
-    tracked: &pipeline::Tracked,
-    seq: &MarkerSequence,
-) -> Result<MarkerSequence, handpose::markers::SequenceError> {
-    let set = &tracked.markerset;
-    let others: Vec<usize> = (0..seq.marker_count())
-        .filter(|&c| !set.markers.iter().any(|m| m.name == seq.names()[c]))
-        .collect();
-    let mut names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
-    names.extend(others.iter().map(|&c| seq.names()[c].clone()));
-    let mut out = MarkerSequence::new(names, seq.rate_hz())?;
-    out.set_first_frame_in_file(seq.first_frame_in_file());
-    let sources = tracked.sources.as_deref();
-    for (k, e) in tracked.estimates.iter().enumerate() {
-        let frame = seq.frame(k);
-        let mut row: Vec<Option<[f64; 3]>> = e
-            .markers
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                // Frame 0 is given labeled: its points are the set's own columns.
-                let col = match m.point {
-                    Some(p) => *sources?.get(k)?.get(p)?,
-                    None if k == 0 => tracked.columns[i]?,
-                    None => return None,
-                };
-                (m.status == MarkerStatus::Observed)
-                    .then(|| frame.get(col).copied().flatten())
-                    .flatten()
-            })
-            .collect();
-        row.extend(others.iter().map(|&c| frame[c]));
-        out.push_frame(&row)?;
-    }
-    Ok(out)
 }

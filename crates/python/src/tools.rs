@@ -25,15 +25,20 @@ use crate::model::{Model, json_to_py, parse_side};
 /// Returns `(filled, gaps)`: the filled `Markers` under the file's own labels (writing it
 /// keeps the source file's header) and one dict per gap (`marker`, `first_frame`, `len`,
 /// `method`, `estimated_error_mm`, `reason`, `time_s`; `method` is `None` for a gap left
-/// missing). Runs without holding the GIL.
+/// missing). `unlabeled=True` trusts the labels of the first frame only: the markers are
+/// identified by an unlabeled track (seeded by `seed`) first, then filled, the set's markers
+/// written as identified and the file's other columns as they were (as `handpose fill
+/// --unlabeled`). Runs without holding the GIL.
 #[pyfunction]
-#[pyo3(signature = (markers, model, max_gap_s=1.0, markerset=None))]
+#[pyo3(signature = (markers, model, max_gap_s=1.0, markerset=None, unlabeled=false, seed=0))]
 pub fn fill<'py>(
     py: Python<'py>,
     markers: PyRef<'py, Markers>,
     model: PyRef<'py, Model>,
     max_gap_s: f64,
     markerset: Option<String>,
+    unlabeled: bool,
+    seed: u64,
 ) -> PyResult<(Markers, Bound<'py, PyAny>)> {
     if max_gap_s.is_nan() || max_gap_s < 0.0 {
         return Err(errors::input(format!(
@@ -56,9 +61,30 @@ pub fn fill<'py>(
         max_gap_s,
         ..FillParams::default()
     };
-    let names = markers.seq().names().to_vec();
+    let (input, names) = if unlabeled {
+        let opts = pipeline::TrackOptions {
+            unlabeled: true,
+            config: TrackerConfig {
+                seed,
+                ..TrackerConfig::default()
+            },
+            ..pipeline::TrackOptions::default()
+        };
+        let hand: &HandModel = &model.model;
+        let id = py
+            .detach(|| {
+                pipeline::track(&seq, hand, &chosen.set, &opts, &mut |_| {})
+                    .map(|t| t.identified_sequence(&seq))
+            })
+            .map_err(at)?
+            .map_err(|e| at(e.into()))?;
+        let names = id.names().to_vec();
+        (id, names)
+    } else {
+        (seq.clone(), markers.seq().names().to_vec())
+    };
     let filled = py
-        .detach(|| handpose::fill::fill(&seq, &chosen.set, &params))
+        .detach(|| handpose::fill::fill(&input, &chosen.set, &params))
         .map_err(|e| at(e.into()))?;
     let out = filled
         .sequence
@@ -66,7 +92,7 @@ pub fn fill<'py>(
         .map_err(|e| at(e.into()))?;
     let gaps = json_to_py(py, &filled.gaps)?;
     for (g, gap) in gaps.try_iter()?.zip(&filled.gaps) {
-        g?.set_item("time_s", seq.time_s(gap.first_frame))?;
+        g?.set_item("time_s", input.time_s(gap.first_frame))?;
     }
     let mut file = markers.file.clone();
     file.sequence = out;
@@ -156,7 +182,7 @@ pub fn evaluate<'py>(
     let model = &model.model;
     if offline {
         let eval = py
-            .detach(|| handpose::evaluate::evaluate_offline(&seq, &set, &opts))
+            .detach(|| handpose::evaluate::evaluate_offline_tracked(&seq, model, &set, &opts))
             .map_err(|e| named(&e))?;
         return json_to_py(py, &eval);
     }

@@ -140,6 +140,20 @@ def test_fill_equals_cli(tmp_path, excerpt, cli_model, cli_model_path):
     assert filled.computed.sum() == sum(g["len"] for g in gaps if g["method"] is not None)
 
 
+def test_fill_unlabeled_equals_cli(tmp_path, excerpt, cli_model, cli_model_path):
+    run_cli("fill", EXCERPT, "--model", cli_model_path, "-o", tmp_path / "cli.csv", "--unlabeled", "--seed", 3)
+    filled, gaps = handpose.fill(excerpt, cli_model, unlabeled=True, seed=3)
+    with pytest.warns(UserWarning, match="TSV header fields not written"):
+        filled.write(tmp_path / "ours.csv")
+    assert (tmp_path / "ours.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
+    cli_gaps = pd.read_csv(tmp_path / "cli.gaps.csv")
+    assert [g["marker"] for g in gaps] == list(cli_gaps["marker"])
+    assert [g["len"] for g in gaps] == list(cli_gaps["length"])
+    # The set's markers come first, as identified; the file's other columns follow.
+    labeled, _ = handpose.fill(excerpt, cli_model)
+    assert sorted(filled.names) == sorted(labeled.names)
+
+
 def test_evaluate_equals_cli_json(excerpt, cli_model, cli_model_path):
     r = run_cli("evaluate", EXCERPT, "--model", cli_model_path, "--gaps", 8, "--seed", 5, "--json")
     assert handpose.evaluate(excerpt, cli_model, gaps=8, seed=5) == json.loads(r.stdout)

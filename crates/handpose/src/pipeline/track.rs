@@ -3,7 +3,7 @@
 use std::time::{Duration, Instant};
 
 use handpose_kinematics::{HandModel, MarkerSet};
-use handpose_markers::MarkerSequence;
+use handpose_markers::{MarkerSequence, SequenceError};
 use handpose_tracking::{
     IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerConfig, TrackingError,
 };
@@ -54,6 +54,50 @@ pub struct Tracked {
     pub up_axis: Option<usize>,
     /// Set when the joints are the offline estimate ([`TrackOptions::offline`]).
     pub offline: Option<handpose_fill::OfflineInfo>,
+}
+
+impl Tracked {
+    /// The set's markers as this unlabeled run identified them (what `handpose fill --unlabeled`
+    /// fills): per frame, the observed point
+    /// the tracker gave each marker (its source column's sample), under the set's names;
+    /// then the input's (`seq`, the sequence tracked) columns not named as a marker of the set, untouched.
+    pub fn identified_sequence(
+        &self,
+        seq: &MarkerSequence,
+    ) -> Result<MarkerSequence, SequenceError> {
+        let tracked = self;
+        let set = &tracked.markerset;
+        let others: Vec<usize> = (0..seq.marker_count())
+            .filter(|&c| !set.markers.iter().any(|m| m.name == seq.names()[c]))
+            .collect();
+        let mut names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+        names.extend(others.iter().map(|&c| seq.names()[c].clone()));
+        let mut out = MarkerSequence::new(names, seq.rate_hz())?;
+        out.set_first_frame_in_file(seq.first_frame_in_file());
+        let sources = tracked.sources.as_deref();
+        for (k, e) in tracked.estimates.iter().enumerate() {
+            let frame = seq.frame(k);
+            let mut row: Vec<Option<[f64; 3]>> = e
+                .markers
+                .iter()
+                .enumerate()
+                .map(|(i, m)| {
+                    // Frame 0 is given labeled: its points are the set's own columns.
+                    let col = match m.point {
+                        Some(p) => *sources?.get(k)?.get(p)?,
+                        None if k == 0 => tracked.columns[i]?,
+                        None => return None,
+                    };
+                    (m.status == MarkerStatus::Observed)
+                        .then(|| frame.get(col).copied().flatten())
+                        .flatten()
+                })
+                .collect();
+            row.extend(others.iter().map(|&c| frame[c]));
+            out.push_frame(&row)?;
+        }
+        Ok(out)
+    }
 }
 
 /// The usual vertical axis of a marker format's data: z for QTM TSV and C3D (Qualisys,

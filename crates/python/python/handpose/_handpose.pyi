@@ -201,8 +201,11 @@ def fill(
     model: Model,
     max_gap_s: float = 1.0,
     markerset: Optional[str] = None,
+    unlabeled: bool = False,
+    seed: int = 0,
 ) -> Tuple[Markers, List[Dict[str, Any]]]:
-    """Fills the gaps of the set's markers from both sides; returns (filled, gaps)."""
+    """Fills the gaps of the set's markers from both sides; returns (filled, gaps).
+    ``unlabeled=True`` identifies the markers by an unlabeled track first."""
 
 def evaluate(
     markers: Markers,
