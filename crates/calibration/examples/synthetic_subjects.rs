@@ -16,7 +16,7 @@
 use handpose_calibration::{CalibrationParams, calibrate, calibration_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_synth::{Motion, SynthParams, Synthetic, generate, realistic_scales, subject};
-use handpose_tracking::{TrackerConfig, track_labeled};
+use handpose_tracking::{TrackerParams, track_labeled};
 
 /// Per digit, the mean absolute error (degrees) of its three driven angles over the frames,
 /// tracked with `model` and `set`.
@@ -25,9 +25,9 @@ fn angle_errors(
     set: &MarkerSet,
     rec: &Synthetic,
 ) -> Result<[f64; 5], Box<dyn std::error::Error>> {
-    let config = TrackerConfig {
+    let config = TrackerParams {
         fit_link_markers: true,
-        ..TrackerConfig::default()
+        ..TrackerParams::default()
     };
     let est = track_labeled(model, set, &rec.labeled, &config)?;
     let mut out = [0.0; 5];

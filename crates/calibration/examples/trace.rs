@@ -9,7 +9,7 @@
 #![allow(clippy::needless_range_loop)]
 use handpose_calibration::{CalibrationParams, calibrate};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
-use handpose_tracking::{TrackerConfig, track_labeled};
+use handpose_tracking::{TrackerParams, track_labeled};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
@@ -31,9 +31,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &set,
         &CalibrationParams::default(),
     )?;
-    let config = TrackerConfig {
+    let config = TrackerParams {
         fit_link_markers: true,
-        ..TrackerConfig::default()
+        ..TrackerParams::default()
     };
     let est = track_labeled(&cal.model, &cal.markerset, &seq, &config)?;
     let hand = handpose_kinematics::Hand::new(cal.model.clone())?;

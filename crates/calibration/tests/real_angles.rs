@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 use handpose_calibration::{CalibrationParams, calibrate};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
-use handpose_tracking::{TrackerConfig, track_labeled};
+use handpose_tracking::{TrackerParams, track_labeled};
 
 /// (stuck frames, spikes, reappearance jumps).
 fn checks(path: &Path) -> (usize, usize, usize) {
@@ -29,9 +29,9 @@ fn checks(path: &Path) -> (usize, usize, usize) {
         &CalibrationParams::default(),
     )
     .unwrap();
-    let config = TrackerConfig {
+    let config = TrackerParams {
         fit_link_markers: true,
-        ..TrackerConfig::default()
+        ..TrackerParams::default()
     };
     let est = track_labeled(&cal.model, &cal.markerset, &seq, &config).unwrap();
     let n = est.len();

@@ -7,7 +7,7 @@ use anyhow::{Result, anyhow};
 use clap::{Args, ValueEnum};
 use handpose::evaluate::{EvalOptions, Kinds, evaluate, evaluate_offline_tracked};
 use handpose::pipeline;
-use handpose::tracking::TrackerConfig;
+use handpose::tracking::TrackerParams;
 
 use crate::ReadArgs;
 use crate::ui::{Ui, out};
@@ -114,9 +114,9 @@ pub fn run(a: &EvaluateArgs, ui: &Ui) -> Result<()> {
         },
         offline_baselines: a.baselines_offline,
         // `track`'s default options (its --seed seeds the tracker the same way).
-        tracker: TrackerConfig {
+        tracker: TrackerParams {
             seed: a.seed,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
         ..EvalOptions::default()
     };

@@ -12,7 +12,7 @@ use handpose::io::{Format, Metadata};
 use handpose::kinematics::{HandModel, MarkerSet};
 use handpose::markers::MarkerSequence;
 use handpose::pipeline::{self, TrackOptions};
-use handpose::tracking::TrackerConfig;
+use handpose::tracking::TrackerParams;
 
 use crate::ReadArgs;
 use crate::cmd::{at, load_file, not_an_input, not_stdout};
@@ -166,9 +166,9 @@ fn identify(
 ) -> Result<(MarkerSequence, Vec<String>)> {
     let opts = TrackOptions {
         unlabeled: true,
-        config: TrackerConfig {
+        config: TrackerParams {
             seed: a.seed,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
         ..TrackOptions::default()
     };

@@ -322,7 +322,7 @@ struct TrackArgs {
     #[arg(long)]
     paper: bool,
     /// Seed of the wrist search (modGA) and of the shuffling of unlabeled points.
-    #[arg(long, default_value_t = handpose::tracking::TrackerConfig::default().seed, value_name = "N")]
+    #[arg(long, default_value_t = handpose::tracking::TrackerParams::default().seed, value_name = "N")]
     seed: u64,
     /// Identification: the paper's greedy mapping or the optimal one-to-one assignment.
     #[arg(long, value_enum, default_value = "optimal")]
@@ -332,7 +332,7 @@ struct TrackArgs {
         allow_negative_numbers = true,
         long = "gate-mm",
         value_name = "F",
-        default_value_t = handpose::tracking::TrackerConfig::default().gate_mm
+        default_value_t = handpose::tracking::TrackerParams::default().gate_mm
     )]
     gate_mm: f64,
     /// Identification: cost (mm) of an occluded marker and of a ghost point.
@@ -340,7 +340,7 @@ struct TrackArgs {
         allow_negative_numbers = true,
         long = "ghost-cost-mm",
         value_name = "F",
-        default_value_t = handpose::tracking::TrackerConfig::default().ghost_cost_mm
+        default_value_t = handpose::tracking::TrackerParams::default().ghost_cost_mm
     )]
     ghost_cost_mm: f64,
     /// Fit each digit to all its seen markers, tip and link markers (the default; kept for

@@ -19,7 +19,7 @@ use handpose_evaluate::{
     EvalOptions, Evaluation, FILL_NAME, GapErrors, OfflineEvaluation, evaluate, evaluate_offline,
 };
 use handpose_kinematics::{HandModel, MarkerSet};
-use handpose_tracking::TrackerConfig;
+use handpose_tracking::TrackerParams;
 
 /// The first of the 10 seeds when none is given (the third argument): the docs' table
 /// uses 100..110, seeds no one tuned on.
@@ -93,9 +93,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 unlabeled,
                 distractors: unlabeled,
                 offline_baselines: true,
-                tracker: TrackerConfig {
+                tracker: TrackerParams {
                     seed,
-                    ..TrackerConfig::default()
+                    ..TrackerParams::default()
                 },
                 ..EvalOptions::default()
             };

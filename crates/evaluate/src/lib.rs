@@ -10,7 +10,7 @@
 //!    marker set (tips and phalanx markers, or the [`Kinds`] asked for), lengths uniform in
 //!    `min_len..=max_len` frames, at random times, only where the marker was observed in every
 //!    hidden frame and the frame either side, never two touching gaps on one marker.
-//! 3. Track the corrupted data with the given [`TrackerConfig`](handpose_tracking::TrackerConfig):
+//! 3. Track the corrupted data with the given [`TrackerParams`](handpose_tracking::TrackerParams):
 //!    labeled, or [`EvalOptions::unlabeled`] (the labels of the first frame only, every later
 //!    frame a shuffled anonymous point set, with [`EvalOptions::distractors`] the file's
 //!    other markers among them). Track the uncorrupted data the same way.

@@ -4,7 +4,7 @@ use handpose_fill::FillParams;
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Attachment, Digit, HandModel, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
-use handpose_tracking::{TrackerConfig, TrackingError};
+use handpose_tracking::{TrackerParams, TrackingError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -77,7 +77,7 @@ pub struct EvalOptions {
     /// The parameters of handpose's two-sided fill ([`crate::evaluate_offline`]).
     pub fill: FillParams,
     /// The tracker's parameters.
-    pub tracker: TrackerConfig,
+    pub tracker: TrackerParams,
 }
 
 impl Default for EvalOptions {
@@ -97,7 +97,7 @@ impl Default for EvalOptions {
             offline_baselines: false,
             baselines: BaselineParams::default(),
             fill: FillParams::default(),
-            tracker: TrackerConfig::default(),
+            tracker: TrackerParams::default(),
         }
     }
 }

@@ -3,7 +3,7 @@
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{HandModel, MarkerSet};
-use handpose_tracking::{MarkerStatus, PoseEstimate, Tracker, TrackerConfig, TrackingError};
+use handpose_tracking::{MarkerStatus, PoseEstimate, Tracker, TrackerParams, TrackingError};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
@@ -19,7 +19,7 @@ pub(crate) struct Run {
 pub(crate) struct Setup<'a> {
     pub(crate) model: &'a HandModel,
     pub(crate) set: &'a MarkerSet,
-    pub(crate) config: &'a TrackerConfig,
+    pub(crate) config: &'a TrackerParams,
     pub(crate) rate_hz: f64,
     pub(crate) unlabeled: bool,
     /// Unlabeled with distractors: per frame, the file's other markers' points.

@@ -10,7 +10,7 @@ use handpose_calibration::{CalibrationParams, calibrate};
 use handpose_evaluate::{EvalOptions, Evaluation, evaluate};
 use handpose_kinematics::{HandModel, MarkerSet};
 use handpose_markers::MarkerSequence;
-use handpose_tracking::TrackerConfig;
+use handpose_tracking::TrackerParams;
 
 fn setup() -> (MarkerSequence, HandModel, MarkerSet) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -40,9 +40,9 @@ fn run(
         unlabeled,
         distractors: unlabeled,
         offline_baselines: true,
-        tracker: TrackerConfig {
+        tracker: TrackerParams {
             seed,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
         ..EvalOptions::default()
     };
@@ -210,9 +210,9 @@ fn offline_joints_within_the_target_on_the_real_excerpt() {
         let opts = EvalOptions {
             gaps: 30,
             seed,
-            tracker: TrackerConfig {
+            tracker: TrackerParams {
                 seed,
-                ..TrackerConfig::default()
+                ..TrackerParams::default()
             },
             ..EvalOptions::default()
         };

@@ -3,7 +3,7 @@
 
 use handpose::kinematics::{DOF_NAMES, Hand as RustHand, MarkerSet, Posture};
 use handpose::pipeline;
-use handpose::tracking::{Tracker, TrackerConfig};
+use handpose::tracking::{Tracker, TrackerParams};
 use numpy::ndarray::{Array1, Array3, ArrayView1};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
@@ -154,7 +154,7 @@ impl Hand {
         let mut tracker = Tracker::new(
             self.hand.model().clone(),
             self.set.clone(),
-            TrackerConfig::default(),
+            TrackerParams::default(),
         )
         .map_err(|e| errors::model(e.to_string()))?;
         let est = py

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use handpose::calibration::Calibration;
 use handpose::kinematics::{Digit, HandModel, MarkerSet, Side};
 use handpose::pipeline;
-use handpose::tracking::TrackerConfig;
+use handpose::tracking::TrackerParams;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -87,7 +87,7 @@ pub fn calibrate(
             &seq,
             &HandModel::average(side),
             &set,
-            &TrackerConfig::default(),
+            &TrackerParams::default(),
         );
         (w, pipeline::calibrate(&seq, &set, side, seed))
     });

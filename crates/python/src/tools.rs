@@ -9,7 +9,7 @@ use handpose::fill::FillParams;
 use handpose::kinematics::{Digit, Digits, HandModel};
 use handpose::pipeline;
 use handpose::synth::{DEFAULT_SCALE_RANGE, Motion, SynthParams, generate, random_scales, subject};
-use handpose::tracking::TrackerConfig;
+use handpose::tracking::TrackerParams;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
@@ -64,9 +64,9 @@ pub fn fill<'py>(
     let (input, names) = if unlabeled {
         let opts = pipeline::TrackOptions {
             unlabeled: true,
-            config: TrackerConfig {
+            config: TrackerParams {
                 seed,
-                ..TrackerConfig::default()
+                ..TrackerParams::default()
             },
             ..pipeline::TrackOptions::default()
         };
@@ -173,9 +173,9 @@ pub fn evaluate<'py>(
             links: kinds.iter().any(|k| k == "links"),
         },
         offline_baselines: baselines_offline,
-        tracker: TrackerConfig {
+        tracker: TrackerParams {
             seed,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
         ..EvalOptions::default()
     };

@@ -8,7 +8,7 @@ use handpose::io::tables::MarkerEstimate;
 use handpose::kinematics::{DOF_NAMES, MarkerSet};
 use handpose::markers::MarkerSequence;
 use handpose::pipeline::{self, MarkerSetChoice, PipelineError, Report, TrackOptions};
-use handpose::tracking::{Assignment, IkMode, TrackerConfig};
+use handpose::tracking::{Assignment, IkMode, TrackerParams};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
@@ -35,7 +35,7 @@ fn options(
     offline: bool,
     config: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Options> {
-    let mut c = TrackerConfig::default();
+    let mut c = TrackerParams::default();
     let mut markerset = None;
     let mut smooth_hz: Option<f64> = None;
     let mut tips_only = false;

@@ -10,7 +10,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use handpose_kinematics::{HandModel, MarkerSet, Side};
 use handpose_synth::{Motion, SynthParams, Synthetic, generate, random_scales, subject};
-use handpose_tracking::{Tracker, TrackerConfig};
+use handpose_tracking::{Tracker, TrackerParams};
 
 const RATE: f64 = 100.0;
 
@@ -42,7 +42,7 @@ struct Runner {
 }
 
 impl Runner {
-    fn new(syn: Synthetic, unlabeled: bool, config: TrackerConfig) -> Runner {
+    fn new(syn: Synthetic, unlabeled: bool, config: TrackerParams) -> Runner {
         let tracker = Tracker::new(syn.model.clone(), syn.markerset.clone(), config).unwrap();
         let mut r = Runner {
             syn,
@@ -86,10 +86,10 @@ impl Runner {
 
 fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("tracker_per_frame");
-    let d = TrackerConfig::default;
+    let d = TrackerParams::default;
     let mut labeled = Runner::new(recording("glove13", 0), false, d());
     g.bench_function("labeled_glove13_rigid", |b| b.iter(|| labeled.step()));
-    let tip_only = TrackerConfig {
+    let tip_only = TrackerParams {
         fit_link_markers: false,
         ..d()
     };

@@ -13,7 +13,7 @@ use std::io::Write;
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{HandModel, IkMode, MarkerSet, Side};
 use handpose_synth::{Motion, SynthParams, generate, random_scales, subject};
-use handpose_tracking::{MarkerStatus, TrackerConfig, track_labeled};
+use handpose_tracking::{MarkerStatus, TrackerParams, track_labeled};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args()
@@ -36,10 +36,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..SynthParams::default()
     };
     let syn = generate(&model, &set, &params)?;
-    let config = TrackerConfig {
+    let config = TrackerParams {
         mode: IkMode::Paper,
         seed,
-        ..TrackerConfig::default()
+        ..TrackerParams::default()
     };
     let est = track_labeled(&syn.model, &syn.markerset, &syn.labeled, &config)?;
 

@@ -7,7 +7,7 @@
 mod common;
 
 use handpose_synth::Motion;
-use handpose_tracking::{Assignment, TrackerConfig, track_labeled};
+use handpose_tracking::{Assignment, TrackerParams, track_labeled};
 
 fn main() {
     let seconds: f64 = std::env::args()
@@ -33,10 +33,10 @@ fn main() {
                 let syn = common::soma(set, rate, secs(rate), seed, Motion::Mixed);
                 occ += common::occluded_fraction(&syn) / seeds.len() as f64;
                 for (k, a) in [Assignment::Greedy, Assignment::Optimal].iter().enumerate() {
-                    let config = TrackerConfig {
+                    let config = TrackerParams {
                         assignment: *a,
                         seed,
-                        ..TrackerConfig::default()
+                        ..TrackerParams::default()
                     };
                     let est = common::run_unlabeled(&syn, rate, &config);
                     let (c, t) = common::identification(&syn, &est);
@@ -66,7 +66,7 @@ fn main() {
                 let syn = common::clean_sequence("glove13", rate, secs(rate), seed, Motion::Mixed);
                 let (samples, hidden) = common::with_tip_gaps(&syn, gap, (rate as usize).max(6));
                 let est =
-                    common::run_labeled_samples(&syn, &samples, rate, &TrackerConfig::default());
+                    common::run_labeled_samples(&syn, &samples, rate, &TrackerParams::default());
                 let (ep, eh, c) = common::gap_errors(&syn, &hidden, &samples, &est);
                 p += ep * c as f64;
                 h += eh * c as f64;
@@ -90,9 +90,9 @@ fn main() {
                 let (mut a, mut w) = (0.0, 0.0);
                 for &seed in &seeds {
                     let syn = common::soma(set, rate, secs(rate), seed, motion);
-                    let config = TrackerConfig {
+                    let config = TrackerParams {
                         seed,
-                        ..TrackerConfig::default()
+                        ..TrackerParams::default()
                     };
                     let est = track_labeled(&syn.model, &syn.markerset, &syn.labeled, &config)
                         .expect("track");

@@ -15,7 +15,7 @@ use std::path::Path;
 use handpose_calibration::{CalibrationParams, calibrate};
 use handpose_kinematics::glam::{DMat3, DVec3};
 use handpose_kinematics::{HandModel, MarkerSet, Side};
-use handpose_tracking::{PoseEstimate, Tracker, TrackerConfig};
+use handpose_tracking::{PoseEstimate, Tracker, TrackerParams};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -230,9 +230,9 @@ fn run(
             hidden[k][g.marker] = true;
         }
     }
-    let config = TrackerConfig {
+    let config = TrackerParams {
         seed,
-        ..TrackerConfig::default()
+        ..TrackerParams::default()
     };
     let mut tracker = Tracker::new(model.clone(), set.clone(), config).expect("tracker");
     let mut out = Result1::default();

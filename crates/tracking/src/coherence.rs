@@ -1,5 +1,27 @@
 //! Path coherence (Sethi & Jain 1987, as used by Huang & Wu 1992 and Lien §4.2, eq. 6).
 
+/// The weights `(w1, w2)` of path coherence's direction and speed terms (eq. 6).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoherenceWeights {
+    /// `w1`, the weight of the direction change `φ_d`.
+    pub direction: f64,
+    /// `w2`, the weight of the speed change `φ_s`.
+    pub speed: f64,
+}
+
+impl CoherenceWeights {
+    /// Sethi & Jain's weights `w1 = 0.1`, `w2 = 0.9`, the tracker's default.
+    pub const SETHI_JAIN: CoherenceWeights = CoherenceWeights {
+        direction: 0.1,
+        speed: 0.9,
+    };
+
+    /// `w1 + w2`, Ψ of a path that starts or stops.
+    pub fn sum(self) -> f64 {
+        self.direction + self.speed
+    }
+}
+
 /// The path coherence Ψ of a marker moving `prev → cur → next` (paper eq. 6):
 ///
 /// `Ψ = w1 · φ_d + w2 · φ_s`, with `l = cur − prev`, `m = next − cur`,
@@ -20,7 +42,12 @@
 /// Ψ is invariant to translation, rotation and uniform scaling of the three points and is
 /// zero on a straight path at constant speed. Weights are used as given (the tracker checks
 /// that its weights are finite and non-negative, which makes Ψ ≥ 0).
-pub fn path_coherence(prev: [f64; 3], cur: [f64; 3], next: [f64; 3], weights: (f64, f64)) -> f64 {
+pub fn path_coherence(
+    prev: [f64; 3],
+    cur: [f64; 3],
+    next: [f64; 3],
+    weights: CoherenceWeights,
+) -> f64 {
     let l = [cur[0] - prev[0], cur[1] - prev[1], cur[2] - prev[2]];
     let m = [next[0] - cur[0], next[1] - cur[1], next[2] - cur[2]];
     coherence_of_steps(l, m, weights)
@@ -28,7 +55,11 @@ pub fn path_coherence(prev: [f64; 3], cur: [f64; 3], next: [f64; 3], weights: (f
 
 /// Ψ from the two steps `l` and `m` directly (see [`path_coherence`]).
 #[inline]
-pub(crate) fn coherence_of_steps(l: [f64; 3], m: [f64; 3], (w1, w2): (f64, f64)) -> f64 {
+pub(crate) fn coherence_of_steps(l: [f64; 3], m: [f64; 3], weights: CoherenceWeights) -> f64 {
+    let CoherenceWeights {
+        direction: w1,
+        speed: w2,
+    } = weights;
     let ll = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
     let lm = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
     if !(ll.is_finite() && lm.is_finite()) {
@@ -55,7 +86,7 @@ pub(crate) fn coherence_of_steps(l: [f64; 3], m: [f64; 3], (w1, w2): (f64, f64))
 mod tests {
     use super::*;
 
-    const W: (f64, f64) = (0.1, 0.9);
+    const W: CoherenceWeights = CoherenceWeights::SETHI_JAIN;
 
     #[test]
     fn degenerate_cases_are_defined() {

@@ -1,7 +1,6 @@
 //! The compiled model: everything the tracker derives once from the hand model, the marker
 //! set and the checked configuration, and never changes while tracking.
 
-use handpose_genetic::GaConfig;
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Attachment, Digit, DigitAngles, Hand, HandModel, MarkerSet, WristPose};
 
@@ -26,8 +25,6 @@ pub(crate) struct Compiled {
     pub(crate) set: MarkerSet,
     /// The checked configuration.
     pub(crate) config: TrackerConfig,
-    /// The checked modGA configuration of the two-marker wrist search.
-    pub(crate) ga: GaConfig,
     /// Per marker of the set.
     pub(crate) kinds: Vec<Kind>,
     /// The palm markers, in set order.
@@ -47,13 +44,12 @@ pub(crate) struct Compiled {
 }
 
 impl Compiled {
-    /// Checks the configuration and the marker set and compiles them with the model.
+    /// Checks the marker set and compiles them with the model.
     pub(crate) fn new(
         model: HandModel,
         markerset: MarkerSet,
         config: TrackerConfig,
     ) -> Result<Compiled, TrackingError> {
-        config.validate()?;
         markerset.validate()?;
         let hand = Hand::new(model)?;
         let palm = markerset.palm_markers();
@@ -105,12 +101,10 @@ impl Compiled {
         let two_solutions =
             std::array::from_fn(|i| TwoSolutions::with_shortcut(hand.chain(Digit::ALL[i])));
         let plane_normal = two_marker_plane(&hand, &kinds, &palm);
-        let ga = config.ga_config()?;
         Ok(Compiled {
             hand,
             set: markerset,
             config,
-            ga,
             kinds,
             palm,
             digit_markers,

@@ -3,6 +3,7 @@
 use handpose_genetic::{Bounds, GaConfig, GaParams};
 use handpose_kinematics::IkMode;
 
+use crate::coherence::CoherenceWeights;
 use crate::error::TrackingError;
 
 /// Which assignment identifies the points of an unlabeled frame.
@@ -28,10 +29,11 @@ pub enum WristSearch {
     ClosedForm,
 }
 
-/// Tracker parameters. Build with struct update syntax from [`Default`]; checked by
-/// [`TrackerConfig::validate`] (and by [`Tracker::new`](crate::Tracker::new)).
+/// Tracker parameters (public, unchecked). Build with struct update syntax from
+/// [`Default`]; [`TrackerParams::validate`] checks them into a [`TrackerConfig`]
+/// ([`Tracker::new`](crate::Tracker::new) does it for you).
 #[derive(Debug, Clone, PartialEq)]
-pub struct TrackerConfig {
+pub struct TrackerParams {
     /// Inverse-kinematics mode of the digit fits (exact by default; [`IkMode::Paper`] for
     /// the paper's solution functions).
     pub mode: IkMode,
@@ -42,8 +44,8 @@ pub struct TrackerConfig {
     /// Cost (mm) of leaving a marker without a point, and of leaving a point without a
     /// marker (a ghost): a pair is only made when its cost is below twice this.
     pub ghost_cost_mm: f64,
-    /// Weights `(w1, w2)` of the path coherence's direction and speed terms (eq. 6).
-    pub coherence_weights: (f64, f64),
+    /// Weights of the path coherence's direction and speed terms (eq. 6).
+    pub coherence_weights: CoherenceWeights,
     /// Scale (mm) of the path-coherence term in the identification cost:
     /// `cost = |point − predicted| + coherence_scale_mm · Ψ` (0 switches Ψ off).
     pub coherence_scale_mm: f64,
@@ -54,7 +56,7 @@ pub struct TrackerConfig {
     /// posture (`f64::INFINITY`: never).
     pub rest_time_constant_s: f64,
     /// modGA parameters of the two-marker wrist search (`seed` is replaced per frame by one
-    /// derived from [`TrackerConfig::seed`] and the frame index).
+    /// derived from [`TrackerParams::seed`] and the frame index).
     pub wrist_ga: GaParams,
     /// Seed of every random choice (the modGA): same input and seed, same output bits.
     pub seed: u64,
@@ -86,7 +88,7 @@ pub struct TrackerConfig {
     pub hidden_cost_mm: f64,
 }
 
-impl Default for TrackerConfig {
+impl Default for TrackerParams {
     /// Exact IK, optimal assignment, gate 40 mm, ghost cost 20 mm, hidden cost 15 mm,
     /// Ψ weights (0.1, 0.9) (Sethi & Jain) at 1 mm scale, damping 0.5, rest time constant
     /// 3 s, velocity smoothing 0.2 s, Missing after 1 s, link markers fit, world track up to
@@ -98,12 +100,12 @@ impl Default for TrackerConfig {
     /// worse; Ψ scales from 0 to 5 mm changed identification by less than 0.01 % at
     /// 100 Hz and a larger scale lowered it at 10 Hz.
     fn default() -> Self {
-        TrackerConfig {
+        TrackerParams {
             mode: IkMode::Exact,
             assignment: Assignment::Optimal,
             gate_mm: 40.0,
             ghost_cost_mm: 20.0,
-            coherence_weights: (0.1, 0.9),
+            coherence_weights: CoherenceWeights::SETHI_JAIN,
             coherence_scale_mm: 1.0,
             damping: 0.5,
             rest_time_constant_s: 3.0,
@@ -135,100 +137,118 @@ impl Default for TrackerConfig {
 }
 
 fn check(
-    field: &'static str,
+    name: &'static str,
     value: f64,
     ok: bool,
-    why: &'static str,
+    requirement: &'static str,
 ) -> Result<(), TrackingError> {
     if ok {
         Ok(())
     } else {
-        Err(TrackingError::Config { field, why, value })
+        Err(TrackingError::InvalidParameter {
+            name,
+            value,
+            requirement,
+        })
     }
 }
 
-impl TrackerConfig {
+impl TrackerParams {
     /// Checks every value: costs and scales finite and non-negative (the gate positive),
     /// weights finite and non-negative, `damping` in `[0, 1]`, time constants positive
-    /// (the rest constant may be infinite), and the modGA parameters.
-    pub fn validate(&self) -> Result<(), TrackingError> {
+    /// (the rest constant may be infinite), and the modGA parameters; returns the checked
+    /// configuration a [`Tracker`](crate::Tracker) runs on.
+    pub fn validate(&self) -> Result<TrackerConfig, TrackingError> {
         let fin_pos = |v: f64| v.is_finite() && v > 0.0;
         let fin_nonneg = |v: f64| v.is_finite() && v >= 0.0;
         check(
             "gate_mm",
             self.gate_mm,
             fin_pos(self.gate_mm),
-            "must be finite and > 0",
+            "finite and > 0",
         )?;
         check(
             "ghost_cost_mm",
             self.ghost_cost_mm,
             fin_nonneg(self.ghost_cost_mm),
-            "must be finite and >= 0",
+            "finite and >= 0",
         )?;
         check(
-            "coherence_weights.0",
-            self.coherence_weights.0,
-            fin_nonneg(self.coherence_weights.0),
-            "must be finite and >= 0",
+            "coherence_weights.direction",
+            self.coherence_weights.direction,
+            fin_nonneg(self.coherence_weights.direction),
+            "finite and >= 0",
         )?;
         check(
-            "coherence_weights.1",
-            self.coherence_weights.1,
-            fin_nonneg(self.coherence_weights.1),
-            "must be finite and >= 0",
+            "coherence_weights.speed",
+            self.coherence_weights.speed,
+            fin_nonneg(self.coherence_weights.speed),
+            "finite and >= 0",
         )?;
         check(
             "hidden_cost_mm",
             self.hidden_cost_mm,
             fin_nonneg(self.hidden_cost_mm),
-            "must be finite and >= 0",
+            "finite and >= 0",
         )?;
         check(
             "world_track_max_interval_s",
             self.world_track_max_interval_s,
             fin_nonneg(self.world_track_max_interval_s),
-            "must be finite and >= 0",
+            "finite and >= 0",
         )?;
         check(
             "coherence_scale_mm",
             self.coherence_scale_mm,
             fin_nonneg(self.coherence_scale_mm),
-            "must be finite and >= 0",
+            "finite and >= 0",
         )?;
         check(
             "damping",
             self.damping,
             (0.0..=1.0).contains(&self.damping),
-            "must be in [0, 1]",
+            "in [0, 1]",
         )?;
         check(
             "rest_time_constant_s",
             self.rest_time_constant_s,
             !self.rest_time_constant_s.is_nan() && self.rest_time_constant_s > 0.0,
-            "must be > 0 (infinite: never ease to rest)",
+            "> 0 (infinite: never ease to rest)",
         )?;
         check(
             "velocity_smoothing_s",
             self.velocity_smoothing_s,
             fin_nonneg(self.velocity_smoothing_s),
-            "must be finite and >= 0",
+            "finite and >= 0",
         )?;
         check(
             "max_prediction_s",
             self.max_prediction_s,
             !self.max_prediction_s.is_nan() && self.max_prediction_s >= 0.0,
-            "must be >= 0",
+            ">= 0",
         )?;
-        self.ga_config().map(|_| ())
-    }
-
-    pub(crate) fn ga_config(&self) -> Result<GaConfig, TrackingError> {
         let pi = std::f64::consts::PI;
-        let bounds =
-            Bounds::new(vec![-pi], vec![pi]).map_err(|e| TrackingError::WristGa(e.to_string()))?;
-        self.wrist_ga
-            .validate(&bounds)
-            .map_err(|e| TrackingError::WristGa(e.to_string()))
+        let bounds = Bounds::new(vec![-pi], vec![pi])?;
+        let wrist_ga = self.wrist_ga.validate(&bounds)?;
+        Ok(TrackerConfig {
+            params: self.clone(),
+            wrist_ga,
+        })
+    }
+}
+
+/// Checked [`TrackerParams`], made by [`TrackerParams::validate`]: what a
+/// [`Tracker`](crate::Tracker) runs on (as the genetic crate's `GaParams` → `GaConfig`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerConfig {
+    pub(crate) params: TrackerParams,
+    /// The checked modGA configuration of the two-marker wrist search.
+    pub(crate) wrist_ga: GaConfig,
+}
+
+impl TrackerConfig {
+    /// The checked parameters.
+    pub fn params(&self) -> &TrackerParams {
+        &self.params
     }
 }

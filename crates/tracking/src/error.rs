@@ -1,5 +1,6 @@
 //! The tracking crate's error type.
 
+use handpose_genetic::GaError;
 use handpose_kinematics::KinematicsError;
 use handpose_markers::SequenceError;
 
@@ -9,19 +10,19 @@ use handpose_markers::SequenceError;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum TrackingError {
-    /// A configuration value is out of range.
-    #[error("invalid tracker configuration: {field} {why}, got {value}")]
-    Config {
-        /// The field.
-        field: &'static str,
-        /// The requirement.
-        why: &'static str,
-        /// The value given (or NaN when it is not a number).
+    /// A parameter is out of range.
+    #[error("tracker parameter {name} must be {requirement}, got {value}")]
+    InvalidParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Offending value (NaN when it is not a number).
         value: f64,
+        /// What the value must be.
+        requirement: &'static str,
     },
     /// The modGA parameters of the wrist search are invalid.
-    #[error("invalid tracker configuration: wrist_ga: {0}")]
-    WristGa(String),
+    #[error("tracker parameter wrist_ga: {0}")]
+    WristGa(#[from] GaError),
     /// The hand model or marker set is unusable.
     #[error("model: {0}")]
     Model(#[from] KinematicsError),

@@ -11,7 +11,7 @@ pub enum MarkerStatus {
     /// plus the marker's last model offset).
     Predicted,
     /// Not seen, and nothing it moves with has been observed for longer than
-    /// [`TrackerConfig::max_prediction_s`](crate::TrackerConfig::max_prediction_s) (or ever): no position is reported.
+    /// [`TrackerParams::max_prediction_s`](crate::TrackerParams::max_prediction_s) (or ever): no position is reported.
     Missing,
 }
 

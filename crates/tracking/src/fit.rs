@@ -61,7 +61,7 @@ pub(crate) fn fit_wrist(
         let tips = std::array::from_fn(|d| c.tip[d].and_then(|i| obs[i]));
         let problem = TwoMarker {
             hand: &c.hand,
-            mode: c.config.mode,
+            mode: c.config.params.mode,
             model: [model[0], model[1]],
             world: [world[0], world[1]],
             tips,
@@ -77,11 +77,12 @@ pub(crate) fn fit_wrist(
         };
         let seed = c
             .config
+            .params
             .seed
             .wrapping_mul(0x9E37_79B9_7F4A_7C15)
             .wrapping_add(frame as u64);
-        let ga = c.ga.with_seed(seed);
-        let closed_only = c.config.wrist_search == WristSearch::ClosedForm;
+        let ga = c.config.wrist_ga.with_seed(seed);
+        let closed_only = c.config.params.wrist_search == WristSearch::ClosedForm;
         if let Some(fit) = problem.solve(&ga, closed_only) {
             let src = if fit.closed_form {
                 WristSource::TwoMarkerPlane
@@ -206,7 +207,7 @@ fn fit_seen_tip(
         chain,
         &c.two_solutions[di],
         t,
-        c.config.mode,
+        c.config.params.mode,
         polys,
         hint,
         pts,
@@ -224,7 +225,7 @@ fn fit_seen_tip(
                     (*m - t).length_squared() > LINK_AGREEMENT_MM * LINK_AGREEMENT_MM
                 })
         });
-    if c.config.fit_link_markers && pts.len() > 1 && disagree {
+    if c.config.params.fit_link_markers && pts.len() > 1 && disagree {
         Ok((fit_digit(chain, pts, &a, &a, 1e-3, 4).0, None))
     } else {
         Ok((a, Some(pos)))

@@ -39,7 +39,7 @@ pub(crate) fn identify(
 ) {
     let n = c.len();
     let m = points.len();
-    let cfg = &c.config;
+    let cfg = &c.config.params;
     predict_world(
         c,
         st,
@@ -99,7 +99,7 @@ pub(crate) fn identify(
 
 /// Every marker's predicted world position for the identification into `out`: a marker
 /// seen in the last frame on its own world track (within
-/// [`TrackerConfig::world_track_max_interval_s`](crate::TrackerConfig::world_track_max_interval_s)), else the model at
+/// [`TrackerParams::world_track_max_interval_s`](crate::TrackerParams::world_track_max_interval_s)), else the model at
 /// `digits` in the palm frame `wrist_seen` (seen last frame) or `wrist_hidden` (hidden).
 fn predict_world(
     c: &Compiled,
@@ -110,7 +110,7 @@ fn predict_world(
     now: f64,
     out: &mut Vec<DVec3>,
 ) {
-    let cfg = &c.config;
+    let cfg = &c.config.params;
     out.clear();
     for (i, t) in st.markers.iter().enumerate() {
         let p = if t.seen && now - st.time <= cfg.world_track_max_interval_s {
@@ -126,7 +126,7 @@ fn predict_world(
 
 /// The marker × point costs (row-major, `∞` outside the gate) into `costs`: the distance
 /// to the marker's prediction `pred_world`, plus the path coherence of the step to the
-/// point times [`TrackerConfig::coherence_scale_mm`](crate::TrackerConfig::coherence_scale_mm).
+/// point times [`TrackerParams::coherence_scale_mm`](crate::TrackerParams::coherence_scale_mm).
 fn fill_costs(
     c: &Compiled,
     st: &State,
@@ -134,7 +134,7 @@ fn fill_costs(
     pred_world: &[DVec3],
     costs: &mut Vec<f64>,
 ) {
-    let cfg = &c.config;
+    let cfg = &c.config.params;
     let m = points.len();
     costs.clear();
     costs.resize(c.len() * m, f64::INFINITY);
@@ -183,7 +183,7 @@ pub(crate) fn refit_wrist(
     } else if model.len() == 2 {
         TwoMarker {
             hand: &c.hand,
-            mode: c.config.mode,
+            mode: c.config.params.mode,
             model: [model[0], model[1]],
             world: [world[0], world[1]],
             tips: [None; 5],

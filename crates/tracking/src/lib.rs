@@ -7,7 +7,7 @@
 //! # Overview
 //!
 //! A [`Tracker`] is made from a (calibrated) [`HandModel`](handpose_kinematics::HandModel),
-//! a [`MarkerSet`](handpose_kinematics::MarkerSet) and a [`TrackerConfig`]. Push frames in
+//! a [`MarkerSet`](handpose_kinematics::MarkerSet) and a [`TrackerParams`]. Push frames in
 //! time order; each gives a [`PoseEstimate`]: the 27-DOF posture, every marker of the set
 //! with its [`MarkerStatus`] (observed, predicted, missing), the paper's fit error `e(j)`,
 //! the [`WristSource`] and identification [`Event`]s.
@@ -22,9 +22,9 @@
 //! 1. **Prediction** in the hand frame: the wrist pose at constant (smoothed, damped)
 //!    translational and angular velocity; each digit's angles by the paper's temporal
 //!    difference `θ^{k+1} ≈ θ^k + (θ^k − θ^{k−1})`, generalised to a smoothed angle
-//!    velocity ([`TrackerConfig::velocity_smoothing_s`]) that decays while the digit is
-//!    hidden ([`TrackerConfig::damping`]), clamped to the joint limits, easing toward the
-//!    rest posture over long gaps ([`TrackerConfig::rest_time_constant_s`]). A marker's
+//!    velocity ([`TrackerParams::velocity_smoothing_s`]) that decays while the digit is
+//!    hidden ([`TrackerParams::damping`]), clamped to the joint limits, easing toward the
+//!    rest posture over long gaps ([`TrackerParams::rest_time_constant_s`]). A marker's
 //!    predicted position is the forward kinematics of the predicted posture plus the
 //!    marker's *model offset* (its last palm-frame residual, smoothed): a hidden marker is
 //!    held in the hand frame and moved with its predicted digit.
@@ -33,15 +33,15 @@
 //!    distance to the predicted position plus the path coherence ([`path_coherence`], eq. 6)
 //!    of the marker's last two estimated positions continued to the point. `p̂_i` is the
 //!    hand-frame prediction above, except for a marker seen in the last frame when the frame
-//!    interval is short ([`TrackerConfig::world_track_max_interval_s`], 25 ms): then its own
+//!    interval is short ([`TrackerParams::world_track_max_interval_s`], 25 ms): then its own
 //!    world track (last position plus smoothed velocity), because the palm frame fit to a
 //!    small marker cluster jitters more than a marker moves in 10 ms. Pairs above
-//!    [`TrackerConfig::gate_mm`] are forbidden. [`Assignment::Optimal`] solves the one-to-one
+//!    [`TrackerParams::gate_mm`] are forbidden. [`Assignment::Optimal`] solves the one-to-one
 //!    assignment ([`assign`]) in which a point left over costs
-//!    [`TrackerConfig::ghost_cost_mm`], a marker seen in the last frame that gets no point
-//!    costs the same, and a marker already hidden [`TrackerConfig::hidden_cost_mm`];
+//!    [`TrackerParams::ghost_cost_mm`], a marker seen in the last frame that gets no point
+//!    costs the same, and a marker already hidden [`TrackerParams::hidden_cost_mm`];
 //!    [`Assignment::Greedy`] is the paper's mapping `M` with the same acceptance. With
-//!    [`TrackerConfig::second_pass`], the wrist is re-fit to the identified palm markers and
+//!    [`TrackerParams::second_pass`], the wrist is re-fit to the identified palm markers and
 //!    the hidden markers re-predicted in that frame before a second assignment. Points given
 //!    to no marker are reported as [`Event::GhostRejected`].
 //!    When every palm marker was hidden in the last frame (the hand lost), the palm is
@@ -69,11 +69,11 @@
 //!    with [`WristSearch::ClosedForm`]: [`WristSource::TwoMarkerPlane`]); with fewer, the
 //!    prediction ([`WristSource::Predicted`]), translated to a single seen palm marker.
 //! 5. **Digits**: a seen tip is solved by the closed-form inverse kinematics
-//!    ([`TrackerConfig::mode`]) started from the prediction. A digit whose tip is hidden
+//!    ([`TrackerParams::mode`]) started from the prediction. A digit whose tip is hidden
 //!    but a link marker seen is fit by a damped Gauss–Newton over its three angles (abd,
 //!    base, middle; the last joint coupled) to the seen markers, with a prior of
 //!    [`PARTIAL_PRIOR_MM`] mm/rad toward the prediction for what they do not determine.
-//!    With [`TrackerConfig::fit_link_markers`] (the default), a digit whose tip *and* link
+//!    With [`TrackerParams::fit_link_markers`] (the default), a digit whose tip *and* link
 //!    markers are seen is re-fit to all of them by least squares when a link marker
 //!    disagrees with the tip's solution by more than 2 mm: this is what exposes a tip given
 //!    the wrong point (identification 99.98 % instead of 93 % over a minute at 10 Hz). Near
@@ -104,18 +104,18 @@
 //! figures are in `docs/results.md`.
 //!
 //! Units: millimetres, radians, seconds. Determinism: the output depends only on the
-//! input and [`TrackerConfig::seed`] (bit for bit, on any thread); a [`Tracker`] is `Send`.
+//! input and [`TrackerParams::seed`] (bit for bit, on any thread); a [`Tracker`] is `Send`.
 //!
 //! # Example
 //!
 //! ```
 //! use handpose_kinematics::{Hand, HandModel, MarkerSet, Side, WristPose};
-//! use handpose_tracking::{MarkerStatus, Tracker, TrackerConfig, WristSource};
+//! use handpose_tracking::{MarkerStatus, Tracker, TrackerParams, WristSource};
 //!
 //! let model = HandModel::average(Side::Right);
 //! let set = MarkerSet::builtin("glove13")?;
 //! let hand = Hand::new(model.clone())?;
-//! let mut tracker = Tracker::new(model, set.clone(), TrackerConfig::default())?;
+//! let mut tracker = Tracker::new(model, set.clone(), TrackerParams::default())?;
 //!
 //! // Two frames of a hand at rest moving along x; the index tip (marker 5) hides in the second.
 //! for (k, x) in [0.0, 2.0].into_iter().enumerate() {
@@ -166,8 +166,8 @@ mod tracker;
 mod verify;
 pub mod wrist;
 
-pub use coherence::path_coherence;
-pub use config::{Assignment, TrackerConfig, WristSearch};
+pub use coherence::{CoherenceWeights, path_coherence};
+pub use config::{Assignment, TrackerConfig, TrackerParams, WristSearch};
 pub use error::TrackingError;
 pub use estimate::{Event, MarkerEstimate, MarkerStatus, PoseEstimate, WristSource};
 pub use fit::PARTIAL_PRIOR_MM;

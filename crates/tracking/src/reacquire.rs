@@ -1,6 +1,6 @@
 //! Re-acquiring a lost hand (unlabeled frames, issue #14): after every palm marker has been
 //! hidden, the prediction of the wrist drifts (a hand hidden for half a second moves
-//! 50 mm on the real recording, beyond [`TrackerConfig::gate_mm`](crate::TrackerConfig));
+//! 50 mm on the real recording, beyond [`TrackerParams::gate_mm`](crate::TrackerParams));
 //! identified against it, the reappearing points take wrong labels. So while the palm is
 //! lost, the palm markers' rigid shape is searched among the points: each triple whose
 //! pairwise distances match the first three palm markers' within [`SHAPE_TOLERANCE_MM`]

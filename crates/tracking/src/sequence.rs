@@ -3,7 +3,7 @@
 use handpose_kinematics::{HandModel, MarkerSet};
 use handpose_markers::MarkerSequence;
 
-use crate::config::TrackerConfig;
+use crate::config::TrackerParams;
 use crate::error::TrackingError;
 use crate::estimate::PoseEstimate;
 use crate::tracker::Tracker;
@@ -18,7 +18,7 @@ pub fn track_labeled(
     model: &HandModel,
     markerset: &MarkerSet,
     sequence: &MarkerSequence,
-    config: &TrackerConfig,
+    config: &TrackerParams,
 ) -> Result<Vec<PoseEstimate>, TrackingError> {
     let mut tracker = Tracker::new(model.clone(), markerset.clone(), config.clone())?;
     let columns: Vec<Option<usize>> = markerset
@@ -57,7 +57,7 @@ pub fn track_unlabeled(
     first: &[Option<[f64; 3]>],
     frames: &[Vec<[f64; 3]>],
     rate_hz: f64,
-    config: &TrackerConfig,
+    config: &TrackerParams,
 ) -> Result<Vec<PoseEstimate>, TrackingError> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(TrackingError::BadRate(rate_hz));

@@ -124,15 +124,15 @@ pub(crate) fn offset_of(st: Option<&State>, i: usize) -> DVec3 {
 
 /// Velocity kept after `dt` seconds without observations.
 fn decay(c: &Compiled, dt: f64) -> f64 {
-    if c.config.damping >= 1.0 {
+    if c.config.params.damping >= 1.0 {
         1.0
     } else {
-        c.config.damping.powf(dt / 0.1)
+        c.config.params.damping.powf(dt / 0.1)
     }
 }
 
 fn smoothing_gain(c: &Compiled, dt: f64) -> f64 {
-    let tau = c.config.velocity_smoothing_s;
+    let tau = c.config.params.velocity_smoothing_s;
     if tau <= 0.0 {
         1.0
     } else {
@@ -150,8 +150,8 @@ impl State {
             translation: w.translation + self.wrist_vel.0 * dt,
             rotation: (DQuat::from_scaled_axis(self.wrist_vel.1 * dt) * w.rotation).normalize(),
         };
-        let ease = if c.config.rest_time_constant_s.is_finite() {
-            (-dt / c.config.rest_time_constant_s).exp()
+        let ease = if c.config.params.rest_time_constant_s.is_finite() {
+            (-dt / c.config.params.rest_time_constant_s).exp()
         } else {
             1.0
         };

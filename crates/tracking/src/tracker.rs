@@ -5,7 +5,7 @@ use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{DigitAngles, Hand, HandModel, MarkerSet, Posture, WristPose};
 
 use crate::compiled::Compiled;
-use crate::config::TrackerConfig;
+use crate::config::{TrackerConfig, TrackerParams};
 use crate::error::TrackingError;
 use crate::estimate::{Event, PoseEstimate, WristSource};
 use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
@@ -76,15 +76,15 @@ impl Tracker {
     /// # Errors
     /// [`TrackingError::Model`] for an invalid model or marker set,
     /// [`TrackingError::MarkerSet`] when the set has fewer than two palm markers (the wrist
-    /// could never be fit), [`TrackingError::Config`] / [`TrackingError::WristGa`] for bad
+    /// could never be fit), [`TrackingError::InvalidParameter`] / [`TrackingError::WristGa`] for bad
     /// parameters.
     pub fn new(
         model: HandModel,
         markerset: MarkerSet,
-        config: TrackerConfig,
+        params: TrackerParams,
     ) -> Result<Tracker, TrackingError> {
         Ok(Tracker {
-            compiled: Compiled::new(model, markerset, config)?,
+            compiled: Compiled::new(model, markerset, params.validate()?)?,
             state: None,
             input: Input::default(),
             scratch: Scratch::default(),
@@ -101,7 +101,7 @@ impl Tracker {
         &self.compiled.set
     }
 
-    /// The configuration.
+    /// The checked configuration.
     pub fn config(&self) -> &TrackerConfig {
         &self.compiled.config
     }
@@ -304,7 +304,7 @@ impl Tracker {
 }
 
 /// Stage *identify*: the frame's points identified against the prediction (twice with
-/// [`TrackerConfig::second_pass`], the second time with the hidden markers predicted in the
+/// [`TrackerParams::second_pass`], the second time with the hidden markers predicted in the
 /// wrist re-fit to the identified palm markers), then verified against the model
 /// ([`verify`]). Writes `input`: per marker its point and observation, per point whether
 /// it was taken; and the re-identification events.
@@ -347,7 +347,7 @@ fn identify_frame(
     if guessing {
         reacquire::keep_tracked(c, st, time_s, point_of);
     }
-    if c.config.second_pass
+    if c.config.params.second_pass
         && let Some(w) = refit_wrist(c, &pred, points, point_of, s)
     {
         wrist = w;
@@ -436,7 +436,7 @@ fn step(
     }
     let support = Support {
         time_s,
-        limit: c.config.max_prediction_s,
+        limit: c.config.params.max_prediction_s,
         wrist_fit_time,
         digit_obs_time,
     };

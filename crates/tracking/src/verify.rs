@@ -293,7 +293,7 @@ fn residual(
         chain,
         &c.two_solutions[di],
         tip_target,
-        c.config.mode,
+        c.config.params.mode,
         Some(c.hand.chain_polys(d)),
         hint,
         pts,

@@ -5,16 +5,16 @@
 mod common;
 
 use handpose_synth::Motion;
-use handpose_tracking::{Assignment, TrackerConfig};
+use handpose_tracking::{Assignment, TrackerParams};
 
 fn accuracy(set: &str, rate: f64, seconds: f64, assignment: Assignment) -> f64 {
     let (mut c, mut t) = (0, 0);
     for seed in [1u64, 2, 3] {
         let syn = common::soma(set, rate, seconds, seed, Motion::Mixed);
-        let config = TrackerConfig {
+        let config = TrackerParams {
             assignment,
             seed,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         };
         let est = common::run_unlabeled(&syn, rate, &config);
         let (a, b) = common::identification(&syn, &est);
@@ -50,7 +50,7 @@ fn gap_prediction_beats_the_hand_frame_hold() {
             let syn = common::clean_sequence("glove13", rate, seconds, seed, Motion::Mixed);
             let gap = (0.3 * rate).round() as usize;
             let (samples, hidden) = common::with_tip_gaps(&syn, gap, (rate as usize).max(6));
-            let est = common::run_labeled_samples(&syn, &samples, rate, &TrackerConfig::default());
+            let est = common::run_labeled_samples(&syn, &samples, rate, &TrackerParams::default());
             let (ep, eh, c) = common::gap_errors(&syn, &hidden, &samples, &est);
             p += ep * c as f64;
             h += eh * c as f64;

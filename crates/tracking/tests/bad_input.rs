@@ -1,7 +1,7 @@
 //! Bad input gives errors, never a panic, and leaves the tracker usable.
 
 use handpose_kinematics::{Hand, HandModel, MarkerSet, Side, WristPose};
-use handpose_tracking::{Tracker, TrackerConfig, TrackingError, track_unlabeled};
+use handpose_tracking::{CoherenceWeights, Tracker, TrackerParams, TrackingError, track_unlabeled};
 use proptest::prelude::*;
 
 fn setup(set: &str) -> (Tracker, Vec<Option<[f64; 3]>>) {
@@ -16,7 +16,7 @@ fn setup(set: &str) -> (Tracker, Vec<Option<[f64; 3]>>) {
         .map(|v| Some(v.to_array()))
         .collect();
     (
-        Tracker::new(model, ms, TrackerConfig::default()).unwrap(),
+        Tracker::new(model, ms, TrackerParams::default()).unwrap(),
         frame,
     )
 }
@@ -117,36 +117,39 @@ fn bad_configuration_and_marker_sets() {
     let model = HandModel::average(Side::Right);
     let ms = MarkerSet::builtin("glove13").unwrap();
     for c in [
-        TrackerConfig {
+        TrackerParams {
             gate_mm: f64::NAN,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
-        TrackerConfig {
+        TrackerParams {
             gate_mm: 0.0,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
-        TrackerConfig {
+        TrackerParams {
             damping: 1.5,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
-        TrackerConfig {
-            coherence_weights: (-1.0, 0.5),
-            ..TrackerConfig::default()
+        TrackerParams {
+            coherence_weights: CoherenceWeights {
+                direction: -1.0,
+                speed: 0.5,
+            },
+            ..TrackerParams::default()
         },
-        TrackerConfig {
+        TrackerParams {
             rest_time_constant_s: 0.0,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
-        TrackerConfig {
+        TrackerParams {
             ghost_cost_mm: f64::INFINITY,
-            ..TrackerConfig::default()
+            ..TrackerParams::default()
         },
     ] {
         let e = Tracker::new(model.clone(), ms.clone(), c.clone()).unwrap_err();
-        assert!(matches!(e, TrackingError::Config { .. }), "{e}");
+        assert!(matches!(e, TrackingError::InvalidParameter { .. }), "{e}");
         assert!(c.validate().is_err());
     }
-    let mut ga = TrackerConfig::default();
+    let mut ga = TrackerParams::default();
     ga.wrist_ga.population = 0;
     assert!(matches!(
         Tracker::new(model.clone(), ms.clone(), ga),
@@ -157,7 +160,7 @@ fn bad_configuration_and_marker_sets() {
         .markers
         .retain(|m| m.name != "hand_left" && m.name != "hand_right");
     assert!(matches!(
-        Tracker::new(model.clone(), one_palm, TrackerConfig::default()),
+        Tracker::new(model.clone(), one_palm, TrackerParams::default()),
         Err(TrackingError::MarkerSet { .. })
     ));
     assert!(matches!(
@@ -167,7 +170,7 @@ fn bad_configuration_and_marker_sets() {
             &[None; 13],
             &[],
             0.0,
-            &TrackerConfig::default()
+            &TrackerParams::default()
         ),
         Err(TrackingError::BadRate(_))
     ));

@@ -2,10 +2,19 @@
 
 use approx::assert_relative_eq;
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_tracking::path_coherence;
+use handpose_tracking::{CoherenceWeights, path_coherence};
+
+const DIRECTION_ONLY: CoherenceWeights = CoherenceWeights {
+    direction: 1.0,
+    speed: 0.0,
+};
+const SPEED_ONLY: CoherenceWeights = CoherenceWeights {
+    direction: 0.0,
+    speed: 1.0,
+};
 use proptest::prelude::*;
 
-const W: (f64, f64) = (0.1, 0.9);
+const W: CoherenceWeights = CoherenceWeights::SETHI_JAIN;
 
 fn v(a: [f64; 3]) -> DVec3 {
     DVec3::from_array(a)
@@ -18,10 +27,10 @@ fn degenerate_cases() {
     // at rest: coherent
     assert_eq!(path_coherence(p, p, p, W), 0.0);
     // starting or stopping: direction uninformative (1), speed change maximal (1)
-    assert_relative_eq!(path_coherence(p, p, q, W), W.0 + W.1);
-    assert_relative_eq!(path_coherence(p, q, q, W), W.0 + W.1);
-    assert_relative_eq!(path_coherence(p, p, q, (1.0, 0.0)), 1.0);
-    assert_relative_eq!(path_coherence(p, p, q, (0.0, 1.0)), 1.0);
+    assert_relative_eq!(path_coherence(p, p, q, W), W.sum());
+    assert_relative_eq!(path_coherence(p, q, q, W), W.sum());
+    assert_relative_eq!(path_coherence(p, p, q, DIRECTION_ONLY), 1.0);
+    assert_relative_eq!(path_coherence(p, p, q, SPEED_ONLY), 1.0);
     // non-finite input
     assert!(path_coherence(p, q, [f64::INFINITY, 0.0, 0.0], W).is_nan());
 }
@@ -30,9 +39,9 @@ fn degenerate_cases() {
 fn right_angle_and_reversal() {
     let a = [0.0, 0.0, 0.0];
     let b = [1.0, 0.0, 0.0];
-    assert_relative_eq!(path_coherence(a, b, [1.0, 1.0, 0.0], (1.0, 0.0)), 1.0);
-    assert_relative_eq!(path_coherence(a, b, a, (1.0, 0.0)), 2.0);
-    assert_relative_eq!(path_coherence(a, b, a, (0.0, 1.0)), 0.0, epsilon = 1e-15);
+    assert_relative_eq!(path_coherence(a, b, [1.0, 1.0, 0.0], DIRECTION_ONLY), 1.0);
+    assert_relative_eq!(path_coherence(a, b, a, DIRECTION_ONLY), 2.0);
+    assert_relative_eq!(path_coherence(a, b, a, SPEED_ONLY), 0.0, epsilon = 1e-15);
 }
 
 fn pt() -> impl Strategy<Value = [f64; 3]> {
@@ -42,7 +51,7 @@ fn pt() -> impl Strategy<Value = [f64; 3]> {
 proptest! {
     #[test]
     fn nonnegative_and_bounded(a in pt(), b in pt(), c in pt(), w1 in 0.0f64..2.0, w2 in 0.0f64..2.0) {
-        let psi = path_coherence(a, b, c, (w1, w2));
+        let psi = path_coherence(a, b, c, CoherenceWeights { direction: w1, speed: w2 });
         prop_assert!(psi >= 0.0);
         prop_assert!(psi <= 2.0 * w1 + w2 + 1e-12);
     }

@@ -21,7 +21,7 @@ use handpose_kinematics::{HandModel, MarkerSet, Side};
 use handpose_markers::MarkerSequence;
 use handpose_synth::{Motion, SynthParams, generate};
 use handpose_tracking::{
-    Event, MAX_POINTS, MarkerStatus, PoseEstimate, Tracker, TrackerConfig, TrackingError,
+    Event, MAX_POINTS, MarkerStatus, PoseEstimate, Tracker, TrackerParams, TrackingError,
     WristSource,
 };
 
@@ -148,7 +148,7 @@ fn track(
     first: &[Option<[f64; 3]>],
     frames: &[Frame],
 ) -> Vec<PoseEstimate> {
-    let mut t = Tracker::new(model.clone(), set.clone(), TrackerConfig::default()).unwrap();
+    let mut t = Tracker::new(model.clone(), set.clone(), TrackerParams::default()).unwrap();
     let mut out = vec![t.push_labeled(frames[0].time_s, first).unwrap()];
     for (k, f) in frames.iter().enumerate().skip(1) {
         out.push(
@@ -308,7 +308,7 @@ fn synthetic(frames: usize) -> (handpose_synth::Synthetic, Tracker) {
         },
     )
     .unwrap();
-    let t = Tracker::new(syn.model.clone(), set, TrackerConfig::default()).unwrap();
+    let t = Tracker::new(syn.model.clone(), set, TrackerParams::default()).unwrap();
     (syn, t)
 }
 
@@ -641,7 +641,7 @@ mod properties {
         #[test]
         fn point_order_does_not_change_labels(seed in 0u64..1000, shuffle_seed in any::<u64>()) {
             let syn = recording(seed);
-            let new = || Tracker::new(syn.model.clone(), syn.markerset.clone(), TrackerConfig::default()).unwrap();
+            let new = || Tracker::new(syn.model.clone(), syn.markerset.clone(), TrackerParams::default()).unwrap();
             let (mut a, mut b) = (new(), new());
             a.push_labeled(0.0, syn.labeled.frame(0)).unwrap();
             b.push_labeled(0.0, syn.labeled.frame(0)).unwrap();
@@ -675,7 +675,7 @@ mod properties {
             let norm = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
             prop_assume!(norm > 0.1);
             let syn = recording(seed);
-            let new = || Tracker::new(syn.model.clone(), syn.markerset.clone(), TrackerConfig::default()).unwrap();
+            let new = || Tracker::new(syn.model.clone(), syn.markerset.clone(), TrackerParams::default()).unwrap();
             let (mut a, mut b) = (new(), new());
             a.push_labeled(0.0, syn.labeled.frame(0)).unwrap();
             b.push_labeled(0.0, syn.labeled.frame(0)).unwrap();

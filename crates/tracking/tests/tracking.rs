@@ -6,7 +6,7 @@ mod common;
 use handpose_kinematics::MarkerSet;
 use handpose_synth::{Motion, SynthParams, generate};
 use handpose_tracking::{
-    Event, MarkerStatus, PoseEstimate, Tracker, TrackerConfig, WristSource, track_labeled,
+    Event, MarkerStatus, PoseEstimate, Tracker, TrackerParams, WristSource, track_labeled,
 };
 use rayon::prelude::*;
 
@@ -44,7 +44,7 @@ fn noise_free_labeled_glove13_reproduces_the_truth() {
             &syn.model,
             &syn.markerset,
             &syn.labeled,
-            &TrackerConfig::default(),
+            &TrackerParams::default(),
         )
         .unwrap();
         assert!(est.iter().all(|e| e.wrist == WristSource::Rigid));
@@ -76,7 +76,7 @@ fn noise_free_labeled_lien7_is_close() {
         &syn.model,
         &syn.markerset,
         &syn.labeled,
-        &TrackerConfig::default(),
+        &TrackerParams::default(),
     )
     .unwrap();
     assert!(est.iter().all(|e| e.wrist == WristSource::Genetic));
@@ -104,7 +104,7 @@ fn occlusion_is_predicted_and_reappearance_observed() {
     let set = &syn.markerset;
     let tip = set.index_of("index_tip").unwrap();
     let mut tracker =
-        Tracker::new(syn.model.clone(), set.clone(), TrackerConfig::default()).unwrap();
+        Tracker::new(syn.model.clone(), set.clone(), TrackerParams::default()).unwrap();
     for k in 0..60 {
         let mut s = syn.labeled.frame(k).to_vec();
         let hidden = (20..35).contains(&k);
@@ -146,9 +146,9 @@ fn a_marker_unsupported_for_too_long_is_missing() {
         },
     );
     let set = &syn.markerset;
-    let config = TrackerConfig {
+    let config = TrackerParams {
         max_prediction_s: 0.5,
-        ..TrackerConfig::default()
+        ..TrackerParams::default()
     };
     let mut tracker = Tracker::new(syn.model.clone(), set.clone(), config).unwrap();
     let ring: Vec<usize> = set.markers_of(handpose_kinematics::Digit::Ring);
@@ -190,7 +190,7 @@ fn ghosts_are_rejected() {
             ..SynthParams::default()
         },
     );
-    let est = common::run_unlabeled(&syn, 100.0, &TrackerConfig::default());
+    let est = common::run_unlabeled(&syn, 100.0, &TrackerParams::default());
     let mut ghosts = 0;
     for (k, e) in est.iter().enumerate().skip(1) {
         for (j, t) in syn.unlabeled_truth[k].iter().enumerate() {
@@ -218,9 +218,9 @@ fn deterministic_and_parallel_runs_agree() {
             )
         })
         .collect();
-    let config = TrackerConfig {
+    let config = TrackerParams {
         seed: 9,
-        ..TrackerConfig::default()
+        ..TrackerParams::default()
     };
     let run = |s: &handpose_synth::Synthetic| common::run_unlabeled(s, 10.0, &config);
     let seq: Vec<_> = seqs.iter().map(run).collect();

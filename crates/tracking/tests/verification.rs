@@ -5,7 +5,7 @@ mod common;
 
 use handpose_kinematics::MarkerSet;
 use handpose_synth::{Motion, SynthParams, generate};
-use handpose_tracking::{Event, Tracker, TrackerConfig};
+use handpose_tracking::{Event, Tracker, TrackerParams};
 
 #[test]
 fn a_point_stolen_from_another_object_is_given_up() {
@@ -29,7 +29,7 @@ fn a_point_stolen_from_another_object_is_given_up() {
     // 50 mm/s (so that the marker's own world track follows it).
     let start = syn.labeled.frame(hide_from - 1)[marker].unwrap();
     let mut tracker =
-        Tracker::new(syn.model.clone(), set.clone(), TrackerConfig::default()).unwrap();
+        Tracker::new(syn.model.clone(), set.clone(), TrackerParams::default()).unwrap();
     let first: Vec<_> = syn.labeled.frame(0).to_vec();
     tracker.push_labeled(0.0, &first).unwrap();
     let (mut stolen, mut reidentified) = (0, false);

@@ -7,7 +7,7 @@ use anyhow::Result;
 use handpose::kinematics::{Digit, HandModel};
 use handpose::markers::{LengthUnit, MarkerSequence};
 use handpose::pipeline::{self, PipelineError};
-use handpose::tracking::TrackerConfig;
+use handpose::tracking::TrackerParams;
 
 use crate::CalibrateArgs;
 use crate::ui::{Ui, usage};
@@ -70,7 +70,7 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
         &seq,
         &HandModel::average(a.hand.side()),
         &set,
-        &TrackerConfig::default(),
+        &TrackerParams::default(),
     ) {
         crate::ui::warn(&format!("{}: {w}", a.input.display()));
     }

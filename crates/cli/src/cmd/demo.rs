@@ -9,7 +9,7 @@ use handpose::pipeline::{self, Report, TrackOptions};
 use handpose::synth::{
     DEFAULT_SCALE_RANGE, Motion, SynthParams, Synthetic, generate, random_scales, subject,
 };
-use handpose::tracking::TrackerConfig;
+use handpose::tracking::TrackerParams;
 
 use crate::ui::Ui;
 
@@ -54,7 +54,7 @@ pub fn demo(dir: &Path, ui: &Ui) -> Result<()> {
     let bar = ui.bar(seq.frame_count() as u64, "tracking");
     let options = TrackOptions {
         unlabeled: true,
-        config: TrackerConfig::default(),
+        config: TrackerParams::default(),
         ..TrackOptions::default()
     };
     let tracked = pipeline::track(&seq, &cal.model, &cal.markerset, &options, &mut |k| {

@@ -8,7 +8,7 @@ use handpose::io::Format;
 use handpose::kinematics::{HandModel, MarkerSet};
 use handpose::markers::LengthUnit;
 use handpose::pipeline::{self, Report, TrackOptions};
-use handpose::tracking::{Assignment, IkMode, TrackerConfig};
+use handpose::tracking::{Assignment, IkMode, TrackerParams};
 use rayon::prelude::*;
 
 use crate::ui::{Ui, usage};
@@ -237,9 +237,9 @@ fn summary(report: &Report, dir: &Path) -> String {
     s
 }
 
-fn tracker_config(a: &TrackArgs) -> TrackerConfig {
-    let d = TrackerConfig::default();
-    TrackerConfig {
+fn tracker_params(a: &TrackArgs) -> TrackerParams {
+    let d = TrackerParams::default();
+    TrackerParams {
         mode: if a.paper {
             IkMode::Paper
         } else {
@@ -260,7 +260,7 @@ fn tracker_config(a: &TrackArgs) -> TrackerConfig {
 /// `handpose track`.
 pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
     not_stdout(&a.output, "-o")?;
-    let config = tracker_config(a);
+    let config = tracker_params(a);
     config.validate().map_err(|e| usage(e.to_string()))?;
     if a.offline && a.unlabeled {
         return Err(usage(

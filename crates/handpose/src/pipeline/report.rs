@@ -9,7 +9,7 @@ use handpose_io::report_json::{
 };
 use handpose_kinematics::{Hand, HandModel, MarkerSet, Side};
 use handpose_markers::MarkerSequence;
-use handpose_tracking::{Event, MarkerStatus, PoseEstimate, TrackerConfig, WristSource};
+use handpose_tracking::{Event, MarkerStatus, PoseEstimate, TrackerParams, WristSource};
 
 use super::{TrackOptions, Tracked, track};
 
@@ -89,7 +89,7 @@ pub fn chirality_warning(
     seq: &MarkerSequence,
     model: &HandModel,
     set: &MarkerSet,
-    config: &TrackerConfig,
+    config: &TrackerParams,
 ) -> Option<String> {
     let n = seq.frame_count().min(CHIRALITY_FRAMES);
     let head = seq.slice(0..n).ok()?;

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 use handpose_kinematics::{HandModel, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
 use handpose_tracking::{
-    IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerConfig, TrackingError,
+    IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerParams, TrackingError,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -19,7 +19,7 @@ pub struct TrackOptions {
     /// all its points (every column, hand marker or not), shuffled.
     pub unlabeled: bool,
     /// The tracker's parameters (IK mode, assignment, seed...).
-    pub config: TrackerConfig,
+    pub config: TrackerParams,
     /// Offline (two-sided) estimate: every gap of the set's markers is filled from both
     /// sides first ([`handpose_fill::fill`], default parameters), and the filled file is
     /// tracked labeled. Needs labels (not with `unlabeled`).

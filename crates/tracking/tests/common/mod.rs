@@ -9,7 +9,7 @@ pub type GappedSamples = (Vec<Vec<Option<[f64; 3]>>>, Vec<Vec<bool>>);
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Hand, HandModel, MarkerSet, Side, WristPose};
 use handpose_synth::{Motion, SynthParams, Synthetic, generate, random_scales, subject};
-use handpose_tracking::{MarkerStatus, PoseEstimate, TrackerConfig, track_unlabeled};
+use handpose_tracking::{MarkerStatus, PoseEstimate, TrackerParams, track_unlabeled};
 
 /// A seeded synthetic subject (scaled average hand).
 pub fn subject_model(seed: u64) -> HandModel {
@@ -46,7 +46,7 @@ pub fn soma(set: &str, rate_hz: f64, seconds: f64, seed: u64, motion: Motion) ->
 }
 
 /// Tracks a synthetic recording in unlabeled mode.
-pub fn run_unlabeled(syn: &Synthetic, rate_hz: f64, config: &TrackerConfig) -> Vec<PoseEstimate> {
+pub fn run_unlabeled(syn: &Synthetic, rate_hz: f64, config: &TrackerParams) -> Vec<PoseEstimate> {
     let first = syn.labeled.frame(0).to_vec();
     track_unlabeled(
         &syn.model,
@@ -217,7 +217,7 @@ pub fn run_labeled_samples(
     syn: &Synthetic,
     samples: &[Vec<Option<[f64; 3]>>],
     rate_hz: f64,
-    config: &TrackerConfig,
+    config: &TrackerParams,
 ) -> Vec<PoseEstimate> {
     let mut t =
         handpose_tracking::Tracker::new(syn.model.clone(), syn.markerset.clone(), config.clone())
