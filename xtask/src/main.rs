@@ -1,8 +1,9 @@
 //! Project automation for handpose (`cargo xtask <command>`).
 //!
-//! * `cargo xtask tables` — refit the solution-function coefficient tables of every model
-//!   file in `fixtures/models/` by total least squares and write
-//!   `crates/kinematics/src/generated.rs`.
+//! * `cargo xtask tables` — write `crates/kinematics/src/generated.rs`: the default model
+//!   (`fixtures/models/average_right.ron`) and the shipped marker sets
+//!   (`fixtures/markersets/*.ron`) as Rust values, and the solution-function coefficient
+//!   tables of every model file in `fixtures/models/`, refit by total least squares.
 //! * `cargo xtask tables --check` — fail if that file is stale (CI runs this).
 //! * `cargo xtask tables --report` — print the fit errors of degrees 2, 3 and 4 per digit
 //!   (the table in `docs/model.md`).
@@ -12,12 +13,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use handpose_kinematics::HandModel;
+use handpose_io::{markerset, model_ron};
 use handpose_kinematics::tables::Method;
 use handpose_kinematics::tables::{GENERATED_SETTINGS, TableSettings, fit_hand_tables};
+use handpose_kinematics::{BuiltinMarkerSet, HandModel};
 
 mod codegen;
-use codegen::{GENERATED_PATH, render_generated};
+use codegen::{GENERATED_PATH, Inputs, Source, render_generated};
 
 fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -26,34 +28,72 @@ fn workspace_root() -> PathBuf {
         .to_path_buf()
 }
 
+/// The default model's file, relative to the workspace root.
+const DEFAULT_MODEL: &str = "fixtures/models/average_right.ron";
+
+/// Reads one file under the workspace root, with the name it is known by.
+fn read(root: &Path, file: &str) -> Result<String> {
+    std::fs::read_to_string(root.join(file)).with_context(|| format!("reading {file}"))
+}
+
 /// The model files of `fixtures/models/`, sorted by file name.
-fn models(root: &Path) -> Result<Vec<(String, HandModel)>> {
+fn models(root: &Path) -> Result<Vec<Source<HandModel>>> {
     let dir = root.join("fixtures/models");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
         .with_context(|| format!("reading {}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .map(|p| {
+            let name = p.file_name().unwrap_or_default().to_string_lossy();
+            format!("fixtures/models/{name}")
+        })
         .collect();
     files.sort();
     files
         .into_iter()
-        .map(|p| {
-            let text =
-                std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
-            let model =
-                HandModel::from_ron(&text).with_context(|| format!("parsing {}", p.display()))?;
-            let name = format!(
-                "fixtures/models/{}",
-                p.file_name().unwrap_or_default().to_string_lossy()
-            );
-            Ok((name, model))
+        .map(|file| {
+            let text = read(root, &file)?;
+            let value = model_ron::parse(&text).with_context(|| format!("parsing {file}"))?;
+            Ok(Source { file, text, value })
         })
         .collect()
 }
 
+/// The model files, the default among them, and the shipped marker sets'
+/// `fixtures/markersets/NAME.ron`.
+fn inputs(root: &Path) -> Result<Inputs> {
+    let models = models(root)?;
+    let default_model = models
+        .iter()
+        .position(|m| m.file == DEFAULT_MODEL)
+        .with_context(|| format!("{DEFAULT_MODEL} is missing"))?;
+    let markersets = BuiltinMarkerSet::ALL
+        .into_iter()
+        .map(|b| {
+            let file = format!("fixtures/markersets/{}.ron", b.name());
+            let text = read(root, &file)?;
+            let value = markerset::parse(&text, markerset::Syntax::Ron)
+                .with_context(|| format!("parsing {file}"))?;
+            if value.name != b.name() {
+                bail!(
+                    "{file}: the set is named {:?}, not {:?}",
+                    value.name,
+                    b.name()
+                );
+            }
+            Ok((b, Source { file, text, value }))
+        })
+        .collect::<Result<_>>()?;
+    Ok(Inputs {
+        models,
+        default_model,
+        markersets,
+    })
+}
+
 /// Regenerates the tables; with `check`, compares instead of writing.
 fn tables(root: &Path, check: bool) -> Result<()> {
-    let text = render_generated(&models(root)?, &GENERATED_SETTINGS)?;
+    let text = render_generated(&inputs(root)?, &GENERATED_SETTINGS)?;
     let path = root.join(GENERATED_PATH);
     let current = std::fs::read_to_string(&path).unwrap_or_default();
     if current == text {
@@ -73,7 +113,10 @@ fn report(root: &Path) -> Result<()> {
         "| model | digit | degree | D max mm | D RMS mm | α max ° | B1/B2 max ° | θ_mid max ° | paper IK tip max mm | tip RMS mm |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    for (file, model) in models(root)? {
+    for Source {
+        file, value: model, ..
+    } in models(root)?
+    {
         for (degree, method) in [
             (2, Method::Tls),
             (3, Method::Tls),

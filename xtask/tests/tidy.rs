@@ -232,8 +232,8 @@ fn dependency_boundaries() {
 fn xtask_builds_kinematics_without_the_file_it_regenerates() {
     let features = cargo_tree("xtask", &["-e", "features", "-i", "handpose-kinematics"]);
     assert!(
-        !features.iter().any(|l| l.contains("\"embedded-tables\"")),
-        "xtask enables kinematics' embedded-tables:\n{}",
+        !features.iter().any(|l| l.contains("\"embedded\"")),
+        "xtask enables kinematics' embedded:\n{}",
         features.join("\n")
     );
 }

@@ -32,7 +32,22 @@ pub enum MarkerSetError {
     /// A JSON file that is not a marker set (serde_json's message and position).
     #[error("not a marker set: {0}")]
     Json(String),
-    /// RON that does not parse, or a marker set that does not validate.
+    /// RON that does not parse as a marker set (ron's position and message).
+    #[error("cannot parse marker set RON: {0}")]
+    Ron(String),
+    /// A marker set that does not validate.
+    #[error("{0}")]
+    Invalid(#[from] KinematicsError),
+}
+
+/// What is wrong with a model RON text (`fixtures/models/*.ron`, `handpose model`'s text).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ModelRonError {
+    /// RON that does not parse as a model (ron's position and message).
+    #[error("cannot parse model RON: {0}")]
+    Syntax(String),
+    /// A model that does not validate.
     #[error("{0}")]
     Invalid(#[from] KinematicsError),
 }

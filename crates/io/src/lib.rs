@@ -80,6 +80,7 @@ pub mod csv_long;
 mod error;
 pub mod markerset;
 pub mod model_json;
+pub mod model_ron;
 pub mod mot;
 pub mod osim;
 pub mod report_json;

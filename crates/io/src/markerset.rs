@@ -47,8 +47,25 @@ pub fn parse(text: &str, syntax: Syntax) -> Result<MarkerSet, MarkerSetError> {
             set.validate()?;
             Ok(set)
         }
-        Syntax::Ron => Ok(MarkerSet::from_ron(text)?),
+        Syntax::Ron => {
+            let set: MarkerSet = ron::from_str::<crate::model_json::MarkerSetJson>(text)
+                .map_err(|e| MarkerSetError::Ron(e.to_string()))?
+                .into();
+            set.validate()?;
+            Ok(set)
+        }
     }
+}
+
+/// The marker set as pretty JSON (the schema [`parse`] reads with [`Syntax::Json`]), with a
+/// final newline.
+#[must_use]
+pub fn to_json_string(set: &MarkerSet) -> String {
+    // Plain structs of strings and numbers always serialise; map the impossible anyway.
+    let mut text = serde_json::to_string_pretty(&crate::model_json::MarkerSetJson::from(set))
+        .unwrap_or_else(|e| format!("could not serialise: {e}"));
+    text.push('\n');
+    text
 }
 
 /// Reads a marker set from a RON file (or a `.json` file of the same schema).
@@ -119,6 +136,35 @@ mod tests {
         assert_eq!(s.names(), &["a", "S1:b", "S2:b", "c"]);
         assert_eq!(s.samples(), seq.samples());
         assert_eq!(base_label("x:y:z"), "z");
+    }
+
+    #[test]
+    fn the_shipped_files_are_the_compiled_in_sets() {
+        for b in handpose_kinematics::BuiltinMarkerSet::ALL {
+            assert_eq!(parse(b.ron(), Syntax::Ron).unwrap(), b.load());
+            let json = to_json_string(&b.load());
+            assert_eq!(parse(&json, Syntax::Json).unwrap(), b.load());
+        }
+    }
+
+    #[test]
+    fn ron_that_is_not_a_valid_set_says_why() {
+        let t = r#"MarkerSet(name: "x", markers: [(name: "a", attach: Tip(Index)), (name: "a", attach: Tip(Ring))])"#;
+        assert!(
+            parse(t, Syntax::Ron)
+                .unwrap_err()
+                .to_string()
+                .contains("twice")
+        );
+        let t = r#"MarkerSet(name: "x", markers: [(name: "a", attach: Link(digit: Index, link: 5, along_fraction: 0.5, dorsal_mm: 1.0))])"#;
+        assert!(
+            parse(t, Syntax::Ron)
+                .unwrap_err()
+                .to_string()
+                .contains("link")
+        );
+        let e = parse("MarkerSet(", Syntax::Ron).unwrap_err().to_string();
+        assert!(e.starts_with("cannot parse marker set RON: "), "{e}");
     }
 
     #[test]

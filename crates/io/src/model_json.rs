@@ -85,6 +85,7 @@ pub use calibration::{
     CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, finite,
 };
 pub(crate) use schema::MarkerSetSection as MarkerSetJson;
+pub(crate) use schema::ModelSection as ModelSchema;
 use schema::{MarkerSetSection, ModelSection, PerDigit};
 
 /// The `format` string this module writes and accepts.
@@ -547,14 +548,16 @@ pub fn scales_from_json_str(text: &str) -> Result<ScalesFile, JsonError> {
     let doc: ScalesDocIn = parse(text)?;
     check_format(doc.format.as_deref())?;
     let digits = doc.digits.into_digits(|x| x);
-    let mut scratch = HandModel::average_right();
     for d in Digit::ALL {
         let [s1, s2] = digits.get(d).scales;
-        scratch.set_scale(d, s1, s2).map_err(JsonError::Model)?;
+        handpose_kinematics::model::check_scale(d, s1, s2).map_err(JsonError::Model)?;
     }
     Ok(ScalesFile {
         side: doc.hand.map(Side::from),
-        scales: scratch.scales,
+        scales: Digits::from_fn(|d| {
+            let [s1, s2] = digits.get(d).scales;
+            (s1, s2)
+        }),
     })
 }
 

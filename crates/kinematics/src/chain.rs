@@ -4,6 +4,7 @@
 use glam::{DQuat, DVec3};
 
 use crate::KinematicsError;
+use crate::interval::Interval;
 use crate::model::{Digit, DigitGeometry, ScaleGroup, check_scale, v3};
 use crate::posture::DigitAngles;
 
@@ -71,7 +72,7 @@ impl DigitChain {
             ScaleGroup::S2 => s2,
         };
         let links = [s0 * g.links_mm.0, s2 * g.links_mm.1, s2 * g.links_mm.2];
-        let r = |t: (f64, f64)| (t.0.to_radians(), t.1.to_radians());
+        let r = |t: Interval| (t.min.to_radians(), t.max.to_radians());
         let limits = ChainLimits {
             abd: r(g.limits.abd_deg),
             base: r(g.limits.base_flex_deg),

@@ -78,6 +78,7 @@ impl Hand {
     }
 
     /// The default right (or left) hand at scale 1.
+    #[cfg(feature = "embedded")]
     #[must_use]
     pub fn average(side: Side) -> Hand {
         Hand::new(HandModel::average(side)).expect("default model compiles")

@@ -82,8 +82,8 @@ impl ChainPolys {
             degree: n,
             unit,
             range: (
-                table.angle_range.0.max(chain.mid_solvable_min()),
-                table.angle_range.1.min(chain.limits().mid.1),
+                table.angle_range.min.max(chain.mid_solvable_min()),
+                table.angle_range.max.min(chain.limits().mid.1),
             ),
             distance: [0.0; 9],
             elevation: [0.0; 9],

@@ -1,18 +1,34 @@
 //! The scalable 27-DOF hand model of handpose: geometry, forward kinematics and the
 //! closed-form inverse kinematics of C.-C. Lien's scalable hand posture analysis system.
 //!
-//! * [`HandModel`] is the model as data (RON/JSON): per-digit geometry of the average hand
+//! * [`HandModel`] is the model as data: per-digit geometry of the average hand
 //!   (Buchholz et al. 1992), joint limits, couplings (DIP = 2/3 PIP after Lee & Kunii 1995)
 //!   and the paper's two scale factors per digit. [`MarkerSet`] attaches markers to it.
 //! * [`Hand`] compiles a model: one [`DigitChain`] per digit, with the solution-function
-//!   tables ([`tables`]) fit by total least squares and compiled in by `cargo xtask tables`.
+//!   tables ([`tables`]) fit by total least squares.
+//!
+//! # Features
+//!
+//! * `embedded` (default): what `cargo xtask tables` generated from `fixtures/` into
+//!   `src/generated.rs`, compiled in as Rust: the default model ([`HandModel::average`],
+//!   [`Hand::average`]), the shipped marker sets ([`BuiltinMarkerSet::load`],
+//!   [`MarkerSet::builtin`]) and their coefficient tables. Without it those are absent and
+//!   every table is fit at run time (xtask builds the crate so, and never needs the file it
+//!   regenerates). Nothing is parsed at run time either way.
+//! * `serde`: `Serialize`/`Deserialize` on the model data types. The workspace's file
+//!   formats do not use it: handpose-io owns their serde structs (`io::model_ron`,
+//!   `io::model_json`), so renaming a field here changes no file.
 //! * Forward kinematics: [`Hand::joints`], [`Hand::markers`]. Inverse kinematics per digit
 //!   and for the whole hand given the wrist pose: [`Hand::solve_digit`], [`Hand::solve`],
 //!   in two modes ([`IkMode::Paper`]: the paper's quadratic solution functions; [`IkMode::Exact`]:
 //!   the same closed form refined by Newton steps on the exact `r(θ)` to round-off).
 //!
 //! Units: millimetres and radians. Frames: see `docs/model.md`. This crate knows nothing of
-//! files (beyond its own compiled-in model data), threads or marker identification.
+//! files, threads or marker identification.
+//!
+//! How far paper mode is off (the tables' fit errors, made by `cargo xtask tables
+//! --report`) is in `docs/model.md`; how fast FK and IK are, in `docs/benchmarks.md`
+//! ("Kinematics"). This documentation states no figures of its own.
 //!
 //! # Example
 //!
@@ -38,10 +54,11 @@
 pub mod branches;
 pub mod chain;
 #[rustfmt::skip]
-#[cfg(feature = "embedded-tables")]
+#[cfg(feature = "embedded")]
 mod generated;
 pub mod hand;
 pub mod ik;
+pub mod interval;
 pub mod markerset;
 pub mod model;
 pub mod posture;
@@ -52,6 +69,7 @@ pub use chain::{ChainLimits, DigitChain};
 pub use glam;
 pub use hand::{Hand, HandJoints, HandSolution};
 pub use ik::{ChainPolys, DigitSolution, ElevationCheck, IkMode};
+pub use interval::Interval;
 pub use markerset::{Attachment, BuiltinMarkerSet, MarkerDef, MarkerSet};
 pub use model::{Digit, DigitGeometry, Digits, HandModel, ScaleGroup, Side};
 pub use posture::{DOF_NAMES, DigitAngles, Posture, WristPose};
@@ -61,9 +79,6 @@ pub use rigid::{RigidFit, fit_rigid, fit_two_markers_and_plane};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum KinematicsError {
-    /// A model or marker-set text could not be parsed.
-    #[error("cannot parse {0}")]
-    Parse(String),
     /// A model number is out of range.
     #[error("invalid model{}: {field} {why}", digit.map(|d| format!(" ({})", d.name())).unwrap_or_default())]
     InvalidModel {
@@ -109,12 +124,12 @@ pub enum KinematicsError {
         digit: Digit,
     },
     /// A table fit failed.
-    #[error("{}: table fit failed: {why}", digit.name())]
+    #[error("{}: table fit failed: {source}", digit.name())]
     TableFit {
         /// The digit.
         digit: Digit,
         /// The regression's error.
-        why: String,
+        source: handpose_tls::TlsError,
     },
     /// Paper mode needs tables the chain does not have.
     #[error("{}: paper mode needs the solution-function tables", digit.name())]

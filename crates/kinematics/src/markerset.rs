@@ -1,13 +1,13 @@
 //! Marker sets: named markers attached to the palm or to a digit's link.
 
 use glam::DVec3;
-use serde::{Deserialize, Serialize};
 
 use crate::KinematicsError;
 use crate::model::Digit;
 
 /// Where a marker is attached.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Attachment {
     /// Rigidly on the palm, at a position in the palm frame (mm; right-hand coordinates).
     Palm {
@@ -42,7 +42,8 @@ impl Attachment {
 }
 
 /// One named marker.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct MarkerDef {
     /// Marker name as it appears in marker files.
     pub name: String,
@@ -51,7 +52,8 @@ pub struct MarkerDef {
 }
 
 /// A named set of markers.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct MarkerSet {
     /// Name of the set (`lien7`, `dorsum3-tips`, `glove13`, ...).
     pub name: String,
@@ -100,19 +102,21 @@ impl BuiltinMarkerSet {
         BuiltinMarkerSet::ALL.map(BuiltinMarkerSet::name).join(", ")
     }
 
-    /// The set's RON text, compiled in.
+    /// The text of the set's file, `fixtures/markersets/NAME.ron`, with the comments that
+    /// say where each number comes from (for printing; handpose-io parses such files).
+    /// Compiled in by `cargo xtask tables`.
+    #[cfg(feature = "embedded")]
     #[must_use]
-    pub const fn ron(self) -> &'static str {
-        match self {
-            BuiltinMarkerSet::Lien7 => include_str!("../data/markersets/lien7.ron"),
-            BuiltinMarkerSet::Dorsum3Tips => include_str!("../data/markersets/dorsum3-tips.ron"),
-            BuiltinMarkerSet::Glove13 => include_str!("../data/markersets/glove13.ron"),
-        }
+    pub fn ron(self) -> &'static str {
+        crate::generated::markerset_ron(self)
     }
 
-    /// The parsed set (the embedded texts are checked by a unit test).
-    pub fn load(self) -> Result<MarkerSet, KinematicsError> {
-        MarkerSet::from_ron(self.ron())
+    /// The set, compiled in as Rust by `cargo xtask tables` (a unit test checks that each
+    /// validates).
+    #[cfg(feature = "embedded")]
+    #[must_use]
+    pub fn load(self) -> MarkerSet {
+        crate::generated::markerset(self)
     }
 }
 
@@ -123,32 +127,24 @@ impl std::fmt::Display for BuiltinMarkerSet {
 }
 
 impl MarkerSet {
-    /// Parses and validates a marker set from RON text.
-    pub fn from_ron(text: &str) -> Result<MarkerSet, KinematicsError> {
-        let s: MarkerSet = ron::from_str(text)
-            .map_err(|e| KinematicsError::Parse(format!("marker set RON: {e}")))?;
-        s.validate()?;
-        Ok(s)
-    }
-
     /// One of the shipped sets by name.
+    #[cfg(feature = "embedded")]
     pub fn builtin(name: &str) -> Result<MarkerSet, KinematicsError> {
         BuiltinMarkerSet::from_name(name)
+            .map(BuiltinMarkerSet::load)
             .ok_or_else(|| KinematicsError::UnknownMarkerSet(name.to_string()))
-            .and_then(BuiltinMarkerSet::load)
     }
 
     /// All shipped sets.
+    #[cfg(feature = "embedded")]
     #[must_use]
     pub fn builtins() -> Vec<MarkerSet> {
-        BuiltinMarkerSet::ALL
-            .iter()
-            .filter_map(|b| b.load().ok())
-            .collect()
+        BuiltinMarkerSet::ALL.map(BuiltinMarkerSet::load).to_vec()
     }
 
     /// The shipped set whose names best match `labels` (most markers found; ties: the
     /// smaller set). `None` when no shipped set has a single name in common.
+    #[cfg(feature = "embedded")]
     pub fn best_match<S: AsRef<str>>(labels: &[S]) -> Option<MarkerSet> {
         let mut best: Option<(usize, usize, MarkerSet)> = None;
         for set in MarkerSet::builtins() {
@@ -269,7 +265,9 @@ mod tests {
     #[test]
     fn every_builtin_loads_under_its_own_name() {
         for b in BuiltinMarkerSet::ALL {
-            assert_eq!(b.load().unwrap().name, b.name());
+            let set = b.load();
+            assert_eq!(set.name, b.name());
+            set.validate().unwrap();
             assert_eq!(BuiltinMarkerSet::from_name(b.name()), Some(b));
         }
         assert_eq!(BuiltinMarkerSet::from_name("nope"), None);
@@ -311,14 +309,27 @@ mod tests {
 
     #[test]
     fn rejects_duplicates_and_bad_links() {
-        let t = r#"MarkerSet(name: "x", markers: [(name: "a", attach: Tip(Index)), (name: "a", attach: Tip(Ring))])"#;
-        assert!(MarkerSet::from_ron(t).is_err());
-        let t = r#"MarkerSet(name: "x", markers: [(name: "a", attach: Link(digit: Index, link: 5, along_fraction: 0.5, dorsal_mm: 1.0))])"#;
-        assert!(
-            MarkerSet::from_ron(t)
-                .unwrap_err()
-                .to_string()
-                .contains("link")
-        );
+        let tip = |name: &str, d| MarkerDef {
+            name: name.into(),
+            attach: Attachment::Tip(d),
+        };
+        let set = |markers| MarkerSet {
+            name: "x".into(),
+            markers,
+        };
+        let dup = set(vec![tip("a", Digit::Index), tip("a", Digit::Ring)]);
+        assert!(dup.validate().unwrap_err().to_string().contains("twice"));
+        let two_tips = set(vec![tip("a", Digit::Index), tip("b", Digit::Index)]);
+        assert!(two_tips.validate().is_err());
+        let link = set(vec![MarkerDef {
+            name: "a".into(),
+            attach: Attachment::Link {
+                digit: Digit::Index,
+                link: 5,
+                along_fraction: 0.5,
+                dorsal_mm: 1.0,
+            },
+        }]);
+        assert!(link.validate().unwrap_err().to_string().contains("link"));
     }
 }

@@ -1,12 +1,14 @@
-//! The hand model as data: geometry, limits, couplings and scales, as stored in RON/JSON.
+//! The hand model as data: geometry, limits, couplings and scales (the files that store it
+//! are handpose-io's: `io::model_ron`, `io::model_json`).
 
 use glam::DVec3;
-use serde::{Deserialize, Serialize};
 
 use crate::KinematicsError;
+pub use crate::interval::Interval;
 
 /// The five digits, in the order of the 27 DOF.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Digit {
     /// The thumb (CMC, MCP, IP joints).
     Thumb,
@@ -62,7 +64,8 @@ impl Digit {
 }
 
 /// Which hand. Left hands use the right-hand geometry mirrored in x (palm frame).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Side {
     /// A right hand (the geometry as stored).
     #[default]
@@ -91,7 +94,8 @@ impl Side {
 }
 
 /// One value per digit, stored by name so RON and JSON files read naturally.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Digits<T> {
     /// The thumb's value.
     pub thumb: T,
@@ -139,7 +143,8 @@ impl<T> Digits<T> {
 }
 
 /// Which of the two scale factors scales a digit's first link.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum ScaleGroup {
     /// Scaled with the segment below the MP joint (the thumb's metacarpal).
     S1,
@@ -148,7 +153,8 @@ pub enum ScaleGroup {
 }
 
 /// Where a digit's fingertip marker sits on its distal link.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TipMarker {
     /// Distance from the distal link's proximal joint, as a fraction of the (scaled) link length.
     pub along_fraction: f64,
@@ -157,18 +163,20 @@ pub struct TipMarker {
 }
 
 /// Joint limits of a digit, in degrees.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DigitLimits {
     /// Abduction range (finger MCP / thumb CMC).
-    pub abd_deg: (f64, f64),
+    pub abd_deg: Interval,
     /// Flexion range of the base joint (finger MCP / thumb CMC).
-    pub base_flex_deg: (f64, f64),
+    pub base_flex_deg: Interval,
     /// Flexion range of the middle joint (finger PIP / thumb MCP); the last joint follows by coupling.
-    pub mid_flex_deg: (f64, f64),
+    pub mid_flex_deg: Interval,
 }
 
 /// A rest posture of a digit in degrees (used when predicting over long gaps).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RestPosture {
     /// Abduction.
     pub abd: f64,
@@ -179,7 +187,8 @@ pub struct RestPosture {
 }
 
 /// Geometry of one digit of the unscaled model, in the right-hand palm frame.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DigitGeometry {
     /// Base joint centre (finger MCP, thumb CMC) from the wrist centre, mm, unscaled (scaled by s1).
     pub base_mm: (f64, f64, f64),
@@ -205,7 +214,8 @@ pub struct DigitGeometry {
 ///
 /// This is the schema of the RON model files under `fixtures/models/` and of the model
 /// section of `MODEL.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct HandModel {
     /// Name of the geometry (the coefficient tables are keyed by it and by its content).
     pub name: String,
@@ -219,8 +229,11 @@ pub struct HandModel {
     pub scales: Digits<(f64, f64)>,
 }
 
-/// The RON text of the default right hand, compiled in.
-pub const DEFAULT_MODEL_RON: &str = include_str!("../data/models/average_right.ron");
+/// The text of the default right hand's model file, `fixtures/models/average_right.ron`,
+/// with the comments that say where each number comes from (for printing; handpose-io
+/// parses such files). Compiled in by `cargo xtask tables`.
+#[cfg(feature = "embedded")]
+pub const DEFAULT_MODEL_RON: &str = crate::generated::AVERAGE_RIGHT_RON;
 
 /// Range of scale factors a model accepts.
 pub const SCALE_RANGE: (f64, f64) = (0.5, 2.0);
@@ -230,34 +243,21 @@ pub(crate) fn v3(t: (f64, f64, f64)) -> DVec3 {
 }
 
 impl HandModel {
-    /// The default ("average") right hand: [`DEFAULT_MODEL_RON`].
+    /// The default ("average") right hand: the model of [`DEFAULT_MODEL_RON`], compiled in
+    /// as Rust by `cargo xtask tables` (a unit test checks that it validates).
+    #[cfg(feature = "embedded")]
     #[must_use]
     pub fn average_right() -> HandModel {
-        // The embedded file is checked by a unit test, so this cannot fail at run time.
-        HandModel::from_ron(DEFAULT_MODEL_RON).expect("embedded default model is valid")
+        crate::generated::average_right()
     }
 
     /// The default hand of the given side.
+    #[cfg(feature = "embedded")]
     #[must_use]
     pub fn average(side: Side) -> HandModel {
         let mut m = HandModel::average_right();
         m.side = side;
         m
-    }
-
-    /// Parses and validates a model from RON text.
-    pub fn from_ron(text: &str) -> Result<HandModel, KinematicsError> {
-        let m: HandModel =
-            ron::from_str(text).map_err(|e| KinematicsError::Parse(format!("model RON: {e}")))?;
-        m.validate()?;
-        Ok(m)
-    }
-
-    /// The model as RON text (pretty-printed).
-    #[must_use]
-    pub fn to_ron(&self) -> String {
-        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
-            .unwrap_or_else(|e| format!("// could not serialise: {e}"))
     }
 
     /// The scale factors `(s1, s2)` of a digit.
@@ -401,7 +401,7 @@ fn check_lengths(d: Digit, g: &DigitGeometry) -> Result<(), KinematicsError> {
 /// [`HandModel::validate`] of a digit's joint limits (ordered, within ±180°, abduction inside
 /// ±90°) and its finite rest posture.
 fn check_limits(d: Digit, g: &DigitGeometry) -> Result<(), KinematicsError> {
-    for (name, (lo, hi)) in [
+    for (name, Interval { min: lo, max: hi }) in [
         ("limits.abd_deg", g.limits.abd_deg),
         ("limits.base_flex_deg", g.limits.base_flex_deg),
         ("limits.mid_flex_deg", g.limits.mid_flex_deg),
@@ -414,7 +414,7 @@ fn check_limits(d: Digit, g: &DigitGeometry) -> Result<(), KinematicsError> {
             ));
         }
     }
-    if g.limits.abd_deg.0 <= -90.0 || g.limits.abd_deg.1 >= 90.0 {
+    if g.limits.abd_deg.min <= -90.0 || g.limits.abd_deg.max >= 90.0 {
         return Err(invalid(
             d,
             "limits.abd_deg",
@@ -428,7 +428,9 @@ fn check_limits(d: Digit, g: &DigitGeometry) -> Result<(), KinematicsError> {
     Ok(())
 }
 
-pub(crate) fn check_scale(d: Digit, s1: f64, s2: f64) -> Result<(), KinematicsError> {
+/// Checks a digit's scale factors against [`SCALE_RANGE`] ([`KinematicsError::ScaleOutOfRange`]
+/// names the first one outside).
+pub fn check_scale(d: Digit, s1: f64, s2: f64) -> Result<(), KinematicsError> {
     for (which, s) in [("s1", s1), ("s2", s2)] {
         if !(s.is_finite() && s >= SCALE_RANGE.0 && s <= SCALE_RANGE.1) {
             return Err(KinematicsError::ScaleOutOfRange {
@@ -448,11 +450,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn default_model_parses_and_round_trips() {
+    fn the_compiled_in_default_model_validates() {
         let m = HandModel::average_right();
         assert_eq!(m.name, "average-right");
-        let again = HandModel::from_ron(&m.to_ron()).unwrap();
-        assert_eq!(m, again);
+        m.validate().unwrap();
+        assert_eq!(HandModel::average(Side::Left).side, Side::Left);
     }
 
     #[test]
@@ -472,7 +474,7 @@ mod tests {
         let e = m.validate().unwrap_err().to_string();
         assert!(e.contains("ring") && e.contains("links_mm"), "{e}");
         let mut m = HandModel::average_right();
-        m.digits.index.limits.mid_flex_deg = (10.0, f64::NAN);
+        m.digits.index.limits.mid_flex_deg = Interval::new(10.0, f64::NAN);
         assert!(m.validate().is_err());
         let mut m = HandModel::average_right();
         m.scales.little = (1.0, 7.0);
@@ -480,6 +482,5 @@ mod tests {
             m.validate(),
             Err(KinematicsError::ScaleOutOfRange { which: "s2", .. })
         ));
-        assert!(HandModel::from_ron("HandModel(").is_err());
     }
 }

@@ -20,6 +20,7 @@ use handpose_tls::poly::BivariatePoly;
 
 use crate::KinematicsError;
 use crate::chain::DigitChain;
+use crate::interval::Interval;
 use crate::model::{Digit, DigitGeometry, HandModel, ScaleGroup};
 
 /// The grid the tables are fit over.
@@ -28,7 +29,7 @@ pub struct TableSettings {
     /// Polynomial degree (2 = the paper's quadratic).
     pub degree: u32,
     /// Range of each scale factor sampled (the paper's calibration range and more).
-    pub scale_range: (f64, f64),
+    pub scale_range: Interval,
     /// Number of scale values per scale factor.
     pub scale_steps: usize,
     /// Number of middle-joint angles sampled.
@@ -41,7 +42,7 @@ impl TableSettings {
     /// The paper's quadratic over s ∈ [0.7, 1.3].
     pub const PAPER: TableSettings = TableSettings {
         degree: 2,
-        scale_range: (0.7, 1.3),
+        scale_range: Interval::new(0.7, 1.3),
         scale_steps: 13,
         angle_steps: 45,
         method: Method::Tls,
@@ -98,9 +99,9 @@ pub struct DigitTable {
     /// Whether `s = s2 / s1` and `r` is in units of `s1` (thumb) rather than `s = s2`, `r` in mm.
     pub ratio_scale: bool,
     /// Range of `s` the table was fit over.
-    pub scale_range: (f64, f64),
+    pub scale_range: Interval,
     /// Range of the middle-joint angle the table was fit over, radians.
-    pub angle_range: (f64, f64),
+    pub angle_range: Interval,
     /// `r = D(s, θ)`.
     pub distance: BivariatePoly,
     /// `α(s, θ)`, radians.
@@ -148,12 +149,12 @@ pub fn digit_fingerprint(g: &DigitGeometry, settings: &TableSettings) -> u64 {
         g.coupling,
         g.tip_marker.along_fraction,
         g.tip_marker.dorsal_mm,
-        g.limits.base_flex_deg.0,
-        g.limits.base_flex_deg.1,
-        g.limits.mid_flex_deg.0,
-        g.limits.mid_flex_deg.1,
-        settings.scale_range.0,
-        settings.scale_range.1,
+        g.limits.base_flex_deg.min,
+        g.limits.base_flex_deg.max,
+        g.limits.mid_flex_deg.min,
+        g.limits.mid_flex_deg.max,
+        settings.scale_range.min,
+        settings.scale_range.max,
     ] {
         eat(v.to_bits());
     }
@@ -199,9 +200,9 @@ fn samples(
     let ratio = matches!(g.link0_scale, ScaleGroup::S1);
     let n = settings.scale_steps.max(2);
     let shift = |i: usize| {
-        let v = lin(settings.scale_range, n, i)
-            + offset * (settings.scale_range.1 - settings.scale_range.0) / (n - 1) as f64;
-        v.min(settings.scale_range.1)
+        let v = lin(settings.scale_range.into(), n, i)
+            + offset * (settings.scale_range.max - settings.scale_range.min) / (n - 1) as f64;
+        v.min(settings.scale_range.max)
     };
     let mut chains = Vec::new();
     let s1_steps = if ratio { n } else { 1 };
@@ -249,10 +250,10 @@ pub fn fit_digit_table(
     let g = model.digits.get(digit);
     let ratio = matches!(g.link0_scale, ScaleGroup::S1);
     let (fit, lo) = samples(digit, g, settings, 0.0, None)?;
-    let hi = g.limits.mid_flex_deg.1.to_radians();
+    let hi = g.limits.mid_flex_deg.max.to_radians();
     let base = (
-        g.limits.base_flex_deg.0.to_radians(),
-        g.limits.base_flex_deg.1.to_radians(),
+        g.limits.base_flex_deg.min.to_radians(),
+        g.limits.base_flex_deg.max.to_radians(),
     );
     let opts = FitOptions::default();
     let deg = settings.degree;
@@ -263,10 +264,7 @@ pub fn fit_digit_table(
     let tls = |xs: &[f64], ys: &[f64], zs: &[f64]| {
         BivariatePoly::fit(xs, ys, zs, deg, settings.method, &opts)
             .map(|(p, _)| p)
-            .map_err(|e| KinematicsError::TableFit {
-                digit,
-                why: e.to_string(),
-            })
+            .map_err(|source| KinematicsError::TableFit { digit, source })
     };
     let distance = tls(&ss, &th, &rr)?;
     let elevation = tls(&ss, &th, &col(&|x| x.alpha))?;
@@ -277,14 +275,14 @@ pub fn fit_digit_table(
         fingerprint: digit_fingerprint(g, settings),
         ratio_scale: ratio,
         scale_range: if ratio {
-            (
-                settings.scale_range.0 / settings.scale_range.1,
-                settings.scale_range.1 / settings.scale_range.0,
+            Interval::new(
+                settings.scale_range.min / settings.scale_range.max,
+                settings.scale_range.max / settings.scale_range.min,
             )
         } else {
             settings.scale_range
         },
-        angle_range: (lo, hi),
+        angle_range: Interval::new(lo, hi),
         distance,
         elevation,
         upper,
@@ -317,10 +315,10 @@ fn measure(
     settings: &TableSettings,
 ) -> Result<TableError, KinematicsError> {
     // A check grid half a step off the fit grid, so the figures are not fit residuals.
-    let (check, _) = samples(digit, g, settings, 0.5, Some(t.angle_range.0))?;
+    let (check, _) = samples(digit, g, settings, 0.5, Some(t.angle_range.min))?;
     let base = (
-        g.limits.base_flex_deg.0.to_radians(),
-        g.limits.base_flex_deg.1.to_radians(),
+        g.limits.base_flex_deg.min.to_radians(),
+        g.limits.base_flex_deg.max.to_radians(),
     );
     let mut e = TableError::default();
     let (mut n, mut sd, mut sa, mut sb, mut sp) = (0.0, 0.0, 0.0, 0.0, 0.0);
@@ -382,10 +380,10 @@ fn measure(
 /// degree 2, a safeguarded Newton iteration on the polynomial otherwise. Targets outside
 /// the table's reach are clamped to the nearer end of the range.
 #[must_use]
-pub fn invert_distance(d: &BivariatePoly, s: f64, r: f64, range: (f64, f64)) -> f64 {
+pub fn invert_distance(d: &BivariatePoly, s: f64, r: f64, range: Interval) -> f64 {
     let mut c = [0.0; 9];
     d.coefficients_in_y(s, &mut c[..=d.degree as usize]);
-    invert_poly(&c[..=d.degree as usize], r, range)
+    invert_poly(&c[..=d.degree as usize], r, range.into())
 }
 
 /// Root of `Σ c[k] θ^k = r` in `range` (see [`invert_distance`]).
@@ -469,8 +467,8 @@ pub struct RawDigitTable {
     pub fingerprint: u64,
     pub degree: u32,
     pub ratio_scale: bool,
-    pub scale_range: (f64, f64),
-    pub angle_range: (f64, f64),
+    pub scale_range: Interval,
+    pub angle_range: Interval,
     pub distance: &'static [f64],
     pub elevation: &'static [f64],
     pub upper: &'static [f64],
@@ -509,11 +507,11 @@ pub struct RawModelTables {
 fn embedded_all() -> &'static [(u32, DigitTable)] {
     static CELL: std::sync::OnceLock<Vec<(u32, DigitTable)>> = std::sync::OnceLock::new();
     CELL.get_or_init(|| {
-        #[cfg(feature = "embedded-tables")]
+        #[cfg(feature = "embedded")]
         let embedded: &[RawModelTables] = &crate::generated::EMBEDDED;
         // Without the feature (what `cargo xtask tables` builds, so that it never needs
         // the file it regenerates), every table is fit at run time.
-        #[cfg(not(feature = "embedded-tables"))]
+        #[cfg(not(feature = "embedded"))]
         let embedded: &[RawModelTables] = &[];
         embedded
             .iter()

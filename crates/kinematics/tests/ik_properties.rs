@@ -141,7 +141,7 @@ proptest! {
         // Keep the true base angle a few degrees inside its limits, so that the table's
         // elevation error cannot push the estimate into a clamp.
         let mut a = angles_in(&h, d, f, 4.0 * DEG, 0.0);
-        a.flex[1] = a.flex[1].max(t.angle_range.0);
+        a.flex[1] = a.flex[1].max(t.angle_range.min);
         a.flex[2] = h.chain(d).coupling() * a.flex[1];
         prop_assume!(abduction_defined(&h, d, &a));
         let p = tip(&h, &w, d, &a);

@@ -419,9 +419,9 @@ const LOW_QUANTILE: f64 = 0.002;
 fn relaxed(template: &DigitGeometry, thumb_like: bool) -> DigitGeometry {
     let mut g = *template;
     if thumb_like {
-        g.limits.base_flex_deg.0 -= LOWER_SLACK_DEG.0;
+        g.limits.base_flex_deg.min -= LOWER_SLACK_DEG.0;
     } else {
-        g.limits.mid_flex_deg.0 -= LOWER_SLACK_DEG.1;
+        g.limits.mid_flex_deg.min -= LOWER_SLACK_DEG.1;
     }
     g
 }

@@ -1,7 +1,9 @@
 //! The model written from the placement's fits: each digit's geometry and scales, and its
 //! link marker's place.
 
-use handpose_kinematics::{Attachment, Digit, DigitChain, DigitGeometry, HandModel, MarkerSet};
+use handpose_kinematics::{
+    Attachment, Digit, DigitChain, DigitGeometry, HandModel, Interval, MarkerSet,
+};
 
 use crate::functional::{self, ChainFit, FitReport};
 
@@ -92,10 +94,10 @@ const LIMIT_MARGIN_DEG: f64 = 3.0;
 /// the average hand's unless the fit observed the digit beyond them (see
 /// [`functional::LOWER_SLACK_DEG`]).
 fn observed_lower_limits(g: &mut DigitGeometry, d: Digit, observed_low: (f64, f64)) {
-    let set = |lim: &mut (f64, f64), observed: f64, slack: f64| {
+    let set = |lim: &mut Interval, observed: f64, slack: f64| {
         let want = observed.to_degrees() - LIMIT_MARGIN_DEG;
-        if want.is_finite() && want < lim.0 {
-            lim.0 = want.max(lim.0 - slack);
+        if want.is_finite() && want < lim.min {
+            lim.min = want.max(lim.min - slack);
         }
     };
     let slack = functional::LOWER_SLACK_DEG;
@@ -128,20 +130,20 @@ mod tests {
         assert_eq!(g.limits, avg.limits);
         // Observed 8° hyperextended: the limit 3° beyond it.
         let g = limits(Digit::Ring, (-5.0, -8.0));
-        assert!((g.limits.mid_flex_deg.0 - (-11.0)).abs() < 1e-9);
+        assert!((g.limits.mid_flex_deg.min - (-11.0)).abs() < 1e-9);
         assert_eq!(g.limits.base_flex_deg, avg.limits.base_flex_deg);
         // Far beyond: at most the slack below the average's.
         let g = limits(Digit::Ring, (-5.0, -60.0));
-        let floor = avg.limits.mid_flex_deg.0 - functional::LOWER_SLACK_DEG.1;
-        assert!((g.limits.mid_flex_deg.0 - floor).abs() < 1e-9);
+        let floor = avg.limits.mid_flex_deg.min - functional::LOWER_SLACK_DEG.1;
+        assert!((g.limits.mid_flex_deg.min - floor).abs() < 1e-9);
     }
 
     #[test]
     fn the_thumb_cmc_limit_moves_only_within_its_slack() {
         let avg = *HandModel::average_right().digits.get(Digit::Thumb);
         let g = limits(Digit::Thumb, (-70.0, -30.0));
-        let floor = avg.limits.base_flex_deg.0 - functional::LOWER_SLACK_DEG.0;
-        assert!(g.limits.base_flex_deg.0 >= floor - 1e-9);
+        let floor = avg.limits.base_flex_deg.min - functional::LOWER_SLACK_DEG.0;
+        assert!(g.limits.base_flex_deg.min >= floor - 1e-9);
         assert_eq!(g.limits.mid_flex_deg, avg.limits.mid_flex_deg);
     }
 }

@@ -15,7 +15,7 @@ pub fn model(json: bool, markerset: Option<&str>, side: Side) -> Result<()> {
     if let Some(spec) = markerset {
         let set = pipeline::resolve_markerset(Some(spec), &[]).map_err(|e| anyhow!(e))?;
         if json {
-            out(&format!("{}\n", serde_json::to_string_pretty(&set)?));
+            out(&handpose::io::markerset::to_json_string(&set));
         } else if let Some(b) = handpose::kinematics::BuiltinMarkerSet::from_name(spec) {
             // The shipped file, with the comments that say where each number comes from.
             out(b.ron());
@@ -35,7 +35,7 @@ pub fn model(json: bool, markerset: Option<&str>, side: Side) -> Result<()> {
     } else if side == Side::Right {
         out(handpose::kinematics::model::DEFAULT_MODEL_RON);
     } else {
-        out(&format!("{}\n", model.to_ron()));
+        out(&format!("{}\n", handpose::io::model_ron::to_string(&model)));
     }
     Ok(())
 }

@@ -2,9 +2,11 @@
 //! JSON files), owned here and converted by hand to and from kinematics' `HandModel` and
 //! `MarkerSet`: a field renamed in kinematics does not change a file. The field and variant
 //! names are the file format (`docs/model-json.md`); the golden file
-//! `tests/golden/model_average_right_lien7.json` pins them. Each type tells serde the
-//! kinematics name it expects, so error messages ("expected struct Digits") read as they did
-//! when the file was kinematics' serde form.
+//! `tests/golden/model_average_right_lien7.json` pins them. The same types, in RON syntax,
+//! are the model and marker-set RON files (io's `model_ron` and `markerset` modules). Each
+//! type carries the kinematics name as its serde name: RON writes struct names
+//! (`HandModel(...)`, `MarkerSet(...)`) and checks them, and error messages ("expected
+//! struct Digits") read as they did when the files were kinematics' serde form.
 
 use handpose_kinematics::markerset::Attachment;
 use handpose_kinematics::model::{DigitLimits, RestPosture, TipMarker};
@@ -15,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 /// Five values, one per digit, by name.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "struct Digits")]
+#[serde(rename = "Digits", expecting = "struct Digits")]
 pub(crate) struct PerDigit<T> {
     thumb: T,
     index: T,
@@ -57,14 +59,14 @@ impl<T> PerDigit<T> {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "enum Side")]
+#[serde(rename = "Side", expecting = "enum Side")]
 enum SideName {
     Right,
     Left,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "enum Digit")]
+#[serde(rename = "Digit", expecting = "enum Digit")]
 enum DigitName {
     Thumb,
     Index,
@@ -98,21 +100,21 @@ impl From<DigitName> for Digit {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "enum ScaleGroup")]
+#[serde(rename = "ScaleGroup", expecting = "enum ScaleGroup")]
 enum ScaleName {
     S1,
     S2,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "struct TipMarker")]
+#[serde(rename = "TipMarker", expecting = "struct TipMarker")]
 struct TipMarkerSection {
     along_fraction: f64,
     dorsal_mm: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "struct DigitLimits")]
+#[serde(rename = "DigitLimits", expecting = "struct DigitLimits")]
 struct LimitsSection {
     abd_deg: (f64, f64),
     base_flex_deg: (f64, f64),
@@ -120,7 +122,7 @@ struct LimitsSection {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "struct RestPosture")]
+#[serde(rename = "RestPosture", expecting = "struct RestPosture")]
 struct RestSection {
     abd: f64,
     base_flex: f64,
@@ -128,7 +130,7 @@ struct RestSection {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "struct DigitGeometry")]
+#[serde(rename = "DigitGeometry", expecting = "struct DigitGeometry")]
 struct GeometrySection {
     base_mm: (f64, f64, f64),
     rest_direction: (f64, f64, f64),
@@ -143,7 +145,7 @@ struct GeometrySection {
 
 /// `model`: the whole hand model, enough to rebuild it exactly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "struct HandModel")]
+#[serde(rename = "HandModel", expecting = "struct HandModel")]
 pub(crate) struct ModelSection {
     name: String,
     side: SideName,
@@ -165,9 +167,9 @@ impl From<&DigitGeometry> for GeometrySection {
                 dorsal_mm: g.tip_marker.dorsal_mm,
             },
             limits: LimitsSection {
-                abd_deg: g.limits.abd_deg,
-                base_flex_deg: g.limits.base_flex_deg,
-                mid_flex_deg: g.limits.mid_flex_deg,
+                abd_deg: g.limits.abd_deg.into(),
+                base_flex_deg: g.limits.base_flex_deg.into(),
+                mid_flex_deg: g.limits.mid_flex_deg.into(),
             },
             rest_deg: RestSection {
                 abd: g.rest_deg.abd,
@@ -195,9 +197,9 @@ impl From<GeometrySection> for DigitGeometry {
                 dorsal_mm: g.tip_marker.dorsal_mm,
             },
             limits: DigitLimits {
-                abd_deg: g.limits.abd_deg,
-                base_flex_deg: g.limits.base_flex_deg,
-                mid_flex_deg: g.limits.mid_flex_deg,
+                abd_deg: g.limits.abd_deg.into(),
+                base_flex_deg: g.limits.base_flex_deg.into(),
+                mid_flex_deg: g.limits.mid_flex_deg.into(),
             },
             rest_deg: RestPosture {
                 abd: g.rest_deg.abd,
@@ -243,7 +245,7 @@ impl From<ModelSection> for HandModel {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "enum Attachment")]
+#[serde(rename = "Attachment", expecting = "enum Attachment")]
 enum AttachmentSection {
     Palm {
         position_mm: (f64, f64, f64),
@@ -258,7 +260,7 @@ enum AttachmentSection {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "struct MarkerDef")]
+#[serde(rename = "MarkerDef", expecting = "struct MarkerDef")]
 struct MarkerSection {
     name: String,
     attach: AttachmentSection,
@@ -266,7 +268,7 @@ struct MarkerSection {
 
 /// `markerset`, and a marker-set JSON file: the set's name and its markers in order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(expecting = "struct MarkerSet")]
+#[serde(rename = "MarkerSet", expecting = "struct MarkerSet")]
 pub(crate) struct MarkerSetSection {
     name: String,
     markers: Vec<MarkerSection>,
