@@ -16,7 +16,7 @@
 //! | [`calibration`] | handpose-calibration | per-digit scale calibration (paper §3) | `calibration` |
 //! | [`tracking`] | handpose-tracking | the streaming [`Tracker`](tracking::Tracker) (paper §4) | `tracking` |
 //! | [`evaluate`] | handpose-evaluate | injected gaps with known truth: identification, gap error, baselines (`handpose evaluate`) | `evaluate` |
-//! | [`io`] | handpose-io | C3D, Qualisys TSV, TRC, CSV; result tables; model JSON; BVH | `io` |
+//! | [`io`] | handpose-io | C3D, Qualisys TSV, TRC, CSV; result tables; model JSON and RON, marker-set files; BVH | `io` |
 //! | [`plot`] | handpose-plot | fit-error, calibration and posture pictures (PNG, SVG) | `plot` |
 //! | [`pipeline`] | this crate | load → calibrate → track → write every output | `pipeline` |
 //!

@@ -49,7 +49,7 @@ pub use model_file::{
 };
 pub use outputs::{
     TRACK_FILES, filled_sequence, joint_table, marker_table, mot_table, posture_frames,
-    write_outputs, write_track_files,
+    write_outputs, write_track_files, write_track_outputs,
 };
 pub use plots::{calibration_plot, fit_error_plot, posture_views};
 pub use report::{chirality_warning, report};
@@ -107,13 +107,8 @@ pub enum PipelineError {
     #[error("offline filling: {0}")]
     Fill(#[from] handpose_fill::FillError),
     /// A plot could not be drawn (the message starts with the path).
-    #[error("{}: {why}", path.display())]
-    Plot {
-        /// The picture's path.
-        path: PathBuf,
-        /// What failed.
-        why: String,
-    },
+    #[error("{path}: {0}", path = .0.path().display())]
+    Plot(#[from] handpose_plot::PlotError),
 }
 
 impl PipelineError {
@@ -121,7 +116,8 @@ impl PipelineError {
     pub fn path(&self) -> Option<&Path> {
         match self {
             PipelineError::Io(e) => Some(e.path()),
-            PipelineError::File { path, .. } | PipelineError::Plot { path, .. } => Some(path),
+            PipelineError::File { path, .. } => Some(path),
+            PipelineError::Plot(e) => Some(e.path()),
             _ => None,
         }
     }

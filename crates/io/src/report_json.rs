@@ -7,7 +7,8 @@
 
 use std::path::Path;
 
-use serde::Serialize;
+use handpose_kinematics::{IkMode, Side};
+use serde::{Serialize, Serializer};
 
 use crate::atomic::write_atomically;
 use crate::error::IoError;
@@ -154,6 +155,16 @@ pub struct FitErrorReport {
     pub frames: usize,
 }
 
+/// `report.json`'s `hand`: [`Side::name`], so the file does not follow kinematics' names.
+fn side_name<S: Serializer>(side: &Side, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(side.name())
+}
+
+/// `report.json`'s `mode`: [`IkMode::name`].
+fn mode_name<S: Serializer>(mode: &IkMode, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(mode.name())
+}
+
 /// `report.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Report {
@@ -166,10 +177,12 @@ pub struct Report {
     pub markerset: MarkerSetChoice,
     /// Warnings about the inputs (printed on stderr too).
     pub warnings: Vec<String>,
-    /// `right` or `left`.
-    pub hand: String,
-    /// IK mode: `exact` or `paper`.
-    pub mode: String,
+    /// The hand, `right` or `left` in the file.
+    #[serde(serialize_with = "side_name")]
+    pub hand: Side,
+    /// The IK mode, `exact` or `paper` in the file.
+    #[serde(serialize_with = "mode_name")]
+    pub mode: IkMode,
     /// Whether the run was unlabeled.
     pub unlabeled: bool,
     /// Frames tracked.
@@ -246,6 +259,25 @@ mod tests {
         assert_eq!(s.count, 0);
         let s = Stat::of([1.0, 4.0, 1.0].into_iter());
         assert_eq!((s.mean, s.max, s.count), (2.0, 4.0, 3));
+    }
+
+    #[test]
+    fn hand_and_mode_are_written_by_name() {
+        let text = |f: &dyn Fn(&mut serde_json::Serializer<&mut Vec<u8>>)| {
+            let mut buf = Vec::new();
+            f(&mut serde_json::Serializer::new(&mut buf));
+            String::from_utf8(buf).unwrap()
+        };
+        assert_eq!(text(&|s| side_name(&Side::Left, s).unwrap()), r#""left""#);
+        assert_eq!(text(&|s| side_name(&Side::Right, s).unwrap()), r#""right""#);
+        assert_eq!(
+            text(&|s| mode_name(&IkMode::Paper, s).unwrap()),
+            r#""paper""#
+        );
+        assert_eq!(
+            text(&|s| mode_name(&IkMode::Exact, s).unwrap()),
+            r#""exact""#
+        );
     }
 
     #[test]

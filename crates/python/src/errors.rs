@@ -52,7 +52,7 @@ pub fn model(msg: impl Into<String>) -> PyErr {
 /// The exception class of a pipeline error (see the module docs).
 fn class_of(e: &PipelineError) -> fn(String) -> PyErr {
     match e {
-        PipelineError::Io(_) | PipelineError::File { .. } | PipelineError::Plot { .. } => {
+        PipelineError::Io(_) | PipelineError::File { .. } | PipelineError::Plot(_) => {
             FileError::new_err
         }
         PipelineError::Kinematics(_) => ModelError::new_err,

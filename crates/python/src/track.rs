@@ -408,22 +408,15 @@ impl Tracked {
             let m = self.markers.get();
             let filled = self.filled()?;
             let format = m.format.unwrap_or(Format::Csv);
-            let filled_name = format!("markers_filled.{}", format.extension());
             let mut report = self.report.clone();
-            handpose::io::atomic::write_dir_atomically(&dir, |stage| {
-                let dropped = handpose::io::write_marker_file(
-                    &stage.join(&filled_name),
-                    &filled,
-                    &m.file.metadata,
-                    &handpose::io::c3d::WriteOptions::default(),
-                )?;
-                report
-                    .warnings
-                    .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
-                let mut names = pipeline::write_track_files(stage, &self.tracked, &report)?;
-                names.push(filled_name.clone());
-                Ok(names)
-            })
+            pipeline::write_track_outputs(
+                &dir,
+                &self.tracked,
+                &mut report,
+                &filled,
+                &m.file.metadata,
+                format,
+            )
         })
         .map_err(|e| errors::at(Some(&dir), e))
     }

@@ -169,23 +169,9 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
         .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
         .map_err(|e| at(input, e))?;
     let format = Format::from_path(input).unwrap_or(Format::Csv);
-    let filled_name = format!("markers_filled.{}", format.extension());
+    pipeline::write_track_outputs(dir, &tracked, &mut report, &filled, &file.metadata, format)
+        .map_err(|e| at(dir, e))?;
     let c3d = handpose::io::c3d::WriteOptions::default();
-    handpose::io::atomic::write_dir_atomically(dir, |stage| {
-        let dropped = handpose::io::write_marker_file(
-            &stage.join(&filled_name),
-            &filled,
-            &file.metadata,
-            &c3d,
-        )?;
-        report
-            .warnings
-            .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
-        let mut names = pipeline::write_track_files(stage, &tracked, &report)?;
-        names.push(filled_name.clone());
-        Ok(names)
-    })
-    .map_err(|e| at(dir, e))?;
     if let Some(out) = &setup.markers_out {
         let mut dropped = Vec::new();
         handpose::io::atomic::write_file_staged(out, |p| {

@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 
 use handpose_io::report_json::Report;
 use handpose_io::tables::{JointTable, MarkerEstimate as TableEstimate, MarkerTable};
+use handpose_io::{Format, Metadata};
 use handpose_kinematics::{DOF_NAMES, Hand, Posture};
 use handpose_markers::MarkerSequence;
 use handpose_tracking::{MarkerStatus, PoseEstimate};
 
-use super::plots::{fit_error_plot, plot_err, posture_views};
+use super::plots::{fit_error_plot, posture_views};
 use super::{PipelineError, Tracked};
 
 /// The joint table (degrees, mm) of a run.
@@ -145,6 +146,36 @@ pub fn write_outputs(
     })
 }
 
+/// `handpose track`'s output directory (the Python package's `Tracked.write` is the same):
+/// the files of [`write_outputs`] and `markers_filled.<ext>`, the filled markers in the
+/// input's `format` with its `metadata`, all staged and moved into `dir` together. What the
+/// format cannot hold is added to `report.warnings` (prefixed with the file's name) before
+/// `report.json` is written. Returns the paths written.
+pub fn write_track_outputs(
+    dir: &Path,
+    tracked: &Tracked,
+    report: &mut Report,
+    filled: &MarkerSequence,
+    metadata: &Metadata,
+    format: Format,
+) -> Result<Vec<PathBuf>, PipelineError> {
+    let filled_name = format!("markers_filled.{}", format.extension());
+    handpose_io::atomic::write_dir_atomically(dir, |stage| {
+        let dropped = handpose_io::write_marker_file(
+            &stage.join(&filled_name),
+            filled,
+            metadata,
+            &handpose_io::c3d::WriteOptions::default(),
+        )?;
+        report
+            .warnings
+            .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
+        let mut names = write_track_files(stage, tracked, report)?;
+        names.push(filled_name.clone());
+        Ok(names)
+    })
+}
+
 /// Writes the files of [`write_outputs`] into `dir` (each whole or not at all, but not the
 /// set of them: use [`handpose_io::atomic::write_dir_atomically`] for that) and returns their names.
 pub fn write_track_files(
@@ -175,7 +206,7 @@ pub fn write_track_files(
                 tracked.rate_hz,
             )?),
             "fit_error.png" | "fit_error.svg" => fit_error_plot(&path, tracked, &title),
-            _ => handpose_plot::posture_views(&path, &views).map_err(plot_err),
+            _ => handpose_plot::posture_views(&path, &views).map_err(PipelineError::from),
         }
     };
     use rayon::prelude::*;

@@ -9,14 +9,6 @@ use handpose_tracking::{MarkerStatus, PoseEstimate};
 
 use super::{PipelineError, Tracked};
 
-/// A plot error as the pipeline reports it (the message starts with the path).
-pub(crate) fn plot_err(e: handpose_plot::PlotError) -> PipelineError {
-    PipelineError::Plot {
-        path: e.path().to_path_buf(),
-        why: e.to_string(),
-    }
-}
-
 /// Draws the paper's Fig. 8 kind of plot of a run: `e(j)` over time, frames with predicted
 /// markers shaded, the number of markers not observed below.
 pub fn fit_error_plot(path: &Path, tracked: &Tracked, title: &str) -> Result<(), PipelineError> {
@@ -24,7 +16,8 @@ pub fn fit_error_plot(path: &Path, tracked: &Tracked, title: &str) -> Result<(),
     let time: Vec<f64> = (0..est.len()).map(|k| k as f64 / tracked.rate_hz).collect();
     let fit: Vec<Option<f64>> = est.iter().map(|e| e.fit_error).collect();
     let unobserved: Vec<usize> = est.iter().map(PoseEstimate::unobserved_count).collect();
-    handpose_plot::fit_error_plot(path, &time, &fit, &unobserved, title).map_err(plot_err)
+    handpose_plot::fit_error_plot(path, &time, &fit, &unobserved, title)
+        .map_err(PipelineError::from)
 }
 
 /// The hand of each chosen frame for [`handpose_plot::posture_views`]: the fitted skeleton,
@@ -126,5 +119,5 @@ pub fn calibration_plot(
             )
         }
     };
-    r.map_err(plot_err)
+    r.map_err(PipelineError::from)
 }

@@ -143,8 +143,8 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             placement: Placement::Default,
         },
         warnings: Vec::new(),
-        hand: tracked.model.side.name().to_string(),
-        mode: tracked.mode.name().to_string(),
+        hand: tracked.model.side,
+        mode: tracked.mode,
         unlabeled: tracked.sources.is_some(),
         frames,
         rate_hz: tracked.rate_hz,
@@ -451,7 +451,7 @@ mod tests {
         let r = report(&t, &seq);
         assert!(r.identification.is_none());
         assert!(!r.unlabeled);
-        assert_eq!(r.mode, "exact");
+        assert_eq!(r.mode, IkMode::Exact);
         let (t, seq) = run(
             &[[P, P, None], [P, P, P]],
             vec![vec![0, 1], vec![1, 0, 2]],

@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::Path;
 
 use super::{
-    check_frame, check_rate, check_row, csv_err, csv_write_err, into_io, rate_from_times, reader,
+    check_frame, check_rate, check_row, csv_err, csv_write_err, rate_from_times, reader, write_file,
 };
 use crate::error::{IoError, ParseError, ParseErrorKind, WriteError, quote};
 use crate::text;
@@ -72,11 +72,7 @@ impl JointTable {
 
     /// Writes the table to `path` atomically.
     pub fn write_file(&self, path: &Path) -> Result<(), IoError> {
-        self.validate().map_err(|error| IoError::Write {
-            path: path.to_path_buf(),
-            error,
-        })?;
-        crate::atomic::write_atomically(path, |w| self.write(w).map_err(into_io))
+        write_file(path, || self.validate(), |w| self.write(w))
     }
 
     /// Parses a `joints.csv` (the rate is recovered from `time_s`; 100 Hz for one row).

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use super::{check_rate, csv_err, csv_write_err, into_io, rate_from_times, reader};
+use super::{check_rate, csv_err, csv_write_err, rate_from_times, reader, write_file};
 use crate::error::{IoError, ParseError, ParseErrorKind, WriteError, quote};
 use crate::text;
 
@@ -150,11 +150,7 @@ impl MarkerTable {
 
     /// Writes the table to `path` atomically.
     pub fn write_file(&self, path: &Path) -> Result<(), IoError> {
-        self.validate().map_err(|error| IoError::Write {
-            path: path.to_path_buf(),
-            error,
-        })?;
-        crate::atomic::write_atomically(path, |w| self.write(w).map_err(into_io))
+        write_file(path, || self.validate(), |w| self.write(w))
     }
 
     /// Parses a `markers.csv`: frames in order, frame 0 naming every marker,

@@ -12,7 +12,10 @@
 //!   frame and marker, status `observed`, `predicted` or `missing` (x, y, z
 //!   empty).
 
-use crate::error::{ParseError, ParseErrorKind, WriteError, quote};
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::{IoError, ParseError, ParseErrorKind, WriteError, quote};
 
 mod joints;
 mod markers;
@@ -21,6 +24,20 @@ mod tests;
 
 pub use joints::JointTable;
 pub use markers::{MARKERS_HEADER, MarkerEstimate, MarkerStatus, MarkerTable};
+
+/// A table's `write_file`: `validate`, then `write` into `path` atomically (the file is
+/// whole or not there), a refusal of `validate` reported with the path.
+pub(super) fn write_file(
+    path: &Path,
+    validate: impl FnOnce() -> Result<(), WriteError>,
+    write: impl FnOnce(&mut dyn Write) -> Result<(), WriteError>,
+) -> Result<(), IoError> {
+    validate().map_err(|error| IoError::Write {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    crate::atomic::write_atomically(path, |w| write(w).map_err(into_io))
+}
 
 pub(super) fn check_rate(rate: f64) -> Result<(), WriteError> {
     if rate.is_finite() && rate > 0.0 {
@@ -57,7 +74,7 @@ pub(super) fn csv_write_err(e: csv::Error) -> WriteError {
     }
 }
 
-pub(super) fn into_io(e: WriteError) -> std::io::Error {
+fn into_io(e: WriteError) -> std::io::Error {
     match e {
         WriteError::Io(e) => e,
         other => std::io::Error::other(other.to_string()),
