@@ -15,7 +15,8 @@
 //! learned enough and the marker's last sighting was in a frame with a fitted wrist): on
 //! the real recording with injected gaps (seeds 0–9) it gave 0.76 mm at 100 Hz and 2.99 mm
 //! at 10 Hz alone, and every inverse-variance blend with the other two sources tried was
-//! worse (0.80–0.83 mm at 100 Hz). Otherwise the sources are blended by inverse variance,
+//! worse (0.80–0.83 mm at 100 Hz). While it has learned from few frames it is shrunk
+//! towards the blend of the other two ([`young_weight`]). Otherwise the sources are blended by inverse variance,
 //! each source's nominal variance growing with the time the marker has been hidden `t` —
 //! own path `σ_P² = P0 + σ_v² · τ(t)² + K_PATH · t³` (the noise of its velocity `σ_v²`
 //! over the damped horizon `τ(t)`, and a random walk in acceleration), model
@@ -69,6 +70,7 @@ const SCALE_RANGE: (f64, f64) = (0.05, 100.0);
 pub(crate) struct JudgeScratch {
     palm: Vec<Option<DVec3>>,
     subject: Vec<Option<(DVec3, f64)>>,
+    trained: Vec<f64>,
 }
 
 /// The three sources' predictions of hidden marker `i` with their nominal variances per
@@ -95,6 +97,21 @@ fn sources(
         Some((model + t.offset, M0 + K_MODEL * gap)),
         subject,
     ]
+}
+
+/// Training frames at which the corrected regression and the blend of the model and the
+/// own path weigh equally (see [`young_weight`]). On the real recording with injected gaps
+/// (seeds 0–9, the regression on the neighbouring digits) at 10 Hz: none 2.13 mm, 5 frames
+/// 2.06, 10 2.05, 30 2.48; at 100 Hz no change (the regression has its frames within
+/// 0.1 s).
+const YOUNG_FRAMES: f64 = 10.0;
+
+/// The weight of the corrected regression learned from `trained` frames against the blend
+/// of the model and the own path, `n / (n + YOUNG_FRAMES)`: a regression fit to a few
+/// frames is shrunk towards what the kinematics and the marker's path say.
+fn young_weight(trained: f64) -> f64 {
+    let n = trained.max(0.0);
+    n / (n + YOUNG_FRAMES)
 }
 
 /// Index of the subject regression in [`SOURCES`] order.
@@ -147,6 +164,8 @@ pub(crate) fn predict_hidden(
         return;
     }
     st.subject.predict(cache, obs_palm, subject);
+    tmp.trained.clear();
+    tmp.trained.extend_from_slice(&cache.trained);
     for i in 0..n {
         if obs_palm[i].is_some() || !matches!(c.kinds[i], Kind::Digit(..)) {
             continue;
@@ -166,8 +185,14 @@ pub(crate) fn predict_hidden(
         let p = match (offset, srcs[SUBJECT]) {
             // The regression corrected by its last-sighting error carries the prediction
             // whenever it exists: on the real recording with injected gaps it beat every
-            // blend with the other two (docs/results.md, issue #11).
-            (Some(_), Some((p, _))) => p,
+            // blend with the other two (docs/results.md, issue #11), once it has learned
+            // from more than a few frames.
+            (Some(_), Some((p, _))) => {
+                let a = young_weight(tmp.trained[i]);
+                let mut rest = srcs;
+                rest[SUBJECT] = None;
+                a * p + (1.0 - a) * blend(&rest, &st.source_scale)
+            }
             _ => blend(&srcs, &st.source_scale),
         };
         if p.is_finite() {
@@ -186,7 +211,7 @@ fn last_sighting_offset(
     tmp: &mut JudgeScratch,
 ) -> Option<DVec3> {
     let seen = st.last_palm.get(i).copied().flatten()?;
-    let JudgeScratch { palm, subject } = tmp;
+    let JudgeScratch { palm, subject, .. } = tmp;
     palm.clear();
     palm.extend_from_slice(&st.last_palm);
     palm[i] = None;
@@ -220,7 +245,7 @@ pub(crate) fn judge_sources(
         else {
             continue;
         };
-        let JudgeScratch { palm, subject } = tmp;
+        let JudgeScratch { palm, subject, .. } = tmp;
         palm.clear();
         palm.extend_from_slice(obs_palm);
         palm[i] = None;
@@ -281,5 +306,19 @@ fn model_without(
 pub(crate) fn update_scales(scale: &mut [f64; SOURCES], judged: &[(usize, f64)]) {
     for &(k, ratio) in judged {
         scale[k] = (scale[k] + SCALE_GAIN * (ratio - scale[k])).clamp(SCALE_RANGE.0, SCALE_RANGE.1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_young_regression_is_shrunk_and_a_trained_one_carries() {
+        assert_eq!(young_weight(0.0), 0.0);
+        assert!((young_weight(YOUNG_FRAMES) - 0.5).abs() < 1e-12);
+        assert!(young_weight(100.0 * YOUNG_FRAMES) > 0.99);
+        let w: Vec<f64> = (0..50).map(|k| young_weight(f64::from(k))).collect();
+        assert!(w.windows(2).all(|p| p[0] < p[1] && p[1] < 1.0));
     }
 }

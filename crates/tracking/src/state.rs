@@ -185,7 +185,13 @@ impl State {
         let digit_markers = (0..c.len())
             .filter(|&i| matches!(c.kinds[i], Kind::Digit(..)))
             .collect();
-        let mut subject = SubjectModel::new(digit_markers);
+        let digit_of = (0..c.len())
+            .filter_map(|i| match c.kinds[i] {
+                Kind::Digit(d, _) => Some(d.index()),
+                Kind::Palm(_) => None,
+            })
+            .collect();
+        let mut subject = SubjectModel::new(digit_markers, digit_of);
         if fit.source == WristSource::Rigid {
             subject.learn(fit.obs_palm);
         }

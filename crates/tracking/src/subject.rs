@@ -3,7 +3,7 @@
 //! moments (count, sum, sum of products) of the digit markers' palm-frame positions are
 //! accumulated per *pattern* of hidden markers (every digit marker seen, or one or a few
 //! hidden). A hidden marker `h` is predicted by ridge regression on the markers `V` seen in
-//! the frame, `x̂_h = μ_h + C_hV (C_VV + λI)⁻¹ (x_V − μ_V)`, with the moments of every
+//! the frame on its own and the neighbouring digits ([`DIGIT_REACH`]), `x̂_h = μ_h + C_hV (C_VV + λI)⁻¹ (x_V − μ_V)`, with the moments of every
 //! frame in which `h` and all of `V` were seen (the patterns that hide none of them) — as
 //! the causal ridge baseline of `handpose evaluate` does, and in the spirit of the PCA gap
 //! filling of Gløersen & Federolf 2016, but streaming: a posture in which some marker is
@@ -26,6 +26,15 @@ const RIDGE_MM2: f64 = 0.1;
 /// young regression corrected at the last sighting still beats the blend of the model and
 /// the own path it falls back on (docs/results.md, issue #11).
 const FRAMES_BELOW_INPUTS: f64 = 20.0;
+
+/// A hidden marker is regressed on the seen markers of its own digit and of the digits
+/// at most this far from it in the order thumb, index, middle, ring, little (the
+/// neighbours). On the real recording with injected gaps at 10 Hz (seeds 0–9, labeled)
+/// every digit as input gave 2.42 mm, the neighbours 2.13, the next but one too 2.25 and
+/// the own digit alone 3.91; at 100 Hz all within 0.002 mm. With 600 frames (10 Hz, 60 s)
+/// the 27 coordinates of every other marker are more than the frames can fit well; the
+/// neighbours carry nearly all of what the others know (docs/results.md, issue #11).
+const DIGIT_REACH: usize = 1;
 
 /// A cached regression in continued use (a marker staying hidden) is refit once this many
 /// more of its training frames have been accumulated (or their count has grown by a
@@ -69,6 +78,8 @@ struct Fit {
 pub(crate) struct SubjectModel {
     /// The set's digit markers this model covers (at most 64).
     markers: Vec<usize>,
+    /// Each covered marker's digit index.
+    digit: Vec<usize>,
     /// Per mask of hidden markers (positions in `markers`), its frames' moments.
     patterns: BTreeMap<u64, Moments>,
     /// Frames offered to [`SubjectModel::learn`] (learned or not): the model's clock.
@@ -84,16 +95,22 @@ pub(crate) struct SubjectCache {
     fits: BTreeMap<(u64, usize), Option<Fit>>,
     /// Scratch of a prediction: the inputs, centred.
     xv: Vec<f64>,
+    /// Per set marker predicted by the last [`SubjectModel::predict`]: its training frames.
+    pub(crate) trained: Vec<f64>,
 }
 
 impl SubjectModel {
-    /// A model of `markers` (indices into the set), with nothing learned.
-    pub(crate) fn new(markers: Vec<usize>) -> SubjectModel {
+    /// A model of `markers` (indices into the set) on the digits `digit` (one index per
+    /// marker, 0 thumb … 4 little), with nothing learned.
+    pub(crate) fn new(markers: Vec<usize>, digit: Vec<usize>) -> SubjectModel {
         let mut markers = markers;
         markers.truncate(64);
+        let mut digit = digit;
+        digit.resize(markers.len(), 0);
         let d = 3 * markers.len();
         SubjectModel {
             markers,
+            digit,
             patterns: BTreeMap::new(),
             frames: 0,
             x: DVector::zeros(d),
@@ -150,17 +167,28 @@ impl SubjectModel {
         palm: &[Option<DVec3>],
         out: &mut [Option<(DVec3, f64)>],
     ) {
-        let mut mask = 0u64;
+        let mut seen = 0u64;
         for (k, &i) in self.markers.iter().enumerate() {
             if palm[i].is_some() {
-                mask |= 1 << k;
+                seen |= 1 << k;
             }
         }
-        if mask == 0 {
+        cache.trained.clear();
+        cache.trained.resize(palm.len(), 0.0);
+        if seen == 0 {
             return;
         }
         for (h, &i) in self.markers.iter().enumerate() {
-            if mask & (1 << h) != 0 {
+            if seen & (1 << h) != 0 {
+                continue;
+            }
+            let mut mask = 0u64;
+            for k in 0..self.markers.len() {
+                if seen & (1 << k) != 0 && self.digit[k].abs_diff(self.digit[h]) <= DIGIT_REACH {
+                    mask |= 1 << k;
+                }
+            }
+            if mask == 0 {
                 continue;
             }
             let have = self.frames_seeing(mask | 1 << h);
@@ -199,6 +227,7 @@ impl SubjectModel {
                 y.z += fit.beta[(r, 2)] * dx;
             }
             if y.is_finite() {
+                cache.trained[i] = fit.at;
                 out[i] = Some((y, fit.var));
             }
         }
@@ -286,7 +315,7 @@ mod tests {
 
     #[test]
     fn a_linear_relation_is_learned_and_predicts_the_hidden_marker() {
-        let mut m = SubjectModel::new(vec![0, 1, 2, 3]);
+        let mut m = SubjectModel::new(vec![0, 1, 2, 3], vec![0; 4]);
         let mut cache = SubjectCache::default();
         let mut out = vec![None; 4];
         let mut probe = frame(500);
@@ -315,7 +344,7 @@ mod tests {
     fn frames_with_a_marker_always_hidden_still_teach_the_others() {
         // Marker 2 is never seen; marker 3 = marker 0 + marker 1 − c must be learned from
         // those frames alone (a model of complete frames would never predict).
-        let mut m = SubjectModel::new(vec![0, 1, 2, 3]);
+        let mut m = SubjectModel::new(vec![0, 1, 2, 3], vec![0; 4]);
         let mut cache = SubjectCache::default();
         let hide = |k: usize| {
             let mut f = frame(k);
@@ -339,5 +368,32 @@ mod tests {
             (p - truth).length() < 4.0 * (3.0 * var).sqrt(),
             "{p} vs {truth}, var {var}"
         );
+    }
+
+    #[test]
+    fn markers_beyond_the_neighbouring_digits_are_no_input() {
+        // Marker 3 on digit 2 depends on marker 0 (digit 0, two away) too: with it out of
+        // reach, moving marker 0 in the probe does not move the prediction, and moving
+        // marker 2 (digit 1, a neighbour) does.
+        let mut m = SubjectModel::new(vec![0, 1, 2, 3], vec![0, 2, 1, 2]);
+        let mut cache = SubjectCache::default();
+        for k in 0..400 {
+            m.learn(&frame(k));
+        }
+        let mut probe = frame(500);
+        probe[3] = None;
+        let predict = |cache: &mut SubjectCache, probe: &[Option<DVec3>]| {
+            let mut out = vec![None; 4];
+            m.predict(cache, probe, &mut out);
+            out[3].expect("a prediction").0
+        };
+        let p = predict(&mut cache, &probe);
+        assert_eq!(cache.trained[3], m.frames_seeing(0b1110));
+        let mut far = probe.clone();
+        far[0] = far[0].map(|p| p + DVec3::splat(50.0));
+        assert_eq!(predict(&mut cache, &far), p);
+        let mut near = probe.clone();
+        near[2] = near[2].map(|p| p + DVec3::splat(50.0));
+        assert!((predict(&mut cache, &near) - p).length() > 1.0);
     }
 }
