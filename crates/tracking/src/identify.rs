@@ -22,15 +22,18 @@ pub(crate) struct IdentifyScratch {
     pub(crate) world_pts: Vec<DVec3>,
 }
 
-/// Identifies `points` against the predictions at `digits`, in the palm frame `wrist_seen`
-/// for markers seen in the last frame and `wrist_hidden` for the others. Reads the marker
-/// tracks of `st`; writes per marker the index of its point (or `None`) into `out`.
+/// Identifies `points` against the predictions at `digits` in the palm frame `wrist` (the
+/// predicted wrist, or in the second pass the wrist re-fit to the first pass's palm
+/// markers, for every marker: predicting the markers seen in the last frame in the
+/// predicted wrist while the hidden ones are in the re-fit one let a hidden marker take a
+/// tracked neighbour's point whenever the wrist moved, 55 → 22 wrong labels on seeds 0–9 of
+/// the real recording at 10 Hz). Reads the marker tracks of `st`; writes per marker the
+/// index of its point (or `None`) into `out`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn identify(
     c: &Compiled,
     st: &State,
-    wrist_seen: &WristPose,
-    wrist_hidden: &WristPose,
+    wrist: &WristPose,
     digits: &[DigitAngles; 5],
     now: f64,
     points: &[[f64; 3]],
@@ -40,15 +43,7 @@ pub(crate) fn identify(
     let n = c.len();
     let m = points.len();
     let cfg = &c.config.params;
-    predict_world(
-        c,
-        st,
-        wrist_seen,
-        wrist_hidden,
-        digits,
-        now,
-        &mut s.pred_world,
-    );
+    predict_world(c, st, wrist, digits, now, &mut s.pred_world);
     fill_costs(c, st, points, &s.pred_world, &mut s.costs);
     let gate = cfg.gate_mm;
     let ghost_cost = cfg.ghost_cost_mm;
@@ -100,12 +95,11 @@ pub(crate) fn identify(
 /// Every marker's predicted world position for the identification into `out`: a marker
 /// seen in the last frame on its own world track (within
 /// [`TrackerParams::world_track_max_interval_s`](crate::TrackerParams::world_track_max_interval_s)), else the model at
-/// `digits` in the palm frame `wrist_seen` (seen last frame) or `wrist_hidden` (hidden).
+/// `digits` in the palm frame `wrist`.
 fn predict_world(
     c: &Compiled,
     st: &State,
-    wrist_seen: &WristPose,
-    wrist_hidden: &WristPose,
+    wrist: &WristPose,
     digits: &[DigitAngles; 5],
     now: f64,
     out: &mut Vec<DVec3>,
@@ -115,10 +109,8 @@ fn predict_world(
     for (i, t) in st.markers.iter().enumerate() {
         let p = if t.seen && now - st.time <= cfg.world_track_max_interval_s {
             t.world[1] + t.vel * (now - st.time)
-        } else if t.seen {
-            c.predicted_world(i, wrist_seen, digits, t.offset)
         } else {
-            c.predicted_world(i, wrist_hidden, digits, t.offset)
+            c.predicted_world(i, wrist, digits, t.offset)
         };
         out.push(p);
     }

@@ -335,7 +335,6 @@ fn identify_frame(
         c,
         st,
         &pred.wrist,
-        &pred.wrist,
         &pred.digits,
         time_s,
         points,
@@ -351,17 +350,7 @@ fn identify_frame(
         && let Some(w) = refit_wrist(c, &pred, points, point_of, s)
     {
         wrist = w;
-        identify(
-            c,
-            st,
-            &pred.wrist,
-            &w,
-            &pred.digits,
-            time_s,
-            points,
-            s,
-            point_of,
-        );
+        identify(c, st, &w, &pred.digits, time_s, points, s, point_of);
     }
     let frame = Frame {
         wrist: &wrist,

@@ -86,10 +86,12 @@ pub(crate) fn verify(
         if r <= STUCK_MM {
             continue;
         }
+        // A marker hidden in the last frame (the reappearing one) before a tracked one.
         let model_dist = |i: usize| {
             point_of[i].map_or(f64::NEG_INFINITY, |j| {
                 let p = c.predicted_world(i, f.wrist, f.digits, st.markers[i].offset);
-                (DVec3::from_array(f.points[j]) - p).length()
+                let d = (DVec3::from_array(f.points[j]) - p).length();
+                if st.markers[i].seen { d } else { d + 1e6 }
             })
         };
         let worst = c.digit_markers[d.index()]
@@ -126,8 +128,10 @@ pub(crate) fn verify(
             }
             // ... and that is at least as close to its prediction: a chain that fits worse
             // than another (the ring chain of the real recording) keeps its own tip.
+            // A marker tracked in the last frame that lost its point to this one may take
+            // it back whatever the distances.
             let to = |m: usize| (DVec3::from_array(f.points[j]) - f.predicted[m]).length();
-            if to(k) > to(i) {
+            if !st.markers[k].seen && to(k) > to(i) {
                 continue;
             }
             if let Some(rk) = residual(c, st, f, e, Some((k, j)), point_of, &palm, &mut s.pts)
