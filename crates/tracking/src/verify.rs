@@ -6,9 +6,13 @@
 //! whose loss costs less (the one that was hidden before, or the one farther from its
 //! prediction) gives its point up — unless its tip would fit a point no marker took near
 //! the tip's prediction, which it then takes instead (a tip that jumped to a neighbour's
-//! reappearing point). A reappearing marker whose chain does not hold its point gives it to
-//! a hidden marker of another digit whose chain holds it clearly better and whose
-//! prediction the point is no farther from. Then each hidden marker of a digit with another marker
+//! reappearing point), or would hold its link markers with the tip hidden at its prediction
+//! when the tip's point is more than [`TIP_JUMP_MM`] from it (a tip that took a
+//! neighbour's point as its own went out of view); above [`STUCK_MM`] the reappearing
+//! marker gives its point up before a tracked one. A reappearing marker whose chain does
+//! not hold its point gives it to a hidden marker of another digit whose chain holds it
+//! clearly better and whose prediction the point is no farther from, or to a marker of
+//! another digit that was tracked in the last frame and lost its point to it. Then each hidden marker of a digit with another marker
 //! identified may take a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //! prediction, if the chain residual with it is below [`CONSISTENT_MM`] (the point that
 //! fits best): a marker whose prediction drifted while hidden is found again in the frame
@@ -36,6 +40,9 @@ pub const DROP_MM: f64 = 20.0;
 pub const STUCK_MM: f64 = 25.0;
 /// Chain residual (mm) below which a point may be given to a hidden marker.
 pub const CONSISTENT_MM: f64 = 6.0;
+/// Distance (mm) from its prediction beyond which a tracked tip's point is questioned when
+/// its digit's chain does not hold it.
+pub const TIP_JUMP_MM: f64 = 15.0;
 /// Largest distance (mm) from its prediction at which a hidden marker is found again.
 pub const REACQUIRE_GATE_MM: f64 = 80.0;
 
@@ -81,6 +88,9 @@ pub(crate) fn verify(
             continue;
         };
         if r > SUSPECT_MM && repair_tip(c, st, f, d, r, point_of, s, events, &palm) {
+            continue;
+        }
+        if r > SUSPECT_MM && drop_jumped_tip(c, st, f, d, r, point_of, s, events, &palm) {
             continue;
         }
         if r <= STUCK_MM {
@@ -153,6 +163,42 @@ pub(crate) fn verify(
         }
     }
     reacquire(c, st, f, point_of, s, events, &palm);
+}
+
+/// Digit `d`'s chain does not hold its points (residual `r` above [`SUSPECT_MM`]) and its
+/// tip took a point more than [`TIP_JUMP_MM`] from its prediction, while at its prediction
+/// the chain would hold the link markers' points (residual below [`CONSISTENT_MM`] and half
+/// of `r`): of the two hypotheses (the tip at the point, the tip hidden where predicted)
+/// the model prefers the second — the tip took a neighbour's point as its own went out of
+/// view — and the tip gives the point up. Returns whether it did.
+#[allow(clippy::too_many_arguments)]
+fn drop_jumped_tip(
+    c: &Compiled,
+    st: &State,
+    f: &Frame<'_>,
+    d: Digit,
+    r: f64,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+    palm: &impl Fn(usize) -> DVec3,
+) -> bool {
+    let Some(tip) = c.tip[d.index()] else {
+        return false;
+    };
+    let Some(j) = point_of[tip] else { return false };
+    if (DVec3::from_array(f.points[j]) - f.predicted[tip]).length() <= TIP_JUMP_MM {
+        return false;
+    }
+    let at = c.hand.world_to_palm(f.wrist, f.predicted[tip]) - st.markers[tip].offset;
+    let point = |i: usize| point_of[i];
+    let held = residual_at(c, st, f, d, at, &point, palm, &mut s.pts)
+        .is_some_and(|rp| rp < CONSISTENT_MM && rp < 0.5 * r);
+    if held {
+        point_of[tip] = None;
+        events.push(Event::Reidentified { marker: tip });
+    }
+    held
 }
 
 /// Digit `d`'s chain does not hold its points (residual `r` above [`SUSPECT_MM`]) but would
@@ -272,13 +318,30 @@ fn residual(
     palm: &impl Fn(usize) -> DVec3,
     pts: &mut Vec<(DigitPoint, DVec3)>,
 ) -> Option<f64> {
-    let di = d.index();
-    let tip = c.tip[di]?;
+    let tip = c.tip[d.index()]?;
     let point = |i: usize| match extra {
         Some((e, j)) if e == i => Some(j),
         _ => point_of[i],
     };
     let tip_target = palm(point(tip)?) - st.markers[tip].offset;
+    residual_at(c, st, f, d, tip_target, &point, palm, pts)
+}
+
+/// The chain residual of digit `d` with its tip at `tip_target` (right-hand palm frame,
+/// without offset) and its link markers at their points (`point`).
+#[allow(clippy::too_many_arguments)]
+fn residual_at(
+    c: &Compiled,
+    st: &State,
+    f: &Frame<'_>,
+    d: Digit,
+    tip_target: DVec3,
+    point: &impl Fn(usize) -> Option<usize>,
+    palm: &impl Fn(usize) -> DVec3,
+    pts: &mut Vec<(DigitPoint, DVec3)>,
+) -> Option<f64> {
+    let di = d.index();
+    let tip = c.tip[di]?;
     pts.clear();
     pts.push((DigitPoint::Tip, tip_target));
     for &i in &c.digit_markers[di] {
