@@ -59,6 +59,9 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "power" => p.combine_power = v.parse().map_err(|e| bad(&e))?,
             "radius" => p.cv_radius_s = v.parse().map_err(|e| bad(&e))?,
             "everydigit" => p.every_fit_in_digit_frame = v.parse().map_err(|e| bad(&e))?,
+            "passes" => p.passes = v.parse().map_err(|e| bad(&e))?,
+            "decay" => p.end_decay_s = v.parse().map_err(|e| bad(&e))?,
+            "dinputs" => p.digit_inputs = v.parse().map_err(|e| bad(&e))?,
             "digit" => p.digit_frame_max_rms_mm = v.parse().map_err(|e| bad(&e))?,
             "end" => {
                 p.end_correction = match v {

@@ -3,7 +3,7 @@
 
 use std::fmt::{self, Display};
 
-use handpose_fill::{Filler, Method, Prediction, digit_numbers, split_markers};
+use handpose_fill::{Method, Prediction, digit_numbers, fill_gaps, split_markers};
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_markers::MarkerSequence;
@@ -133,9 +133,15 @@ fn offline(
         .into_iter()
         .filter(|&i| columns[i].is_some())
         .collect();
-    let filler = Filler::new(&corrupted, rate, &palm, &fingers, opts.fill.clone())
-        .with_digits(&digit_numbers(set));
-    let fills: Vec<Option<Prediction>> = gaps.iter().map(|g| filler.fill_gap(g)).collect();
+    let fills = fill_gaps(
+        &corrupted,
+        rate,
+        &palm,
+        &fingers,
+        &digit_numbers(set),
+        &opts.fill,
+        &gaps,
+    );
     let ours: Predictions = gaps
         .iter()
         .zip(&fills)

@@ -174,6 +174,55 @@ pub fn set_samples(
     (columns, samples)
 }
 
+/// The fills of `gaps` of `samples[frame][marker]` (marker-set order) at `rate_hz`:
+/// `palm` the palm markers, `fingers` the digit markers present, `digit_of` each marker's
+/// digit ([`digit_numbers`]). One [`Filler`] per pass ([`FillParams::passes`]): each after
+/// the first refills each gap during which another marker was missing, reading the previous
+/// pass's fills of the other gaps as inputs (the gap's own marker stays hidden). `None`: nothing could
+/// predict the gap.
+pub fn fill_gaps(
+    samples: &[Vec<Option<DVec3>>],
+    rate_hz: f64,
+    palm: &[usize],
+    fingers: &[usize],
+    digit_of: &[Option<usize>],
+    params: &FillParams,
+    gaps: &[Gap],
+) -> Vec<Option<Prediction>> {
+    let first = Filler::new(samples, rate_hz, palm, fingers, params.clone()).with_digits(digit_of);
+    let mut fills: Vec<Option<Prediction>> = gaps.iter().map(|g| first.fill_gap(g)).collect();
+    for _ in 1..params.passes {
+        let mut support = samples.to_vec();
+        for (g, f) in gaps.iter().zip(&fills) {
+            for (k, p) in g.frames().zip(f.iter().flat_map(|f| &f.positions)) {
+                if p.is_finite() {
+                    support[k][g.marker] = Some(*p);
+                }
+            }
+        }
+        let crowded = |g: &Gap| {
+            g.frames().any(|k| {
+                (0..samples[k].len()).any(|m| m != g.marker && samples[k][m] != support[k][m])
+            })
+        };
+        if !gaps.iter().any(crowded) {
+            break;
+        }
+        let next = Filler::with_support(samples, &support, rate_hz, palm, fingers, params.clone())
+            .with_digits(digit_of);
+        let refilled: Vec<Option<Prediction>> = gaps
+            .iter()
+            .zip(&fills)
+            .map(|(g, f)| match crowded(g) {
+                true => next.fill_gap(g).or_else(|| f.clone()),
+                false => f.clone(),
+            })
+            .collect();
+        fills = refilled;
+    }
+    fills
+}
+
 /// Fills every gap of the markers of `set` in `seq` (matched by name) up to
 /// [`FillParams::max_gap_s`], from both sides (see the crate documentation). Observed
 /// samples and markers outside the set are untouched; every filled sample is flagged
@@ -193,12 +242,29 @@ pub fn fill(
         .into_iter()
         .filter(|&i| columns[i].is_some())
         .collect();
-    let filler = Filler::new(&samples, seq.rate_hz(), &palm, &present, params.clone())
-        .with_digits(&digit_numbers(set));
     let max_len = (params.max_gap_s * seq.rate_hz()).round();
+    let all: Vec<Gap> = find_gaps(&samples, set.markers.len())
+        .into_iter()
+        .filter(|g| columns[g.marker].is_some())
+        .collect();
+    let short: Vec<Gap> = all
+        .iter()
+        .copied()
+        .filter(|g| g.len as f64 <= max_len)
+        .collect();
+    let fills = fill_gaps(
+        &samples,
+        seq.rate_hz(),
+        &palm,
+        &present,
+        &digit_numbers(set),
+        params,
+        &short,
+    );
+    let mut fills = short.iter().zip(fills);
     let mut out = seq.clone();
     let mut gaps = Vec::new();
-    for gap in find_gaps(&samples, set.markers.len()) {
+    for gap in all {
         let Some(col) = columns[gap.marker] else {
             continue;
         };
@@ -213,7 +279,8 @@ pub fn fill(
         if gap.len as f64 > max_len {
             report.reason = Some(format!("longer than the maximum gap ({} frames)", max_len));
         } else {
-            match filler.fill_gap(&gap) {
+            let fill = fills.next().and_then(|(g, f)| f.filter(|_| *g == gap));
+            match fill {
                 Some(p) => {
                     for (k, pos) in gap.frames().zip(&p.positions) {
                         if pos.is_finite() {

@@ -110,6 +110,20 @@ pub struct FillParams {
     pub local_min_frames: f64,
     /// How the regression's residual at the gap's ends is carried across it.
     pub end_correction: EndCorrection,
+    /// With [`EndCorrection::Linear`]: the residual's correlation time, s (0: none, the
+    /// straight line). Each end's residual then decays into the gap as the mean of an
+    /// Ornstein–Uhlenbeck bridge, `r(t) = (r_a sinh((b − t)/τ) + r_b sinh((t − a)/τ)) /
+    /// sinh((b − a)/τ)`: far from both ends the fill falls back to the regression.
+    pub end_decay_s: f64,
+    /// Passes over the gaps (1–4): in each after the first, every gap during which another
+    /// marker of the set was missing is filled again with the previous pass's fills of the
+    /// other gaps as inputs
+    /// ([`Filler::with_support`](crate::Filler::with_support)), so a digit hidden with its
+    /// neighbour still has them.
+    pub passes: usize,
+    /// The regressions' inputs also enter in their digit frames (where the input's phalanx
+    /// marker is an input too).
+    pub digit_inputs: bool,
     /// One method for every gap, or `None`: per gap the method that best reproduces
     /// [`FillParams::cv_windows`] observed stretches of the same length nearby.
     pub method: Option<Method>,
@@ -146,6 +160,9 @@ impl Default for FillParams {
             local_s: 0.5,
             local_min_frames: 0.0,
             end_correction: EndCorrection::Linear,
+            end_decay_s: 0.6,
+            digit_inputs: false,
+            passes: 3,
             method: None,
             cv_windows: 4,
             cv_radius_s: 10.0,
@@ -189,6 +206,18 @@ impl FillParams {
             return Err(format!(
                 "the cross-validation radius must be >= 0 s, got {}",
                 self.cv_radius_s
+            ));
+        }
+        if !(self.end_decay_s >= 0.0 && self.end_decay_s.is_finite()) {
+            return Err(format!(
+                "the end residual's decay time must be finite and >= 0 s, got {}",
+                self.end_decay_s
+            ));
+        }
+        if !(1..=4).contains(&self.passes) {
+            return Err(format!(
+                "the passes over the gaps must be 1 to 4, got {}",
+                self.passes
             ));
         }
         if self.knots == 0 {

@@ -22,8 +22,10 @@ struct Row {
     /// then per digit marker its coordinates in its digit frame
     /// ([`HandRows::with_digit_frames`]; 0 where none), `3 · fingers` columns.
     x: Vec<f64>,
-    /// Bit `c`: digit marker `c` seen.
+    /// Bit `c`: digit marker `c` seen (in the support, [`HandRows::with_support`]).
     mask: u128,
+    /// Bit `c`: digit marker `c` observed (in the samples proper).
+    observed: u128,
     /// The frame has its own back-of-hand frame (palm markers seen).
     framed: bool,
 }
@@ -67,24 +69,41 @@ impl<'a> HandRows<'a> {
     /// frame, [`HandFrames::from_palm`]), `fingers` the digit markers (at most
     /// [`MAX_FINGERS`]; more are ignored).
     pub fn new(samples: &'a [Vec<Option<DVec3>>], palm: &[usize], fingers: &[usize]) -> Self {
-        let frames = HandFrames::from_palm(samples, palm);
+        Self::with_support(samples, samples, palm, fingers)
+    }
+
+    /// [`HandRows::new`] with the inputs (and the hand frames) read from `support`, the same
+    /// frames and markers as `samples` with more of them known (other gaps filled): a
+    /// regression may read a digit marker wherever `support` has it, but trains only on
+    /// frames where its target is in `samples`.
+    pub fn with_support(
+        samples: &'a [Vec<Option<DVec3>>],
+        support: &[Vec<Option<DVec3>>],
+        palm: &[usize],
+        fingers: &[usize],
+    ) -> Self {
+        let frames = HandFrames::from_palm(support, palm);
         let fingers: Vec<usize> = fingers.iter().copied().take(MAX_FINGERS).collect();
         let nf = fingers.len();
-        let mut rows: Vec<Row> = samples
+        let mut rows: Vec<Row> = support
             .iter()
             .enumerate()
             .map(|(k, f)| {
                 let mut x = vec![0.0; 12 * nf];
-                let mut mask = 0u128;
+                let (mut mask, mut observed) = (0u128, 0u128);
                 for (c, &m) in fingers.iter().enumerate() {
                     if let Some(p) = f[m] {
                         x[3 * c..3 * c + 3].copy_from_slice(&frames.to_hand(k, p).to_array());
                         mask |= 1 << c;
                     }
+                    if samples[k][m].is_some() {
+                        observed |= 1 << c;
+                    }
                 }
                 Row {
                     x,
                     mask,
+                    observed,
                     framed: frames.own(k).is_some(),
                 }
             })
@@ -231,17 +250,20 @@ impl<'a> HandRows<'a> {
     /// [`HandRows::design`] with also the quadratic terms of the inputs in `quadratic`
     /// (bit `c`: digit marker `c`; only those in `mask` count).
     pub fn design_quadratic(&self, target: usize, mask: u128, quadratic: u128) -> Option<Design> {
-        self.design_in(target, mask, quadratic, false)
+        self.design_in(target, mask, quadratic, false, false)
     }
 
     /// [`HandRows::design_quadratic`], with `in_digit_frame` the target in its digit frame
-    /// (its partner then also needed in every row; `None` without a digit frame).
+    /// (its partner then also needed in every row; `None` without a digit frame), and with
+    /// `local_inputs` also every input's digit-frame coordinates where its partner is in
+    /// `mask` (the posture beyond the input's phalanx, [`HandRows::digit_local`]).
     pub fn design_in(
         &self,
         target: usize,
         mask: u128,
         quadratic: u128,
         in_digit_frame: bool,
+        local_inputs: bool,
     ) -> Option<Design> {
         let partner = if in_digit_frame {
             Some(self.partner(target).filter(|&p| mask & (1 << p) != 0)?)
@@ -255,6 +277,18 @@ impl<'a> HandRows<'a> {
             return None;
         }
         let nf = self.fingers.len();
+        let local: Vec<usize> = if local_inputs {
+            inputs
+                .iter()
+                .copied()
+                .filter(|&c| {
+                    self.partner(c)
+                        .is_some_and(|p| p != target && mask & (1 << p) != 0)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let need = inputs.iter().fold(1u128 << target, |m, &c| m | 1 << c)
             | partner.map_or(0, |p| 1u128 << p);
         let out = if in_digit_frame {
@@ -271,6 +305,11 @@ impl<'a> HandRows<'a> {
                     .filter(|&&c| quadratic & (1 << c) != 0)
                     .flat_map(|&c| 3 * nf + 6 * c..3 * nf + 6 * c + 6),
             )
+            .chain(
+                local
+                    .iter()
+                    .flat_map(|&c| 9 * nf + 3 * c..9 * nf + 3 * c + 3),
+            )
             .chain(out..out + 3)
             .collect();
         Some(Design {
@@ -281,10 +320,11 @@ impl<'a> HandRows<'a> {
         })
     }
 
-    /// Whether `frame` can train `d`: its own hand frame, the target and every input seen.
+    /// Whether `frame` can train `d`: its own hand frame, the target observed and every
+    /// input seen.
     pub fn trains(&self, d: &Design, frame: usize) -> bool {
         let r = &self.rows[frame];
-        r.framed && r.mask & d.need == d.need
+        r.framed && r.mask & d.need == d.need && r.observed & (1 << d.target) != 0
     }
 
     /// Whether `frame` can be predicted by `d`: every input seen.
@@ -321,7 +361,7 @@ impl<'a> HandRows<'a> {
         let mut g = Gram::new(dim);
         for k in frames {
             let r = &self.rows[k];
-            if r.framed && r.mask == all {
+            if r.framed && r.mask == all && r.observed == all {
                 g.add(&r.x);
             }
         }
@@ -345,7 +385,8 @@ impl<'a> HandRows<'a> {
         let mut g = full.select(&d.cols);
         let mut x = Vec::with_capacity(d.cols.len());
         for k in frames {
-            if self.rows[k].mask != all && self.trains(d, k) {
+            let r = &self.rows[k];
+            if !(r.mask == all && r.observed == all) && self.trains(d, k) {
                 self.row_into(d, k, &mut x);
                 g.add(&x);
             }

@@ -56,8 +56,22 @@ impl<'a> Filler<'a> {
         fingers: &[usize],
         params: FillParams,
     ) -> Filler<'a> {
+        Self::with_support(samples, samples, rate_hz, palm, fingers, params)
+    }
+
+    /// [`Filler::new`] reading the regressions' inputs from `support` (`samples` with other
+    /// gaps filled, [`HandRows::with_support`]); the marker filled, its knots and the
+    /// stretches tried come from `samples` alone.
+    pub fn with_support(
+        samples: &'a [Vec<Option<DVec3>>],
+        support: &[Vec<Option<DVec3>>],
+        rate_hz: f64,
+        palm: &[usize],
+        fingers: &[usize],
+        params: FillParams,
+    ) -> Filler<'a> {
         Filler {
-            rows: HandRows::new(samples, palm, fingers),
+            rows: HandRows::with_support(samples, support, palm, fingers),
             rate_hz,
             params,
             grams: RefCell::new(HashMap::new()),
@@ -101,14 +115,18 @@ impl<'a> Filler<'a> {
             Quadratic::All => mask,
         };
         if digit_frame || self.params.every_fit_in_digit_frame {
-            if let Some(d) = self.rows.design_in(target, mask, q, true) {
+            if let Some(d) = self
+                .rows
+                .design_in(target, mask, q, true, self.params.digit_inputs)
+            {
                 return Some(d);
             }
             if digit_frame {
                 return None;
             }
         }
-        self.rows.design_in(target, mask, q, false)
+        self.rows
+            .design_in(target, mask, q, false, self.params.digit_inputs)
     }
 
     /// The regression rows (and the back-of-hand frames).
@@ -316,5 +334,75 @@ mod tests {
         }
         let f = Filler::new(&blind, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
         assert!(f.fill_gap(&gap).is_none());
+    }
+
+    #[test]
+    fn a_second_pass_reads_the_first_passs_fills_of_the_other_markers() {
+        // Marker 4's gap overlaps one of marker 3 (its only input): the first pass has no
+        // input seen throughout, the second reads marker 3's fill and regresses.
+        let truth = recording(1500);
+        let mut s = truth.clone();
+        let g4 = Gap {
+            start: 700,
+            marker: 4,
+            len: 40,
+        };
+        let g3 = Gap {
+            start: 720,
+            marker: 3,
+            len: 5,
+        };
+        for g in [g4, g3] {
+            for k in g.frames() {
+                s[k][g.marker] = None;
+            }
+        }
+        let err = |passes: usize| {
+            let params = FillParams {
+                passes,
+                ..FillParams::default()
+            };
+            let f = crate::fill_gaps(
+                &s,
+                100.0,
+                &[0, 1, 2],
+                &[3, 4],
+                &[None; 5],
+                &params,
+                &[g4, g3],
+            );
+            let p = f[0].as_ref().unwrap();
+            g4.frames()
+                .zip(&p.positions)
+                .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
+                .fold(0.0, f64::max)
+        };
+        let (one, two) = (err(1), err(2));
+        assert!(
+            two < 0.05 && two < one / 10.0,
+            "one pass {one} mm, two {two} mm"
+        );
+        // The support's fills are inputs only: a fit of marker 4 never trains on frames
+        // where only the support has it (here wild values), so it still recovers the coupling.
+        let mut support = s.clone();
+        for k in g4.frames() {
+            support[k][4] = Some(DVec3::splat(1e4));
+        }
+        let f = Filler::with_support(
+            &s,
+            &support,
+            100.0,
+            &[0, 1, 2],
+            &[3, 4],
+            FillParams::default(),
+        );
+        let p = f
+            .predict(Method::Ridge, 4, 300..320, &[u128::MAX; 20])
+            .unwrap();
+        let worst = (300..320)
+            .zip(&p)
+            .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
+            .fold(0.0, f64::max);
+        assert!(worst < 0.01, "{worst} mm");
     }
 }

@@ -49,8 +49,9 @@ impl Fit {
 #[derive(Debug)]
 enum Correction {
     Constant(DVec3),
-    /// Linear between (frame, residual) before and after.
-    Linear((usize, DVec3), (usize, DVec3)),
+    /// Linear between (frame, residual) before and after, or with a decay time (frames,
+    /// > 0) the mean of an Ornstein–Uhlenbeck bridge between them.
+    Linear((usize, DVec3), (usize, DVec3), Option<f64>),
     Pchip(Interp3<Pchip>),
 }
 
@@ -58,9 +59,15 @@ impl Correction {
     fn at(&self, k: usize) -> DVec3 {
         match self {
             Correction::Constant(r) => *r,
-            Correction::Linear((a, ra), (b, rb)) => {
+            Correction::Linear((a, ra), (b, rb), None) => {
                 let t = (k as f64 - *a as f64) / (*b as f64 - *a as f64);
                 *ra + (*rb - *ra) * t
+            }
+            Correction::Linear((a, ra), (b, rb), Some(tau)) => {
+                let (da, db, span) = (k as f64 - *a as f64, *b as f64 - k as f64, (*b - *a) as f64);
+                let tau = tau.max(span / 50.0);
+                let s = (span / tau).sinh();
+                *ra * ((db / tau).sinh() / s) + *rb * ((da / tau).sinh() / s)
             }
             Correction::Pchip(p) => p.eval(k as f64),
         }
@@ -211,7 +218,12 @@ impl Filler<'_> {
             ) {
                 (_, None, None) => Correction::Constant(DVec3::ZERO),
                 (_, Some((_, r)), None) | (_, None, Some((_, r))) => Correction::Constant(r),
-                (EndCorrection::Linear, Some(a), Some(b)) => Correction::Linear(a, b),
+                (EndCorrection::Linear, Some(a), Some(b)) => Correction::Linear(
+                    a,
+                    b,
+                    (self.params.end_decay_s > 0.0)
+                        .then_some(self.params.end_decay_s * self.rate_hz),
+                ),
                 (EndCorrection::Pchip, Some(_), Some(_)) => {
                     let all: Vec<(usize, DVec3)> = rl.iter().chain(&rr).copied().collect();
                     let ts: Vec<f64> = all.iter().map(|(k, _)| *k as f64).collect();
@@ -220,5 +232,26 @@ impl Filler<'_> {
                 }
             },
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bridge_meets_both_ends_decays_between_and_is_linear_for_a_long_time() {
+        let (a, b) = ((10, DVec3::X), (40, DVec3::Y * 2.0));
+        let bridge = Correction::Linear(a, b, Some(5.0));
+        assert!((bridge.at(10) - DVec3::X).length() < 1e-12);
+        assert!((bridge.at(40) - DVec3::Y * 2.0).length() < 1e-12);
+        // Midway, three time constants from either end: little of either residual is left.
+        assert!(bridge.at(25).length() < 0.15, "{}", bridge.at(25));
+        let line = Correction::Linear(a, b, None);
+        let slow = Correction::Linear(a, b, Some(1e4));
+        for k in 10..=40 {
+            assert!((slow.at(k) - line.at(k)).length() < 1e-5);
+            assert!(bridge.at(k).length() <= line.at(k).length() + 1e-12);
+        }
     }
 }
