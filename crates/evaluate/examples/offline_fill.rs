@@ -11,7 +11,7 @@
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
 //! (`method=ridge|local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|auto`, `ridge=F`,
-//! `local=F`, `knots=N`, `cv=N`, `end=linear|pchip`, `digit=MM`, ...); each prints one line of means instead of the tables.
+//! `local=F`, `knots=N`, `cv=N`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, ...); each prints one line of means instead of the tables.
 
 use std::path::Path;
 
@@ -61,7 +61,6 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "everydigit" => p.every_fit_in_digit_frame = v.parse().map_err(|e| bad(&e))?,
             "passes" => p.passes = v.parse().map_err(|e| bad(&e))?,
             "decay" => p.end_decay_s = v.parse().map_err(|e| bad(&e))?,
-            "dinputs" => p.digit_inputs = v.parse().map_err(|e| bad(&e))?,
             "digit" => p.digit_frame_max_rms_mm = v.parse().map_err(|e| bad(&e))?,
             "end" => {
                 p.end_correction = match v {

@@ -12,7 +12,8 @@
 //! * [`Method::Ridge`]: ridge regression of the marker on those digits over every frame of
 //!   the file in which all of them were seen (the subject's own coupling between markers),
 //!   plus its residual (observed − predicted) at the last frame before and the first after
-//!   the gap, blended linearly across it: the fill meets both observed ends.
+//!   the gap carried across it (the mean of an Ornstein–Uhlenbeck bridge between them,
+//!   [`FillParams::end_decay_s`]): the fill meets both observed ends.
 //! * [`Method::LocalRidge`]: the same regression fit on the frames near the gap, weighted by
 //!   a Gaussian of their time from it (the coupling of this stretch of the motion).
 //! * [`Method::RidgeBlend`]: their mean.
@@ -26,7 +27,11 @@
 //! the same marker and length nearby (hidden one at a time, exactly as the gap is), and the
 //! methods are mixed by the inverse square of their mean error there ([`Method::Weighted`];
 //! with [`FillParams::combine`] off the best one alone fills the gap); the mix's error there
-//! is the gap's [`FilledGap::estimated_error_mm`]. Gaps longer than [`FillParams::max_gap_s`] stay
+//! is the gap's [`FilledGap::estimated_error_mm`]. Then, [`FillParams::passes`] times over
+//! ([`fill_gaps`]), every gap during which another marker was missing is filled again with
+//! the previous pass's fills of the other gaps as the regressions' inputs (never as training
+//! targets): a tip hidden while its digit's phalanx marker is too gets that marker's fill, and
+//! so its digit frame and every input throughout. Gaps longer than [`FillParams::max_gap_s`] stay
 //! missing and are listed; a gap at the start or end of the file is filled from its one
 //! side.
 //!

@@ -121,9 +121,6 @@ pub struct FillParams {
     /// ([`Filler::with_support`](crate::Filler::with_support)), so a digit hidden with its
     /// neighbour still has them.
     pub passes: usize,
-    /// The regressions' inputs also enter in their digit frames (where the input's phalanx
-    /// marker is an input too).
-    pub digit_inputs: bool,
     /// One method for every gap, or `None`: per gap the method that best reproduces
     /// [`FillParams::cv_windows`] observed stretches of the same length nearby.
     pub method: Option<Method>,
@@ -161,7 +158,6 @@ impl Default for FillParams {
             local_min_frames: 0.0,
             end_correction: EndCorrection::Linear,
             end_decay_s: 0.6,
-            digit_inputs: false,
             passes: 3,
             method: None,
             cv_windows: 4,

@@ -250,20 +250,17 @@ impl<'a> HandRows<'a> {
     /// [`HandRows::design`] with also the quadratic terms of the inputs in `quadratic`
     /// (bit `c`: digit marker `c`; only those in `mask` count).
     pub fn design_quadratic(&self, target: usize, mask: u128, quadratic: u128) -> Option<Design> {
-        self.design_in(target, mask, quadratic, false, false)
+        self.design_in(target, mask, quadratic, false)
     }
 
     /// [`HandRows::design_quadratic`], with `in_digit_frame` the target in its digit frame
-    /// (its partner then also needed in every row; `None` without a digit frame), and with
-    /// `local_inputs` also every input's digit-frame coordinates where its partner is in
-    /// `mask` (the posture beyond the input's phalanx, [`HandRows::digit_local`]).
+    /// (its partner then also needed in every row; `None` without a digit frame).
     pub fn design_in(
         &self,
         target: usize,
         mask: u128,
         quadratic: u128,
         in_digit_frame: bool,
-        local_inputs: bool,
     ) -> Option<Design> {
         let partner = if in_digit_frame {
             Some(self.partner(target).filter(|&p| mask & (1 << p) != 0)?)
@@ -277,18 +274,6 @@ impl<'a> HandRows<'a> {
             return None;
         }
         let nf = self.fingers.len();
-        let local: Vec<usize> = if local_inputs {
-            inputs
-                .iter()
-                .copied()
-                .filter(|&c| {
-                    self.partner(c)
-                        .is_some_and(|p| p != target && mask & (1 << p) != 0)
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
         let need = inputs.iter().fold(1u128 << target, |m, &c| m | 1 << c)
             | partner.map_or(0, |p| 1u128 << p);
         let out = if in_digit_frame {
@@ -304,11 +289,6 @@ impl<'a> HandRows<'a> {
                     .iter()
                     .filter(|&&c| quadratic & (1 << c) != 0)
                     .flat_map(|&c| 3 * nf + 6 * c..3 * nf + 6 * c + 6),
-            )
-            .chain(
-                local
-                    .iter()
-                    .flat_map(|&c| 9 * nf + 3 * c..9 * nf + 3 * c + 3),
             )
             .chain(out..out + 3)
             .collect();

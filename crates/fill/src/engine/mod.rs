@@ -115,18 +115,14 @@ impl<'a> Filler<'a> {
             Quadratic::All => mask,
         };
         if digit_frame || self.params.every_fit_in_digit_frame {
-            if let Some(d) = self
-                .rows
-                .design_in(target, mask, q, true, self.params.digit_inputs)
-            {
+            if let Some(d) = self.rows.design_in(target, mask, q, true) {
                 return Some(d);
             }
             if digit_frame {
                 return None;
             }
         }
-        self.rows
-            .design_in(target, mask, q, false, self.params.digit_inputs)
+        self.rows.design_in(target, mask, q, false)
     }
 
     /// The regression rows (and the back-of-hand frames).
