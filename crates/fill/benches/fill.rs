@@ -34,6 +34,13 @@ fn bench(c: &mut Criterion) {
     g.bench_function("fill real recording (6000 frames)", |b| {
         b.iter(|| black_box(fill(&seq, &set, &params).unwrap()))
     });
+    let one_pass = FillParams {
+        passes: 1,
+        ..FillParams::default()
+    };
+    g.bench_function("fill real recording (6000 frames), one pass", |b| {
+        b.iter(|| black_box(fill(&seq, &set, &one_pass).unwrap()))
+    });
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("filled.trc");
     g.bench_function("read tsv + fill + write trc (6000 frames)", |b| {
