@@ -183,8 +183,8 @@ pub fn set_samples(
 /// `palm` the palm markers, `fingers` the digit markers present, `digit_of` each marker's
 /// digit ([`digit_numbers`]). One [`Filler`] per pass ([`FillParams::passes`]): each after
 /// the first refills each gap during which another marker was missing, reading the previous
-/// pass's fills of the other gaps as inputs (the gap's own marker stays hidden). `None`: nothing could
-/// predict the gap.
+/// pass's fills of the other gaps as inputs (the gap's own marker stays hidden). `None`:
+/// nothing could predict the gap.
 pub fn fill_gaps(
     samples: &[Vec<Option<DVec3>>],
     rate_hz: f64,
