@@ -8,12 +8,18 @@
 //! Without `PATH`: `../shared/data/hand_embodiment/recording.tsv` in windows of 1500 frames
 //! (`0..1500`, `1500..3000`, `3000..4500`, `4500..6000`), else the vendored excerpt in two
 //! halves.
+//!
+//! Then the whole file is tracked (labeled, link markers fitted) with each window's model,
+//! and per digit the mean of each driven angle (abduction, base and middle flexion) over
+//! the frames is compared between the models: its spread `max − min` in degrees says how
+//! far one calibration's zero posture is from another's on the same subject and glove.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use handpose_calibration::{CalibrationParams, calibrate};
 use handpose_kinematics::{Digit, DigitAngles, DigitChain, HandModel, MarkerSet};
+use handpose_tracking::{TrackerConfig, track_labeled};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -34,6 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let set = MarkerSet::builtin("glove13")?;
     let start = HandModel::average_right();
     let mut rows: Vec<[(f64, f64); 5]> = Vec::new();
+    let mut means: Vec<[[f64; 3]; 5]> = Vec::new();
     println!("# Windows of {window} frames of `{}`\n", path.display());
     println!("| window | thumb | index | middle | ring | little | hand length | time |");
     println!("|---|---|---|---|---|---|---|---|");
@@ -74,6 +81,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 );
             }
             println!("|  | hand scale {:.3} |", p.hand_scale);
+            println!(
+                "|  | average MCP layout on the fitted centres: rms {:.2} mm |",
+                p.placement_rms_mm
+            );
             for g in &p.geometry {
                 println!(
                     "|  | {} phalanges ±{:.1} % {} |",
@@ -104,6 +115,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         rows.push(row);
+        means.push(mean_angles(&cal.model, &cal.markerset, &seq)?);
         a += window;
     }
     let spread = |v: &[f64]| {
@@ -134,7 +146,55 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         println!("| {name} | {} |", cells.join(" | "));
     }
+    println!(
+        "\nMean angle over the whole file tracked with each window's model, spread max − min (°):\n"
+    );
+    println!("| angle | thumb | index | middle | ring | little |\n|---|---|---|---|---|---|");
+    for (j, name) in ["abduction", "base flexion", "middle flexion"]
+        .iter()
+        .enumerate()
+    {
+        let cells: Vec<String> = (0..5)
+            .map(|i| {
+                let (lo, hi) = means
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), m| {
+                        (l.min(m[i][j]), h.max(m[i][j]))
+                    });
+                format!("{:.1}", hi - lo)
+            })
+            .collect();
+        println!("| {name} | {} |", cells.join(" | "));
+    }
     Ok(())
+}
+
+/// Per digit, the mean over the frames of its abduction, base and middle flexion (degrees),
+/// the whole of `seq` tracked labeled (link markers fitted) with `model` and `set`.
+fn mean_angles(
+    model: &HandModel,
+    set: &MarkerSet,
+    seq: &handpose_markers::MarkerSequence,
+) -> Result<[[f64; 3]; 5], Box<dyn std::error::Error>> {
+    let config = TrackerConfig {
+        fit_link_markers: true,
+        ..TrackerConfig::default()
+    };
+    let est = track_labeled(model, set, seq, &config)?;
+    let mut out = [[0.0; 3]; 5];
+    for d in Digit::ALL {
+        for e in &est {
+            let a = e.posture.digit(d);
+            let o = &mut out[d.index()];
+            o[0] += a.abd.to_degrees();
+            o[1] += a.flex[0].to_degrees();
+            o[2] += a.flex[1].to_degrees();
+        }
+        for v in &mut out[d.index()] {
+            *v /= est.len().max(1) as f64;
+        }
+    }
+    Ok(out)
 }
 
 /// Wrist (palm-frame origin) to the middle fingertip at the zero posture, mm.
