@@ -19,7 +19,7 @@ use std::time::Instant;
 
 use handpose_calibration::{CalibrationParams, calibrate};
 use handpose_kinematics::{Digit, DigitAngles, DigitChain, HandModel, MarkerSet};
-use handpose_tracking::{TrackerConfig, track_labeled};
+use handpose_tracking::{TrackerParams, track_labeled};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -176,9 +176,9 @@ fn mean_angles(
     set: &MarkerSet,
     seq: &handpose_markers::MarkerSequence,
 ) -> Result<[[f64; 3]; 5], Box<dyn std::error::Error>> {
-    let config = TrackerConfig {
+    let config = TrackerParams {
         fit_link_markers: true,
-        ..TrackerConfig::default()
+        ..TrackerParams::default()
     };
     let est = track_labeled(model, set, seq, &config)?;
     let mut out = [[0.0; 3]; 5];
