@@ -7,8 +7,9 @@
 //!
 //! Measured on the full recording (the same checks on `track`'s `joints.csv` before this
 //! change: see docs/results.md; after: the bounds below). The target (none of each) is
-//! not met: the thumb's CMC flexion sits at its −20° limit and the ring
-//! finger's MCP at 90° and abduction at ±20° in runs (the fingers' PIP no longer sits at
+//! not met: the ring finger's MCP sits at 90° and its abduction at ±20° in runs (the
+//! thumb's CMC flexion at its −20° limit only in about 80 frames since the thumb's frame is
+//! held near its placement) (the fingers' PIP no longer sits at
 //! 0°: its lower limit is the calibration's observed range, down to −15°), and most spikes (the ring finger's at frames 876–883) follow one-frame jumps of the
 //! real ring link marker's reconstruction (3–7 mm, its distance to the tip 58 ↔ 62 mm).
 
@@ -130,9 +131,10 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
-// Measured: full recording 1073, 27, 2 (before the fingers' PIP lower limit came from the
-// data: 1656, 26, 2); excerpt 70, 4, 4 (before: 340, 3, 4).
-const STUCK_BOUND: usize = 1180;
+// Measured: full recording 509, 27, 2 (before the thumb's frame prior: 1073, 27, 2; before
+// the fingers' PIP lower limit came from the data: 1656, 26, 2); excerpt 70, 4, 3 (before:
+// 70, 4, 4; 340, 3, 4).
+const STUCK_BOUND: usize = 560;
 const SPIKE_BOUND: usize = 30;
 const JUMP_BOUND: usize = 3;
 const EXCERPT_STUCK_BOUND: usize = 77;

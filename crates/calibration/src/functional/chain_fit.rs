@@ -21,6 +21,15 @@ const FIXED_SD: f64 = 1e-6;
 /// fraction of the (fitted) link, mm.
 const MARKER_ALONG_SD_MM: f64 = 0.5;
 
+/// Prior standard deviations of the thumb's base (mm) and frame rotation (rad) about the
+/// average thumb placed with the palm frame, in the fit with the phalanx lengths fixed (the
+/// second of `palm::thumb`'s fits; the first, which measures the phalanges, keeps
+/// 15 mm and 0.3 rad). With the looser prior in both, as before issue #10's fifth session,
+/// the thumb's mean base flexion over the real recording differed by 38° between the models
+/// of four 15 s windows and `thumb_cmc_flex` sat at its −20° limit in about 620 frames of the
+/// two real recordings; with these, 18° and about 80 (docs/results.md).
+const THUMB_PRIOR: (f64, f64) = (8.0, 0.1);
+
 /// Prior standard deviations of the parameters about the initial geometry: base (mm),
 /// rotation (rad), the phalanx scale (as mm of the first link: every link and the tip's
 /// distance along the distal link scale together), the second link's own change and the
@@ -32,10 +41,17 @@ const MARKER_ALONG_SD_MM: f64 = 0.5;
 /// flexion's zero). The thumb's initial geometry is the average hand's placed by the
 /// fingers at the hand's scale; its metacarpal (below the link marker, which sits on the
 /// proximal phalanx) is not observed and stays at that scale, so its first link is fixed
-/// and its phalanges scale together.
+/// and its phalanges scale together. Once they are measured, its base (the CMC centre, two
+/// joints below the link marker) and its frame are held closer to that placement
+/// ([`THUMB_PRIOR`]): the markers barely observe them, and a loose prior let each
+/// calibration turn the thumb's frame (and with it the zero of its angles) its own way.
 fn prior_sd(init: &ChainFit, opts: FitOptions) -> [f64; NP] {
     let thumb_like = opts.thumb_like;
-    let (b, r) = if thumb_like { (15.0, 0.3) } else { (8.0, 0.15) };
+    let (b, r) = match (thumb_like, opts.fix_lengths) {
+        (true, true) => THUMB_PRIOR,
+        (true, false) => (15.0, 0.3),
+        _ => (8.0, 0.15),
+    };
     let free_scale = |sd: f64| if opts.fix_lengths { FIXED_SD } else { sd };
     let scale = if thumb_like {
         FIXED_SD

@@ -12,7 +12,9 @@ use super::place::{Rejection, Scene, thumb_opts};
 use super::{LENGTH_TOLERANCE, MIN_PLACEMENT_FRAMES};
 
 /// The thumb: the average thumb placed with the fingers' similarity `pose` at the hand's
-/// scale `sigma`, then fit (its phalanges combined with the prior as the fingers'). `None`
+/// scale `sigma`, then fit twice: once to measure its phalanges (combined with the prior as
+/// the fingers'), then from the placement again with those lengths fixed and its base and
+/// frame held near the placement (`functional` `THUMB_PRIOR`, issue #10). `None`
 /// when the set has no recorded thumb link and tip marker; else its link marker, the fit,
 /// the phalanges' relative standard error and why they are from the prior.
 #[allow(clippy::type_complexity)]
@@ -61,10 +63,7 @@ pub(super) fn fit_thumb(
     let sum = phalanx_sum_model(model, Digit::Thumb);
     let observed = phalanx_sum(&rep.fit, Digit::Thumb) / sum;
     let combined = posterior(observed, rel, sigma);
-    if (combined / observed - 1.0).abs() < 1e-4 {
-        return Some(Ok((ti, rep, rel, why)));
-    }
-    let start = rescaled(&rep.fit, Digit::Thumb, combined * sum);
+    let start = rescaled(&init, Digit::Thumb, combined * sum);
     let fixed = functional::fit_chain(
         Digit::Thumb,
         g,
