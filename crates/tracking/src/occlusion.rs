@@ -101,9 +101,9 @@ fn sources(
 
 /// Training frames at which the corrected regression and the blend of the model and the
 /// own path weigh equally (see [`young_weight`]). On the real recording with injected gaps
-/// (seeds 0–9, the regression on the neighbouring digits) at 10 Hz: none 2.13 mm, 5 frames
-/// 2.06, 10 2.05, 30 2.48; at 100 Hz no change (the regression has its frames within
-/// 0.1 s).
+/// (seeds 0–9, labeled, the regression on the neighbouring digits) at 10 Hz: none 2.13 mm,
+/// 5 frames 2.06, 10 2.05 (with every digit as input: 10 frames 2.32, 30 2.48); at 100 Hz
+/// no change (the regression has its frames within 0.1 s).
 const YOUNG_FRAMES: f64 = 10.0;
 
 /// The weight of the corrected regression learned from `trained` frames against the blend
