@@ -28,13 +28,14 @@ const RIDGE_MM2: f64 = 0.1;
 const FRAMES_BELOW_INPUTS: f64 = 20.0;
 
 /// A hidden marker is regressed on the seen markers of its own digit and of the digits
-/// at most this far from it in the order thumb, index, middle, ring, little (the
-/// neighbours). On the real recording with injected gaps at 10 Hz (seeds 0–9, labeled)
-/// every digit as input gave 2.42 mm, the neighbours 2.13, the next but one too 2.25 and
-/// the own digit alone 3.91; at 100 Hz all within 0.002 mm. With 600 frames (10 Hz, 60 s)
-/// the 27 coordinates of every other marker are more than the frames can fit well; the
-/// neighbours carry nearly all of what the others know (docs/results.md, issue #11).
-const DIGIT_REACH: usize = 1;
+/// at most this far from it in the order thumb, index, middle, ring, little. On the real
+/// recording with injected gaps (seeds 0–9, labeled, 10 Hz / 100 Hz) every digit as input
+/// gave 2.42 / 0.757 mm; with the shrinkage of a young regression (`YOUNG_FRAMES`) the
+/// neighbours (1) 2.05 / 0.759 and the next but one too (2) 2.13 / 0.728. With 600 frames
+/// (10 Hz, 60 s) the 27 coordinates of every other marker are more than the frames fit
+/// well. 1 brought back the `middle_tip`/`ring_tip` swap of the real excerpt at frames
+/// ~170 (the cli test), 2 did not (docs/results.md, issue #11).
+const DIGIT_REACH: usize = 2;
 
 /// A cached regression in continued use (a marker staying hidden) is refit once this many
 /// more of its training frames have been accumulated (or their count has grown by a
