@@ -372,11 +372,11 @@ mod tests {
     }
 
     #[test]
-    fn markers_beyond_the_neighbouring_digits_are_no_input() {
-        // Marker 3 on digit 2 depends on marker 0 (digit 0, two away) too: with it out of
+    fn markers_of_digits_out_of_reach_are_no_input() {
+        // Marker 3 on digit 4 depends on marker 0 (digit 0, four away) too: with it out of
         // reach, moving marker 0 in the probe does not move the prediction, and moving
-        // marker 2 (digit 1, a neighbour) does.
-        let mut m = SubjectModel::new(vec![0, 1, 2, 3], vec![0, 2, 1, 2]);
+        // marker 2 (digit 3, a neighbour) does.
+        let mut m = SubjectModel::new(vec![0, 1, 2, 3], vec![0, 4, 3, 4]);
         let mut cache = SubjectCache::default();
         for k in 0..400 {
             m.learn(&frame(k));
