@@ -18,9 +18,9 @@ fn targets(h: &Hand, d: Digit) -> Vec<DVec3> {
             let f = |i: u64| ((k as u64 * 2654435761 + i * 40503) % 1000) as f64 / 999.0;
             let lo = c.mid_solvable_min() + 0.03;
             let a = DigitAngles::coupled(
-                l.abd.0 + 0.05 + (l.abd.1 - l.abd.0 - 0.1) * f(1),
-                l.base.0 + 0.05 + (l.base.1 - l.base.0 - 0.1) * f(2),
-                lo + (l.mid.1 - 0.02 - lo) * f(3),
+                l.abd.min + 0.05 + (l.abd.max - l.abd.min - 0.1) * f(1),
+                l.base.min + 0.05 + (l.base.max - l.base.min - 0.1) * f(2),
+                lo + (l.mid.max - 0.02 - lo) * f(3),
                 c.coupling(),
             );
             c.tip_marker(&a)

@@ -50,14 +50,24 @@ impl KFinger {
             .rotation(na::UnitQuaternion::from_rotation_matrix(&rot))
             .finalize()
             .into();
-        let abd = joint("abd", na::Vector3::z_axis(), [0.0; 3], lim.abd);
-        let base = joint("base_flex", na::Vector3::y_axis(), [0.0; 3], lim.base);
-        let mid = joint("mid_flex", na::Vector3::y_axis(), [l[0], 0.0, 0.0], lim.mid);
+        let abd = joint("abd", na::Vector3::z_axis(), [0.0; 3], lim.abd.into());
+        let base = joint(
+            "base_flex",
+            na::Vector3::y_axis(),
+            [0.0; 3],
+            lim.base.into(),
+        );
+        let mid = joint(
+            "mid_flex",
+            na::Vector3::y_axis(),
+            [l[0], 0.0, 0.0],
+            lim.mid.into(),
+        );
         let last = joint(
             "last_flex",
             na::Vector3::y_axis(),
             [l[1], 0.0, 0.0],
-            (lim.mid.0 * c.coupling(), lim.mid.1 * c.coupling()),
+            (lim.mid.min * c.coupling(), lim.mid.max * c.coupling()),
         );
         let tip: k::Node<f64> = k::NodeBuilder::new()
             .name("tip")

@@ -183,8 +183,8 @@ fn digit_joints(s: &mut String, hand: &Hand, d: Digit, side: Mirror) {
     let dn = d.name();
     let names = coordinate_names(d);
     let jname = |k: usize| joint_name(d, k);
-    let third = (lim.mid.0 * coupling).min(lim.mid.1 * coupling);
-    let third_hi = (lim.mid.0 * coupling).max(lim.mid.1 * coupling);
+    let third = (lim.mid.min * coupling).min(lim.mid.max * coupling);
+    let third_hi = (lim.mid.min * coupling).max(lim.mid.max * coupling);
     let half = std::f64::consts::FRAC_PI_2;
     let locations = [pt(c.base()), pt(u0 * links[0]), pt(u0 * links[1])];
     let (u0, w0, n) = (axis(u0), axis(w0), axis(n));
@@ -195,7 +195,10 @@ fn digit_joints(s: &mut String, hand: &Hand, d: Digit, side: Mirror) {
     ];
     let children = BODIES.map(|b| format!("/bodyset/{dn}_{b}"));
     // Base joint: abduction then flexion.
-    let base_coords = [(names[0].as_str(), lim.abd), (names[1].as_str(), lim.base)];
+    let base_coords = [
+        (names[0].as_str(), (lim.abd.min, lim.abd.max)),
+        (names[1].as_str(), (lim.base.min, lim.base.max)),
+    ];
     joint(
         s,
         &Joint {
@@ -211,9 +214,9 @@ fn digit_joints(s: &mut String, hand: &Hand, d: Digit, side: Mirror) {
     );
     let mid_coords_thumb = [
         (names[2].as_str(), (-half, half)),
-        (names[3].as_str(), lim.mid),
+        (names[3].as_str(), (lim.mid.min, lim.mid.max)),
     ];
-    let mid_coords = [(names[3].as_str(), lim.mid)];
+    let mid_coords = [(names[3].as_str(), (lim.mid.min, lim.mid.max))];
     if d.is_thumb() {
         joint(
             s,

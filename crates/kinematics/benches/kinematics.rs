@@ -24,9 +24,11 @@ fn postures(h: &Hand) -> Vec<Posture> {
                 let l = c.limits();
                 let lo = c.mid_solvable_min() + 0.05;
                 p.digits[d.index()] = DigitAngles::coupled(
-                    l.abd.0 + (l.abd.1 - l.abd.0) * 0.8 * f(1) + 0.1 * (l.abd.1 - l.abd.0),
-                    l.base.0 + (l.base.1 - l.base.0) * (0.1 + 0.8 * f(2)),
-                    lo + (l.mid.1 - lo) * 0.9 * f(3),
+                    l.abd.min
+                        + (l.abd.max - l.abd.min) * 0.8 * f(1)
+                        + 0.1 * (l.abd.max - l.abd.min),
+                    l.base.min + (l.base.max - l.base.min) * (0.1 + 0.8 * f(2)),
+                    lo + (l.mid.max - lo) * 0.9 * f(3),
                     c.coupling(),
                 );
             }

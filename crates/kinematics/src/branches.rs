@@ -39,7 +39,7 @@ impl Branches {
     /// The criterion of `chain`, evaluating `D(θ)` at each query (one distance: cheap to
     /// build, for chains that live briefly, as in the calibration's measure).
     pub fn new(chain: &DigitChain) -> Branches {
-        let (lo, _) = chain.limits().mid;
+        let lo = chain.limits().mid.min;
         Branches {
             lo,
             top: chain.mid_solvable_min(),
@@ -54,7 +54,7 @@ impl Branches {
     /// whose `D` breaks the shape keeps evaluating `D`.
     pub fn with_shortcut(chain: &DigitChain) -> Branches {
         let mut b = Branches::new(chain);
-        let (lo, hi) = chain.limits().mid;
+        let (lo, hi) = (chain.limits().mid.min, chain.limits().mid.max);
         if b.top <= lo {
             return b;
         }
@@ -141,7 +141,7 @@ pub fn solve_branches(
     // at most `|target − base|`, unless `θ` is clamped at the upper limit.
     let mid = sol.angles.flex[1];
     if mode == IkMode::Exact
-        && mid < chain.limits().mid.1
+        && mid < chain.limits().mid.max
         && (target - chain.base()).length() < branches.d_lo - D_TOLERANCE_MM
     {
         return Ok(sol);
@@ -211,7 +211,7 @@ mod tests {
                 let c = DigitChain::new(d, model.digits.get(d), s1, s2).unwrap();
                 let (fast, slow) = (Branches::with_shortcut(&c), Branches::new(&c));
                 let t1 = fast.theta1().expect("the shape holds for the average hand");
-                let (lo, hi) = c.limits().mid;
+                let (lo, hi) = (c.limits().mid.min, c.limits().mid.max);
                 let d_lo = c.tip_distance(lo);
                 let check = |t: f64| {
                     let want = c.tip_distance(t) >= d_lo - 1e-9;
@@ -233,7 +233,7 @@ mod tests {
         let model = HandModel::average(Side::Right);
         let c = DigitChain::new(Digit::Index, model.digits.get(Digit::Index), 1.0, 1.0).unwrap();
         let b = Branches::new(&c);
-        let (lo, top) = (c.limits().mid.0, c.mid_solvable_min());
+        let (lo, top) = (c.limits().mid.min, c.mid_solvable_min());
         assert!(top > lo);
         for mid in [
             lo + 0.3 * (top - lo),

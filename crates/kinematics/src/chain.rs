@@ -12,11 +12,11 @@ use crate::posture::DigitAngles;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChainLimits {
     /// Abduction range.
-    pub abd: (f64, f64),
+    pub abd: Interval,
     /// Base flexion range.
-    pub base: (f64, f64),
+    pub base: Interval,
     /// Middle flexion range.
-    pub mid: (f64, f64),
+    pub mid: Interval,
 }
 
 /// A digit of a scaled model, ready for fast kinematics. Coordinates are the right-hand
@@ -72,7 +72,7 @@ impl DigitChain {
             ScaleGroup::S2 => s2,
         };
         let links = [s0 * g.links_mm.0, s2 * g.links_mm.1, s2 * g.links_mm.2];
-        let r = |t: Interval| (t.min.to_radians(), t.max.to_radians());
+        let r = |t: Interval| t.map(f64::to_radians);
         let limits = ChainLimits {
             abd: r(g.limits.abd_deg),
             base: r(g.limits.base_flex_deg),
@@ -95,7 +95,7 @@ impl DigitChain {
             tip_along: g.tip_marker.along_fraction * links[2],
             tip_dorsal: g.tip_marker.dorsal_mm,
             limits,
-            mid_lo_eff: limits.mid.0,
+            mid_lo_eff: limits.mid.min,
             d_ends: [0.0; 3],
             inverse: [[0.0; 3]; INVERSE_SAMPLES],
             rest,
@@ -103,11 +103,11 @@ impl DigitChain {
         };
         chain.mid_lo_eff = chain.find_monotone_start()?;
         chain.d_ends = [
-            chain.tip_distance(limits.mid.0),
+            chain.tip_distance(limits.mid.min),
             chain.tip_distance(chain.mid_lo_eff),
-            chain.tip_distance(limits.mid.1),
+            chain.tip_distance(limits.mid.max),
         ];
-        let (top, hi) = (chain.mid_lo_eff, limits.mid.1);
+        let (top, hi) = (chain.mid_lo_eff, limits.mid.max);
         for k in 0..INVERSE_SAMPLES {
             let t = top + (hi - top) * k as f64 / (INVERSE_SAMPLES - 1) as f64;
             let ([x, y], [dx, dy]) = chain.tip_in_link0(t);
@@ -268,7 +268,7 @@ impl DigitChain {
     }
 
     fn find_monotone_start(&self) -> Result<f64, KinematicsError> {
-        let (lo, hi) = self.limits.mid;
+        let (lo, hi) = (self.limits.mid.min, self.limits.mid.max);
         if self.distance_slope(lo) < 0.0 {
             return Ok(lo);
         }
@@ -298,7 +298,7 @@ impl DigitChain {
     /// Checks on a fine grid that `D` decreases strictly from [`Self::mid_solvable_min`] to
     /// the upper limit (the closed-form inversion needs it).
     pub fn check_monotone(&self) -> Result<(), KinematicsError> {
-        let (start, hi) = (self.mid_lo_eff, self.limits.mid.1);
+        let (start, hi) = (self.mid_lo_eff, self.limits.mid.max);
         for i in 1..=400 {
             let t = start + (hi - start) * i as f64 / 400.0;
             if self.distance_slope(t) >= 0.0 {
@@ -386,7 +386,7 @@ impl DigitChain {
     #[must_use]
     pub fn within_limits(&self, a: &DigitAngles) -> bool {
         let l = self.limits;
-        let inside = |v: f64, r: (f64, f64)| v >= r.0 && v <= r.1;
+        let inside = |v: f64, r: Interval| r.contains(v);
         inside(a.abd, l.abd) && inside(a.flex[0], l.base) && inside(a.flex[1], l.mid)
     }
 
@@ -408,9 +408,9 @@ impl DigitChain {
 }
 
 /// Clamps into `r`; NaN becomes `fallback` (itself clamped).
-pub(crate) fn clamp_nan(v: f64, r: (f64, f64), fallback: f64) -> f64 {
+pub(crate) fn clamp_nan(v: f64, r: Interval, fallback: f64) -> f64 {
     let v = if v.is_nan() { fallback } else { v };
-    v.clamp(r.0, r.1)
+    v.clamp(r.min, r.max)
 }
 
 #[cfg(test)]
@@ -468,11 +468,11 @@ mod tests {
             let c = chain(d);
             let s = c.mid_solvable_min();
             assert!(
-                s >= c.limits.mid.0 && s < 15f64.to_radians(),
+                s >= c.limits.mid.min && s < 15f64.to_radians(),
                 "{d:?}: {}",
                 s.to_degrees()
             );
-            assert!(c.tip_distance(s) >= c.tip_distance(c.limits.mid.0) - 1e-12);
+            assert!(c.tip_distance(s) >= c.tip_distance(c.limits.mid.min) - 1e-12);
         }
     }
 }

@@ -83,7 +83,7 @@ impl ChainPolys {
             unit,
             range: (
                 table.angle_range.min.max(chain.mid_solvable_min()),
-                table.angle_range.max.min(chain.limits().mid.1),
+                table.angle_range.max.min(chain.limits().mid.max),
             ),
             distance: [0.0; 9],
             elevation: [0.0; 9],
@@ -190,7 +190,7 @@ impl DigitChain {
         let (mid, q, base_raw, elevation, mut sin_cos) =
             (f.mid, f.q, f.base_raw, f.elevation, f.sin_cos);
         clamped |= f.clamped;
-        let base = base_raw.clamp(lim.base.0, lim.base.1);
+        let base = base_raw.clamp(lim.base.min, lim.base.max);
         if base != base_raw {
             clamped = true;
             sin_cos = None;
@@ -236,9 +236,9 @@ impl DigitChain {
                 a += PI;
                 sign = -1.0;
             }
-            if a < lim.abd.0 || a > lim.abd.1 {
+            if a < lim.abd.min || a > lim.abd.max {
                 clamped = true;
-                abd = a.clamp(lim.abd.0, lim.abd.1);
+                abd = a.clamp(lim.abd.min, lim.abd.max);
             } else {
                 abd = a;
                 u = Some((self.u0 * pu + self.w0 * pw) * (sign / rho));
@@ -285,9 +285,9 @@ impl DigitChain {
         let (mid, hit, q) = self.mid_exact(r, hint.map(|h| h.flex[1]));
         let (sn, cs) = (q[1] * x - q[0] * y, x * q[0] + y * q[1]);
         let base = sn.atan2(cs);
-        let check = if base > lim.base.1 {
+        let check = if base > lim.base.max {
             ElevationCheck::AboveUpper
-        } else if base < lim.base.0 {
+        } else if base < lim.base.min {
             ElevationCheck::BelowLower
         } else {
             ElevationCheck::Within
@@ -308,7 +308,7 @@ impl DigitChain {
     /// on `[θ*, hi]`; the falling branch is used unless the hint lies on the rising one and
     /// `r` can be reached there. Returns the angle and whether it was clamped to an end.
     fn mid_exact(&self, r: f64, hint_mid: Option<f64>) -> (f64, bool, [f64; 2]) {
-        let (lo, top, hi) = (self.limits.mid.0, self.mid_lo_eff, self.limits.mid.1);
+        let (lo, top, hi) = (self.limits.mid.min, self.mid_lo_eff, self.limits.mid.max);
         let [d_lo, d_top, d_hi] = self.d_ends;
         let at = |t: f64| self.tip_in_link0(t).0;
         if top > lo && hint_mid.is_some_and(|h| h < top) && r >= d_lo {

@@ -219,7 +219,7 @@ fn samples(
             .map(|c| c.mid_solvable_min())
             .fold(f64::MIN, f64::max)
     });
-    let hi = chains[0].limits().mid.1;
+    let hi = chains[0].limits().mid.max;
     let m = settings.angle_steps.max(3);
     let mut out = Vec::with_capacity(chains.len() * m);
     for c in &chains {

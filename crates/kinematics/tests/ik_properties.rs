@@ -56,10 +56,10 @@ fn angles_in(h: &Hand, d: Digit, f: [f64; 3], margin: f64, mid_lo: f64) -> Digit
     let l = c.limits();
     let pick = |r: (f64, f64), m: f64, t: f64| r.0 + m + (r.1 - r.0 - 2.0 * m) * t;
     let lo = c.mid_solvable_min() + mid_lo * DEG;
-    let mid = lo + (l.mid.1 - DEG - lo) * f[2];
+    let mid = lo + (l.mid.max - DEG - lo) * f[2];
     DigitAngles::coupled(
-        pick(l.abd, margin, f[0]),
-        pick(l.base, margin, f[1]),
+        pick(l.abd.into(), margin, f[0]),
+        pick(l.base.into(), margin, f[1]),
         mid,
         c.coupling(),
     )
@@ -120,9 +120,9 @@ proptest! {
         let h = hand(Side::Right, d, s1, s2);
         let c = h.chain(d);
         let l = c.limits();
-        let mid = l.mid.0 + 0.5 * DEG + (l.mid.1 - l.mid.0 - 1.5 * DEG) * f[2];
+        let mid = l.mid.min + 0.5 * DEG + (l.mid.max - l.mid.min - 1.5 * DEG) * f[2];
         prop_assume!((mid - c.mid_solvable_min()).abs() > 0.5 * DEG);
-        let a = DigitAngles::coupled(l.abd.0 + DEG + (l.abd.1 - l.abd.0 - 2.0 * DEG) * f[0], l.base.0 + DEG + (l.base.1 - l.base.0 - 2.0 * DEG) * f[1], mid, c.coupling());
+        let a = DigitAngles::coupled(l.abd.min + DEG + (l.abd.max - l.abd.min - 2.0 * DEG) * f[0], l.base.min + DEG + (l.base.max - l.base.min - 2.0 * DEG) * f[1], mid, c.coupling());
         prop_assume!(abduction_defined(&h, d, &a));
         let p = tip(&h, &w, d, &a);
         let sol = h.solve_digit(d, &w, p, IkMode::Exact, Some(&a)).unwrap();

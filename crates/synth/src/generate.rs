@@ -5,7 +5,7 @@ use std::f64::consts::TAU;
 use std::ops::Range;
 
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{Attachment, Hand, HandModel, MarkerSet, Posture, WristPose};
+use handpose_kinematics::{Attachment, Hand, HandModel, Interval, MarkerSet, Posture, WristPose};
 use handpose_markers::MarkerSequence;
 use rand_chacha::ChaCha8Rng;
 
@@ -51,8 +51,8 @@ pub struct SynthParams {
     pub noise_mm: f64,
     /// Number of occlusion intervals, at most [`MAX_OCCLUSIONS`].
     pub occlusions: usize,
-    /// Range of an occlusion's duration, s: finite, `0 < lo <= hi`.
-    pub occlusion_s: (f64, f64),
+    /// Range of an occlusion's duration, s: finite, `0 < min <= max`.
+    pub occlusion_s: Interval,
     /// Largest number of ghost points per frame, at most [`MAX_GHOSTS`].
     pub ghosts: usize,
     /// The wrist pose at t = 0 (finite, unit rotation).
@@ -71,7 +71,7 @@ impl Default for SynthParams {
             motion: Motion::Grasp,
             noise_mm: 0.5,
             occlusions: 0,
-            occlusion_s: (0.1, 0.3),
+            occlusion_s: Interval::new(0.1, 0.3),
             ghosts: 0,
             wrist_start: WristPose {
                 translation: DVec3::new(0.0, 0.0, 400.0),
@@ -103,7 +103,7 @@ impl SynthParams {
                 max: MAX_OCCLUSIONS,
             });
         }
-        let (lo, hi) = self.occlusion_s;
+        let (lo, hi) = (self.occlusion_s.min, self.occlusion_s.max);
         if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
             return Err(SynthError::OcclusionDuration { lo, hi });
         }
@@ -278,7 +278,7 @@ fn place_occlusions(set: &MarkerSet, params: &SynthParams) -> Vec<Occlusion> {
     let total: usize = weights.iter().sum();
     let mut rng = stream(params.seed, Stream::Occlusion);
     let mut placed: Vec<BTreeMap<usize, usize>> = vec![BTreeMap::new(); weights.len()];
-    let (lo, hi) = params.occlusion_s;
+    let (lo, hi) = (params.occlusion_s.min, params.occlusion_s.max);
     for _ in 0..params.occlusions {
         for _ in 0..PLACEMENT_ATTEMPTS {
             let marker = pick_weighted(&mut rng, &weights, total);

@@ -178,7 +178,8 @@ type Angles = [f64; 3];
 fn safe_box(chain: &DigitChain) -> [(f64, f64); 3] {
     let m = LIMIT_MARGIN_DEG.to_radians();
     let l = chain.limits();
-    [l.abd, l.base, l.mid].map(|(lo, hi)| {
+    [l.abd, l.base, l.mid].map(|r| {
+        let (lo, hi) = (r.min, r.max);
         if hi - lo > 2.0 * m {
             (lo + m, hi - m)
         } else {

@@ -1,7 +1,7 @@
 //! Property test: `generate` never panics, whatever the parameters; invalid ones are errors.
 
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{HandModel, MarkerSet, Side, WristPose};
+use handpose_kinematics::{HandModel, Interval, MarkerSet, Side, WristPose};
 use handpose_synth::{Motion, SynthParams, generate};
 use proptest::prelude::*;
 
@@ -44,7 +44,7 @@ fn params() -> impl Strategy<Value = SynthParams> {
             |(seed, frames, rate_hz, m, noise_mm, occlusions, occlusion_s, ghosts, w)| {
                 let (t, a, b, unit) = w;
                 // lo and a non-negative extra, so that most ranges are valid (NaN and inf stay).
-                let occlusion_s = (occlusion_s.0, occlusion_s.0 + occlusion_s.1);
+                let occlusion_s = Interval::new(occlusion_s.0, occlusion_s.0 + occlusion_s.1);
                 let q = DQuat::from_xyzw(a, b, 0.5, 0.5);
                 SynthParams {
                     seed,

@@ -2,7 +2,7 @@
 //! frames, rate independence, the grasp's range of motion and bad parameters.
 
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{Digit, Hand, HandModel, MarkerSet, Side, WristPose};
+use handpose_kinematics::{Digit, Hand, HandModel, Interval, MarkerSet, Side, WristPose};
 use handpose_synth::{
     DEFAULT_SCALE_RANGE, LIMIT_MARGIN_DEG, Motion, MotionVariation, SynthError, SynthParams,
     Synthetic, generate, motion_posture, random_scales, subject,
@@ -138,9 +138,8 @@ fn every_motion_stays_inside_the_limits_with_coupled_last_joints() {
                         let c = hand.chain(d);
                         let a = p.digit(d);
                         let l = c.limits();
-                        for (x, (lo, hi)) in
-                            [(a.abd, l.abd), (a.flex[0], l.base), (a.flex[1], l.mid)]
-                        {
+                        for (x, r) in [(a.abd, l.abd), (a.flex[0], l.base), (a.flex[1], l.mid)] {
+                            let (lo, hi) = (r.min, r.max);
                             assert!(
                                 x >= lo + margin && x <= hi - margin,
                                 "{side:?} {motion:?} t={t} {d:?}: {} not in ({}, {})",
@@ -226,7 +225,7 @@ fn occlusions_make_the_gaps_and_spare_the_first_and_last_frames() {
         frames: 600,
         rate_hz: 60.0,
         occlusions: 12,
-        occlusion_s: (0.1, 0.5),
+        occlusion_s: Interval::new(0.1, 0.5),
         ..busy(8)
     };
     let s = record(Side::Right, "glove13", &params);
@@ -451,14 +450,14 @@ fn bad_parameters_are_rejected_with_their_values() {
         ),
         (
             SynthParams {
-                occlusion_s: (0.3, 0.1),
+                occlusion_s: Interval::new(0.3, 0.1),
                 ..ok
             },
             "(0.3, 0.1)",
         ),
         (
             SynthParams {
-                occlusion_s: (0.0, 0.1),
+                occlusion_s: Interval::new(0.0, 0.1),
                 ..ok
             },
             "(0, 0.1)",

@@ -11,7 +11,7 @@
 use std::io::Write;
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{HandModel, IkMode, MarkerSet, Side};
+use handpose_kinematics::{HandModel, IkMode, Interval, MarkerSet, Side};
 use handpose_synth::{Motion, SynthParams, generate, random_scales, subject};
 use handpose_tracking::{MarkerStatus, TrackerParams, track_labeled};
 
@@ -32,7 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         motion: Motion::Grasp,
         noise_mm: 0.5,
         occlusions: 8,
-        occlusion_s: (0.1, 0.3),
+        occlusion_s: Interval::new(0.1, 0.3),
         ..SynthParams::default()
     };
     let syn = generate(&model, &set, &params)?;

@@ -132,7 +132,8 @@ pub(crate) fn fit_digit(
     ];
     let clamp = |x: [f64; 3]| {
         std::array::from_fn(|k| {
-            let ((lo, hi), fallback) = ranges[k];
+            let (range, fallback) = ranges[k];
+            let (lo, hi) = (range.min, range.max);
             let v = if x[k].is_nan() { fallback } else { x[k] };
             v.clamp(lo, hi)
         })

@@ -260,7 +260,7 @@ impl State {
                     updated = true;
                 } else if !fit.dof_seen[d][k] {
                     v[k] *= decay;
-                    if x[k] <= r[k].0 || x[k] >= r[k].1 {
+                    if x[k] <= r[k].min || x[k] >= r[k].max {
                         v[k] = 0.0;
                     }
                 }

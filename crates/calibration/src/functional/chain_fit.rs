@@ -2,7 +2,7 @@
 //! link markers.
 
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{Digit, DigitAngles, DigitChain, DigitGeometry};
+use handpose_kinematics::{Digit, DigitAngles, DigitChain, DigitGeometry, Interval};
 use handpose_tls::nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::posture::solve_frame;
@@ -159,11 +159,11 @@ const LIMIT_MM_PER_RAD: f64 = 200.0;
 #[inline]
 fn limit_excess(chain: &DigitChain, t: [f64; 3]) -> [f64; 3] {
     let l = chain.limits();
-    let ex = |v: f64, r: (f64, f64)| {
-        if v > r.1 {
-            v - r.1
-        } else if v < r.0 {
-            v - r.0
+    let ex = |v: f64, r: Interval| {
+        if v > r.max {
+            v - r.max
+        } else if v < r.min {
+            v - r.min
         } else {
             0.0
         }

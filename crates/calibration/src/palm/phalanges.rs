@@ -59,7 +59,7 @@ pub(super) fn middle_moves(
         let q = c.link_point(&a, link, fraction * c.links()[link.min(2)], dorsal);
         (c.tip_marker(&a) - q).length()
     };
-    let (lo, hi) = c.limits().mid;
+    let (lo, hi) = (c.limits().mid.min, c.limits().mid.max);
     let (mut dmin, mut dmax) = (f64::INFINITY, 0.0f64);
     for k in 0..=REACH_STEPS {
         let v = at(lo + (hi - lo) * k as f64 / REACH_STEPS as f64);
@@ -123,7 +123,7 @@ pub(super) fn observed_phalanx_scale(
     let model_distance = |s: f64| -> Option<f64> {
         let c = DigitChain::new(d, template, 1.0, s).ok()?;
         let (link, fraction, dorsal) = marker;
-        let (lo, hi) = c.limits().mid;
+        let (lo, hi) = (c.limits().mid.min, c.limits().mid.max);
         if !moves {
             let a = handpose_kinematics::DigitAngles::default();
             let q = c.link_point(&a, link, fraction * c.links()[link.min(2)], dorsal);
