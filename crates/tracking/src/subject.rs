@@ -79,8 +79,9 @@ struct Fit {
 pub(crate) struct SubjectModel {
     /// The set's digit markers this model covers (at most 64).
     markers: Vec<usize>,
-    /// Each covered marker's digit index.
-    digit: Vec<usize>,
+    /// Per covered marker, the mask (positions in `markers`) of the markers on digits within
+    /// [`DIGIT_REACH`] of its own: its possible inputs.
+    reach: Vec<u64>,
     /// Per mask of hidden markers (positions in `markers`), its frames' moments.
     patterns: BTreeMap<u64, Moments>,
     /// Frames offered to [`SubjectModel::learn`] (learned or not): the model's clock.
@@ -108,10 +109,18 @@ impl SubjectModel {
         markers.truncate(64);
         let mut digit = digit;
         digit.resize(markers.len(), 0);
+        let reach = digit
+            .iter()
+            .map(|&dh| {
+                (0..digit.len())
+                    .filter(|&k| digit[k].abs_diff(dh) <= DIGIT_REACH)
+                    .fold(0u64, |m, k| m | 1 << k)
+            })
+            .collect();
         let d = 3 * markers.len();
         SubjectModel {
             markers,
-            digit,
+            reach,
             patterns: BTreeMap::new(),
             frames: 0,
             x: DVector::zeros(d),
@@ -183,12 +192,7 @@ impl SubjectModel {
             if seen & (1 << h) != 0 {
                 continue;
             }
-            let mut mask = 0u64;
-            for k in 0..self.markers.len() {
-                if seen & (1 << k) != 0 && self.digit[k].abs_diff(self.digit[h]) <= DIGIT_REACH {
-                    mask |= 1 << k;
-                }
-            }
+            let mask = seen & self.reach[h];
             if mask == 0 {
                 continue;
             }
