@@ -205,12 +205,15 @@ pub fn fill_gaps(
                 }
             }
         }
-        let crowded = |g: &Gap| {
-            g.frames().any(|k| {
-                (0..samples[k].len()).any(|m| m != g.marker && samples[k][m] != support[k][m])
+        let crowded: Vec<bool> = gaps
+            .iter()
+            .map(|g| {
+                g.frames().any(|k| {
+                    (0..samples[k].len()).any(|m| m != g.marker && samples[k][m] != support[k][m])
+                })
             })
-        };
-        if !gaps.iter().any(crowded) {
+            .collect();
+        if !crowded.contains(&true) {
             break;
         }
         let next = Filler::with_support(samples, &support, rate_hz, palm, fingers, params.clone())
@@ -218,7 +221,8 @@ pub fn fill_gaps(
         let refilled: Vec<Option<Prediction>> = gaps
             .iter()
             .zip(&fills)
-            .map(|(g, f)| match crowded(g) {
+            .zip(&crowded)
+            .map(|((g, f), &crowded)| match crowded {
                 true => next.fill_gap(g).or_else(|| f.clone()),
                 false => f.clone(),
             })
