@@ -34,7 +34,9 @@ fn bench(c: &mut Criterion) {
         let params = CalibrationParams {
             parallel: false,
             ..CalibrationParams::default()
-        };
+        }
+        .validate()
+        .unwrap();
         group.bench_with_input(
             BenchmarkId::new(set_name, "five_digits_one_core"),
             &rec.labeled,
@@ -58,7 +60,9 @@ fn bench(c: &mut Criterion) {
         let params = CalibrationParams {
             mode,
             ..CalibrationParams::default()
-        };
+        }
+        .validate()
+        .unwrap();
         let problem = DigitProblem::new(&rec.labeled, &base, &set, Digit::Index, &params).unwrap();
         group.bench_function(
             BenchmarkId::new("index_100_frames", format!("{mode:?}")),
@@ -80,7 +84,7 @@ fn real(c: &mut Criterion) {
     };
     let base = HandModel::average_right();
     let set = MarkerSet::builtin("glove13").unwrap();
-    let params = CalibrationParams::default();
+    let params = CalibrationParams::default().validate().unwrap();
     let mut group = c.benchmark_group("real_recording");
     group.sample_size(10);
     group.bench_function("glove13_6000_frames", |b| {

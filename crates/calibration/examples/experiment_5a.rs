@@ -18,7 +18,7 @@
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use handpose_calibration::{CalibrationParams, calibrate, calibration_error};
+use handpose_calibration::{CalibrationParams, calibrate, segment_length_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_synth::{DEFAULT_SCALE_RANGE, SynthParams, generate, random_scales, subject};
 
@@ -43,7 +43,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             parallel: false,
             place_palm,
             ..CalibrationParams::default()
-        };
+        }
+        .validate()?;
         let mut e = [[0.0; RUNS as usize]; 5];
         let mut time_ms = [0.0; 5];
         for seed in 0..RUNS {
@@ -67,8 +68,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let c = cal.digits.get(d);
                 // E(i) of the scales found (also for a digit judged undetermined).
                 let mut m = base.clone();
-                m.set_scale(d, c.scales.0, c.scales.1)?;
-                let err = calibration_error(&m, &truth, d);
+                m.set_scale(d, c.scales.s1, c.scales.s2)?;
+                let err = segment_length_error(&m, &truth, d);
                 // (Functionally fit digits run no search: the time is shared out equally.)
                 let ms = if evals == 0 {
                     total_ms / 5.0
@@ -82,8 +83,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     csv,
                     "{label},{seed},{},{t1:.6},{t2:.6},{:.6},{:.6},{err:.6},{ms:.3},{},{},{}",
                     d.name(),
-                    c.scales.0,
-                    c.scales.1,
+                    c.scales.s1,
+                    c.scales.s2,
                     c.frames_used,
                     c.evaluations,
                     if c.verdict.is_determined() {

@@ -33,7 +33,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let set = MarkerSet::builtin("glove13")?;
     let start = HandModel::average_right();
     let t0 = Instant::now();
-    let cal = calibrate(&seq, &start, &set, &CalibrationParams::default())?;
+    let cal = calibrate(
+        &seq,
+        &start,
+        &set,
+        &CalibrationParams::default().validate()?,
+    )?;
     let secs = t0.elapsed().as_secs_f64();
 
     println!("# Calibration of `{}`\n", path.display());
@@ -68,13 +73,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let c = cal.digits.get(d);
         let verdict = match &c.verdict {
             Verdict::Determined => "determined".to_string(),
-            Verdict::Undetermined { reason } => format!("undetermined: {reason}"),
+            Verdict::Undetermined(reason) => format!("undetermined: {reason}"),
         };
         println!(
             "| {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.4} | {} | {:.0} / {:.0} | {verdict} |",
             d.name(),
-            c.scales.0,
-            c.scales.1,
+            c.scales.s1,
+            c.scales.s2,
             c.segment_lengths_mm.0,
             c.segment_lengths_mm.1,
             c.cost.fit,

@@ -13,7 +13,7 @@
 //!
 //! Seeds 0..10 are the ones the defaults were tuned on; report on others (e.g. `-- 100 10`).
 
-use handpose_calibration::{CalibrationParams, calibrate, calibration_error};
+use handpose_calibration::{CalibrationParams, calibrate, segment_length_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_synth::{Motion, SynthParams, Synthetic, generate, realistic_scales, subject};
 use handpose_tracking::{TrackerParams, track_labeled};
@@ -95,7 +95,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     ..SynthParams::default()
                 },
             )?;
-            let cal = calibrate(&rec.labeled, &average, &set, &CalibrationParams::default())?;
+            let cal = calibrate(
+                &rec.labeled,
+                &average,
+                &set,
+                &CalibrationParams::default().validate()?,
+            )?;
             let with_cal = angle_errors(&cal.model, &cal.markerset, &rec)?;
             let with_true = angle_errors(&truth, &set, &rec)?;
             for i in 0..5 {
@@ -109,7 +114,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 );
             }
             for d in Digit::ALL {
-                let err = calibration_error(&cal.model, &truth, d);
+                let err = segment_length_error(&cal.model, &truth, d);
                 let (a, b) = (
                     cal.model.segment_lengths_mm(d).1,
                     truth.segment_lengths_mm(d).1,

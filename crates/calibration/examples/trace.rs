@@ -29,7 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &seq,
         &HandModel::average_right(),
         &set,
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate()?,
     )?;
     let config = TrackerParams {
         fit_link_markers: true,

@@ -48,7 +48,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     while a + window <= seq.frame_count() {
         let part = seq.slice(a..a + window)?;
         let t0 = Instant::now();
-        let cal = calibrate(&part, &start, &set, &CalibrationParams::default())?;
+        let cal = calibrate(
+            &part,
+            &start,
+            &set,
+            &CalibrationParams::default().validate()?,
+        )?;
         let secs = t0.elapsed().as_secs_f64();
         let mut row = [(0.0, 0.0); 5];
         let mut cells = Vec::new();

@@ -10,7 +10,7 @@ use handpose_kinematics::{
 use handpose_markers::MarkerSequence;
 
 use crate::frames::{self, PalmMethod, digit_axes};
-use crate::{CalibrationError, CalibrationParams, CostWeights};
+use crate::{CalibrationConfig, CalibrationError, CalibrationParams, CostWeights};
 
 /// The value of the calibration measure at one pair of scales, with its terms.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -99,9 +99,9 @@ impl DigitProblem {
         start: &HandModel,
         markerset: &MarkerSet,
         d: Digit,
-        params: &CalibrationParams,
+        config: &CalibrationConfig,
     ) -> Result<DigitProblem, CalibrationError> {
-        params.validate()?;
+        let params = config.params();
         start.validate()?;
         markerset.validate()?;
         frames::check_sequence(sequence)?;

@@ -186,7 +186,7 @@
 //! # Example
 //!
 //! ```
-//! use handpose_calibration::{CalibrationParams, calibrate, calibration_error};
+//! use handpose_calibration::{CalibrationParams, calibrate, segment_length_error};
 //! use handpose_kinematics::{Digit, HandModel, MarkerSet};
 //! use handpose_synth::{SynthParams, generate, random_scales, subject};
 //!
@@ -196,10 +196,11 @@
 //! let set = MarkerSet::builtin("lien7")?;
 //! let rec = generate(&truth, &set, &SynthParams { seed: 3, frames: 50, ..SynthParams::default() })?;
 //!
-//! let cal = calibrate(&rec.labeled, &average, &set, &CalibrationParams::default())?;
+//! let config = CalibrationParams::default().validate()?;
+//! let cal = calibrate(&rec.labeled, &average, &set, &config)?;
 //! let index = &cal.digits.index;
 //! assert!(index.verdict.is_determined());
-//! assert!(calibration_error(&cal.model, &truth, Digit::Index) < 0.06);
+//! assert!(segment_length_error(&cal.model, &truth, Digit::Index) < 0.06);
 //! println!("index scales {:?}, segments {:?} mm", index.scales, index.segment_lengths_mm);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -218,8 +219,8 @@ mod palm;
 mod params;
 
 pub use calibrate::{
-    Calibration, DigitCalibration, MarkerResidual, SegmentVerdict, Verdict, calibrate,
-    calibration_error,
+    Calibration, DigitCalibration, MarkerResidual, SegmentVerdict, UndeterminedReason, Verdict,
+    calibrate, segment_length_error,
 };
 pub use cost::{CostTerms, DigitProblem, digit_cost};
 pub use error::CalibrationError;
@@ -228,4 +229,4 @@ pub use palm::{
     CentreFit, CentreShape, GeometryFit, MAX_CENTRE_RMS_MM, MIN_ARC_DEG, MIN_PLACEMENT_FRAMES,
     MIN_SPREAD_MM, PalmPlacement,
 };
-pub use params::{CalibrationParams, CostWeights, default_ga, default_refine};
+pub use params::{CalibrationConfig, CalibrationParams, CostWeights, default_ga, default_refine};

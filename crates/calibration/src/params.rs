@@ -1,7 +1,7 @@
 //! Parameters of the calibration and their checks.
 
 use handpose_genetic::{GaParams, RefineParams};
-use handpose_kinematics::IkMode;
+use handpose_kinematics::{IkMode, Interval};
 
 use crate::CalibrationError;
 
@@ -50,15 +50,17 @@ impl Default for CostWeights {
     }
 }
 
-/// Parameters of [`crate::calibrate`]. Build with struct update syntax:
-/// `CalibrationParams { seed: 3, ..CalibrationParams::default() }`.
+/// Parameters of [`crate::calibrate`], unchecked (as the genetic crate's `GaParams`): build
+/// with struct update syntax, `CalibrationParams { seed: 3, ..CalibrationParams::default() }`,
+/// and check with [`CalibrationParams::validate`], which gives the [`CalibrationConfig`] the
+/// calibration runs on.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrationParams {
     /// Weights of the measure.
     pub weights: CostWeights,
-    /// The search box of both scale factors, `[lo, hi]²` (default `[0.6, 1.4]`; must lie in
-    /// the model's accepted range `[0.5, 2.0]`).
-    pub scale_bounds: (f64, f64),
+    /// The search box of both scale factors, `[min, max]²` (default `[0.6, 1.4]`; must lie
+    /// in the model's accepted range `[0.5, 2.0]`).
+    pub scale_bounds: Interval,
     /// Inverse kinematics used inside the measure. Default [`IkMode::Exact`]: the paper's
     /// quadratic tables are off by up to a few millimetres (their recorded fit error), which
     /// is larger than the fitting error the measure is trying to see; exact mode costs about
@@ -135,7 +137,7 @@ impl Default for CalibrationParams {
     fn default() -> Self {
         CalibrationParams {
             weights: CostWeights::default(),
-            scale_bounds: (0.6, 1.4),
+            scale_bounds: Interval::new(0.6, 1.4),
             mode: IkMode::Exact,
             ga: default_ga(),
             refine: default_refine(),
@@ -201,23 +203,27 @@ impl CostWeights {
 }
 
 impl CalibrationParams {
-    /// Checks the parameters (the GA and refinement parameters are checked by the genetic
-    /// crate when the search starts).
-    pub fn validate(&self) -> Result<(), CalibrationError> {
+    /// Checks the parameters and returns the checked configuration [`crate::calibrate`] runs
+    /// on (the GA and refinement parameters are checked by the genetic crate when the search
+    /// starts).
+    ///
+    /// # Errors
+    /// [`CalibrationError::InvalidParameter`] naming the first offending parameter.
+    pub fn validate(&self) -> Result<CalibrationConfig, CalibrationError> {
         self.weights.validate()?;
-        let (lo, hi) = self.scale_bounds;
+        let Interval { min: lo, max: hi } = self.scale_bounds;
         let range = handpose_kinematics::model::SCALE_RANGE;
         check(
-            "scale_bounds.0",
+            "scale_bounds.min",
             lo,
             lo.is_finite() && lo >= range.0,
             "finite and >= 0.5 (the model's smallest scale)",
         )?;
         check(
-            "scale_bounds.1",
+            "scale_bounds.max",
             hi,
             hi.is_finite() && hi <= range.1 && hi > lo,
-            "finite, > scale_bounds.0 and <= 2.0 (the model's largest scale)",
+            "finite, > scale_bounds.min and <= 2.0 (the model's largest scale)",
         )?;
         check(
             "min_flexion_range",
@@ -243,6 +249,24 @@ impl CalibrationParams {
             self.flatness_step.is_finite() && self.flatness_step > 0.0,
             "finite and > 0",
         )?;
-        Ok(())
+        Ok(CalibrationConfig {
+            params: self.clone(),
+        })
+    }
+}
+
+/// Checked [`CalibrationParams`], made by [`CalibrationParams::validate`]: what
+/// [`crate::calibrate`] and [`crate::DigitProblem::new`] run on (as the genetic crate's
+/// `GaParams` → `GaConfig` and tracking's `TrackerParams` → `TrackerConfig`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationConfig {
+    params: CalibrationParams,
+}
+
+impl CalibrationConfig {
+    /// The checked parameters.
+    #[must_use]
+    pub fn params(&self) -> &CalibrationParams {
+        &self.params
     }
 }

@@ -68,11 +68,11 @@ proptest! {
         }
         let set = MarkerSet::builtin(set).unwrap();
         let p = CalibrationParams { place_palm, ..params() };
-        match calibrate(&seq, &HandModel::average_right(), &set, &p) {
+        match calibrate(&seq, &HandModel::average_right(), &set, &p.validate().unwrap()) {
             Ok(cal) => {
                 for d in handpose_kinematics::Digit::ALL {
                     let c = cal.digits.get(d);
-                    prop_assert!(c.scales.0.is_finite() && c.scales.1.is_finite());
+                    prop_assert!(c.scales.s1.is_finite() && c.scales.s2.is_finite());
                 }
             }
             Err(e) => prop_assert!(!e.to_string().is_empty()),
@@ -107,6 +107,6 @@ proptest! {
             }).collect();
             seq.push_frame(&row).unwrap();
         }
-        let _ = calibrate(&seq, &HandModel::average_right(), &set, &params());
+        let _ = calibrate(&seq, &HandModel::average_right(), &set, &params().validate().unwrap());
     }
 }

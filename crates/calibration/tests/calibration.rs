@@ -4,11 +4,11 @@
 mod common;
 
 use handpose_calibration::{
-    CalibrationError, CalibrationParams, CostWeights, DigitProblem, Verdict, calibrate,
-    calibration_error, digit_cost,
+    CalibrationError, CalibrationParams, CostWeights, DigitProblem, UndeterminedReason, Verdict,
+    calibrate, digit_cost, segment_length_error,
 };
 use handpose_genetic::RefineParams;
-use handpose_kinematics::{Digit, HandModel, MarkerSet};
+use handpose_kinematics::{Digit, HandModel, Interval, MarkerSet};
 use handpose_markers::MarkerSequence;
 use handpose_synth::{Motion, SynthParams};
 
@@ -24,13 +24,13 @@ fn synth(noise_mm: f64, motion: Motion) -> SynthParams {
 fn error_measure_is_zero_for_the_truth_and_relative() {
     let rec = common::recording("lien7", 3, synth(0.5, Motion::Grasp));
     for d in Digit::ALL {
-        assert_eq!(calibration_error(&rec.model, &rec.model, d), 0.0);
+        assert_eq!(segment_length_error(&rec.model, &rec.model, d), 0.0);
     }
     // 10 % too long in both segments: E = 0.1.
     let mut longer = rec.model.clone();
     let (s1, s2) = longer.scale(Digit::Index);
     longer.set_scale(Digit::Index, s1 * 1.1, s2 * 1.1).unwrap();
-    let e = calibration_error(&longer, &rec.model, Digit::Index);
+    let e = segment_length_error(&longer, &rec.model, Digit::Index);
     assert!((e - 0.1).abs() < 1e-12, "{e}");
 }
 
@@ -54,7 +54,7 @@ fn noise_free_link_markers_recover_the_scales_to_1e_3() {
     };
     let cal = common::run(&rec, &params);
     for d in Digit::ALL {
-        let got = cal.digits.get(d).scales;
+        let got = cal.digits.get(d).scales.pair();
         let want = rec.model.scale(d);
         eprintln!(
             "{:>6}: got ({:.5}, {:.5}) truth ({:.5}, {:.5})",
@@ -105,8 +105,19 @@ fn a_hand_that_never_flexes_is_undetermined() {
     for d in Digit::ALL {
         let c = cal.digits.get(d);
         match &c.verdict {
-            Verdict::Undetermined { reason } => {
-                assert!(reason.contains("never flexes"), "{reason}")
+            Verdict::Undetermined(reason) => {
+                let reason = reason.to_string();
+                assert!(reason.contains("never flexes"), "{reason}");
+                assert!(
+                    matches!(
+                        c.verdict.reason(),
+                        Some(
+                            UndeterminedReason::TipStill { .. }
+                                | UndeterminedReason::NoFlexion { .. }
+                        )
+                    ),
+                    "{reason}"
+                );
             }
             v => panic!(
                 "{d:?}: {v:?} with flexion range {:?}, tip excursion {} mm",
@@ -154,7 +165,7 @@ fn missing_frames_and_markers_are_tolerated() {
         &seq,
         &HandModel::average_right(),
         &rec.markerset,
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate().unwrap(),
     )
     .unwrap();
     assert!(
@@ -193,10 +204,24 @@ fn too_few_frames_is_undetermined() {
     );
     let cal = common::run(&rec, &CalibrationParams::default());
     for d in Digit::ALL {
-        let Verdict::Undetermined { reason } = &cal.digits.get(d).verdict else {
+        let Verdict::Undetermined(reason) = &cal.digits.get(d).verdict else {
             panic!("{d:?} determined from 5 frames");
         };
-        assert!(reason.contains("5 frame"), "{reason}");
+        assert_eq!(
+            reason,
+            &UndeterminedReason::TooFewFrames {
+                digit: d,
+                frames: 5,
+                needed: 10
+            }
+        );
+        assert_eq!(
+            reason.to_string(),
+            format!(
+                "only 5 frame(s) show the {} tip with the palm frame; at least 10 are needed",
+                d.name()
+            )
+        );
     }
 }
 
@@ -204,7 +229,7 @@ fn too_few_frames_is_undetermined() {
 fn bad_input_is_an_error_naming_it() {
     let avg = HandModel::average_right();
     let set = MarkerSet::builtin("lien7").unwrap();
-    let p = CalibrationParams::default();
+    let p = CalibrationParams::default().validate().unwrap();
     // Empty sequence.
     let empty = MarkerSequence::new(vec!["wrist".into(), "mcp3".into()], 10.0).unwrap();
     assert_eq!(
@@ -251,16 +276,16 @@ fn bad_input_is_an_error_naming_it() {
         },
         ..CalibrationParams::default()
     };
-    let e = calibrate(&seq, &avg, &set, &bad).unwrap_err();
+    let e = bad.validate().unwrap_err();
     assert!(e.to_string().contains("weights.fit"), "{e}");
     let bad = CalibrationParams {
-        scale_bounds: (1.2, 0.8),
+        scale_bounds: Interval::new(1.2, 0.8),
         ..CalibrationParams::default()
     };
     assert!(matches!(
-        calibrate(&seq, &avg, &set, &bad),
+        bad.validate(),
         Err(CalibrationError::InvalidParameter {
-            name: "scale_bounds.1",
+            name: "scale_bounds.max",
             ..
         })
     ));
@@ -292,7 +317,7 @@ fn digit_cost_is_exposed_and_smallest_near_the_truth() {
         &HandModel::average_right(),
         &rec.markerset,
         Digit::Index,
-        &p,
+        &p.validate().unwrap(),
     )
     .unwrap();
     assert_eq!(problem.frames().len(), 100);
@@ -337,8 +362,8 @@ fn results_are_bit_identical_for_any_thread_count() {
     assert_eq!(one, sequential);
     for d in Digit::ALL {
         assert_eq!(
-            one.digits.get(d).scales.0.to_bits(),
-            four.digits.get(d).scales.0.to_bits()
+            one.digits.get(d).scales.s1.to_bits(),
+            four.digits.get(d).scales.s1.to_bits()
         );
     }
 }
@@ -365,7 +390,7 @@ fn left_hands_are_mirrored() {
         &rec.labeled,
         &HandModel::average(Side::Left),
         &set,
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate().unwrap(),
     )
     .unwrap();
     for d in Digit::ALL {
@@ -434,7 +459,7 @@ fn left_gloves_are_placed_functionally() {
         &rec.labeled,
         &HandModel::average(Side::Left),
         &set,
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate().unwrap(),
     )
     .unwrap();
     let placement = cal.palm.as_ref().expect("glove13 is placed");

@@ -25,7 +25,7 @@ fn run(seq: &MarkerSequence) -> Result<Calibration, CalibrationError> {
         seq,
         &HandModel::average(Side::Right),
         &MarkerSet::builtin("glove13").unwrap(),
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate().unwrap(),
     )
 }
 
@@ -76,8 +76,8 @@ fn nothing_claimed(r: Result<Calibration, CalibrationError>, what: &str) {
                 eprintln!("{what}: {}", describe(&cal, d));
                 assert!(!confident(&cal, d), "{what}: {}", describe(&cal, d));
                 let c = cal.digits.get(d);
-                if let handpose_calibration::Verdict::Undetermined { reason } = &c.verdict {
-                    assert!(!reason.is_empty());
+                if let handpose_calibration::Verdict::Undetermined(reason) = &c.verdict {
+                    assert!(!reason.to_string().is_empty());
                     // The model keeps the start scales for it.
                     assert_eq!(
                         cal.model.scale(d),

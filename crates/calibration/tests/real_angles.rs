@@ -27,7 +27,7 @@ fn checks(path: &Path) -> (usize, usize, usize) {
         &seq,
         &HandModel::average_right(),
         &set,
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate().unwrap(),
     )
     .unwrap();
     let config = TrackerParams {

@@ -36,7 +36,7 @@ fn run(path: &Path) -> (MarkerSequence, MarkerSet, Calibration) {
         &seq,
         &HandModel::average_right(),
         &set,
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate().unwrap(),
     )
     .unwrap();
     (seq, set, cal)
@@ -136,14 +136,14 @@ fn check(path: &Path) {
         eprintln!(
             "{:>6}: scales ({:.3}, {:.3}), segments ({:.1}, {:.1}) mm, {:?}",
             d.name(),
-            c.scales.0,
-            c.scales.1,
+            c.scales.s1,
+            c.scales.s2,
             c.segment_lengths_mm.0,
             c.segment_lengths_mm.1,
             c.verdict
         );
         assert!(c.verdict.is_determined(), "{d:?}: {:?}", c.verdict);
-        assert_eq!(cal.model.scale(d), c.scales);
+        assert_eq!(cal.model.scale(d), c.scales.pair());
     }
     // The geometry lives in the model and the marker set: the closed-form tip IK of a Hand
     // built from them (the tip fit exactly, all the error on the link marker, where the

@@ -22,7 +22,13 @@ fn spreads(path: &Path, window: usize) -> [[f64; 5]; 2] {
     let mut a = 0;
     while a + window <= seq.frame_count() {
         let part = seq.slice(a..a + window).unwrap();
-        let cal = calibrate(&part, &start, &set, &CalibrationParams::default()).unwrap();
+        let cal = calibrate(
+            &part,
+            &start,
+            &set,
+            &CalibrationParams::default().validate().unwrap(),
+        )
+        .unwrap();
         rows.push(Digit::ALL.map(|d| cal.model.segment_lengths_mm(d)));
         a += window;
     }

@@ -29,7 +29,13 @@ fn glove13_phalanges_are_within_one_percent() {
             },
         )
         .unwrap();
-        let cal = calibrate(&rec.labeled, &average, &set, &CalibrationParams::default()).unwrap();
+        let cal = calibrate(
+            &rec.labeled,
+            &average,
+            &set,
+            &CalibrationParams::default().validate().unwrap(),
+        )
+        .unwrap();
         for d in Digit::ALL {
             let (a, b) = (
                 cal.model.segment_lengths_mm(d).1,

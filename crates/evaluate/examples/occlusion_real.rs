@@ -66,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 &seq,
                 &HandModel::average_right(),
                 &MarkerSet::builtin("glove13")?,
-                &CalibrationParams::default(),
+                &CalibrationParams::default().validate()?,
             )?;
             (cal.model, cal.markerset)
         }

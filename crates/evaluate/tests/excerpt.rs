@@ -20,7 +20,7 @@ fn setup() -> (MarkerSequence, HandModel, MarkerSet) {
         &seq,
         &HandModel::average_right(),
         &MarkerSet::builtin("glove13").unwrap(),
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate().unwrap(),
     )
     .unwrap();
     (seq, cal.model, cal.markerset)

@@ -24,7 +24,7 @@
 
 use std::path::{Path, PathBuf};
 
-use handpose_calibration::{Calibration, CalibrationError, CalibrationParams};
+use handpose_calibration::{Calibration, CalibrationConfig, CalibrationError, CalibrationParams};
 use handpose_io::{IoError, LengthUnit, ReadOptions};
 use handpose_kinematics::{BuiltinMarkerSet, HandModel, KinematicsError, MarkerSet, Side};
 use handpose_markers::{MarkerSequence, SequenceError};
@@ -44,7 +44,7 @@ pub use handpose_io::report_json::{
 };
 pub use markerset::{ChosenSet, choose_track_markerset, resolve_markerset};
 pub use model_file::{
-    calibration_errors, calibration_plot_paths, calibration_section, write_calibration,
+    calibration_plot_paths, calibration_section, segment_length_errors, write_calibration,
     write_calibration_files,
 };
 pub use outputs::{
@@ -189,24 +189,25 @@ pub fn calibrate(
     side: Side,
     seed: u64,
 ) -> Result<Calibration, PipelineError> {
-    let params = CalibrationParams {
+    let config = CalibrationParams {
         seed,
         ..CalibrationParams::default()
-    };
-    calibrate_with(seq, &HandModel::average(side), set, &params)
+    }
+    .validate()?;
+    calibrate_with(seq, &HandModel::average(side), set, &config)
 }
 
-/// Calibrates `start` to `seq` with explicit parameters.
+/// Calibrates `start` to `seq` with an explicit checked configuration.
 pub fn calibrate_with(
     seq: &MarkerSequence,
     start: &HandModel,
     set: &MarkerSet,
-    params: &CalibrationParams,
+    config: &CalibrationConfig,
 ) -> Result<Calibration, PipelineError> {
     if seq.frame_count() == 0 {
         return Err(PipelineError::Empty);
     }
-    Ok(handpose_calibration::calibrate(seq, start, set, params)?)
+    Ok(handpose_calibration::calibrate(seq, start, set, config)?)
 }
 
 #[cfg(test)]

@@ -63,6 +63,7 @@ pub mod markerset;
 pub mod model;
 pub mod posture;
 pub mod rigid;
+pub mod scales;
 pub mod tables;
 
 pub use chain::{ChainLimits, DigitChain};
@@ -74,6 +75,7 @@ pub use markerset::{Attachment, BuiltinMarkerSet, MarkerDef, MarkerSet};
 pub use model::{Digit, DigitGeometry, Digits, HandModel, ScaleGroup, Side};
 pub use posture::{DOF_NAMES, DigitAngles, Posture, WristPose};
 pub use rigid::{RigidFit, fit_rigid, fit_two_markers_and_plane};
+pub use scales::Scales;
 
 /// Errors of the kinematics crate.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -56,7 +56,7 @@ fn main() {
         &seq,
         &HandModel::average(Side::Right),
         &set0,
-        &CalibrationParams::default(),
+        &CalibrationParams::default().validate().unwrap(),
     )
     .expect("calibration of the recording");
     let (model, set) = (cal.model, cal.markerset);

@@ -45,7 +45,7 @@ fn calibrated() -> &'static (HandModel, MarkerSet) {
             &seq,
             &HandModel::average(Side::Right),
             &MarkerSet::builtin("glove13").unwrap(),
-            &CalibrationParams::default(),
+            &CalibrationParams::default().validate().unwrap(),
         )
         .unwrap();
         (cal.model, cal.markerset)

@@ -2,7 +2,7 @@
 
 use handpose_genetic::{Bounds, minimize, refine};
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, HandModel};
+use handpose_kinematics::{Digit, HandModel, Interval, Scales};
 
 use crate::cost::{DigitProblem, segment_lengths};
 use crate::palm::PalmPlacement;
@@ -27,10 +27,11 @@ pub(super) fn segment_verdicts(
     // A functionally fit digit's lengths are its fitted geometry's whatever the measure's
     // verdict (which judges the paper's measure around them).
     if !c.verdict.is_determined() && geometry.is_none() {
-        let why = match &c.verdict {
-            Verdict::Undetermined { reason } => reason.clone(),
-            Verdict::Determined => String::new(),
-        };
+        let why = c
+            .verdict
+            .reason()
+            .map(ToString::to_string)
+            .unwrap_or_default();
         return [
             SegmentVerdict::from_prior(format!("start model: {why}")),
             SegmentVerdict::from_prior(format!("start model: {why}")),
@@ -82,8 +83,125 @@ pub(super) fn segment_verdicts(
     }
 }
 
-fn undetermined(reason: String) -> Verdict {
-    Verdict::Undetermined { reason }
+/// Why the sequence does not determine a digit's scales ([`Verdict::Undetermined`]); the
+/// `Display` is the sentence `calibrate` prints and MODEL.json records, with the numbers.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum UndeterminedReason {
+    /// The marker set has no tip marker for the digit.
+    NoTipMarker {
+        /// The digit.
+        digit: Digit,
+    },
+    /// Fewer frames show the tip with the palm frame than
+    /// [`crate::CalibrationParams::min_frames`].
+    TooFewFrames {
+        /// The digit.
+        digit: Digit,
+        /// Frames that show the tip with the palm frame.
+        frames: usize,
+        /// Frames needed (at least 1).
+        needed: usize,
+    },
+    /// The measure is not finite at the search's best point.
+    NonFiniteMeasure {
+        /// The best point.
+        scales: Scales,
+    },
+    /// The tip barely moves in the palm frame
+    /// ([`crate::CalibrationParams::min_tip_excursion_mm`]).
+    TipStill {
+        /// The digit.
+        digit: Digit,
+        /// RMS distance of the tip from its mean position in the palm frame, mm.
+        excursion_mm: f64,
+        /// Frames used.
+        frames: usize,
+        /// The excursion needed, mm.
+        needed_mm: f64,
+    },
+    /// The fitted flexion ranges are small ([`crate::CalibrationParams::min_flexion_range`]).
+    NoFlexion {
+        /// The digit.
+        digit: Digit,
+        /// Range of the base joint's flexion, radians.
+        base_range: f64,
+        /// Range of the middle joint's flexion, radians.
+        middle_range: f64,
+        /// Frames used.
+        frames: usize,
+        /// The range needed, radians.
+        needed: f64,
+    },
+    /// The measure is flat around its minimum ([`crate::CalibrationParams::min_cost_rise`]).
+    FlatMeasure {
+        /// The minimum.
+        scales: Scales,
+        /// The smallest rise to a neighbour at the flatness step.
+        rise: f64,
+        /// The measure at the minimum.
+        value: f64,
+        /// The flatness step, in scale units.
+        step: f64,
+    },
+}
+
+impl std::fmt::Display for UndeterminedReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            UndeterminedReason::NoTipMarker { digit } => {
+                write!(f, "the marker set has no {} tip marker", digit.name())
+            }
+            UndeterminedReason::TooFewFrames {
+                digit,
+                frames,
+                needed,
+            } => write!(
+                f,
+                "only {frames} frame(s) show the {} tip with the palm frame; at least {needed} are needed",
+                digit.name()
+            ),
+            UndeterminedReason::NonFiniteMeasure {
+                scales: Scales { s1, s2 },
+            } => write!(
+                f,
+                "the measure is not finite at its best point ({s1:.4}, {s2:.4})"
+            ),
+            UndeterminedReason::TipStill {
+                digit,
+                excursion_mm,
+                frames,
+                needed_mm,
+            } => write!(
+                f,
+                "the {} never flexes: its tip stays within {excursion_mm:.1} mm (RMS) of its mean position in the palm frame over {frames} frames (need {needed_mm} mm)",
+                digit.name()
+            ),
+            UndeterminedReason::NoFlexion {
+                digit,
+                base_range,
+                middle_range,
+                frames,
+                needed,
+            } => write!(
+                f,
+                "the {} never flexes: base-joint range {:.1}°, middle-joint range {:.1}° over {frames} frames (need {:.1}°)",
+                digit.name(),
+                base_range.to_degrees(),
+                middle_range.to_degrees(),
+                needed.to_degrees()
+            ),
+            UndeterminedReason::FlatMeasure {
+                scales: Scales { s1, s2 },
+                rise,
+                value,
+                step,
+            } => write!(
+                f,
+                "the measure is flat around its minimum at ({s1:.4}, {s2:.4}): it rises by only {rise:.2e} (value {value:.3e}) at a step of {step}"
+            ),
+        }
+    }
 }
 
 /// Searches one digit's scales and judges them.
@@ -98,7 +216,7 @@ pub(super) fn calibrate_digit(
     let start_scales = start.scale(d);
     let g = start.digits.get(d);
     let idle = |frames: usize, cost: CostTerms, verdict: Verdict| DigitCalibration {
-        scales: start_scales,
+        scales: start_scales.into(),
         segment_lengths_mm: segment_lengths(g, start_scales.0, start_scales.1),
         cost,
         frames_used: frames,
@@ -113,7 +231,7 @@ pub(super) fn calibrate_digit(
         return Ok(idle(
             0,
             CostTerms::default(),
-            undetermined(format!("the marker set has no {} tip marker", d.name())),
+            Verdict::Undetermined(UndeterminedReason::NoTipMarker { digit: d }),
         ));
     };
     let frames = problem.frames().len();
@@ -122,11 +240,11 @@ pub(super) fn calibrate_digit(
         return Ok(idle(
             frames,
             cost,
-            undetermined(format!(
-                "only {frames} frame(s) show the {} tip with the palm frame; at least {} are needed",
-                d.name(),
-                params.min_frames.max(1)
-            )),
+            Verdict::Undetermined(UndeterminedReason::TooFewFrames {
+                digit: d,
+                frames,
+                needed: params.min_frames.max(1),
+            }),
         ));
     }
     let ((s1, s2), evaluations, bounds) =
@@ -161,7 +279,7 @@ pub(super) fn calibrate_digit(
         params,
     );
     Ok(DigitCalibration {
-        scales: (s1, s2),
+        scales: Scales::new(s1, s2),
         segment_lengths_mm: segment_lengths(g, s1, s2),
         cost,
         frames_used: frames,
@@ -185,7 +303,7 @@ fn search_scales(
     local: Option<(f64, f64)>,
     params: &CalibrationParams,
 ) -> Result<((f64, f64), usize, Bounds), CalibrationError> {
-    let (lo, hi) = params.scale_bounds;
+    let Interval { min: lo, max: hi } = params.scale_bounds;
     let (lo1, hi1) = (lo, hi);
     let search = Bounds::new(vec![lo1, lo], vec![hi1.max(lo1), hi])?;
     Ok(match local {
@@ -241,32 +359,35 @@ fn judge(
     cost_rise: f64,
     params: &CalibrationParams,
 ) -> Verdict {
-    if !cost.total.is_finite() {
-        undetermined(format!(
-            "the measure is not finite at its best point ({s1:.4}, {s2:.4})"
-        ))
+    let scales = Scales::new(s1, s2);
+    let reason = if !cost.total.is_finite() {
+        UndeterminedReason::NonFiniteMeasure { scales }
     } else if tip_excursion_mm < params.min_tip_excursion_mm {
-        undetermined(format!(
-            "the {} never flexes: its tip stays within {tip_excursion_mm:.1} mm (RMS) of its mean position in the palm frame over {frames} frames (need {} mm)",
-            d.name(),
-            params.min_tip_excursion_mm
-        ))
+        UndeterminedReason::TipStill {
+            digit: d,
+            excursion_mm: tip_excursion_mm,
+            frames,
+            needed_mm: params.min_tip_excursion_mm,
+        }
     } else if flexion_range.0.max(flexion_range.1) < params.min_flexion_range {
-        undetermined(format!(
-            "the {} never flexes: base-joint range {:.1}°, middle-joint range {:.1}° over {frames} frames (need {:.1}°)",
-            d.name(),
-            flexion_range.0.to_degrees(),
-            flexion_range.1.to_degrees(),
-            params.min_flexion_range.to_degrees()
-        ))
+        UndeterminedReason::NoFlexion {
+            digit: d,
+            base_range: flexion_range.0,
+            middle_range: flexion_range.1,
+            frames,
+            needed: params.min_flexion_range,
+        }
     } else if cost_rise < params.min_cost_rise {
-        undetermined(format!(
-            "the measure is flat around its minimum at ({s1:.4}, {s2:.4}): it rises by only {:.2e} (value {:.3e}) at a step of {}",
-            cost_rise, cost.total, params.flatness_step
-        ))
+        UndeterminedReason::FlatMeasure {
+            scales,
+            rise: cost_rise,
+            value: cost.total,
+            step: params.flatness_step,
+        }
     } else {
-        Verdict::Determined
-    }
+        return Verdict::Determined;
+    };
+    Verdict::Undetermined(reason)
 }
 
 /// Smallest rise of the measure from `best` to its 8 neighbours at `step`

@@ -4,17 +4,19 @@
 mod digit;
 mod residuals;
 
-use handpose_kinematics::{Attachment, Digit, DigitChain, Digits, HandModel, MarkerSet};
+use handpose_kinematics::{Attachment, Digit, DigitChain, Digits, HandModel, MarkerSet, Scales};
 use handpose_markers::MarkerSequence;
 use rayon::prelude::*;
 
 use crate::cost::DigitProblem;
 use crate::frames::{self, PalmMethod};
 use crate::palm::{self, PalmPlacement};
-use crate::{CalibrationError, CalibrationParams, CostTerms};
+use crate::{CalibrationConfig, CalibrationError, CalibrationParams, CostTerms};
 
 use digit::{calibrate_digit, segment_verdicts};
 use residuals::marker_residuals;
+
+pub use digit::UndeterminedReason;
 
 /// Whether the sequence determines a digit's scales.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,17 +25,24 @@ pub enum Verdict {
     Determined,
     /// The sequence does not determine the scales; the calibrated model keeps the start
     /// model's scales for this digit. The reason says why (too few frames, no flexion, a
-    /// flat measure, no tip marker).
-    Undetermined {
-        /// Why, in words, with the numbers.
-        reason: String,
-    },
+    /// flat measure, no tip marker); its `Display` is the sentence MODEL.json records.
+    Undetermined(UndeterminedReason),
 }
 
 impl Verdict {
     /// Whether this is [`Verdict::Determined`].
+    #[must_use]
     pub fn is_determined(&self) -> bool {
         matches!(self, Verdict::Determined)
+    }
+
+    /// Why the scales are undetermined (`None` when determined).
+    #[must_use]
+    pub fn reason(&self) -> Option<&UndeterminedReason> {
+        match self {
+            Verdict::Determined => None,
+            Verdict::Undetermined(reason) => Some(reason),
+        }
     }
 }
 
@@ -73,9 +82,9 @@ impl SegmentVerdict {
 /// The calibration of one digit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DigitCalibration {
-    /// The scales `(s1, s2)` at the minimum of the measure (reported even when
-    /// undetermined; the calibrated model then keeps the start scales).
-    pub scales: (f64, f64),
+    /// The scales at the minimum of the measure (reported even when undetermined; the
+    /// calibrated model then keeps the start scales).
+    pub scales: Scales,
     /// The two segment lengths at these scales, mm (`HandModel::segment_lengths_mm`).
     pub segment_lengths_mm: (f64, f64),
     /// The measure and its terms at these scales.
@@ -141,15 +150,15 @@ pub struct Calibration {
 /// it and the digit's tip marker is visible.
 ///
 /// # Errors
-/// Invalid parameters, model or set; an empty sequence; a set or sequence without enough
+/// Invalid model or set; an empty sequence; a set or sequence without enough
 /// palm markers; no frame in which the palm frame can be placed.
 pub fn calibrate(
     sequence: &MarkerSequence,
     start: &HandModel,
     markerset: &MarkerSet,
-    params: &CalibrationParams,
+    config: &CalibrationConfig,
 ) -> Result<Calibration, CalibrationError> {
-    params.validate()?;
+    let params = config.params();
     start.validate()?;
     markerset.validate()?;
     frames::check_sequence(sequence)?;
@@ -226,7 +235,7 @@ pub fn calibrate(
     for d in Digit::ALL {
         let c = digits.get(d);
         if c.verdict.is_determined() {
-            model.set_scale(d, c.scales.0, c.scales.1)?;
+            model.set_scale(d, c.scales.s1, c.scales.s2)?;
         }
     }
     set_link_fractions(&mut set, &model, &along_mm)?;
@@ -282,7 +291,7 @@ fn functional_placement(
         out.s1_placed = p.placement.s1;
         out.model = p.model;
         for g in &p.placement.geometry {
-            *out.local.get_mut(g.digit) = Some(g.scales);
+            *out.local.get_mut(g.digit) = Some(g.scales.pair());
         }
         out.placement = Some(p.placement);
     }
@@ -362,7 +371,8 @@ fn set_link_fractions(
 
 /// The paper's accuracy measure `E(i) = ½ Σ_j |l'_ij − l_ij| / l_ij` (§5a) of digit `d`:
 /// the mean relative error of the two segment lengths of `calibrated` against `truth`.
-pub fn calibration_error(calibrated: &HandModel, truth: &HandModel, d: Digit) -> f64 {
+#[must_use]
+pub fn segment_length_error(calibrated: &HandModel, truth: &HandModel, d: Digit) -> f64 {
     let (a1, a2) = calibrated.segment_lengths_mm(d);
     let (b1, b2) = truth.segment_lengths_mm(d);
     0.5 * ((a1 - b1).abs() / b1 + (a2 - b2).abs() / b2)

@@ -128,8 +128,8 @@ pub struct GeometryFit {
     pub tip_mean_mm: f64,
     /// Frames with both markers.
     pub frames: usize,
-    /// The scales `(s1, s2)` of the fitted digit relative to the start model.
-    pub scales: (f64, f64),
+    /// The scales of the fitted digit relative to the start model.
+    pub scales: handpose_kinematics::Scales,
     /// Relative standard error of the phalanges' summed length (segment 2): the spread of
     /// the fits on [`BLOCKS`] contiguous blocks of the frames over √[`BLOCKS`].
     pub phalanx_rel_se: f64,

@@ -77,7 +77,7 @@ pub(super) fn write_model(
             link_mean_mm: rep.link_mean_mm,
             tip_mean_mm: rep.tip_mean_mm,
             frames: rep.frames,
-            scales,
+            scales: scales.into(),
             phalanx_rel_se: spread,
             phalanges_from_prior: verdicts.iter().find(|v| v.0 == d).and_then(|v| v.1.clone()),
         });

@@ -1,7 +1,7 @@
 //! Shared helpers of the calibration tests: one synthetic recording per call.
 #![allow(dead_code)]
 
-use handpose_calibration::{Calibration, CalibrationParams, calibrate, calibration_error};
+use handpose_calibration::{Calibration, CalibrationParams, calibrate, segment_length_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_synth::{
     DEFAULT_SCALE_RANGE, SynthParams, Synthetic, generate, random_scales, subject,
@@ -24,7 +24,7 @@ pub fn run(rec: &Synthetic, params: &CalibrationParams) -> Calibration {
         &rec.labeled,
         &HandModel::average_right(),
         &rec.markerset,
-        params,
+        &params.validate().unwrap(),
     )
     .unwrap()
 }
@@ -32,9 +32,9 @@ pub fn run(rec: &Synthetic, params: &CalibrationParams) -> Calibration {
 /// `E(i)` of the scales found for digit `d` (whatever the verdict).
 pub fn digit_error(cal: &Calibration, truth: &HandModel, d: Digit) -> f64 {
     let mut m = HandModel::average_right();
-    let (s1, s2) = cal.digits.get(d).scales;
+    let (s1, s2) = cal.digits.get(d).scales.pair();
     m.set_scale(d, s1, s2).unwrap();
-    calibration_error(&m, truth, d)
+    segment_length_error(&m, truth, d)
 }
 
 /// Experiment 5a for one marker set: per digit, mean and max `E(i)` over `runs` subjects.
@@ -61,7 +61,7 @@ pub fn digit_error_side(
     side: handpose_kinematics::Side,
 ) -> f64 {
     let mut m = HandModel::average(side);
-    let (s1, s2) = cal.digits.get(d).scales;
+    let (s1, s2) = cal.digits.get(d).scales.pair();
     m.set_scale(d, s1, s2).unwrap();
-    calibration_error(&m, truth, d)
+    segment_length_error(&m, truth, d)
 }

@@ -106,7 +106,7 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
                     (false, false) => "fitted, both segments from prior".to_string(),
                 }
             }
-            handpose::calibration::Verdict::Undetermined { reason } => {
+            handpose::calibration::Verdict::Undetermined(reason) => {
                 crate::ui::warn(&format!(
                     "{}: the {} is not determined by the data ({reason}): MODEL.json keeps the start model's scales for it",
                     a.input.display(),

@@ -116,7 +116,7 @@ fn say_input(ui: &Ui, params: &SynthParams, rec: &Synthetic) {
 
 /// The calibration error E(i) of the calibrated model against the subject, per digit.
 fn say_calibration(ui: &Ui, model: &HandModel, truth: &HandModel) {
-    let errors = pipeline::calibration_errors(model, truth);
+    let errors = pipeline::segment_length_errors(model, truth);
     let mean_e = Digit::ALL.iter().map(|&d| *errors.get(d)).sum::<f64>() / 5.0;
     ui.say(&format!(
         "calibration error E(i) (paper: mean below 0.05): {}  mean {mean_e:.4}",

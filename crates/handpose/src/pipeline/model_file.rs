@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use handpose_calibration::{Calibration, Verdict, calibration_error};
+use handpose_calibration::{Calibration, Verdict, segment_length_error};
 use handpose_io::model_json::{
     CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, finite,
 };
@@ -23,10 +23,10 @@ pub fn calibration_section(cal: &Calibration, truth: Option<&HandModel>) -> Cali
         let c = cal.digits.get(d);
         let (verdict, reason) = match &c.verdict {
             Verdict::Determined => ("determined", None),
-            Verdict::Undetermined { reason } => ("undetermined", Some(reason.clone())),
+            Verdict::Undetermined(reason) => ("undetermined", Some(reason.to_string())),
         };
         let section = DigitSection {
-            scales: [finite(c.scales.0), finite(c.scales.1)],
+            scales: [finite(c.scales.s1), finite(c.scales.s2)],
             segment_lengths_mm: [
                 finite(c.segment_lengths_mm.0),
                 finite(c.segment_lengths_mm.1),
@@ -56,7 +56,7 @@ pub fn calibration_section(cal: &Calibration, truth: Option<&HandModel>) -> Cali
                     reason: v.reason.clone(),
                 })
                 .collect(),
-            calibration_error: truth.map(|t| finite(calibration_error(&cal.model, t, d))),
+            calibration_error: truth.map(|t| finite(segment_length_error(&cal.model, t, d))),
         };
         digits.insert(d.name().to_string(), section);
     }
@@ -78,9 +78,9 @@ pub fn calibration_section(cal: &Calibration, truth: Option<&HandModel>) -> Cali
     }
 }
 
-/// The paper's calibration error `E(i)` of every digit of `calibrated` against `truth`.
-pub fn calibration_errors(calibrated: &HandModel, truth: &HandModel) -> Digits<f64> {
-    Digits::from_fn(|d| calibration_error(calibrated, truth, d))
+/// The paper's segment-length error `E(i)` (its "calibration error") of every digit of `calibrated` against `truth`.
+pub fn segment_length_errors(calibrated: &HandModel, truth: &HandModel) -> Digits<f64> {
+    Digits::from_fn(|d| segment_length_error(calibrated, truth, d))
 }
 
 /// The calibration picture's paths next to `model_path`: `NAME.calibration.png` and `.svg`.

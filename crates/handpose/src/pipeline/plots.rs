@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use handpose_calibration::{Calibration, calibration_error};
+use handpose_calibration::{Calibration, segment_length_error};
 use handpose_kinematics::{Digit, Hand, HandModel};
 use handpose_plot::{DigitBar, HandView};
 use handpose_tracking::{MarkerStatus, PoseEstimate};
@@ -79,7 +79,7 @@ pub fn calibration_plot(
             let bars: Vec<DigitBar> = Digit::ALL
                 .iter()
                 .map(|&d| {
-                    let e = calibration_error(&cal.model, t, d);
+                    let e = segment_length_error(&cal.model, t, d);
                     DigitBar::new(d.name(), e, e)
                 })
                 .collect();
