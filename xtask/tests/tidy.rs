@@ -610,3 +610,98 @@ fn library_files_and_functions_are_short() {
         offenders.join("\n")
     );
 }
+
+/// The units of the figures a crate's documentation must not state: accuracy (`%`),
+/// residuals and distances (`mm`) and times (`s`, `ms`, `µs`). Measured figures live in
+/// docs/results.md and docs/benchmarks.md only, where each stands beside the command that
+/// gave it; a crate doc that restates one drifts (issue 15: "43 ms" against 25.9 ms, an
+/// "asserted 99.99 %" where 99.9 % was asserted). A parameter's value is named by its field
+/// or constant, whose own doc states it.
+const FIGURE_UNITS: &[&str] = &["%", "ms", "µs", "mm", "s"];
+
+/// The figures in one documentation line: a number, an optional space, then one of
+/// [`FIGURE_UNITS`] not followed by a letter or digit (so `3 scales` and `s1` are not).
+fn figures(line: &str) -> Vec<String> {
+    let chars: Vec<char> = line.chars().collect();
+    let mut out = Vec::new();
+    for i in 0..chars.len() {
+        let ends_number = chars[i].is_ascii_digit()
+            && !chars.get(i + 1).is_some_and(|c| c.is_ascii_digit())
+            && !(chars.get(i + 1) == Some(&'.')
+                && chars.get(i + 2).is_some_and(|c| c.is_ascii_digit()));
+        if !ends_number {
+            continue;
+        }
+        let mut k = i + 1;
+        if chars
+            .get(k)
+            .is_some_and(|c| [' ', '\u{a0}', '\u{202f}'].contains(c))
+        {
+            k += 1;
+        }
+        for unit in FIGURE_UNITS {
+            let u: Vec<char> = unit.chars().collect();
+            if chars.get(k..k + u.len()) == Some(&u[..])
+                && !chars.get(k + u.len()).is_some_and(|c| c.is_alphanumeric())
+            {
+                let start = (0..=i)
+                    .rev()
+                    .take_while(|&j| chars[j].is_ascii_digit() || chars[j] == '.')
+                    .last()
+                    .unwrap_or(i);
+                out.push(chars[start..k + u.len()].iter().collect());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_figure_scanner_finds_figures_and_only_figures() {
+    assert_eq!(
+        figures("43 ms for five digits, 99.99 % and 0.25 µs"),
+        ["43 ms", "99.99 %", "0.25 µs"]
+    );
+    assert_eq!(
+        figures("stays 1.7–3.1 mm off; about 1.4 s"),
+        ["3.1 mm", "1.4 s"]
+    );
+    assert!(figures("glove13's 3 scales, s1 and s2 at 10 Hz; lien7 2 smoothing").is_empty());
+}
+
+/// No crate documentation (the `//!` lines of `crates/*/src/lib.rs` and `main.rs`, code
+/// blocks aside) states a figure with a unit of [`FIGURE_UNITS`]; it links to
+/// docs/results.md or docs/benchmarks.md instead.
+#[test]
+fn crate_docs_state_no_measured_figures() {
+    let mut offenders = Vec::new();
+    for dir in crate_dirs() {
+        for root_file in ["src/lib.rs", "src/main.rs"] {
+            let path = dir.join(root_file);
+            let Ok(text) = std::fs::read_to_string(&path) else {
+                continue;
+            };
+            let mut in_code = false;
+            for (i, line) in text.lines().enumerate() {
+                let Some(doc) = line.trim_start().strip_prefix("//!") else {
+                    continue;
+                };
+                if doc.trim_start().starts_with("```") {
+                    in_code = !in_code;
+                    continue;
+                }
+                if in_code {
+                    continue;
+                }
+                for f in figures(doc) {
+                    offenders.push(format!("{}:{}: {f}", path.display(), i + 1));
+                }
+            }
+        }
+    }
+    assert!(
+        offenders.is_empty(),
+        "crate docs state figures (say where they are measured: docs/results.md, docs/benchmarks.md; name a parameter by its field):\n{}",
+        offenders.join("\n")
+    );
+}

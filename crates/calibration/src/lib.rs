@@ -20,12 +20,12 @@
 //!   `w` is folded into `w2`);
 //! * `E_rat = λ ‖R/R̄ − 1‖² + κ P` (§3.1c): `R = l2 / l1` against the average hand's `R̄`
 //!   (taken relative, so one `λ` suits every digit), `P` the squared relative excess of
-//!   the digit length beyond ±35 % of the average hand's.
+//!   the digit length beyond ±[`CostWeights::length_tolerance`] of the average hand's.
 //!
 //! The IK is [`IkMode::Exact`] by default: the paper's quadratic solution functions
 //! ([`IkMode::Paper`], selectable with [`CalibrationParams::mode`]) are off by up to a few
-//! millimetres, more than the residuals the measure must see, and exact mode costs the same
-//! (about 0.25 µs per frame).
+//! millimetres, more than the residuals the measure must see, and exact mode costs about the
+//! same (docs/benchmarks.md, "Calibration").
 //!
 //! Beyond the paper, two terms make the measure determine what the paper's leaves open:
 //!
@@ -60,9 +60,9 @@
 //! # Beyond the paper: functional placement and geometry
 //!
 //! A real recording gives no anatomical frame, and a subject's hand in a glove differs from
-//! the average model in more than two scales per digit (measured on the Qualisys recording
-//! of `../shared/data/hand_embodiment`: with the average geometry and the best two scales
-//! per digit the markers stay 36–57 mm off). With [`CalibrationParams::place_palm`] and a
+//! the average model in more than two scales per digit (on the real recording, with the
+//! average geometry and the best two scales per digit the markers stay centimetres off:
+//! docs/results.md, issue 10). With [`CalibrationParams::place_palm`] and a
 //! set with three or more rigid palm markers and a link marker on at least three fingers
 //! (glove13), [`calibrate`] therefore fits each digit's geometry functionally:
 //!
@@ -79,8 +79,9 @@
 //!    the link marker's ray; the most extended frames give the rest direction (the link
 //!    direction at zero flexion, the marker's dorsal angle taken off) and the dorsal normal.
 //! 3. **What the markers determine** (issue #10; measured on the real recording and on
-//!    synthetic gloves): the tip-to-link-marker distance is observed to about 1 %, the MCP
-//!    centre's position along the finger only to several millimetres (a marker that does
+//!    synthetic gloves, docs/results.md, "What each marker set can and cannot determine"):
+//!    the tip-to-link-marker distance is observed closely, the MCP centre's position along
+//!    the finger only to several millimetres (a marker that does
 //!    not move on an exact circle, millimetre steps when the camera set changes), and the
 //!    split of the chain's length between its links and the middle joint's angle not at all
 //!    when the middle joint barely moves. So each finger's **phalanges** are scaled together
@@ -90,15 +91,16 @@
 //!    on its link; their standard error is the spread of that estimate over [`BLOCKS`]
 //!    contiguous blocks of the frames, and they are combined with the prior (the hand's
 //!    scale, sd [`PRIOR_DIGIT_SD`] per digit) by precision. They are **determined** when
-//!    twice the standard error is at most [`LENGTH_TOLERANCE`] (2 %).
+//!    twice the standard error is at most [`LENGTH_TOLERANCE`].
 //! 4. **Chain fit** per digit, with those lengths fixed: a bundle adjustment of the MCP
 //!    centre, rest direction and dorsal normal (a rotation) and the link marker's place
-//!    along its link (±0.5 mm about the set's), together with every used frame's three
+//!    along its link (in a narrow band about the set's), together with every used frame's three
 //!    angles (abduction, base and middle flexion; the last joint coupled) on the residuals
 //!    of the tip and link markers (Levenberg–Marquardt, the frames' angles eliminated by the
 //!    Schur complement, a Huber weight per frame, the joint limits as a stiff penalty, at
 //!    most 600 evenly spaced frames), started from the link marker's circle and from
-//!    centres at 24, 36 and 48 mm along its mean radius (the best start on 150 frames wins).
+//!    centres at three distances along its mean radius (the best start on a subset of the
+//!    frames wins; the `palm` module states the numbers).
 //! 5. **Palm frame**: the hand's scale `h` is the fingers' phalanx scales pooled by their
 //!    precisions; the average hand's MCP centres scaled by `h` are fit rigidly onto the
 //!    fitted ones, which places the anatomical palm frame (origin at the wrist, +y toward
@@ -118,11 +120,10 @@
 //!    fit is reported in [`PalmPlacement::geometry`], the per-segment verdicts in
 //!    [`DigitCalibration::segments`].
 //!
-//! Repeatability on the real recording (`examples/windows.rs`, `tests/repeatability.rs`):
-//! four disjoint 15 s windows agree within 1.0–2.8 % on segment 2 (before: 5–24 %, the
-//! thumb 12 %) and within 1.1–3.6 % on segment 1 (before: up to 41 % for the thumb).
-//! On synthetic subjects drawn like real people (`examples/synthetic_subjects.rs`) segment 2
-//! is within 0.4 % for every digit.
+//! Repeatability on the real recording (four disjoint windows, `examples/windows.rs`,
+//! `tests/repeatability.rs`) and accuracy on synthetic subjects drawn like real people
+//! (`examples/synthetic_subjects.rs`) are measured in docs/results.md, "Repeatable
+//! calibration and angles users can trust".
 //!
 //! A functionally fit digit's scales are those of its geometry: the modGA search is not run
 //! for it (it would only move the base joint along the ray from the wrist); the measure is
@@ -136,52 +137,22 @@
 //! frame of every marker counts. A tracker that builds its `Hand` from
 //! [`Calibration::model`] and [`Calibration::markerset`] uses the fitted geometry; it
 //! should fit each digit to all its markers too: from the tip alone (closed-form IK) the
-//! link markers of the real recording stay 1.7–3.1 mm off on average.
+//! link markers stay farther off.
 //!
-//! Measured on the real recording (`examples/real_recording.rs`, `tests/real_recording.rs`;
-//! mean / max residual per marker, mm): the full 6000 frames 0.05–0.07 / ≤ 0.7 for the palm
-//! markers, tips 0.51–1.26 / 2.8–13.0, link markers 0.93–1.85 / 5.5–13.1 (worst mean: the
-//! ring's link marker; before issue #10's fixed phalanx lengths 0.71–1.46). About 1.4 s on
-//! the loaded 2-core machine.
+//! # Measured: where the figures are
 //!
-//! # Defaults and how they were chosen
+//! Every figure of this crate is measured, with the command beside it, in one place:
 //!
-//! Measured with `examples/experiment_5a.rs` (10 synthetic subjects from
-//! `handpose_synth::random_scales`, a 10 Hz grasp of 100 frames with 0.5 mm noise):
-//!
-//! * `w1 = 1`, `w2 = 0.1`, `w3 = 1`, `κ = 1`, length tolerance ±35 %: `E_mov` and `P` are
-//!   zero at good scales; the results do not change between `w2 = 0`, `0.1` and `1`.
-//! * `λ = 0.1`: with tips only it fixes the split between `s1` and `s2`; mean `E` is 0.017 at
-//!   `λ = 0.05`–`0.3` and 0.02–0.21 (the thumb) at `λ = 0.002`. With link markers it biases
-//!   little (glove13 mean E 0.003–0.009 at `λ` 0.01 or 0.1).
-//! * `size = 0.01`: 0.005–0.02 give the same errors (±0.001).
-//! * modGA population 16 (8 offspring), 15 generations, stall 6; refinement 60 evaluations
-//!   (about 200 evaluations per digit): the same accuracy as population 24 / 25 generations
-//!   / 120 refinement evaluations in half the time.
-//!
-//! Results (mean / max `E(i)` over the 10 subjects; the paper: mean below 0.05):
-//!
-//! | set | thumb | index | middle | ring | little |
-//! |---|---|---|---|---|---|
-//! | lien7 | 0.018 / 0.028 | 0.017 / 0.031 | 0.015 / 0.030 | 0.016 / 0.050 | 0.017 / 0.040 |
-//! | dorsum3-tips | 0.017 / 0.027 | 0.018 / 0.034 | 0.015 / 0.029 | 0.015 / 0.050 | 0.014 / 0.040 |
-//! | glove13, set placement | 0.003 / 0.011 | 0.003 / 0.010 | 0.003 / 0.008 | 0.004 / 0.013 | 0.008 / 0.016 |
-//! | glove13, palm placed | 0.023 / 0.038 | 0.026 / 0.042 | 0.022 / 0.057 | 0.023 / 0.048 | 0.028 / 0.049 |
-//!
-//! With tips only the error is that of the ratio prior (the subjects' `s2/s1` varies by about
-//! 3.5 %); on noise-free lien7 data it stays at that level. With glove13's phalanx markers
-//! and a known palm placement, noise-free data give the scales to better than 1e-3. The
-//! functional placement costs accuracy on these synthetic data (0.5 mm noise on 100 frames
-//! leaves a short arc's centre uncertain by a few millimetres, and `s1` is measured from an
-//! origin placed by one common scale), but a real recording has no other placement, and
-//! noise-free synthetic data give the fingers' segments to 0.3 %.
-//!
-//! # Speed
-//!
-//! About 0.25 µs per frame and digit for one evaluation of the measure (exact mode; paper
-//! mode 0.2 µs), about 200 evaluations per digit: 43 ms for the five digits of a 100-frame
-//! lien7 sequence on one core, measured on a loaded 2-core machine (budget 50 ms; the
-//! paper: 81 s on a Pentium II 300 MHz). See `benches/calibration.rs`.
+//! * accuracy `E(i)` of experiment 5a (`examples/experiment_5a.rs`, asserted in
+//!   `tests/experiment_5a.rs`) and how the defaults ([`CostWeights::default`],
+//!   [`default_ga`], [`default_refine`], [`CalibrationParams::default`]) were chosen:
+//!   docs/results.md, "Experiment 5a" and "Architecture (issue 15)";
+//! * the real recording's residual per marker (`examples/real_recording.rs`,
+//!   `tests/real_recording.rs`) and the repeatability over windows: docs/results.md,
+//!   "Repeatable calibration and angles users can trust";
+//! * speed (one evaluation of the measure, five digits of a lien7 sequence against the
+//!   paper's Pentium II, the real recording; `benches/calibration.rs`): docs/benchmarks.md,
+//!   "Calibration".
 //!
 //! # Example
 //!

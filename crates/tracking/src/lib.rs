@@ -33,9 +33,10 @@
 //!    distance to the predicted position plus the path coherence ([`path_coherence`], eq. 6)
 //!    of the marker's last two estimated positions continued to the point. `p̂_i` is the
 //!    hand-frame prediction above, except for a marker seen in the last frame when the frame
-//!    interval is short ([`TrackerParams::world_track_max_interval_s`], 25 ms): then its own
+//!    interval is short ([`TrackerParams::world_track_max_interval_s`]): then its own
 //!    world track (last position plus smoothed velocity), because the palm frame fit to a
-//!    small marker cluster jitters more than a marker moves in 10 ms. Pairs above
+//!    small marker cluster jitters more than a marker moves between two frames at 100 Hz.
+//!    Pairs above
 //!    [`TrackerParams::gate_mm`] are forbidden. [`Assignment::Optimal`] solves the one-to-one
 //!    assignment ([`assign`]) in which a point left over costs
 //!    [`TrackerParams::ghost_cost_mm`], a marker seen in the last frame that gets no point
@@ -74,9 +75,10 @@
 //!    base, middle; the last joint coupled) to the seen markers, with a prior of
 //!    [`PARTIAL_PRIOR_MM`] mm/rad toward the prediction for what they do not determine.
 //!    With [`TrackerParams::fit_link_markers`] (the default), a digit whose tip *and* link
-//!    markers are seen is re-fit to all of them by least squares when a link marker
-//!    disagrees with the tip's solution by more than 2 mm: this is what exposes a tip given
-//!    the wrong point (identification 99.98 % instead of 93 % over a minute at 10 Hz). Near
+//!    markers are seen is re-fit to all of them by least squares in every such frame (no
+//!    threshold on their disagreement: one made the posture switch between the two fits,
+//!    issue #10): this is what exposes a tip given the wrong point (its effect on
+//!    identification is measured in docs/results.md, "Architecture (issue 15)"). Near
 //!    a straight digit the tip IK has two solutions (the tip distance first rises with the
 //!    middle joint); both are solved and the one that fits the link markers and the
 //!    prediction best is kept. A digit with nothing seen keeps its prediction. Which of a
@@ -87,7 +89,8 @@
 //!    offset), the marker's own palm-frame path (last position plus damped velocity), and
 //!    an online ridge regression of this subject's digit markers on those seen in the
 //!    frame (`subject` module), corrected by the regression's error at the marker's last
-//!    sighting (fading over 1 s). The corrected regression carries the prediction whenever
+//!    sighting (fading with the `occlusion` module's time constant). The corrected
+//!    regression carries the prediction whenever
 //!    it exists (it beat every blend on the real recording); before it has learned enough,
 //!    the sources are blended by inverse variance, each variance growing with the gap and
 //!    scaled by how right the source was at past reappearances. A digit whose tip is
@@ -98,10 +101,11 @@
 //!    then the **state update** (tracks, offsets, velocities, the subject model).
 //!
 //! What is measured: on seeded synthetic sequences with ground truth
-//! (`examples/identification.rs`; asserted in `tests/accuracy.rs`: ≥ 99.9 % at 100 Hz,
-//! ≥ 99 % at 10 Hz, prediction over 300 ms gaps below the hand-frame hold); on the real
-//! recording with injected gaps (`examples/real_gaps.rs`, and `handpose evaluate`). The
-//! figures are in `docs/results.md`.
+//! (`examples/identification.rs`; `tests/accuracy.rs` asserts the identification at 100 Hz
+//! and 10 Hz and the prediction through gaps against the hand-frame hold, each with its
+//! bound written in the test); on the real recording with injected gaps
+//! (`examples/real_gaps.rs`, and `handpose evaluate`). The figures, with their commands, are
+//! in docs/results.md; the speed in docs/benchmarks.md.
 //!
 //! Units: millimetres, radians, seconds. Determinism: the output depends only on the
 //! input and [`TrackerParams::seed`] (bit for bit, on any thread); a [`Tracker`] is `Send`.
