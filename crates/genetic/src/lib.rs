@@ -62,6 +62,7 @@
 mod bounds;
 mod error;
 mod ga;
+mod operators;
 mod params;
 mod refine;
 
