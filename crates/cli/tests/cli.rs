@@ -692,14 +692,24 @@ fn documented_defaults() -> Vec<(String, String, String)> {
             && !sub.is_empty()
         {
             let cells: Vec<&str> = row.split(" | ").collect();
-            let Some(flag) = cells[0]
+            // One row may document several flags with one default each
+            // (`--min-len F`, `--max-len F` | 3, 30).
+            let flags: Vec<&str> = cells[0]
                 .split([' ', '`', ','])
-                .find(|w| w.starts_with("--"))
-            else {
+                .filter(|w| w.starts_with("--"))
+                .collect();
+            if flags.is_empty() || cells.len() < 2 {
                 continue;
-            };
-            if cells.len() > 1 {
-                out.push((sub.clone(), flag.to_string(), cells[1].replace('`', "")));
+            }
+            let default = cells[1].replace('`', "");
+            let defaults: Vec<&str> = default.split(", ").collect();
+            for (k, flag) in flags.iter().enumerate() {
+                let d = if defaults.len() == flags.len() {
+                    defaults[k]
+                } else {
+                    default.as_str()
+                };
+                out.push((sub.clone(), flag.to_string(), d.to_string()));
             }
         }
     }
@@ -710,7 +720,8 @@ fn documented_defaults() -> Vec<(String, String, String)> {
 fn docs_cli_md_defaults_equal_the_help_output() {
     let documented = documented_defaults();
     let mut compared = 0;
-    for sub in ["synth", "calibrate", "track"] {
+    // Every subcommand with an option table in docs/cli.md.
+    for sub in ["synth", "calibrate", "track", "fill", "view", "evaluate"] {
         for (flag, default) in help_defaults(sub) {
             let Some((_, _, doc)) = documented.iter().find(|(s, f, _)| s == sub && *f == flag)
             else {
@@ -723,7 +734,7 @@ fn docs_cli_md_defaults_equal_the_help_output() {
             compared += 1;
         }
     }
-    // Twelve today (track's --gate-mm and --ghost-cost-mm among them): a parser that
-    // stopped finding rows must not pass by comparing nothing.
+    // Twelve before fill, view and evaluate joined (track's --gate-mm and --ghost-cost-mm
+    // among them): a parser that stopped finding rows must not pass by comparing nothing.
     assert!(compared >= 12, "only {compared} defaults compared");
 }
