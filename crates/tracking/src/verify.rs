@@ -12,7 +12,9 @@
 //! marker gives its point up before a tracked one. A reappearing marker whose chain does
 //! not hold its point gives it to a hidden marker of another digit whose chain holds it
 //! clearly better and whose prediction the point is no farther from, or to a marker of
-//! another digit that was tracked in the last frame and lost its point to it. Then each hidden marker of a digit with another marker
+//! another digit that was tracked in the last frame and lost its point to it. A reappearing
+//! marker that is its digit's only marker with a point is checked against its chain's
+//! reach ([`LONE_REACH_MM`]). Then each hidden marker of a digit with another marker
 //! identified may take a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //! prediction, if the chain residual with it is below [`CONSISTENT_MM`] (the point that
 //! fits best): a marker whose prediction drifted while hidden is found again in the frame
@@ -22,7 +24,7 @@ use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, DigitAngles, WristPose};
 
 use crate::compiled::{Compiled, Kind};
-use crate::digit::DigitPoint;
+use crate::digit::{DigitPoint, fit_digit};
 use crate::estimate::Event;
 use crate::state::State;
 use crate::tip::solve_tip;
@@ -45,6 +47,11 @@ pub const CONSISTENT_MM: f64 = 6.0;
 pub const TIP_JUMP_MM: f64 = 15.0;
 /// Largest distance (mm) from its prediction at which a hidden marker is found again.
 pub const REACQUIRE_GATE_MM: f64 = 80.0;
+/// Largest distance (mm) of a reappearing marker's point from everywhere its chain can put
+/// it (within the joint limits) when no other marker of its digit has a point to check it
+/// against (on the real recording at 10 Hz, seeds 0–29: correct points of the thumb's link
+/// marker reach 9.2 mm, distractors taken by a hidden link marker 14.7 mm and more).
+pub const LONE_REACH_MM: f64 = 12.0;
 
 /// Working memory of the verification.
 #[derive(Debug, Clone, Default)]
@@ -65,6 +72,22 @@ pub(crate) struct Frame<'a> {
     pub(crate) points: &'a [[f64; 3]],
 }
 
+/// What every check of a frame reads: the model, the tracker's state and the frame.
+struct Ctx<'a> {
+    c: &'a Compiled,
+    st: &'a State,
+    f: &'a Frame<'a>,
+}
+
+impl Ctx<'_> {
+    /// Point `j` in the right-hand palm frame of the frame's wrist.
+    fn palm(&self, j: usize) -> DVec3 {
+        self.c
+            .hand
+            .world_to_palm(self.f.wrist, DVec3::from_array(self.f.points[j]))
+    }
+}
+
 /// Checks and repairs `point_of` (per marker, its point); pushes an
 /// [`Event::Reidentified`] per marker whose point it changed and an [`Event::Suspect`] per
 /// digit marker whose chain residual stays above [`SUSPECT_MM`].
@@ -76,38 +99,40 @@ pub(crate) fn verify(
     s: &mut VerifyScratch,
     events: &mut Vec<Event>,
 ) {
-    let palm = |j: usize| {
-        c.hand
-            .world_to_palm(f.wrist, DVec3::from_array(f.points[j]))
-    };
+    let x = Ctx { c, st, f };
     // A digit whose chain cannot hold its points at all (residual above `STUCK_MM`: a point
     // stolen from another object, followed by the marker's own track): the marker farther
     // from where the model puts it in the hand frame gives its point up.
     for d in Digit::ALL {
-        let Some(r) = residual(c, st, f, d, None, point_of, &palm, &mut s.pts) else {
+        let Some(r) = residual(&x, d, None, point_of, &mut s.pts) else {
             continue;
         };
-        if r > SUSPECT_MM && repair_tip(c, st, f, d, r, point_of, s, events, &palm) {
+        if r > SUSPECT_MM && repair_tip(&x, d, r, point_of, s, events) {
             continue;
         }
-        if r > SUSPECT_MM && drop_jumped_tip(c, st, f, d, r, point_of, s, events, &palm) {
+        if r > SUSPECT_MM && drop_jumped_tip(&x, d, r, point_of, s, events) {
             continue;
         }
         if r <= STUCK_MM {
             continue;
         }
-        // A marker hidden in the last frame (the reappearing one) before a tracked one.
-        let model_dist = |i: usize| {
-            point_of[i].map_or(f64::NEG_INFINITY, |j| {
+        // A marker hidden in the last frame (the reappearing one) before a tracked one,
+        // then the one farther from the model; a marker without a point never.
+        let key = |i: usize| {
+            point_of[i].map(|j| {
                 let p = c.predicted_world(i, f.wrist, f.digits, st.markers[i].offset);
-                let d = (DVec3::from_array(f.points[j]) - p).length();
-                if st.markers[i].seen { d } else { d + 1e6 }
+                (
+                    !st.markers[i].seen,
+                    (DVec3::from_array(f.points[j]) - p).length(),
+                )
             })
         };
         let worst = c.digit_markers[d.index()]
             .iter()
             .copied()
-            .max_by(|&a, &b| model_dist(a).total_cmp(&model_dist(b)));
+            .filter_map(|i| key(i).map(|k| (k, i)))
+            .max_by(|((ha, da), _), ((hb, db), _)| ha.cmp(hb).then(da.total_cmp(db)))
+            .map(|(_, i)| i);
         if let Some(i) = worst
             && point_of[i].take().is_some()
         {
@@ -124,7 +149,7 @@ pub(crate) fn verify(
         if st.markers[i].seen {
             continue;
         }
-        let Some(r) = residual(c, st, f, d, None, point_of, &palm, &mut s.pts) else {
+        let Some(r) = residual(&x, d, None, point_of, &mut s.pts) else {
             continue;
         };
         if r <= CONSISTENT_MM {
@@ -144,7 +169,7 @@ pub(crate) fn verify(
             if !st.markers[k].seen && to(k) > to(i) {
                 continue;
             }
-            if let Some(rk) = residual(c, st, f, e, Some((k, j)), point_of, &palm, &mut s.pts)
+            if let Some(rk) = residual(&x, e, Some((k, j)), point_of, &mut s.pts)
                 && rk < SUSPECT_MM
                 && rk < 0.5 * r
                 && best.is_none_or(|(b, _)| rk < b)
@@ -162,7 +187,48 @@ pub(crate) fn verify(
             events.push(Event::Reidentified { marker: i });
         }
     }
-    reacquire(c, st, f, point_of, s, events, &palm);
+    drop_unreachable(&x, point_of, s, events);
+    reacquire(&x, point_of, s, events);
+}
+
+/// A reappearing marker (hidden in the last frame) that is the only marker of its digit
+/// with a point has no chain to check it against, only its reach: when its chain cannot
+/// put it within [`LONE_REACH_MM`] of its point anywhere within the joint limits (from the
+/// predicted angles or the rest posture), the point is not the marker's (a hidden link
+/// marker that took a distractor while its whole digit was out of view) and it gives the
+/// point up.
+fn drop_unreachable(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    let (c, st, f) = (x.c, x.st, x.f);
+    for d in Digit::ALL {
+        let di = d.index();
+        let mut with_point = c.digit_markers[di]
+            .iter()
+            .filter(|&&i| point_of[i].is_some());
+        let (Some(&i), None) = (with_point.next(), with_point.next()) else {
+            continue;
+        };
+        let (Some(j), Kind::Digit(_, p)) = (point_of[i], c.kinds[i]) else {
+            continue;
+        };
+        if st.markers[i].seen {
+            continue;
+        }
+        s.pts.clear();
+        s.pts.push((p, x.palm(j) - st.markers[i].offset));
+        let chain = c.hand.chain(d);
+        let hint = &f.digits[di];
+        let rest = chain.rest();
+        let reach = |start: &DigitAngles| fit_digit(chain, &s.pts, start, start, 1e-3, 12).1;
+        if reach(hint) > LONE_REACH_MM && reach(&rest) > LONE_REACH_MM {
+            point_of[i] = None;
+            events.push(Event::Reidentified { marker: i });
+        }
+    }
 }
 
 /// Digit `d`'s chain does not hold its points (residual `r` above [`SUSPECT_MM`]) and its
@@ -171,18 +237,15 @@ pub(crate) fn verify(
 /// of `r`): of the two hypotheses (the tip at the point, the tip hidden where predicted)
 /// the model prefers the second — the tip took a neighbour's point as its own went out of
 /// view — and the tip gives the point up. Returns whether it did.
-#[allow(clippy::too_many_arguments)]
 fn drop_jumped_tip(
-    c: &Compiled,
-    st: &State,
-    f: &Frame<'_>,
+    x: &Ctx<'_>,
     d: Digit,
     r: f64,
     point_of: &mut [Option<usize>],
     s: &mut VerifyScratch,
     events: &mut Vec<Event>,
-    palm: &impl Fn(usize) -> DVec3,
 ) -> bool {
+    let (c, st, f) = (x.c, x.st, x.f);
     let Some(tip) = c.tip[d.index()] else {
         return false;
     };
@@ -192,7 +255,7 @@ fn drop_jumped_tip(
     }
     let at = c.hand.world_to_palm(f.wrist, f.predicted[tip]) - st.markers[tip].offset;
     let point = |i: usize| point_of[i];
-    let held = residual_at(c, st, f, d, at, &point, palm, &mut s.pts)
+    let held = residual_at(x, d, at, &point, &mut s.pts)
         .is_some_and(|rp| rp < CONSISTENT_MM && rp < 0.5 * r);
     if held {
         point_of[tip] = None;
@@ -206,18 +269,15 @@ fn drop_jumped_tip(
 /// tip that jumped to a neighbour's reappearing point while its own stayed free): the tip
 /// takes that point (the best, below [`CONSISTENT_MM`] and half of `r`). Returns whether
 /// it did.
-#[allow(clippy::too_many_arguments)]
 fn repair_tip(
-    c: &Compiled,
-    st: &State,
-    f: &Frame<'_>,
+    x: &Ctx<'_>,
     d: Digit,
     r: f64,
     point_of: &mut [Option<usize>],
     s: &mut VerifyScratch,
     events: &mut Vec<Event>,
-    palm: &impl Fn(usize) -> DVec3,
 ) -> bool {
+    let (c, f) = (x.c, x.f);
     let Some(tip) = c.tip[d.index()] else {
         return false;
     };
@@ -236,7 +296,7 @@ fn repair_tip(
         {
             continue;
         }
-        if let Some(rj) = residual(c, st, f, d, Some((tip, j)), point_of, palm, &mut s.pts)
+        if let Some(rj) = residual(x, d, Some((tip, j)), point_of, &mut s.pts)
             && rj < CONSISTENT_MM
             && rj < 0.5 * r
             && best.is_none_or(|(b, _)| rj < b)
@@ -256,14 +316,12 @@ fn repair_tip(
 
 /// Gives the points no marker took to hidden markers whose digit's chain they fit.
 fn reacquire(
-    c: &Compiled,
-    st: &State,
-    f: &Frame<'_>,
+    x: &Ctx<'_>,
     point_of: &mut [Option<usize>],
     s: &mut VerifyScratch,
     events: &mut Vec<Event>,
-    palm: &impl Fn(usize) -> DVec3,
 ) {
+    let (c, f) = (x.c, x.f);
     s.taken.clear();
     s.taken.resize(f.points.len(), false);
     for j in point_of.iter().flatten() {
@@ -287,7 +345,7 @@ fn reacquire(
                 {
                     continue;
                 }
-                if let Some(r) = residual(c, st, f, d, Some((i, j)), point_of, palm, &mut s.pts)
+                if let Some(r) = residual(x, d, Some((i, j)), point_of, &mut s.pts)
                     && r < CONSISTENT_MM
                     && best.is_none_or(|(b, _)| r < b)
                 {
@@ -307,39 +365,33 @@ fn reacquire(
 /// given point `j`): the largest distance of a link marker from the tip's IK solution,
 /// combined with the tip's own residual. `None` when the tip or every link marker lacks a
 /// point.
-#[allow(clippy::too_many_arguments)]
 fn residual(
-    c: &Compiled,
-    st: &State,
-    f: &Frame<'_>,
+    x: &Ctx<'_>,
     d: Digit,
     extra: Option<(usize, usize)>,
     point_of: &[Option<usize>],
-    palm: &impl Fn(usize) -> DVec3,
     pts: &mut Vec<(DigitPoint, DVec3)>,
 ) -> Option<f64> {
+    let (c, st) = (x.c, x.st);
     let tip = c.tip[d.index()]?;
     let point = |i: usize| match extra {
         Some((e, j)) if e == i => Some(j),
         _ => point_of[i],
     };
-    let tip_target = palm(point(tip)?) - st.markers[tip].offset;
-    residual_at(c, st, f, d, tip_target, &point, palm, pts)
+    let tip_target = x.palm(point(tip)?) - st.markers[tip].offset;
+    residual_at(x, d, tip_target, &point, pts)
 }
 
 /// The chain residual of digit `d` with its tip at `tip_target` (right-hand palm frame,
 /// without offset) and its link markers at their points (`point`).
-#[allow(clippy::too_many_arguments)]
 fn residual_at(
-    c: &Compiled,
-    st: &State,
-    f: &Frame<'_>,
+    x: &Ctx<'_>,
     d: Digit,
     tip_target: DVec3,
     point: &impl Fn(usize) -> Option<usize>,
-    palm: &impl Fn(usize) -> DVec3,
     pts: &mut Vec<(DigitPoint, DVec3)>,
 ) -> Option<f64> {
+    let (c, st, f) = (x.c, x.st, x.f);
     let di = d.index();
     let tip = c.tip[di]?;
     pts.clear();
@@ -348,7 +400,7 @@ fn residual_at(
         if i != tip
             && let (Kind::Digit(_, p), Some(j)) = (c.kinds[i], point(i))
         {
-            pts.push((p, palm(j) - st.markers[i].offset));
+            pts.push((p, x.palm(j) - st.markers[i].offset));
         }
     }
     if pts.len() < 2 {
