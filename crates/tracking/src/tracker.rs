@@ -30,6 +30,9 @@ struct Input {
     point_of: Vec<Option<usize>>,
     /// Unlabeled: per point, whether a marker took it.
     taken: Vec<bool>,
+    /// The points of the last frame tracked, if unlabeled, that no marker took (world,
+    /// mm): a lost digit's tip does not take a point that was there already.
+    free_before: Vec<DVec3>,
 }
 
 /// Working memory of the stages (no meaning between frames).
@@ -191,6 +194,7 @@ impl Tracker {
             .into_iter()
             .map(|marker| Event::Rejected { marker })
             .collect();
+        self.input.free_before.clear();
         Ok(self.commit(r, events))
     }
 
@@ -252,6 +256,15 @@ impl Tracker {
             Some(&input.point_of),
             &mut self.scratch,
         )?;
+        let input = &mut self.input;
+        input.free_before.clear();
+        input.free_before.extend(
+            points
+                .iter()
+                .zip(&input.taken)
+                .filter(|(_, t)| !**t)
+                .map(|(p, _)| DVec3::from_array(*p)),
+        );
         Ok(self.commit(r, events))
     }
 
@@ -357,6 +370,7 @@ fn identify_frame(
         digits: &pred.digits,
         predicted: &s.pred_world,
         points,
+        free_before: &input.free_before,
     };
     verify(c, st, &frame, point_of, &mut scratch.verify, events);
     if guessing {

@@ -18,7 +18,8 @@
 //! identified may take a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //! prediction, if the chain residual with it is below [`CONSISTENT_MM`] (the point that
 //! fits best): a marker whose prediction drifted while hidden is found again in the frame
-//! it reappears.
+//! it reappears; and the tip of a digit with no marker identified may take a free point new
+//! in this frame that its chain reaches ([`LOST_TIP_REACH_MM`], [`ALREADY_THERE_MM`]).
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, DigitAngles, WristPose};
@@ -52,6 +53,14 @@ pub const REACQUIRE_GATE_MM: f64 = 80.0;
 /// against (on the real recording at 10 Hz, seeds 0–29: correct points of the thumb's link
 /// marker reach 9.2 mm, distractors taken by a hidden link marker 14.7 mm and more).
 pub const LONE_REACH_MM: f64 = 12.0;
+/// Largest distance (mm) of a free point from the reach of a lost digit's tip (a digit with
+/// no marker identified) for the tip to take it.
+pub const LOST_TIP_REACH_MM: f64 = 3.0;
+/// Distance (mm) from a free point of the last frame (in the world, or in the hand frame)
+/// within which a point counts as having been there already: a point of another object,
+/// which a lost tip does not take (on the real recording at 10 Hz, seeds 0–29, 5 to 20 mm
+/// make no difference; without it lost tips took distractors for 13–14 frames).
+pub const ALREADY_THERE_MM: f64 = 15.0;
 
 /// Working memory of the verification.
 #[derive(Debug, Clone, Default)]
@@ -70,6 +79,8 @@ pub(crate) struct Frame<'a> {
     /// Per marker: its predicted world position.
     pub(crate) predicted: &'a [DVec3],
     pub(crate) points: &'a [[f64; 3]],
+    /// The points of the last frame no marker took (world), when it was unlabeled.
+    pub(crate) free_before: &'a [DVec3],
 }
 
 /// What every check of a frame reads: the model, the tracker's state and the frame.
@@ -189,6 +200,7 @@ pub(crate) fn verify(
     }
     drop_unreachable(&x, point_of, s, events);
     reacquire(&x, point_of, s, events);
+    reacquire_lost_tips(&x, point_of, s, events);
 }
 
 /// A reappearing marker (hidden in the last frame) that is the only marker of its digit
@@ -203,7 +215,7 @@ fn drop_unreachable(
     s: &mut VerifyScratch,
     events: &mut Vec<Event>,
 ) {
-    let (c, st, f) = (x.c, x.st, x.f);
+    let (c, st) = (x.c, x.st);
     for d in Digit::ALL {
         let di = d.index();
         let mut with_point = c.digit_markers[di]
@@ -212,19 +224,11 @@ fn drop_unreachable(
         let (Some(&i), None) = (with_point.next(), with_point.next()) else {
             continue;
         };
-        let (Some(j), Kind::Digit(_, p)) = (point_of[i], c.kinds[i]) else {
-            continue;
-        };
+        let Some(j) = point_of[i] else { continue };
         if st.markers[i].seen {
             continue;
         }
-        s.pts.clear();
-        s.pts.push((p, x.palm(j) - st.markers[i].offset));
-        let chain = c.hand.chain(d);
-        let hint = &f.digits[di];
-        let rest = chain.rest();
-        let reach = |start: &DigitAngles| fit_digit(chain, &s.pts, start, start, 1e-3, 12).1;
-        if reach(hint) > LONE_REACH_MM && reach(&rest) > LONE_REACH_MM {
+        if lone_reach(x, d, i, j, &mut s.pts) > LONE_REACH_MM {
             point_of[i] = None;
             events.push(Event::Reidentified { marker: i });
         }
@@ -311,6 +315,77 @@ fn repair_tip(
             true
         }
         None => false,
+    }
+}
+
+/// How far marker `i` of digit `d` at point `j`, alone, lies from everywhere its chain can
+/// put it within the joint limits (mm; the better of fits from the predicted angles and
+/// the rest posture).
+fn lone_reach(
+    x: &Ctx<'_>,
+    d: Digit,
+    i: usize,
+    j: usize,
+    pts: &mut Vec<(DigitPoint, DVec3)>,
+) -> f64 {
+    let Kind::Digit(_, p) = x.c.kinds[i] else {
+        return f64::INFINITY;
+    };
+    pts.clear();
+    pts.push((p, x.palm(j) - x.st.markers[i].offset));
+    let chain = x.c.hand.chain(d);
+    let reach = |start: &DigitAngles| fit_digit(chain, pts, start, start, 1e-3, 12).1;
+    reach(&x.f.digits[d.index()]).min(reach(&chain.rest()))
+}
+
+/// The tip of a digit with no marker identified (the whole digit out of view, its
+/// prediction stale: on the real recording at 10 Hz a tip hidden for 1.6 s with its link
+/// marker hidden too is predicted 45 mm off, beyond the identification's gate) takes the
+/// free point nearest its prediction within [`REACQUIRE_GATE_MM`] that its chain reaches
+/// (within [`LOST_TIP_REACH_MM`]) and that was not there in the last frame (no free point
+/// of the last frame within [`ALREADY_THERE_MM`], in the world or in the hand frame): a
+/// point new in this frame is a marker reappearing, one that was there a point of another
+/// object (or a marker missed before, which its link marker finds again).
+fn reacquire_lost_tips(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    let (c, f) = (x.c, x.f);
+    s.taken.clear();
+    s.taken.resize(f.points.len(), false);
+    for j in point_of.iter().flatten() {
+        s.taken[*j] = true;
+    }
+    for d in Digit::ALL {
+        let di = d.index();
+        let Some(tip) = c.tip[di] else { continue };
+        if c.digit_markers[di].iter().any(|&i| point_of[i].is_some()) {
+            continue;
+        }
+        let mut best: Option<(f64, usize)> = None;
+        for j in 0..f.points.len() {
+            let dist = (DVec3::from_array(f.points[j]) - f.predicted[tip]).length();
+            if s.taken[j] || dist > REACQUIRE_GATE_MM || best.is_some_and(|(b, _)| b <= dist) {
+                continue;
+            }
+            let p = DVec3::from_array(f.points[j]);
+            let pp = c.hand.world_to_palm(f.wrist, p);
+            let there = f.free_before.iter().any(|&q| {
+                (q - p).length() < ALREADY_THERE_MM
+                    || (c.hand.world_to_palm(&x.st.posture.wrist, q) - pp).length()
+                        < ALREADY_THERE_MM
+            });
+            if !there && lone_reach(x, d, tip, j, &mut s.pts) < LOST_TIP_REACH_MM {
+                best = Some((dist, j));
+            }
+        }
+        if let Some((_, j)) = best {
+            point_of[tip] = Some(j);
+            s.taken[j] = true;
+            events.push(Event::Reidentified { marker: tip });
+        }
     }
 }
 
