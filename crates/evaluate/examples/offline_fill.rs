@@ -12,6 +12,11 @@
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
 //! (`method=ridge|local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|auto`, `ridge=F`,
 //! `local=F`, `knots=N`, `cv=N`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, ...); each prints one line of means instead of the tables.
+//! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
+//! each method's mean, the mean of the best single method per gap (what a perfect choice
+//! would reach), the mean of the method with the least estimated error per gap, and the 25
+//! gaps with the most error (frames × mean) with every method's error / estimate: how much
+//! of the error a better choice among the methods could remove.
 
 use std::path::Path;
 
@@ -132,6 +137,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     if args.len() > 3 {
         for spec in &args[3..] {
+            if spec == "oracle" {
+                oracle(&run)?;
+                continue;
+            }
             let p = variant(spec)?;
             let t = std::time::Instant::now();
             let mut line = format!("{spec:<40}");
@@ -280,4 +289,95 @@ fn bucket_mean(runs: &[OfflineEvaluation], which: Option<usize>, lo: usize) -> f
         }
     }
     sum / n as f64
+}
+
+/// The evaluation of the 10 seeds with some parameters: `run(params, decimate, tracked)`.
+type Run<'a> = &'a dyn Fn(&FillParams, usize, bool) -> Result<Vec<OfflineEvaluation>, String>;
+
+/// One gap's fill by one method: marker, first frame, length, error, estimated error (mm).
+type GapRow = (String, usize, usize, f64, f64);
+
+/// The `oracle` variant (see the crate documentation).
+fn oracle(run: Run<'_>) -> Result<(), String> {
+    let mut methods: Vec<Option<Method>> = vec![None];
+    methods.extend(Method::ALL.iter().map(|&m| Some(m)));
+    // Per method (None: the default mix), per gap of the 10 seeds: (marker, start, len,
+    // error, estimated error).
+    let mut per: Vec<Vec<GapRow>> = Vec::new();
+    for m in &methods {
+        let p = FillParams {
+            method: *m,
+            ..FillParams::default()
+        };
+        let runs = run(&p, 1, false)?;
+        per.push(
+            runs.iter()
+                .flat_map(|e| &e.gaps)
+                .map(|g| {
+                    let est = g.estimated_error_mm.unwrap_or(f64::NAN);
+                    (g.marker.clone(), g.start, g.len, g.fill_mm, est)
+                })
+                .collect(),
+        );
+    }
+    let name = |m: &Option<Method>| m.map_or("the mix (default)", Method::name);
+    let frames: f64 = per[0].iter().map(|g| g.2 as f64).sum();
+    for (m, v) in methods.iter().zip(&per) {
+        let done = v.iter().filter(|g| g.3.is_finite());
+        let s: f64 = done.clone().map(|g| g.3 * g.2 as f64).sum();
+        let f: f64 = done.clone().map(|g| g.2 as f64).sum();
+        let mix_there: f64 = v
+            .iter()
+            .zip(&per[0])
+            .filter(|(g, _)| g.3.is_finite())
+            .map(|(_, d)| d.3 * d.2 as f64)
+            .sum();
+        println!(
+            "100 Hz {:<20} mean {:.4} mm over the {} of {} gaps it can fill (the mix there {:.4})",
+            name(m),
+            s / f.max(1.0),
+            done.count(),
+            v.len(),
+            mix_there / f.max(1.0)
+        );
+    }
+    let (mut best, mut picked) = (0.0, 0.0);
+    for j in 0..per[0].len() {
+        let l = per[0][j].2 as f64;
+        let single = (1..per.len()).filter(|&i| per[i][j].3.is_finite());
+        let b = single
+            .clone()
+            .map(|i| per[i][j].3)
+            .fold(per[0][j].3, f64::min);
+        let pick = single
+            .filter(|&i| per[i][j].4.is_finite())
+            .min_by(|&a, &b| per[a][j].4.total_cmp(&per[b][j].4))
+            .map_or(per[0][j].3, |i| per[i][j].3);
+        best += b * l;
+        picked += pick * l;
+    }
+    println!(
+        "100 Hz best single method per gap (oracle): mean {:.4} mm; the least estimated error per gap: {:.4} mm",
+        best / frames,
+        picked / frames
+    );
+    let mut order: Vec<usize> = (0..per[0].len()).collect();
+    let cost = |j: usize| per[0][j].3 * per[0][j].2 as f64;
+    order.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)));
+    let total: f64 = (0..per[0].len()).map(cost).sum();
+    let top: f64 = order.iter().take(25).map(|&j| cost(j)).sum();
+    println!(
+        "the 25 worst gaps hold {:.0} % of the error; error / estimate mm, columns: {}",
+        100.0 * top / total,
+        methods.iter().map(name).collect::<Vec<_>>().join(", ")
+    );
+    for &j in order.iter().take(25) {
+        let g = &per[0][j];
+        let cols: Vec<String> = per
+            .iter()
+            .map(|v| format!("{:.2}/{:.2}", v[j].3, v[j].4))
+            .collect();
+        println!("{:<14} {:>5} {:>2}  {}", g.0, g.1, g.2, cols.join("  "));
+    }
+    Ok(())
 }
