@@ -18,6 +18,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, DigitAngles, DigitChain, HandModel, MarkerSet};
 use handpose_tracking::{TrackerParams, track_labeled};
 
@@ -85,6 +86,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "|  | average MCP layout on the fitted centres: rms {:.2} mm |",
                 p.placement_rms_mm
             );
+            // Each finger's fitted MCP centre against the average layout (at the hand's
+            // scale, in the placed palm frame): the residual's component along the finger's
+            // flexion axis (lateral, which the flexion of a marker in that plane does not
+            // observe) and in the flexion plane; and the centre in a frame of the three
+            // back-of-hand markers alone (the same on every window).
+            let avg = HandModel::average_right();
+            let dorsum = dorsum_frame(&p.palm_positions_mm);
+            for g in p.geometry.iter().filter(|g| !g.digit.is_thumb()) {
+                let b = avg.digits.get(g.digit).base_mm;
+                let r = g.base_mm - DVec3::new(b.0, b.1, b.2) * p.hand_scale;
+                let axis = g.dorsal_normal.cross(g.rest_direction).normalize();
+                let lateral = r.dot(axis);
+                let q = dorsum.as_ref().map(|f| f(g.base_mm));
+                println!(
+                    "|  | {} MCP − layout: along the flexion axis {lateral:+.1} mm, in the plane {:.1} mm; in the back-of-hand frame {} |",
+                    g.digit.name(),
+                    (r - axis * lateral).length(),
+                    q.map_or("-".into(), |q| format!(
+                        "({:.1}, {:.1}, {:.1})",
+                        q.x, q.y, q.z
+                    ))
+                );
+            }
             for g in &p.geometry {
                 println!(
                     "|  | {} phalanges ±{:.1} % {} |",
@@ -202,4 +226,22 @@ fn hand_length(model: &HandModel) -> Result<f64, Box<dyn std::error::Error>> {
     let (s1, s2) = model.scale(Digit::Middle);
     let chain = DigitChain::new(Digit::Middle, model.digits.get(Digit::Middle), s1, s2)?;
     Ok(chain.joint_positions(&DigitAngles::default())[3].length())
+}
+
+/// A frame of the three back-of-hand markers (by name, sorted): origin their centroid, x
+/// from the first to the second, z their plane's normal. `None` without three.
+fn dorsum_frame(palm: &[(String, DVec3)]) -> Option<impl Fn(DVec3) -> DVec3> {
+    let mut p: Vec<&(String, DVec3)> = palm.iter().collect();
+    p.sort_by(|a, b| a.0.cmp(&b.0));
+    if p.len() < 3 {
+        return None;
+    }
+    let c = (p[0].1 + p[1].1 + p[2].1) / 3.0;
+    let x = (p[1].1 - p[0].1).normalize();
+    let z = x.cross(p[2].1 - p[0].1).normalize();
+    let y = z.cross(x);
+    Some(move |q: DVec3| {
+        let v = q - c;
+        DVec3::new(v.dot(x), v.dot(y), v.dot(z))
+    })
 }
