@@ -93,6 +93,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             // back-of-hand markers alone (the same on every window).
             let avg = HandModel::average_right();
             let dorsum = dorsum_frame(&p.palm_positions_mm);
+            if let Some(f) = &dorsum {
+                let w = f(DVec3::ZERO);
+                println!(
+                    "|  | wrist (palm-frame origin) in the back-of-hand frame ({:.1}, {:.1}, {:.1}) |",
+                    w.x, w.y, w.z
+                );
+            }
             for g in p.geometry.iter().filter(|g| !g.digit.is_thumb()) {
                 let b = avg.digits.get(g.digit).base_mm;
                 let r = g.base_mm - DVec3::new(b.0, b.1, b.2) * p.hand_scale;
