@@ -6,10 +6,11 @@
 //!   determine) plus the marker's model offset (the calibrated placement);
 //! * **own path** — the marker's last palm-frame observation continued by its damped
 //!   palm-frame velocity;
-//! * **subject** — the ridge regression of the marker on the digit markers seen in this
-//!   frame, learned online from this subject's frames ([`crate::subject`]), plus the
-//!   regression's own error at the marker's last sighting (from the markers seen then),
-//!   fading as `exp(−t / 1 s)`: the per-posture bias of the regression removed.
+//! * **subject** — the ridge regressions of the marker on the digit markers seen in this
+//!   frame, learned online from this subject's frames ([`crate::subject`]), one per reach
+//!   (its own digit only, ± 1 digit, … every digit), each plus its own error at the
+//!   marker's last sighting (from the markers seen then), fading as `exp(−t / 1 s)` (the
+//!   per-posture bias of the regression removed), and averaged ([`ensemble`]).
 //!
 //! The corrected regression carries the prediction whenever it exists (the regression has
 //! learned enough and the marker's last sighting was in a frame with a fitted wrist): on
@@ -34,7 +35,7 @@ use crate::compiled::{Compiled, Kind};
 use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, fit_digit};
 use crate::fit::PARTIAL_PRIOR_MM;
 use crate::state::{MarkerTrack, State};
-use crate::subject::SubjectCache;
+use crate::subject::{ENSEMBLE, PRIMARY, SubjectCache};
 
 /// Own path: variance growth, mm² / s³.
 const K_PATH: f64 = 1.0e5;
@@ -70,7 +71,9 @@ const SCALE_RANGE: (f64, f64) = (0.05, 100.0);
 pub(crate) struct JudgeScratch {
     palm: Vec<Option<DVec3>>,
     subject: Vec<Option<(DVec3, f64)>>,
-    trained: Vec<f64>,
+    /// Per ensemble member: its predictions and their training frames.
+    members: [Vec<Option<(DVec3, f64)>>; ENSEMBLE],
+    trained: [Vec<f64>; ENSEMBLE],
 }
 
 /// The three sources' predictions of hidden marker `i` with their nominal variances per
@@ -146,7 +149,7 @@ pub(crate) fn predict_hidden(
     marker_palm: &[DVec3],
     tmp: &mut JudgeScratch,
     subject: &mut Vec<Option<(DVec3, f64)>>,
-    offsets: &mut Vec<Option<DVec3>>,
+    offsets: &mut Vec<[Option<DVec3>; ENSEMBLE]>,
     out: &mut Vec<Option<DVec3>>,
 ) {
     let n = c.len();
@@ -155,7 +158,7 @@ pub(crate) fn predict_hidden(
     subject.clear();
     subject.resize(n, None);
     offsets.clear();
-    offsets.resize(n, None);
+    offsets.resize(n, [None; ENSEMBLE]);
     if !obs_palm
         .iter()
         .zip(&c.kinds)
@@ -163,37 +166,46 @@ pub(crate) fn predict_hidden(
     {
         return;
     }
-    st.subject.predict(cache, obs_palm, subject);
-    tmp.trained.clear();
-    tmp.trained.extend_from_slice(&cache.trained);
+    for m in 0..ENSEMBLE {
+        let pred = &mut tmp.members[m];
+        pred.clear();
+        pred.resize(n, None);
+        st.subject.predict(cache, obs_palm, m, pred);
+        tmp.trained[m].clear();
+        tmp.trained[m].extend_from_slice(&cache.trained);
+    }
+    subject.copy_from_slice(&tmp.members[PRIMARY]);
     for i in 0..n {
-        if obs_palm[i].is_some() || !matches!(c.kinds[i], Kind::Digit(..)) {
+        let (None, Kind::Digit(d, _)) = (obs_palm[i], c.kinds[i]) else {
             continue;
-        }
+        };
         let t = &st.markers[i];
         let Some((last, last_time)) = t.palm_last else {
             continue;
         };
         let gap = (time_s - last_time).max(0.0);
-        let offset = if t.seen {
-            offsets[i] = last_sighting_offset(st, cache, i, tmp);
-            offsets[i]
+        let offset: [Option<DVec3>; ENSEMBLE] = if t.seen {
+            std::array::from_fn(|m| last_sighting_offset(st, cache, i, m, tmp))
         } else {
             t.subject_offset
         };
-        let srcs = sources(t, gap, last, marker_palm[i], subject[i], offset);
-        let p = match (offset, srcs[SUBJECT]) {
-            // The regression corrected by its last-sighting error carries the prediction
-            // whenever it exists: on the real recording with injected gaps it beat every
-            // blend with the other two (docs/results.md, issue #11), once it has learned
-            // from more than a few frames.
-            (Some(_), Some((p, _))) => {
-                let a = young_weight(tmp.trained[i]);
+        offsets[i] = offset;
+        let srcs = sources(t, gap, last, marker_palm[i], subject[i], offset[PRIMARY]);
+        let own_seen = c.digit_markers[d.index()]
+            .iter()
+            .any(|&k| obs_palm[k].is_some());
+        let fade = (-gap / SUBJECT_OFFSET_TAU_S).exp();
+        let p = match ensemble(tmp, i, &offset, fade, own_seen) {
+            // The regressions corrected by their last-sighting errors carry the prediction
+            // whenever they exist: on the real recording with injected gaps they beat every
+            // blend with the other two sources (docs/results.md, issue #11), once they have
+            // learned from more than a few frames.
+            Some((p, rest_share)) => {
                 let mut rest = srcs;
                 rest[SUBJECT] = None;
-                a * p + (1.0 - a) * blend(&rest, &st.source_scale)
+                p + rest_share * blend(&rest, &st.source_scale)
             }
-            _ => blend(&srcs, &st.source_scale),
+            None => blend(&srcs, &st.source_scale),
         };
         if p.is_finite() {
             out[i] = Some(p);
@@ -201,13 +213,45 @@ pub(crate) fn predict_hidden(
     }
 }
 
-/// The subject regression's error at marker `i`'s sighting in the state's last frame
-/// (observed − the regression from the other markers seen then); `None` when that frame's
-/// wrist was not fit or the regression cannot predict yet.
+/// The ensemble's prediction of hidden marker `i` from the members' predictions in `tmp`
+/// and their last-sighting errors `offset` (faded by `fade`): each member corrected by its
+/// error, shrunk towards the blend of the model and the own path by its own training
+/// frames ([`young_weight`]), and the members averaged; as `(the members' part, the
+/// blend's share)`, `None` when no member predicts. Only the [`PRIMARY`] member when
+/// none of the marker's digit is seen (`own_seen` false): the regressions on the other
+/// digits alone then follow a neighbour (on the real recording at 10 Hz, seed 0 unlabeled,
+/// the members on the ring digit put the hidden middle tip on the ring tip's point for 4
+/// frames).
+fn ensemble(
+    tmp: &JudgeScratch,
+    i: usize,
+    offset: &[Option<DVec3>; ENSEMBLE],
+    fade: f64,
+    own_seen: bool,
+) -> Option<(DVec3, f64)> {
+    let (mut sum, mut weight, mut count) = (DVec3::ZERO, 0.0, 0.0);
+    for (m, o) in offset.iter().enumerate() {
+        if !own_seen && m != PRIMARY {
+            continue;
+        }
+        if let (Some(o), Some((p, _))) = (*o, tmp.members[m][i]) {
+            let a = young_weight(tmp.trained[m][i]);
+            sum += a * (p + o * fade);
+            weight += a;
+            count += 1.0;
+        }
+    }
+    (count > 0.0).then(|| (sum / count, (count - weight) / count))
+}
+
+/// The error of ensemble member `member`'s regression at marker `i`'s sighting in the
+/// state's last frame (observed − the regression from the other markers seen then); `None`
+/// when that frame's wrist was not fit or the regression cannot predict yet.
 fn last_sighting_offset(
     st: &State,
     cache: &mut SubjectCache,
     i: usize,
+    member: usize,
     tmp: &mut JudgeScratch,
 ) -> Option<DVec3> {
     let seen = st.last_palm.get(i).copied().flatten()?;
@@ -217,7 +261,7 @@ fn last_sighting_offset(
     palm[i] = None;
     subject.clear();
     subject.resize(palm.len(), None);
-    st.subject.predict(cache, palm, subject);
+    st.subject.predict(cache, palm, member, subject);
     subject[i].map(|(p, _)| seen - p).filter(|o| o.is_finite())
 }
 
@@ -251,10 +295,12 @@ pub(crate) fn judge_sources(
         palm[i] = None;
         subject.clear();
         subject.resize(c.len(), None);
-        st.subject.predict(cache, palm, subject);
-        let model = model_without(c, st, i, obs_palm, pred_digits);
         let gap = (time_s - last_time).max(0.0);
-        for (k, src) in sources(t, gap, last, model, subject[i], t.subject_offset)
+        subject.clear();
+        subject.resize(c.len(), None);
+        st.subject.predict(cache, palm, PRIMARY, subject);
+        let model = model_without(c, st, i, obs_palm, pred_digits);
+        for (k, src) in sources(t, gap, last, model, subject[i], t.subject_offset[PRIMARY])
             .into_iter()
             .enumerate()
         {
@@ -312,6 +358,39 @@ pub(crate) fn update_scales(scale: &mut [f64; SOURCES], judged: &[(usize, f64)])
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_ensemble_averages_corrected_members_and_shrinks_young_ones() {
+        let mut tmp = JudgeScratch::default();
+        for (m, pred) in tmp.members.iter_mut().enumerate() {
+            *pred = vec![None, Some((DVec3::new(m as f64, 0.0, 0.0), 1.0))];
+        }
+        for t in &mut tmp.trained {
+            *t = vec![0.0, 1e9];
+        }
+        let offset = [Some(DVec3::new(0.0, 2.0, 0.0)); ENSEMBLE];
+        // Every member trained: the mean of the corrected members (x 0..4 → 2), the blend's
+        // share nil; the correction faded by `fade`.
+        let (p, rest) = ensemble(&tmp, 1, &offset, 0.5, true).expect("members predict");
+        assert!((p - DVec3::new(2.0, 1.0, 0.0)).length() < 1e-6, "{p}");
+        assert!(rest < 1e-6);
+        // The own digit unseen: the primary member alone.
+        let (p, _) = ensemble(&tmp, 1, &offset, 1.0, false).expect("the primary predicts");
+        assert!(
+            (p - DVec3::new(PRIMARY as f64, 2.0, 0.0)).length() < 1e-6,
+            "{p}"
+        );
+        // A member learned from YOUNG_FRAMES frames counts half and leaves half to the blend;
+        // a member without its last-sighting error does not count.
+        tmp.trained[0][1] = YOUNG_FRAMES;
+        let mut partial = offset;
+        partial[4] = None;
+        let (p, rest) = ensemble(&tmp, 1, &partial, 1.0, true).expect("members predict");
+        assert!((rest - 0.5 / 4.0).abs() < 1e-6, "{rest}");
+        let want = (DVec3::new(0.0, 2.0, 0.0) * 0.5 + DVec3::new(6.0, 6.0, 0.0)) / 4.0;
+        assert!((p - want).length() < 1e-6, "{p} vs {want}");
+        assert!(ensemble(&tmp, 0, &offset, 1.0, true).is_none());
+    }
 
     #[test]
     fn a_young_regression_is_shrunk_and_a_trained_one_carries() {

@@ -7,7 +7,7 @@ use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose};
 use crate::compiled::{Compiled, Kind};
 use crate::estimate::WristSource;
 use crate::occlusion::{SOURCES, update_scales};
-use crate::subject::SubjectModel;
+use crate::subject::{ENSEMBLE, SubjectModel};
 
 /// Smoothing of the per-marker model offsets (fraction of the new residual taken per frame).
 const OFFSET_GAIN: f64 = 0.05;
@@ -44,7 +44,7 @@ pub(crate) struct MarkerTrack {
     pub(crate) palm_vel_var: f64,
     /// The subject regression's error at the marker's last sighting (observed − regression
     /// from the other digit markers seen then), palm frame; set when the marker disappears.
-    pub(crate) subject_offset: Option<DVec3>,
+    pub(crate) subject_offset: [Option<DVec3>; ENSEMBLE],
 }
 
 impl MarkerTrack {
@@ -60,7 +60,7 @@ impl MarkerTrack {
         palm_last: None,
         palm_vel: DVec3::ZERO,
         palm_vel_var: 0.0,
-        subject_offset: None,
+        subject_offset: [None; ENSEMBLE],
     };
 }
 
@@ -113,7 +113,7 @@ pub(crate) struct FrameFit<'a> {
     pub(crate) judged: &'a [(usize, f64)],
     /// Per marker that disappeared in this frame: the subject regression's error at its
     /// last sighting.
-    pub(crate) subject_offset: &'a [Option<DVec3>],
+    pub(crate) subject_offset: &'a [[Option<DVec3>; ENSEMBLE]],
 }
 
 /// The offset of marker `i` (zero before the first frame).
@@ -346,9 +346,13 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
             t.palm_last = Some((p, fit.time));
         }
         if obs.is_some() {
-            t.subject_offset = None;
-        } else if let Some(o) = fit.subject_offset.get(i).copied().flatten() {
-            t.subject_offset = Some(o);
+            t.subject_offset = [None; ENSEMBLE];
+        } else if let Some(o) = fit
+            .subject_offset
+            .get(i)
+            .filter(|o| o.iter().any(Option::is_some))
+        {
+            t.subject_offset = *o;
         }
         t.seen = obs.is_some();
         t.world = [t.world[1], fit.estimated_world[i]];

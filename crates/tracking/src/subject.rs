@@ -37,6 +37,19 @@ const FRAMES_BELOW_INPUTS: f64 = 20.0;
 /// ~170 (the cli test), 2 did not (docs/results.md, issue #11).
 const DIGIT_REACH: usize = 2;
 
+/// Members of the ensemble of regressions: member `r` regresses a hidden marker on the
+/// seen markers of the digits at most `r` from its own (0 its own digit only, 4 every
+/// digit). Each member's errors follow from the inputs it was given, so their average
+/// (`crate::occlusion`) is better than any one of them: on the real recording with
+/// injected gaps (seeds 0–9, labeled, 100 Hz / 10 Hz) [`DIGIT_REACH`] alone gave
+/// 0.728 / 2.196 mm, the average of reaches 1, 2 and 4 0.711 / 2.102, of all five
+/// 0.707 / 2.087 (docs/results.md, issue #11).
+pub(crate) const ENSEMBLE: usize = 5;
+
+/// The member whose prediction is the subject source of the blend and its judgements:
+/// the one of [`DIGIT_REACH`].
+pub(crate) const PRIMARY: usize = DIGIT_REACH;
+
 /// A cached regression in continued use (a marker staying hidden) is refit once this many
 /// more of its training frames have been accumulated (or their count has grown by a
 /// quarter); one not used in the previous frame (a new gap) is refit on any new frame.
@@ -79,9 +92,10 @@ struct Fit {
 pub(crate) struct SubjectModel {
     /// The set's digit markers this model covers (at most 64).
     markers: Vec<usize>,
-    /// Per covered marker, the mask (positions in `markers`) of the markers on digits within
-    /// [`DIGIT_REACH`] of its own: its possible inputs.
-    reach: Vec<u64>,
+    /// Per covered marker and member of the ensemble ([`ENSEMBLE`]), the mask (positions
+    /// in `markers`) of the markers on digits within that member's reach of its own: its
+    /// possible inputs.
+    reach: Vec<[u64; ENSEMBLE]>,
     /// Per mask of hidden markers (positions in `markers`), its frames' moments.
     patterns: BTreeMap<u64, Moments>,
     /// Frames offered to [`SubjectModel::learn`] (learned or not): the model's clock.
@@ -112,9 +126,11 @@ impl SubjectModel {
         let reach = digit
             .iter()
             .map(|&dh| {
-                (0..digit.len())
-                    .filter(|&k| digit[k].abs_diff(dh) <= DIGIT_REACH)
-                    .fold(0u64, |m, k| m | 1 << k)
+                std::array::from_fn(|r| {
+                    (0..digit.len())
+                        .filter(|&k| digit[k].abs_diff(dh) <= r)
+                        .fold(0u64, |m, k| m | 1 << k)
+                })
             })
             .collect();
         let d = 3 * markers.len();
@@ -169,12 +185,14 @@ impl SubjectModel {
             .sum()
     }
 
-    /// Predicts each marker of the model that is hidden in `palm` from those seen: per set
-    /// marker, `Some((position, variance per axis))` into `out` (others untouched).
+    /// Predicts each marker of the model that is hidden in `palm` from those seen on the
+    /// digits within the reach of ensemble member `member` ([`ENSEMBLE`]): per set marker,
+    /// `Some((position, variance per axis))` into `out` (others untouched).
     pub(crate) fn predict(
         &self,
         cache: &mut SubjectCache,
         palm: &[Option<DVec3>],
+        member: usize,
         out: &mut [Option<(DVec3, f64)>],
     ) {
         let mut seen = 0u64;
@@ -192,7 +210,7 @@ impl SubjectModel {
             if seen & (1 << h) != 0 {
                 continue;
             }
-            let mask = seen & self.reach[h];
+            let mask = seen & self.reach[h][member];
             if mask == 0 {
                 continue;
             }
@@ -326,12 +344,12 @@ mod tests {
         let mut probe = frame(500);
         let truth = probe[3].unwrap();
         probe[3] = None;
-        m.predict(&mut cache, &probe, &mut out);
+        m.predict(&mut cache, &probe, PRIMARY, &mut out);
         assert!(out[3].is_none(), "predicted with nothing learned");
         for k in 0..400 {
             m.learn(&frame(k));
         }
-        m.predict(&mut cache, &probe, &mut out);
+        m.predict(&mut cache, &probe, PRIMARY, &mut out);
         let (p, var) = out[3].expect("a prediction");
         assert!((p - truth).length() < 1.0, "{p} vs {truth}");
         // The marker itself varies by thousands of mm² per axis.
@@ -361,11 +379,11 @@ mod tests {
         }
         let mut probe = hide(700);
         let mut out = vec![None; 4];
-        m.predict(&mut cache, &probe, &mut out);
+        m.predict(&mut cache, &probe, PRIMARY, &mut out);
         assert!(out[2].is_none(), "never seen, never predicted");
         assert!(out[3].is_none(), "seen in this frame");
         let truth = probe[3].take().unwrap();
-        m.predict(&mut cache, &probe, &mut out);
+        m.predict(&mut cache, &probe, PRIMARY, &mut out);
         // Marker 3 depends on marker 2 too: from 0 and 1 alone it is known up to c's spread.
         let (p, var) = out[3].expect("a prediction from the frames that hid marker 2");
         assert!(var.is_finite() && var > 0.0);
@@ -389,7 +407,7 @@ mod tests {
         probe[3] = None;
         let predict = |cache: &mut SubjectCache, probe: &[Option<DVec3>]| {
             let mut out = vec![None; 4];
-            m.predict(cache, probe, &mut out);
+            m.predict(cache, probe, PRIMARY, &mut out);
             out[3].expect("a prediction").0
         };
         let p = predict(&mut cache, &probe);

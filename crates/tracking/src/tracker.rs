@@ -15,7 +15,7 @@ use crate::markers::{Support, estimate_markers, fit_error, model_markers};
 use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
 use crate::reacquire;
 use crate::state::{FrameFit, State};
-use crate::subject::SubjectCache;
+use crate::subject::{ENSEMBLE, SubjectCache};
 use crate::verify::{Frame, VerifyScratch, verify};
 
 /// Most points accepted in one unlabeled frame.
@@ -51,7 +51,7 @@ pub(crate) struct Scratch {
     subject: Vec<Option<(DVec3, f64)>>,
     subject_cache: SubjectCache,
     /// Per marker disappearing in this frame: the subject regression's last-sighting error.
-    subject_offset: Vec<Option<DVec3>>,
+    subject_offset: Vec<[Option<DVec3>; ENSEMBLE]>,
     /// The sources' judgements at this frame's reappearances.
     judged: Vec<(usize, f64)>,
     judge_tmp: JudgeScratch,
