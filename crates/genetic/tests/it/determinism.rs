@@ -1,9 +1,7 @@
 //! Determinism is a contract: the same seed gives the same bits, sequential
 //! or parallel, in rayon pools of any size.
 
-mod common;
-
-use common::{rastrigin, rosenbrock};
+use crate::common::{rastrigin, rosenbrock};
 use handpose_genetic::{Bounds, GaParams, GaResult, minimize};
 
 fn run(parallel: bool, seed: u64) -> GaResult {

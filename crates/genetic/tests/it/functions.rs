@@ -21,9 +21,7 @@
 //! The asserted minimum counts leave a margin of one to three runs below these.
 //! A 20-generation GA followed by `refine` on 2-D Rosenbrock: 20/20 below 1e-10 (asserted: at least 18).
 
-mod common;
-
-use common::{Problem, ackley, median, random_search, rastrigin, rosenbrock, run, sphere};
+use crate::common::{Problem, ackley, median, random_search, rastrigin, rosenbrock, run, sphere};
 use handpose_genetic::{GaParams, RefineParams, refine};
 
 const SEEDS: u64 = 20;

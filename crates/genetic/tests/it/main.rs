@@ -1,0 +1,7 @@
+//! The integration tests, one binary (ripgrep style).
+
+mod common;
+mod determinism;
+mod functions;
+mod refine;
+mod validation;
