@@ -86,8 +86,8 @@ type Perturbed = (DigitChain, (usize, f64, f64), DigitChain, (usize, f64, f64));
 const NP: usize = 12;
 
 /// The geometry at parameter vector `x` (offsets from `init`).
-fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64) -> ChainFit {
-    let rot = DQuat::from_scaled_axis(DVec3::new(x[3], x[4], x[5]));
+fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64, basis: &[DVec3; 3]) -> ChainFit {
+    let rot = DQuat::from_scaled_axis(basis[0] * x[3] + basis[1] * x[4] + basis[2] * x[5]);
     // x[6]: every link (and the tip's place along the distal link) scaled with the first;
     // x[7]: the second link and the tip's place beyond that (the thumb's phalanges).
     let f0 = 1.0 + x[6] / init.links[0];
@@ -147,6 +147,16 @@ fn frame_residual(p: [DVec3; 2], tip: DVec3, link: DVec3) -> ([f64; 6], f64) {
     ([a.x, a.y, a.z, b.x, b.y, b.z], w)
 }
 
+/// Prior standard deviation of a finger's base-flexion zero about the palm's plane in the
+/// refit of [`FitOptions::palm_zero`], degrees. The markers observe the zero only through
+/// the abducted frames (a rotation about the flexion axis and an offset of every frame's base
+/// flexion give the same markers at zero abduction); the pull keeps it near the palm's, the
+/// data (the joint limits among them) move it by a few degrees. Tuned on synthetic seeds 0–9
+/// and the real recording (issue #10, session 6): held fixed, the real excerpt's grasps put
+/// the ring's MCP at its 90° limit; 8° let the zero follow each window's grasps (glove13
+/// finger angles 2.3–5.5° off on seeds 0–9, against 1.3–3.1° with 3°).
+const PALM_ZERO_SD_DEG: f64 = 3.0;
+
 /// Fraction of a fit's frames, those with the least base flexion, whose mean base flexion is
 /// the zero (see [`fit_chain`]).
 const EXTENDED_FRACTION: f64 = 0.05;
@@ -183,6 +193,22 @@ struct Problem<'a> {
     free: [bool; NP],
     /// The prior's weight per parameter (0 for a fixed one).
     weight: [f64; NP],
+    /// The axes of the geometry's rotation parameters (see [`rotation_basis`]).
+    basis: [DVec3; 3],
+}
+
+/// The axes about which the rotation parameters turn the initial geometry: the coordinate
+/// axes, or with [`FitOptions::palm_zero`] the initial digit's rest direction, flexion axis
+/// and dorsal normal (the rotation about the flexion axis, the base flexion's zero, held
+/// within [`PALM_ZERO_SD_DEG`] of the initial's).
+fn rotation_basis(init: &ChainFit, opts: FitOptions) -> [DVec3; 3] {
+    if opts.palm_zero {
+        let u = init.u0.normalize();
+        let a = u.cross(init.n).normalize();
+        [u, a, a.cross(u)]
+    } else {
+        [DVec3::X, DVec3::Y, DVec3::Z]
+    }
 }
 
 /// The normal equations of one Levenberg–Marquardt iteration: the geometry block and
@@ -203,7 +229,7 @@ const HT: f64 = 1e-6;
 
 impl Problem<'_> {
     fn at(&self, x: &[f64; NP]) -> ChainFit {
-        at(self.init, x, self.tip_fraction)
+        at(self.init, x, self.tip_fraction, &self.basis)
     }
 
     fn chain(&self, f: &ChainFit) -> Option<DigitChain> {
@@ -472,7 +498,15 @@ pub(crate) fn fit_chain(
     // The pull toward the initial geometry: a deviation of one prior standard deviation
     // costs as much as one squared millimetre in each of `M_EFF` frames (the frames'
     // residuals are far from independent: a recording has a few grasps).
-    let sd = prior_sd(init, opts);
+    let mut sd = prior_sd(init, opts);
+    if opts.palm_zero {
+        // The base about the placement's (its distance from the wrist, segment 1, stays);
+        // the rotation about the flexion axis (the zero) within PALM_ZERO_SD of the palm's.
+        sd[0] = FIXED_SD;
+        sd[1] = FIXED_SD;
+        sd[2] = FIXED_SD;
+        sd[4] = PALM_ZERO_SD_DEG.to_radians();
+    }
     let free: [bool; NP] = std::array::from_fn(|j| sd[j] > FIXED_SD);
     let weight: [f64; NP] = std::array::from_fn(|j| {
         if free[j] {
@@ -489,6 +523,7 @@ pub(crate) fn fit_chain(
         tip_fraction: template.tip_marker.along_fraction.max(0.1),
         free,
         weight,
+        basis: rotation_basis(init, opts),
     };
     // Start angles: the tip's inverse kinematics at the initial geometry.
     let chain0 = chain_of(digit, template, init)?;
@@ -513,7 +548,7 @@ pub(crate) fn fit_chain(
         link_sum += (p[1] - l).length();
     }
     let data_cost = problem.total(&x, &theta)? - problem.prior_cost(&x);
-    let zero = if opts.thumb_like {
+    let zero = if opts.thumb_like || opts.palm_zero {
         0.0
     } else {
         zero_base_flexion(&mut fit, &theta)

@@ -36,6 +36,11 @@ pub(crate) struct FitOptions {
     pub(crate) max_frames: usize,
     /// The link lengths stay at the initial geometry's (a length the data do not pin).
     pub(crate) fix_lengths: bool,
+    /// The refit of a finger whose rest direction was turned into the palm's plane
+    /// (`palm::place`): its base-flexion zero held near the initial geometry's, the rest of
+    /// its frame (the abduction axis, the abduction zero) refit about it, its base fixed;
+    /// the sequence's most extended posture does not move the zero.
+    pub(crate) palm_zero: bool,
 }
 
 /// A digit's geometry in some right-hand frame (technical or palm), mm.

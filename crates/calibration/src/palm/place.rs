@@ -1,7 +1,7 @@
 //! The placement itself: technical frame, per-finger centre and chain fits, the palm
 //! frame from the fitted MCP centres, the thumb, and the model written from the fits.
 
-use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::glam::{DQuat, DVec3};
 use handpose_kinematics::{
     Attachment, Digit, Digits, HandModel, MarkerSet, RigidFit, WristPose, fit_rigid,
 };
@@ -32,6 +32,7 @@ pub(super) fn finger_opts(max_frames: usize, fix_lengths: bool) -> functional::F
         thumb_like: false,
         max_frames,
         fix_lengths,
+        palm_zero: false,
     }
 }
 
@@ -40,6 +41,7 @@ pub(super) fn thumb_opts(fix_lengths: bool) -> functional::FitOptions {
         thumb_like: true,
         max_frames: functional::MAX_FIT_FRAMES,
         fix_lengths,
+        palm_zero: false,
     }
 }
 
@@ -237,6 +239,7 @@ pub(crate) fn place(
     let mut verdicts = apply_phalanx_prior(&mut found, model, sigma);
     let rigid = palm_frame(&found, model, sigma)?;
     let pose = rigid.pose;
+    zero_from_palm(&mut found, model, pose.rotation);
     // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
     let inv = pose.rotation.inverse();
     let to_palm = |p: DVec3| inv * (p - pose.translation);
@@ -301,6 +304,34 @@ fn palm_frame(found: &[FingerFit], model: &HandModel, sigma: f64) -> Option<Rigi
         .collect();
     let c: Vec<DVec3> = found.iter().map(|f| f.report.fit.base).collect();
     fit_rigid(&m, &c, None).ok()
+}
+
+/// Each finger's base-flexion zero from the palm frame: its rest direction turned about its
+/// flexion axis into the palm frame's xy plane (where the average hand's rest directions
+/// lie; `rotation` turns the palm frame into the technical frame), then its chain refit
+/// about that zero ([`functional::FitOptions::palm_zero`]): the abduction axis and the
+/// abduction zero (the open hand's) are refit rather than turned with the rest direction,
+/// the base stays. Turned without the refit, the abduction axis tilts with the zero and a
+/// grasp's abduction leaves its range (issue #10, session 6). A finger whose refit fails
+/// keeps the sequence's most extended posture as its zero.
+fn zero_from_palm(found: &mut [FingerFit], model: &HandModel, rotation: DQuat) {
+    let normal = rotation * DVec3::Z;
+    for f in found.iter_mut() {
+        let mut fit = f.report.fit;
+        let (u, n) = (fit.u0, fit.n);
+        let z = u.dot(normal).atan2(n.dot(normal));
+        let (sz, cz) = z.sin_cos();
+        fit.u0 = (u * cz - n * sz).normalize();
+        fit.n = (u * sz + n * cz).normalize();
+        let mut opts = finger_opts(functional::MAX_FIT_FRAMES, true);
+        opts.palm_zero = true;
+        let template = model.digits.get(f.digit);
+        if let Some(rep) =
+            functional::fit_chain(f.digit, template, &fit, &f.obs, MIN_PLACEMENT_FRAMES, opts)
+        {
+            f.report = rep;
+        }
+    }
 }
 
 /// One finger: the flexion plane and the MCP centre (circle of the link marker `i`), then
