@@ -1,7 +1,7 @@
 //! The placement itself: technical frame, per-finger centre and chain fits, the palm
 //! frame from the fitted MCP centres, the thumb, and the model written from the fits.
 
-use handpose_kinematics::glam::{DQuat, DVec3};
+use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{
     Attachment, Digit, Digits, HandModel, MarkerSet, RigidFit, WristPose, fit_rigid,
 };
@@ -239,7 +239,8 @@ pub(crate) fn place(
     let mut verdicts = apply_phalanx_prior(&mut found, model, sigma);
     let rigid = palm_frame(&found, model, sigma)?;
     let pose = rigid.pose;
-    zero_from_palm(&mut found, model, pose.rotation);
+    let plane = palm_plane(&found, model, sigma, &rigid);
+    zero_from_palm(&mut found, model, plane);
     // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
     let inv = pose.rotation.inverse();
     let to_palm = |p: DVec3| inv * (p - pose.translation);
@@ -306,16 +307,63 @@ fn palm_frame(found: &[FingerFit], model: &HandModel, sigma: f64) -> Option<Rigi
     fit_rigid(&m, &c, None).ok()
 }
 
+/// Scale of the Cauchy weights of [`palm_plane`]'s reweighted layout fit, mm: a fitted MCP
+/// centre this far from the placed layout counts half. The average layout leaves 1.5–4.4 mm
+/// rms on synthetic subjects (issue #10, session 5), a wrong centre 15–25 mm.
+const PLANE_CAUCHY_MM: f64 = 5.0;
+
+/// Iterations of [`palm_plane`]'s reweighted layout fit.
+const PLANE_ITERATIONS: usize = 20;
+
+/// The unit normal (technical frame, dorsal side) of the palm's plane for the base-flexion
+/// zero, robust to one
+/// wrongly fitted MCP centre: the average hand's MCP layout fit rigidly on the fitted
+/// centres, reweighted (Cauchy, [`PLANE_CAUCHY_MM`]) from the plain fit `full` (on synthetic
+/// seed 204 one centre is 16 mm off and tilts the plain fit's plane 38°, issue #10). The
+/// normal's side is the dorsal side of the fingers' own chain fits (the sum of their dorsal
+/// directions), not the layout fit's: the centres lie nearly on a line, which fixes that
+/// side weakly (on seed 304 the plain fit's normal is the palmar one). A failed reweighted
+/// fit leaves `full`'s plane.
+fn palm_plane(found: &[FingerFit], model: &HandModel, sigma: f64, full: &RigidFit) -> DVec3 {
+    let m: Vec<DVec3> = found
+        .iter()
+        .map(|f| {
+            let g = model.digits.get(f.digit);
+            DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2) * sigma
+        })
+        .collect();
+    let c: Vec<DVec3> = found.iter().map(|f| f.report.fit.base).collect();
+    let mut fit = *full;
+    for _ in 0..PLANE_ITERATIONS {
+        let w: Vec<f64> = (0..m.len())
+            .map(|i| {
+                let r = (fit.pose.to_world(m[i]) - c[i]).length() / PLANE_CAUCHY_MM;
+                1.0 / (1.0 + r * r)
+            })
+            .collect();
+        match fit_rigid(&m, &c, Some(&w)) {
+            Ok(f) => fit = f,
+            Err(_) => break,
+        }
+    }
+    let normal = fit.pose.rotation * DVec3::Z;
+    let dorsal: DVec3 = found.iter().map(|f| f.report.fit.n).sum();
+    if normal.dot(dorsal) < 0.0 {
+        -normal
+    } else {
+        normal
+    }
+}
+
 /// Each finger's base-flexion zero from the palm frame: its rest direction turned about its
-/// flexion axis into the palm frame's xy plane (where the average hand's rest directions
-/// lie; `rotation` turns the palm frame into the technical frame), then its chain refit
+/// flexion axis into the palm's plane (where the average hand's rest directions lie; its
+/// dorsal unit `normal` in the technical frame, [`palm_plane`]), then its chain refit
 /// about that zero ([`functional::FitOptions::palm_zero`]): the abduction axis and the
 /// abduction zero (the open hand's) are refit rather than turned with the rest direction,
 /// the base stays. Turned without the refit, the abduction axis tilts with the zero and a
 /// grasp's abduction leaves its range (issue #10, session 6). A finger whose refit fails
 /// keeps the sequence's most extended posture as its zero.
-fn zero_from_palm(found: &mut [FingerFit], model: &HandModel, rotation: DQuat) {
-    let normal = rotation * DVec3::Z;
+fn zero_from_palm(found: &mut [FingerFit], model: &HandModel, normal: DVec3) {
     for f in found.iter_mut() {
         let mut fit = f.report.fit;
         let (u, n) = (fit.u0, fit.n);
