@@ -32,6 +32,7 @@ pub(super) fn finger_opts(max_frames: usize, fix_lengths: bool) -> functional::F
         thumb_like: false,
         max_frames,
         fix_lengths,
+        palm_zero: false,
     }
 }
 
@@ -40,6 +41,7 @@ pub(super) fn thumb_opts(fix_lengths: bool) -> functional::FitOptions {
         thumb_like: true,
         max_frames: functional::MAX_FIT_FRAMES,
         fix_lengths,
+        palm_zero: false,
     }
 }
 
@@ -237,6 +239,8 @@ pub(crate) fn place(
     let mut verdicts = apply_phalanx_prior(&mut found, model, sigma);
     let rigid = palm_frame(&found, model, sigma)?;
     let pose = rigid.pose;
+    let plane = palm_plane(&found, model, sigma, &rigid);
+    zero_from_palm(&mut found, model, plane);
     // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
     let inv = pose.rotation.inverse();
     let to_palm = |p: DVec3| inv * (p - pose.translation);
@@ -301,6 +305,81 @@ fn palm_frame(found: &[FingerFit], model: &HandModel, sigma: f64) -> Option<Rigi
         .collect();
     let c: Vec<DVec3> = found.iter().map(|f| f.report.fit.base).collect();
     fit_rigid(&m, &c, None).ok()
+}
+
+/// Scale of the Cauchy weights of [`palm_plane`]'s reweighted layout fit, mm: a fitted MCP
+/// centre this far from the placed layout counts half. The average layout leaves 1.5–4.4 mm
+/// rms on synthetic subjects (issue #10, session 5), a wrong centre 15–25 mm.
+const PLANE_CAUCHY_MM: f64 = 5.0;
+
+/// Iterations of [`palm_plane`]'s reweighted layout fit.
+const PLANE_ITERATIONS: usize = 20;
+
+/// The unit normal (technical frame, dorsal side) of the palm's plane for the base-flexion
+/// zero, robust to one
+/// wrongly fitted MCP centre: the average hand's MCP layout fit rigidly on the fitted
+/// centres, reweighted (Cauchy, [`PLANE_CAUCHY_MM`]) from the plain fit `full` (on synthetic
+/// seed 204 one centre is 16 mm off and tilts the plain fit's plane 38°, issue #10). The
+/// normal's side is the dorsal side of the fingers' own chain fits (the sum of their dorsal
+/// directions), not the layout fit's: the centres lie nearly on a line, which fixes that
+/// side weakly (on seed 304 the plain fit's normal is the palmar one). A failed reweighted
+/// fit leaves `full`'s plane.
+fn palm_plane(found: &[FingerFit], model: &HandModel, sigma: f64, full: &RigidFit) -> DVec3 {
+    let m: Vec<DVec3> = found
+        .iter()
+        .map(|f| {
+            let g = model.digits.get(f.digit);
+            DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2) * sigma
+        })
+        .collect();
+    let c: Vec<DVec3> = found.iter().map(|f| f.report.fit.base).collect();
+    let mut fit = *full;
+    for _ in 0..PLANE_ITERATIONS {
+        let w: Vec<f64> = (0..m.len())
+            .map(|i| {
+                let r = (fit.pose.to_world(m[i]) - c[i]).length() / PLANE_CAUCHY_MM;
+                1.0 / (1.0 + r * r)
+            })
+            .collect();
+        match fit_rigid(&m, &c, Some(&w)) {
+            Ok(f) => fit = f,
+            Err(_) => break,
+        }
+    }
+    let normal = fit.pose.rotation * DVec3::Z;
+    let dorsal: DVec3 = found.iter().map(|f| f.report.fit.n).sum();
+    if normal.dot(dorsal) < 0.0 {
+        -normal
+    } else {
+        normal
+    }
+}
+
+/// Each finger's base-flexion zero from the palm frame: its rest direction turned about its
+/// flexion axis into the palm's plane (where the average hand's rest directions lie; its
+/// dorsal unit `normal` in the technical frame, [`palm_plane`]), then its chain refit
+/// about that zero ([`functional::FitOptions::palm_zero`]): the abduction axis and the
+/// abduction zero (the open hand's) are refit rather than turned with the rest direction,
+/// the base stays. Turned without the refit, the abduction axis tilts with the zero and a
+/// grasp's abduction leaves its range (issue #10, session 6). A finger whose refit fails
+/// keeps the sequence's most extended posture as its zero.
+fn zero_from_palm(found: &mut [FingerFit], model: &HandModel, normal: DVec3) {
+    for f in found.iter_mut() {
+        let mut fit = f.report.fit;
+        let (u, n) = (fit.u0, fit.n);
+        let z = u.dot(normal).atan2(n.dot(normal));
+        let (sz, cz) = z.sin_cos();
+        fit.u0 = (u * cz - n * sz).normalize();
+        fit.n = (u * sz + n * cz).normalize();
+        let mut opts = finger_opts(functional::MAX_FIT_FRAMES, true);
+        opts.palm_zero = true;
+        let template = model.digits.get(f.digit);
+        if let Some(rep) =
+            functional::fit_chain(f.digit, template, &fit, &f.obs, MIN_PLACEMENT_FRAMES, opts)
+        {
+            f.report = rep;
+        }
+    }
 }
 
 /// One finger: the flexion plane and the MCP centre (circle of the link marker `i`), then
