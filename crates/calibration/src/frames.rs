@@ -16,10 +16,7 @@ pub(crate) const PLANE_TOLERANCE_MM: f64 = 1.0;
 
 /// The sequence's column of each marker of the set (`None`: not recorded).
 pub(crate) fn match_columns(seq: &MarkerSequence, set: &MarkerSet) -> Vec<Option<usize>> {
-    set.markers
-        .iter()
-        .map(|m| seq.marker_index(&m.name))
-        .collect()
+    seq.marker_indices(set.markers.iter().map(|m| m.name.as_str()))
 }
 
 /// A sample as a vector, `None` when missing, not recorded or not finite.

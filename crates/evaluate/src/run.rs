@@ -226,19 +226,6 @@ pub struct Evaluation {
     pub offline_baselines: Vec<Scored>,
 }
 
-fn shorten(names: &[String]) -> String {
-    let mut s = names
-        .iter()
-        .take(12)
-        .cloned()
-        .collect::<Vec<_>>()
-        .join(", ");
-    if names.len() > 12 {
-        s.push_str(&format!(", ... ({} in all)", names.len()));
-    }
-    s
-}
-
 /// The kind of each marker of the set (`None`: palm marker).
 pub fn marker_kinds(set: &MarkerSet) -> Vec<Option<MarkerKind>> {
     set.markers
@@ -317,7 +304,7 @@ pub(crate) fn prepare(
             }
             .into(),
             set: set.name.clone(),
-            names: shorten(seq.names()),
+            names: seq.names_summary(),
         });
     }
     let gaps = inject_gaps(

@@ -162,11 +162,7 @@ pub fn set_samples(
     seq: &MarkerSequence,
     set: &MarkerSet,
 ) -> (Vec<Option<usize>>, Vec<Vec<Option<DVec3>>>) {
-    let columns: Vec<Option<usize>> = set
-        .markers
-        .iter()
-        .map(|m| seq.marker_index(&m.name))
-        .collect();
+    let columns = seq.marker_indices(set.markers.iter().map(|m| m.name.as_str()));
     let samples = (0..seq.frame_count())
         .map(|k| {
             let f = seq.frame(k);

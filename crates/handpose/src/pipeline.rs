@@ -137,24 +137,6 @@ fn no_marker_set(labels: &str) -> String {
     }
 }
 
-/// The first 12 names, comma-separated, with the count when there are more; `none` for
-/// no names.
-fn shorten(names: &[String]) -> String {
-    if names.is_empty() {
-        return "none".into();
-    }
-    let mut s = names
-        .iter()
-        .take(12)
-        .cloned()
-        .collect::<Vec<_>>()
-        .join(", ");
-    if names.len() > 12 {
-        s.push_str(&format!(", ... ({} in all)", names.len()));
-    }
-    s
-}
-
 /// Reads a marker file (format from the extension) in mm; `units` overrides the file's unit.
 pub fn load_markers(
     path: &Path,
@@ -225,7 +207,7 @@ mod tests {
         );
         let e = resolve_markerset(None, &[]).unwrap_err();
         assert!(!e.to_string().contains("labels ;"), "{e}");
-        assert_eq!(shorten(&[]), "none");
+        assert_eq!(handpose_markers::summarize_names(&[]), "none");
         let e = resolve_markerset(None, &["x".to_string()]).unwrap_err();
         assert_eq!(
             e.to_string(),

@@ -35,7 +35,7 @@ mod unit;
 
 pub use error::SequenceError;
 pub use gaps::GapStats;
-pub use sequence::MarkerSequence;
+pub use sequence::{MarkerSequence, NAMES_IN_SUMMARY, summarize_names};
 pub use unit::LengthUnit;
 
 /// One 3-D sample in millimetres; `None` when the marker was not seen.

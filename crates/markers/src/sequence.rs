@@ -4,6 +4,27 @@ use crate::{Sample, SequenceError};
 
 mod reshape;
 
+/// How many names [`summarize_names`] lists before it says how many there are in all.
+pub const NAMES_IN_SUMMARY: usize = 12;
+
+/// A list of names for a one-line message: comma separated, the first
+/// [`NAMES_IN_SUMMARY`] then `..., (N in all)`; `none` for an empty list.
+pub fn summarize_names(names: &[String]) -> String {
+    if names.is_empty() {
+        return "none".into();
+    }
+    let mut s = names
+        .iter()
+        .take(NAMES_IN_SUMMARY)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > NAMES_IN_SUMMARY {
+        s.push_str(&format!(", ... ({} in all)", names.len()));
+    }
+    s
+}
+
 /// Named marker trajectories at a fixed rate, in millimetres.
 ///
 /// Samples are stored frame-major: all markers of frame 0, then frame 1, ...
@@ -316,6 +337,21 @@ impl MarkerSequence {
     /// Index of a marker by name.
     pub fn marker_index(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
+    }
+
+    /// The column of each of `names` (in that order), `None` where the sequence has no marker
+    /// of that name.
+    pub fn marker_indices<'a>(
+        &self,
+        names: impl IntoIterator<Item = &'a str>,
+    ) -> Vec<Option<usize>> {
+        names.into_iter().map(|n| self.marker_index(n)).collect()
+    }
+
+    /// The marker names for a message: the first [`NAMES_IN_SUMMARY`], then how many there
+    /// are in all ([`summarize_names`]).
+    pub fn names_summary(&self) -> String {
+        summarize_names(&self.names)
     }
 
     /// All samples of one frame, in marker order. Panics if `frame` is out of range.

@@ -180,7 +180,7 @@ pub use handpose_kinematics::IkMode;
 pub use reacquire::{
     LOST_AFTER_S, MAX_CANDIDATES, MAX_SEARCH_POINTS, MIN_UNANCHORED, SHAPE_TOLERANCE_MM, SUPPORT_MM,
 };
-pub use sequence::{track_labeled, track_unlabeled};
+pub use sequence::{marker_columns, track_labeled, track_labeled_with_progress, track_unlabeled};
 pub use tracker::{MAX_POINTS, Tracker};
 pub use verify::{CONSISTENT_MM, DROP_MM, REACQUIRE_GATE_MM, STUCK_MM, SUSPECT_MM};
 

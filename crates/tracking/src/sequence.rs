@@ -8,6 +8,25 @@ use crate::error::TrackingError;
 use crate::estimate::PoseEstimate;
 use crate::tracker::Tracker;
 
+/// The sequence column of each marker of `markerset` (in set order; `None`: no column of
+/// that name).
+///
+/// # Errors
+/// [`TrackingError::NoMatchingMarkers`] when no column matches.
+pub fn marker_columns(
+    markerset: &MarkerSet,
+    sequence: &MarkerSequence,
+) -> Result<Vec<Option<usize>>, TrackingError> {
+    let columns = sequence.marker_indices(markerset.markers.iter().map(|m| m.name.as_str()));
+    if columns.iter().all(Option::is_none) {
+        return Err(TrackingError::NoMatchingMarkers {
+            set: markerset.name.clone(),
+            names: sequence.names_summary(),
+        });
+    }
+    Ok(columns)
+}
+
 /// Tracks a labeled sequence: the set's markers are taken from the sequence's columns of
 /// the same name (other columns are ignored; a marker without a column is never seen).
 ///
@@ -20,18 +39,22 @@ pub fn track_labeled(
     sequence: &MarkerSequence,
     config: &TrackerParams,
 ) -> Result<Vec<PoseEstimate>, TrackingError> {
+    track_labeled_with_progress(model, markerset, sequence, config, &mut |_| {})
+}
+
+/// [`track_labeled`], calling `progress` with the number of frames done after each frame.
+///
+/// # Errors
+/// As [`track_labeled`].
+pub fn track_labeled_with_progress(
+    model: &HandModel,
+    markerset: &MarkerSet,
+    sequence: &MarkerSequence,
+    config: &TrackerParams,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<PoseEstimate>, TrackingError> {
+    let columns = marker_columns(markerset, sequence)?;
     let mut tracker = Tracker::new(model.clone(), markerset.clone(), config.clone())?;
-    let columns: Vec<Option<usize>> = markerset
-        .markers
-        .iter()
-        .map(|m| sequence.marker_index(&m.name))
-        .collect();
-    if columns.iter().all(Option::is_none) {
-        return Err(TrackingError::NoMatchingMarkers {
-            set: markerset.name.clone(),
-            names: sequence.names().join(", "),
-        });
-    }
     let mut out = Vec::with_capacity(sequence.frame_count().min(1 << 20));
     let mut samples = vec![None; columns.len()];
     for k in 0..sequence.frame_count() {
@@ -40,6 +63,7 @@ pub fn track_labeled(
             *s = c.and_then(|c| frame.get(c).copied().flatten());
         }
         out.push(tracker.push_labeled(sequence.time_s(k), &samples)?);
+        progress(k + 1);
     }
     Ok(out)
 }

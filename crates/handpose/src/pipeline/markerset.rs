@@ -7,7 +7,7 @@ use handpose_io::markerset::{base_label, matching_markers};
 use handpose_io::report_json::{MarkerSetChoice, Placement};
 use handpose_kinematics::{BuiltinMarkerSet, MarkerSet};
 
-use super::{PipelineError, shorten};
+use super::PipelineError;
 
 /// The marker set to use: `spec` is a shipped name or a file; without it, the shipped set
 /// whose names best match `labels` (compared after their last `:`).
@@ -33,7 +33,7 @@ pub fn resolve_markerset(
                 labels: if labels.is_empty() {
                     String::new()
                 } else {
-                    shorten(labels)
+                    handpose_markers::summarize_names(labels)
                 },
             })
         }

@@ -4,13 +4,11 @@ use std::time::{Duration, Instant};
 
 use handpose_kinematics::{HandModel, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
-use handpose_tracking::{
-    IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerParams, TrackingError,
-};
+use handpose_tracking::{IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerParams};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{PipelineError, shorten};
+use super::PipelineError;
 
 /// Options of [`track`].
 #[derive(Debug, Clone, Default)]
@@ -126,47 +124,21 @@ pub fn track(
     if n == 0 {
         return Err(PipelineError::Empty);
     }
-    let columns: Vec<Option<usize>> = set
-        .markers
-        .iter()
-        .map(|m| seq.marker_index(&m.name))
-        .collect();
-    if columns.iter().all(Option::is_none) {
-        return Err(TrackingError::NoMatchingMarkers {
-            set: set.name.clone(),
-            names: shorten(seq.names()),
-        }
-        .into());
-    }
+    let columns = handpose_tracking::marker_columns(set, seq)?;
     let start = Instant::now();
-    let mut tracker = Tracker::new(model.clone(), set.clone(), opts.config.clone())?;
-    let mut estimates = Vec::with_capacity(n);
-    let mut labeled = vec![None; columns.len()];
-    let mut sources = opts.unlabeled.then(|| Vec::with_capacity(n));
-    let mut rng = ChaCha8Rng::seed_from_u64(opts.config.seed ^ 0x5EED_0FA1_15E7);
-    let mut points: Vec<[f64; 3]> = Vec::new();
-    let mut src: Vec<usize> = Vec::new();
-    for k in 0..n {
-        let frame = seq.frame(k);
-        let t = seq.time_s(k);
-        let est = if k == 0 || !opts.unlabeled {
-            for (s, c) in labeled.iter_mut().zip(&columns) {
-                *s = c.and_then(|c| frame[c]);
-            }
-            if let Some(sources) = &mut sources {
-                sources.push(columns.iter().map(|c| c.unwrap_or(usize::MAX)).collect());
-            }
-            tracker.push_labeled(t, &labeled)?
-        } else {
-            shuffled_points(frame, &mut rng, &mut points, &mut src);
-            if let Some(sources) = &mut sources {
-                sources.push(src.clone());
-            }
-            tracker.push_unlabeled(t, &points)?
-        };
-        estimates.push(est);
-        progress(k + 1);
-    }
+    let (estimates, sources) = if opts.unlabeled {
+        let (estimates, sources) = track_shuffled(seq, model, set, opts, &columns, progress)?;
+        (estimates, Some(sources))
+    } else {
+        let estimates = handpose_tracking::track_labeled_with_progress(
+            model,
+            set,
+            seq,
+            &opts.config,
+            progress,
+        )?;
+        (estimates, None)
+    };
     Ok(Tracked {
         model: model.clone(),
         markerset: set.clone(),
@@ -179,6 +151,44 @@ pub fn track(
         up_axis: None,
         offline: None,
     })
+}
+
+/// The unlabeled path of [`track`]: frame 0 labeled, every later frame its points shuffled
+/// (seeded from the tracker's seed); with, per frame, the source column of each point.
+fn track_shuffled(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+    opts: &TrackOptions,
+    columns: &[Option<usize>],
+    progress: &mut dyn FnMut(usize),
+) -> Result<(Vec<PoseEstimate>, Vec<Vec<usize>>), PipelineError> {
+    let n = seq.frame_count();
+    let mut tracker = Tracker::new(model.clone(), set.clone(), opts.config.clone())?;
+    let mut estimates = Vec::with_capacity(n);
+    let mut sources = Vec::with_capacity(n);
+    let mut labeled = vec![None; columns.len()];
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.config.seed ^ 0x5EED_0FA1_15E7);
+    let mut points: Vec<[f64; 3]> = Vec::new();
+    let mut src: Vec<usize> = Vec::new();
+    for k in 0..n {
+        let frame = seq.frame(k);
+        let t = seq.time_s(k);
+        let est = if k == 0 {
+            for (s, c) in labeled.iter_mut().zip(columns) {
+                *s = c.and_then(|c| frame[c]);
+            }
+            sources.push(columns.iter().map(|c| c.unwrap_or(usize::MAX)).collect());
+            tracker.push_labeled(t, &labeled)?
+        } else {
+            shuffled_points(frame, &mut rng, &mut points, &mut src);
+            sources.push(src.clone());
+            tracker.push_unlabeled(t, &points)?
+        };
+        estimates.push(est);
+        progress(k + 1);
+    }
+    Ok((estimates, sources))
 }
 
 /// [`track`] with [`TrackOptions::offline`]: fills the gaps from both sides, tracks the
