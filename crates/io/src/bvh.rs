@@ -128,7 +128,7 @@ fn digit_rotations(chain: &DigitChain, a: &DigitAngles) -> [DMat3; 3] {
 
 fn push_num(s: &mut String, v: f64) {
     // `+ 0.0` turns −0 into 0 and changes nothing else.
-    let _ = write!(s, "{}", v + 0.0);
+    crate::float::push_display(s, v + 0.0);
 }
 
 fn push_offset(s: &mut String, depth: usize, v: DVec3) {

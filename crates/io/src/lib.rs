@@ -78,6 +78,7 @@ pub mod bvh;
 pub mod c3d;
 pub mod csv_long;
 mod error;
+mod float;
 pub mod markerset;
 pub mod model_json;
 pub mod model_ron;

@@ -114,11 +114,10 @@ impl MotTable {
 
 /// A float that reads back as a float everywhere (`0.0`, not `0`); NaN as `NaN`.
 fn push_float(s: &mut String, v: f64) {
-    use std::fmt::Write as _;
     if v.is_nan() {
         s.push_str("NaN");
     } else {
-        let _ = write!(s, "{v:?}");
+        crate::float::push_debug(s, v);
     }
 }
 

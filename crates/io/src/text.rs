@@ -125,7 +125,7 @@ pub(crate) fn triple(
 
 /// Appends a float in Rust's shortest round-trip form.
 pub(crate) fn push_f64(buf: &mut String, v: f64) {
-    let _ = write!(buf, "{v}");
+    crate::float::push_display(buf, v);
 }
 
 /// How [`write_frame_rows`] writes a row.

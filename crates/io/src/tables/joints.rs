@@ -53,15 +53,12 @@ impl JointTable {
             cells[1].clear();
             // Floats always as floats (`0.0`, not `0`): pandas and others type the column
             // from its text (issue #9).
-            let _ = std::fmt::Write::write_fmt(
-                &mut cells[1],
-                format_args!("{:?}", f as f64 / self.rate_hz),
-            );
+            crate::float::push_debug(&mut cells[1], f as f64 / self.rate_hz);
             for (c, v) in row.iter().enumerate() {
                 let cell = &mut cells[c + 2];
                 cell.clear();
                 if !v.is_nan() {
-                    let _ = std::fmt::Write::write_fmt(cell, format_args!("{v:?}"));
+                    crate::float::push_debug(cell, *v);
                 }
             }
             wtr.write_record(&cells).map_err(csv_write_err)?;
