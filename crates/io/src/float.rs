@@ -54,16 +54,7 @@ impl Digits {
     /// the digits `D·10^k`, the halfway point `(2D ± 1)·5^k·2^(k−1)` has 2-adic valuation
     /// `k − 1`, so a tie needs `e = k − 1` — rare (e.g. 1262846880899946.25).
     fn may_be_a_tie(&self, v: f64) -> bool {
-        let bits = v.to_bits();
-        let frac = bits & ((1 << 52) - 1);
-        let biased = ((bits >> 52) & 0x7ff) as i32;
-        let (m, e) = if biased == 0 {
-            (frac, -1074)
-        } else {
-            (frac | (1 << 52), biased - 1075)
-        };
-        let e = e + m.trailing_zeros() as i32;
-        e == self.point - self.len as i32 - 1
+        odd_exponent(v) == self.point - self.len as i32 - 1
     }
 
     fn text(&self, range: std::ops::Range<usize>) -> &str {
@@ -103,6 +94,36 @@ impl Digits {
         buf.push('e');
         push_i32(buf, self.point - 1);
     }
+}
+
+/// The exponent `e` of `|v| = m·2^e` with `m` odd (`v` finite, non-zero).
+fn odd_exponent(v: f64) -> i32 {
+    let bits = v.to_bits();
+    let frac = bits & ((1 << 52) - 1);
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let (m, e) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1 << 52), biased - 1075)
+    };
+    e + m.trailing_zeros() as i32
+}
+
+/// The fast path, for the usual magnitudes: from 1e-4 to below 1e16 ryu writes plain
+/// decimal (`-123.45`, `0.00012`, `100.0`), which is already `{:?}`'s text, and `{}`'s
+/// but for a final `.0`. `None` outside that range and for a possible tie (see
+/// [`Digits::may_be_a_tie`]).
+fn ryu_plain(v: f64, buf: &mut ryu::Buffer) -> Option<&str> {
+    if !(1e-4..1e16).contains(&v.abs()) {
+        return None;
+    }
+    let s = buf.format_finite(v);
+    // The digits' last place, 10^k.
+    let k = match s.strip_suffix(".0") {
+        Some(int) => int.bytes().rev().take_while(|&b| b == b'0').count() as i32,
+        None => -(s.len() as i32 - s.find('.').map_or(s.len(), |i| i + 1) as i32),
+    };
+    (odd_exponent(v) != k - 1).then_some(s)
 }
 
 fn parse_exp(s: &[u8]) -> i32 {
@@ -154,6 +175,10 @@ pub(crate) fn push_display(buf: &mut String, v: f64) {
         });
         return;
     }
+    if let Some(plain) = ryu_plain(v, &mut ryu::Buffer::new()) {
+        buf.push_str(plain.strip_suffix(".0").unwrap_or(plain));
+        return;
+    }
     if v.is_sign_negative() {
         buf.push('-');
     }
@@ -175,6 +200,10 @@ pub(crate) fn push_display(buf: &mut String, v: f64) {
 pub(crate) fn push_debug(buf: &mut String, v: f64) {
     if !v.is_finite() {
         push_display(buf, v);
+        return;
+    }
+    if let Some(plain) = ryu_plain(v, &mut ryu::Buffer::new()) {
+        buf.push_str(plain);
         return;
     }
     if v.is_sign_negative() {
@@ -325,6 +354,14 @@ mod tests {
             let v = f64::from_bits(bits);
             prop_assert_eq!(display(v), format!("{}", v));
             prop_assert_eq!(debug(v), format!("{:?}", v));
+        }
+
+        /// Few-bit values (`n / 2^j`), where exact halfway cases are common.
+        #[test]
+        fn short_binary_fractions_match_core_fmt(n in 1u64..(1 << 53), j in 0i32..80) {
+            let v = n as f64 / 2f64.powi(j);
+            prop_assert_eq!(display(v), format!("{}", v));
+            prop_assert_eq!(debug(-v), format!("{:?}", -v));
         }
 
         #[test]
