@@ -119,9 +119,14 @@ fn ryu_plain(v: f64, buf: &mut ryu::Buffer) -> Option<&str> {
     }
     let s = buf.format_finite(v);
     // The digits' last place, 10^k.
-    let k = match s.strip_suffix(".0") {
-        Some(int) => int.bytes().rev().take_while(|&b| b == b'0').count() as i32,
-        None => -(s.len() as i32 - s.find('.').map_or(s.len(), |i| i + 1) as i32),
+    let bytes = s.as_bytes();
+    let frac_len = bytes.iter().rev().take_while(|&&b| b != b'.').count();
+    let k = if frac_len == 1 && bytes[bytes.len() - 1] == b'0' {
+        // `…00.0`: the last place is the integer part's last non-zero digit.
+        let int = &bytes[..bytes.len() - 2];
+        int.iter().rev().take_while(|&&b| b == b'0').count() as i32
+    } else {
+        -(frac_len as i32)
     };
     (odd_exponent(v) != k - 1).then_some(s)
 }
