@@ -13,7 +13,8 @@
 //! not hold its point gives it to a hidden marker of another digit whose chain holds it
 //! clearly better and whose prediction the point is no farther from, or to a marker of
 //! another digit that was tracked in the last frame and lost its point to it. A reappearing
-//! marker that is its digit's only marker with a point is checked against its chain's
+//! marker that is its digit's only marker with a point gives it to the hidden tip of a
+//! digit whose chain holds it with its link markers, or else is checked against its chain's
 //! reach ([`LONE_REACH_MM`]). Then each hidden marker of a digit with another marker
 //! identified may take a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //! prediction, if the chain residual with it is below [`CONSISTENT_MM`] (the point that
@@ -198,9 +199,60 @@ pub(crate) fn verify(
             events.push(Event::Reidentified { marker: i });
         }
     }
+    lone_tip_to_chain(&x, point_of, s, events);
     drop_unreachable(&x, point_of, s, events);
     reacquire(&x, point_of, s, events);
     reacquire_lost_tips(&x, point_of, s, events);
+}
+
+/// A reappearing tip (hidden in the last frame) that is its digit's only marker with a
+/// point has only its reach to check it; when another digit whose tip is hidden and whose
+/// link markers have points would hold that point as its tip within [`CONSISTENT_MM`]
+/// (the best such digit), the point goes to that digit's tip: a chain with link markers is
+/// evidence, a lone tip is not (on the real recording at 10 Hz, dev seed 36: the middle
+/// digit wholly hidden, its stale tip took the ring tip's point for 12 frames while the
+/// ring's link marker was back).
+fn lone_tip_to_chain(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    let c = x.c;
+    for e in Digit::ALL {
+        let ei = e.index();
+        let Some(lone) = c.tip[ei] else { continue };
+        let Some(j) = point_of[lone] else { continue };
+        if x.st.markers[lone].seen {
+            continue;
+        }
+        if c.digit_markers[ei]
+            .iter()
+            .any(|&i| i != lone && point_of[i].is_some())
+        {
+            continue;
+        }
+        let mut best: Option<(f64, usize)> = None;
+        for d in Digit::ALL {
+            let di = d.index();
+            let Some(tip) = c.tip[di] else { continue };
+            if d == e || point_of[tip].is_some() {
+                continue;
+            }
+            if let Some(r) = residual(x, d, Some((tip, j)), point_of, &mut s.pts)
+                && r < CONSISTENT_MM
+                && best.is_none_or(|(b, _)| r < b)
+            {
+                best = Some((r, tip));
+            }
+        }
+        if let Some((_, tip)) = best {
+            point_of[lone] = None;
+            point_of[tip] = Some(j);
+            events.push(Event::Reidentified { marker: lone });
+            events.push(Event::Reidentified { marker: tip });
+        }
+    }
 }
 
 /// A reappearing marker (hidden in the last frame) that is the only marker of its digit
