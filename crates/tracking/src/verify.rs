@@ -14,8 +14,9 @@
 //! clearly better and whose prediction the point is no farther from, or to a marker of
 //! another digit that was tracked in the last frame and lost its point to it. A reappearing
 //! marker that is its digit's only marker with a point gives it to the hidden tip of a
-//! digit whose chain holds it with its link markers, or else is checked against its chain's
-//! reach ([`LONE_REACH_MM`]). Then each hidden marker of a digit with another marker
+//! digit whose chain holds it with its link markers; any marker alone on its digit with a
+//! point is checked against its chain's reach ([`LONE_REACH_MM`], looser for a tracked one:
+//! [`LONE_REACH_TRACKED_MM`]). Then each hidden marker of a digit with another marker
 //! identified may take a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //! prediction, if the chain residual with it is below [`CONSISTENT_MM`] (the point that
 //! fits best): a marker whose prediction drifted while hidden is found again in the frame
@@ -54,6 +55,11 @@ pub const REACQUIRE_GATE_MM: f64 = 80.0;
 /// against (on the real recording at 10 Hz, seeds 0–29: correct points of the thumb's link
 /// marker reach 9.2 mm, distractors taken by a hidden link marker 14.7 mm and more).
 pub const LONE_REACH_MM: f64 = 12.0;
+/// The same for a marker that had a point in the last frame (now alone on its digit): on
+/// the real recording at 10 Hz, seeds 0–79, a tracked thumb tip's correct point reaches
+/// 14.6 mm; pillow markers taken by a tracked marker whose digit's other marker went out of
+/// view reach 14.2–25.3 mm in their first frame (15 and 18 mm: 105 and 106 wrong labels).
+pub const LONE_REACH_TRACKED_MM: f64 = 18.0;
 /// Largest distance (mm) of a free point from the reach of a lost digit's tip (a digit with
 /// no marker identified) for the tip to take it.
 pub const LOST_TIP_REACH_MM: f64 = 3.0;
@@ -255,12 +261,13 @@ fn lone_tip_to_chain(
     }
 }
 
-/// A reappearing marker (hidden in the last frame) that is the only marker of its digit
-/// with a point has no chain to check it against, only its reach: when its chain cannot
-/// put it within [`LONE_REACH_MM`] of its point anywhere within the joint limits (from the
-/// predicted angles or the rest posture), the point is not the marker's (a hidden link
-/// marker that took a distractor while its whole digit was out of view) and it gives the
-/// point up.
+/// A marker that is the only marker of its digit with a point has no chain to check it
+/// against, only its reach: when its chain cannot put it within [`LONE_REACH_MM`] of its
+/// point anywhere within the joint limits (from the predicted angles or the rest posture;
+/// [`LONE_REACH_TRACKED_MM`] for a marker that had a point in the last frame), the point is
+/// not the marker's (a hidden link marker that took a distractor while its whole digit was
+/// out of view, or a tracked one that took a pillow marker as its own point and its digit's
+/// other marker went out of view: dev seeds 31, 79) and it gives the point up.
 fn drop_unreachable(
     x: &Ctx<'_>,
     point_of: &mut [Option<usize>],
@@ -277,10 +284,12 @@ fn drop_unreachable(
             continue;
         };
         let Some(j) = point_of[i] else { continue };
-        if st.markers[i].seen {
-            continue;
-        }
-        if lone_reach(x, d, i, j, &mut s.pts) > LONE_REACH_MM {
+        let limit = if st.markers[i].seen {
+            LONE_REACH_TRACKED_MM
+        } else {
+            LONE_REACH_MM
+        };
+        if lone_reach(x, d, i, j, &mut s.pts) > limit {
             point_of[i] = None;
             events.push(Event::Reidentified { marker: i });
         }
