@@ -205,10 +205,22 @@ pub(crate) fn verify(
             events.push(Event::Reidentified { marker: i });
         }
     }
-    lone_tip_to_chain(&x, point_of, s, events);
-    drop_unreachable(&x, point_of, s, events);
-    reacquire(&x, point_of, s, events);
-    reacquire_lost_tips(&x, point_of, s, events);
+    lone_and_hidden(&x, point_of, s, events);
+}
+
+/// The checks of markers alone on their digit and of hidden markers, in order: a lone
+/// reappearing tip to a chain that holds its point, the lone markers' reach, the hidden
+/// markers of seen digits, the tips of lost digits.
+fn lone_and_hidden(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    lone_tip_to_chain(x, point_of, s, events);
+    drop_unreachable(x, point_of, s, events);
+    reacquire(x, point_of, s, events);
+    reacquire_lost_tips(x, point_of, s, events);
 }
 
 /// A reappearing tip (hidden in the last frame) that is its digit's only marker with a
