@@ -13,8 +13,10 @@
 //! not hold its point gives it to a hidden marker of another digit whose chain holds it
 //! clearly better and whose prediction the point is no farther from, or to a marker of
 //! another digit that was tracked in the last frame and lost its point to it. A reappearing
-//! marker that is its digit's only marker with a point is checked against its chain's
-//! reach ([`LONE_REACH_MM`]). Then each hidden marker of a digit with another marker
+//! marker that is its digit's only marker with a point gives it to the hidden tip of a
+//! digit whose chain holds it with its link markers; any marker alone on its digit with a
+//! point is checked against its chain's reach ([`LONE_REACH_MM`], looser for a tracked one:
+//! [`LONE_REACH_TRACKED_MM`]). Then each hidden marker of a digit with another marker
 //! identified may take a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //! prediction, if the chain residual with it is below [`CONSISTENT_MM`] (the point that
 //! fits best): a marker whose prediction drifted while hidden is found again in the frame
@@ -53,6 +55,11 @@ pub const REACQUIRE_GATE_MM: f64 = 80.0;
 /// against (on the real recording at 10 Hz, seeds 0–29: correct points of the thumb's link
 /// marker reach 9.2 mm, distractors taken by a hidden link marker 14.7 mm and more).
 pub const LONE_REACH_MM: f64 = 12.0;
+/// The same for a marker that had a point in the last frame (now alone on its digit): on
+/// the real recording at 10 Hz, seeds 0–79, a tracked thumb tip's correct point reaches
+/// 14.6 mm; pillow markers taken by a tracked marker whose digit's other marker went out of
+/// view reach 14.2–25.3 mm in their first frame (15 and 18 mm: 105 and 106 wrong labels).
+pub const LONE_REACH_TRACKED_MM: f64 = 18.0;
 /// Largest distance (mm) of a free point from the reach of a lost digit's tip (a digit with
 /// no marker identified) for the tip to take it.
 pub const LOST_TIP_REACH_MM: f64 = 3.0;
@@ -198,17 +205,81 @@ pub(crate) fn verify(
             events.push(Event::Reidentified { marker: i });
         }
     }
-    drop_unreachable(&x, point_of, s, events);
-    reacquire(&x, point_of, s, events);
-    reacquire_lost_tips(&x, point_of, s, events);
+    lone_and_hidden(&x, point_of, s, events);
 }
 
-/// A reappearing marker (hidden in the last frame) that is the only marker of its digit
-/// with a point has no chain to check it against, only its reach: when its chain cannot
-/// put it within [`LONE_REACH_MM`] of its point anywhere within the joint limits (from the
-/// predicted angles or the rest posture), the point is not the marker's (a hidden link
-/// marker that took a distractor while its whole digit was out of view) and it gives the
-/// point up.
+/// The checks of markers alone on their digit and of hidden markers, in order: a lone
+/// reappearing tip to a chain that holds its point, the lone markers' reach, the hidden
+/// markers of seen digits, the tips of lost digits.
+fn lone_and_hidden(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    lone_tip_to_chain(x, point_of, s, events);
+    drop_unreachable(x, point_of, s, events);
+    reacquire(x, point_of, s, events);
+    reacquire_lost_tips(x, point_of, s, events);
+}
+
+/// A reappearing tip (hidden in the last frame) that is its digit's only marker with a
+/// point has only its reach to check it; when another digit whose tip is hidden and whose
+/// link markers have points would hold that point as its tip within [`CONSISTENT_MM`]
+/// (the best such digit), the point goes to that digit's tip: a chain with link markers is
+/// evidence, a lone tip is not (on the real recording at 10 Hz, dev seed 36: the middle
+/// digit wholly hidden, its stale tip took the ring tip's point for 12 frames while the
+/// ring's link marker was back).
+fn lone_tip_to_chain(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    let c = x.c;
+    for e in Digit::ALL {
+        let ei = e.index();
+        let Some(lone) = c.tip[ei] else { continue };
+        let Some(j) = point_of[lone] else { continue };
+        if x.st.markers[lone].seen {
+            continue;
+        }
+        if c.digit_markers[ei]
+            .iter()
+            .any(|&i| i != lone && point_of[i].is_some())
+        {
+            continue;
+        }
+        let mut best: Option<(f64, usize)> = None;
+        for d in Digit::ALL {
+            let di = d.index();
+            let Some(tip) = c.tip[di] else { continue };
+            if d == e || point_of[tip].is_some() {
+                continue;
+            }
+            if let Some(r) = residual(x, d, Some((tip, j)), point_of, &mut s.pts)
+                && r < CONSISTENT_MM
+                && best.is_none_or(|(b, _)| r < b)
+            {
+                best = Some((r, tip));
+            }
+        }
+        if let Some((_, tip)) = best {
+            point_of[lone] = None;
+            point_of[tip] = Some(j);
+            events.push(Event::Reidentified { marker: lone });
+            events.push(Event::Reidentified { marker: tip });
+        }
+    }
+}
+
+/// A marker that is the only marker of its digit with a point has no chain to check it
+/// against, only its reach: when its chain cannot put it within [`LONE_REACH_MM`] of its
+/// point anywhere within the joint limits (from the predicted angles or the rest posture;
+/// [`LONE_REACH_TRACKED_MM`] for a marker that had a point in the last frame), the point is
+/// not the marker's (a hidden link marker that took a distractor while its whole digit was
+/// out of view, or a tracked one that took a pillow marker as its own point and its digit's
+/// other marker went out of view: dev seeds 31, 79) and it gives the point up.
 fn drop_unreachable(
     x: &Ctx<'_>,
     point_of: &mut [Option<usize>],
@@ -225,10 +296,12 @@ fn drop_unreachable(
             continue;
         };
         let Some(j) = point_of[i] else { continue };
-        if st.markers[i].seen {
-            continue;
-        }
-        if lone_reach(x, d, i, j, &mut s.pts) > LONE_REACH_MM {
+        let limit = if st.markers[i].seen {
+            LONE_REACH_TRACKED_MM
+        } else {
+            LONE_REACH_MM
+        };
+        if lone_reach(x, d, i, j, &mut s.pts) > limit {
             point_of[i] = None;
             events.push(Event::Reidentified { marker: i });
         }
