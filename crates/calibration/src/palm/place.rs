@@ -292,18 +292,29 @@ pub(crate) fn place(
     })
 }
 
-/// The palm frame: the average hand's MCP centres at the hand's scale `sigma` placed
-/// rigidly on the fitted ones (the wrist is not observed: its place relative to the MCPs is
-/// the average hand's at this scale). `None` when the rigid fit fails.
-fn palm_frame(found: &[FingerFit], model: &HandModel, sigma: f64) -> Option<RigidFit> {
-    let m: Vec<DVec3> = found
+/// The average hand's MCP centres at the hand's scale `sigma` and the fitted ones, finger
+/// by finger (the two point sets of the palm frame's rigid fit).
+fn layout_and_centres(
+    found: &[FingerFit],
+    model: &HandModel,
+    sigma: f64,
+) -> (Vec<DVec3>, Vec<DVec3>) {
+    let m = found
         .iter()
         .map(|f| {
             let g = model.digits.get(f.digit);
             DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2) * sigma
         })
         .collect();
-    let c: Vec<DVec3> = found.iter().map(|f| f.report.fit.base).collect();
+    let c = found.iter().map(|f| f.report.fit.base).collect();
+    (m, c)
+}
+
+/// The palm frame: the average hand's MCP centres at the hand's scale `sigma` placed
+/// rigidly on the fitted ones (the wrist is not observed: its place relative to the MCPs is
+/// the average hand's at this scale). `None` when the rigid fit fails.
+fn palm_frame(found: &[FingerFit], model: &HandModel, sigma: f64) -> Option<RigidFit> {
+    let (m, c) = layout_and_centres(found, model, sigma);
     fit_rigid(&m, &c, None).ok()
 }
 
@@ -325,14 +336,7 @@ const PLANE_ITERATIONS: usize = 20;
 /// side weakly (on seed 304 the plain fit's normal is the palmar one). A failed reweighted
 /// fit leaves `full`'s plane.
 fn palm_plane(found: &[FingerFit], model: &HandModel, sigma: f64, full: &RigidFit) -> DVec3 {
-    let m: Vec<DVec3> = found
-        .iter()
-        .map(|f| {
-            let g = model.digits.get(f.digit);
-            DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2) * sigma
-        })
-        .collect();
-    let c: Vec<DVec3> = found.iter().map(|f| f.report.fit.base).collect();
+    let (m, c) = layout_and_centres(found, model, sigma);
     let mut fit = *full;
     for _ in 0..PLANE_ITERATIONS {
         let w: Vec<f64> = (0..m.len())
