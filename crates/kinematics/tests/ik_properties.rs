@@ -92,7 +92,7 @@ fn abduction_defined(h: &Hand, d: Digit, a: &DigitAngles) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(0x4841_4e44), ..ProptestConfig::with_cases(256) })]
 
     /// Exact mode: IK(FK(θ)) = θ within 1e-6 rad and FK(IK(p)) = p within 1e-6 mm.
     #[test]
