@@ -314,8 +314,11 @@ fn measure(
     g: &DigitGeometry,
     settings: &TableSettings,
 ) -> Result<TableError, KinematicsError> {
-    // A check grid half a step off the fit grid, so the figures are not fit residuals.
-    let (check, _) = samples(digit, g, settings, 0.5, Some(t.angle_range.min))?;
+    // A check grid half a step off the fit grid, so the figures are not fit residuals, and
+    // the fit grid itself, whose edges (the smallest scale, the first angle) the offset grid
+    // leaves out: the tables are worst there (the index at s = 0.7: 17° of middle-joint error).
+    let (mut check, _) = samples(digit, g, settings, 0.5, Some(t.angle_range.min))?;
+    check.extend(samples(digit, g, settings, 0.0, Some(t.angle_range.min))?.0);
     let base = (
         g.limits.base_flex_deg.min.to_radians(),
         g.limits.base_flex_deg.max.to_radians(),

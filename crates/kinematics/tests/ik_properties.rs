@@ -92,7 +92,7 @@ fn abduction_defined(h: &Hand, d: Digit, a: &DigitAngles) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(0x4841_4e44), ..ProptestConfig::with_cases(256) })]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     /// Exact mode: IK(FK(θ)) = θ within 1e-6 rad and FK(IK(p)) = p within 1e-6 mm.
     #[test]
@@ -138,9 +138,15 @@ proptest! {
     ) {
         let h = hand(side, d, s1, s2);
         let t = h.table(d);
-        // Keep the true base angle a few degrees inside its limits, so that the table's
-        // elevation error cannot push the estimate into a clamp.
+        // Keep the true base angle inside its limits by more than the tables' recorded
+        // middle-joint error: paper mode trades that error for one of the base angle (the
+        // position stays within the bound), and a base pushed into its limit is clamped.
+        // (Found by a random draw: the middle finger at s = 0.7 with the base at 98.8 % of its
+        // range, 2.59 mm against the bound; `paper_mode_near_the_base_limits` below.)
         let mut a = angles_in(&h, d, f, 4.0 * DEG, 0.0);
+        let l = h.chain(d).limits().base;
+        let m = (t.error.angle_max_deg + 1.0) * DEG;
+        a.flex[0] = l.min + m + (l.max - l.min - 2.0 * m) * f[1];
         a.flex[1] = a.flex[1].max(t.angle_range.min);
         a.flex[2] = h.chain(d).coupling() * a.flex[1];
         prop_assume!(abduction_defined(&h, d, &a));
@@ -182,6 +188,58 @@ proptest! {
                 prop_assert!(sol.angles.is_finite(), "{:?}", sol.angles);
                 prop_assert!(sol.residual_mm.is_finite());
             }
+        }
+    }
+}
+
+/// Paper mode on a grid over the edges of the tables' scale range (where they are worst)
+/// and the whole base range: within the recorded bound wherever the base keeps the recorded
+/// middle-joint error away from its limits; nearer the limits the base may be clamped and the
+/// tip missed by more, and then the solution says so (`clamped`). The middle finger at
+/// s = 0.7 with the base near its upper limit (a random draw's failure) is on this grid.
+#[test]
+fn paper_mode_near_the_base_limits() {
+    let w = WristPose::default();
+    for d in Digit::ALL {
+        for (s1, s2) in [(0.7, 0.7), (0.7, 1.3), (1.3, 0.7), (1.3, 1.3), (1.0, 0.7)] {
+            let h = hand(Side::Right, d, s1, s2);
+            let t = h.table(d);
+            let c = h.chain(d);
+            let (lb, la) = (c.limits().base, c.limits().abd);
+            let bound = t.error.position_bound_mm();
+            let inner = (t.error.angle_max_deg + 1.0) * DEG;
+            let mut inside = 0;
+            for i in 0..=40 {
+                let mid = t.angle_range.min
+                    + (t.angle_range.max - DEG - t.angle_range.min) * f64::from(i) / 40.0;
+                for j in 0..=20 {
+                    let base = lb.min + DEG + (lb.max - lb.min - 2.0 * DEG) * f64::from(j) / 20.0;
+                    let abd = 0.5 * (la.min + la.max);
+                    let a = DigitAngles::coupled(abd, base, mid, c.coupling());
+                    if !abduction_defined(&h, d, &a) {
+                        continue;
+                    }
+                    let sol = h
+                        .solve_digit(d, &w, tip(&h, &w, d, &a), IkMode::Paper, None)
+                        .unwrap();
+                    let margin = (base - lb.min).min(lb.max - base);
+                    if margin >= inner {
+                        inside += 1;
+                        assert!(
+                            sol.residual_mm <= bound,
+                            "{d:?} s {s1}/{s2} mid {mid} base {base}: {} mm > {bound} mm",
+                            sol.residual_mm
+                        );
+                    } else if sol.residual_mm > bound {
+                        assert!(
+                            sol.clamped,
+                            "{d:?} s {s1}/{s2} mid {mid} base {base}: {} mm > {bound} mm, not flagged",
+                            sol.residual_mm
+                        );
+                    }
+                }
+            }
+            assert!(inside > 100, "{d:?}: {inside} grid points inside");
         }
     }
 }
