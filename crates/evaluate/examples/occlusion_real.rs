@@ -155,6 +155,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &sum_int,
     );
     line(
+        "doubtful recorded labels, not scored (sum)",
+        &|e| e.identification.doubtful as f64,
+        &sum_int,
+    );
+    line(
         "hidden frames without a prediction (sum)",
         &|e| e.tracker.unpredicted as f64,
         &sum_int,

@@ -67,6 +67,7 @@ pub use run::{
     WrongRunReport, evaluate, marker_kinds,
 };
 pub use score::{
-    Bucket, GapErrors, Given, Identification, MarkerKind, Summary, WrongRun, gap_errors,
-    identification, joint_deviation, wrong_runs,
+    Bucket, DOUBTFUL_BEYOND_RANGE, DOUBTFUL_MIN_FRAMES, GapErrors, Given, Identification,
+    MarkerKind, Summary, WrongRun, doubtful_labels, gap_errors, identification, joint_deviation,
+    wrong_runs,
 };

@@ -12,8 +12,8 @@ use serde::Serialize;
 use crate::baselines::{BaselineParams, Baselines, Predictions};
 use crate::inject::{Gap, apply_gaps, inject_gaps};
 use crate::score::{
-    GapErrors, Identification, MarkerKind, Summary, gap_errors, identification, joint_deviation,
-    wrong_runs,
+    GapErrors, Identification, MarkerKind, Summary, doubtful_labels, gap_errors, identification,
+    joint_deviation, wrong_runs,
 };
 pub(crate) use crate::track::{Run, Setup, track};
 
@@ -423,9 +423,11 @@ pub fn evaluate(
         .iter()
         .map(|f| f.iter().map(Option::is_some).collect())
         .collect();
-    let identification = identification(&visible, &gapped.given, 1);
+    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
+    let doubtful = doubtful_labels(&truth, &kinds, &digit_of);
+    let identification = identification(&visible, &doubtful, &gapped.given, 1);
     let name = |i: usize| set.markers[i].name.clone();
-    let wrong_runs = wrong_runs(&gapped.given, 1)
+    let wrong_runs = wrong_runs(&gapped.given, &doubtful, 1)
         .into_iter()
         .take(WRONG_RUNS_LISTED)
         .map(|r| WrongRunReport {
@@ -437,7 +439,6 @@ pub fn evaluate(
         .collect();
     let predicted = tracked_predictions(&gaps, &gapped);
     let tracker = gap_errors(&gaps, &kinds, &truth, &predicted);
-    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
     let joint_deviation_deg =
         joint_deviation(&gaps, &digit_of, &run_dofs(&gapped), &run_dofs(&clean));
     let compared = compare_baselines(

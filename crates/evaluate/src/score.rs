@@ -37,20 +37,79 @@ impl Summary {
         }
         let mut v = values.to_vec();
         v.sort_by(f64::total_cmp);
-        let quantile = |q: f64| {
-            let pos = q * (n - 1) as f64;
-            let lo = pos.floor() as usize;
-            let hi = pos.ceil() as usize;
-            v[lo] + (pos - lo as f64) * (v[hi] - v[lo])
-        };
         Summary {
             count: n,
             mean: v.iter().sum::<f64>() / n as f64,
-            median: quantile(0.5),
-            p95: quantile(0.95),
+            median: quantile(&v, 0.5),
+            p95: quantile(&v, 0.95),
             max: v[n - 1],
         }
     }
+}
+
+/// The `q`-quantile of the ascending, non-empty `sorted`, linear between order statistics
+/// (NumPy's default).
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let pos = q * (sorted.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    sorted[lo] + (pos - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+/// How far beyond its own range a digit's tip may be from the same digit's link marker
+/// before the frame's labels of the two are doubtful: this fraction of the range's width
+/// (1st to 99th percentile) past its 99th percentile ([`doubtful_labels`]).
+pub const DOUBTFUL_BEYOND_RANGE: f64 = 0.5;
+
+/// The fewest frames with both markers of a tip–link pair for [`doubtful_labels`] to judge
+/// the pair (its percentiles need them).
+pub const DOUBTFUL_MIN_FRAMES: usize = 100;
+
+/// The recording's own labels that cannot be where their markers are, from the recording
+/// alone (never from a tracker): `doubtful[frame][marker]`. For every digit, each pair of
+/// its tip and one of its link markers seen together in at least [`DOUBTFUL_MIN_FRAMES`]
+/// frames: the distance of the two over those frames has a 1st and a 99th percentile
+/// (p1, p99); a frame in which it exceeds p99 + [`DOUBTFUL_BEYOND_RANGE`] · (p99 − p1)
+/// marks both samples doubtful (one of the two labels is not its marker: a tip and its
+/// phalanx marker cannot be farther apart than the digit's reach). Only the far side: a
+/// fist brings them legitimately close. For normally distributed distances the bound lies
+/// 4.65 standard deviations above the mean, so a clean recording has none; doubtful frames
+/// are found only while they are fewer than 1 % of the pair's (more would move p99).
+/// `kinds[marker]` and `digit_of[marker]` describe the marker set (`None`: palm marker).
+pub fn doubtful_labels(
+    truth: &[Vec<Option<DVec3>>],
+    kinds: &[Option<MarkerKind>],
+    digit_of: &[Option<Digit>],
+) -> Vec<Vec<bool>> {
+    let markers = kinds.len();
+    let mut doubtful = vec![vec![false; markers]; truth.len()];
+    let of_kind = |k: MarkerKind| {
+        (0..markers)
+            .filter(move |&i| kinds[i] == Some(k))
+            .filter_map(move |i| Some((i, digit_of[i]?)))
+    };
+    for (tip, d) in of_kind(MarkerKind::Tip) {
+        for (link, _) in of_kind(MarkerKind::Link).filter(|&(_, e)| e == d) {
+            let dist: Vec<Option<f64>> = truth
+                .iter()
+                .map(|f| Some((f[tip]? - f[link]?).length()))
+                .collect();
+            let mut seen: Vec<f64> = dist.iter().flatten().copied().collect();
+            if seen.len() < DOUBTFUL_MIN_FRAMES {
+                continue;
+            }
+            seen.sort_by(f64::total_cmp);
+            let (p1, p99) = (quantile(&seen, 0.01), quantile(&seen, 0.99));
+            let bound = p99 + DOUBTFUL_BEYOND_RANGE * (p99 - p1);
+            for (k, e) in dist.iter().enumerate() {
+                if e.is_some_and(|e| e > bound) {
+                    doubtful[k][tip] = true;
+                    doubtful[k][link] = true;
+                }
+            }
+        }
+    }
+    doubtful
 }
 
 /// The kind of a digit marker.
@@ -182,13 +241,30 @@ pub struct Identification {
     pub reappearances: usize,
     /// Of those, the ones whose point was given to the marker in that very frame.
     pub reappearances_identified: usize,
+    /// Visible marker-frames whose recorded label is doubtful ([`doubtful_labels`]): not
+    /// scored (not in `points`; a marker given such a point is neither right nor wrong).
+    pub doubtful: usize,
+}
+
+/// Whether `g`, given to some marker in frame `k`, is a point whose recorded label is
+/// doubtful (it is scored for nothing).
+fn unscored(g: Given, doubtful: &[bool]) -> bool {
+    matches!(g, Given::Marker(j) if doubtful[j])
 }
 
 /// Scores `given[frame][marker]` against `visible[frame][marker]` (the marker's point is in
-/// the input) over frames `from..`. A frame's visibility change from `from − 1` counts
-/// as a reappearance.
-pub fn identification(visible: &[Vec<bool>], given: &[Vec<Given>], from: usize) -> Identification {
+/// the input) over frames `from..`, leaving out the points whose recorded label is
+/// `doubtful[frame][marker]` ([`doubtful_labels`]). A frame's visibility change from
+/// `from − 1` counts as a reappearance (a doubtful frame is no reappearance, and it is a
+/// visible frame before the next).
+pub fn identification(
+    visible: &[Vec<bool>],
+    doubtful: &[Vec<bool>],
+    given: &[Vec<Given>],
+    from: usize,
+) -> Identification {
     assert_eq!(visible.len(), given.len(), "one row per frame");
+    assert_eq!(visible.len(), doubtful.len(), "one row per frame");
     let markers = visible.first().map_or(0, Vec::len);
     let mut id = Identification {
         points: 0,
@@ -199,16 +275,26 @@ pub fn identification(visible: &[Vec<bool>], given: &[Vec<Given>], from: usize) 
         longest_wrong_run: 0,
         reappearances: 0,
         reappearances_identified: 0,
+        doubtful: 0,
     };
     let mut run = vec![0usize; markers];
     for k in from..visible.len() {
         for i in 0..markers {
-            let vis = visible[k][i];
+            if visible[k][i] && doubtful[k][i] {
+                id.doubtful += 1;
+            }
+            let vis = visible[k][i] && !doubtful[k][i];
             let right = given[k][i] == Given::Marker(i);
             if vis {
                 id.points += 1;
             }
             match given[k][i] {
+                // A doubtful point taken instead of the marker's own: its own is missed.
+                g if unscored(g, &doubtful[k]) => {
+                    if vis {
+                        id.missed += 1;
+                    }
+                }
                 Given::Nothing => {
                     if vis {
                         id.missed += 1;
@@ -254,15 +340,20 @@ pub struct WrongRun {
 }
 
 /// Every run of wrong labels in `given[frame][marker]` over frames `from..`, longest first
-/// (then by start and marker).
-pub fn wrong_runs(given: &[Vec<Given>], from: usize) -> Vec<WrongRun> {
+/// (then by start and marker); a point whose recorded label is `doubtful[frame][marker]` is
+/// not wrong (as in [`identification`]).
+pub fn wrong_runs(given: &[Vec<Given>], doubtful: &[Vec<bool>], from: usize) -> Vec<WrongRun> {
     let markers = given.first().map_or(0, Vec::len);
     let mut runs = Vec::new();
     let mut open: Vec<Option<WrongRun>> = vec![None; markers];
     for k in from..=given.len() {
         for (i, slot) in open.iter_mut().enumerate() {
             let g = given.get(k).map_or(Given::Nothing, |f| f[i]);
-            let wrong = matches!(g, Given::Distractor) || matches!(g, Given::Marker(j) if j != i);
+            let wrong = match g {
+                Given::Distractor => true,
+                Given::Marker(j) => j != i && !doubtful.get(k).is_some_and(|d| d[j]),
+                Given::Nothing => false,
+            };
             match (wrong, slot.as_mut()) {
                 (true, Some(r)) => r.len += 1,
                 (true, None) => {

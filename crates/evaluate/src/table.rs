@@ -102,7 +102,7 @@ impl Display for Evaluation {
         let id = &self.identification;
         writeln!(
             f,
-            "identification: {} points, correct {} ({:.3} %), wrong {}, missed {}; longest wrong run {} frames; reappearances identified in their first frame {} / {}",
+            "identification: {} points, correct {} ({:.3} %), wrong {}, missed {}; longest wrong run {} frames; reappearances identified in their first frame {} / {}; doubtful recorded labels not scored {}",
             id.points,
             id.correct,
             100.0 * id.accuracy,
@@ -110,7 +110,8 @@ impl Display for Evaluation {
             id.missed,
             id.longest_wrong_run,
             id.reappearances_identified,
-            id.reappearances
+            id.reappearances,
+            id.doubtful
         )?;
         for r in self.wrong_runs.iter().take(3) {
             writeln!(

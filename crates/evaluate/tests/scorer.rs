@@ -1,9 +1,10 @@
 //! The injected-gap scorer counts what it should: synthetic cases with known answers.
 
 use handpose_evaluate::{
-    BaselineParams, Baselines, Causal, Gap, Given, MarkerKind, Offline, apply_gaps, gap_errors,
-    identification, inject_gaps, wrong_runs,
+    BaselineParams, Baselines, Causal, Gap, Given, MarkerKind, Offline, apply_gaps,
+    doubtful_labels, gap_errors, identification, inject_gaps, wrong_runs,
 };
+use handpose_kinematics::Digit;
 use handpose_kinematics::glam::{DQuat, DVec3};
 use proptest::prelude::*;
 use rand::SeedableRng;
@@ -153,14 +154,15 @@ proptest! {
             f[a] = Given::Marker(b);
             f[b] = Given::Marker(a);
         }
-        let id = identification(&visible, &given, 1);
+        let none = vec![vec![false; markers]; frames];
+        let id = identification(&visible, &none, &given, 1);
         let k = end - start;
         prop_assert_eq!(id.points, (frames - 1) * markers);
         prop_assert_eq!(id.wrong, 2 * k);
         prop_assert_eq!(id.correct, id.points - 2 * k);
         prop_assert_eq!(id.missed, 0);
         prop_assert_eq!(id.longest_wrong_run, k);
-        let runs = wrong_runs(&given, 1);
+        let runs = wrong_runs(&given, &none, 1);
         prop_assert_eq!(runs.len(), 2);
         prop_assert!(runs.iter().all(|r| r.len == k && r.start == start));
 
@@ -172,13 +174,74 @@ proptest! {
             visible[f][c] = false;
             given[f][c] = Given::Distractor;
         }
-        let id2 = identification(&visible, &given, 1);
+        let id2 = identification(&visible, &none, &given, 1);
         prop_assert_eq!(id2.points, id.points - hide.len());
         prop_assert_eq!(id2.missed, 0);
         prop_assert_eq!(id2.wrong, 2 * k + hide.len());
         // Reappearance after the hidden frames: identified (given its own point).
         prop_assert_eq!(id2.reappearances, usize::from(hide.end < frames));
         prop_assert_eq!(id2.reappearances_identified, id2.reappearances);
+    }
+
+    /// Two digits, each a tip and a link marker whose distance sweeps 50–60 mm; in `far`
+    /// frames (fewer than 1 % of them) digit A's tip is 15 mm past its range: exactly those frames' two samples of
+    /// digit A are doubtful; a marker given such a point is neither right nor wrong, and
+    /// the frame is no reappearance of the tip.
+    #[test]
+    fn doubtful_labels_are_the_far_ones_and_unscored(frames in 400usize..800, seed in 0u64..1000,
+                                                     far_n in 1usize..4) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Three frames apart at least, so no hidden frame is a far one.
+        let far: Vec<usize> = rand::seq::index::sample(&mut rng, (frames - 2) / 3, far_n)
+            .into_iter()
+            .map(|k| 3 * k + 2)
+            .collect();
+        let truth: Vec<Vec<Option<DVec3>>> = (0..frames)
+            .map(|k| {
+                let d = 55.0 + 5.0 * (k as f64 * 0.1).sin();
+                let da = if far.contains(&k) { 75.0 } else { d };
+                let base = DVec3::new(k as f64, 0.0, 0.0);
+                vec![
+                    Some(base + DVec3::new(0.0, da, 0.0)),
+                    Some(base),
+                    Some(base + DVec3::new(30.0, d, 0.0)),
+                    Some(base + DVec3::new(30.0, 0.0, 0.0)),
+                ]
+            })
+            .collect();
+        let kinds = kinds(4);
+        let digit_of = [Digit::Middle, Digit::Middle, Digit::Ring, Digit::Ring].map(Some);
+        let doubtful = doubtful_labels(&truth, &kinds, &digit_of);
+        for (k, row) in doubtful.iter().enumerate() {
+            let f = far.contains(&k);
+            prop_assert_eq!(row.clone(), vec![f, f, false, false], "frame {}", k);
+        }
+        // Digit B's tip takes digit A's doubtful tip point in the far frames (A's tip gets
+        // nothing there); A's tip is hidden in the frame before each.
+        let mut visible = vec![vec![true; 4]; frames];
+        let mut given: Vec<Vec<Given>> =
+            (0..frames).map(|_| (0..4).map(Given::Marker).collect()).collect();
+        for &k in &far {
+            given[k][2] = Given::Marker(0);
+            given[k][0] = Given::Nothing;
+            visible[k - 1][0] = false;
+            given[k - 1][0] = Given::Nothing;
+        }
+        let id = identification(&visible, &doubtful, &given, 1);
+        let hidden: usize = visible[1..].iter().filter(|f| !f[0]).count();
+        let doubtful_n = 2 * far.len();
+        prop_assert_eq!(id.doubtful, doubtful_n);
+        prop_assert_eq!(id.points, (frames - 1) * 4 - hidden - doubtful_n);
+        prop_assert_eq!(id.wrong, 0);
+        // B's own tip point went unlabeled in the far frames.
+        prop_assert_eq!(id.missed, far.len());
+        prop_assert_eq!(id.correct, id.points - far.len());
+        // A reappearance only where a hidden frame is followed by a scorable one.
+        let reappear = (2..frames).filter(|&k| !visible[k - 1][0] && !far.contains(&k)).count();
+        prop_assert_eq!(id.reappearances, reappear);
+        prop_assert!(wrong_runs(&given, &doubtful, 1).is_empty());
+        let none = vec![vec![false; 4]; frames];
+        prop_assert_eq!(wrong_runs(&given, &none, 1).len(), far.len());
     }
 
     /// Markers rigidly attached to a moving hand: holding them in the hand frame and every
