@@ -238,16 +238,10 @@ fn lone_tip_to_chain(
 ) {
     let c = x.c;
     for e in Digit::ALL {
-        let ei = e.index();
-        let Some(lone) = c.tip[ei] else { continue };
-        let Some(j) = point_of[lone] else { continue };
-        if x.st.markers[lone].seen {
+        let WithPoint::One(lone, j) = with_point(c, e, point_of) else {
             continue;
-        }
-        if c.digit_markers[ei]
-            .iter()
-            .any(|&i| i != lone && point_of[i].is_some())
-        {
+        };
+        if c.tip[e.index()] != Some(lone) || x.st.markers[lone].seen {
             continue;
         }
         let mut best: Option<(f64, usize)> = None;
@@ -288,14 +282,9 @@ fn drop_unreachable(
 ) {
     let (c, st) = (x.c, x.st);
     for d in Digit::ALL {
-        let di = d.index();
-        let mut with_point = c.digit_markers[di]
-            .iter()
-            .filter(|&&i| point_of[i].is_some());
-        let (Some(&i), None) = (with_point.next(), with_point.next()) else {
+        let WithPoint::One(i, j) = with_point(c, d, point_of) else {
             continue;
         };
-        let Some(j) = point_of[i] else { continue };
         let limit = if st.markers[i].seen {
             LONE_REACH_TRACKED_MM
         } else {
@@ -391,6 +380,29 @@ fn repair_tip(
     }
 }
 
+/// Which of a digit's markers have a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum WithPoint {
+    /// None of them.
+    None,
+    /// Exactly one: the marker and its point (the sole marker of the digit with a point).
+    One(usize, usize),
+    /// Two or more.
+    Many,
+}
+
+/// Which markers of digit `d` have a point in `point_of`.
+fn with_point(c: &Compiled, d: Digit, point_of: &[Option<usize>]) -> WithPoint {
+    let mut seen = c.digit_markers[d.index()]
+        .iter()
+        .filter_map(|&i| Some((i, point_of[i]?)));
+    match (seen.next(), seen.next()) {
+        (None, _) => WithPoint::None,
+        (Some((i, j)), None) => WithPoint::One(i, j),
+        _ => WithPoint::Many,
+    }
+}
+
 /// How far marker `i` of digit `d` at point `j`, alone, lies from everywhere its chain can
 /// put it within the joint limits (mm; the better of fits from the predicted angles and
 /// the rest posture).
@@ -434,7 +446,7 @@ fn reacquire_lost_tips(
     for d in Digit::ALL {
         let di = d.index();
         let Some(tip) = c.tip[di] else { continue };
-        if c.digit_markers[di].iter().any(|&i| point_of[i].is_some()) {
+        if with_point(c, d, point_of) != WithPoint::None {
             continue;
         }
         let mut best: Option<(f64, usize)> = None;
