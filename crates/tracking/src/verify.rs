@@ -12,7 +12,9 @@
 //! marker gives its point up before a tracked one. A reappearing marker whose chain does
 //! not hold its point gives it to a hidden marker of another digit whose chain holds it
 //! clearly better and whose prediction the point is no farther from, or to a marker of
-//! another digit that was tracked in the last frame and lost its point to it. A reappearing
+//! another digit that was tracked in the last frame and lost its point to it; a tip tracked
+//! in the last frame and left without a point takes back the point another digit's tip
+//! holds when its own chain holds it clearly better. A reappearing
 //! marker that is its digit's only marker with a point gives it to the hidden tip of a
 //! digit whose chain holds it with its link markers; any marker alone on its digit with a
 //! point is checked against its chain's reach ([`LONE_REACH_MM`], looser for a tracked one:
@@ -217,10 +219,57 @@ fn lone_and_hidden(
     s: &mut VerifyScratch,
     events: &mut Vec<Event>,
 ) {
+    tip_back_to_tracked(x, point_of, s, events);
     lone_tip_to_chain(x, point_of, s, events);
     drop_unreachable(x, point_of, s, events);
     reacquire(x, point_of, s, events);
     reacquire_lost_tips(x, point_of, s, events);
+}
+
+/// A tip tracked in the last frame that has no point now, on a digit whose link markers
+/// have points, takes the point another digit's tip holds when its own chain holds that
+/// point clearly better (below [`CONSISTENT_MM`] and half the holder's chain residual):
+/// the holder's tip went out of view and took its neighbour's point as its own.
+fn tip_back_to_tracked(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    let c = x.c;
+    for e in Digit::ALL {
+        let Some(owner) = c.tip[e.index()] else {
+            continue;
+        };
+        if point_of[owner].is_some() || !x.st.markers[owner].seen {
+            continue;
+        }
+        let mut best: Option<(f64, usize)> = None;
+        for d in Digit::ALL {
+            let Some(holder) = c.tip[d.index()] else {
+                continue;
+            };
+            let Some(j) = point_of[holder] else { continue };
+            if d == e {
+                continue;
+            }
+            let Some(rd) = residual(x, d, None, point_of, &mut s.pts) else {
+                continue;
+            };
+            if let Some(re) = residual(x, e, Some((owner, j)), point_of, &mut s.pts)
+                && re < CONSISTENT_MM
+                && re < 0.5 * rd
+                && best.is_none_or(|(b, _)| re < b)
+            {
+                best = Some((re, holder));
+            }
+        }
+        if let Some((_, holder)) = best {
+            point_of[owner] = point_of[holder].take();
+            events.push(Event::Reidentified { marker: holder });
+            events.push(Event::Reidentified { marker: owner });
+        }
+    }
 }
 
 /// A reappearing tip (hidden in the last frame) that is its digit's only marker with a
