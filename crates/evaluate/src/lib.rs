@@ -63,11 +63,11 @@ pub use offline::{
     evaluate_offline_tracked,
 };
 pub use run::{
-    EvalError, EvalOptions, Evaluation, GapReport, Kinds, Scored, WRONG_RUNS_LISTED,
-    WrongRunReport, evaluate, marker_kinds,
+    EvalError, EvalOptions, Evaluation, GapReport, Kinds, LATE_LISTED, LateReport, Scored,
+    WRONG_RUNS_LISTED, WrongRunReport, evaluate, marker_kinds,
 };
 pub use score::{
     Bucket, DOUBTFUL_BEYOND_RANGE, DOUBTFUL_MIN_FRAMES, GapErrors, Given, Identification,
     MarkerKind, Summary, WrongRun, doubtful_labels, gap_errors, identification, joint_deviation,
-    wrong_runs,
+    late_reappearances, wrong_runs,
 };

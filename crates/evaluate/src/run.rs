@@ -13,7 +13,7 @@ use crate::baselines::{BaselineParams, Baselines, Predictions};
 use crate::inject::{Gap, apply_gaps, inject_gaps};
 use crate::score::{
     GapErrors, Identification, MarkerKind, Summary, doubtful_labels, gap_errors, identification,
-    joint_deviation, wrong_runs,
+    joint_deviation, late_reappearances, wrong_runs,
 };
 pub(crate) use crate::track::{Run, Setup, track};
 
@@ -173,6 +173,18 @@ pub struct WrongRunReport {
     pub took: Option<String>,
 }
 
+/// How many late reappearances an [`Evaluation`] lists.
+pub const LATE_LISTED: usize = 20;
+
+/// A reappearance not identified in its first frame, in the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LateReport {
+    /// The marker.
+    pub marker: String,
+    /// The frame it reappeared in.
+    pub frame: usize,
+}
+
 /// A predictor's name and its errors.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Scored {
@@ -215,6 +227,9 @@ pub struct Evaluation {
     pub identification: Identification,
     /// The longest runs of a wrong label (at most [`WRONG_RUNS_LISTED`]), longest first.
     pub wrong_runs: Vec<WrongRunReport>,
+    /// The reappearances not identified in their first frame (at most [`LATE_LISTED`]), by
+    /// frame.
+    pub late_reappearances: Vec<LateReport>,
     /// The tracker's predicted positions of the hidden markers.
     pub tracker: GapErrors,
     /// Per hidden frame, the mean absolute deviation over the gapped digit's angles from the
@@ -437,6 +452,14 @@ pub fn evaluate(
             took: r.took.map(name),
         })
         .collect();
+    let late_reappearances = late_reappearances(&visible, &doubtful, &gapped.given, 1)
+        .into_iter()
+        .take(LATE_LISTED)
+        .map(|(frame, i)| LateReport {
+            marker: name(i),
+            frame,
+        })
+        .collect();
     let predicted = tracked_predictions(&gaps, &gapped);
     let tracker = gap_errors(&gaps, &kinds, &truth, &predicted);
     let joint_deviation_deg =
@@ -468,6 +491,7 @@ pub fn evaluate(
         hand_frame: compared.hand_frame,
         identification,
         wrong_runs,
+        late_reappearances,
         tracker,
         joint_deviation_deg,
         baselines: compared.baselines,

@@ -246,6 +246,31 @@ pub struct Identification {
     pub doubtful: usize,
 }
 
+/// Whether marker `i` reappears in frame `k`: visible with a label that is not doubtful,
+/// after a frame in which it was not visible.
+fn reappears(visible: &[Vec<bool>], doubtful: &[Vec<bool>], k: usize, i: usize) -> bool {
+    k > 0 && visible[k][i] && !doubtful[k][i] && !visible[k - 1][i]
+}
+
+/// Every reappearance (as [`identification`] counts them) over frames `from..` whose point
+/// was not given to its marker in that frame: (frame, marker), by frame then marker.
+pub fn late_reappearances(
+    visible: &[Vec<bool>],
+    doubtful: &[Vec<bool>],
+    given: &[Vec<Given>],
+    from: usize,
+) -> Vec<(usize, usize)> {
+    let mut late = Vec::new();
+    for (k, row) in given.iter().enumerate().skip(from) {
+        for (i, g) in row.iter().enumerate() {
+            if reappears(visible, doubtful, k, i) && *g != Given::Marker(i) {
+                late.push((k, i));
+            }
+        }
+    }
+    late
+}
+
 /// Whether `g`, given to some marker in frame `k`, is a point whose recorded label is
 /// doubtful (it is scored for nothing).
 fn unscored(g: Given, doubtful: &[bool]) -> bool {
@@ -311,7 +336,7 @@ pub fn identification(
                     id.longest_wrong_run = id.longest_wrong_run.max(run[i]);
                 }
             }
-            if k > 0 && vis && !visible[k - 1][i] {
+            if reappears(visible, doubtful, k, i) {
                 id.reappearances += 1;
                 if right {
                     id.reappearances_identified += 1;

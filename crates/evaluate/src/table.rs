@@ -123,6 +123,13 @@ impl Display for Evaluation {
                 r.took.as_deref().unwrap_or("a distractor")
             )?;
         }
+        for r in self.late_reappearances.iter().take(3) {
+            writeln!(
+                f,
+                "  late reappearance: {} at frame {} (not identified there)",
+                r.marker, r.frame
+            )?;
+        }
         let used = used_buckets(&self.tracker);
         writeln!(f, "{}", header(&used))?;
         writeln!(f, "{}", row("tracker", &self.tracker, &used))?;

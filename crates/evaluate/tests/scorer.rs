@@ -2,7 +2,7 @@
 
 use handpose_evaluate::{
     BaselineParams, Baselines, Causal, Gap, Given, MarkerKind, Offline, apply_gaps,
-    doubtful_labels, gap_errors, identification, inject_gaps, wrong_runs,
+    doubtful_labels, gap_errors, identification, inject_gaps, late_reappearances, wrong_runs,
 };
 use handpose_kinematics::Digit;
 use handpose_kinematics::glam::{DQuat, DVec3};
@@ -181,6 +181,14 @@ proptest! {
         // Reappearance after the hidden frames: identified (given its own point).
         prop_assert_eq!(id2.reappearances, usize::from(hide.end < frames));
         prop_assert_eq!(id2.reappearances_identified, id2.reappearances);
+        prop_assert!(late_reappearances(&visible, &none, &given, 1).is_empty());
+        // Not given its point there: late, listed with its frame.
+        if hide.end < frames {
+            given[hide.end][c] = Given::Nothing;
+            let id3 = identification(&visible, &none, &given, 1);
+            prop_assert_eq!(id3.reappearances_identified, 0);
+            prop_assert_eq!(late_reappearances(&visible, &none, &given, 1), vec![(hide.end, c)]);
+        }
     }
 
     /// Two digits, each a tip and a link marker whose distance sweeps 50–60 mm; in `far`
@@ -239,6 +247,8 @@ proptest! {
         // A reappearance only where a hidden frame is followed by a scorable one.
         let reappear = (2..frames).filter(|&k| !visible[k - 1][0] && !far.contains(&k)).count();
         prop_assert_eq!(id.reappearances, reappear);
+        prop_assert_eq!(late_reappearances(&visible, &doubtful, &given, 1).len(),
+                        id.reappearances - id.reappearances_identified);
         prop_assert!(wrong_runs(&given, &doubtful, 1).is_empty());
         let none = vec![vec![false; 4]; frames];
         prop_assert_eq!(wrong_runs(&given, &none, 1).len(), far.len());
