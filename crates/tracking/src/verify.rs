@@ -63,8 +63,11 @@ pub const LONE_REACH_MM: f64 = 12.0;
 /// view reach 14.2–25.3 mm in their first frame (15 and 18 mm: 105 and 106 wrong labels).
 pub const LONE_REACH_TRACKED_MM: f64 = 18.0;
 /// Largest distance (mm) of a free point from the reach of a lost digit's tip (a digit with
-/// no marker identified) for the tip to take it.
-pub const LOST_TIP_REACH_MM: f64 = 3.0;
+/// no marker identified) for the tip to take it: on the real recording at 10 Hz the ring
+/// tip coming back alone after its whole digit was hidden for 2 s reaches 4.3 mm (dev seeds
+/// 27, 68: 3 mm left it unidentified in that frame; 5 and 7 mm measure the same on seeds
+/// 0–79).
+pub const LOST_TIP_REACH_MM: f64 = 5.0;
 /// Distance (mm) from a free point of the last frame (in the world, or in the hand frame)
 /// within which a point counts as having been there already: a point of another object,
 /// which a lost tip does not take (on the real recording at 10 Hz, seeds 0–29, 5 to 20 mm
@@ -538,7 +541,7 @@ fn reacquire(
     }
     for d in Digit::ALL {
         let di = d.index();
-        if !c.digit_markers[di].iter().any(|&i| point_of[i].is_some()) {
+        if with_point(c, d, point_of) == WithPoint::None {
             continue;
         }
         for k in 0..c.digit_markers[di].len() {
