@@ -12,8 +12,8 @@ use serde::Serialize;
 use crate::baselines::{BaselineParams, Baselines, Predictions};
 use crate::inject::{Gap, apply_gaps, inject_gaps};
 use crate::score::{
-    GapErrors, Identification, MarkerKind, Summary, gap_errors, identification, joint_deviation,
-    wrong_runs,
+    GapErrors, Identification, MarkerKind, Summary, doubtful_labels, gap_errors, identification,
+    joint_deviation, late_reappearances, wrong_runs,
 };
 pub(crate) use crate::track::{Run, Setup, track};
 
@@ -173,6 +173,18 @@ pub struct WrongRunReport {
     pub took: Option<String>,
 }
 
+/// How many late reappearances an [`Evaluation`] lists.
+pub const LATE_LISTED: usize = 20;
+
+/// A reappearance not identified in its first frame, in the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LateReport {
+    /// The marker.
+    pub marker: String,
+    /// The frame it reappeared in.
+    pub frame: usize,
+}
+
 /// A predictor's name and its errors.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Scored {
@@ -215,6 +227,9 @@ pub struct Evaluation {
     pub identification: Identification,
     /// The longest runs of a wrong label (at most [`WRONG_RUNS_LISTED`]), longest first.
     pub wrong_runs: Vec<WrongRunReport>,
+    /// The reappearances not identified in their first frame (at most [`LATE_LISTED`]), by
+    /// frame.
+    pub late_reappearances: Vec<LateReport>,
     /// The tracker's predicted positions of the hidden markers.
     pub tracker: GapErrors,
     /// Per hidden frame, the mean absolute deviation over the gapped digit's angles from the
@@ -423,9 +438,11 @@ pub fn evaluate(
         .iter()
         .map(|f| f.iter().map(Option::is_some).collect())
         .collect();
-    let identification = identification(&visible, &gapped.given, 1);
+    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
+    let doubtful = doubtful_labels(&truth, &kinds, &digit_of);
+    let identification = identification(&visible, &doubtful, &gapped.given, 1);
     let name = |i: usize| set.markers[i].name.clone();
-    let wrong_runs = wrong_runs(&gapped.given, 1)
+    let wrong_runs = wrong_runs(&gapped.given, &doubtful, 1)
         .into_iter()
         .take(WRONG_RUNS_LISTED)
         .map(|r| WrongRunReport {
@@ -435,9 +452,16 @@ pub fn evaluate(
             took: r.took.map(name),
         })
         .collect();
+    let late_reappearances = late_reappearances(&visible, &doubtful, &gapped.given, 1)
+        .into_iter()
+        .take(LATE_LISTED)
+        .map(|(frame, i)| LateReport {
+            marker: name(i),
+            frame,
+        })
+        .collect();
     let predicted = tracked_predictions(&gaps, &gapped);
     let tracker = gap_errors(&gaps, &kinds, &truth, &predicted);
-    let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
     let joint_deviation_deg =
         joint_deviation(&gaps, &digit_of, &run_dofs(&gapped), &run_dofs(&clean));
     let compared = compare_baselines(
@@ -467,6 +491,7 @@ pub fn evaluate(
         hand_frame: compared.hand_frame,
         identification,
         wrong_runs,
+        late_reappearances,
         tracker,
         joint_deviation_deg,
         baselines: compared.baselines,

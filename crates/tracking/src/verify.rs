@@ -12,7 +12,9 @@
 //! marker gives its point up before a tracked one. A reappearing marker whose chain does
 //! not hold its point gives it to a hidden marker of another digit whose chain holds it
 //! clearly better and whose prediction the point is no farther from, or to a marker of
-//! another digit that was tracked in the last frame and lost its point to it. A reappearing
+//! another digit that was tracked in the last frame and lost its point to it; a tip tracked
+//! in the last frame and left without a point takes back the point another digit's tip
+//! holds when its own chain holds it clearly better. A reappearing
 //! marker that is its digit's only marker with a point gives it to the hidden tip of a
 //! digit whose chain holds it with its link markers; any marker alone on its digit with a
 //! point is checked against its chain's reach ([`LONE_REACH_MM`], looser for a tracked one:
@@ -61,8 +63,11 @@ pub const LONE_REACH_MM: f64 = 12.0;
 /// view reach 14.2–25.3 mm in their first frame (15 and 18 mm: 105 and 106 wrong labels).
 pub const LONE_REACH_TRACKED_MM: f64 = 18.0;
 /// Largest distance (mm) of a free point from the reach of a lost digit's tip (a digit with
-/// no marker identified) for the tip to take it.
-pub const LOST_TIP_REACH_MM: f64 = 3.0;
+/// no marker identified) for the tip to take it: on the real recording at 10 Hz the ring
+/// tip coming back alone after its whole digit was hidden for 2 s reaches 4.3 mm (dev seeds
+/// 27, 68: 3 mm left it unidentified in that frame; 5 and 7 mm measure the same on seeds
+/// 0–79).
+pub const LOST_TIP_REACH_MM: f64 = 5.0;
 /// Distance (mm) from a free point of the last frame (in the world, or in the hand frame)
 /// within which a point counts as having been there already: a point of another object,
 /// which a lost tip does not take (on the real recording at 10 Hz, seeds 0–29, 5 to 20 mm
@@ -217,10 +222,57 @@ fn lone_and_hidden(
     s: &mut VerifyScratch,
     events: &mut Vec<Event>,
 ) {
+    tip_back_to_tracked(x, point_of, s, events);
     lone_tip_to_chain(x, point_of, s, events);
     drop_unreachable(x, point_of, s, events);
     reacquire(x, point_of, s, events);
     reacquire_lost_tips(x, point_of, s, events);
+}
+
+/// A tip tracked in the last frame that has no point now, on a digit whose link markers
+/// have points, takes the point another digit's tip holds when its own chain holds that
+/// point clearly better (below [`CONSISTENT_MM`] and half the holder's chain residual):
+/// the holder's tip went out of view and took its neighbour's point as its own.
+fn tip_back_to_tracked(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    let c = x.c;
+    for e in Digit::ALL {
+        let Some(owner) = c.tip[e.index()] else {
+            continue;
+        };
+        if point_of[owner].is_some() || !x.st.markers[owner].seen {
+            continue;
+        }
+        let mut best: Option<(f64, usize)> = None;
+        for d in Digit::ALL {
+            let Some(holder) = c.tip[d.index()] else {
+                continue;
+            };
+            let Some(j) = point_of[holder] else { continue };
+            if d == e {
+                continue;
+            }
+            let Some(rd) = residual(x, d, None, point_of, &mut s.pts) else {
+                continue;
+            };
+            if let Some(re) = residual(x, e, Some((owner, j)), point_of, &mut s.pts)
+                && re < CONSISTENT_MM
+                && re < 0.5 * rd
+                && best.is_none_or(|(b, _)| re < b)
+            {
+                best = Some((re, holder));
+            }
+        }
+        if let Some((_, holder)) = best {
+            point_of[owner] = point_of[holder].take();
+            events.push(Event::Reidentified { marker: holder });
+            events.push(Event::Reidentified { marker: owner });
+        }
+    }
 }
 
 /// A reappearing tip (hidden in the last frame) that is its digit's only marker with a
@@ -238,16 +290,10 @@ fn lone_tip_to_chain(
 ) {
     let c = x.c;
     for e in Digit::ALL {
-        let ei = e.index();
-        let Some(lone) = c.tip[ei] else { continue };
-        let Some(j) = point_of[lone] else { continue };
-        if x.st.markers[lone].seen {
+        let WithPoint::One(lone, j) = with_point(c, e, point_of) else {
             continue;
-        }
-        if c.digit_markers[ei]
-            .iter()
-            .any(|&i| i != lone && point_of[i].is_some())
-        {
+        };
+        if c.tip[e.index()] != Some(lone) || x.st.markers[lone].seen {
             continue;
         }
         let mut best: Option<(f64, usize)> = None;
@@ -288,14 +334,9 @@ fn drop_unreachable(
 ) {
     let (c, st) = (x.c, x.st);
     for d in Digit::ALL {
-        let di = d.index();
-        let mut with_point = c.digit_markers[di]
-            .iter()
-            .filter(|&&i| point_of[i].is_some());
-        let (Some(&i), None) = (with_point.next(), with_point.next()) else {
+        let WithPoint::One(i, j) = with_point(c, d, point_of) else {
             continue;
         };
-        let Some(j) = point_of[i] else { continue };
         let limit = if st.markers[i].seen {
             LONE_REACH_TRACKED_MM
         } else {
@@ -391,6 +432,29 @@ fn repair_tip(
     }
 }
 
+/// Which of a digit's markers have a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum WithPoint {
+    /// None of them.
+    None,
+    /// Exactly one: the marker and its point (the sole marker of the digit with a point).
+    One(usize, usize),
+    /// Two or more.
+    Many,
+}
+
+/// Which markers of digit `d` have a point in `point_of`.
+fn with_point(c: &Compiled, d: Digit, point_of: &[Option<usize>]) -> WithPoint {
+    let mut seen = c.digit_markers[d.index()]
+        .iter()
+        .filter_map(|&i| Some((i, point_of[i]?)));
+    match (seen.next(), seen.next()) {
+        (None, _) => WithPoint::None,
+        (Some((i, j)), None) => WithPoint::One(i, j),
+        _ => WithPoint::Many,
+    }
+}
+
 /// How far marker `i` of digit `d` at point `j`, alone, lies from everywhere its chain can
 /// put it within the joint limits (mm; the better of fits from the predicted angles and
 /// the rest posture).
@@ -434,7 +498,7 @@ fn reacquire_lost_tips(
     for d in Digit::ALL {
         let di = d.index();
         let Some(tip) = c.tip[di] else { continue };
-        if c.digit_markers[di].iter().any(|&i| point_of[i].is_some()) {
+        if with_point(c, d, point_of) != WithPoint::None {
             continue;
         }
         let mut best: Option<(f64, usize)> = None;
@@ -477,7 +541,7 @@ fn reacquire(
     }
     for d in Digit::ALL {
         let di = d.index();
-        if !c.digit_markers[di].iter().any(|&i| point_of[i].is_some()) {
+        if with_point(c, d, point_of) == WithPoint::None {
             continue;
         }
         for k in 0..c.digit_markers[di].len() {
