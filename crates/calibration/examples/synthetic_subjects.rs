@@ -75,7 +75,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "| set | measure | thumb | index | middle | ring | little |\n|---|---|---|---|---|---|---|"
     );
-    for set_name in ["glove13", "lien7", "dorsum3-tips"] {
+    // SYNTH_SETS=glove13,lien7 limits the marker sets (all three by default).
+    let sets = std::env::var("SYNTH_SETS").unwrap_or_else(|_| "glove13,lien7,dorsum3-tips".into());
+    for set_name in sets.split(',') {
         let set = MarkerSet::builtin(set_name)?;
         let mut e = [(0.0f64, 0.0f64); 5];
         let mut e2 = [(0.0f64, 0.0f64); 5];
@@ -101,6 +103,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 &set,
                 &CalibrationParams::default().validate()?,
             )?;
+            if std::env::var_os("ZERO_DEBUG").is_some()
+                && let Some(p) = &cal.palm
+            {
+                for g in &p.geometry {
+                    if let Some(z) = &g.zero {
+                        eprintln!(
+                            "seed {seed} {}: anatomical {} ({})",
+                            g.digit.name(),
+                            z.anatomical,
+                            z.reason
+                        );
+                    }
+                }
+            }
             let with_cal = angle_errors(&cal.model, &cal.markerset, &rec)?;
             let with_true = angle_errors(&truth, &set, &rec)?;
             for i in 0..5 {

@@ -122,6 +122,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 );
             }
             for g in &p.geometry {
+                if let Some(z) = &g.zero {
+                    println!(
+                        "|  | {} zero: {} ({}) |",
+                        g.digit.name(),
+                        if z.anatomical {
+                            "anatomical"
+                        } else {
+                            "open hand"
+                        },
+                        z.reason
+                    );
+                }
                 println!(
                     "|  | {} phalanges ±{:.1} % {} |",
                     g.digit.name(),

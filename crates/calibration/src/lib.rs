@@ -198,6 +198,6 @@ pub use error::CalibrationError;
 pub use palm::{BLOCKS, LENGTH_TOLERANCE, PRIOR_DIGIT_SD};
 pub use palm::{
     CentreFit, CentreShape, GeometryFit, MAX_CENTRE_RMS_MM, MIN_ARC_DEG, MIN_PLACEMENT_FRAMES,
-    MIN_SPREAD_MM, PalmPlacement,
+    MIN_SPREAD_MM, PalmPlacement, ZeroChoice,
 };
 pub use params::{CalibrationConfig, CalibrationParams, CostWeights, default_ga, default_refine};

@@ -140,3 +140,28 @@ const JUMP_BOUND: usize = 3;
 const EXCERPT_STUCK_BOUND: usize = 77;
 const EXCERPT_SPIKE_BOUND: usize = 5;
 const EXCERPT_JUMP_BOUND: usize = 5;
+
+/// The real glove's ring and little MCP centres lie 14–25 mm from the average hand's layout
+/// (docs/model.md, "Zero posture"): no finger's abduction zero is the anatomical one there;
+/// each says why.
+#[test]
+fn the_excerpt_keeps_the_open_hand_abduction_zero() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+    let seq = handpose_io::read_markers(&path).unwrap();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let cal = calibrate(
+        &seq,
+        &HandModel::average_right(),
+        &set,
+        &CalibrationParams::default().validate().unwrap(),
+    )
+    .unwrap();
+    assert!(cal.zero(Digit::Thumb).is_none());
+    for d in [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little] {
+        let z = cal.zero(d).expect("a placed finger reports its zero");
+        eprintln!("{d:?}: {}", z.reason);
+        assert!(!z.anatomical, "{d:?}: {}", z.reason);
+        assert!(!z.reason.is_empty());
+    }
+}

@@ -54,3 +54,65 @@ fn glove13_phalanges_are_within_one_percent() {
         }
     }
 }
+
+/// The abduction zero (docs/model.md, "Zero posture"): on these subjects (the average hand
+/// scaled, whose MCP layout holds) a finger whose zero is the anatomical one has a mean
+/// abduction error over the grasp within 2° of the truth's, where the open hand's zero is
+/// off by the motion's open-hand abduction (+8 / +2 / −5 / −10° index … little); at least
+/// three fingers of each subject get it. Measured (seeds 100–104): at most 0.99° (the two
+/// ring fingers left at the open hand's zero, 8.8 and 11.3 mm off the layout: 3.6–3.8°).
+#[test]
+fn glove13_anatomical_abduction_zero_where_the_layout_holds() {
+    use handpose_tracking::{TrackerParams, track_labeled};
+    let average = HandModel::average_right();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    for seed in 100..105 {
+        let truth = subject(&average, &realistic_scales(seed)).unwrap();
+        let rec = generate(
+            &truth,
+            &set,
+            &SynthParams {
+                seed,
+                frames: 1000,
+                rate_hz: 100.0,
+                motion: Motion::Grasp,
+                noise_mm: 0.3,
+                ..SynthParams::default()
+            },
+        )
+        .unwrap();
+        let cal = calibrate(
+            &rec.labeled,
+            &average,
+            &set,
+            &CalibrationParams::default().validate().unwrap(),
+        )
+        .unwrap();
+        let config = TrackerParams {
+            fit_link_markers: true,
+            ..TrackerParams::default()
+        };
+        let est = track_labeled(&cal.model, &cal.markerset, &rec.labeled, &config).unwrap();
+        let mut anatomical = 0;
+        for d in [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little] {
+            let z = cal.zero(d).expect("a placed finger reports its zero");
+            assert!(!z.reason.is_empty());
+            let signed = est
+                .iter()
+                .zip(&rec.truth)
+                .map(|(e, t)| e.posture.digit(d).abd - t.digit(d).abd)
+                .sum::<f64>()
+                .to_degrees()
+                / est.len() as f64;
+            eprintln!(
+                "seed {seed} {d:?}: anatomical {} mean abduction error {signed:.2}° ({})",
+                z.anatomical, z.reason
+            );
+            if z.anatomical {
+                anatomical += 1;
+                assert!(signed.abs() <= 2.0, "seed {seed} {d:?}: {signed}");
+            }
+        }
+        assert!(anatomical >= 3, "seed {seed}: {anatomical}");
+    }
+}

@@ -142,6 +142,21 @@ pub struct Calibration {
     pub palm_frames: usize,
 }
 
+impl Calibration {
+    /// Which zero a finger's abduction is measured from and why (the functional placement's
+    /// [`palm::ZeroChoice`]); `None` for the thumb and without a placement.
+    #[must_use]
+    pub fn zero(&self, d: Digit) -> Option<&palm::ZeroChoice> {
+        self.palm
+            .as_ref()?
+            .geometry
+            .iter()
+            .find(|g| g.digit == d)?
+            .zero
+            .as_ref()
+    }
+}
+
 /// Calibrates the scales of `start` to a grasping sequence (paper §3).
 ///
 /// The sequence's columns are matched to `markerset` by name; markers of the sequence not

@@ -157,6 +157,10 @@ fn frame_residual(p: [DVec3; 2], tip: DVec3, link: DVec3) -> ([f64; 6], f64) {
 /// finger angles 2.3–5.5° off on seeds 0–9, against 1.3–3.1° with 3°).
 const PALM_ZERO_SD_DEG: f64 = 3.0;
 
+/// An angle this close to its limit (degrees) counts as at the limit in
+/// [`FitReport::at_limit_fraction`].
+pub(crate) const NEAR_LIMIT_DEG: f64 = 0.5;
+
 /// Fraction of a fit's frames, those with the least base flexion, whose mean base flexion is
 /// the zero (see [`fit_chain`]).
 const EXTENDED_FRACTION: f64 = 0.05;
@@ -506,6 +510,9 @@ pub(crate) fn fit_chain(
         sd[1] = FIXED_SD;
         sd[2] = FIXED_SD;
         sd[4] = PALM_ZERO_SD_DEG.to_radians();
+        if opts.abduction_fixed {
+            sd[5] = FIXED_SD;
+        }
     }
     let free: [bool; NP] = std::array::from_fn(|j| sd[j] > FIXED_SD);
     let weight: [f64; NP] = std::array::from_fn(|j| {
@@ -558,8 +565,18 @@ pub(crate) fn fit_chain(
         v.sort_by(f64::total_cmp);
         v[((LOW_QUANTILE * m as f64) as usize).min(m - 1)]
     };
+    let lim = c.limits();
+    let near = NEAR_LIMIT_DEG.to_radians();
+    let at_limit = theta
+        .iter()
+        .filter(|t| {
+            let out = |v: f64, r: Interval| v <= r.min + near || v >= r.max - near;
+            out(t[0], lim.abd) || out(t[1] - zero, lim.base)
+        })
+        .count();
     Some(FitReport {
         observed_low: (low(1, zero), low(2, 0.0)),
+        at_limit_fraction: at_limit as f64 / m as f64,
         fit,
         cost_per_frame: data_cost / m as f64,
         link_mean_mm: link_sum / m as f64,

@@ -41,6 +41,11 @@ pub(crate) struct FitOptions {
     /// its frame (the abduction axis, the abduction zero) refit about it, its base fixed;
     /// the sequence's most extended posture does not move the zero.
     pub(crate) palm_zero: bool,
+    /// With [`FitOptions::palm_zero`]: the abduction zero stays at the initial geometry's
+    /// too (the anatomical zero, `palm::place::anatomical_zero`); otherwise the refit
+    /// moves it within the rotation prior (the data do not observe it: an offset of every
+    /// frame's abduction and a rotation about the dorsal normal give the same markers).
+    pub(crate) abduction_fixed: bool,
 }
 
 /// A digit's geometry in some right-hand frame (technical or palm), mm.
@@ -107,6 +112,10 @@ pub(crate) struct FitReport {
     /// Low quantiles of the fitted base flexion (at the fit's zero) and middle flexion over
     /// the frames, radians: the observed range's lower end.
     pub(crate) observed_low: (f64, f64),
+    /// Fraction of the fitted frames whose abduction or base flexion lies at (within
+    /// `chain_fit::NEAR_LIMIT_DEG`) or beyond its limit: how far the fit's zero puts the
+    /// sequence against the joint limits.
+    pub(crate) at_limit_fraction: f64,
 }
 
 fn na(v: DVec3) -> Vector3<f64> {

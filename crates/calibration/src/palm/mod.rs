@@ -137,6 +137,21 @@ pub struct GeometryFit {
     /// standard error); else why they were taken from the prior (the average hand's at the
     /// hand's scale, [`PalmPlacement::hand_scale`]).
     pub phalanges_from_prior: Option<String>,
+    /// A finger's abduction zero and why (`None` for the thumb, whose zero is the average
+    /// thumb's placed with the hand).
+    pub zero: Option<ZeroChoice>,
+}
+
+/// Which zero a finger's abduction is measured from, and why (issue #10): the markers do not
+/// observe it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZeroChoice {
+    /// The anatomical zero (the average hand's rest direction in the palm frame, used where
+    /// the data show the average layout holds); otherwise the calibration sequence's open
+    /// hand.
+    pub anatomical: bool,
+    /// Why, in words.
+    pub reason: String,
 }
 
 pub(crate) struct Placed {

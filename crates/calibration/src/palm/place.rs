@@ -1,7 +1,7 @@
 //! The placement itself: technical frame, per-finger centre and chain fits, the palm
 //! frame from the fitted MCP centres, the thumb, and the model written from the fits.
 
-use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::glam::{DQuat, DVec3};
 use handpose_kinematics::{
     Attachment, Digit, Digits, HandModel, MarkerSet, RigidFit, WristPose, fit_rigid,
 };
@@ -20,7 +20,7 @@ use super::thumb::fit_thumb;
 use super::write::write_model;
 use super::{
     CentreFit, CentreShape, LENGTH_TOLERANCE, MIN_PLACEMENT_FRAMES, PalmPlacement, Placed,
-    START_FRAMES,
+    START_FRAMES, ZeroChoice,
 };
 
 /// Distances of a finger's link marker from its MCP centre from which the chain fit is
@@ -33,6 +33,7 @@ pub(super) fn finger_opts(max_frames: usize, fix_lengths: bool) -> functional::F
         max_frames,
         fix_lengths,
         palm_zero: false,
+        abduction_fixed: false,
     }
 }
 
@@ -42,6 +43,7 @@ pub(super) fn thumb_opts(fix_lengths: bool) -> functional::FitOptions {
         max_frames: functional::MAX_FIT_FRAMES,
         fix_lengths,
         palm_zero: false,
+        abduction_fixed: false,
     }
 }
 
@@ -240,7 +242,8 @@ pub(crate) fn place(
     let rigid = palm_frame(&found, model, sigma)?;
     let pose = rigid.pose;
     let plane = palm_plane(&found, model, sigma, &rigid);
-    zero_from_palm(&mut found, model, plane);
+    zero_from_palm(&mut found, model, plane.normal);
+    let zeros = anatomical_zero(&mut found, model, &plane);
     // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
     let inv = pose.rotation.inverse();
     let to_palm = |p: DVec3| inv * (p - pose.translation);
@@ -271,8 +274,14 @@ pub(crate) fn place(
         let palm_fit = f.report.fit.transformed(inv, -(inv * pose.translation));
         fits.push((f.digit, f.marker, palm_fit, f.report, f.spread));
     }
-    let (placed, along_mm, geometry) =
-        write_model(model, &mut markerset, fits, &verdicts, &mut rejected);
+    let (placed, along_mm, geometry) = write_model(
+        model,
+        &mut markerset,
+        fits,
+        &verdicts,
+        &zeros,
+        &mut rejected,
+    );
     Some(Placed {
         markerset,
         along_mm,
@@ -335,7 +344,7 @@ const PLANE_ITERATIONS: usize = 20;
 /// directions), not the layout fit's: the centres lie nearly on a line, which fixes that
 /// side weakly (on seed 304 the plain fit's normal is the palmar one). A failed reweighted
 /// fit leaves `full`'s plane.
-fn palm_plane(found: &[FingerFit], model: &HandModel, sigma: f64, full: &RigidFit) -> DVec3 {
+fn palm_plane(found: &[FingerFit], model: &HandModel, sigma: f64, full: &RigidFit) -> PalmPlane {
     let (m, c) = layout_and_centres(found, model, sigma);
     let mut fit = *full;
     for _ in 0..PLANE_ITERATIONS {
@@ -352,11 +361,172 @@ fn palm_plane(found: &[FingerFit], model: &HandModel, sigma: f64, full: &RigidFi
     }
     let normal = fit.pose.rotation * DVec3::Z;
     let dorsal: DVec3 = found.iter().map(|f| f.report.fit.n).sum();
-    if normal.dot(dorsal) < 0.0 {
-        -normal
-    } else {
-        normal
+    let residuals_mm = (0..m.len())
+        .map(|i| (fit.pose.to_world(m[i]) - c[i]).length())
+        .collect();
+    PalmPlane {
+        normal: if normal.dot(dorsal) < 0.0 {
+            -normal
+        } else {
+            normal
+        },
+        flipped: normal.dot(dorsal) < 0.0,
+        fit,
+        residuals_mm,
     }
+}
+
+/// The reweighted layout fit of [`palm_plane`].
+struct PalmPlane {
+    /// The palm's plane's unit normal (technical frame, dorsal side).
+    normal: DVec3,
+    /// The layout fit's own normal is the palmar one (the fingers' chain fits say so).
+    flipped: bool,
+    /// The reweighted rigid fit (average layout at the hand's scale → technical frame).
+    fit: RigidFit,
+    /// Per finger of the placement (in its order): its fitted MCP centre's distance from
+    /// the placed layout's, mm.
+    residuals_mm: Vec<f64>,
+}
+
+/// Largest distance of a finger's fitted MCP centre from the average hand's layout placed
+/// by [`palm_plane`]'s reweighted fit for its abduction zero to be the anatomical one, mm.
+/// Synthetic subjects (the average hand scaled): 1.5–4.4 mm rms over the four centres; the
+/// real glove's centres 5–15 mm off (issue #10, sessions 5–7).
+const ANATOMICAL_CENTRE_MM: f64 = 6.0;
+
+/// Fewest fingers whose MCP centres fit the layout (within [`ANATOMICAL_CENTRE_MM`]) for
+/// any finger's abduction zero to be the anatomical one: they fix the palm's yaw.
+const ANATOMICAL_MIN_CENTRES: usize = 3;
+
+/// How much larger a fraction of the frames may lie at the joint limits with the anatomical
+/// abduction zero than with the open hand's for the anatomical one to be used.
+const ANATOMICAL_LIMIT_EXTRA: f64 = 0.01;
+
+/// Each finger's abduction zero from the anatomy where the data show the average hand's
+/// layout holds. The markers do not observe an abduction zero (an offset of every frame's
+/// abduction and a rotation of the rest direction about the dorsal normal give the same
+/// markers), so by default it is the calibration sequence's open hand. The anatomical zero
+/// is the average hand's rest direction in the palm frame of [`palm_plane`]'s reweighted
+/// layout fit, with one correction: that fit's yaw (about the palm's normal) is pinned only
+/// by the centres' positions along their fingers, about 1 mm per degree, and came out 3–4°
+/// off for all four fingers alike on synthetic subjects (issue #10, session 7); so the
+/// yaw is the one at which the open hand's rest directions of the fingers that fit the
+/// layout deviate from the average's by zero on average, and the average hand's splay
+/// between the fingers sets each one's zero about it. A finger's rest direction is turned
+/// about its dorsal normal onto that zero (the base flexion's zero stays in the palm's
+/// plane, [`zero_from_palm`]) and its chain refit with the zero held. Used only when
+/// (1) the layout fit keeps the palm's dorsal side, (2) at least
+/// [`ANATOMICAL_MIN_CENTRES`] fitted MCP centres lie within [`ANATOMICAL_CENTRE_MM`] of the
+/// placed layout, this finger's among them, and (3) with the anatomical zero the fitted
+/// angles lie at a joint limit in at most [`ANATOMICAL_LIMIT_EXTRA`] more of the frames than
+/// with the open hand's. Returns per finger the zero used and why.
+fn anatomical_zero(
+    found: &mut [FingerFit],
+    model: &HandModel,
+    plane: &PalmPlane,
+) -> Vec<(Digit, ZeroChoice)> {
+    // Each finger's turn about its dorsal normal from the open hand's rest direction to the
+    // average hand's in the layout fit's palm frame.
+    let turns: Vec<Option<f64>> = found
+        .iter()
+        .map(|f| {
+            let r = model.digits.get(f.digit).rest_direction;
+            let target = plane.fit.pose.rotation * DVec3::new(r.0, r.1, r.2);
+            let n = f.report.fit.n.normalize();
+            let inplane = target - n * n.dot(target);
+            let u = f.report.fit.u0;
+            (inplane.length() > 1e-6).then(|| u.cross(inplane).dot(n).atan2(u.dot(inplane)))
+        })
+        .collect();
+    let fits_layout = |i: usize| !plane.flipped && plane.residuals_mm[i] <= ANATOMICAL_CENTRE_MM;
+    let passing: Vec<f64> = (0..found.len())
+        .filter(|&i| fits_layout(i))
+        .filter_map(|i| turns[i])
+        .collect();
+    let common = passing.iter().sum::<f64>() / passing.len().max(1) as f64;
+    let mut out = Vec::new();
+    let count = found.len();
+    for (i, f) in found.iter_mut().enumerate() {
+        let residual = plane.residuals_mm[i];
+        let open = |reason: String| ZeroChoice {
+            anatomical: false,
+            reason,
+        };
+        if plane.flipped {
+            out.push((
+                f.digit,
+                open("the average hand's layout fit on the MCP centres turns the palm over (its normal is the palmar side of the fingers' own fits): the open hand's abduction is 0".into()),
+            ));
+            continue;
+        }
+        if passing.len() < ANATOMICAL_MIN_CENTRES {
+            out.push((
+                f.digit,
+                open(format!(
+                    "only {} of the {} MCP centres lie within {ANATOMICAL_CENTRE_MM:.0} mm of the average hand's layout (robust fit; this centre {residual:.1} mm): the palm's yaw needs {ANATOMICAL_MIN_CENTRES}, so the open hand's abduction is 0",
+                    passing.len(),
+                    count
+                )),
+            ));
+            continue;
+        }
+        if !fits_layout(i) {
+            out.push((
+                f.digit,
+                open(format!(
+                    "its MCP centre lies {residual:.1} mm from the average hand's layout (robust fit; the anatomical zero needs ≤ {ANATOMICAL_CENTRE_MM:.0} mm): the open hand's abduction is 0"
+                )),
+            ));
+            continue;
+        }
+        let template = model.digits.get(f.digit);
+        let mut fit = f.report.fit;
+        let Some(turn) = turns[i] else {
+            out.push((f.digit, open("no anatomical direction".into())));
+            continue;
+        };
+        let turn = turn - common;
+        fit.u0 = DQuat::from_axis_angle(fit.n.normalize(), turn) * fit.u0;
+        let mut opts = finger_opts(functional::MAX_FIT_FRAMES, true);
+        opts.palm_zero = true;
+        opts.abduction_fixed = true;
+        let Some(rep) =
+            functional::fit_chain(f.digit, template, &fit, &f.obs, MIN_PLACEMENT_FRAMES, opts)
+        else {
+            out.push((
+                f.digit,
+                open("the refit with the anatomical zero failed".into()),
+            ));
+            continue;
+        };
+        let (was, now) = (f.report.at_limit_fraction, rep.at_limit_fraction);
+        if now > was + ANATOMICAL_LIMIT_EXTRA {
+            out.push((
+                f.digit,
+                open(format!(
+                    "the anatomical abduction zero ({:+.1}° from the open hand's) puts {:.1} % of the frames at a joint limit (the open hand's {:.1} %)",
+                    turn.to_degrees(),
+                    100.0 * now,
+                    100.0 * was
+                )),
+            ));
+            continue;
+        }
+        out.push((
+            f.digit,
+            ZeroChoice {
+                anatomical: true,
+                reason: format!(
+                    "its MCP centre lies {residual:.1} mm from the average hand's layout and the anatomical abduction zero ({:+.1}° from the open hand's) keeps the angles off the limits ({:.1} % of the frames at one)",
+                    turn.to_degrees(),
+                    100.0 * now
+                ),
+            },
+        ));
+        f.report = rep;
+    }
+    out
 }
 
 /// Each finger's base-flexion zero from the palm frame: its rest direction turned about its

@@ -7,8 +7,8 @@ use handpose_kinematics::{
 
 use crate::functional::{self, ChainFit, FitReport};
 
-use super::GeometryFit;
 use super::place::Rejection;
+use super::{GeometryFit, ZeroChoice};
 
 /// The functional model: per digit its fitted geometry (in the palm frame), with scales
 /// relative to `model`; the link markers' offsets written into `markerset`. A digit whose
@@ -20,6 +20,7 @@ pub(super) fn write_model(
     markerset: &mut MarkerSet,
     fits: Vec<(Digit, usize, ChainFit, FitReport, f64)>,
     verdicts: &[(Digit, Option<String>)],
+    zeros: &[(Digit, ZeroChoice)],
     rejected: &mut Vec<Rejection>,
 ) -> (HandModel, Vec<(usize, f64)>, Vec<GeometryFit>) {
     let mut placed = model.clone();
@@ -80,6 +81,7 @@ pub(super) fn write_model(
             scales: scales.into(),
             phalanx_rel_se: spread,
             phalanges_from_prior: verdicts.iter().find(|v| v.0 == d).and_then(|v| v.1.clone()),
+            zero: zeros.iter().find(|z| z.0 == d).map(|z| z.1.clone()),
         });
     }
     geometry.sort_by_key(|g| g.digit.index());

@@ -128,6 +128,17 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
             c.segments[0].describe(),
             c.segments[1].describe()
         ));
+        if let Some(z) = cal.zero(d) {
+            ui.say(&format!(
+                "         abduction zero: {} ({})",
+                if z.anatomical {
+                    "anatomical"
+                } else {
+                    "open hand"
+                },
+                z.reason
+            ));
+        }
     }
     let _ = written;
     for f in pipeline::calibration_plot_paths(&a.output) {

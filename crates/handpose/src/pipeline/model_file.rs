@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 
 use handpose_calibration::{Calibration, Verdict, segment_length_error};
 use handpose_io::model_json::{
-    CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, finite,
+    CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, ZeroSection,
+    finite,
 };
 use handpose_kinematics::{Digit, Digits, HandModel};
 
@@ -56,6 +57,15 @@ pub fn calibration_section(cal: &Calibration, truth: Option<&HandModel>) -> Cali
                     reason: v.reason.clone(),
                 })
                 .collect(),
+            zero: cal.zero(d).map(|z| ZeroSection {
+                zero: if z.anatomical {
+                    "anatomical"
+                } else {
+                    "open hand"
+                }
+                .to_string(),
+                reason: z.reason.clone(),
+            }),
             calibration_error: truth.map(|t| finite(segment_length_error(&cal.model, t, d))),
         };
         digits.insert(d.name().to_string(), section);

@@ -45,6 +45,11 @@ pub struct DigitSection {
     pub reason: Option<String>,
     /// Per segment: determined or not, relative standard error, reason.
     pub segments: Vec<SegmentSection>,
+    /// A finger's abduction zero: `anatomical` (the average hand's rest direction in the
+    /// palm frame) or the calibration sequence's open hand, and why. Absent for the thumb,
+    /// without a palm placement, and in files written before it existed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zero: Option<ZeroSection>,
     /// The paper's calibration error E(i) against a known truth (synthetic subjects only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub calibration_error: Option<Option<f64>>,
@@ -63,6 +68,15 @@ pub struct CostSection {
     pub rat: Option<f64>,
     /// The size term.
     pub size: Option<f64>,
+}
+
+/// [`DigitSection::zero`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ZeroSection {
+    /// `anatomical` or `open hand`.
+    pub zero: String,
+    /// Why, in words.
+    pub reason: String,
 }
 
 /// One segment of [`DigitSection::segments`].
@@ -122,6 +136,10 @@ mod tests {
                 rel_se: Some(0.01),
                 reason: String::new(),
             }],
+            zero: Some(ZeroSection {
+                zero: "open hand".into(),
+                reason: "r".into(),
+            }),
             calibration_error: None,
         };
         let s = CalibrationSection {
@@ -139,7 +157,7 @@ mod tests {
         let v = serde_json::to_value(&s).unwrap();
         assert_eq!(
             v.to_string(),
-            r#"{"digits":{"index":{"cost":{"fit":0.5,"mov":null,"rat":0.25,"size":0.25,"total":1.0},"cost_rise":null,"evaluations":7,"flexion_range_deg":[0.0,90.0],"frames_used":10,"reason":null,"scales":[1.0,null],"segment_lengths_mm":[40.0,30.0],"segments":[{"determined":true,"reason":"","rel_se":0.01}],"verdict":"determined"}},"marker_residuals":[{"frames":3,"max_mm":null,"mean_mm":1.5,"name":"a"}],"palm_frames":4,"palm_placed":false,"palm_placement_rms_mm":null}"#
+            r#"{"digits":{"index":{"cost":{"fit":0.5,"mov":null,"rat":0.25,"size":0.25,"total":1.0},"cost_rise":null,"evaluations":7,"flexion_range_deg":[0.0,90.0],"frames_used":10,"reason":null,"scales":[1.0,null],"segment_lengths_mm":[40.0,30.0],"segments":[{"determined":true,"reason":"","rel_se":0.01}],"verdict":"determined","zero":{"reason":"r","zero":"open hand"}}},"marker_residuals":[{"frames":3,"max_mm":null,"mean_mm":1.5,"name":"a"}],"palm_frames":4,"palm_placed":false,"palm_placement_rms_mm":null}"#
         );
     }
 }
