@@ -324,7 +324,50 @@ fn layout_and_centres(
 /// the average hand's at this scale). `None` when the rigid fit fails.
 fn palm_frame(found: &[FingerFit], model: &HandModel, sigma: f64) -> Option<RigidFit> {
     let (m, c) = layout_and_centres(found, model, sigma);
-    fit_rigid(&m, &c, None).ok()
+    fit_layout(&m, &c, None, dorsal_of(found)).ok()
+}
+
+/// The fingers' own dorsal side (technical frame): the sum of their chain fits' dorsal
+/// normals.
+fn dorsal_of(found: &[FingerFit]) -> DVec3 {
+    found.iter().map(|f| f.report.fit.n).sum()
+}
+
+/// Distance of the dorsal pseudo-point of [`fit_layout`] from the centres' centroid, mm.
+const DORSAL_POINT_MM: f64 = 30.0;
+
+/// The rigid fit of the layout `m` on the centres `c` (weights `w`) that keeps the palm's
+/// dorsal side on the fingers' (`dorsal`). The centres lie nearly on an arc, which fixes
+/// the roll about it weakly: when the plain fit's normal is the palmar one (synthetic
+/// seed 304, issue #10: the thumb, placed with this frame, came out 23.75° off), the fit is
+/// redone with one more pair of points, the layout's centroid 30 mm along its +z and the
+/// centres' centroid as far along `dorsal`, weighted as all the centres together.
+fn fit_layout(
+    m: &[DVec3],
+    c: &[DVec3],
+    w: Option<&[f64]>,
+    dorsal: DVec3,
+) -> Result<RigidFit, handpose_kinematics::KinematicsError> {
+    let plain = fit_rigid(m, c, w)?;
+    if (plain.pose.rotation * DVec3::Z).dot(dorsal) >= 0.0 || dorsal.length() < 1e-9 {
+        return Ok(plain);
+    }
+    let weights: Vec<f64> = w.map_or_else(|| vec![1.0; m.len()], <[f64]>::to_vec);
+    let total: f64 = weights.iter().sum();
+    let centroid = |p: &[DVec3]| {
+        p.iter()
+            .zip(&weights)
+            .map(|(q, wi)| *q * *wi)
+            .sum::<DVec3>()
+            / total
+    };
+    let mut m2 = m.to_vec();
+    let mut c2 = c.to_vec();
+    let mut w2 = weights.clone();
+    m2.push(centroid(m) + DVec3::Z * DORSAL_POINT_MM);
+    c2.push(centroid(c) + dorsal.normalize() * DORSAL_POINT_MM);
+    w2.push(total);
+    fit_rigid(&m2, &c2, Some(&w2))
 }
 
 /// Scale of the Cauchy weights of [`palm_plane`]'s reweighted layout fit, mm: a fitted MCP
@@ -354,7 +397,7 @@ fn palm_plane(found: &[FingerFit], model: &HandModel, sigma: f64, full: &RigidFi
                 1.0 / (1.0 + r * r)
             })
             .collect();
-        match fit_rigid(&m, &c, Some(&w)) {
+        match fit_layout(&m, &c, Some(&w), dorsal_of(found)) {
             Ok(f) => fit = f,
             Err(_) => break,
         }
