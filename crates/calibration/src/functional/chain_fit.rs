@@ -511,6 +511,10 @@ pub(crate) fn fit_chain(
         sd[2] = FIXED_SD;
         sd[4] = PALM_ZERO_SD_DEG.to_radians();
         if opts.abduction_fixed {
+            // The anatomical zero: both zeros held (the base flexion's in the palm's plane;
+            // with the 3° prior the index's drifted by −0.4 to −3.5° on synthetic seeds
+            // 0–9, issue #10, session 7).
+            sd[4] = FIXED_SD;
             sd[5] = FIXED_SD;
         }
     }

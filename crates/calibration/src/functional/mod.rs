@@ -41,10 +41,11 @@ pub(crate) struct FitOptions {
     /// its frame (the abduction axis, the abduction zero) refit about it, its base fixed;
     /// the sequence's most extended posture does not move the zero.
     pub(crate) palm_zero: bool,
-    /// With [`FitOptions::palm_zero`]: the abduction zero stays at the initial geometry's
-    /// too (the anatomical zero, `palm::place::anatomical_zero`); otherwise the refit
-    /// moves it within the rotation prior (the data do not observe it: an offset of every
-    /// frame's abduction and a rotation about the dorsal normal give the same markers).
+    /// With [`FitOptions::palm_zero`]: the abduction zero and the base flexion's stay at the
+    /// initial geometry's (the anatomical zero, `palm::place::anatomical_zero`); otherwise
+    /// the refit moves the abduction zero within the rotation prior (the data do not
+    /// observe it: an offset of every frame's abduction and a rotation about the dorsal
+    /// normal give the same markers) and the base flexion's within its 3° prior.
     pub(crate) abduction_fixed: bool,
 }
 
