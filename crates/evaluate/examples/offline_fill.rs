@@ -10,8 +10,8 @@
 //!
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
-//! (`method=ridge|local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|auto`, `ridge=F`,
-//! `local=F`, `knots=N`, `cv=N`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, ...); each prints one line of means instead of the tables.
+//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|auto`, `ridge=F`,
+//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
 //! would reach), the mean of the method with the least estimated error per gap, and the 25
@@ -38,6 +38,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                     "ridge" => Some(Method::Ridge),
                     "ridge-frames" => Some(Method::RidgeFrames),
                     "local-ridge" => Some(Method::LocalRidge),
+                    "wide-local-ridge" => Some(Method::WideLocalRidge),
                     "ridge-blend" => Some(Method::RidgeBlend),
                     "pchip" => Some(Method::Pchip),
                     "ridge-digit" => Some(Method::RidgeDigit),
@@ -62,6 +63,9 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "rows" => p.max_rows = v.parse().map_err(|e| bad(&e))?,
             "combine" => p.combine = v.parse().map_err(|e| bad(&e))?,
             "power" => p.combine_power = v.parse().map_err(|e| bad(&e))?,
+            "wide" => p.wide_local_s = v.parse().map_err(|e| bad(&e))?,
+            "widemin" => p.wide_local_min_frames = v.parse().map_err(|e| bad(&e))?,
+            "cvgap" => p.cv_gap_s = v.parse().map_err(|e| bad(&e))?,
             "radius" => p.cv_radius_s = v.parse().map_err(|e| bad(&e))?,
             "everydigit" => p.every_fit_in_digit_frame = v.parse().map_err(|e| bad(&e))?,
             "passes" => p.passes = v.parse().map_err(|e| bad(&e))?,

@@ -15,7 +15,8 @@
 //!   the gap carried across it (the mean of an Ornstein–Uhlenbeck bridge between them,
 //!   [`FillParams::end_decay_s`]): the fill meets both observed ends.
 //! * [`Method::LocalRidge`]: the same regression fit on the frames near the gap, weighted by
-//!   a Gaussian of their time from it (the coupling of this stretch of the motion).
+//!   a Gaussian of their time from it (the coupling of this stretch of the motion), and
+//!   [`Method::WideLocalRidge`] with a wider Gaussian ([`FillParams::wide_local_s`]).
 //! * [`Method::RidgeBlend`]: their mean.
 //! * [`Method::Pchip`]: PCHIP of the marker's own hand-frame path through the seen frames
 //!   either side (palm markers, or digits with no predictor seen throughout the gap).
@@ -24,7 +25,9 @@
 //!   about the joint fitted to that marker's path), when that marker is seen throughout.
 //!
 //! Per gap, each method is tried on up to [`FillParams::cv_windows`] observed stretches of
-//! the same marker and length nearby (hidden one at a time, exactly as the gap is), and the
+//! the same marker and length nearby, at least [`FillParams::cv_gap_s`] from the gap
+//! (hidden one at a time, exactly as the gap is, with the gap's pattern of other missing
+//! markers, and the local fits weighted about the gap as the gap's own are), and the
 //! methods are mixed by the inverse square of their mean error there ([`Method::Weighted`];
 //! with [`FillParams::combine`] off the best one alone fills the gap); the mix's error there
 //! is the gap's [`FilledGap::estimated_error_mm`]. Then, [`FillParams::passes`] times over

@@ -22,6 +22,9 @@ pub enum Method {
     LocalRidge,
     /// The mean of [`Method::Ridge`] and [`Method::LocalRidge`].
     RidgeBlend,
+    /// [`Method::LocalRidge`] with a wider time weight ([`FillParams::wide_local_s`]): the
+    /// coupling of the minutes around the gap rather than of its seconds.
+    WideLocalRidge,
     /// [`Method::Ridge`] with the marker in its digit frame (the frame of its digit's
     /// phalanx marker turning about the joint fitted to that marker's path,
     /// [`crate::digit`]): the regression and the end matching see only the motion beyond
@@ -37,9 +40,10 @@ pub enum Method {
 impl Method {
     /// Every single method, in the order of preference when no stretch nearby tells them
     /// apart ([`Method::Weighted`] combines them).
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 8] = [
         Method::RidgeBlend,
         Method::LocalRidge,
+        Method::WideLocalRidge,
         Method::Ridge,
         Method::RidgeFrames,
         Method::RidgeDigit,
@@ -54,6 +58,7 @@ impl Method {
             Method::Ridge => "ridge",
             Method::RidgeFrames => "ridge-frames",
             Method::LocalRidge => "local-ridge",
+            Method::WideLocalRidge => "wide-local-ridge",
             Method::RidgeBlend => "ridge-blend",
             Method::RidgeDigit => "ridge-digit",
             Method::PchipDigit => "pchip-digit",
@@ -108,6 +113,11 @@ pub struct FillParams {
     /// The Gaussian's standard deviation is at least this many frames (at a low frame rate
     /// [`FillParams::local_s`] alone would leave too few rows).
     pub local_min_frames: f64,
+    /// Standard deviation of the Gaussian time weight of [`Method::WideLocalRidge`], s (0:
+    /// the method is not used).
+    pub wide_local_s: f64,
+    /// The wide Gaussian's standard deviation is at least this many frames.
+    pub wide_local_min_frames: f64,
     /// How the regression's residual at the gap's ends is carried across it.
     pub end_correction: EndCorrection,
     /// With [`EndCorrection::Linear`]: the residual's correlation time, s (0: none, the
@@ -129,6 +139,10 @@ pub struct FillParams {
     pub cv_windows: usize,
     /// How far from the gap the stretches are looked for, s.
     pub cv_radius_s: f64,
+    /// The stretches tried keep at least this far from the gap, s (a stretch right next to
+    /// it would be tried with the gap's own hole beside it, which the gap's fill does not
+    /// have).
+    pub cv_gap_s: f64,
     /// Without [`FillParams::method`]: combine the methods ([`Method::Weighted`]) rather
     /// than keep the best alone.
     pub combine: bool,
@@ -156,12 +170,15 @@ impl Default for FillParams {
             knots: 5,
             local_s: 0.5,
             local_min_frames: 0.0,
+            wide_local_s: 1.5,
+            wide_local_min_frames: 50.0,
             end_correction: EndCorrection::Linear,
             end_decay_s: 0.6,
             passes: 3,
             method: None,
             cv_windows: 4,
             cv_radius_s: 10.0,
+            cv_gap_s: 0.2,
             combine: true,
             combine_power: 2.0,
             quadratic: Quadratic::All,
@@ -190,6 +207,19 @@ impl FillParams {
             return Err(format!(
                 "the local fit's least width must be >= 0 frames, got {}",
                 self.local_min_frames
+            ));
+        }
+        let finite = |x: f64| x >= 0.0 && x.is_finite();
+        if !(finite(self.wide_local_s) && finite(self.wide_local_min_frames)) {
+            return Err(format!(
+                "the wide local fit's time scale must be finite and >= 0, got {} s, {} frames",
+                self.wide_local_s, self.wide_local_min_frames
+            ));
+        }
+        if !(self.cv_gap_s >= 0.0 && self.cv_gap_s.is_finite()) {
+            return Err(format!(
+                "the stretches' distance from the gap must be finite and >= 0 s, got {}",
+                self.cv_gap_s
             ));
         }
         if !(self.local_s > 0.0 && self.local_s.is_finite()) {

@@ -74,6 +74,13 @@ impl Gram {
         self.accumulate(x, -1.0);
     }
 
+    /// Removes a row added before with weight `w`.
+    pub fn remove_weighted(&mut self, x: &[f64], w: f64) {
+        assert_eq!(x.len(), self.dim, "row length");
+        self.rows = self.rows.saturating_sub(1);
+        self.accumulate(x, -w);
+    }
+
     /// Adds a row with weight `w > 0` (a weighted least-squares row).
     pub fn add_weighted(&mut self, x: &[f64], w: f64) {
         assert_eq!(x.len(), self.dim, "row length");
@@ -83,12 +90,13 @@ impl Gram {
 
     fn accumulate(&mut self, x: &[f64], w: f64) {
         self.weight += w;
-        for i in 0..self.dim {
-            self.sum[i] += w * x[i];
-            let wi = w * x[i];
-            let row = &mut self.outer[i * self.dim..(i + 1) * self.dim];
-            for j in i..self.dim {
-                row[j] += wi * x[j];
+        let dim = self.dim;
+        for (i, (s, &xi)) in self.sum.iter_mut().zip(x).enumerate() {
+            *s += w * xi;
+            let wi = w * xi;
+            let row = &mut self.outer[i * dim + i..(i + 1) * dim];
+            for (r, &xj) in row.iter_mut().zip(&x[i..]) {
+                *r += wi * xj;
             }
         }
     }

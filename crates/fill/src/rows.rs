@@ -387,6 +387,24 @@ impl<'a> HandRows<'a> {
         g
     }
 
+    /// `g` without the rows of `frames` at their weights (they must have trained it).
+    pub fn without_weighted(
+        &self,
+        d: &Design,
+        g: &Gram,
+        frames: impl IntoIterator<Item = (usize, f64)>,
+    ) -> Gram {
+        let mut g = g.clone();
+        let mut x = Vec::with_capacity(d.cols.len());
+        for (k, w) in frames {
+            if w > 0.0 && self.trains(d, k) {
+                self.row_into(d, k, &mut x);
+                g.remove_weighted(&x, w);
+            }
+        }
+        g
+    }
+
     /// The ridge fit of `d` from `g` with penalty `ridge_mm2` per unit of weight; `None`
     /// with fewer than `inputs + min_extra_rows` rows or a singular system.
     pub fn solve(

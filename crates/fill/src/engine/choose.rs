@@ -14,8 +14,9 @@ type Candidate = (Method, Vec<DVec3>, Vec<Vec<DVec3>>, f64);
 
 impl Filler<'_> {
     /// Observed stretches of `gap.len` frames of the gap's marker near it, with a seen
-    /// frame either side, the digits seen throughout the gap seen throughout each, not
-    /// touching the gap: nearest first, alternating sides.
+    /// frame either side, the digits seen throughout the gap seen throughout each, at least
+    /// [`FillParams::cv_gap_s`](crate::FillParams::cv_gap_s) from the gap: nearest first,
+    /// alternating sides.
     pub(super) fn cv_windows(&self, gap: &Gap) -> Vec<Range<usize>> {
         let want = self.params.cv_windows;
         let n = self.rows.len();
@@ -31,7 +32,11 @@ impl Filler<'_> {
                 && (a..b).all(|k| self.rows.mask(k) & inputs == inputs)
         };
         let mut out = Vec::new();
-        let (mut left, mut right) = (gap.start.checked_sub(gap.len + 1), Some(gap.end() + 1));
+        let sep = (self.params.cv_gap_s * self.rate_hz).round() as usize;
+        let (mut left, mut right) = (
+            gap.start.checked_sub(gap.len + 1 + sep),
+            Some(gap.end() + 1 + sep),
+        );
         let near = |a: usize| a + radius >= gap.start && a <= gap.end() + radius;
         while out.len() < want && (left.is_some() || right.is_some()) {
             if let Some(a) = left {
@@ -61,18 +66,20 @@ impl Filler<'_> {
         out
     }
 
-    /// `method`'s predictions of `windows` (hidden one at a time); `None` when it cannot
-    /// predict one of them.
+    /// `method`'s predictions of `windows` (hidden one at a time), the local fits weighted
+    /// about the gap `around` as the gap's own fill is; `None` when it cannot predict one
+    /// of them.
     pub(super) fn cv_predictions(
         &self,
         method: Method,
         marker: usize,
         windows: &[Range<usize>],
+        around: &Range<usize>,
         pattern: &[u128],
     ) -> Option<Vec<Vec<DVec3>>> {
         windows
             .iter()
-            .map(|w| self.predict(method, marker, w.clone(), pattern))
+            .map(|w| self.predict_near(method, marker, w.clone(), around, pattern))
             .collect()
     }
 
@@ -102,6 +109,7 @@ impl Filler<'_> {
     /// [`FillParams::combine`](crate::FillParams::combine) off). `None` when no method can
     /// predict it (the marker unseen on both sides).
     pub fn fill_gap(&self, gap: &Gap) -> Option<Prediction> {
+        self.local.borrow_mut().clear();
         let windows = if self.params.cv_windows > 0 {
             self.cv_windows(gap)
         } else {
@@ -154,7 +162,7 @@ impl Filler<'_> {
                 continue;
             };
             match (!windows.is_empty())
-                .then(|| self.cv_predictions(m, gap.marker, windows, &pattern))
+                .then(|| self.cv_predictions(m, gap.marker, windows, &gap.frames(), &pattern))
                 .flatten()
             {
                 Some(cv) => {

@@ -17,7 +17,7 @@ use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
 use crate::rows::{Design, HandRows};
 
-use regress::{Fit, GramCache};
+use regress::{Fit, GramCache, LocalCache};
 
 /// One gap's fill.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +39,8 @@ pub struct Filler<'a> {
     params: FillParams,
     /// Whole-file Gram matrices by (target digit, input mask, in the digit frame).
     grams: RefCell<GramCache>,
+    /// The local fits' Gram matrices about the gap being filled ([`regress::LocalCache`]).
+    local: RefCell<LocalCache>,
     /// The whole-file Gram matrix of every column over the frames with every digit marker
     /// seen, which the whole-file fits are cut from.
     full: OnceCell<Gram>,
@@ -75,6 +77,7 @@ impl<'a> Filler<'a> {
             rate_hz,
             params,
             grams: RefCell::new(HashMap::new()),
+            local: RefCell::new(HashMap::new()),
             full: OnceCell::new(),
             same_digit: Vec::new(),
         }
@@ -218,14 +221,36 @@ impl<'a> Filler<'a> {
         hidden: Range<usize>,
         pattern: &[u128],
     ) -> Option<Vec<DVec3>> {
+        self.predict_near(method, marker, hidden.clone(), &hidden, pattern)
+    }
+
+    /// [`Filler::predict`] with the local fits' time weights about `around` (the gap that
+    /// the stretch `hidden` is tried for) rather than about `hidden`: the stretch is
+    /// predicted by the fit the gap gets, less the stretch's own frames.
+    pub(super) fn predict_near(
+        &self,
+        method: Method,
+        marker: usize,
+        hidden: Range<usize>,
+        around: &Range<usize>,
+        pattern: &[u128],
+    ) -> Option<Vec<DVec3>> {
         let smooth = |p: Option<Vec<DVec3>>| p.map(|p| self.smooth(marker, &hidden, p));
         match method {
             Method::Pchip => self.pchip(marker, &hidden),
             Method::PchipDigit => self.pchip_digit(marker, &hidden),
-            Method::Ridge => smooth(self.ridge(marker, &hidden, pattern, Fit::WHOLE)),
-            Method::RidgeFrames => smooth(self.ridge(marker, &hidden, pattern, Fit::FRAMES)),
-            Method::LocalRidge => smooth(self.ridge(marker, &hidden, pattern, Fit::LOCAL)),
-            Method::RidgeDigit => smooth(self.ridge(marker, &hidden, pattern, Fit::DIGIT)),
+            Method::Ridge => smooth(self.ridge(marker, &hidden, around, pattern, Fit::WHOLE)),
+            Method::RidgeFrames => {
+                smooth(self.ridge(marker, &hidden, around, pattern, Fit::FRAMES))
+            }
+            Method::LocalRidge => smooth(self.ridge(marker, &hidden, around, pattern, Fit::LOCAL)),
+            Method::WideLocalRidge => {
+                if self.params.wide_local_s <= 0.0 {
+                    return None;
+                }
+                smooth(self.ridge(marker, &hidden, around, pattern, Fit::WIDE))
+            }
+            Method::RidgeDigit => smooth(self.ridge(marker, &hidden, around, pattern, Fit::DIGIT)),
             Method::Weighted => {
                 let g = Gap {
                     start: hidden.start,
@@ -235,8 +260,8 @@ impl<'a> Filler<'a> {
                 self.fill_gap(&g).map(|p| p.positions)
             }
             Method::RidgeBlend => {
-                let a = self.ridge(marker, &hidden, pattern, Fit::WHOLE)?;
-                let b = self.ridge(marker, &hidden, pattern, Fit::LOCAL)?;
+                let a = self.ridge(marker, &hidden, around, pattern, Fit::WHOLE)?;
+                let b = self.ridge(marker, &hidden, around, pattern, Fit::LOCAL)?;
                 Some(a.iter().zip(&b).map(|(a, b)| (*a + *b) * 0.5).collect())
             }
         }

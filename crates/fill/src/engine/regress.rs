@@ -16,11 +16,19 @@ use crate::rows::Design;
 /// design.
 pub(super) type GramCache = HashMap<(usize, u128, bool), Option<(Design, Gram)>>;
 
+/// The local fits' Gram matrices about a gap (cleared per gap), by (target digit, input
+/// mask, in the digit frame, wide, the gap's first and end frame), with their design: the
+/// gap's stretches tried remove their own rows from them.
+pub(super) type LocalCache =
+    HashMap<(usize, u128, bool, bool, usize, usize), Option<(Design, Gram)>>;
+
 /// Which regression: trained on the whole file or near the gap, one predictor set for the
 /// gap or one per frame, the target in the back-of-hand or its digit frame.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Fit {
     local: bool,
+    /// With `local`: the wide time weight ([`FillParams::wide_local_s`](crate::FillParams::wide_local_s)).
+    wide: bool,
     per_frame: bool,
     digit: bool,
 }
@@ -28,6 +36,7 @@ pub(super) struct Fit {
 impl Fit {
     pub(super) const WHOLE: Fit = Fit {
         local: false,
+        wide: false,
         per_frame: false,
         digit: false,
     };
@@ -37,6 +46,11 @@ impl Fit {
     };
     pub(super) const LOCAL: Fit = Fit {
         local: true,
+        ..Fit::WHOLE
+    };
+    pub(super) const WIDE: Fit = Fit {
+        local: true,
+        wide: true,
         ..Fit::WHOLE
     };
     pub(super) const DIGIT: Fit = Fit {
@@ -108,28 +122,57 @@ impl Filler<'_> {
 
     /// The fit of `target` on the digits of `mask`, trained on the whole file or (`local`)
     /// the frames near `hidden`, never on `hidden` itself.
+    /// The Gaussian time weight of frame `k` outside `around`, standard deviation `sigma`
+    /// frames.
+    fn local_weight(k: usize, around: &Range<usize>, sigma: f64) -> f64 {
+        let dist = if k < around.start {
+            around.start - k
+        } else {
+            k + 1 - around.end
+        } as f64;
+        (-0.5 * (dist / sigma).powi(2)).exp()
+    }
+
+    /// The fit of `target` on the digits of `mask`, trained on the whole file or (`local`)
+    /// the frames near `around` (the gap; `hidden` itself or a stretch tried for it), never
+    /// on `hidden`.
     fn fit_for(
         &self,
         target: usize,
         mask: u128,
         hidden: &Range<usize>,
+        around: &Range<usize>,
         fit: Fit,
     ) -> Option<(Design, RidgeFit)> {
         let (d, gram) = if fit.local {
-            let d = self.design(target, mask, fit.digit)?;
-            let sigma = (self.params.local_s * self.rate_hz).max(self.params.local_min_frames);
+            let p = &self.params;
+            let sigma = if fit.wide {
+                (p.wide_local_s * self.rate_hz).max(p.wide_local_min_frames)
+            } else {
+                (p.local_s * self.rate_hz).max(p.local_min_frames)
+            };
             let reach = (3.0 * sigma).ceil() as usize;
-            let lo = hidden.start.saturating_sub(reach);
-            let hi = (hidden.end + reach).min(self.rows.len());
-            let weights = (lo..hi).filter(|k| !hidden.contains(k)).map(|k| {
-                let dist = if k < hidden.start {
-                    hidden.start - k
-                } else {
-                    k + 1 - hidden.end
-                } as f64;
-                (k, (-0.5 * (dist / sigma).powi(2)).exp())
-            });
-            let g = self.rows.gram(&d, weights);
+            let span =
+                around.start.saturating_sub(reach)..(around.end + reach).min(self.rows.len());
+            let (d, g) = self
+                .local
+                .borrow_mut()
+                .entry((target, mask, fit.digit, fit.wide, around.start, around.end))
+                .or_insert_with(|| {
+                    let d = self.design(target, mask, fit.digit)?;
+                    let weights = span
+                        .clone()
+                        .filter(|k| !around.contains(k))
+                        .map(|k| (k, Self::local_weight(k, around, sigma)));
+                    let g = self.rows.gram(&d, weights);
+                    Some((d, g))
+                })
+                .clone()?;
+            let own = hidden
+                .clone()
+                .filter(|k| span.contains(k) && !around.contains(k))
+                .map(|k| (k, Self::local_weight(k, around, sigma)));
+            let g = self.rows.without_weighted(&d, &g, own);
             (d, g)
         } else {
             let (d, g) = self.whole_file((target, mask, fit.digit))?;
@@ -155,6 +198,7 @@ impl Filler<'_> {
         &self,
         marker: usize,
         hidden: &Range<usize>,
+        around: &Range<usize>,
         pattern: &[u128],
         how: Fit,
     ) -> Option<Vec<DVec3>> {
@@ -177,7 +221,7 @@ impl Filler<'_> {
             let i = match by_mask.iter().position(|e| e.0 == mask) {
                 Some(i) => i,
                 None => {
-                    let (d, fit) = self.fit_for(target, mask, hidden, how)?;
+                    let (d, fit) = self.fit_for(target, mask, hidden, around, how)?;
                     let c = self.correction(marker, &d, &fit, &left, &right)?;
                     by_mask.push((mask, d, fit, c));
                     by_mask.len() - 1
