@@ -16,8 +16,12 @@
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
 //! would reach), the mean of the method with the least estimated error per gap, and the 25
 //! gaps with the most error (frames × mean) with every method's error / estimate: how much
-//! of the error a better choice among the methods could remove.
+//! of the error a better choice among the methods could remove; and how much of the mix's
+//! error lies in gaps whose truth holds a one-frame step of the recording (the distance
+//! between the marker and its digit's other marker jumping by more than 1.5 mm from one
+//! frame to the next).
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use handpose_evaluate::{
@@ -25,6 +29,7 @@ use handpose_evaluate::{
 };
 use handpose_fill::{EndCorrection, Quadratic};
 use handpose_kinematics::MarkerSet;
+use handpose_markers::MarkerSequence;
 
 fn variant(spec: &str) -> Result<FillParams, String> {
     let mut p = FillParams::default();
@@ -142,7 +147,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if args.len() > 3 {
         for spec in &args[3..] {
             if spec == "oracle" {
-                oracle(&run)?;
+                oracle(&run, &steps(&seq, &set))?;
                 continue;
             }
             let p = variant(spec)?;
@@ -301,8 +306,34 @@ type Run<'a> = &'a dyn Fn(&FillParams, usize, bool) -> Result<Vec<OfflineEvaluat
 /// One gap's fill by one method: marker, first frame, length, error, estimated error (mm).
 type GapRow = (String, usize, usize, f64, f64);
 
-/// The `oracle` variant (see the crate documentation).
-fn oracle(run: Run<'_>) -> Result<(), String> {
+/// The least one-frame change of the distance between a digit's two markers that counts as
+/// a step of the recording itself, mm.
+const STEP_MM: f64 = 1.5;
+
+/// Per marker name, the frames `k` at which the distance between the marker and the other
+/// marker of its digit changed by more than [`STEP_MM`] from frame `k − 1` (both seen in
+/// both): a one-frame step in the recorded positions (a reconstruction jump, not a
+/// motion: the distance follows one joint's flexion), which a gap's truth then contains.
+fn steps(seq: &MarkerSequence, set: &MarkerSet) -> HashMap<String, Vec<usize>> {
+    let (_, samples) = handpose_fill::set_samples(seq, set);
+    let digit = handpose_fill::digit_numbers(set);
+    let mut out = HashMap::new();
+    for (m, d) in digit.iter().enumerate() {
+        let Some(other) = d.and_then(|d| (0..digit.len()).find(|&o| o != m && digit[o] == Some(d)))
+        else {
+            continue;
+        };
+        let dist = |k: usize| Some((samples[k][m]? - samples[k][other]?).length());
+        let frames: Vec<usize> = (1..samples.len())
+            .filter(|&k| matches!((dist(k - 1), dist(k)), (Some(a), Some(b)) if (b - a).abs() > STEP_MM))
+            .collect();
+        out.insert(set.markers[m].name.clone(), frames);
+    }
+    out
+}
+
+/// The `oracle` variant (see the crate documentation); `steps` from [`steps`].
+fn oracle(run: Run<'_>, steps: &HashMap<String, Vec<usize>>) -> Result<(), String> {
     let mut methods: Vec<Option<Method>> = vec![None];
     methods.extend(Method::ALL.iter().map(|&m| Some(m)));
     // Per method (None: the default mix), per gap of the 10 seeds: (marker, start, len,
@@ -364,6 +395,28 @@ fn oracle(run: Run<'_>) -> Result<(), String> {
         "100 Hz best single method per gap (oracle): mean {:.4} mm; the least estimated error per gap: {:.4} mm",
         best / frames,
         picked / frames
+    );
+    // The gaps whose truth has a step of the recording in it or at its end.
+    let stepped = |g: &GapRow| {
+        steps
+            .get(&g.0)
+            .is_some_and(|f| f.iter().any(|&k| k >= g.1 && k <= g.1 + g.2))
+    };
+    let (mut n_in, mut frames_in, mut err_in, mut err_all) = (0, 0.0, 0.0, 0.0);
+    for g in &per[0] {
+        err_all += g.3 * g.2 as f64;
+        if stepped(g) {
+            n_in += 1;
+            frames_in += g.2 as f64;
+            err_in += g.3 * g.2 as f64;
+        }
+    }
+    println!(
+        "{n_in} of {} gaps hold a one-frame step > {STEP_MM} mm of the recorded distance between the marker and its digit's other marker (in the gap or at its end): {:.0} % of the mix's error; the mix there {:.3} mm, on the other gaps {:.3} mm",
+        per[0].len(),
+        100.0 * err_in / err_all.max(1e-12),
+        err_in / frames_in.max(1.0),
+        (err_all - err_in) / (frames - frames_in).max(1.0)
     );
     let mut order: Vec<usize> = (0..per[0].len()).collect();
     let cost = |j: usize| per[0][j].3 * per[0][j].2 as f64;
