@@ -241,5 +241,25 @@ mod tests {
         }
         let c = twice.fit(&[0, 1], &[2], 0.1, 5).unwrap().predict(&x)[0];
         assert_abs_diff_eq!(a, c, epsilon = 1e-9);
+        // Weighted rows removed at their weights: the same as never added (rows, weight, fit).
+        let w = |k: usize| 0.2 + (k as f64 * 0.3).cos().abs();
+        let mut most = Gram::new(3);
+        for k in 0..60 {
+            most.add_weighted(&row(k), w(k));
+        }
+        for k in 10..20 {
+            most.remove_weighted(&row(k), w(k));
+        }
+        let mut rest = Gram::new(3);
+        for k in (0..60).filter(|k| !(10..20).contains(k)) {
+            rest.add_weighted(&row(k), w(k));
+        }
+        assert_eq!(most.rows(), rest.rows());
+        assert_abs_diff_eq!(most.weight, rest.weight, epsilon = 1e-9);
+        let (p, q) = (
+            most.fit(&[0, 1], &[2], 0.1, 5).unwrap().predict(&x)[0],
+            rest.fit(&[0, 1], &[2], 0.1, 5).unwrap().predict(&x)[0],
+        );
+        assert_abs_diff_eq!(p, q, epsilon = 1e-9);
     }
 }

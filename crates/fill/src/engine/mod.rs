@@ -358,6 +358,58 @@ mod tests {
     }
 
     #[test]
+    fn a_stretch_is_predicted_by_the_gaps_local_fit_less_the_stretch() {
+        // Marker 4's coupling to marker 3 changes along the file (its drift is quadratic in
+        // time), so a local fit depends on where its weights are centred.
+        let mut s = recording(1500);
+        for (k, f) in s.iter_mut().enumerate() {
+            let t = k as f64 * 0.01;
+            f[4] = f[4].map(|p| p + DVec3::Y * 0.5 * t * t);
+        }
+        let gap = 700..720;
+        for f in &mut s[gap.clone()] {
+            f[4] = None;
+        }
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let pattern = vec![u128::MAX; 20];
+        let stretch = 760..780;
+        for m in [Method::LocalRidge, Method::WideLocalRidge] {
+            let near = f
+                .predict_near(m, 4, stretch.clone(), &gap, &pattern)
+                .unwrap();
+            // The gap's own fill is the same whether its fits were cached or not.
+            let once = f.predict_near(m, 4, gap.clone(), &gap, &pattern).unwrap();
+            let fresh = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+            assert_eq!(once, fresh.predict(m, 4, gap.clone(), &pattern).unwrap());
+            // The stretch about the gap is not the stretch about itself (the weights moved),
+            // and both meet the stretch's observed ends closely.
+            let own = f.predict(m, 4, stretch.clone(), &pattern).unwrap();
+            let moved = near
+                .iter()
+                .zip(&own)
+                .map(|(a, b)| (*a - *b).length())
+                .fold(0.0, f64::max);
+            assert!(moved > 1e-9, "{m:?}: the stretch's fit did not move");
+            for p in [&near, &own] {
+                let end = (p[19] - s[779][4].unwrap()).length();
+                assert!(end < 0.05, "{m:?}: {end} mm from the stretch's end");
+            }
+            // Less the stretch: the same as a file in which the stretch was never seen.
+            let mut without = s.clone();
+            for f in &mut without[stretch.clone()] {
+                f[4] = None;
+            }
+            let g = Filler::new(&without, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+            let never = g
+                .predict_near(m, 4, stretch.clone(), &gap, &pattern)
+                .unwrap();
+            for (a, b) in near.iter().zip(&never) {
+                assert!((*a - *b).length() < 1e-6, "{m:?}: {a} against {b}");
+            }
+        }
+    }
+
+    #[test]
     fn a_second_pass_reads_the_first_passs_fills_of_the_other_markers() {
         // Marker 4's gap overlaps one of marker 3 (its only input): the first pass has no
         // input seen throughout, the second reads marker 3's fill and regresses.
