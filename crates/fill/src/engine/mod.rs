@@ -17,7 +17,7 @@ use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
 use crate::rows::{Design, HandRows};
 
-use regress::{Fit, GramCache};
+use regress::{Fit, GramCache, LocalCache};
 
 /// One gap's fill.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +39,8 @@ pub struct Filler<'a> {
     params: FillParams,
     /// Whole-file Gram matrices by (target digit, input mask, in the digit frame).
     grams: RefCell<GramCache>,
+    /// The local fits' Gram matrices about the gap being filled ([`regress::LocalCache`]).
+    local: RefCell<LocalCache>,
     /// The whole-file Gram matrix of every column over the frames with every digit marker
     /// seen, which the whole-file fits are cut from.
     full: OnceCell<Gram>,
@@ -75,6 +77,7 @@ impl<'a> Filler<'a> {
             rate_hz,
             params,
             grams: RefCell::new(HashMap::new()),
+            local: RefCell::new(HashMap::new()),
             full: OnceCell::new(),
             same_digit: Vec::new(),
         }
@@ -218,14 +221,36 @@ impl<'a> Filler<'a> {
         hidden: Range<usize>,
         pattern: &[u128],
     ) -> Option<Vec<DVec3>> {
+        self.predict_near(method, marker, hidden.clone(), &hidden, pattern)
+    }
+
+    /// [`Filler::predict`] with the local fits' time weights about `around` (the gap that
+    /// the stretch `hidden` is tried for) rather than about `hidden`: the stretch is
+    /// predicted by the fit the gap gets, less the stretch's own frames.
+    pub(super) fn predict_near(
+        &self,
+        method: Method,
+        marker: usize,
+        hidden: Range<usize>,
+        around: &Range<usize>,
+        pattern: &[u128],
+    ) -> Option<Vec<DVec3>> {
         let smooth = |p: Option<Vec<DVec3>>| p.map(|p| self.smooth(marker, &hidden, p));
         match method {
             Method::Pchip => self.pchip(marker, &hidden),
             Method::PchipDigit => self.pchip_digit(marker, &hidden),
-            Method::Ridge => smooth(self.ridge(marker, &hidden, pattern, Fit::WHOLE)),
-            Method::RidgeFrames => smooth(self.ridge(marker, &hidden, pattern, Fit::FRAMES)),
-            Method::LocalRidge => smooth(self.ridge(marker, &hidden, pattern, Fit::LOCAL)),
-            Method::RidgeDigit => smooth(self.ridge(marker, &hidden, pattern, Fit::DIGIT)),
+            Method::Ridge => smooth(self.ridge(marker, &hidden, around, pattern, Fit::WHOLE)),
+            Method::RidgeFrames => {
+                smooth(self.ridge(marker, &hidden, around, pattern, Fit::FRAMES))
+            }
+            Method::LocalRidge => smooth(self.ridge(marker, &hidden, around, pattern, Fit::LOCAL)),
+            Method::WideLocalRidge => {
+                if self.params.wide_local_s <= 0.0 {
+                    return None;
+                }
+                smooth(self.ridge(marker, &hidden, around, pattern, Fit::WIDE))
+            }
+            Method::RidgeDigit => smooth(self.ridge(marker, &hidden, around, pattern, Fit::DIGIT)),
             Method::Weighted => {
                 let g = Gap {
                     start: hidden.start,
@@ -235,8 +260,8 @@ impl<'a> Filler<'a> {
                 self.fill_gap(&g).map(|p| p.positions)
             }
             Method::RidgeBlend => {
-                let a = self.ridge(marker, &hidden, pattern, Fit::WHOLE)?;
-                let b = self.ridge(marker, &hidden, pattern, Fit::LOCAL)?;
+                let a = self.ridge(marker, &hidden, around, pattern, Fit::WHOLE)?;
+                let b = self.ridge(marker, &hidden, around, pattern, Fit::LOCAL)?;
                 Some(a.iter().zip(&b).map(|(a, b)| (*a + *b) * 0.5).collect())
             }
         }
@@ -330,6 +355,58 @@ mod tests {
         }
         let f = Filler::new(&blind, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
         assert!(f.fill_gap(&gap).is_none());
+    }
+
+    #[test]
+    fn a_stretch_is_predicted_by_the_gaps_local_fit_less_the_stretch() {
+        // Marker 4's coupling to marker 3 changes along the file (its drift is quadratic in
+        // time), so a local fit depends on where its weights are centred.
+        let mut s = recording(1500);
+        for (k, f) in s.iter_mut().enumerate() {
+            let t = k as f64 * 0.01;
+            f[4] = f[4].map(|p| p + DVec3::Y * 0.5 * t * t);
+        }
+        let gap = 700..720;
+        for f in &mut s[gap.clone()] {
+            f[4] = None;
+        }
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let pattern = vec![u128::MAX; 20];
+        let stretch = 760..780;
+        for m in [Method::LocalRidge, Method::WideLocalRidge] {
+            let near = f
+                .predict_near(m, 4, stretch.clone(), &gap, &pattern)
+                .unwrap();
+            // The gap's own fill is the same whether its fits were cached or not.
+            let once = f.predict_near(m, 4, gap.clone(), &gap, &pattern).unwrap();
+            let fresh = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+            assert_eq!(once, fresh.predict(m, 4, gap.clone(), &pattern).unwrap());
+            // The stretch about the gap is not the stretch about itself (the weights moved),
+            // and both meet the stretch's observed ends closely.
+            let own = f.predict(m, 4, stretch.clone(), &pattern).unwrap();
+            let moved = near
+                .iter()
+                .zip(&own)
+                .map(|(a, b)| (*a - *b).length())
+                .fold(0.0, f64::max);
+            assert!(moved > 1e-9, "{m:?}: the stretch's fit did not move");
+            for p in [&near, &own] {
+                let end = (p[19] - s[779][4].unwrap()).length();
+                assert!(end < 0.05, "{m:?}: {end} mm from the stretch's end");
+            }
+            // Less the stretch: the same as a file in which the stretch was never seen.
+            let mut without = s.clone();
+            for f in &mut without[stretch.clone()] {
+                f[4] = None;
+            }
+            let g = Filler::new(&without, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+            let never = g
+                .predict_near(m, 4, stretch.clone(), &gap, &pattern)
+                .unwrap();
+            for (a, b) in near.iter().zip(&never) {
+                assert!((*a - *b).length() < 1e-6, "{m:?}: {a} against {b}");
+            }
+        }
     }
 
     #[test]
