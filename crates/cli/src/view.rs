@@ -213,7 +213,7 @@ pub fn write_tracked(
     let markers = pipeline::marker_table(tracked);
     let fit: Vec<Option<f64>> = tracked.estimates.iter().map(|e| e.fit_error).collect();
     let others = other_points(seq, &markers.names, markers.frames.len());
-    let mut view = ViewInput::new(&title, &tracked.model, &joints, &markers)
+    let mut view = ViewInput::new(&title, tracked.hand.model(), &joints, &markers)
         .with_markerset(&tracked.markerset)
         .with_fit_error(&fit)
         .with_events(events);

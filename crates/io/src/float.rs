@@ -131,6 +131,69 @@ fn ryu_plain(v: f64, buf: &mut ryu::Buffer) -> Option<&str> {
     (odd_exponent(v) != k - 1).then_some(s)
 }
 
+/// The fastest path, for data with few decimals (a QTM export's `110.406`, a frame's time
+/// `0.03`): `|v| = m / 10⁶` exactly as the reader would parse that decimal, with
+/// `1e-4 ≤ |v| < 1e9`. Then the text is `m`'s digits with the point six places from the
+/// right and the trailing zeros dropped: below 1e9 an ulp of `v` is under 10⁻⁶, so no other
+/// decimal of six or fewer places reads back as `v`, and any shorter text that did would
+/// be one of them — this is the shortest text, the one `core::fmt` and ryu write, and
+/// there is no tie to break. Appends `-`, the integer part and, when the value is not
+/// whole, `.` and the fraction; returns whether it did (`false`: nothing appended).
+fn push_micro(buf: &mut String, v: f64) -> bool {
+    let a = v.abs();
+    if !(1e-4..1e9).contains(&a) {
+        return false;
+    }
+    let m = (a * 1e6).round();
+    // `m < 1e15 < 2^53` is exact, and the division rounds as parsing `m`e-6 does.
+    if m / 1e6 != a {
+        return false;
+    }
+    let m = m as u64;
+    let (int, mut frac) = (m / 1_000_000, (m % 1_000_000) as u32);
+    // 9 integer digits, the point and 6 fractional digits at most.
+    let mut out = [0u8; 17];
+    let mut n = 0;
+    if v < 0.0 {
+        out[n] = b'-';
+        n += 1;
+    }
+    n += write_u64(&mut out[n..], int);
+    if frac != 0 {
+        out[n] = b'.';
+        n += 1;
+        let mut places = 6;
+        while frac % 10 == 0 {
+            frac /= 10;
+            places -= 1;
+        }
+        for i in (0..places).rev() {
+            out[n + i] = b'0' + (frac % 10) as u8;
+            frac /= 10;
+        }
+        n += places;
+    }
+    buf.push_str(std::str::from_utf8(&out[..n]).unwrap_or(""));
+    true
+}
+
+/// Writes `x` (below 10⁹) in decimal at the start of `out` and returns how many bytes.
+fn write_u64(out: &mut [u8], mut x: u64) -> usize {
+    let mut tmp = [0u8; 20];
+    let mut i = tmp.len();
+    loop {
+        i -= 1;
+        tmp[i] = b'0' + (x % 10) as u8;
+        x /= 10;
+        if x == 0 {
+            break;
+        }
+    }
+    let len = tmp.len() - i;
+    out[..len].copy_from_slice(&tmp[i..]);
+    len
+}
+
 fn parse_exp(s: &[u8]) -> i32 {
     let (neg, s) = match s.first() {
         Some(b'-') => (true, &s[1..]),
@@ -180,6 +243,9 @@ pub(crate) fn push_display(buf: &mut String, v: f64) {
         });
         return;
     }
+    if push_micro(buf, v) {
+        return;
+    }
     if let Some(plain) = ryu_plain(v, &mut ryu::Buffer::new()) {
         buf.push_str(plain.strip_suffix(".0").unwrap_or(plain));
         return;
@@ -205,6 +271,12 @@ pub(crate) fn push_display(buf: &mut String, v: f64) {
 pub(crate) fn push_debug(buf: &mut String, v: f64) {
     if !v.is_finite() {
         push_display(buf, v);
+        return;
+    }
+    if push_micro(buf, v) {
+        if v.fract() == 0.0 {
+            buf.push_str(".0");
+        }
         return;
     }
     if let Some(plain) = ryu_plain(v, &mut ryu::Buffer::new()) {
@@ -333,6 +405,38 @@ mod tests {
     }
 
     #[test]
+    fn the_short_decimal_path_matches_core_fmt_at_its_edges() {
+        for v in [
+            1e-4f64,
+            1.5e-4,
+            0.000123,
+            0.001,
+            0.03,
+            0.1,
+            1.0,
+            100.0,
+            110.406,
+            161.39,
+            999_999_999.999_999,
+            999_999_999.0,
+            1e9,
+            123_456.000_001,
+            4_294_967_295.5,
+            0.099_999_999_999_999_99,
+        ] {
+            for w in [
+                v,
+                -v,
+                f64::from_bits(v.to_bits() + 1),
+                f64::from_bits(v.to_bits() - 1),
+            ] {
+                assert_eq!(display(w), format!("{w}"), "{w:e}");
+                assert_eq!(debug(w), format!("{w:?}"), "{w:e}");
+            }
+        }
+    }
+
+    #[test]
     fn exact_ties_match_core_fmt() {
         // Halfway between two 17-digit candidates: ryu alone would write ...946.2.
         let v = f64::from_bits(4_832_910_188_064_771_497); // 1262846880899946.25 exactly
@@ -366,6 +470,18 @@ mod tests {
         fn short_binary_fractions_match_core_fmt(n in 1u64..(1 << 53), j in 0i32..80) {
             let v = n as f64 / 2f64.powi(j);
             prop_assert_eq!(display(v), format!("{}", v));
+            prop_assert_eq!(debug(-v), format!("{:?}", -v));
+        }
+
+        /// Decimals of up to six places (the fast path of `push_micro`) and their
+        /// neighbours one ulp away, across its whole range and beyond.
+        #[test]
+        fn short_decimals_match_core_fmt(m in 0u64..2_000_000_000_000_000, d in 0i32..9, step in -1i64..=1) {
+            let v = m as f64 / 10f64.powi(d);
+            let v = f64::from_bits((v.to_bits() as i64 + step).max(0) as u64);
+            prop_assert_eq!(display(v), format!("{}", v));
+            prop_assert_eq!(display(-v), format!("{}", -v));
+            prop_assert_eq!(debug(v), format!("{:?}", v));
             prop_assert_eq!(debug(-v), format!("{:?}", -v));
         }
 

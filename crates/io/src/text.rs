@@ -59,6 +59,40 @@ pub(crate) fn number(field: &str, line: usize, column: usize) -> Result<f64, Par
     }
 }
 
+/// Parses a field as `str::parse::<f64>` does, quickly for the plain decimals of marker
+/// files (`-123.456`): with at most 15 digits the digits are an exact integer `m` below
+/// 2^53 and `10^k` is exact, so `m / 10^k` is the correctly rounded value that the parser
+/// gives. Anything else (exponents, `nan`, a sign `+`, more digits) goes to `str::parse`.
+pub(crate) fn parse_f64(t: &str) -> Result<f64, std::num::ParseFloatError> {
+    const POW10: [f64; 16] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+    ];
+    let b = t.as_bytes();
+    let (neg, digits) = match b.first() {
+        Some(b'-') => (true, &b[1..]),
+        _ => (false, b),
+    };
+    let mut m: u64 = 0;
+    let mut count = 0usize;
+    let mut frac: Option<usize> = None;
+    for (i, &c) in digits.iter().enumerate() {
+        match c {
+            b'0'..=b'9' if count < 15 => {
+                m = m * 10 + u64::from(c - b'0');
+                count += 1;
+            }
+            b'.' if frac.is_none() && i > 0 && i + 1 < digits.len() => frac = Some(i),
+            _ => return t.parse(),
+        }
+    }
+    if count == 0 {
+        return t.parse();
+    }
+    let k = frac.map_or(0, |i| digits.len() - i - 1);
+    let v = m as f64 / POW10[k];
+    Ok(if neg { -v } else { v })
+}
+
 /// A coordinate that may be missing: `Ok(None)` for NaN (or, with
 /// `empty_is_missing`, an empty field).
 fn coordinate(
@@ -71,7 +105,7 @@ fn coordinate(
     if empty_is_missing && t.is_empty() {
         return Ok(None);
     }
-    match t.parse::<f64>() {
+    match parse_f64(t) {
         Ok(v) if v.is_finite() => Ok(Some(v)),
         Ok(v) if v.is_nan() => Ok(None),
         Ok(_) => Err(ParseError::new(
@@ -226,4 +260,70 @@ pub(crate) fn check_time(
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_f64;
+    use proptest::prelude::*;
+
+    fn same(t: &str) {
+        let (a, b) = (parse_f64(t), t.parse::<f64>());
+        match (a, b) {
+            (Ok(a), Ok(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{t:?}"),
+            (Err(_), Err(_)) => {}
+            (a, b) => panic!("{t:?}: {a:?} vs {b:?}"),
+        }
+    }
+
+    #[test]
+    fn plain_and_odd_fields_parse_as_str_parse_does() {
+        for t in [
+            "0",
+            "-0",
+            "-0.000",
+            "110.406",
+            "161.390",
+            "-12.5",
+            "1.",
+            ".5",
+            "-.5",
+            ".",
+            "-",
+            "",
+            "+1.5",
+            "1e3",
+            "nan",
+            "NaN",
+            "inf",
+            "1.2.3",
+            "12a",
+            "0.000000000000001",
+            "123456789012345",
+            "1234567890123456",
+            "99999999999999.9",
+            "0.1",
+            "9007199254740993",
+            " 1.5",
+            "1,5",
+        ] {
+            same(t);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+
+        /// Decimals of every length around the 15-digit fast path, both signs.
+        #[test]
+        fn decimals_parse_as_str_parse_does(int in 0u64..10_000_000_000, frac in 0u64..10_000_000_000, places in 0usize..11, neg in any::<bool>()) {
+            let f = format!("{frac:010}");
+            let t = if places == 0 {
+                format!("{}{int}", if neg { "-" } else { "" })
+            } else {
+                format!("{}{int}.{}", if neg { "-" } else { "" }, &f[..places])
+            };
+            same(&t);
+        }
+    }
 }

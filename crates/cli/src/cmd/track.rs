@@ -138,25 +138,41 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     bar.set_message(name.clone());
     let mut last = 0usize;
     let mut warnings: Vec<String> = chosen.warning.into_iter().collect();
-    warnings.extend(pipeline::chirality_warning(
-        &seq,
-        &setup.model,
-        &set,
-        &setup.options.config,
-    ));
     for w in &warnings {
         crate::ui::warn(&format!("{}: {w}", input.display()));
     }
-    let tracked = pipeline::track(&seq, &setup.model, &set, &setup.options, &mut |k| {
-        if k - last >= 50 || k == seq.frame_count() {
-            bar.set_position(k as u64);
-            last = k;
-        }
+    // The handedness check tracks the first frames twice more: beside the run, not before
+    // it (as a rayon task: in a batch this runs on a rayon worker, which must not block).
+    let mut chirality = None;
+    let tracked = rayon::in_place_scope(|s| {
+        s.spawn(|_| {
+            chirality =
+                pipeline::chirality_warning(&seq, &setup.model, &set, &setup.options.config);
+        });
+        pipeline::track(&seq, &setup.model, &set, &setup.options, &mut |k| {
+            if k - last >= 50 || k == seq.frame_count() {
+                bar.set_position(k as u64);
+                last = k;
+            }
+        })
     });
     bar.finish_and_clear();
+    if let Some(w) = chirality {
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+        warnings.push(w);
+    }
     let mut tracked = tracked.map_err(|e| at(input, e))?;
     tracked.up_axis = Format::from_path(input).and_then(pipeline::up_axis_of);
-    let mut report = pipeline::report(&tracked, &seq);
+    // The report and the filled markers (under the file's own labels, with its own
+    // header) side by side.
+    let (mut report, filled) = rayon::join(
+        || pipeline::report(&tracked, &seq),
+        || {
+            pipeline::filled_sequence(&tracked, &seq)
+                .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
+        },
+    );
+    let filled = filled.map_err(|e| at(input, e))?;
     report.input = Some(input.display().to_string());
     report.model = Some(setup.model_path.display().to_string());
     report.timings.read_s = Some(read_s);
@@ -164,10 +180,6 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     report.warnings = file.warnings.clone();
     report.warnings.extend(warnings);
     warn_rejected(input, &mut report);
-    // The filled markers under the file's own labels, with its own header.
-    let filled = pipeline::filled_sequence(&tracked, &seq)
-        .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
-        .map_err(|e| at(input, e))?;
     let format = Format::from_path(input).unwrap_or(Format::Csv);
     pipeline::write_track_outputs(dir, &tracked, &mut report, &filled, &file.metadata, format)
         .map_err(|e| at(dir, e))?;

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use handpose_io::report_json::Report;
 use handpose_io::tables::{JointTable, MarkerEstimate as TableEstimate, MarkerTable};
 use handpose_io::{Format, Metadata};
-use handpose_kinematics::{DOF_NAMES, Hand, Posture};
+use handpose_kinematics::{DOF_NAMES, Posture};
 use handpose_markers::MarkerSequence;
 use handpose_tracking::{MarkerStatus, PoseEstimate};
 
@@ -160,21 +160,35 @@ pub fn write_track_outputs(
     format: Format,
 ) -> Result<Vec<PathBuf>, PipelineError> {
     let filled_name = format!("markers_filled.{}", format.extension());
+    let title = plot_title(report);
     handpose_io::atomic::write_dir_atomically(dir, |stage| {
-        let dropped = handpose_io::write_marker_file(
-            &stage.join(&filled_name),
-            filled,
-            metadata,
-            &handpose_io::c3d::WriteOptions::default(),
-        )?;
+        // The filled markers beside the other files; report.json last, with what the
+        // filled file's format could not hold.
+        let (dropped, written) = rayon::join(
+            || {
+                handpose_io::write_marker_file(
+                    &stage.join(&filled_name),
+                    filled,
+                    metadata,
+                    &handpose_io::c3d::WriteOptions::default(),
+                )
+            },
+            || write_files(stage, tracked, &title, None),
+        );
+        let dropped = dropped?;
+        written?;
         report
             .warnings
             .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
-        let mut names = write_track_files(stage, tracked, report)?;
+        handpose_io::report_json::write(&stage.join(REPORT), report)?;
+        let mut names: Vec<String> = TRACK_FILES.iter().map(|n| n.to_string()).collect();
         names.push(filled_name.clone());
         Ok(names)
     })
 }
+
+/// The name of the report in [`TRACK_FILES`].
+const REPORT: &str = "report.json";
 
 /// Writes the files of [`write_outputs`] into `dir` (each whole or not at all, but not the
 /// set of them: use [`handpose_io::atomic::write_dir_atomically`] for that) and returns their names.
@@ -183,36 +197,52 @@ pub fn write_track_files(
     tracked: &Tracked,
     report: &Report,
 ) -> Result<Vec<String>, PipelineError> {
-    // The outputs are independent: write them concurrently (the pictures dominate).
-    let hand = Hand::new(tracked.model.clone())?;
-    let postures: Vec<Posture> = tracked.estimates.iter().map(|e| e.posture).collect();
-    let title = match &report.input {
+    write_files(dir, tracked, &plot_title(report), Some(report))?;
+    Ok(TRACK_FILES.iter().map(|n| n.to_string()).collect())
+}
+
+/// The title of `fit_error.png`: the fit error of the report's input.
+fn plot_title(report: &Report) -> String {
+    match &report.input {
         Some(input) => format!("fit error e(j): {input}"),
         None => "fit error e(j)".to_string(),
-    };
-    let views = posture_views(&hand, tracked, &posture_frames(&tracked.estimates));
-    let names = TRACK_FILES;
+    }
+}
+
+/// Writes [`TRACK_FILES`] into `dir` concurrently, `report.json` only when `report` is
+/// given (`title`: the fit-error plot's).
+fn write_files(
+    dir: &Path,
+    tracked: &Tracked,
+    title: &str,
+    report: Option<&Report>,
+) -> Result<(), PipelineError> {
+    let hand = &tracked.hand;
+    let postures: Vec<Posture> = tracked.estimates.iter().map(|e| e.posture).collect();
+    let views = posture_views(hand, tracked, &posture_frames(&tracked.estimates));
     let write = |name: &str| -> Result<(), PipelineError> {
         let path = dir.join(name);
         match name {
             "joints.csv" => Ok(joint_table(tracked).write_file(&path)?),
             "joints.mot" => Ok(mot_table(tracked).write_file(&path)?),
             "markers.csv" => Ok(marker_table(tracked).write_file(&path)?),
-            "report.json" => Ok(handpose_io::report_json::write(&path, report)?),
+            REPORT => match report {
+                Some(r) => Ok(handpose_io::report_json::write(&path, r)?),
+                None => Ok(()),
+            },
             "pose.bvh" => Ok(handpose_io::bvh::write_bvh(
                 &path,
-                &hand,
+                hand,
                 &postures,
                 tracked.rate_hz,
             )?),
-            "fit_error.png" | "fit_error.svg" => fit_error_plot(&path, tracked, &title),
+            "fit_error.png" | "fit_error.svg" => fit_error_plot(&path, tracked, title),
             _ => handpose_plot::posture_views(&path, &views).map_err(PipelineError::from),
         }
     };
     use rayon::prelude::*;
     // Errors are reported in file order, whichever thread met them first.
-    let results: Vec<Result<(), PipelineError>> = names.par_iter().map(|n| write(n)).collect();
-    results.into_iter().collect::<Result<(), _>>()?;
-    let names: Vec<String> = names.iter().map(|n| n.to_string()).collect();
-    Ok(names)
+    let results: Vec<Result<(), PipelineError>> =
+        TRACK_FILES.par_iter().map(|n| write(n)).collect();
+    results.into_iter().collect::<Result<(), _>>()
 }

@@ -11,7 +11,7 @@ use handpose_kinematics::{Hand, HandModel, MarkerSet, Side};
 use handpose_markers::MarkerSequence;
 use handpose_tracking::{Event, MarkerStatus, PoseEstimate, TrackerParams, WristSource};
 
-use super::{TrackOptions, Tracked, track};
+use super::Tracked;
 
 /// `report.json`'s events of `est`: every re-identification, and each run of consecutive
 /// suspect frames of one marker as one interval.
@@ -93,21 +93,22 @@ pub fn chirality_warning(
 ) -> Option<String> {
     let n = seq.frame_count().min(CHIRALITY_FRAMES);
     let head = seq.slice(0..n).ok()?;
-    let opts = TrackOptions {
-        config: config.clone(),
-        ..TrackOptions::default()
-    };
+    // Only the fit error is compared: the estimates' own, without the rest of a report.
     let fit = |m: &HandModel| -> Option<f64> {
-        let t = track(&head, m, set, &opts, &mut |_| {}).ok()?;
-        let r = report(&t, &head);
-        r.fit_error.mean.is_finite().then_some(r.fit_error.mean)
+        let est =
+            handpose_tracking::track_labeled_with_progress(m, set, &head, config, &mut |_| {})
+                .ok()?;
+        let mean = fit_error_report(&est).mean;
+        mean.is_finite().then_some(mean)
     };
     let mut mirrored = model.clone();
     mirrored.side = match model.side {
         Side::Right => Side::Left,
         Side::Left => Side::Right,
     };
-    let (this, other) = (fit(model)?, fit(&mirrored)?);
+    // The two runs are independent: side by side.
+    let (this, other) = rayon::join(|| fit(model), || fit(&mirrored));
+    let (this, other) = (this?, other?);
     (other < 0.5 * this).then(|| {
         format!(
             "the markers fit a {} hand better than the model's {} hand (fit error e(j) {other:.4} vs {this:.4} over the first {n} frames): is this the other hand? (--hand {})",
@@ -122,8 +123,7 @@ pub fn chirality_warning(
 pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
     let est = &tracked.estimates;
     let set = &tracked.markerset;
-    let hand = Hand::new(tracked.model.clone()).ok();
-    let t = tally(est, set, hand.as_ref());
+    let t = tally(est, set, &tracked.hand);
     let identification = tracked
         .sources
         .as_ref()
@@ -143,7 +143,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             placement: Placement::Default,
         },
         warnings: Vec::new(),
-        hand: tracked.model.side,
+        hand: tracked.hand.model().side,
         mode: tracked.mode,
         unlabeled: tracked.sources.is_some(),
         frames,
@@ -212,13 +212,13 @@ struct Tally {
 }
 
 /// Counts marker states, residuals, events and wrist sources over the frames.
-fn tally(est: &[PoseEstimate], set: &MarkerSet, hand: Option<&Hand>) -> Tally {
+fn tally(est: &[PoseEstimate], set: &MarkerSet, hand: &Hand) -> Tally {
     let mut counts = [0usize; 3];
     let mut per_marker: Vec<([usize; 3], Vec<f64>)> = vec![([0; 3], Vec::new()); set.markers.len()];
     let (mut ghosts, mut reappeared, mut disappeared) = (0, 0, 0);
     let mut wrist = WristCounts::default();
     for e in est {
-        let model_markers = hand.map(|h| h.markers(&e.posture, set));
+        let model_markers = hand.markers(&e.posture, set);
         for (i, m) in e.markers.iter().enumerate() {
             let s = match m.status {
                 MarkerStatus::Observed => 0,
@@ -227,10 +227,8 @@ fn tally(est: &[PoseEstimate], set: &MarkerSet, hand: Option<&Hand>) -> Tally {
             };
             counts[s] += 1;
             per_marker[i].0[s] += 1;
-            if let (MarkerStatus::Observed, Some(p), Some(mm)) =
-                (m.status, m.position, model_markers.as_ref())
-            {
-                let d = mm[i] - handpose_kinematics::glam::DVec3::from_array(p);
+            if let (MarkerStatus::Observed, Some(p)) = (m.status, m.position) {
+                let d = model_markers[i] - handpose_kinematics::glam::DVec3::from_array(p);
                 per_marker[i].1.push(d.length());
             }
         }
@@ -376,7 +374,7 @@ mod tests {
             })
             .collect();
         let tracked = Tracked {
-            model: HandModel::average(Side::Right),
+            hand: Hand::new(HandModel::average(Side::Right)).unwrap(),
             markerset: MarkerSet::builtin("lien7").unwrap(),
             rate_hz: 10.0,
             estimates,

@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use handpose_kinematics::{HandModel, MarkerSet};
+use handpose_kinematics::{Hand, HandModel, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
 use handpose_tracking::{IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerParams};
 use rand::{RngExt, SeedableRng};
@@ -30,8 +30,9 @@ pub struct TrackOptions {
 /// The result of [`track`].
 #[derive(Debug, Clone)]
 pub struct Tracked {
-    /// The model tracked with.
-    pub model: HandModel,
+    /// The model tracked with, compiled for kinematics (its digit tables fitted once, for
+    /// the report and the outputs: [`Hand::model`] is the model).
+    pub hand: Hand,
     /// The marker set tracked with.
     pub markerset: MarkerSet,
     /// Frame rate, Hz.
@@ -126,21 +127,25 @@ pub fn track(
     }
     let columns = handpose_tracking::marker_columns(set, seq)?;
     let start = Instant::now();
-    let (estimates, sources) = if opts.unlabeled {
-        let (estimates, sources) = track_shuffled(seq, model, set, opts, &columns, progress)?;
-        (estimates, Some(sources))
+    let (estimates, sources, hand) = if opts.unlabeled {
+        let (estimates, sources, hand) = track_shuffled(seq, model, set, opts, &columns, progress)?;
+        (estimates, Some(sources), hand)
     } else {
-        let estimates = handpose_tracking::track_labeled_with_progress(
-            model,
-            set,
-            seq,
-            &opts.config,
-            progress,
-        )?;
-        (estimates, None)
+        // The tracker compiles its own hand; the report and the outputs need one too:
+        // compiled as a rayon task while this thread tracks (fitting the digit tables of a
+        // calibrated model costs about as much as tracking a thousand frames). A task, not
+        // a thread: a rayon worker running `track` (a batch) then never blocks on it.
+        let mut hand = None;
+        let estimates = rayon::in_place_scope(|s| {
+            s.spawn(|_| hand = Some(Hand::new(model.clone())));
+            handpose_tracking::track_labeled_with_progress(model, set, seq, &opts.config, progress)
+        })?;
+        // (Always set: the scope returns when its task has.)
+        let hand = hand.unwrap_or_else(|| Hand::new(model.clone()))?;
+        (estimates, None, hand)
     };
     Ok(Tracked {
-        model: model.clone(),
+        hand,
         markerset: set.clone(),
         rate_hz: seq.rate_hz(),
         estimates,
@@ -153,8 +158,13 @@ pub fn track(
     })
 }
 
+/// What [`track_shuffled`] returns: the estimates, per frame the source column of each
+/// point, and the tracker's compiled hand.
+type Shuffled = (Vec<PoseEstimate>, Vec<Vec<usize>>, Hand);
+
 /// The unlabeled path of [`track`]: frame 0 labeled, every later frame its points shuffled
-/// (seeded from the tracker's seed); with, per frame, the source column of each point.
+/// (seeded from the tracker's seed); with, per frame, the source column of each point, and
+/// the tracker's compiled hand.
 fn track_shuffled(
     seq: &MarkerSequence,
     model: &HandModel,
@@ -162,7 +172,7 @@ fn track_shuffled(
     opts: &TrackOptions,
     columns: &[Option<usize>],
     progress: &mut dyn FnMut(usize),
-) -> Result<(Vec<PoseEstimate>, Vec<Vec<usize>>), PipelineError> {
+) -> Result<Shuffled, PipelineError> {
     let n = seq.frame_count();
     let mut tracker = Tracker::new(model.clone(), set.clone(), opts.config.clone())?;
     let mut estimates = Vec::with_capacity(n);
@@ -188,7 +198,7 @@ fn track_shuffled(
         estimates.push(est);
         progress(k + 1);
     }
-    Ok((estimates, sources))
+    Ok((estimates, sources, tracker.hand().clone()))
 }
 
 /// [`track`] with [`TrackOptions::offline`]: fills the gaps from both sides, tracks the

@@ -41,29 +41,38 @@ impl JointTable {
     /// Writes the table as CSV (validating first, so nothing is written on error).
     pub fn write(&self, w: &mut dyn Write) -> Result<(), WriteError> {
         self.validate()?;
-        let mut wtr = csv::WriterBuilder::new()
-            .terminator(csv::Terminator::Any(b'\n'))
-            .from_writer(w);
-        let mut header = vec!["frame", "time_s"];
-        header.extend(self.names.iter().map(String::as_str));
-        wtr.write_record(&header).map_err(csv_write_err)?;
-        let mut cells: Vec<String> = vec![String::new(); self.names.len() + 2];
+        // The header as the csv crate writes it (names quoted when they need it); the rows
+        // are numbers only, which never need quotes: laid out directly.
+        let mut head = Vec::new();
+        {
+            let mut wtr = csv::WriterBuilder::new()
+                .terminator(csv::Terminator::Any(b'\n'))
+                .from_writer(&mut head);
+            let mut header = vec!["frame", "time_s"];
+            header.extend(self.names.iter().map(String::as_str));
+            wtr.write_record(&header).map_err(csv_write_err)?;
+            wtr.flush()?;
+        }
+        w.write_all(&head)?;
+        let mut buf = String::with_capacity(1 << 17);
         for (f, row) in self.rows.iter().enumerate() {
-            cells[0] = f.to_string();
-            cells[1].clear();
+            let _ = std::fmt::Write::write_fmt(&mut buf, format_args!("{f},"));
             // Floats always as floats (`0.0`, not `0`): pandas and others type the column
             // from its text (issue #9).
-            crate::float::push_debug(&mut cells[1], f as f64 / self.rate_hz);
-            for (c, v) in row.iter().enumerate() {
-                let cell = &mut cells[c + 2];
-                cell.clear();
+            crate::float::push_debug(&mut buf, f as f64 / self.rate_hz);
+            for v in row {
+                buf.push(',');
                 if !v.is_nan() {
-                    crate::float::push_debug(cell, *v);
+                    crate::float::push_debug(&mut buf, *v);
                 }
             }
-            wtr.write_record(&cells).map_err(csv_write_err)?;
+            buf.push('\n');
+            if buf.len() >= 1 << 16 {
+                w.write_all(buf.as_bytes())?;
+                buf.clear();
+            }
         }
-        wtr.flush()?;
+        w.write_all(buf.as_bytes())?;
         Ok(())
     }
 

@@ -115,36 +115,63 @@ impl MarkerTable {
     /// Writes the table as CSV (validating first).
     pub fn write(&self, w: &mut dyn Write) -> Result<(), WriteError> {
         self.validate()?;
-        let mut wtr = csv::WriterBuilder::new()
-            .terminator(csv::Terminator::Any(b'\n'))
-            .from_writer(w);
-        wtr.write_record(MARKERS_HEADER).map_err(csv_write_err)?;
-        let mut t_buf = String::new();
-        let mut c = [String::new(), String::new(), String::new()];
+        // The header and each marker name as the csv crate writes them (quoted when they
+        // need it); the numbers and statuses never need quotes, so the rows are laid out
+        // directly, with every name's field made once rather than once per row.
+        let mut head = Vec::new();
+        let mut names = Vec::with_capacity(self.names.len());
+        {
+            let mut wtr = csv::WriterBuilder::new()
+                .terminator(csv::Terminator::Any(b'\n'))
+                .from_writer(&mut head);
+            wtr.write_record(MARKERS_HEADER).map_err(csv_write_err)?;
+            wtr.flush()?;
+        }
+        for name in &self.names {
+            let mut field = Vec::new();
+            {
+                let mut wtr = csv::WriterBuilder::new()
+                    .terminator(csv::Terminator::Any(b'\n'))
+                    .from_writer(&mut field);
+                // A second field so that an empty name is written as one of several.
+                wtr.write_record([name.as_str(), ""])
+                    .map_err(csv_write_err)?;
+                wtr.flush()?;
+            }
+            // `<name field>,\n`
+            field.truncate(field.len().saturating_sub(2));
+            names.push(String::from_utf8(field).map_err(std::io::Error::other)?);
+        }
+        w.write_all(&head)?;
+        let mut buf = String::with_capacity(1 << 17);
+        let mut lead = String::new();
         for (f, row) in self.frames.iter().enumerate() {
-            let f_buf = f.to_string();
-            t_buf.clear();
-            text::push_f64(&mut t_buf, f as f64 / self.rate_hz);
-            for (name, e) in self.names.iter().zip(row) {
-                for (k, cell) in c.iter_mut().enumerate() {
-                    cell.clear();
-                    if let Some(p) = e.position() {
-                        text::push_f64(cell, p[k]);
+            lead.clear();
+            let _ = std::fmt::Write::write_fmt(&mut lead, format_args!("{f},"));
+            text::push_f64(&mut lead, f as f64 / self.rate_hz);
+            lead.push(',');
+            for (name, e) in names.iter().zip(row) {
+                buf.push_str(&lead);
+                buf.push_str(name);
+                match e.position() {
+                    Some(p) => {
+                        for v in p {
+                            buf.push(',');
+                            text::push_f64(&mut buf, v);
+                        }
                     }
+                    None => buf.push_str(",,,"),
                 }
-                wtr.write_record([
-                    f_buf.as_str(),
-                    t_buf.as_str(),
-                    name.as_str(),
-                    c[0].as_str(),
-                    c[1].as_str(),
-                    c[2].as_str(),
-                    e.status().as_str(),
-                ])
-                .map_err(csv_write_err)?;
+                buf.push(',');
+                buf.push_str(e.status().as_str());
+                buf.push('\n');
+            }
+            if buf.len() >= 1 << 16 {
+                w.write_all(buf.as_bytes())?;
+                buf.clear();
             }
         }
-        wtr.flush()?;
+        w.write_all(buf.as_bytes())?;
         Ok(())
     }
 

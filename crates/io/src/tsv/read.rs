@@ -34,9 +34,12 @@ pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, Pars
     let width = 3 * head.names.len();
     let mut columns = read_column_header(&mut lines, &head.names)?;
     // Older exports' gap code (`0 0 0`) only where the data rows never say `nan`.
+    // (A line without an `n` has no `nan`: most lines are skipped without splitting.)
     let zero_is_missing = !lines.clone().any(|(_, line)| {
-        line.split('\t')
-            .any(|f| f.trim().eq_ignore_ascii_case("nan"))
+        line.as_bytes().iter().any(|&b| b == b'n' || b == b'N')
+            && line
+                .split('\t')
+                .any(|f| f.trim().eq_ignore_ascii_case("nan"))
     });
     let mut rows = Rows {
         samples: Vec::with_capacity(
