@@ -104,9 +104,12 @@
 //! 5. **Palm frame**: the hand's scale `h` is the fingers' phalanx scales pooled by their
 //!    precisions; the average hand's MCP centres scaled by `h` are fit rigidly onto the
 //!    fitted ones, which places the anatomical palm frame (origin at the wrist, +y toward
-//!    the middle MCP, +z dorsal). The wrist is not observed: the wrist–MCP segments are the
-//!    average hand's at scale `h`, reported **from prior**. The palm markers are re-placed
-//!    in this frame ([`Calibration::markerset`]).
+//!    the middle MCP, +z dorsal, on the fingers' own dorsal side). The wrist is not
+//!    observed: the wrist–MCP segments are the average hand's at scale `h`, reported
+//!    **from prior**. The palm markers are re-placed in this frame
+//!    ([`Calibration::markerset`]). Each finger's base-flexion zero is turned into the
+//!    palm's plane; its abduction zero is the average hand's where the data show the
+//!    layout holds, else the sequence's open hand ([`Calibration::zero`], docs/model.md).
 //! 6. **Thumb**: the average thumb placed at scale `h` starts the same chain fit; its
 //!    metacarpal lies below its markers (the link marker is on the proximal phalanx) and
 //!    stays at scale `h` (from prior); its phalanges scale together, free, with the same

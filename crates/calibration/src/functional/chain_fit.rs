@@ -63,7 +63,7 @@ fn prior_sd(init: &ChainFit, opts: FitOptions) -> [f64; NP] {
     } else {
         FIXED_SD
     };
-    [
+    let mut sd = [
         b,
         b,
         b,
@@ -76,7 +76,23 @@ fn prior_sd(init: &ChainFit, opts: FitOptions) -> [f64; NP] {
         FIXED_SD,
         MARKER_ALONG_SD_MM,
         FIXED_SD,
-    ]
+    ];
+    if opts.palm_zero {
+        // The base about the placement's (its distance from the wrist, segment 1, stays);
+        // the rotation about the flexion axis (the zero) within PALM_ZERO_SD of the palm's.
+        sd[0] = FIXED_SD;
+        sd[1] = FIXED_SD;
+        sd[2] = FIXED_SD;
+        sd[4] = PALM_ZERO_SD_DEG.to_radians();
+        if opts.abduction_fixed {
+            // The anatomical zero: both zeros held (the base flexion's in the palm's plane;
+            // with the 3° prior the index's drifted by −0.4 to −3.5° on synthetic seeds
+            // 0–9, issue #10, session 7).
+            sd[4] = FIXED_SD;
+            sd[5] = FIXED_SD;
+        }
+    }
+    sd
 }
 
 /// The chain and link marker at a parameter plus and minus its difference step.
@@ -449,6 +465,20 @@ fn zero_base_flexion(fit: &mut ChainFit, theta: &[[f64; 3]]) -> f64 {
     }
 }
 
+/// The fraction of the frames' angles `theta` (base flexion shifted by `zero`) whose
+/// abduction or base flexion lies within [`NEAR_LIMIT_DEG`] of `chain`'s limits or beyond
+/// ([`FitReport::at_limit_fraction`]).
+fn at_limit_fraction(chain: &DigitChain, theta: &[[f64; 3]], zero: f64) -> f64 {
+    let lim = chain.limits();
+    let near = NEAR_LIMIT_DEG.to_radians();
+    let out = |v: f64, r: Interval| v <= r.min + near || v >= r.max - near;
+    let n = theta
+        .iter()
+        .filter(|t| out(t[0], lim.abd) || out(t[1] - zero, lim.base))
+        .count();
+    n as f64 / theta.len().max(1) as f64
+}
+
 /// How far below the average hand's lower limits the fit lets the thumb's CMC flexion and
 /// a finger's middle (PIP) flexion go, degrees. The average thumb's CMC zero is not this
 /// subject's (its placement is the average's with the hand), and a glove's extended finger
@@ -502,22 +532,7 @@ pub(crate) fn fit_chain(
     // The pull toward the initial geometry: a deviation of one prior standard deviation
     // costs as much as one squared millimetre in each of `M_EFF` frames (the frames'
     // residuals are far from independent: a recording has a few grasps).
-    let mut sd = prior_sd(init, opts);
-    if opts.palm_zero {
-        // The base about the placement's (its distance from the wrist, segment 1, stays);
-        // the rotation about the flexion axis (the zero) within PALM_ZERO_SD of the palm's.
-        sd[0] = FIXED_SD;
-        sd[1] = FIXED_SD;
-        sd[2] = FIXED_SD;
-        sd[4] = PALM_ZERO_SD_DEG.to_radians();
-        if opts.abduction_fixed {
-            // The anatomical zero: both zeros held (the base flexion's in the palm's plane;
-            // with the 3° prior the index's drifted by −0.4 to −3.5° on synthetic seeds
-            // 0–9, issue #10, session 7).
-            sd[4] = FIXED_SD;
-            sd[5] = FIXED_SD;
-        }
-    }
+    let sd = prior_sd(init, opts);
     let free: [bool; NP] = std::array::from_fn(|j| sd[j] > FIXED_SD);
     let weight: [f64; NP] = std::array::from_fn(|j| {
         if free[j] {
@@ -569,18 +584,9 @@ pub(crate) fn fit_chain(
         v.sort_by(f64::total_cmp);
         v[((LOW_QUANTILE * m as f64) as usize).min(m - 1)]
     };
-    let lim = c.limits();
-    let near = NEAR_LIMIT_DEG.to_radians();
-    let at_limit = theta
-        .iter()
-        .filter(|t| {
-            let out = |v: f64, r: Interval| v <= r.min + near || v >= r.max - near;
-            out(t[0], lim.abd) || out(t[1] - zero, lim.base)
-        })
-        .count();
     Some(FitReport {
         observed_low: (low(1, zero), low(2, 0.0)),
-        at_limit_fraction: at_limit as f64 / m as f64,
+        at_limit_fraction: at_limit_fraction(&c, &theta, zero),
         fit,
         cost_per_frame: data_cost / m as f64,
         link_mean_mm: link_sum / m as f64,

@@ -13,6 +13,7 @@ mod phalanges;
 mod place;
 mod thumb;
 mod write;
+mod zero;
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, Digits, HandModel, MarkerSet};
