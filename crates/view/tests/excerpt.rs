@@ -38,7 +38,7 @@ fn through_files(t: &pipeline::Tracked) -> (JointTable, MarkerTable) {
 fn recomputed_fit_error_is_the_trackers() {
     let t = tracked();
     let (joints, markers) = through_files(&t);
-    let hand = Hand::new(t.model.clone()).unwrap();
+    let hand = Hand::new(t.hand.model().clone()).unwrap();
     let fit = fit_errors(&hand, &t.markerset, &postures(&joints).unwrap(), &markers);
     assert_eq!(fit.len(), t.estimates.len());
     let mut compared = 0;
@@ -62,7 +62,8 @@ fn recomputed_fit_error_is_the_trackers() {
 fn embedded_markers_are_markers_csv_and_the_page_is_small() {
     let t = tracked();
     let (joints, markers) = through_files(&t);
-    let input = ViewInput::new("excerpt", &t.model, &joints, &markers).with_markerset(&t.markerset);
+    let input =
+        ViewInput::new("excerpt", t.hand.model(), &joints, &markers).with_markerset(&t.markerset);
     let v: serde_json::Value = serde_json::from_str(&payload_json(&input).unwrap()).unwrap();
     let n = markers.frames.len();
     let m = markers.names.len();
