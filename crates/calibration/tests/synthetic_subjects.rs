@@ -6,36 +6,47 @@
 //! true model's) are measured by `examples/synthetic_subjects.rs` and not met (see
 //! docs/results.md).
 
-use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_calibration::{Calibration, CalibrationParams, calibrate};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_synth::{Motion, SynthParams, generate, realistic_scales, subject};
+
+/// Subject `seed` (drawn like real people), its 10 s grasp at 100 Hz with 0.3 mm noise, and
+/// the calibration of the average hand to it.
+fn grasp_subject(
+    average: &HandModel,
+    set: &MarkerSet,
+    seed: u64,
+) -> (HandModel, handpose_synth::Synthetic, Calibration) {
+    let truth = subject(average, &realistic_scales(seed)).unwrap();
+    let rec = generate(
+        &truth,
+        set,
+        &SynthParams {
+            seed,
+            frames: 1000,
+            rate_hz: 100.0,
+            motion: Motion::Grasp,
+            noise_mm: 0.3,
+            ..SynthParams::default()
+        },
+    )
+    .unwrap();
+    let cal = calibrate(
+        &rec.labeled,
+        average,
+        set,
+        &CalibrationParams::default().validate().unwrap(),
+    )
+    .unwrap();
+    (truth, rec, cal)
+}
 
 #[test]
 fn glove13_phalanges_are_within_one_percent() {
     let average = HandModel::average_right();
     let set = MarkerSet::builtin("glove13").unwrap();
     for seed in 100..110 {
-        let truth = subject(&average, &realistic_scales(seed)).unwrap();
-        let rec = generate(
-            &truth,
-            &set,
-            &SynthParams {
-                seed,
-                frames: 1000,
-                rate_hz: 100.0,
-                motion: Motion::Grasp,
-                noise_mm: 0.3,
-                ..SynthParams::default()
-            },
-        )
-        .unwrap();
-        let cal = calibrate(
-            &rec.labeled,
-            &average,
-            &set,
-            &CalibrationParams::default().validate().unwrap(),
-        )
-        .unwrap();
+        let (truth, _, cal) = grasp_subject(&average, &set, seed);
         for d in Digit::ALL {
             let (a, b) = (
                 cal.model.segment_lengths_mm(d).1,
@@ -67,27 +78,7 @@ fn glove13_anatomical_abduction_zero_where_the_layout_holds() {
     let average = HandModel::average_right();
     let set = MarkerSet::builtin("glove13").unwrap();
     for seed in 100..105 {
-        let truth = subject(&average, &realistic_scales(seed)).unwrap();
-        let rec = generate(
-            &truth,
-            &set,
-            &SynthParams {
-                seed,
-                frames: 1000,
-                rate_hz: 100.0,
-                motion: Motion::Grasp,
-                noise_mm: 0.3,
-                ..SynthParams::default()
-            },
-        )
-        .unwrap();
-        let cal = calibrate(
-            &rec.labeled,
-            &average,
-            &set,
-            &CalibrationParams::default().validate().unwrap(),
-        )
-        .unwrap();
+        let (_, rec, cal) = grasp_subject(&average, &set, seed);
         let config = TrackerParams {
             fit_link_markers: true,
             ..TrackerParams::default()
