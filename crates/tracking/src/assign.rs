@@ -188,6 +188,9 @@ impl Hungarian {
         }
         let cols = m + n;
         self.fill(n, m, cost, gate, occluded_cost, ghost_cost);
+        if self.row_minima(n, m, out) {
+            return;
+        }
         if !self.augment(n, cols) {
             return;
         }
@@ -231,6 +234,56 @@ impl Hungarian {
                 *r = occ;
             }
         }
+    }
+
+    /// The assignment when it is each row's own minimum of `self.a` (after [`Hungarian::fill`]):
+    /// when every row's smallest entry (a real column, or its dummy ones) is below all its
+    /// others by more than `1e-9` of the largest finite entry and no two rows' smallest
+    /// entries are the same real column, that is the one assignment of least total (any
+    /// other has a row above its minimum), so the augmenting passes would return it: into
+    /// `out`, `true`. Otherwise `out` is left unassigned and `false`. (The usual unlabeled
+    /// frame: every marker nearest to its own point.)
+    fn row_minima(&mut self, n: usize, m: usize, out: &mut [Option<usize>]) -> bool {
+        let cols = m + n;
+        self.used.clear();
+        self.used.resize(m, false);
+        let mut largest = 0.0f64;
+        let mut gap = f64::INFINITY;
+        let mut unique = true;
+        for (i, row) in self.a.chunks_exact(cols).enumerate().take(n) {
+            // The dummy columns are all the row's occlusion cost: one candidate.
+            let mut best = row[m];
+            let mut second = f64::INFINITY;
+            let mut column = None;
+            for (j, &x) in row[..m].iter().enumerate() {
+                if x < best {
+                    second = best;
+                    best = x;
+                    column = Some(j);
+                } else if x < second {
+                    second = x;
+                }
+                if x.is_finite() {
+                    largest = largest.max(x.abs());
+                }
+            }
+            largest = largest.max(row[m].abs());
+            gap = gap.min(second - best);
+            if let Some(j) = column {
+                if self.used[j] {
+                    unique = false;
+                    break;
+                }
+                self.used[j] = true;
+            }
+            out[i] = column;
+        }
+        // (`gap` is NaN-free: every entry is finite or +∞ and the dummy finite.)
+        if unique && gap > 1e-9 * largest.max(1.0) {
+            return true;
+        }
+        out.iter_mut().for_each(|o| *o = None);
+        false
     }
 
     /// The shortest-augmenting-path passes over `self.a` (`n` rows, `cols` columns): the
@@ -305,6 +358,69 @@ impl Hungarian {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [`Hungarian::solve`] by the augmenting passes alone (no shortcut).
+    fn augmented(costs: &[Vec<f64>], gate: f64, occluded: f64, ghost: f64) -> Vec<Option<usize>> {
+        let (n, m) = (costs.len(), costs[0].len());
+        let mut h = Hungarian::default();
+        h.fill(n, m, |i, j| costs[i][j], gate, |_| occluded, ghost);
+        let mut out = vec![None; n];
+        assert!(h.augment(n, m + n));
+        for j in 1..=m {
+            if h.p[j] > 0 {
+                out[h.p[j] - 1] = Some(j - 1);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn row_minima_shortcut_agrees_with_the_augmenting_passes() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut shortcut = 0;
+        for case in 0..4000 {
+            let n = rng.random_range(1..8);
+            let m = rng.random_range(1..10);
+            // Mostly a point near each marker (the shortcut's case), sometimes conflicts,
+            // ties (integer costs) and forbidden pairs.
+            let costs: Vec<Vec<f64>> = (0..n)
+                .map(|i| {
+                    (0..m)
+                        .map(|j| {
+                            let c = if case % 3 == 0 {
+                                rng.random_range(0..6) as f64
+                            } else if i == j {
+                                rng.random_range(0.0..3.0)
+                            } else {
+                                rng.random_range(2.0..40.0)
+                            };
+                            if rng.random_range(0..10) == 0 {
+                                f64::INFINITY
+                            } else {
+                                c
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            let (gate, occ, ghost) = (30.0, rng.random_range(1.0..20.0), 10.0);
+            let mut h = Hungarian::default();
+            h.fill(n, m, |i, j| costs[i][j], gate, |_| occ, ghost);
+            let mut fast = vec![None; n];
+            if h.row_minima(n, m, &mut fast) {
+                shortcut += 1;
+                assert_eq!(fast, augmented(&costs, gate, occ, ghost), "{costs:?}");
+            } else {
+                assert!(fast.iter().all(Option::is_none));
+            }
+            assert_eq!(
+                optimal_with(&costs, gate, occ, ghost),
+                augmented(&costs, gate, occ, ghost)
+            );
+        }
+        assert!(shortcut > 1000, "shortcut taken {shortcut} times");
+    }
 
     #[test]
     fn greedy_and_optimal_differ_on_the_classic_case() {

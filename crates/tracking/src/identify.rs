@@ -131,13 +131,20 @@ fn fill_costs(
     costs.clear();
     costs.resize(c.len() * m, f64::INFINITY);
     let gate = cfg.gate_mm;
+    // Squared distances above this have their distance above the gate (however it
+    // rounds): those pairs are skipped without the square root.
+    let far = (gate * (1.0 + 1e-9)).powi(2);
     let scale = cfg.coherence_scale_mm;
     let weights = cfg.coherence_weights;
     for (i, t) in st.markers.iter().enumerate() {
         let path = (t.valid >= 2).then_some((t.world[0], t.world[1]));
         for (j, p) in points.iter().enumerate() {
             let p = DVec3::from_array(*p);
-            let d = (p - pred_world[i]).length();
+            let d2 = (p - pred_world[i]).length_squared();
+            if d2 > far {
+                continue;
+            }
+            let d = d2.sqrt();
             if d > gate {
                 continue;
             }
