@@ -35,6 +35,7 @@ mod model_file;
 mod outputs;
 mod plots;
 mod report;
+mod rows;
 mod track;
 
 pub use handpose_io::markerset::{base_label, matching_markers, strip_prefixes};
@@ -48,12 +49,14 @@ pub use model_file::{
     write_calibration_files,
 };
 pub use outputs::{
-    TRACK_FILES, filled_sequence, joint_table, marker_table, mot_table, posture_frames,
-    write_outputs, write_track_files, write_track_outputs,
+    TRACK_FILES, TrackOutputs, filled_sequence, joint_table, marker_table, mot_table,
+    posture_frames, write_outputs, write_track_files, write_track_outputs,
+    write_track_outputs_with,
 };
 pub use plots::{calibration_plot, fit_error_plot, posture_views};
-pub use report::{chirality_warning, report};
-pub use track::{TrackOptions, Tracked, track, up_axis_of};
+pub use report::{chirality_warning, chirality_warning_compiled, report};
+pub use rows::{RenderedRows, RowStream};
+pub use track::{TrackOptions, Tracked, track, track_compiled, up_axis_of};
 
 /// Everything the pipeline can refuse. Messages are one line, lowercase, and say what was
 /// wrong; [`PipelineError::path`] tells whether the message already names the file.

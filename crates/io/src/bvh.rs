@@ -272,22 +272,43 @@ pub fn to_bvh_string(
     postures: &[Posture],
     rate_hz: f64,
 ) -> Result<String, WriteError> {
+    let mut s = bvh_header(hand, postures.len(), rate_hz)?;
+    s.reserve(postures.len() * CHANNEL_COUNT * 20);
+    push_motion(&mut s, hand, 0, postures)?;
+    Ok(s)
+}
+
+/// The BVH text of [`to_bvh_string`] up to its first `MOTION` line, for `frames` frames at
+/// `rate_hz`: it and the [`push_motion`] lines of consecutive parts of the postures are
+/// [`to_bvh_string`]'s text.
+pub fn bvh_header(hand: &Hand, frames: usize, rate_hz: f64) -> Result<String, WriteError> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(WriteError::BadRate(rate_hz));
     }
-    for (i, p) in postures.iter().enumerate() {
-        check_posture(i, p)?;
-    }
     let mut s = hierarchy(hand);
-    s.reserve(postures.len() * CHANNEL_COUNT * 20 + 64);
-    let _ = writeln!(s, "MOTION\nFrames: {}", postures.len());
+    s.reserve(64);
+    let _ = writeln!(s, "MOTION\nFrames: {frames}");
     s.push_str("Frame Time: ");
     push_num(&mut s, 1.0 / rate_hz);
     s.push('\n');
-    for p in postures {
-        motion_line(&mut s, hand, p);
-    }
     Ok(s)
+}
+
+/// Appends the `MOTION` lines of `postures` (frames `first_frame..`, for the errors) to
+/// `s`, checking them all first (nothing appended on error).
+pub fn push_motion(
+    s: &mut String,
+    hand: &Hand,
+    first_frame: usize,
+    postures: &[Posture],
+) -> Result<(), WriteError> {
+    for (i, p) in (first_frame..).zip(postures) {
+        check_posture(i, p)?;
+    }
+    for p in postures {
+        motion_line(s, hand, p);
+    }
+    Ok(())
 }
 
 /// Writes a BVH file whole or not at all (see [`to_bvh_string`]).

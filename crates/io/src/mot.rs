@@ -72,19 +72,34 @@ impl MotTable {
     /// Writes the table (validating first, so nothing is written on error).
     pub fn write(&self, w: &mut dyn Write) -> Result<(), WriteError> {
         self.validate()?;
-        let mut s = String::with_capacity(64 + self.rows.len() * (self.names.len() + 1) * 12);
-        s.push_str(&format!(
+        self.write_header(self.rows.len(), w)?;
+        self.write_rows(w)
+    }
+
+    /// Writes the header of [`MotTable::write`]'s text for a table of `rows` rows (up to
+    /// and with the `time` line of column names).
+    pub fn write_header(&self, rows: usize, w: &mut dyn Write) -> Result<(), WriteError> {
+        let mut s = format!(
             "{}\nversion=1\nnRows={}\nnColumns={}\ninDegrees={}\nendheader\ntime",
             self.name,
-            self.rows.len(),
+            rows,
             self.names.len() + 1,
             if self.in_degrees { "yes" } else { "no" }
-        ));
+        );
         for n in &self.names {
             s.push('\t');
             s.push_str(n);
         }
         s.push('\n');
+        w.write_all(s.as_bytes())?;
+        Ok(())
+    }
+
+    /// Writes the rows of [`MotTable::write`]'s text (not validated): the header (of the
+    /// whole table's row count) and the rows of consecutive parts of a table are the whole
+    /// table's text.
+    pub fn write_rows(&self, w: &mut dyn Write) -> Result<(), WriteError> {
+        let mut s = String::with_capacity(self.rows.len() * (self.names.len() + 1) * 12);
         for (t, row) in self.times.iter().zip(&self.rows) {
             push_float(&mut s, *t);
             for v in row {

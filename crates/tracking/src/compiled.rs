@@ -51,7 +51,16 @@ impl Compiled {
         config: TrackerConfig,
     ) -> Result<Compiled, TrackingError> {
         markerset.validate()?;
-        let hand = Hand::new(model)?;
+        Compiled::with_hand(Hand::new(model)?, markerset, config)
+    }
+
+    /// [`Compiled::new`] with the hand already compiled (the same model's `Hand`).
+    pub(crate) fn with_hand(
+        hand: Hand,
+        markerset: MarkerSet,
+        config: TrackerConfig,
+    ) -> Result<Compiled, TrackingError> {
+        markerset.validate()?;
         let palm = markerset.palm_markers();
         if palm.len() < 2 {
             return Err(TrackingError::MarkerSet {

@@ -94,6 +94,24 @@ impl Tracker {
         })
     }
 
+    /// [`Tracker::new`] with the model already compiled ([`Hand::new`] of it): the same
+    /// tracker, without fitting the model's digit tables again.
+    ///
+    /// # Errors
+    /// As [`Tracker::new`] (but for the model's own errors, which `Hand::new` gave).
+    pub fn with_hand(
+        hand: Hand,
+        markerset: MarkerSet,
+        params: TrackerParams,
+    ) -> Result<Tracker, TrackingError> {
+        Ok(Tracker {
+            compiled: Compiled::with_hand(hand, markerset, params.validate()?)?,
+            state: None,
+            input: Input::default(),
+            scratch: Scratch::default(),
+        })
+    }
+
     /// The compiled hand.
     pub fn hand(&self) -> &Hand {
         &self.compiled.hand

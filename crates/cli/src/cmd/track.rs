@@ -5,10 +5,10 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail};
 use handpose::io::Format;
-use handpose::kinematics::{HandModel, MarkerSet};
+use handpose::kinematics::{Hand, HandModel, MarkerSet};
 use handpose::markers::LengthUnit;
-use handpose::pipeline::{self, Report, TrackOptions};
-use handpose::tracking::{Assignment, IkMode, TrackerParams};
+use handpose::pipeline::{self, PipelineError, Report, TrackOptions};
+use handpose::tracking::{Assignment, IkMode, TrackerParams, TrackingError};
 use rayon::prelude::*;
 
 use crate::ui::{Ui, usage};
@@ -120,7 +120,12 @@ fn warn_rejected(input: &Path, report: &mut Report) {
 fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
     check_outputs(input, dir, setup)?;
     let t0 = Instant::now();
-    let file = load_file(input, setup.units)?;
+    // The model compiled (its digit tables fitted, ≈ 20 ms) while the file is read.
+    let (file, hand) = rayon::join(
+        || load_file(input, setup.units),
+        || Hand::new(setup.model.clone()),
+    );
+    let file = file?;
     let seq = pipeline::strip_prefixes(&file.sequence);
     let read_s = t0.elapsed().as_secs_f64();
     let chosen = pipeline::choose_track_markerset(
@@ -143,19 +148,33 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     }
     // The handedness check tracks the first frames twice more: beside the run, not before
     // it (as a rayon task: in a batch this runs on a rayon worker, which must not block).
+    let hand = hand.map_err(|e| at(input, PipelineError::from(TrackingError::from(e))))?;
+    // The text files' rows are rendered as the frames are tracked (rayon tasks too).
     let mut chirality = None;
+    let names = set.markers.iter().map(|m| m.name.clone()).collect();
+    let rows = pipeline::RowStream::new(&hand, names, seq.rate_hz());
     let tracked = rayon::in_place_scope(|s| {
         s.spawn(|_| {
             chirality =
-                pipeline::chirality_warning(&seq, &setup.model, &set, &setup.options.config);
+                pipeline::chirality_warning_compiled(&seq, &hand, &set, &setup.options.config);
         });
-        pipeline::track(&seq, &setup.model, &set, &setup.options, &mut |k| {
-            if k - last >= 50 || k == seq.frame_count() {
-                bar.set_position(k as u64);
-                last = k;
-            }
-        })
+        let tracked =
+            pipeline::track_compiled(&seq, &hand, &set, &setup.options, &mut |k, done| {
+                if k - last >= 50 || k == seq.frame_count() {
+                    bar.set_position(k as u64);
+                    last = k;
+                }
+                rows.offer(s, done);
+            });
+        if let Ok(t) = &tracked {
+            rows.finish(s, &t.estimates);
+        }
+        tracked
     });
+    let rows = tracked
+        .as_ref()
+        .ok()
+        .and_then(|t| rows.into_rows(t.estimates.len()));
     bar.finish_and_clear();
     if let Some(w) = chirality {
         crate::ui::warn(&format!("{}: {w}", input.display()));
@@ -163,25 +182,31 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     }
     let mut tracked = tracked.map_err(|e| at(input, e))?;
     tracked.up_axis = Format::from_path(input).and_then(pipeline::up_axis_of);
-    // The report and the filled markers (under the file's own labels, with its own
-    // header) side by side.
-    let (mut report, filled) = rayon::join(
-        || pipeline::report(&tracked, &seq),
-        || {
-            pipeline::filled_sequence(&tracked, &seq)
-                .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
-        },
-    );
-    let filled = filled.map_err(|e| at(input, e))?;
-    report.input = Some(input.display().to_string());
-    report.model = Some(setup.model_path.display().to_string());
-    report.timings.read_s = Some(read_s);
-    report.markerset = chosen.choice;
-    report.warnings = file.warnings.clone();
-    report.warnings.extend(warnings);
-    warn_rejected(input, &mut report);
-    let format = Format::from_path(input).unwrap_or(Format::Csv);
-    pipeline::write_track_outputs(dir, &tracked, &mut report, &filled, &file.metadata, format)
+    // The filled markers under the file's own labels, with its own header.
+    let filled = pipeline::filled_sequence(&tracked, &seq)
+        .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
+        .map_err(|e| at(input, e))?;
+    let input_name = input.display().to_string();
+    let outputs = pipeline::TrackOutputs {
+        filled: &filled,
+        metadata: &file.metadata,
+        format: Format::from_path(input).unwrap_or(Format::Csv),
+        rows: rows.as_ref(),
+        input: Some(&input_name),
+    };
+    // The report is made while the files are written (report.json last).
+    let make_report = || {
+        let mut report = pipeline::report(&tracked, &seq);
+        report.input = Some(input_name.clone());
+        report.model = Some(setup.model_path.display().to_string());
+        report.timings.read_s = Some(read_s);
+        report.markerset = chosen.choice;
+        report.warnings = file.warnings.clone();
+        report.warnings.extend(warnings);
+        warn_rejected(input, &mut report);
+        report
+    };
+    let (_, report) = pipeline::write_track_outputs_with(dir, &tracked, &outputs, make_report)
         .map_err(|e| at(dir, e))?;
     let c3d = handpose::io::c3d::WriteOptions::default();
     if let Some(out) = &setup.markers_out {

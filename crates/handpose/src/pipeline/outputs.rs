@@ -5,21 +5,26 @@ use std::path::{Path, PathBuf};
 
 use handpose_io::report_json::Report;
 use handpose_io::tables::{JointTable, MarkerEstimate as TableEstimate, MarkerTable};
-use handpose_io::{Format, Metadata};
+use handpose_io::{Format, IoError, Metadata, WriteError};
 use handpose_kinematics::{DOF_NAMES, Posture};
 use handpose_markers::MarkerSequence;
 use handpose_tracking::{MarkerStatus, PoseEstimate};
 
 use super::plots::{fit_error_plot, posture_views};
+use super::rows::RenderedRows;
 use super::{PipelineError, Tracked};
 
 /// The joint table (degrees, mm) of a run.
 pub fn joint_table(tracked: &Tracked) -> JointTable {
+    joint_table_of(&tracked.estimates, tracked.rate_hz)
+}
+
+/// The joint table of `estimates` at `rate_hz`.
+pub(super) fn joint_table_of(estimates: &[PoseEstimate], rate_hz: f64) -> JointTable {
     JointTable {
         names: DOF_NAMES.iter().map(|s| s.to_string()).collect(),
-        rate_hz: tracked.rate_hz,
-        rows: tracked
-            .estimates
+        rate_hz,
+        rows: estimates
             .iter()
             .map(|e| e.posture.to_dof_degrees().to_vec())
             .collect(),
@@ -30,15 +35,23 @@ pub fn joint_table(tracked: &Tracked) -> JointTable {
 /// model `handpose model --osim` writes, in degrees, the wrist translation in m and the
 /// wrist rotation as intrinsic X-Y-Z Euler angles ([`handpose_io::osim::coordinates`]).
 pub fn mot_table(tracked: &Tracked) -> handpose_io::mot::MotTable {
+    mot_table_of(&tracked.estimates, 0, tracked.rate_hz)
+}
+
+/// The `joints.mot` table of `estimates`, frames `first..` at `rate_hz`.
+pub(super) fn mot_table_of(
+    estimates: &[PoseEstimate],
+    first: usize,
+    rate_hz: f64,
+) -> handpose_io::mot::MotTable {
     handpose_io::mot::MotTable {
         name: "joints".into(),
         names: DOF_NAMES.iter().map(|s| s.to_string()).collect(),
         in_degrees: true,
-        times: (0..tracked.estimates.len())
-            .map(|k| k as f64 / tracked.rate_hz)
+        times: (first..first + estimates.len())
+            .map(|k| k as f64 / rate_hz)
             .collect(),
-        rows: tracked
-            .estimates
+        rows: estimates
             .iter()
             .map(|e| handpose_io::osim::coordinates(&e.posture).to_vec())
             .collect(),
@@ -67,16 +80,29 @@ pub fn filled_sequence(
 
 /// The marker table of a run.
 pub fn marker_table(tracked: &Tracked) -> MarkerTable {
+    marker_table_of(marker_names(tracked), &tracked.estimates, tracked.rate_hz)
+}
+
+/// The names of a run's markers (its set's).
+fn marker_names(tracked: &Tracked) -> Vec<String> {
+    tracked
+        .markerset
+        .markers
+        .iter()
+        .map(|m| m.name.clone())
+        .collect()
+}
+
+/// The marker table of `estimates` of the markers `names` at `rate_hz`.
+pub(super) fn marker_table_of(
+    names: Vec<String>,
+    estimates: &[PoseEstimate],
+    rate_hz: f64,
+) -> MarkerTable {
     MarkerTable {
-        names: tracked
-            .markerset
-            .markers
-            .iter()
-            .map(|m| m.name.clone())
-            .collect(),
-        rate_hz: tracked.rate_hz,
-        frames: tracked
-            .estimates
+        names,
+        rate_hz,
+        frames: estimates
             .iter()
             .map(|e| {
                 e.markers
@@ -159,32 +185,83 @@ pub fn write_track_outputs(
     metadata: &Metadata,
     format: Format,
 ) -> Result<Vec<PathBuf>, PipelineError> {
-    let filled_name = format!("markers_filled.{}", format.extension());
-    let title = plot_title(report);
-    handpose_io::atomic::write_dir_atomically(dir, |stage| {
-        // The filled markers beside the other files; report.json last, with what the
-        // filled file's format could not hold.
-        let (dropped, written) = rayon::join(
-            || {
-                handpose_io::write_marker_file(
-                    &stage.join(&filled_name),
-                    filled,
-                    metadata,
-                    &handpose_io::c3d::WriteOptions::default(),
+    let input = report.input.clone();
+    let outputs = TrackOutputs {
+        filled,
+        metadata,
+        format,
+        rows: None,
+        input: input.as_deref(),
+    };
+    let given = report.clone();
+    let (paths, written) = write_track_outputs_with(dir, tracked, &outputs, || given)?;
+    *report = written;
+    Ok(paths)
+}
+
+/// What [`write_track_outputs_with`] writes besides the run's own files.
+#[derive(Debug, Clone, Copy)]
+pub struct TrackOutputs<'a> {
+    /// The filled markers ([`filled_sequence`], under the input's labels).
+    pub filled: &'a MarkerSequence,
+    /// The input's metadata, for the filled file.
+    pub metadata: &'a Metadata,
+    /// The filled file's format.
+    pub format: Format,
+    /// The rows of the text files rendered already (of every frame of the run, by a
+    /// [`RowStream`](super::RowStream)); `None`: rendered here. The files are the same
+    /// either way.
+    pub rows: Option<&'a RenderedRows>,
+    /// The input, as `report.json`'s `input` will name it (the fit-error plot's title).
+    pub input: Option<&'a str>,
+}
+
+/// [`write_track_outputs`] with the report made by `report` while the other files are
+/// written (it is written last, with what the filled file's format could not hold added
+/// to its warnings). Returns the paths written and the report as written.
+pub fn write_track_outputs_with(
+    dir: &Path,
+    tracked: &Tracked,
+    outputs: &TrackOutputs,
+    report: impl FnOnce() -> Report + Send,
+) -> Result<(Vec<PathBuf>, Report), PipelineError> {
+    let filled_name = format!("markers_filled.{}", outputs.format.extension());
+    let title = title_of(outputs.input);
+    let mut written_report = None;
+    let paths =
+        handpose_io::atomic::write_dir_atomically(dir, |stage| -> Result<_, PipelineError> {
+            // The report, the filled markers and the other files side by side; report.json
+            // last, with what the filled file's format could not hold.
+            let (mut report, (dropped, written)) = rayon::join(report, || {
+                rayon::join(
+                    || {
+                        handpose_io::write_marker_file(
+                            &stage.join(&filled_name),
+                            outputs.filled,
+                            outputs.metadata,
+                            &handpose_io::c3d::WriteOptions::default(),
+                        )
+                    },
+                    || write_files(stage, tracked, &title, None, outputs.rows),
                 )
-            },
-            || write_files(stage, tracked, &title, None),
-        );
-        let dropped = dropped?;
-        written?;
-        report
-            .warnings
-            .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
-        handpose_io::report_json::write(&stage.join(REPORT), report)?;
-        let mut names: Vec<String> = TRACK_FILES.iter().map(|n| n.to_string()).collect();
-        names.push(filled_name.clone());
-        Ok(names)
-    })
+            });
+            let dropped = dropped?;
+            written?;
+            report
+                .warnings
+                .extend(dropped.into_iter().map(|d| format!("{filled_name}: {d}")));
+            handpose_io::report_json::write(&stage.join(REPORT), &report)?;
+            written_report = Some(report);
+            let mut names: Vec<String> = TRACK_FILES.iter().map(|n| n.to_string()).collect();
+            names.push(filled_name.clone());
+            Ok(names)
+        })?;
+    // (Always set when the directory was written.)
+    let report = written_report.ok_or_else(|| IoError::Io {
+        path: dir.join(REPORT),
+        error: std::io::Error::other("the report was not made"),
+    })?;
+    Ok((paths, report))
 }
 
 /// The name of the report in [`TRACK_FILES`].
@@ -197,31 +274,41 @@ pub fn write_track_files(
     tracked: &Tracked,
     report: &Report,
 ) -> Result<Vec<String>, PipelineError> {
-    write_files(dir, tracked, &plot_title(report), Some(report))?;
+    write_files(dir, tracked, &plot_title(report), Some(report), None)?;
     Ok(TRACK_FILES.iter().map(|n| n.to_string()).collect())
 }
 
 /// The title of `fit_error.png`: the fit error of the report's input.
 fn plot_title(report: &Report) -> String {
-    match &report.input {
+    title_of(report.input.as_deref())
+}
+
+/// The title of `fit_error.png` for the input `input`.
+fn title_of(input: Option<&str>) -> String {
+    match input {
         Some(input) => format!("fit error e(j): {input}"),
         None => "fit error e(j)".to_string(),
     }
 }
 
 /// Writes [`TRACK_FILES`] into `dir` concurrently, `report.json` only when `report` is
-/// given (`title`: the fit-error plot's).
+/// given (`title`: the fit-error plot's), the text files from `rows` when given.
 fn write_files(
     dir: &Path,
     tracked: &Tracked,
     title: &str,
     report: Option<&Report>,
+    rows: Option<&RenderedRows>,
 ) -> Result<(), PipelineError> {
     let hand = &tracked.hand;
-    let postures: Vec<Posture> = tracked.estimates.iter().map(|e| e.posture).collect();
     let views = posture_views(hand, tracked, &posture_frames(&tracked.estimates));
     let write = |name: &str| -> Result<(), PipelineError> {
         let path = dir.join(name);
+        if let Some(rows) = rows
+            && let Some(()) = write_rendered(&path, name, tracked, rows)?
+        {
+            return Ok(());
+        }
         match name {
             "joints.csv" => Ok(joint_table(tracked).write_file(&path)?),
             "joints.mot" => Ok(mot_table(tracked).write_file(&path)?),
@@ -230,12 +317,15 @@ fn write_files(
                 Some(r) => Ok(handpose_io::report_json::write(&path, r)?),
                 None => Ok(()),
             },
-            "pose.bvh" => Ok(handpose_io::bvh::write_bvh(
-                &path,
-                hand,
-                &postures,
-                tracked.rate_hz,
-            )?),
+            "pose.bvh" => {
+                let postures: Vec<Posture> = tracked.estimates.iter().map(|e| e.posture).collect();
+                Ok(handpose_io::bvh::write_bvh(
+                    &path,
+                    hand,
+                    &postures,
+                    tracked.rate_hz,
+                )?)
+            }
             "fit_error.png" | "fit_error.svg" => fit_error_plot(&path, tracked, title),
             _ => handpose_plot::posture_views(&path, &views).map_err(PipelineError::from),
         }
@@ -245,4 +335,44 @@ fn write_files(
     let results: Vec<Result<(), PipelineError>> =
         TRACK_FILES.par_iter().map(|n| write(n)).collect();
     results.into_iter().collect::<Result<(), _>>()
+}
+
+/// Writes the text file `name` of [`TRACK_FILES`] from its rendered `rows` (its header
+/// made here), whole or not at all; `None` for the files not rendered as rows.
+fn write_rendered(
+    path: &Path,
+    name: &str,
+    tracked: &Tracked,
+    rows: &RenderedRows,
+) -> Result<Option<()>, PipelineError> {
+    let (rate, n) = (tracked.rate_hz, tracked.estimates.len());
+    let mut head = Vec::new();
+    let (made, body): (Result<(), WriteError>, Vec<&[u8]>) = match name {
+        "joints.csv" => (
+            joint_table_of(&[], rate).write_header(&mut head),
+            rows.joints_csv().collect(),
+        ),
+        "joints.mot" => (
+            mot_table_of(&[], 0, rate).write_header(n, &mut head),
+            rows.joints_mot().collect(),
+        ),
+        "markers.csv" => (
+            marker_table_of(marker_names(tracked), &[], rate).write_header(&mut head),
+            rows.markers_csv().collect(),
+        ),
+        "pose.bvh" => (
+            handpose_io::bvh::bvh_header(&tracked.hand, n, rate).map(|h| head = h.into_bytes()),
+            rows.bvh().collect(),
+        ),
+        _ => return Ok(None),
+    };
+    made.map_err(|error| IoError::Write {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    handpose_io::write_atomically(path, |w| {
+        w.write_all(&head)?;
+        body.iter().try_for_each(|b| w.write_all(b))
+    })?;
+    Ok(Some(()))
 }

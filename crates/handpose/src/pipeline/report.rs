@@ -91,13 +91,41 @@ pub fn chirality_warning(
     set: &MarkerSet,
     config: &TrackerParams,
 ) -> Option<String> {
+    chirality_check(seq, model, None, set, config)
+}
+
+/// [`chirality_warning`] with the model already compiled (`hand`, [`Hand::new`] of it):
+/// only the mirror image is compiled.
+pub fn chirality_warning_compiled(
+    seq: &MarkerSequence,
+    hand: &Hand,
+    set: &MarkerSet,
+    config: &TrackerParams,
+) -> Option<String> {
+    chirality_check(seq, hand.model(), Some(hand), set, config)
+}
+
+/// [`chirality_warning`], with `model` compiled as `hand` if given.
+fn chirality_check(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    hand: Option<&Hand>,
+    set: &MarkerSet,
+    config: &TrackerParams,
+) -> Option<String> {
     let n = seq.frame_count().min(CHIRALITY_FRAMES);
     let head = seq.slice(0..n).ok()?;
     // Only the fit error is compared: the estimates' own, without the rest of a report.
-    let fit = |m: &HandModel| -> Option<f64> {
-        let est =
-            handpose_tracking::track_labeled_with_progress(m, set, &head, config, &mut |_| {})
-                .ok()?;
+    let fit = |m: &HandModel, hand: Option<&Hand>| -> Option<f64> {
+        let compiled;
+        let hand = match hand {
+            Some(h) => h,
+            None => {
+                compiled = Hand::new(m.clone()).ok()?;
+                &compiled
+            }
+        };
+        let est = super::track::track_labeled_compiled(hand, set, &head, config).ok()?;
         let mean = fit_error_report(&est).mean;
         mean.is_finite().then_some(mean)
     };
@@ -107,7 +135,7 @@ pub fn chirality_warning(
         Side::Left => Side::Right,
     };
     // The two runs are independent: side by side.
-    let (this, other) = rayon::join(|| fit(model), || fit(&mirrored));
+    let (this, other) = rayon::join(|| fit(model, hand), || fit(&mirrored, None));
     let (this, other) = (this?, other?);
     (other < 0.5 * this).then(|| {
         format!(

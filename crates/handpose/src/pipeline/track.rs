@@ -4,7 +4,9 @@ use std::time::{Duration, Instant};
 
 use handpose_kinematics::{Hand, HandModel, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
-use handpose_tracking::{IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerParams};
+use handpose_tracking::{
+    IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerParams, TrackingError,
+};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -118,34 +120,45 @@ pub fn track(
     opts: &TrackOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Tracked, PipelineError> {
-    if opts.offline {
-        return track_offline(seq, model, set, opts, progress);
+    if seq.frame_count() == 0 && !opts.offline {
+        return Err(PipelineError::Empty);
     }
-    let n = seq.frame_count();
-    if n == 0 {
+    let hand = Hand::new(model.clone()).map_err(TrackingError::from)?;
+    track_compiled(seq, &hand, set, opts, &mut |done, _| progress(done))
+}
+
+/// [`track`] with the model already compiled (`hand`, [`Hand::new`] of the model: e.g.
+/// while the marker file was being read). `on_frames` is called after each frame with the
+/// number of frames done and the estimates final so far (in frame order): all of them, but
+/// with [`TrackOptions::offline`] (whose estimates are changed after the tracking) none
+/// until the last call, which has all of them.
+pub fn track_compiled(
+    seq: &MarkerSequence,
+    hand: &Hand,
+    set: &MarkerSet,
+    opts: &TrackOptions,
+    on_frames: &mut dyn FnMut(usize, &[PoseEstimate]),
+) -> Result<Tracked, PipelineError> {
+    if opts.offline {
+        let n = seq.frame_count();
+        let t = track_offline(seq, hand, set, opts, &mut |k| {
+            if k < n {
+                on_frames(k, &[]);
+            }
+        })?;
+        on_frames(n, &t.estimates);
+        return Ok(t);
+    }
+    if seq.frame_count() == 0 {
         return Err(PipelineError::Empty);
     }
     let columns = handpose_tracking::marker_columns(set, seq)?;
     let start = Instant::now();
-    let (estimates, sources, hand) = if opts.unlabeled {
-        let (estimates, sources, hand) = track_shuffled(seq, model, set, opts, &columns, progress)?;
-        (estimates, Some(sources), hand)
-    } else {
-        // The tracker compiles its own hand; the report and the outputs need one too:
-        // compiled as a rayon task while this thread tracks (fitting the digit tables of a
-        // calibrated model costs about as much as tracking a thousand frames). A task, not
-        // a thread: a rayon worker running `track` (a batch) then never blocks on it.
-        let mut hand = None;
-        let estimates = rayon::in_place_scope(|s| {
-            s.spawn(|_| hand = Some(Hand::new(model.clone())));
-            handpose_tracking::track_labeled_with_progress(model, set, seq, &opts.config, progress)
-        })?;
-        // (Always set: the scope returns when its task has.)
-        let hand = hand.unwrap_or_else(|| Hand::new(model.clone()))?;
-        (estimates, None, hand)
-    };
+    let tracker = Tracker::with_hand(hand.clone(), set.clone(), opts.config.clone())?;
+    let shuffle = opts.unlabeled.then_some(opts.config.seed);
+    let (estimates, sources) = track_frames(tracker, seq, &columns, shuffle, on_frames)?;
     Ok(Tracked {
-        hand,
+        hand: hand.clone(),
         markerset: set.clone(),
         rate_hz: seq.rate_hz(),
         estimates,
@@ -158,47 +171,64 @@ pub fn track(
     })
 }
 
-/// What [`track_shuffled`] returns: the estimates, per frame the source column of each
-/// point, and the tracker's compiled hand.
-type Shuffled = (Vec<PoseEstimate>, Vec<Vec<usize>>, Hand);
-
-/// The unlabeled path of [`track`]: frame 0 labeled, every later frame its points shuffled
-/// (seeded from the tracker's seed); with, per frame, the source column of each point, and
-/// the tracker's compiled hand.
-fn track_shuffled(
-    seq: &MarkerSequence,
-    model: &HandModel,
+/// The labeled run of `seq` by `hand` (as [`handpose_tracking::track_labeled`] with the
+/// model compiled already).
+pub(super) fn track_labeled_compiled(
+    hand: &Hand,
     set: &MarkerSet,
-    opts: &TrackOptions,
+    seq: &MarkerSequence,
+    config: &TrackerParams,
+) -> Result<Vec<PoseEstimate>, TrackingError> {
+    let columns = handpose_tracking::marker_columns(set, seq)?;
+    let tracker = Tracker::with_hand(hand.clone(), set.clone(), config.clone())?;
+    Ok(track_frames(tracker, seq, &columns, None, &mut |_, _| {})?.0)
+}
+
+/// What [`track_frames`] returns: the estimates and, unlabeled, per frame the source
+/// column of each point.
+type Frames = (Vec<PoseEstimate>, Option<Vec<Vec<usize>>>);
+
+/// Every frame of `seq` through `tracker`, calling `on_frames` with the number of frames
+/// done and the estimates so far after each. Labeled (each marker's sample from its column) or, with `shuffle` (the
+/// tracker's seed), frame 0 labeled and every later frame its points shuffled (seeded
+/// from the seed), with per frame the source column of each point given.
+fn track_frames(
+    mut tracker: Tracker,
+    seq: &MarkerSequence,
     columns: &[Option<usize>],
-    progress: &mut dyn FnMut(usize),
-) -> Result<Shuffled, PipelineError> {
+    shuffle: Option<u64>,
+    on_frames: &mut dyn FnMut(usize, &[PoseEstimate]),
+) -> Result<Frames, TrackingError> {
     let n = seq.frame_count();
-    let mut tracker = Tracker::new(model.clone(), set.clone(), opts.config.clone())?;
-    let mut estimates = Vec::with_capacity(n);
-    let mut sources = Vec::with_capacity(n);
+    let mut estimates = Vec::with_capacity(n.min(1 << 20));
+    let mut sources = shuffle.map(|_| Vec::with_capacity(n));
     let mut labeled = vec![None; columns.len()];
-    let mut rng = ChaCha8Rng::seed_from_u64(opts.config.seed ^ 0x5EED_0FA1_15E7);
+    let mut rng = ChaCha8Rng::seed_from_u64(shuffle.unwrap_or(0) ^ 0x5EED_0FA1_15E7);
     let mut points: Vec<[f64; 3]> = Vec::new();
     let mut src: Vec<usize> = Vec::new();
     for k in 0..n {
         let frame = seq.frame(k);
         let t = seq.time_s(k);
-        let est = if k == 0 {
-            for (s, c) in labeled.iter_mut().zip(columns) {
-                *s = c.and_then(|c| frame[c]);
+        let est = match sources.as_mut() {
+            Some(sources) if k > 0 => {
+                shuffled_points(frame, &mut rng, &mut points, &mut src);
+                sources.push(src.clone());
+                tracker.push_unlabeled(t, &points)?
             }
-            sources.push(columns.iter().map(|c| c.unwrap_or(usize::MAX)).collect());
-            tracker.push_labeled(t, &labeled)?
-        } else {
-            shuffled_points(frame, &mut rng, &mut points, &mut src);
-            sources.push(src.clone());
-            tracker.push_unlabeled(t, &points)?
+            _ => {
+                for (s, c) in labeled.iter_mut().zip(columns) {
+                    *s = c.and_then(|c| frame.get(c).copied().flatten());
+                }
+                if let Some(sources) = sources.as_mut() {
+                    sources.push(columns.iter().map(|c| c.unwrap_or(usize::MAX)).collect());
+                }
+                tracker.push_labeled(t, &labeled)?
+            }
         };
         estimates.push(est);
-        progress(k + 1);
+        on_frames(k + 1, &estimates);
     }
-    Ok((estimates, sources, tracker.hand().clone()))
+    Ok((estimates, sources))
 }
 
 /// [`track`] with [`TrackOptions::offline`]: fills the gaps from both sides, tracks the
@@ -206,7 +236,7 @@ fn track_shuffled(
 /// if asked.
 fn track_offline(
     seq: &MarkerSequence,
-    model: &HandModel,
+    hand: &Hand,
     set: &MarkerSet,
     opts: &TrackOptions,
     progress: &mut dyn FnMut(usize),
@@ -219,7 +249,9 @@ fn track_offline(
         smooth_hz: None,
         ..opts.clone()
     };
-    let mut t = track(&filled.sequence, model, set, &causal, progress)?;
+    let mut t = track_compiled(&filled.sequence, hand, set, &causal, &mut |k, _| {
+        progress(k)
+    })?;
     for (k, e) in t.estimates.iter_mut().enumerate() {
         for (m, c) in e.markers.iter_mut().zip(&t.columns) {
             if c.is_some_and(|c| filled.sequence.is_computed(k, c)) {

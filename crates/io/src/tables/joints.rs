@@ -41,6 +41,12 @@ impl JointTable {
     /// Writes the table as CSV (validating first, so nothing is written on error).
     pub fn write(&self, w: &mut dyn Write) -> Result<(), WriteError> {
         self.validate()?;
+        self.write_header(w)?;
+        self.write_rows(0, w)
+    }
+
+    /// Writes the header line of [`JointTable::write`]'s CSV.
+    pub fn write_header(&self, w: &mut dyn Write) -> Result<(), WriteError> {
         // The header as the csv crate writes it (names quoted when they need it); the rows
         // are numbers only, which never need quotes: laid out directly.
         let mut head = Vec::new();
@@ -54,8 +60,15 @@ impl JointTable {
             wtr.flush()?;
         }
         w.write_all(&head)?;
+        Ok(())
+    }
+
+    /// Writes the rows of [`JointTable::write`]'s CSV (not validated), numbered from
+    /// `first_frame`: the header and the rows of consecutive parts of a table, each
+    /// numbered from its first frame, are the whole table's text.
+    pub fn write_rows(&self, first_frame: usize, w: &mut dyn Write) -> Result<(), WriteError> {
         let mut buf = String::with_capacity(1 << 17);
-        for (f, row) in self.rows.iter().enumerate() {
+        for (f, row) in (first_frame..).zip(&self.rows) {
             let _ = std::fmt::Write::write_fmt(&mut buf, format_args!("{f},"));
             // Floats always as floats (`0.0`, not `0`): pandas and others type the column
             // from its text (issue #9).

@@ -115,11 +115,13 @@ impl MarkerTable {
     /// Writes the table as CSV (validating first).
     pub fn write(&self, w: &mut dyn Write) -> Result<(), WriteError> {
         self.validate()?;
-        // The header and each marker name as the csv crate writes them (quoted when they
-        // need it); the numbers and statuses never need quotes, so the rows are laid out
-        // directly, with every name's field made once rather than once per row.
+        self.write_header(w)?;
+        self.write_rows(0, w)
+    }
+
+    /// Writes the header line of [`MarkerTable::write`]'s CSV.
+    pub fn write_header(&self, w: &mut dyn Write) -> Result<(), WriteError> {
         let mut head = Vec::new();
-        let mut names = Vec::with_capacity(self.names.len());
         {
             let mut wtr = csv::WriterBuilder::new()
                 .terminator(csv::Terminator::Any(b'\n'))
@@ -127,6 +129,18 @@ impl MarkerTable {
             wtr.write_record(MARKERS_HEADER).map_err(csv_write_err)?;
             wtr.flush()?;
         }
+        w.write_all(&head)?;
+        Ok(())
+    }
+
+    /// Writes the rows of [`MarkerTable::write`]'s CSV (not validated), numbered from
+    /// `first_frame`: the header and the rows of consecutive parts of a table, each
+    /// numbered from its first frame, are the whole table's text.
+    pub fn write_rows(&self, first_frame: usize, w: &mut dyn Write) -> Result<(), WriteError> {
+        // Each marker name as the csv crate writes it (quoted when it needs it); the
+        // numbers and statuses never need quotes, so the rows are laid out directly, with
+        // every name's field made once rather than once per row.
+        let mut names = Vec::with_capacity(self.names.len());
         for name in &self.names {
             let mut field = Vec::new();
             {
@@ -142,10 +156,9 @@ impl MarkerTable {
             field.truncate(field.len().saturating_sub(2));
             names.push(String::from_utf8(field).map_err(std::io::Error::other)?);
         }
-        w.write_all(&head)?;
         let mut buf = String::with_capacity(1 << 17);
         let mut lead = String::new();
-        for (f, row) in self.frames.iter().enumerate() {
+        for (f, row) in (first_frame..).zip(&self.frames) {
             lead.clear();
             let _ = std::fmt::Write::write_fmt(&mut lead, format_args!("{f},"));
             text::push_f64(&mut lead, f as f64 / self.rate_hz);
