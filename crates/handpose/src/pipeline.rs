@@ -55,7 +55,7 @@ pub use outputs::{
 };
 pub use plots::{calibration_plot, fit_error_plot, posture_views};
 pub use report::{chirality_warning, chirality_warning_compiled, report};
-pub use rows::{RenderedRows, RowStream};
+pub use rows::{RenderedRows, RowSink, render_while};
 pub use track::{TrackOptions, Tracked, track, track_compiled, up_axis_of};
 
 /// Everything the pipeline can refuse. Messages are one line, lowercase, and say what was

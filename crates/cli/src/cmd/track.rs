@@ -149,32 +149,30 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     // The handedness check tracks the first frames twice more: beside the run, not before
     // it (as a rayon task: in a batch this runs on a rayon worker, which must not block).
     let hand = hand.map_err(|e| at(input, PipelineError::from(TrackingError::from(e))))?;
-    // The text files' rows are rendered as the frames are tracked (rayon tasks too).
+    // The text files' rows are rendered as the frames are tracked, by a thread of their own.
     let mut chirality = None;
-    let names = set.markers.iter().map(|m| m.name.clone()).collect();
-    let rows = pipeline::RowStream::new(&hand, names, seq.rate_hz());
-    let tracked = rayon::in_place_scope(|s| {
-        s.spawn(|_| {
-            chirality =
-                pipeline::chirality_warning_compiled(&seq, &hand, &set, &setup.options.config);
-        });
-        let tracked =
-            pipeline::track_compiled(&seq, &hand, &set, &setup.options, &mut |k, done| {
-                if k - last >= 50 || k == seq.frame_count() {
-                    bar.set_position(k as u64);
-                    last = k;
-                }
-                rows.offer(s, done);
+    let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+    let frames = seq.frame_count();
+    let (tracked, rows) = pipeline::render_while(&hand, &names, seq.rate_hz(), frames, |rows| {
+        rayon::in_place_scope(|s| {
+            s.spawn(|_| {
+                chirality =
+                    pipeline::chirality_warning_compiled(&seq, &hand, &set, &setup.options.config);
             });
-        if let Ok(t) = &tracked {
-            rows.finish(s, &t.estimates);
-        }
-        tracked
+            let tracked =
+                pipeline::track_compiled(&seq, &hand, &set, &setup.options, &mut |k, done| {
+                    if k - last >= 50 || k == frames {
+                        bar.set_position(k as u64);
+                        last = k;
+                    }
+                    rows.offer(done);
+                });
+            if let Ok(t) = &tracked {
+                rows.finish(&t.estimates);
+            }
+            tracked
+        })
     });
-    let rows = tracked
-        .as_ref()
-        .ok()
-        .and_then(|t| rows.into_rows(t.estimates.len()));
     bar.finish_and_clear();
     if let Some(w) = chirality {
         crate::ui::warn(&format!("{}: {w}", input.display()));

@@ -209,7 +209,7 @@ pub struct TrackOutputs<'a> {
     /// The filled file's format.
     pub format: Format,
     /// The rows of the text files rendered already (of every frame of the run, by a
-    /// [`RowStream`](super::RowStream)); `None`: rendered here. The files are the same
+    /// [`render_while`](super::render_while)); `None`: rendered here. The files are the same
     /// either way.
     pub rows: Option<&'a RenderedRows>,
     /// The input, as `report.json`'s `input` will name it (the fit-error plot's title).

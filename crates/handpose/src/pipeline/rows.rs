@@ -1,9 +1,8 @@
-//! [`RowStream`]: the frame rows of a run's text files (`joints.csv`, `joints.mot`,
-//! `markers.csv`, `pose.bvh`) rendered as rayon tasks while the run is still tracking, so
-//! that writing the files after it is mostly copying text.
+//! [`render_while`]: the frame rows of a run's text files (`joints.csv`, `joints.mot`,
+//! `markers.csv`, `pose.bvh`) rendered by a thread of their own while the run is still
+//! tracking, so that writing the files after it is mostly copying text.
 
-use std::cell::Cell;
-use std::sync::Mutex;
+use std::sync::mpsc;
 
 use handpose_io::WriteError;
 use handpose_kinematics::{Hand, Posture};
@@ -11,7 +10,7 @@ use handpose_tracking::PoseEstimate;
 
 use super::outputs::{joint_table_of, marker_table_of, mot_table_of};
 
-/// Frames per rendering task.
+/// Frames per part handed to the rendering thread.
 const PART_FRAMES: usize = 256;
 
 /// The rows of frames `first..first + frames` of the four text files.
@@ -25,23 +24,7 @@ struct Part {
     bvh: String,
 }
 
-/// Renders the rows of a run's text files while it tracks: [`RowStream::offer`] the
-/// estimates final so far after each frame (a part of [`PART_FRAMES`] new frames is
-/// rendered as a task of the given rayon scope), [`RowStream::finish`] the run's
-/// estimates, then, when the scope has ended, [`RowStream::into_rows`].
-#[derive(Debug)]
-pub struct RowStream<'h> {
-    hand: &'h Hand,
-    names: Vec<String>,
-    rate_hz: f64,
-    /// Frames handed to a task so far.
-    sent: Cell<usize>,
-    /// The parts rendered (in the order the tasks ended); `Err` for a part its table
-    /// refused (the whole file is then rendered again, reporting the error as usual).
-    parts: Mutex<Vec<Result<Part, WriteError>>>,
-}
-
-/// The rows of a run's four text files, every frame's, rendered by a [`RowStream`]
+/// The rows of a run's four text files, every frame's, rendered by [`render_while`]
 /// ([`TrackOutputs::rows`](super::TrackOutputs::rows)).
 #[derive(Debug)]
 pub struct RenderedRows {
@@ -49,56 +32,80 @@ pub struct RenderedRows {
     parts: Vec<Part>,
 }
 
-impl<'h> RowStream<'h> {
-    /// A stream for a run tracked with `hand`, of the markers `names` (the set's, in
-    /// order) at `rate_hz`.
-    pub fn new(hand: &'h Hand, names: Vec<String>, rate_hz: f64) -> RowStream<'h> {
-        RowStream {
-            hand,
-            names,
-            rate_hz,
-            sent: Cell::new(0),
-            parts: Mutex::new(Vec::new()),
+/// Where a run hands its final estimates to the rendering thread of [`render_while`].
+#[derive(Debug)]
+pub struct RowSink {
+    /// `None` when the thread could not be started (nothing is rendered).
+    tx: Option<mpsc::Sender<(usize, Vec<PoseEstimate>)>>,
+    /// Frames handed over so far.
+    sent: usize,
+}
+
+impl RowSink {
+    /// Hands the estimates after the last part over when there are [`PART_FRAMES`] of
+    /// them (`done`: the estimates final so far, in frame order).
+    pub fn offer(&mut self, done: &[PoseEstimate]) {
+        if done.len() >= self.sent + PART_FRAMES {
+            self.send(done);
         }
     }
 
-    /// Hands the estimates after the last part to a task of `scope` when there are
-    /// [`PART_FRAMES`] of them (`done`: the estimates final so far, in frame order).
-    pub fn offer<'s>(&'s self, scope: &rayon::Scope<'s>, done: &[PoseEstimate]) {
-        if done.len() >= self.sent.get() + PART_FRAMES {
-            self.spawn(scope, done);
+    /// Hands every estimate not yet handed over (`all`: the run's).
+    pub fn finish(&mut self, all: &[PoseEstimate]) {
+        if all.len() > self.sent {
+            self.send(all);
         }
     }
 
-    /// Hands every estimate not yet handed over to a task of `scope` (`all`: the run's).
-    pub fn finish<'s>(&'s self, scope: &rayon::Scope<'s>, all: &[PoseEstimate]) {
-        if all.len() > self.sent.get() {
-            self.spawn(scope, all);
-        }
-    }
-
-    fn spawn<'s>(&'s self, scope: &rayon::Scope<'s>, done: &[PoseEstimate]) {
-        let first = self.sent.get();
-        let Some(new) = done.get(first..) else {
+    fn send(&mut self, done: &[PoseEstimate]) {
+        let (Some(tx), Some(new)) = (&self.tx, done.get(self.sent..)) else {
             return;
         };
-        let estimates = new.to_vec();
-        self.sent.set(done.len());
-        let (hand, names, rate_hz, parts) = (self.hand, &self.names, self.rate_hz, &self.parts);
-        scope.spawn(move |_| {
-            let part = render(hand, names, rate_hz, first, &estimates);
-            if let Ok(mut parts) = parts.lock() {
-                parts.push(part);
-            }
-        });
+        // A send fails only when the thread has ended: nothing more is rendered then.
+        if tx.send((self.sent, new.to_vec())).is_err() {
+            self.tx = None;
+        }
+        self.sent = done.len();
     }
+}
 
-    /// The rows of frames `0..frames`, when the parts rendered are those (all of them,
-    /// none refused); `None` otherwise (the files are then rendered whole).
-    pub fn into_rows(self, frames: usize) -> Option<RenderedRows> {
-        let parts = self.parts.into_inner().ok()?;
-        let mut parts = parts.into_iter().collect::<Result<Vec<Part>, _>>().ok()?;
-        parts.sort_by_key(|p| p.first);
+/// Runs `run` (a run of `hand` over `frames` frames of the markers `names`, the set's in
+/// order, at `rate_hz`) with a [`RowSink`] it hands its estimates to, while a thread of
+/// its own (not a rayon task: it waits for parts without spinning, and needs no pool)
+/// renders their rows. Returns what `run` returned and the rows of frames `0..frames`
+/// when those are what was handed over (none refused by its table: the files are then
+/// rendered whole, reporting the error as usual); `None` otherwise.
+pub fn render_while<T>(
+    hand: &Hand,
+    names: &[String],
+    rate_hz: f64,
+    frames: usize,
+    run: impl FnOnce(&mut RowSink) -> T,
+) -> (T, Option<RenderedRows>) {
+    std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::channel::<(usize, Vec<PoseEstimate>)>();
+        let thread = std::thread::Builder::new()
+            .name("rows".into())
+            .spawn_scoped(scope, move || {
+                rx.into_iter()
+                    .map(|(first, est)| render(hand, names, rate_hz, first, &est))
+                    .collect::<Result<Vec<Part>, WriteError>>()
+            })
+            .ok();
+        let mut sink = RowSink {
+            tx: thread.is_some().then_some(tx),
+            sent: 0,
+        };
+        let out = run(&mut sink);
+        drop(sink);
+        let parts = thread.and_then(|t| t.join().ok()).and_then(Result::ok);
+        (out, parts.and_then(|p| RenderedRows::of(p, frames)))
+    })
+}
+
+impl RenderedRows {
+    /// The rows of frames `0..frames` from `parts` (in frame order), if they are those.
+    fn of(parts: Vec<Part>, frames: usize) -> Option<RenderedRows> {
         let mut next = 0;
         for p in &parts {
             if p.first != next {
