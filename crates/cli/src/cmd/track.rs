@@ -121,13 +121,17 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
     check_outputs(input, dir, setup)?;
     let t0 = Instant::now();
     // The model compiled (its digit tables fitted, ≈ 20 ms) while the file is read.
+    // (read_s: the reading's own time, without waiting for the model.)
     let (file, hand) = rayon::join(
-        || load_file(input, setup.units),
+        || {
+            load_file(input, setup.units).map(|file| {
+                let seq = pipeline::strip_prefixes(&file.sequence);
+                (file, seq, t0.elapsed().as_secs_f64())
+            })
+        },
         || Hand::new(setup.model.clone()),
     );
-    let file = file?;
-    let seq = pipeline::strip_prefixes(&file.sequence);
-    let read_s = t0.elapsed().as_secs_f64();
+    let (file, seq, read_s) = file?;
     let chosen = pipeline::choose_track_markerset(
         setup.markerset.as_deref(),
         setup.model_set.as_ref(),
