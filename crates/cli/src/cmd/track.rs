@@ -6,9 +6,10 @@ use std::time::Instant;
 use anyhow::{Context, Result, anyhow, bail};
 use handpose::io::Format;
 use handpose::kinematics::{Hand, HandModel, MarkerSet};
-use handpose::markers::LengthUnit;
-use handpose::pipeline::{self, PipelineError, Report, TrackOptions};
+use handpose::markers::{LengthUnit, MarkerSequence};
+use handpose::pipeline::{self, PipelineError, RenderedRows, Report, TrackOptions, Tracked};
 use handpose::tracking::{Assignment, IkMode, TrackerParams, TrackingError};
+use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use crate::ui::{Ui, usage};
@@ -115,6 +116,51 @@ fn warn_rejected(input: &Path, report: &mut Report) {
     }
 }
 
+/// What [`run_tracker`] gives: the run, the rows of its text files, the handedness warning.
+type Run = (
+    Result<Tracked, PipelineError>,
+    Option<RenderedRows>,
+    Option<String>,
+);
+
+/// Tracks `seq` with `hand`, advancing `bar`: the handedness check (which tracks the first
+/// frames twice more) beside the run, not before it (as a rayon task: in a batch this runs
+/// on a rayon worker, which must not block), and the text files' rows rendered as the
+/// frames are tracked, by a thread of their own.
+fn run_tracker(
+    seq: &MarkerSequence,
+    hand: &Hand,
+    set: &MarkerSet,
+    setup: &TrackSetup,
+    bar: &ProgressBar,
+) -> Run {
+    let mut chirality = None;
+    let mut last = 0usize;
+    let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+    let frames = seq.frame_count();
+    let (tracked, rows) = pipeline::render_while(hand, &names, seq.rate_hz(), frames, |rows| {
+        rayon::in_place_scope(|s| {
+            s.spawn(|_| {
+                chirality =
+                    pipeline::chirality_warning_compiled(seq, hand, set, &setup.options.config);
+            });
+            let tracked =
+                pipeline::track_compiled(seq, hand, set, &setup.options, &mut |k, done| {
+                    if k - last >= 50 || k == frames {
+                        bar.set_position(k as u64);
+                        last = k;
+                    }
+                    rows.offer(done);
+                });
+            if let Ok(t) = &tracked {
+                rows.finish(&t.estimates);
+            }
+            tracked
+        })
+    });
+    (tracked, rows, chirality)
+}
+
 /// Tracks one input into `dir`: reads it, chooses the marker set, tracks, reports and writes
 /// the run's files (and `--markers-out`, and the view with `--view`).
 fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
@@ -145,38 +191,12 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
         .unwrap_or_default();
     let bar = ui.bar(seq.frame_count() as u64, "tracking");
     bar.set_message(name.clone());
-    let mut last = 0usize;
     let mut warnings: Vec<String> = chosen.warning.into_iter().collect();
     for w in &warnings {
         crate::ui::warn(&format!("{}: {w}", input.display()));
     }
-    // The handedness check tracks the first frames twice more: beside the run, not before
-    // it (as a rayon task: in a batch this runs on a rayon worker, which must not block).
     let hand = hand.map_err(|e| at(input, PipelineError::from(TrackingError::from(e))))?;
-    // The text files' rows are rendered as the frames are tracked, by a thread of their own.
-    let mut chirality = None;
-    let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
-    let frames = seq.frame_count();
-    let (tracked, rows) = pipeline::render_while(&hand, &names, seq.rate_hz(), frames, |rows| {
-        rayon::in_place_scope(|s| {
-            s.spawn(|_| {
-                chirality =
-                    pipeline::chirality_warning_compiled(&seq, &hand, &set, &setup.options.config);
-            });
-            let tracked =
-                pipeline::track_compiled(&seq, &hand, &set, &setup.options, &mut |k, done| {
-                    if k - last >= 50 || k == frames {
-                        bar.set_position(k as u64);
-                        last = k;
-                    }
-                    rows.offer(done);
-                });
-            if let Ok(t) = &tracked {
-                rows.finish(&t.estimates);
-            }
-            tracked
-        })
-    });
+    let (tracked, rows, chirality) = run_tracker(&seq, &hand, &set, setup, &bar);
     bar.finish_and_clear();
     if let Some(w) = chirality {
         crate::ui::warn(&format!("{}: {w}", input.display()));
