@@ -69,6 +69,15 @@ pub struct TrackerParams {
     /// Fit a digit to all its seen markers (tip and link markers, least squares) rather than
     /// to its tip alone when the tip is seen.
     pub fit_link_markers: bool,
+    /// Weight (mm per radian) that holds a flexed finger's MCP abduction toward its zero:
+    /// the fit of a finger whose tip and link markers are seen gains the residual
+    /// `abduction_flexed_mm · abd · sin(mcp_flex)` (docs/model.md, "Abduction of a flexed
+    /// finger"). A finger's abduction range closes as the MCP flexes (the collateral
+    /// ligaments tighten over the metacarpal head), and at 90° flexion an abduction only turns
+    /// the finger about its length, moving its dorsal markers by about 8 mm per radian: there
+    /// a few mm of model error (the metacarpal heads move against the back-of-hand markers
+    /// in a grasp) would drive it to a limit. 0: the markers alone. Not the thumb.
+    pub abduction_flexed_mm: f64,
     /// Wrist search with two palm markers.
     pub wrist_search: WristSearch,
     /// Re-identify once more after fitting the wrist to the first identification, with
@@ -91,7 +100,8 @@ pub struct TrackerParams {
 impl Default for TrackerParams {
     /// Exact IK, optimal assignment, gate 40 mm, ghost cost 20 mm, hidden cost 15 mm,
     /// Ψ weights (0.1, 0.9) (Sethi & Jain) at 1 mm scale, damping 0.5, rest time constant
-    /// 3 s, velocity smoothing 0.2 s, Missing after 1 s, link markers fit, world track up to
+    /// 3 s, velocity smoothing 0.2 s, Missing after 1 s, link markers fit, a flexed finger's
+    /// abduction held toward its zero at 20 mm/rad, world track up to
     /// 25 ms intervals, second pass on, a small modGA (16 individuals,
     /// 8 replaced, at most 20 generations). Chosen on seeded synthetic sequences
     /// (glove13, lien7; 10 and 100 Hz): velocity smoothing 0.03 s made 100 Hz gap
@@ -128,6 +138,7 @@ impl Default for TrackerParams {
             velocity_smoothing_s: 0.2,
             max_prediction_s: 1.0,
             fit_link_markers: true,
+            abduction_flexed_mm: 20.0,
             wrist_search: WristSearch::Genetic,
             second_pass: true,
             world_track_max_interval_s: 0.025,
@@ -183,6 +194,12 @@ impl TrackerParams {
             "coherence_weights.speed",
             self.coherence_weights.speed,
             fin_nonneg(self.coherence_weights.speed),
+            "finite and >= 0",
+        )?;
+        check(
+            "abduction_flexed_mm",
+            self.abduction_flexed_mm,
+            fin_nonneg(self.abduction_flexed_mm),
             "finite and >= 0",
         )?;
         check(

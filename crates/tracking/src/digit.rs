@@ -117,10 +117,29 @@ pub(crate) fn fit_digit(
     prior: f64,
     iterations: usize,
 ) -> (DigitAngles, f64) {
+    fit_digit_flexed(chain, points, start, prior_angles, prior, 0.0, iterations)
+}
+
+/// [`fit_digit`] with the anatomical coupling of a finger's MCP: its abduction range closes
+/// as it flexes (the collateral ligaments tighten over the metacarpal head), and at 90°
+/// flexion an abduction only turns the finger about its own length, which the dorsal
+/// markers barely see. The objective gains the residual `abd_flexed · abd · sin(base)`
+/// (mm, `abd_flexed` in mm per radian; the abduction measured from the digit's zero): no
+/// pull on a straight finger, the full weight on one flexed 90°. Not a temporal prior: the
+/// same posture gets the same pull in every frame. `abd_flexed = 0` is [`fit_digit`].
+pub(crate) fn fit_digit_flexed(
+    chain: &DigitChain,
+    points: &[(DigitPoint, DVec3)],
+    start: &DigitAngles,
+    prior_angles: &DigitAngles,
+    prior: f64,
+    abd_flexed: f64,
+    iterations: usize,
+) -> (DigitAngles, f64) {
     if start.mid_abd != 0.0 || points.len() > MAX_DIGIT_MARKERS {
         return fit_digit_numeric(chain, points, start, prior_angles, prior, iterations);
     }
-    let planar = Planar::new(chain, points);
+    let planar = Planar::new(chain, points, abd_flexed);
     let p0 = [prior_angles.abd, prior_angles.flex[0], prior_angles.flex[1]];
     // `DigitChain::clamp` of the three free angles: NaN to rest, then into the limits.
     let lim = chain.limits();
@@ -228,10 +247,13 @@ struct Planar {
     len: usize,
     /// (link, along, dorsal, target) per marker.
     pts: [(usize, f64, f64, DVec3); MAX_DIGIT_MARKERS],
+    /// Weight (mm per radian) of the residual `abd · sin(base)` ([`fit_digit_flexed`]).
+    abd_flexed: f64,
 }
 
 /// The sums of one evaluation: `J^T J`, `J^T r` of the marker residuals, their sum of
-/// squares `ss` and the objective `f = ss + prior² |θ − θ_prior|²`.
+/// squares `ss` and the objective `f = ss + prior² |θ − θ_prior|²` (plus the squared
+/// residual of [`fit_digit_flexed`]).
 #[derive(Clone, Copy)]
 struct Eval {
     f: f64,
@@ -241,7 +263,7 @@ struct Eval {
 }
 
 impl Planar {
-    fn new(chain: &DigitChain, points: &[(DigitPoint, DVec3)]) -> Planar {
+    fn new(chain: &DigitChain, points: &[(DigitPoint, DVec3)], abd_flexed: f64) -> Planar {
         let [u0, w0, n] = chain.frame();
         let (tip_along, tip_dorsal) = chain.tip_offset();
         let mut pts = [(0, 0.0, 0.0, DVec3::ZERO); MAX_DIGIT_MARKERS];
@@ -267,6 +289,7 @@ impl Planar {
             top,
             len: points.len(),
             pts,
+            abd_flexed,
         }
     }
 
@@ -325,12 +348,26 @@ impl Planar {
                 }
             }
         }
+        let mut prior_ss = 0.0;
+        if self.abd_flexed > 0.0 {
+            // r = w abd sin(base): ∂r/∂abd = w sin(base), ∂r/∂base = w abd cos(base).
+            let (sb, cb) = x[1].sin_cos();
+            let w = self.abd_flexed;
+            let r = w * x[0] * sb;
+            let j = [w * sb, w * x[0] * cb];
+            for i in 0..2 {
+                out.jtr[i] += j[i] * r;
+                for k in i..2 {
+                    out.jtj[i][k] += j[i] * j[k];
+                }
+            }
+            prior_ss += r * r;
+        }
         for i in 1..3 {
             for j in 0..i {
                 out.jtj[i][j] = out.jtj[j][i];
             }
         }
-        let mut prior_ss = 0.0;
         for i in 0..3 {
             let dp = x[i] - p0[i];
             prior_ss += p2 * dp * dp;
@@ -457,7 +494,7 @@ mod tests {
             // One marker at a time: its residual is the single term of `ss`, its Jacobian
             // the diagonal of J^T J (squared column norms) and J^T r.
             for (p, t) in &pts {
-                let one = Planar::new(c, &[(*p, *t)]);
+                let one = Planar::new(c, &[(*p, *t)], 0.0);
                 let e = one.eval(&x, &x, 0.0);
                 let r = p.position(c, &a) - *t;
                 assert!((e.ss - r.length_squared()).abs() < 1e-9 * (1.0 + e.ss));
@@ -552,6 +589,41 @@ mod tests {
         let (a, rms) = fit_digit(c, &pts, &start, &start, 1e-3, 20);
         assert!(rms < 1e-3, "rms {rms}");
         assert!((a.flex[1] - 0.7).abs() < 1e-3 && (a.abd - 0.1).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_flexed_finger_keeps_its_abduction_off_the_limit_when_its_base_is_off() {
+        // A finger flexed 85° with its PIP nearly straight points palmar: abduction turns it
+        // about its length. Its markers 3 mm to the side of the chain (a metacarpal head
+        // moved in a grasp) turn the plain fit's abduction by 14°; the flexed-abduction prior
+        // halves that and leaves the flexion.
+        let hand = Hand::average(Side::Right);
+        let c = hand.chain(Digit::Ring);
+        let truth = DigitAngles::coupled(0.0, 85f64.to_radians(), 0.05, c.coupling());
+        let side = c.frame()[1] * 3.0;
+        let link = DigitPoint::Link {
+            link: 1,
+            along: 10.0,
+            dorsal: 7.0,
+        };
+        let pts = [
+            (DigitPoint::Tip, c.tip_marker(&truth) + side),
+            (link, link.position(c, &truth) + side),
+        ];
+        let (plain, _) = fit_digit(c, &pts, &truth, &truth, 1e-3, 12);
+        let (held, _) = fit_digit_flexed(c, &pts, &truth, &truth, 1e-3, 20.0, 12);
+        // Measured: 13.7° plain, 6.1° held.
+        assert!(
+            plain.abd.abs().to_degrees() > 10.0,
+            "{}",
+            plain.abd.to_degrees()
+        );
+        assert!(
+            held.abd.abs() < 0.5 * plain.abd.abs(),
+            "{}",
+            held.abd.to_degrees()
+        );
+        assert!((held.flex[0] - truth.flex[0]).abs().to_degrees() < 2.0);
     }
 
     #[test]

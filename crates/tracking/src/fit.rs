@@ -6,7 +6,7 @@ use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose, fit_rigid};
 
 use crate::compiled::{Compiled, Kind};
 use crate::config::WristSearch;
-use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, fit_digit, positions};
+use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, fit_digit, fit_digit_flexed, positions};
 use crate::error::TrackingError;
 use crate::estimate::WristSource;
 use crate::state::{State, offset_of};
@@ -23,6 +23,17 @@ pub const PARTIAL_PRIOR_MM: f64 = 2.0;
 /// squares as the disagreement crosses a threshold (issue #10: 5° spikes and stuck values
 /// on the real glove recording).
 const LINK_AGREEMENT_MM: f64 = 0.0;
+
+/// The weight of digit `d`'s flexed-abduction prior in the digit fits
+/// ([`TrackerParams::abduction_flexed_mm`](crate::TrackerParams::abduction_flexed_mm); zero
+/// for the thumb, whose CMC abduction has no collateral ligaments that close its range).
+fn abd_flexed(c: &Compiled, d: Digit) -> f64 {
+    if d == Digit::Thumb {
+        0.0
+    } else {
+        c.config.params.abduction_flexed_mm
+    }
+}
 
 /// RMS residual (mm) of a partial-digit fit above which it is restarted from rest.
 const PARTIAL_RESTART_MM: f64 = 2.0;
@@ -226,7 +237,10 @@ fn fit_seen_tip(
                 })
         });
     if c.config.params.fit_link_markers && pts.len() > 1 && disagree {
-        Ok((fit_digit(chain, pts, &a, &a, 1e-3, 4).0, None))
+        Ok((
+            fit_digit_flexed(chain, pts, &a, &a, 1e-3, abd_flexed(c, d), 4).0,
+            None,
+        ))
     } else {
         Ok((a, Some(pos)))
     }

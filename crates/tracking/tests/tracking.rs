@@ -40,13 +40,13 @@ fn noise_free_labeled_glove13_reproduces_the_truth() {
                 ..SynthParams::default()
             },
         );
-        let est = track_labeled(
-            &syn.model,
-            &syn.markerset,
-            &syn.labeled,
-            &TrackerParams::default(),
-        )
-        .unwrap();
+        // The markers alone: the synthetic truth abducts flexed fingers, which the default
+        // flexed-abduction prior pulls toward zero (the next test).
+        let params = TrackerParams {
+            abduction_flexed_mm: 0.0,
+            ..TrackerParams::default()
+        };
+        let est = track_labeled(&syn.model, &syn.markerset, &syn.labeled, &params).unwrap();
         assert!(est.iter().all(|e| e.wrist == WristSource::Rigid));
         let worst = max_angle_error_deg(&syn, &est);
         assert!(worst < 1e-4, "{motion:?}: worst angle error {worst}°");
@@ -54,6 +54,36 @@ fn noise_free_labeled_glove13_reproduces_the_truth() {
             assert!((e.posture.wrist.translation - t.wrist.translation).length() < 1e-6);
             assert!(e.fit_error.unwrap() < 1e-9);
         }
+    }
+}
+
+#[test]
+fn noise_free_glove13_with_the_flexed_abduction_prior_stays_close() {
+    // The default prior moves a flexed finger's abduction toward zero by at most about a
+    // degree where the synthetic truth abducts it (measured 1.26°, little finger, Grasp),
+    // and its tips by about 0.1 mm (fit error 0.0015).
+    for motion in [Motion::Grasp, Motion::Mixed] {
+        let syn = synth(
+            "glove13",
+            SynthParams {
+                seed: 3,
+                frames: 150,
+                rate_hz: 100.0,
+                motion,
+                noise_mm: 0.0,
+                ..SynthParams::default()
+            },
+        );
+        let est = track_labeled(
+            &syn.model,
+            &syn.markerset,
+            &syn.labeled,
+            &TrackerParams::default(),
+        )
+        .unwrap();
+        let worst = max_angle_error_deg(&syn, &est);
+        assert!(worst < 1.5, "{motion:?}: worst angle error {worst}°");
+        assert!(est.iter().all(|e| e.fit_error.unwrap() < 0.003));
     }
 }
 
