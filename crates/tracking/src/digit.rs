@@ -351,7 +351,8 @@ impl Planar {
         let mut prior_ss = 0.0;
         if self.abd_flexed > 0.0 {
             // r = w abd sin(base): ∂r/∂abd = w sin(base), ∂r/∂base = w abd cos(base).
-            let (sb, cb) = x[1].sin_cos();
+            // sc[0] = (cos, sin) of φ_0 = base.
+            let (cb, sb) = sc[0];
             let w = self.abd_flexed;
             let r = w * x[0] * sb;
             let j = [w * sb, w * x[0] * cb];
