@@ -148,6 +148,11 @@ pub struct FillParams {
     pub combine: bool,
     /// The power of the inverse error in the weights of [`Method::Weighted`].
     pub combine_power: f64,
+    /// A method whose fill of the gap and of every stretch tried is exactly an earlier
+    /// method's (in [`Method::ALL`] order) enters [`Method::Weighted`] once: e.g.
+    /// [`Method::RidgeFrames`] is [`Method::Ridge`] when every input is seen throughout the
+    /// gap, and would otherwise give the whole-file fit twice its weight.
+    pub distinct_mix: bool,
     /// Which inputs of the regressions also enter with their quadratic terms (the joints'
     /// rotations make the coupling between markers curved).
     pub quadratic: Quadratic,
@@ -181,6 +186,7 @@ impl Default for FillParams {
             cv_gap_s: 0.2,
             combine: true,
             combine_power: 2.0,
+            distinct_mix: true,
             quadratic: Quadratic::All,
             digit_frame_max_rms_mm: 3.0,
             every_fit_in_digit_frame: false,

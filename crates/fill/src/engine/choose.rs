@@ -139,8 +139,10 @@ impl Filler<'_> {
     }
 
     /// Each method's prediction of `gap` and of `windows` with its error there (the blend
-    /// from the two regressions already made), and the first method that could predict the
-    /// gap but not every window.
+    /// from the two regressions already made; with
+    /// [`FillParams::distinct_mix`](crate::FillParams::distinct_mix) a method predicting
+    /// exactly what an earlier one does left out), and the first method that could predict
+    /// the gap but not every window.
     fn candidates(
         &self,
         gap: &Gap,
@@ -191,6 +193,19 @@ impl Filler<'_> {
             let e = self.cv_error(gap.marker, windows, &cv);
             cands.push((Method::RidgeBlend, positions, cv, e));
         }
+        if self.params.distinct_mix {
+            let mut i = 1;
+            while i < cands.len() {
+                if cands[..i]
+                    .iter()
+                    .any(|c| c.1 == cands[i].1 && c.2 == cands[i].2)
+                {
+                    cands.remove(i);
+                } else {
+                    i += 1;
+                }
+            }
+        }
         (cands, fallback)
     }
 
@@ -218,5 +233,62 @@ impl Filler<'_> {
             method: Method::Weighted,
             estimated_error_mm: Some(self.cv_error(marker, windows, &cv)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::FillParams;
+
+    /// Three palm markers fixed, two digit markers coupled with a slow drift, every marker
+    /// seen but in the gap: the per-frame whole-file fit is the whole-file fit.
+    fn recording(n: usize) -> Vec<Vec<Option<DVec3>>> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let a = DVec3::new(10.0 * t.sin(), 5.0 * (1.3 * t).cos(), 2.0 * (0.7 * t).sin());
+                let b =
+                    DVec3::new(a.x * a.y * 0.1, 0.5 * a.z + 3.0, a.x - a.y) + DVec3::X * 0.1 * t;
+                vec![
+                    Some(DVec3::ZERO),
+                    Some(DVec3::new(50.0, 0.0, 0.0)),
+                    Some(DVec3::new(0.0, 40.0, 0.0)),
+                    Some(a + DVec3::new(100.0, 0.0, 0.0)),
+                    Some(b + DVec3::new(120.0, 0.0, 0.0)),
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_method_predicting_what_an_earlier_one_does_enters_the_mix_once() {
+        let mut s = recording(1500);
+        let gap = Gap {
+            start: 700,
+            marker: 4,
+            len: 20,
+        };
+        for k in gap.frames() {
+            s[k][4] = None;
+        }
+        let count = |distinct: bool| {
+            let params = FillParams {
+                distinct_mix: distinct,
+                ..FillParams::default()
+            };
+            let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], params);
+            let windows = f.cv_windows(&gap);
+            assert_eq!(windows.len(), 4);
+            let (cands, _) = f.candidates(&gap, &windows);
+            let has = |m: Method| cands.iter().any(|c| c.0 == m);
+            let same = (0..cands.len())
+                .flat_map(|i| (0..i).map(move |j| (i, j)))
+                .filter(|&(i, j)| cands[i].1 == cands[j].1 && cands[i].2 == cands[j].2)
+                .count();
+            (has(Method::Ridge), has(Method::RidgeFrames), same)
+        };
+        assert_eq!(count(false), (true, true, 1));
+        assert_eq!(count(true), (true, false, 0));
     }
 }
