@@ -15,21 +15,15 @@
 
 use std::path::{Path, PathBuf};
 
-use handpose_calibration::{CalibrationParams, calibrate};
-use handpose_kinematics::{Digit, HandModel, MarkerSet};
+mod common;
+
+use handpose_kinematics::Digit;
 use handpose_tracking::{TrackerParams, track_labeled};
 
 /// (stuck frames, spikes, reappearance jumps).
 fn checks(path: &Path) -> (usize, usize, usize) {
     let seq = handpose_io::read_markers(path).unwrap();
-    let set = MarkerSet::builtin("glove13").unwrap();
-    let cal = calibrate(
-        &seq,
-        &HandModel::average_right(),
-        &set,
-        &CalibrationParams::default().validate().unwrap(),
-    )
-    .unwrap();
+    let cal = common::calibrate_glove13(&seq);
     let config = TrackerParams {
         fit_link_markers: true,
         ..TrackerParams::default()
@@ -122,9 +116,7 @@ fn the_full_recording_angles_behave() {
 
 #[test]
 fn the_excerpt_angles_behave() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
-    let (stuck, spikes, jumps) = checks(&path);
+    let (stuck, spikes, jumps) = checks(&common::real_excerpt());
     assert!(stuck <= EXCERPT_STUCK_BOUND, "{stuck}");
     assert!(spikes <= EXCERPT_SPIKE_BOUND, "{spikes}");
     assert!(jumps <= EXCERPT_JUMP_BOUND, "{jumps}");
@@ -146,17 +138,8 @@ const EXCERPT_JUMP_BOUND: usize = 5;
 /// each says why.
 #[test]
 fn the_excerpt_keeps_the_open_hand_abduction_zero() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
-    let seq = handpose_io::read_markers(&path).unwrap();
-    let set = MarkerSet::builtin("glove13").unwrap();
-    let cal = calibrate(
-        &seq,
-        &HandModel::average_right(),
-        &set,
-        &CalibrationParams::default().validate().unwrap(),
-    )
-    .unwrap();
+    let seq = handpose_io::read_markers(&common::real_excerpt()).unwrap();
+    let cal = common::calibrate_glove13(&seq);
     assert!(cal.zero(Digit::Thumb).is_none());
     for d in [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little] {
         let z = cal.zero(d).expect("a placed finger reports its zero");

@@ -10,20 +10,15 @@
 
 use std::path::{Path, PathBuf};
 
-use handpose_calibration::{Calibration, CalibrationParams, calibrate};
+mod common;
+
+use handpose_calibration::Calibration;
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{
-    Attachment, Digit, Hand, HandModel, IkMode, MarkerSet, Posture, fit_rigid,
-};
+use handpose_kinematics::{Attachment, Digit, Hand, IkMode, MarkerSet, Posture, fit_rigid};
 use handpose_markers::MarkerSequence;
 
 /// The target of the issue: mean residual of every observed hand marker, mm.
 const MEAN_BOUND_MM: f64 = 2.0;
-
-fn excerpt() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
-}
 
 fn shared() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
@@ -31,15 +26,8 @@ fn shared() -> PathBuf {
 
 fn run(path: &Path) -> (MarkerSequence, MarkerSet, Calibration) {
     let seq = handpose_io::read_markers(path).unwrap();
-    let set = MarkerSet::builtin("glove13").unwrap();
-    let cal = calibrate(
-        &seq,
-        &HandModel::average_right(),
-        &set,
-        &CalibrationParams::default().validate().unwrap(),
-    )
-    .unwrap();
-    (seq, set, cal)
+    let cal = common::calibrate_glove13(&seq);
+    (seq, MarkerSet::builtin("glove13").unwrap(), cal)
 }
 
 /// The calibrated model and marker set as plain data reproduce the fit: a `Hand` built from
@@ -158,7 +146,7 @@ fn check(path: &Path) {
 
 #[test]
 fn the_excerpt_is_fit_to_2_mm_per_marker() {
-    check(&excerpt());
+    check(&common::real_excerpt());
 }
 
 #[test]

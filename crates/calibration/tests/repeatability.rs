@@ -11,24 +11,17 @@
 
 use std::path::{Path, PathBuf};
 
-use handpose_calibration::{CalibrationParams, calibrate};
-use handpose_kinematics::{Digit, HandModel, MarkerSet};
+mod common;
+
+use handpose_kinematics::Digit;
 
 fn spreads(path: &Path, window: usize) -> [[f64; 5]; 2] {
     let seq = handpose_io::read_markers(path).unwrap();
-    let set = MarkerSet::builtin("glove13").unwrap();
-    let start = HandModel::average_right();
     let mut rows = Vec::new();
     let mut a = 0;
     while a + window <= seq.frame_count() {
         let part = seq.slice(a..a + window).unwrap();
-        let cal = calibrate(
-            &part,
-            &start,
-            &set,
-            &CalibrationParams::default().validate().unwrap(),
-        )
-        .unwrap();
+        let cal = common::calibrate_glove13(&part);
         rows.push(Digit::ALL.map(|d| cal.model.segment_lengths_mm(d)));
         a += window;
     }
@@ -85,9 +78,7 @@ fn four_windows_of_the_full_recording_agree() {
 
 #[test]
 fn two_halves_of_the_excerpt_agree() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
-    let [s1, s2] = spreads(&path, 400);
+    let [s1, s2] = spreads(&common::real_excerpt(), 400);
     for d in Digit::ALL {
         assert!(
             s2[d.index()] <= BOUND_2[d.index()],

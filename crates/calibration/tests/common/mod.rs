@@ -3,6 +3,7 @@
 
 use handpose_calibration::{Calibration, CalibrationParams, calibrate, segment_length_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
+use handpose_markers::MarkerSequence;
 use handpose_synth::{
     DEFAULT_SCALE_RANGE, SynthParams, Synthetic, generate, random_scales, subject,
 };
@@ -16,6 +17,24 @@ pub fn recording(set: &str, seed: u64, params: SynthParams) -> Synthetic {
     .unwrap();
     let set = MarkerSet::builtin(set).unwrap();
     generate(&truth, &set, &SynthParams { seed, ..params }).unwrap()
+}
+
+/// The real glove recording's vendored 800-frame excerpt (`fixtures/hand_embodiment`).
+pub fn real_excerpt() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
+}
+
+/// Calibrates a real glove13 recording (the real glove's marker set) from the average right
+/// hand with the default parameters, as `handpose calibrate` does.
+pub fn calibrate_glove13(seq: &MarkerSequence) -> Calibration {
+    calibrate(
+        seq,
+        &HandModel::average_right(),
+        &MarkerSet::builtin("glove13").unwrap(),
+        &CalibrationParams::default().validate().unwrap(),
+    )
+    .unwrap()
 }
 
 /// Calibrates a recording from the average hand.
