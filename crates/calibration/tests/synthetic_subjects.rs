@@ -105,5 +105,24 @@ fn glove13_anatomical_abduction_zero_where_the_layout_holds() {
             }
         }
         assert!(anatomical >= 3, "seed {seed}: {anatomical}");
+        // The thumb, placed with the layout fit's frame turned by the fingers' yaw
+        // correction where the layout holds (`palm::zero::thumb_frame`): mean absolute error
+        // of its CMC abduction, CMC flexion and MCP flexion over the grasp within the issue's
+        // 1.5° (before that correction seeds 0–9 gave 1.91° on average, up to 3.05°).
+        let thumb = est
+            .iter()
+            .zip(&rec.truth)
+            .map(|(e, t)| {
+                let (a, b) = (e.posture.digit(Digit::Thumb), t.digit(Digit::Thumb));
+                ((a.abd - b.abd).abs()
+                    + (a.flex[0] - b.flex[0]).abs()
+                    + (a.flex[1] - b.flex[1]).abs())
+                    / 3.0
+            })
+            .sum::<f64>()
+            .to_degrees()
+            / est.len() as f64;
+        eprintln!("seed {seed} thumb: mean angle error {thumb:.2}°");
+        assert!(thumb <= 1.5, "seed {seed} thumb: {thumb}");
     }
 }

@@ -239,13 +239,14 @@ pub(crate) fn place(
     let sigma = hand_scale(&found, model)?;
     let mut verdicts = apply_phalanx_prior(&mut found, model, sigma);
     let rigid = palm_frame(&found, model, sigma)?;
-    let (pose, zeros) = (rigid.pose, zeros(&mut found, model, sigma, &rigid));
+    let pose = rigid.pose;
+    let (zeros, thumb_pose) = zeros(&mut found, model, sigma, &rigid);
     // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
     let inv = pose.rotation.inverse();
     let to_palm = |p: DVec3| inv * (p - pose.translation);
 
     let mut fits: Vec<(Digit, usize, ChainFit, FitReport, f64)> = Vec::new();
-    match fit_thumb(&scene, &pose, sigma) {
+    match fit_thumb(&scene, &thumb_pose.unwrap_or(pose), sigma) {
         Some(Ok((ti, rep, rel, why))) => {
             verdicts.push((Digit::Thumb, why));
             fits.push((

@@ -11,8 +11,8 @@ use super::phalanges::{
 use super::place::{Rejection, Scene, thumb_opts};
 use super::{LENGTH_TOLERANCE, MIN_PLACEMENT_FRAMES};
 
-/// The thumb: the average thumb placed with the fingers' similarity `pose` at the hand's
-/// scale `sigma`, then fit twice: once to measure its phalanges (combined with the prior as
+/// The thumb: the average thumb placed with the palm frame `pose` (the layout fit's,
+/// yaw-corrected where the layout holds: `zero::thumb_frame`) at the hand's scale `sigma`, then fit twice: once to measure its phalanges (combined with the prior as
 /// the fingers'), then from the placement again with those lengths fixed and its base and
 /// frame held near the placement (`functional` `THUMB_PRIOR`, issue #10). `None`
 /// when the set has no recorded thumb link and tip marker; else its link marker, the fit,

@@ -4,7 +4,7 @@
 //! the data show the layout holds (issue #10; docs/model.md, "Zero posture").
 
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{Digit, HandModel, RigidFit, fit_rigid};
+use handpose_kinematics::{Digit, HandModel, RigidFit, WristPose, fit_rigid};
 
 use crate::functional;
 
@@ -14,16 +14,44 @@ use super::{MIN_PLACEMENT_FRAMES, ZeroChoice};
 /// The palm frame's placement steps after the fingers' chain fits: the base flexion's zero
 /// in the palm's plane of the reweighted layout fit ([`zero_from_palm`]), then the abduction
 /// zero ([`anatomical_zero`]); `full` is the palm frame's plain fit. Returns per finger the
-/// abduction zero used and why.
+/// abduction zero used and why, and the palm frame to place the thumb with where the layout
+/// holds ([`thumb_frame`]; `None`: the plain fit's).
 pub(super) fn zeros(
     found: &mut [FingerFit],
     model: &HandModel,
     sigma: f64,
     full: &RigidFit,
-) -> Vec<(Digit, ZeroChoice)> {
+) -> (Vec<(Digit, ZeroChoice)>, Option<WristPose>) {
     let plane = palm_plane(found, model, sigma, full);
     zero_from_palm(found, model, plane.normal);
-    anatomical_zero(found, model, &plane)
+    let (choices, yaw) = anatomical_zero(found, model, &plane);
+    let thumb = yaw.map(|yaw| thumb_frame(found, model, sigma, &plane, yaw));
+    (choices, thumb)
+}
+
+/// The palm frame the thumb is placed with where the layout holds: [`palm_plane`]'s
+/// reweighted layout fit turned about the palm's normal (through the fitted MCP centres'
+/// centroid) by the yaw correction of [`anatomical_zero`] (`yaw`: the mean turn from the
+/// passing fingers' open-hand directions to the layout's). The thumb's zero is the average
+/// thumb's in this frame; its CMC is barely observed and its frame stays within 0.1 rad of
+/// the placement, so the layout fit's yaw error (3–4° for every finger alike on synthetic
+/// subjects) was the thumb's angle error: glove13 seeds 0–9 1.91 → 0.97° (true model
+/// 0.83°; issue #10, session 8).
+fn thumb_frame(
+    found: &[FingerFit],
+    model: &HandModel,
+    sigma: f64,
+    plane: &PalmPlane,
+    yaw: f64,
+) -> WristPose {
+    let q = DQuat::from_axis_angle(plane.normal, -yaw);
+    let (_, c) = layout_and_centres(found, model, sigma);
+    let pivot = c.iter().copied().sum::<DVec3>() / c.len().max(1) as f64;
+    let base = plane.fit.pose;
+    WristPose {
+        translation: pivot + q * (base.translation - pivot),
+        rotation: q * base.rotation,
+    }
 }
 
 /// The average hand's MCP centres at the hand's scale `sigma` and the fitted ones, finger
@@ -209,12 +237,13 @@ fn layout_refusal(plane: &PalmPlane, passing: usize, count: usize, i: usize) -> 
 /// [`ANATOMICAL_MIN_CENTRES`] fitted MCP centres lie within [`ANATOMICAL_CENTRE_MM`] of the
 /// placed layout, this finger's among them, and (3) with the anatomical zero the fitted
 /// angles lie at a joint limit in at most [`ANATOMICAL_LIMIT_EXTRA`] more of the frames than
-/// with the open hand's. Returns per finger the zero used and why.
+/// with the open hand's. Returns per finger the zero used and why, and the yaw correction
+/// (the mean turn, rad) when conditions (1) and (2) hold for the palm.
 fn anatomical_zero(
     found: &mut [FingerFit],
     model: &HandModel,
     plane: &PalmPlane,
-) -> Vec<(Digit, ZeroChoice)> {
+) -> (Vec<(Digit, ZeroChoice)>, Option<f64>) {
     // Each finger's turn about its dorsal normal from the open hand's rest direction to the
     // average hand's in the layout fit's palm frame.
     let turns: Vec<Option<f64>> = found
@@ -292,7 +321,8 @@ fn anatomical_zero(
         ));
         f.report = rep;
     }
-    out
+    let yaw = (!plane.flipped && passing.len() >= ANATOMICAL_MIN_CENTRES).then_some(common);
+    (out, yaw)
 }
 
 /// Each finger's base-flexion zero from the palm frame: its rest direction turned about its
