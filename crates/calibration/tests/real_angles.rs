@@ -123,7 +123,9 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
-// Measured: full recording 509, 27, 2 (before the thumb's frame prior: 1073, 27, 2; before
+// Measured (session 8, a finger's MCP centre from the frames within the chain's reach):
+// full recording 325, 26, 2; excerpt 45, 2, 2 (before: 381, 26, 3 and 67, 2, 2). Before:
+// full recording 509, 27, 2 (before the thumb's frame prior: 1073, 27, 2; before
 // the fingers' PIP lower limit came from the data: 1656, 26, 2); excerpt 70, 4, 3 (before:
 // 70, 4, 4; 340, 3, 4).
 const STUCK_BOUND: usize = 560;

@@ -4,8 +4,8 @@
 //! (wrist–MCP / thumb metacarpal, from the prior at the hand's scale) over the windows.
 //!
 //! Measured (`cargo run --release -p handpose-calibration --example windows`): the full
-//! recording's four 1500-frame windows, segment 2 at most 2.8 % (thumb), segment 1 at most
-//! 3.7 % (middle; the other digits 1.1–2.7 %); before this change 3–41 %. The excerpt's two
+//! recording's four 1500-frame windows, segment 2 at most 2.7 % (thumb), segment 1 at most
+//! 2.7 % (little; the middle finger's 3.3–3.7 % before session 8); before issue #10 3–41 %. The excerpt's two
 //! 400-frame halves: segment 2 at most 2.0 %, segment 1 at most 2.2 % except the middle
 //! finger's 6.1 % and the ring finger's 3.1 %.
 
@@ -68,11 +68,10 @@ fn four_windows_of_the_full_recording_agree() {
     for d in Digit::ALL {
         // The issue's target: 3 %.
         assert!(s2[d.index()] <= 0.03, "{d:?} segment 2: {}", s2[d.index()]);
-        // Segment 1 comes from the prior at the hand's scale and the wrist placed with it;
-        // the middle finger's MCP moves by about 3 mm from the wrist between windows
-        // (measured 3.7 %): the issue's 3 % is not met there.
-        let bound = if d == Digit::Middle { 0.04 } else { 0.03 };
-        assert!(s1[d.index()] <= bound, "{d:?} segment 1: {}", s1[d.index()]);
+        // Segment 1 comes from the prior at the hand's scale and the wrist placed with it
+        // (measured at most 2.7 %, the little finger; the middle finger's 3.3 % before its
+        // MCP centre came from the frames within the chain's reach, issue #10, session 8).
+        assert!(s1[d.index()] <= 0.03, "{d:?} segment 1: {}", s1[d.index()]);
     }
 }
 

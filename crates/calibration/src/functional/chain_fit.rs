@@ -77,6 +77,11 @@ fn prior_sd(init: &ChainFit, opts: FitOptions) -> [f64; NP] {
         MARKER_ALONG_SD_MM,
         FIXED_SD,
     ];
+    if opts.base_fixed {
+        sd[0] = FIXED_SD;
+        sd[1] = FIXED_SD;
+        sd[2] = FIXED_SD;
+    }
     if opts.palm_zero {
         // The base about the placement's (its distance from the wrist, segment 1, stays);
         // the rotation about the flexion axis (the zero) within PALM_ZERO_SD of the palm's.
@@ -500,6 +505,30 @@ fn relaxed(template: &DigitGeometry, thumb_like: bool) -> DigitGeometry {
         g.limits.mid_flex_deg.min -= LOWER_SLACK_DEG.1;
     }
     g
+}
+
+/// Steps over the middle joint's range when searching [`marker_reach`].
+const REACH_STEPS: usize = 200;
+
+/// The largest distance between the tip marker and the link marker that `fit`'s chain
+/// reaches over its middle joint's range (the lower limit relaxed as the fit relaxes it,
+/// [`LOWER_SLACK_DEG`]), mm. `None` when the kinematics refuses the chain.
+pub(crate) fn marker_reach(
+    digit: Digit,
+    template: &DigitGeometry,
+    fit: &ChainFit,
+    thumb_like: bool,
+) -> Option<f64> {
+    let c = chain_of(digit, &relaxed(template, thumb_like), fit)?;
+    let lim = c.limits().mid;
+    let best = (0..=REACH_STEPS)
+        .map(|k| {
+            let mid = lim.min + (lim.max - lim.min) * k as f64 / REACH_STEPS as f64;
+            let [t, l] = markers_at(&c, fit.marker, [0.0, 0.0, mid]);
+            (t - l).length()
+        })
+        .fold(0.0f64, f64::max);
+    Some(best)
 }
 
 /// Fits the geometry of `digit` to its observations, from `init`: a bundle adjustment of

@@ -19,7 +19,7 @@ use handpose_kinematics::model::TipMarker;
 use handpose_kinematics::{Attachment, Digit, DigitGeometry, MarkerSet, ScaleGroup};
 use handpose_tls::nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
-pub(crate) use chain_fit::{LOWER_SLACK_DEG, fit_chain};
+pub(crate) use chain_fit::{LOWER_SLACK_DEG, fit_chain, marker_reach};
 pub(crate) use init::init_finger;
 pub(crate) use posture::{ChainPoint, fit_posture, solve_frame};
 
@@ -47,6 +47,9 @@ pub(crate) struct FitOptions {
     /// observe it: an offset of every frame's abduction and a rotation about the dorsal
     /// normal give the same markers) and the base flexion's within its 3° prior.
     pub(crate) abduction_fixed: bool,
+    /// The base (MCP centre) stays at the initial geometry's: the refits of a finger whose
+    /// centre the frames within the chain's reach gave (`palm::place::fit_finger_chain`).
+    pub(crate) base_fixed: bool,
 }
 
 /// A digit's geometry in some right-hand frame (technical or palm), mm.

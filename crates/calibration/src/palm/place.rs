@@ -33,6 +33,7 @@ pub(super) fn finger_opts(max_frames: usize, fix_lengths: bool) -> functional::F
         fix_lengths,
         palm_zero: false,
         abduction_fixed: false,
+        base_fixed: false,
     }
 }
 
@@ -43,6 +44,7 @@ pub(super) fn thumb_opts(fix_lengths: bool) -> functional::FitOptions {
         fix_lengths,
         palm_zero: false,
         abduction_fixed: false,
+        base_fixed: false,
     }
 }
 
@@ -91,6 +93,9 @@ pub(super) struct FingerFit {
     /// Relative standard error of the observed phalanx scale.
     pub(super) spread: f64,
     pub(super) obs: DigitObs,
+    /// The MCP centre came from the frames within the chain's reach ([`fit_finger_chain`]):
+    /// later refits keep it.
+    pub(super) centre_within_reach: bool,
 }
 
 /// The recorded palm markers of the set.
@@ -349,9 +354,8 @@ fn fit_finger(scene: &Scene, d: Digit, i: usize) -> Result<Option<FingerFit>, Re
     else {
         return Err((d, format!("{}: no initial geometry", set.markers[i].name)));
     };
-    let opts = finger_opts(functional::MAX_FIT_FRAMES, true);
-    match functional::fit_chain(d, template, &start.fit, &obs, MIN_PLACEMENT_FRAMES, opts) {
-        Some(report) => Ok(Some(FingerFit {
+    match fit_finger_chain(d, template, &start.fit, &obs) {
+        Some((report, centre_within_reach)) => Ok(Some(FingerFit {
             digit: d,
             marker: i,
             circle,
@@ -359,9 +363,62 @@ fn fit_finger(scene: &Scene, d: Digit, i: usize) -> Result<Option<FingerFit>, Re
             report,
             spread: observed.1,
             obs,
+            centre_within_reach,
         })),
         None => Err((d, format!("{}: the chain fit failed", set.markers[i].name))),
     }
+}
+
+/// How far a frame's tip-to-link-marker distance may exceed the chain's reach before
+/// [`fit_finger_chain`] leaves it out of the MCP centre's fit, mm (the marker's noise and
+/// the reach's own error are a few tenths of a millimetre).
+const REACH_MARGIN_MM: f64 = 1.0;
+
+/// A finger's chain fit (phalanx lengths fixed) on all its frames, or, when some frames
+/// stretch the tip-to-link-marker distance beyond the fitted chain's reach by more than
+/// [`REACH_MARGIN_MM`], refit without them: in a tight grasp the marker slides or the glove
+/// stretches, and the chain fit answered by moving the MCP centre sideways, along its
+/// flexion axis (the real recording's middle finger in window 0..1500 by about 3 mm,
+/// issue #10, session 7). The centre found so is kept by the later refits, which use every
+/// frame again ([`FingerFit::centre_within_reach`]; the palm-zero refit holds the base
+/// anyway), so that all frames still set the zeros. Also whether the centre came from the
+/// frames within reach. `None` when the fit fails.
+fn fit_finger_chain(
+    d: Digit,
+    template: &handpose_kinematics::DigitGeometry,
+    init: &ChainFit,
+    obs: &DigitObs,
+) -> Option<(FitReport, bool)> {
+    let opts = finger_opts(functional::MAX_FIT_FRAMES, true);
+    let full = functional::fit_chain(d, template, init, obs, MIN_PLACEMENT_FRAMES, opts)?;
+    let Some(reach) = functional::marker_reach(d, template, &full.fit, false) else {
+        return Some((full, false));
+    };
+    let beyond: Vec<bool> = obs
+        .tip
+        .iter()
+        .zip(&obs.link)
+        .map(|(t, l)| matches!((t, l), (Some(t), Some(l)) if (*t - *l).length() > reach + REACH_MARGIN_MM))
+        .collect();
+    if !beyond.iter().any(|b| *b) {
+        return Some((full, false));
+    }
+    let keep = |v: &[Option<DVec3>]| -> Vec<Option<DVec3>> {
+        v.iter()
+            .zip(&beyond)
+            .map(|(p, b)| if *b { None } else { *p })
+            .collect()
+    };
+    let within = DigitObs {
+        tip: keep(&obs.tip),
+        link: keep(&obs.link),
+    };
+    Some(
+        match functional::fit_chain(d, template, &full.fit, &within, MIN_PLACEMENT_FRAMES, opts) {
+            Some(rep) => (rep, true),
+            None => (full, false),
+        },
+    )
 }
 
 /// The best start of a finger's chain fit. The circle's centre is poorly pinned along its
@@ -454,14 +511,13 @@ fn apply_phalanx_prior(
         }
         let template = model.digits.get(d);
         let init = rescaled(&f.report.fit, d, combined * phalanx_sum_model(model, d));
-        if let Some(rep) = functional::fit_chain(
-            d,
-            template,
-            &init,
-            &f.obs,
-            MIN_PLACEMENT_FRAMES,
-            finger_opts(functional::MAX_FIT_FRAMES, true),
-        ) {
+        let opts = functional::FitOptions {
+            base_fixed: f.centre_within_reach,
+            ..finger_opts(functional::MAX_FIT_FRAMES, true)
+        };
+        if let Some(rep) =
+            functional::fit_chain(d, template, &init, &f.obs, MIN_PLACEMENT_FRAMES, opts)
+        {
             f.report = rep;
         }
     }
