@@ -106,6 +106,23 @@ type Perturbed = (DigitChain, (usize, f64, f64), DigitChain, (usize, f64, f64));
 /// Number of free parameters.
 const NP: usize = 12;
 
+/// The first parameters: the base's offset along the coordinate axes, mm.
+const BASE_PARAMS: usize = 3;
+
+/// The angular rate of the rotation `exp(Σ basis[j] · r[j])` per unit of each `r[j]`: the
+/// rotation vector's left Jacobian applied to `basis[j]`.
+fn rotation_rates(basis: &[DVec3; 3], r: [f64; 3]) -> [DVec3; 3] {
+    let v = basis[0] * r[0] + basis[1] * r[1] + basis[2] * r[2];
+    let t2 = v.length_squared();
+    let (a, b) = if t2 < 1e-8 {
+        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
+    } else {
+        let t = t2.sqrt();
+        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+    };
+    basis.map(|e| e + v.cross(e) * a + v.cross(v.cross(e)) * b)
+}
+
 /// The geometry at parameter vector `x` (offsets from `init`).
 fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64, basis: &[DVec3; 3]) -> ChainFit {
     let rot = DQuat::from_scaled_axis(basis[0] * x[3] + basis[1] * x[4] + basis[2] * x[5]);
@@ -292,9 +309,14 @@ impl Problem<'_> {
     fn normal(&self, x: &[f64; NP], theta: &[[f64; 3]]) -> Option<Normal> {
         let f = self.at(x);
         let c = self.chain(&f)?;
+        // The base's offsets (x[0..3]) translate both markers by the offset itself, and the
+        // rotation parameters (x[3..6]) turn them rigidly about the base: their columns are
+        // exact without perturbed chains (below; `omega`: the turn's angular rate per
+        // parameter, the left Jacobian of the rotation vector).
+        let omega = rotation_rates(&self.basis, [x[3], x[4], x[5]]);
         let perturbed: Vec<Option<Perturbed>> = (0..NP)
             .map(|j| {
-                if !self.free[j] {
+                if !self.free[j] || j < BASE_PARAMS + 3 {
                     return None;
                 }
                 let (mut xp, mut xm) = (*x, *x);
@@ -304,7 +326,7 @@ impl Problem<'_> {
                 Some((self.chain(&fp)?, fp.marker, self.chain(&fm)?, fm.marker))
             })
             .collect();
-        if (0..NP).any(|j| self.free[j] && perturbed[j].is_none()) {
+        if (BASE_PARAMS + 3..NP).any(|j| self.free[j] && perturbed[j].is_none()) {
             return None;
         }
         let mut a = SMatrix::<f64, NP, NP>::zeros();
@@ -314,6 +336,19 @@ impl Problem<'_> {
             let p = markers_at(&c, f.marker, theta[k]);
             let (r, w) = frame_residual(p, t, l);
             let mut jg = SMatrix::<f64, 6, NP>::zeros();
+            for j in (0..BASE_PARAMS).filter(|&j| self.free[j]) {
+                for i in 0..2 {
+                    jg[(3 * i + j, j)] = w;
+                }
+            }
+            for j in (BASE_PARAMS..BASE_PARAMS + 3).filter(|&j| self.free[j]) {
+                for i in 0..2 {
+                    let d = omega[j - BASE_PARAMS].cross(p[i] - f.base) * w;
+                    jg[(3 * i, j)] = d.x;
+                    jg[(3 * i + 1, j)] = d.y;
+                    jg[(3 * i + 2, j)] = d.z;
+                }
+            }
             for (j, pj) in perturbed.iter().enumerate() {
                 let Some((cp, mp, cm, mm)) = pj else { continue };
                 let (qp, qm) = (markers_at(cp, *mp, theta[k]), markers_at(cm, *mm, theta[k]));
@@ -622,4 +657,35 @@ pub(crate) fn fit_chain(
         tip_mean_mm: tip_sum / m as f64,
         frames: usable.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The analytic rotation columns of the normal equations: the rate at which a point
+    /// turns with each rotation parameter matches central differences of the rotation.
+    #[test]
+    fn rotation_rates_match_differences() {
+        let basis = [
+            DVec3::new(0.6, 0.8, 0.0),
+            DVec3::new(-0.8, 0.6, 0.0),
+            DVec3::Z,
+        ];
+        let q = DVec3::new(12.0, -30.0, 7.5);
+        for r in [[0.0, 0.0, 0.0], [0.1, -0.2, 0.05], [1e-5, 2e-5, -1e-5]] {
+            let rot = |r: [f64; 3]| {
+                DQuat::from_scaled_axis(basis[0] * r[0] + basis[1] * r[1] + basis[2] * r[2])
+            };
+            let omega = rotation_rates(&basis, r);
+            for j in 0..3 {
+                let (mut rp, mut rm) = (r, r);
+                rp[j] += 1e-6;
+                rm[j] -= 1e-6;
+                let fd = (rot(rp) * q - rot(rm) * q) / 2e-6;
+                let exact = omega[j].cross(rot(r) * q);
+                assert!((fd - exact).length() < 1e-6, "{r:?} {j}: {fd} vs {exact}");
+            }
+        }
+    }
 }
