@@ -5,7 +5,9 @@ use handpose_kinematics::glam::{DQuat, DVec3};
 use handpose_kinematics::{Digit, DigitAngles, DigitChain, DigitGeometry, Interval};
 use handpose_tls::nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
+use super::limits::{at_limit_fraction, relaxed, zero_base_flexion};
 use super::posture::solve_frame;
+use super::rotation::rotation_rates;
 use super::{ChainFit, DigitObs, FitOptions, FitReport};
 
 /// Huber threshold of the per-frame residual, mm.
@@ -109,20 +111,6 @@ const NP: usize = 12;
 /// The first parameters: the base's offset along the coordinate axes, mm.
 const BASE_PARAMS: usize = 3;
 
-/// The angular rate of the rotation `exp(Σ basis[j] · r[j])` per unit of each `r[j]`: the
-/// rotation vector's left Jacobian applied to `basis[j]`.
-fn rotation_rates(basis: &[DVec3; 3], r: [f64; 3]) -> [DVec3; 3] {
-    let v = basis[0] * r[0] + basis[1] * r[1] + basis[2] * r[2];
-    let t2 = v.length_squared();
-    let (a, b) = if t2 < 1e-8 {
-        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
-    } else {
-        let t = t2.sqrt();
-        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
-    };
-    basis.map(|e| e + v.cross(e) * a + v.cross(v.cross(e)) * b)
-}
-
 /// The geometry at parameter vector `x` (offsets from `init`).
 fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64, basis: &[DVec3; 3]) -> ChainFit {
     let rot = DQuat::from_scaled_axis(basis[0] * x[3] + basis[1] * x[4] + basis[2] * x[5]);
@@ -150,7 +138,11 @@ fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64, basis: &[DVec3; 3]) -> 
 }
 
 /// The chain of a geometry at scales (1, 1), `None` when the kinematics refuses it.
-fn chain_of(digit: Digit, template: &DigitGeometry, fit: &ChainFit) -> Option<DigitChain> {
+pub(super) fn chain_of(
+    digit: Digit,
+    template: &DigitGeometry,
+    fit: &ChainFit,
+) -> Option<DigitChain> {
     if !(fit.links[0] > 1.0 && fit.links[1] > 1.0 && fit.tip.0 > 0.5) {
         return None;
     }
@@ -164,7 +156,7 @@ fn angles_of(chain: &DigitChain, t: [f64; 3]) -> DigitAngles {
 
 /// The tip and link marker of a chain at angles `t`.
 #[inline]
-fn markers_at(chain: &DigitChain, marker: (usize, f64, f64), t: [f64; 3]) -> [DVec3; 2] {
+pub(super) fn markers_at(chain: &DigitChain, marker: (usize, f64, f64), t: [f64; 3]) -> [DVec3; 2] {
     let a = angles_of(chain, t);
     [
         chain.tip_marker(&a),
@@ -201,7 +193,7 @@ pub(crate) const NEAR_LIMIT_DEG: f64 = 0.5;
 
 /// Fraction of a fit's frames, those with the least base flexion, whose mean base flexion is
 /// the zero (see [`fit_chain`]).
-const EXTENDED_FRACTION: f64 = 0.05;
+pub(super) const EXTENDED_FRACTION: f64 = 0.05;
 
 /// Weight of a joint-limit excess in the bundle adjustment, mm per radian: the model's
 /// inverse kinematics clamps into the limits, so the fit must respect them.
@@ -479,92 +471,8 @@ impl Problem<'_> {
     }
 }
 
-/// The zero of the base flexion: a rotation of the rest direction about the flexion axis
-/// and a constant offset of every frame's base flexion give the same markers, so the data
-/// leave it open. It is defined as the calibration sequence's most extended posture: the
-/// mean base flexion of the [`EXTENDED_FRACTION`] of the frames with the least is zero.
-/// (Fingers only: the rotation is exact at zero abduction, and a thumb is far from it;
-/// its zero stays the average thumb's, placed with the hand. Defining the thumb's the
-/// same way, about its flexion axis at the extended frames' abduction, freed
-/// `thumb_cmc_flex` from its −20° limit on the real recording but cost the unlabeled
-/// identification of the decimated excerpt 0.7 % (issue #10): not done.)
-fn zero_base_flexion(fit: &mut ChainFit, theta: &[[f64; 3]]) -> f64 {
-    let m = theta.len();
-    let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
-    base.sort_by(f64::total_cmp);
-    let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
-    let zero = base[..k].iter().sum::<f64>() / k as f64;
-    if zero.is_finite() {
-        let (sz, cz) = zero.sin_cos();
-        let (u0, n) = (fit.u0, fit.n);
-        fit.u0 = (u0 * cz - n * sz).normalize();
-        fit.n = (u0 * sz + n * cz).normalize();
-        zero
-    } else {
-        0.0
-    }
-}
-
-/// The fraction of the frames' angles `theta` (base flexion shifted by `zero`) whose
-/// abduction or base flexion lies within [`NEAR_LIMIT_DEG`] of `chain`'s limits or beyond
-/// ([`FitReport::at_limit_fraction`]).
-fn at_limit_fraction(chain: &DigitChain, theta: &[[f64; 3]], zero: f64) -> f64 {
-    let lim = chain.limits();
-    let near = NEAR_LIMIT_DEG.to_radians();
-    let out = |v: f64, r: Interval| v <= r.min + near || v >= r.max - near;
-    let n = theta
-        .iter()
-        .filter(|t| out(t[0], lim.abd) || out(t[1] - zero, lim.base))
-        .count();
-    n as f64 / theta.len().max(1) as f64
-}
-
-/// How far below the average hand's lower limits the fit lets the thumb's CMC flexion and
-/// a finger's middle (PIP) flexion go, degrees. The average thumb's CMC zero is not this
-/// subject's (its placement is the average's with the hand), and a glove's extended finger
-/// shows the PIP and DIP (coupled to it) a few degrees hyperextended: clamping the fit at
-/// the average's limits held these DOF at the limit in whole grasps (issue #10). The
-/// calibrated model's lower limit is the observed range's ([`FitReport::observed_low`]),
-/// never below the average's by more than this.
-pub(crate) const LOWER_SLACK_DEG: (f64, f64) = (0.0, 15.0);
-
 /// Quantile of the fitted angles that [`FitReport::observed_low`] reports.
 const LOW_QUANTILE: f64 = 0.002;
-
-/// `template` with the lower limits the fit uses (see [`LOWER_SLACK_DEG`]).
-fn relaxed(template: &DigitGeometry, thumb_like: bool) -> DigitGeometry {
-    let mut g = *template;
-    if thumb_like {
-        g.limits.base_flex_deg.min -= LOWER_SLACK_DEG.0;
-    } else {
-        g.limits.mid_flex_deg.min -= LOWER_SLACK_DEG.1;
-    }
-    g
-}
-
-/// Steps over the middle joint's range when searching [`marker_reach`].
-const REACH_STEPS: usize = 200;
-
-/// The largest distance between the tip marker and the link marker that `fit`'s chain
-/// reaches over its middle joint's range (the lower limit relaxed as the fit relaxes it,
-/// [`LOWER_SLACK_DEG`]), mm. `None` when the kinematics refuses the chain.
-pub(crate) fn marker_reach(
-    digit: Digit,
-    template: &DigitGeometry,
-    fit: &ChainFit,
-    thumb_like: bool,
-) -> Option<f64> {
-    let c = chain_of(digit, &relaxed(template, thumb_like), fit)?;
-    let lim = c.limits().mid;
-    let best = (0..=REACH_STEPS)
-        .map(|k| {
-            let mid = lim.min + (lim.max - lim.min) * k as f64 / REACH_STEPS as f64;
-            let [t, l] = markers_at(&c, fit.marker, [0.0, 0.0, mid]);
-            (t - l).length()
-        })
-        .fold(0.0f64, f64::max);
-    Some(best)
-}
 
 /// Fits the geometry of `digit` to its observations, from `init`: a bundle adjustment of
 /// the geometry and every used frame's angles (abduction, base and middle flexion) on the
@@ -657,35 +565,4 @@ pub(crate) fn fit_chain(
         tip_mean_mm: tip_sum / m as f64,
         frames: usable.len(),
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The analytic rotation columns of the normal equations: the rate at which a point
-    /// turns with each rotation parameter matches central differences of the rotation.
-    #[test]
-    fn rotation_rates_match_differences() {
-        let basis = [
-            DVec3::new(0.6, 0.8, 0.0),
-            DVec3::new(-0.8, 0.6, 0.0),
-            DVec3::Z,
-        ];
-        let q = DVec3::new(12.0, -30.0, 7.5);
-        for r in [[0.0, 0.0, 0.0], [0.1, -0.2, 0.05], [1e-5, 2e-5, -1e-5]] {
-            let rot = |r: [f64; 3]| {
-                DQuat::from_scaled_axis(basis[0] * r[0] + basis[1] * r[1] + basis[2] * r[2])
-            };
-            let omega = rotation_rates(&basis, r);
-            for j in 0..3 {
-                let (mut rp, mut rm) = (r, r);
-                rp[j] += 1e-6;
-                rm[j] -= 1e-6;
-                let fd = (rot(rp) * q - rot(rm) * q) / 2e-6;
-                let exact = omega[j].cross(rot(r) * q);
-                assert!((fd - exact).length() < 1e-6, "{r:?} {j}: {fd} vs {exact}");
-            }
-        }
-    }
 }

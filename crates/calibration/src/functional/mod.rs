@@ -12,15 +12,18 @@
 
 mod chain_fit;
 mod init;
+mod limits;
 mod posture;
+mod rotation;
 
 use handpose_kinematics::glam::{DQuat, DVec3};
 use handpose_kinematics::model::TipMarker;
 use handpose_kinematics::{Attachment, Digit, DigitGeometry, MarkerSet, ScaleGroup};
 use handpose_tls::nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
-pub(crate) use chain_fit::{LOWER_SLACK_DEG, fit_chain, marker_reach};
+pub(crate) use chain_fit::fit_chain;
 pub(crate) use init::init_finger;
+pub(crate) use limits::{LOWER_SLACK_DEG, marker_reach};
 pub(crate) use posture::{ChainPoint, fit_posture, solve_frame};
 
 /// Largest number of frames the geometry fit uses (evenly spaced over the usable ones).

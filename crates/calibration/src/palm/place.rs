@@ -244,8 +244,7 @@ pub(crate) fn place(
     let sigma = hand_scale(&found, model)?;
     let mut verdicts = apply_phalanx_prior(&mut found, model, sigma);
     let rigid = palm_frame(&found, model, sigma)?;
-    let pose = rigid.pose;
-    let (zeros, thumb_pose) = zeros(&mut found, model, sigma, &rigid);
+    let ((zeros, thumb_pose), pose) = (zeros(&mut found, model, sigma, &rigid), rigid.pose);
     // Palm frame (right-hand coordinates) from the technical frame (mirrored for a left hand).
     let inv = pose.rotation.inverse();
     let to_palm = |p: DVec3| inv * (p - pose.translation);

@@ -1,0 +1,91 @@
+//! What the chain fit reports beyond its geometry: the base flexion's zero, the fraction of
+//! the frames at the joint limits, the limits it relaxes and the chain's reach.
+
+use handpose_kinematics::{Digit, DigitChain, DigitGeometry, Interval};
+
+use super::ChainFit;
+use super::chain_fit::{EXTENDED_FRACTION, NEAR_LIMIT_DEG, chain_of, markers_at};
+
+/// The zero of the base flexion: a rotation of the rest direction about the flexion axis
+/// and a constant offset of every frame's base flexion give the same markers, so the data
+/// leave it open. It is defined as the calibration sequence's most extended posture: the
+/// mean base flexion of the [`EXTENDED_FRACTION`] of the frames with the least is zero.
+/// (Fingers only: the rotation is exact at zero abduction, and a thumb is far from it;
+/// its zero stays the average thumb's, placed with the hand. Defining the thumb's the
+/// same way, about its flexion axis at the extended frames' abduction, freed
+/// `thumb_cmc_flex` from its −20° limit on the real recording but cost the unlabeled
+/// identification of the decimated excerpt 0.7 % (issue #10): not done.)
+pub(super) fn zero_base_flexion(fit: &mut ChainFit, theta: &[[f64; 3]]) -> f64 {
+    let m = theta.len();
+    let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
+    base.sort_by(f64::total_cmp);
+    let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
+    let zero = base[..k].iter().sum::<f64>() / k as f64;
+    if zero.is_finite() {
+        let (sz, cz) = zero.sin_cos();
+        let (u0, n) = (fit.u0, fit.n);
+        fit.u0 = (u0 * cz - n * sz).normalize();
+        fit.n = (u0 * sz + n * cz).normalize();
+        zero
+    } else {
+        0.0
+    }
+}
+
+/// The fraction of the frames' angles `theta` (base flexion shifted by `zero`) whose
+/// abduction or base flexion lies within [`NEAR_LIMIT_DEG`] of `chain`'s limits or beyond
+/// ([`FitReport::at_limit_fraction`]).
+pub(super) fn at_limit_fraction(chain: &DigitChain, theta: &[[f64; 3]], zero: f64) -> f64 {
+    let lim = chain.limits();
+    let near = NEAR_LIMIT_DEG.to_radians();
+    let out = |v: f64, r: Interval| v <= r.min + near || v >= r.max - near;
+    let n = theta
+        .iter()
+        .filter(|t| out(t[0], lim.abd) || out(t[1] - zero, lim.base))
+        .count();
+    n as f64 / theta.len().max(1) as f64
+}
+
+/// How far below the average hand's lower limits the fit lets the thumb's CMC flexion and
+/// a finger's middle (PIP) flexion go, degrees. The average thumb's CMC zero is not this
+/// subject's (its placement is the average's with the hand), and a glove's extended finger
+/// shows the PIP and DIP (coupled to it) a few degrees hyperextended: clamping the fit at
+/// the average's limits held these DOF at the limit in whole grasps (issue #10). The
+/// calibrated model's lower limit is the observed range's ([`FitReport::observed_low`]),
+/// never below the average's by more than this.
+pub(crate) const LOWER_SLACK_DEG: (f64, f64) = (0.0, 15.0);
+
+/// `template` with the lower limits the fit uses (see [`LOWER_SLACK_DEG`]).
+pub(super) fn relaxed(template: &DigitGeometry, thumb_like: bool) -> DigitGeometry {
+    let mut g = *template;
+    if thumb_like {
+        g.limits.base_flex_deg.min -= LOWER_SLACK_DEG.0;
+    } else {
+        g.limits.mid_flex_deg.min -= LOWER_SLACK_DEG.1;
+    }
+    g
+}
+
+/// Steps over the middle joint's range when searching [`marker_reach`].
+const REACH_STEPS: usize = 200;
+
+/// The largest distance between the tip marker and the link marker that `fit`'s chain
+/// reaches over its middle joint's range (the lower limit relaxed as the fit relaxes it,
+/// [`LOWER_SLACK_DEG`]), mm. `None` when the kinematics refuses the chain.
+pub(crate) fn marker_reach(
+    digit: Digit,
+    template: &DigitGeometry,
+    fit: &ChainFit,
+    thumb_like: bool,
+) -> Option<f64> {
+    let c = chain_of(digit, &relaxed(template, thumb_like), fit)?;
+    let lim = c.limits().mid;
+    let best = (0..=REACH_STEPS)
+        .map(|k| {
+            let mid = lim.min + (lim.max - lim.min) * k as f64 / REACH_STEPS as f64;
+            let [t, l] = markers_at(&c, fit.marker, [0.0, 0.0, mid]);
+            (t - l).length()
+        })
+        .fold(0.0f64, f64::max);
+    Some(best)
+}
