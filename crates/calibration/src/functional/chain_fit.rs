@@ -5,7 +5,9 @@ use handpose_kinematics::glam::{DQuat, DVec3};
 use handpose_kinematics::{Digit, DigitAngles, DigitChain, DigitGeometry, Interval};
 use handpose_tls::nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
+use super::limits::{at_limit_fraction, relaxed, zero_base_flexion};
 use super::posture::solve_frame;
+use super::rotation::rotation_rates;
 use super::{ChainFit, DigitObs, FitOptions, FitReport};
 
 /// Huber threshold of the per-frame residual, mm.
@@ -77,6 +79,11 @@ fn prior_sd(init: &ChainFit, opts: FitOptions) -> [f64; NP] {
         MARKER_ALONG_SD_MM,
         FIXED_SD,
     ];
+    if opts.base_fixed {
+        sd[0] = FIXED_SD;
+        sd[1] = FIXED_SD;
+        sd[2] = FIXED_SD;
+    }
     if opts.palm_zero {
         // The base about the placement's (its distance from the wrist, segment 1, stays);
         // the rotation about the flexion axis (the zero) within PALM_ZERO_SD of the palm's.
@@ -100,6 +107,9 @@ type Perturbed = (DigitChain, (usize, f64, f64), DigitChain, (usize, f64, f64));
 
 /// Number of free parameters.
 const NP: usize = 12;
+
+/// The first parameters: the base's offset along the coordinate axes, mm.
+const BASE_PARAMS: usize = 3;
 
 /// The geometry at parameter vector `x` (offsets from `init`).
 fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64, basis: &[DVec3; 3]) -> ChainFit {
@@ -128,7 +138,11 @@ fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64, basis: &[DVec3; 3]) -> 
 }
 
 /// The chain of a geometry at scales (1, 1), `None` when the kinematics refuses it.
-fn chain_of(digit: Digit, template: &DigitGeometry, fit: &ChainFit) -> Option<DigitChain> {
+pub(super) fn chain_of(
+    digit: Digit,
+    template: &DigitGeometry,
+    fit: &ChainFit,
+) -> Option<DigitChain> {
     if !(fit.links[0] > 1.0 && fit.links[1] > 1.0 && fit.tip.0 > 0.5) {
         return None;
     }
@@ -142,7 +156,7 @@ fn angles_of(chain: &DigitChain, t: [f64; 3]) -> DigitAngles {
 
 /// The tip and link marker of a chain at angles `t`.
 #[inline]
-fn markers_at(chain: &DigitChain, marker: (usize, f64, f64), t: [f64; 3]) -> [DVec3; 2] {
+pub(super) fn markers_at(chain: &DigitChain, marker: (usize, f64, f64), t: [f64; 3]) -> [DVec3; 2] {
     let a = angles_of(chain, t);
     [
         chain.tip_marker(&a),
@@ -179,7 +193,7 @@ pub(crate) const NEAR_LIMIT_DEG: f64 = 0.5;
 
 /// Fraction of a fit's frames, those with the least base flexion, whose mean base flexion is
 /// the zero (see [`fit_chain`]).
-const EXTENDED_FRACTION: f64 = 0.05;
+pub(super) const EXTENDED_FRACTION: f64 = 0.05;
 
 /// Weight of a joint-limit excess in the bundle adjustment, mm per radian: the model's
 /// inverse kinematics clamps into the limits, so the fit must respect them.
@@ -287,9 +301,14 @@ impl Problem<'_> {
     fn normal(&self, x: &[f64; NP], theta: &[[f64; 3]]) -> Option<Normal> {
         let f = self.at(x);
         let c = self.chain(&f)?;
+        // The base's offsets (x[0..3]) translate both markers by the offset itself, and the
+        // rotation parameters (x[3..6]) turn them rigidly about the base: their columns are
+        // exact without perturbed chains (below; `omega`: the turn's angular rate per
+        // parameter, the left Jacobian of the rotation vector).
+        let omega = rotation_rates(&self.basis, [x[3], x[4], x[5]]);
         let perturbed: Vec<Option<Perturbed>> = (0..NP)
             .map(|j| {
-                if !self.free[j] {
+                if !self.free[j] || j < BASE_PARAMS + 3 {
                     return None;
                 }
                 let (mut xp, mut xm) = (*x, *x);
@@ -299,7 +318,7 @@ impl Problem<'_> {
                 Some((self.chain(&fp)?, fp.marker, self.chain(&fm)?, fm.marker))
             })
             .collect();
-        if (0..NP).any(|j| self.free[j] && perturbed[j].is_none()) {
+        if (BASE_PARAMS + 3..NP).any(|j| self.free[j] && perturbed[j].is_none()) {
             return None;
         }
         let mut a = SMatrix::<f64, NP, NP>::zeros();
@@ -309,6 +328,19 @@ impl Problem<'_> {
             let p = markers_at(&c, f.marker, theta[k]);
             let (r, w) = frame_residual(p, t, l);
             let mut jg = SMatrix::<f64, 6, NP>::zeros();
+            for j in (0..BASE_PARAMS).filter(|&j| self.free[j]) {
+                for i in 0..2 {
+                    jg[(3 * i + j, j)] = w;
+                }
+            }
+            for j in (BASE_PARAMS..BASE_PARAMS + 3).filter(|&j| self.free[j]) {
+                for i in 0..2 {
+                    let d = omega[j - BASE_PARAMS].cross(p[i] - f.base) * w;
+                    jg[(3 * i, j)] = d.x;
+                    jg[(3 * i + 1, j)] = d.y;
+                    jg[(3 * i + 2, j)] = d.z;
+                }
+            }
             for (j, pj) in perturbed.iter().enumerate() {
                 let Some((cp, mp, cm, mm)) = pj else { continue };
                 let (qp, qm) = (markers_at(cp, *mp, theta[k]), markers_at(cm, *mm, theta[k]));
@@ -439,68 +471,8 @@ impl Problem<'_> {
     }
 }
 
-/// The zero of the base flexion: a rotation of the rest direction about the flexion axis
-/// and a constant offset of every frame's base flexion give the same markers, so the data
-/// leave it open. It is defined as the calibration sequence's most extended posture: the
-/// mean base flexion of the [`EXTENDED_FRACTION`] of the frames with the least is zero.
-/// (Fingers only: the rotation is exact at zero abduction, and a thumb is far from it;
-/// its zero stays the average thumb's, placed with the hand. Defining the thumb's the
-/// same way, about its flexion axis at the extended frames' abduction, freed
-/// `thumb_cmc_flex` from its −20° limit on the real recording but cost the unlabeled
-/// identification of the decimated excerpt 0.7 % (issue #10): not done.)
-fn zero_base_flexion(fit: &mut ChainFit, theta: &[[f64; 3]]) -> f64 {
-    let m = theta.len();
-    let mut base: Vec<f64> = theta.iter().map(|t| t[1]).collect();
-    base.sort_by(f64::total_cmp);
-    let k = ((EXTENDED_FRACTION * m as f64).ceil() as usize).clamp(1, m);
-    let zero = base[..k].iter().sum::<f64>() / k as f64;
-    if zero.is_finite() {
-        let (sz, cz) = zero.sin_cos();
-        let (u0, n) = (fit.u0, fit.n);
-        fit.u0 = (u0 * cz - n * sz).normalize();
-        fit.n = (u0 * sz + n * cz).normalize();
-        zero
-    } else {
-        0.0
-    }
-}
-
-/// The fraction of the frames' angles `theta` (base flexion shifted by `zero`) whose
-/// abduction or base flexion lies within [`NEAR_LIMIT_DEG`] of `chain`'s limits or beyond
-/// ([`FitReport::at_limit_fraction`]).
-fn at_limit_fraction(chain: &DigitChain, theta: &[[f64; 3]], zero: f64) -> f64 {
-    let lim = chain.limits();
-    let near = NEAR_LIMIT_DEG.to_radians();
-    let out = |v: f64, r: Interval| v <= r.min + near || v >= r.max - near;
-    let n = theta
-        .iter()
-        .filter(|t| out(t[0], lim.abd) || out(t[1] - zero, lim.base))
-        .count();
-    n as f64 / theta.len().max(1) as f64
-}
-
-/// How far below the average hand's lower limits the fit lets the thumb's CMC flexion and
-/// a finger's middle (PIP) flexion go, degrees. The average thumb's CMC zero is not this
-/// subject's (its placement is the average's with the hand), and a glove's extended finger
-/// shows the PIP and DIP (coupled to it) a few degrees hyperextended: clamping the fit at
-/// the average's limits held these DOF at the limit in whole grasps (issue #10). The
-/// calibrated model's lower limit is the observed range's ([`FitReport::observed_low`]),
-/// never below the average's by more than this.
-pub(crate) const LOWER_SLACK_DEG: (f64, f64) = (0.0, 15.0);
-
 /// Quantile of the fitted angles that [`FitReport::observed_low`] reports.
 const LOW_QUANTILE: f64 = 0.002;
-
-/// `template` with the lower limits the fit uses (see [`LOWER_SLACK_DEG`]).
-fn relaxed(template: &DigitGeometry, thumb_like: bool) -> DigitGeometry {
-    let mut g = *template;
-    if thumb_like {
-        g.limits.base_flex_deg.min -= LOWER_SLACK_DEG.0;
-    } else {
-        g.limits.mid_flex_deg.min -= LOWER_SLACK_DEG.1;
-    }
-    g
-}
 
 /// Fits the geometry of `digit` to its observations, from `init`: a bundle adjustment of
 /// the geometry and every used frame's angles (abduction, base and middle flexion) on the
