@@ -7,11 +7,11 @@
 //!
 //! Measured on the full recording (the same checks on `track`'s `joints.csv` before this
 //! change: see docs/results.md; after: the bounds below). The target (none of each) is
-//! not met: the ring finger's MCP sits at 90° and its abduction at ±20° in runs (the
-//! thumb's CMC flexion at its −20° limit only in about 80 frames since the thumb's frame is
-//! held near its placement) (the fingers' PIP no longer sits at
-//! 0°: its lower limit is the calibration's observed range, down to −15°), and most spikes (the ring finger's at frames 876–883) follow one-frame jumps of the
-//! real ring link marker's reconstruction (3–7 mm, its distance to the tip 58 ↔ 62 mm).
+//! not met: the ring finger's MCP still sits at its 90° limit in grasps and the thumb's CMC
+//! flexion at its limits in runs (a flexed finger's abduction no longer walks to ±20°: the
+//! tracker holds it by the anatomy, docs/model.md), and most spikes (the ring finger's at
+//! frames 876–883) follow one-frame jumps of the real ring link marker's reconstruction
+//! (3–7 mm, its distance to the tip 58 ↔ 62 mm).
 
 use std::path::{Path, PathBuf};
 
@@ -123,17 +123,18 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
-// Measured (session 8, a finger's MCP centre from the frames within the chain's reach):
-// full recording 325, 26, 2; excerpt 45, 2, 2 (before: 381, 26, 3 and 67, 2, 2). Before:
-// full recording 509, 27, 2 (before the thumb's frame prior: 1073, 27, 2; before
-// the fingers' PIP lower limit came from the data: 1656, 26, 2); excerpt 70, 4, 3 (before:
-// 70, 4, 4; 340, 3, 4).
-const STUCK_BOUND: usize = 560;
-const SPIKE_BOUND: usize = 30;
+// Measured (session 8, the flexed finger's abduction prior in the tracker and a finger's MCP
+// centre from the frames within the chain's reach, together): full recording 187, 23, 2;
+// excerpt 24, 2, 3 (each alone: 177, 24, 2 / 23, 2, 3 and 325, 26, 2 / 45, 2, 2; before
+// both: 381, 26, 3 and 67, 2, 2). Before: full recording 509, 27, 2 (before the thumb's
+// frame prior: 1073, 27, 2; before the fingers' PIP lower limit came from the data: 1656,
+// 26, 2); excerpt 70, 4, 3 (before: 70, 4, 4; 340, 3, 4).
+const STUCK_BOUND: usize = 206;
+const SPIKE_BOUND: usize = 26;
 const JUMP_BOUND: usize = 3;
-const EXCERPT_STUCK_BOUND: usize = 77;
-const EXCERPT_SPIKE_BOUND: usize = 5;
-const EXCERPT_JUMP_BOUND: usize = 5;
+const EXCERPT_STUCK_BOUND: usize = 27;
+const EXCERPT_SPIKE_BOUND: usize = 3;
+const EXCERPT_JUMP_BOUND: usize = 4;
 
 /// The real glove's ring and little MCP centres lie 14–25 mm from the average hand's layout
 /// (docs/model.md, "Zero posture"): no finger's abduction zero is the anatomical one there;
