@@ -26,20 +26,25 @@ fn max_angle_error_deg(syn: &handpose_synth::Synthetic, est: &[PoseEstimate]) ->
     worst
 }
 
+/// 150 noise-free glove13 frames at 100 Hz of `motion` (seed 3).
+fn noise_free_glove13(motion: Motion) -> handpose_synth::Synthetic {
+    synth(
+        "glove13",
+        SynthParams {
+            seed: 3,
+            frames: 150,
+            rate_hz: 100.0,
+            motion,
+            noise_mm: 0.0,
+            ..SynthParams::default()
+        },
+    )
+}
+
 #[test]
 fn noise_free_labeled_glove13_reproduces_the_truth() {
     for motion in [Motion::Grasp, Motion::Mixed] {
-        let syn = synth(
-            "glove13",
-            SynthParams {
-                seed: 3,
-                frames: 150,
-                rate_hz: 100.0,
-                motion,
-                noise_mm: 0.0,
-                ..SynthParams::default()
-            },
-        );
+        let syn = noise_free_glove13(motion);
         // The markers alone: the synthetic truth abducts flexed fingers, which the default
         // flexed-abduction prior pulls toward zero (the next test).
         let params = TrackerParams {
@@ -63,17 +68,7 @@ fn noise_free_glove13_with_the_flexed_abduction_prior_stays_close() {
     // degree where the synthetic truth abducts it (measured 1.26°, little finger, Grasp),
     // and its tips by about 0.1 mm (fit error 0.0015).
     for motion in [Motion::Grasp, Motion::Mixed] {
-        let syn = synth(
-            "glove13",
-            SynthParams {
-                seed: 3,
-                frames: 150,
-                rate_hz: 100.0,
-                motion,
-                noise_mm: 0.0,
-                ..SynthParams::default()
-            },
-        );
+        let syn = noise_free_glove13(motion);
         let est = track_labeled(
             &syn.model,
             &syn.markerset,
