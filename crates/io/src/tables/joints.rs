@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::Path;
 
 use super::{
-    check_frame, check_rate, check_row, csv_err, csv_write_err, rate_from_times, reader, write_file,
+    check_frame, check_rate, check_row, csv_err, csv_record, rate_from_times, reader, write_file,
 };
 use crate::error::{IoError, ParseError, ParseErrorKind, WriteError, quote};
 use crate::text;
@@ -49,16 +49,8 @@ impl JointTable {
     pub fn write_header(&self, w: &mut dyn Write) -> Result<(), WriteError> {
         // The header as the csv crate writes it (names quoted when they need it); the rows
         // are numbers only, which never need quotes: laid out directly.
-        let mut head = Vec::new();
-        {
-            let mut wtr = csv::WriterBuilder::new()
-                .terminator(csv::Terminator::Any(b'\n'))
-                .from_writer(&mut head);
-            let mut header = vec!["frame", "time_s"];
-            header.extend(self.names.iter().map(String::as_str));
-            wtr.write_record(&header).map_err(csv_write_err)?;
-            wtr.flush()?;
-        }
+        let names = self.names.iter().map(String::as_str);
+        let head = csv_record(["frame", "time_s"].into_iter().chain(names))?;
         w.write_all(&head)?;
         Ok(())
     }

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use super::{check_rate, csv_err, csv_write_err, rate_from_times, reader, write_file};
+use super::{check_rate, csv_err, csv_record, rate_from_times, reader, write_file};
 use crate::error::{IoError, ParseError, ParseErrorKind, WriteError, quote};
 use crate::text;
 
@@ -121,14 +121,7 @@ impl MarkerTable {
 
     /// Writes the header line of [`MarkerTable::write`]'s CSV.
     pub fn write_header(&self, w: &mut dyn Write) -> Result<(), WriteError> {
-        let mut head = Vec::new();
-        {
-            let mut wtr = csv::WriterBuilder::new()
-                .terminator(csv::Terminator::Any(b'\n'))
-                .from_writer(&mut head);
-            wtr.write_record(MARKERS_HEADER).map_err(csv_write_err)?;
-            wtr.flush()?;
-        }
+        let head = csv_record(MARKERS_HEADER.iter().copied())?;
         w.write_all(&head)?;
         Ok(())
     }
@@ -142,16 +135,8 @@ impl MarkerTable {
         // every name's field made once rather than once per row.
         let mut names = Vec::with_capacity(self.names.len());
         for name in &self.names {
-            let mut field = Vec::new();
-            {
-                let mut wtr = csv::WriterBuilder::new()
-                    .terminator(csv::Terminator::Any(b'\n'))
-                    .from_writer(&mut field);
-                // A second field so that an empty name is written as one of several.
-                wtr.write_record([name.as_str(), ""])
-                    .map_err(csv_write_err)?;
-                wtr.flush()?;
-            }
+            // A second field so that an empty name is written as one of several.
+            let mut field = csv_record([name.as_str(), ""])?;
             // `<name field>,\n`
             field.truncate(field.len().saturating_sub(2));
             names.push(String::from_utf8(field).map_err(std::io::Error::other)?);

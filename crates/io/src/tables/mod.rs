@@ -67,6 +67,21 @@ pub(crate) fn check_row(r: usize, row: &[f64], names: &[String]) -> Result<(), W
     Ok(())
 }
 
+/// One CSV record as the csv crate writes it (fields quoted when they need it), `\n`-terminated.
+pub(super) fn csv_record<'a>(
+    fields: impl IntoIterator<Item = &'a str>,
+) -> Result<Vec<u8>, WriteError> {
+    let mut out = Vec::new();
+    {
+        let mut wtr = csv::WriterBuilder::new()
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_writer(&mut out);
+        wtr.write_record(fields).map_err(csv_write_err)?;
+        wtr.flush()?;
+    }
+    Ok(out)
+}
+
 pub(super) fn csv_write_err(e: csv::Error) -> WriteError {
     match e.into_kind() {
         csv::ErrorKind::Io(e) => WriteError::Io(e),
