@@ -274,13 +274,14 @@ pub fn write_track_files(
     tracked: &Tracked,
     report: &Report,
 ) -> Result<Vec<String>, PipelineError> {
-    write_files(dir, tracked, &plot_title(report), Some(report), None)?;
+    write_files(
+        dir,
+        tracked,
+        &title_of(report.input.as_deref()),
+        Some(report),
+        None,
+    )?;
     Ok(TRACK_FILES.iter().map(|n| n.to_string()).collect())
-}
-
-/// The title of `fit_error.png`: the fit error of the report's input.
-fn plot_title(report: &Report) -> String {
-    title_of(report.input.as_deref())
 }
 
 /// The title of `fit_error.png` for the input `input`.

@@ -103,20 +103,6 @@ pub fn render_while<T>(
     })
 }
 
-impl RenderedRows {
-    /// The rows of frames `0..frames` from `parts` (in frame order), if they are those.
-    fn of(parts: Vec<Part>, frames: usize) -> Option<RenderedRows> {
-        let mut next = 0;
-        for p in &parts {
-            if p.first != next {
-                return None;
-            }
-            next += p.frames;
-        }
-        (next == frames).then_some(RenderedRows { parts })
-    }
-}
-
 /// The rows of `estimates`, frames `first..`, of the four files (each part validated as
 /// its file's table is).
 fn render(
@@ -152,6 +138,18 @@ fn render(
 }
 
 impl RenderedRows {
+    /// The rows of frames `0..frames` from `parts` (in frame order), if they are those.
+    fn of(parts: Vec<Part>, frames: usize) -> Option<RenderedRows> {
+        let mut next = 0;
+        for p in &parts {
+            if p.first != next {
+                return None;
+            }
+            next += p.frames;
+        }
+        (next == frames).then_some(RenderedRows { parts })
+    }
+
     /// `joints.csv`'s rows, in order.
     pub(super) fn joints_csv(&self) -> impl Iterator<Item = &[u8]> {
         self.parts.iter().map(|p| p.joints_csv.as_slice())
