@@ -72,6 +72,14 @@ pub enum Event {
         /// Index of the marker in the set.
         marker: usize,
     },
+    /// A digit marker's sample jumped away from its digit's predicted motion for this frame
+    /// while the digit's other markers moved as predicted (see
+    /// [`JUMP_MM_AT_100HZ`](crate::JUMP_MM_AT_100HZ)): a reconstruction artefact. The
+    /// marker is reported as observed; the digit was fitted to its predicted position.
+    Jumped {
+        /// Index of the marker in the set.
+        marker: usize,
+    },
     /// An observed tip is farther than [`SUSPECT_MM`](crate::SUSPECT_MM) from the digit
     /// fit to it (its part of the fit error `e(j)` is high): the observation, the
     /// identification or the model is in doubt in this frame.

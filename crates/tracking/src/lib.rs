@@ -159,6 +159,7 @@ mod estimate;
 mod fit;
 mod glitch;
 mod identify;
+mod jump;
 mod markers;
 mod occlusion;
 mod reacquire;
@@ -177,6 +178,7 @@ pub use estimate::{Event, MarkerEstimate, MarkerStatus, PoseEstimate, WristSourc
 pub use fit::PARTIAL_PRIOR_MM;
 pub use glitch::GLITCH_MARGIN_MM;
 pub use handpose_kinematics::IkMode;
+pub use jump::JUMP_MM_AT_100HZ;
 pub use reacquire::{
     LOST_AFTER_S, MAX_CANDIDATES, MAX_SEARCH_POINTS, MIN_UNANCHORED, SHAPE_TOLERANCE_MM, SUPPORT_MM,
 };

@@ -15,6 +15,9 @@ const OFFSET_GAIN: f64 = 0.05;
 /// Largest model offset of a marker, mm: a larger residual is a bad fit, not a placement.
 const OFFSET_MAX_MM: f64 = 10.0;
 
+/// Time constant (s) of the running mean of a marker's squared innovation.
+const INNOVATION_SMOOTHING_S: f64 = 1.0;
+
 /// Time constant (s) of the smoothing of a marker's palm-frame velocity.
 const PALM_VEL_SMOOTHING_S: f64 = 0.05;
 
@@ -45,6 +48,9 @@ pub(crate) struct MarkerTrack {
     /// The subject regression's error at the marker's last sighting (observed − regression
     /// from the other digit markers seen then), palm frame; set when the marker disappears.
     pub(crate) subject_offset: [Option<DVec3>; ENSEMBLE],
+    /// Running mean of the squared innovation of the marker's palm-frame sample against
+    /// its digit's predicted motion (mm², [`crate::jump`]), over [`INNOVATION_SMOOTHING_S`].
+    pub(crate) innovation_var: f64,
 }
 
 impl MarkerTrack {
@@ -61,6 +67,7 @@ impl MarkerTrack {
         palm_vel: DVec3::ZERO,
         palm_vel_var: 0.0,
         subject_offset: [None; ENSEMBLE],
+        innovation_var: 0.0,
     };
 }
 
@@ -92,6 +99,10 @@ pub(crate) struct State {
     /// The last frame's digit and palm observations in its palm frame (all `None` when its
     /// wrist was not fit): the regression's inputs at a marker's last sighting.
     pub(crate) last_palm: Vec<Option<DVec3>>,
+    /// `last_palm` with each jumped sample replaced by its prediction (the digit fit's input).
+    pub(crate) last_fit_palm: Vec<Option<DVec3>>,
+    /// The last frame's model markers at its fitted posture (palm frame, without offsets).
+    pub(crate) last_model_palm: Vec<DVec3>,
 }
 
 /// The outcome of a frame's fit that the state update needs.
@@ -105,6 +116,10 @@ pub(crate) struct FrameFit<'a> {
     /// Per marker: the observation (world, and in the frame's palm frame).
     pub(crate) obs: &'a [Option<DVec3>],
     pub(crate) obs_palm: &'a [Option<DVec3>],
+    /// `obs_palm` with each jumped sample replaced by its prediction.
+    pub(crate) fit_palm: &'a [Option<DVec3>],
+    /// Per marker: its squared innovation (mm²) in this frame, when measured and not a jump.
+    pub(crate) innovation_sq: &'a [Option<f64>],
     /// Per marker: the model at the fitted posture (palm frame, no offset).
     pub(crate) marker_palm: &'a [DVec3],
     /// Per marker: the reported world position (observed or predicted).
@@ -210,6 +225,8 @@ impl State {
             subject,
             source_scale: [1.0; SOURCES],
             last_palm: Vec::new(),
+            last_fit_palm: Vec::new(),
+            last_model_palm: Vec::new(),
         }
         .with_last_palm(fit)
     }
@@ -284,10 +301,15 @@ impl State {
     /// The frame's palm-frame observations when its wrist was fit, else none.
     fn set_last_palm(&mut self, fit: &FrameFit<'_>) {
         self.last_palm.clear();
+        self.last_fit_palm.clear();
+        self.last_model_palm.clear();
+        self.last_model_palm.extend_from_slice(fit.marker_palm);
         if fit.source == WristSource::Predicted {
             self.last_palm.resize(fit.obs_palm.len(), None);
+            self.last_fit_palm.resize(fit.obs_palm.len(), None);
         } else {
             self.last_palm.extend_from_slice(fit.obs_palm);
+            self.last_fit_palm.extend_from_slice(fit.fit_palm);
         }
     }
 }
@@ -312,6 +334,10 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
         }
         if obs.is_some() {
             t.last_seen = Some(fit.time);
+        }
+        if let Some(e2) = fit.innovation_sq.get(i).copied().flatten() {
+            t.innovation_var +=
+                (1.0 - (-dt / INNOVATION_SMOOTHING_S).exp()) * (e2 - t.innovation_var);
         }
         // Offsets are learned from reliable frames only: a fitted wrist and, for a
         // digit marker, its digit's tip seen (the fit does not depend on the marker).

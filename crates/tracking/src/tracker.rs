@@ -11,6 +11,7 @@ use crate::estimate::{Event, PoseEstimate, WristSource};
 use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
 use crate::glitch::reject_glitches;
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
+use crate::jump::{Jumps, hold_jumps};
 use crate::markers::{Support, estimate_markers, fit_error, model_markers};
 use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
 use crate::reacquire;
@@ -43,6 +44,8 @@ pub(crate) struct Scratch {
     fit: FitScratch,
     /// The observed markers in the right-hand palm frame of the frame's wrist fit.
     obs_palm: Vec<Option<DVec3>>,
+    /// The frame's jumped digit samples and the digit fit's input ([`hold_jumps`]).
+    jumps: Jumps,
     /// Every marker of the set at the frame's fitted posture, right-hand palm frame,
     /// without offsets.
     pub(crate) marker_palm: Vec<DVec3>,
@@ -320,6 +323,8 @@ impl Tracker {
             digit_obs_time,
             obs: &self.input.obs,
             obs_palm: &s.obs_palm,
+            fit_palm: &s.jumps.fit_palm,
+            innovation_sq: &s.jumps.innovation_sq,
             marker_palm: &s.marker_palm,
             estimated_world: &s.estimated_world,
             judged: &s.judged,
@@ -437,7 +442,23 @@ fn step(
         obs.iter()
             .map(|o| o.map(|w| c.hand.world_to_palm(&wrist, w))),
     );
-    let mut fit = fit_digits(c, st, &s.obs_palm, &pred.digits, &mut s.fit)?;
+    match st {
+        Some(st) => hold_jumps(
+            c,
+            st,
+            time_s - st.time,
+            &pred.digits,
+            &s.obs_palm,
+            &mut s.jumps,
+        ),
+        None => {
+            s.jumps.fit_palm.clone_from(&s.obs_palm);
+            s.jumps.innovation_sq.clear();
+            s.jumps.innovation_sq.resize(s.obs_palm.len(), None);
+            s.jumps.held.clear();
+        }
+    }
+    let mut fit = fit_digits(c, st, &s.jumps.fit_palm, &pred.digits, &mut s.fit)?;
     model_markers(c, &fit, &mut s.marker_palm);
     predict_stage(c, st, time_s, &pred.digits, &mut fit, s);
     let posture = Posture {
@@ -462,6 +483,7 @@ fn step(
         digit_obs_time,
     };
     let (markers, mut events) = estimate_markers(c, st, &wrist, obs, point_of, &support, s);
+    events.extend(s.jumps.held.iter().map(|&marker| Event::Jumped { marker }));
     Ok(Step {
         estimate: PoseEstimate {
             frame,

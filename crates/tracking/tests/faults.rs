@@ -569,6 +569,79 @@ fn labeled_glitch_1m_away_is_rejected_and_not_fitted() {
     assert!(est.events.contains(&Event::Suspect { marker: tip }));
 }
 
+/// A digit sample that jumps 8 mm for one frame while the digit's other marker moves as
+/// predicted (a reconstruction artefact) is reported as observed, marked
+/// [`Event::Jumped`], and not fitted: the digit's angles stay within 1° of the run without
+/// the jump. A sample that jumps and stays there is the marker: fitted from the next frame
+/// on, with no event.
+#[test]
+fn labeled_one_frame_jump_is_not_fitted_and_a_step_is() {
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let syn = generate(
+        &HandModel::average(Side::Right),
+        &set,
+        &SynthParams {
+            seed: 7,
+            frames: 40,
+            rate_hz: 100.0,
+            motion: Motion::Grasp,
+            // The real recording's noise (its markers' palm-frame second differences have a
+            // median of 0.2–0.3 mm).
+            noise_mm: 0.1,
+            ..SynthParams::default()
+        },
+    )
+    .unwrap();
+    let t0 = Tracker::new(syn.model.clone(), set.clone(), TrackerParams::default()).unwrap();
+    let link = set
+        .markers
+        .iter()
+        .position(|m| m.name == "ring_middle")
+        .unwrap();
+    let ring = handpose_kinematics::Digit::Ring.index();
+    let shift = |s: Option<[f64; 3]>| s.map(|[x, y, z]| [x, y + 8.0, z]);
+    // One frame (20) moved.
+    let mut t = t0.clone();
+    let mut reference = t0.clone();
+    for k in 0..30 {
+        let time = syn.labeled.time_s(k);
+        let clean = syn.labeled.frame(k).to_vec();
+        let mut input = clean.clone();
+        if k == 20 {
+            input[link] = shift(input[link]);
+        }
+        let est = t.push_labeled(time, &input).unwrap();
+        let base = reference.push_labeled(time, &clean).unwrap();
+        let jumped = est.events.contains(&Event::Jumped { marker: link });
+        assert_eq!(jumped, k == 20, "frame {k}: {:?}", est.events);
+        assert_eq!(est.markers[link].status, MarkerStatus::Observed);
+        let (a, b) = (est.posture.digits[ring], base.posture.digits[ring]);
+        for (x, y) in [
+            (a.abd, b.abd),
+            (a.flex[0], b.flex[0]),
+            (a.flex[1], b.flex[1]),
+        ] {
+            assert!(
+                (x - y).abs().to_degrees() < 1.0,
+                "frame {k}: {a:?} against {b:?}"
+            );
+        }
+    }
+    // Every frame from 20 on moved: fitted from frame 21.
+    let mut t = t0.clone();
+    for k in 0..30 {
+        let time = syn.labeled.time_s(k);
+        let clean = syn.labeled.frame(k).to_vec();
+        let mut input = clean.clone();
+        if k >= 20 {
+            input[link] = shift(input[link]);
+        }
+        let est = t.push_labeled(time, &input).unwrap();
+        let jumped = est.events.iter().any(|e| matches!(e, Event::Jumped { .. }));
+        assert_eq!(jumped, k == 20, "frame {k}: {:?}", est.events);
+    }
+}
+
 /// The whole hand hidden in labeled mode (every sample `None` after the first frame) is
 /// not an error: the frames are predicted (markers predicted, then missing after
 /// `max_prediction_s`), and tracking resumes when the hand is back.

@@ -53,6 +53,14 @@ fn report_events<'a>(
                         marker: names[marker].clone(),
                     });
                 }
+                Event::Jumped { marker } if marker < names.len() => {
+                    out.push(ReportEvent {
+                        frame: k,
+                        end: None,
+                        kind: "jumped",
+                        marker: names[marker].clone(),
+                    });
+                }
                 _ => {}
             }
         }
@@ -265,7 +273,10 @@ fn tally(est: &[PoseEstimate], set: &MarkerSet, hand: &Hand) -> Tally {
                 Event::GhostRejected { .. } => ghosts += 1,
                 Event::Reappeared { .. } => reappeared += 1,
                 Event::Disappeared { .. } => disappeared += 1,
-                Event::Reidentified { .. } | Event::Suspect { .. } | Event::Rejected { .. } => {}
+                Event::Reidentified { .. }
+                | Event::Suspect { .. }
+                | Event::Rejected { .. }
+                | Event::Jumped { .. } => {}
             }
         }
         match e.wrist {

@@ -1,0 +1,96 @@
+//! One-sample jumps of a digit marker. Real recordings have them: a marker's
+//! reconstruction jumps 5–10 mm for a frame (often when it passes close to another marker)
+//! and comes back. Fitted, such a sample spikes the digit's joints.
+//!
+//! A digit marker's sample *jumped* when it moved, in the palm frame since the last frame,
+//! more than the digit's predicted motion moves its model marker by over
+//! [`JUMP_MM_AT_100HZ`] (scaled to the frame interval) and over [`JUMP_SIGMAS`] times its
+//! usual innovation, while every other seen marker of the digit moved as predicted (within
+//! half of its own limit), and it did not stay where it jumped to. The sample is kept as
+//! observed — its label and reported position are unchanged — but the digit is fitted to
+//! its predicted position instead (the marker's last trusted position moved by the model).
+
+use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{Digit, DigitAngles};
+
+use crate::compiled::Compiled;
+use crate::state::State;
+
+/// Least innovation (mm) of a jumped digit sample at 100 Hz: a bound on a marker's
+/// acceleration (40 m/s²), scaled by `(dt / 0.01 s)²` at other frame intervals.
+pub const JUMP_MM_AT_100HZ: f64 = 4.0;
+
+/// A jumped sample's innovation is also over this many times the marker's usual
+/// innovation (its running rms, [`crate::state::MarkerTrack::innovation_var`]).
+pub const JUMP_SIGMAS: f64 = 5.0;
+
+/// What [`hold_jumps`] found in a frame.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Jumps {
+    /// The palm-frame samples the digits are fitted to: the observations, each jumped
+    /// sample replaced by its predicted position.
+    pub(crate) fit_palm: Vec<Option<DVec3>>,
+    /// Per marker: its squared innovation (mm²) when it was seen in both frames and did not
+    /// jump.
+    pub(crate) innovation_sq: Vec<Option<f64>>,
+    /// The markers whose sample jumped.
+    pub(crate) held: Vec<usize>,
+}
+
+/// Finds the jumped digit samples of a frame (see the module docs): `obs_palm` are the
+/// frame's palm-frame observations, `pred` the digits' predicted angles, `dt` the time
+/// since the state's frame.
+pub(crate) fn hold_jumps(
+    c: &Compiled,
+    st: &State,
+    dt: f64,
+    pred: &[DigitAngles; 5],
+    obs_palm: &[Option<DVec3>],
+    out: &mut Jumps,
+) {
+    out.fit_palm.clear();
+    out.fit_palm.extend_from_slice(obs_palm);
+    out.innovation_sq.clear();
+    out.innovation_sq.resize(obs_palm.len(), None);
+    out.held.clear();
+    let floor = JUMP_MM_AT_100HZ * (dt / 0.01).powi(2);
+    for d in Digit::ALL {
+        let mut jumped: Option<(usize, DVec3)> = None;
+        let mut several = false;
+        let (mut seen, mut agree) = (0, 0);
+        for &i in &c.digit_markers[d.index()] {
+            let (Some(o), Some(raw), Some(last), Some(model_last)) = (
+                obs_palm[i],
+                st.last_palm.get(i).copied().flatten(),
+                st.last_fit_palm.get(i).copied().flatten(),
+                st.last_model_palm.get(i),
+            ) else {
+                continue;
+            };
+            seen += 1;
+            let moved = c.model_palm(c.kinds[i], pred) - *model_last;
+            let predicted = last + moved;
+            let e = (o - predicted).length();
+            let limit = floor.max(JUMP_SIGMAS * st.markers[i].innovation_var.sqrt());
+            // A sample that stays where it jumped to is where the marker is.
+            let steady = (o - raw - moved).length() <= limit;
+            if e > limit && !steady {
+                several |= jumped.is_some();
+                jumped = Some((i, predicted));
+            } else {
+                out.innovation_sq[i] = Some(e * e);
+                if e < 0.5 * limit {
+                    agree += 1;
+                }
+            }
+        }
+        if let Some((i, predicted)) = jumped
+            && !several
+            && seen >= 2
+            && agree == seen - 1
+        {
+            out.fit_palm[i] = Some(predicted);
+            out.held.push(i);
+        }
+    }
+}
