@@ -11,7 +11,7 @@
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
 //! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|auto`, `ridge=F`,
-//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, `distinct=true|false`, ...); each prints one line of means instead of the tables.
+//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, `distinct=true|false`, `median=true|false`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
 //! would reach), the mean of the method with the least estimated error per gap, and the 25
@@ -69,6 +69,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "combine" => p.combine = v.parse().map_err(|e| bad(&e))?,
             "power" => p.combine_power = v.parse().map_err(|e| bad(&e))?,
             "distinct" => p.distinct_mix = v.parse().map_err(|e| bad(&e))?,
+            "median" => p.median_member = v.parse().map_err(|e| bad(&e))?,
             "wide" => p.wide_local_s = v.parse().map_err(|e| bad(&e))?,
             "widemin" => p.wide_local_min_frames = v.parse().map_err(|e| bad(&e))?,
             "cvgap" => p.cv_gap_s = v.parse().map_err(|e| bad(&e))?,

@@ -28,7 +28,9 @@
 //! the same marker and length nearby, at least [`FillParams::cv_gap_s`] from the gap
 //! (hidden one at a time, exactly as the gap is, with the gap's pattern of other missing
 //! markers, and the local fits weighted about the gap as the gap's own are), and the
-//! methods are mixed by the inverse square of their mean error there ([`Method::Weighted`];
+//! methods, with their frame-by-frame median as one more member
+//! ([`FillParams::median_member`]), are mixed by the inverse square of their mean error
+//! there ([`Method::Weighted`];
 //! with [`FillParams::combine`] off the best one alone fills the gap); the mix's error there
 //! is the gap's [`FilledGap::estimated_error_mm`]. Then, [`FillParams::passes`] times over
 //! ([`fill_gaps`]), every gap during which another marker was missing is filled again with

@@ -153,6 +153,11 @@ pub struct FillParams {
     /// [`Method::RidgeFrames`] is [`Method::Ridge`] when every input is seen throughout the
     /// gap, and would otherwise give the whole-file fit twice its weight.
     pub distinct_mix: bool,
+    /// With [`FillParams::combine`] and three or more methods: their median (frame by
+    /// frame and coordinate by coordinate, of the gap and of each stretch tried) enters
+    /// [`Method::Weighted`] as one more member, weighted by its own error on the stretches
+    /// like the others (a robust member where one method strays).
+    pub median_member: bool,
     /// Which inputs of the regressions also enter with their quadratic terms (the joints'
     /// rotations make the coupling between markers curved).
     pub quadratic: Quadratic,
@@ -187,6 +192,7 @@ impl Default for FillParams {
             combine: true,
             combine_power: 2.0,
             distinct_mix: true,
+            median_member: true,
             quadratic: Quadratic::All,
             digit_frame_max_rms_mm: 3.0,
             every_fit_in_digit_frame: false,

@@ -141,8 +141,10 @@ impl Filler<'_> {
     /// Each method's prediction of `gap` and of `windows` with its error there (the blend
     /// from the two regressions already made; with
     /// [`FillParams::distinct_mix`](crate::FillParams::distinct_mix) a method predicting
-    /// exactly what an earlier one does left out), and the first method that could predict
-    /// the gap but not every window.
+    /// exactly what an earlier one does left out; with
+    /// [`FillParams::median_member`](crate::FillParams::median_member) their median added,
+    /// tagged [`Method::Weighted`]), and the first method that could predict the gap but
+    /// not every window.
     fn candidates(
         &self,
         gap: &Gap,
@@ -206,6 +208,14 @@ impl Filler<'_> {
                 }
             }
         }
+        if self.params.median_member && self.params.combine && cands.len() >= 3 {
+            let positions = median_of(cands.iter().map(|c| c.1.as_slice()).collect());
+            let cv: Vec<Vec<DVec3>> = (0..windows.len())
+                .map(|i| median_of(cands.iter().map(|c| c.2[i].as_slice()).collect()))
+                .collect();
+            let e = self.cv_error(gap.marker, windows, &cv);
+            cands.push((Method::Weighted, positions, cv, e));
+        }
         (cands, fallback)
     }
 
@@ -234,6 +244,29 @@ impl Filler<'_> {
             estimated_error_mm: Some(self.cv_error(marker, windows, &cv)),
         }
     }
+}
+
+/// The median of `parts` (equally long) frame by frame and coordinate by coordinate: the
+/// mean of the middle two of an even count.
+fn median_of(parts: Vec<&[DVec3]>) -> Vec<DVec3> {
+    let mut v = vec![0.0; parts.len()];
+    let n = parts.len();
+    (0..parts[0].len())
+        .map(|j| {
+            let mut c = |f: fn(&DVec3) -> f64| {
+                for (x, p) in v.iter_mut().zip(&parts) {
+                    *x = f(&p[j]);
+                }
+                v.sort_by(f64::total_cmp);
+                if n % 2 == 1 {
+                    v[n / 2]
+                } else {
+                    0.5 * (v[n / 2 - 1] + v[n / 2])
+                }
+            };
+            DVec3::new(c(|p| p.x), c(|p| p.y), c(|p| p.z))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -290,5 +323,51 @@ mod tests {
         };
         assert_eq!(count(false), (true, true, 1));
         assert_eq!(count(true), (true, false, 0));
+    }
+
+    #[test]
+    fn the_median_is_taken_frame_by_frame_and_coordinate_by_coordinate() {
+        let a = [DVec3::new(1.0, 9.0, 0.0), DVec3::new(4.0, 0.0, 2.0)];
+        let b = [DVec3::new(3.0, 5.0, 7.0), DVec3::new(2.0, 1.0, 1.0)];
+        let c = [DVec3::new(2.0, 6.0, 1.0), DVec3::new(8.0, 3.0, 5.0)];
+        let d = [DVec3::new(0.0, 7.0, 3.0), DVec3::new(6.0, 2.0, 9.0)];
+        assert_eq!(
+            median_of(vec![&a, &b, &c]),
+            vec![DVec3::new(2.0, 6.0, 1.0), DVec3::new(4.0, 1.0, 2.0)]
+        );
+        assert_eq!(
+            median_of(vec![&a, &b, &c, &d]),
+            vec![DVec3::new(1.5, 6.5, 2.0), DVec3::new(5.0, 1.5, 3.5)]
+        );
+    }
+
+    #[test]
+    fn the_median_member_enters_the_mix_once_with_its_own_error() {
+        let mut s = recording(1500);
+        let gap = Gap {
+            start: 700,
+            marker: 4,
+            len: 20,
+        };
+        for k in gap.frames() {
+            s[k][4] = None;
+        }
+        let cands = |median: bool| {
+            let params = FillParams {
+                median_member: median,
+                ..FillParams::default()
+            };
+            let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], params);
+            let windows = f.cv_windows(&gap);
+            f.candidates(&gap, &windows).0
+        };
+        let (without, with) = (cands(false), cands(true));
+        assert!(without.len() >= 3);
+        assert_eq!(with.len(), without.len() + 1);
+        let m = with.last().unwrap();
+        assert_eq!(m.0, Method::Weighted);
+        let parts: Vec<&[DVec3]> = without.iter().map(|c| c.1.as_slice()).collect();
+        assert_eq!(m.1, median_of(parts));
+        assert!(m.3.is_finite() && m.3 >= 0.0);
     }
 }
