@@ -12,10 +12,26 @@
 //! when every file succeeded. [`write_file_staged`] does the same for one file whose
 //! writer needs a path of its own (plots, C3D), and [`remove_on_interrupt`] removes what
 //! unfinished runs left, from a Ctrl-C handler.
+//!
+//! **Durability.** Every file is on the disk (`fsync`) before it is renamed to the name a
+//! user sees, so a power loss never leaves a visible name on a file with missing or
+//! zeroed blocks (ext4 in its default `data=ordered` mode only flushes a renamed file's
+//! data itself when the rename replaces a file). The renames themselves are not synced
+//! (no `fsync` of the directory): after a power loss the destination holds the old file
+//! or the new one, each whole. Inside a staging directory the syncs run concurrently:
+//! [`write_atomically`] into a staging directory starts its file's `fsync` on a thread of
+//! its own and returns, and [`write_dir_atomically`] syncs the files it has not seen
+//! synced (plots, C3D) concurrently too and waits for all of them before the first rename
+//! (one `fsync` after another cost about 5–10 ms each on the development machine's disk;
+//! concurrent ones share the journal's commits). A file the renames replace is linked
+//! into the staging directory first and its last link removed after the renames, those
+//! removals concurrently (freeing a synced file's blocks took about 4 ms each, serially
+//! inside the rename).
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::thread::JoinHandle;
 
 use crate::error::IoError;
 
@@ -25,6 +41,10 @@ use crate::error::IoError;
 /// synced to disk and the temporary file renamed to `path` (replacing any
 /// existing file). When it returns `Err`, nothing is left behind and the error
 /// is returned as [`IoError::Io`] with the path.
+///
+/// Inside a staging directory of a running [`write_dir_atomically`], the sync runs on a
+/// thread of its own and that call waits for it (and reports its error) before moving the
+/// file into place.
 ///
 /// On Unix the new file gets mode `0o644` (a plain temporary file would be
 /// `0o600`).
@@ -56,9 +76,108 @@ pub fn write_atomically(
     let mut out = BufWriter::with_capacity(1 << 16, tmp);
     f(&mut out).map_err(io_err)?;
     let tmp = out.into_inner().map_err(|e| io_err(e.into_error()))?;
+    if is_staging(dir) {
+        let file = tmp.persist(path).map_err(|e| io_err(e.error))?;
+        let sync = std::thread::spawn(move || file.sync_all());
+        add_sync(dir, name, sync);
+        return Ok(());
+    }
     tmp.as_file().sync_all().map_err(io_err)?;
     tmp.persist(path).map_err(|e| io_err(e.error))?;
     Ok(())
+}
+
+/// A staging directory of a running [`write_dir_atomically`] and the syncs
+/// [`write_atomically`] started for its files (by file name).
+struct Staging {
+    dir: PathBuf,
+    syncs: Vec<(String, JoinHandle<std::io::Result<()>>)>,
+}
+
+/// The staging directories being written (across threads: a batch writes several).
+static STAGING: Mutex<Vec<Staging>> = Mutex::new(Vec::new());
+
+/// Whether `dir` is a registered staging directory.
+fn is_staging(dir: &Path) -> bool {
+    STAGING
+        .lock()
+        .is_ok_and(|s| s.iter().any(|st| st.dir == dir))
+}
+
+/// Records the started `sync` of the file `name` of the staging directory `dir`.
+fn add_sync(dir: &Path, name: String, sync: JoinHandle<std::io::Result<()>>) {
+    if let Ok(mut s) = STAGING.lock()
+        && let Some(st) = s.iter_mut().find(|st| st.dir == dir)
+    {
+        st.syncs.push((name, sync));
+    }
+}
+
+/// A registered staging directory; dropping it unregisters it (syncs still running are
+/// left to finish on their own).
+struct StagingGuard(PathBuf);
+
+impl StagingGuard {
+    fn register(dir: PathBuf) -> StagingGuard {
+        if let Ok(mut s) = STAGING.lock() {
+            s.push(Staging {
+                dir: dir.clone(),
+                syncs: Vec::new(),
+            });
+        }
+        StagingGuard(dir)
+    }
+
+    /// Unregisters the directory and returns the syncs started for its files.
+    fn take_syncs(&self) -> Vec<(String, JoinHandle<std::io::Result<()>>)> {
+        let Ok(mut s) = STAGING.lock() else {
+            return Vec::new();
+        };
+        match s.iter().rposition(|st| st.dir == self.0) {
+            Some(i) => s.remove(i).syncs,
+            None => Vec::new(),
+        }
+    }
+}
+
+impl Drop for StagingGuard {
+    fn drop(&mut self) {
+        drop(self.take_syncs());
+    }
+}
+
+/// Syncs the files `names` of `staging`, concurrently: waits for the syncs started by
+/// [`write_atomically`] (`started`) and runs the others on threads of their own. The first
+/// failure in `names`' order is the error, with the file's path.
+fn sync_staged(
+    staging: &Path,
+    names: &[String],
+    mut started: Vec<(String, JoinHandle<std::io::Result<()>>)>,
+) -> Result<(), IoError> {
+    let syncs: Vec<(PathBuf, JoinHandle<std::io::Result<()>>)> = names
+        .iter()
+        .map(|name| {
+            let path = staging.join(name);
+            let sync = match started.iter().position(|(n, _)| n == name) {
+                Some(i) => started.swap_remove(i).1,
+                None => {
+                    let p = path.clone();
+                    std::thread::spawn(move || std::fs::File::open(p)?.sync_all())
+                }
+            };
+            (path, sync)
+        })
+        .collect();
+    let mut first = None;
+    for (path, sync) in syncs {
+        let result = sync
+            .join()
+            .unwrap_or_else(|_| Err(std::io::Error::other("the sync thread panicked")));
+        if let (Err(error), None) = (result, &first) {
+            first = Some(IoError::Io { path, error });
+        }
+    }
+    first.map_or(Ok(()), Err)
 }
 
 /// Paths that a run made and must not leave behind if it stops early: staging directories
@@ -124,11 +243,12 @@ pub fn remove_on_interrupt() -> usize {
     n
 }
 
-/// Runs `f` on a fresh staging directory inside `dir` (created if needed), then moves every
-/// file `f` names into `dir` and returns their paths, in `f`'s order.
+/// Runs `f` on a fresh staging directory inside `dir` (created if needed), then syncs every
+/// file `f` names (concurrently, see the module's "Durability"), moves them into `dir` and
+/// returns their paths, in `f`'s order.
 ///
-/// After a failure of `f` (or a Ctrl-C, with [`remove_on_interrupt`]), `dir` holds none of
-/// the new files, and is removed again if this call created it.
+/// After a failure of `f` or of a sync (or a Ctrl-C, with [`remove_on_interrupt`]), `dir`
+/// holds none of the new files, and is removed again if this call created it.
 pub fn write_dir_atomically<E: From<IoError>>(
     dir: &Path,
     f: impl FnOnce(&Path) -> Result<Vec<String>, E>,
@@ -153,13 +273,31 @@ pub fn write_dir_atomically<E: From<IoError>>(
         .map_err(|e| io_err(dir, e))?
         .keep();
     let _staging = Litter::register(staging.clone());
+    let registered = StagingGuard::register(staging.clone());
     let names = f(&staging)?;
+    sync_staged(&staging, &names, registered.take_syncs())?;
+    // The files the renames replace keep a link in the staging directory, so that freeing
+    // them (a few ms each) happens after the renames, concurrently. A file that cannot be
+    // linked (no such file, no hard links on this file system) is replaced as it is.
+    let replaced: Vec<PathBuf> = names
+        .iter()
+        .enumerate()
+        .filter_map(|(i, name)| {
+            let old = staging.join(format!(".replaced-{i}"));
+            std::fs::hard_link(dir.join(name), &old).ok().map(|()| old)
+        })
+        .collect();
     let mut written = Vec::with_capacity(names.len());
     for name in names {
         let to = dir.join(&name);
         std::fs::rename(staging.join(&name), &to).map_err(|e| io_err(&to, e))?;
         written.push(to);
     }
+    std::thread::scope(|s| {
+        for old in &replaced {
+            s.spawn(move || std::fs::remove_file(old));
+        }
+    });
     if let Some(c) = created {
         c.keep();
     }
@@ -287,6 +425,58 @@ mod tests {
         });
         assert!(r.is_err());
         assert_eq!(entries(&dir), vec!["a.txt", "b.txt"]);
+    }
+
+    #[test]
+    fn staged_files_are_synced_and_replace_the_old_ones_without_leftovers() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("out");
+        std::fs::create_dir(&dir).unwrap();
+        std::fs::write(dir.join("a.txt"), b"old a").unwrap();
+        std::fs::write(dir.join("keep.txt"), b"keep").unwrap();
+        // Another name of the old file still reads it afterwards (a rename over a file
+        // removes one link, as before).
+        std::fs::hard_link(dir.join("a.txt"), root.path().join("other")).unwrap();
+        let files = write_dir_atomically(&dir, |st| -> Result<_, IoError> {
+            assert!(is_staging(st));
+            // Synced on a thread of its own (write_atomically) or at the commit (a writer
+            // that needs a path, like the plots).
+            write_atomically(&st.join("a.txt"), |w| w.write_all(b"new a"))?;
+            std::fs::write(st.join("b.txt"), b"new b").unwrap();
+            Ok(vec!["a.txt".to_string(), "b.txt".to_string()])
+        })
+        .unwrap();
+        assert_eq!(files, vec![dir.join("a.txt"), dir.join("b.txt")]);
+        assert_eq!(entries(&dir), vec!["a.txt", "b.txt", "keep.txt"]);
+        assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"new a");
+        assert_eq!(std::fs::read(dir.join("b.txt")).unwrap(), b"new b");
+        assert_eq!(std::fs::read(root.path().join("other")).unwrap(), b"old a");
+        // Outside a staging directory, a write syncs itself.
+        assert!(!is_staging(&dir));
+        assert!(
+            STAGING
+                .lock()
+                .unwrap()
+                .iter()
+                .all(|s| !s.dir.starts_with(&dir))
+        );
+    }
+
+    #[test]
+    fn a_staged_file_that_cannot_be_synced_moves_nothing() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("out");
+        std::fs::create_dir(&dir).unwrap();
+        std::fs::write(dir.join("a.txt"), b"old a").unwrap();
+        // The second name was never written: its sync fails before the first rename.
+        let e = write_dir_atomically(&dir, |st| -> Result<_, IoError> {
+            write_atomically(&st.join("a.txt"), |w| w.write_all(b"new a"))?;
+            Ok(vec!["a.txt".to_string(), "missing.txt".to_string()])
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("missing.txt"), "{e}");
+        assert_eq!(entries(&dir), vec!["a.txt"]);
+        assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"old a");
     }
 
     #[test]
