@@ -460,6 +460,50 @@ fn tracks_the_real_excerpt_labeled_and_unlabeled() {
     );
 }
 
+/// A second `track` into the same directory replaces every file whole (a new file under the
+/// old name, never the old one rewritten in place: another link to the old file keeps the
+/// old content) and leaves nothing hidden behind (session 9: the replaced files are freed
+/// from the staging directory after the renames).
+#[test]
+fn a_second_track_into_the_same_directory_replaces_each_file_whole() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let x = excerpt();
+    let x = x.to_str().unwrap();
+    ok(d, &["calibrate", x, "-o", "real.json"]);
+    ok(d, &["track", x, "--model", "real.json", "-o", "out"]);
+    let out = d.join("out");
+    let first = entries(&out);
+    let joints = std::fs::read(out.join("joints.csv")).unwrap();
+    std::fs::hard_link(out.join("joints.csv"), d.join("old_joints.csv")).unwrap();
+    ok(
+        d,
+        &[
+            "track",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "out",
+            "--unlabeled",
+        ],
+    );
+    assert_eq!(entries(&out), first);
+    assert!(first.iter().all(|n| !n.starts_with('.')), "{first:?}");
+    check_track_dir(&out, 800, 13);
+    assert_eq!(std::fs::read(d.join("old_joints.csv")).unwrap(), joints);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let ino = |p: &Path| std::fs::metadata(p).unwrap().ino();
+        assert_ne!(ino(&out.join("joints.csv")), ino(&d.join("old_joints.csv")));
+        assert_eq!(
+            std::fs::metadata(d.join("old_joints.csv")).unwrap().nlink(),
+            1
+        );
+    }
+}
+
 #[test]
 fn usage_errors_exit_2() {
     let tmp = tempfile::tempdir().unwrap();
