@@ -123,18 +123,19 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
-// Measured (session 8, the flexed finger's abduction prior in the tracker and a finger's MCP
+// Measured (session 9, a finger's MCP centre held within 1.5 mm along its flexion axis by
+// each chain fit): full recording 184, 23, 2; excerpt 24, 2, 2. Measured (session 8, the flexed finger's abduction prior in the tracker and a finger's MCP
 // centre from the frames within the chain's reach, together): full recording 187, 23, 2;
 // excerpt 24, 2, 3 (each alone: 177, 24, 2 / 23, 2, 3 and 325, 26, 2 / 45, 2, 2; before
 // both: 381, 26, 3 and 67, 2, 2). Before: full recording 509, 27, 2 (before the thumb's
 // frame prior: 1073, 27, 2; before the fingers' PIP lower limit came from the data: 1656,
 // 26, 2); excerpt 70, 4, 3 (before: 70, 4, 4; 340, 3, 4).
-const STUCK_BOUND: usize = 206;
+const STUCK_BOUND: usize = 202;
 const SPIKE_BOUND: usize = 26;
 const JUMP_BOUND: usize = 3;
 const EXCERPT_STUCK_BOUND: usize = 27;
 const EXCERPT_SPIKE_BOUND: usize = 3;
-const EXCERPT_JUMP_BOUND: usize = 4;
+const EXCERPT_JUMP_BOUND: usize = 3;
 
 /// The real glove's ring and little MCP centres lie 14–25 mm from the average hand's layout
 /// (docs/model.md, "Zero posture"): no finger's abduction zero is the anatomical one there;

@@ -5,9 +5,10 @@
 //!
 //! Measured (`cargo run --release -p handpose-calibration --example windows`): the full
 //! recording's four 1500-frame windows, segment 2 at most 2.7 % (thumb), segment 1 at most
-//! 2.7 % (little; the middle finger's 3.3–3.7 % before session 8); before issue #10 3–41 %. The excerpt's two
-//! 400-frame halves: segment 2 at most 2.0 %, segment 1 at most 2.2 % except the middle
-//! finger's 6.1 % and the ring finger's 3.1 %.
+//! 2.5 % (ring, little; the middle finger's 3.3–3.7 % before session 8, 2.7 % before
+//! session 9); before issue #10 3–41 %. The excerpt's two 400-frame halves: segment 2 at
+//! most 2.0 %, segment 1 at most 2.8 % except the middle finger's 4.6 % (5.5 % before
+//! session 9).
 
 use std::path::{Path, PathBuf};
 
@@ -93,6 +94,7 @@ fn two_halves_of_the_excerpt_agree() {
 }
 
 /// Bounds of the excerpt's halves (400 frames, 4 s, about 1.4 grasps each): the issue's 3 %
-/// except the middle and ring fingers' segment 1 (measured 6.1 % and 3.1 %: not met).
-const BOUND_1: [f64; 5] = [0.03, 0.03, 0.07, 0.035, 0.03];
+/// except the middle finger's segment 1 (measured 4.6 %, session 9: not met; 5.5 % before
+/// its MCP centre was held along its flexion axis).
+const BOUND_1: [f64; 5] = [0.03, 0.03, 0.05, 0.03, 0.03];
 const BOUND_2: [f64; 5] = [0.03, 0.03, 0.03, 0.03, 0.03];

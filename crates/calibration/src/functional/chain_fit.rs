@@ -32,6 +32,16 @@ const MARKER_ALONG_SD_MM: f64 = 0.5;
 /// two real recordings; with these, 18° and about 80 (docs/results.md).
 const THUMB_PRIOR: (f64, f64) = (8.0, 0.1);
 
+/// Prior standard deviation of a finger's MCP centre along its flexion axis about the
+/// initial geometry's, mm (the first fit starts from the centre of the link marker's
+/// circle, which lies in the plane the marker moves in; each later fit from the one before). The markers pin the centre's place across its flexion plane only
+/// weakly (a shift along the axis trades against the abduction: the tip, three times as far
+/// from the centre as the link marker, tells them apart), and with the 8 mm prior of the
+/// other directions the real glove's middle-finger centre moved 6 mm along its axis between
+/// the excerpt's two halves (segment 1 5.5 % apart; issue #10, session 9). Measured
+/// 0.5 / 1 / 1.5 / 2 mm; 1.5 mm kept (docs/results.md).
+const MCP_AXIS_SD_MM: f64 = 1.5;
+
 /// Prior standard deviations of the parameters about the initial geometry: base (mm),
 /// rotation (rad), the phalanx scale (as mm of the first link: every link and the tip's
 /// distance along the distal link scale together), the second link's own change and the
@@ -40,7 +50,8 @@ const THUMB_PRIOR: (f64, f64) = (8.0, 0.1);
 /// and comes from the anthropometric proportions), the tip marker's dorsal offset (fixed:
 /// it trades against the middle joint's flexion), the link marker's distance along its link
 /// (observed: its circle's radius) and dorsal offset (fixed: it trades against the base
-/// flexion's zero). The thumb's initial geometry is the average hand's placed by the
+/// flexion's zero); a finger's base is held closer along its flexion axis
+/// ([`MCP_AXIS_SD_MM`]). The thumb's initial geometry is the average hand's placed by the
 /// fingers at the hand's scale; its metacarpal (below the link marker, which sits on the
 /// proximal phalanx) is not observed and stays at that scale, so its first link is fixed
 /// and its phalanges scale together. Once they are measured, its base (the CMC centre, two
@@ -79,6 +90,9 @@ fn prior_sd(init: &ChainFit, opts: FitOptions) -> [f64; NP] {
         MARKER_ALONG_SD_MM,
         FIXED_SD,
     ];
+    if !thumb_like {
+        sd[1] = MCP_AXIS_SD_MM;
+    }
     if opts.base_fixed {
         sd[0] = FIXED_SD;
         sd[1] = FIXED_SD;
@@ -112,7 +126,13 @@ const NP: usize = 12;
 const BASE_PARAMS: usize = 3;
 
 /// The geometry at parameter vector `x` (offsets from `init`).
-fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64, basis: &[DVec3; 3]) -> ChainFit {
+fn at(
+    init: &ChainFit,
+    x: &[f64; NP],
+    tip_fraction: f64,
+    basis: &[DVec3; 3],
+    base_basis: &[DVec3; 3],
+) -> ChainFit {
     let rot = DQuat::from_scaled_axis(basis[0] * x[3] + basis[1] * x[4] + basis[2] * x[5]);
     // x[6]: every link (and the tip's place along the distal link) scaled with the first;
     // x[7]: the second link and the tip's place beyond that (the thumb's phalanges).
@@ -122,7 +142,7 @@ fn at(init: &ChainFit, x: &[f64; NP], tip_fraction: f64, basis: &[DVec3; 3]) -> 
     let l1 = init.links[1] * f0 * f1;
     let tip_along = init.tip.0 * f0 * f1 + x[8];
     ChainFit {
-        base: init.base + DVec3::new(x[0], x[1], x[2]),
+        base: init.base + base_basis[0] * x[0] + base_basis[1] * x[1] + base_basis[2] * x[2],
         u0: rot * init.u0,
         n: rot * init.n,
         links: [l0, l1, (tip_along / tip_fraction).max(1.0)],
@@ -229,6 +249,8 @@ struct Problem<'a> {
     weight: [f64; NP],
     /// The axes of the geometry's rotation parameters (see [`rotation_basis`]).
     basis: [DVec3; 3],
+    /// The axes of the base's offset parameters (see [`base_basis`]).
+    base_basis: [DVec3; 3],
 }
 
 /// The axes about which the rotation parameters turn the initial geometry: the coordinate
@@ -237,6 +259,19 @@ struct Problem<'a> {
 /// within [`PALM_ZERO_SD_DEG`] of the initial's).
 fn rotation_basis(init: &ChainFit, opts: FitOptions) -> [DVec3; 3] {
     if opts.palm_zero {
+        let u = init.u0.normalize();
+        let a = u.cross(init.n).normalize();
+        [u, a, a.cross(u)]
+    } else {
+        [DVec3::X, DVec3::Y, DVec3::Z]
+    }
+}
+
+/// The axes along which the base's offset parameters move it: for a finger its initial
+/// rest direction, flexion axis and their normal (so that the prior can hold the centre's
+/// place along the flexion axis, [`MCP_AXIS_SD_MM`]); for the thumb the coordinate axes.
+fn base_basis(init: &ChainFit, opts: FitOptions) -> [DVec3; 3] {
+    if !opts.thumb_like {
         let u = init.u0.normalize();
         let a = u.cross(init.n).normalize();
         [u, a, a.cross(u)]
@@ -263,7 +298,13 @@ const HT: f64 = 1e-6;
 
 impl Problem<'_> {
     fn at(&self, x: &[f64; NP]) -> ChainFit {
-        at(self.init, x, self.tip_fraction, &self.basis)
+        at(
+            self.init,
+            x,
+            self.tip_fraction,
+            &self.basis,
+            &self.base_basis,
+        )
     }
 
     fn chain(&self, f: &ChainFit) -> Option<DigitChain> {
@@ -329,8 +370,11 @@ impl Problem<'_> {
             let (r, w) = frame_residual(p, t, l);
             let mut jg = SMatrix::<f64, 6, NP>::zeros();
             for j in (0..BASE_PARAMS).filter(|&j| self.free[j]) {
+                let e = self.base_basis[j] * w;
                 for i in 0..2 {
-                    jg[(3 * i + j, j)] = w;
+                    jg[(3 * i, j)] = e.x;
+                    jg[(3 * i + 1, j)] = e.y;
+                    jg[(3 * i + 2, j)] = e.z;
                 }
             }
             for j in (BASE_PARAMS..BASE_PARAMS + 3).filter(|&j| self.free[j]) {
@@ -522,6 +566,7 @@ pub(crate) fn fit_chain(
         free,
         weight,
         basis: rotation_basis(init, opts),
+        base_basis: base_basis(init, opts),
     };
     // Start angles: the tip's inverse kinematics at the initial geometry.
     let chain0 = chain_of(digit, template, init)?;
