@@ -7,7 +7,7 @@ use handpose_tls::nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::limits::{at_limit_fraction, relaxed, zero_base_flexion};
 use super::posture::solve_frame;
-use super::rotation::rotation_rates;
+use super::rotation::{base_basis, rotation_basis, rotation_rates};
 use super::{ChainFit, DigitObs, FitOptions, FitReport};
 
 /// Huber threshold of the per-frame residual, mm.
@@ -251,33 +251,6 @@ struct Problem<'a> {
     basis: [DVec3; 3],
     /// The axes of the base's offset parameters (see [`base_basis`]).
     base_basis: [DVec3; 3],
-}
-
-/// The axes about which the rotation parameters turn the initial geometry: the coordinate
-/// axes, or with [`FitOptions::palm_zero`] the initial digit's rest direction, flexion axis
-/// and dorsal normal (the rotation about the flexion axis, the base flexion's zero, held
-/// within [`PALM_ZERO_SD_DEG`] of the initial's).
-fn rotation_basis(init: &ChainFit, opts: FitOptions) -> [DVec3; 3] {
-    if opts.palm_zero {
-        let u = init.u0.normalize();
-        let a = u.cross(init.n).normalize();
-        [u, a, a.cross(u)]
-    } else {
-        [DVec3::X, DVec3::Y, DVec3::Z]
-    }
-}
-
-/// The axes along which the base's offset parameters move it: for a finger its initial
-/// rest direction, flexion axis and their normal (so that the prior can hold the centre's
-/// place along the flexion axis, [`MCP_AXIS_SD_MM`]); for the thumb the coordinate axes.
-fn base_basis(init: &ChainFit, opts: FitOptions) -> [DVec3; 3] {
-    if !opts.thumb_like {
-        let u = init.u0.normalize();
-        let a = u.cross(init.n).normalize();
-        [u, a, a.cross(u)]
-    } else {
-        [DVec3::X, DVec3::Y, DVec3::Z]
-    }
 }
 
 /// The normal equations of one Levenberg–Marquardt iteration: the geometry block and

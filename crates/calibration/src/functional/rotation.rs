@@ -1,6 +1,9 @@
-//! The rotation parameters of the chain fit: the rate at which a point turns with each.
+//! The axes of the chain fit's base and rotation parameters, and the rate at which a point
+//! turns with each rotation parameter.
 
 use handpose_kinematics::glam::DVec3;
+
+use super::{ChainFit, FitOptions};
 
 /// The angular rate of the rotation `exp(Σ basis[j] · r[j])` per unit of each `r[j]`: the
 /// rotation vector's left Jacobian applied to `basis[j]`.
@@ -14,6 +17,36 @@ pub(super) fn rotation_rates(basis: &[DVec3; 3], r: [f64; 3]) -> [DVec3; 3] {
         ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
     };
     basis.map(|e| e + v.cross(e) * a + v.cross(v.cross(e)) * b)
+}
+
+/// A digit's own axes at `init`: its rest direction, flexion axis and their normal.
+fn digit_axes(init: &ChainFit) -> [DVec3; 3] {
+    let u = init.u0.normalize();
+    let a = u.cross(init.n).normalize();
+    [u, a, a.cross(u)]
+}
+
+/// The axes about which the rotation parameters turn the initial geometry: the coordinate
+/// axes, or with [`FitOptions::palm_zero`] the initial digit's rest direction, flexion axis
+/// and dorsal normal (the rotation about the flexion axis, the base flexion's zero, held
+/// within `chain_fit::PALM_ZERO_SD_DEG` of the initial's).
+pub(super) fn rotation_basis(init: &ChainFit, opts: FitOptions) -> [DVec3; 3] {
+    if opts.palm_zero {
+        digit_axes(init)
+    } else {
+        [DVec3::X, DVec3::Y, DVec3::Z]
+    }
+}
+
+/// The axes along which the base's offset parameters move it: for a finger its initial
+/// rest direction, flexion axis and their normal (so that the prior can hold the centre's
+/// place along the flexion axis, `chain_fit::MCP_AXIS_SD_MM`); for the thumb the coordinate axes.
+pub(super) fn base_basis(init: &ChainFit, opts: FitOptions) -> [DVec3; 3] {
+    if !opts.thumb_like {
+        digit_axes(init)
+    } else {
+        [DVec3::X, DVec3::Y, DVec3::Z]
+    }
 }
 
 #[cfg(test)]
