@@ -9,9 +9,11 @@
 //! change: see docs/results.md; after: the bounds below). The target (none of each) is
 //! not met: the ring finger's MCP still sits at its 90° limit in grasps and the thumb's CMC
 //! flexion at its limits in runs (a flexed finger's abduction no longer walks to ±20°: the
-//! tracker holds it by the anatomy, docs/model.md), and most spikes (the ring finger's at
-//! frames 876–883) follow one-frame jumps of the real ring link marker's reconstruction
-//! (3–7 mm, its distance to the tip 58 ↔ 62 mm).
+//! tracker holds it by the anatomy, docs/model.md), and the spikes left follow one-frame jumps of the real little link
+//! marker's reconstruction (3.2–3.4 mm, under the tracker's 4 mm floor for a jump) and the
+//! ring's at 920, 3938 and 5361; the two reappearance jumps come after 0.42–0.47 s with the
+//! ring and middle tips hidden together, where the predicted tips were 10–11 mm from where
+//! they reappeared.
 
 use std::path::{Path, PathBuf};
 
@@ -118,11 +120,13 @@ fn the_full_recording_angles_behave() {
 fn the_excerpt_angles_behave() {
     let (stuck, spikes, jumps) = checks(&common::real_excerpt());
     assert!(stuck <= EXCERPT_STUCK_BOUND, "{stuck}");
-    assert!(spikes <= EXCERPT_SPIKE_BOUND, "{spikes}");
+    assert_eq!(spikes, EXCERPT_SPIKE_BOUND, "{spikes}");
     assert!(jumps <= EXCERPT_JUMP_BOUND, "{jumps}");
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
+// Measured (session 9, with a digit sample that jumps for one frame not fitted by the
+// tracker, `crates/tracking/src/jump.rs`): full recording 184, 7, 2; excerpt 24, 0, 2.
 // Measured (session 9, a finger's MCP centre held within 1.5 mm along its flexion axis by
 // each chain fit): full recording 184, 23, 2; excerpt 24, 2, 2. Measured (session 8, the flexed finger's abduction prior in the tracker and a finger's MCP
 // centre from the frames within the chain's reach, together): full recording 187, 23, 2;
@@ -131,10 +135,10 @@ fn the_excerpt_angles_behave() {
 // frame prior: 1073, 27, 2; before the fingers' PIP lower limit came from the data: 1656,
 // 26, 2); excerpt 70, 4, 3 (before: 70, 4, 4; 340, 3, 4).
 const STUCK_BOUND: usize = 202;
-const SPIKE_BOUND: usize = 26;
+const SPIKE_BOUND: usize = 8;
 const JUMP_BOUND: usize = 3;
 const EXCERPT_STUCK_BOUND: usize = 27;
-const EXCERPT_SPIKE_BOUND: usize = 3;
+const EXCERPT_SPIKE_BOUND: usize = 0;
 const EXCERPT_JUMP_BOUND: usize = 3;
 
 /// The real glove's ring and little MCP centres lie 14–25 mm from the average hand's layout
