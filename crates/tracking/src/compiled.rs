@@ -41,6 +41,8 @@ pub(crate) struct Compiled {
     pub(crate) two_solutions: [TwoSolutions; 5],
     /// Plane normal of the two-marker closed form (side's palm frame), when applicable.
     pub(crate) plane_normal: Option<DVec3>,
+    /// Per marker: how far from the palm origin it can be, mm ([`crate::glitch`]).
+    pub(crate) reach: Vec<f64>,
 }
 
 impl Compiled {
@@ -110,7 +112,7 @@ impl Compiled {
         let two_solutions =
             std::array::from_fn(|i| TwoSolutions::with_shortcut(hand.chain(Digit::ALL[i])));
         let plane_normal = two_marker_plane(&hand, &kinds, &palm);
-        Ok(Compiled {
+        let mut compiled = Compiled {
             hand,
             set: markerset,
             config,
@@ -122,7 +124,12 @@ impl Compiled {
             digit_length,
             two_solutions,
             plane_normal,
-        })
+            reach: Vec::new(),
+        };
+        compiled.reach = (0..compiled.len())
+            .map(|i| crate::glitch::reach(&compiled, i))
+            .collect();
+        Ok(compiled)
     }
 
     /// Number of markers in the set.

@@ -159,13 +159,16 @@ pub(crate) fn fit_digit_flexed(
     };
     let p2 = prior * prior;
     let mut x = clamp([start.abd, start.flex[0], start.flex[1]]);
-    let mut cur = planar.eval(&x, &p0, p2);
-    for _ in 0..iterations {
+    let mut cur = planar.eval(&x, &p0, p2, iterations > 0);
+    for it in 0..iterations {
         let Some(d) = prior_step(cur.jtj, cur.jtr, &x, &p0, p2) else {
             break;
         };
-        match line_search(&x, d, cur.f, clamp, |c| {
-            let e = planar.eval(c, &p0, p2);
+        // The Jacobian at the accepted point is needed only for a next step: not after the
+        // last iteration, nor at a point that did not move (the loop stops there).
+        let last = it + 1 == iterations;
+        match line_search(&x, d, cur.f, clamp, |c, moved| {
+            let e = planar.eval(c, &p0, p2, moved && !last);
             (e.f, e)
         }) {
             Some((next, e, moved)) => {
@@ -206,23 +209,25 @@ fn prior_step(
 /// Backtracking along `−d` (steps 1, ½, ¼, ⅛, each clamped): the first point whose
 /// objective (the first value `eval` returns) is below `f`, with whatever else `eval`
 /// computed there and whether the point moved by more than 1e-10 rad; `None` if none is.
+/// `eval` is told whether its point moved (a fit stops at a point that did not).
 fn line_search<T>(
     x: &[f64; 3],
     d: DVec3,
     f: f64,
     clamp: impl Fn([f64; 3]) -> [f64; 3],
-    eval: impl Fn(&[f64; 3]) -> (f64, T),
+    eval: impl Fn(&[f64; 3], bool) -> (f64, T),
 ) -> Option<([f64; 3], T, bool)> {
     let mut step = 1.0;
     for _ in 0..4 {
         let cand = clamp([x[0] - step * d.x, x[1] - step * d.y, x[2] - step * d.z]);
-        let (fc, extra) = eval(&cand);
+        let moved = (cand[0] - x[0])
+            .abs()
+            .max((cand[1] - x[1]).abs())
+            .max((cand[2] - x[2]).abs())
+            > 1e-10;
+        let (fc, extra) = eval(&cand, moved);
         if fc < f {
-            let moved = (cand[0] - x[0])
-                .abs()
-                .max((cand[1] - x[1]).abs())
-                .max((cand[2] - x[2]).abs());
-            return Some((cand, extra, moved > 1e-10));
+            return Some((cand, extra, moved));
         }
         step *= 0.5;
     }
@@ -293,8 +298,9 @@ impl Planar {
         }
     }
 
+    /// The objective at `x`, with `J^T J` and `J^T r` only when `jacobian` (else zero).
     #[inline]
-    fn eval(&self, x: &[f64; 3], p0: &[f64; 3], p2: f64) -> Eval {
+    fn eval(&self, x: &[f64; 3], p0: &[f64; 3], p2: f64, jacobian: bool) -> Eval {
         let (sa, ca) = x[0].sin_cos();
         let u = self.u0 * ca + self.w0 * sa;
         let du = self.w0 * ca - self.u0 * sa;
@@ -332,15 +338,18 @@ impl Planar {
             // e(φ_L) = (c, −s), ν(φ_L) = (s, c).
             let px = acc_e[l].0 + along * c + dorsal * s;
             let py = acc_e[l].1 - along * s + dorsal * c;
+            let r = self.base + u * px + self.n * py - target;
+            out.ss += r.length_squared();
+            if !jacobian {
+                continue;
+            }
             // ∂P/∂base = −Σ l ν − along ν + dorsal e.
             let bx = -acc_nu[l].0 - along * s + dorsal * c;
             let by = -acc_nu[l].1 - along * c - dorsal * s;
             let m = dmid[l];
             let mx = -acc_nu_mid[l].0 + m * (-along * s + dorsal * c);
             let my = -acc_nu_mid[l].1 + m * (-along * c - dorsal * s);
-            let r = self.base + u * px + self.n * py - target;
             let cols = [du * px, u * bx + self.n * by, u * mx + self.n * my];
-            out.ss += r.length_squared();
             for i in 0..3 {
                 out.jtr[i] += cols[i].dot(r);
                 for j in i..3 {
@@ -355,11 +364,13 @@ impl Planar {
             let (cb, sb) = sc[0];
             let w = self.abd_flexed;
             let r = w * x[0] * sb;
-            let j = [w * sb, w * x[0] * cb];
-            for i in 0..2 {
-                out.jtr[i] += j[i] * r;
-                for k in i..2 {
-                    out.jtj[i][k] += j[i] * j[k];
+            if jacobian {
+                let j = [w * sb, w * x[0] * cb];
+                for i in 0..2 {
+                    out.jtr[i] += j[i] * r;
+                    for k in i..2 {
+                        out.jtj[i][k] += j[i] * j[k];
+                    }
                 }
             }
             prior_ss += r * r;
@@ -436,7 +447,7 @@ fn fit_digit_numeric(
         let Some(d) = prior_step(jtj, jtr, &x, &p0, prior * prior) else {
             break;
         };
-        match line_search(&x, d, f, clamp, |c| {
+        match line_search(&x, d, f, clamp, |c, _| {
             let v = objective(c);
             (v, v)
         }) {
@@ -496,7 +507,7 @@ mod tests {
             // the diagonal of J^T J (squared column norms) and J^T r.
             for (p, t) in &pts {
                 let one = Planar::new(c, &[(*p, *t)], 0.0);
-                let e = one.eval(&x, &x, 0.0);
+                let e = one.eval(&x, &x, 0.0, true);
                 let r = p.position(c, &a) - *t;
                 assert!((e.ss - r.length_squared()).abs() < 1e-9 * (1.0 + e.ss));
                 let h = 1e-6;

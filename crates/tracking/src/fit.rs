@@ -224,26 +224,49 @@ fn fit_seen_tip(
         pts,
     )?;
     a.mid_abd = hint.mid_abd;
-    let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
-    positions(chain, &a, &c.digit_points[di], &mut pos);
-    let disagree = c.digit_markers[di]
-        .iter()
-        .zip(&c.digit_points[di])
-        .zip(&pos)
-        .any(|((&i, p), m)| {
-            *p != DigitPoint::Tip
-                && obs_palm[i].is_some_and(|t| {
-                    (*m - t).length_squared() > LINK_AGREEMENT_MM * LINK_AGREEMENT_MM
-                })
-        });
-    if c.config.params.fit_link_markers && pts.len() > 1 && disagree {
-        Ok((
+    if c.config.params.fit_link_markers
+        && pts.len() > 1
+        && link_markers_disagree(c, di, &a, obs_palm)
+    {
+        return Ok((
             fit_digit_flexed(chain, pts, &a, &a, 1e-3, abd_flexed(c, d), 4).0,
             None,
-        ))
-    } else {
-        Ok((a, Some(pos)))
+        ));
     }
+    let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    positions(chain, &a, &c.digit_points[di], &mut pos);
+    Ok((a, Some(pos)))
+}
+
+/// Whether a seen link marker of digit `di` is farther than [`LINK_AGREEMENT_MM`] from its
+/// place at the angles `a`: only the link markers are placed ([`positions`] of a marker
+/// depends on its own link alone; on the glove's first links, two `sin_cos` instead of
+/// four).
+fn link_markers_disagree(
+    c: &Compiled,
+    di: usize,
+    a: &DigitAngles,
+    obs_palm: &[Option<DVec3>],
+) -> bool {
+    let mut links = [DigitPoint::Tip; MAX_DIGIT_MARKERS];
+    let mut seen = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    let mut n = 0;
+    for (&i, p) in c.digit_markers[di].iter().zip(&c.digit_points[di]) {
+        if *p != DigitPoint::Tip
+            && n < MAX_DIGIT_MARKERS
+            && let Some(t) = obs_palm[i]
+        {
+            links[n] = *p;
+            seen[n] = t;
+            n += 1;
+        }
+    }
+    let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    positions(c.hand.chain(Digit::ALL[di]), a, &links[..n], &mut pos);
+    pos[..n]
+        .iter()
+        .zip(&seen[..n])
+        .any(|(m, t)| (*m - *t).length_squared() > LINK_AGREEMENT_MM * LINK_AGREEMENT_MM)
 }
 
 /// A digit whose tip is hidden: its seen markers and the predicted positions of its hidden
@@ -280,7 +303,8 @@ fn fit_hidden_tip(
 
 /// Stage *refit digits to the predicted hidden markers*: each digit whose tip is hidden and
 /// whose hidden markers have a predicted position (`hidden`, palm frame) is fit again to its
-/// seen markers and those predictions, started from its first fit.
+/// seen markers and those predictions, started from its first fit. Returns, per digit,
+/// whether it was.
 pub(crate) fn refit_hidden(
     c: &Compiled,
     st: Option<&State>,
@@ -288,7 +312,8 @@ pub(crate) fn refit_hidden(
     hidden: &[Option<DVec3>],
     fit: &mut DigitsFit,
     s: &mut FitScratch,
-) {
+) -> [bool; 5] {
+    let mut refit = [false; 5];
     for d in Digit::ALL {
         let di = d.index();
         if c.tip[di].is_some_and(|i| obs_palm[i].is_some())
@@ -308,5 +333,7 @@ pub(crate) fn refit_hidden(
         let hint = fit.digits[di];
         fit.digits[di] = fit_hidden_tip(c, st, d, &hint, pts, obs_palm, hidden);
         fit.final_pos[di] = None;
+        refit[di] = true;
     }
+    refit
 }

@@ -17,8 +17,9 @@ use crate::compiled::{Compiled, Kind};
 /// tissue, a calibration a little off).
 pub const GLITCH_MARGIN_MM: f64 = 50.0;
 
-/// How far from the palm origin marker `i` can be (mm), with the margin.
-fn reach(c: &Compiled, i: usize) -> f64 {
+/// How far from the palm origin marker `i` can be (mm), with the margin (compiled once per
+/// marker: [`Compiled::reach`]).
+pub(crate) fn reach(c: &Compiled, i: usize) -> f64 {
     let r = match c.kinds[i] {
         Kind::Palm(p) => p.length(),
         Kind::Digit(d, _) => {
@@ -32,21 +33,36 @@ fn reach(c: &Compiled, i: usize) -> f64 {
 
 /// Removes the glitches from `obs` (see the module docs) and appends their markers to
 /// `rejected`, in set order.
+///
+/// First a sufficient test that no pair is impossible: every sample within its reach of
+/// the first one (less a margin for round-off), so that by the triangle inequality any two
+/// are within the sum of their reaches — one distance per sample instead of one per pair.
 pub(crate) fn reject_glitches(c: &Compiled, obs: &mut [Option<DVec3>], rejected: &mut Vec<usize>) {
-    let seen: Vec<(usize, DVec3, f64)> = obs
-        .iter()
-        .enumerate()
-        .filter_map(|(i, o)| o.map(|p| (i, p, reach(c, i))))
-        .collect();
-    let others = seen.len().saturating_sub(1);
+    let seen = || {
+        obs.iter()
+            .zip(&c.reach)
+            .enumerate()
+            .filter_map(|(i, (o, &r))| o.map(|p| (i, p, r)))
+    };
+    let others = seen().count().saturating_sub(1);
     if others < 2 {
         return;
     }
+    let Some((_, p0, _)) = seen().next() else {
+        return;
+    };
+    let scale0 = p0.abs().max_element();
+    let possible = seen().all(|(_, p, r)| {
+        let margin = 1e-6 + 1e-9 * scale0.max(p.abs().max_element());
+        (p - p0).length() + margin <= r
+    });
+    if possible {
+        return;
+    }
     let start = rejected.len();
-    for &(i, p, r) in &seen {
-        let conflicts = seen
-            .iter()
-            .filter(|&&(j, q, s)| j != i && (p - q).length() > r + s)
+    for (i, p, r) in seen() {
+        let conflicts = seen()
+            .filter(|&(j, q, s)| j != i && (p - q).length() > r + s)
             .count();
         if 2 * conflicts > others {
             rejected.push(i);

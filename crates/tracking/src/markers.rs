@@ -22,20 +22,26 @@ pub(crate) fn model_markers(c: &Compiled, fit: &DigitsFit, out: &mut Vec<DVec3>)
         Kind::Digit(..) => DVec3::ZERO,
     }));
     for d in Digit::ALL {
-        let di = d.index();
-        let pos = fit.final_pos[di].unwrap_or_else(|| {
-            let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
-            positions(
-                c.hand.chain(d),
-                &fit.digits[di],
-                &c.digit_points[di],
-                &mut pos,
-            );
-            pos
-        });
-        for (&i, p) in c.digit_markers[di].iter().zip(&pos) {
-            out[i] = *p;
-        }
+        model_digit_markers(c, fit, d, out);
+    }
+}
+
+/// Digit `d`'s markers at the fitted posture into `out` (as [`model_markers`], which wrote
+/// the others).
+pub(crate) fn model_digit_markers(c: &Compiled, fit: &DigitsFit, d: Digit, out: &mut [DVec3]) {
+    let di = d.index();
+    let pos = fit.final_pos[di].unwrap_or_else(|| {
+        let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+        positions(
+            c.hand.chain(d),
+            &fit.digits[di],
+            &c.digit_points[di],
+            &mut pos,
+        );
+        pos
+    });
+    for (&i, p) in c.digit_markers[di].iter().zip(&pos) {
+        out[i] = *p;
     }
 }
 

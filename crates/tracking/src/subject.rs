@@ -67,6 +67,7 @@ const MAX_PATTERNS: usize = 48;
 struct Moments {
     count: f64,
     sum: DVector<f64>,
+    /// The sum of the products, in its upper triangle (row ≤ column; below it zero).
     outer: DMatrix<f64>,
 }
 
@@ -173,7 +174,16 @@ impl SubjectModel {
         });
         m.count += 1.0;
         m.sum += &self.x;
-        m.outer.ger(1.0, &self.x, &self.x, 1.0);
+        // The upper triangle only (row ≤ column): the matrix is symmetric, and the entries
+        // below it are never read ([`Moments::outer`]).
+        let x = self.x.as_slice();
+        let outer = m.outer.as_mut_slice();
+        for (j, &xj) in x.iter().enumerate() {
+            let col = &mut outer[j * d..j * d + j + 1];
+            for (o, &xi) in col.iter_mut().zip(x) {
+                *o += xj * xi;
+            }
+        }
     }
 
     /// Frames learned in which every marker of `need` (a mask) was seen.
@@ -282,7 +292,7 @@ impl SubjectModel {
             for (a, &ra) in rows.iter().enumerate() {
                 sum[a] += m.sum[ra];
                 for (b, &rb) in rows.iter().enumerate() {
-                    outer[(a, b)] += m.outer[(ra, rb)];
+                    outer[(a, b)] += m.outer[(ra.min(rb), ra.max(rb))];
                 }
             }
         }

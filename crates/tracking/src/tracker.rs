@@ -2,7 +2,7 @@
 //! working memory, and the frame as a sequence of named stages.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{DigitAngles, Hand, HandModel, MarkerSet, Posture, WristPose};
+use handpose_kinematics::{Digit, DigitAngles, Hand, HandModel, MarkerSet, Posture, WristPose};
 
 use crate::compiled::Compiled;
 use crate::config::{TrackerConfig, TrackerParams};
@@ -11,7 +11,7 @@ use crate::estimate::{Event, PoseEstimate, WristSource};
 use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
 use crate::glitch::reject_glitches;
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
-use crate::markers::{Support, estimate_markers, fit_error, model_markers};
+use crate::markers::{Support, estimate_markers, fit_error, model_digit_markers, model_markers};
 use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
 use crate::reacquire;
 use crate::state::{FrameFit, State};
@@ -505,8 +505,11 @@ fn predict_stage(
                 &mut s.subject_offset,
                 &mut s.hidden_palm,
             );
-            refit_hidden(c, Some(st), &s.obs_palm, &s.hidden_palm, fit, &mut s.fit);
-            model_markers(c, fit, &mut s.marker_palm);
+            let refit = refit_hidden(c, Some(st), &s.obs_palm, &s.hidden_palm, fit, &mut s.fit);
+            // The other digits' markers are the first fit's, already in `marker_palm`.
+            for d in Digit::ALL.into_iter().filter(|d| refit[d.index()]) {
+                model_digit_markers(c, fit, d, &mut s.marker_palm);
+            }
             judge_sources(
                 c,
                 st,
