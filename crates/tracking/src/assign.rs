@@ -79,6 +79,17 @@ fn allowed(c: f64, gate: f64) -> bool {
     c.is_finite() && c <= gate
 }
 
+/// A real column's entry of [`Hungarian`]'s reduced matrix: `cost − ghost` inside the
+/// gate, else +∞.
+#[inline]
+fn reduced(c: f64, gate: f64, ghost: f64) -> f64 {
+    if allowed(c, gate) {
+        c - ghost
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// The optimal one-to-one assignment with the same cost for an occluded marker and for a
 /// ghost point (`unassigned_cost`): see [`optimal_with`].
 pub fn optimal(costs: &[Vec<f64>], gate: f64, unassigned_cost: f64) -> Vec<Option<usize>> {
@@ -187,10 +198,10 @@ impl Hungarian {
             return;
         }
         let cols = m + n;
-        self.fill(n, m, cost, gate, occluded_cost, ghost_cost);
-        if self.row_minima(n, m, out) {
+        if self.row_minima(n, m, &cost, gate, &occluded_cost, ghost_cost, out) {
             return;
         }
+        self.fill(n, m, cost, gate, occluded_cost, ghost_cost);
         if !self.augment(n, cols) {
             return;
         }
@@ -222,10 +233,7 @@ impl Hungarian {
         for i in 0..n {
             let row = &mut self.a[i * cols..(i + 1) * cols];
             for (j, r) in row.iter_mut().enumerate().take(m) {
-                let c = cost(i, j);
-                if allowed(c, gate) {
-                    *r = c - ghost;
-                }
+                *r = reduced(cost(i, j), gate, ghost);
             }
             // Every dummy column is equivalent; giving each marker all of them keeps the
             // problem feasible whatever the gate.
@@ -236,26 +244,39 @@ impl Hungarian {
         }
     }
 
-    /// The assignment when it is each row's own minimum of `self.a` (after [`Hungarian::fill`]):
+    /// The assignment when it is each row's own minimum of the reduced matrix of
+    /// [`Hungarian::fill`] (its entries computed here, the matrix not written):
     /// when every row's smallest entry (a real column, or its dummy ones) is below all its
     /// others by more than `1e-9` of the largest finite entry and no two rows' smallest
     /// entries are the same real column, that is the one assignment of least total (any
     /// other has a row above its minimum), so the augmenting passes would return it: into
     /// `out`, `true`. Otherwise `out` is left unassigned and `false`. (The usual unlabeled
     /// frame: every marker nearest to its own point.)
-    fn row_minima(&mut self, n: usize, m: usize, out: &mut [Option<usize>]) -> bool {
-        let cols = m + n;
+    #[allow(clippy::too_many_arguments)]
+    fn row_minima(
+        &mut self,
+        n: usize,
+        m: usize,
+        cost: impl Fn(usize, usize) -> f64,
+        gate: f64,
+        occluded_cost: impl Fn(usize) -> f64,
+        ghost_cost: f64,
+        out: &mut [Option<usize>],
+    ) -> bool {
+        let ghost = sanitize_unassigned(ghost_cost);
         self.used.clear();
         self.used.resize(m, false);
         let mut largest = 0.0f64;
         let mut gap = f64::INFINITY;
         let mut unique = true;
-        for (i, row) in self.a.chunks_exact(cols).enumerate().take(n) {
+        for (i, o) in out.iter_mut().enumerate().take(n) {
             // The dummy columns are all the row's occlusion cost: one candidate.
-            let mut best = row[m];
+            let occ = sanitize_unassigned(occluded_cost(i));
+            let mut best = occ;
             let mut second = f64::INFINITY;
             let mut column = None;
-            for (j, &x) in row[..m].iter().enumerate() {
+            for j in 0..m {
+                let x = reduced(cost(i, j), gate, ghost);
                 if x < best {
                     second = best;
                     best = x;
@@ -267,7 +288,7 @@ impl Hungarian {
                     largest = largest.max(x.abs());
                 }
             }
-            largest = largest.max(row[m].abs());
+            largest = largest.max(occ.abs());
             gap = gap.min(second - best);
             if let Some(j) = column {
                 if self.used[j] {
@@ -276,7 +297,7 @@ impl Hungarian {
                 }
                 self.used[j] = true;
             }
-            out[i] = column;
+            *o = column;
         }
         // (`gap` is NaN-free: every entry is finite or +∞ and the dummy finite.)
         if unique && gap > 1e-9 * largest.max(1.0) {
@@ -406,9 +427,8 @@ mod tests {
                 .collect();
             let (gate, occ, ghost) = (30.0, rng.random_range(1.0..20.0), 10.0);
             let mut h = Hungarian::default();
-            h.fill(n, m, |i, j| costs[i][j], gate, |_| occ, ghost);
             let mut fast = vec![None; n];
-            if h.row_minima(n, m, &mut fast) {
+            if h.row_minima(n, m, |i, j| costs[i][j], gate, |_| occ, ghost, &mut fast) {
                 shortcut += 1;
                 assert_eq!(fast, augmented(&costs, gate, occ, ghost), "{costs:?}");
             } else {

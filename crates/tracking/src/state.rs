@@ -296,6 +296,9 @@ impl State {
 /// model offsets (from reliable frames), the last two estimated positions.
 fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, dt: f64, gain: f64) {
     let wrist_fit = fit.source != WristSource::Predicted;
+    // The palm-frame velocity's smoothing gain, per interval since the last observation
+    // (one `exp` for the markers seen in the last frame, which share it).
+    let mut palm_gain: Option<(f64, f64)> = None;
     for (i, t) in tracks.iter_mut().enumerate() {
         let obs = fit.obs[i];
         match (t.seen, obs) {
@@ -335,8 +338,16 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
         if let Some(p) = fit.obs_palm[i].filter(|_| wrist_fit) {
             match t.palm_last {
                 Some((q, tq)) if t.seen && fit.time > tq => {
-                    let inst = (p - q) / (fit.time - tq);
-                    let g = 1.0 - (-(fit.time - tq) / PALM_VEL_SMOOTHING_S).exp();
+                    let interval = fit.time - tq;
+                    let inst = (p - q) / interval;
+                    let g = match palm_gain {
+                        Some((h, g)) if h == interval => g,
+                        _ => {
+                            let g = 1.0 - (-interval / PALM_VEL_SMOOTHING_S).exp();
+                            palm_gain = Some((interval, g));
+                            g
+                        }
+                    };
                     let innovation = (inst - t.palm_vel).length_squared() / 3.0;
                     t.palm_vel += g * (inst - t.palm_vel);
                     t.palm_vel_var += g * (innovation * g / (2.0 - g) - t.palm_vel_var);

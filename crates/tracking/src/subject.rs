@@ -12,6 +12,7 @@
 //! well it has fit so far.
 
 use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
 
 use handpose_kinematics::glam::DVec3;
 use nalgebra::{DMatrix, DVector};
@@ -163,15 +164,17 @@ impl SubjectModel {
         if self.markers.is_empty() || hidden.count_ones() > MAX_HIDDEN_LEARNED {
             return;
         }
-        if !self.patterns.contains_key(&hidden) && self.patterns.len() >= MAX_PATTERNS {
-            return;
-        }
         let d = self.x.len();
-        let m = self.patterns.entry(hidden).or_insert_with(|| Moments {
-            count: 0.0,
-            sum: DVector::zeros(d),
-            outer: DMatrix::zeros(d, d),
-        });
+        let full = self.patterns.len() >= MAX_PATTERNS;
+        let m = match self.patterns.entry(hidden) {
+            Entry::Occupied(o) => o.into_mut(),
+            Entry::Vacant(_) if full => return,
+            Entry::Vacant(v) => v.insert(Moments {
+                count: 0.0,
+                sum: DVector::zeros(d),
+                outer: DMatrix::zeros(d, d),
+            }),
+        };
         m.count += 1.0;
         m.sum += &self.x;
         // The upper triangle only (row ≤ column): the matrix is symmetric, and the entries

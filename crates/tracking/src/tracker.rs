@@ -200,10 +200,12 @@ impl Tracker {
         obs.extend(samples.iter().map(|s| s.map(DVec3::from_array)));
         let mut rejected = Vec::new();
         reject_glitches(&self.compiled, obs, &mut rejected);
+        let pred = prediction(&self.compiled, self.state.as_ref(), time_s);
         let r = step(
             &self.compiled,
             self.state.as_ref(),
             time_s,
+            &pred,
             &self.input.obs,
             None,
             &mut self.scratch,
@@ -257,7 +259,17 @@ impl Tracker {
         let c = &self.compiled;
         let input = &mut self.input;
         let mut events = Vec::new();
-        identify_frame(c, st, time_s, points, &mut self.scratch, input, &mut events);
+        let pred = prediction(c, Some(st), time_s);
+        identify_frame(
+            c,
+            st,
+            time_s,
+            &pred,
+            points,
+            &mut self.scratch,
+            input,
+            &mut events,
+        );
         events.extend(
             input
                 .taken
@@ -270,6 +282,7 @@ impl Tracker {
             c,
             Some(st),
             time_s,
+            &pred,
             &input.obs,
             Some(&input.point_of),
             &mut self.scratch,
@@ -339,17 +352,19 @@ impl Tracker {
 /// wrist re-fit to the identified palm markers), then verified against the model
 /// ([`verify`]). Writes `input`: per marker its point and observation, per point whether
 /// it was taken; and the re-identification events.
+#[allow(clippy::too_many_arguments)]
 fn identify_frame(
     c: &Compiled,
     st: &State,
     time_s: f64,
+    prediction: &Posture,
     points: &[[f64; 3]],
     scratch: &mut Scratch,
     input: &mut Input,
     events: &mut Vec<Event>,
 ) {
     let s = &mut scratch.identify;
-    let mut pred = st.predict(c, time_s - st.time);
+    let mut pred = *prediction;
     // A lost palm is searched for by its shape (issue #14: a hand hidden for seconds).
     let lost = reacquire::palm_lost(c, st);
     let found = if lost {
@@ -415,23 +430,30 @@ struct Step {
     digit_obs_time: [Option<f64>; 5],
 }
 
-/// The stages shared by labeled and unlabeled frames: predict → fit wrist → fit digits →
-/// markers and fit error. Reads the state; writes only the scratch (the state update is
-/// [`Tracker::commit`], so a frame that fails changes nothing).
+/// Stage *predict*: the posture at `time_s` predicted from the state (the rest posture
+/// before the first frame).
+fn prediction(c: &Compiled, st: Option<&State>, time_s: f64) -> Posture {
+    match st {
+        Some(st) => st.predict(c, time_s - st.time),
+        None => c.hand.rest_posture(WristPose::default()),
+    }
+}
+
+/// The stages shared by labeled and unlabeled frames: fit wrist → fit digits → markers and
+/// fit error, from the frame's prediction `pred` ([`prediction`]). Reads the state; writes
+/// only the scratch (the state update is [`Tracker::commit`], so a frame that fails changes
+/// nothing).
 fn step(
     c: &Compiled,
     st: Option<&State>,
     time_s: f64,
+    pred: &Posture,
     obs: &[Option<DVec3>],
     point_of: Option<&[Option<usize>]>,
     s: &mut Scratch,
 ) -> Result<Step, TrackingError> {
     let frame = st.map_or(0, |s| s.frame + 1);
-    let pred = match st {
-        Some(st) => st.predict(c, time_s - st.time),
-        None => c.hand.rest_posture(WristPose::default()),
-    };
-    let (wrist, source) = fit_wrist(c, st, frame, obs, &pred, &mut s.fit)?;
+    let (wrist, source) = fit_wrist(c, st, frame, obs, pred, &mut s.fit)?;
     s.obs_palm.clear();
     s.obs_palm.extend(
         obs.iter()
