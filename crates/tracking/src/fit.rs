@@ -46,6 +46,38 @@ pub(crate) struct FitScratch {
     digit_pts: Vec<(DigitPoint, DVec3)>,
 }
 
+/// The last rigid fit of palm markers and its inputs: the identification's re-fit of the
+/// wrist ([`crate::identify::refit_wrist`]) and the frame's wrist fit are usually given the
+/// same points (every palm marker kept its point), and [`fit_rigid`] is a function of them
+/// alone.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct RigidMemo {
+    model: Vec<DVec3>,
+    world: Vec<DVec3>,
+    pose: Option<WristPose>,
+}
+
+impl RigidMemo {
+    /// The pose of [`fit_rigid`] (unweighted) of `model` onto `world`, `None` when it
+    /// fails; the last answer when the inputs are the last ones bit for bit.
+    pub(crate) fn fit(&mut self, model: &[DVec3], world: &[DVec3]) -> Option<WristPose> {
+        let same = |a: &[DVec3], b: &[DVec3]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(p, q)| p.to_array().map(f64::to_bits) == q.to_array().map(f64::to_bits))
+        };
+        if !(same(&self.model, model) && same(&self.world, world)) {
+            self.pose = fit_rigid(model, world, None).ok().map(|f| f.pose);
+            self.model.clear();
+            self.model.extend_from_slice(model);
+            self.world.clear();
+            self.world.extend_from_slice(world);
+        }
+        self.pose
+    }
+}
+
 /// Stage *fit wrist*: the wrist pose from the observed palm markers `obs` and its source
 /// (rigid with three or more, the two-marker search with two, else the prediction `pred`,
 /// translated to a single seen palm marker). Reads the offsets of `st` (`None`: the first
@@ -57,6 +89,7 @@ pub(crate) fn fit_wrist(
     obs: &[Option<DVec3>],
     pred: &Posture,
     s: &mut FitScratch,
+    rigid: &mut RigidMemo,
 ) -> Result<(WristPose, WristSource), TrackingError> {
     let first = st.is_none();
     let (model, world) = (&mut s.model_pts, &mut s.world_pts);
@@ -64,9 +97,9 @@ pub(crate) fn fit_wrist(
     c.palm_pairs(|i| obs[i], model, world);
     let mut result = None;
     if model.len() >= 3
-        && let Ok(f) = fit_rigid(model, world, None)
+        && let Some(pose) = rigid.fit(model, world)
     {
-        result = Some((f.pose, WristSource::Rigid));
+        result = Some((pose, WristSource::Rigid));
     }
     if result.is_none() && model.len() >= 2 {
         let tips = std::array::from_fn(|d| c.tip[d].and_then(|i| obs[i]));

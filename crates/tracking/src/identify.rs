@@ -1,12 +1,13 @@
 //! Stage *identify* (unlabeled frames, paper §4.2): which anonymous point is which marker.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{DigitAngles, Posture, WristPose, fit_rigid};
+use handpose_kinematics::{DigitAngles, Posture, WristPose};
 
 use crate::assign::{Hungarian, greedy_into};
 use crate::coherence::coherence_of_steps;
 use crate::compiled::Compiled;
 use crate::config::Assignment;
+use crate::fit::RigidMemo;
 use crate::state::State;
 use crate::wrist::TwoMarker;
 
@@ -170,6 +171,7 @@ pub(crate) fn refit_wrist(
     points: &[[f64; 3]],
     point_of: &[Option<usize>],
     s: &mut IdentifyScratch,
+    rigid: &mut RigidMemo,
 ) -> Option<WristPose> {
     let (model, world) = (&mut s.model_pts, &mut s.world_pts);
     c.palm_pairs(
@@ -178,7 +180,7 @@ pub(crate) fn refit_wrist(
         world,
     );
     if model.len() >= 3 {
-        fit_rigid(model, world, None).ok().map(|f| f.pose)
+        rigid.fit(model, world)
     } else if model.len() == 2 {
         TwoMarker {
             hand: &c.hand,

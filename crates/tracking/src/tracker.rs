@@ -8,7 +8,7 @@ use crate::compiled::Compiled;
 use crate::config::{TrackerConfig, TrackerParams};
 use crate::error::TrackingError;
 use crate::estimate::{Event, PoseEstimate, WristSource};
-use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
+use crate::fit::{DigitsFit, FitScratch, RigidMemo, fit_digits, fit_wrist, refit_hidden};
 use crate::glitch::reject_glitches;
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
 use crate::markers::{Support, estimate_markers, fit_error, model_digit_markers, model_markers};
@@ -41,6 +41,8 @@ pub(crate) struct Scratch {
     identify: IdentifyScratch,
     verify: VerifyScratch,
     fit: FitScratch,
+    /// The last rigid wrist fit (shared by the identification's re-fit and the wrist fit).
+    rigid: RigidMemo,
     /// The observed markers in the right-hand palm frame of the frame's wrist fit.
     obs_palm: Vec<Option<DVec3>>,
     /// Every marker of the set at the frame's fitted posture, right-hand palm frame,
@@ -393,7 +395,7 @@ fn identify_frame(
         reacquire::keep_tracked(c, st, time_s, point_of);
     }
     if c.config.params.second_pass
-        && let Some(w) = refit_wrist(c, &pred, points, point_of, s)
+        && let Some(w) = refit_wrist(c, &pred, points, point_of, s, &mut scratch.rigid)
     {
         wrist = w;
         identify(c, st, &w, &pred.digits, time_s, points, s, point_of);
@@ -453,7 +455,7 @@ fn step(
     s: &mut Scratch,
 ) -> Result<Step, TrackingError> {
     let frame = st.map_or(0, |s| s.frame + 1);
-    let (wrist, source) = fit_wrist(c, st, frame, obs, pred, &mut s.fit)?;
+    let (wrist, source) = fit_wrist(c, st, frame, obs, pred, &mut s.fit, &mut s.rigid)?;
     s.obs_palm.clear();
     s.obs_palm.extend(
         obs.iter()

@@ -29,7 +29,7 @@ use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, DigitAngles, WristPose};
 
 use crate::compiled::{Compiled, Kind};
-use crate::digit::DigitPoint;
+use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, positions};
 use crate::estimate::Event;
 use crate::state::State;
 use crate::tip::solve_tip;
@@ -355,10 +355,27 @@ fn residual_at(
         pts,
     )
     .ok()?;
-    let tip_res = (chain.tip_marker(&a) - tip_target).length();
+    // The digit's markers at `a` in one pass ([`positions`]: the chain's own points, bit
+    // for bit, with one `sin_cos` per joint for all of them).
+    let n = pts.len().min(MAX_DIGIT_MARKERS);
+    let mut points = [DigitPoint::Tip; MAX_DIGIT_MARKERS];
+    for (q, (p, _)) in points.iter_mut().zip(&pts[..n]) {
+        *q = *p;
+    }
+    let mut at = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    positions(chain, &a, &points[..n], &mut at);
+    let tip_res = (at[0] - tip_target).length();
     let link_res = pts[1..]
         .iter()
-        .map(|(p, t)| (p.position(chain, &a) - *t).length())
+        .enumerate()
+        .map(|(k, (p, t))| {
+            let m = if k + 1 < n {
+                at[k + 1]
+            } else {
+                p.position(chain, &a)
+            };
+            (m - *t).length()
+        })
         .fold(0.0, f64::max);
     Some(tip_res.hypot(link_res))
 }
