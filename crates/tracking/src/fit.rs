@@ -46,6 +46,38 @@ pub(crate) struct FitScratch {
     digit_pts: Vec<(DigitPoint, DVec3)>,
 }
 
+/// The last rigid fit of palm markers and its inputs: the identification's re-fit of the
+/// wrist ([`crate::identify::refit_wrist`]) and the frame's wrist fit are usually given the
+/// same points (every palm marker kept its point), and [`fit_rigid`] is a function of them
+/// alone.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct RigidMemo {
+    model: Vec<DVec3>,
+    world: Vec<DVec3>,
+    pose: Option<WristPose>,
+}
+
+impl RigidMemo {
+    /// The pose of [`fit_rigid`] (unweighted) of `model` onto `world`, `None` when it
+    /// fails; the last answer when the inputs are the last ones bit for bit.
+    pub(crate) fn fit(&mut self, model: &[DVec3], world: &[DVec3]) -> Option<WristPose> {
+        let same = |a: &[DVec3], b: &[DVec3]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(p, q)| p.to_array().map(f64::to_bits) == q.to_array().map(f64::to_bits))
+        };
+        if !(same(&self.model, model) && same(&self.world, world)) {
+            self.pose = fit_rigid(model, world, None).ok().map(|f| f.pose);
+            self.model.clear();
+            self.model.extend_from_slice(model);
+            self.world.clear();
+            self.world.extend_from_slice(world);
+        }
+        self.pose
+    }
+}
+
 /// Stage *fit wrist*: the wrist pose from the observed palm markers `obs` and its source
 /// (rigid with three or more, the two-marker search with two, else the prediction `pred`,
 /// translated to a single seen palm marker). Reads the offsets of `st` (`None`: the first
@@ -57,6 +89,7 @@ pub(crate) fn fit_wrist(
     obs: &[Option<DVec3>],
     pred: &Posture,
     s: &mut FitScratch,
+    rigid: &mut RigidMemo,
 ) -> Result<(WristPose, WristSource), TrackingError> {
     let first = st.is_none();
     let (model, world) = (&mut s.model_pts, &mut s.world_pts);
@@ -64,9 +97,9 @@ pub(crate) fn fit_wrist(
     c.palm_pairs(|i| obs[i], model, world);
     let mut result = None;
     if model.len() >= 3
-        && let Ok(f) = fit_rigid(model, world, None)
+        && let Some(pose) = rigid.fit(model, world)
     {
-        result = Some((f.pose, WristSource::Rigid));
+        result = Some((pose, WristSource::Rigid));
     }
     if result.is_none() && model.len() >= 2 {
         let tips = std::array::from_fn(|d| c.tip[d].and_then(|i| obs[i]));
@@ -224,26 +257,49 @@ fn fit_seen_tip(
         pts,
     )?;
     a.mid_abd = hint.mid_abd;
-    let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
-    positions(chain, &a, &c.digit_points[di], &mut pos);
-    let disagree = c.digit_markers[di]
-        .iter()
-        .zip(&c.digit_points[di])
-        .zip(&pos)
-        .any(|((&i, p), m)| {
-            *p != DigitPoint::Tip
-                && obs_palm[i].is_some_and(|t| {
-                    (*m - t).length_squared() > LINK_AGREEMENT_MM * LINK_AGREEMENT_MM
-                })
-        });
-    if c.config.params.fit_link_markers && pts.len() > 1 && disagree {
-        Ok((
+    if c.config.params.fit_link_markers
+        && pts.len() > 1
+        && link_markers_disagree(c, di, &a, obs_palm)
+    {
+        return Ok((
             fit_digit_flexed(chain, pts, &a, &a, 1e-3, abd_flexed(c, d), 4).0,
             None,
-        ))
-    } else {
-        Ok((a, Some(pos)))
+        ));
     }
+    let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    positions(chain, &a, &c.digit_points[di], &mut pos);
+    Ok((a, Some(pos)))
+}
+
+/// Whether a seen link marker of digit `di` is farther than [`LINK_AGREEMENT_MM`] from its
+/// place at the angles `a`: only the link markers are placed ([`positions`] of a marker
+/// depends on its own link alone; on the glove's first links, two `sin_cos` instead of
+/// four).
+fn link_markers_disagree(
+    c: &Compiled,
+    di: usize,
+    a: &DigitAngles,
+    obs_palm: &[Option<DVec3>],
+) -> bool {
+    let mut links = [DigitPoint::Tip; MAX_DIGIT_MARKERS];
+    let mut seen = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    let mut n = 0;
+    for (&i, p) in c.digit_markers[di].iter().zip(&c.digit_points[di]) {
+        if *p != DigitPoint::Tip
+            && n < MAX_DIGIT_MARKERS
+            && let Some(t) = obs_palm[i]
+        {
+            links[n] = *p;
+            seen[n] = t;
+            n += 1;
+        }
+    }
+    let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    positions(c.hand.chain(Digit::ALL[di]), a, &links[..n], &mut pos);
+    pos[..n]
+        .iter()
+        .zip(&seen[..n])
+        .any(|(m, t)| (*m - *t).length_squared() > LINK_AGREEMENT_MM * LINK_AGREEMENT_MM)
 }
 
 /// A digit whose tip is hidden: its seen markers and the predicted positions of its hidden
@@ -280,7 +336,8 @@ fn fit_hidden_tip(
 
 /// Stage *refit digits to the predicted hidden markers*: each digit whose tip is hidden and
 /// whose hidden markers have a predicted position (`hidden`, palm frame) is fit again to its
-/// seen markers and those predictions, started from its first fit.
+/// seen markers and those predictions, started from its first fit. Returns, per digit,
+/// whether it was.
 pub(crate) fn refit_hidden(
     c: &Compiled,
     st: Option<&State>,
@@ -288,7 +345,8 @@ pub(crate) fn refit_hidden(
     hidden: &[Option<DVec3>],
     fit: &mut DigitsFit,
     s: &mut FitScratch,
-) {
+) -> [bool; 5] {
+    let mut refit = [false; 5];
     for d in Digit::ALL {
         let di = d.index();
         if c.tip[di].is_some_and(|i| obs_palm[i].is_some())
@@ -308,5 +366,7 @@ pub(crate) fn refit_hidden(
         let hint = fit.digits[di];
         fit.digits[di] = fit_hidden_tip(c, st, d, &hint, pts, obs_palm, hidden);
         fit.final_pos[di] = None;
+        refit[di] = true;
     }
+    refit
 }

@@ -12,6 +12,7 @@
 //! well it has fit so far.
 
 use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
 
 use handpose_kinematics::glam::DVec3;
 use nalgebra::{DMatrix, DVector};
@@ -67,6 +68,7 @@ const MAX_PATTERNS: usize = 48;
 struct Moments {
     count: f64,
     sum: DVector<f64>,
+    /// The sum of the products, in its upper triangle (row ≤ column; below it zero).
     outer: DMatrix<f64>,
 }
 
@@ -162,18 +164,29 @@ impl SubjectModel {
         if self.markers.is_empty() || hidden.count_ones() > MAX_HIDDEN_LEARNED {
             return;
         }
-        if !self.patterns.contains_key(&hidden) && self.patterns.len() >= MAX_PATTERNS {
-            return;
-        }
         let d = self.x.len();
-        let m = self.patterns.entry(hidden).or_insert_with(|| Moments {
-            count: 0.0,
-            sum: DVector::zeros(d),
-            outer: DMatrix::zeros(d, d),
-        });
+        let full = self.patterns.len() >= MAX_PATTERNS;
+        let m = match self.patterns.entry(hidden) {
+            Entry::Occupied(o) => o.into_mut(),
+            Entry::Vacant(_) if full => return,
+            Entry::Vacant(v) => v.insert(Moments {
+                count: 0.0,
+                sum: DVector::zeros(d),
+                outer: DMatrix::zeros(d, d),
+            }),
+        };
         m.count += 1.0;
         m.sum += &self.x;
-        m.outer.ger(1.0, &self.x, &self.x, 1.0);
+        // The upper triangle only (row ≤ column): the matrix is symmetric, and the entries
+        // below it are never read ([`Moments::outer`]).
+        let x = self.x.as_slice();
+        let outer = m.outer.as_mut_slice();
+        for (j, &xj) in x.iter().enumerate() {
+            let col = &mut outer[j * d..j * d + j + 1];
+            for (o, &xi) in col.iter_mut().zip(x) {
+                *o += xj * xi;
+            }
+        }
     }
 
     /// Frames learned in which every marker of `need` (a mask) was seen.
@@ -282,7 +295,7 @@ impl SubjectModel {
             for (a, &ra) in rows.iter().enumerate() {
                 sum[a] += m.sum[ra];
                 for (b, &rb) in rows.iter().enumerate() {
-                    outer[(a, b)] += m.outer[(ra, rb)];
+                    outer[(a, b)] += m.outer[(ra.min(rb), ra.max(rb))];
                 }
             }
         }

@@ -2,17 +2,17 @@
 //! working memory, and the frame as a sequence of named stages.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{DigitAngles, Hand, HandModel, MarkerSet, Posture, WristPose};
+use handpose_kinematics::{Digit, DigitAngles, Hand, HandModel, MarkerSet, Posture, WristPose};
 
 use crate::compiled::Compiled;
 use crate::config::{TrackerConfig, TrackerParams};
 use crate::error::TrackingError;
 use crate::estimate::{Event, PoseEstimate, WristSource};
-use crate::fit::{DigitsFit, FitScratch, fit_digits, fit_wrist, refit_hidden};
+use crate::fit::{DigitsFit, FitScratch, RigidMemo, fit_digits, fit_wrist, refit_hidden};
 use crate::glitch::reject_glitches;
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
 use crate::jump::{Jumps, hold_jumps};
-use crate::markers::{Support, estimate_markers, fit_error, model_markers};
+use crate::markers::{Support, estimate_markers, fit_error, model_digit_markers, model_markers};
 use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
 use crate::reacquire;
 use crate::state::{FrameFit, State};
@@ -42,6 +42,8 @@ pub(crate) struct Scratch {
     identify: IdentifyScratch,
     verify: VerifyScratch,
     fit: FitScratch,
+    /// The last rigid wrist fit (shared by the identification's re-fit and the wrist fit).
+    rigid: RigidMemo,
     /// The observed markers in the right-hand palm frame of the frame's wrist fit.
     obs_palm: Vec<Option<DVec3>>,
     /// The frame's jumped digit samples and the digit fit's input ([`hold_jumps`]).
@@ -203,10 +205,12 @@ impl Tracker {
         obs.extend(samples.iter().map(|s| s.map(DVec3::from_array)));
         let mut rejected = Vec::new();
         reject_glitches(&self.compiled, obs, &mut rejected);
+        let pred = prediction(&self.compiled, self.state.as_ref(), time_s);
         let r = step(
             &self.compiled,
             self.state.as_ref(),
             time_s,
+            &pred,
             &self.input.obs,
             None,
             &mut self.scratch,
@@ -260,7 +264,17 @@ impl Tracker {
         let c = &self.compiled;
         let input = &mut self.input;
         let mut events = Vec::new();
-        identify_frame(c, st, time_s, points, &mut self.scratch, input, &mut events);
+        let pred = prediction(c, Some(st), time_s);
+        identify_frame(
+            c,
+            st,
+            time_s,
+            &pred,
+            points,
+            &mut self.scratch,
+            input,
+            &mut events,
+        );
         events.extend(
             input
                 .taken
@@ -273,6 +287,7 @@ impl Tracker {
             c,
             Some(st),
             time_s,
+            &pred,
             &input.obs,
             Some(&input.point_of),
             &mut self.scratch,
@@ -344,17 +359,19 @@ impl Tracker {
 /// wrist re-fit to the identified palm markers), then verified against the model
 /// ([`verify`]). Writes `input`: per marker its point and observation, per point whether
 /// it was taken; and the re-identification events.
+#[allow(clippy::too_many_arguments)]
 fn identify_frame(
     c: &Compiled,
     st: &State,
     time_s: f64,
+    prediction: &Posture,
     points: &[[f64; 3]],
     scratch: &mut Scratch,
     input: &mut Input,
     events: &mut Vec<Event>,
 ) {
     let s = &mut scratch.identify;
-    let mut pred = st.predict(c, time_s - st.time);
+    let mut pred = *prediction;
     // A lost palm is searched for by its shape (issue #14: a hand hidden for seconds).
     let lost = reacquire::palm_lost(c, st);
     let found = if lost {
@@ -383,7 +400,7 @@ fn identify_frame(
         reacquire::keep_tracked(c, st, time_s, point_of);
     }
     if c.config.params.second_pass
-        && let Some(w) = refit_wrist(c, &pred, points, point_of, s)
+        && let Some(w) = refit_wrist(c, &pred, points, point_of, s, &mut scratch.rigid)
     {
         wrist = w;
         identify(c, st, &w, &pred.digits, time_s, points, s, point_of);
@@ -420,23 +437,30 @@ struct Step {
     digit_obs_time: [Option<f64>; 5],
 }
 
-/// The stages shared by labeled and unlabeled frames: predict → fit wrist → fit digits →
-/// markers and fit error. Reads the state; writes only the scratch (the state update is
-/// [`Tracker::commit`], so a frame that fails changes nothing).
+/// Stage *predict*: the posture at `time_s` predicted from the state (the rest posture
+/// before the first frame).
+fn prediction(c: &Compiled, st: Option<&State>, time_s: f64) -> Posture {
+    match st {
+        Some(st) => st.predict(c, time_s - st.time),
+        None => c.hand.rest_posture(WristPose::default()),
+    }
+}
+
+/// The stages shared by labeled and unlabeled frames: fit wrist → fit digits → markers and
+/// fit error, from the frame's prediction `pred` ([`prediction`]). Reads the state; writes
+/// only the scratch (the state update is [`Tracker::commit`], so a frame that fails changes
+/// nothing).
 fn step(
     c: &Compiled,
     st: Option<&State>,
     time_s: f64,
+    pred: &Posture,
     obs: &[Option<DVec3>],
     point_of: Option<&[Option<usize>]>,
     s: &mut Scratch,
 ) -> Result<Step, TrackingError> {
     let frame = st.map_or(0, |s| s.frame + 1);
-    let pred = match st {
-        Some(st) => st.predict(c, time_s - st.time),
-        None => c.hand.rest_posture(WristPose::default()),
-    };
-    let (wrist, source) = fit_wrist(c, st, frame, obs, &pred, &mut s.fit)?;
+    let (wrist, source) = fit_wrist(c, st, frame, obs, pred, &mut s.fit, &mut s.rigid)?;
     s.obs_palm.clear();
     s.obs_palm.extend(
         obs.iter()
@@ -527,8 +551,11 @@ fn predict_stage(
                 &mut s.subject_offset,
                 &mut s.hidden_palm,
             );
-            refit_hidden(c, Some(st), &s.obs_palm, &s.hidden_palm, fit, &mut s.fit);
-            model_markers(c, fit, &mut s.marker_palm);
+            let refit = refit_hidden(c, Some(st), &s.obs_palm, &s.hidden_palm, fit, &mut s.fit);
+            // The other digits' markers are the first fit's, already in `marker_palm`.
+            for d in Digit::ALL.into_iter().filter(|d| refit[d.index()]) {
+                model_digit_markers(c, fit, d, &mut s.marker_palm);
+            }
             judge_sources(
                 c,
                 st,
