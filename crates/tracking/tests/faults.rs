@@ -295,6 +295,15 @@ fn whole_hand_occluded_synthetic_reacquired_without_wrong_labels() {
 
 /// A synthetic glove13 recording at 100 Hz (no ghosts, no occlusions) and its tracker.
 fn synthetic(frames: usize) -> (handpose_synth::Synthetic, Tracker) {
+    synthetic_with(frames, Motion::Mixed, SynthParams::default().noise_mm)
+}
+
+/// [`synthetic`] with another motion and noise.
+fn synthetic_with(
+    frames: usize,
+    motion: Motion,
+    noise_mm: f64,
+) -> (handpose_synth::Synthetic, Tracker) {
     let set = MarkerSet::builtin("glove13").unwrap();
     let syn = generate(
         &HandModel::average(Side::Right),
@@ -303,7 +312,8 @@ fn synthetic(frames: usize) -> (handpose_synth::Synthetic, Tracker) {
             seed: 7,
             frames,
             rate_hz: 100.0,
-            motion: Motion::Mixed,
+            motion,
+            noise_mm,
             ..SynthParams::default()
         },
     )
@@ -576,23 +586,10 @@ fn labeled_glitch_1m_away_is_rejected_and_not_fitted() {
 /// on, with no event.
 #[test]
 fn labeled_one_frame_jump_is_not_fitted_and_a_step_is() {
-    let set = MarkerSet::builtin("glove13").unwrap();
-    let syn = generate(
-        &HandModel::average(Side::Right),
-        &set,
-        &SynthParams {
-            seed: 7,
-            frames: 40,
-            rate_hz: 100.0,
-            motion: Motion::Grasp,
-            // The real recording's noise (its markers' palm-frame second differences have a
-            // median of 0.2–0.3 mm).
-            noise_mm: 0.1,
-            ..SynthParams::default()
-        },
-    )
-    .unwrap();
-    let t0 = Tracker::new(syn.model.clone(), set.clone(), TrackerParams::default()).unwrap();
+    // The real recording's noise (its markers' palm-frame second differences have a median
+    // of 0.2–0.3 mm).
+    let (syn, t0) = synthetic_with(40, Motion::Grasp, 0.1);
+    let set = syn.markerset.clone();
     let link = set
         .markers
         .iter()

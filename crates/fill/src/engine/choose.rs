@@ -294,8 +294,8 @@ mod tests {
             .collect()
     }
 
-    #[test]
-    fn a_method_predicting_what_an_earlier_one_does_enters_the_mix_once() {
+    /// [`recording`] of 1500 frames with marker 4 hidden in frames 700..720, and that gap.
+    fn gapped_recording() -> (Vec<Vec<Option<DVec3>>>, Gap) {
         let mut s = recording(1500);
         let gap = Gap {
             start: 700,
@@ -305,6 +305,12 @@ mod tests {
         for k in gap.frames() {
             s[k][4] = None;
         }
+        (s, gap)
+    }
+
+    #[test]
+    fn a_method_predicting_what_an_earlier_one_does_enters_the_mix_once() {
+        let (s, gap) = gapped_recording();
         let count = |distinct: bool| {
             let params = FillParams {
                 distinct_mix: distinct,
@@ -343,15 +349,7 @@ mod tests {
 
     #[test]
     fn the_median_member_enters_the_mix_once_with_its_own_error() {
-        let mut s = recording(1500);
-        let gap = Gap {
-            start: 700,
-            marker: 4,
-            len: 20,
-        };
-        for k in gap.frames() {
-            s[k][4] = None;
-        }
+        let (s, gap) = gapped_recording();
         let cands = |median: bool| {
             let params = FillParams {
                 median_member: median,
