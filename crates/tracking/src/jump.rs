@@ -37,13 +37,13 @@ pub(crate) struct Jumps {
     pub(crate) held: Vec<usize>,
 }
 
-/// Finds the jumped digit samples of a frame (see the module docs): `obs_palm` are the
-/// frame's palm-frame observations, `pred` the digits' predicted angles, `dt` the time
-/// since the state's frame.
+/// Finds the jumped digit samples of the frame at `time_s` (see the module docs):
+/// `obs_palm` are its palm-frame observations, `pred` the digits' predicted angles. Without
+/// a state (the first frame) nothing has jumped.
 pub(crate) fn hold_jumps(
     c: &Compiled,
-    st: &State,
-    dt: f64,
+    st: Option<&State>,
+    time_s: f64,
     pred: &[DigitAngles; 5],
     obs_palm: &[Option<DVec3>],
     out: &mut Jumps,
@@ -53,6 +53,10 @@ pub(crate) fn hold_jumps(
     out.innovation_sq.clear();
     out.innovation_sq.resize(obs_palm.len(), None);
     out.held.clear();
+    let Some(st) = st else {
+        return;
+    };
+    let dt = time_s - st.time;
     let floor = JUMP_MM_AT_100HZ * (dt / 0.01).powi(2);
     for d in Digit::ALL {
         let mut jumped: Option<(usize, DVec3)> = None;

@@ -321,6 +321,7 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
     // The palm-frame velocity's smoothing gain, per interval since the last observation
     // (one `exp` for the markers seen in the last frame, which share it).
     let mut palm_gain: Option<(f64, f64)> = None;
+    let innovation_gain = 1.0 - (-dt / INNOVATION_SMOOTHING_S).exp();
     for (i, t) in tracks.iter_mut().enumerate() {
         let obs = fit.obs[i];
         match (t.seen, obs) {
@@ -339,8 +340,7 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
             t.last_seen = Some(fit.time);
         }
         if let Some(e2) = fit.innovation_sq.get(i).copied().flatten() {
-            t.innovation_var +=
-                (1.0 - (-dt / INNOVATION_SMOOTHING_S).exp()) * (e2 - t.innovation_var);
+            t.innovation_var += innovation_gain * (e2 - t.innovation_var);
         }
         // Offsets are learned from reliable frames only: a fitted wrist and, for a
         // digit marker, its digit's tip seen (the fit does not depend on the marker).

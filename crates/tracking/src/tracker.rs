@@ -466,22 +466,7 @@ fn step(
         obs.iter()
             .map(|o| o.map(|w| c.hand.world_to_palm(&wrist, w))),
     );
-    match st {
-        Some(st) => hold_jumps(
-            c,
-            st,
-            time_s - st.time,
-            &pred.digits,
-            &s.obs_palm,
-            &mut s.jumps,
-        ),
-        None => {
-            s.jumps.fit_palm.clone_from(&s.obs_palm);
-            s.jumps.innovation_sq.clear();
-            s.jumps.innovation_sq.resize(s.obs_palm.len(), None);
-            s.jumps.held.clear();
-        }
-    }
+    hold_jumps(c, st, time_s, &pred.digits, &s.obs_palm, &mut s.jumps);
     let mut fit = fit_digits(c, st, &s.jumps.fit_palm, &pred.digits, &mut s.fit)?;
     model_markers(c, &fit, &mut s.marker_palm);
     predict_stage(c, st, time_s, &pred.digits, &mut fit, s);
