@@ -33,35 +33,23 @@ fn report_events<'a>(
     for (k, events) in frames.into_iter().enumerate() {
         let mut suspect_now = vec![false; names.len()];
         for ev in events {
-            match *ev {
-                Event::Reidentified { marker } if marker < names.len() => {
-                    out.push(ReportEvent {
-                        frame: k,
-                        end: None,
-                        kind: "reidentified",
-                        marker: names[marker].clone(),
-                    });
-                }
+            let (kind, marker) = match *ev {
                 Event::Suspect { marker } if marker < names.len() => {
                     suspect_now[marker] = true;
+                    continue;
                 }
-                Event::Rejected { marker } if marker < names.len() => {
-                    out.push(ReportEvent {
-                        frame: k,
-                        end: None,
-                        kind: "rejected",
-                        marker: names[marker].clone(),
-                    });
-                }
-                Event::Jumped { marker } if marker < names.len() => {
-                    out.push(ReportEvent {
-                        frame: k,
-                        end: None,
-                        kind: "jumped",
-                        marker: names[marker].clone(),
-                    });
-                }
-                _ => {}
+                Event::Reidentified { marker } => ("reidentified", marker),
+                Event::Rejected { marker } => ("rejected", marker),
+                Event::Jumped { marker } => ("jumped", marker),
+                _ => continue,
+            };
+            if marker < names.len() {
+                out.push(ReportEvent {
+                    frame: k,
+                    end: None,
+                    kind,
+                    marker: names[marker].clone(),
+                });
             }
         }
         for (m, now) in suspect_now.into_iter().enumerate() {
