@@ -1,0 +1,139 @@
+//! Diagnostic (issue #10): does a flexion of the digit's metacarpal at its CMC joint explain
+//! the frames a rigid palm cannot fit? Calibrates a glove13 file, tracks it labeled (as
+//! `tests/real_angles.rs`), and per frame of `FROM..TO` with the digit's tip and link
+//! markers seen refits the digit's angles (abduction, base and middle flexion, the last
+//! joint coupled) to those two markers twice: with the palm rigid, and with the whole digit
+//! also turned about its flexion axis through a CMC point at `CMC_FRACTION` of the way from
+//! the palm frame's origin (the wrist) to the base joint centre, the turn held by a prior of
+//! `SD_DEG` (residual mm² per sd²). Prints the tracked base and middle flexion, both fits
+//! (degrees) and their rms residuals (mm; the CMC row's without the prior), and the mean.
+//! The fits are unconstrained by the joint limits. A negative CMC angle flexes the
+//! metacarpal toward the palm.
+//!
+//! ```text
+//! cargo run --release -p handpose-calibration --example metacarpal -- PATH DIGIT FROM TO CMC_FRACTION [SD_DEG]
+//! ```
+use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_kinematics::glam::{DQuat, DVec3};
+use handpose_kinematics::{Digit, DigitAngles, HandModel, MarkerSet};
+use handpose_tracking::{TrackerParams, track_labeled};
+
+/// Minimises `cost` over the first `free` coordinates of `x` by a compass search (steps
+/// halved from 0.05 rad to 1e-6 rad): the problem has at most four unknowns.
+fn compass(x: &mut [f64; 4], free: usize, cost: impl Fn(&[f64; 4]) -> f64) {
+    let mut step = 0.05;
+    let mut c = cost(x);
+    while step >= 1e-6 {
+        let mut improved = false;
+        for j in 0..free {
+            for s in [step, -step] {
+                let mut y = *x;
+                y[j] += s;
+                let cy = cost(&y);
+                if cy < c {
+                    (*x, c, improved) = (y, cy, true);
+                }
+            }
+        }
+        if !improved {
+            step *= 0.5;
+        }
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let a: Vec<String> = std::env::args().collect();
+    if !(6..=7).contains(&a.len()) {
+        return Err("usage: metacarpal PATH DIGIT FROM TO CMC_FRACTION [SD_DEG]".into());
+    }
+    let seq = handpose_io::read_markers(std::path::Path::new(&a[1]))?;
+    let d = Digit::ALL
+        .into_iter()
+        .find(|d| d.name() == a[2])
+        .ok_or("unknown digit (thumb, index, middle, ring, little)")?;
+    let (f0, f1): (usize, usize) = (a[3].parse()?, a[4].parse()?);
+    let fraction: f64 = a[5].parse()?;
+    let sd_deg: f64 = a.get(6).map_or(Ok(f64::INFINITY), |v| v.parse())?;
+    let prior = 1.0 / sd_deg.to_radians();
+    let set = MarkerSet::builtin("glove13")?;
+    let cal = calibrate(
+        &seq,
+        &HandModel::average_right(),
+        &set,
+        &CalibrationParams::default().validate()?,
+    )?;
+    let config = TrackerParams {
+        fit_link_markers: true,
+        ..TrackerParams::default()
+    };
+    let est = track_labeled(&cal.model, &cal.markerset, &seq, &config)?;
+    let hand = handpose_kinematics::Hand::new(cal.model.clone())?;
+    let chain = hand.chain(d).clone();
+    let ms = &cal.markerset;
+    let idx = |s: &str| {
+        ms.markers
+            .iter()
+            .position(|m| m.name == format!("{}_{s}", d.name()))
+    };
+    let (ti, li) = (
+        idx("tip").ok_or("no tip marker")?,
+        idx("middle").ok_or("no link marker")?,
+    );
+    let flexion_axis = chain.frame()[1];
+    let cmc = chain.base() * fraction;
+    // The digit's two markers at `x` = (abd, base, mid, cmc turn), in the palm frame.
+    let markers = |x: &[f64; 4], digits: &[DigitAngles; 5]| {
+        let mut digits = *digits;
+        digits[d.index()] = DigitAngles::coupled(x[0], x[1], x[2], chain.coupling());
+        let turn = DQuat::from_axis_angle(flexion_axis, -x[3]);
+        let tip = chain.tip_marker(&digits[d.index()]);
+        let link = hand.marker_in_palm(&digits, &ms.markers[li]);
+        (cmc + turn * (tip - cmc), cmc + turn * (link - cmc))
+    };
+    let (mut sum_rigid, mut sum_cmc, mut frames) = (0.0, 0.0, 0usize);
+    for (k, e) in est.iter().enumerate().take(f1).skip(f0) {
+        let obs = |i: usize| {
+            let c = seq.marker_index(&ms.markers[i].name)?;
+            seq.sample(k, c)
+                .map(|p| hand.world_to_palm(&e.posture.wrist, DVec3::from(p)))
+        };
+        let (Some(tip), Some(link)) = (obs(ti), obs(li)) else {
+            continue;
+        };
+        let sq = |x: &[f64; 4]| {
+            let (mt, ml) = markers(x, &e.posture.digits);
+            (mt - tip).length_squared() + (ml - link).length_squared()
+        };
+        let g = e.posture.digit(d);
+        let start = [g.abd, g.flex[0], g.flex[1], 0.0];
+        let (mut rigid, mut turned) = (start, start);
+        compass(&mut rigid, 3, sq);
+        compass(&mut turned, 4, |x| sq(x) + (prior * x[3]).powi(2));
+        let (c_rigid, c_cmc) = (sq(&rigid), sq(&turned));
+        sum_rigid += c_rigid;
+        sum_cmc += c_cmc;
+        frames += 1;
+        let deg = f64::to_degrees;
+        println!(
+            "{k} track f0 {:.1} f1 {:.1} | rigid abd {:.1} f0 {:.1} f1 {:.1} rms {:.2} | cmc {:.1}° abd {:.1} f0 {:.1} f1 {:.1} rms {:.2}",
+            deg(g.flex[0]),
+            deg(g.flex[1]),
+            deg(rigid[0]),
+            deg(rigid[1]),
+            deg(rigid[2]),
+            (c_rigid / 2.0).sqrt(),
+            deg(turned[3]),
+            deg(turned[0]),
+            deg(turned[1]),
+            deg(turned[2]),
+            (c_cmc / 2.0).sqrt()
+        );
+    }
+    let n = frames.max(1) as f64;
+    println!(
+        "mean rms rigid {:.2} cmc {:.2} over {frames}",
+        (sum_rigid / 2.0 / n).sqrt(),
+        (sum_cmc / 2.0 / n).sqrt()
+    );
+    Ok(())
+}
