@@ -13,10 +13,10 @@
 //! ```text
 //! cargo run --release -p handpose-calibration --example metacarpal -- PATH DIGIT FROM TO CMC_FRACTION [SD_DEG]
 //! ```
-use handpose_calibration::{CalibrationParams, calibrate};
+use handpose_kinematics::DigitAngles;
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{Digit, DigitAngles, HandModel, MarkerSet};
-use handpose_tracking::{TrackerParams, track_labeled};
+
+mod tracked;
 
 /// Minimises `cost` over the first `free` coordinates of `x` by a compass search (steps
 /// halved from 0.05 rad to 1e-6 rad): the problem has at most four unknowns.
@@ -46,39 +46,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if !(6..=7).contains(&a.len()) {
         return Err("usage: metacarpal PATH DIGIT FROM TO CMC_FRACTION [SD_DEG]".into());
     }
-    let seq = handpose_io::read_markers(std::path::Path::new(&a[1]))?;
-    let d = Digit::ALL
-        .into_iter()
-        .find(|d| d.name() == a[2])
-        .ok_or("unknown digit (thumb, index, middle, ring, little)")?;
     let (f0, f1): (usize, usize) = (a[3].parse()?, a[4].parse()?);
     let fraction: f64 = a[5].parse()?;
     let sd_deg: f64 = a.get(6).map_or(Ok(f64::INFINITY), |v| v.parse())?;
     let prior = 1.0 / sd_deg.to_radians();
-    let set = MarkerSet::builtin("glove13")?;
-    let cal = calibrate(
-        &seq,
-        &HandModel::average_right(),
-        &set,
-        &CalibrationParams::default().validate()?,
-    )?;
-    let config = TrackerParams {
-        fit_link_markers: true,
-        ..TrackerParams::default()
-    };
-    let est = track_labeled(&cal.model, &cal.markerset, &seq, &config)?;
-    let hand = handpose_kinematics::Hand::new(cal.model.clone())?;
+    let t = tracked::tracked(&a[1], &a[2])?;
+    let (seq, ms, hand, est, d) = (&t.seq, &t.cal.markerset, &t.hand, &t.est, t.digit);
+    let (ti, li) = (t.tip, t.link);
     let chain = hand.chain(d).clone();
-    let ms = &cal.markerset;
-    let idx = |s: &str| {
-        ms.markers
-            .iter()
-            .position(|m| m.name == format!("{}_{s}", d.name()))
-    };
-    let (ti, li) = (
-        idx("tip").ok_or("no tip marker")?,
-        idx("middle").ok_or("no link marker")?,
-    );
     let flexion_axis = chain.frame()[1];
     let cmc = chain.base() * fraction;
     // The digit's two markers at `x` = (abd, base, mid, cmc turn), in the palm frame.

@@ -7,9 +7,9 @@
 //! cargo run --release -p handpose-calibration --example trace -- PATH DIGIT FROM TO
 //! ```
 #![allow(clippy::needless_range_loop)]
-use handpose_calibration::{CalibrationParams, calibrate};
-use handpose_kinematics::{Digit, HandModel, MarkerSet};
-use handpose_tracking::{TrackerParams, track_labeled};
+use handpose_kinematics::glam::DVec3;
+
+mod tracked;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
@@ -18,25 +18,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "usage: trace PATH DIGIT FROM TO (DIGIT: thumb, index, middle, ring, little)".into(),
         );
     }
-    let seq = handpose_io::read_markers(std::path::Path::new(&a[1]))?;
-    let d = Digit::ALL
-        .into_iter()
-        .find(|d| d.name() == a[2])
-        .ok_or("unknown digit")?;
     let (f0, f1): (usize, usize) = (a[3].parse()?, a[4].parse()?);
-    let set = MarkerSet::builtin("glove13")?;
-    let cal = calibrate(
-        &seq,
-        &HandModel::average_right(),
-        &set,
-        &CalibrationParams::default().validate()?,
-    )?;
-    let config = TrackerParams {
-        fit_link_markers: true,
-        ..TrackerParams::default()
-    };
-    let est = track_labeled(&cal.model, &cal.markerset, &seq, &config)?;
-    let hand = handpose_kinematics::Hand::new(cal.model.clone())?;
+    let t = tracked::tracked(&a[1], &a[2])?;
+    let (seq, ms, hand, est, d) = (&t.seq, &t.cal.markerset, &t.hand, &t.est, t.digit);
+    let (ti, li) = (t.tip, t.link);
     let chain = hand.chain(d);
     eprintln!(
         "links {:?} tip {:?} limits {:?} base {:?} top {:.4}",
@@ -46,24 +31,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         chain.base(),
         chain.mid_solvable_min()
     );
-    let ms = &cal.markerset;
-    let idx = |s: &str| {
-        ms.markers
-            .iter()
-            .position(|m| m.name == format!("{}_{s}", d.name()))
-    };
-    let (ti, li) = (
-        idx("tip").ok_or("no tip marker")?,
-        idx("middle").ok_or("no link marker")?,
-    );
     for k in f0..f1.min(est.len()) {
         let e = &est[k];
         let g = e.posture.digit(d);
         let obs = |i: usize| {
             let c = seq.marker_index(&ms.markers[i].name)?;
-            seq.sample(k, c).map(|p| {
-                hand.world_to_palm(&e.posture.wrist, handpose_kinematics::glam::DVec3::from(p))
-            })
+            seq.sample(k, c)
+                .map(|p| hand.world_to_palm(&e.posture.wrist, DVec3::from(p)))
         };
         let mt = hand.marker_in_palm(&e.posture.digits, &ms.markers[ti]);
         let ml = hand.marker_in_palm(&e.posture.digits, &ms.markers[li]);
