@@ -125,6 +125,8 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
+// Measured (session 10, the thumb's CMC abduction limit 40 → 50°): full recording 145, 7,
+// 2; excerpt 24, 0, 2.
 // Measured (session 9, with a digit sample that jumps for one frame not fitted by the
 // tracker, `crates/tracking/src/jump.rs`): full recording 184, 7, 2; excerpt 24, 0, 2.
 // Measured (session 9, a finger's MCP centre held within 1.5 mm along its flexion axis by
@@ -134,7 +136,7 @@ fn the_excerpt_angles_behave() {
 // both: 381, 26, 3 and 67, 2, 2). Before: full recording 509, 27, 2 (before the thumb's
 // frame prior: 1073, 27, 2; before the fingers' PIP lower limit came from the data: 1656,
 // 26, 2); excerpt 70, 4, 3 (before: 70, 4, 4; 340, 3, 4).
-const STUCK_BOUND: usize = 202;
+const STUCK_BOUND: usize = 160;
 const SPIKE_BOUND: usize = 8;
 const JUMP_BOUND: usize = 3;
 const EXCERPT_STUCK_BOUND: usize = 27;

@@ -36,7 +36,8 @@ pub(crate) const AVERAGE_RIGHT_RON: &str = r#"// The default right hand of handp
 //  [ROM] Typical active ranges of motion as given in the design brief (MCP flex -20..90,
 //        MCP abd ±20, PIP 0..110) and, for the thumb, ranges within those reported by
 //        Hume M.C. et al., J Hand Surg 15A(2):240-243, 1990 (MCP 0..56, IP 0..73 in
-//        functional tasks), narrowed so that the model stays a planar chain.
+//        functional tasks), narrowed so that the model stays a planar chain; the thumb's
+//        CMC abduction -20..50, 70 in all (AAOS palmar abduction 0-70).
 HandModel(
     name: "average-right",
     side: Right,
@@ -51,7 +52,7 @@ HandModel(
             links_mm: (46.435, 36.26, 29.23),
             coupling: 0.8, // IP = 0.8 × MCP flexion [EST]
             tip_marker: (along_fraction: 0.75, dorsal_mm: 9.0), // on the nail [EST]
-            limits: (abd_deg: (-20.0, 40.0), base_flex_deg: (-20.0, 50.0), mid_flex_deg: (0.0, 60.0)), // [ROM]
+            limits: (abd_deg: (-20.0, 50.0), base_flex_deg: (-20.0, 50.0), mid_flex_deg: (0.0, 60.0)), // [ROM]
             rest_deg: (abd: 10.0, base_flex: 10.0, mid_flex: 10.0), // [EST]
             link0_scale: S1, // the metacarpal is below the MP joint: scaled by s1
         ),
@@ -113,7 +114,7 @@ pub(crate) fn average_right() -> HandModel {
         side: Side::Right,
         hand_length_mm: 185.0,
         digits: Digits {
-            thumb: DigitGeometry { base_mm: (-22.0, 18.0, -12.0), rest_direction: (-0.597, 0.697, -0.398), dorsal_normal: (-0.7, -0.15, 0.7), links_mm: (46.435, 36.26, 29.23), coupling: 0.8, tip_marker: TipMarker { along_fraction: 0.75, dorsal_mm: 9.0 }, limits: DigitLimits { abd_deg: Interval { min: -20.0, max: 40.0 }, base_flex_deg: Interval { min: -20.0, max: 50.0 }, mid_flex_deg: Interval { min: 0.0, max: 60.0 } }, rest_deg: RestPosture { abd: 10.0, base_flex: 10.0, mid_flex: 10.0 }, link0_scale: ScaleGroup::S1 },
+            thumb: DigitGeometry { base_mm: (-22.0, 18.0, -12.0), rest_direction: (-0.597, 0.697, -0.398), dorsal_normal: (-0.7, -0.15, 0.7), links_mm: (46.435, 36.26, 29.23), coupling: 0.8, tip_marker: TipMarker { along_fraction: 0.75, dorsal_mm: 9.0 }, limits: DigitLimits { abd_deg: Interval { min: -20.0, max: 50.0 }, base_flex_deg: Interval { min: -20.0, max: 50.0 }, mid_flex_deg: Interval { min: 0.0, max: 60.0 } }, rest_deg: RestPosture { abd: 10.0, base_flex: 10.0, mid_flex: 10.0 }, link0_scale: ScaleGroup::S1 },
             index: DigitGeometry { base_mm: (-20.367, 81.689, 0.0), rest_direction: (-0.0872, 0.9962, 0.0), dorsal_normal: (0.0, 0.0, 1.0), links_mm: (45.325, 26.455, 17.945), coupling: 0.6666666666666666, tip_marker: TipMarker { along_fraction: 0.75, dorsal_mm: 8.0 }, limits: DigitLimits { abd_deg: Interval { min: -20.0, max: 20.0 }, base_flex_deg: Interval { min: -20.0, max: 90.0 }, mid_flex_deg: Interval { min: 0.0, max: 110.0 } }, rest_deg: RestPosture { abd: 0.0, base_flex: 10.0, mid_flex: 15.0 }, link0_scale: ScaleGroup::S2 },
             middle: DigitGeometry { base_mm: (0.0, 84.005, 0.0), rest_direction: (0.0, 1.0, 0.0), dorsal_normal: (0.0, 0.0, 1.0), links_mm: (49.21, 31.45, 19.98), coupling: 0.6666666666666666, tip_marker: TipMarker { along_fraction: 0.75, dorsal_mm: 8.0 }, limits: DigitLimits { abd_deg: Interval { min: -20.0, max: 20.0 }, base_flex_deg: Interval { min: -20.0, max: 90.0 }, mid_flex_deg: Interval { min: 0.0, max: 110.0 } }, rest_deg: RestPosture { abd: 0.0, base_flex: 10.0, mid_flex: 15.0 }, link0_scale: ScaleGroup::S2 },
             ring: DigitGeometry { base_mm: (18.667, 74.868, 0.0), rest_direction: (0.0872, 0.9962, 0.0), dorsal_normal: (0.0, 0.0, 1.0), links_mm: (45.14, 30.525, 19.795), coupling: 0.6666666666666666, tip_marker: TipMarker { along_fraction: 0.75, dorsal_mm: 8.0 }, limits: DigitLimits { abd_deg: Interval { min: -20.0, max: 20.0 }, base_flex_deg: Interval { min: -20.0, max: 90.0 }, mid_flex_deg: Interval { min: 0.0, max: 110.0 } }, rest_deg: RestPosture { abd: 0.0, base_flex: 10.0, mid_flex: 15.0 }, link0_scale: ScaleGroup::S2 },
