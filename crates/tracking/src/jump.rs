@@ -31,7 +31,10 @@ pub(crate) struct Jumps {
     /// sample replaced by its predicted position.
     pub(crate) fit_palm: Vec<Option<DVec3>>,
     /// Per marker: its squared innovation (mm²) when it was seen in both frames and did not
-    /// jump.
+    /// jump, clipped at the marker's jump limit: a sample that stayed where it jumped to (a
+    /// step) counts as one at the limit, so a step does not open the limit for the next
+    /// second (on the real recording a ring marker flickering between two reconstructions
+    /// raised its limit from 5.4 to 7 mm and let a 4.9 mm flicker spike the digit).
     pub(crate) innovation_sq: Vec<Option<f64>>,
     /// The markers whose sample jumped.
     pub(crate) held: Vec<usize>,
@@ -82,7 +85,7 @@ pub(crate) fn hold_jumps(
                 several |= jumped.is_some();
                 jumped = Some((i, predicted));
             } else {
-                out.innovation_sq[i] = Some(e * e);
+                out.innovation_sq[i] = Some(e.min(limit).powi(2));
                 if e < 0.5 * limit {
                     agree += 1;
                 }
