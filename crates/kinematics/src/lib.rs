@@ -65,6 +65,7 @@ pub mod posture;
 pub mod rigid;
 pub mod scales;
 pub mod tables;
+pub mod trig;
 
 pub use chain::{ChainLimits, DigitChain};
 pub use glam;

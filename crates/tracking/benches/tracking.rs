@@ -5,84 +5,11 @@
 //! Budgets: labeled glove13 (rigid wrist + five digits) ≤ 5 µs; unlabeled glove13 with up
 //! to 20 points per frame ≤ 20 µs; labeled lien7 with the modGA wrist search ≤ 1 ms.
 
-use std::hint::black_box;
+mod runner;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use handpose_kinematics::{HandModel, MarkerSet, Side};
-use handpose_synth::{Motion, SynthParams, Synthetic, generate, random_scales, subject};
-use handpose_tracking::{Tracker, TrackerParams};
-
-const RATE: f64 = 100.0;
-
-fn recording(set: &str, ghosts: usize) -> Synthetic {
-    let model = subject(
-        &HandModel::average(Side::Right),
-        &random_scales(1, handpose_synth::DEFAULT_SCALE_RANGE),
-    )
-    .unwrap();
-    let ms = MarkerSet::builtin(set).unwrap();
-    let params = SynthParams {
-        seed: 1,
-        frames: 2000,
-        rate_hz: RATE,
-        motion: Motion::Mixed,
-        ghosts,
-        ..SynthParams::default()
-    };
-    generate(&model, &ms, &params).unwrap()
-}
-
-/// A tracker that runs through the recording frame after frame, restarting at its end.
-struct Runner {
-    syn: Synthetic,
-    tracker: Tracker,
-    frame: usize,
-    time: f64,
-    unlabeled: bool,
-}
-
-impl Runner {
-    fn new(syn: Synthetic, unlabeled: bool, config: TrackerParams) -> Runner {
-        let tracker = Tracker::new(syn.model.clone(), syn.markerset.clone(), config).unwrap();
-        let mut r = Runner {
-            syn,
-            tracker,
-            frame: 0,
-            time: 0.0,
-            unlabeled,
-        };
-        r.restart();
-        r
-    }
-
-    fn restart(&mut self) {
-        self.tracker.reset();
-        self.time += 1.0;
-        self.tracker
-            .push_labeled(self.time, self.syn.labeled.frame(0))
-            .unwrap();
-        self.frame = 1;
-    }
-
-    fn step(&mut self) {
-        if self.frame == self.syn.labeled.frame_count() {
-            self.restart();
-        }
-        self.time += 1.0 / RATE;
-        let k = self.frame;
-        let e = if self.unlabeled {
-            self.tracker
-                .push_unlabeled(self.time, &self.syn.unlabeled[k])
-                .unwrap()
-        } else {
-            self.tracker
-                .push_labeled(self.time, self.syn.labeled.frame(k))
-                .unwrap()
-        };
-        black_box(e);
-        self.frame += 1;
-    }
-}
+use handpose_tracking::TrackerParams;
+use runner::{Runner, recording};
 
 fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("tracker_per_frame");

@@ -2,9 +2,11 @@
 //! over the digit's three free angles (abduction, base flexion, middle flexion; the last
 //! joint coupled), with a prior toward a given posture (the prediction) that fixes the
 //! angles the seen markers do not determine. The markers and their Jacobian come in closed
-//! form from one evaluation of the chain (four `sin_cos` for all of a digit's markers).
+//! form from one evaluation of the chain (four `sin_cos` for all of a digit's markers,
+//! [`handpose_kinematics::trig::sin_cos`]).
 
 use handpose_kinematics::glam::{DMat3, DVec3};
+use handpose_kinematics::trig::sin_cos;
 use handpose_kinematics::{DigitAngles, DigitChain};
 
 /// Where a marker sits on a digit, in the chain's terms.
@@ -21,9 +23,21 @@ pub(crate) enum DigitPoint {
 }
 
 impl DigitPoint {
-    /// The marker in the right-hand palm frame.
+    /// The marker in the right-hand palm frame: [`DigitChain::link_point`] (to round-off;
+    /// with `mid_abd = 0` the closed form of [`positions`], bit for bit).
     #[inline]
     pub(crate) fn position(&self, chain: &DigitChain, a: &DigitAngles) -> DVec3 {
+        if a.mid_abd != 0.0 {
+            return self.chain_position(chain, a);
+        }
+        let mut out = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+        positions(chain, a, std::slice::from_ref(self), &mut out);
+        out[0]
+    }
+
+    /// The marker by the chain's own forward kinematics (libm's `sin_cos`).
+    #[inline]
+    fn chain_position(&self, chain: &DigitChain, a: &DigitAngles) -> DVec3 {
         match *self {
             DigitPoint::Tip => chain.tip_marker(a),
             DigitPoint::Link {
@@ -47,9 +61,10 @@ fn angles(chain: &DigitChain, x: [f64; 3], mid_abd: f64) -> DigitAngles {
 pub(crate) const MAX_DIGIT_MARKERS: usize = 8;
 
 /// The digit's markers `points` at the angles `a` (right-hand palm frame) into `out`, one
-/// `sin_cos` per joint for all of them: the same operations as
-/// [`DigitChain::link_point`] (bit for bit), which is what a thumb with an MCP abduction
-/// (`mid_abd ≠ 0`) uses.
+/// `sin_cos` per joint for all of them ([`handpose_kinematics::trig::sin_cos`]): the same
+/// operations as [`DigitChain::link_point`], with its `sin_cos` (within 2 ulp of libm's,
+/// so the points agree to about 1e-13 mm). A thumb with an MCP abduction (`mid_abd ≠ 0`)
+/// takes the chain's own.
 pub(crate) fn positions(
     chain: &DigitChain,
     a: &DigitAngles,
@@ -58,7 +73,7 @@ pub(crate) fn positions(
 ) {
     if a.mid_abd != 0.0 || points.len() > MAX_DIGIT_MARKERS {
         for (o, p) in out.iter_mut().zip(points) {
-            *o = p.position(chain, a);
+            *o = p.chain_position(chain, a);
         }
         return;
     }
@@ -73,7 +88,7 @@ pub(crate) fn positions(
     };
     let top = points.iter().map(|p| link_of(p).0).max().unwrap_or(0);
     let [u0, w0, n] = chain.frame();
-    let (s, c) = a.abd.sin_cos();
+    let (s, c) = sin_cos(a.abd);
     let u = u0 * c + w0 * s;
     let links = chain.links();
     // Per link: (sin φ, cos φ) of its cumulative flexion, and the flexion-plane point of its
@@ -83,7 +98,7 @@ pub(crate) fn positions(
     let mut phi = 0.0;
     for k in 0..=top {
         phi += a.flex[k];
-        sc[k] = phi.sin_cos();
+        sc[k] = sin_cos(phi);
         if k < top {
             let (s, c) = sc[k];
             // e(φ) = (c, −s)
@@ -301,7 +316,7 @@ impl Planar {
     /// The objective at `x`, with `J^T J` and `J^T r` only when `jacobian` (else zero).
     #[inline]
     fn eval(&self, x: &[f64; 3], p0: &[f64; 3], p2: f64, jacobian: bool) -> Eval {
-        let (sa, ca) = x[0].sin_cos();
+        let (sa, ca) = sin_cos(x[0]);
         let u = self.u0 * ca + self.w0 * sa;
         let du = self.w0 * ca - self.u0 * sa;
         // ∂φ_k/∂mid, and φ_k = base + dmid_k · mid.
@@ -311,7 +326,7 @@ impl Planar {
         let mut sc = [(1.0, 0.0); 3];
         for (l, s) in sc.iter_mut().enumerate().take(self.top + 1) {
             let phi = if l == 0 { x[1] } else { x[1] + dmid[l] * x[2] };
-            let (sn, cs) = phi.sin_cos();
+            let (sn, cs) = sin_cos(phi);
             *s = (cs, sn);
         }
         let mut acc_e = [(0.0, 0.0); 3];
@@ -525,7 +540,7 @@ mod tests {
     }
 
     #[test]
-    fn positions_are_the_chains_link_points_bit_for_bit() {
+    fn positions_are_the_markers_bit_for_bit_and_the_chains_link_points_to_round_off() {
         let hand = Hand::average(Side::Right);
         let pts = [
             DigitPoint::Link {
@@ -555,6 +570,15 @@ mod tests {
                     positions(c, &a, &pts[..n], &mut out);
                     for (p, o) in pts[..n].iter().zip(&out) {
                         assert_eq!(p.position(c, &a), *o);
+                        let chain = match *p {
+                            DigitPoint::Tip => c.tip_marker(&a),
+                            DigitPoint::Link {
+                                link,
+                                along,
+                                dorsal,
+                            } => c.link_point(&a, link, along, dorsal),
+                        };
+                        assert!((chain - *o).length() < 1e-12, "{chain} {o}");
                     }
                 }
             }
