@@ -12,6 +12,9 @@
 //! ```
 //!
 //! Seeds 0..10 are the ones the defaults were tuned on; report on others (e.g. `-- 100 10`).
+//! `SYNTH_SETS=glove13` limits the marker sets; `ANGLE_DEBUG=1` prints each digit's signed
+//! mean angle errors, `ZERO_DEBUG=1` each finger's abduction zero, `FRAME_DEBUG=1` each
+//! digit's calibrated frame against the truth's ([`frame_errors`]).
 
 use handpose_calibration::{CalibrationParams, calibrate, segment_length_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
@@ -64,6 +67,70 @@ fn angle_errors(
     Ok(out)
 }
 
+/// `FRAME_DEBUG=1`: each digit's calibrated frame against the truth's, both in the true
+/// palm frame (the calibrated palm frame mapped onto it by the palm markers, which both
+/// models hold): the rest direction's elevation (dorsal positive; a base-flexion zero
+/// error of the opposite sign) and abduction (toward the thumb positive), the dorsal
+/// normal's roll about the rest direction, degrees, and the base's error along the rest
+/// direction, sideways and dorsal, mm.
+fn frame_errors(
+    seed: u64,
+    cal: &HandModel,
+    cal_set: &MarkerSet,
+    truth: &HandModel,
+    set: &MarkerSet,
+) {
+    use handpose_kinematics::glam::DVec3;
+    use handpose_kinematics::{Attachment, fit_rigid};
+    let palm = |ms: &MarkerSet| -> Vec<DVec3> {
+        ms.markers
+            .iter()
+            .filter_map(|m| match m.attach {
+                Attachment::Palm { position_mm: p } => Some(DVec3::new(p.0, p.1, p.2)),
+                _ => None,
+            })
+            .collect()
+    };
+    let Ok(t) = fit_rigid(&palm(cal_set), &palm(set), None) else {
+        return;
+    };
+    let v = |x: (f64, f64, f64)| DVec3::new(x.0, x.1, x.2).normalize();
+    for d in Digit::ALL {
+        let (gc, gt) = (cal.digits.get(d), truth.digits.get(d));
+        let (uc, nc) = (
+            t.pose.rotation * v(gc.rest_direction),
+            t.pose.rotation * v(gc.dorsal_normal),
+        );
+        let (ut, nt) = (v(gt.rest_direction), v(gt.dorsal_normal));
+        let wt = nt.cross(ut);
+        let b = |g: &handpose_kinematics::DigitGeometry, s: f64| {
+            DVec3::new(g.base_mm.0, g.base_mm.1, g.base_mm.2) * s
+        };
+        let db = t.pose.to_world(b(gc, cal.scale(d).0)) - b(gt, truth.scale(d).0);
+        eprintln!(
+            "seed {seed} {d:?} frame: elevation {:+.2} abduction {:+.2} roll {:+.2}°; base along {:+.2} side {:+.2} dorsal {:+.2} mm",
+            uc.dot(nt).asin().to_degrees(),
+            uc.dot(wt).asin().to_degrees(),
+            nc.dot(wt).asin().to_degrees(),
+            db.dot(ut),
+            db.dot(wt),
+            db.dot(nt)
+        );
+    }
+}
+
+/// The `E(i)` a calibration leaves that measures digit `d`'s whole reach exactly but
+/// splits it between the two segments by the prior's ratio (the average hand's): both
+/// segments at the one scale `s` with `s (L1 + L2) = s1 L1 + s2 L2` (`L` the average's
+/// segment lengths). What a marker set that does not see the split can reach at best:
+/// about half the subject's `s1/s2` deviation from the average's.
+fn ratio_floor(average: &HandModel, truth: &HandModel, d: Digit) -> f64 {
+    let (l1, l2) = average.segment_lengths_mm(d);
+    let (s1, s2) = truth.scale(d);
+    let s = (s1 * l1 + s2 * l2) / (l1 + l2);
+    0.5 * ((s - s1).abs() / s1 + (s - s2).abs() / s2)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let first: u64 = std::env::args().nth(1).map_or(Ok(0), |s| s.parse())?;
     let count: u64 = std::env::args().nth(2).map_or(Ok(10), |s| s.parse())?;
@@ -81,6 +148,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let set = MarkerSet::builtin(set_name)?;
         let mut e = [(0.0f64, 0.0f64); 5];
         let mut e2 = [(0.0f64, 0.0f64); 5];
+        let mut floor = [(0.0f64, 0.0f64); 5];
         let mut ang_cal = [(0.0f64, 0.0f64); 5];
         let mut ang_true = [(0.0f64, 0.0f64); 5];
         for seed in first..first + count {
@@ -117,6 +185,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     }
                 }
             }
+            if std::env::var_os("FRAME_DEBUG").is_some() {
+                frame_errors(seed, &cal.model, &cal.markerset, &truth, &set);
+            }
             let with_cal = angle_errors(&cal.model, &cal.markerset, &rec)?;
             let with_true = angle_errors(&truth, &set, &rec)?;
             for i in 0..5 {
@@ -139,9 +210,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let i = d.index();
                 e[i] = (e[i].0 + err / count as f64, e[i].1.max(err));
                 e2[i] = (e2[i].0 + err2 / count as f64, e2[i].1.max(err2));
+                let f = ratio_floor(&average, &truth, d);
+                floor[i] = (floor[i].0 + f / count as f64, floor[i].1.max(f));
             }
         }
-        for (name, v) in [("E(i)", e), ("segment 2", e2)] {
+        for (name, v) in [
+            ("E(i)", e),
+            ("segment 2", e2),
+            ("E(i) of the ratio prior alone", floor),
+        ] {
             let cells: Vec<String> = v.iter().map(|(m, x)| format!("{m:.4} / {x:.4}")).collect();
             println!("| {set_name} | {name} | {} |", cells.join(" | "));
         }

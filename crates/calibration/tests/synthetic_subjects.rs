@@ -67,11 +67,15 @@ fn glove13_phalanges_are_within_one_percent() {
 }
 
 /// The abduction zero (docs/model.md, "Zero posture"): on these subjects (the average hand
-/// scaled, whose MCP layout holds) a finger whose zero is the anatomical one has a mean
-/// abduction error over the grasp within 2° of the truth's, where the open hand's zero is
-/// off by the motion's open-hand abduction (+8 / +2 / −5 / −10° index … little); at least
-/// three fingers of each subject get it. Measured (seeds 100–104): at most 0.99° (the two
-/// ring fingers left at the open hand's zero, 8.8 and 11.3 mm off the layout: 3.6–3.8°).
+/// scaled, whose MCP layout holds; each metacarpal its own length) every finger's zero is
+/// the anatomical one, and its signed mean abduction error over the grasp is within 1°
+/// of the truth's (the open hand's zero is off by the motion's open-hand abduction,
+/// +8 / +2 / −5 / −10° index … little), its base flexion's within 1°. Measured, seeds
+/// 100–104: abduction −0.42 … +0.84°, base flexion −0.64 … +0.74° (seed 101's four
+/// fingers +0.58 … +0.74°: its palm plane's tilt). Before session 10: two ring fingers left at the open hand's
+/// zero (8.8 and 11.3 mm off the layout with its lengths: 3.4° abduction error), the
+/// others' abduction +0.4 … +1.2° (the open hand's mean splay), their base flexion
+/// −0.4 … −1.7° (the zero held where the palm-zero refit had left it).
 #[test]
 fn glove13_anatomical_abduction_zero_where_the_layout_holds() {
     use handpose_tracking::{TrackerParams, track_labeled};
@@ -88,23 +92,29 @@ fn glove13_anatomical_abduction_zero_where_the_layout_holds() {
         for d in [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little] {
             let z = cal.zero(d).expect("a placed finger reports its zero");
             assert!(!z.reason.is_empty());
-            let signed = est
-                .iter()
-                .zip(&rec.truth)
-                .map(|(e, t)| e.posture.digit(d).abd - t.digit(d).abd)
-                .sum::<f64>()
-                .to_degrees()
-                / est.len() as f64;
+            let signed = |j: usize| {
+                est.iter()
+                    .zip(&rec.truth)
+                    .map(|(e, t)| {
+                        let (a, b) = (e.posture.digit(d), t.digit(d));
+                        [a.abd - b.abd, a.flex[0] - b.flex[0]][j]
+                    })
+                    .sum::<f64>()
+                    .to_degrees()
+                    / est.len() as f64
+            };
+            let (abd, base) = (signed(0), signed(1));
             eprintln!(
-                "seed {seed} {d:?}: anatomical {} mean abduction error {signed:.2}° ({})",
+                "seed {seed} {d:?}: anatomical {} mean abduction error {abd:.2}°, base flexion {base:.2}° ({})",
                 z.anatomical, z.reason
             );
             if z.anatomical {
                 anatomical += 1;
-                assert!(signed.abs() <= 2.0, "seed {seed} {d:?}: {signed}");
+                assert!(abd.abs() <= 1.0, "seed {seed} {d:?}: {abd}");
+                assert!(base.abs() <= 1.0, "seed {seed} {d:?}: {base}");
             }
         }
-        assert!(anatomical >= 3, "seed {seed}: {anatomical}");
+        assert!(anatomical >= 4, "seed {seed}: {anatomical}");
         // The thumb, placed with the layout fit's frame turned by the fingers' yaw
         // correction where the layout holds (`palm::zero::thumb_frame`): mean absolute error
         // of its CMC abduction, CMC flexion and MCP flexion over the grasp within the issue's

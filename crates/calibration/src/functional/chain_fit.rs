@@ -5,7 +5,7 @@ use handpose_kinematics::glam::{DQuat, DVec3};
 use handpose_kinematics::{Digit, DigitAngles, DigitChain, DigitGeometry, Interval};
 use handpose_tls::nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::limits::{at_limit_fraction, relaxed, zero_base_flexion};
+use super::limits::{abduction_flexed, at_limit_fraction, relaxed, zero_base_flexion};
 use super::posture::solve_frame;
 use super::rotation::{base_basis, rotation_basis, rotation_rates};
 use super::{ChainFit, DigitObs, FitOptions, FitReport};
@@ -577,6 +577,7 @@ pub(crate) fn fit_chain(
     Some(FitReport {
         observed_low: (low(1, zero), low(2, 0.0)),
         at_limit_fraction: at_limit_fraction(&c, &theta, zero),
+        abduction_flexed: abduction_flexed(&theta, zero),
         fit,
         cost_per_frame: data_cost / m as f64,
         link_mean_mm: link_sum / m as f64,

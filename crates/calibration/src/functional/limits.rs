@@ -89,3 +89,63 @@ pub(crate) fn marker_reach(
         .fold(0.0f64, f64::max);
     Some(best)
 }
+
+/// Base (MCP) flexion at which [`abduction_flexed`] reads a finger's abduction, degrees:
+/// the model's MCP flexion limit, where a finger's abduction range has closed (the
+/// collateral ligaments tighten over the metacarpal head as the MCP flexes; docs/model.md,
+/// "Abduction of a flexed finger").
+pub(crate) const FLEXED_ABDUCTION_DEG: f64 = 90.0;
+
+/// Smallest standard deviation of the frames' base flexion for [`abduction_flexed`],
+/// degrees: a sequence that does not flex the finger says nothing about it.
+pub(crate) const FLEXED_MIN_SPAN_DEG: f64 = 10.0;
+
+/// The abduction a finger's frames reach at full flexion: the least-squares line of the
+/// fitted abduction against the base flexion (measured from `zero`) over the frames
+/// `theta` (`[abduction, base, middle]`, radians), evaluated at [`FLEXED_ABDUCTION_DEG`].
+/// `None` when the base flexion's standard deviation is below [`FLEXED_MIN_SPAN_DEG`].
+pub(super) fn abduction_flexed(theta: &[[f64; 3]], zero: f64) -> Option<f64> {
+    if theta.is_empty() {
+        return None;
+    }
+    let n = theta.len() as f64;
+    let mx = theta.iter().map(|t| t[1] - zero).sum::<f64>() / n;
+    let my = theta.iter().map(|t| t[0]).sum::<f64>() / n;
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for t in theta {
+        let x = t[1] - zero - mx;
+        sxx += x * x;
+        sxy += x * (t[0] - my);
+    }
+    if (sxx / n).sqrt() < FLEXED_MIN_SPAN_DEG.to_radians() {
+        return None;
+    }
+    Some(my + sxy / sxx * (FLEXED_ABDUCTION_DEG.to_radians() - mx))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grasp whose abduction closes linearly from +8° open to 0 at 90° of flexion reads
+    /// 0 at full flexion whatever its open splay; a finger that does not flex gives `None`.
+    #[test]
+    fn abduction_flexed_extrapolates_the_grasp_to_full_flexion() {
+        let grasp: Vec<[f64; 3]> = (0..=40)
+            .map(|k| {
+                let flex = (3.0 + 2.0 * f64::from(k)).to_radians();
+                let abd = 8f64.to_radians() * (1.0 - flex / 90f64.to_radians()) + 0.01;
+                [abd, flex, 0.0]
+            })
+            .collect();
+        let a = abduction_flexed(&grasp, 0.0).unwrap();
+        assert!((a - 0.01).abs() < 1e-9, "{a}");
+        // The zero's shift moves the flexion, not the reading's meaning.
+        let shifted: Vec<[f64; 3]> = grasp.iter().map(|t| [t[0], t[1] + 0.1, t[2]]).collect();
+        assert!((abduction_flexed(&shifted, 0.1).unwrap() - a).abs() < 1e-9);
+        let still: Vec<[f64; 3]> = (0..40)
+            .map(|k| [0.1, 0.2 + 1e-3 * f64::from(k), 0.0])
+            .collect();
+        assert!(abduction_flexed(&still, 0.0).is_none());
+    }
+}

@@ -123,6 +123,12 @@ pub(crate) struct FitReport {
     /// `chain_fit::NEAR_LIMIT_DEG`) or beyond its limit: how far the fit's zero puts the
     /// sequence against the joint limits.
     pub(crate) at_limit_fraction: f64,
+    /// The abduction (from the fit's zero, radians) the fitted frames reach at full base
+    /// flexion: their least-squares line of abduction against base flexion at
+    /// `limits::FLEXED_ABDUCTION_DEG`, where a finger's abduction range closes (the
+    /// anatomical abduction zero's yaw, `palm::zero`). `None` when the frames' base flexion
+    /// spans too little (`limits::FLEXED_MIN_SPAN_DEG`).
+    pub(crate) abduction_flexed: Option<f64>,
 }
 
 fn na(v: DVec3) -> Vector3<f64> {

@@ -158,7 +158,7 @@ fn palm_plane(found: &[FingerFit], model: &HandModel, sigma: f64, full: &RigidFi
     let normal = fit.pose.rotation * DVec3::Z;
     let dorsal: DVec3 = found.iter().map(|f| f.report.fit.n).sum();
     let residuals_mm = (0..m.len())
-        .map(|i| (fit.pose.to_world(m[i]) - c[i]).length())
+        .map(|i| own_length_residual(&fit, m[i], c[i]))
         .collect();
     PalmPlane {
         normal: if normal.dot(dorsal) < 0.0 {
@@ -181,14 +181,17 @@ struct PalmPlane {
     /// The reweighted rigid fit (average layout at the hand's scale → technical frame).
     fit: RigidFit,
     /// Per finger of the placement (in its order): its fitted MCP centre's distance from
-    /// the placed layout's, mm.
+    /// the placed layout's, its metacarpal's own length allowed ([`own_length_residual`]),
+    /// mm.
     residuals_mm: Vec<f64>,
 }
 
 /// Largest distance of a finger's fitted MCP centre from the average hand's layout placed
-/// by [`palm_plane`]'s reweighted fit for its abduction zero to be the anatomical one, mm.
-/// Synthetic subjects (the average hand scaled): 1.5–4.4 mm rms over the four centres; the
-/// real glove's centres 5–15 mm off (issue #10, sessions 5–7).
+/// by [`palm_plane`]'s reweighted fit (its metacarpal's own length allowed,
+/// [`own_length_residual`]) for its abduction zero to be the anatomical one, mm. Synthetic
+/// subjects (the average hand scaled, each metacarpal its own length): 1.5–4.4 mm rms over
+/// the four centres with the layout's lengths, 0.1–1.1 mm with their own; the real glove's
+/// ring and little centres 15–25 mm off either way (issue #10, sessions 5–7, 10).
 const ANATOMICAL_CENTRE_MM: f64 = 6.0;
 
 /// Fewest fingers whose MCP centres fit the layout (within [`ANATOMICAL_CENTRE_MM`]) for
@@ -209,11 +212,11 @@ fn layout_refusal(plane: &PalmPlane, passing: usize, count: usize, i: usize) -> 
         Some("the average hand's layout fit on the MCP centres turns the palm over (its normal is the palmar side of the fingers' own fits): the open hand's abduction is 0".into())
     } else if passing < ANATOMICAL_MIN_CENTRES {
         Some(format!(
-            "only {passing} of the {count} MCP centres lie within {ANATOMICAL_CENTRE_MM:.0} mm of the average hand's layout (robust fit; this centre {residual:.1} mm): the palm's yaw needs {ANATOMICAL_MIN_CENTRES}, so the open hand's abduction is 0"
+            "only {passing} of the {count} MCP centres lie within {ANATOMICAL_CENTRE_MM:.0} mm of the average hand's layout (robust fit, each metacarpal its own length; this centre {residual:.1} mm): the palm's yaw needs {ANATOMICAL_MIN_CENTRES}, so the open hand's abduction is 0"
         ))
     } else if residual > ANATOMICAL_CENTRE_MM {
         Some(format!(
-            "its MCP centre lies {residual:.1} mm from the average hand's layout (robust fit; the anatomical zero needs ≤ {ANATOMICAL_CENTRE_MM:.0} mm): the open hand's abduction is 0"
+            "its MCP centre lies {residual:.1} mm from the average hand's layout (robust fit, its metacarpal its own length; the anatomical zero needs ≤ {ANATOMICAL_CENTRE_MM:.0} mm): the open hand's abduction is 0"
         ))
     } else {
         None
@@ -228,11 +231,16 @@ fn layout_refusal(plane: &PalmPlane, passing: usize, count: usize, i: usize) -> 
 /// layout fit, with one correction: that fit's yaw (about the palm's normal) is pinned only
 /// by the centres' positions along their fingers, about 1 mm per degree, and came out 3–4°
 /// off for all four fingers alike on synthetic subjects (issue #10, session 7); so the
-/// yaw is the one at which the open hand's rest directions of the fingers that fit the
-/// layout deviate from the average's by zero on average, and the average hand's splay
-/// between the fingers sets each one's zero about it. A finger's rest direction is turned
-/// about its dorsal normal onto that zero (the base flexion's zero stays in the palm's
-/// plane, [`zero_from_palm`]) and its chain refit with the zero held. Used only when
+/// yaw is the one at which the abduction that the grasps of the fingers that fit the
+/// layout reach at full flexion ([`functional::FitReport::abduction_flexed`]: a finger's
+/// abduction range closes as its MCP flexes) deviates from the average hand's zero by
+/// zero on average, and the average hand's splay between the fingers sets each one's zero
+/// about it. (Before session 10 it was their open hand's directions; an open hand splays —
+/// the synthetic one by +8 / +2 / −5 / −10°, −1.25° on average — and that mean was every
+/// finger's abduction error.) Where no such finger's base flexion spans enough to say, the
+/// open hand's directions. A finger's rest direction is turned about its dorsal normal
+/// onto that zero, back into the palm's plane about its flexion axis (the base flexion's
+/// zero, [`zero_from_palm`]), and its chain refit with both zeros held. Used only when
 /// (1) the layout fit keeps the palm's dorsal side, (2) at least
 /// [`ANATOMICAL_MIN_CENTRES`] fitted MCP centres lie within [`ANATOMICAL_CENTRE_MM`] of the
 /// placed layout, this finger's among them, and (3) with the anatomical zero the fitted
@@ -262,7 +270,18 @@ fn anatomical_zero(
         .filter(|&i| fits_layout(i))
         .filter_map(|i| turns[i])
         .collect();
-    let common = passing.iter().sum::<f64>() / passing.len().max(1) as f64;
+    // The yaw: each passing finger's turn less the abduction its grasps reach at full
+    // flexion, where a finger's abduction range closes; where no passing finger flexes
+    // enough to say, its open hand's turn (the open hand counted as unsplayed).
+    let flexed: Vec<f64> = (0..found.len())
+        .filter(|&i| fits_layout(i))
+        .filter_map(|i| Some(turns[i]? - found[i].report.abduction_flexed?))
+        .collect();
+    let common = if flexed.is_empty() {
+        passing.iter().sum::<f64>() / passing.len().max(1) as f64
+    } else {
+        flexed.iter().sum::<f64>() / flexed.len() as f64
+    };
     let mut out = Vec::new();
     let count = found.len();
     for (i, f) in found.iter_mut().enumerate() {
@@ -283,6 +302,11 @@ fn anatomical_zero(
         };
         let turn = turn - common;
         fit.u0 = DQuat::from_axis_angle(fit.n.normalize(), turn) * fit.u0;
+        // The base flexion's zero back in the palm's plane: the palm-zero refit
+        // ([`zero_from_palm`]) let it move within its 3° prior, and this refit holds it
+        // (held where that refit left it, the index and little fingers' zeros sat 1–2°
+        // dorsal of the palm's plane on synthetic subjects, issue #10, session 10).
+        into_plane(&mut fit, plane.normal);
         let mut opts = finger_opts(functional::MAX_FIT_FRAMES, true);
         opts.palm_zero = true;
         opts.abduction_fixed = true;
@@ -336,11 +360,7 @@ fn anatomical_zero(
 fn zero_from_palm(found: &mut [FingerFit], model: &HandModel, normal: DVec3) {
     for f in found.iter_mut() {
         let mut fit = f.report.fit;
-        let (u, n) = (fit.u0, fit.n);
-        let z = u.dot(normal).atan2(n.dot(normal));
-        let (sz, cz) = z.sin_cos();
-        fit.u0 = (u * cz - n * sz).normalize();
-        fit.n = (u * sz + n * cz).normalize();
+        into_plane(&mut fit, normal);
         let mut opts = finger_opts(functional::MAX_FIT_FRAMES, true);
         opts.palm_zero = true;
         let template = model.digits.get(f.digit);
@@ -350,4 +370,40 @@ fn zero_from_palm(found: &mut [FingerFit], model: &HandModel, normal: DVec3) {
             f.report = rep;
         }
     }
+}
+
+/// Turns a finger's rest direction and dorsal normal about its flexion axis so that the
+/// rest direction lies in the palm's plane (dorsal unit `normal`).
+fn into_plane(fit: &mut functional::ChainFit, normal: DVec3) {
+    let (u, n) = (fit.u0, fit.n);
+    let z = u.dot(normal).atan2(n.dot(normal));
+    let (sz, cz) = z.sin_cos();
+    fit.u0 = (u * cz - n * sz).normalize();
+    fit.n = (u * sz + n * cz).normalize();
+}
+
+/// Prior standard deviation of a finger's wrist→MCP length about the average hand's at the
+/// hand's scale, relative (the metacarpals vary about the phalanges' scale; the synthetic
+/// subjects' digit and `s1/s2` ratio spreads, 3 % and 5 %, give 6 %).
+const METACARPAL_SD: f64 = 0.06;
+
+/// Standard deviation of a fitted MCP centre for [`own_length_residual`], mm.
+const CENTRE_SD_MM: f64 = 2.0;
+
+/// The distance of a fitted MCP centre `c` from its layout point `m` placed by `fit`, the
+/// layout point's distance from the wrist scaled by the finger's own factor (prior sd
+/// [`METACARPAL_SD`] about 1, the centre's sd [`CENTRE_SD_MM`]; closed form): whether the
+/// centre lies where the layout's shape puts it, allowing its metacarpal its own length.
+/// A centre the fan's direction misses still counts in full (the real glove's ring and
+/// little, 15–25 mm), one merely a few mm nearer the wrist does not (synthetic subjects'
+/// fingers whose metacarpal is 6 % short, issue #10, session 10).
+fn own_length_residual(fit: &RigidFit, m: DVec3, c: DVec3) -> f64 {
+    let a = fit.pose.rotation * m;
+    let d = c - fit.pose.translation;
+    let (pc, pk) = (
+        1.0 / (CENTRE_SD_MM * CENTRE_SD_MM),
+        1.0 / (METACARPAL_SD * METACARPAL_SD),
+    );
+    let k = (a.dot(d) * pc + pk) / (a.length_squared() * pc + pk);
+    (a * k - d).length()
 }
