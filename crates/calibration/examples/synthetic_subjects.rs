@@ -14,7 +14,8 @@
 //! Seeds 0..10 are the ones the defaults were tuned on; report on others (e.g. `-- 100 10`).
 //! `SYNTH_SETS=glove13` limits the marker sets; `ANGLE_DEBUG=1` prints each digit's signed
 //! mean angle errors, `ZERO_DEBUG=1` each finger's abduction zero, `FRAME_DEBUG=1` each
-//! digit's calibrated frame against the truth's ([`frame_errors`]).
+//! digit's calibrated frame against the truth's ([`frame_errors`]), `E_DEBUG=1` each
+//! subject's `E(i)`, its floor ([`ratio_floor`]) and segment errors.
 
 use handpose_calibration::{CalibrationParams, calibrate, segment_length_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
@@ -211,14 +212,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 e[i] = (e[i].0 + err / count as f64, e[i].1.max(err));
                 e2[i] = (e2[i].0 + err2 / count as f64, e2[i].1.max(err2));
                 let f = ratio_floor(&average, &truth, d);
+                if std::env::var_os("E_DEBUG").is_some() {
+                    let (c1, c2) = cal.model.segment_lengths_mm(d);
+                    let (t1, t2) = truth.segment_lengths_mm(d);
+                    eprintln!(
+                        "{set_name} seed {seed} {d:?} E {err:.4} floor {f:.4} seg1 {:+.2}% seg2 {:+.2}% scales cal {:?} true {:?}",
+                        100.0 * (c1 / t1 - 1.0),
+                        100.0 * (c2 / t2 - 1.0),
+                        cal.model.scale(d),
+                        truth.scale(d)
+                    );
+                }
                 floor[i] = (floor[i].0 + f / count as f64, floor[i].1.max(f));
             }
         }
+        // The floor only where the set does not see the split (no phalanx marker).
+        let sees_split = set
+            .markers
+            .iter()
+            .any(|m| matches!(m.attach, handpose_kinematics::Attachment::Link { .. }));
         for (name, v) in [
-            ("E(i)", e),
-            ("segment 2", e2),
-            ("E(i) of the ratio prior alone", floor),
-        ] {
+            ("E(i)", Some(e)),
+            ("segment 2", Some(e2)),
+            (
+                "E(i) of the ratio prior alone",
+                (!sees_split).then_some(floor),
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(n, v)| Some((n, v?)))
+        {
             let cells: Vec<String> = v.iter().map(|(m, x)| format!("{m:.4} / {x:.4}")).collect();
             println!("| {set_name} | {name} | {} |", cells.join(" | "));
         }
