@@ -270,18 +270,7 @@ fn anatomical_zero(
         .filter(|&i| fits_layout(i))
         .filter_map(|i| turns[i])
         .collect();
-    // The yaw: each passing finger's turn less the abduction its grasps reach at full
-    // flexion, where a finger's abduction range closes; where no passing finger flexes
-    // enough to say, its open hand's turn (the open hand counted as unsplayed).
-    let flexed: Vec<f64> = (0..found.len())
-        .filter(|&i| fits_layout(i))
-        .filter_map(|i| Some(turns[i]? - found[i].report.abduction_flexed?))
-        .collect();
-    let common = if flexed.is_empty() {
-        passing.iter().sum::<f64>() / passing.len().max(1) as f64
-    } else {
-        flexed.iter().sum::<f64>() / flexed.len() as f64
-    };
+    let common = yaw_correction(found, &turns, &passing, fits_layout);
     let mut out = Vec::new();
     let count = found.len();
     for (i, f) in found.iter_mut().enumerate() {
@@ -347,6 +336,28 @@ fn anatomical_zero(
     }
     let yaw = (!plane.flipped && passing.len() >= ANATOMICAL_MIN_CENTRES).then_some(common);
     (out, yaw)
+}
+
+/// The layout fit's yaw correction of [`anatomical_zero`] (rad): the mean over the fingers
+/// that fit the layout (`fits`) of their turn (`turns`, open hand → layout) less the
+/// abduction their grasps reach at full flexion, where a finger's abduction range closes;
+/// where no such finger flexes enough to say, the mean of their open hand's turns
+/// (`passing`: the open hand counted as unsplayed).
+fn yaw_correction(
+    found: &[FingerFit],
+    turns: &[Option<f64>],
+    passing: &[f64],
+    fits: impl Fn(usize) -> bool,
+) -> f64 {
+    let flexed: Vec<f64> = (0..found.len())
+        .filter(|&i| fits(i))
+        .filter_map(|i| Some(turns[i]? - found[i].report.abduction_flexed?))
+        .collect();
+    if flexed.is_empty() {
+        passing.iter().sum::<f64>() / passing.len().max(1) as f64
+    } else {
+        flexed.iter().sum::<f64>() / flexed.len() as f64
+    }
 }
 
 /// Each finger's base-flexion zero from the palm frame: its rest direction turned about its
