@@ -51,7 +51,7 @@ pub use model_file::{
 pub use outputs::{
     TRACK_FILES, TrackOutputs, filled_sequence, joint_table, marker_table, mot_table,
     posture_frames, write_outputs, write_track_files, write_track_outputs,
-    write_track_outputs_with,
+    write_track_outputs_staged, write_track_outputs_with,
 };
 pub use plots::{calibration_plot, fit_error_plot, posture_views};
 pub use report::{chirality_warning, chirality_warning_compiled, report};

@@ -56,10 +56,17 @@ pub fn write_atomically(
         path: path.to_path_buf(),
         error,
     };
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
+    let dir = parent_dir(path);
+    let (tmp, name) = temp_file_for(path, &dir).map_err(io_err)?;
+    let mut out = BufWriter::with_capacity(1 << 16, tmp);
+    f(&mut out).map_err(io_err)?;
+    let tmp = out.into_inner().map_err(|e| io_err(e.into_error()))?;
+    persist(tmp, path, &dir, name, None)
+}
+
+/// A temporary file named after `path`'s file name (`.<name>.*.tmp`, mode `0o644` on Unix)
+/// in `dir`, and the name.
+fn temp_file_for(path: &Path, dir: &Path) -> std::io::Result<(tempfile::NamedTempFile, String)> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -72,19 +79,126 @@ pub fn write_atomically(
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(std::fs::Permissions::from_mode(0o644));
     }
-    let tmp = builder.tempfile_in(dir).map_err(io_err)?;
-    let mut out = BufWriter::with_capacity(1 << 16, tmp);
-    f(&mut out).map_err(io_err)?;
-    let tmp = out.into_inner().map_err(|e| io_err(e.into_error()))?;
+    Ok((builder.tempfile_in(dir)?, name))
+}
+
+/// Moves the written temporary file `tmp` (in `dir`) to `path` (whose file name is `name`),
+/// synced: inside a registered staging directory the sync runs on a thread of its own
+/// (after `earlier`, a sync of the same file still running) and [`write_dir_atomically`]
+/// waits for it; elsewhere it runs here, before the rename.
+fn persist(
+    tmp: tempfile::NamedTempFile,
+    path: &Path,
+    dir: &Path,
+    name: String,
+    earlier: Option<JoinHandle<std::io::Result<()>>>,
+) -> Result<(), IoError> {
+    let io_err = |error: std::io::Error| IoError::Io {
+        path: path.to_path_buf(),
+        error,
+    };
+    let wait_earlier = |earlier: Option<JoinHandle<std::io::Result<()>>>| {
+        earlier.map_or(Ok(()), |h| {
+            h.join()
+                .unwrap_or_else(|_| Err(std::io::Error::other("the sync thread panicked")))
+        })
+    };
     if is_staging(dir) {
         let file = tmp.persist(path).map_err(|e| io_err(e.error))?;
-        let sync = std::thread::spawn(move || file.sync_all());
+        let sync = std::thread::spawn(move || {
+            wait_earlier(earlier)?;
+            file.sync_all()
+        });
         add_sync(dir, name, sync);
         return Ok(());
     }
+    wait_earlier(earlier).map_err(io_err)?;
     tmp.as_file().sync_all().map_err(io_err)?;
     tmp.persist(path).map_err(|e| io_err(e.error))?;
     Ok(())
+}
+
+/// Bytes written to a [`StreamedFile`] between the starts of its background writebacks.
+const WRITEBACK_BYTES: usize = 1 << 21;
+
+/// A file written in pieces over a while (e.g. the rows of a run's text files as its frames
+/// are tracked) and then moved to its name whole, as [`write_atomically`] does: the pieces
+/// go into a temporary file beside it, and every [`WRITEBACK_BYTES`] a sync of what is
+/// written so far starts on a thread of its own, so that the disk writes while the pieces
+/// are still coming and the final sync has little left. Dropped without
+/// [`finish`](StreamedFile::finish), it removes its temporary file.
+#[derive(Debug)]
+pub struct StreamedFile {
+    tmp: tempfile::NamedTempFile,
+    path: PathBuf,
+    name: String,
+    unsynced: usize,
+    writeback: Option<JoinHandle<std::io::Result<()>>>,
+}
+
+impl StreamedFile {
+    /// Starts writing `path` (its temporary file in `path`'s directory, which must exist).
+    pub fn create(path: &Path) -> Result<StreamedFile, IoError> {
+        let (tmp, name) = temp_file_for(path, &parent_dir(path)).map_err(|error| IoError::Io {
+            path: path.to_path_buf(),
+            error,
+        })?;
+        Ok(StreamedFile {
+            tmp,
+            path: path.to_path_buf(),
+            name,
+            unsynced: 0,
+            writeback: None,
+        })
+    }
+
+    /// The file it will be moved to.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends `bytes`; starts a background writeback when enough is unsynced and the
+    /// previous one has finished.
+    pub fn write_all(&mut self, bytes: &[u8]) -> Result<(), IoError> {
+        self.tmp
+            .as_file_mut()
+            .write_all(bytes)
+            .map_err(|error| IoError::Io {
+                path: self.path.clone(),
+                error,
+            })?;
+        self.unsynced += bytes.len();
+        let idle = self.writeback.as_ref().is_none_or(JoinHandle::is_finished);
+        if self.unsynced >= WRITEBACK_BYTES
+            && idle
+            && let Ok(file) = self.tmp.as_file().try_clone()
+        {
+            // A failed writeback is not an error here: the final sync reports it.
+            if let Some(h) = self.writeback.take() {
+                let _ = h.join();
+            }
+            self.writeback = Some(std::thread::spawn(move || {
+                let _ = file.sync_data();
+                Ok(())
+            }));
+            self.unsynced = 0;
+        }
+        Ok(())
+    }
+
+    /// Moves the file to its name, synced as [`write_atomically`] syncs it.
+    pub fn finish(self) -> Result<(), IoError> {
+        let dir = parent_dir(&self.path);
+        persist(self.tmp, &self.path, &dir, self.name, self.writeback)
+    }
+}
+
+/// `path`'s directory (`.` when it has none).
+fn parent_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
 }
 
 /// A staging directory of a running [`write_dir_atomically`] and the syncs
@@ -115,6 +229,7 @@ fn add_sync(dir: &Path, name: String, sync: JoinHandle<std::io::Result<()>>) {
 
 /// A registered staging directory; dropping it unregisters it (syncs still running are
 /// left to finish on their own).
+#[derive(Debug)]
 struct StagingGuard(PathBuf);
 
 impl StagingGuard {
@@ -186,6 +301,7 @@ fn sync_staged(
 static LITTER: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 /// A registered path that is removed when this guard drops (unless kept).
+#[derive(Debug)]
 struct Litter(Option<PathBuf>);
 
 impl Litter {
@@ -253,55 +369,110 @@ pub fn write_dir_atomically<E: From<IoError>>(
     dir: &Path,
     f: impl FnOnce(&Path) -> Result<Vec<String>, E>,
 ) -> Result<Vec<PathBuf>, E> {
-    let io_err = |path: &Path, error: std::io::Error| IoError::Io {
-        path: path.to_path_buf(),
-        error,
-    };
-    if dir.exists() && !dir.is_dir() {
-        return Err(IoError::NotADirectory {
-            path: dir.to_path_buf(),
+    let staged = StagedDir::begin(dir)?;
+    let names = f(staged.path())?;
+    Ok(staged.commit(names)?)
+}
+
+/// [`write_dir_atomically`] in two steps, for files written over a while (e.g. while a run
+/// is still tracking, [`StreamedFile`]): [`begin`](StagedDir::begin) makes the staging
+/// directory, [`commit`](StagedDir::commit) syncs and moves the files named into place.
+/// Dropped without `commit` (a failure, an early return), it removes the staging directory,
+/// and `dir` when `begin` created it.
+#[derive(Debug)]
+pub struct StagedDir {
+    // (Dropped in this order: the registration, the staging directory, the created `dir`.)
+    registered: StagingGuard,
+    staging: Litter,
+    created: Option<Litter>,
+    dir: PathBuf,
+}
+
+impl StagedDir {
+    /// Creates `dir` if needed and a fresh staging directory inside it.
+    pub fn begin(dir: &Path) -> Result<StagedDir, IoError> {
+        let io_err = |path: &Path, error: std::io::Error| IoError::Io {
+            path: path.to_path_buf(),
+            error,
+        };
+        if dir.exists() && !dir.is_dir() {
+            return Err(IoError::NotADirectory {
+                path: dir.to_path_buf(),
+            });
         }
-        .into());
-    }
-    let created = !dir.exists();
-    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-    // Removed on every way out, and by [`remove_on_interrupt`] on Ctrl-C.
-    let created = created.then(|| Litter::register(dir.to_path_buf()));
-    let staging = tempfile::Builder::new()
-        .prefix(".handpose-staging-")
-        .tempdir_in(dir)
-        .map_err(|e| io_err(dir, e))?
-        .keep();
-    let _staging = Litter::register(staging.clone());
-    let registered = StagingGuard::register(staging.clone());
-    let names = f(&staging)?;
-    sync_staged(&staging, &names, registered.take_syncs())?;
-    // The files the renames replace keep a link in the staging directory, so that freeing
-    // them (a few ms each) happens after the renames, concurrently. A file that cannot be
-    // linked (no such file, no hard links on this file system) is replaced as it is.
-    let replaced: Vec<PathBuf> = names
-        .iter()
-        .enumerate()
-        .filter_map(|(i, name)| {
-            let old = staging.join(format!(".replaced-{i}"));
-            std::fs::hard_link(dir.join(name), &old).ok().map(|()| old)
+        let created = !dir.exists();
+        std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+        // Removed on every way out, and by [`remove_on_interrupt`] on Ctrl-C.
+        let created = created.then(|| Litter::register(dir.to_path_buf()));
+        let staging = tempfile::Builder::new()
+            .prefix(".handpose-staging-")
+            .tempdir_in(dir)
+            .map_err(|e| io_err(dir, e))?
+            .keep();
+        let litter = Litter::register(staging.clone());
+        Ok(StagedDir {
+            registered: StagingGuard::register(staging),
+            staging: litter,
+            created,
+            dir: dir.to_path_buf(),
         })
-        .collect();
-    let mut written = Vec::with_capacity(names.len());
-    for name in names {
-        let to = dir.join(&name);
-        std::fs::rename(staging.join(&name), &to).map_err(|e| io_err(&to, e))?;
-        written.push(to);
     }
-    std::thread::scope(|s| {
-        for old in &replaced {
-            s.spawn(move || std::fs::remove_file(old));
+
+    /// The directory the files are moved into.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The staging directory, where the files are written.
+    pub fn path(&self) -> &Path {
+        self.registered.0.as_path()
+    }
+
+    /// Syncs the files `names` of the staging directory (concurrently), moves them into the
+    /// directory and returns their paths, in order.
+    pub fn commit(self, names: Vec<String>) -> Result<Vec<PathBuf>, IoError> {
+        let io_err = |path: &Path, error: std::io::Error| IoError::Io {
+            path: path.to_path_buf(),
+            error,
+        };
+        let (dir, staging) = (&self.dir, self.path());
+        sync_staged(staging, &names, self.registered.take_syncs())?;
+        // The files the renames replace keep a link in the staging directory, so that
+        // freeing them (a few ms each) happens after the renames, concurrently. A file that
+        // cannot be linked (no such file, no hard links on this file system) is replaced as
+        // it is.
+        let replaced: Vec<PathBuf> = names
+            .iter()
+            .enumerate()
+            .filter_map(|(i, name)| {
+                let old = staging.join(format!(".replaced-{i}"));
+                std::fs::hard_link(dir.join(name), &old).ok().map(|()| old)
+            })
+            .collect();
+        let mut written = Vec::with_capacity(names.len());
+        for name in names {
+            let to = dir.join(&name);
+            std::fs::rename(staging.join(&name), &to).map_err(|e| io_err(&to, e))?;
+            written.push(to);
         }
-    });
-    if let Some(c) = created {
-        c.keep();
+        std::thread::scope(|s| {
+            for old in &replaced {
+                s.spawn(move || std::fs::remove_file(old));
+            }
+        });
+        let StagedDir {
+            registered,
+            staging,
+            created,
+            ..
+        } = self;
+        drop(registered);
+        drop(staging);
+        if let Some(c) = created {
+            c.keep();
+        }
+        Ok(written)
     }
-    Ok(written)
 }
 
 /// Writes the one file `path` through a staging directory beside it
@@ -495,5 +666,63 @@ mod tests {
         })
         .unwrap();
         assert_eq!(entries(root.path()), vec!["f", "g.txt"]);
+    }
+
+    #[test]
+    fn a_streamed_file_gets_its_name_only_at_the_commit() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("out");
+        std::fs::create_dir(&dir).unwrap();
+        std::fs::write(dir.join("a.txt"), b"old a").unwrap();
+        let staged = StagedDir::begin(&dir).unwrap();
+        let mut f = StreamedFile::create(&staged.path().join("a.txt")).unwrap();
+        // More than two writeback thresholds, in uneven pieces.
+        let piece: Vec<u8> = (0..=250u8).cycle().take(300_001).collect();
+        let mut want = Vec::new();
+        for _ in 0..16 {
+            f.write_all(&piece).unwrap();
+            want.extend_from_slice(&piece);
+            // Until the commit the old file is the one with the name.
+            assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"old a");
+        }
+        assert!(want.len() > 2 * WRITEBACK_BYTES);
+        f.finish().unwrap();
+        assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"old a");
+        let written = staged.commit(vec!["a.txt".to_string()]).unwrap();
+        assert_eq!(written, vec![dir.join("a.txt")]);
+        assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), want);
+        assert_eq!(entries(&dir), vec!["a.txt"]);
+    }
+
+    #[test]
+    fn a_staged_dir_dropped_before_its_commit_leaves_nothing() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("new");
+        let staged = StagedDir::begin(&dir).unwrap();
+        let mut f = StreamedFile::create(&staged.path().join("a.txt")).unwrap();
+        f.write_all(&[b'x'; 3 << 20]).unwrap();
+        f.finish().unwrap();
+        let mut g = StreamedFile::create(&staged.path().join("b.txt")).unwrap();
+        g.write_all(b"half").unwrap();
+        drop(staged);
+        drop(g);
+        // The directory was made by `begin`: removed with the staging directory.
+        assert!(!dir.exists());
+        assert!(
+            entries(root.path()).is_empty(),
+            "{:?}",
+            entries(root.path())
+        );
+        // Into an existing directory: the directory stays, empty.
+        let staged = StagedDir::begin(root.path()).unwrap();
+        let mut g = StreamedFile::create(&staged.path().join("b.txt")).unwrap();
+        g.write_all(b"half").unwrap();
+        drop(g);
+        drop(staged);
+        assert!(
+            entries(root.path()).is_empty(),
+            "{:?}",
+            entries(root.path())
+        );
     }
 }

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail};
 use handpose::io::Format;
+use handpose::io::atomic::StagedDir;
 use handpose::kinematics::{Hand, HandModel, MarkerSet};
 use handpose::markers::{LengthUnit, MarkerSequence};
 use handpose::pipeline::{self, PipelineError, RenderedRows, Report, TrackOptions, Tracked};
@@ -133,12 +134,14 @@ fn run_tracker(
     set: &MarkerSet,
     setup: &TrackSetup,
     bar: &ProgressBar,
+    stage: &Path,
 ) -> Run {
     let mut chirality = None;
     let mut last = 0usize;
     let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
     let frames = seq.frame_count();
-    let (tracked, rows) = pipeline::render_while(hand, &names, seq.rate_hz(), frames, |rows| {
+    let rate = seq.rate_hz();
+    let (tracked, rows) = pipeline::render_while(hand, &names, rate, frames, stage, |rows| {
         rayon::in_place_scope(|s| {
             s.spawn(|_| {
                 chirality =
@@ -196,7 +199,10 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
         crate::ui::warn(&format!("{}: {w}", input.display()));
     }
     let hand = hand.map_err(|e| at(input, PipelineError::from(TrackingError::from(e))))?;
-    let (tracked, rows, chirality) = run_tracker(&seq, &hand, &set, setup, &bar);
+    // The output's staging directory made before the run, so that the text files are
+    // written into it while the frames are tracked (removed again if the run fails).
+    let staged = StagedDir::begin(dir).map_err(|e| at(dir, PipelineError::from(e)))?;
+    let (tracked, rows, chirality) = run_tracker(&seq, &hand, &set, setup, &bar, staged.path());
     bar.finish_and_clear();
     if let Some(w) = chirality {
         crate::ui::warn(&format!("{}: {w}", input.display()));
@@ -228,7 +234,7 @@ fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Re
         warn_rejected(input, &mut report);
         report
     };
-    let (_, report) = pipeline::write_track_outputs_with(dir, &tracked, &outputs, make_report)
+    let (_, report) = pipeline::write_track_outputs_staged(staged, &tracked, &outputs, make_report)
         .map_err(|e| at(dir, e))?;
     let c3d = handpose::io::c3d::WriteOptions::default();
     if let Some(out) = &setup.markers_out {

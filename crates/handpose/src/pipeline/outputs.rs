@@ -3,9 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
+use handpose_io::atomic::StagedDir;
 use handpose_io::report_json::Report;
 use handpose_io::tables::{JointTable, MarkerEstimate as TableEstimate, MarkerTable};
-use handpose_io::{Format, IoError, Metadata, WriteError};
+use handpose_io::{Format, IoError, Metadata};
 use handpose_kinematics::{DOF_NAMES, Posture};
 use handpose_markers::MarkerSequence;
 use handpose_tracking::{MarkerStatus, PoseEstimate};
@@ -225,11 +226,28 @@ pub fn write_track_outputs_with(
     outputs: &TrackOutputs,
     report: impl FnOnce() -> Report + Send,
 ) -> Result<(Vec<PathBuf>, Report), PipelineError> {
+    let staged = StagedDir::begin(dir)?;
+    write_track_outputs_staged(staged, tracked, outputs, report)
+}
+
+/// [`write_track_outputs_with`] into a staging directory begun already (`staged`: e.g.
+/// before the run, for [`render_while`](super::render_while) to write the text files into
+/// while it tracked, [`TrackOutputs::rows`]). Dropped on failure: the directory holds
+/// none of the new files.
+pub fn write_track_outputs_staged(
+    staged: StagedDir,
+    tracked: &Tracked,
+    outputs: &TrackOutputs,
+    report: impl FnOnce() -> Report + Send,
+) -> Result<(Vec<PathBuf>, Report), PipelineError> {
     let filled_name = format!("markers_filled.{}", outputs.format.extension());
     let title = title_of(outputs.input);
     let mut written_report = None;
-    let paths =
-        handpose_io::atomic::write_dir_atomically(dir, |stage| -> Result<_, PipelineError> {
+    let dir = staged.dir().to_path_buf();
+    let paths = {
+        let stage = staged.path().to_path_buf();
+        let names = (|| -> Result<_, PipelineError> {
+            let stage = stage.as_path();
             // The report, the filled markers and the other files side by side; report.json
             // last, with what the filled file's format could not hold.
             let (mut report, (dropped, written)) = rayon::join(report, || {
@@ -255,7 +273,9 @@ pub fn write_track_outputs_with(
             let mut names: Vec<String> = TRACK_FILES.iter().map(|n| n.to_string()).collect();
             names.push(filled_name.clone());
             Ok(names)
-        })?;
+        })()?;
+        staged.commit(names)?
+    };
     // (Always set when the directory was written.)
     let report = written_report.ok_or_else(|| IoError::Io {
         path: dir.join(REPORT),
@@ -305,10 +325,8 @@ fn write_files(
     let views = posture_views(hand, tracked, &posture_frames(&tracked.estimates));
     let write = |name: &str| -> Result<(), PipelineError> {
         let path = dir.join(name);
-        if let Some(rows) = rows
-            && let Some(()) = write_rendered(&path, name, tracked, rows)?
-        {
-            return Ok(());
+        if let Some(done) = rows.and_then(|rows| write_rendered(&path, name, rows)) {
+            return Ok(done?);
         }
         match name {
             "joints.csv" => Ok(joint_table(tracked).write_file(&path)?),
@@ -338,42 +356,8 @@ fn write_files(
     results.into_iter().collect::<Result<(), _>>()
 }
 
-/// Writes the text file `name` of [`TRACK_FILES`] from its rendered `rows` (its header
-/// made here), whole or not at all; `None` for the files not rendered as rows.
-fn write_rendered(
-    path: &Path,
-    name: &str,
-    tracked: &Tracked,
-    rows: &RenderedRows,
-) -> Result<Option<()>, PipelineError> {
-    let (rate, n) = (tracked.rate_hz, tracked.estimates.len());
-    let mut head = Vec::new();
-    let (made, body): (Result<(), WriteError>, Vec<&[u8]>) = match name {
-        "joints.csv" => (
-            joint_table_of(&[], rate).write_header(&mut head),
-            rows.joints_csv().collect(),
-        ),
-        "joints.mot" => (
-            mot_table_of(&[], 0, rate).write_header(n, &mut head),
-            rows.joints_mot().collect(),
-        ),
-        "markers.csv" => (
-            marker_table_of(marker_names(tracked), &[], rate).write_header(&mut head),
-            rows.markers_csv().collect(),
-        ),
-        "pose.bvh" => (
-            handpose_io::bvh::bvh_header(&tracked.hand, n, rate).map(|h| head = h.into_bytes()),
-            rows.bvh().collect(),
-        ),
-        _ => return Ok(None),
-    };
-    made.map_err(|error| IoError::Write {
-        path: path.to_path_buf(),
-        error,
-    })?;
-    handpose_io::write_atomically(path, |w| {
-        w.write_all(&head)?;
-        body.iter().try_for_each(|b| w.write_all(b))
-    })?;
-    Ok(Some(()))
+/// Moves the text file `name` of [`TRACK_FILES`] that `rows` wrote for `path` into place;
+/// `None` for the files not written there (rendered whole by the caller).
+fn write_rendered(path: &Path, name: &str, rows: &RenderedRows) -> Option<Result<(), IoError>> {
+    rows.finish(name, path)
 }

@@ -1,10 +1,14 @@
 //! [`render_while`]: the frame rows of a run's text files (`joints.csv`, `joints.mot`,
 //! `markers.csv`, `pose.bvh`) rendered by a thread of their own while the run is still
-//! tracking, so that writing the files after it is mostly copying text.
+//! tracking, and written as they come into the files of a staging directory
+//! ([`StreamedFile`]), so that the disk writes them while the run tracks and the job's
+//! end has only to move them into place.
 
-use std::sync::mpsc;
+use std::path::Path;
+use std::sync::{Mutex, mpsc};
 
-use handpose_io::WriteError;
+use handpose_io::atomic::StreamedFile;
+use handpose_io::{IoError, WriteError};
 use handpose_kinematics::{Hand, Posture};
 use handpose_tracking::PoseEstimate;
 
@@ -13,23 +17,24 @@ use super::outputs::{joint_table_of, marker_table_of, mot_table_of};
 /// Frames per part handed to the rendering thread.
 const PART_FRAMES: usize = 256;
 
-/// The rows of frames `first..first + frames` of the four text files.
-#[derive(Debug)]
+/// The four text files, in the order of [`Part`]'s buffers.
+pub(super) const ROW_FILES: [&str; 4] = ["joints.csv", "joints.mot", "markers.csv", "pose.bvh"];
+
+/// The rows of one part of frames of the four text files (buffers reused part after part).
+#[derive(Debug, Default)]
 struct Part {
-    first: usize,
-    frames: usize,
     joints_csv: Vec<u8>,
     joints_mot: Vec<u8>,
     markers_csv: Vec<u8>,
     bvh: String,
 }
 
-/// The rows of a run's four text files, every frame's, rendered by [`render_while`]
-/// ([`TrackOutputs::rows`](super::TrackOutputs::rows)).
+/// A run's four text files, every frame's rows written by [`render_while`] into a staging
+/// directory, not yet moved to their names ([`TrackOutputs::rows`](super::TrackOutputs::rows)).
 #[derive(Debug)]
 pub struct RenderedRows {
-    /// In frame order, consecutive from frame 0.
-    parts: Vec<Part>,
+    /// In [`ROW_FILES`]' order; each taken when it is moved into place.
+    files: [Mutex<Option<StreamedFile>>; 4],
 }
 
 /// Where a run hands its final estimates to the rendering thread of [`render_while`].
@@ -72,24 +77,46 @@ impl RowSink {
 /// Runs `run` (a run of `hand` over `frames` frames of the markers `names`, the set's in
 /// order, at `rate_hz`) with a [`RowSink`] it hands its estimates to, while a thread of
 /// its own (not a rayon task: it waits for parts without spinning, and needs no pool)
-/// renders their rows. Returns what `run` returned and the rows of frames `0..frames`
-/// when those are what was handed over (none refused by its table: the files are then
-/// rendered whole, reporting the error as usual); `None` otherwise.
+/// renders their rows and appends them to the four files [`ROW_FILES`] in `into` (a
+/// staging directory, [`handpose_io::atomic::StagedDir`]), their headers first. Returns
+/// what `run` returned and the files when they hold every frame `0..frames` (no part
+/// refused by its table, no write failed: otherwise the files are removed and rendered
+/// whole later, which reports the error as usual); `None` otherwise.
 pub fn render_while<T>(
     hand: &Hand,
     names: &[String],
     rate_hz: f64,
     frames: usize,
+    into: &Path,
     run: impl FnOnce(&mut RowSink) -> T,
 ) -> (T, Option<RenderedRows>) {
     std::thread::scope(|scope| {
         let (tx, rx) = mpsc::channel::<(usize, Vec<PoseEstimate>)>();
         let thread = std::thread::Builder::new()
             .name("rows".into())
-            .spawn_scoped(scope, move || {
-                rx.into_iter()
-                    .map(|(first, est)| render(hand, names, rate_hz, first, &est))
-                    .collect::<Result<Vec<Part>, WriteError>>()
+            .spawn_scoped(scope, move || -> Option<RenderedRows> {
+                let mut files = start_files(into, hand, names, frames, rate_hz).ok()?;
+                let mut part = Part::default();
+                let mut next = 0;
+                for (first, est) in rx {
+                    if first != next {
+                        return None;
+                    }
+                    render(hand, names, rate_hz, first, &est, &mut part).ok()?;
+                    let bytes = [
+                        part.joints_csv.as_slice(),
+                        &part.joints_mot,
+                        &part.markers_csv,
+                        part.bvh.as_bytes(),
+                    ];
+                    for (f, b) in files.iter_mut().zip(bytes) {
+                        f.write_all(b).ok()?;
+                    }
+                    next += est.len();
+                }
+                (next == frames).then(|| RenderedRows {
+                    files: files.map(|f| Mutex::new(Some(f))),
+                })
             })
             .ok();
         let mut sink = RowSink {
@@ -98,75 +125,81 @@ pub fn render_while<T>(
         };
         let out = run(&mut sink);
         drop(sink);
-        let parts = thread.and_then(|t| t.join().ok()).and_then(Result::ok);
-        (out, parts.and_then(|p| RenderedRows::of(p, frames)))
+        (out, thread.and_then(|t| t.join().ok()).flatten())
     })
 }
 
-/// The rows of `estimates`, frames `first..`, of the four files (each part validated as
-/// its file's table is).
+/// The four files of [`ROW_FILES`] started in `dir`, each with its header (for `frames`
+/// frames of the markers `names` at `rate_hz`).
+fn start_files(
+    dir: &Path,
+    hand: &Hand,
+    names: &[String],
+    frames: usize,
+    rate_hz: f64,
+) -> Result<[StreamedFile; 4], IoError> {
+    let mut heads: [Vec<u8>; 4] = Default::default();
+    let made = (|| -> Result<(), WriteError> {
+        joint_table_of(&[], rate_hz).write_header(&mut heads[0])?;
+        mot_table_of(&[], 0, rate_hz).write_header(frames, &mut heads[1])?;
+        marker_table_of(names.to_vec(), &[], rate_hz).write_header(&mut heads[2])?;
+        heads[3] = handpose_io::bvh::bvh_header(hand, frames, rate_hz)?.into_bytes();
+        Ok(())
+    })();
+    made.map_err(|error| IoError::Write {
+        path: dir.to_path_buf(),
+        error,
+    })?;
+    let mut files = Vec::with_capacity(4);
+    for (name, head) in ROW_FILES.iter().zip(&heads) {
+        let mut f = StreamedFile::create(&dir.join(name))?;
+        f.write_all(head)?;
+        files.push(f);
+    }
+    files.try_into().map_err(|_| IoError::Io {
+        path: dir.to_path_buf(),
+        error: std::io::Error::other("four files"),
+    })
+}
+
+/// The rows of `estimates`, frames `first..`, of the four files into `part` (its buffers
+/// cleared first; each part validated as its file's table is).
 fn render(
     hand: &Hand,
     names: &[String],
     rate_hz: f64,
     first: usize,
     estimates: &[PoseEstimate],
-) -> Result<Part, WriteError> {
+    part: &mut Part,
+) -> Result<(), WriteError> {
     let joints = joint_table_of(estimates, rate_hz);
     joints.validate()?;
-    let mut joints_csv = Vec::new();
-    joints.write_rows(first, &mut joints_csv)?;
+    part.joints_csv.clear();
+    joints.write_rows(first, &mut part.joints_csv)?;
     let mot = mot_table_of(estimates, first, rate_hz);
     mot.validate()?;
-    let mut joints_mot = Vec::new();
-    mot.write_rows(&mut joints_mot)?;
+    part.joints_mot.clear();
+    mot.write_rows(&mut part.joints_mot)?;
     let markers = marker_table_of(names.to_vec(), estimates, rate_hz);
     markers.validate()?;
-    let mut markers_csv = Vec::new();
-    markers.write_rows(first, &mut markers_csv)?;
+    part.markers_csv.clear();
+    markers.write_rows(first, &mut part.markers_csv)?;
     let postures: Vec<Posture> = estimates.iter().map(|e| e.posture).collect();
-    let mut bvh = String::new();
-    handpose_io::bvh::push_motion(&mut bvh, hand, first, &postures)?;
-    Ok(Part {
-        first,
-        frames: estimates.len(),
-        joints_csv,
-        joints_mot,
-        markers_csv,
-        bvh,
-    })
+    part.bvh.clear();
+    handpose_io::bvh::push_motion(&mut part.bvh, hand, first, &postures)?;
+    Ok(())
 }
 
 impl RenderedRows {
-    /// The rows of frames `0..frames` from `parts` (in frame order), if they are those.
-    fn of(parts: Vec<Part>, frames: usize) -> Option<RenderedRows> {
-        let mut next = 0;
-        for p in &parts {
-            if p.first != next {
-                return None;
-            }
-            next += p.frames;
+    /// The file `name` of [`ROW_FILES`] moved to `path` (synced as
+    /// [`handpose_io::write_atomically`] syncs), when it was written here for that path;
+    /// `None` otherwise (the caller renders it whole).
+    pub(super) fn finish(&self, name: &str, path: &Path) -> Option<Result<(), IoError>> {
+        let i = ROW_FILES.iter().position(|n| *n == name)?;
+        let mut slot = self.files[i].lock().ok()?;
+        if slot.as_ref().is_none_or(|f| f.path() != path) {
+            return None;
         }
-        (next == frames).then_some(RenderedRows { parts })
-    }
-
-    /// `joints.csv`'s rows, in order.
-    pub(super) fn joints_csv(&self) -> impl Iterator<Item = &[u8]> {
-        self.parts.iter().map(|p| p.joints_csv.as_slice())
-    }
-
-    /// `joints.mot`'s rows, in order.
-    pub(super) fn joints_mot(&self) -> impl Iterator<Item = &[u8]> {
-        self.parts.iter().map(|p| p.joints_mot.as_slice())
-    }
-
-    /// `markers.csv`'s rows, in order.
-    pub(super) fn markers_csv(&self) -> impl Iterator<Item = &[u8]> {
-        self.parts.iter().map(|p| p.markers_csv.as_slice())
-    }
-
-    /// `pose.bvh`'s `MOTION` lines, in order.
-    pub(super) fn bvh(&self) -> impl Iterator<Item = &[u8]> {
-        self.parts.iter().map(|p| p.bvh.as_bytes())
+        slot.take().map(StreamedFile::finish)
     }
 }
