@@ -33,7 +33,10 @@
 //! `first_frame_in_file`; later frame numbers must follow it one by one, and
 //! the `Time` column must advance by one frame period per row (to within
 //! half a period): a skipped frame is an error, not a shorter take.
-//! `FREQUENCY` must be from 0.01 Hz to 1 MHz. [`parse_file`] keeps every
+//! `FREQUENCY` must be from 0.01 Hz to 1 MHz. Data rows of more than 1 MiB are read in
+//! parallel chunks (two per available thread), each from the state the serial reading
+//! would have at its first line: the same sequence, or the same first error with the same
+//! line number. [`parse_file`] keeps every
 //! header entry ([`TsvHeader`]) so that [`write_with_header`] writes them
 //! back.
 //!

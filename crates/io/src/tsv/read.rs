@@ -25,39 +25,52 @@ fn positive_count(values: &[String], key: &str, line: usize) -> Result<usize, Pa
     })
 }
 
+/// Data rows (bytes after the column header) from which [`parse_file`] reads the rows in
+/// parallel chunks.
+const PARALLEL_BYTES: usize = 1 << 20;
+
 /// Parses TSV text with its header; `units` overrides the unit of the
 /// coordinates (QTM writes mm and does not say).
 pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, ParseError> {
+    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    parse_file_in(text, units, |rows| {
+        if rows >= PARALLEL_BYTES && threads > 1 {
+            // Two chunks per thread: a thread busy elsewhere (the model compiled beside
+            // the reading) leaves its second chunk to the others.
+            2 * threads.min(8)
+        } else {
+            1
+        }
+    })
+}
+
+/// [`parse_file`] with the data rows read in `chunks(row bytes)` chunks, each on a thread of
+/// its own (1: in this thread). Any number of chunks reads the same file, or the same
+/// first error.
+pub(super) fn parse_file_in(
+    text: &str,
+    units: Option<LengthUnit>,
+    chunks: impl FnOnce(usize) -> usize,
+) -> Result<TsvFile, ParseError> {
     let scale = units.map_or(1.0, LengthUnit::to_mm);
     let mut lines = text::lines(text).peekable();
     let head = read_header(&mut lines, text)?;
-    let width = 3 * head.names.len();
     let mut columns = read_column_header(&mut lines, &head.names)?;
-    // Older exports' gap code (`0 0 0`) only where the data rows never say `nan`.
-    // (A line without an `n` has no `nan`: most lines are skipped without splitting.)
-    let zero_is_missing = !lines.clone().any(|(_, line)| {
-        line.as_bytes().iter().any(|&b| b == b'n' || b == b'N')
-            && line
-                .split('\t')
-                .any(|f| f.trim().eq_ignore_ascii_case("nan"))
-    });
-    let mut rows = Rows {
-        samples: Vec::with_capacity(
-            text::line_bound(text).min(text.len() / (2 * width + 1).max(1) + 1) * head.names.len(),
-        ),
-        count: 0,
-        first_frame: 0,
-        zero_gaps: 0,
-        last_line: head.last_line,
+    // The data rows: the text from the next line on, and that line's number.
+    let (rest, first_line) = match lines.peek() {
+        Some(&(ln, line)) => (&text[line.as_ptr() as usize - text.as_ptr() as usize..], ln),
+        None => ("", 0),
     };
-    read_rows(
-        lines,
-        &head,
-        &mut columns,
-        zero_is_missing,
-        scale,
-        &mut rows,
-    )?;
+    let n = chunks(rest.len()).max(1);
+    let rows = if n > 1 {
+        read_rows_parallel(rest, first_line, n, &head, &columns, scale)
+    } else {
+        None
+    };
+    let rows = match rows {
+        Some(rows) => rows?,
+        None => read_rows_serial(lines, text, &head, &mut columns, scale)?,
+    };
     if let Some((claimed, ln)) = head.frames_claimed
         && claimed != rows.count
     {
@@ -199,7 +212,7 @@ fn frequency(values: &[String], ln: usize) -> Result<f64, ParseError> {
 /// Where the coordinates start in a row and which leading columns are the
 /// frame number and the time (from the column header, else from the first
 /// row's field count).
-#[derive(Default)]
+#[derive(Default, Clone, Copy)]
 struct Columns {
     lead: Option<usize>,
     frame: Option<usize>,
@@ -260,6 +273,194 @@ where
     Ok(columns)
 }
 
+/// Older exports' gap code (`0 0 0`) only where the data rows never say `nan`: whether
+/// one of `lines` says it. (A line without an `n` has no `nan`: most lines are skipped
+/// without splitting.)
+fn says_nan<'a>(mut lines: impl Iterator<Item = (usize, &'a str)>) -> bool {
+    lines.any(|(_, line)| {
+        line.as_bytes().iter().any(|&b| b == b'n' || b == b'N')
+            && line
+                .split('\t')
+                .any(|f| f.trim().eq_ignore_ascii_case("nan"))
+    })
+}
+
+/// Every frame row of `lines` (the lines after the column header of `text`), in this thread.
+fn read_rows_serial<'a>(
+    lines: impl Iterator<Item = (usize, &'a str)> + Clone,
+    text: &str,
+    head: &Head,
+    columns: &mut Columns,
+    scale: f64,
+) -> Result<Rows, ParseError> {
+    let zero_is_missing = !says_nan(lines.clone());
+    let width = 3 * head.names.len();
+    let mut rows = Rows {
+        samples: Vec::with_capacity(
+            text::line_bound(text).min(text.len() / (2 * width + 1).max(1) + 1) * head.names.len(),
+        ),
+        count: 0,
+        first_frame: 0,
+        zero_gaps: 0,
+        last_line: head.last_line,
+    };
+    let mut first_time = None;
+    read_rows(
+        lines,
+        head,
+        columns,
+        zero_is_missing,
+        scale,
+        &mut rows,
+        &mut first_time,
+    )?;
+    Ok(rows)
+}
+
+/// The lines of a chunk of the data rows: its text (without the `\n` that ends it, but
+/// the last chunk's) and its first line's number.
+fn chunk_lines(chunk: &str, first_line: usize) -> impl Iterator<Item = (usize, &str)> + Clone {
+    text::lines(chunk).map(move |(i, l)| (first_line + i - 1, l))
+}
+
+/// Every frame row of `rest` (the data rows, from line `first_line`) read in `n` chunks of
+/// about equal size on threads of their own, each exactly as the serial loop reads it
+/// after the rows before it: the chunks' rows, `nan`s and line numbers are counted first
+/// (in parallel), and the first row's frame number, time and field count read here give
+/// every chunk the state the serial loop would have at its start. The first error is the
+/// first chunk's that has one (the rows before it read without error). `None` when the
+/// first row cannot be read here (the serial loop then reports its error).
+fn read_rows_parallel(
+    rest: &str,
+    first_line: usize,
+    n: usize,
+    head: &Head,
+    columns: &Columns,
+    scale: f64,
+) -> Option<Result<Rows, ParseError>> {
+    // Chunk boundaries: just after a `\n`, at about every len / n bytes.
+    let bytes = rest.as_bytes();
+    let mut cuts = vec![0];
+    for i in 1..n {
+        let from = (rest.len() * i / n).max(*cuts.last()?);
+        match bytes[from..].iter().position(|&b| b == b'\n') {
+            Some(p) if from + p + 1 < rest.len() => cuts.push(from + p + 1),
+            _ => break,
+        }
+    }
+    cuts.dedup();
+    let chunks: Vec<&str> = (0..cuts.len())
+        .map(|i| match cuts.get(i + 1) {
+            // Without its final `\n`: its lines are the file's.
+            Some(&end) => &rest[cuts[i]..end - 1],
+            None => &rest[cuts[i]..],
+        })
+        .collect();
+    if chunks.len() < 2 {
+        return None;
+    }
+    // Per chunk: its lines, its frame rows and whether it says `nan`.
+    let counts: Vec<(usize, usize, bool)> = std::thread::scope(|s| {
+        let handles: Vec<_> = chunks
+            .iter()
+            .map(|c| {
+                s.spawn(move || {
+                    let lines = c.bytes().filter(|&b| b == b'\n').count() + 1;
+                    let rows = c.split('\n').filter(|l| !l.trim().is_empty()).count();
+                    (lines, rows, says_nan(text::lines(c)))
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().ok())
+            .collect::<Vec<_>>()
+    })
+    .into_iter()
+    .collect::<Option<_>>()?;
+    let zero_is_missing = !counts.iter().any(|c| c.2);
+    // The state after the first row: the leading columns, the first frame number and time.
+    let width = 3 * head.names.len();
+    let mut columns = *columns;
+    let (ln, line) = chunk_lines(rest, first_line).find(|(_, l)| !l.trim().is_empty())?;
+    let mut fields: Vec<&str> = line.split('\t').collect();
+    text::trim_trailing_empty(&mut fields);
+    let l = row_lead(&mut columns, fields.len(), width, ln).ok()?;
+    if fields.len() != l + width {
+        return None;
+    }
+    let (mut first_frame, mut first_time) = (0, None);
+    if let Some(c) = columns.frame {
+        first_frame = fields[c].trim().parse::<u64>().ok()?;
+        if let Some(t) = columns.time {
+            first_time = Some(text::number(fields[t], ln, t + 1).ok()?);
+        }
+    }
+    // Each chunk from its first line and row on.
+    let mut starts = Vec::with_capacity(chunks.len());
+    let (mut line_no, mut row) = (first_line, 0);
+    for &(lines, rows, _) in &counts {
+        starts.push((line_no, row));
+        line_no += lines;
+        row += rows;
+    }
+    let results: Vec<Option<Result<Rows, ParseError>>> = std::thread::scope(|s| {
+        let handles: Vec<_> = chunks
+            .iter()
+            .zip(&starts)
+            .zip(&counts)
+            .map(|((c, &(line_no, row)), &(_, rows_here, _))| {
+                s.spawn(move || {
+                    let mut columns = columns;
+                    let mut rows = Rows {
+                        samples: Vec::with_capacity(rows_here * head.names.len()),
+                        count: row,
+                        first_frame,
+                        zero_gaps: 0,
+                        last_line: 0,
+                    };
+                    // The serial loop's first time, once its first row was read.
+                    let mut t0 = if row > 0 { first_time } else { None };
+                    read_rows(
+                        chunk_lines(c, line_no),
+                        head,
+                        &mut columns,
+                        zero_is_missing,
+                        scale,
+                        &mut rows,
+                        &mut t0,
+                    )
+                    .map(|()| rows)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().ok()).collect()
+    });
+    let mut all = Rows {
+        samples: Vec::with_capacity(row * head.names.len()),
+        count: 0,
+        first_frame,
+        zero_gaps: 0,
+        last_line: head.last_line,
+    };
+    for r in results {
+        let r = match r? {
+            Ok(r) => r,
+            Err(e) => return Some(Err(e)),
+        };
+        if r.count > all.count {
+            all.last_line = r.last_line;
+        }
+        all.count = r.count;
+        all.zero_gaps += r.zero_gaps;
+        all.samples.extend_from_slice(&r.samples);
+    }
+    if all.count == 0 {
+        all.first_frame = 0;
+    }
+    Some(Ok(all))
+}
+
 /// The frame rows read so far.
 struct Rows {
     samples: Vec<Sample>,
@@ -278,9 +479,9 @@ fn read_rows<'a>(
     zero_is_missing: bool,
     scale: f64,
     rows: &mut Rows,
+    first_time: &mut Option<f64>,
 ) -> Result<(), ParseError> {
     let width = 3 * head.names.len();
-    let mut first_time: Option<f64> = None;
     let mut fields: Vec<&str> = Vec::with_capacity(width + 3);
     for (ln, line) in lines {
         if line.trim().is_empty() {
@@ -317,7 +518,7 @@ fn read_rows<'a>(
             }
             // The Time column (when there is one) follows the frame numbers.
             if let Some(t) = columns.time {
-                text::check_time(fields[t], rows.count, head.rate, &mut first_time, ln, t + 1)?;
+                text::check_time(fields[t], rows.count, head.rate, first_time, ln, t + 1)?;
             }
         }
         for (i, name) in head.names.iter().enumerate() {

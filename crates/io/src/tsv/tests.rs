@@ -121,3 +121,88 @@ fn errors_say_line_and_what() {
     let e = parse(&SMALL.replace("\t4\t5\t6\r\n", "\t4\t5\r\n")).unwrap_err();
     assert!(matches!(e.kind, ParseErrorKind::FieldCount { .. }), "{e}");
 }
+
+/// A file of `frames` rows of two markers, frames numbered from 7, CRLF line ends.
+fn long_file(frames: usize, header: bool) -> String {
+    let mut s = format!(
+        "NO_OF_FRAMES\t{frames}\r\nNO_OF_MARKERS\t2\r\nFREQUENCY\t100\r\nMARKER_NAMES\ta\tb\t\r\n"
+    );
+    if header {
+        s.push_str("Frame\tTime\ta X\ta Y\ta Z\tb X\tb Y\tb Z\t\r\n");
+    }
+    for k in 0..frames {
+        let b = if k % 7 == 3 {
+            "nan\tnan\tnan".to_string()
+        } else {
+            format!("{}.25\t-{}.5\t0.125", k % 13, k % 5)
+        };
+        s.push_str(&format!(
+            "{}\t{:.5}\t{}.5\t2.0\t3.0\t{b}\t\r\n",
+            k + 7,
+            k as f64 / 100.0,
+            k
+        ));
+    }
+    s
+}
+
+/// What a parse gives, comparable: the sequence and the zero gaps, or the error's text.
+fn outcome(r: Result<TsvFile, ParseError>) -> Result<(MarkerSequence, usize), String> {
+    r.map(|f| (f.sequence, f.zero_gaps))
+        .map_err(|e| e.to_string())
+}
+
+/// The text with line `line` (1-based) replaced by `by`.
+fn with_line(text: &str, line: usize, by: &str) -> String {
+    text.split('\n')
+        .enumerate()
+        .map(|(i, l)| {
+            if i + 1 == line {
+                by.to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn rows_read_in_chunks_are_the_rows_read_in_one_and_so_is_the_first_error() {
+    let good = long_file(200, true);
+    let bare: String = with_line(&long_file(200, true), 5, "\r");
+    let mut cases = vec![good.clone(), bare, long_file(200, false)];
+    // A gap-free file that says no nan: its 0 0 0 triples are gaps.
+    cases.push(good.replace("nan", "0"));
+    // Blank lines between rows and at the end.
+    cases.push(with_line(&good, 40, "\r"));
+    cases.push(format!("{good}\r\n\r\n"));
+    // One bad row early, in the middle and last, of every kind the rows can have.
+    for line in [6, 7, 50, 118, 205] {
+        for bad in [
+            "9999\t0.5\t1\t2\t3\t4\t5\t6", // a frame number out of turn
+            "x\t0.5\t1\t2\t3\t4\t5\t6",    // not a frame number
+            "60\t9.0\t1\t2\t3\t4\t5\t6",   // a time out of turn
+            "60\t0.5\t1\t2\t3\t4\t5",      // a field short
+            "60\t0.5\t1\t2\tabc\t4\t5\t6", // not a number
+            "60\t0.5\t1\t2\t3\tnan\t5\t6", // a partial sample
+        ] {
+            cases.push(with_line(&good, line, bad));
+        }
+        // The first and a later row both wrong: the first one is the error.
+        cases.push(with_line(
+            &with_line(&good, line, "1\t2"),
+            line + 60,
+            "x\t0.5\t1\t2\t3\t4\t5\t6",
+        ));
+    }
+    // NO_OF_FRAMES wrong (the message names the last row's line).
+    cases.push(good.replacen("NO_OF_FRAMES\t200", "NO_OF_FRAMES\t201", 1));
+    for (i, text) in cases.iter().enumerate() {
+        let serial = outcome(super::read::parse_file_in(text, None, |_| 1));
+        for n in [2, 3, 4, 5, 8, 13, 64, 500] {
+            let chunked = outcome(super::read::parse_file_in(text, None, |_| n));
+            assert_eq!(chunked, serial, "case {i}, {n} chunks");
+        }
+    }
+}
