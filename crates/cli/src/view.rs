@@ -67,7 +67,9 @@ fn other_points(seq: &MarkerSequence, hand: &[String], frames: usize) -> Option<
 }
 
 /// Events that `report.json` lists under `events` (`[{frame, end?, kind, marker?, note?}]`,
-/// kind `reidentified` or `suspect`; disappearances and reappearances come from markers.csv).
+/// kind `reidentified`, `rejected`, `jumped` or `suspect`; disappearances and reappearances
+/// come from markers.csv; kinds this viewer does not know are skipped, and a report without
+/// a kind, e.g. one written before `rejected` and `jumped` existed, simply has none of it).
 fn report_events(report: &serde_json::Value) -> Vec<ViewEvent> {
     let Some(list) = report.get("events").and_then(|e| e.as_array()) else {
         return Vec::new();
@@ -231,16 +233,26 @@ mod tests {
     use super::*;
 
     #[test]
-    fn reads_reidentifications_and_suspect_intervals_from_report_json() {
+    fn reads_reidentifications_rejections_jumps_and_suspect_intervals_from_report_json() {
         let report = serde_json::json!({ "events": [
             { "frame": 12, "kind": "reidentified", "marker": "index_tip", "note": "swap with middle_tip" },
             { "frame": 40, "end": 55, "kind": "suspect" },
             { "frame": 3, "kind": "disappeared", "marker": "index_tip" },
             { "frame": 7, "kind": "unknown" },
             { "kind": "suspect" },
+            { "frame": 60, "kind": "rejected", "marker": "ring_tip" },
+            { "frame": 61, "kind": "jumped", "marker": "middle_tip" },
         ]});
         let ev = report_events(&report);
-        assert_eq!(ev.len(), 2, "{ev:?}");
+        assert_eq!(ev.len(), 4, "{ev:?}");
+        assert_eq!(
+            (ev[2].frame, ev[2].kind, ev[2].marker.as_deref()),
+            (60, EventKind::Rejected, Some("ring_tip"))
+        );
+        assert_eq!(
+            (ev[3].frame, ev[3].kind, ev[3].marker.as_deref()),
+            (61, EventKind::Jumped, Some("middle_tip"))
+        );
         assert_eq!((ev[0].frame, ev[0].kind), (12, EventKind::Reidentified));
         assert_eq!(ev[0].marker.as_deref(), Some("index_tip"));
         assert_eq!(

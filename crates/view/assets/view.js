@@ -62,9 +62,23 @@
   // Colours: per digit, and the marks.
   const DIGIT = ['#ff8a3d', '#3fd0a0', '#6fa8ff', '#ff6fb1', '#b6e34a'];
   const PALM = '#c9d2de';
-  const C = { pred: '#ffb000', miss: '#ff5c5c', ok: '#52d681', reid: '#c58bff', other: '#7d8794', accent: '#5fb3ff' };
+  const C = { pred: '#ffb000', miss: '#ff5c5c', ok: '#52d681', reid: '#c58bff', rej: '#ff8fd8', jump: '#4fe0e6', other: '#7d8794', accent: '#5fb3ff' };
   const jointDigit = (j) => (j === 0 ? -1 : Math.floor((j - 1) / 4));
   const markerColor = (i) => (D.marker_digit[i] >= 0 ? DIGIT[D.marker_digit[i]] : PALM);
+  // One row per kind of event (crates/view's EventKind; report.json's `events`).
+  const EV_ROWS = { disappeared: 0, reappeared: 1, reidentified: 2, rejected: 3, jumped: 4, suspect: 5 };
+  const EV_SHORT = { disappeared: 'gone', reappeared: 'back', reidentified: 're-id', rejected: 'reject', jumped: 'jump', suspect: 'suspect' };
+  const EV_COL = { disappeared: C.miss, reappeared: C.ok, reidentified: C.reid, rejected: C.rej, jumped: C.jump, suspect: '#ff3b3b' };
+  // What each kind means (the legend's and the timeline's tooltips, the event line).
+  const EV_MEANING = {
+    disappeared: 'observed in the previous frame, not in this one',
+    reappeared: 'observed again after frames without it',
+    reidentified: 'the check against the model gave the marker another point (a swap or a stolen point undone)',
+    rejected: 'sample rejected as a glitch: no hand posture puts it where it is; not fitted, the marker counted as not observed',
+    jumped: "sample jumped for one frame away from its digit's predicted motion; the digit was fitted to its predicted position",
+    suspect: "fit or identification doubtful: an observed tip far from its digit's fit",
+  };
+  const EV_COUNT = Object.keys(EV_ROWS).length;
 
   // ---------- state ----------
   const S = {
@@ -370,24 +384,24 @@
       ? cover.map((q) => `${D.marker_names[q.marker]} ${q.predicted ? 'predicted' : 'missing'} frames ${q.start}–${q.end - 1} (${((q.end - q.start) / RATE).toFixed(2)} s)`).join(' · ')
       : '';
     const here = D.events.filter((e) => e.frame === k || (e.end && e.frame <= k && k < e.end));
+    // The frame's events, then what each kind among them means.
+    const kindsHere = [...new Set(here.map((e) => e.kind))];
     $('eventinfo').textContent = here.length
-      ? `frame ${k}: ` + here.map((e) => `${e.kind}${e.marker ? ' ' + e.marker : ''}${e.note ? ' — ' + e.note : ''}`).join(', ')
+      ? `frame ${k}: ` + here.map((e) => `${e.kind}${e.marker ? ' ' + e.marker : ''}${e.note ? ' — ' + e.note : ''}`).join(', ') +
+        ` (${kindsHere.map((kind) => `${kind}: ${EV_MEANING[kind]}`).join('; ')})`
       : '';
   }
 
   // ---------- timeline ----------
   const tlStatic = document.createElement('canvas');
   const TL = { top: 5, fitH: 58, evY: 0, evH: 0, left: 48, right: 8 };
-  const EV_ROWS = { disappeared: 0, reappeared: 1, reidentified: 2, suspect: 3 };
-  const EV_SHORT = { disappeared: 'gone', reappeared: 'back', reidentified: 're-id', suspect: 'suspect' };
-  const EV_COL = { disappeared: C.miss, reappeared: C.ok, reidentified: C.reid, suspect: '#ff3b3b' };
   const fx = (k) => (TL.left + ((tl.width / dpr - TL.left - TL.right) * (k + 0.5)) / N) * dpr;
   const kOfX = (x) => Math.max(0, Math.min(N - 1, Math.floor(((x / dpr - TL.left) * N) / (tl.width / dpr - TL.left - TL.right))));
   function drawTimelineStatic() {
     tlStatic.width = tl.width; tlStatic.height = tl.height;
     const c = tlStatic.getContext('2d');
     const W = tl.width, H = tl.height, top = TL.top * dpr, fh = TL.fitH * dpr;
-    TL.evY = TL.top + TL.fitH + 4; TL.evH = (H / dpr - TL.evY - 2) / 4;
+    TL.evY = TL.top + TL.fitH + 4; TL.evH = (H / dpr - TL.evY - 2) / EV_COUNT;
     c.fillStyle = '#161b23'; c.fillRect(0, 0, W, H);
     const x0 = TL.left * dpr, x1 = W - TL.right * dpr;
     // Predicted (amber) and missing (red) frames: shaded by the number of markers.
@@ -470,7 +484,7 @@
     const x = (ev.clientX - r.left) * dpr, y = (ev.clientY - r.top) * dpr;
     const e = click ? eventAt(x, y) : null;
     setFrame(e ? e.frame : kOfX(x));
-    if (e) $('eventinfo').textContent = `frame ${e.frame}: ${e.kind}${e.marker ? ' ' + e.marker : ''}${e.end ? ` until frame ${e.end - 1}` : ''}${e.note ? ' — ' + e.note : ''}`;
+    if (e) $('eventinfo').textContent = `frame ${e.frame}: ${e.kind}${e.marker ? ' ' + e.marker : ''}${e.end ? ` until frame ${e.end - 1}` : ''}${e.note ? ' — ' + e.note : ''} (${EV_MEANING[e.kind]})`;
   }
   tl.addEventListener('pointerdown', (ev) => { dragTl = true; tl.setPointerCapture(ev.pointerId); pause(); timelinePointer(ev, true); });
   tl.addEventListener('pointermove', (ev) => {
@@ -481,7 +495,7 @@
     const g = gaps.filter((q) => q.start <= hoverK && hoverK < q.end);
     tl.title = `frame ${hoverK} (t = ${fmtT(hoverK)} s), e(j) ${fmtFit(FIT[hoverK])}` +
       (g.length ? `\n${g.map((q) => `${D.marker_names[q.marker]} ${q.predicted ? 'predicted' : 'missing'} frames ${q.start}–${q.end - 1}`).join('\n')}` : '') +
-      (e ? `\n${e.kind}${e.marker ? ' ' + e.marker : ''} at frame ${e.frame}` : '');
+      (e ? `\n${e.kind}${e.marker ? ' ' + e.marker : ''} at frame ${e.frame}: ${EV_MEANING[e.kind]}` : '');
     if (dragTl) timelinePointer(ev, false); else drawTimelineCursor();
   });
   tl.addEventListener('pointerup', () => { dragTl = false; });
@@ -638,7 +652,9 @@
     `<div style="margin-top:3px">${['thumb', 'index', 'middle', 'ring', 'little'].map((n, i) => `<span style="color:${DIGIT[i]}">${n}</span>`).join(' · ')}</div>`;
   $('timelinelegend').innerHTML =
     `<b style="color:${C.accent}">— e(j)</b><b style="color:${C.pred}">█ markers predicted</b><b style="color:${C.miss}">▁ missing</b>` +
-    `<b style="color:${C.miss}">| disappeared</b><b style="color:${C.ok}">| reappeared</b><b style="color:${C.reid}">| re-identified</b><b style="color:#ff3b3b">█ suspect</b><b>click an event to go to it</b>`;
+    [['disappeared', '| disappeared'], ['reappeared', '| reappeared'], ['reidentified', '| re-identified'], ['rejected', '| rejected'], ['jumped', '| jumped'], ['suspect', '█ suspect']]
+      .map(([k, t]) => `<b class="ev" data-kind="${k}" style="color:${EV_COL[k]}" title="${k}: ${EV_MEANING[k].replace(/"/g, '&quot;')}">${t}</b>`).join('') +
+    `<b>click an event to go to it (hover a kind for what it means)</b>`;
   $('gaps').textContent = '';
 
   // ---------- start ----------
@@ -656,6 +672,12 @@
     markerNames: D.marker_names.slice(),
     otherNames: D.other_names.slice(),
     events: D.events,
+    /** The kinds of event the timeline has a row for, top to bottom. */
+    eventKinds: Object.keys(EV_ROWS).sort((a, b) => EV_ROWS[a] - EV_ROWS[b]),
+    /** What a kind of event means (its tooltip). */
+    eventMeaning: (kind) => EV_MEANING[kind] || null,
+    /** The text under the timeline: the events at the current frame, or the one clicked. */
+    eventInfo: () => $('eventinfo').textContent,
     getFrame: () => S.frame,
     setFrame: (k) => { const r = setFrame(k); draw(); return r; },
     counts: (k) => {

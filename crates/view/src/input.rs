@@ -38,31 +38,46 @@ pub enum EventKind {
     Reappeared,
     /// The tracker gave the marker another point than path coherence would have.
     Reidentified,
+    /// The marker's sample was rejected as a glitch for this frame (no hand posture puts it
+    /// where it is, given the frame's other samples): not fitted, the marker reported as not
+    /// observed. `report.json`'s events of kind `rejected` (since session 9); older files
+    /// have none.
+    Rejected,
+    /// The marker's sample jumped away from its digit's predicted motion for this frame
+    /// while the digit's other markers moved as predicted (a reconstruction artefact): the
+    /// digit was fitted to the marker's predicted position. `report.json`'s events of kind
+    /// `jumped` (since session 9); older files have none.
+    Jumped,
     /// An interval whose fit or identification is doubtful.
     Suspect,
 }
 
 impl EventKind {
+    /// Every kind, in the order of the page's timeline rows (top to bottom).
+    pub const ALL: [EventKind; 6] = [
+        EventKind::Disappeared,
+        EventKind::Reappeared,
+        EventKind::Reidentified,
+        EventKind::Rejected,
+        EventKind::Jumped,
+        EventKind::Suspect,
+    ];
+
     /// The kind's name (as in the page and `report.json`).
     pub fn name(self) -> &'static str {
         match self {
             EventKind::Disappeared => "disappeared",
             EventKind::Reappeared => "reappeared",
             EventKind::Reidentified => "reidentified",
+            EventKind::Rejected => "rejected",
+            EventKind::Jumped => "jumped",
             EventKind::Suspect => "suspect",
         }
     }
 
     /// Parses a kind's name.
     pub fn from_name(name: &str) -> Option<EventKind> {
-        [
-            EventKind::Disappeared,
-            EventKind::Reappeared,
-            EventKind::Reidentified,
-            EventKind::Suspect,
-        ]
-        .into_iter()
-        .find(|k| k.name() == name)
+        EventKind::ALL.into_iter().find(|k| k.name() == name)
     }
 }
 
@@ -147,7 +162,7 @@ impl<'a> ViewInput<'a> {
         self
     }
 
-    /// With extra events (re-identifications, suspect intervals).
+    /// With extra events (re-identifications, rejected and jumped samples, suspect intervals).
     pub fn with_events(mut self, events: Vec<ViewEvent>) -> Self {
         self.events = events;
         self

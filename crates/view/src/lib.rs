@@ -264,6 +264,58 @@ mod tests {
     }
 
     #[test]
+    fn rejected_and_jumped_samples_reach_the_page_and_every_kind_has_a_timeline_row() {
+        let (model, _, joints, markers) = tables(5);
+        let name = markers.names[1].clone();
+        let event = |frame, kind| ViewEvent {
+            frame,
+            end: None,
+            kind,
+            marker: Some(name.clone()),
+            note: None,
+        };
+        let events = vec![event(4, EventKind::Jumped), event(2, EventKind::Rejected)];
+        let input = ViewInput::new("t", &model, &joints, &markers).with_events(events);
+        let v: serde_json::Value = serde_json::from_str(&payload_json(&input).unwrap()).unwrap();
+        let kinds: Vec<(u64, &str, &str)> = v["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["marker"] == name.as_str())
+            .map(|e| {
+                let s = |k: &str| e[k].as_str().unwrap_or("");
+                (e["frame"].as_u64().unwrap(), s("kind"), s("marker"))
+            })
+            .collect();
+        assert!(kinds.contains(&(2, "rejected", name.as_str())), "{kinds:?}");
+        assert!(kinds.contains(&(4, "jumped", name.as_str())), "{kinds:?}");
+        // In frame order, whatever the order given.
+        let frames: Vec<u64> = v["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["frame"].as_u64().unwrap())
+            .collect();
+        assert!(frames.is_sorted(), "{frames:?}");
+        // The script draws a row of every kind, in ALL's order, and says what each means.
+        let rows = SCRIPT
+            .lines()
+            .find(|l| l.trim_start().starts_with("const EV_ROWS = {"))
+            .unwrap();
+        for (i, kind) in EventKind::ALL.iter().enumerate() {
+            assert_eq!(EventKind::from_name(kind.name()), Some(*kind));
+            assert!(rows.contains(&format!("{}: {i}", kind.name())), "{rows}");
+            let meaning = format!("\n    {}: ", kind.name());
+            assert!(
+                SCRIPT.contains(&meaning),
+                "no EV_MEANING of {}",
+                kind.name()
+            );
+        }
+        assert_eq!(rows.matches(':').count(), EventKind::ALL.len(), "{rows}");
+    }
+
+    #[test]
     fn the_page_cannot_be_closed_by_a_title_or_name() {
         let (model, _, joints, mut markers) = tables(2);
         markers.names[0] = "</script><b>".into();

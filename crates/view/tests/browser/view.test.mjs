@@ -1,12 +1,14 @@
 // Headless-Chromium test of a handpose view.html (run by .ci/view-browser).
 //
-//   node view.test.mjs VIEW_HTML MARKERS_CSV SHOT_DIR
+//   node view.test.mjs VIEW_HTML MARKERS_CSV SHOT_DIR [REPORT_JSON]
 //
 // Loads the page, reads its state through window.handposeView and checks it against
 // markers.csv (read here independently: frames, and the predicted markers of every frame),
 // moves the slider with the mouse and the keyboard, clicks an event on the timeline, plays,
 // times the drawing of a frame, and takes screenshots at two frames that must differ and
-// not be blank. Exit status 0 when every check passed; one line per failed check otherwise.
+// not be blank. With REPORT_JSON (the run's report.json): the page's events of the kinds
+// report.json holds (reidentified, rejected, jumped, suspect) are report.json's, and one of
+// the tracker's one-frame events (rejected or jumped) is clicked on its own timeline row. Exit status 0 when every check passed; one line per failed check otherwise.
 import { chromium } from 'playwright-core';
 import { readFileSync, mkdirSync } from 'node:fs';
 import { resolve, join, basename } from 'node:path';
@@ -14,9 +16,9 @@ import { pathToFileURL } from 'node:url';
 import { tmpdir } from 'node:os';
 import { mkdtempSync, rmSync } from 'node:fs';
 
-const [htmlPath, markersCsv, shotDir] = process.argv.slice(2);
+const [htmlPath, markersCsv, shotDir, reportJson] = process.argv.slice(2);
 if (!htmlPath || !markersCsv || !shotDir) {
-  console.error('usage: node view.test.mjs VIEW_HTML MARKERS_CSV SHOT_DIR');
+  console.error('usage: node view.test.mjs VIEW_HTML MARKERS_CSV SHOT_DIR [REPORT_JSON]');
   process.exit(2);
 }
 mkdirSync(shotDir, { recursive: true });
@@ -103,6 +105,43 @@ try {
     check(k3 === ev.frame, `clicked the reappearance at frame ${ev.frame} on the timeline: current frame ${k3}`);
   } else {
     check(false, 'the recording has a reappearance to click');
+  }
+
+  // The timeline's event rows: every kind, each with what it means in the legend's tooltip.
+  const KINDS = ['disappeared', 'reappeared', 'reidentified', 'rejected', 'jumped', 'suspect'];
+  const kinds = await api(() => window.handposeView.eventKinds);
+  check(JSON.stringify(kinds) === JSON.stringify(KINDS), `timeline rows ${kinds.join(', ')}`);
+  for (const k of KINDS) {
+    const meaning = await api((kind) => window.handposeView.eventMeaning(kind), k);
+    const title = await page.locator(`#timelinelegend .ev[data-kind="${k}"]`).getAttribute('title');
+    check(Boolean(meaning) && title === `${k}: ${meaning}`, `legend of ${k} says what it means: "${title}"`);
+  }
+  if (reportJson) {
+    // The tracker's events in the page are report.json's, one for one.
+    const report = JSON.parse(readFileSync(reportJson, 'utf8'));
+    const key = (e) => `${e.frame}/${e.end ?? ''}/${e.kind}/${e.marker ?? ''}`;
+    const fromReport = (report.events || []).filter((e) => KINDS.includes(e.kind) && e.kind !== 'disappeared' && e.kind !== 'reappeared').map(key).sort();
+    const inPage = (await api(() => window.handposeView.events)).filter((e) => e.kind !== 'disappeared' && e.kind !== 'reappeared').map(key).sort();
+    const byKind = (l) => KINDS.map((k) => `${k} ${l.filter((x) => x.split('/')[2] === k).length}`).filter((t) => !t.endsWith(' 0')).join(', ');
+    check(JSON.stringify(fromReport) === JSON.stringify(inPage),
+      `the page's tracker events are report.json's (${byKind(fromReport) || 'none'}; page: ${byKind(inPage) || 'none'})`);
+    // A one-frame event of the tracker, clicked on its row: the frame and the line under the timeline.
+    const one = await api(() => {
+      const v = window.handposeView;
+      // (The first of its kind at its frame: a click at its frame selects it.)
+      const i = v.events.findIndex((e) => e.kind === 'jumped' || e.kind === 'rejected');
+      return i < 0 ? null : { i, frame: v.events[i].frame, kind: v.events[i].kind, marker: v.events[i].marker, at: v.timelinePoint(i) };
+    });
+    if (one) {
+      await page.mouse.click(one.at.x, one.at.y);
+      const k = await api(() => window.handposeView.getFrame());
+      const info = await api(() => window.handposeView.eventInfo());
+      const meaning = await api((kind) => window.handposeView.eventMeaning(kind), one.kind);
+      check(k === one.frame && info.startsWith(`frame ${one.frame}: ${one.kind}`) && info.includes(meaning),
+        `clicked the ${one.kind} event of ${one.marker} at frame ${one.frame}: frame ${k}, "${info}"`);
+    } else {
+      console.log(`note ${tag}: report.json has no rejected or jumped event to click`);
+    }
   }
 
   // Up axis button.
