@@ -323,21 +323,9 @@ fn chunk_lines(chunk: &str, first_line: usize) -> impl Iterator<Item = (usize, &
     text::lines(chunk).map(move |(i, l)| (first_line + i - 1, l))
 }
 
-/// Every frame row of `rest` (the data rows, from line `first_line`) read in `n` chunks of
-/// about equal size on threads of their own, each exactly as the serial loop reads it
-/// after the rows before it: the chunks' rows, `nan`s and line numbers are counted first
-/// (in parallel), and the first row's frame number, time and field count read here give
-/// every chunk the state the serial loop would have at its start. The first error is the
-/// first chunk's that has one (the rows before it read without error). `None` when the
-/// first row cannot be read here (the serial loop then reports its error).
-fn read_rows_parallel(
-    rest: &str,
-    first_line: usize,
-    n: usize,
-    head: &Head,
-    columns: &Columns,
-    scale: f64,
-) -> Option<Result<Rows, ParseError>> {
+/// `rest` cut into about `n` chunks of about equal size, each just after a `\n` and without
+/// the `\n` that ends it (the last chunk: to the end); `None` when there is no cut.
+fn split_rows(rest: &str, n: usize) -> Option<Vec<&str>> {
     // Chunk boundaries: just after a `\n`, at about every len / n bytes.
     let bytes = rest.as_bytes();
     let mut cuts = vec![0];
@@ -356,6 +344,52 @@ fn read_rows_parallel(
             None => &rest[cuts[i]..],
         })
         .collect();
+    Some(chunks)
+}
+
+/// The serial reading's state after the first row of `rest` (from line `first_line`): the
+/// leading columns, the first frame number and time; `None` when that row cannot be read.
+fn first_row_state(
+    rest: &str,
+    first_line: usize,
+    head: &Head,
+    columns: &Columns,
+) -> Option<(Columns, u64, Option<f64>)> {
+    let width = 3 * head.names.len();
+    let mut columns = *columns;
+    let (ln, line) = chunk_lines(rest, first_line).find(|(_, l)| !l.trim().is_empty())?;
+    let mut fields: Vec<&str> = line.split('\t').collect();
+    text::trim_trailing_empty(&mut fields);
+    let l = row_lead(&mut columns, fields.len(), width, ln).ok()?;
+    if fields.len() != l + width {
+        return None;
+    }
+    let (mut first_frame, mut first_time) = (0, None);
+    if let Some(c) = columns.frame {
+        first_frame = fields[c].trim().parse::<u64>().ok()?;
+        if let Some(t) = columns.time {
+            first_time = Some(text::number(fields[t], ln, t + 1).ok()?);
+        }
+    }
+    Some((columns, first_frame, first_time))
+}
+
+/// Every frame row of `rest` (the data rows, from line `first_line`) read in `n` chunks of
+/// about equal size on threads of their own, each exactly as the serial loop reads it
+/// after the rows before it: the chunks' rows, `nan`s and line numbers are counted first
+/// (in parallel), and the first row's frame number, time and field count read here give
+/// every chunk the state the serial loop would have at its start. The first error is the
+/// first chunk's that has one (the rows before it read without error). `None` when the
+/// first row cannot be read here (the serial loop then reports its error).
+fn read_rows_parallel(
+    rest: &str,
+    first_line: usize,
+    n: usize,
+    head: &Head,
+    columns: &Columns,
+    scale: f64,
+) -> Option<Result<Rows, ParseError>> {
+    let chunks = split_rows(rest, n)?;
     if chunks.len() < 2 {
         return None;
     }
@@ -379,23 +413,7 @@ fn read_rows_parallel(
     .into_iter()
     .collect::<Option<_>>()?;
     let zero_is_missing = !counts.iter().any(|c| c.2);
-    // The state after the first row: the leading columns, the first frame number and time.
-    let width = 3 * head.names.len();
-    let mut columns = *columns;
-    let (ln, line) = chunk_lines(rest, first_line).find(|(_, l)| !l.trim().is_empty())?;
-    let mut fields: Vec<&str> = line.split('\t').collect();
-    text::trim_trailing_empty(&mut fields);
-    let l = row_lead(&mut columns, fields.len(), width, ln).ok()?;
-    if fields.len() != l + width {
-        return None;
-    }
-    let (mut first_frame, mut first_time) = (0, None);
-    if let Some(c) = columns.frame {
-        first_frame = fields[c].trim().parse::<u64>().ok()?;
-        if let Some(t) = columns.time {
-            first_time = Some(text::number(fields[t], ln, t + 1).ok()?);
-        }
-    }
+    let (columns, first_frame, first_time) = first_row_state(rest, first_line, head, columns)?;
     // Each chunk from its first line and row on.
     let mut starts = Vec::with_capacity(chunks.len());
     let (mut line_no, mut row) = (first_line, 0);
