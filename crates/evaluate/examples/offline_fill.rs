@@ -70,6 +70,9 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "power" => p.combine_power = v.parse().map_err(|e| bad(&e))?,
             "distinct" => p.distinct_mix = v.parse().map_err(|e| bad(&e))?,
             "median" => p.median_member = v.parse().map_err(|e| bad(&e))?,
+            "partner" => p.partner_weight = v.parse().map_err(|e| bad(&e))?,
+            "pmax" => p.partner_max = v.parse().map_err(|e| bad(&e))?,
+            "others" => p.partner_others = v.parse().map_err(|e| bad(&e))?,
             "wide" => p.wide_local_s = v.parse().map_err(|e| bad(&e))?,
             "widemin" => p.wide_local_min_frames = v.parse().map_err(|e| bad(&e))?,
             "cvgap" => p.cv_gap_s = v.parse().map_err(|e| bad(&e))?,
@@ -161,7 +164,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let bucket = |lo: usize| bucket_mean(&runs, None, lo);
                 let missed: usize = runs.iter().map(|e| e.fill.error_mm.unpredicted).sum();
                 line.push_str(&format!(
-                    " | {name}: mean {m:.3} p95 {p95:.2} unpredicted {missed} buckets {:.3} {:.3} {:.3}",
+                    " | {name}: mean {m:.4} p95 {p95:.2} unpredicted {missed} buckets {:.3} {:.3} {:.3}",
                     bucket(3),
                     bucket(11),
                     bucket(21)

@@ -158,6 +158,19 @@ pub struct FillParams {
     /// [`Method::Weighted`] as one more member, weighted by its own error on the stretches
     /// like the others (a robust member where one method strays).
     pub median_member: bool,
+    /// How much each method's weight also follows how well it reproduces, over the gap's own
+    /// frames, the digit's other markers seen there (each hidden as the gap's marker is,
+    /// the gap's marker not an input): the method's error on the nearby stretches times
+    /// (its error there / the methods' geometric mean error there) to this power (0: the
+    /// nearby stretches alone).
+    pub partner_weight: f64,
+    /// With [`FillParams::partner_weight`]: the other digits' markers seen throughout the
+    /// gap and next to it are tried on the gap's frames too, each counted this much against
+    /// the gap's digit's own other markers (0: those alone).
+    pub partner_others: f64,
+    /// At most this many partners per gap (0: every one): the gap's digit's own first,
+    /// then the other digits' markers nearest the gap's marker.
+    pub partner_max: usize,
     /// Which inputs of the regressions also enter with their quadratic terms (the joints'
     /// rotations make the coupling between markers curved).
     pub quadratic: Quadratic,
@@ -193,6 +206,9 @@ impl Default for FillParams {
             combine_power: 2.0,
             distinct_mix: true,
             median_member: true,
+            partner_weight: 1.0,
+            partner_others: 1.0,
+            partner_max: 3,
             quadratic: Quadratic::All,
             digit_frame_max_rms_mm: 3.0,
             every_fit_in_digit_frame: false,
@@ -232,6 +248,16 @@ impl FillParams {
             return Err(format!(
                 "the stretches' distance from the gap must be finite and >= 0 s, got {}",
                 self.cv_gap_s
+            ));
+        }
+        if !(self.partner_weight >= 0.0
+            && self.partner_weight.is_finite()
+            && self.partner_others >= 0.0
+            && self.partner_others.is_finite())
+        {
+            return Err(format!(
+                "the weights of the partners' error must be finite and >= 0, got {} and {}",
+                self.partner_weight, self.partner_others
             ));
         }
         if !(self.local_s > 0.0 && self.local_s.is_finite()) {

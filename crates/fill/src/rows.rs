@@ -348,6 +348,57 @@ impl<'a> HandRows<'a> {
         g
     }
 
+    /// The columns every regression in the back-of-hand frame draws from (the positions
+    /// and their quadratic terms, not the digit-frame coordinates).
+    pub fn hand_columns(&self) -> usize {
+        9 * self.fingers.len()
+    }
+
+    /// Whether `d` uses only the first [`HandRows::hand_columns`] columns (what
+    /// [`HandRows::gram_from_full_weighted`] can cut it from).
+    pub fn in_hand_columns(&self, d: &Design) -> bool {
+        d.cols.iter().all(|&c| c < self.hand_columns())
+    }
+
+    /// The Gram matrix of the first [`HandRows::hand_columns`] columns over `frames`
+    /// (frame, weight) in which every digit marker is seen and the hand has its own frame
+    /// (what [`HandRows::gram_from_full_weighted`] cuts designs from).
+    pub fn full_gram_weighted(&self, frames: impl IntoIterator<Item = (usize, f64)>) -> Gram {
+        let all = self.all_fingers();
+        let dim = self.hand_columns();
+        let mut g = Gram::new(dim);
+        for (k, w) in frames {
+            let r = &self.rows[k];
+            if w > 0.0 && r.framed && r.mask == all && r.observed == all {
+                g.add_weighted(&r.x[..dim], w);
+            }
+        }
+        g
+    }
+
+    /// [`HandRows::gram`] of `d` (in [`HandRows::in_hand_columns`]) over `frames` (frame,
+    /// weight), from `full` (the [`HandRows::full_gram_weighted`] of the same frames): its
+    /// columns cut, plus the frames that train `d` without every digit marker seen. The
+    /// same sums as [`HandRows::gram`] but for their order.
+    pub fn gram_from_full_weighted(
+        &self,
+        d: &Design,
+        full: &Gram,
+        frames: impl IntoIterator<Item = (usize, f64)>,
+    ) -> Gram {
+        let all = self.all_fingers();
+        let mut g = full.select(&d.cols);
+        let mut x = Vec::with_capacity(d.cols.len());
+        for (k, w) in frames {
+            let r = &self.rows[k];
+            if w > 0.0 && !(r.mask == all && r.observed == all) && self.trains(d, k) {
+                self.row_into(d, k, &mut x);
+                g.add_weighted(&x, w);
+            }
+        }
+        g
+    }
+
     fn all_fingers(&self) -> u128 {
         (0..self.fingers.len()).fold(0u128, |m, c| m | 1 << c)
     }
@@ -460,5 +511,56 @@ impl<'a> HandRows<'a> {
     ) -> Option<RidgeFit> {
         let g = self.gram(d, train.map(|k| (k, 1.0)));
         self.solve(d, &g, ridge_mm2, min_extra_rows)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_design_cut_from_the_full_weighted_gram_is_its_own_gram() {
+        // Three palm markers, three digit markers moving, one of them missing now and then.
+        let samples: Vec<Vec<Option<DVec3>>> = (0..400)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let a = DVec3::new(10.0 * t.sin(), 5.0 * (1.3 * t).cos(), 2.0 * t);
+                let b = DVec3::new(a.y, (2.1 * t).sin(), a.x * 0.3);
+                let c = a * 0.5 + b;
+                vec![
+                    Some(DVec3::ZERO),
+                    Some(DVec3::new(50.0, 0.0, 0.0)),
+                    Some(DVec3::new(0.0, 40.0, 0.0)),
+                    Some(a + DVec3::X * 100.0),
+                    (k % 7 != 3).then_some(b + DVec3::X * 120.0),
+                    Some(c + DVec3::X * 140.0),
+                ]
+            })
+            .collect();
+        let rows = HandRows::new(&samples, &[0, 1, 2], &[3, 4, 5]);
+        let weights = (0..400).map(|k| (k, (-(k as f64 - 200.0).powi(2) / 5000.0).exp()));
+        let full = rows.full_gram_weighted(weights.clone());
+        for (target, mask) in [(0, 0b110), (1, 0b101), (2, 0b001)] {
+            let d = rows.design_in(target, mask, mask, false).unwrap();
+            assert!(rows.in_hand_columns(&d));
+            let direct = rows
+                .solve(&d, &rows.gram(&d, weights.clone()), 0.02, 5)
+                .unwrap();
+            let cut = rows
+                .solve(
+                    &d,
+                    &rows.gram_from_full_weighted(&d, &full, weights.clone()),
+                    0.02,
+                    5,
+                )
+                .unwrap();
+            for k in (0..400).step_by(37).filter(|&k| rows.predicts(&d, k)) {
+                let (p, q) = (rows.predict(&d, &direct, k), rows.predict(&d, &cut, k));
+                assert!(
+                    (p - q).length() < 1e-8,
+                    "target {target} frame {k}: {p} {q}"
+                );
+            }
+        }
     }
 }

@@ -110,6 +110,7 @@ impl Filler<'_> {
     /// predict it (the marker unseen on both sides).
     pub fn fill_gap(&self, gap: &Gap) -> Option<Prediction> {
         self.local.borrow_mut().clear();
+        self.local_full.borrow_mut().clear();
         let windows = if self.params.cv_windows > 0 {
             self.cv_windows(gap)
         } else {
@@ -208,7 +209,8 @@ impl Filler<'_> {
                 }
             }
         }
-        if self.params.median_member && self.params.combine && cands.len() >= 3 {
+        let median = self.params.median_member && self.params.combine && cands.len() >= 3;
+        if median {
             let positions = median_of(cands.iter().map(|c| c.1.as_slice()).collect());
             let cv: Vec<Vec<DVec3>> = (0..windows.len())
                 .map(|i| median_of(cands.iter().map(|c| c.2[i].as_slice()).collect()))
@@ -216,7 +218,118 @@ impl Filler<'_> {
             let e = self.cv_error(gap.marker, windows, &cv);
             cands.push((Method::Weighted, positions, cv, e));
         }
+        if self.params.partner_weight > 0.0 && cands.len() >= 2 {
+            self.scale_by_partners(gap, &pattern, &mut cands, median);
+        }
         (cands, fallback)
+    }
+
+    /// The digit markers tried on the gap's own frames
+    /// ([`FillParams::partner_weight`](crate::FillParams::partner_weight)), seen throughout
+    /// the gap and in the frame either side, with their weight: the other markers of the
+    /// gap's digit 1, the other digits' markers
+    /// [`FillParams::partner_others`](crate::FillParams::partner_others).
+    fn partners(&self, gap: &Gap) -> Vec<(usize, f64)> {
+        let Some(c) = self.rows.finger(gap.marker) else {
+            return Vec::new();
+        };
+        let f = self.rows.fingers();
+        let same = self.same_digit.get(c).copied().unwrap_or(0);
+        let none = 0..0;
+        (0..f.len())
+            .filter(|&j| j != c)
+            .map(|j| {
+                let w = if same >> j & 1 == 1 {
+                    1.0
+                } else {
+                    self.params.partner_others
+                };
+                (f[j], w)
+            })
+            .filter(|&(m, w)| {
+                w > 0.0
+                    && gap.start >= 1
+                    && gap.end() < self.rows.len()
+                    && (gap.start - 1..=gap.end()).all(|k| self.seen(k, m, &none))
+            })
+            .collect::<Vec<_>>()
+            .pipe_nearest(self, gap)
+    }
+
+    /// Each candidate's error on the stretches scaled by how well its method reproduces the
+    /// gap's [`Filler::partners`] over the gap's frames (each hidden there, the gap's marker
+    /// not an input), relative to the other methods: times (its error there / the
+    /// geometric mean of the methods' errors there) to the power
+    /// [`FillParams::partner_weight`](crate::FillParams::partner_weight), averaged in logs
+    /// over the partners with their weights. The median member (last, with `median`) is the median of the
+    /// methods' predictions of the partner; a method that cannot predict a partner keeps
+    /// its error for that partner.
+    fn scale_by_partners(
+        &self,
+        gap: &Gap,
+        pattern: &[u128],
+        cands: &mut [Candidate],
+        median: bool,
+    ) {
+        let partners = self.partners(gap);
+        if partners.is_empty() {
+            return;
+        }
+        let own = self
+            .rows
+            .finger(gap.marker)
+            .map_or(u128::MAX, |c| !(1u128 << c));
+        let pattern: Vec<u128> = pattern.iter().map(|p| p & own).collect();
+        let singles = cands.len() - usize::from(median);
+        let mut log_scale = vec![0.0; cands.len()];
+        let mut total = 0.0;
+        let hidden = [gap.frames()];
+        for &(p, weight) in &partners {
+            let mut preds: Vec<Option<Vec<DVec3>>> = Vec::with_capacity(cands.len());
+            for c in &cands[..singles] {
+                let find = |m: Method| {
+                    let i = cands.iter().position(|c| c.0 == m)?;
+                    preds.get(i)?.as_ref()
+                };
+                // The blend from the two predictions already made, as in the candidates.
+                let q = match (c.0, find(Method::Ridge), find(Method::LocalRidge)) {
+                    (Method::RidgeBlend, Some(a), Some(b)) => {
+                        Some(a.iter().zip(b).map(|(a, b)| (*a + *b) * 0.5).collect())
+                    }
+                    _ => self.predict_near(c.0, p, gap.frames(), &gap.frames(), &pattern),
+                };
+                preds.push(q);
+            }
+            if median {
+                let have: Vec<&[DVec3]> = preds.iter().flatten().map(|v| v.as_slice()).collect();
+                preds.push((have.len() >= 3).then(|| median_of(have)));
+            }
+            let logs: Vec<Option<f64>> = preds
+                .iter()
+                .map(|q| {
+                    let q = q.as_ref()?;
+                    let e = self.cv_error(p, &hidden, std::slice::from_ref(q));
+                    Some(e.max(1e-3).ln())
+                })
+                .collect();
+            let known: Vec<f64> = logs.iter().flatten().copied().collect();
+            if known.len() < 2 {
+                continue;
+            }
+            let mean = known.iter().sum::<f64>() / known.len() as f64;
+            for (s, l) in log_scale.iter_mut().zip(&logs) {
+                if let Some(l) = l {
+                    *s += weight * (l - mean);
+                }
+            }
+            total += weight;
+        }
+        if total > 0.0 {
+            let beta = self.params.partner_weight / total;
+            for (c, s) in cands.iter_mut().zip(&log_scale) {
+                c.3 *= (beta * s).exp();
+            }
+        }
     }
 
     /// The mean of `cands` weighted by the inverse of their error on `windows` (power
@@ -243,6 +356,39 @@ impl Filler<'_> {
             method: Method::Weighted,
             estimated_error_mm: Some(self.cv_error(marker, windows, &cv)),
         }
+    }
+}
+
+/// The partners kept ([`FillParams::partner_max`](crate::FillParams::partner_max)):
+/// the gap's digit's own first, then the others nearest the gap's marker in the
+/// back-of-hand frame of the frame before the gap.
+trait NearestPartners {
+    fn pipe_nearest(self, f: &Filler<'_>, gap: &Gap) -> Vec<(usize, f64)>;
+}
+
+impl NearestPartners for Vec<(usize, f64)> {
+    fn pipe_nearest(mut self, f: &Filler<'_>, gap: &Gap) -> Vec<(usize, f64)> {
+        let max = f.params.partner_max;
+        if max == 0 || self.len() <= max {
+            return self;
+        }
+        let at = gap.start - 1;
+        let Some(here) = f.rows.hand(at, gap.marker) else {
+            return self;
+        };
+        let key = |&(m, w): &(usize, f64)| {
+            let d = f
+                .rows
+                .hand(at, m)
+                .map_or(f64::INFINITY, |p| (p - here).length());
+            (if w >= 1.0 { 0 } else { 1 }, d)
+        };
+        self.sort_by(|a, b| {
+            let (ka, kb) = (key(a), key(b));
+            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+        });
+        self.truncate(max);
+        self
     }
 }
 
@@ -329,6 +475,67 @@ mod tests {
         };
         assert_eq!(count(false), (true, true, 1));
         assert_eq!(count(true), (true, false, 0));
+    }
+
+    #[test]
+    fn partners_are_the_digit_markers_seen_throughout_the_gap() {
+        let (mut s, gap) = gapped_recording();
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        assert_eq!(f.partners(&gap), vec![(3, 1.0)]);
+        // The other digits' markers left out: marker 3 is on no digit with marker 4.
+        let only_own = FillParams {
+            partner_others: 0.0,
+            ..FillParams::default()
+        };
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], only_own);
+        assert!(f.partners(&gap).is_empty());
+        // Marker 3 hidden in one frame of the gap, or in the frame after it: no partner.
+        for k in [710, gap.end()] {
+            let mut t = s.clone();
+            t[k][3] = None;
+            let f = Filler::new(&t, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+            assert!(f.partners(&gap).is_empty(), "hidden at {k}");
+        }
+        s[gap.end() + 1][3] = None;
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        assert_eq!(f.partners(&gap), vec![(3, 1.0)]);
+    }
+
+    #[test]
+    fn the_partners_rescale_the_errors_about_their_geometric_mean() {
+        // Marker 3 with a fast wobble of its own (the methods reproduce it unequally) and
+        // a third digit marker 5 to predict it from when the gap's marker is not an input.
+        let (mut s, gap) = gapped_recording();
+        for (k, f) in s.iter_mut().enumerate() {
+            let t = k as f64 * 0.01;
+            let a = f[3].unwrap();
+            f[3] = Some(a + DVec3::new(2.0, 1.0, 0.0) * (40.0 * t).sin());
+            f.push(Some(DVec3::new(0.5 * a.y, a.x + (0.3 * t).cos(), 60.0)));
+        }
+        let cands = |beta: f64| {
+            let params = FillParams {
+                partner_weight: beta,
+                ..FillParams::default()
+            };
+            let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4, 5], params);
+            assert_eq!(f.partners(&gap), vec![(3, 1.0), (5, 1.0)]);
+            let windows = f.cv_windows(&gap);
+            f.candidates(&gap, &windows).0
+        };
+        let (off, on, twice) = (cands(0.0), cands(1.0), cands(2.0));
+        assert_eq!(off.len(), on.len());
+        assert!(off.len() >= 3);
+        let logs: Vec<f64> = off.iter().zip(&on).map(|(a, b)| (b.3 / a.3).ln()).collect();
+        // The fills are the same; only the errors move, about their geometric mean.
+        for (a, b) in off.iter().zip(&on) {
+            assert_eq!((a.0, &a.1), (b.0, &b.1));
+        }
+        assert!(logs.iter().sum::<f64>().abs() < 1e-9, "{logs:?}");
+        assert!(logs.iter().any(|l| l.abs() > 1e-3), "{logs:?}");
+        // The power scales the logs.
+        for ((a, b), l) in off.iter().zip(&twice).zip(&logs) {
+            assert!(((b.3 / a.3).ln() - 2.0 * l).abs() < 1e-9);
+        }
     }
 
     #[test]

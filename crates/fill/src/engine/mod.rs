@@ -17,7 +17,7 @@ use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
 use crate::rows::{Design, HandRows};
 
-use regress::{Fit, GramCache, LocalCache};
+use regress::{Fit, GramCache, LocalCache, LocalFullCache};
 
 /// One gap's fill.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,6 +41,9 @@ pub struct Filler<'a> {
     grams: RefCell<GramCache>,
     /// The local fits' Gram matrices about the gap being filled ([`regress::LocalCache`]).
     local: RefCell<LocalCache>,
+    /// The Gram matrices the local fits about the gap are cut from
+    /// ([`regress::LocalFullCache`]).
+    local_full: RefCell<LocalFullCache>,
     /// The whole-file Gram matrix of every column over the frames with every digit marker
     /// seen, which the whole-file fits are cut from.
     full: OnceCell<Gram>,
@@ -78,6 +81,7 @@ impl<'a> Filler<'a> {
             params,
             grams: RefCell::new(HashMap::new()),
             local: RefCell::new(HashMap::new()),
+            local_full: RefCell::new(HashMap::new()),
             full: OnceCell::new(),
             same_digit: Vec::new(),
         }

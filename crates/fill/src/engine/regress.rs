@@ -22,6 +22,11 @@ pub(super) type GramCache = HashMap<(usize, u128, bool), Option<(Design, Gram)>>
 pub(super) type LocalCache =
     HashMap<(usize, u128, bool, bool, usize, usize), Option<(Design, Gram)>>;
 
+/// The local fits' Gram matrices of every back-of-hand column about a gap (cleared per
+/// gap), by (wide, the gap's first and end frame): each target's local fit is cut from
+/// them ([`crate::rows::HandRows::gram_from_full_weighted`]).
+pub(super) type LocalFullCache = HashMap<(bool, usize, usize), Gram>;
+
 /// Which regression: trained on the whole file or near the gap, one predictor set for the
 /// gap or one per frame, the target in the back-of-hand or its digit frame.
 #[derive(Debug, Clone, Copy)]
@@ -164,7 +169,16 @@ impl Filler<'_> {
                         .clone()
                         .filter(|k| !around.contains(k))
                         .map(|k| (k, Self::local_weight(k, around, sigma)));
-                    let g = self.rows.gram(&d, weights);
+                    if !self.rows.in_hand_columns(&d) {
+                        return Some((d.clone(), self.rows.gram(&d, weights)));
+                    }
+                    let g = {
+                        let mut full = self.local_full.borrow_mut();
+                        let full = full
+                            .entry((fit.wide, around.start, around.end))
+                            .or_insert_with(|| self.rows.full_gram_weighted(weights.clone()));
+                        self.rows.gram_from_full_weighted(&d, full, weights)
+                    };
                     Some((d, g))
                 })
                 .clone()?;
