@@ -162,7 +162,9 @@ pub struct FillParams {
     /// frames, the digit's other markers seen there (each hidden as the gap's marker is,
     /// the gap's marker not an input): the method's error on the nearby stretches times
     /// (its error there / the methods' geometric mean error there) to this power (0: the
-    /// nearby stretches alone).
+    /// nearby stretches alone, the default: on the real recording 1 lowers the 100 Hz
+    /// mean by about 1 % and costs about a fifth more CPU in `fill`, beyond its budget;
+    /// docs/results.md, issue #12, session 10).
     pub partner_weight: f64,
     /// With [`FillParams::partner_weight`]: the other digits' markers seen throughout the
     /// gap and next to it are tried on the gap's frames too, each counted this much against
@@ -206,7 +208,7 @@ impl Default for FillParams {
             combine_power: 2.0,
             distinct_mix: true,
             median_member: true,
-            partner_weight: 1.0,
+            partner_weight: 0.0,
             partner_others: 1.0,
             partner_max: 3,
             quadratic: Quadratic::All,

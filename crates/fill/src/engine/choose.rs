@@ -526,9 +526,13 @@ mod tests {
         assert_eq!(off.len(), on.len());
         assert!(off.len() >= 3);
         let logs: Vec<f64> = off.iter().zip(&on).map(|(a, b)| (b.3 / a.3).ln()).collect();
-        // The fills are the same; only the errors move, about their geometric mean.
+        // The fills are the same (but for the rounding of the local fits, cut from the
+        // shared Gram when the partners are on); only the errors move, about their
+        // geometric mean.
         for (a, b) in off.iter().zip(&on) {
-            assert_eq!((a.0, &a.1), (b.0, &b.1));
+            assert_eq!(a.0, b.0);
+            let moved = a.1.iter().zip(&b.1).map(|(p, q)| (*p - *q).length());
+            assert!(moved.fold(0.0, f64::max) < 1e-9, "{:?}", a.0);
         }
         assert!(logs.iter().sum::<f64>().abs() < 1e-9, "{logs:?}");
         assert!(logs.iter().any(|l| l.abs() > 1e-3), "{logs:?}");

@@ -169,7 +169,9 @@ impl Filler<'_> {
                         .clone()
                         .filter(|k| !around.contains(k))
                         .map(|k| (k, Self::local_weight(k, around, sigma)));
-                    if !self.rows.in_hand_columns(&d) {
+                    // Cut from one Gram of every hand column when the partners' fits
+                    // (FillParams::partner_weight) share it; else the design's own.
+                    if self.params.partner_weight <= 0.0 || !self.rows.in_hand_columns(&d) {
                         return Some((d.clone(), self.rows.gram(&d, weights)));
                     }
                     let g = {
