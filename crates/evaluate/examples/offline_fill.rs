@@ -11,7 +11,7 @@
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
 //! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|auto`, `ridge=F`,
-//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, `distinct=true|false`, `median=true|false`, ...); each prints one line of means instead of the tables.
+//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
 //! would reach), the mean of the method with the least estimated error per gap, and the 25
