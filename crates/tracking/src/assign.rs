@@ -79,14 +79,34 @@ fn allowed(c: f64, gate: f64) -> bool {
     c.is_finite() && c <= gate
 }
 
-/// A real column's entry of [`Hungarian`]'s reduced matrix: `cost − ghost` inside the
-/// gate, else +∞.
-#[inline]
-fn reduced(c: f64, gate: f64, ghost: f64) -> f64 {
-    if allowed(c, gate) {
-        c - ghost
-    } else {
-        f64::INFINITY
+/// The padded problem of [`Hungarian::solve`]: `n` markers, `m` points and `n` dummy
+/// columns, its entries reduced by the ghost cost.
+struct Padded<C, O> {
+    n: usize,
+    m: usize,
+    cost: C,
+    gate: f64,
+    occluded_cost: O,
+    /// The ghost cost, sanitized.
+    ghost: f64,
+}
+
+impl<C: Fn(usize, usize) -> f64, O: Fn(usize) -> f64> Padded<C, O> {
+    /// A real column's entry: `cost − ghost` inside the gate, else +∞.
+    #[inline]
+    fn real(&self, i: usize, j: usize) -> f64 {
+        let c = (self.cost)(i, j);
+        if allowed(c, self.gate) {
+            c - self.ghost
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Every dummy column's entry of row `i`: its occlusion cost, sanitized.
+    #[inline]
+    fn dummy(&self, i: usize) -> f64 {
+        sanitize_unassigned((self.occluded_cost)(i))
     }
 }
 
@@ -198,10 +218,18 @@ impl Hungarian {
             return;
         }
         let cols = m + n;
-        if self.row_minima(n, m, &cost, gate, &occluded_cost, ghost_cost, out) {
+        let problem = Padded {
+            n,
+            m,
+            cost,
+            gate,
+            occluded_cost,
+            ghost: sanitize_unassigned(ghost_cost),
+        };
+        if self.row_minima(&problem, out) {
             return;
         }
-        self.fill(n, m, cost, gate, occluded_cost, ghost_cost);
+        self.fill(&problem);
         if !self.augment(n, cols) {
             return;
         }
@@ -216,28 +244,20 @@ impl Hungarian {
     /// The reduced cost matrix of [`Hungarian::solve`] into `self.a` (`n` rows, `m + n`
     /// columns): a real column costs `cost − ghost` inside the gate, every dummy column the
     /// row's occlusion cost.
-    fn fill(
-        &mut self,
-        n: usize,
-        m: usize,
-        cost: impl Fn(usize, usize) -> f64,
-        gate: f64,
-        occluded_cost: impl Fn(usize) -> f64,
-        ghost_cost: f64,
-    ) {
+    fn fill<C: Fn(usize, usize) -> f64, O: Fn(usize) -> f64>(&mut self, p: &Padded<C, O>) {
+        let (n, m) = (p.n, p.m);
         let cols = m + n;
-        let ghost = sanitize_unassigned(ghost_cost);
         // 1-based rows and columns as in the classical formulation; row 0 / column 0 are virtual.
         self.a.clear();
         self.a.resize(n * cols, f64::INFINITY);
         for i in 0..n {
             let row = &mut self.a[i * cols..(i + 1) * cols];
             for (j, r) in row.iter_mut().enumerate().take(m) {
-                *r = reduced(cost(i, j), gate, ghost);
+                *r = p.real(i, j);
             }
             // Every dummy column is equivalent; giving each marker all of them keeps the
             // problem feasible whatever the gate.
-            let occ = sanitize_unassigned(occluded_cost(i));
+            let occ = p.dummy(i);
             for r in row.iter_mut().skip(m) {
                 *r = occ;
             }
@@ -252,18 +272,12 @@ impl Hungarian {
     /// other has a row above its minimum), so the augmenting passes would return it: into
     /// `out`, `true`. Otherwise `out` is left unassigned and `false`. (The usual unlabeled
     /// frame: every marker nearest to its own point.)
-    #[allow(clippy::too_many_arguments)]
-    fn row_minima(
+    fn row_minima<C: Fn(usize, usize) -> f64, O: Fn(usize) -> f64>(
         &mut self,
-        n: usize,
-        m: usize,
-        cost: impl Fn(usize, usize) -> f64,
-        gate: f64,
-        occluded_cost: impl Fn(usize) -> f64,
-        ghost_cost: f64,
+        p: &Padded<C, O>,
         out: &mut [Option<usize>],
     ) -> bool {
-        let ghost = sanitize_unassigned(ghost_cost);
+        let (n, m) = (p.n, p.m);
         self.used.clear();
         self.used.resize(m, false);
         let mut largest = 0.0f64;
@@ -271,12 +285,12 @@ impl Hungarian {
         let mut unique = true;
         for (i, o) in out.iter_mut().enumerate().take(n) {
             // The dummy columns are all the row's occlusion cost: one candidate.
-            let occ = sanitize_unassigned(occluded_cost(i));
+            let occ = p.dummy(i);
             let mut best = occ;
             let mut second = f64::INFINITY;
             let mut column = None;
             for j in 0..m {
-                let x = reduced(cost(i, j), gate, ghost);
+                let x = p.real(i, j);
                 if x < best {
                     second = best;
                     best = x;
@@ -380,11 +394,28 @@ impl Hungarian {
 mod tests {
     use super::*;
 
+    /// The padded problem of `costs` with one occlusion cost for every marker.
+    fn padded(
+        costs: &[Vec<f64>],
+        gate: f64,
+        occluded: f64,
+        ghost: f64,
+    ) -> Padded<impl Fn(usize, usize) -> f64 + '_, impl Fn(usize) -> f64> {
+        Padded {
+            n: costs.len(),
+            m: costs[0].len(),
+            cost: move |i: usize, j: usize| costs[i][j],
+            gate,
+            occluded_cost: move |_: usize| occluded,
+            ghost: sanitize_unassigned(ghost),
+        }
+    }
+
     /// [`Hungarian::solve`] by the augmenting passes alone (no shortcut).
     fn augmented(costs: &[Vec<f64>], gate: f64, occluded: f64, ghost: f64) -> Vec<Option<usize>> {
         let (n, m) = (costs.len(), costs[0].len());
         let mut h = Hungarian::default();
-        h.fill(n, m, |i, j| costs[i][j], gate, |_| occluded, ghost);
+        h.fill(&padded(costs, gate, occluded, ghost));
         let mut out = vec![None; n];
         assert!(h.augment(n, m + n));
         for j in 1..=m {
@@ -428,7 +459,7 @@ mod tests {
             let (gate, occ, ghost) = (30.0, rng.random_range(1.0..20.0), 10.0);
             let mut h = Hungarian::default();
             let mut fast = vec![None; n];
-            if h.row_minima(n, m, |i, j| costs[i][j], gate, |_| occ, ghost, &mut fast) {
+            if h.row_minima(&padded(&costs, gate, occ, ghost), &mut fast) {
                 shortcut += 1;
                 assert_eq!(fast, augmented(&costs, gate, occ, ghost), "{costs:?}");
             } else {
