@@ -18,6 +18,11 @@ use handpose_kinematics::{Attachment, DigitAngles};
 
 mod tracked;
 
+/// One frame with the link marker seen: (the link marker in the palm frame, the tracked
+/// base flexion in degrees, the tip residual when the tip is seen, the link residual, the
+/// palm markers' pairwise distances when every one is seen).
+type Row = (DVec3, f64, Option<f64>, f64, Option<Vec<f64>>);
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
     if a.len() != 3 && a.len() != 5 {
@@ -55,8 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             })
             .collect()
     };
-    // (link in palm, tracked base flexion deg, tip residual, link residual, palm distances)
-    let mut rows: Vec<(DVec3, f64, Option<f64>, f64, Option<Vec<f64>>)> = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     for (k, e) in est.iter().enumerate().take(f1).skip(f0) {
         let obs = |i: usize| {
             let c = seq.marker_index(&ms.markers[i].name)?;
