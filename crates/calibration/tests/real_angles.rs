@@ -9,9 +9,9 @@
 //! change: see docs/results.md; after: the bounds below). The target (none of each) is
 //! not met: the ring finger's MCP still sits at its 90° limit in grasps and the thumb's CMC
 //! flexion at its limits in runs (a flexed finger's abduction no longer walks to ±20°: the
-//! tracker holds it by the anatomy, docs/model.md), and the spikes left follow one-frame jumps of the real little link
-//! marker's reconstruction (3.2–3.4 mm, under the tracker's 4 mm floor for a jump) and the
-//! ring's at 920 and 5361; the two reappearance jumps come after 0.42–0.47 s with the
+//! tracker holds it by the anatomy, docs/model.md), and the spikes left follow a one-frame
+//! jump of the real little link marker's reconstruction (3731: 3.2 mm, under its limit of 5
+//! times its running rms innovation, 3.5 mm) and the ring's at 920 and 5361; the two reappearance jumps come after 0.42–0.47 s with the
 //! ring and middle tips hidden together, where the predicted tips were 10–11 mm from where
 //! they reappeared.
 
@@ -125,6 +125,8 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
+// Measured (session 11, a link marker's jump floor scaled by its lever on the digit):
+// full recording 145, 3, 2; excerpt 24, 0, 2.
 // Measured (session 10, a step's innovation clipped at the jump limit in the running rms of
 // the jump check): full recording 145, 5, 2; excerpt 24, 0, 2. Measured (session 10, the
 // thumb's CMC abduction limit 40 → 50°): full recording 145, 7, 2; excerpt 24, 0, 2.
@@ -138,7 +140,7 @@ fn the_excerpt_angles_behave() {
 // frame prior: 1073, 27, 2; before the fingers' PIP lower limit came from the data: 1656,
 // 26, 2); excerpt 70, 4, 3 (before: 70, 4, 4; 340, 3, 4).
 const STUCK_BOUND: usize = 160;
-const SPIKE_BOUND: usize = 6;
+const SPIKE_BOUND: usize = 4;
 const JUMP_BOUND: usize = 3;
 const EXCERPT_STUCK_BOUND: usize = 27;
 const EXCERPT_SPIKE_BOUND: usize = 0;

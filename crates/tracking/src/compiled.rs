@@ -43,6 +43,8 @@ pub(crate) struct Compiled {
     pub(crate) plane_normal: Option<DVec3>,
     /// Per marker: how far from the palm origin it can be, mm ([`crate::glitch`]).
     pub(crate) reach: Vec<f64>,
+    /// Per marker: its lever on its digit, the scale of its jump floor ([`crate::jump::lever`]).
+    pub(crate) lever: Vec<f64>,
 }
 
 impl Compiled {
@@ -125,9 +127,13 @@ impl Compiled {
             two_solutions,
             plane_normal,
             reach: Vec::new(),
+            lever: Vec::new(),
         };
         compiled.reach = (0..compiled.len())
             .map(|i| crate::glitch::reach(&compiled, i))
+            .collect();
+        compiled.lever = (0..compiled.len())
+            .map(|i| crate::jump::lever(&compiled, i))
             .collect();
         Ok(compiled)
     }

@@ -4,7 +4,7 @@
 //!
 //! A digit marker's sample *jumped* when it moved, in the palm frame since the last frame,
 //! more than the digit's predicted motion moves its model marker by over
-//! [`JUMP_MM_AT_100HZ`] (scaled to the frame interval) and over [`JUMP_SIGMAS`] times its
+//! [`JUMP_MM_AT_100HZ`] (scaled to the frame interval and by the marker's [`lever`]) and over [`JUMP_SIGMAS`] times its
 //! usual innovation, while every other seen marker of the digit moved as predicted (within
 //! half of its own limit), and it did not stay where it jumped to. The sample is kept as
 //! observed — its label and reported position are unchanged — but the digit is fitted to
@@ -13,12 +13,33 @@
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, DigitAngles};
 
-use crate::compiled::Compiled;
+use crate::compiled::{Compiled, Kind};
 use crate::state::State;
 
 /// Least innovation (mm) of a jumped digit sample at 100 Hz: a bound on a marker's
 /// acceleration (40 m/s²), scaled by `(dt / 0.01 s)²` at other frame intervals.
 pub const JUMP_MM_AT_100HZ: f64 = 4.0;
+
+/// How far a digit marker is from its digit's base joint, as a fraction of how far the tip
+/// marker is (1 for a palm marker), in the zero posture: the acceleration bound
+/// [`JUMP_MM_AT_100HZ`] is the tip's, and a digit's fast motions are rotations about its base
+/// joint, so a marker halfway along the digit moves half as far (on the real glove
+/// `little_middle`, 0.5, flickers between two reconstructions 3.3 mm apart while the tip
+/// holds still).
+pub(crate) fn lever(c: &Compiled, i: usize) -> f64 {
+    let Kind::Digit(d, _) = c.kinds[i] else {
+        return 1.0;
+    };
+    let chain = c.hand.chain(d);
+    let zero = [DigitAngles::coupled(0.0, 0.0, 0.0, chain.coupling()); 5];
+    let tip = (chain.tip_marker(&zero[d.index()]) - chain.base()).length();
+    let here = (c.model_palm(c.kinds[i], &zero) - chain.base()).length();
+    if tip > 0.0 {
+        (here / tip).min(1.0)
+    } else {
+        1.0
+    }
+}
 
 /// A jumped sample's innovation is also over this many times the marker's usual
 /// innovation (its running rms, [`crate::state::MarkerTrack::innovation_var`]).
@@ -78,7 +99,7 @@ pub(crate) fn hold_jumps(
             let moved = c.model_palm(c.kinds[i], pred) - *model_last;
             let predicted = last + moved;
             let e = (o - predicted).length();
-            let limit = floor.max(JUMP_SIGMAS * st.markers[i].innovation_var.sqrt());
+            let limit = (floor * c.lever[i]).max(JUMP_SIGMAS * st.markers[i].innovation_var.sqrt());
             // A sample that stays where it jumped to is where the marker is.
             let steady = (o - raw - moved).length() <= limit;
             if e > limit && !steady {

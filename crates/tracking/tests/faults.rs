@@ -639,6 +639,34 @@ fn labeled_one_frame_jump_is_not_fitted_and_a_step_is() {
     }
 }
 
+/// A link marker's jump floor is scaled by its lever on the digit: a 3 mm one-frame jump of
+/// `ring_middle` (a third of the way from the base joint to the tip marker) is not fitted,
+/// while the same jump of `ring_tip` is within the tip's 4 mm floor and is fitted.
+#[test]
+fn labeled_link_marker_jump_floor_follows_its_lever() {
+    let (syn, t0) = synthetic_with(40, Motion::Grasp, 0.1);
+    let set = syn.markerset.clone();
+    let index = |name: &str| set.markers.iter().position(|m| m.name == name).unwrap();
+    for (name, held) in [("ring_middle", true), ("ring_tip", false)] {
+        let i = index(name);
+        let mut t = t0.clone();
+        for k in 0..30 {
+            let mut input = syn.labeled.frame(k).to_vec();
+            if k == 20 {
+                input[i] = input[i].map(|[x, y, z]| [x, y + 3.0, z]);
+            }
+            let est = t.push_labeled(syn.labeled.time_s(k), &input).unwrap();
+            let jumped = est.events.contains(&Event::Jumped { marker: i });
+            assert_eq!(
+                jumped,
+                held && k == 20,
+                "{name} frame {k}: {:?}",
+                est.events
+            );
+        }
+    }
+}
+
 /// The whole hand hidden in labeled mode (every sample `None` after the first frame) is
 /// not an error: the frames are predicted (markers predicted, then missing after
 /// `max_prediction_s`), and tracking resumes when the hand is back.
