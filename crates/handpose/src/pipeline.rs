@@ -36,6 +36,7 @@ mod outputs;
 mod plots;
 mod report;
 mod rows;
+mod stream;
 mod track;
 
 pub use handpose_io::markerset::{base_label, matching_markers, strip_prefixes};
@@ -54,9 +55,10 @@ pub use outputs::{
     write_track_outputs_staged, write_track_outputs_with,
 };
 pub use plots::{calibration_plot, fit_error_plot, posture_views};
-pub use report::{chirality_warning, chirality_warning_compiled, report};
+pub use report::{CHIRALITY_FRAMES, chirality_warning, chirality_warning_compiled, report};
 pub use rows::{RenderedRows, RowSink, render_while};
-pub use track::{TrackOptions, Tracked, track, track_compiled, up_axis_of};
+pub use stream::{FrameStream, STREAM_LINES};
+pub use track::{TrackOptions, Tracked, track, track_compiled, track_stream, up_axis_of};
 
 /// Everything the pipeline can refuse. Messages are one line, lowercase, and say what was
 /// wrong; [`PipelineError::path`] tells whether the message already names the file.
@@ -148,6 +150,24 @@ pub fn load_markers(
     Ok(handpose_io::read_markers_with(
         path,
         &ReadOptions { units },
+    )?)
+}
+
+/// [`load_marker_file`], handing the frames over as they are read
+/// ([`handpose_io::read_marker_file_streamed`]: `on_head` first, then `on_rows` with the
+/// next frames' samples, about [`STREAM_LINES`] lines at a time).
+pub fn load_marker_file_streamed(
+    path: &Path,
+    units: Option<LengthUnit>,
+    on_head: impl FnOnce(handpose_io::StreamHead),
+    on_rows: impl FnMut(&[handpose_markers::Sample]),
+) -> Result<handpose_io::MarkerFile, PipelineError> {
+    Ok(handpose_io::read_marker_file_streamed(
+        path,
+        &ReadOptions { units },
+        STREAM_LINES,
+        on_head,
+        on_rows,
     )?)
 }
 

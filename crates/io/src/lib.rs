@@ -92,6 +92,8 @@ pub mod tsv;
 
 use std::path::Path;
 
+use handpose_markers::Sample;
+
 pub use atomic::write_atomically;
 pub use error::{IoError, ParseError, ParseErrorKind, WriteError};
 pub use handpose_markers::{LengthUnit, MarkerSequence};
@@ -314,25 +316,11 @@ pub fn read_marker_file_from(
                 sequence,
             }
         }
-        Format::Tsv => {
-            let f = text::utf8(bytes)
+        Format::Tsv => tsv_marker_file(
+            text::utf8(bytes)
                 .and_then(|t| tsv::parse_file(t, opts.units))
-                .map_err(FormatError::Parse)?;
-            let warnings = if f.zero_gaps > 0 {
-                vec![format!(
-                    "{} samples at exactly (0, 0, 0) read as gaps: the file writes no gap as nan, \
-                     so 0 0 0 is taken for older QTM exports' gap code",
-                    f.zero_gaps
-                )]
-            } else {
-                Vec::new()
-            };
-            MarkerFile {
-                sequence: f.sequence,
-                metadata: Metadata::Tsv(f.header),
-                warnings,
-            }
-        }
+                .map_err(FormatError::Parse)?,
+        ),
         Format::Trc => MarkerFile {
             sequence: text::utf8(bytes)
                 .and_then(|t| trc::parse_with(t, opts.units))
@@ -346,6 +334,29 @@ pub fn read_marker_file_from(
             warnings: Vec::new(),
         },
     };
+    plausible(file)
+}
+
+/// A TSV file as a [`MarkerFile`]: its header the metadata, its `0 0 0` gaps a warning.
+fn tsv_marker_file(f: tsv::TsvFile) -> MarkerFile {
+    let warnings = if f.zero_gaps > 0 {
+        vec![format!(
+            "{} samples at exactly (0, 0, 0) read as gaps: the file writes no gap as nan, \
+             so 0 0 0 is taken for older QTM exports' gap code",
+            f.zero_gaps
+        )]
+    } else {
+        Vec::new()
+    };
+    MarkerFile {
+        sequence: f.sequence,
+        metadata: Metadata::Tsv(f.header),
+        warnings,
+    }
+}
+
+/// `file`, or the error of its first coordinate beyond ±[`MAX_COORDINATE_MM`].
+fn plausible(file: MarkerFile) -> Result<MarkerFile, FormatError> {
     if let Some((frame, m, value)) = implausible_coordinate(&file.sequence) {
         return Err(FormatError::Implausible {
             frame,
@@ -354,6 +365,77 @@ pub fn read_marker_file_from(
         });
     }
     Ok(file)
+}
+
+/// What [`read_marker_file_streamed`] tells before the first frame: the sequence's marker
+/// names, its rate (Hz) and its frame count (when the file reads without error).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StreamHead {
+    /// The marker names, as [`MarkerFile::sequence`] will have them.
+    pub names: Vec<String>,
+    /// The frame rate, Hz.
+    pub rate_hz: f64,
+    /// The frames the file holds.
+    pub frames: usize,
+}
+
+/// [`read_marker_file`], handing the frames to `on_rows` as they are read: `on_head` is
+/// called once the names, rate and frame count are known, then `on_rows` with the samples
+/// of the next frames (one per marker and frame, frame after frame, in file order) until
+/// every frame was given, and the file is returned as [`read_marker_file`] returns it — or
+/// its error (the same), after `on_rows` may have been given some frames before the bad
+/// one (never a frame with a coordinate beyond ±[`MAX_COORDINATE_MM`]). A QTM TSV file's
+/// rows are handed over about `every` lines at a time while the rest is read, in this
+/// thread; the other formats' all at once after the whole file is read.
+pub fn read_marker_file_streamed(
+    path: &Path,
+    opts: &ReadOptions,
+    every: usize,
+    on_head: impl FnOnce(StreamHead),
+    mut on_rows: impl FnMut(&[Sample]),
+) -> Result<MarkerFile, IoError> {
+    let format = format_of(path)?;
+    if format != Format::Tsv {
+        let file = read_marker_file(path, opts)?;
+        let seq = &file.sequence;
+        on_head(StreamHead {
+            names: seq.names().to_vec(),
+            rate_hz: seq.rate_hz(),
+            frames: seq.frame_count(),
+        });
+        on_rows(seq.samples());
+        return Ok(file);
+    }
+    let bytes = std::fs::read(path).map_err(|error| IoError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let read = || -> Result<MarkerFile, FormatError> {
+        let rows = text::utf8(&bytes)
+            .and_then(|t| tsv::begin(t, opts.units))
+            .map_err(FormatError::Parse)?;
+        on_head(StreamHead {
+            names: rows.names().to_vec(),
+            rate_hz: rows.rate_hz(),
+            frames: rows.frame_rows(),
+        });
+        // After an implausible coordinate nothing more is handed over (the read's error).
+        let mut plausible_so_far = true;
+        let f = rows
+            .read(every, |samples| {
+                plausible_so_far &= !samples
+                    .iter()
+                    .flatten()
+                    .flatten()
+                    .any(|v| v.abs() > MAX_COORDINATE_MM);
+                if plausible_so_far {
+                    on_rows(samples);
+                }
+            })
+            .map_err(FormatError::Parse)?;
+        plausible(tsv_marker_file(f))
+    };
+    read().map_err(|e| e.with_path(path))
 }
 
 /// Writes a sequence (format from the extension) whole or not at all.

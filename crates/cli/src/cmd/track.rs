@@ -5,10 +5,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail};
 use handpose::io::Format;
+use handpose::io::MarkerFile;
 use handpose::io::atomic::StagedDir;
 use handpose::kinematics::{Hand, HandModel, MarkerSet};
 use handpose::markers::{LengthUnit, MarkerSequence};
-use handpose::pipeline::{self, PipelineError, RenderedRows, Report, TrackOptions, Tracked};
+use handpose::pipeline::{
+    self, FrameStream, PipelineError, RenderedRows, Report, TrackOptions, Tracked,
+};
 use handpose::tracking::{Assignment, IkMode, TrackerParams, TrackingError};
 use indicatif::ProgressBar;
 use rayon::prelude::*;
@@ -16,7 +19,10 @@ use rayon::prelude::*;
 use crate::ui::{Ui, usage};
 use crate::{AssignmentArg, TrackArgs};
 
-use super::{at, load_file, not_an_input, not_stdout};
+mod streamed;
+use streamed::track_streamed;
+
+use super::{at, not_an_input, not_stdout};
 
 /// Marker files named by the arguments: files as given, directories expanded to their
 /// marker files (sorted). The flag says whether this is a batch (one subdirectory each).
@@ -124,12 +130,18 @@ type Run = (
     Option<String>,
 );
 
-/// Tracks `seq` with `hand`, advancing `bar`: the handedness check (which tracks the first
+/// The frames a run tracks: a file read whole, or one still being read.
+enum Frames<'a> {
+    Whole(&'a MarkerSequence),
+    Stream(FrameStream<'static>),
+}
+
+/// Tracks `frames` with `hand`, advancing `bar`: the handedness check (which tracks the first
 /// frames twice more) beside the run, not before it (as a rayon task: in a batch this runs
-/// on a rayon worker, which must not block), and the text files' rows rendered as the
-/// frames are tracked, by a thread of their own.
+/// on a rayon worker, which must not block; a stream is tracked in a single run only), and
+/// the text files' rows rendered as the frames are tracked, by a thread of their own.
 fn run_tracker(
-    seq: &MarkerSequence,
+    frames: Frames,
     hand: &Hand,
     set: &MarkerSet,
     setup: &TrackSetup,
@@ -139,22 +151,43 @@ fn run_tracker(
     let mut chirality = None;
     let mut last = 0usize;
     let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
-    let frames = seq.frame_count();
-    let rate = seq.rate_hz();
-    let (tracked, rows) = pipeline::render_while(hand, &names, rate, frames, stage, |rows| {
+    let (count, rate) = match &frames {
+        Frames::Whole(seq) => (seq.frame_count(), seq.rate_hz()),
+        Frames::Stream(s) => (s.frames(), s.skeleton().rate_hz()),
+    };
+    let config = &setup.options.config;
+    let (tracked, rows) = pipeline::render_while(hand, &names, rate, count, stage, |rows| {
         rayon::in_place_scope(|s| {
-            s.spawn(|_| {
-                chirality =
-                    pipeline::chirality_warning_compiled(seq, hand, set, &setup.options.config);
-            });
-            let tracked =
-                pipeline::track_compiled(seq, hand, set, &setup.options, &mut |k, done| {
-                    if k - last >= 50 || k == frames {
-                        bar.set_position(k as u64);
-                        last = k;
-                    }
-                    rows.offer(done);
-                });
+            let slot = &mut chirality;
+            let mut on_frames = |k: usize, done: &[_]| {
+                if k - last >= 50 || k == count {
+                    bar.set_position(k as u64);
+                    last = k;
+                }
+                rows.offer(done);
+            };
+            let tracked = match frames {
+                Frames::Whole(seq) => {
+                    s.spawn(move |_| {
+                        *slot = pipeline::chirality_warning_compiled(seq, hand, set, config);
+                    });
+                    pipeline::track_compiled(seq, hand, set, &setup.options, &mut on_frames)
+                }
+                Frames::Stream(mut stream) => {
+                    // The check on the first frames once they are read (the task ends when
+                    // the stream does before them).
+                    let (tx, rx) = std::sync::mpsc::channel();
+                    stream.on_first(pipeline::CHIRALITY_FRAMES, move |head| {
+                        let _ = tx.send(head);
+                    });
+                    s.spawn(move |_| {
+                        if let Ok(head) = rx.recv() {
+                            *slot = pipeline::chirality_warning_compiled(&head, hand, set, config);
+                        }
+                    });
+                    pipeline::track_stream(stream, hand, set, &setup.options, &mut on_frames)
+                }
+            };
             if let Ok(t) = &tracked {
                 rows.finish(&t.estimates);
             }
@@ -165,45 +198,137 @@ fn run_tracker(
 }
 
 /// Tracks one input into `dir`: reads it, chooses the marker set, tracks, reports and writes
-/// the run's files (and `--markers-out`, and the view with `--view`).
-fn track_one(input: &Path, dir: &Path, setup: &TrackSetup, ui: &Ui) -> Result<Report> {
+/// the run's files (and `--markers-out`, and the view with `--view`). `stream`: the frames
+/// tracked while the rest of the file is read (a single input; not `--offline`).
+fn track_one(
+    input: &Path,
+    dir: &Path,
+    setup: &TrackSetup,
+    ui: &Ui,
+    stream: bool,
+) -> Result<Report> {
     check_outputs(input, dir, setup)?;
     let t0 = Instant::now();
+    if stream && !setup.options.offline {
+        return track_streamed(input, dir, setup, ui, t0);
+    }
     // The model compiled (its digit tables fitted, ≈ 20 ms) while the file is read.
     // (read_s: the reading's own time, without waiting for the model.)
     let (file, hand) = rayon::join(
         || {
-            load_file(input, setup.units).map(|file| {
-                let seq = pipeline::strip_prefixes(&file.sequence);
-                (file, seq, t0.elapsed().as_secs_f64())
-            })
+            pipeline::load_marker_file(input, setup.units)
+                .map(|file| (file, t0.elapsed().as_secs_f64()))
         },
-        || Hand::new(setup.model.clone()),
+        || compile(input, setup),
     );
-    let (file, seq, read_s) = file?;
+    let (file, read_s) = file.map_err(|e| at(input, e))?;
+    track_read(input, dir, setup, ui, file, read_s, hand)
+}
+
+/// The model of `setup` compiled for kinematics (the error as `input`'s).
+fn compile(input: &Path, setup: &TrackSetup) -> Result<Hand> {
+    Hand::new(setup.model.clone())
+        .map_err(|e| at(input, PipelineError::from(TrackingError::from(e))))
+}
+
+/// The file name of `input` (the progress bar's message).
+fn file_name(input: &Path) -> String {
+    input
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// [`track_one`] of the file `file` read already (in `read_s` s), with `hand` its model
+/// compiled.
+fn track_read(
+    input: &Path,
+    dir: &Path,
+    setup: &TrackSetup,
+    ui: &Ui,
+    file: MarkerFile,
+    read_s: f64,
+    hand: Result<Hand>,
+) -> Result<Report> {
+    for w in &file.warnings {
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+    }
+    let seq = pipeline::strip_prefixes(&file.sequence);
     let chosen = pipeline::choose_track_markerset(
         setup.markerset.as_deref(),
         setup.model_set.as_ref(),
         seq.names(),
     )
     .map_err(|e| at(input, e))?;
-    let set = chosen.set;
-    let name = input
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
     let bar = ui.bar(seq.frame_count() as u64, "tracking");
-    bar.set_message(name.clone());
-    let mut warnings: Vec<String> = chosen.warning.into_iter().collect();
+    bar.set_message(file_name(input));
+    let warnings: Vec<String> = chosen.warning.iter().cloned().collect();
     for w in &warnings {
         crate::ui::warn(&format!("{}: {w}", input.display()));
     }
-    let hand = hand.map_err(|e| at(input, PipelineError::from(TrackingError::from(e))))?;
+    let hand = hand?;
     // The output's staging directory made before the run, so that the text files are
     // written into it while the frames are tracked (removed again if the run fails).
     let staged = StagedDir::begin(dir).map_err(|e| at(dir, PipelineError::from(e)))?;
-    let (tracked, rows, chirality) = run_tracker(&seq, &hand, &set, setup, &bar, staged.path());
+    let (tracked, rows, chirality) = run_tracker(
+        Frames::Whole(&seq),
+        &hand,
+        &chosen.set,
+        setup,
+        &bar,
+        staged.path(),
+    );
     bar.finish_and_clear();
+    let run = Ran {
+        seq,
+        read_s,
+        warnings: Vec::new(),
+        chosen,
+        staged,
+        tracked,
+        rows,
+        chirality,
+    };
+    finish_run(input, dir, setup, ui, &file, run)
+}
+
+/// A run tracked, its files not yet written.
+struct Ran {
+    /// The input's sequence under the names tracked.
+    seq: MarkerSequence,
+    read_s: f64,
+    /// The marker set's warnings not printed yet (printed first, then the handedness one).
+    warnings: Vec<String>,
+    chosen: pipeline::ChosenSet,
+    staged: StagedDir,
+    tracked: Result<Tracked, PipelineError>,
+    rows: Option<RenderedRows>,
+    chirality: Option<String>,
+}
+
+/// The rest of [`track_one`] after the run: the warnings, the report and the files.
+fn finish_run(
+    input: &Path,
+    dir: &Path,
+    setup: &TrackSetup,
+    ui: &Ui,
+    file: &MarkerFile,
+    run: Ran,
+) -> Result<Report> {
+    let Ran {
+        seq,
+        read_s,
+        warnings: unsaid,
+        chosen,
+        staged,
+        tracked,
+        rows,
+        chirality,
+    } = run;
+    for w in &unsaid {
+        crate::ui::warn(&format!("{}: {w}", input.display()));
+    }
+    let mut warnings: Vec<String> = chosen.warning.iter().cloned().collect();
     if let Some(w) = chirality {
         crate::ui::warn(&format!("{}: {w}", input.display()));
         warnings.push(w);
@@ -359,7 +484,7 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
         }
     }
     if !batch {
-        let report = track_one(&inputs[0], &a.output, &setup, ui)?;
+        let report = track_one(&inputs[0], &a.output, &setup, ui, true)?;
         ui.say(&summary(&report, &a.output));
         return Ok(());
     }
@@ -369,7 +494,7 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
         .zip(names.par_iter())
         .map(|(input, name)| {
             let dir = a.output.join(name);
-            let r = track_one(input, &dir, &setup, ui);
+            let r = track_one(input, &dir, &setup, ui, false);
             (dir, r)
         })
         .collect();

@@ -73,8 +73,9 @@ fn report_events<'a>(
     out
 }
 
-/// Frames [`chirality_warning`] tracks.
-const CHIRALITY_FRAMES: usize = 200;
+/// Frames [`chirality_warning`] tracks (the first ones: a sequence of these frames gives
+/// the warning of the whole).
+pub const CHIRALITY_FRAMES: usize = 200;
 
 /// A warning when the markers fit the other hand much better: the first frames of `seq`
 /// (up to 200) are tracked, labeled, with `model` and with its mirror image, and the

@@ -3,7 +3,7 @@
 use std::time::{Duration, Instant};
 
 use handpose_kinematics::{Hand, HandModel, MarkerSet};
-use handpose_markers::{MarkerSequence, SequenceError};
+use handpose_markers::{MarkerSequence, Sample, SequenceError};
 use handpose_tracking::{
     IkMode, MarkerStatus, PoseEstimate, Tracker, TrackerParams, TrackingError,
 };
@@ -11,6 +11,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::PipelineError;
+use super::stream::FrameStream;
 
 /// Options of [`track`].
 #[derive(Debug, Clone, Default)]
@@ -152,15 +153,84 @@ pub fn track_compiled(
     if seq.frame_count() == 0 {
         return Err(PipelineError::Empty);
     }
-    let columns = handpose_tracking::marker_columns(set, seq)?;
+    let mut frames = SequenceFrames { seq, next: 0 };
+    track_source(
+        &mut frames,
+        seq,
+        seq.frame_count(),
+        hand,
+        set,
+        opts,
+        on_frames,
+    )
+}
+
+/// [`track_compiled`] of the frames of `stream`, a marker file's as it is read (the
+/// sequence of its [`FrameStream::skeleton`]'s names and rate): the same run, started
+/// before the file is read whole (the stream is dropped at its end). The run ends early when the stream does (a reading that
+/// failed: its error is the reader's to give). With [`TrackOptions::offline`] (which needs
+/// every frame first) the stream is read to its end first.
+pub fn track_stream(
+    mut stream: FrameStream<'_>,
+    hand: &Hand,
+    set: &MarkerSet,
+    opts: &TrackOptions,
+    on_frames: &mut dyn FnMut(usize, &[PoseEstimate]),
+) -> Result<Tracked, PipelineError> {
+    let skeleton = stream.skeleton().clone();
+    if opts.offline {
+        let seq = stream.collect()?;
+        return track_compiled(&seq, hand, set, opts, on_frames);
+    }
+    let n = stream.frames();
+    if n == 0 {
+        return Err(PipelineError::Empty);
+    }
+    track_source(&mut stream, &skeleton, n, hand, set, opts, on_frames)
+}
+
+/// The frames a run tracks, in order.
+pub(super) trait Frames {
+    /// The next frame's samples (one per column), `None` after the last.
+    fn next_frame(&mut self) -> Option<&[Sample]>;
+}
+
+/// The frames of a sequence.
+struct SequenceFrames<'a> {
+    seq: &'a MarkerSequence,
+    next: usize,
+}
+
+impl Frames for SequenceFrames<'_> {
+    fn next_frame(&mut self) -> Option<&[Sample]> {
+        let k = self.next;
+        self.next += 1;
+        (k < self.seq.frame_count()).then(|| self.seq.frame(k))
+    }
+}
+
+/// The run of [`track_compiled`] over `frames`, `n` frames (fewer when `frames` ends
+/// first) of the columns and rate of `names` (a sequence with those, frames or not).
+fn track_source(
+    frames: &mut dyn Frames,
+    names: &MarkerSequence,
+    n: usize,
+    hand: &Hand,
+    set: &MarkerSet,
+    opts: &TrackOptions,
+    on_frames: &mut dyn FnMut(usize, &[PoseEstimate]),
+) -> Result<Tracked, PipelineError> {
+    let columns = handpose_tracking::marker_columns(set, names)?;
     let start = Instant::now();
     let tracker = Tracker::with_hand(hand.clone(), set.clone(), opts.config.clone())?;
     let shuffle = opts.unlabeled.then_some(opts.config.seed);
-    let (estimates, sources) = track_frames(tracker, seq, &columns, shuffle, on_frames)?;
+    let rate = names.rate_hz();
+    let (estimates, sources) =
+        track_frames(tracker, frames, n, rate, &columns, shuffle, on_frames)?;
     Ok(Tracked {
         hand: hand.clone(),
         markerset: set.clone(),
-        rate_hz: seq.rate_hz(),
+        rate_hz: rate,
         estimates,
         columns,
         sources,
@@ -181,25 +251,39 @@ pub(super) fn track_labeled_compiled(
 ) -> Result<Vec<PoseEstimate>, TrackingError> {
     let columns = handpose_tracking::marker_columns(set, seq)?;
     let tracker = Tracker::with_hand(hand.clone(), set.clone(), config.clone())?;
-    Ok(track_frames(tracker, seq, &columns, None, &mut |_, _| {})?.0)
+    let n = seq.frame_count();
+    let mut frames = SequenceFrames { seq, next: 0 };
+    let rate = seq.rate_hz();
+    Ok(track_frames(
+        tracker,
+        &mut frames,
+        n,
+        rate,
+        &columns,
+        None,
+        &mut |_, _| {},
+    )?
+    .0)
 }
 
 /// What [`track_frames`] returns: the estimates and, unlabeled, per frame the source
 /// column of each point.
-type Frames = (Vec<PoseEstimate>, Option<Vec<Vec<usize>>>);
+type Run = (Vec<PoseEstimate>, Option<Vec<Vec<usize>>>);
 
-/// Every frame of `seq` through `tracker`, calling `on_frames` with the number of frames
+/// Every frame of `frames` (`n` of them, or fewer when it ends first; at `rate` Hz)
+/// through `tracker`, calling `on_frames` with the number of frames
 /// done and the estimates so far after each. Labeled (each marker's sample from its column) or, with `shuffle` (the
 /// tracker's seed), frame 0 labeled and every later frame its points shuffled (seeded
 /// from the seed), with per frame the source column of each point given.
 fn track_frames(
     mut tracker: Tracker,
-    seq: &MarkerSequence,
+    frames: &mut dyn Frames,
+    n: usize,
+    rate: f64,
     columns: &[Option<usize>],
     shuffle: Option<u64>,
     on_frames: &mut dyn FnMut(usize, &[PoseEstimate]),
-) -> Result<Frames, TrackingError> {
-    let n = seq.frame_count();
+) -> Result<Run, TrackingError> {
     let mut estimates = Vec::with_capacity(n.min(1 << 20));
     let mut sources = shuffle.map(|_| Vec::with_capacity(n));
     let mut labeled = vec![None; columns.len()];
@@ -207,8 +291,11 @@ fn track_frames(
     let mut points: Vec<[f64; 3]> = Vec::new();
     let mut src: Vec<usize> = Vec::new();
     for k in 0..n {
-        let frame = seq.frame(k);
-        let t = seq.time_s(k);
+        let Some(frame) = frames.next_frame() else {
+            break;
+        };
+        // (MarkerSequence::time_s.)
+        let t = k as f64 / rate;
         let est = match sources.as_mut() {
             Some(sources) if k > 0 => {
                 shuffled_points(frame, &mut rng, &mut points, &mut src);

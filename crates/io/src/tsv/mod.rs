@@ -52,11 +52,13 @@ use crate::error::ParseError;
 use crate::text;
 
 mod read;
+mod stream;
 #[cfg(test)]
 mod tests;
 mod write;
 
 pub use read::parse_file;
+pub use stream::{TsvRows, begin};
 pub(crate) use write::check_tab_name;
 pub use write::{write, write_with_header};
 

@@ -1,7 +1,8 @@
 //! The TSV reader: header lines, the optional column header, the frame rows.
 
-use handpose_markers::{LengthUnit, MarkerSequence, Sample};
+use handpose_markers::{LengthUnit, Sample};
 
+use super::stream::finish;
 use super::{TsvFile, TsvHeader};
 use crate::error::{ParseError, ParseErrorKind, quote};
 use crate::text;
@@ -71,46 +72,27 @@ pub(super) fn parse_file_in(
         Some(rows) => rows?,
         None => read_rows_serial(lines, text, &head, &mut columns, scale)?,
     };
-    if let Some((claimed, ln)) = head.frames_claimed
-        && claimed != rows.count
-    {
-        return Err(ParseError::new(
-            ln,
-            ParseErrorKind::Inconsistent {
-                key: "NO_OF_FRAMES".into(),
-                claimed: claimed.to_string(),
-                actual: format!(
-                    "the file has {} frame rows (up to line {})",
-                    rows.count, rows.last_line
-                ),
-            },
-        ));
-    }
-    let mut sequence = MarkerSequence::from_samples(head.names, head.rate, rows.samples)
-        .map_err(|e| ParseError::new(head.names_line, ParseErrorKind::Sequence(e)))?;
-    sequence.set_first_frame_in_file(rows.first_frame);
-    Ok(TsvFile {
-        header: head.entries,
-        sequence,
-        zero_gaps: rows.zero_gaps,
-    })
+    finish(head, rows)
 }
 
 /// The header lines, checked: `MARKER_NAMES` and `FREQUENCY` present,
 /// `NO_OF_MARKERS` equal to the names listed.
-struct Head {
-    entries: TsvHeader,
-    names: Vec<String>,
-    names_line: usize,
-    rate: f64,
+pub(super) struct Head {
+    pub(super) entries: TsvHeader,
+    pub(super) names: Vec<String>,
+    pub(super) names_line: usize,
+    pub(super) rate: f64,
     /// `NO_OF_FRAMES` and its line.
-    frames_claimed: Option<(usize, usize)>,
+    pub(super) frames_claimed: Option<(usize, usize)>,
     /// The last header line (or leading blank line).
-    last_line: usize,
+    pub(super) last_line: usize,
 }
 
 /// Reads the `KEY<TAB>values` lines at the top.
-fn read_header<'a, I>(lines: &mut std::iter::Peekable<I>, text: &str) -> Result<Head, ParseError>
+pub(super) fn read_header<'a, I>(
+    lines: &mut std::iter::Peekable<I>,
+    text: &str,
+) -> Result<Head, ParseError>
 where
     I: Iterator<Item = (usize, &'a str)>,
 {
@@ -213,7 +195,7 @@ fn frequency(values: &[String], ln: usize) -> Result<f64, ParseError> {
 /// frame number and the time (from the column header, else from the first
 /// row's field count).
 #[derive(Default, Clone, Copy)]
-struct Columns {
+pub(super) struct Columns {
     lead: Option<usize>,
     frame: Option<usize>,
     time: Option<usize>,
@@ -221,7 +203,7 @@ struct Columns {
 
 /// The optional column header (`Frame  Time  a X  a Y  a Z ...`), checked
 /// against the marker names.
-fn read_column_header<'a, I>(
+pub(super) fn read_column_header<'a, I>(
     lines: &mut std::iter::Peekable<I>,
     names: &[String],
 ) -> Result<Columns, ParseError>
@@ -276,7 +258,7 @@ where
 /// Older exports' gap code (`0 0 0`) only where the data rows never say `nan`: whether
 /// one of `lines` says it. (A line without an `n` has no `nan`: most lines are skipped
 /// without splitting.)
-fn says_nan<'a>(mut lines: impl Iterator<Item = (usize, &'a str)>) -> bool {
+pub(super) fn says_nan<'a>(mut lines: impl Iterator<Item = (usize, &'a str)>) -> bool {
     lines.any(|(_, line)| {
         line.as_bytes().iter().any(|&b| b == b'n' || b == b'N')
             && line
@@ -319,7 +301,10 @@ fn read_rows_serial<'a>(
 
 /// The lines of a chunk of the data rows: its text (without the `\n` that ends it, but
 /// the last chunk's) and its first line's number.
-fn chunk_lines(chunk: &str, first_line: usize) -> impl Iterator<Item = (usize, &str)> + Clone {
+pub(super) fn chunk_lines(
+    chunk: &str,
+    first_line: usize,
+) -> impl Iterator<Item = (usize, &str)> + Clone {
     text::lines(chunk).map(move |(i, l)| (first_line + i - 1, l))
 }
 
@@ -480,17 +465,17 @@ fn read_rows_parallel(
 }
 
 /// The frame rows read so far.
-struct Rows {
-    samples: Vec<Sample>,
-    count: usize,
-    first_frame: u64,
-    zero_gaps: usize,
-    last_line: usize,
+pub(super) struct Rows {
+    pub(super) samples: Vec<Sample>,
+    pub(super) count: usize,
+    pub(super) first_frame: u64,
+    pub(super) zero_gaps: usize,
+    pub(super) last_line: usize,
 }
 
 /// Reads every frame row: field count, frame number and time checked,
 /// then the triples.
-fn read_rows<'a>(
+pub(super) fn read_rows<'a>(
     lines: impl Iterator<Item = (usize, &'a str)>,
     head: &Head,
     columns: &mut Columns,

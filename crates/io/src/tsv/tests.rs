@@ -167,8 +167,8 @@ fn with_line(text: &str, line: usize, by: &str) -> String {
         .join("\n")
 }
 
-#[test]
-fn rows_read_in_chunks_are_the_rows_read_in_one_and_so_is_the_first_error() {
+/// Files of 200 frames, good and with every kind of bad row early, in the middle and last.
+fn row_cases() -> Vec<String> {
     let good = long_file(200, true);
     let bare: String = with_line(&long_file(200, true), 5, "\r");
     let mut cases = vec![good.clone(), bare, long_file(200, false)];
@@ -198,11 +198,59 @@ fn rows_read_in_chunks_are_the_rows_read_in_one_and_so_is_the_first_error() {
     }
     // NO_OF_FRAMES wrong (the message names the last row's line).
     cases.push(good.replacen("NO_OF_FRAMES\t200", "NO_OF_FRAMES\t201", 1));
-    for (i, text) in cases.iter().enumerate() {
+    cases
+}
+
+#[test]
+fn rows_read_in_chunks_are_the_rows_read_in_one_and_so_is_the_first_error() {
+    for (i, text) in row_cases().iter().enumerate() {
         let serial = outcome(super::read::parse_file_in(text, None, |_| 1));
         for n in [2, 3, 4, 5, 8, 13, 64, 500] {
             let chunked = outcome(super::read::parse_file_in(text, None, |_| n));
             assert_eq!(chunked, serial, "case {i}, {n} chunks");
+        }
+    }
+}
+
+#[test]
+fn rows_handed_over_as_read_are_the_file_and_so_is_the_first_error() {
+    let mut cases = row_cases();
+    // Header errors: before any row is counted.
+    cases.push(String::new());
+    cases.push(long_file(3, true).replace("FREQUENCY\t100\r\n", ""));
+    cases.push(long_file(3, true).replace("a X", "c X"));
+    cases.push(long_file(0, true));
+    for (i, text) in cases.iter().enumerate() {
+        let serial = outcome(super::read::parse_file_in(text, None, |_| 1));
+        for every in [1, 7, 64, 1000] {
+            let mut handed = Vec::new();
+            let mut counted = None;
+            let streamed = super::begin(text, None).and_then(|rows| {
+                counted = Some(rows.frame_rows());
+                rows.read(every, |s| handed.extend_from_slice(s))
+            });
+            let line = streamed.as_ref().err().map(|e| (e.line, e.kind.clone()));
+            let streamed = outcome(streamed);
+            assert_eq!(streamed, serial, "case {i}, every {every} lines");
+            match (&streamed, line) {
+                (Ok((seq, _)), _) => {
+                    assert_eq!(handed, seq.samples(), "case {i}, every {every}");
+                    assert_eq!(counted, Some(seq.frame_count()), "case {i}");
+                }
+                // NO_OF_FRAMES is checked after the last row.
+                (Err(_), Some((_, ParseErrorKind::Inconsistent { .. }))) => {
+                    assert_eq!(handed.len(), 2 * 200, "case {i}");
+                }
+                // Only rows before the bad line (the first row is line 6).
+                (Err(_), Some((line, _))) => {
+                    assert!(handed.len() % 2 == 0, "case {i}");
+                    assert!(
+                        handed.len() / 2 <= line.saturating_sub(6),
+                        "case {i}, every {every}"
+                    );
+                }
+                (Err(_), None) => unreachable!(),
+            }
         }
     }
 }
