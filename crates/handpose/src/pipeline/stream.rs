@@ -137,3 +137,108 @@ impl Frames for FrameStream<'_> {
         Some(&self.chunk[at..at + w])
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::{Path, PathBuf};
+
+    use handpose_kinematics::{Hand, HandModel};
+
+    use super::*;
+    use crate::pipeline::{self, TrackOptions};
+
+    fn excerpt() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
+    }
+
+    /// What [`streamed`] gives: the run (none without the reader's head), the first 200
+    /// frames' sequence (when they were read) and the reading.
+    type Streamed = (
+        Option<Result<pipeline::Tracked, PipelineError>>,
+        Option<MarkerSequence>,
+        Result<handpose_io::MarkerFile, PipelineError>,
+    );
+
+    /// The frames of `path` tracked as its reader hands them over.
+    fn streamed(path: &Path, hand: &Hand, opts: &TrackOptions) -> Streamed {
+        std::thread::scope(|s| {
+            let (head_tx, head_rx) = mpsc::sync_channel(1);
+            let (tx, rx) = mpsc::channel();
+            let reader = s.spawn(move || {
+                pipeline::load_marker_file_streamed(
+                    path,
+                    None,
+                    |h| head_tx.send(h).unwrap(),
+                    |rows| {
+                        let _ = tx.send(rows.to_vec());
+                    },
+                )
+            });
+            let run = head_rx.recv().ok().map(|head| {
+                let skeleton = pipeline::strip_prefixes(
+                    &MarkerSequence::new(head.names, head.rate_hz).unwrap(),
+                );
+                let set = pipeline::resolve_markerset(None, skeleton.names()).unwrap();
+                let mut stream = FrameStream::new(rx, skeleton, head.frames);
+                let (first_tx, first_rx) = mpsc::channel();
+                stream.on_first(pipeline::CHIRALITY_FRAMES, move |seq| {
+                    first_tx.send(seq).unwrap()
+                });
+                let run = pipeline::track_stream(stream, hand, &set, opts, &mut |_, _| {});
+                (run, first_rx.try_recv().ok())
+            });
+            let file = reader.join().unwrap();
+            let (run, first) = run.unzip();
+            (run, first.flatten(), file)
+        })
+    }
+
+    #[test]
+    fn a_file_tracked_as_it_is_read_is_the_file_tracked_after_reading() {
+        let path = excerpt();
+        let file = pipeline::load_marker_file(&path, None).unwrap();
+        let seq = pipeline::strip_prefixes(&file.sequence);
+        let set = pipeline::resolve_markerset(None, seq.names()).unwrap();
+        let hand = Hand::new(HandModel::average_right()).unwrap();
+        for unlabeled in [false, true] {
+            let opts = TrackOptions {
+                unlabeled,
+                ..TrackOptions::default()
+            };
+            let whole = pipeline::track_compiled(&seq, &hand, &set, &opts, &mut |_, _| {}).unwrap();
+            let (run, first, read) = streamed(&path, &hand, &opts);
+            let run = run.unwrap().unwrap();
+            assert_eq!(run.estimates, whole.estimates, "unlabeled {unlabeled}");
+            assert_eq!(run.sources, whole.sources);
+            assert_eq!(run.columns, whole.columns);
+            assert_eq!(read.unwrap().sequence, file.sequence);
+            let head = seq.slice(0..pipeline::CHIRALITY_FRAMES).unwrap();
+            assert_eq!(first.unwrap().samples(), head.samples());
+        }
+    }
+
+    #[test]
+    fn a_file_that_fails_to_read_ends_the_stream_before_the_bad_row() {
+        let text = std::fs::read_to_string(excerpt()).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let hand = Hand::new(HandModel::average_right()).unwrap();
+        let lines = text.split('\n').count();
+        for bad in [14, 400, lines - 1] {
+            let cut: Vec<&str> = text
+                .split('\n')
+                .enumerate()
+                .map(|(i, l)| if i + 1 == bad { "1\t2" } else { l })
+                .collect();
+            let path = dir.path().join(format!("bad{bad}.tsv"));
+            std::fs::write(&path, cut.join("\n")).unwrap();
+            let (run, first, read) = streamed(&path, &hand, &TrackOptions::default());
+            let e = read.unwrap_err().to_string();
+            assert!(e.contains(&format!("line {bad}:")), "{e}");
+            // The rows before the bad one at most were tracked.
+            let tracked = run.unwrap().unwrap().estimates.len();
+            assert!(tracked < bad, "line {bad}: {tracked} frames tracked");
+            assert_eq!(first.is_some(), tracked >= pipeline::CHIRALITY_FRAMES);
+        }
+    }
+}
