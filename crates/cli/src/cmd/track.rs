@@ -335,10 +335,9 @@ fn finish_run(
     }
     let mut tracked = tracked.map_err(|e| at(input, e))?;
     tracked.up_axis = Format::from_path(input).and_then(pipeline::up_axis_of);
-    // The filled markers under the file's own labels, with its own header.
-    let filled = pipeline::filled_sequence(&tracked, &seq)
-        .and_then(|f| Ok(f.with_names(file.sequence.names().to_vec())?))
-        .map_err(|e| at(input, e))?;
+    // The filled markers under the file's own labels, with its own header (the file's
+    // sequence is the run's under those names: the same columns).
+    let filled = pipeline::filled_sequence(&tracked, &file.sequence).map_err(|e| at(input, e))?;
     let input_name = input.display().to_string();
     let outputs = pipeline::TrackOutputs {
         filled: &filled,

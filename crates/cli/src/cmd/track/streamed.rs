@@ -42,6 +42,11 @@ pub(super) fn track_streamed(
                     let _ = rows_tx.send(rows.to_vec());
                 },
             );
+            // The sequence under the names tracked, made here while the run tracks.
+            let file = file.map(|f| {
+                let seq = pipeline::strip_prefixes(&f.sequence);
+                (f, seq)
+            });
             (file, t0.elapsed().as_secs_f64())
         });
         let started = start(dir, setup, head_rx.recv().ok(), compile(input, setup));
@@ -49,7 +54,7 @@ pub(super) fn track_streamed(
             Start::Stream(started) => *started,
             Start::Whole(hand) => {
                 drop(rows_rx);
-                let (file, read_s) = read_whole(input, reader)?;
+                let (file, _, read_s) = read_whole(input, reader)?;
                 return track_read(input, dir, setup, ui, file, read_s, *hand);
             }
         };
@@ -67,8 +72,7 @@ pub(super) fn track_streamed(
             staged.path(),
         );
         bar.finish_and_clear();
-        let (file, read_s) = read_whole(input, reader)?;
-        let seq = pipeline::strip_prefixes(&file.sequence);
+        let (file, seq, read_s) = read_whole(input, reader)?;
         if seq.names() != names.as_slice() || seq.frame_count() != head.frames {
             // (Not expected: the head said otherwise than the file.) Tracked again, whole.
             drop(rows);
@@ -93,14 +97,19 @@ pub(super) fn track_streamed(
 }
 
 /// The reader of [`track_streamed`]: the file (or its error) and the reading's time, s.
-type Reader<'s> = std::thread::ScopedJoinHandle<'s, (Result<MarkerFile, PipelineError>, f64)>;
+type Reader<'s> = std::thread::ScopedJoinHandle<'s, (Result<Read, PipelineError>, f64)>;
 
-/// The file `reader` read, and its time; the reading's error as `input`'s.
-fn read_whole(input: &Path, reader: Reader<'_>) -> Result<(MarkerFile, f64)> {
+/// The file read and its sequence with the names tracked ([`pipeline::strip_prefixes`]).
+type Read = (MarkerFile, MarkerSequence);
+
+/// The file `reader` read, its sequence and the reading's time; the reading's error as
+/// `input`'s.
+fn read_whole(input: &Path, reader: Reader<'_>) -> Result<(MarkerFile, MarkerSequence, f64)> {
     let (file, read_s) = reader
         .join()
         .map_err(|_| anyhow!("{}: the reader failed", input.display()))?;
-    Ok((file.map_err(|e| at(input, e))?, read_s))
+    let (file, seq) = file.map_err(|e| at(input, e))?;
+    Ok((file, seq, read_s))
 }
 
 /// How [`track_streamed`] goes on ([`start`]).
