@@ -217,8 +217,17 @@ pub fn fill_gaps(
         if !crowded.contains(&true) {
             break;
         }
-        let next = Filler::with_support(samples, &support, rate_hz, palm, fingers, params.clone())
-            .with_digits(digit_of);
+        // The palm markers unchanged (no gap of theirs filled): the first pass's hand frames.
+        let same_palm = gaps
+            .iter()
+            .zip(&fills)
+            .all(|(g, f)| f.is_none() || !palm.contains(&g.marker));
+        let next = if same_palm {
+            Filler::with_support_like(&first, &support, params.clone())
+        } else {
+            Filler::with_support(samples, &support, rate_hz, palm, fingers, params.clone())
+        }
+        .with_digits(digit_of);
         let refilled: Vec<Option<Prediction>> = gaps
             .iter()
             .zip(&fills)

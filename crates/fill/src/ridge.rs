@@ -21,7 +21,8 @@ pub struct RidgeFit {
     inputs: Vec<usize>,
     mean_x: DVector<f64>,
     mean_y: DVector<f64>,
-    beta: DMatrix<f64>,
+    /// βᵀ (outputs × inputs), kept transposed for the predictions.
+    beta_t: DMatrix<f64>,
 }
 
 impl Gram {
@@ -121,30 +122,43 @@ impl Gram {
             return None;
         }
         let n = self.weight;
-        let mean = |c: usize| self.sum[c] / n;
         let p = inputs.len();
-        let mut sxx = DMatrix::<f64>::zeros(p, p);
-        for (a, &i) in inputs.iter().enumerate() {
-            for (b, &j) in inputs.iter().enumerate() {
-                sxx[(a, b)] = self.outer(i, j) - n * mean(i) * mean(j);
+        let dim = self.dim;
+        // Each column's mean once (the same quotient as `sum / n` at every use).
+        let mean = |c: usize| self.sum[c] / n;
+        let mi: Vec<f64> = inputs.iter().map(|&i| mean(i)).collect();
+        // Column-major, element (a, b) the centred sum of columns `inputs[a]` and
+        // `inputs[b]` (or `outputs[b]`): `outer − n · mean_a · mean_b`.
+        let column = |j: usize, mj: f64, out: &mut Vec<f64>| {
+            for (&i, &ma) in inputs.iter().zip(&mi) {
+                let o = if i <= j {
+                    self.outer[i * dim + j]
+                } else {
+                    self.outer[j * dim + i]
+                };
+                out.push(o - n * ma * mj);
             }
-            sxx[(a, a)] += lambda_per_row * n;
+        };
+        let mut xx = Vec::with_capacity(p * p);
+        for (b, &j) in inputs.iter().enumerate() {
+            column(j, mi[b], &mut xx);
+            xx[b * p + b] += lambda_per_row * n;
         }
-        let mut sxy = DMatrix::<f64>::zeros(p, outputs.len());
-        for (a, &i) in inputs.iter().enumerate() {
-            for (b, &j) in outputs.iter().enumerate() {
-                sxy[(a, b)] = self.outer(i, j) - n * mean(i) * mean(j);
-            }
+        let sxx = DMatrix::from_vec(p, p, xx);
+        let mut xy = Vec::with_capacity(p * outputs.len());
+        for &j in outputs {
+            column(j, mean(j), &mut xy);
         }
+        let sxy = DMatrix::from_vec(p, outputs.len(), xy);
         let beta = sxx.cholesky()?.solve(&sxy);
         if beta.iter().any(|v| !v.is_finite()) {
             return None;
         }
         Some(RidgeFit {
             inputs: inputs.to_vec(),
-            mean_x: DVector::from_iterator(p, inputs.iter().map(|&i| mean(i))),
+            mean_x: DVector::from_vec(mi),
             mean_y: DVector::from_iterator(outputs.len(), outputs.iter().map(|&j| mean(j))),
-            beta,
+            beta_t: beta.transpose(),
         })
     }
 }
@@ -152,17 +166,28 @@ impl Gram {
 impl RidgeFit {
     /// The prediction for a full row `x` (only the fit's input columns are read).
     pub fn predict(&self, x: &[f64]) -> Vec<f64> {
-        let dx = DVector::from_iterator(
-            self.inputs.len(),
-            self.inputs
-                .iter()
-                .zip(self.mean_x.iter())
-                .map(|(&i, m)| x[i] - m),
-        );
-        (&self.mean_y + self.beta.transpose() * dx)
-            .iter()
-            .copied()
-            .collect()
+        let mut y = vec![0.0; self.mean_y.len()];
+        self.predict_into(|i| x[i], &mut y);
+        y
+    }
+
+    /// The prediction into `y` (one per output), column `i` of the row read as `x(i)`
+    /// (only the fit's input columns are read): `mean_y + βᵀ (x − mean_x)`, summed over
+    /// the inputs in order.
+    pub fn predict_into(&self, x: impl Fn(usize) -> f64, y: &mut [f64]) {
+        y.fill(0.0);
+        let (mean_x, mean_y) = (self.mean_x.as_slice(), self.mean_y.as_slice());
+        debug_assert_eq!(y.len(), mean_y.len());
+        let beta = self.beta_t.as_slice().chunks_exact(mean_y.len().max(1));
+        for ((&i, m), b) in self.inputs.iter().zip(mean_x).zip(beta) {
+            let dx = x(i) - m;
+            for (y, b) in y.iter_mut().zip(b) {
+                *y += b * dx;
+            }
+        }
+        for (y, m) in y.iter_mut().zip(mean_y) {
+            *y += m;
+        }
     }
 }
 

@@ -82,7 +82,22 @@ impl<'a> HandRows<'a> {
         palm: &[usize],
         fingers: &[usize],
     ) -> Self {
-        let frames = HandFrames::from_palm(support, palm);
+        Self::with_support_in(
+            samples,
+            support,
+            HandFrames::from_palm(support, palm),
+            fingers,
+        )
+    }
+
+    /// [`HandRows::with_support`] in the given back-of-hand `frames` (those of `support`'s
+    /// palm markers, e.g. another [`HandRows`]'s when the palm markers are the same).
+    pub fn with_support_in(
+        samples: &'a [Vec<Option<DVec3>>],
+        support: &[Vec<Option<DVec3>>],
+        frames: HandFrames,
+        fingers: &[usize],
+    ) -> Self {
         let fingers: Vec<usize> = fingers.iter().copied().take(MAX_FINGERS).collect();
         let nf = fingers.len();
         let mut rows: Vec<Row> = support
@@ -495,10 +510,10 @@ impl<'a> HandRows<'a> {
 
     /// The prediction of `d`'s target (its coordinates) in `frame` (its inputs must be seen).
     pub fn predict(&self, d: &Design, fit: &RidgeFit, frame: usize) -> DVec3 {
-        let mut x = Vec::with_capacity(d.cols.len());
-        self.row_into(d, frame, &mut x);
-        let y = fit.predict(&x);
-        DVec3::new(y[0], y[1], y[2])
+        let x = &self.rows[frame].x;
+        let mut y = [0.0; 3];
+        fit.predict_into(|i| x[d.cols[i]], &mut y);
+        DVec3::from_array(y)
     }
 
     /// The unweighted ridge fit of `d` on the frames `train`.

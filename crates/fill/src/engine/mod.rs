@@ -75,8 +75,36 @@ impl<'a> Filler<'a> {
         fingers: &[usize],
         params: FillParams,
     ) -> Filler<'a> {
+        Self::with_rows(
+            HandRows::with_support(samples, support, palm, fingers),
+            rate_hz,
+            params,
+        )
+    }
+
+    /// [`Filler::with_support`] in the back-of-hand frames of `like` (a filler of the same
+    /// samples whose support has the same palm markers; the frames are not made again).
+    pub fn with_support_like(
+        like: &Filler<'a>,
+        support: &[Vec<Option<DVec3>>],
+        params: FillParams,
+    ) -> Filler<'a> {
+        let rows = &like.rows;
+        Self::with_rows(
+            HandRows::with_support_in(
+                rows.samples(),
+                support,
+                rows.hand_frames().clone(),
+                rows.fingers(),
+            ),
+            like.rate_hz,
+            params,
+        )
+    }
+
+    fn with_rows(rows: HandRows<'a>, rate_hz: f64, params: FillParams) -> Filler<'a> {
         Filler {
-            rows: HandRows::with_support(samples, support, palm, fingers),
+            rows,
             rate_hz,
             params,
             grams: RefCell::new(HashMap::new()),

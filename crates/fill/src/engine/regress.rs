@@ -107,9 +107,14 @@ impl Filler<'_> {
         self.rows.len().div_ceil(self.params.max_rows.max(1)).max(1)
     }
 
-    fn whole_file(&self, key: (usize, u128, bool)) -> Option<(Design, Gram)> {
-        self.grams
-            .borrow_mut()
+    /// The whole-file Gram of `key` (cached) less the rows `frames`, with its design.
+    fn whole_file_without(
+        &self,
+        key: (usize, u128, bool),
+        frames: impl IntoIterator<Item = usize>,
+    ) -> Option<(Design, Gram)> {
+        let mut cache = self.grams.borrow_mut();
+        let (d, g) = cache
             .entry(key)
             .or_insert_with(|| {
                 let d = self.design(key.0, key.1, key.2)?;
@@ -122,7 +127,8 @@ impl Filler<'_> {
                         .gram_from_full(&d, full, self.whole_file_frames().map(|(k, _)| k));
                 Some((d, g))
             })
-            .clone()
+            .as_ref()?;
+        Some((d.clone(), self.rows.without(d, g, frames)))
     }
 
     /// The fit of `target` on the digits of `mask`, trained on the whole file or (`local`)
@@ -159,9 +165,8 @@ impl Filler<'_> {
             let reach = (3.0 * sigma).ceil() as usize;
             let span =
                 around.start.saturating_sub(reach)..(around.end + reach).min(self.rows.len());
-            let (d, g) = self
-                .local
-                .borrow_mut()
+            let mut cache = self.local.borrow_mut();
+            let (d, g) = cache
                 .entry((target, mask, fit.digit, fit.wide, around.start, around.end))
                 .or_insert_with(|| {
                     let d = self.design(target, mask, fit.digit)?;
@@ -183,20 +188,18 @@ impl Filler<'_> {
                     };
                     Some((d, g))
                 })
-                .clone()?;
+                .as_ref()?;
             let own = hidden
                 .clone()
                 .filter(|k| span.contains(k) && !around.contains(k))
                 .map(|k| (k, Self::local_weight(k, around, sigma)));
-            let g = self.rows.without_weighted(&d, &g, own);
-            (d, g)
+            (d.clone(), self.rows.without_weighted(d, g, own))
         } else {
-            let (d, g) = self.whole_file((target, mask, fit.digit))?;
             let stride = self.stride();
-            let g = self
-                .rows
-                .without(&d, &g, hidden.clone().filter(|k| k % stride == 0));
-            (d, g)
+            self.whole_file_without(
+                (target, mask, fit.digit),
+                hidden.clone().filter(|k| k % stride == 0),
+            )?
         };
         let fit = self
             .rows
