@@ -150,7 +150,7 @@ fn deterministic_per_seed() {
 
 /// handpose's two-sided fill on the excerpt beside the best two-sided baseline (ridge +
 /// PCHIP) on the same gaps, seeds 0..4, 30 gaps of 3–30 frames each at 100 Hz. The floor
-/// is today's pooled mean, 0.433 mm (`cargo test -p handpose-evaluate --test excerpt offline
+/// is today's pooled mean, 0.405 mm (`cargo test -p handpose-evaluate --test excerpt offline
 /// -- --nocapture` prints it), with a 10 % margin; the fill must also beat ridge + PCHIP
 /// (0.76 mm) on the pooled frames. (At 10 Hz the excerpt has 80 frames, too few rows for a
 /// regression: both fall back to PCHIP; the 10 Hz figures are the full recording's, in
@@ -195,7 +195,7 @@ fn offline_fill_floors_on_the_real_excerpt() {
 }
 
 /// Floor of [`offline_fill_floors_on_the_real_excerpt`] at 100 Hz, mm.
-const OFFLINE_FLOOR_100HZ: f64 = 0.48;
+const OFFLINE_FLOOR_100HZ: f64 = 0.45;
 
 /// The joints of the offline estimate on the excerpt at 100 Hz (seeds 0..3, 30 gaps of
 /// 3–30 frames): the filled file tracked labeled against the file tracked without the

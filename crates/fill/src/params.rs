@@ -103,7 +103,8 @@ pub struct FillParams {
     /// Half-width of the moving average over a regression's fill, frames (0: none).
     pub smooth_frames: usize,
     /// The whole-file fits train on every k-th frame, k the smallest that leaves at most
-    /// this many (speed; 100 Hz frames next to each other say nearly the same).
+    /// this many (speed; 100 Hz frames next to each other say nearly the same: 1000 rows
+    /// pay for [`FillParams::partner_weight`]'s fits, docs/benchmarks.md, issue #12).
     pub max_rows: usize,
     /// Seen frames used each side of a gap by PCHIP and the PCHIP end correction.
     pub knots: usize,
@@ -162,9 +163,8 @@ pub struct FillParams {
     /// frames, the digit's other markers seen there (each hidden as the gap's marker is,
     /// the gap's marker not an input): the method's error on the nearby stretches times
     /// (its error there / the methods' geometric mean error there) to this power (0: the
-    /// nearby stretches alone, the default: on the real recording 1 lowers the 100 Hz
-    /// mean by about 1 % and costs about a fifth more CPU in `fill`, beyond its budget;
-    /// docs/results.md, issue #12, session 10).
+    /// nearby stretches alone; the default 1 lowers the real recording's 100 Hz mean by
+    /// about 1 %, docs/results.md, issue #12, sessions 10 and 11).
     pub partner_weight: f64,
     /// With [`FillParams::partner_weight`]: the other digits' markers seen throughout the
     /// gap and next to it are tried on the gap's frames too, each counted this much against
@@ -190,7 +190,7 @@ impl Default for FillParams {
             max_gap_s: 1.0,
             ridge_mm2: 0.02,
             min_extra_rows: 20,
-            max_rows: 2000,
+            max_rows: 1000,
             smooth_frames: 0,
             knots: 5,
             local_s: 0.5,
@@ -208,7 +208,7 @@ impl Default for FillParams {
             combine_power: 2.0,
             distinct_mix: true,
             median_member: true,
-            partner_weight: 0.0,
+            partner_weight: 1.0,
             partner_others: 1.0,
             partner_max: 3,
             quadratic: Quadratic::All,
