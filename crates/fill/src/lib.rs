@@ -30,7 +30,9 @@
 //! markers, and the local fits weighted about the gap as the gap's own are), and the
 //! methods, with their frame-by-frame median as one more member
 //! ([`FillParams::median_member`]), are mixed by the inverse square of their mean error
-//! there ([`Method::Weighted`];
+//! there, each error scaled by how well the method reproduces up to
+//! [`FillParams::partner_max`] digit markers seen over the gap's own frames
+//! ([`FillParams::partner_weight`]) ([`Method::Weighted`];
 //! with [`FillParams::combine`] off the best one alone fills the gap); the mix's error there
 //! is the gap's [`FilledGap::estimated_error_mm`]. Then, [`FillParams::passes`] times over
 //! ([`fill_gaps`]), every gap during which another marker was missing is filled again with
