@@ -30,7 +30,9 @@
 //! markers, and the local fits weighted about the gap as the gap's own are), and the
 //! methods, with their frame-by-frame median as one more member
 //! ([`FillParams::median_member`]), are mixed by the inverse square of their mean error
-//! there ([`Method::Weighted`];
+//! there, each error scaled by how well the method reproduces up to
+//! [`FillParams::partner_max`] digit markers seen over the gap's own frames
+//! ([`FillParams::partner_weight`]) ([`Method::Weighted`];
 //! with [`FillParams::combine`] off the best one alone fills the gap); the mix's error there
 //! is the gap's [`FilledGap::estimated_error_mm`]. Then, [`FillParams::passes`] times over
 //! ([`fill_gaps`]), every gap during which another marker was missing is filled again with
@@ -217,8 +219,17 @@ pub fn fill_gaps(
         if !crowded.contains(&true) {
             break;
         }
-        let next = Filler::with_support(samples, &support, rate_hz, palm, fingers, params.clone())
-            .with_digits(digit_of);
+        // The palm markers unchanged (no gap of theirs filled): the first pass's hand frames.
+        let same_palm = gaps
+            .iter()
+            .zip(&fills)
+            .all(|(g, f)| f.is_none() || !palm.contains(&g.marker));
+        let next = if same_palm {
+            Filler::with_support_like(&first, &support, params.clone())
+        } else {
+            Filler::with_support(samples, &support, rate_hz, palm, fingers, params.clone())
+        }
+        .with_digits(digit_of);
         let refilled: Vec<Option<Prediction>> = gaps
             .iter()
             .zip(&fills)
