@@ -5,10 +5,10 @@
 //!
 //! Measured (`cargo run --release -p handpose-calibration --example windows`): the full
 //! recording's four 1500-frame windows, segment 2 at most 2.7 % (thumb), segment 1 at most
-//! 2.5 % (ring, little; the middle finger's 3.3–3.7 % before session 8, 2.7 % before
+//! 2.7 % (ring; the middle finger's 3.3–3.7 % before session 8, 2.7 % before
 //! session 9); before issue #10 3–41 %. The excerpt's two 400-frame halves: segment 2 at
-//! most 2.0 %, segment 1 at most 2.8 % except the middle finger's 4.6 % (5.5 % before
-//! session 9).
+//! most 1.8 %, segment 1 at most 1.7 % except the middle finger's 3.6 % (4.6 % before the
+//! hand's scale was pooled as a random-effects mean, session 11; 5.5 % before session 9).
 
 use std::path::{Path, PathBuf};
 
@@ -94,7 +94,9 @@ fn two_halves_of_the_excerpt_agree() {
 }
 
 /// Bounds of the excerpt's halves (400 frames, 4 s, about 1.4 grasps each): the issue's 3 %
-/// except the middle finger's segment 1 (measured 4.6 %, session 9: not met; 5.5 % before
-/// its MCP centre was held along its flexion axis).
-const BOUND_1: [f64; 5] = [0.03, 0.03, 0.05, 0.03, 0.03];
+/// except the middle finger's segment 1 (measured 3.6 %, session 11: not met; its MCP
+/// centre lies 4.7 mm more palmar against the back-of-hand markers in the second half; 4.6 %
+/// before the hand's scale was a random-effects mean, 5.5 % before its MCP centre was held
+/// along its flexion axis).
+const BOUND_1: [f64; 5] = [0.03, 0.03, 0.04, 0.03, 0.03];
 const BOUND_2: [f64; 5] = [0.03, 0.03, 0.03, 0.03, 0.03];

@@ -18,8 +18,8 @@ use super::thumb::fit_thumb;
 use super::write::write_model;
 use super::zero::{palm_frame, zeros};
 use super::{
-    CentreFit, CentreShape, LENGTH_TOLERANCE, MIN_PLACEMENT_FRAMES, PalmPlacement, Placed,
-    START_FRAMES,
+    CentreFit, CentreShape, LENGTH_TOLERANCE, MIN_PLACEMENT_FRAMES, PRIOR_DIGIT_SD, PalmPlacement,
+    Placed, START_FRAMES,
 };
 
 /// Distances of a finger's link marker from its MCP centre from which the chain fit is
@@ -472,12 +472,18 @@ fn best_start(
 }
 
 /// The hand's scale: the fingers' phalanx lengths relative to the average hand's, pooled
-/// with the weights of their block uncertainties (what the markers observe best). `None`
-/// outside the model's scale range.
+/// as a random-effects mean: a finger's ratio scatters about the hand's by its own
+/// measurement error (`spread`) and by the digit's own deviation from the hand
+/// ([`PRIOR_DIGIT_SD`], the prior's), so each weighs `1 / (spread² + sd²)`. With the
+/// measurement error alone (floored at 0.5 %) the weights swung with which fingers the
+/// data happened to pin: the real excerpt's halves gave 0.977 and 0.955 because the
+/// ring (ratio 0.90–0.92 against the others' 0.95–1.02) counted 0.16 in one half and 1 in
+/// the other, and every wrist→MCP length (the layout at this scale) moved with it
+/// (issue #10, session 11). `None` outside the model's scale range.
 fn hand_scale(found: &[FingerFit], model: &HandModel) -> Option<f64> {
     let (mut num, mut den) = (0.0, 0.0);
     for f in found {
-        let w = 1.0 / f.spread.max(0.005).powi(2);
+        let w = 1.0 / (f.spread.powi(2) + PRIOR_DIGIT_SD.powi(2));
         num += w * phalanx_sum(&f.report.fit, f.digit) / phalanx_sum_model(model, f.digit);
         den += w;
     }
