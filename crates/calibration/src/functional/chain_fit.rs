@@ -29,16 +29,11 @@ const MARKER_ALONG_SD_MM: f64 = 0.5;
 /// 15 mm and 0.3 rad). With the looser prior in both, as before issue #10's fifth session,
 /// the thumb's mean base flexion over the real recording differed by 38° between the models
 /// of four 15 s windows and `thumb_cmc_flex` sat at its −20° limit in about 620 frames of the
-/// two real recordings; with these, 18° and about 80 (docs/results.md). The frame's
-/// rotation sd was 0.1 rad until session 11: the real glove's thumb then sat at its CMC
-/// limits in two runs (abduction 50° in 3662–3682, flexion −20° in 2332–2342, both in the
-/// same posture, abducted 43–51° with the MCP flexed 45–50°), and the windows' mean thumb
-/// base flexion differed by 40°; at 0.03 rad both runs go and that spread is 19°, the
-/// synthetic thumb unchanged (0.94 → 0.93°, seeds 0–9; measured 0.01 / 0.03 / 0.05 / 0.07 /
-/// 0.15 / 0.2 rad: 115 / 115 / 134 / 145 / 174 / 270 stuck frames). The markers, on the
-/// proximal and distal phalanx, do not observe the CMC's frame two joints below them: the
-/// fit's turn of it fits the frames it samples and sets the extreme postures' zero.
-const THUMB_PRIOR: (f64, f64) = (8.0, 0.03);
+/// two real recordings; with these, 18° and about 80 (docs/results.md). A tighter frame
+/// (0.03 rad) removes the real glove's two thumb runs at its CMC limits but raises the
+/// occlusion check's joint deviation in the gaps 1.58 → 1.85° (issue #10, session 11:
+/// not kept).
+const THUMB_PRIOR: (f64, f64) = (8.0, 0.1);
 
 /// Prior standard deviation of a finger's MCP centre along its flexion axis about the
 /// initial geometry's, mm (the first fit starts from the centre of the link marker's

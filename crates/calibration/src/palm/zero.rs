@@ -33,8 +33,8 @@ pub(super) fn zeros(
 /// reweighted layout fit turned about the palm's normal (through the fitted MCP centres'
 /// centroid) by the yaw correction of [`anatomical_zero`] (`yaw`: the mean turn from the
 /// passing fingers' open-hand directions to the layout's). The thumb's zero is the average
-/// thumb's in this frame; its CMC is barely observed and its frame stays within 0.03 rad of
-/// the placement (0.1 rad in session 8), so the layout fit's yaw error (3–4° for every finger alike on synthetic
+/// thumb's in this frame; its CMC is barely observed and its frame stays within 0.1 rad of
+/// the placement, so the layout fit's yaw error (3–4° for every finger alike on synthetic
 /// subjects) was the thumb's angle error: glove13 seeds 0–9 1.91 → 0.97° (true model
 /// 0.83°; issue #10, session 8).
 fn thumb_frame(
