@@ -101,8 +101,9 @@
 //!    most 600 evenly spaced frames), started from the link marker's circle and from
 //!    centres at three distances along its mean radius (the best start on a subset of the
 //!    frames wins; the `palm` module states the numbers).
-//! 5. **Palm frame**: the hand's scale `h` is the fingers' phalanx scales pooled by their
-//!    precisions; the average hand's MCP centres scaled by `h` are fit rigidly onto the
+//! 5. **Palm frame**: the hand's scale `h` is the fingers' phalanx scales pooled as a
+//!    random-effects mean (each weighs 1 / (its standard error² + the prior's digit
+//!    sd²)); the average hand's MCP centres scaled by `h` are fit rigidly onto the
 //!    fitted ones, which places the anatomical palm frame (origin at the wrist, +y toward
 //!    the middle MCP, +z dorsal, on the fingers' own dorsal side). The wrist is not
 //!    observed: the wrist–MCP segments are the average hand's at scale `h`, reported

@@ -91,7 +91,9 @@ pub struct PalmPlacement {
     /// [`GeometryFit::scales`]): [`PalmPlacement::hand_scale`].
     pub s1: Digits<Option<f64>>,
     /// The hand's scale relative to the average hand: the fingers' phalanx lengths over the
-    /// average's, pooled with the weights of their standard errors. The wrist (the palm
+    /// average's, pooled as a random-effects mean (each finger weighs
+    /// `1 / (se² + PRIOR_DIGIT_SD²)`, its standard error and the digit's own spread about
+    /// the hand). The wrist (the palm
     /// frame's origin) is placed at this scale: the average hand's MCP centres scaled by it
     /// are fit rigidly onto the fitted ones, so the wrist–MCP segments (not observed by a
     /// glove without a wrist marker) are the average hand's at this scale.
