@@ -29,7 +29,10 @@ const MARKER_ALONG_SD_MM: f64 = 0.5;
 /// 15 mm and 0.3 rad). With the looser prior in both, as before issue #10's fifth session,
 /// the thumb's mean base flexion over the real recording differed by 38° between the models
 /// of four 15 s windows and `thumb_cmc_flex` sat at its −20° limit in about 620 frames of the
-/// two real recordings; with these, 18° and about 80 (docs/results.md).
+/// two real recordings; with these, 18° and about 80 (docs/results.md). A tighter frame
+/// (0.03 rad) removes the real glove's two thumb runs at its CMC limits but raises the
+/// occlusion check's joint deviation in the gaps 1.58 → 1.85° (issue #10, session 11:
+/// not kept).
 const THUMB_PRIOR: (f64, f64) = (8.0, 0.1);
 
 /// Prior standard deviation of a finger's MCP centre along its flexion axis about the
