@@ -132,8 +132,21 @@ pub(crate) fn fit_digit(
     prior: f64,
     iterations: usize,
 ) -> (DigitAngles, f64) {
-    fit_digit_flexed(chain, points, start, prior_angles, prior, 0.0, iterations)
+    fit_digit_flexed(
+        chain,
+        points,
+        start,
+        prior_angles,
+        prior,
+        0.0,
+        iterations,
+        STILL_RAD,
+    )
 }
+
+/// Step (rad, largest of the three angles) below which a point counts as not moved: a fit
+/// stops there.
+pub(crate) const STILL_RAD: f64 = 1e-10;
 
 /// [`fit_digit`] with the anatomical coupling of a finger's MCP: its abduction range closes
 /// as it flexes (the collateral ligaments tighten over the metacarpal head), and at 90°
@@ -142,6 +155,10 @@ pub(crate) fn fit_digit(
 /// (mm, `abd_flexed` in mm per radian; the abduction measured from the digit's zero): no
 /// pull on a straight finger, the full weight on one flexed 90°. Not a temporal prior: the
 /// same posture gets the same pull in every frame. `abd_flexed = 0` is [`fit_digit`].
+///
+/// The iterations stop after the first accepted step no larger than `step_tol` rad in every
+/// angle ([`fit_digit`]: 1e-10, that is, a point that did not move).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_digit_flexed(
     chain: &DigitChain,
     points: &[(DigitPoint, DVec3)],
@@ -150,6 +167,7 @@ pub(crate) fn fit_digit_flexed(
     prior: f64,
     abd_flexed: f64,
     iterations: usize,
+    step_tol: f64,
 ) -> (DigitAngles, f64) {
     if start.mid_abd != 0.0 || points.len() > MAX_DIGIT_MARKERS {
         return fit_digit_numeric(chain, points, start, prior_angles, prior, iterations);
@@ -182,7 +200,7 @@ pub(crate) fn fit_digit_flexed(
         // The Jacobian at the accepted point is needed only for a next step: not after the
         // last iteration, nor at a point that did not move (the loop stops there).
         let last = it + 1 == iterations;
-        match line_search(&x, d, cur.f, clamp, |c, moved| {
+        match line_search(&x, d, cur.f, step_tol, clamp, |c, moved| {
             let e = planar.eval(c, &p0, p2, moved && !last);
             (e.f, e)
         }) {
@@ -223,12 +241,13 @@ fn prior_step(
 
 /// Backtracking along `−d` (steps 1, ½, ¼, ⅛, each clamped): the first point whose
 /// objective (the first value `eval` returns) is below `f`, with whatever else `eval`
-/// computed there and whether the point moved by more than 1e-10 rad; `None` if none is.
+/// computed there and whether the point moved by more than `still` rad; `None` if none is.
 /// `eval` is told whether its point moved (a fit stops at a point that did not).
 fn line_search<T>(
     x: &[f64; 3],
     d: DVec3,
     f: f64,
+    still: f64,
     clamp: impl Fn([f64; 3]) -> [f64; 3],
     eval: impl Fn(&[f64; 3], bool) -> (f64, T),
 ) -> Option<([f64; 3], T, bool)> {
@@ -239,7 +258,7 @@ fn line_search<T>(
             .abs()
             .max((cand[1] - x[1]).abs())
             .max((cand[2] - x[2]).abs())
-            > 1e-10;
+            > still;
         let (fc, extra) = eval(&cand, moved);
         if fc < f {
             return Some((cand, extra, moved));
@@ -462,7 +481,7 @@ fn fit_digit_numeric(
         let Some(d) = prior_step(jtj, jtr, &x, &p0, prior * prior) else {
             break;
         };
-        match line_search(&x, d, f, clamp, |c, _| {
+        match line_search(&x, d, f, STILL_RAD, clamp, |c, _| {
             let v = objective(c);
             (v, v)
         }) {
@@ -647,7 +666,7 @@ mod tests {
             (link, link.position(c, &truth) + side),
         ];
         let (plain, _) = fit_digit(c, &pts, &truth, &truth, 1e-3, 12);
-        let (held, _) = fit_digit_flexed(c, &pts, &truth, &truth, 1e-3, 20.0, 12);
+        let (held, _) = fit_digit_flexed(c, &pts, &truth, &truth, 1e-3, 20.0, 12, STILL_RAD);
         // Measured: 13.7° plain, 6.1° held.
         assert!(
             plain.abd.abs().to_degrees() > 10.0,

@@ -6,7 +6,9 @@ use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose, fit_rigid};
 
 use crate::compiled::{Compiled, Kind};
 use crate::config::WristSearch;
-use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, fit_digit, fit_digit_flexed, positions};
+use crate::digit::{
+    DigitPoint, MAX_DIGIT_MARKERS, STILL_RAD, fit_digit, fit_digit_flexed, positions,
+};
 use crate::error::TrackingError;
 use crate::estimate::WristSource;
 use crate::state::{State, offset_of};
@@ -34,6 +36,13 @@ fn abd_flexed(c: &Compiled, d: Digit) -> f64 {
         c.config.params.abduction_flexed_mm
     }
 }
+
+/// Iterations of a seen-tip digit's least squares from the tip IK.
+const SEEN_TIP_ITERATIONS: usize = 4;
+
+/// Step (rad, every angle) at which a warm-started least squares stops ([`fit_seen_tip`]):
+/// 1e-4 rad moves a tip less than 0.01 mm, far below the markers' noise.
+const WARM_STEP_RAD: f64 = 1e-4;
 
 /// RMS residual (mm) of a partial-digit fit above which it is restarted from rest.
 const PARTIAL_RESTART_MM: f64 = 2.0;
@@ -223,7 +232,8 @@ pub(crate) fn fit_digits(
         out.dof_seen[di] = [true, true, all];
         out.digits[di] = match tip {
             Some(t) => {
-                let (a, pos) = fit_seen_tip(c, d, t, &hint, pts, obs_palm)?;
+                let warm = st.is_some_and(|st| same_markers_as_last(c, st, di, obs_palm));
+                let (a, pos) = fit_seen_tip(c, d, t, &hint, warm, pts, obs_palm)?;
                 out.final_pos[di] = pos;
                 a
             }
@@ -233,19 +243,61 @@ pub(crate) fn fit_digits(
     Ok(out)
 }
 
+/// Whether digit `di` had, in the last frame, exactly the seen markers (digit-fit inputs)
+/// it has in `obs_palm`: then its fitted angles, through the prediction, are a start for
+/// this frame's least squares.
+fn same_markers_as_last(c: &Compiled, st: &State, di: usize, obs_palm: &[Option<DVec3>]) -> bool {
+    c.digit_markers[di]
+        .iter()
+        .all(|&i| obs_palm[i].is_some() == st.last_fit_palm.get(i).is_some_and(Option::is_some))
+}
+
 /// A digit whose tip `t` is seen: the tip IK (branch chosen), re-fit by least squares to
 /// all seen markers `pts` when a link marker disagrees with it by more than the noise.
 /// Returns the angles and, when not re-fit, the digit's markers at them.
+///
+/// `warm`: the digit was fit to the same markers in the last frame, so the prediction
+/// `hint` (its angles there, moved at their velocity) starts the least squares instead of
+/// the tip IK, stopped at a step of [`WARM_STEP_RAD`] (two or three steps at 100 Hz). The
+/// tip IK still runs where it decides something: a digit that reappears or gains or loses
+/// a marker (not warm), and a warm fit with an RMS residual above [`PARTIAL_RESTART_MM`],
+/// which is checked against the fit from the tip IK (the smaller residual kept), so that a
+/// wrong posture, e.g. on the other branch of a nearly straight digit, is not carried on by
+/// its own prediction. (On the real glove recording every warm fit whose residual was
+/// worse than the tip IK's by more than 0.01 mm had a residual above 3 mm; at or below
+/// 2 mm the two fits' angles differ by at most 0.09°.)
 fn fit_seen_tip(
     c: &Compiled,
     d: Digit,
     t: DVec3,
     hint: &DigitAngles,
+    warm: bool,
     pts: &[(DigitPoint, DVec3)],
     obs_palm: &[Option<DVec3>],
 ) -> Result<(DigitAngles, Option<[DVec3; MAX_DIGIT_MARKERS]>), TrackingError> {
     let di = d.index();
     let chain = c.hand.chain(d);
+    let least_squares = c.config.params.fit_link_markers && pts.len() > 1;
+    let fit = |start: &DigitAngles, step_tol: f64| {
+        fit_digit_flexed(
+            chain,
+            pts,
+            start,
+            start,
+            1e-3,
+            abd_flexed(c, d),
+            SEEN_TIP_ITERATIONS,
+            step_tol,
+        )
+    };
+    let mut warm_fit = None;
+    if warm && least_squares {
+        let (a, rms) = fit(hint, WARM_STEP_RAD);
+        if rms <= PARTIAL_RESTART_MM {
+            return Ok((a, None));
+        }
+        warm_fit = Some((a, rms));
+    }
     let polys = Some(c.hand.chain_polys(d));
     let mut a = solve_tip(
         chain,
@@ -257,14 +309,12 @@ fn fit_seen_tip(
         pts,
     )?;
     a.mid_abd = hint.mid_abd;
-    if c.config.params.fit_link_markers
-        && pts.len() > 1
-        && link_markers_disagree(c, di, &a, obs_palm)
-    {
-        return Ok((
-            fit_digit_flexed(chain, pts, &a, &a, 1e-3, abd_flexed(c, d), 4).0,
-            None,
-        ));
+    if least_squares && link_markers_disagree(c, di, &a, obs_palm) {
+        let (cold, rms) = fit(&a, STILL_RAD);
+        return Ok(match warm_fit {
+            Some((w, rms_w)) if rms_w <= rms => (w, None),
+            _ => (cold, None),
+        });
     }
     let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
     positions(chain, &a, &c.digit_points[di], &mut pos);
