@@ -232,7 +232,9 @@ pub(crate) fn fit_digits(
         out.dof_seen[di] = [true, true, all];
         out.digits[di] = match tip {
             Some(t) => {
-                let warm = st.is_some_and(|st| same_markers_as_last(c, st, di, obs_palm));
+                let warm = c.config.params.fit_link_markers
+                    && pts.len() > 1
+                    && st.is_some_and(|st| same_markers_as_last(c, st, di, obs_palm));
                 let (a, pos) = fit_seen_tip(c, d, t, &hint, warm, pts, obs_palm)?;
                 out.final_pos[di] = pos;
                 a
