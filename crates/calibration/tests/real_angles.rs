@@ -126,7 +126,8 @@ fn the_excerpt_angles_behave() {
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
 // Measured (session 11, a link marker's jump floor scaled by its lever on the digit):
-// full recording 145, 3, 2; excerpt 24, 0, 2.
+// full recording 145, 3, 2; excerpt 24, 0, 2 (with the warm-started digit fit of session 11
+// too, the merged tree: 144, 3, 2; excerpt 24, 0, 2).
 // Measured (session 10, a step's innovation clipped at the jump limit in the running rms of
 // the jump check): full recording 145, 5, 2; excerpt 24, 0, 2. Measured (session 10, the
 // thumb's CMC abduction limit 40 → 50°): full recording 145, 7, 2; excerpt 24, 0, 2.
