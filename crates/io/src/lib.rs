@@ -134,9 +134,23 @@ pub fn short_f64(v: f64) -> String {
 /// marker and value, or `None` when every coordinate is plausible.
 pub fn implausible_coordinate(seq: &MarkerSequence) -> Option<(usize, usize, f64)> {
     let w = seq.marker_count().max(1);
-    seq.samples().iter().enumerate().find_map(|(i, s)| {
+    first_implausible(seq.samples()).map(|(i, v)| (i / w, i % w, v))
+}
+
+/// The index in `samples` and the value of the first coordinate beyond
+/// ±[`MAX_COORDINATE_MM`].
+fn first_implausible(samples: &[Sample]) -> Option<(usize, f64)> {
+    samples.iter().enumerate().find_map(|(i, s)| {
         s.and_then(|p| p.into_iter().find(|v| v.abs() > MAX_COORDINATE_MM))
-            .map(|v| (i / w, i % w, v))
+            .map(|v| (i, v))
+    })
+}
+
+/// The bytes of the file at `path`, its error an [`IoError::Io`].
+fn read_bytes(path: &Path) -> Result<Vec<u8>, IoError> {
+    std::fs::read(path).map_err(|error| IoError::Io {
+        path: path.to_path_buf(),
+        error,
     })
 }
 
@@ -239,10 +253,7 @@ pub enum Metadata {
 /// Reads a marker file with its metadata and warnings.
 pub fn read_marker_file(path: &Path, opts: &ReadOptions) -> Result<MarkerFile, IoError> {
     let format = format_of(path)?;
-    let bytes = std::fs::read(path).map_err(|error| IoError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let bytes = read_bytes(path)?;
     read_marker_file_from(&bytes, format, opts).map_err(|e| e.with_path(path))
 }
 
@@ -406,10 +417,7 @@ pub fn read_marker_file_streamed(
         on_rows(seq.samples());
         return Ok(file);
     }
-    let bytes = std::fs::read(path).map_err(|error| IoError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let bytes = read_bytes(path)?;
     let read = || -> Result<MarkerFile, FormatError> {
         let rows = text::utf8(&bytes)
             .and_then(|t| tsv::begin(t, opts.units))
@@ -423,11 +431,7 @@ pub fn read_marker_file_streamed(
         let mut plausible_so_far = true;
         let f = rows
             .read(every, |samples| {
-                plausible_so_far &= !samples
-                    .iter()
-                    .flatten()
-                    .flatten()
-                    .any(|v| v.abs() > MAX_COORDINATE_MM);
+                plausible_so_far &= first_implausible(samples).is_none();
                 if plausible_so_far {
                     on_rows(samples);
                 }
