@@ -232,8 +232,7 @@ pub(crate) fn fit_digits(
         out.dof_seen[di] = [true, true, all];
         out.digits[di] = match tip {
             Some(t) => {
-                let warm = c.config.params.fit_link_markers
-                    && pts.len() > 1
+                let warm = refits_link_markers(c, pts)
                     && st.is_some_and(|st| same_markers_as_last(c, st, di, obs_palm));
                 let (a, pos) = fit_seen_tip(c, d, t, &hint, warm, pts, obs_palm)?;
                 out.final_pos[di] = pos;
@@ -243,6 +242,12 @@ pub(crate) fn fit_digits(
         };
     }
     Ok(out)
+}
+
+/// Whether a seen-tip digit with the seen markers `pts` is refit by least squares to its
+/// link markers (the configuration fits them, and one is seen).
+fn refits_link_markers(c: &Compiled, pts: &[(DigitPoint, DVec3)]) -> bool {
+    c.config.params.fit_link_markers && pts.len() > 1
 }
 
 /// Whether digit `di` had, in the last frame, exactly the seen markers (digit-fit inputs)
@@ -258,16 +263,17 @@ fn same_markers_as_last(c: &Compiled, st: &State, di: usize, obs_palm: &[Option<
 /// all seen markers `pts` when a link marker disagrees with it by more than the noise.
 /// Returns the angles and, when not re-fit, the digit's markers at them.
 ///
-/// `warm`: the digit was fit to the same markers in the last frame, so the prediction
-/// `hint` (its angles there, moved at their velocity) starts the least squares instead of
-/// the tip IK, stopped at a step of [`WARM_STEP_RAD`] (two or three steps at 100 Hz). The
-/// tip IK still runs where it decides something: a digit that reappears or gains or loses
-/// a marker (not warm), and a warm fit with an RMS residual above [`PARTIAL_RESTART_MM`],
-/// which is checked against the fit from the tip IK (the smaller residual kept), so that a
-/// wrong posture, e.g. on the other branch of a nearly straight digit, is not carried on by
-/// its own prediction. (On the real glove recording every warm fit whose residual was
-/// worse than the tip IK's by more than 0.01 mm had a residual above 3 mm; at or below
-/// 2 mm the two fits' angles differ by at most 0.09°.)
+/// `warm`: the digit is refit ([`refits_link_markers`]) and was fit to the same markers in
+/// the last frame, so the prediction `hint` (its angles there, moved at their velocity)
+/// starts the least squares instead of the tip IK, stopped at a step of [`WARM_STEP_RAD`]
+/// (two or three steps at 100 Hz). The tip IK still runs where it decides something: a
+/// digit that reappears or gains or loses a marker (not warm), and a warm fit with an RMS
+/// residual above [`PARTIAL_RESTART_MM`], which is checked against the fit from the tip IK
+/// (the smaller residual kept), so that a wrong posture, e.g. on the other branch of a
+/// nearly straight digit, is not carried on by its own prediction. (On the real glove
+/// recording every warm fit whose residual was worse than the tip IK's by more than 0.01 mm
+/// had a residual above 3 mm; at or below 2 mm the two fits' angles differ by at most
+/// 0.09°.)
 fn fit_seen_tip(
     c: &Compiled,
     d: Digit,
@@ -279,7 +285,7 @@ fn fit_seen_tip(
 ) -> Result<(DigitAngles, Option<[DVec3; MAX_DIGIT_MARKERS]>), TrackingError> {
     let di = d.index();
     let chain = c.hand.chain(d);
-    let least_squares = c.config.params.fit_link_markers && pts.len() > 1;
+    let least_squares = refits_link_markers(c, pts);
     let fit = |start: &DigitAngles, step_tol: f64| {
         fit_digit_flexed(
             chain,
@@ -293,7 +299,7 @@ fn fit_seen_tip(
         )
     };
     let mut warm_fit = None;
-    if warm && least_squares {
+    if warm {
         let (a, rms) = fit(hint, WARM_STEP_RAD);
         if rms <= PARTIAL_RESTART_MM {
             return Ok((a, None));
