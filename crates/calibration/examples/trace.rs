@@ -3,6 +3,9 @@
 //! frame of `FROM..TO` one digit's angles (degrees), the distances of its observed tip and
 //! link marker from the fitted base joint in the palm frame, and their residuals (mm).
 //!
+//! With `TRACE_PALM=1` each frame also prints the observed and model tip and link markers
+//! in the palm frame (mm) and the markers whose sample the jump check held.
+//!
 //! ```text
 //! cargo run --release -p handpose-calibration --example trace -- PATH DIGIT FROM TO
 //! ```
@@ -31,6 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         chain.base(),
         chain.mid_solvable_min()
     );
+    let palm = std::env::var_os("TRACE_PALM").is_some();
     for k in f0..f1.min(est.len()) {
         let e = &est[k];
         let g = e.posture.digit(d);
@@ -59,6 +63,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )),
             l.map_or("-".into(), |t| format!("{:.1}", (t - ml).length())),
         );
+        if palm {
+            let xyz = |p: Option<DVec3>| {
+                p.map_or("-".into(), |p| format!("{:.2} {:.2} {:.2}", p.x, p.y, p.z))
+            };
+            let held: Vec<String> = e
+                .events
+                .iter()
+                .filter_map(|ev| match ev {
+                    handpose_tracking::Event::Jumped { marker } => {
+                        Some(ms.markers[*marker].name.clone())
+                    }
+                    _ => None,
+                })
+                .collect();
+            println!(
+                "    palm tip {} (model {}) | link {} (model {}) | jumped {held:?}",
+                xyz(t),
+                xyz(Some(mt)),
+                xyz(l),
+                xyz(Some(ml)),
+            );
+        }
     }
     Ok(())
 }

@@ -9,9 +9,10 @@
 //! change: see docs/results.md; after: the bounds below). The target (none of each) is
 //! not met: the ring finger's MCP still sits at its 90° limit in grasps and the thumb's CMC
 //! flexion at its limits in runs (a flexed finger's abduction no longer walks to ±20°: the
-//! tracker holds it by the anatomy, docs/model.md), and the spikes left follow a one-frame
-//! jump of the real little link marker's reconstruction (3731: 3.2 mm, under its limit of 5
-//! times its running rms innovation, 3.5 mm) and the ring's at 920 and 5361; the two reappearance jumps come after 0.42–0.47 s with the
+//! tracker holds it by the anatomy, docs/model.md), and the spike left (ring PIP at 2378)
+//! follows `ring_middle` riding a second reconstruction 3 mm off for five frames (2374–2378)
+//! while `ring_tip` steps 7 mm at 2377, which no one-frame check can tell from a step; the
+//! two reappearance jumps come after 0.42–0.47 s with the
 //! ring and middle tips hidden together, where the predicted tips were 10–11 mm from where
 //! they reappeared.
 
@@ -125,6 +126,8 @@ fn the_excerpt_angles_behave() {
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 %.
+// Measured (session 12, a digit sample's jump judged against its own path too, not only the
+// digit's predicted motion): full recording 144, 1, 2; excerpt 24, 0, 2 (before: 144, 3, 2).
 // Measured (session 11, a link marker's jump floor scaled by its lever on the digit):
 // full recording 145, 3, 2; excerpt 24, 0, 2 (with the warm-started digit fit of session 11
 // too, the merged tree: 144, 3, 2; excerpt 24, 0, 2).
@@ -141,7 +144,7 @@ fn the_excerpt_angles_behave() {
 // frame prior: 1073, 27, 2; before the fingers' PIP lower limit came from the data: 1656,
 // 26, 2); excerpt 70, 4, 3 (before: 70, 4, 4; 340, 3, 4).
 const STUCK_BOUND: usize = 160;
-const SPIKE_BOUND: usize = 4;
+const SPIKE_BOUND: usize = 1;
 const JUMP_BOUND: usize = 3;
 const EXCERPT_STUCK_BOUND: usize = 27;
 const EXCERPT_SPIKE_BOUND: usize = 0;

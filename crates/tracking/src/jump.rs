@@ -9,6 +9,15 @@
 //! half of its own limit), and it did not stay where it jumped to. The sample is kept as
 //! observed — its label and reported position are unchanged — but the digit is fitted to
 //! its predicted position instead (the marker's last trusted position moved by the model).
+//!
+//! The innovation is the smaller of two: against the digit's predicted motion, and against
+//! the marker's own path extrapolated ([`State::path_vel`], when its last two samples were
+//! fitted as observed). On the real glove the digit's prediction is often 1–2 mm off where
+//! the marker's own path is within 0.1–0.4 mm (a flexing ring finger: `ring_tip` 2 mm every
+//! frame against the prediction, 0.1–0.8 mm against its path), so a 3–4 mm one-frame jump
+//! hid under a limit set by the prediction's error (`ring_middle` at frame 920, 3.4 mm
+//! against a 4.6 mm limit; `little_middle` at 3730–3732); a sample is jumped only when
+//! neither explains it, and the running rms is of that smaller innovation.
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, DigitAngles};
@@ -98,10 +107,21 @@ pub(crate) fn hold_jumps(
             seen += 1;
             let moved = c.model_palm(c.kinds[i], pred) - *model_last;
             let predicted = last + moved;
-            let e = (o - predicted).length();
+            // The marker's own path extrapolated (when its last two samples were fitted as
+            // observed: then `last` is `raw`).
+            let path = st
+                .path_vel
+                .get(i)
+                .copied()
+                .flatten()
+                .map(|v| (o - last - v * dt).length());
+            let e = path.map_or((o - predicted).length(), |p| {
+                p.min((o - predicted).length())
+            });
             let limit = (floor * c.lever[i]).max(JUMP_SIGMAS * st.markers[i].innovation_var.sqrt());
             // A sample that stays where it jumped to is where the marker is.
-            let steady = (o - raw - moved).length() <= limit;
+            let from_raw = (o - raw - moved).length();
+            let steady = path.map_or(from_raw, |p| p.min(from_raw)) <= limit;
             if e > limit && !steady {
                 several |= jumped.is_some();
                 jumped = Some((i, predicted));

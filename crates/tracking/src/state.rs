@@ -103,6 +103,10 @@ pub(crate) struct State {
     pub(crate) last_fit_palm: Vec<Option<DVec3>>,
     /// The last frame's model markers at its fitted posture (palm frame, without offsets).
     pub(crate) last_model_palm: Vec<DVec3>,
+    /// Per marker: its palm-frame velocity (mm/s) from the frame before the last to the
+    /// last, when both frames' wrists were fit and both samples were fitted as observed
+    /// (neither jumped): the marker's own path, which [`crate::jump`] extrapolates.
+    pub(crate) path_vel: Vec<Option<DVec3>>,
 }
 
 /// The outcome of a frame's fit that the state update needs.
@@ -226,6 +230,7 @@ impl State {
             source_scale: [1.0; SOURCES],
             last_palm: Vec::new(),
             last_fit_palm: Vec::new(),
+            path_vel: Vec::new(),
             last_model_palm: Vec::new(),
         }
         .with_last_palm(fit)
@@ -290,7 +295,27 @@ impl State {
         self.wrist_fit_time = fit.wrist_fit_time;
         self.dof_seen = fit.dof_seen;
         self.digit_obs_time = fit.digit_obs_time;
+        self.set_path_vel(fit, dt);
         self.set_last_palm(fit);
+    }
+
+    /// [`State::path_vel`] from the last frame's samples to `fit`'s, `dt` later.
+    fn set_path_vel(&mut self, fit: &FrameFit<'_>, dt: f64) {
+        self.path_vel.clear();
+        let now = fit.fit_palm.iter().zip(fit.obs_palm);
+        let last = self.last_fit_palm.iter().zip(&self.last_palm);
+        let as_observed = |(f, o): (&Option<DVec3>, &Option<DVec3>)| f.filter(|f| *o == Some(*f));
+        if fit.source == WristSource::Predicted
+            || dt <= 0.0
+            || self.last_palm.len() != fit.obs_palm.len()
+        {
+            self.path_vel.resize(fit.obs_palm.len(), None);
+        } else {
+            self.path_vel.extend(
+                now.zip(last)
+                    .map(|(n, l)| Some((as_observed(n)? - as_observed(l)?) / dt)),
+            );
+        }
     }
 
     fn with_last_palm(mut self, fit: &FrameFit<'_>) -> State {
