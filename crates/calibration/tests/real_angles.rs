@@ -14,7 +14,9 @@
 //! while `ring_tip` steps 7 mm at 2377, which no one-frame check can tell from a step; the
 //! two reappearance jumps come after 0.42–0.47 s with the
 //! ring and middle tips hidden together, where the predicted tips were 10–11 mm from where
-//! they reappeared.
+//! they reappeared (the ring's two markers both reconstructed 5–6 mm off their tracks for
+//! three to four frames as the tip comes back; the middle's hidden tip predicted from a
+//! pre-gap fit with the tip beyond the chain's reach: docs/results.md, session 12).
 
 use std::path::{Path, PathBuf};
 
