@@ -3,6 +3,7 @@
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{WristPose, fit_rigid};
+use rayon::prelude::*;
 
 /// Per frame, the pose of the back-of-hand frame, and for each frame the causal choice (the
 /// latest frame at or before it that has one).
@@ -18,7 +19,8 @@ pub struct HandFrames {
 impl HandFrames {
     /// The frames of `samples[frame][marker]` from the markers `palm`: the model points are
     /// the palm markers in the first frame where all of them are seen (relative to their
-    /// centroid); a frame with three or more of them seen gets the Kabsch fit.
+    /// centroid); a frame with three or more of them seen gets the Kabsch fit (the frames
+    /// in parallel, each on its own).
     pub fn from_palm(samples: &[Vec<Option<DVec3>>], palm: &[usize]) -> HandFrames {
         let reference = samples
             .iter()
@@ -28,7 +30,7 @@ impl HandFrames {
                 let c = r.iter().sum::<DVec3>() / r.len() as f64;
                 let model: Vec<DVec3> = r.iter().map(|p| *p - c).collect();
                 samples
-                    .iter()
+                    .par_iter()
                     .map(|f| {
                         let (m, w): (Vec<DVec3>, Vec<DVec3>) = palm
                             .iter()

@@ -81,6 +81,7 @@ pub mod smooth;
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Attachment, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
+use rayon::prelude::*;
 use serde::Serialize;
 
 pub use engine::{Filler, Prediction};
@@ -187,7 +188,8 @@ pub fn set_samples(
 /// digit ([`digit_numbers`]). One [`Filler`] per pass ([`FillParams::passes`]): each after
 /// the first refills each gap during which another marker was missing, reading the previous
 /// pass's fills of the other gaps as inputs (the gap's own marker stays hidden). `None`:
-/// nothing could predict the gap.
+/// nothing could predict the gap. The gaps of a pass are independent and filled in parallel
+/// (rayon; the fills are the same, bit for bit, on any number of threads).
 pub fn fill_gaps(
     samples: &[Vec<Option<DVec3>>],
     rate_hz: f64,
@@ -198,7 +200,7 @@ pub fn fill_gaps(
     gaps: &[Gap],
 ) -> Vec<Option<Prediction>> {
     let first = Filler::new(samples, rate_hz, palm, fingers, params.clone()).with_digits(digit_of);
-    let mut fills: Vec<Option<Prediction>> = gaps.iter().map(|g| first.fill_gap(g)).collect();
+    let mut fills: Vec<Option<Prediction>> = gaps.par_iter().map(|g| first.fill_gap(g)).collect();
     for _ in 1..params.passes {
         let mut support = samples.to_vec();
         for (g, f) in gaps.iter().zip(&fills) {
@@ -209,7 +211,7 @@ pub fn fill_gaps(
             }
         }
         let crowded: Vec<bool> = gaps
-            .iter()
+            .par_iter()
             .map(|g| {
                 g.frames().any(|k| {
                     (0..samples[k].len()).any(|m| m != g.marker && samples[k][m] != support[k][m])
@@ -231,7 +233,7 @@ pub fn fill_gaps(
         }
         .with_digits(digit_of);
         let refilled: Vec<Option<Prediction>> = gaps
-            .iter()
+            .par_iter()
             .zip(&fills)
             .zip(&crowded)
             .map(|((g, f), &crowded)| match crowded {

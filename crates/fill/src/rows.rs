@@ -5,6 +5,7 @@
 use std::ops::Range;
 
 use handpose_kinematics::glam::DVec3;
+use rayon::prelude::*;
 
 use crate::digit::Sphere;
 use crate::frame::HandFrames;
@@ -100,8 +101,9 @@ impl<'a> HandRows<'a> {
     ) -> Self {
         let fingers: Vec<usize> = fingers.iter().copied().take(MAX_FINGERS).collect();
         let nf = fingers.len();
+        // Each frame's row on its own (in parallel).
         let mut rows: Vec<Row> = support
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(k, f)| {
                 let mut x = vec![0.0; 12 * nf];
@@ -135,18 +137,20 @@ impl<'a> HandRows<'a> {
                     *m += r.x[3 * c + a] / seen.len() as f64;
                 }
             }
-            for r in rows.iter_mut().filter(|r| r.mask & (1 << c) != 0) {
-                let d = [0, 1, 2].map(|a| (r.x[3 * c + a] - mean[a]) / 10.0);
-                let q = [
-                    d[0] * d[0],
-                    d[1] * d[1],
-                    d[2] * d[2],
-                    d[0] * d[1],
-                    d[0] * d[2],
-                    d[1] * d[2],
-                ];
-                r.x[3 * nf + 6 * c..3 * nf + 6 * c + 6].copy_from_slice(&q);
-            }
+            rows.par_iter_mut()
+                .filter(|r| r.mask & (1 << c) != 0)
+                .for_each(|r| {
+                    let d = [0, 1, 2].map(|a| (r.x[3 * c + a] - mean[a]) / 10.0);
+                    let q = [
+                        d[0] * d[0],
+                        d[1] * d[1],
+                        d[2] * d[2],
+                        d[0] * d[1],
+                        d[0] * d[2],
+                        d[1] * d[2],
+                    ];
+                    r.x[3 * nf + 6 * c..3 * nf + 6 * c + 6].copy_from_slice(&q);
+                });
         }
         HandRows {
             samples,
@@ -182,14 +186,15 @@ impl<'a> HandRows<'a> {
             });
             let Some(s) = s else { continue };
             self.partners[c] = Some((p, s));
-            for r in self.rows.iter_mut() {
-                let both = (1u128 << c) | (1u128 << p);
-                if r.mask & both == both {
+            let both = (1u128 << c) | (1u128 << p);
+            self.rows
+                .par_iter_mut()
+                .filter(|r| r.mask & both == both)
+                .for_each(|r| {
                     let at = |j: usize| DVec3::from_slice(&r.x[3 * j..3 * j + 3]);
                     let l = s.to_local(at(p), at(c));
                     r.x[9 * nf + 3 * c..9 * nf + 3 * c + 3].copy_from_slice(&l.to_array());
-                }
-            }
+                });
         }
         self
     }

@@ -202,3 +202,42 @@ fn bad_parameters_and_a_file_without_the_set_are_one_line_errors() {
     assert!(e.contains("no marker of the marker set glove13"), "{e}");
     assert!(!e.contains('\n'));
 }
+
+/// The gaps of a pass are filled in parallel: on one thread and on four the filled file and
+/// the report are the same, bit for bit (overlapping gaps, so every pass runs).
+#[test]
+fn the_fill_is_the_same_on_one_thread_and_on_several() {
+    let seq = excerpt();
+    let cols = set_columns(seq);
+    let cuts: Vec<(usize, usize, usize)> = (0..18)
+        .map(|i| {
+            (
+                cols[(5 * i + 3) % cols.len()],
+                40 + 17 * i,
+                6 + (7 * i) % 25,
+            )
+        })
+        .collect();
+    let gapped = cut(seq, &cuts);
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| fill(&gapped, &set(), &FillParams::default()).unwrap())
+    };
+    let (one, four) = (on(1), on(4));
+    assert!(one.filled() >= 15, "{} gaps filled", one.filled());
+    assert_eq!(one.gaps, four.gaps);
+    for k in 0..gapped.frame_count() {
+        for c in 0..gapped.marker_count() {
+            let bits =
+                |f: &handpose_fill::Filled| f.sequence.frame(k)[c].map(|p| p.map(f64::to_bits));
+            assert_eq!(bits(&one), bits(&four), "frame {k} column {c}");
+            assert_eq!(
+                one.sequence.is_computed(k, c),
+                four.sequence.is_computed(k, c)
+            );
+        }
+    }
+}

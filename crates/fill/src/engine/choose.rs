@@ -5,6 +5,7 @@ use std::ops::Range;
 
 use handpose_kinematics::glam::DVec3;
 
+use super::regress::Scratch;
 use super::{Filler, Prediction};
 use crate::gap::Gap;
 use crate::params::Method;
@@ -71,6 +72,7 @@ impl Filler<'_> {
     /// of them.
     pub(super) fn cv_predictions(
         &self,
+        scratch: &Scratch,
         method: Method,
         marker: usize,
         windows: &[Range<usize>],
@@ -79,7 +81,7 @@ impl Filler<'_> {
     ) -> Option<Vec<Vec<DVec3>>> {
         windows
             .iter()
-            .map(|w| self.predict_near(method, marker, w.clone(), around, pattern))
+            .map(|w| self.predict_near(scratch, method, marker, w.clone(), around, pattern))
             .collect()
     }
 
@@ -109,8 +111,6 @@ impl Filler<'_> {
     /// [`FillParams::combine`](crate::FillParams::combine) off). `None` when no method can
     /// predict it (the marker unseen on both sides).
     pub fn fill_gap(&self, gap: &Gap) -> Option<Prediction> {
-        self.local.borrow_mut().clear();
-        self.local_full.borrow_mut().clear();
         let windows = if self.params.cv_windows > 0 {
             self.cv_windows(gap)
         } else {
@@ -156,6 +156,8 @@ impl Filler<'_> {
             None => Method::ALL.to_vec(),
         };
         let pattern: Vec<u128> = gap.frames().map(|k| self.rows.mask(k)).collect();
+        // The gap's local fits: made for its own fill, reused by its stretches and partners.
+        let scratch = Scratch::default();
         let mut cands: Vec<Candidate> = Vec::new();
         let mut fallback: Option<(Method, Vec<DVec3>)> = None;
         let blend = methods.len() > 1 && methods.contains(&Method::RidgeBlend);
@@ -163,11 +165,20 @@ impl Filler<'_> {
             .into_iter()
             .filter(|&m| !(blend && m == Method::RidgeBlend))
         {
-            let Some(positions) = self.predict(m, gap.marker, gap.frames(), &pattern) else {
+            let Some(positions) = self.predict_near(
+                &scratch,
+                m,
+                gap.marker,
+                gap.frames(),
+                &gap.frames(),
+                &pattern,
+            ) else {
                 continue;
             };
             match (!windows.is_empty())
-                .then(|| self.cv_predictions(m, gap.marker, windows, &gap.frames(), &pattern))
+                .then(|| {
+                    self.cv_predictions(&scratch, m, gap.marker, windows, &gap.frames(), &pattern)
+                })
                 .flatten()
             {
                 Some(cv) => {
@@ -219,7 +230,7 @@ impl Filler<'_> {
             cands.push((Method::Weighted, positions, cv, e));
         }
         if self.params.partner_weight > 0.0 && cands.len() >= 2 {
-            self.scale_by_partners(gap, &pattern, &mut cands, median);
+            self.scale_by_partners(&scratch, gap, &pattern, &mut cands, median);
         }
         (cands, fallback)
     }
@@ -266,6 +277,7 @@ impl Filler<'_> {
     /// its error for that partner.
     fn scale_by_partners(
         &self,
+        scratch: &Scratch,
         gap: &Gap,
         pattern: &[u128],
         cands: &mut [Candidate],
@@ -296,7 +308,7 @@ impl Filler<'_> {
                     (Method::RidgeBlend, Some(a), Some(b)) => {
                         Some(a.iter().zip(b).map(|(a, b)| (*a + *b) * 0.5).collect())
                     }
-                    _ => self.predict_near(c.0, p, gap.frames(), &gap.frames(), &pattern),
+                    _ => self.predict_near(scratch, c.0, p, gap.frames(), &gap.frames(), &pattern),
                 };
                 preds.push(q);
             }

@@ -5,9 +5,9 @@
 mod choose;
 mod regress;
 
-use std::cell::{OnceCell, RefCell};
 use std::collections::HashMap;
 use std::ops::Range;
+use std::sync::{Mutex, OnceLock};
 
 use handpose_kinematics::glam::DVec3;
 
@@ -17,7 +17,7 @@ use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
 use crate::rows::{Design, HandRows};
 
-use regress::{Fit, GramCache, LocalCache, LocalFullCache};
+use regress::{Fit, GramCache, Scratch};
 
 /// One gap's fill.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,21 +32,18 @@ pub struct Prediction {
 }
 
 /// The two-sided filler of one recording (`samples[frame][marker]`, marker-set order).
+/// `Sync`: its gaps can be filled on several threads at once (what [`crate::fill_gaps`]
+/// does), with the same fills as one after the other.
 #[derive(Debug)]
 pub struct Filler<'a> {
     rows: HandRows<'a>,
     rate_hz: f64,
     params: FillParams,
     /// Whole-file Gram matrices by (target digit, input mask, in the digit frame).
-    grams: RefCell<GramCache>,
-    /// The local fits' Gram matrices about the gap being filled ([`regress::LocalCache`]).
-    local: RefCell<LocalCache>,
-    /// The Gram matrices the local fits about the gap are cut from
-    /// ([`regress::LocalFullCache`]).
-    local_full: RefCell<LocalFullCache>,
+    grams: Mutex<GramCache>,
     /// The whole-file Gram matrix of every column over the frames with every digit marker
     /// seen, which the whole-file fits are cut from.
-    full: OnceCell<Gram>,
+    full: OnceLock<Gram>,
     /// Per digit marker (column index), the digit markers on the same digit (bits).
     same_digit: Vec<u128>,
 }
@@ -107,10 +104,8 @@ impl<'a> Filler<'a> {
             rows,
             rate_hz,
             params,
-            grams: RefCell::new(HashMap::new()),
-            local: RefCell::new(HashMap::new()),
-            local_full: RefCell::new(HashMap::new()),
-            full: OnceCell::new(),
+            grams: Mutex::new(HashMap::new()),
+            full: OnceLock::new(),
             same_digit: Vec::new(),
         }
     }
@@ -253,14 +248,17 @@ impl<'a> Filler<'a> {
         hidden: Range<usize>,
         pattern: &[u128],
     ) -> Option<Vec<DVec3>> {
-        self.predict_near(method, marker, hidden.clone(), &hidden, pattern)
+        let scratch = Scratch::default();
+        self.predict_near(&scratch, method, marker, hidden.clone(), &hidden, pattern)
     }
 
     /// [`Filler::predict`] with the local fits' time weights about `around` (the gap that
     /// the stretch `hidden` is tried for) rather than about `hidden`: the stretch is
-    /// predicted by the fit the gap gets, less the stretch's own frames.
+    /// predicted by the fit the gap gets, less the stretch's own frames. `scratch`: the
+    /// gap's local fits (made by the first call that needs them, reused by the next).
     pub(super) fn predict_near(
         &self,
+        scratch: &Scratch,
         method: Method,
         marker: usize,
         hidden: Range<usize>,
@@ -271,18 +269,24 @@ impl<'a> Filler<'a> {
         match method {
             Method::Pchip => self.pchip(marker, &hidden),
             Method::PchipDigit => self.pchip_digit(marker, &hidden),
-            Method::Ridge => smooth(self.ridge(marker, &hidden, around, pattern, Fit::WHOLE)),
-            Method::RidgeFrames => {
-                smooth(self.ridge(marker, &hidden, around, pattern, Fit::FRAMES))
+            Method::Ridge => {
+                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::WHOLE))
             }
-            Method::LocalRidge => smooth(self.ridge(marker, &hidden, around, pattern, Fit::LOCAL)),
+            Method::RidgeFrames => {
+                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::FRAMES))
+            }
+            Method::LocalRidge => {
+                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::LOCAL))
+            }
             Method::WideLocalRidge => {
                 if self.params.wide_local_s <= 0.0 {
                     return None;
                 }
-                smooth(self.ridge(marker, &hidden, around, pattern, Fit::WIDE))
+                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::WIDE))
             }
-            Method::RidgeDigit => smooth(self.ridge(marker, &hidden, around, pattern, Fit::DIGIT)),
+            Method::RidgeDigit => {
+                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::DIGIT))
+            }
             Method::Weighted => {
                 let g = Gap {
                     start: hidden.start,
@@ -292,8 +296,8 @@ impl<'a> Filler<'a> {
                 self.fill_gap(&g).map(|p| p.positions)
             }
             Method::RidgeBlend => {
-                let a = self.ridge(marker, &hidden, around, pattern, Fit::WHOLE)?;
-                let b = self.ridge(marker, &hidden, around, pattern, Fit::LOCAL)?;
+                let a = self.ridge(scratch, marker, &hidden, around, pattern, Fit::WHOLE)?;
+                let b = self.ridge(scratch, marker, &hidden, around, pattern, Fit::LOCAL)?;
                 Some(a.iter().zip(&b).map(|(a, b)| (*a + *b) * 0.5).collect())
             }
         }
@@ -406,11 +410,14 @@ mod tests {
         let pattern = vec![u128::MAX; 20];
         let stretch = 760..780;
         for m in [Method::LocalRidge, Method::WideLocalRidge] {
+            let scratch = Scratch::default();
             let near = f
-                .predict_near(m, 4, stretch.clone(), &gap, &pattern)
+                .predict_near(&scratch, m, 4, stretch.clone(), &gap, &pattern)
                 .unwrap();
             // The gap's own fill is the same whether its fits were cached or not.
-            let once = f.predict_near(m, 4, gap.clone(), &gap, &pattern).unwrap();
+            let once = f
+                .predict_near(&scratch, m, 4, gap.clone(), &gap, &pattern)
+                .unwrap();
             let fresh = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
             assert_eq!(once, fresh.predict(m, 4, gap.clone(), &pattern).unwrap());
             // The stretch about the gap is not the stretch about itself (the weights moved),
@@ -433,7 +440,7 @@ mod tests {
             }
             let g = Filler::new(&without, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
             let never = g
-                .predict_near(m, 4, stretch.clone(), &gap, &pattern)
+                .predict_near(&Scratch::default(), m, 4, stretch.clone(), &gap, &pattern)
                 .unwrap();
             for (a, b) in near.iter().zip(&never) {
                 assert!((*a - *b).length() < 1e-6, "{m:?}: {a} against {b}");

@@ -1,8 +1,10 @@
 //! The regressions: whole-file and local (time-weighted) ridge fits of a digit marker on
 //! the other digits, and their residual at the gap's ends carried across it.
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::ops::Range;
+use std::sync::{Arc, OnceLock};
 
 use handpose_kinematics::glam::DVec3;
 
@@ -13,8 +15,9 @@ use crate::ridge::{Gram, RidgeFit};
 use crate::rows::Design;
 
 /// Whole-file Gram matrices by (target digit, input mask, in the digit frame), with their
-/// design.
-pub(super) type GramCache = HashMap<(usize, u128, bool), Option<(Design, Gram)>>;
+/// design: shared by every gap (and thread) of a pass, each computed once, outside the
+/// map's lock, by whichever gap needs it first (the same value whoever computes it).
+pub(super) type GramCache = HashMap<(usize, u128, bool), Arc<OnceLock<Option<(Design, Gram)>>>>;
 
 /// The local fits' Gram matrices about a gap (cleared per gap), by (target digit, input
 /// mask, in the digit frame, wide, the gap's first and end frame), with their design: the
@@ -26,6 +29,15 @@ pub(super) type LocalCache =
 /// gap), by (wide, the gap's first and end frame): each target's local fit is cut from
 /// them ([`crate::rows::HandRows::gram_from_full_weighted`]).
 pub(super) type LocalFullCache = HashMap<(bool, usize, usize), Gram>;
+
+/// The state of the gap being filled: its local fits' Gram matrices
+/// ([`LocalCache`], [`LocalFullCache`]), made for the gap's own fill and reused by its
+/// stretches and partners; one per gap (and so per thread), never shared.
+#[derive(Debug, Default)]
+pub(crate) struct Scratch {
+    local: RefCell<LocalCache>,
+    local_full: RefCell<LocalFullCache>,
+}
 
 /// Which regression: trained on the whole file or near the gap, one predictor set for the
 /// gap or one per frame, the target in the back-of-hand or its digit frame.
@@ -113,10 +125,12 @@ impl Filler<'_> {
         key: (usize, u128, bool),
         frames: impl IntoIterator<Item = usize>,
     ) -> Option<(Design, Gram)> {
-        let mut cache = self.grams.borrow_mut();
-        let (d, g) = cache
-            .entry(key)
-            .or_insert_with(|| {
+        let cell = {
+            let mut cache = self.grams.lock().unwrap_or_else(|e| e.into_inner());
+            Arc::clone(cache.entry(key).or_default())
+        };
+        let (d, g) = cell
+            .get_or_init(|| {
                 let d = self.design(key.0, key.1, key.2)?;
                 let full = self.full.get_or_init(|| {
                     self.rows
@@ -149,6 +163,7 @@ impl Filler<'_> {
     /// on `hidden`.
     fn fit_for(
         &self,
+        scratch: &Scratch,
         target: usize,
         mask: u128,
         hidden: &Range<usize>,
@@ -165,7 +180,7 @@ impl Filler<'_> {
             let reach = (3.0 * sigma).ceil() as usize;
             let span =
                 around.start.saturating_sub(reach)..(around.end + reach).min(self.rows.len());
-            let mut cache = self.local.borrow_mut();
+            let mut cache = scratch.local.borrow_mut();
             let (d, g) = cache
                 .entry((target, mask, fit.digit, fit.wide, around.start, around.end))
                 .or_insert_with(|| {
@@ -180,7 +195,7 @@ impl Filler<'_> {
                         return Some((d.clone(), self.rows.gram(&d, weights)));
                     }
                     let g = {
-                        let mut full = self.local_full.borrow_mut();
+                        let mut full = scratch.local_full.borrow_mut();
                         let full = full
                             .entry((fit.wide, around.start, around.end))
                             .or_insert_with(|| self.rows.full_gram_weighted(weights.clone()));
@@ -215,6 +230,7 @@ impl Filler<'_> {
     /// residual at the gap's ends is carried across it ([`FillParams::end_correction`](crate::FillParams::end_correction)).
     pub(super) fn ridge(
         &self,
+        scratch: &Scratch,
         marker: usize,
         hidden: &Range<usize>,
         around: &Range<usize>,
@@ -240,7 +256,7 @@ impl Filler<'_> {
             let i = match by_mask.iter().position(|e| e.0 == mask) {
                 Some(i) => i,
                 None => {
-                    let (d, fit) = self.fit_for(target, mask, hidden, around, how)?;
+                    let (d, fit) = self.fit_for(scratch, target, mask, hidden, around, how)?;
                     let c = self.correction(marker, &d, &fit, &left, &right)?;
                     by_mask.push((mask, d, fit, c));
                     by_mask.len() - 1
