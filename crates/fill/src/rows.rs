@@ -125,33 +125,40 @@ impl<'a> HandRows<'a> {
                 }
             })
             .collect();
-        // The quadratic columns, about each marker's mean.
-        for c in 0..nf {
-            let seen: Vec<&Row> = rows.iter().filter(|r| r.mask & (1 << c) != 0).collect();
-            if seen.is_empty() {
-                continue;
-            }
-            let mut mean = [0.0; 3];
-            for r in &seen {
-                for (a, m) in mean.iter_mut().enumerate() {
-                    *m += r.x[3 * c + a] / seen.len() as f64;
+        // The quadratic columns, about each marker's mean (the means first, then every
+        // row on its own, in parallel).
+        let means: Vec<Option<[f64; 3]>> = (0..nf)
+            .map(|c| {
+                let seen: Vec<&Row> = rows.iter().filter(|r| r.mask & (1 << c) != 0).collect();
+                if seen.is_empty() {
+                    return None;
                 }
+                let mut mean = [0.0; 3];
+                for r in &seen {
+                    for (a, m) in mean.iter_mut().enumerate() {
+                        *m += r.x[3 * c + a] / seen.len() as f64;
+                    }
+                }
+                Some(mean)
+            })
+            .collect();
+        rows.par_iter_mut().for_each(|r| {
+            for (c, mean) in means.iter().enumerate() {
+                let Some(mean) = mean.filter(|_| r.mask & (1 << c) != 0) else {
+                    continue;
+                };
+                let d = [0, 1, 2].map(|a| (r.x[3 * c + a] - mean[a]) / 10.0);
+                let q = [
+                    d[0] * d[0],
+                    d[1] * d[1],
+                    d[2] * d[2],
+                    d[0] * d[1],
+                    d[0] * d[2],
+                    d[1] * d[2],
+                ];
+                r.x[3 * nf + 6 * c..3 * nf + 6 * c + 6].copy_from_slice(&q);
             }
-            rows.par_iter_mut()
-                .filter(|r| r.mask & (1 << c) != 0)
-                .for_each(|r| {
-                    let d = [0, 1, 2].map(|a| (r.x[3 * c + a] - mean[a]) / 10.0);
-                    let q = [
-                        d[0] * d[0],
-                        d[1] * d[1],
-                        d[2] * d[2],
-                        d[0] * d[1],
-                        d[0] * d[2],
-                        d[1] * d[2],
-                    ];
-                    r.x[3 * nf + 6 * c..3 * nf + 6 * c + 6].copy_from_slice(&q);
-                });
-        }
+        });
         HandRows {
             samples,
             frames,
@@ -167,35 +174,48 @@ impl<'a> HandRows<'a> {
     /// knots ([`HandRows::design_in`], [`HandRows::digit_local`]).
     pub fn with_digit_frames(mut self, partner: &[Option<usize>], max_rms_mm: f64) -> Self {
         let nf = self.fingers.len();
-        let mut spheres: Vec<Option<Option<Sphere>>> = vec![None; nf];
-        for c in 0..nf {
-            let Some(p) = partner
-                .get(c)
-                .copied()
-                .flatten()
-                .filter(|&p| p < nf && p != c)
-            else {
-                continue;
-            };
-            let s = *spheres[p].get_or_insert_with(|| {
+        let partner: Vec<Option<usize>> = (0..nf)
+            .map(|c| {
+                partner
+                    .get(c)
+                    .copied()
+                    .flatten()
+                    .filter(|&p| p < nf && p != c)
+            })
+            .collect();
+        // Each partner's sphere once (in parallel), then every row's digit-frame columns on
+        // their own (in parallel).
+        let spheres: Vec<Option<Sphere>> = (0..nf)
+            .into_par_iter()
+            .map(|p| {
+                if !partner.contains(&Some(p)) {
+                    return None;
+                }
                 let pts: Vec<DVec3> = (0..self.rows.len())
                     .filter(|&k| self.rows[k].mask & (1 << p) != 0)
                     .map(|k| DVec3::from_slice(&self.rows[k].x[3 * p..3 * p + 3]))
                     .collect();
                 Sphere::fit(&pts).filter(|s| s.rms_mm <= max_rms_mm)
-            });
-            let Some(s) = s else { continue };
-            self.partners[c] = Some((p, s));
-            let both = (1u128 << c) | (1u128 << p);
-            self.rows
-                .par_iter_mut()
-                .filter(|r| r.mask & both == both)
-                .for_each(|r| {
+            })
+            .collect();
+        for (c, p) in partner.iter().enumerate() {
+            self.partners[c] = p.and_then(|p| Some((p, spheres[p]?)));
+        }
+        let partners = &self.partners;
+        self.rows.par_iter_mut().for_each(|r| {
+            for (c, &(p, s)) in partners
+                .iter()
+                .enumerate()
+                .filter_map(|(c, e)| e.as_ref().map(|e| (c, e)))
+            {
+                let both = (1u128 << c) | (1u128 << p);
+                if r.mask & both == both {
                     let at = |j: usize| DVec3::from_slice(&r.x[3 * j..3 * j + 3]);
                     let l = s.to_local(at(p), at(c));
                     r.x[9 * nf + 3 * c..9 * nf + 3 * c + 3].copy_from_slice(&l.to_array());
-                });
-        }
+                }
+            }
+        });
         self
     }
 
