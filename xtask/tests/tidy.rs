@@ -155,7 +155,6 @@ const BOUNDARIES: &[(&str, &[&str], &str)] = &[
             "clap",
             "indicatif",
             "anyhow",
-            "rayon",
         ],
         "filling reads no files and knows no tracker",
     ),

@@ -203,8 +203,8 @@ fn bad_parameters_and_a_file_without_the_set_are_one_line_errors() {
     assert!(!e.contains('\n'));
 }
 
-/// The gaps of a pass are filled in parallel: on one thread and on four the filled file and
-/// the report are the same, bit for bit (overlapping gaps, so every pass runs).
+/// The gaps of a pass are filled in parallel: on one thread, two and eight the filled file
+/// and the report are the same, bit for bit (overlapping gaps, so every pass runs).
 #[test]
 fn the_fill_is_the_same_on_one_thread_and_on_several() {
     let seq = excerpt();
@@ -226,18 +226,21 @@ fn the_fill_is_the_same_on_one_thread_and_on_several() {
             .unwrap()
             .install(|| fill(&gapped, &set(), &FillParams::default()).unwrap())
     };
-    let (one, four) = (on(1), on(4));
+    let one = on(1);
     assert!(one.filled() >= 15, "{} gaps filled", one.filled());
-    assert_eq!(one.gaps, four.gaps);
-    for k in 0..gapped.frame_count() {
-        for c in 0..gapped.marker_count() {
-            let bits =
-                |f: &handpose_fill::Filled| f.sequence.frame(k)[c].map(|p| p.map(f64::to_bits));
-            assert_eq!(bits(&one), bits(&four), "frame {k} column {c}");
-            assert_eq!(
-                one.sequence.is_computed(k, c),
-                four.sequence.is_computed(k, c)
-            );
+    let bits = |f: &handpose_fill::Filled, k: usize, c: usize| {
+        f.sequence.frame(k)[c].map(|p| p.map(f64::to_bits))
+    };
+    for many in [on(2), on(8)] {
+        assert_eq!(one.gaps, many.gaps);
+        for k in 0..gapped.frame_count() {
+            for c in 0..gapped.marker_count() {
+                assert_eq!(bits(&one, k, c), bits(&many, k, c), "frame {k} column {c}");
+                assert_eq!(
+                    one.sequence.is_computed(k, c),
+                    many.sequence.is_computed(k, c)
+                );
+            }
         }
     }
 }
