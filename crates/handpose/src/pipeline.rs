@@ -56,7 +56,7 @@ pub use outputs::{
 };
 pub use plots::{calibration_plot, fit_error_plot, posture_views};
 pub use report::{CHIRALITY_FRAMES, chirality_warning, chirality_warning_compiled, report};
-pub use rows::{RenderedRows, RowSink, render_while};
+pub use rows::{FilledInput, InputFile, RenderedRows, RowSink, render_while};
 pub use stream::{FrameStream, STREAM_LINES};
 pub use track::{TrackOptions, Tracked, track, track_compiled, track_stream, up_axis_of};
 

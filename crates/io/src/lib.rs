@@ -457,6 +457,36 @@ pub fn write_markers_c3d(
     write_marker_file(path, seq, &Metadata::None, c3d_opts).map(|_| ())
 }
 
+/// What a QTM TSV file of `seq` cannot hold: a file without a single gap has no `nan`, and
+/// then readers take `0 0 0` for older QTM exports' gap code, so its samples at exactly
+/// (0, 0, 0) would read as gaps ([`write_marker_file`]'s line saying so).
+pub fn tsv_gap_code_loss(seq: &MarkerSequence) -> Option<String> {
+    if !seq.samples().iter().all(Option::is_some) {
+        return None;
+    }
+    let at_origin = seq
+        .samples()
+        .iter()
+        .filter(|s| **s == Some([0.0; 3]))
+        .count();
+    (at_origin > 0).then(|| {
+        format!(
+            "{at_origin} samples at exactly (0, 0, 0): a TSV without gaps reads them \
+             as older QTM exports' gaps (keep them with .c3d, .trc or .csv)"
+        )
+    })
+}
+
+/// [`write_marker_file`] of a QTM TSV file whose text was rendered already: `head`
+/// ([`tsv::head`]) and `rows` ([`tsv::push_rows`] of every frame), written whole or not at
+/// all, as [`write_marker_file`] writes the same text.
+pub fn write_tsv_rendered(path: &Path, head: &str, rows: &str) -> Result<(), IoError> {
+    write_atomically(path, |w| {
+        w.write_all(head.as_bytes())?;
+        w.write_all(rows.as_bytes())
+    })
+}
+
 /// Writes a sequence with the metadata it was read with (format from the
 /// extension), whole or not at all. Metadata of the same format is written
 /// back (every TSV header field; C3D parameter groups and analog data, see
@@ -498,21 +528,7 @@ pub fn write_marker_file(
                 _ => None,
             };
             tsv::write_with_header(&mut bytes, seq, header).map_err(werr)?;
-            // A file without a single gap has no `nan`, and then readers take `0 0 0`
-            // for older QTM exports' gap code: say which samples that loses.
-            if seq.samples().iter().all(Option::is_some) {
-                let at_origin = seq
-                    .samples()
-                    .iter()
-                    .filter(|s| **s == Some([0.0; 3]))
-                    .count();
-                if at_origin > 0 {
-                    dropped.push(format!(
-                        "{at_origin} samples at exactly (0, 0, 0): a TSV without gaps reads them \
-                         as older QTM exports' gaps (keep them with .c3d, .trc or .csv)"
-                    ));
-                }
-            }
+            dropped.extend(tsv_gap_code_loss(seq));
         }
         Format::Trc => {
             let name = path

@@ -183,31 +183,43 @@ pub(crate) fn write_frame_rows(
     style: &RowStyle,
 ) -> std::io::Result<()> {
     for (f, frame) in seq.frames().enumerate() {
-        let _ = write!(buf, "{}\t", first + f as u64);
-        match style.time_decimals {
-            Some(d) => {
-                let _ = write!(buf, "{:.*}", d, seq.time_s(f));
-            }
-            None => push_f64(&mut buf, seq.time_s(f)),
-        }
-        for s in frame {
-            match s {
-                Some(p) => {
-                    for v in p {
-                        buf.push('\t');
-                        push_f64(&mut buf, *v);
-                    }
-                }
-                None => buf.push_str(style.missing),
-            }
-        }
-        buf.push_str(style.eol);
+        push_frame_row(&mut buf, first + f as u64, seq.time_s(f), frame, style);
         if buf.len() > (1 << 16) {
             w.write_all(buf.as_bytes())?;
             buf.clear();
         }
     }
     w.write_all(buf.as_bytes())
+}
+
+/// One row of [`write_frame_rows`]: the frame `number`, the time `time_s`, the samples of
+/// `frame`.
+pub(crate) fn push_frame_row(
+    buf: &mut String,
+    number: u64,
+    time_s: f64,
+    frame: &[handpose_markers::Sample],
+    style: &RowStyle,
+) {
+    let _ = write!(buf, "{number}\t");
+    match style.time_decimals {
+        Some(d) => {
+            let _ = write!(buf, "{:.*}", d, time_s);
+        }
+        None => push_f64(buf, time_s),
+    }
+    for s in frame {
+        match s {
+            Some(p) => {
+                for v in p {
+                    buf.push('\t');
+                    push_f64(buf, *v);
+                }
+            }
+            None => buf.push_str(style.missing),
+        }
+    }
+    buf.push_str(style.eol);
 }
 
 /// Number of lines an input can hold at most (for bounded reservations).

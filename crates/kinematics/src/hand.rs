@@ -11,7 +11,53 @@ use crate::ik::{ChainPolys, DigitSolution, IkMode};
 use crate::markerset::{Attachment, MarkerDef, MarkerSet};
 use crate::model::{Digit, HandModel, Side};
 use crate::posture::{DigitAngles, Posture, WristPose};
-use crate::tables::{DigitTable, TableSettings, table_for};
+use crate::tables::{DigitTable, TableSettings, embedded_table, table_for};
+
+/// The five digits' tables of `model` ([`table_for`], in [`Digit::ALL`]'s order). Those
+/// without a compiled-in table (e.g. a calibrated model's, ≈ 2–4 ms each) are fitted side by
+/// side, each on a thread of its own (not a pool's: a caller may be on a pool's worker, which
+/// must not block); the tables are the same as fitted one after the other, and so is the
+/// first error (in digit order).
+fn digit_tables(model: &HandModel) -> Result<Vec<Arc<DigitTable>>, KinematicsError> {
+    let settings = &TableSettings::PAPER;
+    let fitted = |d: Digit| embedded_table(d, model.digits.get(d), settings).is_none();
+    let to_fit: Vec<Digit> = Digit::ALL.into_iter().filter(|&d| fitted(d)).collect();
+    let table = |d: Digit| table_for(model, d, settings);
+    if to_fit.len() < 2 {
+        return Digit::ALL
+            .into_iter()
+            .map(|d| table(d).map(Arc::new))
+            .collect();
+    }
+    std::thread::scope(|s| {
+        // Every digit but the first to fit on a thread (where one cannot be started, here).
+        let spawned: Vec<_> = to_fit[1..]
+            .iter()
+            .map(|&d| {
+                let h = std::thread::Builder::new()
+                    .name("tables".into())
+                    .spawn_scoped(s, move || table(d));
+                (d, h.ok())
+            })
+            .collect();
+        let mut out: Vec<Option<Result<DigitTable, KinematicsError>>> =
+            Digit::ALL.iter().map(|_| None).collect();
+        out[to_fit[0].index()] = Some(table(to_fit[0]));
+        for (d, h) in spawned {
+            out[d.index()] = Some(match h {
+                Some(h) => h
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+                None => table(d),
+            });
+        }
+        Digit::ALL
+            .into_iter()
+            .zip(out)
+            .map(|(d, t)| t.unwrap_or_else(|| table(d)).map(Arc::new))
+            .collect()
+    })
+}
 
 /// Joint centres of a posture in the world, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,10 +91,7 @@ impl Hand {
     /// one of `fixtures/models/`; otherwise they are fit now (a few milliseconds per digit).
     pub fn new(model: HandModel) -> Result<Hand, KinematicsError> {
         model.validate()?;
-        let mut tables = Vec::with_capacity(5);
-        for d in Digit::ALL {
-            tables.push(Arc::new(table_for(&model, d, &TableSettings::PAPER)?));
-        }
+        let tables = digit_tables(&model)?;
         let tables: [Arc<DigitTable>; 5] = tables
             .try_into()
             .map_err(|_| KinematicsError::Internal("table count"))?;
@@ -82,6 +125,16 @@ impl Hand {
     #[must_use]
     pub fn average(side: Side) -> Hand {
         Hand::new(HandModel::average(side)).expect("default model compiles")
+    }
+
+    /// The same hand of the other `side`: [`Hand::new`] of the model with that side, made
+    /// without fitting its tables again (a digit's table depends on its geometry only,
+    /// which the side does not change: the tables are the ones `Hand::new` would fit).
+    pub fn with_side(&self, side: Side) -> Result<Hand, KinematicsError> {
+        let mut model = self.model.clone();
+        model.side = side;
+        model.validate()?;
+        Self::assemble(model, self.tables.clone())
     }
 
     /// The same hand with other scales for one digit (tables are reused: they are scalable).
@@ -263,6 +316,63 @@ impl Hand {
         Posture {
             wrist,
             digits: std::array::from_fn(|i| self.chains[i].rest()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod construction_tests {
+    use super::*;
+
+    /// The average right hand with every digit's geometry changed a little, so that no
+    /// compiled-in table matches and `Hand::new` fits all five.
+    fn uncompiled() -> HandModel {
+        let mut m = HandModel::average(Side::Right);
+        for d in Digit::ALL {
+            m.digits.get_mut(d).coupling *= 1.013;
+        }
+        m
+    }
+
+    #[test]
+    fn tables_fitted_side_by_side_are_the_tables_fitted_one_after_the_other() {
+        let m = uncompiled();
+        for d in Digit::ALL {
+            assert!(embedded_table(d, m.digits.get(d), &TableSettings::PAPER).is_none());
+        }
+        let hand = Hand::new(m.clone()).unwrap();
+        let serial: Vec<DigitTable> = Digit::ALL
+            .into_iter()
+            .map(|d| table_for(&m, d, &TableSettings::PAPER).unwrap())
+            .collect();
+        for d in Digit::ALL {
+            assert_eq!(
+                format!("{:?}", hand.tables[d.index()]),
+                format!("{:?}", serial[d.index()]),
+                "{d:?}"
+            );
+        }
+        // And the default model (compiled-in tables, nothing fitted) compiles as before.
+        let average = Hand::new(HandModel::average(Side::Right)).unwrap();
+        for d in Digit::ALL {
+            let t = table_for(average.model(), d, &TableSettings::PAPER).unwrap();
+            assert_eq!(format!("{:?}", average.tables[d.index()]), format!("{t:?}"));
+        }
+    }
+
+    #[test]
+    fn a_hand_of_the_other_side_is_the_hand_compiled_for_it() {
+        for m in [uncompiled(), HandModel::average(Side::Right)] {
+            let hand = Hand::new(m.clone()).unwrap();
+            let mut left = m.clone();
+            left.side = Side::Left;
+            let compiled = Hand::new(left).unwrap();
+            let mirrored = hand.with_side(Side::Left).unwrap();
+            assert_eq!(format!("{mirrored:?}"), format!("{compiled:?}"));
+            assert_eq!(mirrored.side(), Side::Left);
+            // Back again: the hand it came from.
+            let back = mirrored.with_side(Side::Right).unwrap();
+            assert_eq!(format!("{back:?}"), format!("{hand:?}"));
         }
     }
 }

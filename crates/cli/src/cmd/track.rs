@@ -10,7 +10,8 @@ use handpose::io::atomic::StagedDir;
 use handpose::kinematics::{Hand, HandModel, MarkerSet};
 use handpose::markers::{LengthUnit, MarkerSequence};
 use handpose::pipeline::{
-    self, FrameStream, PipelineError, RenderedRows, Report, TrackOptions, Tracked,
+    self, FilledInput, FrameStream, InputFile, PipelineError, RenderedRows, Report, TrackOptions,
+    Tracked,
 };
 use handpose::tracking::{Assignment, IkMode, TrackerParams, TrackingError};
 use indicatif::ProgressBar;
@@ -147,6 +148,7 @@ fn run_tracker(
     setup: &TrackSetup,
     bar: &ProgressBar,
     stage: &Path,
+    filled: Option<FilledInput<'_>>,
 ) -> Run {
     let mut chirality = None;
     let mut last = 0usize;
@@ -156,44 +158,46 @@ fn run_tracker(
         Frames::Stream(s) => (s.frames(), s.skeleton().rate_hz()),
     };
     let config = &setup.options.config;
-    let (tracked, rows) = pipeline::render_while(hand, &names, rate, count, stage, |rows| {
-        rayon::in_place_scope(|s| {
-            let slot = &mut chirality;
-            let mut on_frames = |k: usize, done: &[_]| {
-                if k - last >= 50 || k == count {
-                    bar.set_position(k as u64);
-                    last = k;
+    let (tracked, rows) =
+        pipeline::render_while(hand, &names, rate, count, stage, filled, |rows| {
+            rayon::in_place_scope(|s| {
+                let slot = &mut chirality;
+                let mut on_frames = |k: usize, done: &[_]| {
+                    if k - last >= 50 || k == count {
+                        bar.set_position(k as u64);
+                        last = k;
+                    }
+                    rows.offer(done);
+                };
+                let tracked = match frames {
+                    Frames::Whole(seq) => {
+                        s.spawn(move |_| {
+                            *slot = pipeline::chirality_warning_compiled(seq, hand, set, config);
+                        });
+                        pipeline::track_compiled(seq, hand, set, &setup.options, &mut on_frames)
+                    }
+                    Frames::Stream(mut stream) => {
+                        // The check on the first frames once they are read (the task ends when
+                        // the stream does before them).
+                        let (tx, rx) = std::sync::mpsc::channel();
+                        stream.on_first(pipeline::CHIRALITY_FRAMES, move |head| {
+                            let _ = tx.send(head);
+                        });
+                        s.spawn(move |_| {
+                            if let Ok(head) = rx.recv() {
+                                *slot =
+                                    pipeline::chirality_warning_compiled(&head, hand, set, config);
+                            }
+                        });
+                        pipeline::track_stream(stream, hand, set, &setup.options, &mut on_frames)
+                    }
+                };
+                if let Ok(t) = &tracked {
+                    rows.finish(&t.estimates);
                 }
-                rows.offer(done);
-            };
-            let tracked = match frames {
-                Frames::Whole(seq) => {
-                    s.spawn(move |_| {
-                        *slot = pipeline::chirality_warning_compiled(seq, hand, set, config);
-                    });
-                    pipeline::track_compiled(seq, hand, set, &setup.options, &mut on_frames)
-                }
-                Frames::Stream(mut stream) => {
-                    // The check on the first frames once they are read (the task ends when
-                    // the stream does before them).
-                    let (tx, rx) = std::sync::mpsc::channel();
-                    stream.on_first(pipeline::CHIRALITY_FRAMES, move |head| {
-                        let _ = tx.send(head);
-                    });
-                    s.spawn(move |_| {
-                        if let Ok(head) = rx.recv() {
-                            *slot = pipeline::chirality_warning_compiled(&head, hand, set, config);
-                        }
-                    });
-                    pipeline::track_stream(stream, hand, set, &setup.options, &mut on_frames)
-                }
-            };
-            if let Ok(t) = &tracked {
-                rows.finish(&t.estimates);
-            }
-            tracked
-        })
-    });
+                tracked
+            })
+        });
     (tracked, rows, chirality)
 }
 
@@ -270,6 +274,7 @@ fn track_read(
     // The output's staging directory made before the run, so that the text files are
     // written into it while the frames are tracked (removed again if the run fails).
     let staged = StagedDir::begin(dir).map_err(|e| at(dir, PipelineError::from(e)))?;
+    let filled = filled_input(input, InputFile::Read(&file), &chosen.set, &seq);
     let (tracked, rows, chirality) = run_tracker(
         Frames::Whole(&seq),
         &hand,
@@ -277,6 +282,7 @@ fn track_read(
         setup,
         &bar,
         staged.path(),
+        filled,
     );
     bar.finish_and_clear();
     let run = Ran {
@@ -290,6 +296,23 @@ fn track_read(
         chirality,
     };
     finish_run(input, dir, setup, ui, &file, run)
+}
+
+/// What the rows of `input`'s `markers_filled.*` are rendered from while the frames are
+/// tracked ([`pipeline::render_while`]): a QTM TSV input's (`file`, whose sequence under the
+/// names tracked is `names`'s, tracked with `set`); `None` for the other formats (their
+/// filled file is written whole after the run).
+fn filled_input<'a>(
+    input: &Path,
+    file: InputFile<'a>,
+    set: &MarkerSet,
+    names: &MarkerSequence,
+) -> Option<FilledInput<'a>> {
+    if Format::from_path(input) != Some(Format::Tsv) {
+        return None;
+    }
+    let columns = handpose::tracking::marker_columns(set, names).ok()?;
+    Some(FilledInput { file, columns })
 }
 
 /// A run tracked, its files not yet written.

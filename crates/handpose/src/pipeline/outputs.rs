@@ -209,9 +209,9 @@ pub struct TrackOutputs<'a> {
     pub metadata: &'a Metadata,
     /// The filled file's format.
     pub format: Format,
-    /// The rows of the text files rendered already (of every frame of the run, by a
-    /// [`render_while`](super::render_while)); `None`: rendered here. The files are the same
-    /// either way.
+    /// The rows of the text files (and of a TSV input's filled file) rendered already (of
+    /// every frame of the run, by a [`render_while`](super::render_while)); `None`: rendered
+    /// here. The files are the same either way.
     pub rows: Option<&'a RenderedRows>,
     /// The input, as `report.json`'s `input` will name it (the fit-error plot's title).
     pub input: Option<&'a str>,
@@ -253,12 +253,24 @@ pub fn write_track_outputs_staged(
             let (mut report, (dropped, written)) = rayon::join(report, || {
                 rayon::join(
                     || {
-                        handpose_io::write_marker_file(
-                            &stage.join(&filled_name),
-                            outputs.filled,
-                            outputs.metadata,
-                            &handpose_io::c3d::WriteOptions::default(),
-                        )
+                        let path = stage.join(&filled_name);
+                        // Its rows rendered while tracking (a TSV input), else whole here.
+                        let rendered = outputs.rows.and_then(|rows| {
+                            rows.write_filled(
+                                &path,
+                                outputs.filled,
+                                outputs.metadata,
+                                &tracked.columns,
+                            )
+                        });
+                        rendered.unwrap_or_else(|| {
+                            handpose_io::write_marker_file(
+                                &path,
+                                outputs.filled,
+                                outputs.metadata,
+                                &handpose_io::c3d::WriteOptions::default(),
+                            )
+                        })
                     },
                     || write_files(stage, tracked, &title, None, outputs.rows),
                 )

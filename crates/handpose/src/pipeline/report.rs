@@ -131,8 +131,10 @@ fn chirality_check(
         Side::Right => Side::Left,
         Side::Left => Side::Right,
     };
+    // The mirror compiled from `hand` (the same tables) when it is given.
+    let mirror = hand.and_then(|h| h.with_side(mirrored.side).ok());
     // The two runs are independent: side by side.
-    let (this, other) = rayon::join(|| fit(model, hand), || fit(&mirrored, None));
+    let (this, other) = rayon::join(|| fit(model, hand), || fit(&mirrored, mirror.as_ref()));
     let (this, other) = (this?, other?);
     (other < 0.5 * this).then(|| {
         format!(

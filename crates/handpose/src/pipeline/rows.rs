@@ -1,16 +1,19 @@
 //! [`render_while`]: the frame rows of a run's text files (`joints.csv`, `joints.mot`,
-//! `markers.csv`, `pose.bvh`) rendered by a thread of their own while the run is still
+//! `markers.csv`, `pose.bvh`) rendered by two threads of their own while the run is still
 //! tracking, and written as they come into the files of a staging directory
 //! ([`StreamedFile`]), so that the disk writes them while the run tracks and the job's
-//! end has only to move them into place.
+//! end has only to move them into place; and the rows of a QTM TSV input's
+//! `markers_filled.tsv` (whose header, which says which markers were filled, is written
+//! last, [`RenderedRows::write_filled`]).
 
 use std::path::Path;
-use std::sync::{Mutex, mpsc};
+use std::sync::{Arc, Mutex, mpsc};
 
 use handpose_io::atomic::StreamedFile;
-use handpose_io::{IoError, WriteError};
+use handpose_io::{IoError, MarkerFile, Metadata, WriteError};
 use handpose_kinematics::{Hand, Posture};
-use handpose_tracking::PoseEstimate;
+use handpose_markers::{MarkerSequence, Sample};
+use handpose_tracking::{MarkerStatus, PoseEstimate};
 
 use super::outputs::{joint_table_of, marker_table_of, mot_table_of};
 
@@ -20,28 +23,186 @@ const PART_FRAMES: usize = 256;
 /// The four text files, in the order of [`Part`]'s buffers.
 pub(super) const ROW_FILES: [&str; 4] = ["joints.csv", "joints.mot", "markers.csv", "pose.bvh"];
 
-/// The rows of one part of frames of the four text files (buffers reused part after part).
+/// The rows of one part of frames of the text files (buffers reused part after part).
 #[derive(Debug, Default)]
 struct Part {
     joints_csv: Vec<u8>,
     joints_mot: Vec<u8>,
     markers_csv: Vec<u8>,
-    bvh: String,
 }
 
 /// A run's four text files, every frame's rows written by [`render_while`] into a staging
-/// directory, not yet moved to their names ([`TrackOutputs::rows`](super::TrackOutputs::rows)).
+/// directory, not yet moved to their names ([`TrackOutputs::rows`](super::TrackOutputs::rows)),
+/// and the rows of the filled file when it was asked for.
 #[derive(Debug)]
 pub struct RenderedRows {
-    /// In [`ROW_FILES`]' order; each taken when it is moved into place.
+    /// In [`ROW_FILES`]' order; each taken when it is moved into place (`None`: rendered
+    /// whole by the caller).
     files: [Mutex<Option<StreamedFile>>; 4],
+    /// The rows of `markers_filled.tsv` (taken when it is written).
+    filled: Mutex<Option<FilledRows>>,
 }
 
-/// Where a run hands its final estimates to the rendering thread of [`render_while`].
+/// What the rows of a QTM TSV input's `markers_filled.tsv` are rendered from
+/// ([`render_while`]): the input file and, per marker of the run's set, its column there
+/// ([`handpose_tracking::marker_columns`]: the run's [`Tracked::columns`](super::Tracked::columns)).
+#[derive(Debug)]
+pub struct FilledInput<'a> {
+    /// The input file, read already or handed over by its reader once read.
+    pub file: InputFile<'a>,
+    /// Per marker of the set: the file's column of the same name.
+    pub columns: Vec<Option<usize>>,
+}
+
+/// The input file of a [`FilledInput`].
+#[derive(Debug)]
+pub enum InputFile<'a> {
+    /// Read already.
+    Read(&'a MarkerFile),
+    /// Sent by its reader once read (never, when the reading fails: no filled rows then).
+    Later(mpsc::Receiver<Arc<MarkerFile>>),
+}
+
+/// The rows of `markers_filled.tsv` rendered while tracking ([`tsv::push_rows`] of every
+/// frame of [`filled_sequence`](super::filled_sequence)), with what they were made from.
+#[derive(Debug)]
+struct FilledRows {
+    rows: String,
+    frames: usize,
+    /// Per column of the file: a sample filled.
+    computed: Vec<bool>,
+    columns: Vec<Option<usize>>,
+}
+
+/// The filled rows being rendered, part after part, once the file is there.
+struct FilledState<'a> {
+    input: FilledInput<'a>,
+    /// The file once it is there.
+    file: Option<FileRef<'a>>,
+    /// Parts received before the file.
+    pending: Vec<(usize, Arc<Vec<PoseEstimate>>)>,
+    rows: FilledRows,
+    /// One frame's filled samples (reused).
+    row: Vec<Sample>,
+    /// False after a part out of order or a frame the file lacks: no filled rows.
+    ok: bool,
+}
+
+/// The input file of a [`FilledState`], borrowed or shared.
+enum FileRef<'a> {
+    Read(&'a MarkerFile),
+    Shared(Arc<MarkerFile>),
+}
+
+impl FileRef<'_> {
+    fn sequence(&self) -> &MarkerSequence {
+        match self {
+            FileRef::Read(f) => &f.sequence,
+            FileRef::Shared(f) => &f.sequence,
+        }
+    }
+}
+
+impl<'a> FilledState<'a> {
+    fn new(input: FilledInput<'a>) -> Self {
+        let columns = input.columns.clone();
+        Self {
+            input,
+            file: None,
+            pending: Vec::new(),
+            rows: FilledRows {
+                rows: String::new(),
+                frames: 0,
+                computed: Vec::new(),
+                columns,
+            },
+            row: Vec::new(),
+            ok: true,
+        }
+    }
+
+    /// The file, when it is there (`wait`: waiting for its reader).
+    fn file(&mut self, wait: bool) -> bool {
+        if self.file.is_none() {
+            self.file = match &self.input.file {
+                InputFile::Read(f) => Some(FileRef::Read(f)),
+                InputFile::Later(rx) if wait => rx.recv().ok().map(FileRef::Shared),
+                InputFile::Later(rx) => rx.try_recv().ok().map(FileRef::Shared),
+            };
+            if let Some(f) = &self.file {
+                let seq = f.sequence();
+                self.rows.computed = vec![false; seq.marker_count()];
+                self.rows
+                    .rows
+                    .reserve(seq.frame_count() * 32 * (seq.marker_count() + 1));
+            }
+        }
+        self.file.is_some()
+    }
+
+    /// Renders the part (`first`, `est`), or keeps it until the file is there.
+    fn offer(&mut self, first: usize, est: Arc<Vec<PoseEstimate>>) {
+        self.pending.push((first, est));
+        if self.file(false) {
+            self.render_pending();
+        }
+    }
+
+    /// After the last part: renders what is left, waiting for the file.
+    fn finish(mut self, frames: usize) -> Option<FilledRows> {
+        if !self.file(true) {
+            return None;
+        }
+        self.render_pending();
+        (self.ok && self.rows.frames == frames).then_some(self.rows)
+    }
+
+    fn render_pending(&mut self) {
+        let Some(file) = &self.file else {
+            return;
+        };
+        let seq = file.sequence();
+        let number = seq.first_frame_in_file().max(1);
+        for (first, est) in self.pending.drain(..) {
+            if first != self.rows.frames || first + est.len() > seq.frame_count() {
+                self.ok = false;
+            }
+            if !self.ok {
+                continue;
+            }
+            for (i, e) in est.iter().enumerate() {
+                let k = first + i;
+                let frame = seq.frame(k);
+                self.row.clear();
+                self.row.extend_from_slice(frame);
+                // As filled_sequence fills them: a predicted marker in its column's gap.
+                for (m, col) in e.markers.iter().zip(&self.rows.columns) {
+                    if let (MarkerStatus::Predicted, Some(p), Some(c)) =
+                        (m.status, m.position, *col)
+                        && frame.get(c).is_some_and(Option::is_none)
+                    {
+                        self.row[c] = Some(p);
+                        self.rows.computed[c] = true;
+                    }
+                }
+                handpose_io::tsv::push_rows(
+                    &mut self.rows.rows,
+                    k,
+                    number + k as u64,
+                    seq.rate_hz(),
+                    [self.row.as_slice()],
+                );
+            }
+            self.rows.frames += est.len();
+        }
+    }
+}
+
+/// Where a run hands its final estimates to the rendering threads of [`render_while`].
 #[derive(Debug)]
 pub struct RowSink {
-    /// `None` when the thread could not be started (nothing is rendered).
-    tx: Option<mpsc::Sender<(usize, Vec<PoseEstimate>)>>,
+    /// One per thread started (none: nothing is rendered).
+    tx: Vec<mpsc::Sender<(usize, Arc<Vec<PoseEstimate>>)>>,
     /// Frames handed over so far.
     sent: usize,
 }
@@ -63,109 +224,168 @@ impl RowSink {
     }
 
     fn send(&mut self, done: &[PoseEstimate]) {
-        let (Some(tx), Some(new)) = (&self.tx, done.get(self.sent..)) else {
+        let Some(new) = done.get(self.sent..) else {
             return;
         };
-        // A send fails only when the thread has ended: nothing more is rendered then.
-        if tx.send((self.sent, new.to_vec())).is_err() {
-            self.tx = None;
-        }
+        let part = Arc::new(new.to_vec());
+        // A send fails only when the thread has ended: nothing more is rendered there.
+        self.tx
+            .retain(|tx| tx.send((self.sent, Arc::clone(&part))).is_ok());
         self.sent = done.len();
     }
 }
 
 /// Runs `run` (a run of `hand` over `frames` frames of the markers `names`, the set's in
-/// order, at `rate_hz`) with a [`RowSink`] it hands its estimates to, while a thread of
-/// its own (not a rayon task: it waits for parts without spinning, and needs no pool)
-/// renders their rows and appends them to the four files [`ROW_FILES`] in `into` (a
-/// staging directory, [`handpose_io::atomic::StagedDir`]), their headers first. Returns
-/// what `run` returned and the files when they hold every frame `0..frames` (no part
-/// refused by its table, no write failed: otherwise the files are removed and rendered
-/// whole later, which reports the error as usual); `None` otherwise.
+/// order, at `rate_hz`) with a [`RowSink`] it hands its estimates to, while two threads of
+/// their own (not rayon tasks: they wait for parts without spinning, and need no pool)
+/// render their rows and append them to the four files [`ROW_FILES`] in `into` (a
+/// staging directory, [`handpose_io::atomic::StagedDir`]), their headers first: one
+/// `joints.csv`, `joints.mot` and `markers.csv`, the other `pose.bvh` and, with `filled`,
+/// the rows of `markers_filled.tsv` (kept in memory: its header is known only after the
+/// last frame). Returns what `run` returned and the files that hold every frame
+/// `0..frames` (a file whose part was refused by its table or whose write failed is
+/// removed and rendered whole later, which reports the error as usual; `None` when no
+/// thread could be started).
 pub fn render_while<T>(
     hand: &Hand,
     names: &[String],
     rate_hz: f64,
     frames: usize,
     into: &Path,
+    filled: Option<FilledInput<'_>>,
     run: impl FnOnce(&mut RowSink) -> T,
 ) -> (T, Option<RenderedRows>) {
     std::thread::scope(|scope| {
-        let (tx, rx) = mpsc::channel::<(usize, Vec<PoseEstimate>)>();
-        let thread = std::thread::Builder::new()
+        let (tx_a, rx_a) = mpsc::channel::<(usize, Arc<Vec<PoseEstimate>>)>();
+        let (tx_b, rx_b) = mpsc::channel::<(usize, Arc<Vec<PoseEstimate>>)>();
+        // The tables' files: joints.csv, joints.mot, markers.csv.
+        let tables = std::thread::Builder::new()
             .name("rows".into())
-            .spawn_scoped(scope, move || -> Option<RenderedRows> {
-                let mut files = start_files(into, hand, names, frames, rate_hz).ok()?;
+            .spawn_scoped(scope, move || -> [Option<StreamedFile>; 3] {
+                let started = start_files(into, hand, names, frames, rate_hz, &ROW_FILES[..3]);
+                let Ok(files) = started else {
+                    return Default::default();
+                };
+                let mut files = files.map(Some);
                 let mut part = Part::default();
                 let mut next = 0;
-                for (first, est) in rx {
-                    if first != next {
-                        return None;
-                    }
-                    render(hand, names, rate_hz, first, &est, &mut part).ok()?;
+                for (first, est) in rx_a {
+                    let ok = first == next
+                        && render_tables(names, rate_hz, first, &est, &mut part).is_ok();
                     let bytes = [
                         part.joints_csv.as_slice(),
                         &part.joints_mot,
                         &part.markers_csv,
-                        part.bvh.as_bytes(),
                     ];
                     for (f, b) in files.iter_mut().zip(bytes) {
-                        f.write_all(b).ok()?;
+                        if !ok || f.as_mut().is_some_and(|f| f.write_all(b).is_err()) {
+                            *f = None;
+                        }
                     }
                     next += est.len();
                 }
-                (next == frames).then(|| RenderedRows {
-                    files: files.map(|f| Mutex::new(Some(f))),
-                })
+                if next != frames {
+                    return Default::default();
+                }
+                files
             })
             .ok();
+        // pose.bvh and the filled rows.
+        let motion = std::thread::Builder::new()
+            .name("rows-bvh".into())
+            .spawn_scoped(
+                scope,
+                move || -> (Option<StreamedFile>, Option<FilledRows>) {
+                    let mut bvh = start_files(into, hand, names, frames, rate_hz, &ROW_FILES[3..])
+                        .ok()
+                        .map(|[f]| f);
+                    let mut filled = filled.map(FilledState::new);
+                    let mut text = String::new();
+                    let mut next = 0;
+                    for (first, est) in rx_b {
+                        if let Some(f) = bvh.as_mut() {
+                            let postures: Vec<Posture> = est.iter().map(|e| e.posture).collect();
+                            text.clear();
+                            let ok = first == next
+                                && handpose_io::bvh::push_motion(&mut text, hand, first, &postures)
+                                    .is_ok()
+                                && f.write_all(text.as_bytes()).is_ok();
+                            if !ok {
+                                bvh = None;
+                            }
+                        }
+                        if let Some(f) = filled.as_mut() {
+                            f.offer(first, est.clone());
+                        }
+                        next += est.len();
+                    }
+                    if next != frames {
+                        return (None, None);
+                    }
+                    (bvh, filled.and_then(|f| f.finish(frames)))
+                },
+            )
+            .ok();
         let mut sink = RowSink {
-            tx: thread.is_some().then_some(tx),
+            tx: [(tables.is_some(), tx_a), (motion.is_some(), tx_b)]
+                .into_iter()
+                .filter_map(|(started, tx)| started.then_some(tx))
+                .collect(),
             sent: 0,
         };
         let out = run(&mut sink);
         drop(sink);
-        (out, thread.and_then(|t| t.join().ok()).flatten())
+        let tables = tables.and_then(|t| t.join().ok());
+        let motion = motion.and_then(|t| t.join().ok());
+        if tables.is_none() && motion.is_none() {
+            return (out, None);
+        }
+        let [a, b, c] = tables.unwrap_or_default();
+        let (d, filled) = motion.unwrap_or_default();
+        let rows = RenderedRows {
+            files: [a, b, c, d].map(Mutex::new),
+            filled: Mutex::new(filled),
+        };
+        (out, Some(rows))
     })
 }
 
-/// The four files of [`ROW_FILES`] started in `dir`, each with its header (for `frames`
+/// The files `which` of [`ROW_FILES`] started in `dir`, each with its header (for `frames`
 /// frames of the markers `names` at `rate_hz`).
-fn start_files(
+fn start_files<const N: usize>(
     dir: &Path,
     hand: &Hand,
     names: &[String],
     frames: usize,
     rate_hz: f64,
-) -> Result<[StreamedFile; 4], IoError> {
-    let mut heads: [Vec<u8>; 4] = Default::default();
-    let made = (|| -> Result<(), WriteError> {
-        joint_table_of(&[], rate_hz).write_header(&mut heads[0])?;
-        mot_table_of(&[], 0, rate_hz).write_header(frames, &mut heads[1])?;
-        marker_table_of(names.to_vec(), &[], rate_hz).write_header(&mut heads[2])?;
-        heads[3] = handpose_io::bvh::bvh_header(hand, frames, rate_hz)?.into_bytes();
-        Ok(())
-    })();
-    made.map_err(|error| IoError::Write {
-        path: dir.to_path_buf(),
-        error,
-    })?;
-    let mut files = Vec::with_capacity(4);
-    for (name, head) in ROW_FILES.iter().zip(&heads) {
+    which: &[&str],
+) -> Result<[StreamedFile; N], IoError> {
+    let mut files = Vec::with_capacity(N);
+    for name in which {
+        let mut head = Vec::new();
+        let made = match *name {
+            "joints.csv" => joint_table_of(&[], rate_hz).write_header(&mut head),
+            "joints.mot" => mot_table_of(&[], 0, rate_hz).write_header(frames, &mut head),
+            "markers.csv" => marker_table_of(names.to_vec(), &[], rate_hz).write_header(&mut head),
+            _ => handpose_io::bvh::bvh_header(hand, frames, rate_hz).map(|h| head = h.into_bytes()),
+        };
+        made.map_err(|error: WriteError| IoError::Write {
+            path: dir.to_path_buf(),
+            error,
+        })?;
         let mut f = StreamedFile::create(&dir.join(name))?;
-        f.write_all(head)?;
+        f.write_all(&head)?;
         files.push(f);
     }
     files.try_into().map_err(|_| IoError::Io {
         path: dir.to_path_buf(),
-        error: std::io::Error::other("four files"),
+        error: std::io::Error::other("the files asked for"),
     })
 }
 
-/// The rows of `estimates`, frames `first..`, of the four files into `part` (its buffers
-/// cleared first; each part validated as its file's table is).
-fn render(
-    hand: &Hand,
+/// The rows of `estimates`, frames `first..`, of the three tables' files into `part` (its
+/// buffers cleared first; each part validated as its file's table is).
+fn render_tables(
     names: &[String],
     rate_hz: f64,
     first: usize,
@@ -184,9 +404,6 @@ fn render(
     markers.validate()?;
     part.markers_csv.clear();
     markers.write_rows(first, &mut part.markers_csv)?;
-    let postures: Vec<Posture> = estimates.iter().map(|e| e.posture).collect();
-    part.bvh.clear();
-    handpose_io::bvh::push_motion(&mut part.bvh, hand, first, &postures)?;
     Ok(())
 }
 
@@ -201,5 +418,198 @@ impl RenderedRows {
             return None;
         }
         slot.take().map(StreamedFile::finish)
+    }
+}
+
+impl RenderedRows {
+    /// `markers_filled.tsv` at `path` from the rows rendered while tracking, when they are
+    /// `filled`'s (the run's [`filled_sequence`](super::filled_sequence), whose `metadata`
+    /// is a TSV header or none, tracked with the marker `columns`): the file
+    /// [`handpose_io::write_marker_file`] writes, its header from `filled` itself, and what it
+    /// returns. `None` otherwise (the caller writes the file whole, which also reports any
+    /// error the header has).
+    pub(super) fn write_filled(
+        &self,
+        path: &Path,
+        filled: &MarkerSequence,
+        metadata: &Metadata,
+        columns: &[Option<usize>],
+    ) -> Option<Result<Vec<String>, IoError>> {
+        let header = match metadata {
+            Metadata::Tsv(h) => Some(h.as_slice()),
+            Metadata::None => None,
+            _ => return None,
+        };
+        if handpose_io::Format::from_path(path) != Some(handpose_io::Format::Tsv) {
+            return None;
+        }
+        let rows = self.filled.lock().ok()?.take()?;
+        let m = filled.marker_count();
+        let same = rows.frames == filled.frame_count()
+            && rows.columns == columns
+            && rows.computed.len() == m
+            && (0..m).all(|i| rows.computed[i] == (filled.computed_count(i) > 0));
+        if !same {
+            return None;
+        }
+        let head = handpose_io::tsv::head(
+            filled.names(),
+            filled.frame_count(),
+            filled.rate_hz(),
+            header,
+            &|i| filled.computed_count(i) > 0,
+        )
+        .ok()?;
+        let written = handpose_io::write_tsv_rendered(path, &head, &rows.rows);
+        Some(written.map(|()| handpose_io::tsv_gap_code_loss(filled).into_iter().collect()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use handpose_kinematics::HandModel;
+
+    use super::*;
+    use crate::pipeline::{self, TrackOptions};
+
+    /// A file's bytes and what its writer said it dropped.
+    type Written = (Vec<u8>, Vec<String>);
+
+    /// The filled file of the vendored excerpt (`names`: the run's markers' names): the one
+    /// whose rows `render_while` rendered as the run tracked (`later`: the file handed over
+    /// after the first parts, as its reader does) and the one written whole, with what
+    /// each said it dropped.
+    fn both(unlabeled: bool, later: bool) -> (Written, Written) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+        let file = pipeline::load_marker_file(&path, None).unwrap();
+        let seq = pipeline::strip_prefixes(&file.sequence);
+        let set = pipeline::resolve_markerset(None, seq.names()).unwrap();
+        let hand = Hand::new(HandModel::average_right()).unwrap();
+        let opts = TrackOptions {
+            unlabeled,
+            ..TrackOptions::default()
+        };
+        let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let columns = handpose_tracking::marker_columns(&set, &seq).unwrap();
+        let shared = Arc::new(file.clone());
+        let (tx, rx) = mpsc::channel();
+        let input = FilledInput {
+            file: if later {
+                InputFile::Later(rx)
+            } else {
+                InputFile::Read(&file)
+            },
+            columns,
+        };
+        let n = seq.frame_count();
+        let (tracked, rows) = render_while(
+            &hand,
+            &names,
+            seq.rate_hz(),
+            n,
+            dir.path(),
+            Some(input),
+            |sink| {
+                let mut tx = Some(tx);
+                let t = pipeline::track_compiled(&seq, &hand, &set, &opts, &mut |k, done| {
+                    sink.offer(done);
+                    if k == 3 * PART_FRAMES / 2 {
+                        let _ = tx.take().map(|tx| tx.send(Arc::clone(&shared)));
+                    }
+                })
+                .unwrap();
+                let _ = tx.take().map(|tx| tx.send(Arc::clone(&shared)));
+                sink.finish(&t.estimates);
+                t
+            },
+        );
+        let filled = pipeline::filled_sequence(&tracked, &file.sequence).unwrap();
+        assert!((0..filled.marker_count()).any(|i| filled.computed_count(i) > 0));
+        let a = dir.path().join("a.tsv");
+        let b = dir.path().join("b.tsv");
+        let rendered = rows
+            .unwrap()
+            .write_filled(&a, &filled, &file.metadata, &tracked.columns)
+            .expect("the rows rendered")
+            .unwrap();
+        let whole = handpose_io::write_marker_file(
+            &b,
+            &filled,
+            &file.metadata,
+            &handpose_io::c3d::WriteOptions::default(),
+        )
+        .unwrap();
+        (
+            (std::fs::read(&a).unwrap(), rendered),
+            (std::fs::read(&b).unwrap(), whole),
+        )
+    }
+
+    #[test]
+    fn filled_rows_rendered_while_tracking_are_the_filled_file_written_whole() {
+        for unlabeled in [false, true] {
+            for later in [false, true] {
+                let (rendered, whole) = both(unlabeled, later);
+                assert!(
+                    rendered == whole,
+                    "unlabeled {unlabeled}, file handed over later {later}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn filled_rows_of_other_columns_are_not_written() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+        let file = pipeline::load_marker_file(&path, None).unwrap();
+        let seq = pipeline::strip_prefixes(&file.sequence);
+        let set = pipeline::resolve_markerset(None, seq.names()).unwrap();
+        let hand = Hand::new(HandModel::average_right()).unwrap();
+        let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let columns = handpose_tracking::marker_columns(&set, &seq).unwrap();
+        let input = FilledInput {
+            file: InputFile::Read(&file),
+            columns,
+        };
+        let n = seq.frame_count();
+        let opts = TrackOptions::default();
+        let (tracked, rows) = render_while(
+            &hand,
+            &names,
+            seq.rate_hz(),
+            n,
+            dir.path(),
+            Some(input),
+            |sink| {
+                let t = pipeline::track_compiled(&seq, &hand, &set, &opts, &mut |_, done| {
+                    sink.offer(done)
+                })
+                .unwrap();
+                sink.finish(&t.estimates);
+                t
+            },
+        );
+        let filled = pipeline::filled_sequence(&tracked, &file.sequence).unwrap();
+        let rows = rows.unwrap();
+        let mut other = tracked.columns.clone();
+        other.swap(0, 1);
+        let a = dir.path().join("a.tsv");
+        // Not into another format, nor with other columns than the run's.
+        let c = dir.path().join("a.csv");
+        assert!(
+            rows.write_filled(&c, &filled, &file.metadata, &tracked.columns)
+                .is_none()
+        );
+        assert!(
+            rows.write_filled(&a, &filled, &file.metadata, &other)
+                .is_none()
+        );
+        assert!(!a.exists() && !c.exists());
     }
 }

@@ -60,7 +60,7 @@ mod write;
 pub use read::parse_file;
 pub use stream::{TsvRows, begin};
 pub(crate) use write::check_tab_name;
-pub use write::{write, write_with_header};
+pub use write::{head, push_rows, write, write_with_header};
 
 /// The header of a TSV file: every `KEY<TAB>values...` entry in file order
 /// (trailing empty fields dropped; a key such as `EVENT` may repeat).

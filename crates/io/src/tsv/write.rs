@@ -35,15 +35,43 @@ pub fn write_with_header(
     seq: &MarkerSequence,
     header: Option<&[(String, Vec<String>)]>,
 ) -> Result<(), WriteError> {
-    for name in seq.names() {
+    let buf = head(
+        seq.names(),
+        seq.frame_count(),
+        seq.rate_hz(),
+        header,
+        &|i| seq.computed_count(i) > 0,
+    )?;
+    let first = seq.first_frame_in_file().max(1);
+    text::write_frame_rows(w, buf, seq, first, &row_style(seq.rate_hz()))?;
+    Ok(())
+}
+
+/// The text of [`write_with_header`] before the first frame row: the header lines and the
+/// column header of a sequence of the markers `names`, `frames` frames at `rate_hz`, whose
+/// marker `i` has a computed sample when `computed(i)`.
+pub fn head(
+    names: &[String],
+    frames: usize,
+    rate_hz: f64,
+    header: Option<&[(String, Vec<String>)]>,
+    computed: &dyn Fn(usize) -> bool,
+) -> Result<String, WriteError> {
+    for name in names {
         check_tab_name(name)?;
     }
     let default_header = default_header();
     let header = header.unwrap_or(&default_header);
     let mut buf = String::with_capacity(1 << 16);
-    header_lines(&mut buf, seq, header)?;
+    let data = HeadData {
+        names,
+        frames,
+        rate_hz,
+        computed,
+    };
+    header_lines(&mut buf, &data, header)?;
     buf.push_str("Frame\tTime");
-    for name in seq.names() {
+    for name in names {
         for axis in ["X", "Y", "Z"] {
             buf.push('\t');
             buf.push_str(name);
@@ -52,21 +80,45 @@ pub fn write_with_header(
         }
     }
     buf.push_str("\t\r\n");
-    let first = seq.first_frame_in_file().max(1);
-    text::write_frame_rows(
-        w,
-        buf,
-        seq,
-        first,
-        &text::RowStyle {
-            // QTM's 5 decimals, more when a period is shorter than 20 us (so
-            // the times read back within the reader's half-period check).
-            time_decimals: Some(5.max(seq.rate_hz().log10().ceil().max(0.0) as usize + 2)),
-            missing: "\tnan\tnan\tnan",
-            eol: "\r\n",
-        },
-    )?;
-    Ok(())
+    Ok(buf)
+}
+
+/// The frame rows of [`write_with_header`] of the frames `frames` of a sequence at
+/// `rate_hz`, the first of them the sequence's frame `index` and the file's frame `number`
+/// (the sequence's [`MarkerSequence::first_frame_in_file`], at least 1, plus `index`),
+/// appended to `buf`: a file's rows rendered part after part are its rows rendered whole.
+pub fn push_rows<'s>(
+    buf: &mut String,
+    index: usize,
+    number: u64,
+    rate_hz: f64,
+    frames: impl IntoIterator<Item = &'s [handpose_markers::Sample]>,
+) {
+    let style = row_style(rate_hz);
+    for (f, frame) in frames.into_iter().enumerate() {
+        // (MarkerSequence::time_s.)
+        let time = (index + f) as f64 / rate_hz;
+        text::push_frame_row(buf, number + f as u64, time, frame, &style);
+    }
+}
+
+/// How a TSV file at `rate_hz` writes its rows.
+fn row_style(rate_hz: f64) -> text::RowStyle {
+    text::RowStyle {
+        // QTM's 5 decimals, more when a period is shorter than 20 us (so
+        // the times read back within the reader's half-period check).
+        time_decimals: Some(5.max(rate_hz.log10().ceil().max(0.0) as usize + 2)),
+        missing: "\tnan\tnan\tnan",
+        eol: "\r\n",
+    }
+}
+
+/// What [`header_lines`] derives its entries from (those of a sequence).
+struct HeadData<'a> {
+    names: &'a [String],
+    frames: usize,
+    rate_hz: f64,
+    computed: &'a dyn Fn(usize) -> bool,
 }
 
 /// The 11 header lines of a QTM export, with neutral values (the derived
@@ -94,11 +146,11 @@ fn default_header() -> TsvHeader {
 /// derived entries the header lacks.
 fn header_lines(
     buf: &mut String,
-    seq: &MarkerSequence,
+    seq: &HeadData,
     header: &[(String, Vec<String>)],
 ) -> Result<(), WriteError> {
-    let n = seq.frame_count();
-    let m = seq.marker_count();
+    let n = seq.frames;
+    let m = seq.names.len();
     let old_types: std::collections::HashMap<&str, &str> = header
         .iter()
         .find(|(k, _)| k == "MARKER_NAMES")
@@ -115,15 +167,15 @@ fn header_lines(
         match key {
             "NO_OF_FRAMES" => vec![n.to_string()],
             "NO_OF_MARKERS" => vec![m.to_string()],
-            "FREQUENCY" => vec![format!("{}", seq.rate_hz())],
-            "MARKER_NAMES" => seq.names().to_vec(),
+            "FREQUENCY" => vec![format!("{}", seq.rate_hz)],
+            "MARKER_NAMES" => seq.names.to_vec(),
             _ => (0..m)
                 .map(|i| {
-                    if seq.computed_count(i) > 0 {
+                    if (seq.computed)(i) {
                         "Mixed".to_string()
                     } else {
                         old_types
-                            .get(seq.names()[i].as_str())
+                            .get(seq.names[i].as_str())
                             .map_or("Measured", |t| t)
                             .to_string()
                     }

@@ -1,6 +1,7 @@
 //! `handpose track` of one file whose frames are tracked while the rest of it is read.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Result, anyhow};
@@ -9,9 +10,12 @@ use handpose::io::StreamHead;
 use handpose::io::atomic::StagedDir;
 use handpose::kinematics::Hand;
 use handpose::markers::MarkerSequence;
-use handpose::pipeline::{self, ChosenSet, FrameStream, PipelineError, Report};
+use handpose::pipeline::{self, ChosenSet, FrameStream, InputFile, PipelineError, Report};
 
-use super::{Frames, Ran, TrackSetup, at, compile, file_name, finish_run, run_tracker, track_read};
+use super::{
+    Frames, Ran, TrackSetup, at, compile, file_name, filled_input, finish_run, run_tracker,
+    track_read,
+};
 use crate::ui::Ui;
 
 /// [`track_one`] with the frames tracked as the reader hands them over (a thread of its
@@ -30,6 +34,8 @@ pub(super) fn track_streamed(
     std::thread::scope(|scope| {
         let (head_tx, head_rx) = std::sync::mpsc::sync_channel(1);
         let (rows_tx, rows_rx) = std::sync::mpsc::channel();
+        // The file once read, for the filled file's rows (rendered while tracking).
+        let (file_tx, file_rx) = std::sync::mpsc::channel();
         let reader = scope.spawn(move || {
             let file = pipeline::load_marker_file_streamed(
                 input,
@@ -45,6 +51,9 @@ pub(super) fn track_streamed(
             // The sequence under the names tracked, made here while the run tracks.
             let file = file.map(|f| {
                 let seq = pipeline::strip_prefixes(&f.sequence);
+                let f = Arc::new(f);
+                // (No one takes it when the run ended already.)
+                let _ = file_tx.send(Arc::clone(&f));
                 (f, seq)
             });
             (file, t0.elapsed().as_secs_f64())
@@ -54,8 +63,9 @@ pub(super) fn track_streamed(
             Start::Stream(started) => *started,
             Start::Whole(hand) => {
                 drop(rows_rx);
+                drop(file_rx);
                 let (file, _, read_s) = read_whole(input, reader)?;
-                return track_read(input, dir, setup, ui, file, read_s, *hand);
+                return track_read(input, dir, setup, ui, owned(file), read_s, *hand);
             }
         };
         let bar = ui.bar(head.frames as u64, "tracking");
@@ -63,6 +73,7 @@ pub(super) fn track_streamed(
         let names = skeleton.names().to_vec();
         let stream = FrameStream::new(rows_rx, skeleton, head.frames);
         let set = &chosen.set;
+        let filled = filled_input(input, InputFile::Later(file_rx), set, stream.skeleton());
         let (tracked, rows, chirality) = run_tracker(
             Frames::Stream(stream),
             &hand,
@@ -70,6 +81,7 @@ pub(super) fn track_streamed(
             setup,
             &bar,
             staged.path(),
+            filled,
         );
         bar.finish_and_clear();
         let (file, seq, read_s) = read_whole(input, reader)?;
@@ -77,7 +89,7 @@ pub(super) fn track_streamed(
             // (Not expected: the head said otherwise than the file.) Tracked again, whole.
             drop(rows);
             drop(staged);
-            return track_read(input, dir, setup, ui, file, read_s, Ok(hand));
+            return track_read(input, dir, setup, ui, owned(file), read_s, Ok(hand));
         }
         for w in &file.warnings {
             crate::ui::warn(&format!("{}: {w}", input.display()));
@@ -100,11 +112,17 @@ pub(super) fn track_streamed(
 type Reader<'s> = std::thread::ScopedJoinHandle<'s, (Result<Read, PipelineError>, f64)>;
 
 /// The file read and its sequence with the names tracked ([`pipeline::strip_prefixes`]).
-type Read = (MarkerFile, MarkerSequence);
+type Read = (Arc<MarkerFile>, MarkerSequence);
+
+/// The file of [`read_whole`] owned (a copy only if the rows' thread still held it, which it
+/// does not after its run).
+fn owned(file: Arc<MarkerFile>) -> MarkerFile {
+    Arc::try_unwrap(file).unwrap_or_else(|shared| (*shared).clone())
+}
 
 /// The file `reader` read, its sequence and the reading's time; the reading's error as
 /// `input`'s.
-fn read_whole(input: &Path, reader: Reader<'_>) -> Result<(MarkerFile, MarkerSequence, f64)> {
+fn read_whole(input: &Path, reader: Reader<'_>) -> Result<(Arc<MarkerFile>, MarkerSequence, f64)> {
     let (file, read_s) = reader
         .join()
         .map_err(|_| anyhow!("{}: the reader failed", input.display()))?;
