@@ -50,7 +50,7 @@ pub use model_file::{
     write_calibration_files,
 };
 pub use outputs::{
-    TRACK_FILES, TrackOutputs, filled_sequence, joint_table, marker_table, mot_table,
+    TRACK_FILES, TrackOutputs, filled_name, filled_sequence, joint_table, marker_table, mot_table,
     posture_frames, write_outputs, write_track_files, write_track_outputs,
     write_track_outputs_staged, write_track_outputs_with,
 };

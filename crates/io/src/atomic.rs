@@ -118,8 +118,10 @@ fn persist(
     Ok(())
 }
 
-/// Bytes written to a [`StreamedFile`] between the starts of its background writebacks.
-const WRITEBACK_BYTES: usize = 1 << 21;
+/// Bytes written to a [`StreamedFile`] between the starts of its background writebacks
+/// (what is left unsynced when its last piece is written: the final sync's share, on the
+/// critical path of a job that streams its outputs).
+const WRITEBACK_BYTES: usize = 1 << 19;
 
 /// A file written in pieces over a while (e.g. the rows of a run's text files as its frames
 /// are tracked) and then moved to its name whole, as [`write_atomically`] does: the pieces

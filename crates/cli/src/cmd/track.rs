@@ -98,7 +98,7 @@ struct TrackSetup {
 
 /// Refuses outputs (the run's files in `dir`, `--markers-out`) that would overwrite the input.
 fn check_outputs(input: &Path, dir: &Path, setup: &TrackSetup) -> Result<()> {
-    let filled = Format::from_path(input).map(|f| format!("markers_filled.{}", f.extension()));
+    let filled = Format::from_path(input).map(pipeline::filled_name);
     for name in pipeline::TRACK_FILES
         .iter()
         .copied()

@@ -240,7 +240,7 @@ pub fn write_track_outputs_staged(
     outputs: &TrackOutputs,
     report: impl FnOnce() -> Report + Send,
 ) -> Result<(Vec<PathBuf>, Report), PipelineError> {
-    let filled_name = format!("markers_filled.{}", outputs.format.extension());
+    let filled_name = filled_name(outputs.format);
     let title = title_of(outputs.input);
     let mut written_report = None;
     let dir = staged.dir().to_path_buf();
@@ -294,6 +294,11 @@ pub fn write_track_outputs_staged(
         error: std::io::Error::other("the report was not made"),
     })?;
     Ok((paths, report))
+}
+
+/// The name of the filled markers' file of an input of `format` (`markers_filled.<ext>`).
+pub fn filled_name(format: Format) -> String {
+    format!("markers_filled.{}", format.extension())
 }
 
 /// The name of the report in [`TRACK_FILES`].

@@ -72,11 +72,19 @@ struct FilledRows {
     /// Per column of the file: a sample filled.
     computed: Vec<bool>,
     columns: Vec<Option<usize>>,
+    /// The file written as the rows came, under the header of `expected` (the columns
+    /// expected to be filled: those of the set's markers with a gap); used when that is the
+    /// header of the columns filled.
+    streamed: Option<(StreamedFile, Vec<bool>)>,
 }
 
 /// The filled rows being rendered, part after part, once the file is there.
 struct FilledState<'a> {
     input: FilledInput<'a>,
+    /// Where the file is streamed to (the staging directory's `markers_filled.tsv`).
+    path: std::path::PathBuf,
+    /// Rows rendered but not yet written to the streamed file, from this byte on.
+    unwritten: usize,
     /// The file once it is there.
     file: Option<FileRef<'a>>,
     /// Parts received before the file.
@@ -95,19 +103,29 @@ enum FileRef<'a> {
 }
 
 impl FileRef<'_> {
-    fn sequence(&self) -> &MarkerSequence {
+    fn file(&self) -> &MarkerFile {
         match self {
-            FileRef::Read(f) => &f.sequence,
-            FileRef::Shared(f) => &f.sequence,
+            FileRef::Read(f) => f,
+            FileRef::Shared(f) => f,
         }
+    }
+
+    fn sequence(&self) -> &MarkerSequence {
+        &self.file().sequence
+    }
+
+    fn metadata(&self) -> &Metadata {
+        &self.file().metadata
     }
 }
 
 impl<'a> FilledState<'a> {
-    fn new(input: FilledInput<'a>) -> Self {
+    fn new(input: FilledInput<'a>, dir: &Path) -> Self {
         let columns = input.columns.clone();
         Self {
             input,
+            path: dir.join(super::filled_name(handpose_io::Format::Tsv)),
+            unwritten: 0,
             file: None,
             pending: Vec::new(),
             rows: FilledRows {
@@ -115,6 +133,7 @@ impl<'a> FilledState<'a> {
                 frames: 0,
                 computed: Vec::new(),
                 columns,
+                streamed: None,
             },
             row: Vec::new(),
             ok: true,
@@ -135,9 +154,23 @@ impl<'a> FilledState<'a> {
                 self.rows
                     .rows
                     .reserve(seq.frame_count() * 32 * (seq.marker_count() + 1));
+                self.rows.streamed = start_filled(&self.path, f, &self.rows.columns);
             }
         }
         self.file.is_some()
+    }
+
+    /// The rows not yet in the streamed file appended to it (it is given up when a write
+    /// fails: the rows are written whole at the end then).
+    fn stream(&mut self) {
+        if let Some((f, _)) = self.rows.streamed.as_mut() {
+            if f.write_all(&self.rows.rows.as_bytes()[self.unwritten..])
+                .is_err()
+            {
+                self.rows.streamed = None;
+            }
+            self.unwritten = self.rows.rows.len();
+        }
     }
 
     /// Renders the part (`first`, `est`), or keeps it until the file is there.
@@ -195,7 +228,41 @@ impl<'a> FilledState<'a> {
             }
             self.rows.frames += est.len();
         }
+        self.stream();
     }
+}
+
+/// The filled file of `file` started at `path` (in a staging directory) with the header it
+/// has when the columns filled are those of the set's markers (`columns`) that have a gap:
+/// its rows can then be written as they are rendered. `None` when that header cannot be
+/// written (the file is then written whole at the end, which reports why).
+fn start_filled(
+    path: &Path,
+    file: &FileRef<'_>,
+    columns: &[Option<usize>],
+) -> Option<(StreamedFile, Vec<bool>)> {
+    let seq = file.sequence();
+    let header = match file.metadata() {
+        Metadata::Tsv(h) => Some(h.as_slice()),
+        Metadata::None => None,
+        _ => return None,
+    };
+    let m = seq.marker_count();
+    let mut expected = vec![false; m];
+    for &c in columns.iter().flatten().filter(|&&c| c < m) {
+        expected[c] = seq.frames().any(|f| f[c].is_none());
+    }
+    let head = handpose_io::tsv::head(
+        seq.names(),
+        seq.frame_count(),
+        seq.rate_hz(),
+        header,
+        &|i| expected[i],
+    )
+    .ok()?;
+    let mut f = StreamedFile::create(path).ok()?;
+    f.write_all(head.as_bytes()).ok()?;
+    Some((f, expected))
 }
 
 /// Where a run hands its final estimates to the rendering threads of [`render_while`].
@@ -299,7 +366,7 @@ pub fn render_while<T>(
                     let mut bvh = start_files(into, hand, names, frames, rate_hz, &ROW_FILES[3..])
                         .ok()
                         .map(|[f]| f);
-                    let mut filled = filled.map(FilledState::new);
+                    let mut filled = filled.map(|f| FilledState::new(f, into));
                     let mut text = String::new();
                     let mut next = 0;
                     for (first, est) in rx_b {
@@ -460,7 +527,11 @@ impl RenderedRows {
             &|i| filled.computed_count(i) > 0,
         )
         .ok()?;
-        let written = handpose_io::write_tsv_rendered(path, &head, &rows.rows);
+        let written = match rows.streamed {
+            // Written already under this header, as the rows came.
+            Some((f, expected)) if expected == rows.computed && f.path() == path => f.finish(),
+            _ => handpose_io::write_tsv_rendered(path, &head, &rows.rows),
+        };
         Some(written.map(|()| handpose_io::tsv_gap_code_loss(filled).into_iter().collect()))
     }
 }
@@ -477,11 +548,12 @@ mod tests {
     /// A file's bytes and what its writer said it dropped.
     type Written = (Vec<u8>, Vec<String>);
 
-    /// The filled file of the vendored excerpt (`names`: the run's markers' names): the one
-    /// whose rows `render_while` rendered as the run tracked (`later`: the file handed over
-    /// after the first parts, as its reader does) and the one written whole, with what
-    /// each said it dropped.
-    fn both(unlabeled: bool, later: bool) -> (Written, Written) {
+    /// The filled file of the vendored excerpt: the one whose rows `render_while` rendered
+    /// as the run tracked (`later`: the file handed over after the first parts, as its
+    /// reader does; `mistaken`: the header it was streamed under made wrong, so that it is
+    /// written again from the rows kept) and the one written whole, with what each said it
+    /// dropped.
+    fn both(unlabeled: bool, later: bool, mistaken: bool) -> (Written, Written) {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
         let file = pipeline::load_marker_file(&path, None).unwrap();
@@ -531,8 +603,20 @@ mod tests {
         assert!((0..filled.marker_count()).any(|i| filled.computed_count(i) > 0));
         let a = dir.path().join("a.tsv");
         let b = dir.path().join("b.tsv");
+        let rows = rows.unwrap();
+        {
+            let mut f = rows.filled.lock().unwrap();
+            let (_, expected) = f.as_mut().unwrap().streamed.as_mut().expect("streamed");
+            // The excerpt's set markers with a gap are those filled.
+            let computed: Vec<bool> = (0..filled.marker_count())
+                .map(|i| filled.computed_count(i) > 0)
+                .collect();
+            assert_eq!(*expected, computed);
+            if mistaken {
+                expected[0] = !expected[0];
+            }
+        }
         let rendered = rows
-            .unwrap()
             .write_filled(&a, &filled, &file.metadata, &tracked.columns)
             .expect("the rows rendered")
             .unwrap();
@@ -553,11 +637,13 @@ mod tests {
     fn filled_rows_rendered_while_tracking_are_the_filled_file_written_whole() {
         for unlabeled in [false, true] {
             for later in [false, true] {
-                let (rendered, whole) = both(unlabeled, later);
-                assert!(
-                    rendered == whole,
-                    "unlabeled {unlabeled}, file handed over later {later}"
-                );
+                for mistaken in [false, true] {
+                    let (rendered, whole) = both(unlabeled, later, mistaken);
+                    assert!(
+                        rendered == whole,
+                        "unlabeled {unlabeled}, file handed over later {later}, header mistaken {mistaken}"
+                    );
+                }
             }
         }
     }
