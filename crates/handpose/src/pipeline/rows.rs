@@ -325,73 +325,17 @@ pub fn render_while<T>(
     std::thread::scope(|scope| {
         let (tx_a, rx_a) = mpsc::channel::<(usize, Arc<Vec<PoseEstimate>>)>();
         let (tx_b, rx_b) = mpsc::channel::<(usize, Arc<Vec<PoseEstimate>>)>();
-        // The tables' files: joints.csv, joints.mot, markers.csv.
         let tables = std::thread::Builder::new()
             .name("rows".into())
-            .spawn_scoped(scope, move || -> [Option<StreamedFile>; 3] {
-                let started = start_files(into, hand, names, frames, rate_hz, &ROW_FILES[..3]);
-                let Ok(files) = started else {
-                    return Default::default();
-                };
-                let mut files = files.map(Some);
-                let mut part = Part::default();
-                let mut next = 0;
-                for (first, est) in rx_a {
-                    let ok = first == next
-                        && render_tables(names, rate_hz, first, &est, &mut part).is_ok();
-                    let bytes = [
-                        part.joints_csv.as_slice(),
-                        &part.joints_mot,
-                        &part.markers_csv,
-                    ];
-                    for (f, b) in files.iter_mut().zip(bytes) {
-                        if !ok || f.as_mut().is_some_and(|f| f.write_all(b).is_err()) {
-                            *f = None;
-                        }
-                    }
-                    next += est.len();
-                }
-                if next != frames {
-                    return Default::default();
-                }
-                files
+            .spawn_scoped(scope, move || {
+                render_tables_into(rx_a, into, hand, names, frames, rate_hz)
             })
             .ok();
-        // pose.bvh and the filled rows.
         let motion = std::thread::Builder::new()
             .name("rows-bvh".into())
-            .spawn_scoped(
-                scope,
-                move || -> (Option<StreamedFile>, Option<FilledRows>) {
-                    let mut bvh = start_files(into, hand, names, frames, rate_hz, &ROW_FILES[3..])
-                        .ok()
-                        .map(|[f]| f);
-                    let mut filled = filled.map(|f| FilledState::new(f, into));
-                    let mut text = String::new();
-                    let mut next = 0;
-                    for (first, est) in rx_b {
-                        if let Some(f) = bvh.as_mut() {
-                            let postures: Vec<Posture> = est.iter().map(|e| e.posture).collect();
-                            text.clear();
-                            let ok = first == next
-                                && handpose_io::bvh::push_motion(&mut text, hand, first, &postures)
-                                    .is_ok()
-                                && f.write_all(text.as_bytes()).is_ok();
-                            if !ok {
-                                bvh = None;
-                            }
-                        }
-                        if let Some(f) = filled.as_mut() {
-                            f.offer(first, est.clone());
-                        }
-                        next += est.len();
-                    }
-                    if next != frames {
-                        return (None, None);
-                    }
-                    (bvh, filled.and_then(|f| f.finish(frames)))
-                },
-            )
+            .spawn_scoped(scope, move || {
+                render_motion_into(rx_b, into, hand, names, frames, rate_hz, filled)
+            })
             .ok();
         let mut sink = RowSink {
             tx: [(tables.is_some(), tx_a), (motion.is_some(), tx_b)]
@@ -415,6 +359,84 @@ pub fn render_while<T>(
         };
         (out, Some(rows))
     })
+}
+
+/// The parts received from `parts` (a run of `frames` frames) rendered into the tables'
+/// files `joints.csv`, `joints.mot` and `markers.csv` in `into` (the thread of
+/// [`render_while`]); those that hold every frame.
+fn render_tables_into(
+    parts: mpsc::Receiver<(usize, Arc<Vec<PoseEstimate>>)>,
+    into: &Path,
+    hand: &Hand,
+    names: &[String],
+    frames: usize,
+    rate_hz: f64,
+) -> [Option<StreamedFile>; 3] {
+    let started = start_files(into, hand, names, frames, rate_hz, &ROW_FILES[..3]);
+    let Ok(files) = started else {
+        return Default::default();
+    };
+    let mut files = files.map(Some);
+    let mut part = Part::default();
+    let mut next = 0;
+    for (first, est) in parts {
+        let ok = first == next && render_tables(names, rate_hz, first, &est, &mut part).is_ok();
+        let bytes = [
+            part.joints_csv.as_slice(),
+            &part.joints_mot,
+            &part.markers_csv,
+        ];
+        for (f, b) in files.iter_mut().zip(bytes) {
+            if !ok || f.as_mut().is_some_and(|f| f.write_all(b).is_err()) {
+                *f = None;
+            }
+        }
+        next += est.len();
+    }
+    if next != frames {
+        return Default::default();
+    }
+    files
+}
+
+/// The parts received from `parts` rendered into `pose.bvh` in `into` and, with `filled`,
+/// the rows of `markers_filled.tsv` (the other thread of [`render_while`]); each when it
+/// holds every frame.
+fn render_motion_into(
+    parts: mpsc::Receiver<(usize, Arc<Vec<PoseEstimate>>)>,
+    into: &Path,
+    hand: &Hand,
+    names: &[String],
+    frames: usize,
+    rate_hz: f64,
+    filled: Option<FilledInput<'_>>,
+) -> (Option<StreamedFile>, Option<FilledRows>) {
+    let mut bvh = start_files(into, hand, names, frames, rate_hz, &ROW_FILES[3..])
+        .ok()
+        .map(|[f]| f);
+    let mut filled = filled.map(|f| FilledState::new(f, into));
+    let mut text = String::new();
+    let mut next = 0;
+    for (first, est) in parts {
+        if let Some(f) = bvh.as_mut() {
+            let postures: Vec<Posture> = est.iter().map(|e| e.posture).collect();
+            text.clear();
+            let ok = first == next
+                && handpose_io::bvh::push_motion(&mut text, hand, first, &postures).is_ok()
+                && f.write_all(text.as_bytes()).is_ok();
+            if !ok {
+                bvh = None;
+            }
+        }
+        if let Some(f) = filled.as_mut() {
+            f.offer(first, est.clone());
+        }
+        next += est.len();
+    }
+    if next != frames {
+        return (None, None);
+    }
+    (bvh, filled.and_then(|f| f.finish(frames)))
 }
 
 /// The files `which` of [`ROW_FILES`] started in `dir`, each with its header (for `frames`
