@@ -50,13 +50,13 @@ pub use model_file::{
     write_calibration_files,
 };
 pub use outputs::{
-    TRACK_FILES, TrackOutputs, filled_sequence, joint_table, marker_table, mot_table,
+    TRACK_FILES, TrackOutputs, filled_name, filled_sequence, joint_table, marker_table, mot_table,
     posture_frames, write_outputs, write_track_files, write_track_outputs,
     write_track_outputs_staged, write_track_outputs_with,
 };
 pub use plots::{calibration_plot, fit_error_plot, posture_views};
 pub use report::{CHIRALITY_FRAMES, chirality_warning, chirality_warning_compiled, report};
-pub use rows::{RenderedRows, RowSink, render_while};
+pub use rows::{FilledInput, InputFile, RenderedRows, RowSink, render_while};
 pub use stream::{FrameStream, STREAM_LINES};
 pub use track::{TrackOptions, Tracked, track, track_compiled, track_stream, up_axis_of};
 
