@@ -75,7 +75,7 @@ pub use interval::Interval;
 pub use markerset::{Attachment, BuiltinMarkerSet, MarkerDef, MarkerSet};
 pub use model::{Digit, DigitGeometry, Digits, HandModel, ScaleGroup, Side};
 pub use posture::{DOF_NAMES, DigitAngles, Posture, WristPose};
-pub use rigid::{RigidFit, fit_rigid, fit_two_markers_and_plane};
+pub use rigid::{RigidFit, fit_rigid, fit_rigid_near, fit_two_markers_and_plane};
 pub use scales::Scales;
 
 /// Errors of the kinematics crate.

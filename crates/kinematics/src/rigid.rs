@@ -97,6 +97,104 @@ pub fn fit_rigid(
     })
 }
 
+/// [`fit_rigid`] (unweighted) by Newton's method on the rotation from a start `near` the
+/// answer (a tracker's predicted wrist rotation), without an SVD: the rotation maximising
+/// `tr(Rᵀ A)`, `A = Σ (world_i − c_w)(model_i − c_m)ᵀ`, is approached by
+/// `R ← R exp([ω]×)` with `ω = (tr M · I − sym M)⁻¹ vex(M − Mᵀ)`, `M = Rᵀ A` (quadratic
+/// convergence; two to four steps from a rotation within a few degrees), and accepted once
+/// a step is below 1e-10 rad with `tr M · I − sym M` positive definite (a maximum, which on
+/// SO(3) is the global one: every other critical point of `tr(Rᵀ A)` is a saddle or a
+/// minimum). The same answer as [`fit_rigid`] to round-off (the rotations agree to about
+/// 1e-15 rad); the centroids and the translation are computed as there. Wherever that is
+/// not sure — too few or non-finite points, a covariance near rank 1 (positive definiteness
+/// with a margin of 1e-6 of the trace), no convergence in eight steps — it is
+/// [`fit_rigid`] itself.
+///
+/// # Errors
+/// As [`fit_rigid`].
+pub fn fit_rigid_near(
+    model: &[DVec3],
+    world: &[DVec3],
+    near: DQuat,
+) -> Result<RigidFit, KinematicsError> {
+    let n = model.len();
+    let usable = n == world.len()
+        && n >= 3
+        && near.is_finite()
+        && model.iter().chain(world).all(|p| p.is_finite());
+    if !usable {
+        return fit_rigid(model, world, None);
+    }
+    let wsum = n as f64;
+    let cm = model.iter().copied().sum::<DVec3>() / wsum;
+    let cw = world.iter().copied().sum::<DVec3>() / wsum;
+    // A = Σ (w − c_w)(m − c_m)ᵀ, by columns.
+    let mut a = DMat3::ZERO;
+    for (m, w) in model.iter().zip(world) {
+        let (m, w) = (*m - cm, *w - cw);
+        a.x_axis += w * m.x;
+        a.y_axis += w * m.y;
+        a.z_axis += w * m.z;
+    }
+    let Some(rotation) = newton_rotation(&a, near.normalize()) else {
+        return fit_rigid(model, world, None);
+    };
+    // The sign convention of `fit_rigid`'s quaternion (from its rotation matrix).
+    let rotation = DQuat::from_mat3(&DMat3::from_quat(rotation)).normalize();
+    let translation = cw - rotation * cm;
+    let pose = WristPose {
+        translation,
+        rotation,
+    };
+    let ss: f64 = (0..n)
+        .map(|i| (pose.to_world(model[i]) - world[i]).length_squared())
+        .sum();
+    Ok(RigidFit {
+        pose,
+        rms_mm: (ss / wsum).sqrt(),
+    })
+}
+
+/// The rotation maximising `tr(Rᵀ a)` by Newton steps from `q` ([`fit_rigid_near`]);
+/// `None` where the answer is not sure.
+fn newton_rotation(a: &DMat3, mut q: DQuat) -> Option<DQuat> {
+    for _ in 0..8 {
+        let m = DMat3::from_quat(q).transpose() * *a;
+        let (c0, c1, c2) = (m.x_axis, m.y_axis, m.z_axis);
+        // m_ij = column j, row i.
+        let tr = c0.x + c1.y + c2.z;
+        // g = vex(M − Mᵀ) = (m32 − m23, m13 − m31, m21 − m12).
+        let g = DVec3::new(c1.z - c2.y, c2.x - c0.z, c0.y - c1.x);
+        // H = tr·I − sym(M).
+        let h01 = -0.5 * (c1.x + c0.y);
+        let h02 = -0.5 * (c2.x + c0.z);
+        let h12 = -0.5 * (c2.y + c1.z);
+        let h = DMat3::from_cols(
+            DVec3::new(tr - c0.x, h01, h02),
+            DVec3::new(h01, tr - c1.y, h12),
+            DVec3::new(h02, h12, tr - c2.z),
+        );
+        // Positive definite with a margin (leading minors), else not a clear maximum.
+        let margin = 1e-6 * tr.abs();
+        let d1 = h.x_axis.x;
+        let d2 = d1 * h.y_axis.y - h01 * h01;
+        let d3 = h.determinant();
+        if !(tr > 0.0 && d1 > margin && d2 > margin * d1 && d3 > margin * d2) {
+            return None;
+        }
+        let w = h.inverse() * g;
+        if !w.is_finite() {
+            return None;
+        }
+        // R exp([ω]×), to first order in the quaternion (renormalised).
+        q = (q * DQuat::from_xyzw(0.5 * w.x, 0.5 * w.y, 0.5 * w.z, 1.0)).normalize();
+        if w.length_squared() < 1e-20 {
+            return Some(q);
+        }
+    }
+    None
+}
+
 /// The palm frame from two palm markers and a third point known to lie in a model plane:
 /// the paper's 7-marker set, whose fit uses the middle fingertip (its abduction is near
 /// zero, so the tip lies in the palm's mid-sagittal plane `normal · p = offset`).
@@ -187,6 +285,43 @@ pub fn fit_two_markers_and_plane(
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn newton_kabsch_is_the_svd_kabsch(
+            axis in prop::array::uniform3(-1.0f64..1.0), angle in -3.0f64..3.0,
+            off in prop::array::uniform3(-0.2f64..0.2),
+            t in prop::array::uniform3(-500.0f64..500.0),
+            pts in prop::collection::vec(prop::array::uniform3(-60.0f64..60.0), 3..7),
+            noise in prop::collection::vec(prop::array::uniform3(-3.0f64..3.0), 7),
+        ) {
+            let model: Vec<DVec3> = pts.iter().map(|p| DVec3::from_array(*p)).collect();
+            let a = DVec3::from_array(axis);
+            prop_assume!(a.length() > 1e-3);
+            let rot = DQuat::from_axis_angle(a.normalize(), angle);
+            let truth = WristPose { translation: DVec3::from_array(t), rotation: rot };
+            let world: Vec<DVec3> = model
+                .iter()
+                .zip(&noise)
+                .map(|(&p, e)| truth.to_world(p) + DVec3::from_array(*e))
+                .collect();
+            let near = DQuat::from_scaled_axis(DVec3::from_array(off)) * rot;
+            match (fit_rigid(&model, &world, None), fit_rigid_near(&model, &world, near)) {
+                (Ok(svd), Ok(newton)) => {
+                    // The angle between them (2 |vector part| of the relative rotation: acos
+                    // of the dot product cannot resolve below 1e-8).
+                    let d = 2.0 * (svd.pose.rotation.inverse() * newton.pose.rotation).xyz().length();
+                    prop_assert!(d < 1e-9, "{d}");
+                    prop_assert!((svd.pose.translation - newton.pose.translation).length() < 1e-9);
+                    prop_assert!((svd.rms_mm - newton.rms_mm).abs() < 1e-9);
+                    // The same quaternion, not its negative.
+                    prop_assert!(svd.pose.rotation.dot(newton.pose.rotation) > 0.0);
+                }
+                (Err(_), Err(_)) => {}
+                (svd, newton) => prop_assert!(false, "{svd:?} {newton:?}"),
+            }
+        }
+    }
 
     proptest! {
         #[test]

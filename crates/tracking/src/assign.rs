@@ -136,12 +136,40 @@ pub fn optimal_with(
         costs.len(),
         m,
         |i, j| costs[i].get(j).copied().unwrap_or(f64::INFINITY),
+        None,
         gate,
         |_| occluded_cost,
         ghost_cost,
         &mut out,
     );
     out
+}
+
+/// Per row of a cost matrix, the columns whose entry may be finite (row `i`'s are
+/// `cols[start[i]..start[i + 1]]`, ascending); every other entry is +∞. (An identification
+/// frame's markers have a point or two inside their gate, of twenty.)
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Sparse<'a> {
+    pub(crate) start: &'a [usize],
+    pub(crate) cols: &'a [usize],
+}
+
+/// The columns of a row to visit: all, or a [`Sparse`] row's.
+enum Columns<'a> {
+    All(std::ops::Range<usize>),
+    Listed(std::slice::Iter<'a, usize>),
+}
+
+impl Iterator for Columns<'_> {
+    type Item = usize;
+
+    #[inline]
+    fn next(&mut self) -> Option<usize> {
+        match self {
+            Columns::All(r) => r.next(),
+            Columns::Listed(it) => it.next().copied(),
+        }
+    }
 }
 
 /// The total cost of an assignment (per marker, its point): assigned entries, plus
@@ -200,13 +228,15 @@ pub(crate) struct Hungarian {
 
 impl Hungarian {
     /// Solves the padded problem for `n` markers and `m` points with a per-row occluded
-    /// cost; `out[i]` = point of marker `i`.
+    /// cost; `out[i]` = point of marker `i`. `sparse`: where the finite costs can be (the
+    /// same answer, the entries elsewhere not read where a row's minimum decides).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
         n: usize,
         m: usize,
         cost: impl Fn(usize, usize) -> f64,
+        sparse: Option<Sparse<'_>>,
         gate: f64,
         occluded_cost: impl Fn(usize) -> f64,
         ghost_cost: f64,
@@ -226,7 +256,7 @@ impl Hungarian {
             occluded_cost,
             ghost: sanitize_unassigned(ghost_cost),
         };
-        if self.row_minima(&problem, out) {
+        if self.row_minima(&problem, sparse, out) {
             return;
         }
         self.fill(&problem);
@@ -272,9 +302,12 @@ impl Hungarian {
     /// other has a row above its minimum), so the augmenting passes would return it: into
     /// `out`, `true`. Otherwise `out` is left unassigned and `false`. (The usual unlabeled
     /// frame: every marker nearest to its own point.)
+    /// (With `sparse`, only a row's listed columns are read: the others are +∞, which
+    /// changes no minimum, second minimum or largest finite entry.)
     fn row_minima<C: Fn(usize, usize) -> f64, O: Fn(usize) -> f64>(
         &mut self,
         p: &Padded<C, O>,
+        sparse: Option<Sparse<'_>>,
         out: &mut [Option<usize>],
     ) -> bool {
         let (n, m) = (p.n, p.m);
@@ -289,7 +322,11 @@ impl Hungarian {
             let mut best = occ;
             let mut second = f64::INFINITY;
             let mut column = None;
-            for j in 0..m {
+            let columns = match sparse {
+                Some(s) => Columns::Listed(s.cols[s.start[i]..s.start[i + 1]].iter()),
+                None => Columns::All(0..m),
+            };
+            for j in columns {
                 let x = p.real(i, j);
                 if x < best {
                     second = best;
@@ -459,12 +496,28 @@ mod tests {
             let (gate, occ, ghost) = (30.0, rng.random_range(1.0..20.0), 10.0);
             let mut h = Hungarian::default();
             let mut fast = vec![None; n];
-            if h.row_minima(&padded(&costs, gate, occ, ghost), &mut fast) {
+            let taken = h.row_minima(&padded(&costs, gate, occ, ghost), None, &mut fast);
+            if taken {
                 shortcut += 1;
                 assert_eq!(fast, augmented(&costs, gate, occ, ghost), "{costs:?}");
             } else {
                 assert!(fast.iter().all(Option::is_none));
             }
+            // Reading only the finite entries gives the same.
+            let mut start = vec![0];
+            let mut cols = Vec::new();
+            for row in &costs {
+                cols.extend((0..m).filter(|&j| row[j].is_finite()));
+                start.push(cols.len());
+            }
+            let sparse = Sparse {
+                start: &start,
+                cols: &cols,
+            };
+            let mut listed = vec![None; n];
+            let p = padded(&costs, gate, occ, ghost);
+            assert_eq!(h.row_minima(&p, Some(sparse), &mut listed), taken);
+            assert_eq!(listed, fast);
             assert_eq!(
                 optimal_with(&costs, gate, occ, ghost),
                 augmented(&costs, gate, occ, ghost)

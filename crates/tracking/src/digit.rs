@@ -77,42 +77,113 @@ pub(crate) fn positions(
         }
         return;
     }
-    let (tip_along, tip_dorsal) = chain.tip_offset();
-    let link_of = |p: &DigitPoint| match *p {
-        DigitPoint::Tip => (2, tip_along, tip_dorsal),
-        DigitPoint::Link {
-            link,
-            along,
-            dorsal,
-        } => (link.min(2), along, dorsal),
-    };
-    let top = points.iter().map(|p| link_of(p).0).max().unwrap_or(0);
-    let [u0, w0, n] = chain.frame();
-    let (s, c) = sin_cos(a.abd);
-    let u = u0 * c + w0 * s;
-    let links = chain.links();
-    // Per link: (sin φ, cos φ) of its cumulative flexion, and the flexion-plane point of its
-    // proximal joint.
-    let mut sc = [(0.0, 1.0); 3];
-    let mut joint = [(0.0, 0.0); 3];
-    let mut phi = 0.0;
-    for k in 0..=top {
-        phi += a.flex[k];
-        sc[k] = sin_cos(phi);
-        if k < top {
-            let (s, c) = sc[k];
-            // e(φ) = (c, −s)
-            joint[k + 1] = (joint[k].0 + links[k] * c, joint[k].1 + links[k] * -s);
+    Trig::new(&chain.links(), a, top_link(chain, points)).place(chain, points, out);
+}
+
+/// The highest link with one of `points` (0 for none).
+#[inline]
+pub(crate) fn top_link(chain: &DigitChain, points: &[DigitPoint]) -> usize {
+    points.iter().map(|p| p.link(chain).0).max().unwrap_or(0)
+}
+
+impl DigitPoint {
+    /// (link, along, dorsal) of the marker: the tip is on link 2 at the chain's tip offset.
+    #[inline]
+    fn link(&self, chain: &DigitChain) -> (usize, f64, f64) {
+        match *self {
+            DigitPoint::Tip => {
+                let (along, dorsal) = chain.tip_offset();
+                (2, along, dorsal)
+            }
+            DigitPoint::Link {
+                link,
+                along,
+                dorsal,
+            } => (link.min(2), along, dorsal),
         }
     }
-    let base = chain.base();
-    for (o, p) in out.iter_mut().zip(points) {
-        let (link, along, dorsal) = link_of(p);
-        let (s, c) = sc[link];
-        let mut q = joint[link];
-        q.0 += along * c + dorsal * s;
-        q.1 += -along * s + dorsal * c;
-        *o = base + u * q.0 + n * q.1;
+}
+
+/// The trigonometry of one evaluation of a digit's closed form (`mid_abd = 0`) at the
+/// angles it was made from, up to link `top`: the one home of the chain's angle sums, so
+/// that [`positions`] and the least squares' evaluations ([`Planar`]) agree bit for bit and
+/// one can reuse the other's (the jump check's markers at the prediction and the warm fit's
+/// first evaluation; the fit's last evaluation and the model's markers at the fit).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Trig {
+    /// The angles it was made from: abduction and the three flexions.
+    at: [f64; 4],
+    /// Highest link evaluated.
+    top: usize,
+    /// (sin, cos) of the abduction.
+    abd: (f64, f64),
+    /// Per link: (sin φ, cos φ) of its cumulative flexion.
+    sc: [(f64, f64); 3],
+    /// Per link: the flexion-plane point of its proximal joint, `Σ_{k<L} l_k e(φ_k)` with
+    /// `e(φ) = (cos φ, −sin φ)`.
+    joint: [(f64, f64); 3],
+}
+
+impl Trig {
+    /// The sines and cosines at `a` (`mid_abd` ignored) for links `0..=top` of a chain with
+    /// link lengths `links`: `φ_L = Σ_{k≤L} flex_k`, summed in that order.
+    #[inline(always)]
+    pub(crate) fn new(links: &[f64; 3], a: &DigitAngles, top: usize) -> Trig {
+        let mut sc = [(0.0, 1.0); 3];
+        let mut joint = [(0.0, 0.0); 3];
+        let mut phi = 0.0;
+        for k in 0..=top {
+            phi += a.flex[k];
+            sc[k] = sin_cos(phi);
+            if k < top {
+                let (s, c) = sc[k];
+                // e(φ) = (c, −s)
+                joint[k + 1] = (joint[k].0 + links[k] * c, joint[k].1 + links[k] * -s);
+            }
+        }
+        Trig {
+            at: [a.abd, a.flex[0], a.flex[1], a.flex[2]],
+            top,
+            abd: sin_cos(a.abd),
+            sc,
+            joint,
+        }
+    }
+
+    /// Whether it was made at exactly `a` (bit for bit) up to at least link `top`.
+    #[inline]
+    pub(crate) fn is_at(&self, a: &DigitAngles, top: usize) -> bool {
+        let b = [a.abd, a.flex[0], a.flex[1], a.flex[2]];
+        a.mid_abd == 0.0
+            && self.top >= top
+            && self
+                .at
+                .iter()
+                .zip(&b)
+                .all(|(p, q)| p.to_bits() == q.to_bits())
+    }
+
+    /// The markers `points` of `chain` (whose links `0..=top` it has) into `out`.
+    #[inline]
+    pub(crate) fn place(
+        &self,
+        chain: &DigitChain,
+        points: &[DigitPoint],
+        out: &mut [DVec3; MAX_DIGIT_MARKERS],
+    ) {
+        let t = self;
+        let [u0, w0, n] = chain.frame();
+        let (s, c) = t.abd;
+        let u = u0 * c + w0 * s;
+        let base = chain.base();
+        for (o, p) in out.iter_mut().zip(points) {
+            let (link, along, dorsal) = p.link(chain);
+            let (s, c) = t.sc[link];
+            let mut q = t.joint[link];
+            q.0 += along * c + dorsal * s;
+            q.1 += -along * s + dorsal * c;
+            *o = base + u * q.0 + n * q.1;
+        }
     }
 }
 
@@ -132,7 +203,7 @@ pub(crate) fn fit_digit(
     prior: f64,
     iterations: usize,
 ) -> (DigitAngles, f64) {
-    fit_digit_flexed(
+    let (a, rms, _) = fit_digit_flexed(
         chain,
         points,
         start,
@@ -141,7 +212,9 @@ pub(crate) fn fit_digit(
         0.0,
         iterations,
         STILL_RAD,
-    )
+        None,
+    );
+    (a, rms)
 }
 
 /// Step (rad, largest of the three angles) below which a point counts as not moved: a fit
@@ -158,6 +231,11 @@ pub(crate) const STILL_RAD: f64 = 1e-10;
 ///
 /// The iterations stop after the first accepted step no larger than `step_tol` rad in every
 /// angle ([`fit_digit`]: 1e-10, that is, a point that did not move).
+///
+/// `start_trig`: the chain's trigonometry at `start`, if at hand (used when made at the
+/// clamped start, bit for bit: [`Trig::is_at`]). Returns also the trigonometry at the
+/// returned angles (`None` on the general path), from which [`Trig::place`] gives the
+/// digit's markers there.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_digit_flexed(
     chain: &DigitChain,
@@ -168,9 +246,11 @@ pub(crate) fn fit_digit_flexed(
     abd_flexed: f64,
     iterations: usize,
     step_tol: f64,
-) -> (DigitAngles, f64) {
+    start_trig: Option<&Trig>,
+) -> (DigitAngles, f64, Option<Trig>) {
     if start.mid_abd != 0.0 || points.len() > MAX_DIGIT_MARKERS {
-        return fit_digit_numeric(chain, points, start, prior_angles, prior, iterations);
+        let (a, rms) = fit_digit_numeric(chain, points, start, prior_angles, prior, iterations);
+        return (a, rms, None);
     }
     let planar = Planar::new(chain, points, abd_flexed);
     let p0 = [prior_angles.abd, prior_angles.flex[0], prior_angles.flex[1]];
@@ -192,7 +272,12 @@ pub(crate) fn fit_digit_flexed(
     };
     let p2 = prior * prior;
     let mut x = clamp([start.abd, start.flex[0], start.flex[1]]);
-    let mut cur = planar.eval(&x, &p0, p2, iterations > 0);
+    let mut cur = match start_trig {
+        Some(t) if t.is_at(&angles(chain, x, 0.0), planar.top) => {
+            planar.eval_trig(*t, &x, &p0, p2, iterations > 0)
+        }
+        _ => planar.eval(&x, &p0, p2, iterations > 0),
+    };
     for it in 0..iterations {
         let Some(d) = prior_step(cur.jtj, cur.jtr, &x, &p0, p2) else {
             break;
@@ -200,13 +285,14 @@ pub(crate) fn fit_digit_flexed(
         // The Jacobian at the accepted point is needed only for a next step: not after the
         // last iteration, nor at a point that did not move (the loop stops there).
         let last = it + 1 == iterations;
+        let mut next_eval = cur;
         match line_search(&x, d, cur.f, step_tol, clamp, |c, moved| {
-            let e = planar.eval(c, &p0, p2, moved && !last);
-            (e.f, e)
+            next_eval = planar.eval(c, &p0, p2, moved && !last);
+            next_eval.f
         }) {
-            Some((next, e, moved)) => {
+            Some((next, moved)) => {
                 x = next;
-                cur = e;
+                cur = next_eval;
                 if !moved {
                     break;
                 }
@@ -215,7 +301,7 @@ pub(crate) fn fit_digit_flexed(
         }
     }
     let n = points.len().max(1) as f64;
-    (angles(chain, x, 0.0), (cur.ss / n).sqrt())
+    (angles(chain, x, 0.0), (cur.ss / n).sqrt(), Some(cur.trig))
 }
 
 /// The damped Gauss–Newton step of the digit fits: `J^T J + (prior² + 1e-9) I` against
@@ -240,17 +326,18 @@ fn prior_step(
 }
 
 /// Backtracking along `−d` (steps 1, ½, ¼, ⅛, each clamped): the first point whose
-/// objective (the first value `eval` returns) is below `f`, with whatever else `eval`
-/// computed there and whether the point moved by more than `still` rad; `None` if none is.
-/// `eval` is told whether its point moved (a fit stops at a point that did not).
-fn line_search<T>(
+/// objective (what `eval` returns) is below `f`, and whether it moved by more than `still`
+/// rad; `None` if none is. `eval` is told whether its point moved (a fit stops at a point
+/// that did not) and keeps whatever else it computed there itself (its last call's is the
+/// accepted point's).
+fn line_search(
     x: &[f64; 3],
     d: DVec3,
     f: f64,
     still: f64,
     clamp: impl Fn([f64; 3]) -> [f64; 3],
-    eval: impl Fn(&[f64; 3], bool) -> (f64, T),
-) -> Option<([f64; 3], T, bool)> {
+    mut eval: impl FnMut(&[f64; 3], bool) -> f64,
+) -> Option<([f64; 3], bool)> {
     let mut step = 1.0;
     for _ in 0..4 {
         let cand = clamp([x[0] - step * d.x, x[1] - step * d.y, x[2] - step * d.z]);
@@ -259,9 +346,8 @@ fn line_search<T>(
             .max((cand[1] - x[1]).abs())
             .max((cand[2] - x[2]).abs())
             > still;
-        let (fc, extra) = eval(&cand, moved);
-        if fc < f {
-            return Some((cand, extra, moved));
+        if eval(&cand, moved) < f {
+            return Some((cand, moved));
         }
         step *= 0.5;
     }
@@ -269,10 +355,11 @@ fn line_search<T>(
 }
 
 /// A digit's markers in closed form, for `mid_abd = 0`: the marker on link `L` at `along`
-/// mm and `dorsal` mm is `base + u(abd) P_x + n P_y` with the flexion-plane point
+/// mm and `dorsal` mm is `base + u(abd) P_x + n P_y` (u, u' and n orthonormal) with the
+/// flexion-plane point
 /// `P = Σ_{k<L} l_k e(φ_k) + along e(φ_L) + dorsal ν(φ_L)`, `e(φ) = (cos φ, −sin φ)`,
-/// `ν(φ) = (sin φ, cos φ)`, `φ_0 = base`, `φ_1 = base + mid`, `φ_2 = base + (1 + κ) mid`
-/// − that is, [`DigitChain::link_point`]. Derivatives: `∂/∂abd = u'(abd) P_x`;
+/// `ν(φ) = (sin φ, cos φ)`, `φ_0 = base`, `φ_1 = base + mid`, `φ_2 = base + mid + κ mid`
+/// (summed in that order, [`Trig`]) − that is, [`DigitChain::link_point`]. Derivatives: `∂/∂abd = u'(abd) P_x`;
 /// `de/dφ = −ν`, `dν/dφ = e`, and `∂φ_k/∂base = 1`, `∂φ_k/∂mid = (0, 1, 1 + κ)_k`.
 struct Planar {
     base: DVec3,
@@ -295,6 +382,8 @@ struct Planar {
 /// residual of [`fit_digit_flexed`]).
 #[derive(Clone, Copy)]
 struct Eval {
+    /// The chain's trigonometry at the point.
+    trig: Trig,
     f: f64,
     ss: f64,
     jtj: [[f64; 3]; 3],
@@ -333,28 +422,30 @@ impl Planar {
     }
 
     /// The objective at `x`, with `J^T J` and `J^T r` only when `jacobian` (else zero).
-    #[inline]
+    #[inline(always)]
     fn eval(&self, x: &[f64; 3], p0: &[f64; 3], p2: f64, jacobian: bool) -> Eval {
-        let (sa, ca) = sin_cos(x[0]);
+        let a = DigitAngles::coupled(x[0], x[1], x[2], self.coupling);
+        self.eval_trig(Trig::new(&self.links, &a, self.top), x, p0, p2, jacobian)
+    }
+
+    /// [`Planar::eval`] with the chain's trigonometry at `x` given (made at `x`'s coupled
+    /// angles up to at least `top`).
+    #[inline(always)]
+    fn eval_trig(&self, t: Trig, x: &[f64; 3], p0: &[f64; 3], p2: f64, jacobian: bool) -> Eval {
+        let (sa, ca) = t.abd;
         let u = self.u0 * ca + self.w0 * sa;
         let du = self.w0 * ca - self.u0 * sa;
-        // ∂φ_k/∂mid, and φ_k = base + dmid_k · mid.
+        // ∂φ_k/∂mid.
         let dmid = [0.0, 1.0, 1.0 + self.coupling];
-        // Per link: (cos φ, sin φ), and the running sums of Σ l e(φ), Σ l ν(φ), and of
-        // Σ l ∂φ/∂mid ν(φ) over the links before it.
-        let mut sc = [(1.0, 0.0); 3];
-        for (l, s) in sc.iter_mut().enumerate().take(self.top + 1) {
-            let phi = if l == 0 { x[1] } else { x[1] + dmid[l] * x[2] };
-            let (sn, cs) = sin_cos(phi);
-            *s = (cs, sn);
-        }
-        let mut acc_e = [(0.0, 0.0); 3];
+        // Per link: (cos φ, sin φ), and the running sums of Σ l e(φ) (the trig's joints),
+        // Σ l ν(φ), and of Σ l ∂φ/∂mid ν(φ) over the links before it.
+        let sc: [(f64, f64); 3] = std::array::from_fn(|l| (t.sc[l].1, t.sc[l].0));
+        let acc_e = t.joint;
         let mut acc_nu = [(0.0, 0.0); 3];
         let mut acc_nu_mid = [(0.0, 0.0); 3];
         for l in 1..=self.top {
             let (c, s) = sc[l - 1];
             let lk = self.links[l - 1];
-            acc_e[l] = (acc_e[l - 1].0 + lk * c, acc_e[l - 1].1 - lk * s);
             acc_nu[l] = (acc_nu[l - 1].0 + lk * s, acc_nu[l - 1].1 + lk * c);
             acc_nu_mid[l] = (
                 acc_nu_mid[l - 1].0 + lk * dmid[l - 1] * s,
@@ -362,6 +453,7 @@ impl Planar {
             );
         }
         let mut out = Eval {
+            trig: t,
             f: 0.0,
             ss: 0.0,
             jtj: [[0.0; 3]; 3],
@@ -383,13 +475,16 @@ impl Planar {
             let m = dmid[l];
             let mx = -acc_nu_mid[l].0 + m * (-along * s + dorsal * c);
             let my = -acc_nu_mid[l].1 + m * (-along * c - dorsal * s);
-            let cols = [du * px, u * bx + self.n * by, u * mx + self.n * my];
-            for i in 0..3 {
-                out.jtr[i] += cols[i].dot(r);
-                for j in i..3 {
-                    out.jtj[i][j] += cols[i].dot(cols[j]);
-                }
-            }
+            // The columns are `du px`, `u bx + n by`, `u mx + n my`, and (du, u, n) is
+            // orthonormal (the chain's frame turned about n): their products in the plane.
+            let (rd, ru, rn) = (du.dot(r), u.dot(r), self.n.dot(r));
+            out.jtr[0] += px * rd;
+            out.jtr[1] += bx * ru + by * rn;
+            out.jtr[2] += mx * ru + my * rn;
+            out.jtj[0][0] += px * px;
+            out.jtj[1][1] += bx * bx + by * by;
+            out.jtj[1][2] += bx * mx + by * my;
+            out.jtj[2][2] += mx * mx + my * my;
         }
         let mut prior_ss = 0.0;
         if self.abd_flexed > 0.0 {
@@ -481,11 +576,12 @@ fn fit_digit_numeric(
         let Some(d) = prior_step(jtj, jtr, &x, &p0, prior * prior) else {
             break;
         };
+        let mut fc = f;
         match line_search(&x, d, f, STILL_RAD, clamp, |c, _| {
-            let v = objective(c);
-            (v, v)
+            fc = objective(c);
+            fc
         }) {
-            Some((next, fc, moved)) => {
+            Some((next, moved)) => {
                 f = fc;
                 x = next;
                 if !moved {
@@ -666,7 +762,8 @@ mod tests {
             (link, link.position(c, &truth) + side),
         ];
         let (plain, _) = fit_digit(c, &pts, &truth, &truth, 1e-3, 12);
-        let (held, _) = fit_digit_flexed(c, &pts, &truth, &truth, 1e-3, 20.0, 12, STILL_RAD);
+        let (held, _, _) =
+            fit_digit_flexed(c, &pts, &truth, &truth, 1e-3, 20.0, 12, STILL_RAD, None);
         // Measured: 13.7° plain, 6.1° held.
         assert!(
             plain.abd.abs().to_degrees() > 10.0,

@@ -1,13 +1,14 @@
 //! Stages *fit wrist* (paper §4.1) and *fit digits*: the frame's posture from its
 //! observations, started from the prediction.
 
-use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose, fit_rigid};
+use handpose_kinematics::glam::{DQuat, DVec3};
+use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose, fit_rigid_near};
 
 use crate::compiled::{Compiled, Kind};
 use crate::config::WristSearch;
 use crate::digit::{
-    DigitPoint, MAX_DIGIT_MARKERS, STILL_RAD, fit_digit, fit_digit_flexed, positions,
+    DigitPoint, MAX_DIGIT_MARKERS, STILL_RAD, Trig, fit_digit, fit_digit_flexed, positions,
+    top_link,
 };
 use crate::error::TrackingError;
 use crate::estimate::WristSource;
@@ -57,8 +58,8 @@ pub(crate) struct FitScratch {
 
 /// The last rigid fit of palm markers and its inputs: the identification's re-fit of the
 /// wrist ([`crate::identify::refit_wrist`]) and the frame's wrist fit are usually given the
-/// same points (every palm marker kept its point), and [`fit_rigid`] is a function of them
-/// alone.
+/// same points (every palm marker kept its point), and [`fit_rigid_near`] is a function of
+/// them alone (to round-off: its start only decides how it gets there).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct RigidMemo {
     model: Vec<DVec3>,
@@ -67,9 +68,15 @@ pub(crate) struct RigidMemo {
 }
 
 impl RigidMemo {
-    /// The pose of [`fit_rigid`] (unweighted) of `model` onto `world`, `None` when it
-    /// fails; the last answer when the inputs are the last ones bit for bit.
-    pub(crate) fn fit(&mut self, model: &[DVec3], world: &[DVec3]) -> Option<WristPose> {
+    /// The pose of the rigid fit of `model` onto `world` (unweighted Kabsch, by
+    /// [`fit_rigid_near`] from the rotation `near`: the frame's predicted wrist), `None`
+    /// when it fails; the last answer when the inputs are the last ones bit for bit.
+    pub(crate) fn fit(
+        &mut self,
+        model: &[DVec3],
+        world: &[DVec3],
+        near: DQuat,
+    ) -> Option<WristPose> {
         let same = |a: &[DVec3], b: &[DVec3]| {
             a.len() == b.len()
                 && a.iter()
@@ -77,7 +84,7 @@ impl RigidMemo {
                     .all(|(p, q)| p.to_array().map(f64::to_bits) == q.to_array().map(f64::to_bits))
         };
         if !(same(&self.model, model) && same(&self.world, world)) {
-            self.pose = fit_rigid(model, world, None).ok().map(|f| f.pose);
+            self.pose = fit_rigid_near(model, world, near).ok().map(|f| f.pose);
             self.model.clear();
             self.model.extend_from_slice(model);
             self.world.clear();
@@ -106,7 +113,7 @@ pub(crate) fn fit_wrist(
     c.palm_pairs(|i| obs[i], model, world);
     let mut result = None;
     if model.len() >= 3
-        && let Some(pose) = rigid.fit(model, world)
+        && let Some(pose) = rigid.fit(model, world, pred.wrist.rotation)
     {
         result = Some((pose, WristSource::Rigid));
     }
@@ -190,13 +197,14 @@ pub(crate) struct DigitsFit {
 
 /// Stage *fit digits*: each digit from its observed markers in the palm frame `obs_palm`
 /// (tip IK, least squares over the link markers, or the partial fit), started from the
-/// prediction `pred`; a digit with nothing seen keeps its prediction. Reads the offsets
-/// of `st`.
+/// prediction `pred` (with its trigonometry `pred_trig`, [`crate::markers::model_markers_at`]);
+/// a digit with nothing seen keeps its prediction. Reads the offsets of `st`.
 pub(crate) fn fit_digits(
     c: &Compiled,
     st: Option<&State>,
     obs_palm: &[Option<DVec3>],
     pred: &[DigitAngles; 5],
+    pred_trig: &[Option<Trig>; 5],
     s: &mut FitScratch,
 ) -> Result<DigitsFit, TrackingError> {
     let mut out = DigitsFit {
@@ -234,11 +242,12 @@ pub(crate) fn fit_digits(
             Some(t) => {
                 let warm = refits_link_markers(c, pts)
                     && st.is_some_and(|st| same_markers_as_last(c, st, di, obs_palm));
-                let (a, pos) = fit_seen_tip(c, d, t, &hint, warm, pts, obs_palm)?;
+                let trig = pred_trig[di].as_ref();
+                let (a, pos) = fit_seen_tip(c, d, t, &hint, trig, warm, pts, obs_palm)?;
                 out.final_pos[di] = pos;
                 a
             }
-            None => fit_hidden_tip(c, st, d, &hint, pts, obs_palm, &[]),
+            None => fit_hidden_tip(c, st, d, &hint, pred_trig[di].as_ref(), pts, obs_palm, &[]),
         };
     }
     Ok(out)
@@ -273,12 +282,15 @@ fn same_markers_as_last(c: &Compiled, st: &State, di: usize, obs_palm: &[Option<
 /// nearly straight digit, is not carried on by its own prediction. (On the real glove
 /// recording every warm fit whose residual was worse than the tip IK's by more than 0.01 mm
 /// had a residual above 3 mm; at or below 2 mm the two fits' angles differ by at most
-/// 0.09°.)
+/// 0.09°.) `hint_trig`: the chain's trigonometry at `hint`, which the warm fit's first
+/// evaluation reuses; the markers at a least-squares fit come from its last evaluation's.
+#[allow(clippy::too_many_arguments)]
 fn fit_seen_tip(
     c: &Compiled,
     d: Digit,
     t: DVec3,
     hint: &DigitAngles,
+    hint_trig: Option<&Trig>,
     warm: bool,
     pts: &[(DigitPoint, DVec3)],
     obs_palm: &[Option<DVec3>],
@@ -286,8 +298,18 @@ fn fit_seen_tip(
     let di = d.index();
     let chain = c.hand.chain(d);
     let least_squares = refits_link_markers(c, pts);
-    let fit = |start: &DigitAngles, step_tol: f64| {
-        fit_digit_flexed(
+    let points = &c.digit_points[di];
+    // The digit's markers at a least-squares fit, from its last evaluation.
+    let placed = |a: &DigitAngles, trig: Option<Trig>| {
+        trig.filter(|t| t.is_at(a, top_link(chain, points)))
+            .map(|t| {
+                let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+                t.place(chain, points, &mut pos);
+                pos
+            })
+    };
+    let fit = |start: &DigitAngles, trig: Option<&Trig>, step_tol: f64| {
+        let (a, rms, trig) = fit_digit_flexed(
             chain,
             pts,
             start,
@@ -296,15 +318,17 @@ fn fit_seen_tip(
             abd_flexed(c, d),
             SEEN_TIP_ITERATIONS,
             step_tol,
-        )
+            trig,
+        );
+        (a, rms, placed(&a, trig))
     };
     let mut warm_fit = None;
     if warm {
-        let (a, rms) = fit(hint, WARM_STEP_RAD);
+        let (a, rms, pos) = fit(hint, hint_trig, WARM_STEP_RAD);
         if rms <= PARTIAL_RESTART_MM {
-            return Ok((a, None));
+            return Ok((a, pos));
         }
-        warm_fit = Some((a, rms));
+        warm_fit = Some((a, rms, pos));
     }
     let polys = Some(c.hand.chain_polys(d));
     let mut a = solve_tip(
@@ -318,14 +342,14 @@ fn fit_seen_tip(
     )?;
     a.mid_abd = hint.mid_abd;
     if least_squares && link_markers_disagree(c, di, &a, obs_palm) {
-        let (cold, rms) = fit(&a, STILL_RAD);
+        let (cold, rms, pos) = fit(&a, None, STILL_RAD);
         return Ok(match warm_fit {
-            Some((w, rms_w)) if rms_w <= rms => (w, None),
-            _ => (cold, None),
+            Some((w, rms_w, pos_w)) if rms_w <= rms => (w, pos_w),
+            _ => (cold, pos),
         });
     }
     let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
-    positions(chain, &a, &c.digit_points[di], &mut pos);
+    positions(chain, &a, points, &mut pos);
     Ok((a, Some(pos)))
 }
 
@@ -362,12 +386,15 @@ fn link_markers_disagree(
 
 /// A digit whose tip is hidden: its seen markers and the predicted positions of its hidden
 /// ones (`pts`, in that order), corrected by their model offsets (learned while the tip was
-/// seen), the rest held at the prediction.
+/// seen), the rest held at the prediction (`hint`, with its trigonometry `hint_trig` if at
+/// hand).
+#[allow(clippy::too_many_arguments)]
 fn fit_hidden_tip(
     c: &Compiled,
     st: Option<&State>,
     d: Digit,
     hint: &DigitAngles,
+    hint_trig: Option<&Trig>,
     pts: &mut [(DigitPoint, DVec3)],
     obs_palm: &[Option<DVec3>],
     hidden: &[Option<DVec3>],
@@ -381,7 +408,17 @@ fn fit_hidden_tip(
     for (p, &i) in pts.iter_mut().zip(seen.chain(predicted)) {
         p.1 -= offset_of(st, i);
     }
-    let (a, rms) = fit_digit(chain, pts, hint, hint, PARTIAL_PRIOR_MM, 8);
+    let (a, rms, _) = fit_digit_flexed(
+        chain,
+        pts,
+        hint,
+        hint,
+        PARTIAL_PRIOR_MM,
+        0.0,
+        8,
+        STILL_RAD,
+        hint_trig,
+    );
     if rms > PARTIAL_RESTART_MM {
         // A wrong local solution (or a wrong prediction): try from rest.
         let rest = chain.rest();
@@ -422,7 +459,7 @@ pub(crate) fn refit_hidden(
             }
         }
         let hint = fit.digits[di];
-        fit.digits[di] = fit_hidden_tip(c, st, d, &hint, pts, obs_palm, hidden);
+        fit.digits[di] = fit_hidden_tip(c, st, d, &hint, None, pts, obs_palm, hidden);
         fit.final_pos[di] = None;
         refit[di] = true;
     }

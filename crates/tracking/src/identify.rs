@@ -3,7 +3,7 @@
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{DigitAngles, Posture, WristPose};
 
-use crate::assign::{Hungarian, greedy_into};
+use crate::assign::{Hungarian, Sparse, greedy_into};
 use crate::coherence::coherence_of_steps;
 use crate::compiled::Compiled;
 use crate::config::Assignment;
@@ -16,6 +16,9 @@ use crate::wrist::TwoMarker;
 pub(crate) struct IdentifyScratch {
     pub(crate) pred_world: Vec<DVec3>,
     costs: Vec<f64>,
+    /// Per marker, where its finite costs are (`near_start`, `near_cols`: [`Sparse`]).
+    near_start: Vec<usize>,
+    near_cols: Vec<usize>,
     pairs: Vec<(f64, usize, usize)>,
     point_used: Vec<bool>,
     hungarian: Hungarian,
@@ -45,7 +48,15 @@ pub(crate) fn identify(
     let m = points.len();
     let cfg = &c.config.params;
     predict_world(c, st, wrist, digits, now, &mut s.pred_world);
-    fill_costs(c, st, points, &s.pred_world, &mut s.costs);
+    fill_costs(
+        c,
+        st,
+        points,
+        &s.pred_world,
+        &mut s.costs,
+        &mut s.near_start,
+        &mut s.near_cols,
+    );
     let gate = cfg.gate_mm;
     let ghost_cost = cfg.ghost_cost_mm;
     // A marker seen in the last frame costs `ghost_cost` to lose; one already hidden
@@ -64,6 +75,10 @@ pub(crate) fn identify(
             n,
             m,
             |i, j| costs[i * m + j],
+            Some(Sparse {
+                start: &s.near_start,
+                cols: &s.near_cols,
+            }),
             gate,
             occluded,
             ghost_cost,
@@ -120,12 +135,16 @@ fn predict_world(
 /// The marker × point costs (row-major, `∞` outside the gate) into `costs`: the distance
 /// to the marker's prediction `pred_world`, plus the path coherence of the step to the
 /// point times [`TrackerParams::coherence_scale_mm`](crate::TrackerParams::coherence_scale_mm).
+/// Per marker, the points with a finite cost into `near_cols` (marker `i`'s from
+/// `near_start[i]` to `near_start[i + 1]`).
 fn fill_costs(
     c: &Compiled,
     st: &State,
     points: &[[f64; 3]],
     pred_world: &[DVec3],
     costs: &mut Vec<f64>,
+    near_start: &mut Vec<usize>,
+    near_cols: &mut Vec<usize>,
 ) {
     let cfg = &c.config.params;
     let m = points.len();
@@ -137,7 +156,10 @@ fn fill_costs(
     let far = (gate * (1.0 + 1e-9)).powi(2);
     let scale = cfg.coherence_scale_mm;
     let weights = cfg.coherence_weights;
+    near_start.clear();
+    near_cols.clear();
     for (i, t) in st.markers.iter().enumerate() {
+        near_start.push(near_cols.len());
         let path = (t.valid >= 2).then_some((t.world[0], t.world[1]));
         for (j, p) in points.iter().enumerate() {
             let p = DVec3::from_array(*p);
@@ -159,8 +181,10 @@ fn fill_costs(
                 }
             }
             costs[i * m + j] = cost;
+            near_cols.push(j);
         }
     }
+    near_start.push(near_cols.len());
 }
 
 /// After a first identification, the wrist fit to the identified palm markers (rigid
@@ -180,7 +204,7 @@ pub(crate) fn refit_wrist(
         world,
     );
     if model.len() >= 3 {
-        rigid.fit(model, world)
+        rigid.fit(model, world, pred.wrist.rotation)
     } else if model.len() == 2 {
         TwoMarker {
             hand: &c.hand,

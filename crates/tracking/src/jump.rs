@@ -62,13 +62,14 @@ pub(crate) struct Jumps {
 }
 
 /// Finds the jumped digit samples of the frame at `time_s` (see the module docs):
-/// `obs_palm` are its palm-frame observations, `pred` the digits' predicted angles. Without
-/// a state (the first frame) nothing has jumped.
+/// `obs_palm` are its palm-frame observations, `pred_palm` the model's markers at the
+/// digits' predicted angles ([`crate::markers::model_markers_at`]). Without a state (the
+/// first frame) nothing has jumped.
 pub(crate) fn hold_jumps(
     c: &Compiled,
     st: Option<&State>,
     time_s: f64,
-    pred: &[DigitAngles; 5],
+    pred_palm: &[DVec3],
     obs_palm: &[Option<DVec3>],
     out: &mut Jumps,
 ) {
@@ -96,7 +97,7 @@ pub(crate) fn hold_jumps(
                 continue;
             };
             seen += 1;
-            let moved = c.model_palm(c.kinds[i], pred) - *model_last;
+            let moved = pred_palm[i] - *model_last;
             let predicted = last + moved;
             let e = (o - predicted).length();
             let limit = (floor * c.lever[i]).max(JUMP_SIGMAS * st.markers[i].innovation_var.sqrt());

@@ -3,10 +3,10 @@
 //! [`crate::tracker`], issue #15).
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, WristPose};
+use handpose_kinematics::{Digit, DigitAngles, WristPose};
 
 use crate::compiled::{Compiled, Kind};
-use crate::digit::{MAX_DIGIT_MARKERS, positions};
+use crate::digit::{MAX_DIGIT_MARKERS, Trig, positions, top_link};
 use crate::estimate::{Event, MarkerEstimate, MarkerStatus};
 use crate::fit::DigitsFit;
 use crate::state::{State, offset_of};
@@ -42,6 +42,39 @@ pub(crate) fn model_digit_markers(c: &Compiled, fit: &DigitsFit, d: Digit, out: 
     });
     for (&i, p) in c.digit_markers[di].iter().zip(&pos) {
         out[i] = *p;
+    }
+}
+
+/// Every marker of the set at the digit angles `digits` (right-hand palm frame, no offsets;
+/// [`Compiled::model_palm`] bit for bit) into `out`, and per digit the chain's trigonometry
+/// there (`None` for a thumb with an MCP abduction, which takes the chain's own): the jump
+/// check's model markers at the prediction, whose trigonometry starts the warm digit fits.
+pub(crate) fn model_markers_at(
+    c: &Compiled,
+    digits: &[DigitAngles; 5],
+    out: &mut Vec<DVec3>,
+    trig: &mut [Option<Trig>; 5],
+) {
+    out.clear();
+    out.extend(c.kinds.iter().map(|&k| match k {
+        Kind::Palm(p) => p,
+        Kind::Digit(..) => DVec3::ZERO,
+    }));
+    for d in Digit::ALL {
+        let di = d.index();
+        let (chain, a, points) = (c.hand.chain(d), &digits[di], &c.digit_points[di]);
+        let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+        trig[di] = None;
+        if a.mid_abd == 0.0 && points.len() <= MAX_DIGIT_MARKERS {
+            let t = Trig::new(&chain.links(), a, top_link(chain, points));
+            t.place(chain, points, &mut pos);
+            trig[di] = Some(t);
+        } else {
+            positions(chain, a, points, &mut pos);
+        }
+        for (&i, p) in c.digit_markers[di].iter().zip(&pos) {
+            out[i] = *p;
+        }
     }
 }
 

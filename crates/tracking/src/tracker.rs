@@ -6,13 +6,16 @@ use handpose_kinematics::{Digit, DigitAngles, Hand, HandModel, MarkerSet, Postur
 
 use crate::compiled::Compiled;
 use crate::config::{TrackerConfig, TrackerParams};
+use crate::digit::Trig;
 use crate::error::TrackingError;
 use crate::estimate::{Event, PoseEstimate, WristSource};
 use crate::fit::{DigitsFit, FitScratch, RigidMemo, fit_digits, fit_wrist, refit_hidden};
 use crate::glitch::reject_glitches;
 use crate::identify::{IdentifyScratch, identify, refit_wrist};
 use crate::jump::{Jumps, hold_jumps};
-use crate::markers::{Support, estimate_markers, fit_error, model_digit_markers, model_markers};
+use crate::markers::{
+    Support, estimate_markers, fit_error, model_digit_markers, model_markers, model_markers_at,
+};
 use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
 use crate::reacquire;
 use crate::state::{FrameFit, State};
@@ -48,6 +51,10 @@ pub(crate) struct Scratch {
     obs_palm: Vec<Option<DVec3>>,
     /// The frame's jumped digit samples and the digit fit's input ([`hold_jumps`]).
     jumps: Jumps,
+    /// Every marker of the set at the predicted posture, right-hand palm frame, without
+    /// offsets, and per digit the chain's trigonometry there ([`model_markers_at`]).
+    pred_palm: Vec<DVec3>,
+    pred_trig: [Option<Trig>; 5],
     /// Every marker of the set at the frame's fitted posture, right-hand palm frame,
     /// without offsets.
     pub(crate) marker_palm: Vec<DVec3>,
@@ -466,8 +473,16 @@ fn step(
         obs.iter()
             .map(|o| o.map(|w| c.hand.world_to_palm(&wrist, w))),
     );
-    hold_jumps(c, st, time_s, &pred.digits, &s.obs_palm, &mut s.jumps);
-    let mut fit = fit_digits(c, st, &s.jumps.fit_palm, &pred.digits, &mut s.fit)?;
+    model_markers_at(c, &pred.digits, &mut s.pred_palm, &mut s.pred_trig);
+    hold_jumps(c, st, time_s, &s.pred_palm, &s.obs_palm, &mut s.jumps);
+    let mut fit = fit_digits(
+        c,
+        st,
+        &s.jumps.fit_palm,
+        &pred.digits,
+        &s.pred_trig,
+        &mut s.fit,
+    )?;
     model_markers(c, &fit, &mut s.marker_palm);
     predict_stage(c, st, time_s, &pred.digits, &mut fit, s);
     let posture = Posture {
