@@ -35,6 +35,22 @@ impl DigitPoint {
         out[0]
     }
 
+    /// (link, along, dorsal) of the marker: the tip is on link 2 at the chain's tip offset.
+    #[inline]
+    fn link(&self, chain: &DigitChain) -> (usize, f64, f64) {
+        match *self {
+            DigitPoint::Tip => {
+                let (along, dorsal) = chain.tip_offset();
+                (2, along, dorsal)
+            }
+            DigitPoint::Link {
+                link,
+                along,
+                dorsal,
+            } => (link.min(2), along, dorsal),
+        }
+    }
+
     /// The marker by the chain's own forward kinematics (libm's `sin_cos`).
     #[inline]
     fn chain_position(&self, chain: &DigitChain, a: &DigitAngles) -> DVec3 {
@@ -84,24 +100,6 @@ pub(crate) fn positions(
 #[inline]
 pub(crate) fn top_link(chain: &DigitChain, points: &[DigitPoint]) -> usize {
     points.iter().map(|p| p.link(chain).0).max().unwrap_or(0)
-}
-
-impl DigitPoint {
-    /// (link, along, dorsal) of the marker: the tip is on link 2 at the chain's tip offset.
-    #[inline]
-    fn link(&self, chain: &DigitChain) -> (usize, f64, f64) {
-        match *self {
-            DigitPoint::Tip => {
-                let (along, dorsal) = chain.tip_offset();
-                (2, along, dorsal)
-            }
-            DigitPoint::Link {
-                link,
-                along,
-                dorsal,
-            } => (link.min(2), along, dorsal),
-        }
-    }
 }
 
 /// The trigonometry of one evaluation of a digit's closed form (`mid_abd = 0`) at the
