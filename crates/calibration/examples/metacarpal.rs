@@ -16,30 +16,10 @@
 use handpose_kinematics::DigitAngles;
 use handpose_kinematics::glam::{DQuat, DVec3};
 
+mod search;
 mod tracked;
 
-/// Minimises `cost` over the first `free` coordinates of `x` by a compass search (steps
-/// halved from 0.05 rad to 1e-6 rad): the problem has at most four unknowns.
-fn compass(x: &mut [f64; 4], free: usize, cost: impl Fn(&[f64; 4]) -> f64) {
-    let mut step = 0.05;
-    let mut c = cost(x);
-    while step >= 1e-6 {
-        let mut improved = false;
-        for j in 0..free {
-            for s in [step, -step] {
-                let mut y = *x;
-                y[j] += s;
-                let cy = cost(&y);
-                if cy < c {
-                    (*x, c, improved) = (y, cy, true);
-                }
-            }
-        }
-        if !improved {
-            step *= 0.5;
-        }
-    }
-}
+use search::compass;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
@@ -82,8 +62,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let g = e.posture.digit(d);
         let start = [g.abd, g.flex[0], g.flex[1], 0.0];
         let (mut rigid, mut turned) = (start, start);
-        compass(&mut rigid, 3, sq);
-        compass(&mut turned, 4, |x| sq(x) + (prior * x[3]).powi(2));
+        compass(&mut rigid, 3, 0.05, 1e-6, sq);
+        compass(&mut turned, 4, 0.05, 1e-6, |x| {
+            sq(x) + (prior * x[3]).powi(2)
+        });
         let (c_rigid, c_cmc) = (sq(&rigid), sq(&turned));
         sum_rigid += c_rigid;
         sum_cmc += c_cmc;

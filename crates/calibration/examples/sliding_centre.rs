@@ -20,34 +20,10 @@
 use handpose_kinematics::DigitAngles;
 use handpose_kinematics::glam::DVec3;
 
+mod search;
 mod tracked;
 
-/// Minimises `cost` over `x` by a compass search, steps halved from `step` to `min_step`.
-fn compass<const N: usize>(
-    x: &mut [f64; N],
-    step: f64,
-    min_step: f64,
-    cost: impl Fn(&[f64; N]) -> f64,
-) {
-    let mut step = step;
-    let mut c = cost(x);
-    while step >= min_step {
-        let mut improved = false;
-        for j in 0..N {
-            for s in [step, -step] {
-                let mut y = *x;
-                y[j] += s;
-                let cy = cost(&y);
-                if cy < c {
-                    (*x, c, improved) = (y, cy, true);
-                }
-            }
-        }
-        if !improved {
-            step *= 0.5;
-        }
-    }
-}
+use search::compass;
 
 /// One frame: its index, the tip and link markers in the palm frame, the other digits'
 /// tracked angles, the tracked (abduction, base, middle flexion).
@@ -106,14 +82,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             (mt - f.tip).length_squared() + (ml - f.link).length_squared()
         };
         let mut x = f.start;
-        compass(&mut x, 0.05, 1e-5, sq);
+        compass(&mut x, 3, 0.05, 1e-5, sq);
         (x, sq(&x))
     };
     let total = |fs: &[&Frame], v: DVec3| fs.iter().map(|f| refit(f, v).1).sum::<f64>();
     // `v` fitted to `fs`, in the palm frame.
     let fit_v = |fs: &[&Frame]| {
         let mut c = [0.0; 3];
-        compass(&mut c, 4.0, 0.1, |c| {
+        compass(&mut c, 3, 4.0, 0.1, |c| {
             total(fs, u0 * c[0] + w0 * c[1] + n0 * c[2])
         });
         u0 * c[0] + w0 * c[1] + n0 * c[2]
