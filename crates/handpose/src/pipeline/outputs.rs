@@ -8,7 +8,7 @@ use handpose_io::report_json::Report;
 use handpose_io::tables::{JointTable, MarkerEstimate as TableEstimate, MarkerTable};
 use handpose_io::{Format, IoError, Metadata};
 use handpose_kinematics::{DOF_NAMES, Posture};
-use handpose_markers::MarkerSequence;
+use handpose_markers::{MarkerSequence, Sample};
 use handpose_tracking::{MarkerStatus, PoseEstimate};
 
 use super::plots::{fit_error_plot, posture_views};
@@ -68,15 +68,32 @@ pub fn filled_sequence(
 ) -> Result<MarkerSequence, PipelineError> {
     let mut out = seq.clone();
     for (k, e) in tracked.estimates.iter().enumerate() {
-        for (m, col) in e.markers.iter().zip(&tracked.columns) {
-            if let (MarkerStatus::Predicted, Some(p), Some(c)) = (m.status, m.position, *col)
-                && seq.frame(k)[c].is_none()
-            {
-                out.set_sample(k, c, Some(p), true)?;
-            }
+        for (c, p) in filled_samples(e, &tracked.columns, seq.frame(k)) {
+            out.set_sample(k, c, Some(p), true)?;
         }
     }
     Ok(out)
+}
+
+/// The samples a frame's estimate `e` fills in the input `frame` (column, position): each
+/// predicted marker's, in its column (`columns`, per marker of the set) where the input's
+/// sample is missing.
+pub(super) fn filled_samples<'a>(
+    e: &'a PoseEstimate,
+    columns: &'a [Option<usize>],
+    frame: &'a [Sample],
+) -> impl Iterator<Item = (usize, [f64; 3])> + 'a {
+    e.markers
+        .iter()
+        .zip(columns)
+        .filter_map(move |(m, col)| match (m.status, m.position, *col) {
+            (MarkerStatus::Predicted, Some(p), Some(c))
+                if frame.get(c).is_some_and(Option::is_none) =>
+            {
+                Some((c, p))
+            }
+            _ => None,
+        })
 }
 
 /// The marker table of a run.

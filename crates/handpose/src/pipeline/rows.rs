@@ -13,9 +13,9 @@ use handpose_io::atomic::StreamedFile;
 use handpose_io::{IoError, MarkerFile, Metadata, WriteError};
 use handpose_kinematics::{Hand, Posture};
 use handpose_markers::{MarkerSequence, Sample};
-use handpose_tracking::{MarkerStatus, PoseEstimate};
+use handpose_tracking::PoseEstimate;
 
-use super::outputs::{joint_table_of, marker_table_of, mot_table_of};
+use super::outputs::{filled_samples, joint_table_of, marker_table_of, mot_table_of};
 
 /// Frames per part handed to the rendering thread.
 const PART_FRAMES: usize = 256;
@@ -208,15 +208,10 @@ impl<'a> FilledState<'a> {
                 let frame = seq.frame(k);
                 self.row.clear();
                 self.row.extend_from_slice(frame);
-                // As filled_sequence fills them: a predicted marker in its column's gap.
-                for (m, col) in e.markers.iter().zip(&self.rows.columns) {
-                    if let (MarkerStatus::Predicted, Some(p), Some(c)) =
-                        (m.status, m.position, *col)
-                        && frame.get(c).is_some_and(Option::is_none)
-                    {
-                        self.row[c] = Some(p);
-                        self.rows.computed[c] = true;
-                    }
+                // As filled_sequence fills them.
+                for (c, p) in filled_samples(e, &self.rows.columns, frame) {
+                    self.row[c] = Some(p);
+                    self.rows.computed[c] = true;
                 }
                 handpose_io::tsv::push_rows(
                     &mut self.rows.rows,
