@@ -11,7 +11,7 @@ use crate::error::TrackingError;
 use crate::estimate::{Event, PoseEstimate, WristSource};
 use crate::fit::{DigitsFit, FitScratch, RigidMemo, fit_digits, fit_wrist, refit_hidden};
 use crate::glitch::reject_glitches;
-use crate::identify::{IdentifyScratch, identify, refit_wrist};
+use crate::identify::{IdentifyScratch, Pass, identify, refit_wrist};
 use crate::jump::{Jumps, hold_jumps};
 use crate::markers::{
     Support, estimate_markers, fit_error, model_digit_markers, model_markers, model_markers_at,
@@ -398,6 +398,7 @@ fn identify_frame(
         &pred.digits,
         time_s,
         points,
+        Pass::First,
         s,
         point_of,
     );
@@ -410,7 +411,17 @@ fn identify_frame(
         && let Some(w) = refit_wrist(c, &pred, points, point_of, s, &mut scratch.rigid)
     {
         wrist = w;
-        identify(c, st, &w, &pred.digits, time_s, points, s, point_of);
+        identify(
+            c,
+            st,
+            &w,
+            &pred.digits,
+            time_s,
+            points,
+            Pass::Again,
+            s,
+            point_of,
+        );
     }
     let frame = Frame {
         wrist: &wrist,
