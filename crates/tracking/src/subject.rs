@@ -63,13 +63,77 @@ const MAX_HIDDEN_LEARNED: u32 = 3;
 /// learned: bounded memory and refit cost whatever the input).
 const MAX_PATTERNS: usize = 48;
 
+/// Frames whose products a pattern's moments hold back and add in at once
+/// ([`Moments::fold`]): each entry of the sum of products is a running sum kept in a
+/// register over the batch instead of loaded and stored per frame, in the same order.
+const BATCH: usize = 16;
+
 /// The moments of the frames with one pattern of hidden markers (their coordinates zero).
 #[derive(Debug, Clone)]
 struct Moments {
     count: f64,
     sum: DVector<f64>,
-    /// The sum of the products, in its upper triangle (row ≤ column; below it zero).
+    /// The sum of the products of the frames before `pending`, in its upper triangle
+    /// (row ≤ column; below it zero).
     outer: DMatrix<f64>,
+    /// The latest frames (at most [`BATCH`], one after the other), whose products are not
+    /// yet in `outer`: [`Moments::outer_entry`] adds them in, in order, so every entry is
+    /// the running sum of the frames' products in frame order, bit for bit.
+    pending: Vec<f64>,
+}
+
+impl Moments {
+    /// Entry (`r`, `c`), `r ≤ c`, of the sum of the products over every frame.
+    fn outer_entry(&self, r: usize, c: usize) -> f64 {
+        let d = self.sum.len();
+        let mut v = self.outer[(r, c)];
+        for x in self.pending.chunks_exact(d) {
+            v += x[c] * x[r];
+        }
+        v
+    }
+
+    /// Adds the pending frames' products into `outer` (entry by entry, frame after frame).
+    fn fold(&mut self) {
+        let d = self.sum.len();
+        let pending = &self.pending;
+        let outer = self.outer.as_mut_slice();
+        for j in 0..d {
+            let col = &mut outer[j * d..j * d + j + 1];
+            // Blocks of 8 entries, then of 2, then one.
+            let mut blocks = col.chunks_exact_mut(8);
+            let mut i0 = 0;
+            for block in &mut blocks {
+                fold_block::<8>(block, pending, d, j, i0);
+                i0 += 8;
+            }
+            let mut pairs = blocks.into_remainder().chunks_exact_mut(2);
+            for block in &mut pairs {
+                fold_block::<2>(block, pending, d, j, i0);
+                i0 += 2;
+            }
+            for block in pairs.into_remainder().chunks_exact_mut(1) {
+                fold_block::<1>(block, pending, d, j, i0);
+            }
+        }
+        self.pending.clear();
+    }
+}
+
+/// Entries `i0..i0 + L` of column `j` of the sum of products (`block`) plus the products
+/// of the frames `pending` (`d` coordinates each), in frame order, kept in registers.
+#[inline]
+fn fold_block<const L: usize>(block: &mut [f64], pending: &[f64], d: usize, j: usize, i0: usize) {
+    let mut acc = [0.0; L];
+    acc.copy_from_slice(block);
+    for x in pending.chunks_exact(d) {
+        let xj = x[j];
+        let xi: &[f64; L] = x[i0..i0 + L].try_into().expect("a block of the column");
+        for (a, &xi) in acc.iter_mut().zip(xi) {
+            *a += xj * xi;
+        }
+    }
+    block.copy_from_slice(&acc);
 }
 
 /// One regression: the markers seen (a mask over the model's markers) predicting one
@@ -173,19 +237,16 @@ impl SubjectModel {
                 count: 0.0,
                 sum: DVector::zeros(d),
                 outer: DMatrix::zeros(d, d),
+                pending: Vec::with_capacity(BATCH * d),
             }),
         };
         m.count += 1.0;
         m.sum += &self.x;
-        // The upper triangle only (row ≤ column): the matrix is symmetric, and the entries
-        // below it are never read ([`Moments::outer`]).
-        let x = self.x.as_slice();
-        let outer = m.outer.as_mut_slice();
-        for (j, &xj) in x.iter().enumerate() {
-            let col = &mut outer[j * d..j * d + j + 1];
-            for (o, &xi) in col.iter_mut().zip(x) {
-                *o += xj * xi;
-            }
+        // The products in the upper triangle only (row ≤ column): the matrix is symmetric,
+        // and the entries below it are never read ([`Moments::outer`]).
+        m.pending.extend_from_slice(self.x.as_slice());
+        if m.pending.len() >= BATCH * d {
+            m.fold();
         }
     }
 
@@ -295,7 +356,7 @@ impl SubjectModel {
             for (a, &ra) in rows.iter().enumerate() {
                 sum[a] += m.sum[ra];
                 for (b, &rb) in rows.iter().enumerate() {
-                    outer[(a, b)] += m.outer[(ra.min(rb), ra.max(rb))];
+                    outer[(a, b)] += m.outer_entry(ra.min(rb), ra.max(rb));
                 }
             }
         }
@@ -374,6 +435,35 @@ mod tests {
         m.learn(&probe);
         assert_eq!(m.frames_seeing(0b0111), before + 1.0);
         assert_eq!(m.frames_seeing(0b1111), before);
+    }
+
+    #[test]
+    fn the_batched_products_are_the_running_sums_bit_for_bit() {
+        // 3 · BATCH + 5 frames: folded batches and pending frames alike.
+        let mut m = SubjectModel::new(vec![0, 1, 2, 3], vec![0; 4]);
+        let frames: Vec<_> = (0..3 * BATCH + 5).map(|k| frame(7 * k + 3)).collect();
+        let d = 12;
+        let mut want = vec![0.0f64; d * d];
+        for f in &frames {
+            m.learn(f);
+            let x: Vec<f64> = f.iter().flat_map(|p| p.unwrap().to_array()).collect();
+            for c in 0..d {
+                for r in 0..=c {
+                    want[c * d + r] += x[c] * x[r];
+                }
+            }
+            let moments = &m.patterns[&0];
+            for c in 0..d {
+                for r in 0..=c {
+                    assert_eq!(
+                        moments.outer_entry(r, c).to_bits(),
+                        want[c * d + r].to_bits(),
+                        "entry ({r}, {c})"
+                    );
+                }
+            }
+        }
+        assert!(m.patterns[&0].pending.len() == 5 * d);
     }
 
     #[test]
