@@ -11,6 +11,7 @@
 //! The regression's residual variance `tr(C_hh − C_hV (C_VV + λI)⁻¹ C_Vh) / 3` says how
 //! well it has fit so far.
 
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::collections::btree_map::Entry;
 
@@ -64,7 +65,7 @@ const MAX_HIDDEN_LEARNED: u32 = 3;
 const MAX_PATTERNS: usize = 48;
 
 /// Frames whose products a pattern's moments hold back and add in at once
-/// ([`Moments::fold`]): each entry of the sum of products is a running sum kept in a
+/// ([`Products::fold`]): each entry of the sum of products is a running sum kept in a
 /// register over the batch instead of loaded and stored per frame, in the same order.
 const BATCH: usize = 16;
 
@@ -73,29 +74,30 @@ const BATCH: usize = 16;
 struct Moments {
     count: f64,
     sum: DVector<f64>,
-    /// The sum of the products of the frames before `pending`, in its upper triangle
-    /// (row ≤ column; below it zero).
+    /// The sum of the products (folded when a regression reads it: the same sums, so
+    /// behind a shared reference).
+    products: RefCell<Products>,
+}
+
+/// The sum of the products of a pattern's frames, the latest few held back.
+#[derive(Debug, Clone)]
+struct Products {
+    /// The sum over the frames before `pending`, in its upper triangle (row ≤ column;
+    /// below it zero).
     outer: DMatrix<f64>,
-    /// The latest frames (at most [`BATCH`], one after the other), whose products are not
-    /// yet in `outer`: [`Moments::outer_entry`] adds them in, in order, so every entry is
-    /// the running sum of the frames' products in frame order, bit for bit.
+    /// The latest frames (at most [`BATCH`], one after the other, `d` coordinates each),
+    /// whose products are not yet in `outer`.
     pending: Vec<f64>,
 }
 
-impl Moments {
-    /// Entry (`r`, `c`), `r ≤ c`, of the sum of the products over every frame.
-    fn outer_entry(&self, r: usize, c: usize) -> f64 {
-        let d = self.sum.len();
-        let mut v = self.outer[(r, c)];
-        for x in self.pending.chunks_exact(d) {
-            v += x[c] * x[r];
-        }
-        v
-    }
-
-    /// Adds the pending frames' products into `outer` (entry by entry, frame after frame).
+impl Products {
+    /// Adds the pending frames' products into `outer`, entry by entry, frame after frame:
+    /// every entry is the running sum of the frames' products in frame order, bit for bit.
     fn fold(&mut self) {
-        let d = self.sum.len();
+        if self.pending.is_empty() {
+            return;
+        }
+        let d = self.outer.nrows();
         let pending = &self.pending;
         let outer = self.outer.as_mut_slice();
         for j in 0..d {
@@ -225,6 +227,12 @@ impl SubjectModel {
             self.x[3 * k + 1] = p.y;
             self.x[3 * k + 2] = p.z;
         }
+        self.accumulate(hidden);
+    }
+
+    /// [`SubjectModel::learn`]'s frame (`self.x`, the markers of `hidden` zero) added to its
+    /// pattern's moments.
+    fn accumulate(&mut self, hidden: u64) {
         if self.markers.is_empty() || hidden.count_ones() > MAX_HIDDEN_LEARNED {
             return;
         }
@@ -236,17 +244,20 @@ impl SubjectModel {
             Entry::Vacant(v) => v.insert(Moments {
                 count: 0.0,
                 sum: DVector::zeros(d),
-                outer: DMatrix::zeros(d, d),
-                pending: Vec::with_capacity(BATCH * d),
+                products: RefCell::new(Products {
+                    outer: DMatrix::zeros(d, d),
+                    pending: Vec::with_capacity(BATCH * d),
+                }),
             }),
         };
         m.count += 1.0;
         m.sum += &self.x;
         // The products in the upper triangle only (row ≤ column): the matrix is symmetric,
         // and the entries below it are never read ([`Moments::outer`]).
-        m.pending.extend_from_slice(self.x.as_slice());
-        if m.pending.len() >= BATCH * d {
-            m.fold();
+        let products = m.products.get_mut();
+        products.pending.extend_from_slice(self.x.as_slice());
+        if products.pending.len() >= BATCH * d {
+            products.fold();
         }
     }
 
@@ -353,10 +364,12 @@ impl SubjectModel {
             if hidden & need != 0 {
                 continue;
             }
+            m.products.borrow_mut().fold();
+            let products = m.products.borrow();
             for (a, &ra) in rows.iter().enumerate() {
                 sum[a] += m.sum[ra];
                 for (b, &rb) in rows.iter().enumerate() {
-                    outer[(a, b)] += m.outer_entry(ra.min(rb), ra.max(rb));
+                    outer[(a, b)] += products.outer[(ra.min(rb), ra.max(rb))];
                 }
             }
         }
@@ -452,18 +465,19 @@ mod tests {
                     want[c * d + r] += x[c] * x[r];
                 }
             }
-            let moments = &m.patterns[&0];
+            let mut products = m.patterns[&0].products.borrow().clone();
+            products.fold();
             for c in 0..d {
                 for r in 0..=c {
                     assert_eq!(
-                        moments.outer_entry(r, c).to_bits(),
+                        products.outer[(r, c)].to_bits(),
                         want[c * d + r].to_bits(),
                         "entry ({r}, {c})"
                     );
                 }
             }
         }
-        assert!(m.patterns[&0].pending.len() == 5 * d);
+        assert_eq!(m.patterns[&0].products.borrow().pending.len(), 5 * d);
     }
 
     #[test]
