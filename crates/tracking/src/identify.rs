@@ -53,7 +53,8 @@ pub(crate) struct IdentifyScratch {
     pub(crate) world_pts: Vec<DVec3>,
 }
 
-/// Identifies `points` against the predictions at `digits` in the palm frame `wrist` (the
+/// Identifies `points` against the predictions at `digits` (whose markers `model` holds:
+/// [`crate::markers::model_markers_at`]) in the palm frame `wrist` (the
 /// predicted wrist, or in the second pass the wrist re-fit to the first pass's palm
 /// markers, for every marker: predicting the markers seen in the last frame in the
 /// predicted wrist while the hidden ones are in the re-fit one let a hidden marker take a
@@ -69,6 +70,7 @@ pub(crate) fn identify(
     st: &State,
     wrist: &WristPose,
     digits: &[DigitAngles; 5],
+    model: &[DVec3],
     now: f64,
     points: &[[f64; 3]],
     pass: Pass,
@@ -89,7 +91,7 @@ pub(crate) fn identify(
     std::mem::swap(&mut s.near_start, &mut s.last_start);
     std::mem::swap(&mut s.near_cols, &mut s.last_cols);
     if !again {
-        model_palm(c, st, digits, now, &mut s.pred_palm);
+        model_palm(c, st, model, now, &mut s.pred_palm);
         s.digits = *digits;
     }
     predict_world(c, st, wrist, now, &s.pred_palm, &mut s.pred_world);
@@ -189,20 +191,17 @@ fn on_world_track(c: &Compiled, st: &State, t: &MarkerTrack, now: f64) -> bool {
     t.seen && now - st.time <= c.config.params.world_track_max_interval_s
 }
 
-/// Per marker not on its own world track ([`on_world_track`]): the model at `digits` plus
-/// its offset, right-hand palm frame, into `out` (the part of its prediction that does not
-/// depend on the wrist).
-fn model_palm(
-    c: &Compiled,
-    st: &State,
-    digits: &[DigitAngles; 5],
-    now: f64,
-    out: &mut Vec<Option<DVec3>>,
-) {
+/// Per marker not on its own world track ([`on_world_track`]): its model position `model`
+/// (right-hand palm frame, [`Compiled::model_palm`] bit for bit) plus its offset, into `out`
+/// (the part of its prediction that does not depend on the wrist).
+fn model_palm(c: &Compiled, st: &State, model: &[DVec3], now: f64, out: &mut Vec<Option<DVec3>>) {
     out.clear();
-    out.extend(st.markers.iter().enumerate().map(|(i, t)| {
-        (!on_world_track(c, st, t, now)).then(|| c.model_palm(c.kinds[i], digits) + t.offset)
-    }));
+    out.extend(
+        st.markers
+            .iter()
+            .zip(model)
+            .map(|(t, m)| (!on_world_track(c, st, t, now)).then(|| *m + t.offset)),
+    );
 }
 
 /// Every marker's predicted world position for the identification into `out`: a marker

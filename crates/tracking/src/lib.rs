@@ -58,7 +58,9 @@
 //!    holds it clearly better (or drops it above [`DROP_MM`]); a hidden marker of a digit with
 //!    another marker seen takes a point no marker took, within [`REACQUIRE_GATE_MM`] of its
 //!    prediction, when its chain holds it within [`CONSISTENT_MM`]. Each change is an
-//!    [`Event::Reidentified`].
+//!    [`Event::Reidentified`]. A digit whose markers all kept their points from the last
+//!    frame, each within [`SETTLED_MM`] of where the predicted posture puts it, is not in
+//!    doubt: its chain residual (a tip IK) is not computed.
 //!    Labeled frames instead drop glitches: a sample farther from most of the frame's
 //!    samples than any posture allows ([`GLITCH_MARGIN_MM`]) is not fitted and reported as
 //!    [`Event::Rejected`].
@@ -184,7 +186,7 @@ pub use reacquire::{
 };
 pub use sequence::{marker_columns, track_labeled, track_labeled_with_progress, track_unlabeled};
 pub use tracker::{MAX_POINTS, Tracker};
-pub use verify::{CONSISTENT_MM, DROP_MM, REACQUIRE_GATE_MM, STUCK_MM, SUSPECT_MM};
+pub use verify::{CONSISTENT_MM, DROP_MM, REACQUIRE_GATE_MM, SETTLED_MM, STUCK_MM, SUSPECT_MM};
 
 /// Static assertion that a [`Tracker`] can be moved to another thread.
 const _: fn() = || {

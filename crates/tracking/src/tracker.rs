@@ -218,6 +218,7 @@ impl Tracker {
             self.state.as_ref(),
             time_s,
             &pred,
+            false,
             &self.input.obs,
             None,
             &mut self.scratch,
@@ -295,6 +296,7 @@ impl Tracker {
             Some(st),
             time_s,
             &pred,
+            true,
             &input.obs,
             Some(&input.point_of),
             &mut self.scratch,
@@ -391,11 +393,21 @@ fn identify_frame(
     }
     let mut wrist = pred.wrist;
     let point_of = &mut input.point_of;
+    // The model's markers at the predicted digits: the identification's and the
+    // verification's, and the frame's jump check's and warm digit fits' ([`step`]).
+    model_markers_at(
+        c,
+        &pred.digits,
+        &mut scratch.pred_palm,
+        &mut scratch.pred_trig,
+    );
+    let model = &scratch.pred_palm;
     identify(
         c,
         st,
         &pred.wrist,
         &pred.digits,
+        model,
         time_s,
         points,
         Pass::First,
@@ -416,6 +428,7 @@ fn identify_frame(
             st,
             &w,
             &pred.digits,
+            model,
             time_s,
             points,
             Pass::Again,
@@ -427,6 +440,7 @@ fn identify_frame(
         wrist: &wrist,
         digits: &pred.digits,
         predicted: &s.pred_world,
+        model,
         points,
         free_before: &input.free_before,
     };
@@ -467,12 +481,15 @@ fn prediction(c: &Compiled, st: Option<&State>, time_s: f64) -> Posture {
 /// The stages shared by labeled and unlabeled frames: fit wrist → fit digits → markers and
 /// fit error, from the frame's prediction `pred` ([`prediction`]). Reads the state; writes
 /// only the scratch (the state update is [`Tracker::commit`], so a frame that fails changes
-/// nothing).
+/// nothing). `model_at_pred`: the scratch already holds the model's markers at
+/// `pred.digits` ([`model_markers_at`], computed for the identification).
+#[allow(clippy::too_many_arguments)]
 fn step(
     c: &Compiled,
     st: Option<&State>,
     time_s: f64,
     pred: &Posture,
+    model_at_pred: bool,
     obs: &[Option<DVec3>],
     point_of: Option<&[Option<usize>]>,
     s: &mut Scratch,
@@ -484,7 +501,9 @@ fn step(
         obs.iter()
             .map(|o| o.map(|w| c.hand.world_to_palm(&wrist, w))),
     );
-    model_markers_at(c, &pred.digits, &mut s.pred_palm, &mut s.pred_trig);
+    if !model_at_pred {
+        model_markers_at(c, &pred.digits, &mut s.pred_palm, &mut s.pred_trig);
+    }
     hold_jumps(c, st, time_s, &s.pred_palm, &s.obs_palm, &mut s.jumps);
     let mut fit = fit_digits(
         c,

@@ -24,6 +24,9 @@
 //! fits best): a marker whose prediction drifted while hidden is found again in the frame
 //! it reappears; and the tip of a digit with no marker identified may take a free point new
 //! in this frame that its chain reaches ([`LOST_TIP_REACH_MM`], [`ALREADY_THERE_MM`]).
+//! A digit not in doubt — its markers all had their points in the last frame, each within
+//! [`SETTLED_MM`] of where the predicted posture puts it — is held by the predicted
+//! posture, so its chain residual is not computed for the first of these checks.
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, DigitAngles, WristPose};
@@ -52,6 +55,9 @@ pub const CONSISTENT_MM: f64 = 6.0;
 /// Distance (mm) from its prediction beyond which a tracked tip's point is questioned when
 /// its digit's chain does not hold it.
 pub const TIP_JUMP_MM: f64 = 15.0;
+/// Largest distance (mm) of a tracked digit's points from where the predicted digit angles
+/// put its markers for its chain check to be skipped ([`settled`]).
+pub const SETTLED_MM: f64 = 4.0;
 /// Largest distance (mm) from its prediction at which a hidden marker is found again.
 pub const REACQUIRE_GATE_MM: f64 = 80.0;
 /// Largest distance (mm) of a reappearing marker's point from everywhere its chain can put
@@ -92,6 +98,9 @@ pub(crate) struct Frame<'a> {
     pub(crate) digits: &'a [DigitAngles; 5],
     /// Per marker: its predicted world position.
     pub(crate) predicted: &'a [DVec3],
+    /// Per marker: the model at the predicted digit angles (right-hand palm frame, without
+    /// offset).
+    pub(crate) model: &'a [DVec3],
     pub(crate) points: &'a [[f64; 3]],
     /// The points of the last frame no marker took (world), when it was unlabeled.
     pub(crate) free_before: &'a [DVec3],
@@ -129,6 +138,9 @@ pub(crate) fn verify(
     // stolen from another object, followed by the marker's own track): the marker farther
     // from where the model puts it in the hand frame gives its point up.
     for d in Digit::ALL {
+        if settled(&x, d, point_of) {
+            continue;
+        }
         let Some(r) = residual(&x, d, None, point_of, &mut s.pts) else {
             continue;
         };
@@ -213,6 +225,28 @@ pub(crate) fn verify(
         }
     }
     lone::lone_and_hidden(&x, point_of, s, events);
+}
+
+/// Whether digit `d`'s assignment is not in doubt: every marker of it with a point had one
+/// in the last frame and its point lies within [`SETTLED_MM`] of where the predicted digit
+/// angles put it (with its offset), and its tip's point is within [`TIP_JUMP_MM`] of its
+/// prediction. The predicted posture then holds the points, so the chain does; its tip
+/// IK is not solved.
+fn settled(x: &Ctx<'_>, d: Digit, point_of: &[Option<usize>]) -> bool {
+    let (c, st, f) = (x.c, x.st, x.f);
+    let tip = c.tip[d.index()];
+    c.digit_markers[d.index()]
+        .iter()
+        .all(|&i| match point_of[i] {
+            None => true,
+            Some(j) => {
+                st.markers[i].seen
+                    && (x.palm(j) - st.markers[i].offset - f.model[i]).length() <= SETTLED_MM
+                    && (Some(i) != tip
+                        || (DVec3::from_array(f.points[j]) - f.predicted[i]).length()
+                            <= TIP_JUMP_MM)
+            }
+        })
 }
 
 /// Digit `d`'s chain does not hold its points (residual `r` above [`SUSPECT_MM`]) and its
