@@ -56,36 +56,11 @@ pub fn path_coherence(
 /// Ψ from the two steps `l` and `m` directly (see [`path_coherence`]).
 #[inline]
 pub(crate) fn coherence_of_steps(l: [f64; 3], m: [f64; 3], weights: CoherenceWeights) -> f64 {
-    coherence_after(&FirstStep::new(l), m, weights)
-}
-
-/// The first step `l` of [`coherence_of_steps`] with its length: a marker's last step,
-/// shared by every point its next step may go to.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct FirstStep {
-    l: [f64; 3],
-    len: f64,
-}
-
-impl FirstStep {
-    /// The step `l` and its length.
-    #[inline]
-    pub(crate) fn new(l: [f64; 3]) -> FirstStep {
-        FirstStep {
-            l,
-            len: (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt(),
-        }
-    }
-}
-
-/// Ψ of the steps `first` and `m` ([`coherence_of_steps`], bit for bit).
-#[inline]
-pub(crate) fn coherence_after(first: &FirstStep, m: [f64; 3], weights: CoherenceWeights) -> f64 {
     let CoherenceWeights {
         direction: w1,
         speed: w2,
     } = weights;
-    let FirstStep { l, len: ll } = *first;
+    let ll = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
     let lm = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
     if !(ll.is_finite() && lm.is_finite()) {
         return f64::NAN;

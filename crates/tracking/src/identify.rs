@@ -4,7 +4,7 @@ use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{DigitAngles, Posture, WristPose};
 
 use crate::assign::{Hungarian, Sparse, greedy_into};
-use crate::coherence::{FirstStep, coherence_after};
+use crate::coherence::coherence_of_steps;
 use crate::compiled::Compiled;
 use crate::config::Assignment;
 use crate::fit::RigidMemo;
@@ -41,10 +41,7 @@ pub(crate) struct IdentifyScratch {
     /// The last call's assignment and digit angles.
     assigned: Vec<Option<usize>>,
     digits: [DigitAngles; 5],
-    /// The frame's points as three coordinate arrays ([`soa`]).
-    soa: Vec<f64>,
-    /// One row's squared distances and finite costs ([`Costs::row`]).
-    d2: Vec<f64>,
+    /// One row's finite costs ([`Costs::row`]).
     row: Vec<(usize, f64)>,
     pairs: Vec<(f64, usize, usize)>,
     point_used: Vec<bool>,
@@ -95,16 +92,10 @@ pub(crate) fn identify(
         s.digits = *digits;
     }
     predict_world(c, st, wrist, now, &s.pred_palm, &mut s.pred_world);
-    if !again || s.soa.len() != 3 * m {
-        soa(points, &mut s.soa);
-    }
-    let (xs, rest) = s.soa.split_at(m);
-    let (ys, zs) = rest.split_at(m);
     let costs = Costs {
         c,
         st,
         points,
-        soa: [xs, ys, zs],
         pred_world: &s.pred_world,
     };
     if again {
@@ -115,7 +106,6 @@ pub(crate) fn identify(
             &mut s.costs,
             &mut s.near_start,
             &mut s.near_cols,
-            &mut s.d2,
             &mut s.row,
         );
         if same {
@@ -127,7 +117,6 @@ pub(crate) fn identify(
             &mut s.costs,
             &mut s.near_start,
             &mut s.near_cols,
-            &mut s.d2,
             &mut s.row,
         );
     }
@@ -231,23 +220,12 @@ struct Costs<'a> {
     c: &'a Compiled,
     st: &'a State,
     points: &'a [[f64; 3]],
-    /// The points' x, y and z coordinates ([`soa`]).
-    soa: [&'a [f64]; 3],
     pred_world: &'a [DVec3],
 }
 
-/// The coordinates of `points` as three arrays (x, then y, then z) into `out`.
-fn soa(points: &[[f64; 3]], out: &mut Vec<f64>) {
-    out.clear();
-    for k in 0..3 {
-        out.extend(points.iter().map(|p| p[k]));
-    }
-}
-
 impl Costs<'_> {
-    /// Marker `i`'s finite costs, in increasing point order, into `row` (as `(point, cost)`;
-    /// `d2` is working memory).
-    fn row(&self, i: usize, d2: &mut Vec<f64>, row: &mut Vec<(usize, f64)>) {
+    /// Marker `i`'s finite costs, in increasing point order, into `row` (as `(point, cost)`).
+    fn row(&self, i: usize, row: &mut Vec<(usize, f64)>) {
         let cfg = &self.c.config.params;
         let gate = cfg.gate_mm;
         // Squared distances above this have their distance above the gate (however it
@@ -256,23 +234,12 @@ impl Costs<'_> {
         let scale = cfg.coherence_scale_mm;
         let weights = cfg.coherence_weights;
         let t = &self.st.markers[i];
-        let path = (scale > 0.0 && t.valid >= 2).then(|| {
-            (
-                t.world[1],
-                FirstStep::new((t.world[1] - t.world[0]).to_array()),
-            )
-        });
+        let path = (t.valid >= 2).then_some((t.world[0], t.world[1]));
         let pred = self.pred_world[i];
-        // Every point's squared distance first (one pass over the coordinates, as
-        // `(p − pred).length_squared()` sums them), then the few inside the gate.
-        let [xs, ys, zs] = self.soa;
-        d2.clear();
-        d2.extend(xs.iter().zip(ys.iter()).zip(zs.iter()).map(|((x, y), z)| {
-            let (dx, dy, dz) = (x - pred.x, y - pred.y, z - pred.z);
-            dx * dx + dy * dy + dz * dz
-        }));
         row.clear();
-        for (j, &d2) in d2.iter().enumerate() {
+        for (j, p) in self.points.iter().enumerate() {
+            let p = DVec3::from_array(*p);
+            let d2 = (p - pred).length_squared();
             if d2 > far {
                 continue;
             }
@@ -281,9 +248,10 @@ impl Costs<'_> {
                 continue;
             }
             let mut cost = d;
-            if let Some((b, first)) = &path {
-                let p = DVec3::from_array(self.points[j]);
-                let psi = coherence_after(first, (p - *b).to_array(), weights);
+            if scale > 0.0
+                && let Some((a, b)) = path
+            {
+                let psi = coherence_of_steps((b - a).to_array(), (p - b).to_array(), weights);
                 if psi.is_finite() {
                     cost += scale * psi;
                 }
@@ -300,7 +268,6 @@ impl Costs<'_> {
         costs: &mut Vec<f64>,
         near_start: &mut Vec<usize>,
         near_cols: &mut Vec<usize>,
-        d2: &mut Vec<f64>,
         row: &mut Vec<(usize, f64)>,
     ) {
         let m = self.points.len();
@@ -311,7 +278,7 @@ impl Costs<'_> {
         near_cols.clear();
         for i in 0..n {
             near_start.push(near_cols.len());
-            self.row(i, d2, row);
+            self.row(i, row);
             for &(j, cost) in row.iter() {
                 costs[i * m + j] = cost;
                 near_cols.push(j);
@@ -333,7 +300,6 @@ impl Costs<'_> {
         costs: &mut [f64],
         near_start: &mut Vec<usize>,
         near_cols: &mut Vec<usize>,
-        d2: &mut Vec<f64>,
         row: &mut Vec<(usize, f64)>,
     ) -> bool {
         let m = self.points.len();
@@ -348,7 +314,7 @@ impl Costs<'_> {
                 near_cols.extend_from_slice(old);
                 continue;
             }
-            self.row(i, d2, row);
+            self.row(i, row);
             let costs = &mut costs[i * m..(i + 1) * m];
             same &= row.len() == old.len()
                 && row
