@@ -2,12 +2,14 @@
 //! (the library: `handpose::fill`), written with the filled samples marked as computed,
 //! plus a per-gap report `FILLED.gaps.csv`.
 
+use std::borrow::Cow;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow};
 use clap::Args;
 use handpose::fill::{FillParams, Filled, fill};
+use handpose::io::atomic::split_file_path;
 use handpose::io::{Format, Metadata};
 use handpose::kinematics::{HandModel, MarkerSet};
 use handpose::markers::MarkerSequence;
@@ -104,7 +106,8 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
     let report_path = check_args(a)?;
     let t0 = std::time::Instant::now();
     let file = load_file(&a.input, a.read.unit())?;
-    let seq = pipeline::strip_prefixes(&file.sequence);
+    // The file's own sequence when no label has a prefix (no 4 MB copy of the samples).
+    let seq = pipeline::without_prefixes(&file.sequence);
     let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
     let chosen =
         pipeline::choose_track_markerset(a.markerset.as_deref(), model_set.as_ref(), seq.names())
@@ -113,22 +116,31 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
         crate::ui::warn(&format!("{}: {w}", a.input.display()));
     }
     let set = chosen.set;
-    let (input, names) = if a.unlabeled {
-        identify(a, ui, &seq, &model, &set)?
+    let identified;
+    let (input, names): (&MarkerSequence, &[String]) = if a.unlabeled {
+        identified = identify(a, ui, &seq, &model, &set)?;
+        (&identified, identified.names())
     } else {
-        (seq.clone(), file.sequence.names().to_vec())
+        (&seq, file.sequence.names())
     };
     let params = FillParams {
         max_gap_s: a.max_gap_s,
         ..FillParams::default()
     };
-    let filled = fill(&input, &set, &params).map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
-    let out = filled
-        .sequence
-        .with_names(names)
-        .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
-    write_filled(a, &out, &file.metadata)?;
-    write_gap_report(&report_path, &filled, &input)?;
+    let filled = fill(input, &set, &params).map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
+    // Written under the names `names` (the file's labels, prefixes and all): a copy only
+    // when they are not the names filled.
+    let out = if filled.sequence.names() == names {
+        Cow::Borrowed(&filled.sequence)
+    } else {
+        Cow::Owned(
+            filled
+                .sequence
+                .with_names(names.to_vec())
+                .map_err(|e| anyhow!("{}: {e}", a.input.display()))?,
+        )
+    };
+    write_outputs(a, &report_path, &out, &file.metadata, &filled, input)?;
     say_summary(a, ui, &set.name, &filled, &report_path, t0);
     Ok(())
 }
@@ -155,15 +167,15 @@ fn check_args(a: &FillArgs) -> Result<PathBuf> {
     Ok(report_path)
 }
 
-/// The set's markers as an unlabeled run (seeded by `--seed`) identifies them, and the
-/// names to write them under.
+/// The set's markers as an unlabeled run (seeded by `--seed`) identifies them, under the
+/// names they are written under.
 fn identify(
     a: &FillArgs,
     ui: &Ui,
     seq: &MarkerSequence,
     model: &HandModel,
     set: &MarkerSet,
-) -> Result<(MarkerSequence, Vec<String>)> {
+) -> Result<MarkerSequence> {
     let opts = TrackOptions {
         unlabeled: true,
         config: TrackerParams {
@@ -176,44 +188,45 @@ fn identify(
     let tracked = pipeline::track(seq, model, set, &opts, &mut |_| {});
     spinner.finish_and_clear();
     let tracked = tracked.map_err(|e| at(&a.input, e))?;
-    let id = tracked
+    tracked
         .identified_sequence(seq)
-        .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
-    let names = id.names().to_vec();
-    Ok((id, names))
+        .map_err(|e| anyhow!("{}: {e}", a.input.display()))
 }
 
-/// Writes the filled file (staged), warning about what its format drops.
-fn write_filled(a: &FillArgs, out: &MarkerSequence, metadata: &Metadata) -> Result<()> {
+/// Writes the filled file `out` and the per-gap report at `report_path` (beside it) whole
+/// or not at all: both into one staging directory, synced concurrently and moved into
+/// place together; then warns about what the filled file's format drops.
+fn write_outputs(
+    a: &FillArgs,
+    report_path: &Path,
+    out: &MarkerSequence,
+    metadata: &Metadata,
+    filled: &Filled,
+    input: &MarkerSequence,
+) -> Result<()> {
+    let (dir, name) = split_file_path(&a.output).map_err(|e| at(&a.output, e.into()))?;
+    let report_name = report_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let mut dropped = Vec::new();
-    handpose::io::atomic::write_file_staged(&a.output, |p| {
+    handpose::io::atomic::write_dir_atomically(&dir, |st| {
         dropped = handpose::io::write_marker_file(
-            p,
+            &st.join(&name),
             out,
             metadata,
             &handpose::io::c3d::WriteOptions::default(),
         )?;
-        Ok(())
+        let csv = gaps_csv(filled, input);
+        handpose::io::atomic::write_atomically(&st.join(&report_name), |w| {
+            w.write_all(csv.as_bytes())
+        })?;
+        Ok::<_, pipeline::PipelineError>(vec![name.clone(), report_name.clone()])
     })
     .map_err(|e| at(&a.output, e))?;
     for d in &dropped {
         crate::ui::warn(&format!("{}: {d}", a.output.display()));
     }
-    Ok(())
-}
-
-/// Writes the per-gap report (staged).
-fn write_gap_report(report_path: &Path, filled: &Filled, input: &MarkerSequence) -> Result<()> {
-    let csv = gaps_csv(filled, input);
-    handpose::io::atomic::write_file_staged(report_path, |p| {
-        std::fs::write(p, csv.as_bytes()).map_err(|error| {
-            pipeline::PipelineError::Io(handpose::io::IoError::Io {
-                path: p.to_path_buf(),
-                error,
-            })
-        })
-    })
-    .map_err(|e| at(report_path, e))?;
     Ok(())
 }
 

@@ -39,7 +39,7 @@ mod rows;
 mod stream;
 mod track;
 
-pub use handpose_io::markerset::{base_label, matching_markers, strip_prefixes};
+pub use handpose_io::markerset::{base_label, matching_markers, strip_prefixes, without_prefixes};
 pub use handpose_io::report_json::{
     FitErrorReport, Identification, MarkerReport, MarkerSetChoice, Placement, Report, ReportEvent,
     Stat, Timings, WristCounts,

@@ -412,23 +412,60 @@ fn status(cell: &str, present: bool, line: usize) -> Result<bool, ParseError> {
 
 /// Writes a sequence as long CSV (header, then one row per frame and marker).
 pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), WriteError> {
-    let mut wtr = csv::WriterBuilder::new()
+    let with_status = seq.any_computed();
+    let mut head = csv_writer(Vec::new());
+    let header: &[&str] = if with_status {
+        &HEADER_WITH_STATUS
+    } else {
+        &HEADER
+    };
+    head.write_record(header).map_err(write_error)?;
+    w.write_all(
+        &head
+            .into_inner()
+            .map_err(|e| WriteError::Io(e.into_error()))?,
+    )?;
+    // The rows in consecutive parts of frames, each on a thread of its own: a record's
+    // quoting depends on its fields alone, so the parts are the rows of one writer.
+    let parts = crate::parts::map(seq.frame_count(), text::ROWS_PER_PART, |frames| {
+        let mut wtr = csv_writer(Vec::with_capacity(frames.len() * seq.marker_count() * 48));
+        write_rows(&mut wtr, seq, frames, with_status)?;
+        wtr.into_inner().map_err(|e| WriteError::Io(e.into_error()))
+    });
+    for part in parts {
+        w.write_all(&part?)?;
+    }
+    Ok(())
+}
+
+/// The writer of the long CSV's records (`\n` line ends).
+fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new()
         .terminator(csv::Terminator::Any(b'\n'))
-        .from_writer(w);
-    let map = |e: csv::Error| match e.into_kind() {
+        .from_writer(w)
+}
+
+/// A csv writer's error as a [`WriteError`].
+fn write_error(e: csv::Error) -> WriteError {
+    match e.into_kind() {
         csv::ErrorKind::Io(e) => WriteError::Io(e),
         other => WriteError::Io(std::io::Error::other(format!("{other:?}"))),
-    };
-    let with_status = seq.any_computed();
-    if with_status {
-        wtr.write_record(HEADER_WITH_STATUS).map_err(map)?;
-    } else {
-        wtr.write_record(HEADER).map_err(map)?;
     }
+}
+
+/// The records of the frames `frames` of `seq`: one per marker and frame, with the
+/// `status` column when `with_status`.
+fn write_rows<W: Write>(
+    wtr: &mut csv::Writer<W>,
+    seq: &MarkerSequence,
+    frames: std::ops::Range<usize>,
+    with_status: bool,
+) -> Result<(), WriteError> {
     let mut f_buf = String::new();
     let mut t_buf = String::new();
     let mut c = [String::new(), String::new(), String::new()];
-    for (f, frame) in seq.frames().enumerate() {
+    for f in frames {
+        let frame = seq.frame(f);
         f_buf.clear();
         text::push_f64(&mut f_buf, f as f64);
         t_buf.clear();
@@ -456,19 +493,40 @@ pub fn write(w: &mut dyn Write, seq: &MarkerSequence) -> Result<(), WriteError> 
                 };
                 let [a, b, c0, c1, c2, c3] = cells;
                 wtr.write_record([a, b, c0, c1, c2, c3, word])
-                    .map_err(map)?;
+                    .map_err(write_error)?;
             } else {
-                wtr.write_record(cells).map_err(map)?;
+                wtr.write_record(cells).map_err(write_error)?;
             }
         }
     }
-    wtr.flush()?;
     Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_written_in_parts_are_one_writers_rows() {
+        let names = vec!["a,b".to_string(), "c\"d".to_string(), "e".to_string()];
+        let mut s = MarkerSequence::new(names, 100.0).unwrap();
+        for f in 0..3001 {
+            let v = f as f64 / 3.0;
+            let b = (f % 13 != 0).then_some([v, -v, 1e-9 * v]);
+            s.push_frame_flagged(&[Some([v, 1.0, 2.0]), b, None], &[f % 4 == 0, false, false])
+                .unwrap();
+        }
+        let mut one = csv_writer(Vec::new());
+        one.write_record(HEADER_WITH_STATUS).unwrap();
+        write_rows(&mut one, &s, 0..s.frame_count(), true).unwrap();
+        let serial = one.into_inner().unwrap();
+        let mut out = Vec::new();
+        write(&mut out, &s).unwrap();
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            String::from_utf8(serial).unwrap()
+        );
+    }
 
     const SMALL: &str = "frame,time_s,marker,x_mm,y_mm,z_mm\n\
         0,0,tip,1.5,2,3\n0,0,base,,,\n1,0.01,base,4,5,6\n1,0.01,tip,1.6,2,3\n";

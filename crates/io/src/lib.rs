@@ -84,6 +84,7 @@ pub mod model_json;
 pub mod model_ron;
 pub mod mot;
 pub mod osim;
+mod parts;
 pub mod report_json;
 pub mod tables;
 mod text;

@@ -2,9 +2,10 @@
 //! labelling convention.
 //!
 //! [`parse`] is path-less and returns a [`MarkerSetError`]; [`read`] adds the path
-//! ([`IoError::MarkerSet`]). [`base_label`] and [`strip_prefixes`] turn Vicon-style labels
+//! ([`IoError::MarkerSet`]). [`base_label`] and [`strip_prefixes`] ([`without_prefixes`]) turn Vicon-style labels
 //! into the plain marker names the shipped sets use.
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use handpose_kinematics::MarkerSet;
@@ -90,9 +91,16 @@ pub fn base_label(label: &str) -> &str {
 /// would clash with another label's keep their full name.
 #[must_use]
 pub fn strip_prefixes(seq: &MarkerSequence) -> MarkerSequence {
+    without_prefixes(seq).into_owned()
+}
+
+/// [`strip_prefixes`] without a copy of the samples when no label has a prefix: `seq`
+/// itself, borrowed.
+#[must_use]
+pub fn without_prefixes(seq: &MarkerSequence) -> Cow<'_, MarkerSequence> {
     let short: Vec<&str> = seq.names().iter().map(|n| base_label(n)).collect();
     if short.iter().zip(seq.names()).all(|(s, n)| *s == n.as_str()) {
-        return seq.clone();
+        return Cow::Borrowed(seq);
     }
     let names: Vec<String> = seq
         .names()
@@ -108,9 +116,9 @@ pub fn strip_prefixes(seq: &MarkerSequence) -> MarkerSequence {
     match MarkerSequence::from_samples(names, seq.rate_hz(), seq.samples().to_vec()) {
         Ok(mut s) => {
             s.set_first_frame_in_file(seq.first_frame_in_file());
-            s
+            Cow::Owned(s)
         }
-        Err(_) => seq.clone(),
+        Err(_) => Cow::Borrowed(seq),
     }
 }
 

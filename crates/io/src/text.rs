@@ -172,24 +172,44 @@ pub(crate) struct RowStyle {
     pub eol: &'static str,
 }
 
+/// Frames of rows worth a thread of their own (about 0.1 MB of text).
+pub(crate) const ROWS_PER_PART: usize = 256;
+
 /// Writes one tab-separated row per frame after what `buf` already holds: the frame number
 /// (`first` + index), the time, then x, y, z of every marker (full precision) or
-/// `style.missing`; `buf` goes to `w` in pieces of about 64 KiB.
+/// `style.missing`. The rows are rendered in consecutive parts on threads of their own
+/// ([`parts`](crate::parts)), each part the rows the serial loop renders for its frames;
+/// then written in order.
 pub(crate) fn write_frame_rows(
     w: &mut dyn std::io::Write,
-    mut buf: String,
+    buf: String,
     seq: &handpose_markers::MarkerSequence,
     first: u64,
     style: &RowStyle,
 ) -> std::io::Result<()> {
-    for (f, frame) in seq.frames().enumerate() {
-        push_frame_row(&mut buf, first + f as u64, seq.time_s(f), frame, style);
-        if buf.len() > (1 << 16) {
-            w.write_all(buf.as_bytes())?;
-            buf.clear();
+    w.write_all(buf.as_bytes())?;
+    let parts = crate::parts::map(seq.frame_count(), ROWS_PER_PART, |frames| {
+        let mut part = String::with_capacity(frames.len() * row_bytes(seq.marker_count()));
+        for f in frames {
+            push_frame_row(
+                &mut part,
+                first + f as u64,
+                seq.time_s(f),
+                seq.frame(f),
+                style,
+            );
         }
+        part
+    });
+    for part in &parts {
+        w.write_all(part.as_bytes())?;
     }
-    w.write_all(buf.as_bytes())
+    Ok(())
+}
+
+/// A guess at a frame row's length with `markers` markers (a reservation, not a bound).
+pub(crate) fn row_bytes(markers: usize) -> usize {
+    24 + 3 * 9 * markers
 }
 
 /// One row of [`write_frame_rows`]: the frame `number`, the time `time_s`, the samples of
@@ -276,8 +296,35 @@ pub(crate) fn check_time(
 
 #[cfg(test)]
 mod tests {
-    use super::parse_f64;
+    use super::{RowStyle, parse_f64, push_frame_row, write_frame_rows};
+    use handpose_markers::MarkerSequence;
     use proptest::prelude::*;
+
+    #[test]
+    fn rows_rendered_in_parts_are_the_serial_rows() {
+        let mut seq = MarkerSequence::new(vec!["a".into(), "b".into(), "c".into()], 120.0).unwrap();
+        for f in 0..5001 {
+            let v = f as f64 / 7.0;
+            let b = (f % 11 != 0).then_some([v, -v * 1e-7, 1e17 + v]);
+            seq.push_frame(&[Some([v, 0.1, -3.0]), b, None]).unwrap();
+        }
+        let style = RowStyle {
+            time_decimals: None,
+            missing: "\t\t\t",
+            eol: "\t\n",
+        };
+        let mut serial = String::from("head\n");
+        for (f, frame) in seq.frames().enumerate() {
+            push_frame_row(&mut serial, 7 + f as u64, seq.time_s(f), frame, &style);
+        }
+        let mut out = Vec::new();
+        write_frame_rows(&mut out, "head\n".into(), &seq, 7, &style).unwrap();
+        assert!(
+            crate::parts::count(seq.frame_count(), super::ROWS_PER_PART) > 1
+                || crate::parts::threads() == 1
+        );
+        assert_eq!(String::from_utf8(out).unwrap(), serial);
+    }
 
     fn same(t: &str) {
         let (a, b) = (parse_f64(t), t.parse::<f64>());

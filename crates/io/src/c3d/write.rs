@@ -189,7 +189,16 @@ fn encode_inner(
         analog.as_ref(),
     ));
     out.extend_from_slice(&params);
-    write_frames(&mut out, seq, opts, analog.as_ref())?;
+    // The frames in consecutive parts, each on a thread of its own; the first error is the
+    // first part's that has one, the serial loop's.
+    let frame_bytes = data_len / seq.frame_count().max(1);
+    let parts = crate::parts::map(seq.frame_count(), FRAMES_PER_PART, |frames| {
+        let mut part = Vec::with_capacity(frames.len() * frame_bytes);
+        write_frames(&mut part, seq, frames, opts, analog.as_ref()).map(|()| part)
+    });
+    for part in parts {
+        out.extend_from_slice(&part?);
+    }
     let padded = out.len().div_ceil(512) * 512;
     out.resize(padded, 0);
     Ok((out, dropped))
@@ -260,17 +269,22 @@ fn header_block(
     h
 }
 
-/// Appends every frame: its points (with their residual words), then its
+/// Frames of the data section worth a thread of their own.
+const FRAMES_PER_PART: usize = 512;
+
+/// Appends the frames `frames`: each one's points (with their residual words), then its
 /// analog samples.
 fn write_frames(
     out: &mut Vec<u8>,
     seq: &MarkerSequence,
+    frames: std::ops::Range<usize>,
     opts: &WriteOptions,
     analog: Option<&AnalogOut<'_>>,
 ) -> Result<(), WriteError> {
     let p = opts.processor;
     let names = seq.names();
-    for (f, frame) in seq.frames().enumerate() {
+    for f in frames {
+        let frame = seq.frame(f);
         for (m, s) in frame.iter().enumerate() {
             // Residual word: 0 for computed (the C3D convention), 0x0101 for
             // measured: residual 1 in the low byte, as the C3D guide and the
@@ -345,4 +359,57 @@ pub fn write(
     let bytes = encode(seq, opts)?;
     w.write_all(&bytes)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 3000 frames of two markers, the second missing every 7th frame and computed every
+    /// 5th; `big` (mm) at the frames `at`.
+    fn long(big: f64, at: &[usize]) -> MarkerSequence {
+        let mut s = MarkerSequence::new(vec!["a".into(), "b".into()], 100.0).unwrap();
+        for f in 0..3000 {
+            let v = f as f64 * 0.37;
+            let a = if at.contains(&f) { big } else { v };
+            let b = (f % 7 != 0).then_some([-v, 2.0 * v, 1.5]);
+            s.push_frame_flagged(
+                &[Some([a, 1.0, 2.0]), b],
+                &[false, f % 5 == 0 && b.is_some()],
+            )
+            .unwrap();
+        }
+        s
+    }
+
+    #[test]
+    fn frames_in_parts_are_the_serial_frames() {
+        let s = long(0.0, &[]);
+        for format in [PointFormat::Float, PointFormat::Integer { scale: 0.1 }] {
+            let opts = WriteOptions {
+                processor: Processor::Intel,
+                format,
+            };
+            let bytes = encode(&s, &opts).unwrap();
+            let block = u16::from_le_bytes([bytes[16], bytes[17]]) as usize;
+            let mut serial = Vec::new();
+            write_frames(&mut serial, &s, 0..s.frame_count(), &opts, None).unwrap();
+            let start = (block - 1) * 512;
+            assert_eq!(&bytes[start..start + serial.len()], &serial[..]);
+            assert!(bytes[start + serial.len()..].iter().all(|&b| b == 0));
+        }
+    }
+
+    #[test]
+    fn the_first_frame_out_of_range_is_the_error_whatever_the_parts() {
+        let opts = WriteOptions {
+            processor: Processor::Intel,
+            format: PointFormat::Integer { scale: 0.1 },
+        };
+        let e = encode(&long(1e9, &[2600, 2000, 2999]), &opts).unwrap_err();
+        assert!(
+            matches!(e, WriteError::OutOfRange { frame: 2000, .. }),
+            "{e}"
+        );
+    }
 }

@@ -33,7 +33,7 @@ const PARALLEL_BYTES: usize = 1 << 20;
 /// Parses TSV text with its header; `units` overrides the unit of the
 /// coordinates (QTM writes mm and does not say).
 pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, ParseError> {
-    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let threads = crate::parts::threads();
     parse_file_in(text, units, |rows| {
         if rows >= PARALLEL_BYTES && threads > 1 {
             // Two chunks per thread: a thread busy elsewhere (the model compiled beside
