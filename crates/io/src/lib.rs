@@ -511,35 +511,50 @@ pub fn write_marker_file(
         (Metadata::C3d(x), f) if f != Format::C3d => dropped.extend(x.contents()),
         _ => {}
     }
-    // Encode fully in memory first so that a format error writes nothing.
-    let mut bytes = Vec::new();
-    match format {
+    // Written straight into the temporary file (the rows rendered in parts go to the file
+    // as they are, not through one more copy in memory): a format error leaves nothing, as
+    // any failure of `write_atomically`'s writer does.
+    let mut refused = None;
+    let mut refuse = |error: WriteError| match error {
+        // The file's own error: `write_atomically` reports it with the path.
+        WriteError::Io(e) => e,
+        error => {
+            refused = Some(error);
+            std::io::Error::other("not written")
+        }
+    };
+    let written = write_atomically(path, |w| match format {
         Format::C3d => {
             let extras = match metadata {
                 Metadata::C3d(x) => Some(x.as_ref()),
                 _ => None,
             };
-            let (b, d) = c3d::encode_with(seq, c3d_opts, extras).map_err(werr)?;
-            bytes = b;
+            let (b, d) = c3d::encode_with(seq, c3d_opts, extras).map_err(&mut refuse)?;
             dropped.extend(d);
+            w.write_all(&b)
         }
         Format::Tsv => {
             let header = match metadata {
                 Metadata::Tsv(h) => Some(h.as_slice()),
                 _ => None,
             };
-            tsv::write_with_header(&mut bytes, seq, header).map_err(werr)?;
-            dropped.extend(tsv_gap_code_loss(seq));
+            tsv::write_with_header(w, seq, header).map_err(&mut refuse)
         }
         Format::Trc => {
             let name = path
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            trc::write(&mut bytes, seq, &name).map_err(werr)?;
+            trc::write(w, seq, &name).map_err(&mut refuse)
         }
-        Format::Csv => csv_long::write(&mut bytes, seq).map_err(werr)?,
+        Format::Csv => csv_long::write(w, seq).map_err(&mut refuse),
+    });
+    if let Some(error) = refused {
+        return Err(werr(error));
     }
-    write_atomically(path, |w| w.write_all(&bytes))?;
+    written?;
+    if format == Format::Tsv {
+        dropped.extend(tsv_gap_code_loss(seq));
+    }
     Ok(dropped)
 }
