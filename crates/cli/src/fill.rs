@@ -193,9 +193,10 @@ fn identify(
         .map_err(|e| anyhow!("{}: {e}", a.input.display()))
 }
 
-/// Writes the filled file `out` and the per-gap report at `report_path` (beside it) whole
-/// or not at all: both into one staging directory, synced concurrently and moved into
-/// place together; then warns about what the filled file's format drops.
+/// Writes the filled file `out` and the per-gap report at `report_path` (beside it)
+/// together: both into one staging directory, synced concurrently, then moved into place
+/// (a failure while writing or syncing either leaves neither); then warns about what the
+/// filled file's format drops.
 fn write_outputs(
     a: &FillArgs,
     report_path: &Path,
