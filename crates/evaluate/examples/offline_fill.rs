@@ -10,7 +10,7 @@
 //!
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
-//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|auto`, `ridge=F`,
+//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|auto`, `chain=true|false` (the model member; every run is given the model's chains), `mprior=F`, `reach=RAD`, `ridge=F`,
 //! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
@@ -48,6 +48,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                     "pchip" => Some(Method::Pchip),
                     "ridge-digit" => Some(Method::RidgeDigit),
                     "pchip-digit" => Some(Method::PchipDigit),
+                    "model-chain" => Some(Method::ModelChain),
                     _ => return Err(format!("{kv}: unknown method")),
                 }
             }
@@ -78,6 +79,9 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "cvgap" => p.cv_gap_s = v.parse().map_err(|e| bad(&e))?,
             "radius" => p.cv_radius_s = v.parse().map_err(|e| bad(&e))?,
             "everydigit" => p.every_fit_in_digit_frame = v.parse().map_err(|e| bad(&e))?,
+            "chain" => p.model_member = v.parse().map_err(|e| bad(&e))?,
+            "mprior" => p.model_prior = v.parse().map_err(|e| bad(&e))?,
+            "reach" => p.model_reach = v.parse().map_err(|e| bad(&e))?,
             "passes" => p.passes = v.parse().map_err(|e| bad(&e))?,
             "decay" => p.end_decay_s = v.parse().map_err(|e| bad(&e))?,
             "digit" => p.digit_frame_max_rms_mm = v.parse().map_err(|e| bad(&e))?,
@@ -109,6 +113,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seeds = first..first + 10;
     let rates = [("100 Hz", 1usize), ("10 Hz", 10)];
     let model = &f.model;
+    // The model's chains for the fill's model member (`chain=false`: without it).
+    let chains = std::sync::Arc::new(handpose_fill::FillModel::new(model, &set)?);
     // `tracked`: also the joints (the filled file tracked, against the file without gaps).
     let run = |fill: &FillParams,
                decimate: usize,
@@ -120,7 +126,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let opts = EvalOptions {
                     seed,
                     decimate,
-                    fill: fill.clone(),
+                    fill: FillParams {
+                        model: Some(chains.clone()),
+                        ..fill.clone()
+                    },
                     ..EvalOptions::default()
                 };
                 if tracked {

@@ -3,7 +3,9 @@
 
 use std::fmt::{self, Display};
 
-use handpose_fill::{Method, Prediction, digit_numbers, fill_gaps, split_markers};
+use std::sync::Arc;
+
+use handpose_fill::{FillModel, Method, Prediction, digit_numbers, fill_gaps, split_markers};
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_markers::MarkerSequence;
@@ -133,13 +135,19 @@ fn offline(
         .into_iter()
         .filter(|&i| columns[i].is_some())
         .collect();
+    // With a model the fill has its chains too ([`FillParams::model`]), as `handpose fill
+    // --model` does.
+    let mut params = opts.fill.clone();
+    if let (None, Some(m)) = (&params.model, model) {
+        params.model = FillModel::new(m, set).ok().map(Arc::new);
+    }
     let fills = fill_gaps(
         &corrupted,
         rate,
         &palm,
         &fingers,
         &digit_numbers(set),
-        &opts.fill,
+        &params,
         &gaps,
     );
     let ours: Predictions = gaps

@@ -73,6 +73,7 @@ mod engine;
 pub mod frame;
 mod gap;
 pub mod interp;
+pub mod model;
 mod params;
 pub mod ridge;
 pub mod rows;
@@ -87,6 +88,7 @@ use serde::Serialize;
 pub use engine::{Filler, Prediction};
 pub use frame::HandFrames;
 pub use gap::{Gap, find_gaps};
+pub use model::FillModel;
 pub use params::{EndCorrection, FillParams, Method, Quadratic};
 pub use rows::HandRows;
 

@@ -1,6 +1,10 @@
 //! The parameters of the filling and the names of its methods.
 
+use std::sync::Arc;
+
 use serde::Serialize;
+
+use crate::model::FillModel;
 
 /// How a gap was filled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -32,6 +36,13 @@ pub enum Method {
     RidgeDigit,
     /// [`Method::Pchip`] in the digit frame.
     PchipDigit,
+    /// The calibrated model's chain ([`FillParams::model`]): the digit's angles fitted to
+    /// all its markers at the seen frames either side of the gap and to its markers still
+    /// seen during it (held toward the PCHIP of the angles through both sides by
+    /// [`FillParams::model_prior`], which alone sets what those markers do not pin), the
+    /// marker placed by forward kinematics, its end residuals carried across as
+    /// [`Method::Ridge`]'s are.
+    ModelChain,
     /// The mean of every method that could predict the gap and the stretches near it,
     /// weighted by the inverse of their error there (power [`FillParams::combine_power`]).
     Weighted,
@@ -40,7 +51,7 @@ pub enum Method {
 impl Method {
     /// Every single method, in the order of preference when no stretch nearby tells them
     /// apart ([`Method::Weighted`] combines them).
-    pub const ALL: [Method; 8] = [
+    pub const ALL: [Method; 9] = [
         Method::RidgeBlend,
         Method::LocalRidge,
         Method::WideLocalRidge,
@@ -49,6 +60,7 @@ impl Method {
         Method::RidgeDigit,
         Method::Pchip,
         Method::PchipDigit,
+        Method::ModelChain,
     ];
 
     /// The name in reports (`gaps.csv`'s `method`).
@@ -62,6 +74,7 @@ impl Method {
             Method::RidgeBlend => "ridge-blend",
             Method::RidgeDigit => "ridge-digit",
             Method::PchipDigit => "pchip-digit",
+            Method::ModelChain => "model-chain",
             Method::Weighted => "weighted",
         }
     }
@@ -182,6 +195,20 @@ pub struct FillParams {
     /// Every regression of a marker with a digit frame fits it in that frame (not only
     /// [`Method::RidgeDigit`]).
     pub every_fit_in_digit_frame: bool,
+    /// The calibrated model's chains ([`FillModel::new`]) for [`Method::ModelChain`]
+    /// (`None`: the member is not used).
+    #[serde(skip)]
+    pub model: Option<Arc<FillModel>>,
+    /// With [`FillParams::model`]: [`Method::ModelChain`] enters the mix.
+    pub model_member: bool,
+    /// How strongly [`Method::ModelChain`]'s angles during a gap are held toward the PCHIP
+    /// of the angles through both sides, mm² per rad² (against the squared distances of the
+    /// digit's seen markers, mm²).
+    pub model_prior: f64,
+    /// [`Method::ModelChain`]'s angles during a gap stay within this of that PCHIP, rad
+    /// (each angle): a fit to the seen markers that would leave it is taken for another
+    /// branch of the chain, not the motion.
+    pub model_reach: f64,
 }
 
 impl Default for FillParams {
@@ -214,6 +241,10 @@ impl Default for FillParams {
             quadratic: Quadratic::All,
             digit_frame_max_rms_mm: 3.0,
             every_fit_in_digit_frame: false,
+            model: None,
+            model_member: true,
+            model_prior: 300.0,
+            model_reach: 0.25,
         }
     }
 }
@@ -284,6 +315,18 @@ impl FillParams {
             return Err(format!(
                 "the passes over the gaps must be 1 to 4, got {}",
                 self.passes
+            ));
+        }
+        if self.model_reach.is_nan() || self.model_reach < 0.0 {
+            return Err(format!(
+                "the model member's reach must be >= 0 rad, got {}",
+                self.model_reach
+            ));
+        }
+        if !(self.model_prior > 0.0 && self.model_prior.is_finite()) {
+            return Err(format!(
+                "the model member's prior weight must be positive and finite, got {}",
+                self.model_prior
             ));
         }
         if self.knots == 0 {

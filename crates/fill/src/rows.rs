@@ -281,6 +281,13 @@ impl<'a> HandRows<'a> {
         self.samples[frame][marker].map(|p| self.frames.to_hand(frame, p))
     }
 
+    /// Digit marker column `c` in the hand frame of `frame`, if seen in the support
+    /// ([`HandRows::with_support`]: observed, or another gap's fill).
+    pub fn input(&self, frame: usize, c: usize) -> Option<DVec3> {
+        let r = &self.rows[frame];
+        (r.mask >> c & 1 == 1).then(|| DVec3::from_slice(&r.x[3 * c..3 * c + 3]))
+    }
+
     /// The regression of digit `target` on the digits of `mask` (the target itself
     /// excluded); `None` when no input remains.
     pub fn design(&self, target: usize, mask: u128) -> Option<Design> {

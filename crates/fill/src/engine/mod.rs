@@ -2,17 +2,20 @@
 //! by how well each reproduces nearby observed stretches of the same marker: the filler and
 //! PCHIP here, the regressions in [`regress`], the choice in [`choose`].
 
+mod chain;
 mod choose;
 mod regress;
 
 use std::collections::HashMap;
 use std::ops::Range;
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
+use handpose_kinematics::WristPose;
 use handpose_kinematics::glam::DVec3;
 
 use crate::gap::Gap;
 use crate::interp::pchip3;
+use crate::model::FillModel;
 use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
 use crate::rows::{Design, HandRows};
@@ -46,6 +49,8 @@ pub struct Filler<'a> {
     full: OnceLock<Gram>,
     /// Per digit marker (column index), the digit markers on the same digit (bits).
     same_digit: Vec<u128>,
+    /// [`FillParams::model`] and the pose of its palm frame in the back-of-hand frame.
+    model: Option<(Arc<FillModel>, WristPose)>,
 }
 
 impl<'a> Filler<'a> {
@@ -72,11 +77,9 @@ impl<'a> Filler<'a> {
         fingers: &[usize],
         params: FillParams,
     ) -> Filler<'a> {
-        Self::with_rows(
-            HandRows::with_support(samples, support, palm, fingers),
-            rate_hz,
-            params,
-        )
+        let rows = HandRows::with_support(samples, support, palm, fingers);
+        let model = Self::model_in(&rows, &params);
+        Self::with_rows(rows, rate_hz, params, model)
     }
 
     /// [`Filler::with_support`] in the back-of-hand frames of `like` (a filler of the same
@@ -87,20 +90,35 @@ impl<'a> Filler<'a> {
         params: FillParams,
     ) -> Filler<'a> {
         let rows = &like.rows;
-        Self::with_rows(
-            HandRows::with_support_in(
-                rows.samples(),
-                support,
-                rows.hand_frames().clone(),
-                rows.fingers(),
-            ),
-            like.rate_hz,
-            params,
-        )
+        // The same hand frames and palm markers: the same pose of the model's palm.
+        let model = match (&like.model, &params.model) {
+            (Some((a, pose)), Some(b)) if Arc::ptr_eq(a, b) || a == b => Some((b.clone(), *pose)),
+            _ => None,
+        };
+        let rows = HandRows::with_support_in(
+            rows.samples(),
+            support,
+            rows.hand_frames().clone(),
+            rows.fingers(),
+        );
+        let model = model.or_else(|| Self::model_in(&rows, &params));
+        Self::with_rows(rows, like.rate_hz, params, model)
     }
 
-    fn with_rows(rows: HandRows<'a>, rate_hz: f64, params: FillParams) -> Filler<'a> {
+    /// [`FillParams::model`] with the pose of its palm in the back-of-hand frames of `rows`.
+    fn model_in(rows: &HandRows<'_>, params: &FillParams) -> Option<(Arc<FillModel>, WristPose)> {
+        let m = params.model.as_ref()?;
+        Some((m.clone(), chain::palm_in_hand(rows, m)?))
+    }
+
+    fn with_rows(
+        rows: HandRows<'a>,
+        rate_hz: f64,
+        params: FillParams,
+        model: Option<(Arc<FillModel>, WristPose)>,
+    ) -> Filler<'a> {
         Filler {
+            model,
             rows,
             rate_hz,
             params,
@@ -269,6 +287,12 @@ impl<'a> Filler<'a> {
         match method {
             Method::Pchip => self.pchip(marker, &hidden),
             Method::PchipDigit => self.pchip_digit(marker, &hidden),
+            Method::ModelChain => {
+                if !self.params.model_member {
+                    return None;
+                }
+                self.model_chain(marker, &hidden, pattern)
+            }
             Method::Ridge => {
                 smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::WHOLE))
             }

@@ -78,7 +78,7 @@ impl Fit {
 
 /// A regression's residual carried across a gap.
 #[derive(Debug)]
-enum Correction {
+pub(super) enum Correction {
     Constant(DVec3),
     /// Linear between (frame, residual) before and after, or with a decay time (frames,
     /// > 0) the mean of an Ornstein–Uhlenbeck bridge between them.
@@ -87,7 +87,7 @@ enum Correction {
 }
 
 impl Correction {
-    fn at(&self, k: usize) -> DVec3 {
+    pub(super) fn at(&self, k: usize) -> DVec3 {
         match self {
             Correction::Constant(r) => *r,
             Correction::Linear((a, ra), (b, rb), None) => {

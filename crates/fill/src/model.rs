@@ -1,0 +1,131 @@
+//! The calibrated hand model's digit chains as the fill reads them
+//! ([`crate::Method::ModelChain`]): where each digit marker of the set sits on its chain,
+//! and where the palm markers sit in the palm frame.
+
+use handpose_kinematics::glam::{DMat3, DVec3};
+use handpose_kinematics::{
+    Attachment, Digit, DigitAngles, DigitChain, HandModel, KinematicsError, MarkerSet, Side,
+};
+
+/// Where a digit marker sits on its digit's chain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Place {
+    /// The digit ([`Digit::index`]).
+    digit: usize,
+    /// The link (0 = first), mm along it from its proximal joint, mm toward the nail.
+    link: usize,
+    along: f64,
+    dorsal: f64,
+}
+
+/// The scaled digit chains of a calibrated model and the places of a marker set's markers
+/// on them: the geometry of [`crate::Method::ModelChain`]. Made once per model and set
+/// ([`FillModel::new`]); cheap (no solution tables).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FillModel {
+    chains: Vec<DigitChain>,
+    side: Side,
+    /// Per marker of the set: its place on a chain (`None`: a palm marker).
+    places: Vec<Option<Place>>,
+    /// Per marker of the set: its position in the palm frame, mirrored to the hand's side
+    /// (`None`: a digit marker).
+    palm: Vec<Option<DVec3>>,
+}
+
+impl FillModel {
+    /// The chains of `model` and the places of `set`'s markers on them (the set's marker
+    /// order is the fill's).
+    pub fn new(model: &HandModel, set: &MarkerSet) -> Result<FillModel, KinematicsError> {
+        model.validate()?;
+        let chains = Digit::ALL
+            .iter()
+            .map(|&d| {
+                let (s1, s2) = model.scale(d);
+                DigitChain::new(d, model.digits.get(d), s1, s2)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let places = set
+            .markers
+            .iter()
+            .map(|m| match m.attach {
+                Attachment::Palm { .. } => None,
+                Attachment::Tip(d) => {
+                    let (along, dorsal) = chains[d.index()].tip_offset();
+                    Some(Place {
+                        digit: d.index(),
+                        link: 2,
+                        along,
+                        dorsal,
+                    })
+                }
+                Attachment::Link {
+                    digit,
+                    link,
+                    along_fraction,
+                    dorsal_mm,
+                } => {
+                    let link = link.min(2);
+                    Some(Place {
+                        digit: digit.index(),
+                        link,
+                        along: along_fraction * chains[digit.index()].links()[link],
+                        dorsal: dorsal_mm,
+                    })
+                }
+            })
+            .collect();
+        let palm = (0..set.markers.len())
+            .map(|i| set.palm_position(i).map(|p| model.side.mirror(p)))
+            .collect();
+        Ok(FillModel {
+            chains,
+            side: model.side,
+            places,
+            palm,
+        })
+    }
+
+    /// The digit ([`Digit::index`]) of marker `m`, `None` for a palm marker.
+    pub fn digit_of(&self, m: usize) -> Option<usize> {
+        self.places.get(m).copied().flatten().map(|p| p.digit)
+    }
+
+    /// The chain of digit `d` ([`Digit::index`]).
+    pub fn chain(&self, d: usize) -> &DigitChain {
+        &self.chains[d]
+    }
+
+    /// Marker `m` (a digit marker) for its digit's angles `a`, in the palm frame mirrored
+    /// to the hand's side (the frame of [`FillModel::palm_position`]).
+    pub fn marker(&self, m: usize, a: &DigitAngles) -> Option<DVec3> {
+        let p = self.places.get(m).copied().flatten()?;
+        let q = self.chains[p.digit].link_point(a, p.link, p.along, p.dorsal);
+        Some(self.side.mirror(q))
+    }
+
+    /// Marker `m` (a digit marker) for its digit's angles `a` with the frame of the link it
+    /// is on (columns: along the link, toward the nail, across), in the same frame as
+    /// [`FillModel::marker`]: a point fixed on the link is `position + frame · local`.
+    pub fn marker_frame(&self, m: usize, a: &DigitAngles) -> Option<(DVec3, DMat3)> {
+        let p = self.places.get(m).copied().flatten()?;
+        let c = &self.chains[p.digit];
+        let at = |along: f64, dorsal: f64| self.side.mirror(c.link_point(a, p.link, along, dorsal));
+        let q = at(p.along, p.dorsal);
+        let o = at(0.0, 0.0);
+        let ex = (at(1.0, 0.0) - o).normalize();
+        let ey = (at(0.0, 1.0) - o).normalize();
+        Some((q, DMat3::from_cols(ex, ey, ex.cross(ey))))
+    }
+
+    /// Palm marker `m`'s position in the palm frame, mirrored to the hand's side.
+    pub fn palm_position(&self, m: usize) -> Option<DVec3> {
+        self.palm.get(m).copied().flatten()
+    }
+
+    /// The palm markers (set indices).
+    pub fn palm_markers(&self) -> Vec<usize> {
+        (0..self.palm.len())
+            .filter(|&m| self.palm[m].is_some())
+            .collect()
+    }
+}
