@@ -23,6 +23,10 @@
 //! * [`Method::RidgeDigit`], [`Method::PchipDigit`]: the whole-file ridge and PCHIP with the
 //!   marker in its *digit frame* ([`digit`]: the frame of its digit's other marker, turning
 //!   about the joint fitted to that marker's path), when that marker is seen throughout.
+//! * [`Method::ModelChain`], given the calibrated model's chains ([`FillParams::model`],
+//!   [`FillModel`]): the digit's angles fitted to its markers either side of the gap and to
+//!   those still seen during it, what they do not pin following PCHIP of the angles across
+//!   it, the marker placed by forward kinematics with its end residuals carried across.
 //!
 //! Per gap, each method is tried on up to [`FillParams::cv_windows`] observed stretches of
 //! the same marker and length nearby, at least [`FillParams::cv_gap_s`] from the gap
