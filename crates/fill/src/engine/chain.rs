@@ -19,6 +19,9 @@ use crate::interp::pchip3;
 use crate::model::FillModel;
 use crate::rows::HandRows;
 
+/// A marker's residual at the last knot before a gap and the first after (`None`: not seen).
+type EndResiduals = [Option<DVec3>; 2];
+
 /// Gauss–Newton steps of one frame's fit, at most.
 const STEPS: usize = 8;
 /// A fit stops when its step is shorter than this, rad.
@@ -143,6 +146,50 @@ impl Filler<'_> {
         Some(f.transpose() * (palm.to_palm(observed) - p))
     }
 
+    /// The angles of `marker`'s digit fitted at each of `knots` to the digit's markers
+    /// (`marker` and `others`, (column, marker)), and per marker (`marker` first) its
+    /// residual (observed − model, in the frame of its link) at `knots[ends.0]` and
+    /// `knots[ends.1]` (the last knot before the gap and the first after).
+    fn knot_fits(
+        &self,
+        model: &FillModel,
+        palm: &WristPose,
+        marker: usize,
+        others: &[(usize, usize)],
+        knots: &[usize],
+        ends_at: (usize, usize),
+    ) -> Option<(Vec<DVec3>, Vec<EndResiduals>)> {
+        let d = model.digit_of(marker)?;
+        let chain = model.chain(d);
+        let coupling = chain.coupling();
+        let rest = chain.rest();
+        let mut x = DVec3::new(rest.abd, rest.flex[0], rest.flex[1]);
+        let mut at_knots = Vec::with_capacity(knots.len());
+        let mut ends = vec![[None; 2]; others.len() + 1];
+        for (i, &k) in knots.iter().enumerate() {
+            let own = self.rows.hand(k, marker)?;
+            let mut obs: Vec<(usize, DVec3)> = others
+                .iter()
+                .filter_map(|&(c, m)| Some((m, palm.to_palm(self.rows.input(k, c)?))))
+                .collect();
+            obs.push((marker, palm.to_palm(own)));
+            x = fit(model, chain, &obs, x, KNOT_PRIOR, f64::INFINITY);
+            at_knots.push(x);
+            let side = match i {
+                i if i == ends_at.0 => 0,
+                i if i == ends_at.1 => 1,
+                _ => continue,
+            };
+            let local =
+                |m: usize, o: DVec3| self.local_residual(model, palm, m, &angles(x, coupling), o);
+            ends[0][side] = Some(local(marker, own)?);
+            for (j, &(c, m)) in others.iter().enumerate() {
+                ends[j + 1][side] = self.rows.input(k, c).and_then(|o| local(m, o));
+            }
+        }
+        Some((at_knots, ends))
+    }
+
     /// The model-based prediction of `marker` over `hidden` (see the module), in the world;
     /// `None` without a model, for a palm marker, or without a seen frame either side.
     /// `pattern[j]`: the digit markers the `j`-th hidden frame may use.
@@ -187,33 +234,9 @@ impl Filler<'_> {
                     })
                     .collect()
             };
-        let seen = |k: usize, allow: u128| seen_less(k, allow, &|_| DVec3::ZERO);
-        let rest = chain.rest();
-        let mut x = DVec3::new(rest.abd, rest.flex[0], rest.flex[1]);
         let knots: Vec<usize> = left.iter().chain(&right).copied().collect();
-        let mut at_knots = Vec::with_capacity(knots.len());
         let (a, b) = (left.len() - 1, left.len());
-        // Per marker of the digit (the gap's first), its residual (observed − model, in the
-        // frame of its link) at the last knot before the gap and the first after.
-        let mut ends = vec![[None; 2]; others.len() + 1];
-        for (i, &k) in knots.iter().enumerate() {
-            let own = self.rows.hand(k, marker)?;
-            let mut obs = seen(k, u128::MAX);
-            obs.push((marker, palm.to_palm(own)));
-            x = fit(model, chain, &obs, x, KNOT_PRIOR, f64::INFINITY);
-            at_knots.push(x);
-            let side = match i {
-                i if i == a => 0,
-                i if i == b => 1,
-                _ => continue,
-            };
-            let local =
-                |m: usize, o: DVec3| self.local_residual(model, palm, m, &angles(x, coupling), o);
-            ends[0][side] = Some(local(marker, own)?);
-            for (j, &(c, m)) in others.iter().enumerate() {
-                ends[j + 1][side] = self.rows.input(k, c).and_then(|o| local(m, o));
-            }
-        }
+        let (at_knots, ends) = self.knot_fits(model, palm, marker, &others, &knots, (a, b))?;
         let tau = (self.params.end_decay_s > 0.0).then_some(self.params.end_decay_s * self.rate_hz);
         let bridge = |e: [Option<DVec3>; 2]| match e {
             [Some(ra), Some(rb)] => Correction::Linear((knots[a], ra), (knots[b], rb), tau),
