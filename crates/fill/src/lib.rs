@@ -84,7 +84,7 @@ pub mod rows;
 pub mod smooth;
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Attachment, MarkerSet};
+use handpose_kinematics::{Attachment, HandModel, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -359,12 +359,14 @@ impl OfflineInfo {
     }
 }
 
-/// The fill of `track --offline`: [`fill`] with the default parameters, refusing
+/// The fill of `track --offline`: [`fill`] with the default parameters and `model`'s
+/// chains (the model-based member, as `handpose fill` fills), refusing
 /// `unlabeled` (the two-sided fill reads the file's labels: identify first with
 /// `handpose fill --unlabeled`) and a smoothing cut-off that is not positive.
 pub fn fill_for_tracking(
     seq: &MarkerSequence,
     set: &MarkerSet,
+    model: &HandModel,
     unlabeled: bool,
     smooth_hz: Option<f64>,
 ) -> Result<Filled, FillError> {
@@ -381,7 +383,13 @@ pub fn fill_for_tracking(
             seq.rate_hz() / 2.0
         )));
     }
-    fill(seq, set, &FillParams::default())
+    let params = FillParams {
+        model: Some(std::sync::Arc::new(
+            FillModel::new(model, set).map_err(|e| FillError::Params(e.to_string()))?,
+        )),
+        ..FillParams::default()
+    };
+    fill(seq, set, &params)
 }
 
 /// Index of the first finger joint angle among the 27 DOF (the six before are the wrist

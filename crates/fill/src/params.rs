@@ -98,7 +98,7 @@ pub enum EndCorrection {
 pub enum Quadratic {
     /// None: a linear regression.
     Off,
-    /// The other markers on the marker's digit (needs [`Filler::with_digits`]).
+    /// The other markers on the marker's digit (needs [`Filler::with_digits`](crate::Filler::with_digits)).
     SameDigit,
     /// Every input.
     All,
