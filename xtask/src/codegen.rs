@@ -111,7 +111,7 @@ fn render_geometry(g: &DigitGeometry) -> String {
     let l = &g.limits;
     let r = &g.rest_deg;
     format!(
-        "DigitGeometry {{ base_mm: {}, rest_direction: {}, dorsal_normal: {}, links_mm: {}, coupling: {:?}, tip_marker: TipMarker {{ along_fraction: {:?}, dorsal_mm: {:?} }}, limits: DigitLimits {{ abd_deg: {}, base_flex_deg: {}, mid_flex_deg: {} }}, rest_deg: RestPosture {{ abd: {:?}, base_flex: {:?}, mid_flex: {:?} }}, link0_scale: ScaleGroup::{:?} }}",
+        "DigitGeometry {{ base_mm: {}, rest_direction: {}, dorsal_normal: {}, links_mm: {}, coupling: {:?}, tip_marker: TipMarker {{ along_fraction: {:?}, dorsal_mm: {:?} }}, limits: DigitLimits {{ abd_deg: {}, base_flex_deg: {}, mid_flex_deg: {} }}, rest_deg: RestPosture {{ abd: {:?}, base_flex: {:?}, mid_flex: {:?} }}, link0_scale: ScaleGroup::{:?}, base_slide_mm: {} }}",
         triple(g.base_mm),
         triple(g.rest_direction),
         triple(g.dorsal_normal),
@@ -126,6 +126,7 @@ fn render_geometry(g: &DigitGeometry) -> String {
         r.base_flex,
         r.mid_flex,
         g.link0_scale,
+        triple(g.base_slide_mm),
     )
 }
 

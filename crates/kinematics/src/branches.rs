@@ -140,9 +140,11 @@ pub fn solve_branches(
     // A cheap sufficient test first: in exact mode `D(θ)` is the target's in-plane distance,
     // at most `|target − base|`, unless `θ` is clamped at the upper limit.
     let mid = sol.angles.flex[1];
+    // The rigid chain's target: the base moved with the solution's flexion.
+    let base = chain.base() + chain.base_shift(sol.angles.flex[0]);
     if mode == IkMode::Exact
         && mid < chain.limits().mid.max
-        && (target - chain.base()).length() < branches.d_lo - D_TOLERANCE_MM
+        && (target - base).length() < branches.d_lo - D_TOLERANCE_MM
     {
         return Ok(sol);
     }
@@ -166,7 +168,7 @@ pub fn solve_branches(
     // abduction).
     let [u0, w0, n] = chain.frame();
     let (sa, ca) = sol.angles.abd.sin_cos();
-    let off = (target - chain.base()).dot(n.cross(u0 * ca + w0 * sa));
+    let off = (target - base).dot(n.cross(u0 * ca + w0 * sa));
     let off_plane = off * off;
     let bound = off_plane
         + hint.map_or(0.0, |h| {

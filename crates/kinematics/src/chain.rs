@@ -42,6 +42,10 @@ pub struct DigitChain {
     pub(crate) inverse: [[f64; 3]; INVERSE_SAMPLES],
     pub(crate) rest: DigitAngles,
     pub(crate) scales: (f64, f64),
+    /// The base joint's slide `v` in the palm frame ([`DigitGeometry::base_slide_mm`]).
+    pub(crate) slide: DVec3,
+    /// Whether `slide` is non-zero (false: the rigid chain, every path as without it).
+    pub(crate) slides: bool,
 }
 
 /// Number of samples of the exact-mode start table (see [`DigitChain::mid_start`]).
@@ -100,7 +104,14 @@ impl DigitChain {
             inverse: [[0.0; 3]; INVERSE_SAMPLES],
             rest,
             scales: (s1, s2),
+            slide: DVec3::ZERO,
+            slides: false,
         };
+        let (sa, sw, sn) = g.base_slide_mm;
+        if (sa, sw, sn) != (0.0, 0.0, 0.0) {
+            chain.slide = u0 * sa + w0 * sw + n * sn;
+            chain.slides = true;
+        }
         chain.mid_lo_eff = chain.find_monotone_start()?;
         chain.d_ends = [
             chain.tip_distance(limits.mid.min),
@@ -131,7 +142,8 @@ impl DigitChain {
     pub fn digit(&self) -> Digit {
         self.digit
     }
-    /// Base joint centre (MCP / CMC) in the right-hand palm frame, mm.
+    /// Base joint centre (MCP / CMC) in the right-hand palm frame, mm, at zero base
+    /// flexion (a flexed digit's is moved by [`Self::base_shift`]).
     #[must_use]
     pub fn base(&self) -> DVec3 {
         self.base
@@ -146,6 +158,36 @@ impl DigitChain {
     #[must_use]
     pub fn tip_offset(&self) -> (f64, f64) {
         (self.tip_along, self.tip_dorsal)
+    }
+    /// The base joint's slide `v` in the right-hand palm frame, mm
+    /// ([`DigitGeometry::base_slide_mm`] turned by the digit's rest frame).
+    #[must_use]
+    pub fn base_slide(&self) -> DVec3 {
+        self.slide
+    }
+    /// Whether the base joint slides (a non-zero [`Self::base_slide`]).
+    #[must_use]
+    pub fn slides(&self) -> bool {
+        self.slides
+    }
+    /// The move of the whole chain at a base flexion whose cosine is `cos_base`:
+    /// `v (1 − cos θ_base)`, the one home of the slide (forward kinematics, the tip IK and
+    /// the tracker's least squares all take it from here; its derivative in θ_base is
+    /// `v sin θ_base`).
+    #[inline]
+    #[must_use]
+    pub fn base_shift_cos(&self, cos_base: f64) -> DVec3 {
+        self.slide * (1.0 - cos_base)
+    }
+    /// [`Self::base_shift_cos`] at the base flexion `base` (radians).
+    #[inline]
+    #[must_use]
+    pub fn base_shift(&self, base: f64) -> DVec3 {
+        if self.slides {
+            self.base_shift_cos(base.cos())
+        } else {
+            DVec3::ZERO
+        }
     }
     /// Scaled link lengths, mm.
     #[must_use]
@@ -315,7 +357,8 @@ impl DigitChain {
         self.u0 * c + self.w0 * s
     }
 
-    /// Joint centres (base, two middle joints, chain end) in the right-hand palm frame.
+    /// Joint centres (base, two middle joints, chain end) in the right-hand palm frame, the
+    /// chain moved by its base slide ([`Self::base_shift`]).
     #[must_use]
     pub fn joint_positions(&self, a: &DigitAngles) -> [DVec3; 4] {
         let u = self.forward(a.abd);
@@ -334,6 +377,10 @@ impl DigitChain {
             let rot = self.mid_abd_rotation(a);
             j2 = j1 + rot * (j2 - j1);
             j3 = j1 + rot * (j3 - j1);
+        }
+        if self.slides {
+            let m = self.base_shift(a.flex[0]);
+            return [self.base + m, j1 + m, j2 + m, j3 + m];
         }
         [self.base, j1, j2, j3]
     }
@@ -367,13 +414,19 @@ impl DigitChain {
         // e(φ) = (c, -s), ν(φ) = (s, c)
         p.0 += along * c + dorsal * s;
         p.1 += -along * s + dorsal * c;
-        if link == 0 || a.mid_abd == 0.0 {
-            return self.base + u * p.0 + n * p.1;
+        let rigid = if link == 0 || a.mid_abd == 0.0 {
+            self.base + u * p.0 + n * p.1
+        } else {
+            let e0 = dir(a.flex[0]);
+            let j1 = self.base + (u * e0.0 + n * e0.1) * self.links[0];
+            let rot = self.mid_abd_rotation(a);
+            j1 + rot * (self.base + u * p.0 + n * p.1 - j1)
+        };
+        if self.slides {
+            rigid + self.base_shift(a.flex[0])
+        } else {
+            rigid
         }
-        let e0 = dir(a.flex[0]);
-        let j1 = self.base + (u * e0.0 + n * e0.1) * self.links[0];
-        let rot = self.mid_abd_rotation(a);
-        j1 + rot * (self.base + u * p.0 + n * p.1 - j1)
     }
 
     /// The fingertip marker in the right-hand palm frame.

@@ -9,6 +9,9 @@ use crate::chain::{DigitChain, clamp_nan};
 use crate::posture::DigitAngles;
 use crate::tables::{DigitTable, invert_poly, table_coords};
 
+/// Most rigid solutions of one sliding chain's tip IK ([`DigitChain::solve`]).
+pub const SLIDE_STEPS: usize = 3;
+
 /// How the middle-joint angle and the elevation offset are found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum IkMode {
@@ -157,7 +160,121 @@ impl DigitChain {
     /// `polys` are the chain's solution-function tables (needed for [`IkMode::Paper`];
     /// exact mode ignores them and starts from the chain's own inverse of `D`). `hint` supplies the abduction when the
     /// target lies on the normal through the base (else the rest posture is used).
+    ///
+    /// A chain whose base joint slides ([`DigitChain::base_shift`]) is solved for
+    /// `target − shift(θ_base)` by fixed-point steps on θ_base (started at the hint's base
+    /// flexion, else at 0), accelerated by a secant step, until θ_base moves by less than
+    /// 1e-9 rad (at most [`SLIDE_STEPS`] solutions; the shift's derivative, `|v| sin θ`, is
+    /// a tenth or less of the tip's lever, so each step gains a digit or more away from
+    /// the flat top of `D`); one not converged by then is finished by Newton steps on the
+    /// tip equation. A rigid chain is solved at once.
     pub fn solve(
+        &self,
+        target: DVec3,
+        mode: IkMode,
+        polys: Option<&ChainPolys>,
+        hint: Option<&DigitAngles>,
+    ) -> Result<DigitSolution, KinematicsError> {
+        if !self.slides {
+            return self.solve_rigid(target, mode, polys, hint);
+        }
+        if !target.is_finite() {
+            return Err(KinematicsError::NonFiniteTarget {
+                digit: self.digit,
+                target: target.to_array(),
+            });
+        }
+        // θ ↦ g(θ): the base flexion of the rigid solution for the target moved back by the
+        // shift at θ; its fixed point is the sliding chain's solution.
+        let lim = self.limits.base;
+        let mut theta = hint.map_or(0.0, |h| clamp_nan(h.flex[0], lim, 0.0));
+        let mut sol = self.solve_rigid(target - self.base_shift(theta), mode, polys, hint)?;
+        let mut prev: Option<(f64, f64)> = None;
+        for step in 1..=SLIDE_STEPS {
+            let g = sol.angles.flex[0];
+            let h = g - theta;
+            if h.abs() < 1e-9 {
+                break;
+            }
+            if step == SLIDE_STEPS {
+                // Near the top of `D` (a nearly straight digit) θ_base follows the target
+                // steeply and the steps converge slowly: finish by Newton on the tip.
+                sol = self.polish_sliding(target, sol);
+                break;
+            }
+            // Secant on h(θ) = g(θ) − θ once two points are known, else a plain step.
+            let next = match prev {
+                Some((t0, h0)) if (h - h0).abs() > 1e-15 => theta - h * (theta - t0) / (h - h0),
+                _ => g,
+            };
+            prev = Some((theta, h));
+            theta = next.clamp(lim.min, lim.max);
+            sol = self.solve_rigid(target - self.base_shift(theta), mode, polys, hint)?;
+        }
+        Ok(sol)
+    }
+
+    /// Newton steps on the sliding chain's tip equation `tip(abd, base, mid) = target` from
+    /// `sol` (analytic Jacobian, each step clamped into the limits, kept while the residual
+    /// falls; at most eight: near the flat top of `D` the Jacobian is nearly singular and
+    /// they converge linearly); the residual is the tip's distance from the target.
+    fn polish_sliding(&self, target: DVec3, sol: DigitSolution) -> DigitSolution {
+        let lim = self.limits;
+        // The tip and its Jacobian columns at x = (abd, base, mid).
+        let eval = |x: [f64; 3]| {
+            let (sa, ca) = x[0].sin_cos();
+            let (sb, cb) = x[1].sin_cos();
+            let u = self.u0 * ca + self.w0 * sa;
+            let du = self.w0 * ca - self.u0 * sa;
+            let ([q0, q1], [d0, d1]) = self.tip_in_link0(x[2]);
+            let (px, py) = (q0 * cb + q1 * sb, -q0 * sb + q1 * cb);
+            let tip = self.base + self.base_shift_cos(cb) + u * px + self.n * py;
+            let cols = [
+                du * px,
+                u * py - self.n * px + self.slide * sb,
+                u * (d0 * cb + d1 * sb) + self.n * (-d0 * sb + d1 * cb),
+            ];
+            (tip - target, cols)
+        };
+        let mut x = [sol.angles.abd, sol.angles.flex[0], sol.angles.flex[1]];
+        let (mut f, mut cols) = eval(x);
+        let mut clamped = false;
+        for _ in 0..8 {
+            let m = glam::DMat3::from_cols(cols[0], cols[1], cols[2]);
+            let det = m.determinant();
+            if !(det.is_finite() && det.abs() > 1e-12) {
+                break;
+            }
+            let d = m.inverse() * f;
+            let raw = [x[0] - d.x, x[1] - d.y, x[2] - d.z];
+            let next = [
+                raw[0].clamp(lim.abd.min, lim.abd.max),
+                raw[1].clamp(lim.base.min, lim.base.max),
+                raw[2].clamp(lim.mid.min, lim.mid.max),
+            ];
+            let (fn_, cn) = eval(next);
+            if fn_.length_squared() >= f.length_squared() {
+                break;
+            }
+            clamped = next != raw;
+            (x, f, cols) = (next, fn_, cn);
+            if d.abs().max_element() < 1e-12 {
+                break;
+            }
+        }
+        // An intermediate target out of reach clamped a rigid solution; one reached now
+        // is clamped only where a step was.
+        let residual_mm = f.length();
+        DigitSolution {
+            angles: DigitAngles::coupled(x[0], x[1], x[2], self.coupling),
+            residual_mm,
+            clamped: clamped || (sol.clamped && residual_mm > 1e-6),
+            ..sol
+        }
+    }
+
+    /// [`Self::solve`] of the rigid chain (the base slide not applied).
+    fn solve_rigid(
         &self,
         target: DVec3,
         mode: IkMode,

@@ -70,7 +70,7 @@ pub mod trig;
 pub use chain::{ChainLimits, DigitChain};
 pub use glam;
 pub use hand::{Hand, HandJoints, HandSolution};
-pub use ik::{ChainPolys, DigitSolution, ElevationCheck, IkMode};
+pub use ik::{ChainPolys, DigitSolution, ElevationCheck, IkMode, SLIDE_STEPS};
 pub use interval::Interval;
 pub use markerset::{Attachment, BuiltinMarkerSet, MarkerDef, MarkerSet};
 pub use model::{Digit, DigitGeometry, Digits, HandModel, ScaleGroup, Side};

@@ -208,6 +208,15 @@ pub struct DigitGeometry {
     pub rest_deg: RestPosture,
     /// Which scale factor scales the first link.
     pub link0_scale: ScaleGroup,
+    /// The base joint's slide with its flexion, mm, in the digit's rest frame (along the
+    /// rest direction, along the flexion axis `dorsal × rest`, dorsal), not scaled: at a
+    /// base flexion θ the whole chain (its joints and markers) is moved by
+    /// `v (1 − cos θ)` — the path a metacarpal head takes when the CMC flexes with the
+    /// fist, or the back-of-hand markers' skin sliding over the knuckles. Zero (the
+    /// default, and the paper's rigid model) leaves every position unchanged; so does any
+    /// `v` at zero base flexion (the zero posture is the same).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub base_slide_mm: (f64, f64, f64),
 }
 
 /// A hand model: geometry of the average hand plus the subject's two scale factors per digit.
@@ -234,6 +243,9 @@ pub struct HandModel {
 /// parses such files). Compiled in by `cargo xtask tables`.
 #[cfg(feature = "embedded")]
 pub const DEFAULT_MODEL_RON: &str = crate::generated::AVERAGE_RIGHT_RON;
+
+/// Longest base-joint slide ([`DigitGeometry::base_slide_mm`]) a model accepts, mm.
+pub const MAX_BASE_SLIDE_MM: f64 = 30.0;
 
 /// Range of scale factors a model accepts.
 pub const SCALE_RANGE: (f64, f64) = (0.5, 2.0);
@@ -347,6 +359,17 @@ fn check_frame(d: Digit, g: &DigitGeometry) -> Result<(), KinematicsError> {
             format!(
                 "must be a finite non-zero vector, got {:?}",
                 g.dorsal_normal
+            ),
+        ));
+    }
+    let slide = v3(g.base_slide_mm);
+    if !(finite3(g.base_slide_mm) && slide.length() <= MAX_BASE_SLIDE_MM) {
+        return Err(invalid(
+            d,
+            "base_slide_mm",
+            format!(
+                "must be finite and at most {MAX_BASE_SLIDE_MM} mm long, got {:?}",
+                g.base_slide_mm
             ),
         ));
     }

@@ -111,6 +111,45 @@ proptest! {
         }
     }
 
+    /// A base joint that slides with its flexion (`base_slide_mm` as calibration fits it:
+    /// up to 10 mm proximal, 8 mm palmar, 5 mm along the flexion axis): exact mode still
+    /// round-trips, with and without the posture as a hint — the tip IK's fixed point on
+    /// the base flexion is the forward kinematics' inverse. The fingers only: calibration
+    /// does not slide the thumb's CMC.
+    #[test]
+    fn exact_mode_round_trips_with_a_sliding_base_at_every_scale(
+        d in prop::sample::select(Digit::ALL[1..].to_vec()), side in side(), s1 in 0.7f64..1.3, s2 in 0.7f64..1.3, f in fractions(),
+        v in (-10.0f64..0.0, -5.0f64..5.0, -8.0f64..0.0), w in wrist(), hinted in any::<bool>()
+    ) {
+        let mut m = HandModel::average(side);
+        m.digits.get_mut(d).base_slide_mm = v;
+        let h = Hand::new(m).unwrap().with_scale(d, s1, s2).unwrap();
+        let c = h.chain(d);
+        prop_assume!(c.slides());
+        let a = angles_in(&h, d, f, DEG, 2.0);
+        // The rigid chain's own round trip must be defined at the moved base.
+        let rigid = Hand::new(HandModel::average(side)).unwrap().with_scale(d, s1, s2).unwrap();
+        prop_assume!(abduction_defined(&rigid, d, &a));
+        let p = tip(&h, &w, d, &a);
+        prop_assert!((h.chain(d).tip_marker(&a) - rigid.chain(d).tip_marker(&a) - c.base_shift(a.flex[0])).length() < 1e-9);
+        let sol = h.solve_digit(d, &w, p, IkMode::Exact, hinted.then_some(&a)).unwrap();
+        let back = tip(&h, &w, d, &sol.angles);
+        // Within 10° of the flat top of `D` the sliding chain is nearly singular (Newton
+        // converges linearly there): 0.1 µm there.
+        let near_top = a.flex[1] <= c.mid_solvable_min() + 10.0 * DEG;
+        let tol = if near_top { 1e-4 } else { EXACT_MM };
+        prop_assert!((back - p).length() < tol, "{d:?} {side:?}: FK of the solution {} mm off", (back - p).length());
+        prop_assert!(sol.residual_mm < tol, "residual {} mm", sol.residual_mm);
+        prop_assert!(!sol.clamped);
+        // Near the flat top of `D` (a nearly straight middle joint) the slide lets two
+        // postures reach one tip within a µm; beyond it the angles are the ones.
+        if !near_top {
+            for (x, y) in [(sol.angles.abd, a.abd), (sol.angles.flex[0], a.flex[0]), (sol.angles.flex[1], a.flex[1])] {
+                prop_assert!((x - y).abs() < EXACT_RAD, "{d:?} {side:?} v {v:?}: {x} vs {y}");
+            }
+        }
+    }
+
     /// Exact mode with the previous posture as a hint also recovers nearly straight digits,
     /// where a dorsal tip marker makes the distance rise before it falls.
     #[test]

@@ -9,6 +9,9 @@ use handpose_kinematics::glam::{DMat3, DVec3};
 use handpose_kinematics::trig::sin_cos;
 use handpose_kinematics::{DigitAngles, DigitChain};
 
+mod numeric;
+use numeric::fit_digit_numeric;
+
 /// Where a marker sits on a digit, in the chain's terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum DigitPoint {
@@ -173,7 +176,12 @@ impl Trig {
         let [u0, w0, n] = chain.frame();
         let (s, c) = t.abd;
         let u = u0 * c + w0 * s;
-        let base = chain.base();
+        // The base moved by its slide at this base flexion (cos φ_0 from the trig).
+        let base = if chain.slides() {
+            chain.base() + chain.base_shift_cos(t.sc[0].1)
+        } else {
+            chain.base()
+        };
         for (o, p) in out.iter_mut().zip(points) {
             let (link, along, dorsal) = p.link(chain);
             let (s, c) = t.sc[link];
@@ -359,7 +367,8 @@ fn line_search(
 /// `ν(φ) = (sin φ, cos φ)`, `φ_0 = base`, `φ_1 = base + mid`, `φ_2 = base + mid + κ mid`
 /// (summed in that order, [`Trig`]) − that is, [`DigitChain::link_point`]. Derivatives: `∂/∂abd = u'(abd) P_x`;
 /// `de/dφ = −ν`, `dν/dφ = e`, and `∂φ_k/∂base = 1`, `∂φ_k/∂mid = (0, 1, 1 + κ)_k`.
-struct Planar {
+struct Planar<'a> {
+    chain: &'a DigitChain,
     base: DVec3,
     u0: DVec3,
     w0: DVec3,
@@ -388,8 +397,8 @@ struct Eval {
     jtr: [f64; 3],
 }
 
-impl Planar {
-    fn new(chain: &DigitChain, points: &[(DigitPoint, DVec3)], abd_flexed: f64) -> Planar {
+impl<'a> Planar<'a> {
+    fn new(chain: &'a DigitChain, points: &[(DigitPoint, DVec3)], abd_flexed: f64) -> Planar<'a> {
         let [u0, w0, n] = chain.frame();
         let (tip_along, tip_dorsal) = chain.tip_offset();
         let mut pts = [(0, 0.0, 0.0, DVec3::ZERO); MAX_DIGIT_MARKERS];
@@ -406,6 +415,7 @@ impl Planar {
             top = top.max(slot.0);
         }
         Planar {
+            chain,
             base: chain.base(),
             u0,
             w0,
@@ -417,6 +427,22 @@ impl Planar {
             pts,
             abd_flexed,
         }
+    }
+
+    /// The base at the trig's base flexion and the base column's extra part `v sin base` in
+    /// the (du, u, n) frame: a sliding base moves every marker by `v (1 − cos base)`
+    /// ([`DigitChain::base_shift_cos`]); a rigid one is the base and zero.
+    #[inline(always)]
+    fn slid_base(&self, t: &Trig, du: DVec3, u: DVec3) -> (DVec3, (f64, f64, f64)) {
+        if !self.chain.slides() {
+            return (self.base, (0.0, 0.0, 0.0));
+        }
+        let (sb, cb) = t.sc[0];
+        let v = self.chain.base_slide() * sb;
+        (
+            self.base + self.chain.base_shift_cos(cb),
+            (du.dot(v), u.dot(v), self.n.dot(v)),
+        )
     }
 
     /// The objective at `x`, with `J^T J` and `J^T r` only when `jacobian` (else zero).
@@ -457,25 +483,35 @@ impl Planar {
             jtj: [[0.0; 3]; 3],
             jtr: [0.0; 3],
         };
+        let slides = self.chain.slides();
+        let (base, dv) = self.slid_base(&t, du, u);
         for &(l, along, dorsal, target) in &self.pts[..self.len] {
             let (c, s) = sc[l];
             // e(φ_L) = (c, −s), ν(φ_L) = (s, c).
             let px = acc_e[l].0 + along * c + dorsal * s;
             let py = acc_e[l].1 - along * s + dorsal * c;
-            let r = self.base + u * px + self.n * py - target;
+            let r = base + u * px + self.n * py - target;
             out.ss += r.length_squared();
             if !jacobian {
                 continue;
             }
             // ∂P/∂base = −Σ l ν − along ν + dorsal e.
-            let bx = -acc_nu[l].0 - along * s + dorsal * c;
-            let by = -acc_nu[l].1 - along * c - dorsal * s;
+            let mut bx = -acc_nu[l].0 - along * s + dorsal * c;
+            let mut by = -acc_nu[l].1 - along * c - dorsal * s;
             let m = dmid[l];
             let mx = -acc_nu_mid[l].0 + m * (-along * s + dorsal * c);
             let my = -acc_nu_mid[l].1 + m * (-along * c - dorsal * s);
             // The columns are `du px`, `u bx + n by`, `u mx + n my`, and (du, u, n) is
             // orthonormal (the chain's frame turned about n): their products in the plane.
             let (rd, ru, rn) = (du.dot(r), u.dot(r), self.n.dot(r));
+            if slides {
+                // The base column's part along du, and its in-plane parts moved.
+                bx += dv.1;
+                by += dv.2;
+                out.jtr[1] += dv.0 * rd;
+                out.jtj[0][1] += px * dv.0;
+                out.jtj[1][1] += dv.0 * dv.0;
+            }
             out.jtr[0] += px * rd;
             out.jtr[1] += bx * ru + by * rn;
             out.jtr[2] += mx * ru + my * rn;
@@ -516,96 +552,28 @@ impl Planar {
     }
 }
 
-/// Minimises `Σ |marker_k(θ) − target_k|² + prior² |θ − θ_prior|²` over (abd, base, mid)
-/// from `start` (all in the right-hand palm frame, mm and radians; `prior` in mm per
-/// radian). At most `iterations` Gauss–Newton steps, each clamped into the joint limits.
-/// Returns the angles and the RMS marker residual (mm).
-///
-/// Forward-difference Jacobian: the general path, for a thumb with an MCP abduction
-/// (`mid_abd ≠ 0`), which rotates the distal links about a moving axis.
-fn fit_digit_numeric(
-    chain: &DigitChain,
-    points: &[(DigitPoint, DVec3)],
-    start: &DigitAngles,
-    prior_angles: &DigitAngles,
-    prior: f64,
-    iterations: usize,
-) -> (DigitAngles, f64) {
-    let mid_abd = start.mid_abd;
-    let p0 = [prior_angles.abd, prior_angles.flex[0], prior_angles.flex[1]];
-    let clamp = |x: [f64; 3]| {
-        let a = chain.clamp(&angles(chain, x, mid_abd));
-        [a.abd, a.flex[0], a.flex[1]]
-    };
-    let mut x = clamp([start.abd, start.flex[0], start.flex[1]]);
-    let objective = |x: &[f64; 3]| {
-        let a = angles(chain, *x, mid_abd);
-        let mut s = 0.0;
-        for (p, t) in points {
-            s += (p.position(chain, &a) - *t).length_squared();
-        }
-        for k in 0..3 {
-            s += (prior * (x[k] - p0[k])).powi(2);
-        }
-        s
-    };
-    let mut f = objective(&x);
-    let h = 1e-6;
-    for _ in 0..iterations {
-        let a = angles(chain, x, mid_abd);
-        // J^T J and J^T r over the marker residuals (forward differences), plus the prior.
-        let mut jtj = [[0.0f64; 3]; 3];
-        let mut jtr = [0.0f64; 3];
-        for (p, t) in points {
-            let r = p.position(chain, &a) - *t;
-            let mut cols = [DVec3::ZERO; 3];
-            for (k, col) in cols.iter_mut().enumerate() {
-                let mut xk = x;
-                xk[k] += h;
-                *col = (p.position(chain, &angles(chain, xk, mid_abd)) - (r + *t)) / h;
-            }
-            for i in 0..3 {
-                jtr[i] += cols[i].dot(r);
-                for j in 0..3 {
-                    jtj[i][j] += cols[i].dot(cols[j]);
-                }
-            }
-        }
-        let Some(d) = prior_step(jtj, jtr, &x, &p0, prior * prior) else {
-            break;
-        };
-        let mut fc = f;
-        match line_search(&x, d, f, STILL_RAD, clamp, |c, _| {
-            fc = objective(c);
-            fc
-        }) {
-            Some((next, moved)) => {
-                f = fc;
-                x = next;
-                if !moved {
-                    break;
-                }
-            }
-            None => break,
-        }
-    }
-    let a = angles(chain, x, mid_abd);
-    let n = points.len().max(1) as f64;
-    let ss: f64 = points
-        .iter()
-        .map(|(p, t)| (p.position(chain, &a) - *t).length_squared())
-        .sum();
-    (a, (ss / n).sqrt())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use handpose_kinematics::{Digit, Hand, Side};
 
+    /// The average hand with every digit's base sliding (as the real glove's middle).
+    fn sliding() -> Hand {
+        let mut m = handpose_kinematics::HandModel::average(Side::Right);
+        for d in Digit::ALL {
+            m.digits.get_mut(d).base_slide_mm = (-6.6, 1.5, -5.0);
+        }
+        Hand::new(m).unwrap()
+    }
+
     #[test]
     fn closed_form_markers_and_jacobian_match_the_chain() {
-        let hand = Hand::average(Side::Right);
+        for hand in [Hand::average(Side::Right), sliding()] {
+            closed_form_matches(&hand);
+        }
+    }
+
+    fn closed_form_matches(hand: &Hand) {
         for d in Digit::ALL {
             let c = hand.chain(d);
             let pts: Vec<(DigitPoint, DVec3)> = [
@@ -640,12 +608,40 @@ mod tests {
                 assert!((e.ss - r.length_squared()).abs() < 1e-9 * (1.0 + e.ss));
                 let h = 1e-6;
                 for k in 0..3 {
-                    let mut xk = x;
-                    xk[k] += h;
-                    let col = (p.position(c, &angles(c, xk, 0.0)) - (r + *t)) / h;
-                    assert!((e.jtr[k] - col.dot(r)).abs() < 1e-4 * (1.0 + e.jtr[k].abs()));
+                    let (mut hi, mut lo) = (x, x);
+                    hi[k] += h;
+                    lo[k] -= h;
+                    let col = (p.position(c, &angles(c, hi, 0.0))
+                        - p.position(c, &angles(c, lo, 0.0)))
+                        / (2.0 * h);
+                    assert!(
+                        (e.jtr[k] - col.dot(r)).abs() < 1e-4 * (1.0 + e.jtr[k].abs()),
+                        "{d:?} {k} {} {} slides {}",
+                        e.jtr[k],
+                        col.dot(r),
+                        c.slides()
+                    );
                     assert!(
                         (e.jtj[k][k] - col.length_squared()).abs() < 1e-4 * (1.0 + e.jtj[k][k])
+                    );
+                }
+                // The off-diagonal products (the slide's base column has a part along du).
+                let cols: Vec<DVec3> = (0..3)
+                    .map(|k| {
+                        let (mut hi, mut lo) = (x, x);
+                        hi[k] += h;
+                        lo[k] -= h;
+                        (p.position(c, &angles(c, hi, 0.0)) - p.position(c, &angles(c, lo, 0.0)))
+                            / (2.0 * h)
+                    })
+                    .collect();
+                for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+                    let want = cols[i].dot(cols[j]);
+                    let scale = cols[i].length() * cols[j].length();
+                    assert!(
+                        (e.jtj[i][j] - want).abs() < 1e-6 * (1.0 + scale),
+                        "{d:?} {i}{j}: {} {want}",
+                        e.jtj[i][j]
                     );
                 }
             }
@@ -654,7 +650,12 @@ mod tests {
 
     #[test]
     fn positions_are_the_markers_bit_for_bit_and_the_chains_link_points_to_round_off() {
-        let hand = Hand::average(Side::Right);
+        for hand in [Hand::average(Side::Right), sliding()] {
+            positions_match(&hand);
+        }
+    }
+
+    fn positions_match(hand: &Hand) {
         let pts = [
             DigitPoint::Link {
                 link: 1,

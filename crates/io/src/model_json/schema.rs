@@ -141,6 +141,15 @@ struct GeometrySection {
     limits: LimitsSection,
     rest_deg: RestSection,
     link0_scale: ScaleName,
+    /// Absent (and not written) when zero: files of the rigid model read and write as
+    /// before the field existed.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    base_slide_mm: (f64, f64, f64),
+}
+
+/// Whether all three are zero (`base_slide_mm`'s default).
+fn is_zero3(t: &(f64, f64, f64)) -> bool {
+    *t == (0.0, 0.0, 0.0)
 }
 
 /// `model`: the whole hand model, enough to rebuild it exactly.
@@ -180,6 +189,7 @@ impl From<&DigitGeometry> for GeometrySection {
                 ScaleGroup::S1 => ScaleName::S1,
                 ScaleGroup::S2 => ScaleName::S2,
             },
+            base_slide_mm: g.base_slide_mm,
         }
     }
 }
@@ -210,6 +220,7 @@ impl From<GeometrySection> for DigitGeometry {
                 ScaleName::S1 => ScaleGroup::S1,
                 ScaleName::S2 => ScaleGroup::S2,
             },
+            base_slide_mm: g.base_slide_mm,
         }
     }
 }

@@ -487,3 +487,26 @@ fn the_json_of_a_fixed_model_is_pinned() {
     let back = from_json_str(&golden).unwrap();
     assert_eq!(back.model, HandModel::average(Side::Right));
 }
+
+#[test]
+fn a_base_slide_round_trips_and_is_absent_when_zero() {
+    let rigid = HandModel::average(Side::Right);
+    let text = to_json_string(&rigid, None, None).unwrap();
+    assert!(
+        !text.contains("base_slide_mm"),
+        "a rigid model writes as before"
+    );
+    let mut m = rigid.clone();
+    m.digits.middle.base_slide_mm = (-6.6, 0.25, -5.0);
+    let text = to_json_string(&m, None, None).unwrap();
+    assert_eq!(text.matches("base_slide_mm").count(), 1);
+    let back: ModelFile = from_json_str(&text).unwrap();
+    assert_eq!(back.model, m);
+    // A file without the field (every file before it) reads as the rigid model.
+    let old: ModelFile = from_json_str(&to_json_string(&rigid, None, None).unwrap()).unwrap();
+    assert_eq!(old.model.digits.middle.base_slide_mm, (0.0, 0.0, 0.0));
+    // Out of range is refused with the field's name.
+    m.digits.ring.base_slide_mm = (40.0, 0.0, 0.0);
+    let e = to_json_string(&m, None, None).unwrap_err().to_string();
+    assert!(e.contains("base_slide_mm"), "{e}");
+}
