@@ -226,6 +226,7 @@ pub(super) fn calibrate_digit(
         evaluations: 0,
         verdict,
         segments: Default::default(),
+        slide: None,
     };
     let Some(problem) = problem else {
         return Ok(idle(
@@ -289,6 +290,7 @@ pub(super) fn calibrate_digit(
         evaluations,
         verdict,
         segments: Default::default(),
+        slide: None,
     })
 }
 

@@ -3,6 +3,7 @@
 
 mod digit;
 mod residuals;
+mod slide;
 
 use handpose_kinematics::{Attachment, Digit, DigitChain, Digits, HandModel, MarkerSet, Scales};
 use handpose_markers::MarkerSequence;
@@ -17,6 +18,7 @@ use digit::{calibrate_digit, segment_verdicts};
 use residuals::marker_residuals;
 
 pub use digit::UndeterminedReason;
+pub use slide::SlideFit;
 
 /// Whether the sequence determines a digit's scales.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,6 +107,10 @@ pub struct DigitCalibration {
     pub verdict: Verdict,
     /// Per segment (below and above the MP joint): whether the data pin its length.
     pub segments: [SegmentVerdict; 2],
+    /// The base joint's slide with its flexion, fitted with the functional placement for a
+    /// finger with a tip and a link marker ([`SlideFit`]); `None` otherwise (the model's
+    /// slide is then the start model's).
+    pub slide: Option<SlideFit>,
 }
 
 /// The fit of one marker with the calibrated model, over the frames where it was observed
@@ -254,6 +260,20 @@ pub fn calibrate(
         }
     }
     set_link_fractions(&mut set, &model, &along_mm)?;
+    if placement.is_some() {
+        // Beyond the paper: the fingers' base joints sliding with their flexion.
+        let slides = slide::fit_slides(
+            sequence,
+            &columns,
+            &set,
+            &mut model,
+            &poses,
+            params.parallel,
+        );
+        for d in Digit::ALL {
+            digits.get_mut(d).slide = slides[d.index()].clone();
+        }
+    }
     let marker_residuals = marker_residuals(sequence, &columns, &set, &model, &poses)?;
     Ok(Calibration {
         model,

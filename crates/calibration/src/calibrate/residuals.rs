@@ -82,29 +82,29 @@ pub(super) fn marker_residuals(
 
 /// Per digit: its link markers (set index, place on the chain).
 fn link_points(set: &MarkerSet, chains: &[DigitChain]) -> Vec<Vec<(usize, ChainPoint)>> {
-    Digit::ALL
+    chains.iter().map(|c| digit_link_points(set, c)).collect()
+}
+
+/// The link markers of `chain`'s digit (set index, place on the chain).
+pub(super) fn digit_link_points(set: &MarkerSet, c: &DigitChain) -> Vec<(usize, ChainPoint)> {
+    let d = c.digit();
+    set.markers
         .iter()
-        .map(|&d| {
-            let c = &chains[d.index()];
-            set.markers
-                .iter()
-                .enumerate()
-                .filter_map(|(i, m)| match m.attach {
-                    Attachment::Link {
-                        digit,
-                        link,
-                        along_fraction,
-                        dorsal_mm,
-                    } if digit == d => {
-                        let l = link.min(2);
-                        Some((
-                            i,
-                            ChainPoint::Link(l, along_fraction * c.links()[l], dorsal_mm),
-                        ))
-                    }
-                    _ => None,
-                })
-                .collect()
+        .enumerate()
+        .filter_map(|(i, m)| match m.attach {
+            Attachment::Link {
+                digit,
+                link,
+                along_fraction,
+                dorsal_mm,
+            } if digit == d => {
+                let l = link.min(2);
+                Some((
+                    i,
+                    ChainPoint::Link(l, along_fraction * c.links()[l], dorsal_mm),
+                ))
+            }
+            _ => None,
         })
         .collect()
 }

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 
 use handpose_calibration::{Calibration, Verdict, segment_length_error};
 use handpose_io::model_json::{
-    CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, ZeroSection,
-    finite,
+    CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, SlideSection,
+    ZeroSection, finite,
 };
 use handpose_kinematics::{Digit, Digits, HandModel};
 
@@ -65,6 +65,23 @@ pub fn calibration_section(cal: &Calibration, truth: Option<&HandModel>) -> Cali
                 }
                 .to_string(),
                 reason: z.reason.clone(),
+            }),
+            base_slide: c.slide.as_ref().map(|s| {
+                let three = |t: (f64, f64, f64)| [finite(t.0), finite(t.1), finite(t.2)];
+                SlideSection {
+                    slide_mm: three(s.slide_mm),
+                    estimate_mm: three(s.estimate_mm),
+                    se_mm: three(s.se_mm),
+                    held_out_gain: finite(s.held_out_gain),
+                    frames: s.frames.0,
+                    verdict: if s.determined {
+                        "determined"
+                    } else {
+                        "from prior"
+                    }
+                    .to_string(),
+                    reason: s.reason.clone(),
+                }
             }),
             calibration_error: truth.map(|t| finite(segment_length_error(&cal.model, t, d))),
         };

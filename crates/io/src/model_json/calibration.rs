@@ -50,6 +50,11 @@ pub struct DigitSection {
     /// without a palm placement, and in files written before it existed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub zero: Option<ZeroSection>,
+    /// A finger's base-joint slide with its flexion (the model's `base_slide_mm`): the
+    /// fitted estimate, its standard error and the verdict. Absent for the thumb, without a
+    /// palm placement, and in files written before it existed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base_slide: Option<SlideSection>,
     /// The paper's calibration error E(i) against a known truth (synthetic subjects only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub calibration_error: Option<Option<f64>>,
@@ -68,6 +73,25 @@ pub struct CostSection {
     pub rat: Option<f64>,
     /// The size term.
     pub size: Option<f64>,
+}
+
+/// [`DigitSection::base_slide`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SlideSection {
+    /// `v` written into the model (along, flexion axis, dorsal), mm.
+    pub slide_mm: [Option<f64>; 3],
+    /// The pooled estimate before shrinkage toward 0, mm.
+    pub estimate_mm: [Option<f64>; 3],
+    /// Its standard error per component (blocks in time), mm.
+    pub se_mm: [Option<f64>; 3],
+    /// Share of a block's residual the other blocks' `v` removes.
+    pub held_out_gain: Option<f64>,
+    /// Frames used.
+    pub frames: usize,
+    /// `determined` or `from prior`.
+    pub verdict: String,
+    /// Why from the prior (`null` when determined).
+    pub reason: Option<String>,
 }
 
 /// [`DigitSection::zero`].
@@ -140,6 +164,7 @@ mod tests {
                 zero: "open hand".into(),
                 reason: "r".into(),
             }),
+            base_slide: None,
             calibration_error: None,
         };
         let s = CalibrationSection {
