@@ -7,8 +7,9 @@
 //!
 //! Measured on the full recording (the same checks on `track`'s `joints.csv` before this
 //! change: see docs/results.md; after: the bounds below). The target (none of each) is
-//! not met: the ring finger's MCP still sits at its 90° limit in grasps and the thumb's CMC
-//! flexion at its limits in runs (a flexed finger's abduction no longer walks to ±20°: the
+//! not met: the ring finger's MCP still sits at its 90° limit in one grasp (3688–3706; the
+//! middle's and most of the ring's went with the base slide of session 13), the ring's
+//! abduction at +20° in 596–613, and the thumb's CMC at its limits in two runs (a flexed finger's abduction no longer walks to ±20°: the
 //! tracker holds it by the anatomy, docs/model.md), and the spike left (ring PIP at 2378)
 //! follows `ring_middle` riding a second reconstruction 3 mm off for five frames (2374–2378)
 //! while `ring_tip` steps 7 mm at 2377, which no one-frame check can tell from a step; the
@@ -127,7 +128,11 @@ fn the_excerpt_angles_behave() {
     assert!(jumps <= EXCERPT_JUMP_BOUND, "{jumps}");
 }
 
-// Regression bounds: the measured counts (printed by the tests) plus 10 %.
+// Regression bounds: the measured counts (printed by the tests) plus 10 % (session 13: the
+// measured counts themselves).
+// Measured (session 13, the middle and ring MCPs sliding with their flexion, `base_slide_mm`
+// fitted by calibration): full recording 65, 1, 2; excerpt 0, 0, 2 (before: 144, 1, 2 and
+// 24, 0, 2).
 // Measured (session 12, a digit sample's jump judged against its own path too, not only the
 // digit's predicted motion): full recording 144, 1, 2; excerpt 24, 0, 2 (before: 144, 3, 2).
 // Measured (session 11, a link marker's jump floor scaled by its lever on the digit):
@@ -145,12 +150,12 @@ fn the_excerpt_angles_behave() {
 // both: 381, 26, 3 and 67, 2, 2). Before: full recording 509, 27, 2 (before the thumb's
 // frame prior: 1073, 27, 2; before the fingers' PIP lower limit came from the data: 1656,
 // 26, 2); excerpt 70, 4, 3 (before: 70, 4, 4; 340, 3, 4).
-const STUCK_BOUND: usize = 160;
+const STUCK_BOUND: usize = 65;
 const SPIKE_BOUND: usize = 1;
-const JUMP_BOUND: usize = 3;
-const EXCERPT_STUCK_BOUND: usize = 27;
+const JUMP_BOUND: usize = 2;
+const EXCERPT_STUCK_BOUND: usize = 0;
 const EXCERPT_SPIKE_BOUND: usize = 0;
-const EXCERPT_JUMP_BOUND: usize = 3;
+const EXCERPT_JUMP_BOUND: usize = 2;
 
 /// The real glove's ring and little MCP centres lie 14–25 mm from the average hand's layout
 /// (docs/model.md, "Zero posture"): no finger's abduction zero is the anatomical one there;
