@@ -123,7 +123,7 @@ fn the_full_recording_angles_behave() {
 #[test]
 fn the_excerpt_angles_behave() {
     let (stuck, spikes, jumps) = checks(&common::real_excerpt());
-    assert!(stuck <= EXCERPT_STUCK_BOUND, "{stuck}");
+    assert_eq!(stuck, EXCERPT_STUCK_BOUND, "{stuck}");
     assert_eq!(spikes, EXCERPT_SPIKE_BOUND, "{spikes}");
     assert!(jumps <= EXCERPT_JUMP_BOUND, "{jumps}");
 }
