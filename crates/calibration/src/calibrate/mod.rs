@@ -244,21 +244,8 @@ pub fn calibrate(
         Digit::ALL.iter().map(|&d| run(d)).collect()
     };
     let mut digits = digits_of(results)?;
-    for d in Digit::ALL {
-        let has_link = crate::functional::link_marker(&set, d).is_some();
-        let geometry = placement
-            .as_ref()
-            .and_then(|p| p.geometry.iter().find(|g| g.digit == d));
-        let c = digits.get_mut(d);
-        c.segments = segment_verdicts(d, c, geometry, placement.as_ref(), has_link);
-    }
-    let mut model = start_model.clone();
-    for d in Digit::ALL {
-        let c = digits.get(d);
-        if c.verdict.is_determined() {
-            model.set_scale(d, c.scales.s1, c.scales.s2)?;
-        }
-    }
+    set_segment_verdicts(&mut digits, &set, placement.as_ref());
+    let mut model = scaled_model(start_model, &digits)?;
     set_link_fractions(&mut set, &model, &along_mm)?;
     if placement.is_some() {
         // Beyond the paper: the fingers' base joints sliding with their flexion.
@@ -270,8 +257,8 @@ pub fn calibrate(
             &poses,
             params.parallel,
         );
-        for d in Digit::ALL {
-            digits.get_mut(d).slide = slides[d.index()].clone();
+        for (d, s) in Digit::ALL.into_iter().zip(slides) {
+            digits.get_mut(d).slide = s;
         }
     }
     let marker_residuals = marker_residuals(sequence, &columns, &set, &model, &poses)?;
@@ -283,6 +270,35 @@ pub fn calibrate(
         marker_residuals,
         palm_frames,
     })
+}
+
+/// Every digit's verdicts per segment ([`segment_verdicts`]).
+fn set_segment_verdicts(
+    digits: &mut Digits<DigitCalibration>,
+    set: &MarkerSet,
+    placement: Option<&PalmPlacement>,
+) {
+    for d in Digit::ALL {
+        let has_link = crate::functional::link_marker(set, d).is_some();
+        let geometry = placement.and_then(|p| p.geometry.iter().find(|g| g.digit == d));
+        let c = digits.get_mut(d);
+        c.segments = segment_verdicts(d, c, geometry, placement, has_link);
+    }
+}
+
+/// The start model with the calibrated scales of every determined digit.
+fn scaled_model(
+    start_model: &HandModel,
+    digits: &Digits<DigitCalibration>,
+) -> Result<HandModel, CalibrationError> {
+    let mut model = start_model.clone();
+    for d in Digit::ALL {
+        let c = digits.get(d);
+        if c.verdict.is_determined() {
+            model.set_scale(d, c.scales.s1, c.scales.s2)?;
+        }
+    }
+    Ok(model)
 }
 
 /// What the functional placement gives the calibration (the set and start model unchanged
