@@ -3,6 +3,7 @@
 
 mod digit;
 mod residuals;
+mod slide;
 
 use handpose_kinematics::{Attachment, Digit, DigitChain, Digits, HandModel, MarkerSet, Scales};
 use handpose_markers::MarkerSequence;
@@ -17,6 +18,7 @@ use digit::{calibrate_digit, segment_verdicts};
 use residuals::marker_residuals;
 
 pub use digit::UndeterminedReason;
+pub use slide::SlideFit;
 
 /// Whether the sequence determines a digit's scales.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,6 +107,10 @@ pub struct DigitCalibration {
     pub verdict: Verdict,
     /// Per segment (below and above the MP joint): whether the data pin its length.
     pub segments: [SegmentVerdict; 2],
+    /// The base joint's slide with its flexion, fitted with the functional placement for a
+    /// finger with a tip and a link marker ([`SlideFit`]); `None` otherwise (the model's
+    /// slide is then the start model's).
+    pub slide: Option<SlideFit>,
 }
 
 /// The fit of one marker with the calibrated model, over the frames where it was observed
@@ -238,22 +244,23 @@ pub fn calibrate(
         Digit::ALL.iter().map(|&d| run(d)).collect()
     };
     let mut digits = digits_of(results)?;
-    for d in Digit::ALL {
-        let has_link = crate::functional::link_marker(&set, d).is_some();
-        let geometry = placement
-            .as_ref()
-            .and_then(|p| p.geometry.iter().find(|g| g.digit == d));
-        let c = digits.get_mut(d);
-        c.segments = segment_verdicts(d, c, geometry, placement.as_ref(), has_link);
-    }
-    let mut model = start_model.clone();
-    for d in Digit::ALL {
-        let c = digits.get(d);
-        if c.verdict.is_determined() {
-            model.set_scale(d, c.scales.s1, c.scales.s2)?;
+    set_segment_verdicts(&mut digits, &set, placement.as_ref());
+    let mut model = scaled_model(start_model, &digits)?;
+    set_link_fractions(&mut set, &model, &along_mm)?;
+    if placement.is_some() {
+        // Beyond the paper: the fingers' base joints sliding with their flexion.
+        let slides = slide::fit_slides(
+            sequence,
+            &columns,
+            &set,
+            &mut model,
+            &poses,
+            params.parallel,
+        );
+        for (d, s) in Digit::ALL.into_iter().zip(slides) {
+            digits.get_mut(d).slide = s;
         }
     }
-    set_link_fractions(&mut set, &model, &along_mm)?;
     let marker_residuals = marker_residuals(sequence, &columns, &set, &model, &poses)?;
     Ok(Calibration {
         model,
@@ -263,6 +270,35 @@ pub fn calibrate(
         marker_residuals,
         palm_frames,
     })
+}
+
+/// Every digit's verdicts per segment ([`segment_verdicts`]).
+fn set_segment_verdicts(
+    digits: &mut Digits<DigitCalibration>,
+    set: &MarkerSet,
+    placement: Option<&PalmPlacement>,
+) {
+    for d in Digit::ALL {
+        let has_link = crate::functional::link_marker(set, d).is_some();
+        let geometry = placement.and_then(|p| p.geometry.iter().find(|g| g.digit == d));
+        let c = digits.get_mut(d);
+        c.segments = segment_verdicts(d, c, geometry, placement, has_link);
+    }
+}
+
+/// The start model with the calibrated scales of every determined digit.
+fn scaled_model(
+    start_model: &HandModel,
+    digits: &Digits<DigitCalibration>,
+) -> Result<HandModel, CalibrationError> {
+    let mut model = start_model.clone();
+    for d in Digit::ALL {
+        let c = digits.get(d);
+        if c.verdict.is_determined() {
+            model.set_scale(d, c.scales.s1, c.scales.s2)?;
+        }
+    }
+    Ok(model)
 }
 
 /// What the functional placement gives the calibration (the set and start model unchanged
