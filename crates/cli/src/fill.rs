@@ -124,7 +124,8 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
         (&seq, file.sequence.names())
     };
     // The model's chains: the fill's model-based member (docs/cli.md, `handpose fill`).
-    let chains = FillModel::new(&model, &set).map_err(|e| at(&a.model, handpose::pipeline::PipelineError::Kinematics(e)))?;
+    let chains = FillModel::new(&model, &set)
+        .map_err(|e| at(&a.model, handpose::pipeline::PipelineError::Kinematics(e)))?;
     let params = FillParams {
         max_gap_s: a.max_gap_s,
         model: Some(std::sync::Arc::new(chains)),

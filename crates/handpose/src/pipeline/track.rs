@@ -330,7 +330,8 @@ fn track_offline(
 ) -> Result<Tracked, PipelineError> {
     // Fill from both sides, then track the filled file; the filled samples stay
     // "predicted" in the outputs.
-    let filled = handpose_fill::fill_for_tracking(seq, set, hand.model(), opts.unlabeled, opts.smooth_hz)?;
+    let filled =
+        handpose_fill::fill_for_tracking(seq, set, hand.model(), opts.unlabeled, opts.smooth_hz)?;
     let causal = TrackOptions {
         offline: false,
         smooth_hz: None,
