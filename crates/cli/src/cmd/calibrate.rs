@@ -128,6 +128,9 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
             c.segments[0].describe(),
             c.segments[1].describe()
         ));
+        if let Some(slide) = &c.slide {
+            ui.say(&format!("         base slide: {}", slide.describe()));
+        }
         if let Some(z) = cal.zero(d) {
             ui.say(&format!(
                 "         abduction zero: {} ({})",
