@@ -55,7 +55,7 @@ pub(crate) fn map<T: Send>(
 /// `f` of each range of `ranges`, in order: the last range in this thread, the others on
 /// scoped threads. The results are those of `f` over the ranges one after another, whatever
 /// the split, when `f` of a range depends on nothing but its range. A panic of `f` is
-/// resumed here.
+/// resumed here; a range whose thread cannot be started is mapped in this thread.
 pub(crate) fn map_ranges<T: Send>(
     mut ranges: Vec<Range<usize>>,
     f: impl Fn(Range<usize>) -> T + Sync,
@@ -66,11 +66,25 @@ pub(crate) fn map_ranges<T: Send>(
     }
     let f = &f;
     std::thread::scope(|s| {
-        let handles: Vec<_> = ranges.into_iter().map(|r| s.spawn(move || f(r))).collect();
+        // A part whose thread the system cannot start is done here, after the last one.
+        let handles: Vec<_> = ranges
+            .into_iter()
+            .map(|r| {
+                std::thread::Builder::new()
+                    .spawn_scoped(s, {
+                        let r = r.clone();
+                        move || f(r)
+                    })
+                    .map_err(|_| r)
+            })
+            .collect();
         let tail = f(last);
         let mut out: Vec<T> = handles
             .into_iter()
-            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .map(|h| match h {
+                Ok(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
+                Err(r) => f(r),
+            })
             .collect();
         out.push(tail);
         out
