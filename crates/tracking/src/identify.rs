@@ -76,7 +76,6 @@ pub(crate) fn identify(
 ) {
     let n = c.len();
     let m = points.len();
-    let cfg = &c.config.params;
     let again = pass == Pass::Again
         && s.pred_world.len() == n
         && s.pred_palm.len() == n
@@ -120,6 +119,23 @@ pub(crate) fn identify(
             &mut s.row,
         );
     }
+    solve_assignment(c, st, n, m, s, out);
+    out.truncate(n);
+    s.assigned.clone_from(out);
+}
+
+/// The assignment of the `n` markers to the `m` points by the costs in `s` (optimal or
+/// greedy, as configured), a marker left unassigned at its occlusion cost; written into
+/// `out`.
+fn solve_assignment(
+    c: &Compiled,
+    st: &State,
+    n: usize,
+    m: usize,
+    s: &mut IdentifyScratch,
+    out: &mut Vec<Option<usize>>,
+) {
+    let cfg = &c.config.params;
     let gate = cfg.gate_mm;
     let ghost_cost = cfg.ghost_cost_mm;
     // A marker seen in the last frame costs `ghost_cost` to lose; one already hidden
@@ -168,8 +184,6 @@ pub(crate) fn identify(
             );
         }
     }
-    out.truncate(n);
-    s.assigned.clone_from(out);
 }
 
 /// Whether marker track `t` is predicted on its own world track at `now` (seen in the last

@@ -6,71 +6,27 @@ use handpose_kinematics::{Digit, DigitAngles, Hand, HandModel, MarkerSet, Postur
 
 use crate::compiled::Compiled;
 use crate::config::{TrackerConfig, TrackerParams};
-use crate::digit::Trig;
 use crate::error::TrackingError;
 use crate::estimate::{Event, PoseEstimate, WristSource};
-use crate::fit::{DigitsFit, FitScratch, RigidMemo, fit_digits, fit_wrist, refit_hidden};
+use crate::fit::{DigitsFit, fit_digits, fit_wrist, refit_hidden};
 use crate::glitch::reject_glitches;
-use crate::identify::{IdentifyScratch, Pass, identify, refit_wrist};
-use crate::jump::{Jumps, hold_jumps};
+use crate::identify::{Pass, identify, refit_wrist};
+use crate::jump::hold_jumps;
 use crate::markers::{
     Support, estimate_markers, fit_error, model_digit_markers, model_markers, model_markers_at,
 };
-use crate::occlusion::{JudgeScratch, judge_sources, predict_hidden};
+use crate::occlusion::{judge_sources, predict_hidden};
 use crate::reacquire;
 use crate::state::{FrameFit, State};
-use crate::subject::{ENSEMBLE, SubjectCache};
-use crate::verify::{Frame, VerifyScratch, verify};
+use crate::verify::{Frame, verify};
 
 /// Most points accepted in one unlabeled frame.
 pub const MAX_POINTS: usize = 10_000;
 
-/// The frame's input in the set's order.
-#[derive(Debug, Clone, Default)]
-struct Input {
-    /// Per marker: its observation.
-    obs: Vec<Option<DVec3>>,
-    /// Unlabeled: per marker, the index of its point.
-    point_of: Vec<Option<usize>>,
-    /// Unlabeled: per point, whether a marker took it.
-    taken: Vec<bool>,
-    /// The points of the last frame tracked, if unlabeled, that no marker took (world,
-    /// mm): a lost digit's tip does not take a point that was there already.
-    free_before: Vec<DVec3>,
-}
+mod scratch;
 
-/// Working memory of the stages (no meaning between frames).
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Scratch {
-    identify: IdentifyScratch,
-    verify: VerifyScratch,
-    fit: FitScratch,
-    /// The last rigid wrist fit (shared by the identification's re-fit and the wrist fit).
-    rigid: RigidMemo,
-    /// The observed markers in the right-hand palm frame of the frame's wrist fit.
-    obs_palm: Vec<Option<DVec3>>,
-    /// The frame's jumped digit samples and the digit fit's input ([`hold_jumps`]).
-    jumps: Jumps,
-    /// Every marker of the set at the predicted posture, right-hand palm frame, without
-    /// offsets, and per digit the chain's trigonometry there ([`model_markers_at`]).
-    pred_palm: Vec<DVec3>,
-    pred_trig: [Option<Trig>; 5],
-    /// Every marker of the set at the frame's fitted posture, right-hand palm frame,
-    /// without offsets.
-    pub(crate) marker_palm: Vec<DVec3>,
-    /// Every marker's reported world position (observed or predicted).
-    pub(crate) estimated_world: Vec<DVec3>,
-    /// Per hidden digit marker: its predicted palm-frame position.
-    pub(crate) hidden_palm: Vec<Option<DVec3>>,
-    /// Per hidden digit marker: the subject regression's prediction and variance.
-    subject: Vec<Option<(DVec3, f64)>>,
-    subject_cache: SubjectCache,
-    /// Per marker disappearing in this frame: the subject regression's last-sighting error.
-    subject_offset: Vec<[Option<DVec3>; ENSEMBLE]>,
-    /// The sources' judgements at this frame's reappearances.
-    judged: Vec<(usize, f64)>,
-    judge_tmp: JudgeScratch,
-}
+use scratch::Input;
+pub(crate) use scratch::Scratch;
 
 /// A streaming hand tracker: push frames in time order, get one [`PoseEstimate`] per frame.
 ///

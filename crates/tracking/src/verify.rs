@@ -134,48 +134,7 @@ pub(crate) fn verify(
     events: &mut Vec<Event>,
 ) {
     let x = Ctx { c, st, f };
-    // A digit whose chain cannot hold its points at all (residual above `STUCK_MM`: a point
-    // stolen from another object, followed by the marker's own track): the marker farther
-    // from where the model puts it in the hand frame gives its point up.
-    for d in Digit::ALL {
-        if settled(&x, d, point_of) {
-            continue;
-        }
-        let Some(r) = residual(&x, d, None, point_of, &mut s.pts) else {
-            continue;
-        };
-        if r > SUSPECT_MM && repair_tip(&x, d, r, point_of, s, events) {
-            continue;
-        }
-        if r > SUSPECT_MM && drop_jumped_tip(&x, d, r, point_of, s, events) {
-            continue;
-        }
-        if r <= STUCK_MM {
-            continue;
-        }
-        // A marker hidden in the last frame (the reappearing one) before a tracked one,
-        // then the one farther from the model; a marker without a point never.
-        let key = |i: usize| {
-            point_of[i].map(|j| {
-                let p = c.predicted_world(i, f.wrist, f.digits, st.markers[i].offset);
-                (
-                    !st.markers[i].seen,
-                    (DVec3::from_array(f.points[j]) - p).length(),
-                )
-            })
-        };
-        let worst = c.digit_markers[d.index()]
-            .iter()
-            .copied()
-            .filter_map(|i| key(i).map(|k| (k, i)))
-            .max_by(|((ha, da), _), ((hb, db), _)| ha.cmp(hb).then(da.total_cmp(db)))
-            .map(|(_, i)| i);
-        if let Some(i) = worst
-            && point_of[i].take().is_some()
-        {
-            events.push(Event::Reidentified { marker: i });
-        }
-    }
+    release_stuck_points(&x, point_of, s, events);
     // A marker that reappears with a point its digit's chain does not hold gives it to a
     // hidden marker of another digit whose chain holds it clearly better and whose
     // prediction it is no farther from, or drops it when no chain could hold it.
@@ -225,6 +184,60 @@ pub(crate) fn verify(
         }
     }
     lone::lone_and_hidden(&x, point_of, s, events);
+}
+
+/// The first check of [`verify`]: per digit not [`settled`], a chain residual above
+/// [`SUSPECT_MM`] repairs or drops its tip, and above [`STUCK_MM`] its worst marker gives
+/// its point up.
+fn release_stuck_points(
+    x: &Ctx<'_>,
+    point_of: &mut [Option<usize>],
+    s: &mut VerifyScratch,
+    events: &mut Vec<Event>,
+) {
+    let (c, st, f) = (x.c, x.st, x.f);
+    // A digit whose chain cannot hold its points at all (residual above `STUCK_MM`: a point
+    // stolen from another object, followed by the marker's own track): the marker farther
+    // from where the model puts it in the hand frame gives its point up.
+    for d in Digit::ALL {
+        if settled(x, d, point_of) {
+            continue;
+        }
+        let Some(r) = residual(x, d, None, point_of, &mut s.pts) else {
+            continue;
+        };
+        if r > SUSPECT_MM && repair_tip(x, d, r, point_of, s, events) {
+            continue;
+        }
+        if r > SUSPECT_MM && drop_jumped_tip(x, d, r, point_of, s, events) {
+            continue;
+        }
+        if r <= STUCK_MM {
+            continue;
+        }
+        // A marker hidden in the last frame (the reappearing one) before a tracked one,
+        // then the one farther from the model; a marker without a point never.
+        let key = |i: usize| {
+            point_of[i].map(|j| {
+                let p = c.predicted_world(i, f.wrist, f.digits, st.markers[i].offset);
+                (
+                    !st.markers[i].seen,
+                    (DVec3::from_array(f.points[j]) - p).length(),
+                )
+            })
+        };
+        let worst = c.digit_markers[d.index()]
+            .iter()
+            .copied()
+            .filter_map(|i| key(i).map(|k| (k, i)))
+            .max_by(|((ha, da), _), ((hb, db), _)| ha.cmp(hb).then(da.total_cmp(db)))
+            .map(|(_, i)| i);
+        if let Some(i) = worst
+            && point_of[i].take().is_some()
+        {
+            events.push(Event::Reidentified { marker: i });
+        }
+    }
 }
 
 /// Whether digit `d`'s assignment is not in doubt: every marker of it with a point had one
