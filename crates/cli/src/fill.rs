@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow};
 use clap::Args;
-use handpose::fill::{FillModel, FillParams, Filled, fill};
+use handpose::fill::{FillParams, Filled, fill};
 use handpose::io::atomic::split_file_path;
 use handpose::io::{Format, Metadata};
 use handpose::kinematics::{HandModel, MarkerSet};
@@ -123,13 +123,11 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
     } else {
         (&seq, file.sequence.names())
     };
-    // The model's chains: the fill's model-based member (docs/cli.md, `handpose fill`).
-    let chains = FillModel::new(&model, &set)
-        .map_err(|e| at(&a.model, handpose::pipeline::PipelineError::Kinematics(e)))?;
+    // With the model's chains: the fill's model-based member (docs/cli.md, `handpose fill`).
     let params = FillParams {
         max_gap_s: a.max_gap_s,
-        model: Some(std::sync::Arc::new(chains)),
-        ..FillParams::default()
+        ..FillParams::with_model(&model, &set)
+            .map_err(|e| at(&a.model, handpose::pipeline::PipelineError::Kinematics(e)))?
     };
     let filled = fill(input, &set, &params).map_err(|e| anyhow!("{}: {e}", a.input.display()))?;
     // Written under the names `names` (the file's labels, prefixes and all): a copy only

@@ -383,12 +383,8 @@ pub fn fill_for_tracking(
             seq.rate_hz() / 2.0
         )));
     }
-    let params = FillParams {
-        model: Some(std::sync::Arc::new(
-            FillModel::new(model, set).map_err(|e| FillError::Params(e.to_string()))?,
-        )),
-        ..FillParams::default()
-    };
+    let params =
+        FillParams::with_model(model, set).map_err(|e| FillError::Params(e.to_string()))?;
     fill(seq, set, &params)
 }
 

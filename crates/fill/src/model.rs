@@ -32,6 +32,20 @@ pub struct FillModel {
     palm: Vec<Option<DVec3>>,
 }
 
+impl crate::FillParams {
+    /// The default parameters with `model`'s chains for `set` (the `model-chain` member):
+    /// the fill of `handpose fill --model`, `track --offline` and the Python `fill`.
+    ///
+    /// # Errors
+    /// The model's or the set's [`KinematicsError`].
+    pub fn with_model(model: &HandModel, set: &MarkerSet) -> Result<Self, KinematicsError> {
+        Ok(Self {
+            model: Some(std::sync::Arc::new(FillModel::new(model, set)?)),
+            ..Self::default()
+        })
+    }
+}
+
 impl FillModel {
     /// The chains of `model` and the places of `set`'s markers on them (the set's marker
     /// order is the fill's).

@@ -59,7 +59,7 @@ pub fn fill<'py>(
     }
     let params = FillParams {
         max_gap_s,
-        ..FillParams::default()
+        ..FillParams::with_model(&model.model, &chosen.set).map_err(|e| at(e.into()))?
     };
     let (input, names) = if unlabeled {
         let opts = pipeline::TrackOptions {
