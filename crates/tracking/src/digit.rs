@@ -5,11 +5,14 @@
 //! form from one evaluation of the chain (four `sin_cos` for all of a digit's markers,
 //! [`handpose_kinematics::trig::sin_cos`]).
 
-use handpose_kinematics::glam::{DMat3, DVec3};
+use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::trig::sin_cos;
 use handpose_kinematics::{DigitAngles, DigitChain};
 
+mod iterate;
 mod numeric;
+pub(crate) use iterate::Stop;
+use iterate::{Steps, Sums, iterate};
 use numeric::fit_digit_numeric;
 
 /// Where a marker sits on a digit, in the chain's terms.
@@ -195,8 +198,9 @@ impl Trig {
 
 /// Minimises `Σ |marker_k(θ) − target_k|² + prior² |θ − θ_prior|²` over (abd, base, mid)
 /// from `start` (all in the right-hand palm frame, mm and radians; `prior` in mm per
-/// radian). At most `iterations` Gauss–Newton steps, each clamped into the joint limits.
-/// Returns the angles and the RMS marker residual (mm).
+/// radian). At most `iterations` Gauss–Newton steps, each clamped into the joint limits,
+/// stopped at a point that did not move ([`Stop::Still`]). Returns the angles and the RMS
+/// marker residual (mm).
 ///
 /// With `mid_abd = 0` (every digit the tracker solves) the markers and their Jacobian come
 /// in closed form from one evaluation of the chain ([`Planar`]: four `sin_cos` per
@@ -217,15 +221,11 @@ pub(crate) fn fit_digit(
         prior,
         0.0,
         iterations,
-        STILL_RAD,
+        Stop::Still,
         None,
     );
     (a, rms)
 }
-
-/// Step (rad, largest of the three angles) below which a point counts as not moved: a fit
-/// stops there.
-pub(crate) const STILL_RAD: f64 = 1e-10;
 
 /// [`fit_digit`] with the anatomical coupling of a finger's MCP: its abduction range closes
 /// as it flexes (the collateral ligaments tighten over the metacarpal head), and at 90°
@@ -235,8 +235,7 @@ pub(crate) const STILL_RAD: f64 = 1e-10;
 /// pull on a straight finger, the full weight on one flexed 90°. Not a temporal prior: the
 /// same posture gets the same pull in every frame. `abd_flexed = 0` is [`fit_digit`].
 ///
-/// The iterations stop after the first accepted step no larger than `step_tol` rad in every
-/// angle ([`fit_digit`]: 1e-10, that is, a point that did not move).
+/// The iterations stop as `stop` says ([`fit_digit`]: [`Stop::Still`]).
 ///
 /// `start_trig`: the chain's trigonometry at `start`, if at hand (used when made at the
 /// clamped start, bit for bit: [`Trig::is_at`]). Returns also the trigonometry at the
@@ -251,11 +250,12 @@ pub(crate) fn fit_digit_flexed(
     prior: f64,
     abd_flexed: f64,
     iterations: usize,
-    step_tol: f64,
+    stop: Stop,
     start_trig: Option<&Trig>,
 ) -> (DigitAngles, f64, Option<Trig>) {
     if start.mid_abd != 0.0 || points.len() > MAX_DIGIT_MARKERS {
-        let (a, rms) = fit_digit_numeric(chain, points, start, prior_angles, prior, iterations);
+        let (a, rms) =
+            fit_digit_numeric(chain, points, start, prior_angles, prior, iterations, stop);
         return (a, rms, None);
     }
     let planar = Planar::new(chain, points, abd_flexed);
@@ -277,87 +277,24 @@ pub(crate) fn fit_digit_flexed(
         })
     };
     let p2 = prior * prior;
-    let mut x = clamp([start.abd, start.flex[0], start.flex[1]]);
-    let mut cur = match start_trig {
+    let x = clamp([start.abd, start.flex[0], start.flex[1]]);
+    let cur = match start_trig {
         Some(t) if t.is_at(&angles(chain, x, 0.0), planar.top) => {
             planar.eval_trig(*t, &x, &p0, p2, iterations > 0)
         }
         _ => planar.eval(&x, &p0, p2, iterations > 0),
     };
-    for it in 0..iterations {
-        let Some(d) = prior_step(cur.jtj, cur.jtr, &x, &p0, p2) else {
-            break;
-        };
-        // The Jacobian at the accepted point is needed only for a next step: not after the
-        // last iteration, nor at a point that did not move (the loop stops there).
-        let last = it + 1 == iterations;
-        let mut next_eval = cur;
-        match line_search(&x, d, cur.f, step_tol, clamp, |c, moved| {
-            next_eval = planar.eval(c, &p0, p2, moved && !last);
-            next_eval.f
-        }) {
-            Some((next, moved)) => {
-                x = next;
-                cur = next_eval;
-                if !moved {
-                    break;
-                }
-            }
-            None => break,
-        }
-    }
     let n = points.len().max(1) as f64;
+    let steps = Steps {
+        p0: &p0,
+        p2,
+        iterations,
+        stop,
+        markers: n,
+    };
+    let eval = |c: &[f64; 3], jacobian| planar.eval(c, &p0, p2, jacobian);
+    let (x, cur) = iterate(x, cur, &steps, clamp, eval);
     (angles(chain, x, 0.0), (cur.ss / n).sqrt(), Some(cur.trig))
-}
-
-/// The damped Gauss–Newton step of the digit fits: `J^T J + (prior² + 1e-9) I` against
-/// `J^T r + prior² (x − p0)`; `None` when the system is singular. The new point is `x − d`.
-fn prior_step(
-    mut jtj: [[f64; 3]; 3],
-    mut jtr: [f64; 3],
-    x: &[f64; 3],
-    p0: &[f64; 3],
-    p2: f64,
-) -> Option<DVec3> {
-    for k in 0..3 {
-        jtj[k][k] += p2 + 1e-9;
-        jtr[k] += p2 * (x[k] - p0[k]);
-    }
-    let m = DMat3::from_cols_array_2d(&jtj);
-    let det = m.determinant();
-    if !(det.is_finite() && det.abs() > 1e-300) {
-        return None;
-    }
-    Some(m.inverse() * DVec3::from_array(jtr))
-}
-
-/// Backtracking along `−d` (steps 1, ½, ¼, ⅛, each clamped): the first point whose
-/// objective (what `eval` returns) is below `f`, and whether it moved by more than `still`
-/// rad; `None` if none is. `eval` is told whether its point moved (a fit stops at a point
-/// that did not) and keeps whatever else it computed there itself (its last call's is the
-/// accepted point's).
-fn line_search(
-    x: &[f64; 3],
-    d: DVec3,
-    f: f64,
-    still: f64,
-    clamp: impl Fn([f64; 3]) -> [f64; 3],
-    mut eval: impl FnMut(&[f64; 3], bool) -> f64,
-) -> Option<([f64; 3], bool)> {
-    let mut step = 1.0;
-    for _ in 0..4 {
-        let cand = clamp([x[0] - step * d.x, x[1] - step * d.y, x[2] - step * d.z]);
-        let moved = (cand[0] - x[0])
-            .abs()
-            .max((cand[1] - x[1]).abs())
-            .max((cand[2] - x[2]).abs())
-            > still;
-        if eval(&cand, moved) < f {
-            return Some((cand, moved));
-        }
-        step *= 0.5;
-    }
-    None
 }
 
 /// A digit's markers in closed form, for `mid_abd = 0`: the marker on link `L` at `along`
@@ -377,9 +314,10 @@ struct Planar<'a> {
     coupling: f64,
     /// Highest link with a marker.
     top: usize,
-    len: usize,
-    /// (link, along, dorsal, target) per marker.
-    pts: [(usize, f64, f64, DVec3); MAX_DIGIT_MARKERS],
+    /// The markers and their targets.
+    points: &'a [(DigitPoint, DVec3)],
+    /// The tip marker's (along, dorsal) on the last link.
+    tip: (f64, f64),
     /// Weight (mm per radian) of the residual `abd · sin(base)` ([`fit_digit_flexed`]).
     abd_flexed: f64,
 }
@@ -397,23 +335,36 @@ struct Eval {
     jtr: [f64; 3],
 }
 
+impl Sums for Eval {
+    #[inline(always)]
+    fn objective(&self) -> f64 {
+        self.f
+    }
+
+    #[inline(always)]
+    fn normal(&self) -> (&[[f64; 3]; 3], &[f64; 3]) {
+        (&self.jtj, &self.jtr)
+    }
+
+    #[inline(always)]
+    fn ss(&self) -> f64 {
+        self.ss
+    }
+}
+
 impl<'a> Planar<'a> {
-    fn new(chain: &'a DigitChain, points: &[(DigitPoint, DVec3)], abd_flexed: f64) -> Planar<'a> {
+    fn new(
+        chain: &'a DigitChain,
+        points: &'a [(DigitPoint, DVec3)],
+        abd_flexed: f64,
+    ) -> Planar<'a> {
         let [u0, w0, n] = chain.frame();
-        let (tip_along, tip_dorsal) = chain.tip_offset();
-        let mut pts = [(0, 0.0, 0.0, DVec3::ZERO); MAX_DIGIT_MARKERS];
-        let mut top = 0;
-        for (slot, (p, t)) in pts.iter_mut().zip(points) {
-            *slot = match *p {
-                DigitPoint::Tip => (2, tip_along, tip_dorsal, *t),
-                DigitPoint::Link {
-                    link,
-                    along,
-                    dorsal,
-                } => (link.min(2), along, dorsal, *t),
-            };
-            top = top.max(slot.0);
-        }
+        let tip = chain.tip_offset();
+        let top = points
+            .iter()
+            .map(|(p, _)| Planar::link_of(tip, p).0)
+            .max()
+            .unwrap_or(0);
         Planar {
             chain,
             base: chain.base(),
@@ -423,9 +374,23 @@ impl<'a> Planar<'a> {
             links: chain.links(),
             coupling: chain.coupling(),
             top,
-            len: points.len(),
-            pts,
+            points,
+            tip,
             abd_flexed,
+        }
+    }
+
+    /// (link, along, dorsal) of marker `p` ([`DigitPoint::link`] with the chain's tip
+    /// offset `tip`).
+    #[inline(always)]
+    fn link_of(tip: (f64, f64), p: &DigitPoint) -> (usize, f64, f64) {
+        match *p {
+            DigitPoint::Tip => (2, tip.0, tip.1),
+            DigitPoint::Link {
+                link,
+                along,
+                dorsal,
+            } => (link.min(2), along, dorsal),
         }
     }
 
@@ -485,7 +450,8 @@ impl<'a> Planar<'a> {
         };
         let slides = self.chain.slides();
         let (base, dv) = self.slid_base(&t, du, u);
-        for &(l, along, dorsal, target) in &self.pts[..self.len] {
+        for (p, target) in self.points {
+            let (l, along, dorsal) = Planar::link_of(self.tip, p);
             let (c, s) = sc[l];
             // e(φ_L) = (c, −s), ν(φ_L) = (s, c).
             let px = acc_e[l].0 + along * c + dorsal * s;
@@ -602,7 +568,8 @@ mod tests {
             // One marker at a time: its residual is the single term of `ss`, its Jacobian
             // the diagonal of J^T J (squared column norms) and J^T r.
             for (p, t) in &pts {
-                let one = Planar::new(c, &[(*p, *t)], 0.0);
+                let single = [(*p, *t)];
+                let one = Planar::new(c, &single, 0.0);
                 let e = one.eval(&x, &x, 0.0, true);
                 let r = p.position(c, &a) - *t;
                 assert!((e.ss - r.length_squared()).abs() < 1e-9 * (1.0 + e.ss));
@@ -700,6 +667,43 @@ mod tests {
     }
 
     #[test]
+    fn a_settled_fit_stops_short_near_the_converged_markers() {
+        // Noisy tip and middle-phalanx markers, started 2–3° off: the settled fit stops short
+        // of the converged angles, its markers within 1 % of the residual of the converged
+        // fit's (measured 0.00005–0.002 mm, residual 0.39–0.64 mm).
+        let hand = Hand::average(Side::Right);
+        let link = DigitPoint::Link {
+            link: 1,
+            along: 10.0,
+            dorsal: 7.0,
+        };
+        for d in Digit::ALL {
+            let c = hand.chain(d);
+            let truth = DigitAngles::coupled(0.05, 0.6, 0.7, c.coupling());
+            let pts = [
+                (
+                    DigitPoint::Tip,
+                    c.tip_marker(&truth) + DVec3::new(0.4, -0.3, 0.5),
+                ),
+                (link, link.position(c, &truth) + DVec3::new(-0.5, 0.2, -0.3)),
+            ];
+            let start = DigitAngles::coupled(0.09, 0.56, 0.75, c.coupling());
+            let fit = |iterations, stop| {
+                fit_digit_flexed(c, &pts, &start, &start, 1e-3, 20.0, iterations, stop, None)
+            };
+            let (conv, rms, _) = fit(20, Stop::Still);
+            let (settled, rms_s, _) = fit(4, Stop::Settled(0.01));
+            for (p, _) in &pts {
+                let moved = (p.position(c, &conv) - p.position(c, &settled)).length();
+                assert!(moved <= 0.01 * rms, "{d:?}: {moved} mm, rms {rms}");
+            }
+            assert!((rms_s - rms).abs() <= 1e-3 * rms, "{d:?} {rms_s} {rms}");
+            // It stopped short of the converged angles.
+            assert!(settled != conv, "{d:?}");
+        }
+    }
+
+    #[test]
     fn closed_form_and_numeric_fits_agree() {
         let hand = Hand::average(Side::Right);
         let c = hand.chain(Digit::Middle);
@@ -716,7 +720,7 @@ mod tests {
         ];
         let start = c.rest();
         let (a, rms) = fit_digit(c, &pts, &start, &start, 2.0, 8);
-        let (b, rms_b) = fit_digit_numeric(c, &pts, &start, &start, 2.0, 8);
+        let (b, rms_b) = fit_digit_numeric(c, &pts, &start, &start, 2.0, 8, Stop::Still);
         assert!((rms - rms_b).abs() < 1e-4, "{rms} {rms_b}");
         assert!((a.abd - b.abd).abs() < 1e-4 && (a.flex[1] - b.flex[1]).abs() < 1e-4);
     }
@@ -762,7 +766,7 @@ mod tests {
         ];
         let (plain, _) = fit_digit(c, &pts, &truth, &truth, 1e-3, 12);
         let (held, _, _) =
-            fit_digit_flexed(c, &pts, &truth, &truth, 1e-3, 20.0, 12, STILL_RAD, None);
+            fit_digit_flexed(c, &pts, &truth, &truth, 1e-3, 20.0, 12, Stop::Still, None);
         // Measured: 13.7° plain, 6.1° held.
         assert!(
             plain.abd.abs().to_degrees() > 10.0,

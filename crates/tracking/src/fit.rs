@@ -7,8 +7,7 @@ use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose, fit_rigid_near
 use crate::compiled::{Compiled, Kind};
 use crate::config::WristSearch;
 use crate::digit::{
-    DigitPoint, MAX_DIGIT_MARKERS, STILL_RAD, Trig, fit_digit, fit_digit_flexed, positions,
-    top_link,
+    DigitPoint, MAX_DIGIT_MARKERS, Stop, Trig, fit_digit, fit_digit_flexed, positions, top_link,
 };
 use crate::error::TrackingError;
 use crate::estimate::WristSource;
@@ -41,9 +40,10 @@ fn abd_flexed(c: &Compiled, d: Digit) -> f64 {
 /// Iterations of a seen-tip digit's least squares from the tip IK.
 const SEEN_TIP_ITERATIONS: usize = 4;
 
-/// Step (rad, every angle) at which a warm-started least squares stops ([`fit_seen_tip`]):
-/// 1e-4 rad moves a tip less than 0.01 mm, far below the markers' noise.
-const WARM_STEP_RAD: f64 = 1e-4;
+/// How far a warm-started least squares' step may still move the markers when it stops
+/// ([`fit_seen_tip`], [`Stop::Settled`]), as a fraction of their RMS residual: 1 % of it,
+/// far below the markers' noise (which the residual measures); a noise-free fit converges.
+const WARM_SETTLED: f64 = 0.01;
 
 /// RMS residual (mm) of a partial-digit fit above which it is restarted from rest.
 const PARTIAL_RESTART_MM: f64 = 2.0;
@@ -274,8 +274,9 @@ fn same_markers_as_last(c: &Compiled, st: &State, di: usize, obs_palm: &[Option<
 ///
 /// `warm`: the digit is refit ([`refits_link_markers`]) and was fit to the same markers in
 /// the last frame, so the prediction `hint` (its angles there, moved at their velocity)
-/// starts the least squares instead of the tip IK, stopped at a step of [`WARM_STEP_RAD`]
-/// (two or three steps at 100 Hz). The tip IK still runs where it decides something: a
+/// starts the least squares instead of the tip IK, stopped once the markers have settled
+/// to [`WARM_SETTLED`] of their residual (two steps at 100 Hz, the second one's point
+/// evaluated without the Jacobian, [`Stop::Settled`]). The tip IK still runs where it decides something: a
 /// digit that reappears or gains or loses a marker (not warm), and a warm fit with an RMS
 /// residual above [`PARTIAL_RESTART_MM`], which is checked against the fit from the tip IK
 /// (the smaller residual kept), so that a wrong posture, e.g. on the other branch of a
@@ -308,7 +309,7 @@ fn fit_seen_tip(
                 pos
             })
     };
-    let fit = |start: &DigitAngles, trig: Option<&Trig>, step_tol: f64| {
+    let fit = |start: &DigitAngles, trig: Option<&Trig>, stop: Stop| {
         let (a, rms, trig) = fit_digit_flexed(
             chain,
             pts,
@@ -317,14 +318,14 @@ fn fit_seen_tip(
             1e-3,
             abd_flexed(c, d),
             SEEN_TIP_ITERATIONS,
-            step_tol,
+            stop,
             trig,
         );
         (a, rms, placed(&a, trig))
     };
     let mut warm_fit = None;
     if warm {
-        let (a, rms, pos) = fit(hint, hint_trig, WARM_STEP_RAD);
+        let (a, rms, pos) = fit(hint, hint_trig, Stop::Settled(WARM_SETTLED));
         if rms <= PARTIAL_RESTART_MM {
             return Ok((a, pos));
         }
@@ -342,7 +343,7 @@ fn fit_seen_tip(
     )?;
     a.mid_abd = hint.mid_abd;
     if least_squares && link_markers_disagree(c, di, &a, obs_palm) {
-        let (cold, rms, pos) = fit(&a, None, STILL_RAD);
+        let (cold, rms, pos) = fit(&a, None, Stop::Still);
         return Ok(match warm_fit {
             Some((w, rms_w, pos_w)) if rms_w <= rms => (w, pos_w),
             _ => (cold, pos),
@@ -416,7 +417,7 @@ fn fit_hidden_tip(
         PARTIAL_PRIOR_MM,
         0.0,
         8,
-        STILL_RAD,
+        Stop::Still,
         hint_trig,
     );
     if rms > PARTIAL_RESTART_MM {
