@@ -432,7 +432,9 @@ impl<'a> Planar<'a> {
         let acc_e = t.joint;
         let mut acc_nu = [(0.0, 0.0); 3];
         let mut acc_nu_mid = [(0.0, 0.0); 3];
-        for l in 1..=self.top {
+        // (Only the Jacobian reads them.)
+        let top = if jacobian { self.top } else { 0 };
+        for l in 1..=top {
             let (c, s) = sc[l - 1];
             let lk = self.links[l - 1];
             acc_nu[l] = (acc_nu[l - 1].0 + lk * s, acc_nu[l - 1].1 + lk * c);
@@ -504,15 +506,12 @@ impl<'a> Planar<'a> {
             }
             prior_ss += r * r;
         }
-        for i in 1..3 {
-            for j in 0..i {
-                out.jtj[i][j] = out.jtj[j][i];
-            }
-        }
-        for i in 0..3 {
-            let dp = x[i] - p0[i];
-            prior_ss += p2 * dp * dp;
-        }
+        let jtj = &mut out.jtj;
+        (jtj[1][0], jtj[2][0], jtj[2][1]) = (jtj[0][1], jtj[0][2], jtj[1][2]);
+        let dp = [x[0] - p0[0], x[1] - p0[1], x[2] - p0[2]];
+        prior_ss += p2 * dp[0] * dp[0];
+        prior_ss += p2 * dp[1] * dp[1];
+        prior_ss += p2 * dp[2] * dp[2];
         out.f = out.ss + prior_ss;
         out
     }
