@@ -3,7 +3,7 @@
 //! form ([`super::Planar`]) and the general path ([`super::numeric`]) give it their
 //! evaluations.
 
-use handpose_kinematics::glam::{DMat3, DVec3};
+use handpose_kinematics::glam::DVec3;
 
 /// Step (rad, largest of the three angles) below which a point counts as not moved: a fit
 /// with [`Stop::Still`] stops there.
@@ -78,7 +78,7 @@ pub(super) fn iterate<E: Sums>(
     let mut last_move: Option<f64> = None;
     'steps: for it in 0..iterations {
         let (jtj, jtr) = cur.normal();
-        let Some(d) = prior_step(*jtj, *jtr, &x, p0, p2) else {
+        let Some(d) = prior_step(jtj, jtr, &x, p0, p2) else {
             break;
         };
         let last = it + 1 == iterations;
@@ -128,21 +128,32 @@ fn marker_move(jtj: &[[f64; 3]; 3], delta: &[f64; 3]) -> f64 {
 
 /// The damped Gauss–Newton step of the digit fits: `J^T J + (prior² + 1e-9) I` against
 /// `J^T r + prior² (x − p0)`; `None` when the system is singular. The new point is `x − d`.
+/// `jtj` is symmetric (its upper half is read): solved by its cofactors (Cramer's rule).
 fn prior_step(
-    mut jtj: [[f64; 3]; 3],
-    mut jtr: [f64; 3],
+    jtj: &[[f64; 3]; 3],
+    jtr: &[f64; 3],
     x: &[f64; 3],
     p0: &[f64; 3],
     p2: f64,
 ) -> Option<DVec3> {
-    for k in 0..3 {
-        jtj[k][k] += p2 + 1e-9;
-        jtr[k] += p2 * (x[k] - p0[k]);
-    }
-    let m = DMat3::from_cols_array_2d(&jtj);
-    let det = m.determinant();
+    let damp = p2 + 1e-9;
+    let (a00, a11, a22) = (jtj[0][0] + damp, jtj[1][1] + damp, jtj[2][2] + damp);
+    let (a01, a02, a12) = (jtj[0][1], jtj[0][2], jtj[1][2]);
+    let b: [f64; 3] = std::array::from_fn(|k| jtr[k] + p2 * (x[k] - p0[k]));
+    let c00 = a11 * a22 - a12 * a12;
+    let c01 = a02 * a12 - a01 * a22;
+    let c02 = a01 * a12 - a02 * a11;
+    let det = a00 * c00 + a01 * c01 + a02 * c02;
     if !(det.is_finite() && det.abs() > 1e-300) {
         return None;
     }
-    Some(m.inverse() * DVec3::from_array(jtr))
+    let c11 = a00 * a22 - a02 * a02;
+    let c12 = a01 * a02 - a00 * a12;
+    let c22 = a00 * a11 - a01 * a01;
+    let inv = 1.0 / det;
+    Some(DVec3::new(
+        (c00 * b[0] + c01 * b[1] + c02 * b[2]) * inv,
+        (c01 * b[0] + c11 * b[1] + c12 * b[2]) * inv,
+        (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv,
+    ))
 }
