@@ -13,11 +13,12 @@
 //! tracker holds it by the anatomy, docs/model.md), and the spike left (ring PIP at 2378)
 //! follows `ring_middle` riding a second reconstruction 3 mm off for five frames (2374–2378)
 //! while `ring_tip` steps 7 mm at 2377, which no one-frame check can tell from a step; the
-//! two reappearance jumps come after 0.42–0.47 s with the
-//! ring and middle tips hidden together, where the predicted tips were 10–11 mm from where
-//! they reappeared (the ring's two markers both reconstructed 5–6 mm off their tracks for
-//! three to four frames as the tip comes back; the middle's hidden tip predicted from a
-//! pre-gap fit with the tip beyond the chain's reach: docs/results.md, session 12).
+//! reappearance jump left is the ring's at 3170 (excerpt 170) after 0.42 s with the ring
+//! and middle tips hidden together: the ring's two markers both reconstructed 5–6 mm off
+//! their tracks for three to four frames as the tip comes back (docs/results.md, session
+//! 12). The middle's at 3173 went in session 14: its tip flickered before it vanished and
+//! the regression's error at that last sighting, carried into the gap, had put the hidden
+//! tip 10 mm off.
 
 use std::path::{Path, PathBuf};
 
@@ -26,8 +27,9 @@ mod common;
 use handpose_kinematics::Digit;
 use handpose_tracking::{TrackerParams, track_labeled};
 
-/// (stuck frames, spikes, reappearance jumps).
-fn checks(path: &Path) -> (usize, usize, usize) {
+/// (stuck frames, spikes, reappearance jumps, reappearances with a jump): a jump is
+/// counted per DOF, a reappearance once per digit and frame however many of its DOF jump.
+fn checks(path: &Path) -> (usize, usize, usize, usize) {
     let seq = handpose_io::read_markers(path).unwrap();
     let cal = common::calibrate_glove13(&seq);
     let config = TrackerParams {
@@ -43,6 +45,7 @@ fn checks(path: &Path) -> (usize, usize, usize) {
         })
     };
     let (mut stuck, mut spikes, mut jumps) = (0, 0, 0);
+    let mut events = std::collections::BTreeSet::new();
     for d in Digit::ALL {
         // abduction, base flexion, middle flexion (thumb: CMC abduction, CMC flexion, MCP).
         for j in 0..3 {
@@ -87,6 +90,7 @@ fn checks(path: &Path) -> (usize, usize, usize) {
                         && (v[k] - v[k - 1]).abs() > 5.0
                     {
                         jumps += 1;
+                        events.insert((d.index(), k));
                         eprintln!(
                             "jump {d:?} {j} {s} frame {k}: {:.2} -> {:.2}",
                             v[k - 1],
@@ -98,10 +102,11 @@ fn checks(path: &Path) -> (usize, usize, usize) {
         }
     }
     eprintln!(
-        "{}: stuck frames {stuck}, spikes {spikes}, reappearance jumps {jumps}",
-        path.display()
+        "{}: stuck frames {stuck}, spikes {spikes}, reappearance jumps {jumps} (in {} reappearances)",
+        path.display(),
+        events.len()
     );
-    (stuck, spikes, jumps)
+    (stuck, spikes, jumps, events.len())
 }
 
 #[test]
@@ -114,22 +119,29 @@ fn the_full_recording_angles_behave() {
         eprintln!("skipping: {} not present", path.display());
         return;
     }
-    let (stuck, spikes, jumps) = checks(&path);
+    let (stuck, spikes, jumps, events) = checks(&path);
     assert!(stuck <= STUCK_BOUND, "{stuck}");
     assert!(spikes <= SPIKE_BOUND, "{spikes}");
     assert!(jumps <= JUMP_BOUND, "{jumps}");
+    assert!(events <= JUMP_EVENT_BOUND, "{events}");
 }
 
 #[test]
 fn the_excerpt_angles_behave() {
-    let (stuck, spikes, jumps) = checks(&common::real_excerpt());
+    let (stuck, spikes, jumps, events) = checks(&common::real_excerpt());
     assert_eq!(stuck, EXCERPT_STUCK_BOUND, "{stuck}");
     assert_eq!(spikes, EXCERPT_SPIKE_BOUND, "{spikes}");
     assert!(jumps <= EXCERPT_JUMP_BOUND, "{jumps}");
+    assert!(events <= EXCERPT_JUMP_EVENT_BOUND, "{events}");
 }
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 % (session 13: the
 // measured counts themselves).
+// Measured (session 14, a regression's last-sighting error not carried into the gap of a
+// marker that jumped twice in the 0.1 s before it vanished): full recording 65, 1, 2 in 1
+// reappearance; excerpt 0, 0, 3 in 1 (before: 65, 1, 2 in 2 and 0, 0, 2 in 2 — the middle's
+// jump at 3173 gone, the ring's at 3170, its markers reconstructed off their tracks as the
+// tip comes back, now in three DOF of the excerpt against a better-predicted gap).
 // Measured (session 13, the middle and ring MCPs sliding with their flexion, `base_slide_mm`
 // fitted by calibration): full recording 65, 1, 2; excerpt 0, 0, 2 (before: 144, 1, 2 and
 // 24, 0, 2).
@@ -155,7 +167,9 @@ const SPIKE_BOUND: usize = 1;
 const JUMP_BOUND: usize = 2;
 const EXCERPT_STUCK_BOUND: usize = 0;
 const EXCERPT_SPIKE_BOUND: usize = 0;
-const EXCERPT_JUMP_BOUND: usize = 2;
+const EXCERPT_JUMP_BOUND: usize = 3;
+const JUMP_EVENT_BOUND: usize = 1;
+const EXCERPT_JUMP_EVENT_BOUND: usize = 1;
 
 /// The real glove's ring and little MCP centres lie 14–25 mm from the average hand's layout
 /// (docs/model.md, "Zero posture"): no finger's abduction zero is the anatomical one there;

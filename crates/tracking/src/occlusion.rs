@@ -244,9 +244,25 @@ fn ensemble(
     (count > 0.0).then(|| (sum / count, (count - weight) / count))
 }
 
+/// A marker whose last two samples that [`crate::jump`] held both lie at most this long
+/// (s) before its last sighting was flickering between reconstructions as it vanished: its
+/// last sighting does not measure the regression's error (see [`last_sighting_offset`]).
+/// One held sample is not enough: a marker that jumped once and stayed where it jumped to
+/// has stepped (on the real recording `ring_tip` steps 10 mm at 317 and stays on its new
+/// track; with an injected gap from 319, seed 106, the error carried is right: 0.51 mm,
+/// 4.69 mm without it).
+const JUMPED_BEFORE_S: f64 = 0.1;
+
 /// The error of ensemble member `member`'s regression at marker `i`'s sighting in the
 /// state's last frame (observed − the regression from the other markers seen then); `None`
-/// when that frame's wrist was not fit or the regression cannot predict yet.
+/// when that frame's wrist was not fit or the regression cannot predict yet; zero (the
+/// regression carries the gap uncorrected) when the marker was flickering as it vanished
+/// ([`JUMPED_BEFORE_S`]). On the real recording the two reappearance jumps of issue #10
+/// followed such gaps: `middle_tip` held in 3118–3120 and last seen at 3125 16.8 mm from
+/// the regression (its residual sd 0.9 mm), `ring_tip` held at 3122, 3125 and 3126 and last
+/// seen at 3127 21.5 mm off (sd 1.4 mm), where every other gap's error is ≤ 3.9 sd; carried
+/// into the gap (faded over [`SUBJECT_OFFSET_TAU_S`]) it put the hidden tips 10 mm off where
+/// they reappeared.
 fn last_sighting_offset(
     st: &State,
     cache: &mut SubjectCache,
@@ -262,7 +278,14 @@ fn last_sighting_offset(
     subject.clear();
     subject.resize(palm.len(), None);
     st.subject.predict(cache, palm, member, subject);
-    subject[i].map(|(p, _)| seen - p).filter(|o| o.is_finite())
+    let o = subject[i]
+        .map(|(p, _)| seen - p)
+        .filter(|o| o.is_finite())?;
+    let flicker = st.markers[i]
+        .jumped_at
+        .iter()
+        .all(|t| t.is_some_and(|t| st.time - t <= JUMPED_BEFORE_S));
+    Some(if flicker { DVec3::ZERO } else { o })
 }
 
 /// How right each source would have been for the digit markers that reappear in this

@@ -51,6 +51,9 @@ pub(crate) struct MarkerTrack {
     /// Running mean of the squared innovation of the marker's palm-frame sample against
     /// its digit's predicted motion (mm², [`crate::jump`]), over [`INNOVATION_SMOOTHING_S`].
     pub(crate) innovation_var: f64,
+    /// Times of the marker's last two samples that [`crate::jump`] held (fitted at their
+    /// prediction), the latest first.
+    pub(crate) jumped_at: [Option<f64>; 2],
 }
 
 impl MarkerTrack {
@@ -68,6 +71,7 @@ impl MarkerTrack {
         palm_vel_var: 0.0,
         subject_offset: [None; ENSEMBLE],
         innovation_var: 0.0,
+        jumped_at: [None; 2],
     };
 }
 
@@ -363,6 +367,9 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
         }
         if obs.is_some() {
             t.last_seen = Some(fit.time);
+        }
+        if fit.obs_palm[i].is_some() && fit.fit_palm.get(i).is_some_and(|f| *f != fit.obs_palm[i]) {
+            t.jumped_at = [Some(fit.time), t.jumped_at[0]];
         }
         if let Some(e2) = fit.innovation_sq.get(i).copied().flatten() {
             t.innovation_var += innovation_gain * (e2 - t.innovation_var);
