@@ -4,19 +4,9 @@
 
 use handpose_kinematics::glam::{DMat3, DVec3};
 use handpose_kinematics::{
-    Attachment, Digit, DigitAngles, DigitChain, HandModel, KinematicsError, MarkerSet, Side,
+    ChainPlace, Digit, DigitAngles, DigitChain, HandModel, KinematicsError, MarkerPlace, MarkerSet,
+    Side,
 };
-
-/// Where a digit marker sits on its digit's chain.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Place {
-    /// The digit ([`Digit::index`]).
-    digit: usize,
-    /// The link (0 = first), mm along it from its proximal joint, mm toward the nail.
-    link: usize,
-    along: f64,
-    dorsal: f64,
-}
 
 /// The scaled digit chains of a calibrated model and the places of a marker set's markers
 /// on them: the geometry of [`crate::Method::ModelChain`]. Made once per model and set
@@ -26,7 +16,7 @@ pub struct FillModel {
     chains: Vec<DigitChain>,
     side: Side,
     /// Per marker of the set: its place on a chain (`None`: a palm marker).
-    places: Vec<Option<Place>>,
+    places: Vec<Option<ChainPlace>>,
     /// Per marker of the set: its position in the palm frame, mirrored to the hand's side
     /// (`None`: a digit marker).
     palm: Vec<Option<DVec3>>,
@@ -58,38 +48,18 @@ impl FillModel {
                 DigitChain::new(d, model.digits.get(d), s1, s2)
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let places = set
+        let placed: Vec<MarkerPlace> = set
             .markers
             .iter()
-            .map(|m| match m.attach {
-                Attachment::Palm { .. } => None,
-                Attachment::Tip(d) => {
-                    let (along, dorsal) = chains[d.index()].tip_offset();
-                    Some(Place {
-                        digit: d.index(),
-                        link: 2,
-                        along,
-                        dorsal,
-                    })
-                }
-                Attachment::Link {
-                    digit,
-                    link,
-                    along_fraction,
-                    dorsal_mm,
-                } => {
-                    let link = link.min(2);
-                    Some(Place {
-                        digit: digit.index(),
-                        link,
-                        along: along_fraction * chains[digit.index()].links()[link],
-                        dorsal: dorsal_mm,
-                    })
-                }
-            })
+            .map(|m| m.attach.place(|d| &chains[d.index()]))
             .collect();
-        let palm = (0..set.markers.len())
-            .map(|i| set.palm_position(i).map(|p| model.side.mirror(p)))
+        let places = placed.iter().map(|p| p.chain()).collect();
+        let palm = placed
+            .iter()
+            .map(|p| match *p {
+                MarkerPlace::Palm(q) => Some(model.side.mirror(q)),
+                MarkerPlace::Chain(_) => None,
+            })
             .collect();
         Ok(FillModel {
             chains,
@@ -101,7 +71,11 @@ impl FillModel {
 
     /// The digit ([`Digit::index`]) of marker `m`, `None` for a palm marker.
     pub fn digit_of(&self, m: usize) -> Option<usize> {
-        self.places.get(m).copied().flatten().map(|p| p.digit)
+        self.places
+            .get(m)
+            .copied()
+            .flatten()
+            .map(|p| p.digit.index())
     }
 
     /// The chain of digit `d` ([`Digit::index`]).
@@ -113,8 +87,10 @@ impl FillModel {
     /// to the hand's side (the frame of [`FillModel::palm_position`]).
     pub fn marker(&self, m: usize, a: &DigitAngles) -> Option<DVec3> {
         let p = self.places.get(m).copied().flatten()?;
-        let q = self.chains[p.digit].link_point(a, p.link, p.along, p.dorsal);
-        Some(self.side.mirror(q))
+        Some(
+            self.side
+                .mirror(p.position(&self.chains[p.digit.index()], a)),
+        )
     }
 
     /// Marker `m` (a digit marker) for its digit's angles `a` with the frame of the link it
@@ -122,9 +98,9 @@ impl FillModel {
     /// [`FillModel::marker`]: a point fixed on the link is `position + frame · local`.
     pub fn marker_frame(&self, m: usize, a: &DigitAngles) -> Option<(DVec3, DMat3)> {
         let p = self.places.get(m).copied().flatten()?;
-        let c = &self.chains[p.digit];
+        let c = &self.chains[p.digit.index()];
         let at = |along: f64, dorsal: f64| self.side.mirror(c.link_point(a, p.link, along, dorsal));
-        let q = at(p.along, p.dorsal);
+        let q = at(p.along_mm, p.dorsal_mm);
         let o = at(0.0, 0.0);
         let ex = (at(1.0, 0.0) - o).normalize();
         let ey = (at(0.0, 1.0) - o).normalize();

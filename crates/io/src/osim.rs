@@ -24,7 +24,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use handpose_kinematics::glam::{DMat3, DQuat, DVec3};
-use handpose_kinematics::{Attachment, DOF_NAMES, Digit, Hand, MarkerSet, Posture, Side};
+use handpose_kinematics::{DOF_NAMES, Digit, Hand, MarkerPlace, MarkerSet, Posture, Side};
 
 use crate::IoError;
 
@@ -299,29 +299,13 @@ fn marker_set(s: &mut String, hand: &Hand, set: &MarkerSet, side: Mirror) {
     let pt = |p: DVec3| side.pt(p);
     s.push_str("    <MarkerSet name=\"markerset\">\n      <objects>\n");
     for m in &set.markers {
-        let (frame, p) = match m.attach {
-            Attachment::Palm { position_mm: p } => {
-                ("palm".to_string(), pt(DVec3::new(p.0, p.1, p.2)))
-            }
-            Attachment::Tip(d) => {
-                let c = hand.chain(d);
-                let (along, dorsal) = c.tip_offset();
-                let [u0, _, n] = c.frame();
-                (format!("{}_distal", d.name()), pt(u0 * along + n * dorsal))
-            }
-            Attachment::Link {
-                digit,
-                link,
-                along_fraction,
-                dorsal_mm,
-            } => {
-                let c = hand.chain(digit);
-                let link = link.min(2);
-                let [u0, _, n] = c.frame();
-                let along = along_fraction * c.links()[link];
+        let (frame, p) = match hand.place(&m.attach) {
+            MarkerPlace::Palm(p) => ("palm".to_string(), pt(p)),
+            MarkerPlace::Chain(p) => {
+                let [u0, _, n] = hand.chain(p.digit).frame();
                 (
-                    format!("{}_{}", digit.name(), BODIES[link]),
-                    pt(u0 * along + n * dorsal_mm),
+                    format!("{}_{}", p.digit.name(), BODIES[p.link]),
+                    pt(u0 * p.along_mm + n * p.dorsal_mm),
                 )
             }
         };

@@ -10,6 +10,7 @@ use crate::chain::DigitChain;
 use crate::ik::{ChainPolys, DigitSolution, IkMode};
 use crate::markerset::{Attachment, MarkerDef, MarkerSet};
 use crate::model::{Digit, HandModel, Side};
+use crate::place::MarkerPlace;
 use crate::posture::{DigitAngles, Posture, WristPose};
 use crate::tables::{DigitTable, TableSettings, embedded_table, table_for};
 
@@ -206,22 +207,19 @@ impl Hand {
         }
     }
 
+    /// Where a marker attached at `attach` sits on this hand ([`Attachment::place`] on its
+    /// chains).
+    #[must_use]
+    pub fn place(&self, attach: &Attachment) -> MarkerPlace {
+        attach.place(|d| self.chain(d))
+    }
+
     /// A marker's position for a posture, in the right-hand palm frame.
     #[must_use]
     pub fn marker_in_palm(&self, digits: &[DigitAngles; 5], m: &MarkerDef) -> DVec3 {
-        match m.attach {
-            Attachment::Palm { position_mm: p } => DVec3::new(p.0, p.1, p.2),
-            Attachment::Tip(d) => self.chains[d.index()].tip_marker(&digits[d.index()]),
-            Attachment::Link {
-                digit,
-                link,
-                along_fraction,
-                dorsal_mm,
-            } => {
-                let c = &self.chains[digit.index()];
-                let l = c.links()[link.min(2)];
-                c.link_point(&digits[digit.index()], link, along_fraction * l, dorsal_mm)
-            }
+        match self.place(&m.attach) {
+            MarkerPlace::Palm(p) => p,
+            MarkerPlace::Chain(p) => p.position(self.chain(p.digit), &digits[p.digit.index()]),
         }
     }
 

@@ -2,7 +2,7 @@
 //! set and the checked configuration, and never changes while tracking.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Attachment, Digit, DigitAngles, Hand, HandModel, MarkerSet, WristPose};
+use handpose_kinematics::{Digit, DigitAngles, Hand, HandModel, MarkerPlace, MarkerSet, WristPose};
 
 use crate::config::TrackerConfig;
 use crate::digit::DigitPoint;
@@ -80,29 +80,20 @@ impl Compiled {
         let mut digit_points: [Vec<DigitPoint>; 5] = Default::default();
         let mut tip = [None; 5];
         for (i, m) in markerset.markers.iter().enumerate() {
-            let k = match m.attach {
-                Attachment::Palm { position_mm: p } => Kind::Palm(DVec3::new(p.0, p.1, p.2)),
-                Attachment::Tip(d) => {
-                    tip[d.index()] = Some(i);
-                    Kind::Digit(d, DigitPoint::Tip)
+            let k = match hand.place(&m.attach) {
+                MarkerPlace::Palm(p) => Kind::Palm(p),
+                MarkerPlace::Chain(p) if p.tip => {
+                    tip[p.digit.index()] = Some(i);
+                    Kind::Digit(p.digit, DigitPoint::Tip)
                 }
-                Attachment::Link {
-                    digit,
-                    link,
-                    along_fraction,
-                    dorsal_mm,
-                } => {
-                    let link = link.min(2);
-                    let l = hand.chain(digit).links()[link];
-                    Kind::Digit(
-                        digit,
-                        DigitPoint::Link {
-                            link,
-                            along: along_fraction * l,
-                            dorsal: dorsal_mm,
-                        },
-                    )
-                }
+                MarkerPlace::Chain(p) => Kind::Digit(
+                    p.digit,
+                    DigitPoint::Link {
+                        link: p.link,
+                        along: p.along_mm,
+                        dorsal: p.dorsal_mm,
+                    },
+                ),
             };
             if let Kind::Digit(d, p) = k {
                 digit_markers[d.index()].push(i);
