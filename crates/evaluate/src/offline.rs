@@ -3,9 +3,7 @@
 
 use std::fmt::{self, Display};
 
-use std::sync::Arc;
-
-use handpose_fill::{FillModel, Method, Prediction, digit_numbers, fill_gaps, split_markers};
+use handpose_fill::{FillParams, Method, Prediction, digit_numbers, fill_gaps, split_markers};
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_markers::MarkerSequence;
@@ -113,6 +111,22 @@ pub fn evaluate_offline_tracked(
     offline(seq, Some(model), set, opts)
 }
 
+/// The fill's parameters: `fill`, with `model`'s chains for `set` when it has none, made as
+/// for `handpose fill --model` ([`FillParams::with_model`]; its error is the evaluation's).
+fn fill_params(
+    fill: &FillParams,
+    model: Option<&HandModel>,
+    set: &MarkerSet,
+) -> Result<FillParams, EvalError> {
+    Ok(match (&fill.model, model) {
+        (None, Some(m)) => FillParams {
+            model: FillParams::with_model(m, set)?.model,
+            ..fill.clone()
+        },
+        _ => fill.clone(),
+    })
+}
+
 fn offline(
     seq: &MarkerSequence,
     model: Option<&HandModel>,
@@ -135,12 +149,7 @@ fn offline(
         .into_iter()
         .filter(|&i| columns[i].is_some())
         .collect();
-    // With a model the fill has its chains too ([`FillParams::model`]), as `handpose fill
-    // --model` does.
-    let mut params = opts.fill.clone();
-    if let (None, Some(m)) = (&params.model, model) {
-        params.model = FillModel::new(m, set).ok().map(Arc::new);
-    }
+    let params = fill_params(&opts.fill, model, set)?;
     let fills = fill_gaps(
         &corrupted,
         rate,

@@ -2,7 +2,7 @@
 
 use handpose_fill::FillParams;
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Attachment, Digit, HandModel, MarkerSet};
+use handpose_kinematics::{Attachment, Digit, HandModel, KinematicsError, MarkerSet};
 use handpose_markers::{MarkerSequence, SequenceError};
 use handpose_tracking::{TrackerParams, TrackingError};
 use rand::SeedableRng;
@@ -137,6 +137,9 @@ pub enum EvalError {
     /// The tracker refused the data or the model.
     #[error("tracking: {0}")]
     Tracking(#[from] TrackingError),
+    /// The model or the marker set is invalid (the fill's model chains could not be made).
+    #[error("model: {0}")]
+    Model(#[from] KinematicsError),
 }
 
 /// One injected gap in the report.

@@ -241,3 +241,30 @@ fn offline_joints_within_the_target_on_the_real_excerpt() {
 
 /// Floor of [`offline_joints_within_the_target_on_the_real_excerpt`], degrees.
 const OFFLINE_JOINTS_FLOOR_DEG: f64 = 0.5;
+
+/// A model the fill's chains cannot be made of is the offline evaluation's one-line error
+/// (the fill does not go on without them).
+#[test]
+fn offline_with_an_invalid_model_is_an_error() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
+    let seq = handpose_io::read_markers(&path).unwrap();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let mut model = HandModel::average_right();
+    model.scales = handpose_kinematics::Digits::from_fn(|_| (9.0, 1.0));
+    let opts = EvalOptions {
+        gaps: 5,
+        ..EvalOptions::default()
+    };
+    let e = handpose_evaluate::evaluate_offline_tracked(&seq, &model, &set, &opts).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        matches!(e, handpose_evaluate::EvalError::Model(_)),
+        "{text}"
+    );
+    assert!(
+        text.starts_with("model: ") && text.contains("scale"),
+        "{text}"
+    );
+    assert!(!text.contains('\n'), "{text}");
+}
