@@ -1,5 +1,6 @@
 //! Work over the frames (or rows) of a file split into consecutive parts, each on a thread
-//! of its own (crate-private): the TSV reader's data rows, the writers' frame rows.
+//! of its own (crate-private): the TSV reader's data rows, the writers' frame rows. The one
+//! way handpose-io splits work over the cores.
 //!
 //! Scoped `std` threads, not a pool: a caller may itself be a pool's worker (a batch), and
 //! a part is milliseconds of work, against tens of microseconds to start a thread.
@@ -50,6 +51,17 @@ pub(crate) fn map<T: Send>(
     f: impl Fn(Range<usize>) -> T + Sync,
 ) -> Vec<T> {
     map_ranges(ranges(n, count(n, min_per_part)), f)
+}
+
+/// `f` of each of `items`, in order, each on a thread of its own but the last (in this
+/// thread): [`map_ranges`] over one-item ranges.
+pub(crate) fn map_items<S: Sync, T: Send>(items: &[S], f: impl Fn(&S) -> T + Sync) -> Vec<T> {
+    if items.is_empty() {
+        return Vec::new();
+    }
+    map_ranges((0..items.len()).map(|i| i..i + 1).collect(), |r| {
+        f(&items[r.start])
+    })
 }
 
 /// `f` of each range of `ranges`, in order: the last range in this thread, the others on
@@ -120,6 +132,13 @@ mod tests {
                 let joined: Vec<usize> = out.into_iter().flatten().collect();
                 assert_eq!(joined, (0..n).map(|i| i * 3).collect::<Vec<_>>());
             }
+        }
+        for n in [0, 1, 2, 9] {
+            let items: Vec<usize> = (0..n).collect();
+            assert_eq!(
+                map_items(&items, |i| i * 3),
+                (0..n).map(|i| i * 3).collect::<Vec<_>>()
+            );
         }
         assert_eq!(count(10, 16), 1);
         assert!(count(6000, 256) <= 16);

@@ -26,22 +26,16 @@ fn positive_count(values: &[String], key: &str, line: usize) -> Result<usize, Pa
     })
 }
 
-/// Data rows (bytes after the column header) from which [`parse_file`] reads the rows in
-/// parallel chunks.
-const PARALLEL_BYTES: usize = 1 << 20;
+/// Bytes of data rows worth a thread of their own: [`parse_file`] reads the rows of 1 MiB
+/// or more in parallel chunks ([`crate::parts::count`]: two per thread, so that a thread
+/// busy elsewhere — the model compiled beside the reading — leaves its second to the others).
+const BYTES_PER_CHUNK: usize = 1 << 19;
 
 /// Parses TSV text with its header; `units` overrides the unit of the
 /// coordinates (QTM writes mm and does not say).
 pub fn parse_file(text: &str, units: Option<LengthUnit>) -> Result<TsvFile, ParseError> {
-    let threads = crate::parts::threads();
     parse_file_in(text, units, |rows| {
-        if rows >= PARALLEL_BYTES && threads > 1 {
-            // Two chunks per thread: a thread busy elsewhere (the model compiled beside
-            // the reading) leaves its second chunk to the others.
-            2 * threads.min(8)
-        } else {
-            1
-        }
+        crate::parts::count(rows, BYTES_PER_CHUNK)
     })
 }
 
@@ -379,24 +373,11 @@ fn read_rows_parallel(
         return None;
     }
     // Per chunk: its lines, its frame rows and whether it says `nan`.
-    let counts: Vec<(usize, usize, bool)> = std::thread::scope(|s| {
-        let handles: Vec<_> = chunks
-            .iter()
-            .map(|c| {
-                s.spawn(move || {
-                    let lines = c.bytes().filter(|&b| b == b'\n').count() + 1;
-                    let rows = c.split('\n').filter(|l| !l.trim().is_empty()).count();
-                    (lines, rows, says_nan(text::lines(c)))
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().ok())
-            .collect::<Vec<_>>()
-    })
-    .into_iter()
-    .collect::<Option<_>>()?;
+    let counts: Vec<(usize, usize, bool)> = crate::parts::map_items(&chunks, |c| {
+        let lines = c.bytes().filter(|&b| b == b'\n').count() + 1;
+        let rows = c.split('\n').filter(|l| !l.trim().is_empty()).count();
+        (lines, rows, says_nan(text::lines(c)))
+    });
     let zero_is_missing = !counts.iter().any(|c| c.2);
     let (columns, first_frame, first_time) = first_row_state(rest, first_line, head, columns)?;
     // Each chunk from its first line and row on.
@@ -407,38 +388,30 @@ fn read_rows_parallel(
         line_no += lines;
         row += rows;
     }
-    let results: Vec<Option<Result<Rows, ParseError>>> = std::thread::scope(|s| {
-        let handles: Vec<_> = chunks
-            .iter()
-            .zip(&starts)
-            .zip(&counts)
-            .map(|((c, &(line_no, row)), &(_, rows_here, _))| {
-                s.spawn(move || {
-                    let mut columns = columns;
-                    let mut rows = Rows {
-                        samples: Vec::with_capacity(rows_here * head.names.len()),
-                        count: row,
-                        first_frame,
-                        zero_gaps: 0,
-                        last_line: 0,
-                    };
-                    // The serial loop's first time, once its first row was read.
-                    let mut t0 = if row > 0 { first_time } else { None };
-                    read_rows(
-                        chunk_lines(c, line_no),
-                        head,
-                        &mut columns,
-                        zero_is_missing,
-                        scale,
-                        &mut rows,
-                        &mut t0,
-                    )
-                    .map(|()| rows)
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().ok()).collect()
-    });
+    let jobs: Vec<_> = chunks.iter().zip(&starts).zip(&counts).collect();
+    let results: Vec<Result<Rows, ParseError>> =
+        crate::parts::map_items(&jobs, |&((c, &(line_no, row)), &(_, rows_here, _))| {
+            let mut columns = columns;
+            let mut rows = Rows {
+                samples: Vec::with_capacity(rows_here * head.names.len()),
+                count: row,
+                first_frame,
+                zero_gaps: 0,
+                last_line: 0,
+            };
+            // The serial loop's first time, once its first row was read.
+            let mut t0 = if row > 0 { first_time } else { None };
+            read_rows(
+                chunk_lines(c, line_no),
+                head,
+                &mut columns,
+                zero_is_missing,
+                scale,
+                &mut rows,
+                &mut t0,
+            )
+            .map(|()| rows)
+        });
     let mut all = Rows {
         samples: Vec::with_capacity(row * head.names.len()),
         count: 0,
@@ -447,7 +420,7 @@ fn read_rows_parallel(
         last_line: head.last_line,
     };
     for r in results {
-        let r = match r? {
+        let r = match r {
             Ok(r) => r,
             Err(e) => return Some(Err(e)),
         };
