@@ -26,7 +26,9 @@ pub struct FillArgs {
     /// The marker file (.c3d, .tsv, .trc, .csv).
     #[arg(value_name = "MARKERS")]
     input: PathBuf,
-    /// The (calibrated) model, as `calibrate` writes it (its marker set is used).
+    /// The (calibrated) model, as `calibrate` writes it: its marker set is used (as for
+    /// `track`), and its digit chains give the fill one more method, `model-chain` (the
+    /// digit's angles fitted to its seen markers, the hidden marker placed on the chain).
     #[arg(long, value_name = "MODEL.json")]
     model: PathBuf,
     /// The filled file (.c3d .tsv .trc .csv, from the extension); the per-gap report is

@@ -148,9 +148,10 @@ enum Command {
     )]
     Evaluate(evaluate::EvaluateArgs),
     /// Fill every gap of the marker set's markers up to --max-gap-s from both sides (the
-    /// subject's coupling between markers, the marker's own path), never moving an observed
-    /// sample; write FILLED with the filled samples marked as computed and FILLED's
-    /// <stem>.gaps.csv (marker, first frame, length, method, estimated error).
+    /// subject's coupling between markers, the model's digit chains, the marker's own path),
+    /// never moving an observed sample; write FILLED with the filled samples marked as
+    /// computed and FILLED's <stem>.gaps.csv (marker, first frame, length, method, estimated
+    /// error).
     #[command(
         after_help = "Examples:\n  handpose fill recording.tsv --model subject.json -o filled.trc\n  handpose fill take.c3d --model subject.json -o filled.c3d --max-gap-s 0.5 --unlabeled"
     )]
