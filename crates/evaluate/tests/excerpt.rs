@@ -12,10 +12,15 @@ use handpose_kinematics::{HandModel, MarkerSet};
 use handpose_markers::MarkerSequence;
 use handpose_tracking::TrackerParams;
 
-fn setup() -> (MarkerSequence, HandModel, MarkerSet) {
+/// The vendored excerpt.
+fn excerpt() -> MarkerSequence {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
-    let seq = handpose_io::read_markers(&path).unwrap();
+    handpose_io::read_markers(&path).unwrap()
+}
+
+fn setup() -> (MarkerSequence, HandModel, MarkerSet) {
+    let seq = excerpt();
     let cal = calibrate(
         &seq,
         &HandModel::average_right(),
@@ -157,9 +162,7 @@ fn deterministic_per_seed() {
 /// docs/results.md.)
 #[test]
 fn offline_fill_floors_on_the_real_excerpt() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
-    let seq = handpose_io::read_markers(&path).unwrap();
+    let seq = excerpt();
     let set = MarkerSet::builtin("glove13").unwrap();
     for (decimate, gaps, max_len, floor) in [(1, 30, 30, OFFLINE_FLOOR_100HZ)] {
         let (mut ours, mut base, mut n) = (0.0, 0.0, 0usize);
@@ -246,9 +249,7 @@ const OFFLINE_JOINTS_FLOOR_DEG: f64 = 0.5;
 /// (the fill does not go on without them).
 #[test]
 fn offline_with_an_invalid_model_is_an_error() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/hand_embodiment/recording_excerpt.tsv");
-    let seq = handpose_io::read_markers(&path).unwrap();
+    let seq = excerpt();
     let set = MarkerSet::builtin("glove13").unwrap();
     let mut model = HandModel::average_right();
     model.scales = handpose_kinematics::Digits::from_fn(|_| (9.0, 1.0));
