@@ -226,17 +226,8 @@ impl DigitChain {
     /// function of the middle-joint angle with the last joint coupled, and its derivative.
     #[inline]
     pub(crate) fn tip_in_link0(&self, mid: f64) -> ([f64; 2], [f64; 2]) {
-        let k1 = 1.0 + self.coupling;
-        let (s1, c1) = mid.sin_cos();
-        let (s2, c2) = (k1 * mid).sin_cos();
-        let [l0, l1, _] = self.links;
-        let (a, d) = (self.tip_along, self.tip_dorsal);
-        // p = l0 e(0) + l1 e(mid) + a e(k1 mid) + d ν(k1 mid);  e(φ) = (cos, -sin), ν(φ) = (sin, cos)
-        let x = l0 + l1 * c1 + a * c2 + d * s2;
-        let y = -l1 * s1 - a * s2 + d * c2;
-        let dx = -l1 * s1 + k1 * (-a * s2 + d * c2);
-        let dy = -l1 * c1 + k1 * (-a * c2 - d * s2);
-        ([x, y], [dx, dy])
+        let [p, d, _] = self.tip_in_link0_d2(mid);
+        (p, d)
     }
 
     /// The tip in the first link's frame with its first and second derivatives in θ_mid.
@@ -247,6 +238,7 @@ impl DigitChain {
         let (s2, c2) = (k1 * mid).sin_cos();
         let [l0, l1, _] = self.links;
         let (a, d) = (self.tip_along, self.tip_dorsal);
+        // p = l0 e(0) + l1 e(mid) + a e(k1 mid) + d ν(k1 mid);  e(φ) = (cos, -sin), ν(φ) = (sin, cos)
         let x = l0 + l1 * c1 + a * c2 + d * s2;
         let y = -l1 * s1 - a * s2 + d * c2;
         let dx = -l1 * s1 + k1 * (-a * s2 + d * c2);

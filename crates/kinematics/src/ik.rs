@@ -178,12 +178,7 @@ impl DigitChain {
         if !self.slides {
             return self.solve_rigid(target, mode, polys, hint);
         }
-        if !target.is_finite() {
-            return Err(KinematicsError::NonFiniteTarget {
-                digit: self.digit,
-                target: target.to_array(),
-            });
-        }
+        self.check_target(target)?;
         // θ ↦ g(θ): the base flexion of the rigid solution for the target moved back by the
         // shift at θ; its fixed point is the sliding chain's solution.
         let lim = self.limits.base;
@@ -273,6 +268,18 @@ impl DigitChain {
         }
     }
 
+    /// A target the inverse kinematics can take: a finite one.
+    fn check_target(&self, target: DVec3) -> Result<(), KinematicsError> {
+        if target.is_finite() {
+            Ok(())
+        } else {
+            Err(KinematicsError::NonFiniteTarget {
+                digit: self.digit,
+                target: target.to_array(),
+            })
+        }
+    }
+
     /// [`Self::solve`] of the rigid chain (the base slide not applied).
     fn solve_rigid(
         &self,
@@ -281,12 +288,7 @@ impl DigitChain {
         polys: Option<&ChainPolys>,
         hint: Option<&DigitAngles>,
     ) -> Result<DigitSolution, KinematicsError> {
-        if !target.is_finite() {
-            return Err(KinematicsError::NonFiniteTarget {
-                digit: self.digit,
-                target: target.to_array(),
-            });
-        }
+        self.check_target(target)?;
         let paper = match (mode, polys) {
             (IkMode::Paper, Some(p)) => Some(p),
             (IkMode::Paper, None) => return Err(KinematicsError::NoTables { digit: self.digit }),
