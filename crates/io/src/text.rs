@@ -42,21 +42,23 @@ pub(crate) fn number(field: &str, line: usize, column: usize) -> Result<f64, Par
     let t = field.trim();
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Err(ParseError::new(
-            line,
-            ParseErrorKind::NonFinite {
-                column,
-                found: quote(t),
-            },
-        )),
-        Err(_) => Err(ParseError::new(
-            line,
-            ParseErrorKind::BadNumber {
-                column,
-                found: quote(t),
-            },
-        )),
+        parsed => Err(not_finite(t, parsed.is_ok(), line, column)),
     }
+}
+
+/// The error of field `t` (trimmed), which is not a finite number: a number that is not
+/// finite (`parsed`), or no number at all.
+#[cold]
+fn not_finite(t: &str, parsed: bool, line: usize, column: usize) -> ParseError {
+    let found = quote(t);
+    ParseError::new(
+        line,
+        if parsed {
+            ParseErrorKind::NonFinite { column, found }
+        } else {
+            ParseErrorKind::BadNumber { column, found }
+        },
+    )
 }
 
 /// Parses a field as `str::parse::<f64>` does, quickly for the plain decimals of marker
@@ -108,20 +110,7 @@ fn coordinate(
     match parse_f64(t) {
         Ok(v) if v.is_finite() => Ok(Some(v)),
         Ok(v) if v.is_nan() => Ok(None),
-        Ok(_) => Err(ParseError::new(
-            line,
-            ParseErrorKind::NonFinite {
-                column,
-                found: quote(t),
-            },
-        )),
-        Err(_) => Err(ParseError::new(
-            line,
-            ParseErrorKind::BadNumber {
-                column,
-                found: quote(t),
-            },
-        )),
+        parsed => Err(not_finite(t, parsed.is_ok(), line, column)),
     }
 }
 
