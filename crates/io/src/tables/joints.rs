@@ -4,7 +4,8 @@ use std::io::Write;
 use std::path::Path;
 
 use super::{
-    check_frame, check_rate, check_row, csv_err, csv_record, rate_from_times, reader, write_file,
+    check_frame, check_rate, check_row, csv_err, csv_record, flush_full, header_record,
+    rate_from_times, reader, write_file,
 };
 use crate::error::{IoError, ParseError, ParseErrorKind, WriteError, quote};
 use crate::text;
@@ -72,10 +73,7 @@ impl JointTable {
                 }
             }
             buf.push('\n');
-            if buf.len() >= 1 << 16 {
-                w.write_all(buf.as_bytes())?;
-                buf.clear();
-            }
+            flush_full(w, &mut buf)?;
         }
         w.write_all(buf.as_bytes())?;
         Ok(())
@@ -89,15 +87,7 @@ impl JointTable {
     /// Parses a `joints.csv` (the rate is recovered from `time_s`; 100 Hz for one row).
     pub fn parse(bytes: &[u8]) -> Result<Self, ParseError> {
         let mut rdr = reader(bytes);
-        let mut rec = csv::StringRecord::new();
-        if !rdr.read_record(&mut rec).map_err(|e| csv_err(e, 1))? {
-            return Err(ParseError::new(
-                0,
-                ParseErrorKind::Empty {
-                    expected: "the header frame,time_s,...",
-                },
-            ));
-        }
+        let mut rec = header_record(&mut rdr, "the header frame,time_s,...")?;
         if rec.len() < 2 || &rec[0] != "frame" || &rec[1] != "time_s" {
             return Err(ParseError::new(
                 1,

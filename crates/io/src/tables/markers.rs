@@ -3,7 +3,9 @@
 use std::io::Write;
 use std::path::Path;
 
-use super::{check_rate, csv_err, csv_record, rate_from_times, reader, write_file};
+use super::{
+    check_rate, csv_err, csv_record, flush_full, header_record, rate_from_times, reader, write_file,
+};
 use crate::error::{IoError, ParseError, ParseErrorKind, WriteError, quote};
 use crate::text;
 
@@ -164,10 +166,7 @@ impl MarkerTable {
                 buf.push_str(e.status().as_str());
                 buf.push('\n');
             }
-            if buf.len() >= 1 << 16 {
-                w.write_all(buf.as_bytes())?;
-                buf.clear();
-            }
+            flush_full(w, &mut buf)?;
         }
         w.write_all(buf.as_bytes())?;
         Ok(())
@@ -182,15 +181,7 @@ impl MarkerTable {
     /// each later frame the same markers in the same order.
     pub fn parse(bytes: &[u8]) -> Result<Self, ParseError> {
         let mut rdr = reader(bytes);
-        let mut rec = csv::StringRecord::new();
-        if !rdr.read_record(&mut rec).map_err(|e| csv_err(e, 1))? {
-            return Err(ParseError::new(
-                0,
-                ParseErrorKind::Empty {
-                    expected: "the markers.csv header",
-                },
-            ));
-        }
+        let mut rec = header_record(&mut rdr, "the markers.csv header")?;
         if rec.iter().ne(MARKERS_HEADER) {
             return Err(ParseError::new(
                 1,

@@ -104,6 +104,29 @@ pub(super) fn reader(bytes: &[u8]) -> csv::Reader<&[u8]> {
         .from_reader(bytes)
 }
 
+/// The first record of `rdr`, the table's header; `expected` says what it should be in the
+/// error of an empty file.
+pub(super) fn header_record(
+    rdr: &mut csv::Reader<&[u8]>,
+    expected: &'static str,
+) -> Result<csv::StringRecord, ParseError> {
+    let mut rec = csv::StringRecord::new();
+    if !rdr.read_record(&mut rec).map_err(|e| csv_err(e, 1))? {
+        return Err(ParseError::new(0, ParseErrorKind::Empty { expected }));
+    }
+    Ok(rec)
+}
+
+/// Writes the rows rendered into `buf` to `w` once they are 64 KiB or more, and empties it
+/// (the table writers' buffer).
+pub(super) fn flush_full(w: &mut dyn Write, buf: &mut String) -> std::io::Result<()> {
+    if buf.len() >= 1 << 16 {
+        w.write_all(buf.as_bytes())?;
+        buf.clear();
+    }
+    Ok(())
+}
+
 pub(super) fn csv_err(e: csv::Error, line: usize) -> ParseError {
     let line = e.position().map_or(line, |p| p.line() as usize);
     ParseError::new(
