@@ -170,6 +170,10 @@ fn wrist_joint(s: &mut String) {
     );
 }
 
+/// A joint's coordinates (name, range), its rotation axes and how many of them carry a
+/// coordinate.
+type JointAxes<'a> = (&'a [(&'a str, (f64, f64))], [DVec3; 3], usize);
+
 /// A digit's three joints (base: abduction and flexion; middle: flexion,
 /// the thumb's also abduction; last: coupled flexion).
 fn digit_joints(s: &mut String, hand: &Hand, d: Digit, side: Mirror) {
@@ -199,67 +203,39 @@ fn digit_joints(s: &mut String, hand: &Hand, d: Digit, side: Mirror) {
         (names[0].as_str(), (lim.abd.min, lim.abd.max)),
         (names[1].as_str(), (lim.base.min, lim.base.max)),
     ];
-    joint(
-        s,
-        &Joint {
-            name: &jname(0),
-            parent: &parents[0],
-            child: &children[0],
-            location: locations[0],
-            coords: &base_coords,
-            rotations: [n, w0, u0],
-            n_rot: 2,
-            translations: false,
-        },
-    );
     let mid_coords_thumb = [
         (names[2].as_str(), (-half, half)),
         (names[3].as_str(), (lim.mid.min, lim.mid.max)),
     ];
     let mid_coords = [(names[3].as_str(), (lim.mid.min, lim.mid.max))];
-    if d.is_thumb() {
-        joint(
-            s,
-            &Joint {
-                name: &jname(1),
-                parent: &parents[1],
-                child: &children[1],
-                location: locations[1],
-                coords: &mid_coords_thumb,
-                rotations: [n, w0, u0],
-                n_rot: 2,
-                translations: false,
-            },
-        );
+    let last_coords = [(names[4].as_str(), (third, third_hi))];
+    // Per joint: its coordinates, rotation axes and how many of them carry a coordinate
+    // (the middle joint: abduction then flexion for the thumb, flexion alone for a finger).
+    let mid: JointAxes = if d.is_thumb() {
+        (&mid_coords_thumb, [n, w0, u0], 2)
     } else {
+        (&mid_coords, [w0, n, u0], 1)
+    };
+    let joints = [
+        (&base_coords[..], [n, w0, u0], 2),
+        mid,
+        (&last_coords[..], [w0, n, u0], 1),
+    ];
+    for (k, (coords, rotations, n_rot)) in joints.into_iter().enumerate() {
         joint(
             s,
             &Joint {
-                name: &jname(1),
-                parent: &parents[1],
-                child: &children[1],
-                location: locations[1],
-                coords: &mid_coords,
-                rotations: [w0, n, u0],
-                n_rot: 1,
+                name: &jname(k),
+                parent: &parents[k],
+                child: &children[k],
+                location: locations[k],
+                coords,
+                rotations,
+                n_rot,
                 translations: false,
             },
         );
     }
-    let last_coords = [(names[4].as_str(), (third, third_hi))];
-    joint(
-        s,
-        &Joint {
-            name: &jname(2),
-            parent: &parents[2],
-            child: &children[2],
-            location: locations[2],
-            coords: &last_coords,
-            rotations: [w0, n, u0],
-            n_rot: 1,
-            translations: false,
-        },
-    );
 }
 
 /// The five coordinate names of a digit's joints (base abduction and
