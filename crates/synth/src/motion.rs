@@ -261,18 +261,22 @@ fn wrist_wave(t: f64, v: &MotionVariation, mm: f64, deg: f64) -> (DVec3, DVec3) 
     (tr, rot)
 }
 
+/// The pose of `digits` with the wrist offset `(translation, rotation)` of [`wrist_wave`].
+fn posed(digits: [Angles; 5], (translation, rotation): (DVec3, DVec3)) -> Pose {
+    Pose {
+        digits,
+        translation,
+        rotation,
+    }
+}
+
 fn grasp(k: &Keys, t: f64, v: &MotionVariation) -> Pose {
     let digits = std::array::from_fn(|i| {
         let wb = v.amplitude[i] * cyc((t - v.phase_s[i]) / v.period_s);
         let wm = v.amplitude[i] * cyc((t - v.phase_s[i] - v.pip_lag_s) / v.period_s);
         lerp(k.open[i], k.fist[i], [wb, wb, wm])
     });
-    let (translation, rotation) = wrist_wave(t, v, 30.0, 20.0);
-    Pose {
-        digits,
-        translation,
-        rotation,
-    }
+    posed(digits, wrist_wave(t, v, 30.0, 20.0))
 }
 
 fn fingers(k: &Keys, t: f64, v: &MotionVariation) -> Pose {
@@ -284,12 +288,7 @@ fn fingers(k: &Keys, t: f64, v: &MotionVariation) -> Pose {
         let wi = if i == active { v.amplitude[i] * w } else { 0.0 };
         lerp(k.rest[i], k.fist[i], [wi; 3])
     });
-    let (translation, rotation) = wrist_wave(t, v, 5.0, 3.0);
-    Pose {
-        digits,
-        translation,
-        rotation,
-    }
+    posed(digits, wrist_wave(t, v, 5.0, 3.0))
 }
 
 fn abduction(k: &Keys, t: f64, v: &MotionVariation) -> Pose {
@@ -297,21 +296,11 @@ fn abduction(k: &Keys, t: f64, v: &MotionVariation) -> Pose {
         let w = v.amplitude[i] * cyc((t - v.phase_s[i]) / (0.8 * v.period_s));
         lerp(k.adducted[i], k.spread[i], [w; 3])
     });
-    let (translation, rotation) = wrist_wave(t, v, 5.0, 3.0);
-    Pose {
-        digits,
-        translation,
-        rotation,
-    }
+    posed(digits, wrist_wave(t, v, 5.0, 3.0))
 }
 
 fn wrist(k: &Keys, t: f64, v: &MotionVariation) -> Pose {
-    let (translation, rotation) = wrist_wave(t, v, 50.0, 30.0);
-    Pose {
-        digits: k.rest,
-        translation,
-        rotation,
-    }
+    posed(k.rest, wrist_wave(t, v, 50.0, 30.0))
 }
 
 /// Periods of the blend weights of [`Motion::Mixed`], in grasp periods.
