@@ -1,7 +1,7 @@
 //! Where a marker sits on the hand in the chains' terms: the one reading of an
 //! [`Attachment`] on the scaled digit chains, shared by the hand's forward kinematics
-//! ([`crate::Hand::marker_in_palm`]), the tracker's compiled model, the fill's model chains
-//! and the OpenSim writer.
+//! ([`crate::Hand::marker_in_palm`]), the tracker's compiled model, the fill's model chains,
+//! the OpenSim writer and calibration's per-marker residuals.
 
 use glam::DVec3;
 

@@ -2,7 +2,7 @@
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{
-    Attachment, Digit, DigitAngles, DigitChain, HandModel, MarkerSet, WristPose,
+    Attachment, Digit, DigitAngles, DigitChain, HandModel, MarkerPlace, MarkerSet, WristPose,
 };
 use handpose_markers::MarkerSequence;
 
@@ -91,18 +91,10 @@ pub(super) fn digit_link_points(set: &MarkerSet, c: &DigitChain) -> Vec<(usize, 
     set.markers
         .iter()
         .enumerate()
-        .filter_map(|(i, m)| match m.attach {
-            Attachment::Link {
-                digit,
-                link,
-                along_fraction,
-                dorsal_mm,
-            } if digit == d => {
-                let l = link.min(2);
-                Some((
-                    i,
-                    ChainPoint::Link(l, along_fraction * c.links()[l], dorsal_mm),
-                ))
+        .filter(|(_, m)| m.attach.digit() == Some(d))
+        .filter_map(|(i, m)| match m.attach.place(|_| c) {
+            MarkerPlace::Chain(p) if !p.tip => {
+                Some((i, ChainPoint::Link(p.link, p.along_mm, p.dorsal_mm)))
             }
             _ => None,
         })
@@ -150,22 +142,10 @@ fn marker_error(
     pose: &WristPose,
     w: DVec3,
 ) -> Option<f64> {
-    match *attach {
-        Attachment::Palm { position_mm: p } => {
-            let q = pose.to_world(side.mirror(DVec3::new(p.0, p.1, p.2)));
-            Some((q - w).length())
-        }
-        Attachment::Tip(d) => angles[d.index()]
-            .map(|a| (chains[d.index()].tip_marker(&a) - frames::to_palm(side, pose, w)).length()),
-        Attachment::Link {
-            digit,
-            link,
-            along_fraction,
-            dorsal_mm,
-        } => angles[digit.index()].map(|a| {
-            let c = &chains[digit.index()];
-            let along = along_fraction * c.links()[link.min(2)];
-            let q = c.link_point(&a, link, along, dorsal_mm);
+    match attach.place(|d| &chains[d.index()]) {
+        MarkerPlace::Palm(p) => Some((pose.to_world(side.mirror(p)) - w).length()),
+        MarkerPlace::Chain(p) => angles[p.digit.index()].map(|a| {
+            let q = p.position(&chains[p.digit.index()], &a);
             (q - frames::to_palm(side, pose, w)).length()
         }),
     }
