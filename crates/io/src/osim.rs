@@ -24,7 +24,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use handpose_kinematics::glam::{DMat3, DQuat, DVec3};
-use handpose_kinematics::{Attachment, DOF_NAMES, Digit, Hand, MarkerSet, Posture, Side};
+use handpose_kinematics::{DOF_NAMES, Digit, Hand, MarkerPlace, MarkerSet, Posture, Side};
 
 use crate::IoError;
 
@@ -170,6 +170,10 @@ fn wrist_joint(s: &mut String) {
     );
 }
 
+/// A joint's coordinates (name, range), its rotation axes and how many of them carry a
+/// coordinate.
+type JointAxes<'a> = (&'a [(&'a str, (f64, f64))], [DVec3; 3], usize);
+
 /// A digit's three joints (base: abduction and flexion; middle: flexion,
 /// the thumb's also abduction; last: coupled flexion).
 fn digit_joints(s: &mut String, hand: &Hand, d: Digit, side: Mirror) {
@@ -199,67 +203,39 @@ fn digit_joints(s: &mut String, hand: &Hand, d: Digit, side: Mirror) {
         (names[0].as_str(), (lim.abd.min, lim.abd.max)),
         (names[1].as_str(), (lim.base.min, lim.base.max)),
     ];
-    joint(
-        s,
-        &Joint {
-            name: &jname(0),
-            parent: &parents[0],
-            child: &children[0],
-            location: locations[0],
-            coords: &base_coords,
-            rotations: [n, w0, u0],
-            n_rot: 2,
-            translations: false,
-        },
-    );
     let mid_coords_thumb = [
         (names[2].as_str(), (-half, half)),
         (names[3].as_str(), (lim.mid.min, lim.mid.max)),
     ];
     let mid_coords = [(names[3].as_str(), (lim.mid.min, lim.mid.max))];
-    if d.is_thumb() {
-        joint(
-            s,
-            &Joint {
-                name: &jname(1),
-                parent: &parents[1],
-                child: &children[1],
-                location: locations[1],
-                coords: &mid_coords_thumb,
-                rotations: [n, w0, u0],
-                n_rot: 2,
-                translations: false,
-            },
-        );
+    let last_coords = [(names[4].as_str(), (third, third_hi))];
+    // Per joint: its coordinates, rotation axes and how many of them carry a coordinate
+    // (the middle joint: abduction then flexion for the thumb, flexion alone for a finger).
+    let mid: JointAxes = if d.is_thumb() {
+        (&mid_coords_thumb, [n, w0, u0], 2)
     } else {
+        (&mid_coords, [w0, n, u0], 1)
+    };
+    let joints = [
+        (&base_coords[..], [n, w0, u0], 2),
+        mid,
+        (&last_coords[..], [w0, n, u0], 1),
+    ];
+    for (k, (coords, rotations, n_rot)) in joints.into_iter().enumerate() {
         joint(
             s,
             &Joint {
-                name: &jname(1),
-                parent: &parents[1],
-                child: &children[1],
-                location: locations[1],
-                coords: &mid_coords,
-                rotations: [w0, n, u0],
-                n_rot: 1,
+                name: &jname(k),
+                parent: &parents[k],
+                child: &children[k],
+                location: locations[k],
+                coords,
+                rotations,
+                n_rot,
                 translations: false,
             },
         );
     }
-    let last_coords = [(names[4].as_str(), (third, third_hi))];
-    joint(
-        s,
-        &Joint {
-            name: &jname(2),
-            parent: &parents[2],
-            child: &children[2],
-            location: locations[2],
-            coords: &last_coords,
-            rotations: [w0, n, u0],
-            n_rot: 1,
-            translations: false,
-        },
-    );
 }
 
 /// The five coordinate names of a digit's joints (base abduction and
@@ -299,29 +275,13 @@ fn marker_set(s: &mut String, hand: &Hand, set: &MarkerSet, side: Mirror) {
     let pt = |p: DVec3| side.pt(p);
     s.push_str("    <MarkerSet name=\"markerset\">\n      <objects>\n");
     for m in &set.markers {
-        let (frame, p) = match m.attach {
-            Attachment::Palm { position_mm: p } => {
-                ("palm".to_string(), pt(DVec3::new(p.0, p.1, p.2)))
-            }
-            Attachment::Tip(d) => {
-                let c = hand.chain(d);
-                let (along, dorsal) = c.tip_offset();
-                let [u0, _, n] = c.frame();
-                (format!("{}_distal", d.name()), pt(u0 * along + n * dorsal))
-            }
-            Attachment::Link {
-                digit,
-                link,
-                along_fraction,
-                dorsal_mm,
-            } => {
-                let c = hand.chain(digit);
-                let link = link.min(2);
-                let [u0, _, n] = c.frame();
-                let along = along_fraction * c.links()[link];
+        let (frame, p) = match hand.place(&m.attach) {
+            MarkerPlace::Palm(p) => ("palm".to_string(), pt(p)),
+            MarkerPlace::Chain(p) => {
+                let [u0, _, n] = hand.chain(p.digit).frame();
                 (
-                    format!("{}_{}", digit.name(), BODIES[link]),
-                    pt(u0 * along + n * dorsal_mm),
+                    format!("{}_{}", p.digit.name(), BODIES[p.link]),
+                    pt(u0 * p.along_mm + n * p.dorsal_mm),
                 )
             }
         };
