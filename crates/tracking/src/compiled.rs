@@ -2,10 +2,12 @@
 //! set and the checked configuration, and never changes while tracking.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, DigitAngles, Hand, HandModel, MarkerPlace, MarkerSet, WristPose};
+use handpose_kinematics::{
+    ChainPlace, Digit, DigitAngles, Hand, HandModel, MarkerPlace, MarkerSet, WristPose,
+};
 
 use crate::config::TrackerConfig;
-use crate::digit::DigitPoint;
+use crate::digit::marker;
 use crate::error::TrackingError;
 use crate::tip::TwoSolutions;
 
@@ -15,7 +17,7 @@ pub(crate) enum Kind {
     /// Palm marker at a right-hand palm-frame position.
     Palm(DVec3),
     /// A digit marker.
-    Digit(Digit, DigitPoint),
+    Digit(Digit, ChainPlace),
 }
 
 /// The immutable setup of a tracker (read by every stage, written by none).
@@ -32,7 +34,7 @@ pub(crate) struct Compiled {
     /// Per digit: its markers, in set order.
     pub(crate) digit_markers: [Vec<usize>; 5],
     /// Where each of `digit_markers` sits on its digit.
-    pub(crate) digit_points: [Vec<DigitPoint>; 5],
+    pub(crate) digit_points: [Vec<ChainPlace>; 5],
     /// Per digit: its tip marker.
     pub(crate) tip: [Option<usize>; 5],
     /// Per digit: the sum of its link lengths, mm.
@@ -77,23 +79,17 @@ impl Compiled {
         }
         let mut kinds = Vec::with_capacity(markerset.markers.len());
         let mut digit_markers: [Vec<usize>; 5] = Default::default();
-        let mut digit_points: [Vec<DigitPoint>; 5] = Default::default();
+        let mut digit_points: [Vec<ChainPlace>; 5] = Default::default();
         let mut tip = [None; 5];
         for (i, m) in markerset.markers.iter().enumerate() {
             let k = match hand.place(&m.attach) {
                 MarkerPlace::Palm(p) => Kind::Palm(p),
-                MarkerPlace::Chain(p) if p.tip => {
-                    tip[p.digit.index()] = Some(i);
-                    Kind::Digit(p.digit, DigitPoint::Tip)
+                MarkerPlace::Chain(p) => {
+                    if p.tip {
+                        tip[p.digit.index()] = Some(i);
+                    }
+                    Kind::Digit(p.digit, p)
                 }
-                MarkerPlace::Chain(p) => Kind::Digit(
-                    p.digit,
-                    DigitPoint::Link {
-                        link: p.link,
-                        along: p.along_mm,
-                        dorsal: p.dorsal_mm,
-                    },
-                ),
             };
             if let Kind::Digit(d, p) = k {
                 digit_markers[d.index()].push(i);
@@ -140,7 +136,7 @@ impl Compiled {
     pub(crate) fn model_palm(&self, k: Kind, digits: &[DigitAngles; 5]) -> DVec3 {
         match k {
             Kind::Palm(p) => p,
-            Kind::Digit(d, p) => p.position(self.hand.chain(d), &digits[d.index()]),
+            Kind::Digit(d, p) => marker(self.hand.chain(d), &digits[d.index()], &p),
         }
     }
 

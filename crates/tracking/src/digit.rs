@@ -7,7 +7,7 @@
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::trig::sin_cos;
-use handpose_kinematics::{DigitAngles, DigitChain};
+use handpose_kinematics::{ChainPlace, Digit, DigitAngles, DigitChain};
 
 mod iterate;
 mod numeric;
@@ -15,61 +15,28 @@ pub(crate) use iterate::Stop;
 use iterate::{Steps, Sums, iterate};
 use numeric::fit_digit_numeric;
 
-/// Where a marker sits on a digit, in the chain's terms.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum DigitPoint {
-    /// The tip marker.
-    Tip,
-    /// A marker on link `link` at `along` mm from its proximal joint, `dorsal` mm nail-side.
-    Link {
-        link: usize,
-        along: f64,
-        dorsal: f64,
-    },
+/// The marker `p` in the right-hand palm frame: its chain's
+/// [`DigitChain::link_point`] (to round-off; with `mid_abd = 0` the closed form of
+/// [`positions`], bit for bit). The tracker's one way to a marker: [`ChainPlace::position`]
+/// (libm's `sin_cos`) differs from it by round-off.
+#[inline]
+pub(crate) fn marker(chain: &DigitChain, a: &DigitAngles, p: &ChainPlace) -> DVec3 {
+    if a.mid_abd != 0.0 {
+        return p.position(chain, a);
+    }
+    let mut out = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+    positions(chain, a, std::slice::from_ref(p), &mut out);
+    out[0]
 }
 
-impl DigitPoint {
-    /// The marker in the right-hand palm frame: [`DigitChain::link_point`] (to round-off;
-    /// with `mid_abd = 0` the closed form of [`positions`], bit for bit).
-    #[inline]
-    pub(crate) fn position(&self, chain: &DigitChain, a: &DigitAngles) -> DVec3 {
-        if a.mid_abd != 0.0 {
-            return self.chain_position(chain, a);
-        }
-        let mut out = [DVec3::ZERO; MAX_DIGIT_MARKERS];
-        positions(chain, a, std::slice::from_ref(self), &mut out);
-        out[0]
-    }
-
-    /// (link, along, dorsal) of the marker: the tip is on link 2 at the chain's tip offset.
-    #[inline]
-    fn link(&self, chain: &DigitChain) -> (usize, f64, f64) {
-        match *self {
-            DigitPoint::Tip => {
-                let (along, dorsal) = chain.tip_offset();
-                (2, along, dorsal)
-            }
-            DigitPoint::Link {
-                link,
-                along,
-                dorsal,
-            } => (link.min(2), along, dorsal),
-        }
-    }
-
-    /// The marker by the chain's own forward kinematics (libm's `sin_cos`).
-    #[inline]
-    fn chain_position(&self, chain: &DigitChain, a: &DigitAngles) -> DVec3 {
-        match *self {
-            DigitPoint::Tip => chain.tip_marker(a),
-            DigitPoint::Link {
-                link,
-                along,
-                dorsal,
-            } => chain.link_point(a, link, along, dorsal),
-        }
-    }
-}
+/// A place that fills the unused tail of the closed-form paths' fixed arrays (never read).
+pub(crate) const UNUSED: ChainPlace = ChainPlace {
+    digit: Digit::Thumb,
+    tip: false,
+    link: 0,
+    along_mm: 0.0,
+    dorsal_mm: 0.0,
+};
 
 #[inline]
 fn angles(chain: &DigitChain, x: [f64; 3], mid_abd: f64) -> DigitAngles {
@@ -90,22 +57,22 @@ pub(crate) const MAX_DIGIT_MARKERS: usize = 8;
 pub(crate) fn positions(
     chain: &DigitChain,
     a: &DigitAngles,
-    points: &[DigitPoint],
+    points: &[ChainPlace],
     out: &mut [DVec3; MAX_DIGIT_MARKERS],
 ) {
     if a.mid_abd != 0.0 || points.len() > MAX_DIGIT_MARKERS {
         for (o, p) in out.iter_mut().zip(points) {
-            *o = p.chain_position(chain, a);
+            *o = p.position(chain, a);
         }
         return;
     }
-    Trig::new(&chain.links(), a, top_link(chain, points)).place(chain, points, out);
+    Trig::new(&chain.links(), a, top_link(points)).place(chain, points, out);
 }
 
 /// The highest link with one of `points` (0 for none).
 #[inline]
-pub(crate) fn top_link(chain: &DigitChain, points: &[DigitPoint]) -> usize {
-    points.iter().map(|p| p.link(chain).0).max().unwrap_or(0)
+pub(crate) fn top_link(points: &[ChainPlace]) -> usize {
+    points.iter().map(|p| p.link).max().unwrap_or(0)
 }
 
 /// The trigonometry of one evaluation of a digit's closed form (`mid_abd = 0`) at the
@@ -172,7 +139,7 @@ impl Trig {
     pub(crate) fn place(
         &self,
         chain: &DigitChain,
-        points: &[DigitPoint],
+        points: &[ChainPlace],
         out: &mut [DVec3; MAX_DIGIT_MARKERS],
     ) {
         let t = self;
@@ -186,11 +153,10 @@ impl Trig {
             chain.base()
         };
         for (o, p) in out.iter_mut().zip(points) {
-            let (link, along, dorsal) = p.link(chain);
-            let (s, c) = t.sc[link];
-            let mut q = t.joint[link];
-            q.0 += along * c + dorsal * s;
-            q.1 += -along * s + dorsal * c;
+            let (s, c) = t.sc[p.link];
+            let mut q = t.joint[p.link];
+            q.0 += p.along_mm * c + p.dorsal_mm * s;
+            q.1 += -p.along_mm * s + p.dorsal_mm * c;
             *o = base + u * q.0 + n * q.1;
         }
     }
@@ -207,7 +173,7 @@ impl Trig {
 /// evaluation for all the digit's markers); otherwise by forward differences.
 pub(crate) fn fit_digit(
     chain: &DigitChain,
-    points: &[(DigitPoint, DVec3)],
+    points: &[(ChainPlace, DVec3)],
     start: &DigitAngles,
     prior_angles: &DigitAngles,
     prior: f64,
@@ -244,7 +210,7 @@ pub(crate) fn fit_digit(
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_digit_flexed(
     chain: &DigitChain,
-    points: &[(DigitPoint, DVec3)],
+    points: &[(ChainPlace, DVec3)],
     start: &DigitAngles,
     prior_angles: &DigitAngles,
     prior: f64,
@@ -315,9 +281,7 @@ struct Planar<'a> {
     /// Highest link with a marker.
     top: usize,
     /// The markers and their targets.
-    points: &'a [(DigitPoint, DVec3)],
-    /// The tip marker's (along, dorsal) on the last link.
-    tip: (f64, f64),
+    points: &'a [(ChainPlace, DVec3)],
     /// Weight (mm per radian) of the residual `abd · sin(base)` ([`fit_digit_flexed`]).
     abd_flexed: f64,
 }
@@ -355,16 +319,11 @@ impl Sums for Eval {
 impl<'a> Planar<'a> {
     fn new(
         chain: &'a DigitChain,
-        points: &'a [(DigitPoint, DVec3)],
+        points: &'a [(ChainPlace, DVec3)],
         abd_flexed: f64,
     ) -> Planar<'a> {
         let [u0, w0, n] = chain.frame();
-        let tip = chain.tip_offset();
-        let top = points
-            .iter()
-            .map(|(p, _)| Planar::link_of(tip, p).0)
-            .max()
-            .unwrap_or(0);
+        let top = points.iter().map(|(p, _)| p.link).max().unwrap_or(0);
         Planar {
             chain,
             base: chain.base(),
@@ -375,22 +334,7 @@ impl<'a> Planar<'a> {
             coupling: chain.coupling(),
             top,
             points,
-            tip,
             abd_flexed,
-        }
-    }
-
-    /// (link, along, dorsal) of marker `p` ([`DigitPoint::link`] with the chain's tip
-    /// offset `tip`).
-    #[inline(always)]
-    fn link_of(tip: (f64, f64), p: &DigitPoint) -> (usize, f64, f64) {
-        match *p {
-            DigitPoint::Tip => (2, tip.0, tip.1),
-            DigitPoint::Link {
-                link,
-                along,
-                dorsal,
-            } => (link.min(2), along, dorsal),
         }
     }
 
@@ -453,7 +397,7 @@ impl<'a> Planar<'a> {
         let slides = self.chain.slides();
         let (base, dv) = self.slid_base(&t, du, u);
         for (p, target) in self.points {
-            let (l, along, dorsal) = Planar::link_of(self.tip, p);
+            let (l, along, dorsal) = (p.link, p.along_mm, p.dorsal_mm);
             let (c, s) = sc[l];
             // e(φ_L) = (c, −s), ν(φ_L) = (s, c).
             let px = acc_e[l].0 + along * c + dorsal * s;
@@ -520,7 +464,22 @@ impl<'a> Planar<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use handpose_kinematics::{Digit, Hand, Side};
+    use handpose_kinematics::{Attachment, Hand, Side};
+
+    /// Digit `d`'s tip marker on its chain `c`.
+    fn tip(d: Digit, c: &DigitChain) -> ChainPlace {
+        Attachment::Tip(d).place(|_| c).chain().unwrap()
+    }
+
+    /// A marker on link `link` at `along` mm, `dorsal` mm nail-side.
+    fn link(link: usize, along: f64, dorsal: f64) -> ChainPlace {
+        ChainPlace {
+            link,
+            along_mm: along,
+            dorsal_mm: dorsal,
+            ..UNUSED
+        }
+    }
 
     /// The average hand with every digit's base sliding (as the real glove's middle).
     fn sliding() -> Hand {
@@ -541,23 +500,11 @@ mod tests {
     fn closed_form_matches(hand: &Hand) {
         for d in Digit::ALL {
             let c = hand.chain(d);
-            let pts: Vec<(DigitPoint, DVec3)> = [
-                DigitPoint::Tip,
-                DigitPoint::Link {
-                    link: 0,
-                    along: 12.0,
-                    dorsal: 8.0,
-                },
-                DigitPoint::Link {
-                    link: 1,
-                    along: 9.0,
-                    dorsal: 7.0,
-                },
-                DigitPoint::Link {
-                    link: 2,
-                    along: 4.0,
-                    dorsal: -3.0,
-                },
+            let pts: Vec<(ChainPlace, DVec3)> = [
+                tip(d, c),
+                link(0, 12.0, 8.0),
+                link(1, 9.0, 7.0),
+                link(2, 4.0, -3.0),
             ]
             .iter()
             .map(|p| (*p, DVec3::new(1.0, 2.0, 3.0)))
@@ -570,15 +517,15 @@ mod tests {
                 let single = [(*p, *t)];
                 let one = Planar::new(c, &single, 0.0);
                 let e = one.eval(&x, &x, 0.0, true);
-                let r = p.position(c, &a) - *t;
+                let r = marker(c, &a, p) - *t;
                 assert!((e.ss - r.length_squared()).abs() < 1e-9 * (1.0 + e.ss));
                 let h = 1e-6;
                 for k in 0..3 {
                     let (mut hi, mut lo) = (x, x);
                     hi[k] += h;
                     lo[k] -= h;
-                    let col = (p.position(c, &angles(c, hi, 0.0))
-                        - p.position(c, &angles(c, lo, 0.0)))
+                    let col = (marker(c, &angles(c, hi, 0.0), p)
+                        - marker(c, &angles(c, lo, 0.0), p))
                         / (2.0 * h);
                     assert!(
                         (e.jtr[k] - col.dot(r)).abs() < 1e-4 * (1.0 + e.jtr[k].abs()),
@@ -597,7 +544,7 @@ mod tests {
                         let (mut hi, mut lo) = (x, x);
                         hi[k] += h;
                         lo[k] -= h;
-                        (p.position(c, &angles(c, hi, 0.0)) - p.position(c, &angles(c, lo, 0.0)))
+                        (marker(c, &angles(c, hi, 0.0), p) - marker(c, &angles(c, lo, 0.0), p))
                             / (2.0 * h)
                     })
                     .collect();
@@ -622,21 +569,9 @@ mod tests {
     }
 
     fn positions_match(hand: &Hand) {
-        let pts = [
-            DigitPoint::Link {
-                link: 1,
-                along: 9.0,
-                dorsal: 7.0,
-            },
-            DigitPoint::Tip,
-            DigitPoint::Link {
-                link: 0,
-                along: 12.0,
-                dorsal: 8.0,
-            },
-        ];
         for d in Digit::ALL {
             let c = hand.chain(d);
+            let pts = [link(1, 9.0, 7.0), tip(d, c), link(0, 12.0, 8.0)];
             for a in [
                 c.rest(),
                 DigitAngles::coupled(-0.12, 0.7, 1.1, c.coupling()),
@@ -649,14 +584,11 @@ mod tests {
                     let mut out = [DVec3::ZERO; MAX_DIGIT_MARKERS];
                     positions(c, &a, &pts[..n], &mut out);
                     for (p, o) in pts[..n].iter().zip(&out) {
-                        assert_eq!(p.position(c, &a), *o);
-                        let chain = match *p {
-                            DigitPoint::Tip => c.tip_marker(&a),
-                            DigitPoint::Link {
-                                link,
-                                along,
-                                dorsal,
-                            } => c.link_point(&a, link, along, dorsal),
+                        assert_eq!(marker(c, &a, p), *o);
+                        let chain = if p.tip {
+                            c.tip_marker(&a)
+                        } else {
+                            c.link_point(&a, p.link, p.along_mm, p.dorsal_mm)
                         };
                         assert!((chain - *o).length() < 1e-12, "{chain} {o}");
                     }
@@ -671,20 +603,13 @@ mod tests {
         // of the converged angles, its markers within 1 % of the residual of the converged
         // fit's (measured 0.00005–0.002 mm, residual 0.39–0.64 mm).
         let hand = Hand::average(Side::Right);
-        let link = DigitPoint::Link {
-            link: 1,
-            along: 10.0,
-            dorsal: 7.0,
-        };
+        let link = link(1, 10.0, 7.0);
         for d in Digit::ALL {
             let c = hand.chain(d);
             let truth = DigitAngles::coupled(0.05, 0.6, 0.7, c.coupling());
             let pts = [
-                (
-                    DigitPoint::Tip,
-                    c.tip_marker(&truth) + DVec3::new(0.4, -0.3, 0.5),
-                ),
-                (link, link.position(c, &truth) + DVec3::new(-0.5, 0.2, -0.3)),
+                (tip(d, c), c.tip_marker(&truth) + DVec3::new(0.4, -0.3, 0.5)),
+                (link, marker(c, &truth, &link) + DVec3::new(-0.5, 0.2, -0.3)),
             ];
             let start = DigitAngles::coupled(0.09, 0.56, 0.75, c.coupling());
             let fit = |iterations, stop| {
@@ -693,7 +618,7 @@ mod tests {
             let (conv, rms, _) = fit(20, Stop::Still);
             let (settled, rms_s, _) = fit(4, Stop::Settled(0.01));
             for (p, _) in &pts {
-                let moved = (p.position(c, &conv) - p.position(c, &settled)).length();
+                let moved = (marker(c, &conv, p) - marker(c, &settled, p)).length();
                 assert!(moved <= 0.01 * rms, "{d:?}: {moved} mm, rms {rms}");
             }
             assert!((rms_s - rms).abs() <= 1e-3 * rms, "{d:?} {rms_s} {rms}");
@@ -707,15 +632,11 @@ mod tests {
         let hand = Hand::average(Side::Right);
         let c = hand.chain(Digit::Middle);
         let truth = DigitAngles::coupled(0.05, 0.4, 0.8, c.coupling());
-        let link = DigitPoint::Link {
-            link: 0,
-            along: 20.0,
-            dorsal: 8.0,
-        };
+        let link = link(0, 20.0, 8.0);
         let noise = DVec3::new(0.3, -0.4, 0.2);
         let pts = [
-            (DigitPoint::Tip, c.tip_marker(&truth) + noise),
-            (link, link.position(c, &truth) - noise),
+            (tip(Digit::Middle, c), c.tip_marker(&truth) + noise),
+            (link, marker(c, &truth, &link) - noise),
         ];
         let start = c.rest();
         let (a, rms) = fit_digit(c, &pts, &start, &start, 2.0, 8);
@@ -729,14 +650,10 @@ mod tests {
         let hand = Hand::average(Side::Right);
         let c = hand.chain(Digit::Ring);
         let truth = DigitAngles::coupled(0.1, 0.5, 0.7, c.coupling());
-        let link = DigitPoint::Link {
-            link: 1,
-            along: 10.0,
-            dorsal: 7.0,
-        };
+        let link = link(1, 10.0, 7.0);
         let pts = [
-            (DigitPoint::Tip, c.tip_marker(&truth)),
-            (link, link.position(c, &truth)),
+            (tip(Digit::Ring, c), c.tip_marker(&truth)),
+            (link, marker(c, &truth, &link)),
         ];
         let start = c.rest();
         let (a, rms) = fit_digit(c, &pts, &start, &start, 1e-3, 20);
@@ -754,14 +671,10 @@ mod tests {
         let c = hand.chain(Digit::Ring);
         let truth = DigitAngles::coupled(0.0, 85f64.to_radians(), 0.05, c.coupling());
         let side = c.frame()[1] * 3.0;
-        let link = DigitPoint::Link {
-            link: 1,
-            along: 10.0,
-            dorsal: 7.0,
-        };
+        let link = link(1, 10.0, 7.0);
         let pts = [
-            (DigitPoint::Tip, c.tip_marker(&truth) + side),
-            (link, link.position(c, &truth) + side),
+            (tip(Digit::Ring, c), c.tip_marker(&truth) + side),
+            (link, marker(c, &truth, &link) + side),
         ];
         let (plain, _) = fit_digit(c, &pts, &truth, &truth, 1e-3, 12);
         let (held, _, _) =
@@ -785,15 +698,11 @@ mod tests {
         let hand = Hand::average(Side::Right);
         let c = hand.chain(Digit::Index);
         let truth = DigitAngles::coupled(-0.1, 0.6, 0.9, c.coupling());
-        let link = DigitPoint::Link {
-            link: 0,
-            along: 25.0,
-            dorsal: 8.0,
-        };
+        let link = link(0, 25.0, 8.0);
         let prior = DigitAngles::coupled(0.0, 0.3, 0.5, c.coupling());
         let (a, rms) = fit_digit(
             c,
-            &[(link, link.position(c, &truth))],
+            &[(link, marker(c, &truth, &link))],
             &prior,
             &prior,
             1.0,

@@ -2,12 +2,12 @@
 //! observations, started from the prediction.
 
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose, fit_rigid_near};
+use handpose_kinematics::{ChainPlace, Digit, DigitAngles, Posture, WristPose, fit_rigid_near};
 
 use crate::compiled::{Compiled, Kind};
 use crate::config::WristSearch;
 use crate::digit::{
-    DigitPoint, MAX_DIGIT_MARKERS, Stop, Trig, fit_digit, fit_digit_flexed, positions, top_link,
+    MAX_DIGIT_MARKERS, Stop, Trig, UNUSED, fit_digit, fit_digit_flexed, positions, top_link,
 };
 use crate::error::TrackingError;
 use crate::estimate::WristSource;
@@ -53,7 +53,7 @@ const PARTIAL_RESTART_MM: f64 = 2.0;
 pub(crate) struct FitScratch {
     model_pts: Vec<DVec3>,
     world_pts: Vec<DVec3>,
-    digit_pts: Vec<(DigitPoint, DVec3)>,
+    digit_pts: Vec<(ChainPlace, DVec3)>,
 }
 
 /// The last rigid fit of palm markers and its inputs: the identification's re-fit of the
@@ -233,7 +233,7 @@ pub(crate) fn fit_digits(
         let all = c.digit_markers[di].iter().any(|&i| {
             obs_palm[i].is_some()
                 && match c.kinds[i] {
-                    Kind::Digit(_, DigitPoint::Link { link, .. }) => link >= 1,
+                    Kind::Digit(_, p) => p.link >= 1,
                     _ => true,
                 }
         });
@@ -255,7 +255,7 @@ pub(crate) fn fit_digits(
 
 /// Whether a seen-tip digit with the seen markers `pts` is refit by least squares to its
 /// link markers (the configuration fits them, and one is seen).
-fn refits_link_markers(c: &Compiled, pts: &[(DigitPoint, DVec3)]) -> bool {
+fn refits_link_markers(c: &Compiled, pts: &[(ChainPlace, DVec3)]) -> bool {
     c.config.params.fit_link_markers && pts.len() > 1
 }
 
@@ -293,7 +293,7 @@ fn fit_seen_tip(
     hint: &DigitAngles,
     hint_trig: Option<&Trig>,
     warm: bool,
-    pts: &[(DigitPoint, DVec3)],
+    pts: &[(ChainPlace, DVec3)],
     obs_palm: &[Option<DVec3>],
 ) -> Result<(DigitAngles, Option<[DVec3; MAX_DIGIT_MARKERS]>), TrackingError> {
     let di = d.index();
@@ -302,12 +302,11 @@ fn fit_seen_tip(
     let points = &c.digit_points[di];
     // The digit's markers at a least-squares fit, from its last evaluation.
     let placed = |a: &DigitAngles, trig: Option<Trig>| {
-        trig.filter(|t| t.is_at(a, top_link(chain, points)))
-            .map(|t| {
-                let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
-                t.place(chain, points, &mut pos);
-                pos
-            })
+        trig.filter(|t| t.is_at(a, top_link(points))).map(|t| {
+            let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
+            t.place(chain, points, &mut pos);
+            pos
+        })
     };
     let fit = |start: &DigitAngles, trig: Option<&Trig>, stop: Stop| {
         let (a, rms, trig) = fit_digit_flexed(
@@ -364,11 +363,11 @@ fn link_markers_disagree(
     a: &DigitAngles,
     obs_palm: &[Option<DVec3>],
 ) -> bool {
-    let mut links = [DigitPoint::Tip; MAX_DIGIT_MARKERS];
+    let mut links = [UNUSED; MAX_DIGIT_MARKERS];
     let mut seen = [DVec3::ZERO; MAX_DIGIT_MARKERS];
     let mut n = 0;
     for (&i, p) in c.digit_markers[di].iter().zip(&c.digit_points[di]) {
-        if *p != DigitPoint::Tip
+        if !p.tip
             && n < MAX_DIGIT_MARKERS
             && let Some(t) = obs_palm[i]
         {
@@ -396,7 +395,7 @@ fn fit_hidden_tip(
     d: Digit,
     hint: &DigitAngles,
     hint_trig: Option<&Trig>,
-    pts: &mut [(DigitPoint, DVec3)],
+    pts: &mut [(ChainPlace, DVec3)],
     obs_palm: &[Option<DVec3>],
     hidden: &[Option<DVec3>],
 ) -> DigitAngles {

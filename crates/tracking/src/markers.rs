@@ -66,7 +66,7 @@ pub(crate) fn model_markers_at(
         let mut pos = [DVec3::ZERO; MAX_DIGIT_MARKERS];
         trig[di] = None;
         if a.mid_abd == 0.0 && points.len() <= MAX_DIGIT_MARKERS {
-            let t = Trig::new(&chain.links(), a, top_link(chain, points));
+            let t = Trig::new(&chain.links(), a, top_link(points));
             t.place(chain, points, &mut pos);
             trig[di] = Some(t);
         } else {

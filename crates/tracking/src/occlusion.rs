@@ -32,7 +32,7 @@ use handpose_kinematics::DigitAngles;
 use handpose_kinematics::glam::DVec3;
 
 use crate::compiled::{Compiled, Kind};
-use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, fit_digit};
+use crate::digit::{MAX_DIGIT_MARKERS, UNUSED, fit_digit, marker};
 use crate::fit::PARTIAL_PRIOR_MM;
 use crate::state::{MarkerTrack, State};
 use crate::subject::{ENSEMBLE, PRIMARY, SubjectCache};
@@ -351,7 +351,7 @@ fn model_without(
     };
     let di = d.index();
     let chain = c.hand.chain(d);
-    let mut pts = [(DigitPoint::Tip, DVec3::ZERO); MAX_DIGIT_MARKERS];
+    let mut pts = [(UNUSED, DVec3::ZERO); MAX_DIGIT_MARKERS];
     let mut n = 0;
     for &k in &c.digit_markers[di] {
         if k != i
@@ -368,7 +368,7 @@ fn model_without(
     } else {
         fit_digit(chain, &pts[..n], hint, hint, PARTIAL_PRIOR_MM, 8).0
     };
-    point.position(chain, &a)
+    marker(chain, &a, &point)
 }
 
 /// The learned scales after this frame's judgements.

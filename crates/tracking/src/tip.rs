@@ -7,8 +7,9 @@ use handpose_kinematics::branches::{Branches, solve_branches};
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{ChainPolys, DigitAngles, DigitChain, IkMode};
 
-use crate::digit::DigitPoint;
+use crate::digit::marker;
 use crate::error::TrackingError;
+use handpose_kinematics::ChainPlace;
 
 /// Where a digit's tip IK has two solutions (the kinematics' one criterion, built with its
 /// shortcut once per chain).
@@ -35,12 +36,12 @@ pub(crate) fn solve_tip(
     mode: IkMode,
     polys: Option<&ChainPolys>,
     hint: &DigitAngles,
-    pts: &[(DigitPoint, DVec3)],
+    pts: &[(ChainPlace, DVec3)],
 ) -> Result<DigitAngles, TrackingError> {
     let misfit = |a: &DigitAngles| {
         pts.iter()
-            .filter(|(p, _)| *p != DigitPoint::Tip)
-            .map(|(p, t)| (p.position(chain, a) - *t).length_squared())
+            .filter(|(p, _)| !p.tip)
+            .map(|(p, t)| (marker(chain, a, p) - *t).length_squared())
             .sum::<f64>()
     };
     let sol = solve_branches(

@@ -29,10 +29,10 @@
 //! posture, so its chain residual is not computed for the first of these checks.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, DigitAngles, WristPose};
+use handpose_kinematics::{ChainPlace, Digit, DigitAngles, WristPose};
 
 use crate::compiled::{Compiled, Kind};
-use crate::digit::{DigitPoint, MAX_DIGIT_MARKERS, positions};
+use crate::digit::{MAX_DIGIT_MARKERS, UNUSED, marker, positions};
 use crate::estimate::Event;
 use crate::state::State;
 use crate::tip::solve_tip;
@@ -86,7 +86,7 @@ pub const ALREADY_THERE_MM: f64 = 15.0;
 #[derive(Debug, Clone, Default)]
 pub(crate) struct VerifyScratch {
     taken: Vec<bool>,
-    pts: Vec<(DigitPoint, DVec3)>,
+    pts: Vec<(ChainPlace, DVec3)>,
 }
 
 /// The inputs of the verification.
@@ -354,7 +354,7 @@ fn residual(
     d: Digit,
     extra: Option<(usize, usize)>,
     point_of: &[Option<usize>],
-    pts: &mut Vec<(DigitPoint, DVec3)>,
+    pts: &mut Vec<(ChainPlace, DVec3)>,
 ) -> Option<f64> {
     let (c, st) = (x.c, x.st);
     let tip = c.tip[d.index()]?;
@@ -373,13 +373,16 @@ fn residual_at(
     d: Digit,
     tip_target: DVec3,
     point: &impl Fn(usize) -> Option<usize>,
-    pts: &mut Vec<(DigitPoint, DVec3)>,
+    pts: &mut Vec<(ChainPlace, DVec3)>,
 ) -> Option<f64> {
     let (c, st, f) = (x.c, x.st, x.f);
     let di = d.index();
     let tip = c.tip[di]?;
     pts.clear();
-    pts.push((DigitPoint::Tip, tip_target));
+    let Kind::Digit(_, tip_place) = c.kinds[tip] else {
+        return None;
+    };
+    pts.push((tip_place, tip_target));
     for &i in &c.digit_markers[di] {
         if i != tip
             && let (Kind::Digit(_, p), Some(j)) = (c.kinds[i], point(i))
@@ -405,7 +408,7 @@ fn residual_at(
     // The digit's markers at `a` in one pass ([`positions`]: the chain's own points, bit
     // for bit, with one `sin_cos` per joint for all of them).
     let n = pts.len().min(MAX_DIGIT_MARKERS);
-    let mut points = [DigitPoint::Tip; MAX_DIGIT_MARKERS];
+    let mut points = [UNUSED; MAX_DIGIT_MARKERS];
     for (q, (p, _)) in points.iter_mut().zip(&pts[..n]) {
         *q = *p;
     }
@@ -419,7 +422,7 @@ fn residual_at(
             let m = if k + 1 < n {
                 at[k + 1]
             } else {
-                p.position(chain, &a)
+                marker(chain, &a, p)
             };
             (m - *t).length()
         })

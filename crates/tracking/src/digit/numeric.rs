@@ -4,7 +4,8 @@
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{DigitAngles, DigitChain};
 
-use super::{DigitPoint, Steps, Stop, Sums, angles, iterate};
+use super::{Steps, Stop, Sums, angles, iterate, marker};
+use handpose_kinematics::ChainPlace;
 
 /// Minimises `Σ |marker_k(θ) − target_k|² + prior² |θ − θ_prior|²` over (abd, base, mid)
 /// from `start` (all in the right-hand palm frame, mm and radians; `prior` in mm per
@@ -15,7 +16,7 @@ use super::{DigitPoint, Steps, Stop, Sums, angles, iterate};
 /// (`mid_abd ≠ 0`), which rotates the distal links about a moving axis.
 pub(super) fn fit_digit_numeric(
     chain: &DigitChain,
-    points: &[(DigitPoint, DVec3)],
+    points: &[(ChainPlace, DVec3)],
     start: &DigitAngles,
     prior_angles: &DigitAngles,
     prior: f64,
@@ -38,7 +39,7 @@ pub(super) fn fit_digit_numeric(
         };
         let h = 1e-6;
         for (p, t) in points {
-            let r = p.position(chain, &a) - *t;
+            let r = marker(chain, &a, p) - *t;
             e.ss += r.length_squared();
             if !jacobian {
                 continue;
@@ -48,7 +49,7 @@ pub(super) fn fit_digit_numeric(
             for (k, col) in cols.iter_mut().enumerate() {
                 let mut xk = *x;
                 xk[k] += h;
-                *col = (p.position(chain, &angles(chain, xk, mid_abd)) - (r + *t)) / h;
+                *col = (marker(chain, &angles(chain, xk, mid_abd), p) - (r + *t)) / h;
             }
             for i in 0..3 {
                 e.jtr[i] += cols[i].dot(r);

@@ -2,14 +2,14 @@
 //! identification*, after the chain checks of the digits with two or more points).
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, DigitAngles};
+use handpose_kinematics::{ChainPlace, Digit, DigitAngles};
 
 use super::{
     ALREADY_THERE_MM, CONSISTENT_MM, Ctx, LONE_REACH_MM, LONE_REACH_TRACKED_MM, LOST_TIP_REACH_MM,
     REACQUIRE_GATE_MM, VerifyScratch, residual,
 };
 use crate::compiled::{Compiled, Kind};
-use crate::digit::{DigitPoint, fit_digit};
+use crate::digit::fit_digit;
 use crate::estimate::Event;
 
 /// The checks of markers alone on their digit and of hidden markers, in order: a lone
@@ -179,7 +179,7 @@ fn lone_reach(
     d: Digit,
     i: usize,
     j: usize,
-    pts: &mut Vec<(DigitPoint, DVec3)>,
+    pts: &mut Vec<(ChainPlace, DVec3)>,
 ) -> f64 {
     let Kind::Digit(_, p) = x.c.kinds[i] else {
         return f64::INFINITY;
