@@ -139,9 +139,10 @@ fn the_excerpt_angles_behave() {
 // measured counts themselves).
 // Measured (session 14, a regression's last-sighting error not carried into the gap of a
 // marker that jumped twice in the 0.1 s before it vanished): full recording 65, 1, 2 in 1
-// reappearance; excerpt 0, 0, 3 in 1 (before: 65, 1, 2 in 2 and 0, 0, 2 in 2 — the middle's
+// reappearance; excerpt 0, 0, 3 in 1 (before: 65, 1, 2 in 2 and 0, 0, 2 in 1 — the middle's
 // jump at 3173 gone, the ring's at 3170, its markers reconstructed off their tracks as the
-// tip comes back, now in three DOF of the excerpt against a better-predicted gap).
+// tip comes back, now in three DOF of the excerpt against a better-predicted gap: one DOF
+// more than before).
 // Measured (session 13, the middle and ring MCPs sliding with their flexion, `base_slide_mm`
 // fitted by calibration): full recording 65, 1, 2; excerpt 0, 0, 2 (before: 144, 1, 2 and
 // 24, 0, 2).

@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 
 use handpose_calibration::{CalibrationParams, calibrate};
 
-use handpose_kinematics::{HandModel, MarkerSet, Side};
+use handpose_kinematics::{Digit, HandModel, MarkerSet, Side};
 use handpose_markers::MarkerSequence;
 use handpose_synth::{Motion, SynthParams, generate};
 use handpose_tracking::{
@@ -805,5 +805,47 @@ mod properties {
                 prop_assert_eq!(ea.posture, eb.posture, "frame {}", k);
             }
         }
+    }
+}
+
+/// A tip that flickers as it vanishes (the jump check holds two of its samples in the
+/// 0.1 s before its last sighting) does not carry that last sighting's error into its gap:
+/// on the full real recording `middle_tip` is held at 3118–3120, lies beyond the straight
+/// finger's reach at 3121–3125 and is hidden 3126–3172; when it reappears at 3173 none of
+/// the middle finger's angles jumps by more than 5° (with the last sighting's 16.8 mm
+/// error carried into the gap the PIP jumped 10.3 → 21.3°, issue #10, session 14).
+#[test]
+fn a_tip_that_flickered_as_it_vanished_reappears_without_a_jump() {
+    let Some(path) = full_recording() else {
+        eprintln!("skipping: ../shared/data/hand_embodiment/recording.tsv not present");
+        return;
+    };
+    let seq = handpose_io::read_markers(&path).unwrap();
+    let cal = calibrate(
+        &seq,
+        &HandModel::average(Side::Right),
+        &MarkerSet::builtin("glove13").unwrap(),
+        &CalibrationParams::default().validate().unwrap(),
+    )
+    .unwrap();
+    let config = TrackerParams {
+        fit_link_markers: true,
+        ..TrackerParams::default()
+    };
+    let est = handpose_tracking::track_labeled(&cal.model, &cal.markerset, &seq, &config).unwrap();
+    let c = seq.marker_index("middle_tip").unwrap();
+    assert!(seq.sample(3125, c).is_some() && seq.sample(3173, c).is_some());
+    assert!((3126..=3172).all(|k| seq.sample(k, c).is_none()));
+    let angles = |k: usize| {
+        let a = est[k].posture.digit(Digit::Middle);
+        [a.abd, a.flex[0], a.flex[1]].map(f64::to_degrees)
+    };
+    let (before, after) = (angles(3172), angles(3173));
+    eprintln!("middle at 3172 {before:.1?}, at 3173 {after:.1?} (deg)");
+    for j in 0..3 {
+        assert!(
+            (after[j] - before[j]).abs() <= 5.0,
+            "{before:?} -> {after:?}"
+        );
     }
 }
