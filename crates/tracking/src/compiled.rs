@@ -17,7 +17,7 @@ pub(crate) enum Kind {
     /// Palm marker at a right-hand palm-frame position.
     Palm(DVec3),
     /// A digit marker.
-    Digit(Digit, ChainPlace),
+    Digit(ChainPlace),
 }
 
 /// The immutable setup of a tracker (read by every stage, written by none).
@@ -88,12 +88,12 @@ impl Compiled {
                     if p.tip {
                         tip[p.digit.index()] = Some(i);
                     }
-                    Kind::Digit(p.digit, p)
+                    Kind::Digit(p)
                 }
             };
-            if let Kind::Digit(d, p) = k {
-                digit_markers[d.index()].push(i);
-                digit_points[d.index()].push(p);
+            if let Kind::Digit(p) = k {
+                digit_markers[p.digit.index()].push(i);
+                digit_points[p.digit.index()].push(p);
             }
             kinds.push(k);
         }
@@ -136,7 +136,7 @@ impl Compiled {
     pub(crate) fn model_palm(&self, k: Kind, digits: &[DigitAngles; 5]) -> DVec3 {
         match k {
             Kind::Palm(p) => p,
-            Kind::Digit(d, p) => marker(self.hand.chain(d), &digits[d.index()], &p),
+            Kind::Digit(p) => marker(self.hand.chain(p.digit), &digits[p.digit.index()], &p),
         }
     }
 

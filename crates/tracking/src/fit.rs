@@ -218,7 +218,7 @@ pub(crate) fn fit_digits(
         let pts = &mut s.digit_pts;
         pts.clear();
         for &i in &c.digit_markers[di] {
-            if let (Kind::Digit(_, p), Some(w)) = (c.kinds[i], obs_palm[i]) {
+            if let (Kind::Digit(p), Some(w)) = (c.kinds[i], obs_palm[i]) {
                 pts.push((p, w));
             }
         }
@@ -233,7 +233,7 @@ pub(crate) fn fit_digits(
         let all = c.digit_markers[di].iter().any(|&i| {
             obs_palm[i].is_some()
                 && match c.kinds[i] {
-                    Kind::Digit(_, p) => p.link >= 1,
+                    Kind::Digit(p) => p.link >= 1,
                     _ => true,
                 }
         });
@@ -453,7 +453,7 @@ pub(crate) fn refit_hidden(
         pts.clear();
         for source in [obs_palm, hidden] {
             for &i in &c.digit_markers[di] {
-                if let (Kind::Digit(_, p), Some(w)) = (c.kinds[i], source[i]) {
+                if let (Kind::Digit(p), Some(w)) = (c.kinds[i], source[i]) {
                     pts.push((p, w));
                 }
             }

@@ -9,6 +9,7 @@
 //! rejected; one 50 mm off is not (it is fitted and shows as
 //! [`Event::Suspect`](crate::Event::Suspect) when it is a tip).
 
+use handpose_kinematics::ChainPlace;
 use handpose_kinematics::glam::DVec3;
 
 use crate::compiled::{Compiled, Kind};
@@ -22,7 +23,7 @@ pub const GLITCH_MARGIN_MM: f64 = 50.0;
 pub(crate) fn reach(c: &Compiled, i: usize) -> f64 {
     let r = match c.kinds[i] {
         Kind::Palm(p) => p.length(),
-        Kind::Digit(d, _) => {
+        Kind::Digit(ChainPlace { digit: d, .. }) => {
             let ch = c.hand.chain(d);
             let (along, dorsal) = ch.tip_offset();
             ch.base().length() + c.digit_length[d.index()] + along.abs() + dorsal.abs()

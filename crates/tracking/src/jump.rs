@@ -20,7 +20,7 @@
 //! neither explains it, and the running rms is of that smaller innovation.
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, DigitAngles};
+use handpose_kinematics::{ChainPlace, Digit, DigitAngles};
 
 use crate::compiled::{Compiled, Kind};
 use crate::state::State;
@@ -36,7 +36,7 @@ pub const JUMP_MM_AT_100HZ: f64 = 4.0;
 /// `little_middle`, 0.5, flickers between two reconstructions 3.3 mm apart while the tip
 /// holds still).
 pub(crate) fn lever(c: &Compiled, i: usize) -> f64 {
-    let Kind::Digit(d, _) = c.kinds[i] else {
+    let Kind::Digit(ChainPlace { digit: d, .. }) = c.kinds[i] else {
         return 1.0;
     };
     let chain = c.hand.chain(d);

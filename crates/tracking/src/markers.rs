@@ -3,7 +3,7 @@
 //! [`crate::tracker`], issue #15).
 
 use handpose_kinematics::glam::DVec3;
-use handpose_kinematics::{Digit, DigitAngles, WristPose};
+use handpose_kinematics::{ChainPlace, Digit, DigitAngles, WristPose};
 
 use crate::compiled::{Compiled, Kind};
 use crate::digit::{MAX_DIGIT_MARKERS, Trig, positions, top_link};
@@ -95,7 +95,7 @@ impl Support {
     fn supports(&self, k: Kind) -> bool {
         match k {
             Kind::Palm(_) => self.recent(self.wrist_fit_time),
-            Kind::Digit(d, _) => {
+            Kind::Digit(ChainPlace { digit: d, .. }) => {
                 self.recent(self.wrist_fit_time) && self.recent(self.digit_obs_time[d.index()])
             }
         }

@@ -28,8 +28,8 @@
 //! hidden marker (the chain constraints from the digit's seen markers still hold) and is
 //! the reported position.
 
-use handpose_kinematics::DigitAngles;
 use handpose_kinematics::glam::DVec3;
+use handpose_kinematics::{ChainPlace, DigitAngles};
 
 use crate::compiled::{Compiled, Kind};
 use crate::digit::{MAX_DIGIT_MARKERS, UNUSED, fit_digit, marker};
@@ -176,7 +176,7 @@ pub(crate) fn predict_hidden(
     }
     subject.copy_from_slice(&tmp.members[PRIMARY]);
     for i in 0..n {
-        let (None, Kind::Digit(d, _)) = (obs_palm[i], c.kinds[i]) else {
+        let (None, Kind::Digit(ChainPlace { digit: d, .. })) = (obs_palm[i], c.kinds[i]) else {
             continue;
         };
         let t = &st.markers[i];
@@ -346,9 +346,10 @@ fn model_without(
     obs_palm: &[Option<DVec3>],
     pred_digits: &[DigitAngles; 5],
 ) -> DVec3 {
-    let Kind::Digit(d, point) = c.kinds[i] else {
+    let Kind::Digit(point) = c.kinds[i] else {
         return c.model_palm(c.kinds[i], pred_digits);
     };
+    let d = point.digit;
     let di = d.index();
     let chain = c.hand.chain(d);
     let mut pts = [(UNUSED, DVec3::ZERO); MAX_DIGIT_MARKERS];
@@ -356,7 +357,7 @@ fn model_without(
     for &k in &c.digit_markers[di] {
         if k != i
             && n < MAX_DIGIT_MARKERS
-            && let (Kind::Digit(_, p), Some(w)) = (c.kinds[k], obs_palm[k])
+            && let (Kind::Digit(p), Some(w)) = (c.kinds[k], obs_palm[k])
         {
             pts[n] = (p, w - st.markers[k].offset);
             n += 1;

@@ -2,7 +2,7 @@
 //! the velocities used for prediction, and per marker its track and model offset.
 
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{Digit, DigitAngles, Posture, WristPose};
+use handpose_kinematics::{ChainPlace, Digit, DigitAngles, Posture, WristPose};
 
 use crate::compiled::{Compiled, Kind};
 use crate::estimate::WristSource;
@@ -210,7 +210,7 @@ impl State {
             .collect();
         let digit_of = (0..c.len())
             .filter_map(|i| match c.kinds[i] {
-                Kind::Digit(d, _) => Some(d.index()),
+                Kind::Digit(ChainPlace { digit: d, .. }) => Some(d.index()),
                 Kind::Palm(_) => None,
             })
             .collect();
@@ -379,7 +379,9 @@ fn update_tracks(c: &Compiled, tracks: &mut [MarkerTrack], fit: &FrameFit<'_>, d
         let reliable = wrist_fit
             && match c.kinds[i] {
                 Kind::Palm(_) => fit.source == WristSource::Rigid,
-                Kind::Digit(d, _) => c.tip[d.index()].is_some_and(|t| fit.obs[t].is_some()),
+                Kind::Digit(ChainPlace { digit: d, .. }) => {
+                    c.tip[d.index()].is_some_and(|t| fit.obs[t].is_some())
+                }
             };
         if let Some(w) = fit.obs_palm[i].filter(|_| reliable) {
             let resid = w - fit.marker_palm[i];

@@ -139,7 +139,7 @@ pub(crate) fn verify(
     // hidden marker of another digit whose chain holds it clearly better and whose
     // prediction it is no farther from, or drops it when no chain could hold it.
     for i in 0..c.len() {
-        let (Some(j), Kind::Digit(d, _)) = (point_of[i], c.kinds[i]) else {
+        let (Some(j), Kind::Digit(ChainPlace { digit: d, .. })) = (point_of[i], c.kinds[i]) else {
             continue;
         };
         if st.markers[i].seen {
@@ -153,7 +153,9 @@ pub(crate) fn verify(
         }
         let mut best: Option<(f64, usize)> = None;
         for (k, &kind) in c.kinds.iter().enumerate() {
-            let Kind::Digit(e, _) = kind else { continue };
+            let Kind::Digit(ChainPlace { digit: e, .. }) = kind else {
+                continue;
+            };
             if e == d || (point_of[k].is_some() && st.markers[k].seen) {
                 continue;
             }
@@ -379,13 +381,13 @@ fn residual_at(
     let di = d.index();
     let tip = c.tip[di]?;
     pts.clear();
-    let Kind::Digit(_, tip_place) = c.kinds[tip] else {
+    let Kind::Digit(tip_place) = c.kinds[tip] else {
         return None;
     };
     pts.push((tip_place, tip_target));
     for &i in &c.digit_markers[di] {
         if i != tip
-            && let (Kind::Digit(_, p), Some(j)) = (c.kinds[i], point(i))
+            && let (Kind::Digit(p), Some(j)) = (c.kinds[i], point(i))
         {
             pts.push((p, x.palm(j) - st.markers[i].offset));
         }

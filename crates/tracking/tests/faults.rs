@@ -41,15 +41,20 @@ fn calibrated() -> &'static (HandModel, MarkerSet) {
     static CAL: OnceLock<(HandModel, MarkerSet)> = OnceLock::new();
     CAL.get_or_init(|| {
         let seq = handpose_io::read_markers(&excerpt()).unwrap();
-        let cal = calibrate(
-            &seq,
-            &HandModel::average(Side::Right),
-            &MarkerSet::builtin("glove13").unwrap(),
-            &CalibrationParams::default().validate().unwrap(),
-        )
-        .unwrap();
-        (cal.model, cal.markerset)
+        calibrate_glove13(&seq)
     })
+}
+
+/// The right hand calibrated to `seq` with the built-in glove13 set and default parameters.
+fn calibrate_glove13(seq: &MarkerSequence) -> (HandModel, MarkerSet) {
+    let cal = calibrate(
+        seq,
+        &HandModel::average(Side::Right),
+        &MarkerSet::builtin("glove13").unwrap(),
+        &CalibrationParams::default().validate().unwrap(),
+    )
+    .unwrap();
+    (cal.model, cal.markerset)
 }
 
 /// One unlabeled frame: the points and, per point, its true marker (`None`: a distractor).
@@ -821,18 +826,12 @@ fn a_tip_that_flickered_as_it_vanished_reappears_without_a_jump() {
         return;
     };
     let seq = handpose_io::read_markers(&path).unwrap();
-    let cal = calibrate(
-        &seq,
-        &HandModel::average(Side::Right),
-        &MarkerSet::builtin("glove13").unwrap(),
-        &CalibrationParams::default().validate().unwrap(),
-    )
-    .unwrap();
+    let (model, markerset) = calibrate_glove13(&seq);
     let config = TrackerParams {
         fit_link_markers: true,
         ..TrackerParams::default()
     };
-    let est = handpose_tracking::track_labeled(&cal.model, &cal.markerset, &seq, &config).unwrap();
+    let est = handpose_tracking::track_labeled(&model, &markerset, &seq, &config).unwrap();
     let c = seq.marker_index("middle_tip").unwrap();
     assert!(seq.sample(3125, c).is_some() && seq.sample(3173, c).is_some());
     assert!((3126..=3172).all(|k| seq.sample(k, c).is_none()));

@@ -181,7 +181,7 @@ fn lone_reach(
     j: usize,
     pts: &mut Vec<(ChainPlace, DVec3)>,
 ) -> f64 {
-    let Kind::Digit(_, p) = x.c.kinds[i] else {
+    let Kind::Digit(p) = x.c.kinds[i] else {
         return f64::INFINITY;
     };
     pts.clear();
