@@ -1,6 +1,7 @@
 //! Diagnostic (issue #10): the base joints' slides a glove13 file's calibration fits, on the
 //! whole file or on frames `FROM..TO` ([`handpose_calibration::SlideFit`]: `v` written,
-//! the pooled estimate, its error over blocks in time, the verdict).
+//! the pooled estimate, its error over blocks in time, the verdict) and the joint limits it
+//! widens to the subject's range of motion ([`handpose_calibration::RangeFit`]).
 //!
 //! ```text
 //! cargo run --release -p handpose-calibration --example slide_fit -- PATH [FROM TO]
@@ -24,6 +25,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &CalibrationParams::default().validate()?,
     )?;
     for d in Digit::ALL {
+        if let Some(r) = &cal.digits.get(d).range {
+            println!(
+                "{:<6} range: {} frames, usual rms {:.2} mm",
+                d.name(),
+                r.frames,
+                r.usual_rms_mm
+            );
+            for line in r.describe() {
+                println!("       {line}");
+            }
+        }
         let Some(s) = &cal.digits.get(d).slide else {
             println!("{:<6} not fitted", d.name());
             continue;

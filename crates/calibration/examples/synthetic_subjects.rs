@@ -15,7 +15,8 @@
 //! `SYNTH_SETS=glove13` limits the marker sets; `ANGLE_DEBUG=1` prints each digit's signed
 //! mean angle errors, `ZERO_DEBUG=1` each finger's abduction zero, `FRAME_DEBUG=1` each
 //! digit's calibrated frame against the truth's ([`frame_errors`]), `E_DEBUG=1` each
-//! subject's `E(i)`, its floor ([`ratio_floor`]) and segment errors.
+//! subject's `E(i)`, its floor ([`ratio_floor`]) and segment errors, `RANGE_DEBUG=1` the
+//! joint limits the calibration widened to the subject's range of motion.
 
 use handpose_calibration::{CalibrationParams, calibrate, segment_length_error};
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
@@ -183,6 +184,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                             z.anatomical,
                             z.reason
                         );
+                    }
+                }
+            }
+            if std::env::var_os("RANGE_DEBUG").is_some() {
+                for d in Digit::ALL {
+                    for line in cal.digits.get(d).range.iter().flat_map(|r| r.describe()) {
+                        eprintln!("seed {seed} {}: {line}", set.name);
                     }
                 }
             }

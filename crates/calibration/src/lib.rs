@@ -194,8 +194,8 @@ mod palm;
 mod params;
 
 pub use calibrate::{
-    Calibration, DigitCalibration, MarkerResidual, SegmentVerdict, SlideFit, UndeterminedReason,
-    Verdict, calibrate, segment_length_error,
+    Calibration, DigitCalibration, MarkerResidual, RangeFit, SegmentVerdict, SlideFit,
+    UndeterminedReason, Verdict, WidenedLimit, calibrate, segment_length_error,
 };
 pub use cost::{CostTerms, DigitProblem, digit_cost};
 pub use error::CalibrationError;

@@ -137,6 +137,10 @@ fn the_excerpt_angles_behave() {
 
 // Regression bounds: the measured counts (printed by the tests) plus 10 % (session 13: the
 // measured counts themselves).
+// Measured (session 15, the ring's MCP abduction limit widened to the subject's range of
+// motion by calibration, 20 → 24.3°, where its frames are fitted beyond 20° at the ring's
+// usual residual): full recording 48, 1, 2 in 1 reappearance (the ring's run at +20° in
+// 596–613 gone); excerpt 0, 0, 3 in 1 (before: 65, 1, 2 in 1 and 0, 0, 3 in 1).
 // Measured (session 14, a regression's last-sighting error not carried into the gap of a
 // marker that jumped twice in the 0.1 s before it vanished): full recording 65, 1, 2 in 1
 // reappearance; excerpt 0, 0, 3 in 1 (before: 65, 1, 2 in 2 and 0, 0, 2 in 1 — the middle's
@@ -163,7 +167,7 @@ fn the_excerpt_angles_behave() {
 // both: 381, 26, 3 and 67, 2, 2). Before: full recording 509, 27, 2 (before the thumb's
 // frame prior: 1073, 27, 2; before the fingers' PIP lower limit came from the data: 1656,
 // 26, 2); excerpt 70, 4, 3 (before: 70, 4, 4; 340, 3, 4).
-const STUCK_BOUND: usize = 65;
+const STUCK_BOUND: usize = 48;
 const SPIKE_BOUND: usize = 1;
 const JUMP_BOUND: usize = 2;
 const EXCERPT_STUCK_BOUND: usize = 0;

@@ -82,8 +82,8 @@ use crate::error::IoError;
 mod calibration;
 mod schema;
 pub use calibration::{
-    CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, SlideSection,
-    ZeroSection, finite,
+    CalibrationSection, CostSection, DigitSection, LimitSection, ResidualSection, SegmentSection,
+    SlideSection, ZeroSection, finite,
 };
 pub(crate) use schema::MarkerSetSection as MarkerSetJson;
 pub(crate) use schema::ModelSection as ModelSchema;

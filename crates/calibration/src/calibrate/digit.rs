@@ -227,6 +227,7 @@ pub(super) fn calibrate_digit(
         verdict,
         segments: Default::default(),
         slide: None,
+        range: None,
     };
     let Some(problem) = problem else {
         return Ok(idle(
@@ -291,6 +292,7 @@ pub(super) fn calibrate_digit(
         verdict,
         segments: Default::default(),
         slide: None,
+        range: None,
     })
 }
 

@@ -2,10 +2,13 @@
 //! parallel, verdicts and marker residuals.
 
 mod digit;
+mod range;
 mod residuals;
 mod slide;
 
-use handpose_kinematics::{Attachment, Digit, DigitChain, Digits, HandModel, MarkerSet, Scales};
+use handpose_kinematics::{
+    Attachment, Digit, DigitChain, Digits, HandModel, MarkerSet, Scales, WristPose,
+};
 use handpose_markers::MarkerSequence;
 use rayon::prelude::*;
 
@@ -18,6 +21,7 @@ use digit::{calibrate_digit, segment_verdicts};
 use residuals::marker_residuals;
 
 pub use digit::UndeterminedReason;
+pub use range::{RangeFit, WidenedLimit};
 pub use slide::SlideFit;
 
 /// Whether the sequence determines a digit's scales.
@@ -111,6 +115,11 @@ pub struct DigitCalibration {
     /// finger with a tip and a link marker ([`SlideFit`]); `None` otherwise (the model's
     /// slide is then the start model's).
     pub slide: Option<SlideFit>,
+    /// The subject's range of motion: the joint limits widened beyond the average hand's
+    /// where the sequence's frames show the digit there at its usual residual
+    /// ([`RangeFit`]), with the functional placement and a tip and a link marker; `None`
+    /// otherwise (the average hand's limits).
+    pub range: Option<RangeFit>,
 }
 
 /// The fit of one marker with the calibrated model, over the frames where it was observed
@@ -238,28 +247,20 @@ pub fn calibrate(
             params,
         )
     };
-    let results: Vec<Result<DigitCalibration, CalibrationError>> = if params.parallel {
-        Digit::ALL.par_iter().map(|&d| run(d)).collect()
-    } else {
-        Digit::ALL.iter().map(|&d| run(d)).collect()
-    };
+    let results = per_digit(params.parallel, run);
     let mut digits = digits_of(results)?;
     set_segment_verdicts(&mut digits, &set, placement.as_ref());
     let mut model = scaled_model(start_model, &digits)?;
     set_link_fractions(&mut set, &model, &along_mm)?;
     if placement.is_some() {
-        // Beyond the paper: the fingers' base joints sliding with their flexion.
-        let slides = slide::fit_slides(
-            sequence,
-            &columns,
-            &set,
-            &mut model,
-            &poses,
-            params.parallel,
-        );
-        for (d, s) in Digit::ALL.into_iter().zip(slides) {
-            digits.get_mut(d).slide = s;
-        }
+        let frames = DigitFrames {
+            seq: sequence,
+            columns: &columns,
+            set: &set,
+            poses: &poses,
+            parallel: params.parallel,
+        };
+        beyond_the_paper(&frames, &mut model, &mut digits);
     }
     let marker_residuals = marker_residuals(sequence, &columns, &set, &model, &poses)?;
     Ok(Calibration {
@@ -270,6 +271,43 @@ pub fn calibrate(
         marker_residuals,
         palm_frames,
     })
+}
+
+/// What the per-digit fits after the scales read: the sequence, its columns matched to the
+/// set, the palm frames, and whether to fit the digits in parallel.
+pub(super) struct DigitFrames<'a> {
+    pub(super) seq: &'a MarkerSequence,
+    pub(super) columns: &'a [Option<usize>],
+    pub(super) set: &'a MarkerSet,
+    pub(super) poses: &'a [Option<WristPose>],
+    pub(super) parallel: bool,
+}
+
+/// `f` of every digit, in digit order, on the thread pool when `parallel`.
+pub(super) fn per_digit<T: Send>(parallel: bool, f: impl Fn(Digit) -> T + Sync + Send) -> Vec<T> {
+    if parallel {
+        Digit::ALL.par_iter().map(|&d| f(d)).collect()
+    } else {
+        Digit::ALL.iter().map(|&d| f(d)).collect()
+    }
+}
+
+/// Beyond the paper, with the functional placement: the fingers' base joints sliding with
+/// their flexion ([`slide`]), then the subject's range of motion where the frames show it
+/// ([`range`]), each written into `model` and reported in `digits`.
+fn beyond_the_paper(
+    frames: &DigitFrames,
+    model: &mut HandModel,
+    digits: &mut Digits<DigitCalibration>,
+) {
+    let slides = slide::fit_slides(frames, model);
+    for (d, s) in Digit::ALL.into_iter().zip(slides) {
+        digits.get_mut(d).slide = s;
+    }
+    let ranges = range::widen_limits(frames, model);
+    for (d, r) in Digit::ALL.into_iter().zip(ranges) {
+        digits.get_mut(d).range = r;
+    }
 }
 
 /// Every digit's verdicts per segment ([`segment_verdicts`]).

@@ -18,13 +18,13 @@
 //! reason. The thumb's CMC does not slide (not fitted).
 
 use handpose_kinematics::glam::{DMat3, DVec3};
-use handpose_kinematics::{Digit, DigitAngles, DigitChain, HandModel, MarkerSet, WristPose};
-use handpose_markers::MarkerSequence;
+use handpose_kinematics::{Digit, DigitAngles, DigitChain, HandModel};
 
 use crate::frames;
 use crate::functional::{ChainPoint, fit_posture, solve_frame};
 
 use super::residuals::digit_link_points;
+use super::{DigitFrames, per_digit};
 
 /// Most frames per finger the fit looks at: a longer sequence is read every
 /// `⌈frames / MAX_FRAMES⌉`th frame (the stride), so that its cost stays bounded.
@@ -91,10 +91,12 @@ impl SlideFit {
     }
 }
 
-/// One frame's markers of a finger in the palm frame.
-struct Frame {
-    points: Vec<(ChainPoint, DVec3)>,
-    angles: DigitAngles,
+/// One frame's markers of a digit in the palm frame and its fitted angles.
+pub(super) struct Frame {
+    /// The seen markers: where on the chain, and the observation (palm frame).
+    pub(super) points: Vec<(ChainPoint, DVec3)>,
+    /// The angles fitted to `points` (least squares within the chain's limits).
+    pub(super) angles: DigitAngles,
 }
 
 /// A frame's contribution to the linear problem in `δc` (digit-frame components of `v`).
@@ -122,30 +124,21 @@ impl Normal {
 
 /// Fits the four fingers' slides and writes them into `model` (in place); `None` for the
 /// thumb and for a finger without a tip and a link marker.
-pub(super) fn fit_slides(
-    seq: &MarkerSequence,
-    columns: &[Option<usize>],
-    set: &MarkerSet,
-    model: &mut HandModel,
-    poses: &[Option<WristPose>],
-    parallel: bool,
-) -> [Option<SlideFit>; 5] {
-    let stride = poses.len().div_ceil(MAX_FRAMES).max(1);
-    let fit = |d: Digit| -> Option<SlideFit> {
+pub(super) fn fit_slides(data: &DigitFrames, model: &mut HandModel) -> [Option<SlideFit>; 5] {
+    let stride = data.poses.len().div_ceil(MAX_FRAMES).max(1);
+    let dt = stride as f64 / data.seq.rate_hz();
+    let fits = per_digit(data.parallel, |d| -> Option<SlideFit> {
         if d.is_thumb() {
             return None;
         }
         let (s1, s2) = model.scale(d);
         let chain = DigitChain::new(d, model.digits.get(d), s1, s2).ok()?;
-        let frames = digit_frames(seq, columns, set, model.side, poses, &chain, stride)?;
-        Some(fit_digit(model, d, frames, stride as f64 / seq.rate_hz()))
-    };
-    let fits: Vec<Option<SlideFit>> = if parallel {
-        use rayon::prelude::*;
-        Digit::ALL.par_iter().map(|&d| fit(d)).collect()
-    } else {
-        Digit::ALL.iter().map(|&d| fit(d)).collect()
-    };
+        let flexed = digit_frames(data, model.side, &chain, stride)?
+            .into_iter()
+            .filter(|f| f.angles.flex[0] >= MIN_BASE_DEG.to_radians())
+            .collect();
+        Some(fit_digit(model, d, flexed, dt))
+    });
     let mut out: [Option<SlideFit>; 5] = Default::default();
     for (d, f) in Digit::ALL.into_iter().zip(fits) {
         if let Some(f) = &f {
@@ -156,18 +149,15 @@ pub(super) fn fit_slides(
     out
 }
 
-/// The finger's frames (every stride-th ([`MAX_FRAMES`]) with the palm frame, the tip and a link marker
-/// seen, the base flexed [`MIN_BASE_DEG`] or more), their angles fitted with the rigid
-/// `chain`; `None` without a tip or link marker.
-fn digit_frames(
-    seq: &MarkerSequence,
-    columns: &[Option<usize>],
-    set: &MarkerSet,
+/// The digit's frames (every stride-th with the palm frame, the tip and a link marker
+/// seen), their angles fitted with `chain`; `None` without a tip or link marker.
+pub(super) fn digit_frames(
+    data: &DigitFrames,
     side: handpose_kinematics::Side,
-    poses: &[Option<WristPose>],
     chain: &DigitChain,
     stride: usize,
 ) -> Option<Vec<Frame>> {
+    let (seq, columns, set, poses) = (data.seq, data.columns, data.set, data.poses);
     let d = chain.digit();
     let tip = set.tip_of(d)?;
     let links = digit_link_points(set, chain);
@@ -197,9 +187,7 @@ fn digit_frames(
         };
         points.push((ChainPoint::Tip, tip_palm));
         let angles = fit_posture(chain, &points, &start);
-        if angles.flex[0] >= MIN_BASE_DEG.to_radians() {
-            out.push(Frame { points, angles });
-        }
+        out.push(Frame { points, angles });
     }
     Some(out)
 }

@@ -131,6 +131,9 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
         if let Some(slide) = &c.slide {
             ui.say(&format!("         base slide: {}", slide.describe()));
         }
+        for line in c.range.iter().flat_map(|r| r.describe()) {
+            ui.say(&format!("         range of motion: {line}"));
+        }
         if let Some(z) = cal.zero(d) {
             ui.say(&format!(
                 "         abduction zero: {} ({})",

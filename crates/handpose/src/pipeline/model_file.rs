@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 
 use handpose_calibration::{Calibration, Verdict, segment_length_error};
 use handpose_io::model_json::{
-    CalibrationSection, CostSection, DigitSection, ResidualSection, SegmentSection, SlideSection,
-    ZeroSection, finite,
+    CalibrationSection, CostSection, DigitSection, LimitSection, ResidualSection, SegmentSection,
+    SlideSection, ZeroSection, finite,
 };
 use handpose_kinematics::{Digit, Digits, HandModel};
 
@@ -82,6 +82,19 @@ pub fn calibration_section(cal: &Calibration, truth: Option<&HandModel>) -> Cali
                     .to_string(),
                     reason: s.reason.clone(),
                 }
+            }),
+            range_of_motion: c.range.as_ref().map(|r| {
+                r.widened
+                    .iter()
+                    .zip(r.describe())
+                    .map(|(w, reason)| LimitSection {
+                        dof: w.dof.to_string(),
+                        bound: if w.upper { "max" } else { "min" }.to_string(),
+                        average_deg: finite(w.average_deg),
+                        limit_deg: finite(w.limit_deg),
+                        reason,
+                    })
+                    .collect()
             }),
             calibration_error: truth.map(|t| finite(segment_length_error(&cal.model, t, d))),
         };

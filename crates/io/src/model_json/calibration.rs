@@ -55,6 +55,12 @@ pub struct DigitSection {
     /// palm placement, and in files written before it existed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub base_slide: Option<SlideSection>,
+    /// The joint limits the calibration widened beyond the average hand's to the subject's
+    /// range of motion, each with its evidence ([`LimitSection`]; the model's `limits`
+    /// hold the widened values). Absent without a palm placement and in files written
+    /// before it existed; empty when no limit was widened.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range_of_motion: Option<Vec<LimitSection>>,
     /// The paper's calibration error E(i) against a known truth (synthetic subjects only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub calibration_error: Option<Option<f64>>,
@@ -92,6 +98,22 @@ pub struct SlideSection {
     pub verdict: String,
     /// Why from the prior (`null` when determined).
     pub reason: Option<String>,
+}
+
+/// One widened limit of [`DigitSection::range_of_motion`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LimitSection {
+    /// The DOF, e.g. `ring_mcp_abd`.
+    pub dof: String,
+    /// `max` or `min`.
+    pub bound: String,
+    /// The average hand's limit, degrees.
+    pub average_deg: Option<f64>,
+    /// The subject's (written into the model), degrees.
+    pub limit_deg: Option<f64>,
+    /// Why, in words: the frames beyond the average's limit fitted at the digit's usual
+    /// residual.
+    pub reason: String,
 }
 
 /// [`DigitSection::zero`].
@@ -165,6 +187,7 @@ mod tests {
                 reason: "r".into(),
             }),
             base_slide: None,
+            range_of_motion: None,
             calibration_error: None,
         };
         let s = CalibrationSection {
