@@ -18,8 +18,10 @@
 //! are left to it.
 
 use handpose_kinematics::{
-    DOF_NAMES, Digit, DigitAngles, DigitChain, DigitGeometry, HandModel, Interval, Posture,
+    DOF_NAMES, Digit, DigitAngles, DigitChain, DigitGeometry, HandModel, Posture,
 };
+
+use crate::functional::{limit_mut, relaxed_lower};
 
 use super::slide::{Frame, digit_frames};
 use super::{DigitFrames, per_digit};
@@ -100,19 +102,10 @@ fn dof_name(d: Digit, j: usize) -> &'static str {
     DOF_NAMES[k]
 }
 
-/// Angle `j`'s limits of `g`, degrees.
-fn limit_mut(g: &mut DigitGeometry, j: usize) -> &mut Interval {
-    match j {
-        0 => &mut g.limits.abd_deg,
-        1 => &mut g.limits.base_flex_deg,
-        _ => &mut g.limits.mid_flex_deg,
-    }
-}
-
 /// Whether this check may widen angle `j`'s upper (else lower) limit of digit `d`: not the
-/// lower limits the chain fit calibrates ([`crate::functional::LOWER_SLACK_DEG`]).
+/// lower limit the chain fit calibrates ([`relaxed_lower`]).
 fn widenable(d: Digit, j: usize, upper: bool) -> bool {
-    upper || j != if d.is_thumb() { 1 } else { 2 }
+    upper || j != relaxed_lower(d.is_thumb())
 }
 
 /// The angle `j` of `a`.

@@ -55,14 +55,31 @@ pub(super) fn at_limit_fraction(chain: &DigitChain, theta: &[[f64; 3]], zero: f6
 /// never below the average's by more than this.
 pub(crate) const LOWER_SLACK_DEG: (f64, f64) = (0.0, 15.0);
 
+/// Angle `j`'s limits of `g` (0 abduction, 1 base, 2 middle flexion), degrees.
+pub(crate) fn limit_mut(g: &mut DigitGeometry, j: usize) -> &mut Interval {
+    match j {
+        0 => &mut g.limits.abd_deg,
+        1 => &mut g.limits.base_flex_deg,
+        _ => &mut g.limits.mid_flex_deg,
+    }
+}
+
+/// The angle whose lower limit the fit relaxes and the calibrated model takes from the
+/// observed range ([`LOWER_SLACK_DEG`]): the thumb's CMC (base) flexion, a finger's middle
+/// (PIP) flexion.
+pub(crate) fn relaxed_lower(thumb_like: bool) -> usize {
+    if thumb_like { 1 } else { 2 }
+}
+
 /// `template` with the lower limits the fit uses (see [`LOWER_SLACK_DEG`]).
 pub(super) fn relaxed(template: &DigitGeometry, thumb_like: bool) -> DigitGeometry {
     let mut g = *template;
-    if thumb_like {
-        g.limits.base_flex_deg.min -= LOWER_SLACK_DEG.0;
+    let slack = if thumb_like {
+        LOWER_SLACK_DEG.0
     } else {
-        g.limits.mid_flex_deg.min -= LOWER_SLACK_DEG.1;
-    }
+        LOWER_SLACK_DEG.1
+    };
+    limit_mut(&mut g, relaxed_lower(thumb_like)).min -= slack;
     g
 }
 

@@ -23,7 +23,7 @@ use handpose_tls::nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 pub(crate) use chain_fit::fit_chain;
 pub(crate) use init::init_finger;
-pub(crate) use limits::{LOWER_SLACK_DEG, marker_reach};
+pub(crate) use limits::{LOWER_SLACK_DEG, limit_mut, marker_reach, relaxed_lower};
 pub(crate) use posture::{ChainPoint, fit_posture, solve_frame};
 
 /// Largest number of frames the geometry fit uses (evenly spaced over the usable ones).

@@ -1,9 +1,7 @@
 //! The model written from the placement's fits: each digit's geometry and scales, and its
 //! link marker's place.
 
-use handpose_kinematics::{
-    Attachment, Digit, DigitChain, DigitGeometry, HandModel, Interval, MarkerSet,
-};
+use handpose_kinematics::{Attachment, Digit, DigitChain, DigitGeometry, HandModel, MarkerSet};
 
 use crate::functional::{self, ChainFit, FitReport};
 
@@ -96,17 +94,17 @@ const LIMIT_MARGIN_DEG: f64 = 3.0;
 /// the average hand's unless the fit observed the digit beyond them (see
 /// [`functional::LOWER_SLACK_DEG`]).
 fn observed_lower_limits(g: &mut DigitGeometry, d: Digit, observed_low: (f64, f64)) {
-    let set = |lim: &mut Interval, observed: f64, slack: f64| {
-        let want = observed.to_degrees() - LIMIT_MARGIN_DEG;
-        if want.is_finite() && want < lim.min {
-            lim.min = want.max(lim.min - slack);
-        }
-    };
+    let thumb = d.is_thumb();
     let slack = functional::LOWER_SLACK_DEG;
-    if d.is_thumb() {
-        set(&mut g.limits.base_flex_deg, observed_low.0, slack.0);
+    let (observed, slack) = if thumb {
+        (observed_low.0, slack.0)
     } else {
-        set(&mut g.limits.mid_flex_deg, observed_low.1, slack.1);
+        (observed_low.1, slack.1)
+    };
+    let lim = functional::limit_mut(g, functional::relaxed_lower(thumb));
+    let want = observed.to_degrees() - LIMIT_MARGIN_DEG;
+    if want.is_finite() && want < lim.min {
+        lim.min = want.max(lim.min - slack);
     }
 }
 
