@@ -13,7 +13,8 @@
 //!   the file in which all of them were seen (the subject's own coupling between markers),
 //!   plus its residual (observed − predicted) at the last frame before and the first after
 //!   the gap carried across it (the mean of an Ornstein–Uhlenbeck bridge between them,
-//!   [`FillParams::end_decay_s`]): the fill meets both observed ends.
+//!   [`FillParams::end_decay_s`], at least [`FillParams::end_decay_min_frames`]): the fill
+//!   meets both observed ends.
 //! * [`Method::LocalRidge`]: the same regression fit on the frames near the gap, weighted by
 //!   a Gaussian of their time from it (the coupling of this stretch of the motion), and
 //!   [`Method::WideLocalRidge`] with a wider Gaussian ([`FillParams::wide_local_s`]).
@@ -27,6 +28,11 @@
 //!   [`FillModel`]): the digit's angles fitted to its markers either side of the gap and to
 //!   those still seen during it, what they do not pin following PCHIP of the angles across
 //!   it, the marker placed by forward kinematics with its end residuals carried across.
+//!
+//! What every method reads is the recording with its own short steps taken out
+//! ([`FillParams::despike`]: a marker's reconstruction jumping by millimetres for a few
+//! frames and back, which would otherwise be carried into the fills regressed on it and into
+//! the residuals at a gap's ends); the filled file keeps every observed sample as it was.
 //!
 //! Per gap, each method is tried on up to [`FillParams::cv_windows`] observed stretches of
 //! the same marker and length nearby, at least [`FillParams::cv_gap_s`] from the gap
@@ -72,6 +78,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod despike;
 pub mod digit;
 mod engine;
 pub mod frame;
@@ -205,6 +212,13 @@ pub fn fill_gaps(
     params: &FillParams,
     gaps: &[Gap],
 ) -> Vec<Option<Prediction>> {
+    let despiked;
+    let samples = if params.despike > 0.0 {
+        despiked = despike::despike(samples, params.despike, params.despike_frames);
+        &despiked[..]
+    } else {
+        samples
+    };
     let first = Filler::new(samples, rate_hz, palm, fingers, params.clone()).with_digits(digit_of);
     let mut fills: Vec<Option<Prediction>> = gaps.par_iter().map(|g| first.fill_gap(g)).collect();
     for _ in 1..params.passes {

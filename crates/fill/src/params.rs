@@ -139,6 +139,16 @@ pub struct FillParams {
     /// Ornstein–Uhlenbeck bridge, `r(t) = (r_a sinh((b − t)/τ) + r_b sinh((t − a)/τ)) /
     /// sinh((b − a)/τ)`: far from both ends the fill falls back to the regression.
     pub end_decay_s: f64,
+    /// The decay time is at least this many frames: 0.2 s at 100 Hz (20 frames), 6 frames
+    /// (0.6 s) at 10 Hz, where a knot's residual says more for longer (docs/results.md,
+    /// issue #12, session 15).
+    pub end_decay_min_frames: f64,
+    /// The recording's own short steps taken out of what the fill reads: a run of frames
+    /// that a marker's velocity jumps into and back out of by more than this many times its
+    /// median change from one frame to the next (0: off).
+    pub despike: f64,
+    /// The longest such run, frames.
+    pub despike_frames: usize,
     /// Passes over the gaps (1–4): in each after the first, every gap during which another
     /// marker of the set was missing is filled again with the previous pass's fills of the
     /// other gaps as inputs
@@ -225,7 +235,10 @@ impl Default for FillParams {
             wide_local_s: 1.5,
             wide_local_min_frames: 50.0,
             end_correction: EndCorrection::Linear,
-            end_decay_s: 0.6,
+            end_decay_s: 0.2,
+            end_decay_min_frames: 6.0,
+            despike: 15.0,
+            despike_frames: 12,
             passes: 3,
             method: None,
             cv_windows: 4,
@@ -309,6 +322,18 @@ impl FillParams {
             return Err(format!(
                 "the end residual's decay time must be finite and >= 0 s, got {}",
                 self.end_decay_s
+            ));
+        }
+        if !(self.end_decay_min_frames >= 0.0 && self.end_decay_min_frames.is_finite()) {
+            return Err(format!(
+                "the end residual's least decay time must be finite and >= 0 frames, got {}",
+                self.end_decay_min_frames
+            ));
+        }
+        if !(self.despike >= 0.0 && self.despike.is_finite()) {
+            return Err(format!(
+                "the least step taken out must be finite and >= 0 times the median, got {}",
+                self.despike
             ));
         }
         if !(1..=4).contains(&self.passes) {

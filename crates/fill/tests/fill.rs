@@ -193,6 +193,21 @@ fn bad_parameters_and_a_file_without_the_set_are_one_line_errors() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("longest gap"), "{e}");
+    for (despike, decay_min) in [(f64::NAN, 6.0), (-1.0, 6.0), (15.0, f64::INFINITY)] {
+        let e = fill(
+            seq,
+            &set(),
+            &FillParams {
+                despike,
+                end_decay_min_frames: decay_min,
+                ..FillParams::default()
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("must be finite"), "{e}");
+        assert!(!e.contains('\n'));
+    }
     let other = seq
         .with_names((0..seq.marker_count()).map(|i| format!("m{i}")).collect())
         .unwrap();

@@ -237,7 +237,7 @@ impl Filler<'_> {
         let knots: Vec<usize> = left.iter().chain(&right).copied().collect();
         let (a, b) = (left.len() - 1, left.len());
         let (at_knots, ends) = self.knot_fits(model, palm, marker, &others, &knots, (a, b))?;
-        let tau = (self.params.end_decay_s > 0.0).then_some(self.params.end_decay_s * self.rate_hz);
+        let tau = self.end_decay_frames();
         let bridge = |e: [Option<DVec3>; 2]| match e {
             [Some(ra), Some(rb)] => Correction::Linear((knots[a], ra), (knots[b], rb), tau),
             [Some(r), None] | [None, Some(r)] => Correction::Constant(r),

@@ -106,6 +106,15 @@ impl Correction {
 }
 
 impl Filler<'_> {
+    /// The end residual's decay time in frames for [`Correction::Linear`]
+    /// ([`FillParams::end_decay_s`](crate::FillParams::end_decay_s), at least
+    /// [`FillParams::end_decay_min_frames`](crate::FillParams::end_decay_min_frames)), or
+    /// `None` for the straight line.
+    pub(super) fn end_decay_frames(&self) -> Option<f64> {
+        (self.params.end_decay_s > 0.0)
+            .then(|| (self.params.end_decay_s * self.rate_hz).max(self.params.end_decay_min_frames))
+    }
+
     /// The frames that train the whole-file fits: every `stride`-th, at most about
     /// [`FillParams::max_rows`](crate::FillParams::max_rows) of them (neighbouring frames of a fast recording say
     /// nearly the same).
@@ -297,12 +306,9 @@ impl Filler<'_> {
             ) {
                 (_, None, None) => Correction::Constant(DVec3::ZERO),
                 (_, Some((_, r)), None) | (_, None, Some((_, r))) => Correction::Constant(r),
-                (EndCorrection::Linear, Some(a), Some(b)) => Correction::Linear(
-                    a,
-                    b,
-                    (self.params.end_decay_s > 0.0)
-                        .then_some(self.params.end_decay_s * self.rate_hz),
-                ),
+                (EndCorrection::Linear, Some(a), Some(b)) => {
+                    Correction::Linear(a, b, self.end_decay_frames())
+                }
                 (EndCorrection::Pchip, Some(_), Some(_)) => {
                     let all: Vec<(usize, DVec3)> = rl.iter().chain(&rr).copied().collect();
                     let ts: Vec<f64> = all.iter().map(|(k, _)| *k as f64).collect();
