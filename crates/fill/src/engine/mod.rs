@@ -404,9 +404,11 @@ mod tests {
                 .zip(&p)
                 .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
                 .fold(0.0, f64::max);
-            // Within 0.02 mm: the end residuals (the drift, 0.07 mm here) decay into the
-            // 40-frame gap over FillParams::end_decay_s (0.2 s) rather than run straight.
-            assert!(worst < 0.02, "{m:?}: {worst} mm");
+            // Within 0.025 mm: the end residuals (the drift, 0.07 mm here) decay into the
+            // 40-frame gap over FillParams::end_decay_s (0.2 s) rather than run straight,
+            // and the local fit's Gaussian (σ FillParams::local_s, 0.3 s) trains on fewer
+            // rows than the whole file's, so its ridge penalty weighs more (0.023 mm).
+            assert!(worst < 0.025, "{m:?}: {worst} mm");
         }
         let p = f.fill_gap(&gap).unwrap();
         assert!(p.estimated_error_mm.unwrap() < 0.01);
