@@ -10,7 +10,7 @@
 //!
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
-//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|model-couple|auto`, `chain=true|false` (the model member; every run is given the model's chains), `mprior=F`, `reach=RAD`, `couple=F` (0–1), `cmember=F` (0–1, the `model-couple` member's blend), `cangles=true|false` (its inputs the other digits' angles), `ridge=F`,
+//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|auto`, `chain=true|false` (the model member; every run is given the model's chains), `mprior=F`, `reach=RAD`, `ridge=F`,
 //! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `decaymin=FRAMES`, `despike=F`, `despikelen=N`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
@@ -49,7 +49,6 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                     "ridge-digit" => Some(Method::RidgeDigit),
                     "pchip-digit" => Some(Method::PchipDigit),
                     "model-chain" => Some(Method::ModelChain),
-                    "model-couple" => Some(Method::ModelCouple),
                     _ => return Err(format!("{kv}: unknown method")),
                 }
             }
@@ -83,10 +82,6 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "chain" => p.model_member = v.parse().map_err(|e| bad(&e))?,
             "mprior" => p.model_prior = v.parse().map_err(|e| bad(&e))?,
             "reach" => p.model_reach = v.parse().map_err(|e| bad(&e))?,
-            "couple" => p.model_coupling = v.parse().map_err(|e| bad(&e))?,
-            "cmember" => p.model_couple_member = v.parse().map_err(|e| bad(&e))?,
-            "cangles" => p.model_couple_angles = v.parse().map_err(|e| bad(&e))?,
-            "clocal" => p.model_couple_local_s = v.parse().map_err(|e| bad(&e))?,
             "passes" => p.passes = v.parse().map_err(|e| bad(&e))?,
             "decay" => p.end_decay_s = v.parse().map_err(|e| bad(&e))?,
             "decaymin" => p.end_decay_min_frames = v.parse().map_err(|e| bad(&e))?,

@@ -43,10 +43,6 @@ pub enum Method {
     /// marker placed by forward kinematics, its end residuals carried across as
     /// [`Method::Ridge`]'s are.
     ModelChain,
-    /// [`Method::ModelChain`] with its free angles held toward the blend
-    /// [`FillParams::model_couple_member`] of the PCHIP and the whole-file regression of the
-    /// digit's angles on the other digits' markers (`None` while that is 0).
-    ModelCouple,
     /// The mean of every method that could predict the gap and the stretches near it,
     /// weighted by the inverse of their error there (power [`FillParams::combine_power`]).
     Weighted,
@@ -55,7 +51,7 @@ pub enum Method {
 impl Method {
     /// Every single method, in the order of preference when no stretch nearby tells them
     /// apart ([`Method::Weighted`] combines them).
-    pub const ALL: [Method; 10] = [
+    pub const ALL: [Method; 9] = [
         Method::RidgeBlend,
         Method::LocalRidge,
         Method::WideLocalRidge,
@@ -65,7 +61,6 @@ impl Method {
         Method::Pchip,
         Method::PchipDigit,
         Method::ModelChain,
-        Method::ModelCouple,
     ];
 
     /// The name in reports (`gaps.csv`'s `method`).
@@ -80,7 +75,6 @@ impl Method {
             Method::RidgeDigit => "ridge-digit",
             Method::PchipDigit => "pchip-digit",
             Method::ModelChain => "model-chain",
-            Method::ModelCouple => "model-couple",
             Method::Weighted => "weighted",
         }
     }
@@ -225,19 +219,6 @@ pub struct FillParams {
     /// (each angle): a fit to the seen markers that would leave it is taken for another
     /// branch of the chain, not the motion.
     pub model_reach: f64,
-    /// [`Method::ModelChain`]'s angles during a gap are held toward this blend of the PCHIP
-    /// (0) and the whole-file regression of the digit's angles on the other digits' markers,
-    /// matched at both ends (1).
-    pub model_coupling: f64,
-    /// The blend of [`Method::ModelCouple`] (as [`FillParams::model_coupling`]; 0: the
-    /// member is not used).
-    pub model_couple_member: f64,
-    /// The coupling regression's inputs are the other digits' angles (fitted at every
-    /// frame) rather than their markers.
-    pub model_couple_angles: bool,
-    /// The coupling regression weighted by a Gaussian of this σ in time from the gap, s
-    /// (0: the whole file alike).
-    pub model_couple_local_s: f64,
 }
 
 impl Default for FillParams {
@@ -277,10 +258,6 @@ impl Default for FillParams {
             model_member: true,
             model_prior: 300.0,
             model_reach: 0.25,
-            model_coupling: 0.0,
-            model_couple_member: 0.0,
-            model_couple_angles: false,
-            model_couple_local_s: 0.0,
         }
     }
 }
@@ -365,15 +342,6 @@ impl FillParams {
                 self.passes
             ));
         }
-        self.check_model()?;
-        if self.knots == 0 {
-            return Err("at least one knot each side of a gap".into());
-        }
-        Ok(())
-    }
-
-    /// [`FillParams::check`] of the model member's parameters.
-    fn check_model(&self) -> Result<(), String> {
         if self.model_reach.is_nan() || self.model_reach < 0.0 {
             return Err(format!(
                 "the model member's reach must be >= 0 rad, got {}",
@@ -386,13 +354,8 @@ impl FillParams {
                 self.model_prior
             ));
         }
-        if !(0.0..=1.0).contains(&self.model_coupling)
-            || !(0.0..=1.0).contains(&self.model_couple_member)
-        {
-            return Err(format!(
-                "the model member's coupling blend must be 0 to 1, got {}",
-                self.model_coupling
-            ));
+        if self.knots == 0 {
+            return Err("at least one knot each side of a gap".into());
         }
         Ok(())
     }

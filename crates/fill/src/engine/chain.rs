@@ -30,7 +30,7 @@ const TOLERANCE: f64 = 1e-5;
 const H: f64 = 1e-6;
 /// The knots' fits are held toward the previous knot's angles this much (mm² per rad²):
 /// only what the markers leave undetermined.
-pub(super) const KNOT_PRIOR: f64 = 1e-2;
+const KNOT_PRIOR: f64 = 1e-2;
 /// The angles stay this far within the chain's limits, rad (the markers may ask a little
 /// beyond them: the model is not the hand).
 const MARGIN: f64 = 0.35;
@@ -79,7 +79,7 @@ fn angles(x: DVec3, coupling: f64) -> DigitAngles {
 /// The angles of digit markers `obs` (marker, palm-frame position) by Gauss–Newton from
 /// `prior`, held toward it with weight `w` (mm² per rad²) and within `reach` of it (rad,
 /// each angle).
-pub(super) fn fit(
+fn fit(
     model: &FillModel,
     chain: &DigitChain,
     obs: &[(usize, DVec3)],
@@ -192,14 +192,12 @@ impl Filler<'_> {
 
     /// The model-based prediction of `marker` over `hidden` (see the module), in the world;
     /// `None` without a model, for a palm marker, or without a seen frame either side.
-    /// `pattern[j]`: the digit markers the `j`-th hidden frame may use; `coupling_w`: the
-    /// blend of the coupling prior ([`FillParams::model_coupling`](crate::FillParams::model_coupling)).
+    /// `pattern[j]`: the digit markers the `j`-th hidden frame may use.
     pub(super) fn model_chain(
         &self,
         marker: usize,
         hidden: &Range<usize>,
         pattern: &[u128],
-        coupling_w: f64,
     ) -> Option<Vec<DVec3>> {
         let (model, palm) = self.model.as_ref()?;
         let d = model.digit_of(marker)?;
@@ -249,23 +247,12 @@ impl Filler<'_> {
         let carried: Vec<Correction> = ends[1..].iter().map(|&e| bridge(e)).collect();
         let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
         let path = pchip3(&ts, &at_knots)?;
-        let coupled = self.coupling_prior(
-            d,
-            hidden,
-            pattern,
-            coupling_w,
-            [(knots[a], at_knots[a]), (knots[b], at_knots[b])],
-        );
         let frames = self.rows.hand_frames();
         hidden
             .clone()
             .zip(pattern)
-            .enumerate()
-            .map(|(j, (k, &allow))| {
+            .map(|(k, &allow)| {
                 let prior = path.eval(k as f64);
-                let prior = coupled
-                    .as_ref()
-                    .map_or(prior, |(c, w)| prior + (c[j] - prior) * *w);
                 // The seen markers less their residual carried in their link's frame at
                 // the prior's angles.
                 let pa = angles(prior, coupling);

@@ -4,7 +4,6 @@
 
 mod chain;
 mod choose;
-mod couple;
 mod regress;
 
 use std::collections::HashMap;
@@ -52,10 +51,6 @@ pub struct Filler<'a> {
     same_digit: Vec<u128>,
     /// [`FillParams::model`] and the pose of its palm frame in the back-of-hand frame.
     model: Option<(Arc<FillModel>, WristPose)>,
-    /// The model member's coupling prior: each digit's angles at the training frames.
-    angles: Mutex<couple::AngleCache>,
-    /// The model member's coupling prior: its whole-file Gram matrices.
-    couple: Mutex<couple::CoupleCache>,
 }
 
 impl<'a> Filler<'a> {
@@ -130,8 +125,6 @@ impl<'a> Filler<'a> {
             grams: Mutex::new(HashMap::new()),
             full: OnceLock::new(),
             same_digit: Vec::new(),
-            angles: Mutex::new(HashMap::new()),
-            couple: Mutex::new(HashMap::new()),
         }
     }
 
@@ -298,14 +291,7 @@ impl<'a> Filler<'a> {
                 if !self.params.model_member {
                     return None;
                 }
-                self.model_chain(marker, &hidden, pattern, self.params.model_coupling)
-            }
-            Method::ModelCouple => {
-                let w = self.params.model_couple_member;
-                if !self.params.model_member || w <= 0.0 {
-                    return None;
-                }
-                self.model_chain(marker, &hidden, pattern, w)
+                self.model_chain(marker, &hidden, pattern)
             }
             Method::Ridge => {
                 smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::WHOLE))

@@ -118,7 +118,7 @@ impl Filler<'_> {
     /// The frames that train the whole-file fits: every `stride`-th, at most about
     /// [`FillParams::max_rows`](crate::FillParams::max_rows) of them (neighbouring frames of a fast recording say
     /// nearly the same).
-    pub(super) fn whole_file_frames(&self) -> impl Iterator<Item = (usize, f64)> + use<> {
+    fn whole_file_frames(&self) -> impl Iterator<Item = (usize, f64)> + use<> {
         (0..self.rows.len())
             .step_by(self.stride())
             .map(|k| (k, 1.0))
