@@ -11,7 +11,7 @@
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
 //! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|auto`, `chain=true|false` (the model member; every run is given the model's chains), `mprior=F`, `reach=RAD`, `ridge=F`,
-//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `decaymin=FRAMES`, `despike=F`, `despikelen=N`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
+//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `decaymin=FRAMES`, `endfit=S`, `despike=F`, `despikelen=N`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
 //! would reach), the mean of the method with the least estimated error per gap, and the 25
@@ -19,7 +19,8 @@
 //! of the error a better choice among the methods could remove; and how much of the mix's
 //! error lies in gaps whose truth holds a one-frame step of the recording (the distance
 //! between the marker and its digit's other marker jumping by more than 1.5 mm from one
-//! frame to the next).
+//! frame to the next). The VARIANT `members[:VARIANT]` prints, per gap at 100 Hz, each
+//! member of the mix with its error on the gap, its stretch error, its estimate and weight.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -85,6 +86,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "passes" => p.passes = v.parse().map_err(|e| bad(&e))?,
             "decay" => p.end_decay_s = v.parse().map_err(|e| bad(&e))?,
             "decaymin" => p.end_decay_min_frames = v.parse().map_err(|e| bad(&e))?,
+            "endfit" => p.end_fit_s = v.parse().map_err(|e| bad(&e))?,
             "despike" => p.despike = v.parse().map_err(|e| bad(&e))?,
             "despikelen" => p.despike_frames = v.parse().map_err(|e| bad(&e))?,
             "digit" => p.digit_frame_max_rms_mm = v.parse().map_err(|e| bad(&e))?,
@@ -165,6 +167,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for spec in &args[3..] {
             if spec == "oracle" {
                 oracle(&run, &steps(&seq, &set))?;
+                continue;
+            }
+            if let Some(rest) = spec.strip_prefix("members") {
+                let runs = run(&variant(rest.trim_start_matches(':'))?, 1, false)?;
+                members(&runs, &steps(&seq, &set), &seq, &set);
                 continue;
             }
             let p = variant(spec)?;
@@ -299,6 +306,68 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
+}
+
+/// The `members[:VARIANT]` variant: per gap of the 10 seeds at 100 Hz, one tab-separated
+/// line (seed, marker, kind, first frame, length, whether its truth holds a step, the
+/// fill's error, then per member of the mix `method:error:stretch error:estimate:weight:`
+/// and its offset from the truth per hidden frame, `x,y,z;…`).
+fn members(
+    runs: &[OfflineEvaluation],
+    steps: &HashMap<String, Vec<usize>>,
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+) {
+    let (_, truth) = handpose_fill::set_samples(seq, set);
+    let names: Vec<&str> = set.markers.iter().map(|m| m.name.as_str()).collect();
+    for e in runs {
+        for g in &e.gaps {
+            let stepped = steps
+                .get(&g.marker)
+                .is_some_and(|f| f.iter().any(|&k| k >= g.start && k <= g.start + g.len));
+            let cols: Vec<String> = g
+                .members
+                .iter()
+                .map(|s| {
+                    let m = &s.member;
+                    // Per hidden frame, the member's offset from the truth.
+                    let col = names.iter().position(|n| *n == g.marker);
+                    let offsets: Vec<String> = m
+                        .positions
+                        .iter()
+                        .enumerate()
+                        .map(|(j, p)| match col.and_then(|c| truth[g.start + j][c]) {
+                            Some(t) => {
+                                let d = *p - t;
+                                format!("{:.4},{:.4},{:.4}", d.x, d.y, d.z)
+                            }
+                            None => "nan,nan,nan".into(),
+                        })
+                        .collect();
+                    format!(
+                        "{}:{:.5}:{:.5}:{:.5}:{:.5}:{}",
+                        m.method.name(),
+                        s.fill_mm,
+                        m.stretch_mm,
+                        m.estimate_mm,
+                        m.weight,
+                        offsets.join(";")
+                    )
+                })
+                .collect();
+            println!(
+                "{}\t{}\t{:?}\t{}\t{}\t{}\t{:.5}\t{}",
+                e.seed,
+                g.marker,
+                g.kind,
+                g.start,
+                g.len,
+                stepped,
+                g.fill_mm,
+                cols.join("\t")
+            );
+        }
+    }
 }
 
 /// Mean error of bucket `lo` over the runs' hidden frames (the fill: `None`).

@@ -3,7 +3,9 @@
 
 use std::fmt::{self, Display};
 
-use handpose_fill::{FillParams, Method, Prediction, digit_numbers, fill_gaps, split_markers};
+use handpose_fill::{
+    FillParams, Member, Method, Prediction, digit_numbers, fill_gaps, split_markers,
+};
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
 use handpose_markers::MarkerSequence;
@@ -40,6 +42,19 @@ pub struct OfflineGap {
     /// Each two-sided baseline's mean error over the gap, mm, in the order of
     /// [`OfflineEvaluation::baselines`].
     pub baselines_mm: Vec<f64>,
+    /// The members of the fill's mix, each scored on the gap (empty when one method filled
+    /// it; not in the JSON report).
+    #[serde(skip)]
+    pub members: Vec<OfflineMember>,
+}
+
+/// One member of the fill's mix on an injected gap, scored there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OfflineMember {
+    /// The member, as the fill mixed it.
+    pub member: Member,
+    /// Its mean error over the gap, mm.
+    pub fill_mm: f64,
 }
 
 /// A predictor's name and its errors over the injected gaps.
@@ -184,6 +199,7 @@ fn offline(
                 .iter()
                 .map(|(_, p)| gap_mean(&truth, g, &p[i]))
                 .collect(),
+            members: member_scores(&truth, g, fills[i].as_ref()),
         })
         .collect();
     let joint_deviation_deg = match model {
@@ -219,6 +235,24 @@ fn offline(
         methods: method_counts(&fills),
         joint_deviation_deg,
     })
+}
+
+/// The members of `fill`'s mix on the gap `g`, each scored against `truth`.
+fn member_scores(
+    truth: &[Vec<Option<DVec3>>],
+    g: &Gap,
+    fill: Option<&Prediction>,
+) -> Vec<OfflineMember> {
+    fill.iter()
+        .flat_map(|f| &f.members)
+        .map(|m| {
+            let p: Vec<Option<DVec3>> = m.positions.iter().copied().map(Some).collect();
+            OfflineMember {
+                member: m.clone(),
+                fill_mm: gap_mean(truth, g, &p),
+            }
+        })
+        .collect()
 }
 
 /// Per method chosen, how many gaps (in order of first use).

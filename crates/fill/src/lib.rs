@@ -96,7 +96,7 @@ use handpose_markers::{MarkerSequence, SequenceError};
 use rayon::prelude::*;
 use serde::Serialize;
 
-pub use engine::{Filler, Prediction};
+pub use engine::{Filler, Member, Prediction};
 pub use frame::HandFrames;
 pub use gap::{Gap, find_gaps};
 pub use model::FillModel;

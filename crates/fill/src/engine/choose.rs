@@ -6,12 +6,13 @@ use std::ops::Range;
 use handpose_kinematics::glam::DVec3;
 
 use super::regress::Scratch;
-use super::{Filler, Prediction};
+use super::{Filler, Member, Prediction};
 use crate::gap::Gap;
 use crate::params::Method;
 
-/// A method's fill of a gap, its predictions of the stretches tried, and its error there.
-type Candidate = (Method, Vec<DVec3>, Vec<Vec<DVec3>>, f64);
+/// A method's fill of a gap, its predictions of the stretches tried, its error there (scaled
+/// by the partners), and that error before the partners' scaling.
+type Candidate = (Method, Vec<DVec3>, Vec<Vec<DVec3>>, f64, f64);
 
 impl Filler<'_> {
     /// Observed stretches of `gap.len` frames of the gap's marker near it, with a seen
@@ -123,17 +124,19 @@ impl Filler<'_> {
                 positions,
                 method,
                 estimated_error_mm: None,
+                members: Vec::new(),
             });
         }
         let best = (0..cands.len())
             .min_by(|&a, &b| cands[a].3.total_cmp(&cands[b].3))
             .unwrap_or(0);
         if !self.params.combine || cands.len() == 1 {
-            let (method, positions, _, e) = cands.swap_remove(best);
+            let (method, positions, _, e, _) = cands.swap_remove(best);
             return Some(Prediction {
                 positions,
                 method,
                 estimated_error_mm: Some(e),
+                members: Vec::new(),
             });
         }
         Some(self.weighted(gap.marker, &windows, &cands))
@@ -183,7 +186,7 @@ impl Filler<'_> {
             {
                 Some(cv) => {
                     let e = self.cv_error(gap.marker, windows, &cv);
-                    cands.push((m, positions, cv, e));
+                    cands.push((m, positions, cv, e, e));
                 }
                 None => {
                     if fallback.is_none() {
@@ -205,7 +208,7 @@ impl Filler<'_> {
                 .map(|(x, y)| mean(x, y))
                 .collect();
             let e = self.cv_error(gap.marker, windows, &cv);
-            cands.push((Method::RidgeBlend, positions, cv, e));
+            cands.push((Method::RidgeBlend, positions, cv, e, e));
         }
         if self.params.distinct_mix {
             let mut i = 1;
@@ -227,7 +230,7 @@ impl Filler<'_> {
                 .map(|i| median_of(cands.iter().map(|c| c.2[i].as_slice()).collect()))
                 .collect();
             let e = self.cv_error(gap.marker, windows, &cv);
-            cands.push((Method::Weighted, positions, cv, e));
+            cands.push((Method::Weighted, positions, cv, e, e));
         }
         if self.params.partner_weight > 0.0 && cands.len() >= 2 {
             self.scale_by_partners(&scratch, gap, &pattern, &mut cands, median);
@@ -363,10 +366,22 @@ impl Filler<'_> {
         let cv: Vec<Vec<DVec3>> = (0..windows.len())
             .map(|i| mix(cands.iter().map(|c| c.2[i].as_slice()).collect()))
             .collect();
+        let members = cands
+            .iter()
+            .zip(&w)
+            .map(|(c, w)| Member {
+                method: c.0,
+                positions: c.1.clone(),
+                stretch_mm: c.4,
+                estimate_mm: c.3,
+                weight: w / total,
+            })
+            .collect();
         Prediction {
             positions,
             method: Method::Weighted,
             estimated_error_mm: Some(self.cv_error(marker, windows, &cv)),
+            members,
         }
     }
 }
@@ -568,6 +583,34 @@ mod tests {
             median_of(vec![&a, &b, &c, &d]),
             vec![DVec3::new(1.5, 6.5, 2.0), DVec3::new(5.0, 1.5, 3.5)]
         );
+    }
+
+    #[test]
+    fn the_members_are_the_mix_weight_for_weight() {
+        let (s, gap) = gapped_recording();
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let p = f.fill_gap(&gap).unwrap();
+        assert_eq!(p.method, Method::Weighted);
+        assert!(p.members.len() >= 3);
+        let total: f64 = p.members.iter().map(|m| m.weight).sum();
+        assert!((total - 1.0).abs() < 1e-12, "{total}");
+        for (j, q) in p.positions.iter().enumerate() {
+            let mix: DVec3 = p.members.iter().map(|m| m.positions[j] * m.weight).sum();
+            assert!((mix - *q).length() < 1e-9, "frame {j}: {mix} against {q}");
+        }
+        // The partners only scale the stretches' error.
+        assert!(
+            p.members
+                .iter()
+                .all(|m| m.stretch_mm > 0.0 && m.estimate_mm > 0.0)
+        );
+        // One method alone: no members.
+        let one = FillParams {
+            combine: false,
+            ..FillParams::default()
+        };
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], one);
+        assert!(f.fill_gap(&gap).unwrap().members.is_empty());
     }
 
     #[test]

@@ -32,6 +32,26 @@ pub struct Prediction {
     /// The chosen method's mean error over the nearby observed stretches it was tried on,
     /// mm (`None`: none was found).
     pub estimated_error_mm: Option<f64>,
+    /// With [`Method::Weighted`]: the members mixed, in the mix's order (empty when one
+    /// method filled the gap alone).
+    pub members: Vec<Member>,
+}
+
+/// One member of a gap's mix ([`Method::Weighted`]) and what weighted it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Member {
+    /// The method ([`Method::Weighted`]: the members' median,
+    /// [`FillParams::median_member`]).
+    pub method: Method,
+    /// Its fill of the gap, per missing frame (world, mm).
+    pub positions: Vec<DVec3>,
+    /// Its mean error on the nearby observed stretches tried, mm.
+    pub stretch_mm: f64,
+    /// That error scaled by the gap's partners ([`FillParams::partner_weight`]): what
+    /// weighted it, mm.
+    pub estimate_mm: f64,
+    /// Its weight in the mix (the weights sum to 1).
+    pub weight: f64,
 }
 
 /// The two-sided filler of one recording (`samples[frame][marker]`, marker-set order).
