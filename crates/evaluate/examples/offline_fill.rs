@@ -11,7 +11,7 @@
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
 //! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|auto`, `chain=true|false` (the model member; every run is given the model's chains), `mprior=F`, `reach=RAD`, `ridge=F`,
-//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `decaymin=FRAMES`, `endfit=S`, `despike=F`, `despikelen=N`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
+//! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `decaymin=FRAMES`, `despike=F`, `despikelen=N`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
 //! would reach), the mean of the method with the least estimated error per gap, and the 25
@@ -86,7 +86,6 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "passes" => p.passes = v.parse().map_err(|e| bad(&e))?,
             "decay" => p.end_decay_s = v.parse().map_err(|e| bad(&e))?,
             "decaymin" => p.end_decay_min_frames = v.parse().map_err(|e| bad(&e))?,
-            "endfit" => p.end_fit_s = v.parse().map_err(|e| bad(&e))?,
             "despike" => p.despike = v.parse().map_err(|e| bad(&e))?,
             "despikelen" => p.despike_frames = v.parse().map_err(|e| bad(&e))?,
             "digit" => p.digit_frame_max_rms_mm = v.parse().map_err(|e| bad(&e))?,

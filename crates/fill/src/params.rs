@@ -143,10 +143,6 @@ pub struct FillParams {
     /// (0.6 s) at 10 Hz, where a knot's residual says more for longer (docs/results.md,
     /// issue #12, session 15).
     pub end_decay_min_frames: f64,
-    /// Each end's residual of a regression is the value at the knot next to the gap of the
-    /// least-squares line through the residuals of the knots nearest the gap within this
-    /// time, s (as many frames as it spans, rounded, at least 1: that knot's own residual).
-    pub end_fit_s: f64,
     /// The recording's own short steps taken out of what the fill reads: a run of frames
     /// that a marker's velocity jumps into and back out of by more than this many times its
     /// median change from one frame to the next (0: off).
@@ -241,7 +237,6 @@ impl Default for FillParams {
             end_correction: EndCorrection::Linear,
             end_decay_s: 0.2,
             end_decay_min_frames: 6.0,
-            end_fit_s: 0.0,
             despike: 15.0,
             despike_frames: 12,
             passes: 3,
@@ -334,9 +329,6 @@ impl FillParams {
                 "the end residual's least decay time must be finite and >= 0 frames, got {}",
                 self.end_decay_min_frames
             ));
-        }
-        if !finite(self.end_fit_s) {
-            return Err("the end fit's time must be finite and >= 0 s".into());
         }
         if !(self.despike >= 0.0 && self.despike.is_finite()) {
             return Err(format!(

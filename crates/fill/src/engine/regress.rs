@@ -105,29 +105,6 @@ impl Correction {
     }
 }
 
-/// One end of a regression's residual for the bridge, from the residuals at that side's
-/// knots (`side`, from the gap outward: `(frame, residual)`): the frame of the knot next to
-/// the gap and the value there of the least-squares line through the `n` knots nearest the
-/// gap ([`FillParams::end_fit_s`](crate::FillParams::end_fit_s); with one or two, that
-/// knot's own residual).
-fn end_estimate<'a>(
-    side: impl Iterator<Item = &'a (usize, DVec3)>,
-    n: usize,
-) -> Option<(usize, DVec3)> {
-    let pts: Vec<(usize, DVec3)> = side.take(n.max(1)).copied().collect();
-    let &(edge, r_edge) = pts.first()?;
-    if pts.len() < 3 {
-        return Some((edge, r_edge));
-    }
-    let t: Vec<f64> = pts.iter().map(|&(k, _)| k as f64 - edge as f64).collect();
-    let m = pts.len() as f64;
-    let tm = t.iter().sum::<f64>() / m;
-    let rm = pts.iter().map(|p| p.1).sum::<DVec3>() / m;
-    let stt: f64 = t.iter().map(|x| (x - tm).powi(2)).sum();
-    let str: DVec3 = t.iter().zip(&pts).map(|(x, p)| (p.1 - rm) * (x - tm)).sum();
-    Some((edge, rm - str / stt * tm))
-}
-
 impl Filler<'_> {
     /// The end residual's decay time in frames for [`Correction::Linear`]
     /// ([`FillParams::end_decay_s`](crate::FillParams::end_decay_s), at least
@@ -321,12 +298,11 @@ impl Filler<'_> {
                 .collect()
         };
         let (rl, rr) = (residual(left), residual(right));
-        let n = ((self.params.end_fit_s * self.rate_hz).round() as usize).max(1);
         Some(
             match (
                 self.params.end_correction,
-                end_estimate(rl.iter().rev(), n),
-                end_estimate(rr.iter(), n),
+                rl.last().copied(),
+                rr.first().copied(),
             ) {
                 (_, None, None) => Correction::Constant(DVec3::ZERO),
                 (_, Some((_, r)), None) | (_, None, Some((_, r))) => Correction::Constant(r),
@@ -347,25 +323,6 @@ impl Filler<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn an_end_residual_is_the_line_through_the_nearest_knots_at_the_knot_next_to_the_gap() {
-        // The left side's knots 8, 9, 10 (the gap from 11), nearest first.
-        let side = [(10, DVec3::X), (9, DVec3::X * 2.0), (8, DVec3::X * 6.0)];
-        // One or two knots: the knot next to the gap's own residual.
-        assert_eq!(end_estimate(side.iter(), 1), Some((10, DVec3::X)));
-        assert_eq!(end_estimate(side.iter(), 2), Some((10, DVec3::X)));
-        // Three: the least-squares line through 1, 2, 6 at frames 10, 9, 8 is 0.5 at 10.
-        let (k, r) = end_estimate(side.iter(), 3).unwrap();
-        assert_eq!(k, 10);
-        assert!((r - DVec3::X * 0.5).length() < 1e-12, "{r}");
-        // A straight run of residuals keeps its value at the edge, on either side.
-        let right = [(20, DVec3::Y), (21, DVec3::Y * 1.5), (22, DVec3::Y * 2.0)];
-        let (k, r) = end_estimate(right.iter(), 5).unwrap();
-        assert_eq!(k, 20);
-        assert!((r - DVec3::Y).length() < 1e-12, "{r}");
-        assert_eq!(end_estimate([].iter(), 3), None);
-    }
 
     #[test]
     fn the_bridge_meets_both_ends_decays_between_and_is_linear_for_a_long_time() {
