@@ -19,7 +19,8 @@
 //! of the error a better choice among the methods could remove; and how much of the mix's
 //! error lies in gaps whose truth holds a one-frame step of the recording (the distance
 //! between the marker and its digit's other marker jumping by more than 1.5 mm from one
-//! frame to the next).
+//! frame to the next). The VARIANT `members[:VARIANT]` prints, per gap at 100 Hz, each
+//! member of the mix with its error on the gap, its stretch error, its estimate and weight.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -167,6 +168,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 oracle(&run, &steps(&seq, &set))?;
                 continue;
             }
+            if let Some(rest) = spec.strip_prefix("members") {
+                let runs = run(&variant(rest.trim_start_matches(':'))?, 1, false)?;
+                members(&runs, &steps(&seq, &set), &seq, &set);
+                continue;
+            }
             let p = variant(spec)?;
             let t = std::time::Instant::now();
             let mut line = format!("{spec:<40}");
@@ -299,6 +305,68 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
+}
+
+/// The `members[:VARIANT]` variant: per gap of the 10 seeds at 100 Hz, one tab-separated
+/// line (seed, marker, kind, first frame, length, whether its truth holds a step, the
+/// fill's error, then per member of the mix `method:error:stretch error:estimate:weight:`
+/// and its offset from the truth per hidden frame, `x,y,z;…`).
+fn members(
+    runs: &[OfflineEvaluation],
+    steps: &HashMap<String, Vec<usize>>,
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+) {
+    let (_, truth) = handpose_fill::set_samples(seq, set);
+    let names: Vec<&str> = set.markers.iter().map(|m| m.name.as_str()).collect();
+    for e in runs {
+        for g in &e.gaps {
+            let stepped = steps
+                .get(&g.marker)
+                .is_some_and(|f| f.iter().any(|&k| k >= g.start && k <= g.start + g.len));
+            let cols: Vec<String> = g
+                .members
+                .iter()
+                .map(|s| {
+                    let m = &s.member;
+                    // Per hidden frame, the member's offset from the truth.
+                    let col = names.iter().position(|n| *n == g.marker);
+                    let offsets: Vec<String> = m
+                        .positions
+                        .iter()
+                        .enumerate()
+                        .map(|(j, p)| match col.and_then(|c| truth[g.start + j][c]) {
+                            Some(t) => {
+                                let d = *p - t;
+                                format!("{:.4},{:.4},{:.4}", d.x, d.y, d.z)
+                            }
+                            None => "nan,nan,nan".into(),
+                        })
+                        .collect();
+                    format!(
+                        "{}:{:.5}:{:.5}:{:.5}:{:.5}:{}",
+                        m.method.name(),
+                        s.fill_mm,
+                        m.stretch_mm,
+                        m.estimate_mm,
+                        m.weight,
+                        offsets.join(";")
+                    )
+                })
+                .collect();
+            println!(
+                "{}\t{}\t{:?}\t{}\t{}\t{}\t{:.5}\t{}",
+                e.seed,
+                g.marker,
+                g.kind,
+                g.start,
+                g.len,
+                stepped,
+                g.fill_mm,
+                cols.join("\t")
+            );
+        }
+    }
 }
 
 /// Mean error of bucket `lo` over the runs' hidden frames (the fill: `None`).
