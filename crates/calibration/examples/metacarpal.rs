@@ -10,6 +10,14 @@
 //! The fits are unconstrained by the joint limits. A negative CMC angle flexes the
 //! metacarpal toward the palm.
 //!
+//! `METACARPAL_FOURTH` gives the second fit another fourth parameter instead of the CMC turn
+//! (issue #10, the thumb's runs; `CMC_FRACTION` is then unused, `SD_DEG` still its prior):
+//! `mcp_abd` the digit's MCP abduction (`mid_abd`, the thumb's distal plane turned about the
+//! first link's dorsal normal); `roll` an axial rotation of the whole digit about its first
+//! link; `ip` the last joint's offset from its coupling; `coupled:C:Z` no fourth parameter
+//! but the MCP abduction tied to the abduction, `mid_abd = C (abd − Z°)`; `hinge:C:Z` the
+//! same with `C max(0, abd − Z°)`.
+//!
 //! ```text
 //! cargo run --release -p handpose-calibration --example metacarpal -- PATH DIGIT FROM TO CMC_FRACTION [SD_DEG]
 //! ```
@@ -36,14 +44,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let chain = hand.chain(d).clone();
     let flexion_axis = chain.frame()[1];
     let cmc = chain.base() * fraction;
-    // The digit's two markers at `x` = (abd, base, mid, cmc turn), in the palm frame.
+    let fourth = Fourth::from_env()?;
+    // The digit's two markers at `x` = (abd, base, mid, fourth), in the palm frame.
     let markers = |x: &[f64; 4], digits: &[DigitAngles; 5]| {
         let mut digits = *digits;
-        digits[d.index()] = DigitAngles::coupled(x[0], x[1], x[2], chain.coupling());
-        let turn = DQuat::from_axis_angle(flexion_axis, -x[3]);
-        let tip = chain.tip_marker(&digits[d.index()]);
+        let g = &mut digits[d.index()];
+        *g = DigitAngles::coupled(x[0], x[1], x[2], chain.coupling());
+        match fourth {
+            Fourth::McpAbd => g.mid_abd = x[3],
+            Fourth::Ip => g.flex[2] += x[3],
+            Fourth::Coupled { c, zero, hinge } => {
+                let e = x[0] - zero;
+                g.mid_abd = c * if hinge { e.max(0.0) } else { e };
+            }
+            Fourth::CmcTurn | Fourth::Roll => {}
+        }
+        let a = digits[d.index()];
+        let tip = chain.tip_marker(&a);
         let link = hand.marker_in_palm(&digits, &ms.markers[li]);
-        (cmc + turn * (tip - cmc), cmc + turn * (link - cmc))
+        let (centre, turn) = match fourth {
+            Fourth::CmcTurn => (cmc, DQuat::from_axis_angle(flexion_axis, -x[3])),
+            Fourth::Roll => {
+                let [u0, w0, n] = chain.frame();
+                let u = u0 * a.abd.cos() + w0 * a.abd.sin();
+                let axis = u * a.flex[0].cos() - n * a.flex[0].sin();
+                (chain.base(), DQuat::from_axis_angle(axis, x[3]))
+            }
+            _ => return (tip, link),
+        };
+        (
+            centre + turn * (tip - centre),
+            centre + turn * (link - centre),
+        )
     };
     let (mut sum_rigid, mut sum_cmc, mut frames) = (0.0, 0.0, 0usize);
     for (k, e) in est.iter().enumerate().take(f1).skip(f0) {
@@ -93,4 +125,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (sum_cmc / 2.0 / n).sqrt()
     );
     Ok(())
+}
+
+/// The second fit's fourth parameter (`METACARPAL_FOURTH`, see the module's documentation).
+#[derive(Clone, Copy)]
+enum Fourth {
+    CmcTurn,
+    McpAbd,
+    Roll,
+    Ip,
+    Coupled { c: f64, zero: f64, hinge: bool },
+}
+
+impl Fourth {
+    fn from_env() -> Result<Fourth, Box<dyn std::error::Error>> {
+        let Ok(v) = std::env::var("METACARPAL_FOURTH") else {
+            return Ok(Fourth::CmcTurn);
+        };
+        let parts: Vec<&str> = v.split(':').collect();
+        Ok(match parts.as_slice() {
+            ["cmc"] => Fourth::CmcTurn,
+            ["mcp_abd"] => Fourth::McpAbd,
+            ["roll"] => Fourth::Roll,
+            ["ip"] => Fourth::Ip,
+            [kind @ ("coupled" | "hinge"), c, z] => Fourth::Coupled {
+                c: c.parse()?,
+                zero: z.parse::<f64>()?.to_radians(),
+                hinge: *kind == "hinge",
+            },
+            _ => return Err(format!("METACARPAL_FOURTH: unknown mode {v:?}").into()),
+        })
+    }
 }
