@@ -1,6 +1,8 @@
-//! The setup the per-digit diagnostics of the real recording share (`trace`, `metacarpal`):
-//! a glove13 file calibrated with the default parameters and tracked labeled with the link
-//! markers fitted (as `tests/real_angles.rs`), and one digit's tip and link markers.
+//! The setup the per-digit diagnostics of the real recording share (`trace`, `metacarpal`,
+//! `palm_frame`): a glove13 file calibrated with the default parameters and tracked labeled
+//! with the link markers fitted (as `tests/real_angles.rs`), and one digit's tip and link
+//! markers.
+#![allow(dead_code)] // each example uses some of these (`palm_frame` none of the digit fields)
 
 use handpose_calibration::{Calibration, CalibrationParams, calibrate};
 use handpose_kinematics::{Digit, Hand, HandModel, MarkerSet};
