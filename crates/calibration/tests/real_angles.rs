@@ -19,24 +19,75 @@
 //! 12). The middle's at 3173 went in session 14: its tip flickered before it vanished and
 //! the regression's error at that last sighting, carried into the gap, had put the hidden
 //! tip 10 mm off.
+//!
+//! The offline checks count the same on the track of `handpose track --offline` (the gaps
+//! filled from both sides, the samples the fill's despike moved fitted where it moved them),
+//! a reappearance's jump counted in its frame or the [`SETTLE`] frames after it: offline the
+//! fill meets the reappearing sample, so the step shows where the reconstruction settles.
 
 use std::path::{Path, PathBuf};
 
 mod common;
 
 use handpose_kinematics::Digit;
-use handpose_tracking::{TrackerParams, track_labeled};
+use handpose_markers::MarkerSequence;
+use handpose_tracking::{PoseEstimate, TrackerParams, track_labeled};
 
-/// (stuck frames, spikes, reappearance jumps, reappearances with a jump): a jump is
-/// counted per DOF, a reappearance once per digit and frame however many of its DOF jump.
+/// The counts of the causal track ([`track_labeled`]) of the recording at `path`, as
+/// [`count`] gives them.
 fn checks(path: &Path) -> (usize, usize, usize, usize) {
     let seq = handpose_io::read_markers(path).unwrap();
     let cal = common::calibrate_glove13(&seq);
-    let config = TrackerParams {
-        fit_link_markers: true,
-        ..TrackerParams::default()
-    };
-    let est = track_labeled(&cal.model, &cal.markerset, &seq, &config).unwrap();
+    let est = track_labeled(&cal.model, &cal.markerset, &seq, &TrackerParams::default()).unwrap();
+    eprintln!(
+        "{} (causal), reappearances with {SETTLE} frames of settling:",
+        path.display()
+    );
+    count(&seq, &est, SETTLE);
+    eprintln!("{} (causal):", path.display());
+    count(&seq, &est, 0)
+}
+
+/// The counts of the offline track of the recording at `path`, as `handpose track
+/// --offline` tracks it: the gaps filled from both sides and the samples the fill's despike
+/// moved fitted where it moved them ([`handpose_fill::fill_for_tracking`]), the filled file
+/// tracked labeled. Seen and reappearing are the recording's own samples.
+fn offline_checks(path: &Path) -> (usize, usize, usize, usize) {
+    let seq = handpose_io::read_markers(path).unwrap();
+    let cal = common::calibrate_glove13(&seq);
+    let input =
+        handpose_fill::fill_for_tracking(&seq, &cal.markerset, &cal.model, false, None).unwrap();
+    eprintln!(
+        "{} (offline): {} samples filled, {} corrected",
+        path.display(),
+        input.filled.filled_samples(),
+        input.corrected.len()
+    );
+    let est = track_labeled(
+        &cal.model,
+        &cal.markerset,
+        &input.sequence,
+        &TrackerParams::default(),
+    )
+    .unwrap();
+    count(&seq, &est, SETTLE)
+}
+
+/// The frames after a reappearance that the offline check counts a jump in too: the offline
+/// fill meets a reappearing sample at the gap's end, so a reappearing marker reconstructed
+/// off its track moves the jump to the frame where the reconstruction settles (the ring's
+/// at 3170 to 3174, four frames later).
+const SETTLE: usize = 5;
+
+/// (stuck frames, spikes, reappearance jumps, reappearances with a jump) of the estimates
+/// `est` of `seq`'s frames: a jump is counted per DOF, a reappearance once per digit and
+/// frame however many of its DOF jump, a jump being a step above 5° in the frame a marker
+/// reappears or in the `settle` frames after it.
+fn count(
+    seq: &MarkerSequence,
+    est: &[PoseEstimate],
+    settle: usize,
+) -> (usize, usize, usize, usize) {
     let n = est.len();
     let seen = |d: Digit, k: usize| {
         ["tip", "middle"].iter().all(|s| {
@@ -85,25 +136,30 @@ fn checks(path: &Path) -> (usize, usize, usize, usize) {
                     continue;
                 };
                 for k in 1..n {
-                    if seq.sample(k, c).is_some()
-                        && seq.sample(k - 1, c).is_none()
-                        && (v[k] - v[k - 1]).abs() > 5.0
-                    {
-                        jumps += 1;
-                        events.insert((d.index(), k));
-                        eprintln!(
-                            "jump {d:?} {j} {s} frame {k}: {:.2} -> {:.2}",
-                            v[k - 1],
-                            v[k]
-                        );
+                    if seq.sample(k, c).is_none() || seq.sample(k - 1, c).is_some() {
+                        continue;
                     }
+                    // The largest step in the reappearance's frame and the `settle` after it.
+                    let step = |f: usize| (v[f] - v[f - 1]).abs();
+                    let Some(f) = (k..(k + settle + 1).min(n))
+                        .max_by(|&a, &b| step(a).total_cmp(&step(b)))
+                        .filter(|&f| step(f) > 5.0)
+                    else {
+                        continue;
+                    };
+                    jumps += 1;
+                    events.insert((d.index(), k));
+                    eprintln!(
+                        "jump {d:?} {j} {s} frame {k} (at {f}): {:.2} -> {:.2}",
+                        v[f - 1],
+                        v[f]
+                    );
                 }
             }
         }
     }
     eprintln!(
-        "{}: stuck frames {stuck}, spikes {spikes}, reappearance jumps {jumps} (in {} reappearances)",
-        path.display(),
+        "stuck frames {stuck}, spikes {spikes}, reappearance jumps {jumps} (in {} reappearances)",
         events.len()
     );
     (stuck, spikes, jumps, events.len())
@@ -124,6 +180,33 @@ fn the_full_recording_angles_behave() {
     assert!(spikes <= SPIKE_BOUND, "{spikes}");
     assert!(jumps <= JUMP_BOUND, "{jumps}");
     assert!(events <= JUMP_EVENT_BOUND, "{events}");
+}
+
+#[test]
+fn the_full_recording_offline_angles_behave() {
+    let path = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/data/hand_embodiment/recording.tsv"
+    ));
+    if !path.exists() {
+        eprintln!("skipping: {} not present", path.display());
+        return;
+    }
+    let (stuck, spikes, jumps, events) = offline_checks(&path);
+    assert!(stuck <= OFFLINE_STUCK_BOUND, "{stuck}");
+    assert_eq!(spikes, OFFLINE_SPIKE_BOUND, "{spikes}");
+    assert!(jumps <= OFFLINE_JUMP_BOUND, "{jumps}");
+    assert!(events <= OFFLINE_JUMP_EVENT_BOUND, "{events}");
+}
+
+#[test]
+fn the_excerpt_offline_angles_behave() {
+    let (stuck, spikes, jumps, events) = offline_checks(&common::real_excerpt());
+    assert_eq!(
+        (stuck, spikes, jumps, events),
+        (0, 0, 0, 0),
+        "stuck, spikes, jumps, reappearances with a jump"
+    );
 }
 
 #[test]
@@ -175,6 +258,16 @@ const EXCERPT_SPIKE_BOUND: usize = 0;
 const EXCERPT_JUMP_BOUND: usize = 3;
 const JUMP_EVENT_BOUND: usize = 1;
 const EXCERPT_JUMP_EVENT_BOUND: usize = 1;
+// The offline track (session 16, `track --offline` fitting the fill's despiked reading):
+// full recording 48, 0, 1 in 1 (the spike at 2378 gone; the ring's reappearance at 3170 in
+// the frame where its tip's reconstruction settles, 3174, the fill having met the
+// reappearing sample; its 3171 steps, MCP -6.9 and PIP +7.9°, gone with `ring_middle`'s
+// second reconstruction at 3170-3173 moved back); excerpt 0, 0, 0 in 0. Before (the filled
+// file tracked with the samples as recorded): 48, 1, 2 in 1 and 0, 0, 2 in 1 (ring 171).
+const OFFLINE_STUCK_BOUND: usize = 48;
+const OFFLINE_SPIKE_BOUND: usize = 0;
+const OFFLINE_JUMP_BOUND: usize = 1;
+const OFFLINE_JUMP_EVENT_BOUND: usize = 1;
 
 /// The real glove's ring and little MCP centres lie 14–25 mm from the average hand's layout
 /// (docs/model.md, "Zero posture"): no finger's abduction zero is the anatomical one there;

@@ -103,6 +103,12 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
     assert_eq!(report["offline"]["samples_filled"], 145);
     assert_eq!(report["offline"]["smooth_hz"], 6.0);
     assert_eq!(report["predicted"], 145);
+    // The samples the fill's despike moved are fitted where it moved them: `corrected` in
+    // markers.csv, counted in report.json (and among the observed).
+    let corrected = report["offline"]["samples_corrected"].as_u64().unwrap() as usize;
+    assert!(corrected > 0);
+    let markers = std::fs::read_to_string(d.join("off/markers.csv")).unwrap();
+    assert_eq!(markers.matches(",corrected\n").count(), corrected);
     ok(
         d,
         &["track", x, "--model", "real.json", "-o", "causal", "-q"],

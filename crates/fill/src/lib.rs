@@ -345,7 +345,8 @@ pub fn fill(
 }
 
 /// What made a track's joints, for `report.json`: the offline (two-sided) estimate of
-/// `handpose track --offline`, which fills the markers and then tracks the filled file.
+/// `handpose track --offline`, which fills the markers and then tracks the filled file
+/// with the samples the despike moved where it moved them ([`fill_for_tracking`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OfflineInfo {
     /// Always `"offline"`: the gaps were filled from both sides before tracking.
@@ -356,25 +357,46 @@ pub struct OfflineInfo {
     pub samples_filled: usize,
     /// Gaps left missing (longer than the maximum, or nothing to fill them from).
     pub gaps_left: usize,
+    /// Observed samples not trusted as recorded: moved where the fill's despike put them
+    /// ([`TrackingInput::corrected`]) and fitted there.
+    pub samples_corrected: usize,
     /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
     pub smooth_hz: Option<f64>,
 }
 
 impl OfflineInfo {
-    /// The summary of a fill, with the smoothing asked for.
-    pub fn of(filled: &Filled, smooth_hz: Option<f64>) -> OfflineInfo {
+    /// The summary of `track --offline`'s input, with the smoothing asked for.
+    pub fn of(input: &TrackingInput, smooth_hz: Option<f64>) -> OfflineInfo {
+        let filled = &input.filled;
         OfflineInfo {
             estimate: "offline",
             gaps_filled: filled.filled(),
             samples_filled: filled.filled_samples(),
             gaps_left: filled.gaps.len() - filled.filled(),
+            samples_corrected: input.corrected.len(),
             smooth_hz,
         }
     }
 }
 
+/// What `track --offline` tracks ([`fill_for_tracking`]): the fill, and the file as the
+/// offline estimate reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackingInput {
+    /// The fill of the set's gaps ([`fill`]; its sequence keeps every observed sample).
+    pub filled: Filled,
+    /// `filled`'s sequence with the samples the fill's despike moved
+    /// ([`FillParams::despike`]: a reconstruction stepping by millimetres for a few frames
+    /// and back) where it moved them: what the offline tracker fits. The filled samples
+    /// are flagged computed, the moved ones not.
+    pub sequence: MarkerSequence,
+    /// The observed samples moved, (frame, column) in frame order, then column order.
+    pub corrected: Vec<(usize, usize)>,
+}
+
 /// The fill of `track --offline`: [`fill`] with the default parameters and `model`'s
-/// chains (the model-based member, as `handpose fill` fills), refusing
+/// chains (the model-based member, as `handpose fill` fills), and the samples its despike
+/// moved put where it moved them ([`TrackingInput`]), refusing
 /// `unlabeled` (the two-sided fill reads the file's labels: identify first with
 /// `handpose fill --unlabeled`) and a smoothing cut-off that is not positive.
 pub fn fill_for_tracking(
@@ -383,7 +405,7 @@ pub fn fill_for_tracking(
     model: &HandModel,
     unlabeled: bool,
     smooth_hz: Option<f64>,
-) -> Result<Filled, FillError> {
+) -> Result<TrackingInput, FillError> {
     if unlabeled {
         return Err(FillError::Params(
             "the offline estimate reads the file's labels: fill an unlabeled file first (handpose fill --unlabeled), then track the filled file --offline".into(),
@@ -399,7 +421,27 @@ pub fn fill_for_tracking(
     }
     let params =
         FillParams::with_model(model, set).map_err(|e| FillError::Params(e.to_string()))?;
-    fill(seq, set, &params)
+    let filled = fill(seq, set, &params)?;
+    let (columns, samples) = set_samples(seq, set);
+    let read = despike::despike(&samples, params.despike, params.despike_frames);
+    let mut sequence = filled.sequence.clone();
+    let mut corrected = Vec::new();
+    for (k, (raw, read)) in samples.iter().zip(&read).enumerate() {
+        for ((c, s), r) in columns.iter().zip(raw).zip(read) {
+            if let (Some(c), Some(s), Some(r)) = (*c, s, r)
+                && s != r
+            {
+                sequence.set_sample(k, c, Some(r.to_array()), false)?;
+                corrected.push((k, c));
+            }
+        }
+    }
+    corrected.sort_unstable();
+    Ok(TrackingInput {
+        filled,
+        sequence,
+        corrected,
+    })
 }
 
 /// Index of the first finger joint angle among the 27 DOF (the six before are the wrist

@@ -1,6 +1,9 @@
 //! The setup the per-digit diagnostics of the real recording share (`trace`, `metacarpal`):
 //! a glove13 file calibrated with the default parameters and tracked labeled with the link
-//! markers fitted (as `tests/real_angles.rs`), and one digit's tip and link markers.
+//! markers fitted (as `tests/real_angles.rs`), and one digit's tip and link markers. With
+//! `TRACE_OFFLINE=1` the file is tracked as `handpose track --offline` tracks it (the
+//! calibration still the file's own): the recording is then the offline tracker's input,
+//! the gaps filled and the samples the despike moved where it moved them.
 
 use handpose_calibration::{Calibration, CalibrationParams, calibrate};
 use handpose_kinematics::{Digit, Hand, HandModel, MarkerSet};
@@ -42,6 +45,13 @@ pub fn tracked(path: &str, digit: &str) -> Result<Tracked, Box<dyn std::error::E
     let config = TrackerParams {
         fit_link_markers: true,
         ..TrackerParams::default()
+    };
+    let seq = match std::env::var_os("TRACE_OFFLINE") {
+        Some(_) => {
+            handpose_fill::fill_for_tracking(&seq, &cal.markerset, &cal.model, false, None)?
+                .sequence
+        }
+        None => seq,
     };
     let est = track_labeled(&cal.model, &cal.markerset, &seq, &config)?;
     let hand = Hand::new(cal.model.clone())?;

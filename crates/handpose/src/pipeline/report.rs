@@ -199,6 +199,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             gaps_filled: o.gaps_filled,
             samples_filled: o.samples_filled,
             gaps_left: o.gaps_left,
+            samples_corrected: o.samples_corrected,
             smooth_hz: o.smooth_hz,
         }),
     }
@@ -248,13 +249,16 @@ fn tally(est: &[PoseEstimate], set: &MarkerSet, hand: &Hand) -> Tally {
         let model_markers = hand.markers(&e.posture, set);
         for (i, m) in e.markers.iter().enumerate() {
             let s = match m.status {
-                MarkerStatus::Observed => 0,
+                // A corrected sample was observed (`offline.samples_corrected` counts them).
+                MarkerStatus::Observed | MarkerStatus::Corrected => 0,
                 MarkerStatus::Predicted => 1,
                 MarkerStatus::Missing => 2,
             };
             counts[s] += 1;
             per_marker[i].0[s] += 1;
-            if let (MarkerStatus::Observed, Some(p)) = (m.status, m.position) {
+            if let (MarkerStatus::Observed | MarkerStatus::Corrected, Some(p)) =
+                (m.status, m.position)
+            {
                 let d = model_markers[i] - handpose_kinematics::glam::DVec3::from_array(p);
                 per_marker[i].1.push(d.length());
             }

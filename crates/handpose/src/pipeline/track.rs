@@ -319,8 +319,9 @@ fn track_frames(
 }
 
 /// [`track`] with [`TrackOptions::offline`]: fills the gaps from both sides, tracks the
-/// filled file causally, marks the filled samples predicted and smooths the joint angles
-/// if asked.
+/// filled file causally with the samples the fill's despike moved where it moved them
+/// ([`handpose_fill::fill_for_tracking`]), marks the filled samples predicted and the moved
+/// ones corrected, and smooths the joint angles if asked.
 fn track_offline(
     seq: &MarkerSequence,
     hand: &Hand,
@@ -328,22 +329,31 @@ fn track_offline(
     opts: &TrackOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Tracked, PipelineError> {
-    // Fill from both sides, then track the filled file; the filled samples stay
-    // "predicted" in the outputs.
-    let filled =
+    let input =
         handpose_fill::fill_for_tracking(seq, set, hand.model(), opts.unlabeled, opts.smooth_hz)?;
     let causal = TrackOptions {
         offline: false,
         smooth_hz: None,
         ..opts.clone()
     };
-    let mut t = track_compiled(&filled.sequence, hand, set, &causal, &mut |k, _| {
-        progress(k)
-    })?;
+    let mut t = track_compiled(&input.sequence, hand, set, &causal, &mut |k, _| progress(k))?;
     for (k, e) in t.estimates.iter_mut().enumerate() {
         for (m, c) in e.markers.iter_mut().zip(&t.columns) {
-            if c.is_some_and(|c| filled.sequence.is_computed(k, c)) {
+            if c.is_some_and(|c| input.sequence.is_computed(k, c)) {
                 m.status = MarkerStatus::Predicted;
+            }
+        }
+    }
+    for &(k, c) in &input.corrected {
+        let e = &mut t.estimates[k];
+        for (m, _) in e
+            .markers
+            .iter_mut()
+            .zip(&t.columns)
+            .filter(|(_, mc)| **mc == Some(c))
+        {
+            if m.status == MarkerStatus::Observed {
+                m.status = MarkerStatus::Corrected;
             }
         }
     }
@@ -352,7 +362,7 @@ fn track_offline(
         handpose_fill::smooth_joint_angles(postures, seq.rate_hz(), hz)
             .map_err(handpose_fill::FillError::Params)?;
     }
-    t.offline = Some(handpose_fill::OfflineInfo::of(&filled, opts.smooth_hz));
+    t.offline = Some(handpose_fill::OfflineInfo::of(&input, opts.smooth_hz));
     Ok(t)
 }
 
