@@ -21,7 +21,8 @@
 //! tip 10 mm off.
 //!
 //! The offline checks count the same on the track of `handpose track --offline` (the gaps
-//! filled from both sides, the samples the fill's despike moved fitted where it moved them),
+//! filled from both sides, the samples the fill's despike moved fitted where it moved them,
+//! a settling reappearance's first samples read where the gap's extended fill puts them),
 //! a reappearance's jump counted in its frame or the [`SETTLE`] frames after it: offline the
 //! fill meets the reappearing sample, so the step shows where the reconstruction settles.
 
@@ -195,8 +196,8 @@ fn the_full_recording_offline_angles_behave() {
     let (stuck, spikes, jumps, events) = offline_checks(&path);
     assert!(stuck <= OFFLINE_STUCK_BOUND, "{stuck}");
     assert_eq!(spikes, OFFLINE_SPIKE_BOUND, "{spikes}");
-    assert!(jumps <= OFFLINE_JUMP_BOUND, "{jumps}");
-    assert!(events <= OFFLINE_JUMP_EVENT_BOUND, "{events}");
+    assert_eq!(jumps, OFFLINE_JUMP_BOUND, "{jumps}");
+    assert_eq!(events, OFFLINE_JUMP_EVENT_BOUND, "{events}");
 }
 
 #[test]
@@ -258,7 +259,10 @@ const EXCERPT_SPIKE_BOUND: usize = 0;
 const EXCERPT_JUMP_BOUND: usize = 3;
 const JUMP_EVENT_BOUND: usize = 1;
 const EXCERPT_JUMP_EVENT_BOUND: usize = 1;
-// The offline track (session 16, `track --offline` fitting the fill's despiked reading):
+// The offline track (session 16, a settling reappearance's first samples replaced by the
+// gap's fill extended over them, `handpose_fill::settle`): full recording 48, 0, 0 in 0 (the
+// ring tip's first three samples at 3170, 8.7-9.5 mm off, replaced); excerpt 0, 0, 0 in 0.
+// Measured (session 16, `track --offline` fitting the fill's despiked reading):
 // full recording 48, 0, 1 in 1 (the spike at 2378 gone; the ring's reappearance at 3170 in
 // the frame where its tip's reconstruction settles, 3174, the fill having met the
 // reappearing sample; its 3171 steps, MCP -6.9 and PIP +7.9°, gone with `ring_middle`'s
@@ -266,8 +270,8 @@ const EXCERPT_JUMP_EVENT_BOUND: usize = 1;
 // file tracked with the samples as recorded): 48, 1, 2 in 1 and 0, 0, 2 in 1 (ring 171).
 const OFFLINE_STUCK_BOUND: usize = 48;
 const OFFLINE_SPIKE_BOUND: usize = 0;
-const OFFLINE_JUMP_BOUND: usize = 1;
-const OFFLINE_JUMP_EVENT_BOUND: usize = 1;
+const OFFLINE_JUMP_BOUND: usize = 0;
+const OFFLINE_JUMP_EVENT_BOUND: usize = 0;
 
 /// The real glove's ring and little MCP centres lie 14–25 mm from the average hand's layout
 /// (docs/model.md, "Zero posture"): no finger's abduction zero is the anatomical one there;

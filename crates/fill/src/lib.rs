@@ -88,6 +88,7 @@ pub mod model;
 mod params;
 pub mod ridge;
 pub mod rows;
+pub mod settle;
 pub mod smooth;
 
 use handpose_kinematics::glam::DVec3;
@@ -266,6 +267,36 @@ pub fn fill_gaps(
     fills
 }
 
+/// The palm markers of `set` and its digit markers in the file (`columns`, per marker its
+/// sequence column).
+fn present_markers(set: &MarkerSet, columns: &[Option<usize>]) -> (Vec<usize>, Vec<usize>) {
+    let (palm, fingers) = split_markers(set);
+    let present = fingers
+        .into_iter()
+        .filter(|&i| columns[i].is_some())
+        .collect();
+    (palm, present)
+}
+
+/// Every gap of `samples` (set order) of the markers in the file (`columns`), and those up
+/// to `max_len` frames long: the ones [`fill`] fills.
+fn gaps_of(
+    samples: &[Vec<Option<DVec3>>],
+    columns: &[Option<usize>],
+    max_len: f64,
+) -> (Vec<Gap>, Vec<Gap>) {
+    let all: Vec<Gap> = find_gaps(samples, columns.len())
+        .into_iter()
+        .filter(|g| columns[g.marker].is_some())
+        .collect();
+    let short = all
+        .iter()
+        .copied()
+        .filter(|g| g.len as f64 <= max_len)
+        .collect();
+    (all, short)
+}
+
 /// Fills every gap of the markers of `set` in `seq` (matched by name) up to
 /// [`FillParams::max_gap_s`], from both sides (see the crate documentation). Observed
 /// samples and markers outside the set are untouched; every filled sample is flagged
@@ -280,21 +311,9 @@ pub fn fill(
     if columns.iter().all(Option::is_none) {
         return Err(FillError::NoMarkers(set.name.clone()));
     }
-    let (palm, fingers) = split_markers(set);
-    let present: Vec<usize> = fingers
-        .into_iter()
-        .filter(|&i| columns[i].is_some())
-        .collect();
+    let (palm, present) = present_markers(set, &columns);
     let max_len = (params.max_gap_s * seq.rate_hz()).round();
-    let all: Vec<Gap> = find_gaps(&samples, set.markers.len())
-        .into_iter()
-        .filter(|g| columns[g.marker].is_some())
-        .collect();
-    let short: Vec<Gap> = all
-        .iter()
-        .copied()
-        .filter(|g| g.len as f64 <= max_len)
-        .collect();
+    let (all, short) = gaps_of(&samples, &columns, max_len);
     let fills = fill_gaps(
         &samples,
         seq.rate_hz(),
@@ -385,18 +404,22 @@ impl OfflineInfo {
 pub struct TrackingInput {
     /// The fill of the set's gaps ([`fill`]; its sequence keeps every observed sample).
     pub filled: Filled,
-    /// `filled`'s sequence with the samples the fill's despike moved
-    /// ([`FillParams::despike`]: a reconstruction stepping by millimetres for a few frames
-    /// and back) where it moved them: what the offline tracker fits. The filled samples
-    /// are flagged computed, the moved ones not.
+    /// What the offline tracker fits: `filled`'s sequence with the samples the fill's
+    /// despike moved ([`FillParams::despike`]: a reconstruction stepping by millimetres for
+    /// a few frames and back) where it moved them, and a reappearing marker's first samples
+    /// that lie far off the gap's fill extended over them ([`settle`]: a reconstruction
+    /// settling) replaced by that fill, the gap's own filled samples by the same fill. The
+    /// filled samples are flagged computed, the observed ones moved or replaced not.
     pub sequence: MarkerSequence,
-    /// The observed samples moved, (frame, column) in frame order, then column order.
+    /// The observed samples moved or replaced, (frame, column) in frame order, then column
+    /// order.
     pub corrected: Vec<(usize, usize)>,
 }
 
 /// The fill of `track --offline`: [`fill`] with the default parameters and `model`'s
-/// chains (the model-based member, as `handpose fill` fills), and the samples its despike
-/// moved put where it moved them ([`TrackingInput`]), refusing
+/// chains (the model-based member, as `handpose fill` fills), the samples its despike
+/// moved put where it moved them and a settling reappearance's first samples replaced by
+/// the gap's fill extended over them ([`TrackingInput`]), refusing
 /// `unlabeled` (the two-sided fill reads the file's labels: identify first with
 /// `handpose fill --unlabeled`) and a smoothing cut-off that is not positive.
 pub fn fill_for_tracking(
@@ -424,6 +447,24 @@ pub fn fill_for_tracking(
     let filled = fill(seq, set, &params)?;
     let (columns, samples) = set_samples(seq, set);
     let read = despike::despike(&samples, params.despike, params.despike_frames);
+    let (palm, fingers) = present_markers(set, &columns);
+    let (_, short) = gaps_of(
+        &samples,
+        &columns,
+        (params.max_gap_s * seq.rate_hz()).round(),
+    );
+    let reading = settle::Reading {
+        samples: &read,
+        rate_hz: seq.rate_hz(),
+        palm: &palm,
+        fingers: &fingers,
+        digit_of: &digit_numbers(set),
+        params: &FillParams {
+            despike: 0.0,
+            ..params.clone()
+        },
+    };
+    let settled = settle::settling(&reading, &short);
     let mut sequence = filled.sequence.clone();
     let mut corrected = Vec::new();
     for (k, (raw, read)) in samples.iter().zip(&read).enumerate() {
@@ -436,7 +477,21 @@ pub fn fill_for_tracking(
             }
         }
     }
+    // A settling reappearance: the gap filled again extended over the samples not trusted.
+    for (g, (_, f)) in short.iter().zip(settled) {
+        let (Some(f), Some(c)) = (f, columns[g.marker]) else {
+            continue;
+        };
+        for (k, p) in (g.start..).zip(&f.positions).filter(|(_, p)| p.is_finite()) {
+            let seen = k >= g.end();
+            sequence.set_sample(k, c, Some(p.to_array()), !seen)?;
+            if seen {
+                corrected.push((k, c));
+            }
+        }
+    }
     corrected.sort_unstable();
+    corrected.dedup();
     Ok(TrackingInput {
         filled,
         sequence,
