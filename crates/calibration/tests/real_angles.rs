@@ -195,7 +195,7 @@ fn the_full_recording_offline_angles_behave() {
     }
     let (stuck, spikes, jumps, events) = offline_checks(&path);
     assert!(stuck <= OFFLINE_STUCK_BOUND, "{stuck}");
-    assert_eq!(spikes, OFFLINE_SPIKE_BOUND, "{spikes}");
+    assert!(spikes <= OFFLINE_SPIKE_BOUND, "{spikes}");
     assert_eq!(jumps, OFFLINE_JUMP_BOUND, "{jumps}");
     assert_eq!(events, OFFLINE_JUMP_EVENT_BOUND, "{events}");
 }
@@ -259,9 +259,15 @@ const EXCERPT_SPIKE_BOUND: usize = 0;
 const EXCERPT_JUMP_BOUND: usize = 3;
 const JUMP_EVENT_BOUND: usize = 1;
 const EXCERPT_JUMP_EVENT_BOUND: usize = 1;
-// The offline track (session 16, a settling reappearance's first samples replaced by the
-// gap's fill extended over them, `handpose_fill::settle`): full recording 48, 0, 0 in 0 (the
-// ring tip's first three samples at 3170, 8.7-9.5 mm off, replaced); excerpt 0, 0, 0 in 0.
+// The offline track (session 16, the despike's step back judged against the velocity inside
+// the run too): full recording 48, 1, 0 in 0 — the spike at 2378 back, as the causal track
+// has it: the despike had paired `ring_middle`'s one-frame step at 2372 with a smooth frame
+// (2378) against the flicker after it and moved 2372-2377 by 3.1 mm, two of them off their
+// track; `ring_tip`'s 8.5 mm step at 2377 stays (the samples after it are the right ones), so
+// no step-and-back reading takes it; excerpt 0, 0, 0 in 0.
+// Measured (session 16, a settling reappearance's first samples replaced by the gap's fill
+// extended over them, `handpose_fill::settle`): full recording 48, 0, 0 in 0 (the ring tip's
+// first three samples at 3170, 8.7-9.5 mm off, replaced); excerpt 0, 0, 0 in 0.
 // Measured (session 16, `track --offline` fitting the fill's despiked reading):
 // full recording 48, 0, 1 in 1 (the spike at 2378 gone; the ring's reappearance at 3170 in
 // the frame where its tip's reconstruction settles, 3174, the fill having met the
@@ -269,7 +275,7 @@ const EXCERPT_JUMP_EVENT_BOUND: usize = 1;
 // second reconstruction at 3170-3173 moved back); excerpt 0, 0, 0 in 0. Before (the filled
 // file tracked with the samples as recorded): 48, 1, 2 in 1 and 0, 0, 2 in 1 (ring 171).
 const OFFLINE_STUCK_BOUND: usize = 48;
-const OFFLINE_SPIKE_BOUND: usize = 0;
+const OFFLINE_SPIKE_BOUND: usize = 1;
 const OFFLINE_JUMP_BOUND: usize = 0;
 const OFFLINE_JUMP_EVENT_BOUND: usize = 0;
 

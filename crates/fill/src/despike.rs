@@ -8,6 +8,7 @@
 //! frame to the next (over the file: about 0.1 mm at 100 Hz, the reconstruction's noise;
 //! at 10 Hz the motion's, 5 mm, so no step is taken for one there) into it and back out of
 //! it (`e − k` ≤ [`FillParams::despike_frames`](crate::FillParams::despike_frames)),
+//! each against the velocity next to it inside the run as well,
 //! the two jumps nearly cancelling: against the velocity either side of the run, `d_k − v`
 //! and `d_e − v` opposite within a third of their size. The run is moved back by half their
 //! difference. Only the fill's reading of the samples changes; the filled file keeps every
@@ -72,6 +73,10 @@ fn run_at(x: &[Option<DVec3>], k: usize, min_mm: f64, max_frames: usize) -> Opti
     }
     for e in k + 1..(k + 1 + max_frames).min(x.len() - 1) {
         let (back, after) = (vel(x, e)?, vel(x, e + 1)?);
+        // The velocity changes out of the run too, not only against the one after it.
+        if (back - vel(x, e - 1)?).length() <= min_mm {
+            continue;
+        }
         let v = (before + after) * 0.5;
         let (a, b) = (into - v, back - v);
         let small = a.length().min(b.length());
@@ -122,6 +127,23 @@ mod tests {
         assert_eq!(despike(&stepped, 20.0, 3), stepped);
         // Off: unchanged.
         assert_eq!(despike(&stepped, 0.0, 6), stepped);
+    }
+
+    #[test]
+    fn a_step_that_stays_is_not_paired_with_a_later_flicker() {
+        // A step that stays at 12, then a one-frame flicker of the same size at 18: against
+        // the velocity after 18, the smooth frame 17 would look like the step back of 12.
+        let d = DVec3::new(0.0, 4.0, -3.0);
+        let mut x = path();
+        for f in &mut x[12..] {
+            f[0] = f[0].map(|p| p + d);
+        }
+        x[18][0] = x[18][0].map(|p| p + d);
+        let out = despike(&x, 20.0, 6);
+        for k in (0..40).filter(|&k| k != 18) {
+            assert_eq!(out[k], x[k], "frame {k}");
+        }
+        assert!((out[18][0].unwrap() - (x[18][0].unwrap() - d)).length() < 0.25);
     }
 
     #[test]
