@@ -41,8 +41,10 @@ pub struct Reading<'a> {
 }
 
 impl Reading<'_> {
-    /// The fills of `gaps` with each gap `i` extended over the `extend[i]` samples after it
-    /// (hidden for the fill), every gap filled as [`fill_gaps`] fills them together.
+    /// The fills of the gaps `gaps[i]` with `extend[i]` > 0 extended over the `extend[i]`
+    /// samples after them (hidden for the fill), filled by [`fill_gaps`] with the gaps
+    /// overlapping them in time (whose fills are their inputs in the later passes) and no
+    /// others (the whole file's gaps would cost a whole fill); `None` for every other gap.
     fn fill_extended(&self, gaps: &[Gap], extend: &[usize]) -> Vec<Option<Prediction>> {
         let mut hidden = self.samples.to_vec();
         let extended: Vec<Gap> = gaps
@@ -58,16 +60,24 @@ impl Reading<'_> {
                 }
             })
             .collect();
+        let judged = |i: usize| extend[i] > 0;
+        let near: Vec<usize> = (0..gaps.len())
+            .filter(|&i| {
+                let g = &extended[i];
+                (0..gaps.len()).any(|j| {
+                    let h = &extended[j];
+                    judged(j) && h.start < g.end() && g.start < h.end()
+                })
+            })
+            .collect();
+        let list: Vec<Gap> = near.iter().map(|&i| extended[i]).collect();
         let (r, p) = (self.rate_hz, self.params);
-        fill_gaps(
-            &hidden,
-            r,
-            self.palm,
-            self.fingers,
-            self.digit_of,
-            p,
-            &extended,
-        )
+        let fills = fill_gaps(&hidden, r, self.palm, self.fingers, self.digit_of, p, &list);
+        let mut out = vec![None; gaps.len()];
+        for (i, f) in near.into_iter().zip(fills) {
+            out[i] = f.filter(|_| judged(i));
+        }
+        out
     }
 }
 
