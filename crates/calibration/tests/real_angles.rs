@@ -26,7 +26,7 @@
 //! a reappearance's jump counted in its frame or the [`SETTLE`] frames after it: offline the
 //! fill meets the reappearing sample, so the step shows where the reconstruction settles.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 mod common;
 
@@ -168,14 +168,9 @@ fn count(
 
 #[test]
 fn the_full_recording_angles_behave() {
-    let path = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/data/hand_embodiment/recording.tsv"
-    ));
-    if !path.exists() {
-        eprintln!("skipping: {} not present", path.display());
+    let Some(path) = common::full_recording() else {
         return;
-    }
+    };
     let (stuck, spikes, jumps, events) = checks(&path);
     assert!(stuck <= STUCK_BOUND, "{stuck}");
     assert!(spikes <= SPIKE_BOUND, "{spikes}");
@@ -185,14 +180,9 @@ fn the_full_recording_angles_behave() {
 
 #[test]
 fn the_full_recording_offline_angles_behave() {
-    let path = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/data/hand_embodiment/recording.tsv"
-    ));
-    if !path.exists() {
-        eprintln!("skipping: {} not present", path.display());
+    let Some(path) = common::full_recording() else {
         return;
-    }
+    };
     let (stuck, spikes, jumps, events) = offline_checks(&path);
     assert!(stuck <= OFFLINE_STUCK_BOUND, "{stuck}");
     assert!(spikes <= OFFLINE_SPIKE_BOUND, "{spikes}");

@@ -10,7 +10,7 @@
 //! most 1.8 %, segment 1 at most 1.7 % except the middle finger's 3.6 % (4.6 % before the
 //! hand's scale was pooled as a random-effects mean, session 11; 5.5 % before session 9).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 mod common;
 
@@ -57,14 +57,9 @@ fn spreads(path: &Path, window: usize) -> [[f64; 5]; 2] {
 
 #[test]
 fn four_windows_of_the_full_recording_agree() {
-    let path = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/data/hand_embodiment/recording.tsv"
-    ));
-    if !path.exists() {
-        eprintln!("skipping: {} not present", path.display());
+    let Some(path) = common::full_recording() else {
         return;
-    }
+    };
     let [s1, s2] = spreads(&path, 1500);
     for d in Digit::ALL {
         // The target: 3 %.

@@ -25,6 +25,20 @@ pub fn real_excerpt() -> std::path::PathBuf {
         .join("../../fixtures/hand_embodiment/recording_excerpt.tsv")
 }
 
+/// The full real recording (`../shared/data/hand_embodiment/recording.tsv`), `None` (said on
+/// stderr) when it is not present.
+pub fn full_recording() -> Option<std::path::PathBuf> {
+    let path = std::path::PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/data/hand_embodiment/recording.tsv"
+    ));
+    if !path.exists() {
+        eprintln!("skipping: {} not present", path.display());
+        return None;
+    }
+    Some(path)
+}
+
 /// Calibrates a real glove13 recording (the real glove's marker set) from the average right
 /// hand with the default parameters, as `handpose calibrate` does.
 pub fn calibrate_glove13(seq: &MarkerSequence) -> Calibration {
