@@ -88,6 +88,7 @@ pub mod model;
 mod params;
 pub mod ridge;
 pub mod rows;
+pub mod settle;
 pub mod smooth;
 
 use handpose_kinematics::glam::DVec3;
@@ -266,6 +267,36 @@ pub fn fill_gaps(
     fills
 }
 
+/// The palm markers of `set` and its digit markers in the file (`columns`, per marker its
+/// sequence column).
+fn present_markers(set: &MarkerSet, columns: &[Option<usize>]) -> (Vec<usize>, Vec<usize>) {
+    let (palm, fingers) = split_markers(set);
+    let present = fingers
+        .into_iter()
+        .filter(|&i| columns[i].is_some())
+        .collect();
+    (palm, present)
+}
+
+/// Every gap of `samples` (set order) of the markers in the file (`columns`), and those up
+/// to `max_len` frames long: the ones [`fill`] fills.
+fn gaps_of(
+    samples: &[Vec<Option<DVec3>>],
+    columns: &[Option<usize>],
+    max_len: f64,
+) -> (Vec<Gap>, Vec<Gap>) {
+    let all: Vec<Gap> = find_gaps(samples, columns.len())
+        .into_iter()
+        .filter(|g| columns[g.marker].is_some())
+        .collect();
+    let short = all
+        .iter()
+        .copied()
+        .filter(|g| g.len as f64 <= max_len)
+        .collect();
+    (all, short)
+}
+
 /// Fills every gap of the markers of `set` in `seq` (matched by name) up to
 /// [`FillParams::max_gap_s`], from both sides (see the crate documentation). Observed
 /// samples and markers outside the set are untouched; every filled sample is flagged
@@ -280,21 +311,9 @@ pub fn fill(
     if columns.iter().all(Option::is_none) {
         return Err(FillError::NoMarkers(set.name.clone()));
     }
-    let (palm, fingers) = split_markers(set);
-    let present: Vec<usize> = fingers
-        .into_iter()
-        .filter(|&i| columns[i].is_some())
-        .collect();
+    let (palm, present) = present_markers(set, &columns);
     let max_len = (params.max_gap_s * seq.rate_hz()).round();
-    let all: Vec<Gap> = find_gaps(&samples, set.markers.len())
-        .into_iter()
-        .filter(|g| columns[g.marker].is_some())
-        .collect();
-    let short: Vec<Gap> = all
-        .iter()
-        .copied()
-        .filter(|g| g.len as f64 <= max_len)
-        .collect();
+    let (all, short) = gaps_of(&samples, &columns, max_len);
     let fills = fill_gaps(
         &samples,
         seq.rate_hz(),
@@ -345,7 +364,8 @@ pub fn fill(
 }
 
 /// What made a track's joints, for `report.json`: the offline (two-sided) estimate of
-/// `handpose track --offline`, which fills the markers and then tracks the filled file.
+/// `handpose track --offline`, which fills the markers and then tracks the filled file
+/// with the samples the despike moved where it moved them ([`fill_for_tracking`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OfflineInfo {
     /// Always `"offline"`: the gaps were filled from both sides before tracking.
@@ -356,25 +376,50 @@ pub struct OfflineInfo {
     pub samples_filled: usize,
     /// Gaps left missing (longer than the maximum, or nothing to fill them from).
     pub gaps_left: usize,
+    /// Observed samples not trusted as recorded: moved where the fill's despike put them
+    /// ([`TrackingInput::corrected`]) and fitted there.
+    pub samples_corrected: usize,
     /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
     pub smooth_hz: Option<f64>,
 }
 
 impl OfflineInfo {
-    /// The summary of a fill, with the smoothing asked for.
-    pub fn of(filled: &Filled, smooth_hz: Option<f64>) -> OfflineInfo {
+    /// The summary of `track --offline`'s input, with the smoothing asked for.
+    pub fn of(input: &TrackingInput, smooth_hz: Option<f64>) -> OfflineInfo {
+        let filled = &input.filled;
         OfflineInfo {
             estimate: "offline",
             gaps_filled: filled.filled(),
             samples_filled: filled.filled_samples(),
             gaps_left: filled.gaps.len() - filled.filled(),
+            samples_corrected: input.corrected.len(),
             smooth_hz,
         }
     }
 }
 
+/// What `track --offline` tracks ([`fill_for_tracking`]): the fill, and the file as the
+/// offline estimate reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackingInput {
+    /// The fill of the set's gaps ([`fill`]; its sequence keeps every observed sample).
+    pub filled: Filled,
+    /// What the offline tracker fits: `filled`'s sequence with the samples the fill's
+    /// despike moved ([`FillParams::despike`]: a reconstruction stepping by millimetres for
+    /// a few frames and back) where it moved them, and a reappearing marker's first samples
+    /// that lie far off the gap's fill extended over them ([`settle`]: a reconstruction
+    /// settling) replaced by that fill, the gap's own filled samples by the same fill. The
+    /// filled samples are flagged computed, the observed ones moved or replaced not.
+    pub sequence: MarkerSequence,
+    /// The observed samples moved or replaced, (frame, column) in frame order, then column
+    /// order.
+    pub corrected: Vec<(usize, usize)>,
+}
+
 /// The fill of `track --offline`: [`fill`] with the default parameters and `model`'s
-/// chains (the model-based member, as `handpose fill` fills), refusing
+/// chains (the model-based member, as `handpose fill` fills), the samples its despike
+/// moved put where it moved them and a settling reappearance's first samples replaced by
+/// the gap's fill extended over them ([`TrackingInput`]), refusing
 /// `unlabeled` (the two-sided fill reads the file's labels: identify first with
 /// `handpose fill --unlabeled`) and a smoothing cut-off that is not positive.
 pub fn fill_for_tracking(
@@ -383,7 +428,7 @@ pub fn fill_for_tracking(
     model: &HandModel,
     unlabeled: bool,
     smooth_hz: Option<f64>,
-) -> Result<Filled, FillError> {
+) -> Result<TrackingInput, FillError> {
     if unlabeled {
         return Err(FillError::Params(
             "the offline estimate reads the file's labels: fill an unlabeled file first (handpose fill --unlabeled), then track the filled file --offline".into(),
@@ -399,7 +444,59 @@ pub fn fill_for_tracking(
     }
     let params =
         FillParams::with_model(model, set).map_err(|e| FillError::Params(e.to_string()))?;
-    fill(seq, set, &params)
+    let filled = fill(seq, set, &params)?;
+    let (columns, samples) = set_samples(seq, set);
+    let read = despike::despike(&samples, params.despike, params.despike_frames);
+    let (palm, fingers) = present_markers(set, &columns);
+    let (_, short) = gaps_of(
+        &samples,
+        &columns,
+        (params.max_gap_s * seq.rate_hz()).round(),
+    );
+    let reading = settle::Reading {
+        samples: &read,
+        rate_hz: seq.rate_hz(),
+        palm: &palm,
+        fingers: &fingers,
+        digit_of: &digit_numbers(set),
+        params: &FillParams {
+            despike: 0.0,
+            ..params.clone()
+        },
+    };
+    let settled = settle::settling(&reading, &short);
+    let mut sequence = filled.sequence.clone();
+    let mut corrected = Vec::new();
+    for (k, (raw, read)) in samples.iter().zip(&read).enumerate() {
+        for ((c, s), r) in columns.iter().zip(raw).zip(read) {
+            if let (Some(c), Some(s), Some(r)) = (*c, s, r)
+                && s != r
+            {
+                sequence.set_sample(k, c, Some(r.to_array()), false)?;
+                corrected.push((k, c));
+            }
+        }
+    }
+    // A settling reappearance: the gap filled again extended over the samples not trusted.
+    for (g, (_, f)) in short.iter().zip(settled) {
+        let (Some(f), Some(c)) = (f, columns[g.marker]) else {
+            continue;
+        };
+        for (k, p) in (g.start..).zip(&f.positions).filter(|(_, p)| p.is_finite()) {
+            let seen = k >= g.end();
+            sequence.set_sample(k, c, Some(p.to_array()), !seen)?;
+            if seen {
+                corrected.push((k, c));
+            }
+        }
+    }
+    corrected.sort_unstable();
+    corrected.dedup();
+    Ok(TrackingInput {
+        filled,
+        sequence,
+        corrected,
+    })
 }
 
 /// Index of the first finger joint angle among the 27 DOF (the six before are the wrist
