@@ -103,12 +103,25 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
     assert_eq!(report["offline"]["samples_filled"], 145);
     assert_eq!(report["offline"]["smooth_hz"], 6.0);
     assert_eq!(report["predicted"], 145);
-    // The samples the fill's despike moved are fitted where it moved them: `corrected` in
-    // markers.csv, counted in report.json (and among the observed).
+    // The samples the offline reading moved are fitted where it moved them: observed in
+    // markers.csv at their recorded position (its three statuses are the contract), each a
+    // `corrected` event of report.json.
     let corrected = report["offline"]["samples_corrected"].as_u64().unwrap() as usize;
     assert!(corrected > 0);
+    let events = report["events"].as_array().unwrap();
+    let listed: Vec<_> = events.iter().filter(|e| e["kind"] == "corrected").collect();
+    assert_eq!(listed.len(), corrected);
     let markers = std::fs::read_to_string(d.join("off/markers.csv")).unwrap();
-    assert_eq!(markers.matches(",corrected\n").count(), corrected);
+    assert!(!markers.contains(",corrected"));
+    let (f, m) = (
+        listed[0]["frame"].as_u64().unwrap(),
+        listed[0]["marker"].as_str().unwrap(),
+    );
+    let row = markers
+        .lines()
+        .find(|l| l.starts_with(&format!("{f},")) && l.contains(&format!(",{m},")))
+        .unwrap();
+    assert!(row.ends_with(",observed"), "{row}");
     ok(
         d,
         &["track", x, "--model", "real.json", "-o", "causal", "-q"],
@@ -117,6 +130,9 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
         serde_json::from_str(&std::fs::read_to_string(d.join("causal/report.json")).unwrap())
             .unwrap();
     assert!(causal["offline"].is_null());
+    // The corrected sample's row is the recorded sample, as the causal track writes it.
+    let causal_markers = std::fs::read_to_string(d.join("causal/markers.csv")).unwrap();
+    assert!(causal_markers.lines().any(|l| l == row), "{row}");
 
     // evaluate --offline: the table and the JSON.
     let table = ok(

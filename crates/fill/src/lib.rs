@@ -381,6 +381,10 @@ pub struct OfflineInfo {
     pub samples_corrected: usize,
     /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
     pub smooth_hz: Option<f64>,
+    /// The corrected samples as (frame, marker of the set), for `report.json`'s events
+    /// (filled in by the tracker's caller, which knows the set's columns).
+    #[serde(skip)]
+    pub corrected: Vec<(usize, usize)>,
 }
 
 impl OfflineInfo {
@@ -394,6 +398,7 @@ impl OfflineInfo {
             gaps_left: filled.gaps.len() - filled.filled(),
             samples_corrected: input.corrected.len(),
             smooth_hz,
+            corrected: Vec::new(),
         }
     }
 }

@@ -234,8 +234,9 @@ pub struct OfflineEstimate {
     pub samples_filled: usize,
     /// Gaps left missing (longer than the maximum, or nothing to fill them from).
     pub gaps_left: usize,
-    /// Observed samples fitted where the fill's despike moved them (`corrected` in
-    /// `markers.csv`; counted in `observed` too).
+    /// Observed samples fitted where the offline reading moved them (each an `events` entry
+    /// of kind `corrected`; observed in `markers.csv`, at the recorded position, and
+    /// counted in `observed`).
     pub samples_corrected: usize,
     /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
     pub smooth_hz: Option<f64>,

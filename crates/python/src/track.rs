@@ -19,9 +19,8 @@ use crate::errors;
 use crate::markers::{Markers, samples_array};
 use crate::model::{Model, json_to_py};
 
-/// The words of the codes in `Tracked.marker_status` (0, 1, 2, 3), as `markers.csv` writes
-/// them.
-pub const STATUS_WORDS: [&str; 4] = ["observed", "predicted", "missing", "corrected"];
+/// The words of the codes in `Tracked.marker_status` (0, 1, 2), as `markers.csv` writes them.
+pub const STATUS_WORDS: [&str; 3] = ["observed", "predicted", "missing"];
 
 /// The tracker options a Python call can give (`**config` of `track`), as `handpose track`'s
 /// flags of the same names.
@@ -304,8 +303,7 @@ impl Tracked {
         self.tracked.markerset.name.clone()
     }
 
-    /// Per frame and marker of the set: 0 observed, 1 predicted, 2 missing, 3 corrected
-    /// (`offline`: observed, fitted where the fill's despike moved it) (int8, frames x
+    /// Per frame and marker of the set: 0 observed, 1 predicted, 2 missing (int8, frames x
     /// markers; the words are `handpose.MARKER_STATUS`).
     #[getter]
     fn marker_status<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i8>> {
@@ -319,7 +317,6 @@ impl Tracked {
                 MarkerEstimate::Observed(_) => 0,
                 MarkerEstimate::Predicted(_) => 1,
                 MarkerEstimate::Missing => 2,
-                MarkerEstimate::Corrected(_) => 3,
             })
             .collect();
         Array2::from_shape_vec((t.frames.len(), m), flat)

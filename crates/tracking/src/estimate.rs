@@ -10,11 +10,6 @@ pub enum MarkerStatus {
     /// Not seen: the position is the model's (forward kinematics of the estimated posture,
     /// plus the marker's last model offset).
     Predicted,
-    /// Seen, but not trusted where it was recorded: `handpose track --offline` fitted the
-    /// sample where the fill's despike moved it (a reconstruction stepping by millimetres
-    /// for a few frames and back, judged from both sides), and the position is that one.
-    /// The tracker itself never reports it.
-    Corrected,
     /// Not seen, and nothing it moves with has been observed for longer than
     /// [`TrackerParams::max_prediction_s`](crate::TrackerParams::max_prediction_s) (or ever): no position is reported.
     Missing,
@@ -115,12 +110,11 @@ pub struct PoseEstimate {
 }
 
 impl PoseEstimate {
-    /// Number of markers not observed in this frame (predicted or missing; a corrected
-    /// sample was observed).
+    /// Number of markers not observed in this frame (predicted or missing).
     pub fn unobserved_count(&self) -> usize {
         self.markers
             .iter()
-            .filter(|m| matches!(m.status, MarkerStatus::Predicted | MarkerStatus::Missing))
+            .filter(|m| m.status != MarkerStatus::Observed)
             .count()
     }
 }

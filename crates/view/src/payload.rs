@@ -141,8 +141,7 @@ fn joint_centres(hand: &Hand, postures: &[Posture]) -> Vec<f64> {
 }
 
 /// The table's marker positions (NaN where missing), flattened, and per marker its status:
-/// 0 observed (or corrected: observed, fitted where the offline estimate moved it), 1
-/// predicted, 2 missing.
+/// 0 observed, 1 predicted, 2 missing.
 fn marker_positions(markers: &MarkerTable) -> (Vec<f64>, Vec<u8>) {
     let (n, width) = (markers.frames.len(), markers.names.len());
     let mut positions = Vec::with_capacity(n * width * 3);
@@ -151,7 +150,7 @@ fn marker_positions(markers: &MarkerTable) -> (Vec<f64>, Vec<u8>) {
         for m in row {
             positions.extend(m.position().unwrap_or([f64::NAN; 3]));
             status.push(match m {
-                MarkerEstimate::Observed(_) | MarkerEstimate::Corrected(_) => 0u8,
+                MarkerEstimate::Observed(_) => 0u8,
                 MarkerEstimate::Predicted(_) => 1,
                 MarkerEstimate::Missing => 2,
             });

@@ -76,9 +76,7 @@ fn embedded_markers_are_markers_csv_and_the_page_is_small() {
             let p = &pos[(k * m + i) * 3..(k * m + i) * 3 + 3];
             match e {
                 MarkerEstimate::Missing => assert!(p.iter().all(|x| x.is_nan())),
-                MarkerEstimate::Observed(q)
-                | MarkerEstimate::Predicted(q)
-                | MarkerEstimate::Corrected(q) => {
+                MarkerEstimate::Observed(q) | MarkerEstimate::Predicted(q) => {
                     predicted += matches!(e, MarkerEstimate::Predicted(_)) as usize;
                     for a in 0..3 {
                         assert!(

@@ -128,7 +128,6 @@ pub(super) fn marker_table_of(
                     .map(|m| match (m.status, m.position) {
                         (MarkerStatus::Observed, Some(p)) => TableEstimate::Observed(p),
                         (MarkerStatus::Predicted, Some(p)) => TableEstimate::Predicted(p),
-                        (MarkerStatus::Corrected, Some(p)) => TableEstimate::Corrected(p),
                         _ => TableEstimate::Missing,
                     })
                     .collect()

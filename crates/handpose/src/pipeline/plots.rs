@@ -55,9 +55,7 @@ pub fn posture_views(hand: &Hand, tracked: &Tracked, frames: &[usize]) -> Vec<Ha
             };
             for (m, def) in e.markers.iter().zip(&tracked.markerset.markers) {
                 match (m.status, m.position) {
-                    (MarkerStatus::Observed | MarkerStatus::Corrected, Some(p)) => {
-                        view.observed.push(p)
-                    }
+                    (MarkerStatus::Observed, Some(p)) => view.observed.push(p),
                     (MarkerStatus::Predicted, Some(p)) => {
                         view.predicted.push(p);
                         view.missing_labels.push(def.name.clone());

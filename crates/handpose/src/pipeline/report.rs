@@ -158,7 +158,16 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
     let frames = est.len();
     let track_s = tracked.elapsed.as_secs_f64();
     let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
-    let events = report_events(est.iter().map(|e| e.events.as_slice()), &names);
+    let mut events = report_events(est.iter().map(|e| e.events.as_slice()), &names);
+    if let Some(o) = &tracked.offline {
+        events.extend(o.corrected.iter().map(|&(frame, m)| ReportEvent {
+            frame,
+            end: None,
+            kind: "corrected",
+            marker: names[m].clone(),
+        }));
+        events.sort_by_key(|e| e.frame);
+    }
     Report {
         input: None,
         model: None,
@@ -249,16 +258,13 @@ fn tally(est: &[PoseEstimate], set: &MarkerSet, hand: &Hand) -> Tally {
         let model_markers = hand.markers(&e.posture, set);
         for (i, m) in e.markers.iter().enumerate() {
             let s = match m.status {
-                // A corrected sample was observed (`offline.samples_corrected` counts them).
-                MarkerStatus::Observed | MarkerStatus::Corrected => 0,
+                MarkerStatus::Observed => 0,
                 MarkerStatus::Predicted => 1,
                 MarkerStatus::Missing => 2,
             };
             counts[s] += 1;
             per_marker[i].0[s] += 1;
-            if let (MarkerStatus::Observed | MarkerStatus::Corrected, Some(p)) =
-                (m.status, m.position)
-            {
+            if let (MarkerStatus::Observed, Some(p)) = (m.status, m.position) {
                 let d = model_markers[i] - handpose_kinematics::glam::DVec3::from_array(p);
                 per_marker[i].1.push(d.length());
             }

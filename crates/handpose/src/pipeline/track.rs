@@ -320,8 +320,9 @@ fn track_frames(
 
 /// [`track`] with [`TrackOptions::offline`]: fills the gaps from both sides, tracks the
 /// filled file causally with the samples the fill's despike moved where it moved them
-/// ([`handpose_fill::fill_for_tracking`]), marks the filled samples predicted and the moved
-/// ones corrected, and smooths the joint angles if asked.
+/// ([`handpose_fill::fill_for_tracking`]), marks the filled samples predicted, lists the
+/// moved ones (kept observed at their recorded position) and smooths the joint angles if
+/// asked.
 fn track_offline(
     seq: &MarkerSequence,
     hand: &Hand,
@@ -344,16 +345,16 @@ fn track_offline(
             }
         }
     }
+    // The samples fitted where the offline reading moved them stay observed, at their
+    // recorded position (the markers.csv contract: an observed position is the input
+    // point); report.json lists them as `corrected` events.
+    let mut corrected = Vec::new();
     for &(k, c) in &input.corrected {
         let e = &mut t.estimates[k];
-        for (m, _) in e
-            .markers
-            .iter_mut()
-            .zip(&t.columns)
-            .filter(|(_, mc)| **mc == Some(c))
-        {
-            if m.status == MarkerStatus::Observed {
-                m.status = MarkerStatus::Corrected;
+        for (i, m) in e.markers.iter_mut().enumerate() {
+            if t.columns[i] == Some(c) && m.status == MarkerStatus::Observed {
+                m.position = seq.sample(k, c);
+                corrected.push((k, i));
             }
         }
     }
@@ -362,7 +363,9 @@ fn track_offline(
         handpose_fill::smooth_joint_angles(postures, seq.rate_hz(), hz)
             .map_err(handpose_fill::FillError::Params)?;
     }
-    t.offline = Some(handpose_fill::OfflineInfo::of(&input, opts.smooth_hz));
+    let mut info = handpose_fill::OfflineInfo::of(&input, opts.smooth_hz);
+    info.corrected = corrected;
+    t.offline = Some(info);
     Ok(t)
 }
 

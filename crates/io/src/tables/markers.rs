@@ -18,9 +18,6 @@ pub enum MarkerStatus {
     Predicted,
     /// No estimate.
     Missing,
-    /// Observed, but fitted elsewhere than recorded (`track --offline`: where the fill's
-    /// despike moved the sample); the position is where it was fitted.
-    Corrected,
 }
 
 impl MarkerStatus {
@@ -30,7 +27,6 @@ impl MarkerStatus {
             Self::Observed => "observed",
             Self::Predicted => "predicted",
             Self::Missing => "missing",
-            Self::Corrected => "corrected",
         }
     }
 
@@ -40,7 +36,6 @@ impl MarkerStatus {
             "observed" => Some(Self::Observed),
             "predicted" => Some(Self::Predicted),
             "missing" => Some(Self::Missing),
-            "corrected" => Some(Self::Corrected),
             _ => None,
         }
     }
@@ -55,8 +50,6 @@ pub enum MarkerEstimate {
     Predicted([f64; 3]),
     /// No estimate.
     Missing,
-    /// Observed, fitted at this position rather than where it was recorded.
-    Corrected([f64; 3]),
 }
 
 impl MarkerEstimate {
@@ -66,14 +59,13 @@ impl MarkerEstimate {
             Self::Observed(_) => MarkerStatus::Observed,
             Self::Predicted(_) => MarkerStatus::Predicted,
             Self::Missing => MarkerStatus::Missing,
-            Self::Corrected(_) => MarkerStatus::Corrected,
         }
     }
 
     /// The position, `None` when missing.
     pub fn position(&self) -> Option<[f64; 3]> {
         match self {
-            Self::Observed(p) | Self::Predicted(p) | Self::Corrected(p) => Some(*p),
+            Self::Observed(p) | Self::Predicted(p) => Some(*p),
             Self::Missing => None,
         }
     }

@@ -14,7 +14,7 @@ DOF_NAMES: List[str]
 """The 27 degrees of freedom, in the order of ``Tracked.joints``' columns."""
 
 MARKER_STATUS: List[str]
-"""The words of the codes of ``Tracked.marker_status``: observed, predicted, missing, corrected."""
+"""The words of the codes of ``Tracked.marker_status``: observed, predicted, missing."""
 
 class HandposeError(Exception):
     """Every error of handpose; the message is the Rust error's."""
@@ -124,7 +124,7 @@ class Tracked:
         """The set's marker names."""
     @property
     def marker_status(self) -> npt.NDArray[np.int8]:
-        """frames x markers: 0 observed, 1 predicted, 2 missing, 3 corrected (offline)."""
+        """frames x markers: 0 observed, 1 predicted, 2 missing."""
     @property
     def marker_positions(self) -> _Array:
         """float64 frames x markers x 3, mm, NaN where missing."""
