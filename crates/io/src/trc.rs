@@ -14,8 +14,8 @@
 //! Reading: the second and third lines are matched by key; `DataRate` (else
 //! `CameraRate`) and `NumMarkers` are required, `NumFrames` is checked against
 //! the rows, `Units` (mm when absent) is converted to mm unless overridden,
-//! `OrigDataStartFrame` (else the first `Frame#`) becomes
-//! `first_frame_in_file`. Marker names are the non-empty fields of the fourth
+//! the first row's `Frame#` (else `OrigDataStartFrame`: OpenSim writes 0 there
+//! and numbers its rows from 1) becomes `first_frame_in_file`. Marker names are the non-empty fields of the fourth
 //! line after `Frame#` and `Time`. `DataRate` must be from 0.01 Hz to 1 MHz;
 //! `Frame#` numbers must follow each other one by one and `Time` must advance
 //! by one period per row (to within half a period), so a skipped frame is an
@@ -227,7 +227,7 @@ fn read_names<'a>(
 }
 
 /// Reads the frame rows: the samples, the row count and the first frame
-/// number (`OrigDataStartFrame`, else the first row's).
+/// number (the first row's `Frame#`, else `OrigDataStartFrame`).
 fn read_rows<'a>(
     it: impl Iterator<Item = (usize, &'a str)>,
     text: &str,
@@ -241,7 +241,6 @@ fn read_rows<'a>(
     let mut samples: Vec<Sample> =
         Vec::with_capacity(text::line_bound(text).min(text.len() / (width + 1)) * n);
     let mut rows = 0usize;
-    let mut first_frame: Option<u64> = h.orig_start;
     let mut first_row_frame: Option<u64> = None;
     let mut first_time: Option<f64> = None;
     let mut fields: Vec<&str> = Vec::with_capacity(width + 2);
@@ -272,9 +271,6 @@ fn read_rows<'a>(
             (Some(n), Some(first)) => text::check_frame_number(n, first, rows, ln)?,
             _ => {}
         }
-        if first_frame.is_none() {
-            first_frame = number;
-        }
         text::check_time(fields[1], rows, rate, &mut first_time, ln, 2)?;
         for (i, name) in names.iter().enumerate() {
             let c = 2 + 3 * i;
@@ -291,7 +287,7 @@ fn read_rows<'a>(
         }
         rows += 1;
     }
-    Ok((samples, rows, first_frame))
+    Ok((samples, rows, first_row_frame.or(h.orig_start)))
 }
 
 /// Writes a sequence as TRC; `file_name` goes into the first line as OpenSim expects.

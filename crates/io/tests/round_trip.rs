@@ -360,3 +360,23 @@ proptest! {
         prop_assert_eq!(trc_file.sequence.samples(), s.samples());
     }
 }
+
+/// OpenSim's `TRCFileAdapter` writes `OrigDataStartFrame` 0 and numbers the rows from 1:
+/// the file's own frame numbers are the `Frame#` column's (session 16, s16-newcomer).
+#[test]
+fn trc_frame_numbers_are_the_frame_column_not_orig_data_start_frame() {
+    let opensim = "PathFileType\t4\t(X/Y/Z)\tw.trc\n\
+        DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n\
+        100\t100\t2\t1\tm\t100\t0\t2\n\
+        Frame#\tTime\ttip\t\t\n\
+        \t\tX1\tY1\tZ1\n\
+        \n\
+        1\t0\t0.001\t0.002\t0.003\n\
+        2\t0.01\t0.001\t0.002\t0.003\n";
+    assert_eq!(trc::parse(opensim).unwrap().first_frame_in_file(), 1);
+    // No frame numbers in the rows: the header's start frame.
+    let unnumbered = opensim
+        .replace("\n1\t0\t", "\n\t0\t")
+        .replace("\n2\t0.01", "\n\t0.01");
+    assert_eq!(trc::parse(&unnumbered).unwrap().first_frame_in_file(), 0);
+}
