@@ -142,6 +142,12 @@ pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
             false => p,
         })
     });
+    let output = a.output.clone().unwrap_or_else(|| dir.join("view.html"));
+    crate::cmd::not_stdout(&output, "-o")?;
+    let (joints_path, markers_path) = (dir.join("joints.csv"), dir.join("markers.csv"));
+    let mut read: Vec<&Path> = vec![&joints_path, &markers_path, &report_path, &model_path];
+    read.extend(input.as_deref());
+    crate::cmd::not_an_input(&output, &read)?;
     let others = match &input {
         Some(p) if a.markers.is_some() || p.is_file() => {
             let seq =
@@ -163,7 +169,6 @@ pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
         .as_ref()
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| dir.display().to_string());
-    let output = a.output.clone().unwrap_or_else(|| dir.join("view.html"));
     let mut view = ViewInput::new(&title, &model, &joints, &markers)
         .with_events(report_events(&report))
         .with_up(a.up.as_deref().and_then(Axis::from_name));

@@ -124,3 +124,49 @@ fn view_refuses_bad_arguments_with_one_line() {
         "missing.json",
     );
 }
+
+/// `view -o` never overwrites what the page is made from: DIR's tables, the model, the
+/// tracked marker file, nor `-` (session 16, s16-newcomer: each was replaced by the page,
+/// exit 0, and `-o -` wrote a file named `-`).
+#[test]
+fn view_refuses_an_output_that_is_one_of_its_inputs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(dir.join("avg.json"), ok(dir, &["model", "--json"])).unwrap();
+    std::fs::copy(excerpt(), dir.join("take.tsv")).unwrap();
+    let track = [
+        "-q", "track", "take.tsv", "--model", "avg.json", "-o", "out",
+    ];
+    ok(dir, &track);
+    for input in [
+        "out/joints.csv",
+        "out/markers.csv",
+        "out/report.json",
+        "avg.json",
+        "take.tsv",
+    ] {
+        let before = std::fs::read(dir.join(input)).unwrap();
+        common::exits(
+            dir,
+            &["-q", "view", "out", "-o", input],
+            2,
+            "the output is the input",
+        );
+        assert_eq!(std::fs::read(dir.join(input)).unwrap(), before, "{input}");
+    }
+    let before = std::fs::read(dir.join("take.tsv")).unwrap();
+    let args = [
+        "-q",
+        "view",
+        "out",
+        "--markers",
+        "take.tsv",
+        "-o",
+        "take.tsv",
+    ];
+    common::exits(dir, &args, 2, "the output is the input");
+    assert_eq!(std::fs::read(dir.join("take.tsv")).unwrap(), before);
+    // Nor is `-o -` a file named `-`.
+    common::exits(dir, &["-q", "view", "out", "-o", "-"], 2, "stdout");
+    assert!(!dir.join("-").exists());
+}
