@@ -9,7 +9,7 @@ mod model;
 mod synth;
 mod track;
 
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
 
 use anyhow::{Result, anyhow};
 use handpose::markers::{LengthUnit, MarkerSequence};
@@ -76,6 +76,37 @@ fn same_file(a: &Path, b: &Path) -> bool {
         let _ = (ma, mb);
         matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
     }
+}
+
+/// `path` absolute, `.` and `..` taken out, the symbolic links of its longest existing
+/// ancestor followed: two spellings of one path compare equal, whether it exists or not.
+fn resolved(path: &Path) -> PathBuf {
+    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut out = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            c => out.push(c),
+        }
+    }
+    let (mut head, mut rest) = (out.clone(), Vec::new());
+    while let Some(name) = head.file_name().map(|n| n.to_os_string()) {
+        if let Ok(mut real) = head.canonicalize() {
+            real.extend(rest.iter().rev());
+            return real;
+        }
+        rest.push(name);
+        head.pop();
+    }
+    out
+}
+
+/// Whether `a` and `b` name the same file, existing or not (through whatever paths).
+pub(crate) fn same_path(a: &Path, b: &Path) -> bool {
+    same_file(a, b) || resolved(a) == resolved(b)
 }
 
 /// Refuses to write `output` when it is one of the `inputs`.

@@ -23,7 +23,7 @@ use crate::{AssignmentArg, TrackArgs};
 mod streamed;
 use streamed::track_streamed;
 
-use super::{at, not_an_input, not_stdout};
+use super::{at, not_an_input, not_stdout, same_path};
 
 /// Marker files named by the arguments: files as given, directories expanded to their
 /// marker files (sorted). The flag says whether this is a batch (one subdirectory each).
@@ -110,6 +110,24 @@ fn check_outputs(input: &Path, dir: &Path, setup: &TrackSetup) -> Result<()> {
         not_an_input(out, &[input])?;
     }
     Ok(())
+}
+
+/// Refuses a `--markers-out` that is one of track's own files in `dir` (of `input`): one of
+/// the two would silently replace the other.
+fn not_a_track_output(out: &Path, dir: &Path, input: &Path) -> Result<()> {
+    let filled = Format::from_path(input).map(pipeline::filled_name);
+    let mut names = pipeline::TRACK_FILES
+        .iter()
+        .copied()
+        .chain(filled.as_deref());
+    match names.find(|n| same_path(out, &dir.join(n))) {
+        Some(name) => Err(usage(format!(
+            "{}: --markers-out is one of track's outputs in {} ({name}); give another file name",
+            out.display(),
+            dir.display()
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// Glitches the tracker did not fit (issue #14): one warning, the events list each.
@@ -504,6 +522,7 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
                 "--markers-out names one file: give it with one input only (each input's DIR/<name>/markers_filled.* is written anyway)",
             ));
         }
+        not_a_track_output(out, &a.output, &inputs[0])?;
     }
     if !batch {
         let report = track_one(&inputs[0], &a.output, &setup, ui, true)?;
