@@ -13,7 +13,9 @@ Converts, calibrates and tracks the vendored real excerpt
 * pandas: joints.csv has every DOF as float64, markers.csv its contract's columns;
 * bvhio: pose.bvh parses with one frame per tracked frame;
 * `handpose fill`'s TRC in OpenSim and its C3D in ezc3d and `c3d`, the filled samples with
-  residual 0 exactly where our CSV says `filled` (issue #12).
+  residual 0 exactly where our CSV says `filled` (issue #12);
+* a TRC that OpenSim's TRCFileAdapter wrote, with a gap: `inspect` and `fill`'s gaps.csv
+  number its frames as its Frame# column does (session 16).
 
 The whole real recording (../shared/data/hand_embodiment/recording.tsv) goes through the
 same checks when it is there. The vendor C3D files hold no hand, so they are converted
@@ -175,6 +177,32 @@ def check_trc(trc_path):
         check(False, f"OpenSim MarkersReference loads {trc_path.name}: {ex}")
 
 
+def check_opensim_written_trc(src_trc, d, model_json):
+    """A TRC as OpenSim's TRCFileAdapter writes it (OrigDataStartFrame 0, rows numbered from
+    1), with a gap: `inspect` and `fill`'s gaps.csv give the file's own Frame# numbers
+    (session 16: they were one less, from OrigDataStartFrame)."""
+    import opensim as osim
+    t = osim.TimeSeriesTableVec3(str(src_trc))
+    col = list(t.getColumnLabels()).index("thumb_tip")
+    for row in range(100, 120):
+        t.updRowAtIndex(row)[col] = osim.Vec3(math.nan, math.nan, math.nan)
+    written = d / "opensim_written.trc"
+    osim.TRCFileAdapter().write(t, str(written))
+    rows = [l.split("\t") for l in written.read_text().splitlines()[5:] if l.strip()]
+    frame_of = {k: int(r[0]) for k, r in enumerate(rows)}
+    import json
+    info = json.loads(hp("inspect", written, "--json", cwd=d).stdout)
+    check(info["first_frame_in_file"] == frame_of[0],
+          f"inspect: OpenSim's TRC starts at its Frame# {frame_of[0]} "
+          f"(got {info['first_frame_in_file']})")
+    hp("fill", written, "--model", model_json, "-o", d / "opensim_filled.trc", cwd=d)
+    g = pd.read_csv(d / "opensim_filled.gaps.csv")
+    gap = g[g["marker"] == "thumb_tip"].iloc[0]
+    check(gap["first_frame"] == 100 and gap["first_frame_in_file"] == frame_of[100],
+          f"fill's gaps.csv: the gap in OpenSim's TRC at Frame# {frame_of[100]} "
+          f"(got {gap['first_frame_in_file']})")
+
+
 def check_track_dir(out, work, model_json):
     import opensim as osim
     # pandas: every DOF a float64 column.
@@ -264,6 +292,7 @@ def main():
     check_c3d(d / "filled.c3d", d / "filled.csv")
     check_track_dir(out, d, d / "model.json")
     check_fill(EXCERPT, d, d / "model.json")
+    check_opensim_written_trc(d / "m.trc", d, d / "model.json")
 
     # The whole real recording (6000 frames), when the shared data is there: its TRC, the
     # filled TRC and C3D and the .mot in OpenSim.
