@@ -240,6 +240,16 @@ impl Take {
                 }
                 self.times.push(self.last_time);
             }
+            // A frame number going back: rows sorted by marker, or shuffled.
+            Some(c) if frame < c => {
+                return Err(ParseError::new(
+                    line,
+                    ParseErrorKind::Unexpected {
+                        expected: format!("the rows in frame order (frame {c} or {} next)", c + 1),
+                        found: format!("frame {frame} after frame {c}"),
+                    },
+                ));
+            }
             Some(c) => {
                 return Err(ParseError::new(
                     line,
