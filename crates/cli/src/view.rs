@@ -178,7 +178,9 @@ pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
     if let Some(o) = &others {
         view = view.with_others(o);
     }
-    handpose_view::write_html(&output, &view).map_err(|e| page_error(e, dir))?;
+    // Staged as every other output: the page's directory is created when missing.
+    handpose::io::atomic::write_file_staged(&output, |p| handpose_view::write_html(p, &view))
+        .map_err(|e| page_error(e, dir))?;
     say_written(ui, &output, markers.frames.len());
     Ok(())
 }

@@ -49,3 +49,29 @@ fn track_markers_out_is_not_one_of_tracks_outputs() {
     assert!(joints.starts_with("frame,time_s,wrist_tx"));
     assert!(dir.join("out/filled.csv").is_file());
 }
+
+/// `view -o` into a directory that does not exist yet: created, as `fill -o`, `convert`,
+/// `synth -o` and `model --osim` create theirs (it failed naming a hidden temporary file,
+/// `No such file or directory (os error 2) at path ".../.v.html.XXXXXX.tmp"`).
+#[test]
+fn view_creates_the_directory_of_its_page() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(dir.join("avg.json"), common::ok(dir, &["model", "--json"])).unwrap();
+    let input = excerpt();
+    let track = [
+        "-q",
+        "track",
+        input.to_str().unwrap(),
+        "--model",
+        "avg.json",
+        "-o",
+        "out",
+    ];
+    common::ok(dir, &track);
+    common::ok(dir, &["-q", "view", "out", "-o", "pages/new/v.html"]);
+    let page = std::fs::read_to_string(dir.join("pages/new/v.html")).unwrap();
+    assert!(page.starts_with("<!DOCTYPE html>"));
+    let left: Vec<_> = std::fs::read_dir(dir.join("pages/new")).unwrap().collect();
+    assert_eq!(left.len(), 1, "only the page: {left:?}");
+}
