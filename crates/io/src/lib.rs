@@ -211,6 +211,20 @@ fn format_of(path: &Path) -> Result<Format, IoError> {
     })
 }
 
+/// The format of a marker file to read: [`format_of`], after refusing a directory.
+fn input_format_of(path: &Path) -> Result<Format, IoError> {
+    if path.is_dir() {
+        return Err(IoError::Io {
+            path: path.to_path_buf(),
+            error: std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                "is a directory, not a marker file (.c3d, .tsv, .trc or .csv)",
+            ),
+        });
+    }
+    format_of(path)
+}
+
 /// Reads a marker file (format from the extension) into a sequence in mm.
 pub fn read_markers(path: &Path) -> Result<MarkerSequence, IoError> {
     read_markers_with(path, &ReadOptions::default())
@@ -253,7 +267,7 @@ pub enum Metadata {
 
 /// Reads a marker file with its metadata and warnings.
 pub fn read_marker_file(path: &Path, opts: &ReadOptions) -> Result<MarkerFile, IoError> {
-    let format = format_of(path)?;
+    let format = input_format_of(path)?;
     let bytes = read_bytes(path)?;
     read_marker_file_from(&bytes, format, opts).map_err(|e| e.with_path(path))
 }
@@ -406,7 +420,7 @@ pub fn read_marker_file_streamed(
     on_head: impl FnOnce(StreamHead),
     mut on_rows: impl FnMut(&[Sample]),
 ) -> Result<MarkerFile, IoError> {
-    let format = format_of(path)?;
+    let format = input_format_of(path)?;
     if format != Format::Tsv {
         let file = read_marker_file(path, opts)?;
         let seq = &file.sequence;

@@ -124,6 +124,22 @@ fn missing_file_is_an_io_error_with_path() {
     assert!(e.to_string().starts_with("/no/such/file.tsv: "), "{e}");
 }
 
+/// A directory given where a marker file is read (`handpose inspect trials/`) says so, with
+/// or without a marker extension (session 16: `unknown marker file extension ""`, and
+/// `Is a directory (os error 21)` for `takes.c3d/`).
+#[test]
+fn a_directory_is_not_a_marker_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    for name in ["trials", "takes.c3d"] {
+        let dir = tmp.path().join(name);
+        std::fs::create_dir(&dir).unwrap();
+        let e = read_markers(&dir).unwrap_err();
+        let want = format!("{}: is a directory, not a marker file", dir.display());
+        assert!(e.to_string().starts_with(&want), "{e}");
+        assert_eq!(e.path(), dir);
+    }
+}
+
 fn sample_sequence() -> MarkerSequence {
     let mut s = MarkerSequence::new(vec!["a".into(), "b".into(), "c".into()], 100.0).unwrap();
     for f in 0..20 {
