@@ -219,6 +219,15 @@ pub struct FillParams {
     /// (each angle): a fit to the seen markers that would leave it is taken for another
     /// branch of the chain, not the motion.
     pub model_reach: f64,
+    /// The whole-file regressions' inputs also enter with their temporal context: each
+    /// input's hand-frame central difference over ± this, s (one-sided where one side is
+    /// missing; rounded to whole frames, 0 frames: off). A frame whose input lacks both
+    /// lagged samples is predicted without them. Measured, not kept (issue #12,
+    /// docs/results.md): 0 by default.
+    pub lag_s: f64,
+    /// With [`FillParams::lag_s`]: the central differences' column scale (the ridge
+    /// penalty on their coefficients falls with its square).
+    pub lag_scale: f64,
 }
 
 impl Default for FillParams {
@@ -258,6 +267,8 @@ impl Default for FillParams {
             model_member: true,
             model_prior: 300.0,
             model_reach: 0.25,
+            lag_s: 0.0,
+            lag_scale: 1.0,
         }
     }
 }
@@ -354,9 +365,25 @@ impl FillParams {
                 self.model_prior
             ));
         }
+        self.check_lag()?;
         if self.knots == 0 {
             return Err("at least one knot each side of a gap".into());
         }
         Ok(())
+    }
+
+    /// [`FillParams::check`] of [`FillParams::lag_s`] and [`FillParams::lag_scale`].
+    fn check_lag(&self) -> Result<(), String> {
+        if self.lag_s >= 0.0
+            && self.lag_s.is_finite()
+            && self.lag_scale > 0.0
+            && self.lag_scale.is_finite()
+        {
+            return Ok(());
+        }
+        Err(format!(
+            "the inputs' lag must be finite and >= 0 s and its scale positive, got {} s, {}",
+            self.lag_s, self.lag_scale
+        ))
     }
 }
