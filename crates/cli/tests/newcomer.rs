@@ -55,3 +55,80 @@ fn view_creates_the_directory_of_its_page() {
     let left: Vec<_> = std::fs::read_dir(dir.join("pages/new")).unwrap().collect();
     assert_eq!(left.len(), 1, "only the page: {left:?}");
 }
+
+/// A synthetic glove13 TRC in `dir` as `name`, its marker names passed through `rename`.
+fn synth_trc(dir: &Path, name: &str, rename: impl Fn(&str) -> String) {
+    common::ok(
+        dir,
+        &[
+            "-q",
+            "synth",
+            "-o",
+            "lower.trc",
+            "--seed",
+            "3",
+            "--frames",
+            "300",
+        ],
+    );
+    let text = std::fs::read_to_string(dir.join("lower.trc")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[3] = lines[3]
+        .split('\t')
+        .map(&rename)
+        .collect::<Vec<_>>()
+        .join("\t");
+    std::fs::write(dir.join(name), lines.join("\n") + "\n").unwrap();
+}
+
+/// Labels in upper case (`HAND_TOP`, `INDEX_TIP`, as some labs' files have) matched no
+/// shipped set, and `--markerset glove13` did not help: they match ignoring case, and two
+/// labels that differ only by case are an error that names both.
+#[test]
+fn labels_match_marker_names_ignoring_case() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    synth_trc(dir, "upper.trc", |n| n.to_uppercase());
+    let inspect = common::ok(dir, &["inspect", "upper.trc"]);
+    assert!(inspect.contains("glove13 (13 of its 13"), "{inspect}");
+    common::ok(dir, &["-q", "calibrate", "upper.trc", "-o", "up.json"]);
+    common::ok(dir, &["-q", "calibrate", "lower.trc", "-o", "low.json"]);
+    let model = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    assert_eq!(model("up.json"), model("low.json"));
+    for (input, out) in [("upper.trc", "up"), ("lower.trc", "low")] {
+        let args = ["-q", "track", input, "--model", "low.json", "-o", out];
+        common::ok(dir, &args);
+        common::ok(dir, &[&args[..], &["--markerset", "glove13"]].concat());
+    }
+    let joints = |d: &str| std::fs::read(dir.join(d).join("joints.csv")).unwrap();
+    assert_eq!(joints("up"), joints("low"));
+    common::ok(
+        dir,
+        &[
+            "-q",
+            "fill",
+            "upper.trc",
+            "--model",
+            "low.json",
+            "-o",
+            "f.trc",
+        ],
+    );
+    synth_trc(dir, "clash.trc", |n| {
+        if n == "thumb_tip" {
+            "INDEX_TIP".into()
+        } else {
+            n.into()
+        }
+    });
+    for cmd in [
+        &["calibrate", "clash.trc", "-o", "c.json"][..],
+        &["track", "clash.trc", "--model", "low.json", "-o", "c"],
+    ] {
+        common::fails(
+            dir,
+            cmd,
+            "labels INDEX_TIP and index_tip differ only by case",
+        );
+    }
+}

@@ -1,7 +1,8 @@
 //! The analysis in a few calls: what `handpose calibrate` and `handpose track` do.
 //!
 //! 1. [`load_markers`] reads a marker file (any format of [`io`](crate::io)) in mm;
-//!    [`strip_prefixes`] turns Vicon-style `Subject:NAME` labels into `NAME`;
+//!    [`strip_prefixes`] turns Vicon-style `Subject:NAME` labels into `NAME` (and `INDEX_TIP`
+//!    into the shipped sets' `index_tip`);
 //!    [`resolve_markerset`] picks the marker set (a shipped name, a RON/JSON file, or the
 //!    shipped set that best matches the labels).
 //! 2. [`calibrate`] scales the average hand to the subject on a grasping sequence;
@@ -39,12 +40,15 @@ mod rows;
 mod stream;
 mod track;
 
-pub use handpose_io::markerset::{base_label, matching_markers, strip_prefixes, without_prefixes};
+pub use handpose_io::markerset::base_label;
 pub use handpose_io::report_json::{
     FitErrorReport, Identification, MarkerReport, MarkerSetChoice, Placement, Report, ReportEvent,
     Stat, Timings, WristCounts,
 };
-pub use markerset::{ChosenSet, choose_track_markerset, resolve_markerset};
+pub use markerset::{
+    ChosenSet, choose_track_markerset, label_case_clash, matching_markers, resolve_markerset,
+    set_spelling, strip_prefixes, without_prefixes,
+};
 pub use model_file::{
     calibration_plot_paths, calibration_section, segment_length_errors, write_calibration,
     write_calibration_files,
@@ -92,6 +96,15 @@ pub enum PipelineError {
     NoMarkerSet {
         /// The labels (shortened; empty when the file has none).
         labels: String,
+    },
+    /// Two labels of the file differ only by case.
+    #[error(
+        "labels {} and {} differ only by case (marker names are matched ignoring case): rename one",
+        labels[0], labels[1]
+    )]
+    LabelCase {
+        /// The two labels, in the file's order.
+        labels: [String; 2],
     },
     /// The sequence has no frames.
     #[error("the sequence has no frames")]

@@ -1,20 +1,116 @@
 //! Which marker set a run uses: a shipped name, a marker-set file, or the shipped set that
 //! best matches the file's labels; for `track`, also the set the model was calibrated for.
+//! Labels are matched to marker names after their last `:` and ignoring ASCII case
+//! ([`set_spelling`]); [`without_prefixes`] renames a sequence's labels so.
 
+use std::borrow::Cow;
 use std::path::Path;
+use std::sync::OnceLock;
 
-use handpose_io::markerset::{base_label, matching_markers};
+use handpose_io::markerset::base_label;
 use handpose_io::report_json::{MarkerSetChoice, Placement};
 use handpose_kinematics::{BuiltinMarkerSet, MarkerSet};
+use handpose_markers::MarkerSequence;
 
 use super::PipelineError;
 
+/// Every marker name of the shipped sets.
+fn shipped_names() -> &'static [String] {
+    static NAMES: OnceLock<Vec<String>> = OnceLock::new();
+    NAMES.get_or_init(|| {
+        let mut names: Vec<String> = MarkerSet::builtins()
+            .into_iter()
+            .flat_map(|s| s.markers.into_iter().map(|m| m.name))
+            .collect();
+        names.sort();
+        names.dedup();
+        names
+    })
+}
+
+/// The labels as the shipped sets spell them: each after its last `:`, and one equal to a
+/// shipped marker name but for ASCII case (`INDEX_TIP`) spelled as that name, unless
+/// another label also equals it ignoring case ([`label_case_clash`] refuses those).
+#[must_use]
+pub fn set_spelling(labels: &[String]) -> Vec<String> {
+    let short: Vec<&str> = labels.iter().map(|l| base_label(l)).collect();
+    short
+        .iter()
+        .map(|l| {
+            let shipped = shipped_names().iter().find(|n| n.eq_ignore_ascii_case(l));
+            match shipped {
+                Some(n) if short.iter().filter(|s| s.eq_ignore_ascii_case(n)).count() == 1 => {
+                    n.clone()
+                }
+                _ => (*l).to_string(),
+            }
+        })
+        .collect()
+}
+
+/// An error when two labels (after their last `:`) differ only by ASCII case: which one is
+/// the marker would be a guess.
+pub fn label_case_clash(labels: &[String]) -> Result<(), PipelineError> {
+    let short: Vec<&str> = labels.iter().map(|l| base_label(l)).collect();
+    for (i, a) in short.iter().enumerate() {
+        if let Some(b) = short[i + 1..]
+            .iter()
+            .find(|b| *b != a && b.eq_ignore_ascii_case(a))
+        {
+            return Err(PipelineError::LabelCase {
+                labels: [(*a).to_string(), (*b).to_string()],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// How many of the set's markers the labels name (compared as [`set_spelling`] spells them).
+#[must_use]
+pub fn matching_markers(set: &MarkerSet, labels: &[String]) -> usize {
+    handpose_io::markerset::matching_markers(set, &set_spelling(labels))
+}
+
+/// The sequence with its labels renamed as the sets spell them: `Subject:NAME` as `NAME`
+/// ([`handpose_io::markerset::without_prefixes`]), then [`set_spelling`]'s case. `seq`
+/// itself, borrowed, when no label changes.
+#[must_use]
+pub fn without_prefixes(seq: &MarkerSequence) -> Cow<'_, MarkerSequence> {
+    let stripped = handpose_io::markerset::without_prefixes(seq);
+    let names = set_spelling(stripped.names());
+    if names == stripped.names() {
+        return stripped;
+    }
+    let samples = stripped.samples().to_vec();
+    let renamed = match stripped.computed_mask() {
+        Some(flags) => {
+            MarkerSequence::from_samples_flagged(names, seq.rate_hz(), samples, flags.to_vec())
+        }
+        None => MarkerSequence::from_samples(names, seq.rate_hz(), samples),
+    };
+    match renamed {
+        Ok(mut s) => {
+            s.set_first_frame_in_file(seq.first_frame_in_file());
+            Cow::Owned(s)
+        }
+        Err(_) => stripped,
+    }
+}
+
+/// [`without_prefixes`], always a copy.
+#[must_use]
+pub fn strip_prefixes(seq: &MarkerSequence) -> MarkerSequence {
+    without_prefixes(seq).into_owned()
+}
+
 /// The marker set to use: `spec` is a shipped name or a file; without it, the shipped set
-/// whose names best match `labels` (compared after their last `:`).
+/// whose names best match `labels` (compared as [`set_spelling`] spells them). Two labels
+/// that differ only by case are an error ([`label_case_clash`]).
 pub fn resolve_markerset(
     spec: Option<&str>,
     labels: &[String],
 ) -> Result<MarkerSet, PipelineError> {
+    label_case_clash(labels)?;
     match spec {
         Some(name) if BuiltinMarkerSet::from_name(name).is_some() => Ok(MarkerSet::builtin(name)?),
         Some(file) => {
@@ -28,8 +124,7 @@ pub fn resolve_markerset(
             Ok(handpose_io::markerset::read(path)?)
         }
         None => {
-            let short: Vec<&str> = labels.iter().map(|l| base_label(l)).collect();
-            MarkerSet::best_match(&short).ok_or_else(|| PipelineError::NoMarkerSet {
+            MarkerSet::best_match(&set_spelling(labels)).ok_or_else(|| PipelineError::NoMarkerSet {
                 labels: if labels.is_empty() {
                     String::new()
                 } else {
@@ -65,6 +160,7 @@ pub fn choose_track_markerset(
     model_set: Option<&MarkerSet>,
     labels: &[String],
 ) -> Result<ChosenSet, PipelineError> {
+    label_case_clash(labels)?;
     let chosen = |set: MarkerSet, placement: Placement, warning: Option<String>| ChosenSet {
         choice: MarkerSetChoice {
             name: set.name.clone(),
