@@ -132,3 +132,24 @@ fn labels_match_marker_names_ignoring_case() {
         );
     }
 }
+
+/// `track`'s warning that the markers are of the other hand ended in `(--hand left)`, a
+/// flag `track` does not have: it names the command that makes a left-hand model.
+#[test]
+fn the_other_hand_warning_names_what_to_do() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let synth = [
+        "-q", "synth", "-o", "left.csv", "--hand", "left", "--seed", "3",
+    ];
+    common::ok(dir, &[&synth[..], &["--frames", "200"]].concat());
+    std::fs::write(dir.join("avg.json"), common::ok(dir, &["model", "--json"])).unwrap();
+    let args = [
+        "-q", "track", "left.csv", "--model", "avg.json", "-o", "out",
+    ];
+    let err = common::stderr(&common::succeeds(dir, &args));
+    let remedy = "calibrate a left-hand model (handpose calibrate --hand left) and track with it";
+    assert!(err.contains(remedy), "{err}");
+    let report = std::fs::read_to_string(dir.join("out/report.json")).unwrap();
+    assert!(report.contains(remedy), "{report}");
+}

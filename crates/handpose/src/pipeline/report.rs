@@ -138,9 +138,10 @@ fn chirality_check(
     let (this, other) = (this?, other?);
     (other < 0.5 * this).then(|| {
         format!(
-            "the markers fit a {} hand better than the model's {} hand (fit error e(j) {other:.4} vs {this:.4} over the first {n} frames): is this the other hand? (--hand {})",
+            "the markers fit a {} hand better than the model's {} hand (fit error e(j) {other:.4} vs {this:.4} over the first {n} frames): is this the other hand? Then calibrate a {}-hand model (handpose calibrate --hand {}) and track with it",
             mirrored.side.name(),
             model.side.name(),
+            mirrored.side.name(),
             mirrored.side.name()
         )
     })
