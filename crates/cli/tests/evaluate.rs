@@ -147,3 +147,36 @@ fn bad_evaluate_input_is_one_line() {
         "toes",
     );
 }
+
+/// `--gaps N` far beyond what fits ran in time linear in N (21.6 s for 100 000 on a
+/// 1000-frame file, 10^6 did not finish in a minute): placing stops once it fails
+/// repeatedly, and the table says how many fit.
+#[test]
+fn more_gaps_than_fit_stop_placing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("m.json"), ok(d, &["model", "--json"])).unwrap();
+    let x = excerpt();
+    let asked = "100000000";
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_handpose"))
+        .args(["-q", "evaluate", x.to_str().unwrap(), "--model", "m.json"])
+        .args(["--gaps", asked, "--max-len", "10", "--json"])
+        .current_dir(d)
+        .stdout(std::fs::File::create(d.join("e.json")).unwrap())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed().as_secs() > 60 {
+            child.kill().unwrap();
+            panic!("evaluate --gaps {asked} still placing gaps after 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    assert!(child.wait().unwrap().success());
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("e.json")).unwrap()).unwrap();
+    assert_eq!(report["gaps_requested"], 100_000_000);
+    let placed = report["gaps"].as_array().unwrap().len();
+    assert!((100..100_000).contains(&placed), "{placed} gaps placed");
+}

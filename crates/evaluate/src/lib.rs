@@ -57,7 +57,7 @@ mod track;
 
 pub use baselines::{BaselineParams, Baselines, Causal, Offline, Predictions};
 pub use handpose_fill::{FillParams, HandFrames, Method, interp, ridge};
-pub use inject::{ATTEMPTS_PER_GAP, Gap, apply_gaps, inject_gaps};
+pub use inject::{ATTEMPTS_PER_GAP, FAILED_DRAWS, Gap, apply_gaps, inject_gaps};
 pub use offline::{
     FILL_NAME, OfflineEvaluation, OfflineGap, OfflineMember, OfflineScored, evaluate_offline,
     evaluate_offline_tracked,
