@@ -114,6 +114,39 @@ fn labels_match_marker_names_ignoring_case() {
             "f.trc",
         ],
     );
+    // A marker-set file whose names are in upper case meets the labels in either case.
+    let mut set = common::ok(dir, &["model", "--markerset", "glove13"]);
+    for n in [
+        "hand_top",
+        "hand_left",
+        "hand_right",
+        "thumb_tip",
+        "index_tip",
+        "little_tip",
+    ] {
+        set = set.replace(&format!("\"{n}\""), &format!("\"{}\"", n.to_uppercase()));
+    }
+    std::fs::write(dir.join("up.ron"), set).unwrap();
+    for input in ["upper.trc", "lower.trc"] {
+        let args = [
+            "-q",
+            "calibrate",
+            input,
+            "--markerset",
+            "up.ron",
+            "-o",
+            "f.json",
+        ];
+        common::ok(dir, &args);
+        common::ok(dir, &["-q", "track", input, "--model", "f.json", "-o", "f"]);
+        let warned = common::stderr(&common::succeeds(
+            dir,
+            &["track", input, "--model", "f.json", "-o", "f2", "-q"],
+        ));
+        assert!(warned.is_empty(), "{input}: {warned}");
+        std::fs::remove_dir_all(dir.join("f")).unwrap();
+        std::fs::remove_dir_all(dir.join("f2")).unwrap();
+    }
     synth_trc(dir, "clash.trc", |n| {
         if n == "thumb_tip" {
             "INDEX_TIP".into()

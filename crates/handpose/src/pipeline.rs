@@ -47,7 +47,7 @@ pub use handpose_io::report_json::{
 };
 pub use markerset::{
     ChosenSet, choose_track_markerset, label_case_clash, matching_markers, resolve_markerset,
-    set_spelling, strip_prefixes, without_prefixes,
+    set_spelling, spelled, strip_prefixes, without_prefixes,
 };
 pub use model_file::{
     calibration_plot_paths, calibration_section, segment_length_errors, write_calibration,
@@ -194,10 +194,10 @@ pub fn load_marker_file(
 }
 
 /// Reads a `MODEL.json` (as `calibrate` or `synth --truth` writes it): the model and, when
-/// present, the calibrated marker set.
+/// present, the calibrated marker set (its names spelled as labels are: [`spelled`]).
 pub fn load_model(path: &Path) -> Result<(HandModel, Option<MarkerSet>), PipelineError> {
     let f = handpose_io::model_json::read_model(path)?;
-    Ok((f.model, f.markerset))
+    Ok((f.model, f.markerset.map(markerset::spelled)))
 }
 
 /// Calibrates the average hand of `side` to `seq` with the default parameters and `seed`.

@@ -65,6 +65,17 @@ pub fn label_case_clash(labels: &[String]) -> Result<(), PipelineError> {
     Ok(())
 }
 
+/// A marker set (of a file or a model) with its names as [`set_spelling`] spells labels,
+/// so that they meet the labels so renamed (`HAND_TOP` is `hand_top`).
+#[must_use]
+pub fn spelled(mut set: MarkerSet) -> MarkerSet {
+    let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
+    for (m, n) in set.markers.iter_mut().zip(set_spelling(&names)) {
+        m.name = n;
+    }
+    set
+}
+
 /// How many of the set's markers the labels name (compared as [`set_spelling`] spells them).
 #[must_use]
 pub fn matching_markers(set: &MarkerSet, labels: &[String]) -> usize {
@@ -121,7 +132,7 @@ pub fn resolve_markerset(
                     why: "no such file".into(),
                 });
             }
-            Ok(handpose_io::markerset::read(path)?)
+            Ok(spelled(handpose_io::markerset::read(path)?))
         }
         None => {
             MarkerSet::best_match(&set_spelling(labels)).ok_or_else(|| PipelineError::NoMarkerSet {
