@@ -278,23 +278,52 @@ fn present_markers(set: &MarkerSet, columns: &[Option<usize>]) -> (Vec<usize>, V
     (palm, present)
 }
 
-/// Every gap of `samples` (set order) of the markers in the file (`columns`), and those up
-/// to `max_len` frames long: the ones [`fill`] fills.
-fn gaps_of(
-    samples: &[Vec<Option<DVec3>>],
-    columns: &[Option<usize>],
+/// What [`fill`] reads of a sequence: the set's samples and their gaps.
+struct SetReading {
+    /// Per marker of the set, its sequence column.
+    columns: Vec<Option<usize>>,
+    /// `samples[frame][marker]`, set order.
+    samples: Vec<Vec<Option<DVec3>>>,
+    /// The palm markers.
+    palm: Vec<usize>,
+    /// The digit markers in the file.
+    fingers: Vec<usize>,
+    /// Every gap of the markers in the file.
+    all: Vec<Gap>,
+    /// Those up to `max_len` frames long: the ones [`fill`] fills.
+    short: Vec<Gap>,
+    /// [`FillParams::max_gap_s`] in frames.
     max_len: f64,
-) -> (Vec<Gap>, Vec<Gap>) {
-    let all: Vec<Gap> = find_gaps(samples, columns.len())
-        .into_iter()
-        .filter(|g| columns[g.marker].is_some())
-        .collect();
-    let short = all
-        .iter()
-        .copied()
-        .filter(|g| g.len as f64 <= max_len)
-        .collect();
-    (all, short)
+}
+
+impl SetReading {
+    /// The set's samples of `seq` and their gaps; an error when no marker of `set` is in it.
+    fn of(seq: &MarkerSequence, set: &MarkerSet, params: &FillParams) -> Result<Self, FillError> {
+        let (columns, samples) = set_samples(seq, set);
+        if columns.iter().all(Option::is_none) {
+            return Err(FillError::NoMarkers(set.name.clone()));
+        }
+        let (palm, fingers) = present_markers(set, &columns);
+        let max_len = (params.max_gap_s * seq.rate_hz()).round();
+        let all: Vec<Gap> = find_gaps(&samples, columns.len())
+            .into_iter()
+            .filter(|g| columns[g.marker].is_some())
+            .collect();
+        let short = all
+            .iter()
+            .copied()
+            .filter(|g| g.len as f64 <= max_len)
+            .collect();
+        Ok(SetReading {
+            columns,
+            samples,
+            palm,
+            fingers,
+            all,
+            short,
+            max_len,
+        })
+    }
 }
 
 /// Fills every gap of the markers of `set` in `seq` (matched by name) up to
@@ -307,26 +336,30 @@ pub fn fill(
     params: &FillParams,
 ) -> Result<Filled, FillError> {
     params.check().map_err(FillError::Params)?;
-    let (columns, samples) = set_samples(seq, set);
-    if columns.iter().all(Option::is_none) {
-        return Err(FillError::NoMarkers(set.name.clone()));
-    }
-    let (palm, present) = present_markers(set, &columns);
-    let max_len = (params.max_gap_s * seq.rate_hz()).round();
-    let (all, short) = gaps_of(&samples, &columns, max_len);
+    fill_read(seq, set, params, &SetReading::of(seq, set, params)?)
+}
+
+/// [`fill`] of what it read of `seq` (`r`).
+fn fill_read(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+    params: &FillParams,
+    r: &SetReading,
+) -> Result<Filled, FillError> {
+    let (columns, max_len) = (&r.columns, r.max_len);
     let fills = fill_gaps(
-        &samples,
+        &r.samples,
         seq.rate_hz(),
-        &palm,
-        &present,
+        &r.palm,
+        &r.fingers,
         &digit_numbers(set),
         params,
-        &short,
+        &r.short,
     );
-    let mut fills = short.iter().zip(fills);
+    let mut fills = r.short.iter().zip(fills);
     let mut out = seq.clone();
     let mut gaps = Vec::new();
-    for gap in all {
+    for &gap in &r.all {
         let Some(col) = columns[gap.marker] else {
             continue;
         };
@@ -376,19 +409,19 @@ pub struct OfflineInfo {
     pub samples_filled: usize,
     /// Gaps left missing (longer than the maximum, or nothing to fill them from).
     pub gaps_left: usize,
-    /// Observed samples not trusted as recorded: moved where the fill's despike put them
-    /// ([`TrackingInput::corrected`]) and fitted there.
-    pub samples_corrected: usize,
     /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
     pub smooth_hz: Option<f64>,
-    /// The corrected samples as (frame, marker of the set), for `report.json`'s events
-    /// (filled in by the tracker's caller, which knows the set's columns).
+    /// The observed samples not trusted as recorded and fitted where the offline reading
+    /// put them ([`TrackingInput::corrected`]), as (frame, marker of the set): `report.json`'s
+    /// `corrected` events and `offline.samples_corrected` (filled in by the tracker's
+    /// caller, which knows the set's columns).
     #[serde(skip)]
     pub corrected: Vec<(usize, usize)>,
 }
 
 impl OfflineInfo {
-    /// The summary of `track --offline`'s input, with the smoothing asked for.
+    /// The summary of `track --offline`'s fill, with the smoothing asked for (`corrected`
+    /// left empty).
     pub fn of(input: &TrackingInput, smooth_hz: Option<f64>) -> OfflineInfo {
         let filled = &input.filled;
         OfflineInfo {
@@ -396,7 +429,6 @@ impl OfflineInfo {
             gaps_filled: filled.filled(),
             samples_filled: filled.filled_samples(),
             gaps_left: filled.gaps.len() - filled.filled(),
-            samples_corrected: input.corrected.len(),
             smooth_hz,
             corrected: Vec::new(),
         }
@@ -449,15 +481,18 @@ pub fn fill_for_tracking(
     }
     let params =
         FillParams::with_model(model, set).map_err(|e| FillError::Params(e.to_string()))?;
-    let filled = fill(seq, set, &params)?;
-    let (columns, samples) = set_samples(seq, set);
+    params.check().map_err(FillError::Params)?;
+    let set_reading = SetReading::of(seq, set, &params)?;
+    let filled = fill_read(seq, set, &params, &set_reading)?;
+    let SetReading {
+        columns,
+        samples,
+        palm,
+        fingers,
+        short,
+        ..
+    } = set_reading;
     let read = despike::despike(&samples, params.despike, params.despike_frames);
-    let (palm, fingers) = present_markers(set, &columns);
-    let (_, short) = gaps_of(
-        &samples,
-        &columns,
-        (params.max_gap_s * seq.rate_hz()).round(),
-    );
     let reading = settle::Reading {
         samples: &read,
         rate_hz: seq.rate_hz(),

@@ -209,7 +209,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             gaps_filled: o.gaps_filled,
             samples_filled: o.samples_filled,
             gaps_left: o.gaps_left,
-            samples_corrected: o.samples_corrected,
+            samples_corrected: o.corrected.len(),
             smooth_hz: o.smooth_hz,
         }),
     }
