@@ -65,7 +65,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                     _ => return Err(format!("{kv}: want off, digit or all")),
                 }
             }
-            "smooth" => p.smooth_frames = v.parse().map_err(|e| bad(&e))?,
+            "smooth" => p.smooth_s = v.parse().map_err(|e| bad(&e))?,
             "localmin" => p.local_min_frames = v.parse().map_err(|e| bad(&e))?,
             "rows" => p.max_rows = v.parse().map_err(|e| bad(&e))?,
             "combine" => p.combine = v.parse().map_err(|e| bad(&e))?,

@@ -113,8 +113,11 @@ pub struct FillParams {
     pub ridge_mm2: f64,
     /// A fit needs `3 · inputs + min_extra_rows` training rows.
     pub min_extra_rows: usize,
-    /// Half-width of the moving average over a regression's fill, frames (0: none).
-    pub smooth_frames: usize,
+    /// Half-width of the quadratic Savitzky–Golay smoothing of every method's fill, s
+    /// (rounded to frames; below 2 frames, as at 10 Hz: none): the per-frame noise a fill
+    /// reads from the other markers averaged out, a quadratic motion kept (issue #12,
+    /// session 17; docs/results.md).
+    pub smooth_s: f64,
     /// The whole-file fits train on every k-th frame, k the smallest that leaves at most
     /// this many (speed; 100 Hz frames next to each other say nearly the same: 1000 rows
     /// pay for [`FillParams::partner_weight`]'s fits, docs/benchmarks.md, issue #12).
@@ -237,7 +240,7 @@ impl Default for FillParams {
             ridge_mm2: 0.02,
             min_extra_rows: 20,
             max_rows: 1000,
-            smooth_frames: 0,
+            smooth_s: 0.03,
             knots: 5,
             local_s: 0.3,
             local_min_frames: 0.0,
@@ -366,10 +369,22 @@ impl FillParams {
             ));
         }
         self.check_lag()?;
+        self.check_smoothing()?;
         if self.knots == 0 {
             return Err("at least one knot each side of a gap".into());
         }
         Ok(())
+    }
+
+    /// [`FillParams::check`] of [`FillParams::smooth_s`].
+    fn check_smoothing(&self) -> Result<(), String> {
+        if self.smooth_s >= 0.0 && self.smooth_s.is_finite() {
+            return Ok(());
+        }
+        Err(format!(
+            "the fill's smoothing half-width must be finite and >= 0 s, got {}",
+            self.smooth_s
+        ))
     }
 
     /// [`FillParams::check`] of [`FillParams::lag_s`] and [`FillParams::lag_scale`].

@@ -9,6 +9,20 @@
 //! padded sample. Non-finite samples split the signal into runs filtered apart
 //! (they stay as they are); a run of fewer than 2 samples is left unchanged.
 
+/// The weights of the centred quadratic least-squares smoother (Savitzky–Golay) of
+/// half-width `h` (`2h + 1` samples, `h >= 1`): a sample's smoothed value is the weighted sum
+/// of its window, exact for a quadratic; `w[j]` weighs the sample `j − h` frames away.
+pub fn savitzky_golay_weights(h: usize) -> Vec<f64> {
+    let m = h as f64;
+    let den = (2.0 * m + 1.0) * (4.0 * m * m + 4.0 * m - 3.0);
+    (0..=2 * h)
+        .map(|j| {
+            let d = j as f64 - m;
+            3.0 * (3.0 * m * m + 3.0 * m - 1.0 - 5.0 * d * d) / den
+        })
+        .collect()
+}
+
 /// Samples of odd reflection padded to each end of a run (SciPy's `3 · max(len(a), len(b))`
 /// for a biquad).
 pub const PAD: usize = 9;
@@ -102,6 +116,23 @@ impl Biquad {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn savitzky_golay_weights_keep_a_quadratic_and_match_the_table() {
+        // The classic 5-point table: (−3, 12, 17, 12, −3) / 35.
+        let w = savitzky_golay_weights(2);
+        for (a, b) in w.iter().zip([-3.0, 12.0, 17.0, 12.0, -3.0]) {
+            assert!((a - b / 35.0).abs() < 1e-15, "{w:?}");
+        }
+        for h in 1..6 {
+            let w = savitzky_golay_weights(h);
+            let q = |x: f64| 0.7 * x * x - 3.0 * x + 2.0;
+            let s: f64 = (0..=2 * h)
+                .map(|j| w[j] * q(10.0 + j as f64 - h as f64))
+                .sum();
+            assert!((s - q(10.0)).abs() < 1e-10, "h {h}: {s} vs {}", q(10.0));
+        }
+    }
     use approx::assert_abs_diff_eq;
 
     #[test]

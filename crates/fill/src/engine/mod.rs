@@ -19,6 +19,7 @@ use crate::model::FillModel;
 use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
 use crate::rows::{Design, HandRows};
+use crate::smooth::savitzky_golay_weights;
 
 use regress::{Fit, GramCache, Scratch};
 
@@ -305,56 +306,44 @@ impl<'a> Filler<'a> {
         around: &Range<usize>,
         pattern: &[u128],
     ) -> Option<Vec<DVec3>> {
-        let smooth = |p: Option<Vec<DVec3>>| p.map(|p| self.smooth(marker, &hidden, p));
-        match method {
+        let fit = |f: Fit| self.ridge(scratch, marker, &hidden, around, pattern, f);
+        let raw = match method {
             Method::Pchip => self.pchip(marker, &hidden),
             Method::PchipDigit => self.pchip_digit(marker, &hidden),
-            Method::ModelChain => {
-                if !self.params.model_member {
-                    return None;
-                }
-                self.model_chain(marker, &hidden, pattern)
+            Method::ModelChain if !self.params.model_member => None,
+            Method::ModelChain => self.model_chain(marker, &hidden, pattern),
+            Method::Ridge => fit(Fit::WHOLE),
+            Method::RidgeFrames => fit(Fit::FRAMES),
+            Method::LocalRidge => fit(Fit::LOCAL),
+            Method::WideLocalRidge if self.params.wide_local_s <= 0.0 => None,
+            Method::WideLocalRidge => fit(Fit::WIDE),
+            Method::RidgeDigit => fit(Fit::DIGIT),
+            Method::RidgeBlend => {
+                let a = fit(Fit::WHOLE)?;
+                let b = fit(Fit::LOCAL)?;
+                Some(a.iter().zip(&b).map(|(a, b)| (*a + *b) * 0.5).collect())
             }
-            Method::Ridge => {
-                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::WHOLE))
-            }
-            Method::RidgeFrames => {
-                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::FRAMES))
-            }
-            Method::LocalRidge => {
-                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::LOCAL))
-            }
-            Method::WideLocalRidge => {
-                if self.params.wide_local_s <= 0.0 {
-                    return None;
-                }
-                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::WIDE))
-            }
-            Method::RidgeDigit => {
-                smooth(self.ridge(scratch, marker, &hidden, around, pattern, Fit::DIGIT))
-            }
+            // The mix of members already smoothed.
             Method::Weighted => {
                 let g = Gap {
                     start: hidden.start,
                     marker,
                     len: hidden.len(),
                 };
-                self.fill_gap(&g).map(|p| p.positions)
+                return self.fill_gap(&g).map(|p| p.positions);
             }
-            Method::RidgeBlend => {
-                let a = self.ridge(scratch, marker, &hidden, around, pattern, Fit::WHOLE)?;
-                let b = self.ridge(scratch, marker, &hidden, around, pattern, Fit::LOCAL)?;
-                Some(a.iter().zip(&b).map(|(a, b)| (*a + *b) * 0.5).collect())
-            }
-        }
+        };
+        raw.map(|p| self.smooth(marker, &hidden, p))
     }
 
-    /// A centred moving average of `2 · FillParams::smooth_frames + 1` frames over the fill
-    /// of `hidden`, the observed samples next to it taking part (so the ends still meet
-    /// them): the regression's per-frame noise (it reads the other markers' noise) averaged.
+    /// The fill of `hidden` smoothed by the quadratic Savitzky–Golay smoother of half-width
+    /// [`FillParams::smooth_s`] (frames), the observed samples next to the gap taking part:
+    /// the per-frame noise the fill reads from the other markers averaged out. A frame whose
+    /// window lacks a sample (a neighbouring gap, the file's end) takes the widest window
+    /// about it that has every sample, none below 2 frames each side.
     fn smooth(&self, marker: usize, hidden: &Range<usize>, p: Vec<DVec3>) -> Vec<DVec3> {
-        let h = self.params.smooth_frames;
-        if h == 0 || p.len() < 2 {
+        let h = (self.params.smooth_s * self.rate_hz).round() as usize;
+        if h < 2 || p.is_empty() {
             return p;
         }
         let n = self.rows.len();
@@ -365,12 +354,28 @@ impl<'a> Filler<'a> {
                 self.rows.samples()[k][marker].filter(|_| self.seen(k, marker, hidden))
             }
         };
+        let weights: Vec<Vec<f64>> = (0..=h).map(savitzky_golay_weights).collect();
         hidden
             .clone()
             .map(|k| {
-                let (lo, hi) = (k.saturating_sub(h), (k + h + 1).min(n));
-                let v: Vec<DVec3> = (lo..hi).filter_map(at).collect();
-                v.iter().sum::<DVec3>() / v.len() as f64
+                // The widest whole window about k, h' <= h.
+                let mut w = 0;
+                while w < h
+                    && k > w
+                    && k + w + 1 < n
+                    && at(k - w - 1).is_some()
+                    && at(k + w + 1).is_some()
+                {
+                    w += 1;
+                }
+                if w < 2 {
+                    return p[k - hidden.start];
+                }
+                weights[w]
+                    .iter()
+                    .enumerate()
+                    .map(|(j, c)| at(k + j - w).unwrap_or_default() * *c)
+                    .sum()
             })
             .collect()
     }
@@ -566,5 +571,45 @@ mod tests {
             .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
             .fold(0.0, f64::max);
         assert!(worst < 0.01, "{worst} mm");
+    }
+
+    #[test]
+    fn the_smoothing_keeps_a_quadratic_path_and_takes_out_most_alternating_noise() {
+        // Marker 4 on a quadratic path in the world; hidden 700..740.
+        let q = |k: usize| {
+            let t = k as f64 * 0.01;
+            DVec3::new(3.0 * t * t - t, 2.0 * t, 5.0 - t * t)
+        };
+        let mut s = recording(1500);
+        for (k, f) in s.iter_mut().enumerate() {
+            f[4] = (!(700..740).contains(&k)).then(|| q(k));
+        }
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let hidden = 700..740;
+        let exact: Vec<DVec3> = hidden.clone().map(q).collect();
+        let kept = f.smooth(4, &hidden, exact.clone());
+        let worst = kept
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "a quadratic moved by {worst} mm");
+        // ±0.1 mm alternating noise: the 7-point smoother leaves a twentieth of it inside
+        // the gap, under a third next to the observed samples.
+        let noisy: Vec<DVec3> = hidden
+            .clone()
+            .map(|k| q(k) + DVec3::X * if k % 2 == 0 { 0.1 } else { -0.1 })
+            .collect();
+        let out = f.smooth(4, &hidden, noisy);
+        let worst = out
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f64::max);
+        assert!(worst < 0.03, "noise left {worst} mm");
+        // At 10 Hz (0.03 s is below 2 frames) nothing changes.
+        let f10 = Filler::new(&s, 10.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let noisy: Vec<DVec3> = exact.iter().map(|p| *p + DVec3::Y * 0.1).collect();
+        assert_eq!(f10.smooth(4, &hidden, noisy.clone()), noisy);
     }
 }
