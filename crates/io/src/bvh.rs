@@ -15,7 +15,11 @@
 //!   data (the frame of [`handpose_kinematics::WristPose`]). Angles in degrees.
 //! * **Channels**: the root has `Xposition Yposition Zposition Zrotation Yrotation
 //!   Xrotation` (the wrist translation and the palm frame's orientation), every other
-//!   joint `Zrotation Yrotation Xrotation`. As BVH readers apply them, the local
+//!   joint `Zrotation Yrotation Xrotation`, except the base joint of a digit whose base
+//!   slides ([`DigitChain::slides`], a calibrated `base_slide_mm`): it has the root's six,
+//!   its position channels the joint's local position `base + v (1 − cos θ_base)` (the
+//!   `OFFSET` is the rest position, `base`; a position channel replaces it, as Blender's
+//!   importer and bvhio read it), so the file stays the model's joints. As BVH readers apply them, the local
 //!   rotation is `R = Rz(z) · Ry(y) · Rx(x)` (intrinsic z, then y, then x; column
 //!   vectors), and `world_child = world_parent · T(offset) · R`. The middle axis is
 //!   the palm's y (the fingers' long axis), about which finger joints barely turn, so
@@ -80,11 +84,27 @@ pub const JOINT_NAMES: [&str; 16] = [
     "little_dip",
 ];
 
-/// Channels per frame line: 6 for the root, 3 for each of the 15 digit joints.
+/// Channels per frame line of a hand whose base joints do not slide: 6 for the root, 3 for
+/// each of the 15 digit joints ([`channel_count`] for any hand).
 pub const CHANNEL_COUNT: usize = 6 + 3 * 15;
 
 /// The rotation channels of every joint (root included), in order.
 pub const ROTATION_CHANNELS: &str = "Zrotation Yrotation Xrotation";
+
+/// The channels of the root and of a sliding base joint: position, then rotation.
+const POSITION_ROTATION_CHANNELS: &str =
+    "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation";
+
+/// Channels per frame line of `hand`: [`CHANNEL_COUNT`], plus 3 position channels for each
+/// digit whose base joint slides.
+#[must_use]
+pub fn channel_count(hand: &Hand) -> usize {
+    let sliding = Digit::ALL
+        .iter()
+        .filter(|d| hand.chain(**d).slides())
+        .count();
+    CHANNEL_COUNT + 3 * sliding
+}
 
 /// Largest deviation of the wrist quaternion's norm from 1 that is accepted.
 const UNIT_TOLERANCE: f64 = 1e-6;
@@ -160,11 +180,7 @@ fn hierarchy(hand: &Hand) -> String {
     let mut s = String::with_capacity(4096);
     s.push_str("HIERARCHY\nROOT wrist\n{\n");
     push_offset(&mut s, 1, DVec3::ZERO);
-    line(
-        &mut s,
-        1,
-        &format!("CHANNELS 6 Xposition Yposition Zposition {ROTATION_CHANNELS}"),
-    );
+    line(&mut s, 1, POSITION_ROTATION_CHANNELS);
     for (k, d) in Digit::ALL.into_iter().enumerate() {
         let chain = hand.chain(d);
         let u = chain.frame()[0];
@@ -179,7 +195,11 @@ fn hierarchy(hand: &Hand) -> String {
             );
             line(&mut s, 1 + j, "{");
             push_offset(&mut s, 2 + j, side.mirror(*off));
-            line(&mut s, 2 + j, &format!("CHANNELS 3 {ROTATION_CHANNELS}"));
+            if j == 0 && chain.slides() {
+                line(&mut s, 2, POSITION_ROTATION_CHANNELS);
+            } else {
+                line(&mut s, 2 + j, &format!("CHANNELS 3 {ROTATION_CHANNELS}"));
+            }
         }
         line(&mut s, 4, "End Site");
         line(&mut s, 4, "{");
@@ -256,7 +276,16 @@ fn motion_line(s: &mut String, hand: &Hand, p: &Posture) {
         push(s, v.to_degrees());
     }
     for d in Digit::ALL {
-        for l in digit_rotations(hand.chain(d), &p.digits[d.index()]) {
+        let (chain, a) = (hand.chain(d), &p.digits[d.index()]);
+        if chain.slides() {
+            let at = hand
+                .side()
+                .mirror(chain.base() + chain.base_shift(a.flex[0]));
+            for v in [at.x, at.y, at.z] {
+                push(s, v);
+            }
+        }
+        for l in digit_rotations(chain, a) {
             let l = if mirror { MIRROR * l * MIRROR } else { l };
             for v in euler_zyx(&l) {
                 push(s, v.to_degrees());
@@ -273,7 +302,7 @@ pub fn to_bvh_string(
     rate_hz: f64,
 ) -> Result<String, WriteError> {
     let mut s = bvh_header(hand, postures.len(), rate_hz)?;
-    s.reserve(postures.len() * CHANNEL_COUNT * 20);
+    s.reserve(postures.len() * channel_count(hand) * 20);
     push_motion(&mut s, hand, 0, postures)?;
     Ok(s)
 }

@@ -1,7 +1,8 @@
 //! BVH tests: an independent minimal BVH parser and forward evaluator (BVH semantics:
 //! `world_child = world_parent · T(offset) · R(channels)`, rotation channels multiplied
 //! in the order listed) re-evaluates the written file and must reproduce
-//! [`Hand::joints`] within 1e-6 mm, for right and left hands.
+//! [`Hand::joints`] within 1e-6 mm, for right and left hands. A position channel gives the
+//! joint's local position (it replaces the `OFFSET`, as Blender's importer and bvhio read it).
 
 use super::*;
 use handpose_kinematics::glam::{DQuat, DVec3};
@@ -143,9 +144,9 @@ fn evaluate(bvh: &Bvh, frame: &[f64]) -> Vec<DVec3> {
             let v = frame[k];
             k += 1;
             match c.as_str() {
-                "Xposition" => t.x += v,
-                "Yposition" => t.y += v,
-                "Zposition" => t.z += v,
+                "Xposition" => t.x = v,
+                "Yposition" => t.y = v,
+                "Zposition" => t.z = v,
                 rot => r *= axis_rotation(rot, v),
             }
         }
@@ -172,6 +173,7 @@ fn check(hand: &Hand, postures: &[Posture], rate: f64) -> Result<(), TestCaseErr
     prop_assert_eq!(names, JOINT_NAMES.to_vec());
     prop_assert_eq!(bvh.nodes.iter().filter(|n| n.end_site).count(), 5);
     for (frame, p) in bvh.frames.iter().zip(postures) {
+        prop_assert_eq!(frame.len(), channel_count(hand));
         prop_assert!(frame.iter().all(|v| v.is_finite()));
         let pos = evaluate(&bvh, frame);
         let want: HandJoints = hand.joints(p);
@@ -233,6 +235,37 @@ fn hand() -> impl Strategy<Value = Hand> {
             }
             h
         })
+}
+
+/// A calibrated hand whose middle and ring base joints slide (as `calibrate` determines for
+/// the real recording: `v` of 6–8 mm), with random scales.
+fn sliding_hand() -> impl Strategy<Value = Hand> {
+    (
+        prop::sample::select(vec![Side::Right, Side::Left]),
+        prop::array::uniform3(-8.0f64..8.0),
+        prop::array::uniform3(-8.0f64..8.0),
+        0.8f64..1.2,
+    )
+        .prop_map(|(side, v_middle, v_ring, s)| {
+            let mut m = handpose_kinematics::HandModel::average(side);
+            m.digits.middle.base_slide_mm = (v_middle[0], v_middle[1], v_middle[2]);
+            m.digits.ring.base_slide_mm = (v_ring[0], v_ring[1], v_ring[2]);
+            m.scales.ring = (s, 2.0 - s);
+            Hand::new(m).unwrap()
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+
+    #[test]
+    fn sliding_base_joints_re_evaluate_to_the_model_joints(
+        h in sliding_hand(),
+        ps in prop::collection::vec(posture(), 1..4),
+    ) {
+        prop_assume!(Digit::ALL.iter().any(|d| h.chain(*d).slides()));
+        check(&h, &ps, 100.0)?;
+    }
 }
 
 proptest! {
