@@ -30,7 +30,8 @@
 //! can say so); in a file that writes its gaps as `nan`, `0 0 0` is a sample
 //! at the origin. Coordinates are millimetres unless an override says otherwise.
 //! The `Frame` column of the first row becomes the sequence's
-//! `first_frame_in_file`; later frame numbers must follow it one by one, and
+//! `first_frame_in_file` (1 when the rows have no `Frame` column: QTM numbers a
+//! take's frames from 1; 0 for a file without rows); later frame numbers must follow it one by one, and
 //! the `Time` column must advance by one frame period per row (to within
 //! half a period): a skipped frame is an error, not a shorter take.
 //! `FREQUENCY` must be from 0.01 Hz to 1 MHz. Data rows of more than 1 MiB are read in

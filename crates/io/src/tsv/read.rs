@@ -276,7 +276,7 @@ fn read_rows_serial<'a>(
             text::line_bound(text).min(text.len() / (2 * width + 1).max(1) + 1) * head.names.len(),
         ),
         count: 0,
-        first_frame: 0,
+        first_frame: UNNUMBERED_FIRST_FRAME,
         zero_gaps: 0,
         last_line: head.last_line,
     };
@@ -343,7 +343,7 @@ fn first_row_state(
     if fields.len() != l + width {
         return None;
     }
-    let (mut first_frame, mut first_time) = (0, None);
+    let (mut first_frame, mut first_time) = (UNNUMBERED_FIRST_FRAME, None);
     if let Some(c) = columns.frame {
         first_frame = fields[c].trim().parse::<u64>().ok()?;
         if let Some(t) = columns.time {
@@ -436,6 +436,11 @@ fn read_rows_parallel(
     }
     Some(Ok(all))
 }
+
+/// The first frame number of a file whose rows have no `Frame` column (QTM's "Export time
+/// data for every frame" off): QTM numbers a take's frames from 1, as its `Frame` column
+/// does.
+pub(super) const UNNUMBERED_FIRST_FRAME: u64 = 1;
 
 /// The frame rows read so far.
 pub(super) struct Rows {

@@ -76,7 +76,7 @@ impl TsvRows<'_> {
         let mut rows = Rows {
             samples: Vec::with_capacity(self.frames * self.head.names.len()),
             count: 0,
-            first_frame: 0,
+            first_frame: super::read::UNNUMBERED_FIRST_FRAME,
             zero_gaps: 0,
             last_line: self.head.last_line,
         };
@@ -121,7 +121,8 @@ pub(super) fn finish(head: Head, rows: Rows) -> Result<TsvFile, ParseError> {
     }
     let mut sequence = MarkerSequence::from_samples(head.names, head.rate, rows.samples)
         .map_err(|e| ParseError::new(head.names_line, ParseErrorKind::Sequence(e)))?;
-    sequence.set_first_frame_in_file(rows.first_frame);
+    // A file without frame rows has no first frame.
+    sequence.set_first_frame_in_file(if rows.count == 0 { 0 } else { rows.first_frame });
     Ok(TsvFile {
         header: head.entries,
         sequence,

@@ -48,7 +48,8 @@ fn reads_without_column_header() {
     let bare = "FREQUENCY\t10\nMARKER_NAMES\ta\n1\t2\t3\n4\t5\t6\n";
     let s = parse(bare).unwrap();
     assert_eq!(s.frame_count(), 2);
-    assert_eq!(s.first_frame_in_file(), 0);
+    // QTM numbers a take's frames from 1 (its Frame column starts there).
+    assert_eq!(s.first_frame_in_file(), 1);
     assert_eq!(s.sample(1, 0), Some([4.0, 5.0, 6.0]));
 }
 
@@ -253,4 +254,29 @@ fn rows_handed_over_as_read_are_the_file_and_so_is_the_first_error() {
             }
         }
     }
+}
+
+/// A QTM export without the `Frame` and `Time` columns ("Export time data for every frame"
+/// off) read as first frame 0, where QTM numbers a take's frames from 1 and the same export
+/// with the columns starts at `Frame` 1 (session 17): both read the same; an empty file has
+/// no first frame (0).
+#[test]
+fn a_file_without_frame_numbers_starts_at_qtm_frame_1() {
+    let without: String = SMALL
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split('\t').collect();
+            if l.starts_with("Frame") || l.starts_with(|c: char| c.is_ascii_digit()) {
+                format!("{}\r\n", f[2..].join("\t"))
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    assert!(!without.contains("0.01000"), "{without}");
+    let s = parse(&without).unwrap();
+    assert_eq!(s, parse(SMALL).unwrap());
+    assert_eq!(s.first_frame_in_file(), 1);
+    let empty = "FREQUENCY\t10\nMARKER_NAMES\ta\n";
+    assert_eq!(parse(empty).unwrap().first_frame_in_file(), 0);
 }
