@@ -186,3 +186,26 @@ fn the_other_hand_warning_names_what_to_do() {
     let report = std::fs::read_to_string(dir.join("out/report.json")).unwrap();
     assert!(report.contains(remedy), "{report}");
 }
+
+/// `inspect` of a file with two labels that differ only by case said "none of the shipped
+/// sets matches", where every other command says why (session 17): it names both.
+#[test]
+fn inspect_reports_labels_that_differ_only_by_case() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    synth_trc(dir, "clash.trc", |n| {
+        if n == "thumb_tip" {
+            "INDEX_TIP".into()
+        } else {
+            n.into()
+        }
+    });
+    let text = common::ok(dir, &["inspect", "clash.trc"]);
+    assert!(
+        text.contains(
+            "marker set:          none: labels INDEX_TIP and index_tip differ only by case"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("INDEX_TIP"), "{text}");
+}

@@ -70,15 +70,18 @@ pub fn inspect(input: &Path, json: bool, units: Option<LengthUnit>) -> Result<()
     ));
     line("units:               mm".to_string());
     line(format!("first_frame_in_file: {}", info.first_frame_in_file));
-    let set = pipeline::resolve_markerset(None, seq.names()).ok();
-    match &set {
-        Some(s) => line(format!(
+    match pipeline::resolve_markerset(None, seq.names()) {
+        Ok(s) => line(format!(
             "marker set:          {} ({} of its {} markers present)",
             s.name,
-            pipeline::matching_markers(s, seq.names()),
+            pipeline::matching_markers(&s, seq.names()),
             s.markers.len()
         )),
-        None => line("marker set:          none of the shipped sets matches".to_string()),
+        // Two labels that differ only by case: every other command stops with this.
+        Err(e @ pipeline::PipelineError::LabelCase { .. }) => {
+            line(format!("marker set:          none: {e}"));
+        }
+        Err(_) => line("marker set:          none of the shipped sets matches".to_string()),
     }
     let complete = seq
         .frames()
