@@ -196,8 +196,17 @@ pub fn load_marker_file(
 /// Reads a `MODEL.json` (as `calibrate` or `synth --truth` writes it): the model and, when
 /// present, the calibrated marker set (its names spelled as labels are: [`spelled`]).
 pub fn load_model(path: &Path) -> Result<(HandModel, Option<MarkerSet>), PipelineError> {
-    let f = handpose_io::model_json::read_model(path)?;
-    Ok((f.model, f.markerset.map(markerset::spelled)))
+    let f = read_model_file(path)?;
+    Ok((f.model, f.markerset))
+}
+
+/// Reads a whole `MODEL.json` as every command reads it: the model, the calibrated marker
+/// set (its names spelled as labels are: [`spelled`]) and the free-form `calibration`
+/// section ([`load_model`] without the section; Python's `Model.load`).
+pub fn read_model_file(path: &Path) -> Result<handpose_io::model_json::ModelFile, IoError> {
+    let mut f = handpose_io::model_json::read_model(path)?;
+    f.markerset = f.markerset.map(markerset::spelled);
+    Ok(f)
 }
 
 /// Calibrates the average hand of `side` to `seq` with the default parameters and `seed`.

@@ -127,11 +127,12 @@ impl Model {
         })
     }
 
-    /// Reads a `MODEL.json` (as `calibrate` or `handpose calibrate` writes it).
+    /// Reads a `MODEL.json` (as `calibrate` or `handpose calibrate` writes it), as the
+    /// `handpose` command reads it (its marker set's names spelled as the shipped sets').
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
         let f = py
-            .detach(|| handpose::io::model_json::read_model(&path))
+            .detach(|| pipeline::read_model_file(&path))
             .map_err(errors::model_file)?;
         Ok(Model {
             model: f.model,
@@ -144,7 +145,8 @@ impl Model {
 
     /// Writes `MODEL.json` to `path`, whole or not at all. A model from `calibrate` is
     /// written as `handpose calibrate` writes it, with the calibration pictures
-    /// `NAME.calibration.png/.svg` beside it; a loaded model as it was read.
+    /// `NAME.calibration.png/.svg` beside it; a loaded model as it was read (its set's names
+    /// spelled as [`Model::load`] read them).
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         py.detach(|| match &self.calibration {
             Some(cal) => pipeline::write_calibration(&path, cal, None).map(|_| ()),

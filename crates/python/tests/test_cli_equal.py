@@ -79,6 +79,23 @@ def test_model_properties_are_the_model_json(cli_model_path, cli_model):
     assert cli_model.calibration == cal
 
 
+def test_model_with_an_upper_case_set_loads_as_the_cli_reads_it(tmp_path, excerpt, cli_model_path):
+    # A MODEL.json whose calibrated set is spelled in upper case (a custom set file in upper
+    # case, as some labs write them): the command spells its names as the shipped sets do
+    # (pipeline::load_model), and Model.load must read it the same way.
+    doc = json.loads(cli_model_path.read_text())
+    doc["markerset"]["name"] = "GLOVE13_UPPER"
+    for m in doc["markerset"]["markers"]:
+        m["name"] = m["name"].upper()
+    path = tmp_path / "UPPER.json"
+    path.write_text(json.dumps(doc))
+    model = handpose.Model.load(path)
+    assert model.marker_names == handpose.Model.load(cli_model_path).marker_names
+    run_cli("track", EXCERPT, "--model", path, "-o", tmp_path / "cli")
+    _, joints = read_joints_csv(tmp_path / "cli" / "joints.csv")
+    assert np.array_equal(handpose.track(excerpt, model).joints, joints, equal_nan=True)
+
+
 def test_model_saved_after_load_is_the_same_file(tmp_path, cli_model, cli_model_path):
     cli_model.save(tmp_path / "again.json")
     assert (tmp_path / "again.json").read_bytes() == cli_model_path.read_bytes()
