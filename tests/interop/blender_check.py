@@ -28,7 +28,6 @@ import json
 import os
 import re
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -37,6 +36,9 @@ import bpy
 from bpy_extras.io_utils import axis_conversion
 from mathutils import Vector
 
+import checks
+from checks import check, hp
+
 JOINTS = ["wrist"] + [f"{d}_{j}" for d, js in [
     ("thumb", ["cmc", "mcp", "ip"])] + [(f, ["mcp", "pip", "dip"])
                                         for f in ["index", "middle", "ring", "little"]]
@@ -44,26 +46,6 @@ JOINTS = ["wrist"] + [f"{d}_{j}" for d, js in [
 DIGITS = ["thumb", "index", "middle", "ring", "little"]
 # The options docs/cli.md gives: the capture's z up, its y forward, mm to Blender's metres.
 USER = {"axis_forward": "Y", "axis_up": "Z", "global_scale": 0.001}
-
-failures = []
-passes = 0
-
-
-def check(cond, what):
-    global passes
-    if cond:
-        passes += 1
-        print(f"  ok    {what}")
-    else:
-        failures.append(what)
-        print(f"  FAIL  {what}")
-
-
-def hp(*args):
-    r = subprocess.run([str(HANDPOSE), *map(str, args), "-q"], capture_output=True, text=True)
-    if r.returncode != 0:
-        raise RuntimeError(f"handpose {' '.join(map(str, args))}: {r.stderr.strip()}")
-
 
 @contextlib.contextmanager
 def captured():
@@ -194,8 +176,7 @@ def check_run(name, track_dir, model_path, rate, frames):
 
 
 def main():
-    global HANDPOSE
-    HANDPOSE = Path(sys.argv[1]).resolve()
+    checks.HANDPOSE = Path(sys.argv[1]).resolve()
     work = Path(sys.argv[2]).resolve() / "blender"
     work.mkdir(parents=True, exist_ok=True)
     print(f"Blender {bpy.app.version_string}:")
@@ -218,10 +199,7 @@ def main():
             print(f"skip: {name}: {d / 'track/pose.bvh'} absent (check.py makes it)")
     for r in runs:
         check_run(*r)
-    print(f"\nblender: {passes} checks passed, {len(failures)} failed")
-    for f in failures:
-        print(f"  failed: {f}")
-    return 1 if failures else 0
+    return checks.summary("blender")
 
 
 if __name__ == "__main__":

@@ -25,12 +25,14 @@ Usage: check.py HANDPOSE_BINARY WORKDIR. Exit 0 when every check passes, 1 other
 """
 
 import math
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+import checks
+from checks import check, hp
 
 ROOT = Path(__file__).resolve().parents[2]
 EXCERPT = ROOT / "fixtures/hand_embodiment/recording_excerpt.tsv"
@@ -41,27 +43,6 @@ DOF = [
     "thumb_cmc_flex", "thumb_cmc_abd", "thumb_mcp_flex", "thumb_mcp_abd", "thumb_ip_flex",
 ] + [f"{d}_{j}" for d in ["index", "middle", "ring", "little"]
      for j in ["mcp_flex", "mcp_abd", "pip_flex", "dip_flex"]]
-
-failures = []
-passes = 0
-
-
-def check(cond, what):
-    global passes
-    if cond:
-        passes += 1
-        print(f"  ok    {what}")
-    else:
-        failures.append(what)
-        print(f"  FAIL  {what}")
-
-
-def hp(*args, cwd):
-    r = subprocess.run([str(HANDPOSE), *map(str, args), "-q"], cwd=cwd,
-                       capture_output=True, text=True)
-    if r.returncode != 0:
-        raise RuntimeError(f"handpose {' '.join(map(str, args))}: {r.stderr.strip()}")
-    return r
 
 
 def long_csv(path):
@@ -274,8 +255,7 @@ def run_recording(src, work):
 
 
 def main():
-    global HANDPOSE
-    HANDPOSE = Path(sys.argv[1]).resolve()
+    checks.HANDPOSE = Path(sys.argv[1]).resolve()
     work = Path(sys.argv[2]).resolve()
     work.mkdir(parents=True, exist_ok=True)
 
@@ -325,10 +305,7 @@ def main():
         check(all(same_points(a[k], b[k])[0] for k in a) and a.keys() == b.keys(),
               f"{v.name}: C3D -> C3D -> CSV keeps every sample")
 
-    print(f"\ninterop: {passes} checks passed, {len(failures)} failed")
-    for f in failures:
-        print(f"  failed: {f}")
-    return 1 if failures else 0
+    return checks.summary("interop")
 
 
 if __name__ == "__main__":
