@@ -114,7 +114,7 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
     let chosen =
         pipeline::choose_track_markerset(a.markerset.as_deref(), model_set.as_ref(), seq.names())
             .map_err(|e| at(&a.input, e))?;
-    if let Some(w) = &chosen.warning {
+    for w in &chosen.warnings {
         crate::ui::warn(&format!("{}: {w}", a.input.display()));
     }
     let set = chosen.set;

@@ -209,3 +209,37 @@ fn inspect_reports_labels_that_differ_only_by_case() {
     );
     assert!(text.contains("INDEX_TIP"), "{text}");
 }
+
+/// A file without some of the set's markers (no `little_*`, no `ring_tip`): `track` and
+/// `fill` said nothing, and joints.csv gave the little finger its rest angles in every frame
+/// as if measured (session 17). They warn, naming the absent markers.
+#[test]
+fn absent_markers_of_the_set_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    common::ok(
+        dir,
+        &[
+            "-q", "synth", "-o", "t.csv", "--truth", "t.json", "--seed", "6", "--frames", "200",
+        ],
+    );
+    let text = std::fs::read_to_string(dir.join("t.csv")).unwrap();
+    let kept: String = text
+        .lines()
+        .filter(|l| !l.contains(",little_") && !l.contains(",ring_tip,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("sub.csv"), kept).unwrap();
+    let want = "3 of marker set glove13's 13 markers are not in the file (ring_tip, little_tip, little_middle): a joint that no marker measures keeps its rest angle in every frame of joints.csv (every one of little's)";
+    let track = ["track", "sub.csv", "--model", "t.json", "-o", "out", "-q"];
+    let err = common::stderr(&common::succeeds(dir, &track));
+    assert!(err.contains(want), "{err}");
+    let report = std::fs::read_to_string(dir.join("out/report.json")).unwrap();
+    assert!(report.contains(want), "{report}");
+    let fill = ["fill", "sub.csv", "--model", "t.json", "-o", "f.csv", "-q"];
+    let err = common::stderr(&common::succeeds(dir, &fill));
+    assert!(err.contains(want), "{err}");
+    // The whole file: no such warning.
+    let whole = ["track", "t.csv", "--model", "t.json", "-o", "all", "-q"];
+    assert!(!common::stderr(&common::succeeds(dir, &whole)).contains("not in the file"));
+}

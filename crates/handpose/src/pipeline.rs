@@ -46,8 +46,8 @@ pub use handpose_io::report_json::{
     Stat, Timings, WristCounts,
 };
 pub use markerset::{
-    ChosenSet, choose_track_markerset, label_case_clash, matching_markers, resolve_markerset,
-    set_spelling, spelled, strip_prefixes, without_prefixes,
+    ChosenSet, absent_markers_warning, choose_track_markerset, label_case_clash, matching_markers,
+    resolve_markerset, set_spelling, spelled, strip_prefixes, without_prefixes,
 };
 pub use model_file::{
     calibration_plot_paths, calibration_section, segment_length_errors, write_calibration,

@@ -54,7 +54,7 @@ pub fn fill<'py>(
         seq.names(),
     )
     .map_err(at)?;
-    if let Some(w) = &chosen.warning {
+    for w in &chosen.warnings {
         errors::warn(py, w)?;
     }
     let params = FillParams {

@@ -120,7 +120,7 @@ fn prepare(markers: &Bound<'_, Markers>, model: &Model, opts: &Options) -> PyRes
         seq,
         set: chosen.set,
         choice: chosen.choice,
-        warnings: chosen.warning.into_iter().collect(),
+        warnings: chosen.warnings,
     })
 }
 

@@ -284,7 +284,7 @@ fn track_read(
     .map_err(|e| at(input, e))?;
     let bar = ui.bar(seq.frame_count() as u64, "tracking");
     bar.set_message(file_name(input));
-    let warnings: Vec<String> = chosen.warning.iter().cloned().collect();
+    let warnings: Vec<String> = chosen.warnings.clone();
     for w in &warnings {
         crate::ui::warn(&format!("{}: {w}", input.display()));
     }
@@ -369,7 +369,7 @@ fn finish_run(
     for w in &unsaid {
         crate::ui::warn(&format!("{}: {w}", input.display()));
     }
-    let mut warnings: Vec<String> = chosen.warning.iter().cloned().collect();
+    let mut warnings: Vec<String> = chosen.warnings.clone();
     if let Some(w) = chirality {
         crate::ui::warn(&format!("{}: {w}", input.display()));
         warnings.push(w);

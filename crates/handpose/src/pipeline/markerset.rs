@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 
 use handpose_io::markerset::base_label;
 use handpose_io::report_json::{MarkerSetChoice, Placement};
-use handpose_kinematics::{BuiltinMarkerSet, MarkerSet};
+use handpose_kinematics::{BuiltinMarkerSet, Digit, MarkerSet};
 use handpose_markers::MarkerSequence;
 
 use super::PipelineError;
@@ -153,9 +153,48 @@ pub struct ChosenSet {
     pub set: MarkerSet,
     /// Its name and placement, for `report.json`.
     pub choice: MarkerSetChoice,
-    /// A warning for the user when the choice does not match the model (the model was
-    /// calibrated for another set, or a file overrides the calibrated placement).
-    pub warning: Option<String>,
+    /// Warnings for the user: the choice does not match the model (the model was calibrated
+    /// for another set, or a file overrides the calibrated placement), and markers of the
+    /// set that the file does not have ([`absent_markers_warning`]).
+    pub warnings: Vec<String>,
+}
+
+/// A warning when some of `set`'s markers are not among the file's `labels` (compared as
+/// [`set_spelling`] spells them): which, and that a joint no marker measures keeps its rest
+/// angle in every frame (joints.csv has no gap for it), naming the digits left without any
+/// marker. `None` when the file has every marker (or none: that is an error elsewhere).
+#[must_use]
+pub fn absent_markers_warning(set: &MarkerSet, labels: &[String]) -> Option<String> {
+    let spelled = set_spelling(labels);
+    let present = |name: &str| spelled.iter().any(|l| l == name);
+    let absent: Vec<&str> = set
+        .markers
+        .iter()
+        .map(|m| m.name.as_str())
+        .filter(|n| !present(n))
+        .collect();
+    if absent.is_empty() || absent.len() == set.markers.len() {
+        return None;
+    }
+    let bare: Vec<&str> = Digit::ALL
+        .into_iter()
+        .filter(|&d| {
+            let mut of = set.markers.iter().filter(|m| m.attach.digit() == Some(d));
+            of.clone().next().is_some() && of.all(|m| !present(&m.name))
+        })
+        .map(Digit::name)
+        .collect();
+    let mut w = format!(
+        "{} of marker set {}'s {} markers are not in the file ({}): a joint that no marker measures keeps its rest angle in every frame of joints.csv",
+        absent.len(),
+        set.name,
+        set.markers.len(),
+        absent.join(", ")
+    );
+    if !bare.is_empty() {
+        w.push_str(&format!(" (every one of {}'s)", bare.join("'s and ")));
+    }
+    Some(w)
 }
 
 /// The marker set `track` uses. `spec` is `--markerset` (a shipped name or a file),
@@ -177,8 +216,11 @@ pub fn choose_track_markerset(
             name: set.name.clone(),
             placement,
         },
+        warnings: warning
+            .into_iter()
+            .chain(absent_markers_warning(&set, labels))
+            .collect(),
         set,
-        warning,
     };
     let other_set = |m: &MarkerSet, set: &MarkerSet| {
         format!(

@@ -97,7 +97,7 @@ pub(super) fn track_streamed(
         let run = Ran {
             seq,
             read_s,
-            warnings: chosen.warning.iter().cloned().collect(),
+            warnings: chosen.warnings.clone(),
             chosen,
             staged,
             tracked,
