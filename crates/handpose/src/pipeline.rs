@@ -46,8 +46,8 @@ pub use handpose_io::report_json::{
     Stat, Timings, WristCounts,
 };
 pub use markerset::{
-    ChosenSet, choose_track_markerset, label_case_clash, matching_markers, resolve_markerset,
-    set_spelling, spelled, strip_prefixes, without_prefixes,
+    ChosenSet, absent_markers_warning, choose_track_markerset, label_case_clash, matching_markers,
+    resolve_markerset, set_spelling, spelled, strip_prefixes, without_prefixes,
 };
 pub use model_file::{
     calibration_plot_paths, calibration_section, segment_length_errors, write_calibration,
@@ -196,8 +196,17 @@ pub fn load_marker_file(
 /// Reads a `MODEL.json` (as `calibrate` or `synth --truth` writes it): the model and, when
 /// present, the calibrated marker set (its names spelled as labels are: [`spelled`]).
 pub fn load_model(path: &Path) -> Result<(HandModel, Option<MarkerSet>), PipelineError> {
-    let f = handpose_io::model_json::read_model(path)?;
-    Ok((f.model, f.markerset.map(markerset::spelled)))
+    let f = read_model_file(path)?;
+    Ok((f.model, f.markerset))
+}
+
+/// Reads a whole `MODEL.json` as every command reads it: the model, the calibrated marker
+/// set (its names spelled as labels are: [`spelled`]) and the free-form `calibration`
+/// section ([`load_model`] without the section; Python's `Model.load`).
+pub fn read_model_file(path: &Path) -> Result<handpose_io::model_json::ModelFile, IoError> {
+    let mut f = handpose_io::model_json::read_model(path)?;
+    f.markerset = f.markerset.map(markerset::spelled);
+    Ok(f)
 }
 
 /// Calibrates the average hand of `side` to `seq` with the default parameters and `seed`.
