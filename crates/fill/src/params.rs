@@ -109,7 +109,10 @@ pub enum Quadratic {
 pub struct FillParams {
     /// Gaps longer than this stay missing (and are listed), s.
     pub max_gap_s: f64,
-    /// Ridge penalty per unit of training weight on the centred normal equations, mm².
+    /// Ridge penalty per unit of training weight on the centred normal equations at 10 Hz
+    /// and below, mm²; at a higher frame rate it falls as the square root of the frame
+    /// interval ([`FillParams::ridge_at`]: a second of recording holds more frames, each
+    /// read with its own noise, so the fit's variance falls and it needs less shrinking).
     pub ridge_mm2: f64,
     /// A fit needs `3 · inputs + min_extra_rows` training rows.
     pub min_extra_rows: usize,
@@ -277,6 +280,13 @@ impl Default for FillParams {
 }
 
 impl FillParams {
+    /// The ridge penalty at `rate_hz`: [`FillParams::ridge_mm2`] · √(10 Hz / `rate_hz`),
+    /// at most [`FillParams::ridge_mm2`] (0.0063 mm² at 100 Hz; issue #12, session 17,
+    /// docs/results.md).
+    pub fn ridge_at(&self, rate_hz: f64) -> f64 {
+        self.ridge_mm2 * (10.0 / rate_hz).sqrt().min(1.0)
+    }
+
     /// A one-line reason when a parameter is out of range.
     pub fn check(&self) -> Result<(), String> {
         if self.max_gap_s.is_nan() || self.max_gap_s < 0.0 {
@@ -400,5 +410,19 @@ impl FillParams {
             "the inputs' lag must be finite and >= 0 s and its scale positive, got {} s, {}",
             self.lag_s, self.lag_scale
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ridge_penalty_falls_with_the_square_root_of_the_frame_interval_above_10_hz() {
+        let p = FillParams::default();
+        assert_eq!(p.ridge_at(10.0), p.ridge_mm2);
+        assert_eq!(p.ridge_at(2.5), p.ridge_mm2);
+        assert!((p.ridge_at(100.0) - p.ridge_mm2 / 10f64.sqrt()).abs() < 1e-15);
+        assert!(p.ridge_at(250.0) < p.ridge_at(100.0));
     }
 }

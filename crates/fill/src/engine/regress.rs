@@ -241,9 +241,12 @@ impl Filler<'_> {
                 hidden.clone().filter(|k| k % stride == 0),
             )?
         };
-        let fit = self
-            .rows
-            .solve(&d, &gram, self.params.ridge_mm2, self.params.min_extra_rows)?;
+        let fit = self.rows.solve(
+            &d,
+            &gram,
+            self.params.ridge_at(self.rate_hz),
+            self.params.min_extra_rows,
+        )?;
         Some((d, fit))
     }
 
