@@ -5,6 +5,8 @@ use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{WristPose, fit_rigid};
 use rayon::prelude::*;
 
+use crate::smooth::{savitzky_golay_at, savitzky_golay_table};
+
 /// Per frame, the pose of the back-of-hand frame, and for each frame the causal choice (the
 /// latest frame at or before it that has one).
 #[derive(Debug, Clone, PartialEq)]
@@ -22,20 +24,50 @@ impl HandFrames {
     /// centroid); a frame with three or more of them seen gets the Kabsch fit (the frames
     /// in parallel, each on its own).
     pub fn from_palm(samples: &[Vec<Option<DVec3>>], palm: &[usize]) -> HandFrames {
-        let reference = samples
+        Self::from_palm_smoothed(samples, palm, 0)
+    }
+
+    /// [`HandFrames::from_palm`] of the palm markers' tracks smoothed in time: each seen
+    /// sample by the quadratic Savitzky–Golay smoother of half-width at most `h` frames
+    /// ([`savitzky_golay_at`]; as recorded where that has under 2 frames each side, and
+    /// everywhere when `h < 2`), so the rotation's per-frame noise, which the lever to the
+    /// tips multiplies, is averaged out of every pose.
+    pub fn from_palm_smoothed(
+        samples: &[Vec<Option<DVec3>>],
+        palm: &[usize],
+        h: usize,
+    ) -> HandFrames {
+        let weights = savitzky_golay_table(h);
+        let n = samples.len();
+        // Per frame, the palm markers (palm order), smoothed.
+        let tracks: Vec<Vec<Option<DVec3>>> = (0..n)
+            .into_par_iter()
+            .map(|k| {
+                palm.iter()
+                    .map(|&i| {
+                        let raw = samples[k][i];
+                        match h >= 2 {
+                            true => savitzky_golay_at(|j| samples[j][i], k, n, &weights).or(raw),
+                            false => raw,
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let reference = tracks
             .iter()
-            .find_map(|f| palm.iter().map(|&i| f[i]).collect::<Option<Vec<DVec3>>>());
+            .find_map(|f| f.iter().copied().collect::<Option<Vec<DVec3>>>());
         let own: Vec<Option<WristPose>> = match (&reference, palm.len() >= 3) {
             (Some(r), true) => {
                 let c = r.iter().sum::<DVec3>() / r.len() as f64;
                 let model: Vec<DVec3> = r.iter().map(|p| *p - c).collect();
-                samples
+                tracks
                     .par_iter()
                     .map(|f| {
-                        let (m, w): (Vec<DVec3>, Vec<DVec3>) = palm
+                        let (m, w): (Vec<DVec3>, Vec<DVec3>) = f
                             .iter()
                             .zip(&model)
-                            .filter_map(|(&i, m)| f[i].map(|w| (*m, w)))
+                            .filter_map(|(p, m)| p.map(|w| (*m, w)))
                             .unzip();
                         (m.len() >= 3)
                             .then(|| fit_rigid(&m, &w, None).ok().map(|r| r.pose))
@@ -83,5 +115,63 @@ impl HandFrames {
     /// `hand` (hand-frame coordinates) in the world at `frame` (causal pose).
     pub fn to_world(&self, frame: usize, hand: DVec3) -> DVec3 {
         self.causal[frame].to_world(hand)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Four palm markers of a hand turning slowly about z, each with ±0.05 mm alternating
+    /// noise of its own.
+    fn palm(n: usize) -> (Vec<Vec<Option<DVec3>>>, Vec<DVec3>) {
+        let body = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(60.0, 0.0, 0.0),
+            DVec3::new(0.0, 50.0, 0.0),
+            DVec3::new(40.0, 40.0, 10.0),
+        ];
+        let turn = |k: usize| {
+            let a = 0.2 * (k as f64 * 0.01).sin();
+            handpose_kinematics::glam::DQuat::from_rotation_z(a)
+        };
+        let tip = DVec3::new(150.0, 60.0, 0.0);
+        let samples = (0..n)
+            .map(|k| {
+                body.iter()
+                    .enumerate()
+                    .map(|(i, b)| {
+                        let s = if (k + i) % 2 == 0 { 0.05 } else { -0.05 };
+                        Some(turn(k) * *b + DVec3::new(s, -s, s) * (i as f64 + 1.0) / 2.0)
+                    })
+                    .collect()
+            })
+            .collect();
+        (samples, (0..n).map(|k| turn(k) * tip).collect())
+    }
+
+    /// The frame-to-frame jitter of a hand-frame point fixed at `tip` mapped to the world
+    /// (its largest second difference away from the ends), mm.
+    fn jitter(f: &HandFrames, tip: &[DVec3]) -> f64 {
+        let at = |k: usize| f.to_world(k, f.to_hand(0, tip[0]));
+        (5..tip.len() - 5)
+            .map(|k| (at(k + 1) - 2.0 * at(k) + at(k - 1)).length())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_smoothed_frames_take_the_palm_noise_out_of_the_lever_to_the_tips() {
+        let (s, tip) = palm(400);
+        let raw = HandFrames::from_palm(&s, &[0, 1, 2, 3]);
+        assert_eq!(HandFrames::from_palm_smoothed(&s, &[0, 1, 2, 3], 1), raw);
+        let smooth = HandFrames::from_palm_smoothed(&s, &[0, 1, 2, 3], 3);
+        let (a, b) = (jitter(&raw, &tip), jitter(&smooth, &tip));
+        assert!(b < a / 3.0, "raw {a} mm, smoothed {b} mm");
+        // A frame missing a palm marker still gets its pose; the rest are unchanged in
+        // number.
+        let mut t = s.clone();
+        t[200][3] = None;
+        let f = HandFrames::from_palm_smoothed(&t, &[0, 1, 2, 3], 3);
+        assert!((0..400).all(|k| f.own(k).is_some()));
     }
 }

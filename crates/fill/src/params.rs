@@ -118,6 +118,10 @@ pub struct FillParams {
     /// reads from the other markers averaged out, a quadratic motion kept (issue #12,
     /// session 17; docs/results.md).
     pub smooth_s: f64,
+    /// Half-width of the quadratic Savitzky–Golay smoothing of the palm markers' tracks that
+    /// the back-of-hand frames are fitted to, s (rounded to frames; below 2 frames: none;
+    /// [`HandFrames::from_palm_smoothed`](crate::HandFrames::from_palm_smoothed)).
+    pub frame_smooth_s: f64,
     /// The whole-file fits train on every k-th frame, k the smallest that leaves at most
     /// this many (speed; 100 Hz frames next to each other say nearly the same: 1000 rows
     /// pay for [`FillParams::partner_weight`]'s fits, docs/benchmarks.md, issue #12).
@@ -241,6 +245,7 @@ impl Default for FillParams {
             min_extra_rows: 20,
             max_rows: 1000,
             smooth_s: 0.03,
+            frame_smooth_s: 0.0,
             knots: 5,
             local_s: 0.3,
             local_min_frames: 0.0,
@@ -378,12 +383,15 @@ impl FillParams {
 
     /// [`FillParams::check`] of [`FillParams::smooth_s`].
     fn check_smoothing(&self) -> Result<(), String> {
-        if self.smooth_s >= 0.0 && self.smooth_s.is_finite() {
+        if [self.smooth_s, self.frame_smooth_s]
+            .iter()
+            .all(|s| *s >= 0.0 && s.is_finite())
+        {
             return Ok(());
         }
         Err(format!(
-            "the fill's smoothing half-width must be finite and >= 0 s, got {}",
-            self.smooth_s
+            "the fill's smoothing half-widths must be finite and >= 0 s, got {} and {}",
+            self.smooth_s, self.frame_smooth_s
         ))
     }
 

@@ -8,9 +8,13 @@
 //! samples (fewer in a shorter run), each pass starting in the steady state of its first
 //! padded sample. Non-finite samples split the signal into runs filtered apart
 //! (they stay as they are); a run of fewer than 2 samples is left unchanged.
+//!
+//! Also the quadratic least-squares (Savitzky–Golay) smoother of a 3-D track with gaps.
+
+use handpose_kinematics::glam::DVec3;
 
 /// The weights of the centred quadratic least-squares smoother (Savitzky–Golay) of
-/// half-width `h` (`2h + 1` samples, `h >= 1`): a sample's smoothed value is the weighted sum
+/// half-width `h` (`2h + 1` samples; `h` 0 and 1: the sample itself): a sample's smoothed value is the weighted sum
 /// of its window, exact for a quadratic; `w[j]` weighs the sample `j − h` frames away.
 pub fn savitzky_golay_weights(h: usize) -> Vec<f64> {
     let m = h as f64;
@@ -21,6 +25,38 @@ pub fn savitzky_golay_weights(h: usize) -> Vec<f64> {
             3.0 * (3.0 * m * m + 3.0 * m - 1.0 - 5.0 * d * d) / den
         })
         .collect()
+}
+
+/// The quadratic Savitzky–Golay smoothing of sample `k` of a track (`at(j)`: sample `j`,
+/// `None` where not seen; `n` samples in all) over the widest window about `k` of at most
+/// `weights.len() − 1` samples each side in which every sample is seen (`weights[w]`: the
+/// [`savitzky_golay_weights`] of half-width `w`); `None` when that window is under 2
+/// samples each side (a neighbouring gap, the track's end) or `k` itself is not seen.
+pub fn savitzky_golay_at(
+    at: impl Fn(usize) -> Option<DVec3>,
+    k: usize,
+    n: usize,
+    weights: &[Vec<f64>],
+) -> Option<DVec3> {
+    let h = weights.len().saturating_sub(1);
+    at(k)?;
+    let mut w = 0;
+    while w < h && k > w && k + w + 1 < n && at(k - w - 1).is_some() && at(k + w + 1).is_some() {
+        w += 1;
+    }
+    (w >= 2).then(|| {
+        weights[w]
+            .iter()
+            .enumerate()
+            .map(|(j, c)| at(k + j - w).unwrap_or_default() * *c)
+            .sum()
+    })
+}
+
+/// The [`savitzky_golay_weights`] of every half-width from 0 to `h` (what
+/// [`savitzky_golay_at`] reads).
+pub fn savitzky_golay_table(h: usize) -> Vec<Vec<f64>> {
+    (0..=h).map(savitzky_golay_weights).collect()
 }
 
 /// Samples of odd reflection padded to each end of a run (SciPy's `3 · max(len(a), len(b))`

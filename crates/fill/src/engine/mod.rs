@@ -13,13 +13,14 @@ use std::sync::{Arc, Mutex, OnceLock};
 use handpose_kinematics::WristPose;
 use handpose_kinematics::glam::DVec3;
 
+use crate::frame::HandFrames;
 use crate::gap::Gap;
 use crate::interp::pchip3;
 use crate::model::FillModel;
 use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
 use crate::rows::{Design, HandRows};
-use crate::smooth::savitzky_golay_weights;
+use crate::smooth::{savitzky_golay_at, savitzky_golay_table};
 
 use regress::{Fit, GramCache, Scratch};
 
@@ -98,7 +99,9 @@ impl<'a> Filler<'a> {
         fingers: &[usize],
         params: FillParams,
     ) -> Filler<'a> {
-        let rows = HandRows::with_support(samples, support, palm, fingers);
+        let h = (params.frame_smooth_s * rate_hz).round() as usize;
+        let frames = HandFrames::from_palm_smoothed(support, palm, h);
+        let rows = HandRows::with_support_in(samples, support, frames, fingers);
         let model = Self::model_in(&rows, &params);
         Self::with_rows(rows, rate_hz, params, model)
     }
@@ -354,29 +357,10 @@ impl<'a> Filler<'a> {
                 self.rows.samples()[k][marker].filter(|_| self.seen(k, marker, hidden))
             }
         };
-        let weights: Vec<Vec<f64>> = (0..=h).map(savitzky_golay_weights).collect();
+        let weights = savitzky_golay_table(h);
         hidden
             .clone()
-            .map(|k| {
-                // The widest whole window about k, h' <= h.
-                let mut w = 0;
-                while w < h
-                    && k > w
-                    && k + w + 1 < n
-                    && at(k - w - 1).is_some()
-                    && at(k + w + 1).is_some()
-                {
-                    w += 1;
-                }
-                if w < 2 {
-                    return p[k - hidden.start];
-                }
-                weights[w]
-                    .iter()
-                    .enumerate()
-                    .map(|(j, c)| at(k + j - w).unwrap_or_default() * *c)
-                    .sum()
-            })
+            .map(|k| savitzky_golay_at(at, k, n, &weights).unwrap_or(p[k - hidden.start]))
             .collect()
     }
 }
