@@ -207,9 +207,46 @@ pub fn spline3(ts: &[f64], ps: &[DVec3]) -> Option<Interp3<NaturalSpline>> {
     Interp3::new(ts, ps, NaturalSpline::new, NaturalSpline::eval)
 }
 
+/// The least-squares line through `(ts, ps)` evaluated at each `ts` (the points themselves
+/// with fewer than two distinct times).
+pub fn line_fit(ts: &[f64], ps: &[DVec3]) -> Vec<DVec3> {
+    let n = ts.len() as f64;
+    let tm = ts.iter().sum::<f64>() / n;
+    let pm = ps.iter().sum::<DVec3>() / n;
+    let stt: f64 = ts.iter().map(|t| (t - tm).powi(2)).sum();
+    if stt.is_nan() || stt <= 0.0 {
+        return ps.to_vec();
+    }
+    let slope = ts
+        .iter()
+        .zip(ps)
+        .map(|(t, p)| (*p - pm) * (t - tm))
+        .sum::<DVec3>()
+        / stt;
+    ts.iter().map(|t| pm + slope * (t - tm)).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_line_fit_passes_a_line_and_averages_alternating_noise() {
+        let ts = [3.0, 4.0, 5.0, 6.0, 7.0];
+        let line = |t: f64| DVec3::new(2.0 * t - 1.0, -t, 0.5);
+        let ps: Vec<DVec3> = ts.iter().map(|&t| line(t)).collect();
+        for (a, &t) in line_fit(&ts, &ps).iter().zip(&ts) {
+            assert!((*a - line(t)).length() < 1e-12);
+        }
+        let noisy: Vec<DVec3> = ts
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| line(t) + DVec3::X * if i % 2 == 0 { 0.1 } else { -0.1 })
+            .collect();
+        let end = line_fit(&ts, &noisy)[4];
+        assert!((end - line(7.0)).length() < 0.05, "{end}");
+        assert_eq!(line_fit(&[1.0], &[DVec3::ONE]), vec![DVec3::ONE]);
+    }
     use approx::assert_abs_diff_eq;
 
     #[test]

@@ -122,6 +122,14 @@ pub struct FillParams {
     /// the back-of-hand frames are fitted to, s (rounded to frames; below 2 frames: none;
     /// [`HandFrames::from_palm_smoothed`](crate::HandFrames::from_palm_smoothed)).
     pub frame_smooth_s: f64,
+    /// A gap at least this long, s, gets the PCHIP members' knots each side replaced by
+    /// their least-squares line, the end value and tangent denoised (0: never;
+    /// [`FillParams::knot_line_span_s`]; the shorter gaps want the raw samples next to
+    /// them; issue #12, session 17, docs/results.md).
+    pub knot_line_s: f64,
+    /// The knots the line of [`FillParams::knot_line_s`] is fitted to: those within this
+    /// time of the gap, s (three or more; fewer: as recorded).
+    pub knot_line_span_s: f64,
     /// The whole-file fits train on every k-th frame, k the smallest that leaves at most
     /// this many (speed; 100 Hz frames next to each other say nearly the same: 1000 rows
     /// pay for [`FillParams::partner_weight`]'s fits, docs/benchmarks.md, issue #12).
@@ -246,6 +254,8 @@ impl Default for FillParams {
             max_rows: 1000,
             smooth_s: 0.03,
             frame_smooth_s: 0.0,
+            knot_line_s: 0.11,
+            knot_line_span_s: 0.04,
             knots: 5,
             local_s: 0.3,
             local_min_frames: 0.0,
@@ -383,15 +393,20 @@ impl FillParams {
 
     /// [`FillParams::check`] of [`FillParams::smooth_s`].
     fn check_smoothing(&self) -> Result<(), String> {
-        if [self.smooth_s, self.frame_smooth_s]
-            .iter()
-            .all(|s| *s >= 0.0 && s.is_finite())
+        if [
+            self.smooth_s,
+            self.frame_smooth_s,
+            self.knot_line_s,
+            self.knot_line_span_s,
+        ]
+        .iter()
+        .all(|s| *s >= 0.0 && s.is_finite())
         {
             return Ok(());
         }
         Err(format!(
-            "the fill's smoothing half-widths must be finite and >= 0 s, got {} and {}",
-            self.smooth_s, self.frame_smooth_s
+            "the fill's smoothing times must be finite and >= 0 s, got {}, {}, {} and {}",
+            self.smooth_s, self.frame_smooth_s, self.knot_line_s, self.knot_line_span_s
         ))
     }
 

@@ -15,7 +15,7 @@ use handpose_kinematics::glam::DVec3;
 
 use crate::frame::HandFrames;
 use crate::gap::Gap;
-use crate::interp::pchip3;
+use crate::interp::{line_fit, pchip3};
 use crate::model::FillModel;
 use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
@@ -248,6 +248,7 @@ impl<'a> Filler<'a> {
             return Some(hidden.clone().map(|k| frames.to_world(k, h)).collect());
         }
         let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+        let hand = self.knot_lines(hidden, &ts, hand, left.len());
         let p = pchip3(&ts, &hand)?;
         Some(
             hidden
@@ -255,6 +256,42 @@ impl<'a> Filler<'a> {
                 .map(|k| frames.to_world(k, p.eval(k as f64)))
                 .collect(),
         )
+    }
+
+    /// The PCHIP knots `ps` (at frames `ts`, the first `n_left` before the gap): for a gap
+    /// of `hidden` at least [`FillParams::knot_line_s`] long, each side's knots within
+    /// [`FillParams::knot_line_span_s`] of the gap (three or more) replaced by their
+    /// least-squares line (the end value and tangent denoised); else as they are.
+    fn knot_lines(
+        &self,
+        hidden: &Range<usize>,
+        ts: &[f64],
+        mut ps: Vec<DVec3>,
+        n_left: usize,
+    ) -> Vec<DVec3> {
+        let p = &self.params;
+        if p.knot_line_s <= 0.0 || (hidden.len() as f64) < p.knot_line_s * self.rate_hz {
+            return ps;
+        }
+        let span = p.knot_line_span_s * self.rate_hz + 1e-9;
+        let near = |i: usize| {
+            (ts[i] - hidden.start as f64 + 1.0)
+                .abs()
+                .min((ts[i] - hidden.end as f64).abs())
+                <= span
+        };
+        for side in [0..n_left, n_left..ts.len()] {
+            let idx: Vec<usize> = side.filter(|&i| near(i)).collect();
+            if idx.len() < 3 {
+                continue;
+            }
+            let t: Vec<f64> = idx.iter().map(|&i| ts[i]).collect();
+            let v: Vec<DVec3> = idx.iter().map(|&i| ps[i]).collect();
+            for (&i, l) in idx.iter().zip(line_fit(&t, &v)) {
+                ps[i] = l;
+            }
+        }
+        ps
     }
 
     /// PCHIP in the digit frame (needs the partner seen in every hidden frame and knot).
@@ -270,6 +307,7 @@ impl<'a> Filler<'a> {
             .map(|&k| self.rows.digit_local(k, c))
             .collect::<Option<_>>()?;
         let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+        let local = self.knot_lines(hidden, &ts, local, left.len());
         let p = pchip3(&ts, &local)?;
         let frames = self.rows.hand_frames();
         hidden
@@ -555,6 +593,36 @@ mod tests {
             .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
             .fold(0.0, f64::max);
         assert!(worst < 0.01, "{worst} mm");
+    }
+
+    #[test]
+    fn a_long_gaps_pchip_knots_are_each_sides_line_a_short_gaps_as_recorded() {
+        let s = recording(1000);
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let line = |k: usize| DVec3::new(0.3 * k as f64, 2.0, -0.1 * k as f64);
+        let noise = |k: usize| DVec3::Y * if k.is_multiple_of(2) { 0.1 } else { -0.1 };
+        for (hidden, changed) in [(500..520, true), (500..505, false)] {
+            let ks: Vec<usize> = (hidden.start - 5..hidden.start)
+                .chain(hidden.end..hidden.end + 5)
+                .collect();
+            let ts: Vec<f64> = ks.iter().map(|&k| k as f64).collect();
+            let ps: Vec<DVec3> = ks.iter().map(|&k| line(k) + noise(k)).collect();
+            let out = f.knot_lines(&hidden, &ts, ps.clone(), 5);
+            if !changed {
+                assert_eq!(out, ps);
+                continue;
+            }
+            for (p, &k) in out.iter().zip(&ks) {
+                assert!((*p - line(k)).length() < 0.06, "{k}: {p} vs {}", line(k));
+            }
+        }
+        // At 10 Hz a 0.2 s gap is long enough, but the knots 0.04 s from it are one a side: as
+        // recorded.
+        let f10 = Filler::new(&s, 10.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let ks = [0, 1, 2, 5, 6, 7];
+        let ts: Vec<f64> = ks.iter().map(|&k| k as f64).collect();
+        let ps: Vec<DVec3> = ks.iter().map(|&k| line(k) + noise(k)).collect();
+        assert_eq!(f10.knot_lines(&(3..5), &ts, ps.clone(), 3), ps);
     }
 
     #[test]
