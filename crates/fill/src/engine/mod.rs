@@ -626,6 +626,32 @@ mod tests {
     }
 
     #[test]
+    fn a_whole_file_fit_short_of_rows_for_its_quadratic_terms_falls_back_to_the_linear_one() {
+        // 100 frames, a 10-frame gap: 90 training rows. With 85 rows asked beyond the
+        // inputs, the linear design of marker 3 (3 inputs) has enough, the quadratic one
+        // (3 + 6) not: as dense gaps at 10 Hz leave the frames with every digit marker seen.
+        let truth = recording(100);
+        let mut s = truth.clone();
+        for f in &mut s[40..50] {
+            f[4] = None;
+        }
+        let params = FillParams {
+            min_extra_rows: 85,
+            ..FillParams::default()
+        };
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], params);
+        let pattern = vec![u128::MAX; 10];
+        let p = f
+            .predict(Method::Ridge, 4, 40..50, &pattern)
+            .expect("the linear fit");
+        let worst = (40..50)
+            .zip(&p)
+            .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
+            .fold(0.0, f64::max);
+        assert!(worst < 0.01, "{worst} mm");
+    }
+
+    #[test]
     fn the_smoothing_keeps_a_quadratic_path_and_takes_out_most_alternating_noise() {
         // Marker 4 on a quadratic path in the world; hidden 700..740.
         let q = |k: usize| {

@@ -250,6 +250,30 @@ impl Filler<'_> {
         Some((d, fit))
     }
 
+    /// The whole-file fit of `target` on the digits of `mask` with the linear terms alone,
+    /// trained on every k-th frame outside `hidden` that sees the design's own markers: what
+    /// a whole-file fit falls back to when its design has too few training rows among the
+    /// frames with every digit marker seen (dense gaps at a low frame rate: 50 gaps in 600
+    /// frames at 10 Hz left a ring tip with PCHIP alone, 17–23 mm off, where the linear fit
+    /// is 2–4 mm; issue #12, session 17).
+    fn linear_fit(
+        &self,
+        target: usize,
+        mask: u128,
+        hidden: &Range<usize>,
+        digit: bool,
+    ) -> Option<(Design, RidgeFit)> {
+        let d = self.rows.design_in(target, mask, 0, digit)?;
+        let stride = self.stride();
+        let train = (0..self.rows.len())
+            .filter(|k| k % stride == 0 && !hidden.contains(k))
+            .map(|k| (k, 1.0));
+        let g = self.rows.gram(&d, train);
+        let ridge = self.params.ridge_at(self.rate_hz);
+        let fit = self.rows.solve(&d, &g, ridge, self.params.min_extra_rows)?;
+        Some((d, fit))
+    }
+
     /// The regression prediction of the hidden frames, in the world. The digits a frame may
     /// use are those seen in it and in `pattern` (per hidden frame: the gap's own pattern
     /// of seen digits, so that a stretch tried for cross-validation is predicted from what
@@ -294,6 +318,7 @@ impl Filler<'_> {
                         None if key.1 => {
                             self.fit_for(scratch, target, mask, hidden, around, (how, false))?
                         }
+                        None if !how.local => self.linear_fit(target, mask, hidden, how.digit)?,
                         None => return None,
                     };
                     let c = self.correction(marker, &d, &fit, &left, &right)?;
