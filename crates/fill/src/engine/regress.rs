@@ -22,11 +22,10 @@ pub(super) type GramCache =
     HashMap<(usize, u128, bool, bool), Arc<OnceLock<Option<(Design, Gram)>>>>;
 
 /// The local fits' Gram matrices about a gap (cleared per gap), by (target digit, input
-/// mask, in the digit frame, with lags, wide, the gap's first and end frame), with their
-/// design: the
-/// gap's stretches tried remove their own rows from them.
+/// mask, in the digit frame, wide, the gap's first and end frame), with their design (the
+/// local fits are never lagged): the gap's stretches tried remove their own rows from them.
 pub(super) type LocalCache =
-    HashMap<(usize, u128, bool, bool, bool, usize, usize), Option<(Design, Gram)>>;
+    HashMap<(usize, u128, bool, bool, usize, usize), Option<(Design, Gram)>>;
 
 /// The local fits' Gram matrices of every back-of-hand column about a gap (cleared per
 /// gap), by (wide, the gap's first and end frame): each target's local fit is cut from
@@ -177,7 +176,7 @@ impl Filler<'_> {
 
     /// The fit of `target` on the digits of `mask`, trained on the whole file or (`local`)
     /// the frames near `around` (the gap; `hidden` itself or a stretch tried for it), never
-    /// on `hidden`.
+    /// on `hidden`; `lag` (whole-file fits only) with the inputs' lags.
     fn fit_for(
         &self,
         scratch: &Scratch,
@@ -197,19 +196,12 @@ impl Filler<'_> {
             let reach = (3.0 * sigma).ceil() as usize;
             let span =
                 around.start.saturating_sub(reach)..(around.end + reach).min(self.rows.len());
+            debug_assert!(!lag, "the local fits are never lagged");
             let mut cache = scratch.local.borrow_mut();
             let (d, g) = cache
-                .entry((
-                    target,
-                    mask,
-                    fit.digit,
-                    lag,
-                    fit.wide,
-                    around.start,
-                    around.end,
-                ))
+                .entry((target, mask, fit.digit, fit.wide, around.start, around.end))
                 .or_insert_with(|| {
-                    let d = self.lag_design(target, mask, fit.digit, lag)?;
+                    let d = self.design(target, mask, fit.digit)?;
                     let weights = span
                         .clone()
                         .filter(|k| !around.contains(k))
