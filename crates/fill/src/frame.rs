@@ -45,11 +45,7 @@ impl HandFrames {
             .map(|k| {
                 palm.iter()
                     .map(|&i| {
-                        let raw = samples[k][i];
-                        match h >= 2 {
-                            true => savitzky_golay_at(|j| samples[j][i], k, n, &weights).or(raw),
-                            false => raw,
-                        }
+                        savitzky_golay_at(|j| samples[j][i], k, n, &weights).or(samples[k][i])
                     })
                     .collect()
             })

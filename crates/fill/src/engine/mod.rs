@@ -73,6 +73,9 @@ pub struct Filler<'a> {
     same_digit: Vec<u128>,
     /// [`FillParams::model`] and the pose of its palm frame in the back-of-hand frame.
     model: Option<(Arc<FillModel>, WristPose)>,
+    /// The Savitzky–Golay weights of [`FillParams::smooth_s`] at `rate_hz`, by half-width
+    /// ([`savitzky_golay_table`]; under 3 entries: no smoothing).
+    smoothing: Vec<Vec<f64>>,
 }
 
 impl<'a> Filler<'a> {
@@ -143,7 +146,9 @@ impl<'a> Filler<'a> {
     ) -> Filler<'a> {
         let lag = (params.lag_s * rate_hz).round() as usize;
         let rows = rows.with_lag(lag, params.lag_scale);
+        let smoothing = savitzky_golay_table((params.smooth_s * rate_hz).round() as usize);
         Filler {
+            smoothing,
             model,
             rows,
             rate_hz,
@@ -383,8 +388,7 @@ impl<'a> Filler<'a> {
     /// window lacks a sample (a neighbouring gap, the file's end) takes the widest window
     /// about it that has every sample, none below 2 frames each side.
     fn smooth(&self, marker: usize, hidden: &Range<usize>, p: Vec<DVec3>) -> Vec<DVec3> {
-        let h = (self.params.smooth_s * self.rate_hz).round() as usize;
-        if h < 2 || p.is_empty() {
+        if self.smoothing.len() < 3 || p.is_empty() {
             return p;
         }
         let n = self.rows.len();
@@ -395,10 +399,9 @@ impl<'a> Filler<'a> {
                 self.rows.samples()[k][marker].filter(|_| self.seen(k, marker, hidden))
             }
         };
-        let weights = savitzky_golay_table(h);
         hidden
             .clone()
-            .map(|k| savitzky_golay_at(at, k, n, &weights).unwrap_or(p[k - hidden.start]))
+            .map(|k| savitzky_golay_at(at, k, n, &self.smoothing).unwrap_or(p[k - hidden.start]))
             .collect()
     }
 }
@@ -427,6 +430,14 @@ mod tests {
             .collect()
     }
 
+    /// The largest distance between `a` and `b`, pairwise, mm.
+    fn farthest(a: &[DVec3], b: impl IntoIterator<Item = DVec3>) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (*a - b).length())
+            .fold(0.0, f64::max)
+    }
+
     #[test]
     fn each_regression_recovers_a_linear_coupling_and_meets_both_ends() {
         let truth = recording(1500);
@@ -448,11 +459,7 @@ mod tests {
             Method::RidgeBlend,
         ] {
             let p = f.predict(m, 4, gap.frames(), &pattern).unwrap();
-            let worst = gap
-                .frames()
-                .zip(&p)
-                .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
-                .fold(0.0, f64::max);
+            let worst = farthest(&p, gap.frames().map(|k| truth[k][4].unwrap()));
             // Within 0.025 mm: the end residuals (the drift, 0.07 mm here) decay into the
             // 40-frame gap over FillParams::end_decay_s (0.2 s) rather than run straight,
             // and the local fit's Gaussian (σ FillParams::local_s, 0.3 s) trains on fewer
@@ -588,10 +595,7 @@ mod tests {
         let p = f
             .predict(Method::Ridge, 4, 300..320, &[u128::MAX; 20])
             .unwrap();
-        let worst = (300..320)
-            .zip(&p)
-            .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
-            .fold(0.0, f64::max);
+        let worst = farthest(&p, (300..320).map(|k| truth[k][4].unwrap()));
         assert!(worst < 0.01, "{worst} mm");
     }
 
@@ -644,10 +648,7 @@ mod tests {
         let p = f
             .predict(Method::Ridge, 4, 40..50, &pattern)
             .expect("the linear fit");
-        let worst = (40..50)
-            .zip(&p)
-            .map(|(k, p)| (*p - truth[k][4].unwrap()).length())
-            .fold(0.0, f64::max);
+        let worst = farthest(&p, (40..50).map(|k| truth[k][4].unwrap()));
         assert!(worst < 0.01, "{worst} mm");
     }
 
@@ -666,11 +667,7 @@ mod tests {
         let hidden = 700..740;
         let exact: Vec<DVec3> = hidden.clone().map(q).collect();
         let kept = f.smooth(4, &hidden, exact.clone());
-        let worst = kept
-            .iter()
-            .zip(&exact)
-            .map(|(a, b)| (*a - *b).length())
-            .fold(0.0, f64::max);
+        let worst = farthest(&kept, exact.iter().copied());
         assert!(worst < 1e-9, "a quadratic moved by {worst} mm");
         // ±0.1 mm alternating noise: the 7-point smoother leaves a twentieth of it inside
         // the gap, under a third next to the observed samples.
@@ -679,11 +676,7 @@ mod tests {
             .map(|k| q(k) + DVec3::X * if k % 2 == 0 { 0.1 } else { -0.1 })
             .collect();
         let out = f.smooth(4, &hidden, noisy);
-        let worst = out
-            .iter()
-            .zip(&exact)
-            .map(|(a, b)| (*a - *b).length())
-            .fold(0.0, f64::max);
+        let worst = farthest(&out, exact.iter().copied());
         assert!(worst < 0.03, "noise left {worst} mm");
         // At 10 Hz (0.03 s is below 2 frames) nothing changes.
         let f10 = Filler::new(&s, 10.0, &[0, 1, 2], &[3, 4], FillParams::default());
