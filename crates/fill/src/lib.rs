@@ -28,6 +28,9 @@
 //!   [`FillModel`]): the digit's angles fitted to its markers either side of the gap and to
 //!   those still seen during it, what they do not pin following PCHIP of the angles across
 //!   it, the marker placed by forward kinematics with its end residuals carried across.
+//! * [`Method::SplineWorld`]: the natural cubic spline of the marker's own path in the world
+//!   through the seen frames either side, for gaps up to [`FillParams::world_max_s`]: where
+//!   the palm markers are noisy, the back-of-hand frame and every method above jitter.
 //!
 //! What every method reads is the recording with its own short steps taken out
 //! ([`FillParams::despike`]: a marker's reconstruction jumping by millimetres for a few

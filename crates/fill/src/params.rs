@@ -43,6 +43,10 @@ pub enum Method {
     /// marker placed by forward kinematics, its end residuals carried across as
     /// [`Method::Ridge`]'s are.
     ModelChain,
+    /// The natural cubic spline of the marker's own path in the world (not the hand frame)
+    /// through [`FillParams::knots`] seen frames either side: where the palm markers are
+    /// noisy the back-of-hand frame jitters and every hand-frame method with it.
+    SplineWorld,
     /// The mean of every method that could predict the gap and the stretches near it,
     /// weighted by the inverse of their error there (power [`FillParams::combine_power`]).
     Weighted,
@@ -51,7 +55,7 @@ pub enum Method {
 impl Method {
     /// Every single method, in the order of preference when no stretch nearby tells them
     /// apart ([`Method::Weighted`] combines them).
-    pub const ALL: [Method; 9] = [
+    pub const ALL: [Method; 10] = [
         Method::RidgeBlend,
         Method::LocalRidge,
         Method::WideLocalRidge,
@@ -61,6 +65,7 @@ impl Method {
         Method::Pchip,
         Method::PchipDigit,
         Method::ModelChain,
+        Method::SplineWorld,
     ];
 
     /// The name in reports (`gaps.csv`'s `method`).
@@ -74,6 +79,7 @@ impl Method {
             Method::RidgeBlend => "ridge-blend",
             Method::RidgeDigit => "ridge-digit",
             Method::PchipDigit => "pchip-digit",
+            Method::SplineWorld => "spline-world",
             Method::ModelChain => "model-chain",
             Method::Weighted => "weighted",
         }
@@ -229,6 +235,11 @@ pub struct FillParams {
     pub model: Option<Arc<FillModel>>,
     /// With [`FillParams::model`]: [`Method::ModelChain`] enters the mix.
     pub model_member: bool,
+    /// [`Method::SplineWorld`] enters the mix.
+    pub world_member: bool,
+    /// [`Method::SplineWorld`] fills gaps up to this long only, s (a path in the world is
+    /// a cubic over a short time only).
+    pub world_max_s: f64,
     /// How strongly [`Method::ModelChain`]'s angles during a gap are held toward the PCHIP
     /// of the angles through both sides, mm² per rad² (against the squared distances of the
     /// digit's seen markers, mm²).
@@ -286,6 +297,8 @@ impl Default for FillParams {
             every_fit_in_digit_frame: false,
             model: None,
             model_member: true,
+            world_member: true,
+            world_max_s: 0.35,
             model_prior: 300.0,
             model_reach: 0.25,
             lag_s: 0.0,

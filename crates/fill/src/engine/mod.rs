@@ -15,7 +15,7 @@ use handpose_kinematics::glam::DVec3;
 
 use crate::frame::HandFrames;
 use crate::gap::Gap;
-use crate::interp::{line_fit, pchip3};
+use crate::interp::{line_fit, pchip3, spline3};
 use crate::model::FillModel;
 use crate::params::{FillParams, Method, Quadratic};
 use crate::ridge::Gram;
@@ -299,6 +299,26 @@ impl<'a> Filler<'a> {
         ps
     }
 
+    /// The natural cubic spline in the world through the knots either side (`None` unless
+    /// both sides are seen).
+    fn spline_world(&self, marker: usize, hidden: &Range<usize>) -> Option<Vec<DVec3>> {
+        if hidden.len() as f64 > self.params.world_max_s * self.rate_hz + 1e-9 {
+            return None;
+        }
+        let (left, right) = self.knots(marker, hidden);
+        if left.is_empty() || right.is_empty() {
+            return None;
+        }
+        let knots: Vec<usize> = left.iter().chain(&right).copied().collect();
+        let world: Vec<DVec3> = knots
+            .iter()
+            .map(|&k| self.rows.samples()[k][marker])
+            .collect::<Option<_>>()?;
+        let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+        let s = spline3(&ts, &world)?;
+        Some(hidden.clone().map(|k| s.eval(k as f64)).collect())
+    }
+
     /// PCHIP in the digit frame (needs the partner seen in every hidden frame and knot).
     fn pchip_digit(&self, marker: usize, hidden: &Range<usize>) -> Option<Vec<DVec3>> {
         let c = self.rows.finger(marker)?;
@@ -356,6 +376,8 @@ impl<'a> Filler<'a> {
         let raw = match method {
             Method::Pchip => self.pchip(marker, &hidden),
             Method::PchipDigit => self.pchip_digit(marker, &hidden),
+            Method::SplineWorld if !self.params.world_member => None,
+            Method::SplineWorld => self.spline_world(marker, &hidden),
             Method::ModelChain if !self.params.model_member => None,
             Method::ModelChain => self.model_chain(marker, &hidden, pattern),
             Method::Ridge => fit(Fit::WHOLE),
@@ -409,6 +431,7 @@ impl<'a> Filler<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use handpose_kinematics::glam::DQuat;
 
     /// Three palm markers fixed, two digit markers: marker 4 a fixed linear function of
     /// marker 3 plus a slow drift (what the end matching removes).
@@ -475,6 +498,38 @@ mod tests {
         }
         let f = Filler::new(&blind, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
         assert!(f.fill_gap(&gap).is_none());
+    }
+
+    #[test]
+    fn the_world_spline_ignores_a_jittering_palm_and_keeps_to_short_gaps() {
+        // The palm turns by a jitter of up to 0.6° from frame to frame; marker 4 moves on a
+        // straight line in the world, which the natural spline through its knots keeps.
+        let mut s = recording(600);
+        for (k, f) in s.iter_mut().enumerate() {
+            let turn = DQuat::from_rotation_z(0.01 * ((k * 7919) % 13) as f64 / 13.0);
+            for p in f.iter_mut().take(3) {
+                *p = p.map(|p| turn * p);
+            }
+            f[4] = Some(DVec3::new(120.0, 0.0, 0.0) + DVec3::new(0.2, -0.1, 0.05) * k as f64);
+        }
+        let truth = s.clone();
+        let gap = 300..320;
+        for f in &mut s[gap.clone()] {
+            f[4] = None;
+        }
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let pattern = vec![u128::MAX; gap.len()];
+        let world = f
+            .predict(Method::SplineWorld, 4, gap.clone(), &pattern)
+            .unwrap();
+        let worst = farthest(&world, gap.clone().map(|k| truth[k][4].unwrap()));
+        assert!(worst < 1e-6, "{worst} mm");
+        // In the hand frame the same path jitters with the palm.
+        let hand = f.predict(Method::Pchip, 4, gap.clone(), &pattern).unwrap();
+        assert!(farthest(&hand, gap.clone().map(|k| truth[k][4].unwrap())) > 0.1);
+        // A gap longer than FillParams::world_max_s is not the world spline's.
+        let long = 300..300 + (f.params().world_max_s * 100.0) as usize + 1;
+        assert!(f.predict(Method::SplineWorld, 4, long, &pattern).is_none());
     }
 
     #[test]
