@@ -61,14 +61,14 @@ fn not_finite(t: &str, parsed: bool, line: usize, column: usize) -> ParseError {
     )
 }
 
-/// Parses a field as `str::parse::<f64>` does, quickly for the plain decimals of marker
-/// files (`-123.456`): with at most 15 digits the digits are an exact integer `m` below
-/// 2^53 and `10^k` is exact, so `m / 10^k` is the correctly rounded value that the parser
-/// gives. Anything else (exponents, `nan`, a sign `+`, more digits) goes to `str::parse`.
-pub(crate) fn parse_f64(t: &str) -> Result<f64, std::num::ParseFloatError> {
-    const POW10: [f64; 16] = [
-        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
-    ];
+const POW10: [f64; 16] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+];
+
+/// A plain decimal field (`-123.456`, at most 15 digits) as its sign, its digits as an
+/// integer `m` (exact, below 2^53) and the count `k` of digits after the point: the value
+/// is `±m / 10^k`. `None` for anything else (exponents, `nan`, a sign `+`, more digits).
+fn plain_decimal(t: &str) -> Option<(bool, u64, usize)> {
     let b = t.as_bytes();
     let (neg, digits) = match b.first() {
         Some(b'-') => (true, &b[1..]),
@@ -84,30 +84,71 @@ pub(crate) fn parse_f64(t: &str) -> Result<f64, std::num::ParseFloatError> {
                 count += 1;
             }
             b'.' if frac.is_none() && i > 0 && i + 1 < digits.len() => frac = Some(i),
-            _ => return t.parse(),
+            _ => return None,
         }
     }
-    if count == 0 {
-        return t.parse();
+    (count > 0).then(|| (neg, m, frac.map_or(0, |i| digits.len() - i - 1)))
+}
+
+/// Parses a field as `str::parse::<f64>` does, quickly for the plain decimals of marker
+/// files (`-123.456`): with at most 15 digits the digits are an exact integer `m` below
+/// 2^53 and `10^k` is exact, so `m / 10^k` is the correctly rounded value that the parser
+/// gives. Anything else (exponents, `nan`, a sign `+`, more digits) goes to `str::parse`.
+pub(crate) fn parse_f64(t: &str) -> Result<f64, std::num::ParseFloatError> {
+    match plain_decimal(t) {
+        Some((neg, m, k)) => {
+            let v = m as f64 / POW10[k];
+            Ok(if neg { -v } else { v })
+        }
+        None => t.parse(),
     }
-    let k = frac.map_or(0, |i| digits.len() - i - 1);
-    let v = m as f64 / POW10[k];
-    Ok(if neg { -v } else { v })
+}
+
+/// [`parse_f64`] times `scale`; for a scale of 10, 100 or 1000 (cm, m to mm) the value
+/// nearest the decimal with its point moved, as `str::parse` gives for the field written
+/// in mm (`0.16139` m → `161.39`, not the product's `161.39000000000001`).
+pub(crate) fn parse_f64_scaled(t: &str, scale: f64) -> Result<f64, std::num::ParseFloatError> {
+    let shift = [1.0, 10.0, 100.0, 1000.0].iter().position(|&s| s == scale);
+    let Some(shift) = shift else {
+        return parse_f64(t).map(|v| v * scale);
+    };
+    if let Some((neg, m, k)) = plain_decimal(t) {
+        // Both factors exact: one rounding of the exact decimal, as `str::parse` makes.
+        let v = if k >= shift {
+            m as f64 / POW10[k - shift]
+        } else {
+            m as f64 * POW10[shift - k]
+        };
+        return Ok(if neg { -v } else { v });
+    }
+    // Otherwise the shift goes into the field's exponent (`1.6139e-1` → `1.6139e2`).
+    let v: f64 = t.parse()?;
+    if !v.is_finite() {
+        return Ok(v * scale);
+    }
+    let (mantissa, exp) = match t.find(['e', 'E']) {
+        Some(i) => (&t[..i], t[i + 1..].parse::<i32>().ok()),
+        None => (t, Some(0)),
+    };
+    Ok(exp
+        .and_then(|e| format!("{mantissa}e{}", e + shift as i32).parse().ok())
+        .unwrap_or(v * scale))
 }
 
 /// A coordinate that may be missing: `Ok(None)` for NaN (or, with
-/// `empty_is_missing`, an empty field).
+/// `empty_is_missing`, an empty field); times `scale` ([`parse_f64_scaled`]).
 fn coordinate(
     field: &str,
     line: usize,
     column: usize,
     empty_is_missing: bool,
+    scale: f64,
 ) -> Result<Option<f64>, ParseError> {
     let t = field.trim();
     if empty_is_missing && t.is_empty() {
         return Ok(None);
     }
-    match parse_f64(t) {
+    match parse_f64_scaled(t, scale) {
         Ok(v) if v.is_finite() => Ok(Some(v)),
         Ok(v) if v.is_nan() => Ok(None),
         parsed => Err(not_finite(t, parsed.is_ok(), line, column)),
@@ -125,15 +166,15 @@ pub(crate) fn triple(
     scale: f64,
     marker: &str,
 ) -> Result<Sample, ParseError> {
-    let x = coordinate(fields[0], line, first_column, empty_is_missing)?;
-    let y = coordinate(fields[1], line, first_column + 1, empty_is_missing)?;
-    let z = coordinate(fields[2], line, first_column + 2, empty_is_missing)?;
+    let x = coordinate(fields[0], line, first_column, empty_is_missing, scale)?;
+    let y = coordinate(fields[1], line, first_column + 1, empty_is_missing, scale)?;
+    let z = coordinate(fields[2], line, first_column + 2, empty_is_missing, scale)?;
     match (x, y, z) {
         (Some(x), Some(y), Some(z)) => {
             if zero_is_missing && x == 0.0 && y == 0.0 && z == 0.0 {
                 Ok(None)
             } else {
-                Ok(Some([x * scale, y * scale, z * scale]))
+                Ok(Some([x, y, z]))
             }
         }
         (None, None, None) => Ok(None),
@@ -285,7 +326,7 @@ pub(crate) fn check_time(
 
 #[cfg(test)]
 mod tests {
-    use super::{RowStyle, parse_f64, push_frame_row, write_frame_rows};
+    use super::{RowStyle, parse_f64, parse_f64_scaled, push_frame_row, write_frame_rows};
     use handpose_markers::MarkerSequence;
     use proptest::prelude::*;
 
@@ -321,6 +362,41 @@ mod tests {
             (Ok(a), Ok(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{t:?}"),
             (Err(_), Err(_)) => {}
             (a, b) => panic!("{t:?}: {a:?} vs {b:?}"),
+        }
+    }
+
+    #[test]
+    fn a_field_in_metres_or_centimetres_reads_as_the_same_decimal_in_mm() {
+        for (t, scale, mm) in [
+            ("0.161390", 1000.0, "161.39"),
+            ("-0.000001", 1000.0, "-0.001"),
+            ("12", 1000.0, "12000"),
+            ("1.5", 10.0, "15"),
+            ("0.3", 100.0, "30"),
+            ("1.61390e-1", 1000.0, "161.39"),
+            ("+0.16139", 1000.0, "161.39"),
+            ("123.456789012345", 1000.0, "123456.789012345"),
+        ] {
+            let v = parse_f64_scaled(t, scale).unwrap();
+            assert_eq!(
+                v.to_bits(),
+                mm.parse::<f64>().unwrap().to_bits(),
+                "{t} × {scale}"
+            );
+        }
+        // Inches and millimetres multiply as before; NaN stays NaN.
+        assert_eq!(parse_f64_scaled("2", 25.4).unwrap(), 50.8);
+        assert_eq!(parse_f64_scaled("110.406", 1.0).unwrap(), 110.406);
+        assert!(parse_f64_scaled("NaN", 1000.0).unwrap().is_nan());
+        assert!(parse_f64_scaled("x1", 1000.0).is_err());
+    }
+
+    proptest! {
+        #[test]
+        fn metres_read_as_the_millimetre_decimal(m in 0u64..1_000_000_000_000, k in 0usize..10) {
+            let t = format!("{}", m as f64 / 10f64.powi(k as i32));
+            let mm: f64 = format!("{t}e3").parse().unwrap();
+            prop_assert_eq!(parse_f64_scaled(&t, 1000.0).unwrap().to_bits(), mm.to_bits());
         }
     }
 

@@ -354,7 +354,7 @@ mod tests {
         \t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\
         \n\
         7\t0\t0.0015\t0.002\t0.003\t\t\t\n\
-        8\t0.01\t0.0016\t0.002\t0.003\t0.004\tNaN\t0.006\n";
+        8\t0.01\t0.16139\t0.002\t0.003\t0.004\tNaN\t0.006\n";
 
     #[test]
     fn reads_small_file_in_metres() {
@@ -368,8 +368,13 @@ mod tests {
         assert_eq!(s.names(), ["tip", "base"]);
         assert_eq!(s.first_frame_in_file(), 7);
         assert_eq!(s.sample(0, 1), None);
-        let p = s.sample(1, 1).unwrap();
-        assert!((p[0] - 4.0).abs() < 1e-12 && (p[1] - 5.0).abs() < 1e-12);
+        // Each value the millimetre decimal itself, written back as it reads.
+        assert_eq!(s.sample(1, 0), Some([161.39, 2.0, 3.0]));
+        assert_eq!(s.sample(1, 1), Some([4.0, 5.0, 6.0]));
+        let mut out = Vec::new();
+        write(&mut out, &s, "x.trc").unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert!(text.contains("\t161.39\t2\t3\t4\t5\t6"), "{text}");
         let cm = parse_with(&ok, Some(LengthUnit::Centimetre)).unwrap();
         assert!((cm.sample(1, 1).unwrap()[0] - 0.04).abs() < 1e-12);
     }
@@ -425,7 +430,7 @@ mod tests {
         assert!(matches!(e.kind, ParseErrorKind::UnknownUnit(_)), "{e}");
         let e = parse(&ok.replace("\t2\t2\tm", "\t3\t2\tm")).unwrap_err();
         assert!(matches!(e.kind, ParseErrorKind::Inconsistent { .. }), "{e}");
-        let e = parse(&ok.replace("0.0016", "Infinity")).unwrap_err();
+        let e = parse(&ok.replace("0.16139", "Infinity")).unwrap_err();
         assert!(matches!(e.kind, ParseErrorKind::NonFinite { .. }), "{e}");
         let e = parse("DataRate\n").unwrap_err();
         assert_eq!(e.line, 1);
