@@ -30,7 +30,9 @@
 //!   it, the marker placed by forward kinematics with its end residuals carried across.
 //! * [`Method::SplineWorld`]: the natural cubic spline of the marker's own path in the world
 //!   through the seen frames either side, for gaps up to [`FillParams::world_max_s`]: where
-//!   the palm markers are noisy, the back-of-hand frame and every method above jitter.
+//!   the back of the hand turns under a still fingertip, every method above moves it.
+//! * [`Method::LocalRidgeWorld`]: [`Method::LocalRidge`] in the world, the palm markers among
+//!   the inputs (linear terms, [`FillParams::world_local_s`]), for the same reason.
 //!
 //! What every method reads is the recording with its own short steps taken out
 //! ([`FillParams::despike`]: a marker's reconstruction jumping by millimetres for a few

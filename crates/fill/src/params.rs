@@ -44,9 +44,15 @@ pub enum Method {
     /// [`Method::Ridge`]'s are.
     ModelChain,
     /// The natural cubic spline of the marker's own path in the world (not the hand frame)
-    /// through [`FillParams::knots`] seen frames either side: where the palm markers are
-    /// noisy the back-of-hand frame jitters and every hand-frame method with it.
+    /// through [`FillParams::knots`] seen frames either side: where the back of the hand
+    /// turns under a fingertip held still, the tip's hand-frame path is a swing that every
+    /// hand-frame method must bridge, its world path nearly a point.
     SplineWorld,
+    /// [`Method::LocalRidge`] in the world: the marker's world position regressed (linear
+    /// terms, time weight [`FillParams::world_local_s`]) on the other digit markers' and the
+    /// palm markers' world positions near the gap, plus the same end correction: for the
+    /// same reason as [`Method::SplineWorld`].
+    LocalRidgeWorld,
     /// The mean of every method that could predict the gap and the stretches near it,
     /// weighted by the inverse of their error there (power [`FillParams::combine_power`]).
     Weighted,
@@ -55,7 +61,7 @@ pub enum Method {
 impl Method {
     /// Every single method, in the order of preference when no stretch nearby tells them
     /// apart ([`Method::Weighted`] combines them).
-    pub const ALL: [Method; 10] = [
+    pub const ALL: [Method; 11] = [
         Method::RidgeBlend,
         Method::LocalRidge,
         Method::WideLocalRidge,
@@ -66,6 +72,7 @@ impl Method {
         Method::PchipDigit,
         Method::ModelChain,
         Method::SplineWorld,
+        Method::LocalRidgeWorld,
     ];
 
     /// The name in reports (`gaps.csv`'s `method`).
@@ -80,6 +87,7 @@ impl Method {
             Method::RidgeDigit => "ridge-digit",
             Method::PchipDigit => "pchip-digit",
             Method::SplineWorld => "spline-world",
+            Method::LocalRidgeWorld => "local-ridge-world",
             Method::ModelChain => "model-chain",
             Method::Weighted => "weighted",
         }
@@ -235,6 +243,12 @@ pub struct FillParams {
     pub model: Option<Arc<FillModel>>,
     /// With [`FillParams::model`]: [`Method::ModelChain`] enters the mix.
     pub model_member: bool,
+    /// [`Method::LocalRidgeWorld`] enters the mix.
+    pub world_ridge: bool,
+    /// Standard deviation of [`Method::LocalRidgeWorld`]'s Gaussian time weight, s (its
+    /// inputs turn with the hand, so it wants more rows than the hand-frame fit's
+    /// [`FillParams::local_s`]).
+    pub world_local_s: f64,
     /// [`Method::SplineWorld`] enters the mix.
     pub world_member: bool,
     /// [`Method::SplineWorld`] fills gaps up to this long only, s (a path in the world is
@@ -298,6 +312,8 @@ impl Default for FillParams {
             model: None,
             model_member: true,
             world_member: true,
+            world_ridge: true,
+            world_local_s: 0.5,
             world_max_s: 0.35,
             model_prior: 300.0,
             model_reach: 0.25,

@@ -129,7 +129,7 @@ impl<'a> HandRows<'a> {
                     x,
                     mask,
                     observed,
-                    framed: frames.own(k).is_some(),
+                    framed: frames.own(k).is_some() || !frames.available,
                     lagged: 0,
                 }
             })

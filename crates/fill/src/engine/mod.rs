@@ -76,6 +76,11 @@ pub struct Filler<'a> {
     /// The Savitzky–Golay weights of [`FillParams::smooth_s`] at `rate_hz`, by half-width
     /// ([`savitzky_golay_table`]; under 3 entries: no smoothing).
     smoothing: Vec<Vec<f64>>,
+    /// [`Method::LocalRidgeWorld`]'s filler: the world for a hand frame, the palm markers
+    /// inputs after the digit markers.
+    world: Option<Box<Filler<'a>>>,
+    /// The bits of the palm markers' columns in `world`.
+    world_palm: u128,
 }
 
 impl<'a> Filler<'a> {
@@ -106,7 +111,34 @@ impl<'a> Filler<'a> {
         let frames = HandFrames::from_palm_smoothed(support, palm, h);
         let rows = HandRows::with_support_in(samples, support, frames, fingers);
         let model = Self::model_in(&rows, &params);
-        Self::with_rows(rows, rate_hz, params, model)
+        let mut f = Self::with_rows(rows, rate_hz, params, model);
+        if f.params.world_ridge && palm.len() >= 3 && fingers.len() + palm.len() <= 128 {
+            let inputs: Vec<usize> = fingers.iter().chain(palm).copied().collect();
+            f.world_palm = ((1u128 << palm.len()) - 1) << fingers.len();
+            let twin = f.world_twin(samples, support, &inputs);
+            f.world = Some(Box::new(twin));
+        }
+        f
+    }
+
+    /// [`Method::LocalRidgeWorld`]'s filler of `samples` (support `support`): no palm, so
+    /// the world for the hand frame, `inputs` the digit markers then the palm markers, the
+    /// linear terms and [`FillParams::world_local_s`].
+    fn world_twin(
+        &self,
+        samples: &'a [Vec<Option<DVec3>>],
+        support: &[Vec<Option<DVec3>>],
+        inputs: &[usize],
+    ) -> Filler<'a> {
+        let params = FillParams {
+            world_ridge: false,
+            world_member: false,
+            model: None,
+            quadratic: Quadratic::Off,
+            local_s: self.params.world_local_s,
+            ..self.params.clone()
+        };
+        Self::with_support(samples, support, self.rate_hz, &[], inputs, params)
     }
 
     /// [`Filler::with_support`] in the back-of-hand frames of `like` (a filler of the same
@@ -129,7 +161,13 @@ impl<'a> Filler<'a> {
             rows.fingers(),
         );
         let model = model.or_else(|| Self::model_in(&rows, &params));
-        Self::with_rows(rows, like.rate_hz, params, model)
+        let mut f = Self::with_rows(rows, like.rate_hz, params, model);
+        if let Some(w) = like.world.as_ref().filter(|_| f.params.world_ridge) {
+            let twin = f.world_twin(w.rows.samples(), support, w.rows.fingers());
+            f.world_palm = like.world_palm;
+            f.world = Some(Box::new(twin));
+        }
+        f
     }
 
     /// [`FillParams::model`] with the pose of its palm in the back-of-hand frames of `rows`.
@@ -156,6 +194,8 @@ impl<'a> Filler<'a> {
             grams: Mutex::new(HashMap::new()),
             full: OnceLock::new(),
             same_digit: Vec::new(),
+            world: None,
+            world_palm: 0,
         }
     }
 
@@ -376,6 +416,18 @@ impl<'a> Filler<'a> {
         let raw = match method {
             Method::Pchip => self.pchip(marker, &hidden),
             Method::PchipDigit => self.pchip_digit(marker, &hidden),
+            Method::LocalRidgeWorld => {
+                let w = self.world.as_ref()?;
+                let p: Vec<u128> = pattern.iter().map(|p| p | self.world_palm).collect();
+                return w.predict_near(
+                    scratch.world(),
+                    Method::LocalRidge,
+                    marker,
+                    hidden,
+                    around,
+                    &p,
+                );
+            }
             Method::SplineWorld if !self.params.world_member => None,
             Method::SplineWorld => self.spline_world(marker, &hidden),
             Method::ModelChain if !self.params.model_member => None,
@@ -530,6 +582,51 @@ mod tests {
         // A gap longer than FillParams::world_max_s is not the world spline's.
         let long = 300..300 + (f.params().world_max_s * 100.0) as usize + 1;
         assert!(f.predict(Method::SplineWorld, 4, long, &pattern).is_none());
+    }
+
+    #[test]
+    fn the_world_ridge_recovers_a_world_coupling_under_a_jittering_palm() {
+        // Marker 4 a fixed linear function of marker 3 in the world; the palm jitters.
+        let mut s = recording(1500);
+        for (k, f) in s.iter_mut().enumerate() {
+            let turn = DQuat::from_rotation_z(0.01 * ((k * 7919) % 13) as f64 / 13.0);
+            for p in f.iter_mut().take(3) {
+                *p = p.map(|p| turn * p);
+            }
+            let a = f[3].unwrap();
+            f[4] = Some(DVec3::new(
+                0.5 * a.x + 3.0,
+                a.y - 0.2 * a.z,
+                0.3 * a.x + a.z,
+            ));
+        }
+        let truth = s.clone();
+        let gap = 700..730;
+        for f in &mut s[gap.clone()] {
+            f[4] = None;
+        }
+        let pattern = vec![u128::MAX; gap.len()];
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        let p = f
+            .predict(Method::LocalRidgeWorld, 4, gap.clone(), &pattern)
+            .unwrap();
+        let worst = farthest(&p, gap.clone().map(|k| truth[k][4].unwrap()));
+        assert!(worst < 0.01, "{worst} mm");
+        // Off, or with fewer than three palm markers, it is not a member.
+        let off = FillParams {
+            world_ridge: false,
+            ..FillParams::default()
+        };
+        let f = Filler::new(&s, 100.0, &[0, 1, 2], &[3, 4], off);
+        assert!(
+            f.predict(Method::LocalRidgeWorld, 4, gap.clone(), &pattern)
+                .is_none()
+        );
+        let f = Filler::new(&s, 100.0, &[0, 1], &[3, 4], FillParams::default());
+        assert!(
+            f.predict(Method::LocalRidgeWorld, 4, gap, &pattern)
+                .is_none()
+        );
     }
 
     #[test]

@@ -39,6 +39,15 @@ pub(super) type LocalFullCache = HashMap<(bool, usize, usize), Gram>;
 pub(crate) struct Scratch {
     local: RefCell<LocalCache>,
     local_full: RefCell<LocalFullCache>,
+    /// The same for the gap's world fits ([`crate::Method::LocalRidgeWorld`]).
+    world: std::cell::OnceCell<Box<Scratch>>,
+}
+
+impl Scratch {
+    /// The scratch of the gap's world fits.
+    pub(super) fn world(&self) -> &Scratch {
+        self.world.get_or_init(Box::default)
+    }
 }
 
 /// Which regression: trained on the whole file or near the gap, one predictor set for the
