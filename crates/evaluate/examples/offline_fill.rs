@@ -95,8 +95,6 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "despike" => p.despike = v.parse().map_err(|e| bad(&e))?,
             "despikelen" => p.despike_frames = v.parse().map_err(|e| bad(&e))?,
             "digit" => p.digit_frame_max_rms_mm = v.parse().map_err(|e| bad(&e))?,
-            "lag" => p.lag_s = v.parse().map_err(|e| bad(&e))?,
-            "lagscale" => p.lag_scale = v.parse().map_err(|e| bad(&e))?,
             "end" => {
                 p.end_correction = match v {
                     "linear" => EndCorrection::Linear,

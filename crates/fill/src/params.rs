@@ -248,15 +248,6 @@ pub struct FillParams {
     /// (each angle): a fit to the seen markers that would leave it is taken for another
     /// branch of the chain, not the motion.
     pub model_reach: f64,
-    /// The whole-file regressions' inputs also enter with their temporal context: each
-    /// input's hand-frame central difference over ± this, s (one-sided where one side is
-    /// missing; rounded to whole frames, 0 frames: off). A frame whose input lacks both
-    /// lagged samples is predicted without them. Measured, not kept (issue #12,
-    /// docs/results.md): 0 by default.
-    pub lag_s: f64,
-    /// With [`FillParams::lag_s`]: the central differences' column scale (the ridge
-    /// penalty on their coefficients falls with its square).
-    pub lag_scale: f64,
 }
 
 impl Default for FillParams {
@@ -301,8 +292,6 @@ impl Default for FillParams {
             world_max_s: 0.35,
             model_prior: 300.0,
             model_reach: 0.25,
-            lag_s: 0.0,
-            lag_scale: 1.0,
         }
     }
 }
@@ -406,7 +395,6 @@ impl FillParams {
                 self.model_prior
             ));
         }
-        self.check_lag()?;
         self.check_smoothing()?;
         if self.knots == 0 {
             return Err("at least one knot each side of a gap".into());
@@ -430,21 +418,6 @@ impl FillParams {
         Err(format!(
             "the fill's smoothing times must be finite and >= 0 s, got {}, {}, {} and {}",
             self.smooth_s, self.frame_smooth_s, self.knot_line_s, self.knot_line_span_s
-        ))
-    }
-
-    /// [`FillParams::check`] of [`FillParams::lag_s`] and [`FillParams::lag_scale`].
-    fn check_lag(&self) -> Result<(), String> {
-        if self.lag_s >= 0.0
-            && self.lag_s.is_finite()
-            && self.lag_scale > 0.0
-            && self.lag_scale.is_finite()
-        {
-            return Ok(());
-        }
-        Err(format!(
-            "the inputs' lag must be finite and >= 0 s and its scale positive, got {} s, {}",
-            self.lag_s, self.lag_scale
         ))
     }
 }

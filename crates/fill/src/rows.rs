@@ -11,8 +11,6 @@ use crate::digit::Sphere;
 use crate::frame::HandFrames;
 use crate::ridge::{Gram, RidgeFit};
 
-mod lag;
-
 /// Most digit markers a [`HandRows`] keeps (the seen-mask is a `u128`).
 pub const MAX_FINGERS: usize = 128;
 
@@ -31,8 +29,13 @@ struct Row {
     observed: u128,
     /// The frame has its own back-of-hand frame (palm markers seen).
     framed: bool,
-    /// Bit `c`: digit marker `c` seen at both lags ([`HandRows::with_lag`]).
-    lagged: u128,
+}
+
+impl Row {
+    /// Whether every digit marker (`all`) is seen and observed: a row a full Gram holds.
+    fn complete(&self, all: u128) -> bool {
+        self.mask == all && self.observed == all
+    }
 }
 
 /// The hand frames and the regression rows of `samples[frame][marker]`.
@@ -45,8 +48,6 @@ pub struct HandRows<'a> {
     /// Per digit marker (column), the digit marker whose phalanx frame it can be expressed
     /// in, with that marker's sphere.
     partners: Vec<Option<(usize, Sphere)>>,
-    /// The rows have the lag columns ([`HandRows::with_lag`]).
-    lag: bool,
 }
 
 /// Which columns one regression reads: the inputs' hand-frame coordinates, then the
@@ -62,8 +63,6 @@ pub struct Design {
     /// The target in its digit frame ([`HandRows::with_digit_frames`]) rather than the
     /// back-of-hand frame.
     in_digit_frame: bool,
-    /// The digit markers that must be seen at both lags ([`HandRows::lagged`]).
-    lag_need: u128,
 }
 
 impl Design {
@@ -130,7 +129,6 @@ impl<'a> HandRows<'a> {
                     mask,
                     observed,
                     framed: frames.own(k).is_some(),
-                    lagged: 0,
                 }
             })
             .collect();
@@ -174,7 +172,6 @@ impl<'a> HandRows<'a> {
             fingers,
             rows,
             partners: vec![None; nf],
-            lag: false,
         }
     }
 
@@ -354,7 +351,6 @@ impl<'a> HandRows<'a> {
             need,
             target,
             in_digit_frame,
-            lag_need: 0,
         })
     }
 
@@ -362,16 +358,13 @@ impl<'a> HandRows<'a> {
     /// input seen.
     pub fn trains(&self, d: &Design, frame: usize) -> bool {
         let r = &self.rows[frame];
-        r.framed
-            && r.mask & d.need == d.need
-            && r.observed & (1 << d.target) != 0
-            && r.lagged & d.lag_need == d.lag_need
+        r.framed && r.mask & d.need == d.need && r.observed & (1 << d.target) != 0
     }
 
     /// Whether `frame` can be predicted by `d`: every input seen.
     pub fn predicts(&self, d: &Design, frame: usize) -> bool {
         let (inputs, r) = (d.need & !(1u128 << d.target), &self.rows[frame]);
-        r.mask & inputs == inputs && r.lagged & d.lag_need == d.lag_need
+        r.mask & inputs == inputs
     }
 
     fn row_into(&self, d: &Design, frame: usize, buf: &mut Vec<f64>) {
@@ -402,7 +395,7 @@ impl<'a> HandRows<'a> {
         let mut g = Gram::new(dim);
         for k in frames {
             let r = &self.rows[k];
-            if r.framed && self.complete(r, all) {
+            if r.framed && r.complete(all) {
                 g.add(&r.x);
             }
         }
@@ -430,7 +423,7 @@ impl<'a> HandRows<'a> {
         let mut g = Gram::new(dim);
         for (k, w) in frames {
             let r = &self.rows[k];
-            if w > 0.0 && r.framed && self.complete(r, all) {
+            if w > 0.0 && r.framed && r.complete(all) {
                 g.add_weighted(&r.x[..dim], w);
             }
         }
@@ -452,18 +445,12 @@ impl<'a> HandRows<'a> {
         let mut x = Vec::with_capacity(d.cols.len());
         for (k, w) in frames {
             let r = &self.rows[k];
-            if w > 0.0 && !self.complete(r, all) && self.trains(d, k) {
+            if w > 0.0 && !r.complete(all) && self.trains(d, k) {
                 self.row_into(d, k, &mut x);
                 g.add_weighted(&x, w);
             }
         }
         g
-    }
-
-    /// Whether row `r` has every digit marker (`all`) seen and observed, and at both lags
-    /// with the lag columns: the rows a full Gram holds.
-    fn complete(&self, r: &Row, all: u128) -> bool {
-        r.mask == all && r.observed == all && (!self.lag || r.lagged == all)
     }
 
     fn all_fingers(&self) -> u128 {
@@ -484,7 +471,7 @@ impl<'a> HandRows<'a> {
         let mut x = Vec::with_capacity(d.cols.len());
         for k in frames {
             let r = &self.rows[k];
-            if !self.complete(r, all) && self.trains(d, k) {
+            if !r.complete(all) && self.trains(d, k) {
                 self.row_into(d, k, &mut x);
                 g.add(&x);
             }

@@ -144,8 +144,6 @@ impl<'a> Filler<'a> {
         params: FillParams,
         model: Option<(Arc<FillModel>, WristPose)>,
     ) -> Filler<'a> {
-        let lag = (params.lag_s * rate_hz).round() as usize;
-        let rows = rows.with_lag(lag, params.lag_scale);
         let smoothing = savitzky_golay_table((params.smooth_s * rate_hz).round() as usize);
         Filler {
             smoothing,

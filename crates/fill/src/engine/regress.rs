@@ -14,16 +14,14 @@ use crate::params::EndCorrection;
 use crate::ridge::{Gram, RidgeFit};
 use crate::rows::Design;
 
-/// Whole-file Gram matrices by (target digit, input mask, in the digit frame, with the
-/// inputs' lags), with their
-/// design: shared by every gap (and thread) of a pass, each computed once, outside the
-/// map's lock, by whichever gap needs it first (the same value whoever computes it).
-pub(super) type GramCache =
-    HashMap<(usize, u128, bool, bool), Arc<OnceLock<Option<(Design, Gram)>>>>;
+/// Whole-file Gram matrices by (target digit, input mask, in the digit frame), with their
+/// design: shared by every gap (and thread) of a pass, each computed once, outside the map's
+/// lock, by whichever gap needs it first (the same value whoever computes it).
+pub(super) type GramCache = HashMap<(usize, u128, bool), Arc<OnceLock<Option<(Design, Gram)>>>>;
 
 /// The local fits' Gram matrices about a gap (cleared per gap), by (target digit, input
-/// mask, in the digit frame, wide, the gap's first and end frame), with their design (the
-/// local fits are never lagged): the gap's stretches tried remove their own rows from them.
+/// mask, in the digit frame, wide, the gap's first and end frame), with their design: the
+/// gap's stretches tried remove their own rows from them.
 pub(super) type LocalCache =
     HashMap<(usize, u128, bool, bool, usize, usize), Option<(Design, Gram)>>;
 
@@ -133,7 +131,7 @@ impl Filler<'_> {
     /// The whole-file Gram of `key` (cached) less the rows `frames`, with its design.
     fn whole_file_without(
         &self,
-        key: (usize, u128, bool, bool),
+        key: (usize, u128, bool),
         frames: impl IntoIterator<Item = usize>,
     ) -> Option<(Design, Gram)> {
         let cell = {
@@ -142,7 +140,7 @@ impl Filler<'_> {
         };
         let (d, g) = cell
             .get_or_init(|| {
-                let d = self.lag_design(key.0, key.1, key.2, key.3)?;
+                let d = self.design(key.0, key.1, key.2)?;
                 let full = self.full.get_or_init(|| {
                     self.rows
                         .full_gram(self.whole_file_frames().map(|(k, _)| k))
@@ -154,13 +152,6 @@ impl Filler<'_> {
             })
             .as_ref()?;
         Some((d.clone(), self.rows.without(d, g, frames)))
-    }
-
-    /// [`Filler::design`](super::Filler) of `target` on `mask`, with `lag` also the
-    /// inputs' central differences ([`crate::rows::HandRows::lagged`]).
-    fn lag_design(&self, target: usize, mask: u128, digit: bool, lag: bool) -> Option<Design> {
-        let d = self.design(target, mask, digit)?;
-        if lag { self.rows.lagged(&d) } else { Some(d) }
     }
 
     /// The Gaussian time weight of frame `k` outside `around`, standard deviation `sigma`
@@ -176,7 +167,7 @@ impl Filler<'_> {
 
     /// The fit of `target` on the digits of `mask`, trained on the whole file or (`local`)
     /// the frames near `around` (the gap; `hidden` itself or a stretch tried for it), never
-    /// on `hidden`; `lag` (whole-file fits only) with the inputs' lags.
+    /// on `hidden`.
     fn fit_for(
         &self,
         scratch: &Scratch,
@@ -184,7 +175,7 @@ impl Filler<'_> {
         mask: u128,
         hidden: &Range<usize>,
         around: &Range<usize>,
-        (fit, lag): (Fit, bool),
+        fit: Fit,
     ) -> Option<(Design, RidgeFit)> {
         let (d, gram) = if fit.local {
             let p = &self.params;
@@ -196,7 +187,6 @@ impl Filler<'_> {
             let reach = (3.0 * sigma).ceil() as usize;
             let span =
                 around.start.saturating_sub(reach)..(around.end + reach).min(self.rows.len());
-            debug_assert!(!lag, "the local fits are never lagged");
             let mut cache = scratch.local.borrow_mut();
             let (d, g) = cache
                 .entry((target, mask, fit.digit, fit.wide, around.start, around.end))
@@ -229,7 +219,7 @@ impl Filler<'_> {
         } else {
             let stride = self.stride();
             self.whole_file_without(
-                (target, mask, fit.digit, lag),
+                (target, mask, fit.digit),
                 hidden.clone().filter(|k| k % stride == 0),
             )?
         };
@@ -289,9 +279,8 @@ impl Filler<'_> {
             .map(|(k, p)| self.rows.mask(k) & p & !(1u128 << target))
             .collect();
         let all = masks.iter().fold(u128::MAX, |a, m| a & m);
-        // One fit per (input mask, with lags): a frame whose inputs lack a lagged sample
-        // is predicted without the lags (FillParams::lag_s).
-        let mut by_mask: Vec<((u128, bool), Design, RidgeFit, Correction)> = Vec::new();
+        // One fit per input mask.
+        let mut by_mask: Vec<(u128, Design, RidgeFit, Correction)> = Vec::new();
         let frames = self.rows.hand_frames();
         let mut out = Vec::with_capacity(hidden.len());
         for (k, &m) in hidden.clone().zip(&masks) {
@@ -299,22 +288,17 @@ impl Filler<'_> {
             if mask == 0 {
                 return None;
             }
-            let key = (mask, !how.local && self.rows.lag_seen(k, mask));
-            let i = match by_mask.iter().position(|e| e.0 == key) {
+            let i = match by_mask.iter().position(|e| e.0 == mask) {
                 Some(i) => i,
                 None => {
-                    let fitted = self.fit_for(scratch, target, mask, hidden, around, (how, key.1));
+                    let fitted = self.fit_for(scratch, target, mask, hidden, around, how);
                     let (d, fit) = match fitted {
                         Some(f) => f,
-                        // Too few rows with every lag: the unlagged fit.
-                        None if key.1 => {
-                            self.fit_for(scratch, target, mask, hidden, around, (how, false))?
-                        }
                         None if !how.local => self.linear_fit(target, mask, hidden, how.digit)?,
                         None => return None,
                     };
                     let c = self.correction(marker, &d, &fit, &left, &right)?;
-                    by_mask.push((key, d, fit, c));
+                    by_mask.push((mask, d, fit, c));
                     by_mask.len() - 1
                 }
             };
