@@ -87,6 +87,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "everydigit" => p.every_fit_in_digit_frame = v.parse().map_err(|e| bad(&e))?,
             "chain" => p.model_member = v.parse().map_err(|e| bad(&e))?,
             "world" => p.world_member = v.parse().map_err(|e| bad(&e))?,
+            "wlocalmin" => p.world_local_min_frames = v.parse().map_err(|e| bad(&e))?,
             "wlocal" => p.world_local_s = v.parse().map_err(|e| bad(&e))?,
             "wridge" => p.world_ridge = v.parse().map_err(|e| bad(&e))?,
             "worldmax" => p.world_max_s = v.parse().map_err(|e| bad(&e))?,

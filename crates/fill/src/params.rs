@@ -249,6 +249,10 @@ pub struct FillParams {
     /// inputs turn with the hand, so it wants more rows than the hand-frame fit's
     /// [`FillParams::local_s`]).
     pub world_local_s: f64,
+    /// [`Method::LocalRidgeWorld`]'s Gaussian's standard deviation is at least this many
+    /// frames: at 10 Hz, 5 s (its 14 inputs need rows; 100 Hz is unchanged, where 0.5 s is
+    /// 50 frames; issue #12, session 18, docs/results.md).
+    pub world_local_min_frames: f64,
     /// [`Method::SplineWorld`] enters the mix.
     pub world_member: bool,
     /// [`Method::SplineWorld`] fills gaps up to this long only, s (a path in the world is
@@ -305,6 +309,7 @@ impl Default for FillParams {
             world_member: true,
             world_ridge: true,
             world_local_s: 0.5,
+            world_local_min_frames: 50.0,
             world_max_s: 0.35,
             model_prior: 300.0,
             model_reach: 0.25,

@@ -136,6 +136,7 @@ impl<'a> Filler<'a> {
             model: None,
             quadratic: Quadratic::Off,
             local_s: self.params.world_local_s,
+            local_min_frames: self.params.world_local_min_frames,
             ..self.params.clone()
         };
         Self::with_support(samples, support, self.rate_hz, &[], inputs, params)
@@ -610,6 +611,21 @@ mod tests {
             .unwrap();
         let worst = farthest(&p, gap.clone().map(|k| truth[k][4].unwrap()));
         assert!(worst < 0.01, "{worst} mm");
+        // At 10 Hz its 0.5 s Gaussian alone has too few rows; its floor of frames has them.
+        let f = Filler::new(&s, 10.0, &[0, 1, 2], &[3, 4], FillParams::default());
+        assert!(
+            f.predict(Method::LocalRidgeWorld, 4, gap.clone(), &pattern)
+                .is_some()
+        );
+        let bare = FillParams {
+            world_local_min_frames: 0.0,
+            ..FillParams::default()
+        };
+        let f = Filler::new(&s, 10.0, &[0, 1, 2], &[3, 4], bare);
+        assert!(
+            f.predict(Method::LocalRidgeWorld, 4, gap.clone(), &pattern)
+                .is_none()
+        );
         // Off, or with fewer than three palm markers, it is not a member.
         let off = FillParams {
             world_ridge: false,
