@@ -338,22 +338,33 @@ impl<'a> Filler<'a> {
         ps
     }
 
+    /// The knots either side of `hidden` ([`Filler::knots`]) as times and `at` their
+    /// positions, with the count before the gap; `None` unless both sides are seen and `at`
+    /// has every knot.
+    fn two_sided_knots(
+        &self,
+        marker: usize,
+        hidden: &Range<usize>,
+        at: impl Fn(usize) -> Option<DVec3>,
+    ) -> Option<(Vec<f64>, Vec<DVec3>, usize)> {
+        let (left, right) = self.knots(marker, hidden);
+        if left.is_empty() || right.is_empty() {
+            return None;
+        }
+        let knots: Vec<usize> = left.iter().chain(&right).copied().collect();
+        let ps: Vec<DVec3> = knots.iter().map(|&k| at(k)).collect::<Option<_>>()?;
+        let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+        Some((ts, ps, left.len()))
+    }
+
     /// The natural cubic spline in the world through the knots either side (`None` unless
     /// both sides are seen).
     fn spline_world(&self, marker: usize, hidden: &Range<usize>) -> Option<Vec<DVec3>> {
         if hidden.len() as f64 > self.params.world_max_s * self.rate_hz + 1e-9 {
             return None;
         }
-        let (left, right) = self.knots(marker, hidden);
-        if left.is_empty() || right.is_empty() {
-            return None;
-        }
-        let knots: Vec<usize> = left.iter().chain(&right).copied().collect();
-        let world: Vec<DVec3> = knots
-            .iter()
-            .map(|&k| self.rows.samples()[k][marker])
-            .collect::<Option<_>>()?;
-        let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+        let (ts, world, _) =
+            self.two_sided_knots(marker, hidden, |k| self.rows.samples()[k][marker])?;
         let s = spline3(&ts, &world)?;
         Some(hidden.clone().map(|k| s.eval(k as f64)).collect())
     }
@@ -361,17 +372,9 @@ impl<'a> Filler<'a> {
     /// PCHIP in the digit frame (needs the partner seen in every hidden frame and knot).
     fn pchip_digit(&self, marker: usize, hidden: &Range<usize>) -> Option<Vec<DVec3>> {
         let c = self.rows.finger(marker)?;
-        let (left, right) = self.knots(marker, hidden);
-        if left.is_empty() || right.is_empty() {
-            return None;
-        }
-        let knots: Vec<usize> = left.iter().chain(&right).copied().collect();
-        let local: Vec<DVec3> = knots
-            .iter()
-            .map(|&k| self.rows.digit_local(k, c))
-            .collect::<Option<_>>()?;
-        let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
-        let local = self.knot_lines(hidden, &ts, local, left.len());
+        let (ts, local, n_left) =
+            self.two_sided_knots(marker, hidden, |k| self.rows.digit_local(k, c))?;
+        let local = self.knot_lines(hidden, &ts, local, n_left);
         let p = pchip3(&ts, &local)?;
         let frames = self.rows.hand_frames();
         hidden
@@ -551,16 +554,24 @@ mod tests {
         assert!(f.fill_gap(&gap).is_none());
     }
 
-    #[test]
-    fn the_world_spline_ignores_a_jittering_palm_and_keeps_to_short_gaps() {
-        // The palm turns by a jitter of up to 0.6° from frame to frame; marker 4 moves on a
-        // straight line in the world, which the natural spline through its knots keeps.
-        let mut s = recording(600);
+    /// `s` with its palm markers (0–2) turned about z by up to 0.6°, a different turn each
+    /// frame.
+    fn jittering_palm(mut s: Vec<Vec<Option<DVec3>>>) -> Vec<Vec<Option<DVec3>>> {
         for (k, f) in s.iter_mut().enumerate() {
             let turn = DQuat::from_rotation_z(0.01 * ((k * 7919) % 13) as f64 / 13.0);
             for p in f.iter_mut().take(3) {
                 *p = p.map(|p| turn * p);
             }
+        }
+        s
+    }
+
+    #[test]
+    fn the_world_spline_ignores_a_jittering_palm_and_keeps_to_short_gaps() {
+        // The palm turns by a jitter of up to 0.6° from frame to frame; marker 4 moves on a
+        // straight line in the world, which the natural spline through its knots keeps.
+        let mut s = jittering_palm(recording(600));
+        for (k, f) in s.iter_mut().enumerate() {
             f[4] = Some(DVec3::new(120.0, 0.0, 0.0) + DVec3::new(0.2, -0.1, 0.05) * k as f64);
         }
         let truth = s.clone();
@@ -586,12 +597,8 @@ mod tests {
     #[test]
     fn the_world_ridge_recovers_a_world_coupling_under_a_jittering_palm() {
         // Marker 4 a fixed linear function of marker 3 in the world; the palm jitters.
-        let mut s = recording(1500);
-        for (k, f) in s.iter_mut().enumerate() {
-            let turn = DQuat::from_rotation_z(0.01 * ((k * 7919) % 13) as f64 / 13.0);
-            for p in f.iter_mut().take(3) {
-                *p = p.map(|p| turn * p);
-            }
+        let mut s = jittering_palm(recording(1500));
+        for f in s.iter_mut() {
             let a = f[3].unwrap();
             f[4] = Some(DVec3::new(
                 0.5 * a.x + 3.0,
