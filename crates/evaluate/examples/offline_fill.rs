@@ -68,7 +68,6 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                 }
             }
             "smooth" => p.smooth_s = v.parse().map_err(|e| bad(&e))?,
-            "framesmooth" => p.frame_smooth_s = v.parse().map_err(|e| bad(&e))?,
             "knotline" => p.knot_line_s = v.parse().map_err(|e| bad(&e))?,
             "knotspan" => p.knot_line_span_s = v.parse().map_err(|e| bad(&e))?,
             "localmin" => p.local_min_frames = v.parse().map_err(|e| bad(&e))?,

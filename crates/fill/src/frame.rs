@@ -5,8 +5,6 @@ use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{WristPose, fit_rigid};
 use rayon::prelude::*;
 
-use crate::smooth::{savitzky_golay_at, savitzky_golay_table};
-
 /// Per frame, the pose of the back-of-hand frame, and for each frame the causal choice (the
 /// latest frame at or before it that has one).
 #[derive(Debug, Clone, PartialEq)]
@@ -24,31 +22,9 @@ impl HandFrames {
     /// centroid); a frame with three or more of them seen gets the Kabsch fit (the frames
     /// in parallel, each on its own).
     pub fn from_palm(samples: &[Vec<Option<DVec3>>], palm: &[usize]) -> HandFrames {
-        Self::from_palm_smoothed(samples, palm, 0)
-    }
-
-    /// [`HandFrames::from_palm`] of the palm markers' tracks smoothed in time: each seen
-    /// sample by the quadratic Savitzky–Golay smoother of half-width at most `h` frames
-    /// ([`savitzky_golay_at`]; as recorded where that has under 2 frames each side, and
-    /// everywhere when `h < 2`), so the rotation's per-frame noise, which the lever to the
-    /// tips multiplies, is averaged out of every pose.
-    pub fn from_palm_smoothed(
-        samples: &[Vec<Option<DVec3>>],
-        palm: &[usize],
-        h: usize,
-    ) -> HandFrames {
-        let weights = savitzky_golay_table(h);
-        let n = samples.len();
-        // Per frame, the palm markers (palm order), smoothed.
-        let tracks: Vec<Vec<Option<DVec3>>> = (0..n)
-            .into_par_iter()
-            .map(|k| {
-                palm.iter()
-                    .map(|&i| {
-                        savitzky_golay_at(|j| samples[j][i], k, n, &weights).or(samples[k][i])
-                    })
-                    .collect()
-            })
+        let tracks: Vec<Vec<Option<DVec3>>> = samples
+            .iter()
+            .map(|f| palm.iter().map(|&i| f[i]).collect())
             .collect();
         let reference = tracks
             .iter()
@@ -146,28 +122,21 @@ mod tests {
         (samples, (0..n).map(|k| turn(k) * tip).collect())
     }
 
-    /// The frame-to-frame jitter of a hand-frame point fixed at `tip` mapped to the world
-    /// (its largest second difference away from the ends), mm.
-    fn jitter(f: &HandFrames, tip: &[DVec3]) -> f64 {
-        let at = |k: usize| f.to_world(k, f.to_hand(0, tip[0]));
-        (5..tip.len() - 5)
-            .map(|k| (at(k + 1) - 2.0 * at(k) + at(k - 1)).length())
-            .fold(0.0, f64::max)
-    }
-
     #[test]
-    fn the_smoothed_frames_take_the_palm_noise_out_of_the_lever_to_the_tips() {
+    fn a_point_fixed_in_the_hand_turns_with_the_palm_and_a_missing_marker_keeps_the_pose() {
         let (s, tip) = palm(400);
-        let raw = HandFrames::from_palm(&s, &[0, 1, 2, 3]);
-        assert_eq!(HandFrames::from_palm_smoothed(&s, &[0, 1, 2, 3], 1), raw);
-        let smooth = HandFrames::from_palm_smoothed(&s, &[0, 1, 2, 3], 3);
-        let (a, b) = (jitter(&raw, &tip), jitter(&smooth, &tip));
-        assert!(b < a / 3.0, "raw {a} mm, smoothed {b} mm");
-        // A frame missing a palm marker still gets its pose; the rest are unchanged in
-        // number.
+        let f = HandFrames::from_palm(&s, &[0, 1, 2, 3]);
+        let worst = (0..400)
+            .map(|k| (f.to_world(k, f.to_hand(0, tip[0])) - tip[k]).length())
+            .fold(0.0, f64::max);
+        // Within the palm markers' ±0.05 mm noise times the lever to the tip (160 mm out
+        // from a 60 mm palm, the first frame's noise in the model points too).
+        assert!(worst < 1.0, "{worst} mm");
+        // A frame missing a palm marker still gets its pose from the other three.
         let mut t = s.clone();
         t[200][3] = None;
-        let f = HandFrames::from_palm_smoothed(&t, &[0, 1, 2, 3], 3);
-        assert!((0..400).all(|k| f.own(k).is_some()));
+        let g = HandFrames::from_palm(&t, &[0, 1, 2, 3]);
+        assert!((0..400).all(|k| g.own(k).is_some()));
+        assert!((g.to_world(200, g.to_hand(0, tip[0])) - tip[200]).length() < 1.0);
     }
 }

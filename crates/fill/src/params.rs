@@ -135,10 +135,6 @@ pub struct FillParams {
     /// reads from the other markers averaged out, a quadratic motion kept (issue #12,
     /// session 17; docs/results.md).
     pub smooth_s: f64,
-    /// Half-width of the quadratic Savitzky–Golay smoothing of the palm markers' tracks that
-    /// the back-of-hand frames are fitted to, s (rounded to frames; below 2 frames: none;
-    /// [`HandFrames::from_palm_smoothed`](crate::HandFrames::from_palm_smoothed)).
-    pub frame_smooth_s: f64,
     /// A gap at least this long, s, gets the PCHIP members' knots each side replaced by
     /// their least-squares line, the end value and tangent denoised (0: never;
     /// [`FillParams::knot_line_span_s`]; the shorter gaps want the raw samples next to
@@ -276,7 +272,6 @@ impl Default for FillParams {
             min_extra_rows: 20,
             max_rows: 1000,
             smooth_s: 0.03,
-            frame_smooth_s: 0.0,
             knot_line_s: 0.11,
             knot_line_span_s: 0.04,
             knots: 5,
@@ -425,20 +420,15 @@ impl FillParams {
 
     /// [`FillParams::check`] of [`FillParams::smooth_s`].
     fn check_smoothing(&self) -> Result<(), String> {
-        if [
-            self.smooth_s,
-            self.frame_smooth_s,
-            self.knot_line_s,
-            self.knot_line_span_s,
-        ]
-        .iter()
-        .all(|s| *s >= 0.0 && s.is_finite())
+        if [self.smooth_s, self.knot_line_s, self.knot_line_span_s]
+            .iter()
+            .all(|s| *s >= 0.0 && s.is_finite())
         {
             return Ok(());
         }
         Err(format!(
-            "the fill's smoothing times must be finite and >= 0 s, got {}, {}, {} and {}",
-            self.smooth_s, self.frame_smooth_s, self.knot_line_s, self.knot_line_span_s
+            "the fill's smoothing times must be finite and >= 0 s, got {}, {} and {}",
+            self.smooth_s, self.knot_line_s, self.knot_line_span_s
         ))
     }
 }

@@ -107,8 +107,7 @@ impl<'a> Filler<'a> {
         fingers: &[usize],
         params: FillParams,
     ) -> Filler<'a> {
-        let h = (params.frame_smooth_s * rate_hz).round() as usize;
-        let frames = HandFrames::from_palm_smoothed(support, palm, h);
+        let frames = HandFrames::from_palm(support, palm);
         let rows = HandRows::with_support_in(samples, support, frames, fingers);
         let model = Self::model_in(&rows, &params);
         let mut f = Self::with_rows(rows, rate_hz, params, model);
