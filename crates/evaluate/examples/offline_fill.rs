@@ -10,7 +10,7 @@
 //!
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
-//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|spline-world|local-ridge-world|auto`, `chain=true|false` (the model member; every run is given the model's chains), `world=true|false` (the world spline member), `worldmax=S`, `wridge=true|false` (the world local ridge member), `wlocal=S`, `mprior=F`, `reach=RAD`, `ridge=F`,
+//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|spline-world|local-ridge-world|auto`, `chain=true|false` (the model member; every run is given the model's chains), `wspline=true|false` (the world spline member), `worldmax=S`, `wridge=true|false` (the world local ridge member), `wlocal=S`, `mprior=F`, `reach=RAD`, `ridge=F`,
 //! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `decaymin=FRAMES`, `despike=F`, `despikelen=N`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
@@ -85,7 +85,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "radius" => p.cv_radius_s = v.parse().map_err(|e| bad(&e))?,
             "everydigit" => p.every_fit_in_digit_frame = v.parse().map_err(|e| bad(&e))?,
             "chain" => p.model_member = v.parse().map_err(|e| bad(&e))?,
-            "world" => p.world_member = v.parse().map_err(|e| bad(&e))?,
+            "wspline" => p.world_spline = v.parse().map_err(|e| bad(&e))?,
             "wlocalmin" => p.world_local_min_frames = v.parse().map_err(|e| bad(&e))?,
             "wlocal" => p.world_local_s = v.parse().map_err(|e| bad(&e))?,
             "wridge" => p.world_ridge = v.parse().map_err(|e| bad(&e))?,

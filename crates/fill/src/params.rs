@@ -250,7 +250,7 @@ pub struct FillParams {
     /// 50 frames; issue #12, session 18, docs/results.md).
     pub world_local_min_frames: f64,
     /// [`Method::SplineWorld`] enters the mix.
-    pub world_member: bool,
+    pub world_spline: bool,
     /// [`Method::SplineWorld`] fills gaps up to this long only, s (a path in the world is
     /// a cubic over a short time only).
     pub world_max_s: f64,
@@ -301,7 +301,7 @@ impl Default for FillParams {
             every_fit_in_digit_frame: false,
             model: None,
             model_member: true,
-            world_member: true,
+            world_spline: true,
             world_ridge: true,
             world_local_s: 0.5,
             world_local_min_frames: 50.0,

@@ -131,7 +131,7 @@ impl<'a> Filler<'a> {
     ) -> Filler<'a> {
         let params = FillParams {
             world_ridge: false,
-            world_member: false,
+            world_spline: false,
             model: None,
             quadratic: Quadratic::Off,
             local_s: self.params.world_local_s,
@@ -429,7 +429,7 @@ impl<'a> Filler<'a> {
                     &p,
                 );
             }
-            Method::SplineWorld if !self.params.world_member => None,
+            Method::SplineWorld if !self.params.world_spline => None,
             Method::SplineWorld => self.spline_world(marker, &hidden),
             Method::ModelChain if !self.params.model_member => None,
             Method::ModelChain => self.model_chain(marker, &hidden, pattern),
