@@ -197,6 +197,53 @@ fn offline_fill_floors_on_the_real_excerpt() {
     }
 }
 
+/// The excerpt without its palm markers (no back-of-hand frame: every method works in the
+/// world), seeds 0..4 as [`offline_fill_floors_on_the_real_excerpt`]: the regressions still
+/// train, in the world, and the fill beats ridge + PCHIP. Before session 18 a recording
+/// without a hand frame trained no regression at all (fill 1.157 mm, ridge + PCHIP 1.426;
+/// now 0.414 and 0.848, docs/results.md). The floor is today's pooled mean (printed with
+/// `--nocapture`) with a 10 % margin.
+#[test]
+fn offline_fill_without_the_palm_markers_still_regresses() {
+    let seq = excerpt();
+    let keep: Vec<&str> = seq
+        .names()
+        .iter()
+        .map(String::as_str)
+        .filter(|n| !n.starts_with("hand_"))
+        .collect();
+    let seq = seq.select(&keep).unwrap();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let (mut ours, mut base, mut n) = (0.0, 0.0, 0usize);
+    for seed in 0..4 {
+        let opts = EvalOptions {
+            gaps: 30,
+            max_len: 30,
+            seed,
+            ..EvalOptions::default()
+        };
+        let e = handpose_evaluate::evaluate_offline(&seq, &set, &opts).unwrap();
+        let c = e.fill.error_mm.all.count;
+        ours += e.fill.error_mm.all.mean * c as f64;
+        base += e.baselines[3].error_mm.all.mean * c as f64;
+        n += c;
+        assert_eq!(e.fill.error_mm.unpredicted, 0);
+    }
+    let (ours, base) = (ours / n as f64, base / n as f64);
+    eprintln!("no palm: fill {ours:.3} mm, ridge + PCHIP {base:.3} mm over {n} frames");
+    assert!(
+        ours <= NO_PALM_FLOOR,
+        "fill {ours:.3} mm above its floor {NO_PALM_FLOOR}"
+    );
+    assert!(
+        ours < base,
+        "fill {ours:.3} mm not better than ridge + PCHIP {base:.3}"
+    );
+}
+
+/// Floor of [`offline_fill_without_the_palm_markers_still_regresses`], mm.
+const NO_PALM_FLOOR: f64 = 0.46;
+
 /// Floor of [`offline_fill_floors_on_the_real_excerpt`] at 100 Hz, mm.
 const OFFLINE_FLOOR_100HZ: f64 = 0.45;
 
