@@ -153,6 +153,30 @@ fn deterministic_per_seed() {
     assert_ne!(a.gaps, c.gaps);
 }
 
+/// `evaluate_offline` of `seq` decimated by `decimate`, seeds 0..4, 30 gaps of 3–30 frames
+/// each: the fill's and ridge + PCHIP's mean error pooled over the hidden frames (mm), and
+/// their count; every gap filled.
+fn pooled_offline(seq: &MarkerSequence, set: &MarkerSet, decimate: usize) -> (f64, f64, usize) {
+    let (mut ours, mut base, mut n) = (0.0, 0.0, 0usize);
+    for seed in 0..4 {
+        let opts = EvalOptions {
+            gaps: 30,
+            max_len: 30,
+            seed,
+            decimate,
+            ..EvalOptions::default()
+        };
+        let e = handpose_evaluate::evaluate_offline(seq, set, &opts).unwrap();
+        eprintln!("{e}");
+        let c = e.fill.error_mm.all.count;
+        ours += e.fill.error_mm.all.mean * c as f64;
+        base += e.baselines[3].error_mm.all.mean * c as f64;
+        n += c;
+        assert_eq!(e.fill.error_mm.unpredicted, 0);
+    }
+    (ours / n as f64, base / n as f64, n)
+}
+
 /// handpose's two-sided fill on the excerpt beside the best two-sided baseline (ridge +
 /// PCHIP) on the same gaps, seeds 0..4, 30 gaps of 3–30 frames each at 100 Hz. The floor
 /// is today's pooled mean, 0.405 mm (`cargo test -p handpose-evaluate --test excerpt offline
@@ -164,37 +188,16 @@ fn deterministic_per_seed() {
 fn offline_fill_floors_on_the_real_excerpt() {
     let seq = excerpt();
     let set = MarkerSet::builtin("glove13").unwrap();
-    for (decimate, gaps, max_len, floor) in [(1, 30, 30, OFFLINE_FLOOR_100HZ)] {
-        let (mut ours, mut base, mut n) = (0.0, 0.0, 0usize);
-        for seed in 0..4 {
-            let opts = EvalOptions {
-                gaps,
-                max_len,
-                seed,
-                decimate,
-                ..EvalOptions::default()
-            };
-            let e = handpose_evaluate::evaluate_offline(&seq, &set, &opts).unwrap();
-            eprintln!("{e}");
-            let c = e.fill.error_mm.all.count;
-            ours += e.fill.error_mm.all.mean * c as f64;
-            base += e.baselines[3].error_mm.all.mean * c as f64;
-            n += c;
-            assert_eq!(e.fill.error_mm.unpredicted, 0);
-        }
-        let (ours, base) = (ours / n as f64, base / n as f64);
-        eprintln!(
-            "decimate {decimate}: fill {ours:.3} mm, ridge + PCHIP {base:.3} mm over {n} frames"
-        );
-        assert!(
-            ours <= floor,
-            "decimate {decimate}: fill {ours:.3} mm above its floor {floor}"
-        );
-        assert!(
-            ours < base,
-            "decimate {decimate}: fill {ours:.3} mm not better than ridge + PCHIP {base:.3}"
-        );
-    }
+    let (ours, base, n) = pooled_offline(&seq, &set, 1);
+    eprintln!("100 Hz: fill {ours:.3} mm, ridge + PCHIP {base:.3} mm over {n} frames");
+    assert!(
+        ours <= OFFLINE_FLOOR_100HZ,
+        "100 Hz: fill {ours:.3} mm above its floor {OFFLINE_FLOOR_100HZ}"
+    );
+    assert!(
+        ours < base,
+        "100 Hz: fill {ours:.3} mm not better than ridge + PCHIP {base:.3}"
+    );
 }
 
 /// The excerpt without its palm markers (no back-of-hand frame: every method works in the
@@ -214,22 +217,7 @@ fn offline_fill_without_the_palm_markers_still_regresses() {
         .collect();
     let seq = seq.select(&keep).unwrap();
     let set = MarkerSet::builtin("glove13").unwrap();
-    let (mut ours, mut base, mut n) = (0.0, 0.0, 0usize);
-    for seed in 0..4 {
-        let opts = EvalOptions {
-            gaps: 30,
-            max_len: 30,
-            seed,
-            ..EvalOptions::default()
-        };
-        let e = handpose_evaluate::evaluate_offline(&seq, &set, &opts).unwrap();
-        let c = e.fill.error_mm.all.count;
-        ours += e.fill.error_mm.all.mean * c as f64;
-        base += e.baselines[3].error_mm.all.mean * c as f64;
-        n += c;
-        assert_eq!(e.fill.error_mm.unpredicted, 0);
-    }
-    let (ours, base) = (ours / n as f64, base / n as f64);
+    let (ours, base, n) = pooled_offline(&seq, &set, 1);
     eprintln!("no palm: fill {ours:.3} mm, ridge + PCHIP {base:.3} mm over {n} frames");
     assert!(
         ours <= NO_PALM_FLOOR,

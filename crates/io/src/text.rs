@@ -95,13 +95,7 @@ fn plain_decimal(t: &str) -> Option<(bool, u64, usize)> {
 /// 2^53 and `10^k` is exact, so `m / 10^k` is the correctly rounded value that the parser
 /// gives. Anything else (exponents, `nan`, a sign `+`, more digits) goes to `str::parse`.
 pub(crate) fn parse_f64(t: &str) -> Result<f64, std::num::ParseFloatError> {
-    match plain_decimal(t) {
-        Some((neg, m, k)) => {
-            let v = m as f64 / POW10[k];
-            Ok(if neg { -v } else { v })
-        }
-        None => t.parse(),
-    }
+    parse_f64_scaled(t, 1.0)
 }
 
 /// [`parse_f64`] times `scale`; for a scale of 10, 100 or 1000 (cm, m to mm) the value
@@ -123,7 +117,7 @@ pub(crate) fn parse_f64_scaled(t: &str, scale: f64) -> Result<f64, std::num::Par
     }
     // Otherwise the shift goes into the field's exponent (`1.6139e-1` → `1.6139e2`).
     let v: f64 = t.parse()?;
-    if !v.is_finite() {
+    if shift == 0 || !v.is_finite() {
         return Ok(v * scale);
     }
     let (mantissa, exp) = match t.find(['e', 'E']) {
