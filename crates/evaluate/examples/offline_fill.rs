@@ -97,6 +97,8 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "decaymin" => p.end_decay_min_frames = v.parse().map_err(|e| bad(&e))?,
             "despike" => p.despike = v.parse().map_err(|e| bad(&e))?,
             "despikelen" => p.despike_frames = v.parse().map_err(|e| bad(&e))?,
+            "togglelen" => p.toggle_frames = v.parse().map_err(|e| bad(&e))?,
+            "cotoggle" => p.co_toggle_r2 = v.parse().map_err(|e| bad(&e))?,
             "digit" => p.digit_frame_max_rms_mm = v.parse().map_err(|e| bad(&e))?,
             "end" => {
                 p.end_correction = match v {

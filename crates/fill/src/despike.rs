@@ -14,7 +14,20 @@
 //! difference. Only the fill's reading of the samples changes; the filled file keeps every
 //! observed sample as it was.
 
+use std::ops::Range;
+
 use handpose_kinematics::glam::DVec3;
+
+/// One run of frames a marker's reconstruction sat shifted by `offset` (taken out).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Run {
+    /// The marker (column).
+    pub marker: usize,
+    /// The frames shifted.
+    pub frames: Range<usize>,
+    /// How far they were off (moved back by this).
+    pub offset: DVec3,
+}
 
 /// `samples[frame][marker]` with the steps of more than `factor` times the marker's median
 /// velocity change and at most `max_frames` long taken out (see the module documentation);
@@ -24,9 +37,19 @@ pub fn despike(
     factor: f64,
     max_frames: usize,
 ) -> Vec<Vec<Option<DVec3>>> {
+    despike_runs(samples, factor, max_frames).0
+}
+
+/// [`despike`] and the runs it took out, by marker then frame.
+pub(crate) fn despike_runs(
+    samples: &[Vec<Option<DVec3>>],
+    factor: f64,
+    max_frames: usize,
+) -> (Vec<Vec<Option<DVec3>>>, Vec<Run>) {
     let mut out = samples.to_vec();
+    let mut runs = Vec::new();
     if factor <= 0.0 || max_frames == 0 {
-        return out;
+        return (out, runs);
     }
     let n = samples.len();
     let markers = samples.first().map_or(0, Vec::len);
@@ -47,6 +70,11 @@ pub fn despike(
                     for p in x[k..e].iter_mut().flatten() {
                         *p -= o;
                     }
+                    runs.push(Run {
+                        marker: m,
+                        frames: k..e,
+                        offset: o,
+                    });
                     e + 1
                 }
                 None => k + 1,
@@ -56,7 +84,7 @@ pub fn despike(
             f[m] = p;
         }
     }
-    out
+    (out, runs)
 }
 
 /// The velocity into frame `k` (both samples seen).

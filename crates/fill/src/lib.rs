@@ -37,7 +37,9 @@
 //! What every method reads is the recording with its own short steps taken out
 //! ([`FillParams::despike`]: a marker's reconstruction jumping by millimetres for a few
 //! frames and back, which would otherwise be carried into the fills regressed on it and into
-//! the residuals at a gap's ends); the filled file keeps every observed sample as it was.
+//! the residuals at a gap's ends), and with the longer toggles that two markers make
+//! together taken out of both and put back into the follower's fills ([`FillParams::toggle_frames`],
+//! [`FillParams::co_toggle_r2`]); the filled file keeps every observed sample as it was.
 //!
 //! Per gap, each method is tried on up to [`FillParams::cv_windows`] observed stretches of
 //! the same marker and length nearby, at least [`FillParams::cv_gap_s`] from the gap
@@ -95,6 +97,7 @@ pub mod ridge;
 pub mod rows;
 pub mod settle;
 pub mod smooth;
+mod toggle;
 
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Attachment, HandModel, MarkerSet};
@@ -218,13 +221,11 @@ pub fn fill_gaps(
     params: &FillParams,
     gaps: &[Gap],
 ) -> Vec<Option<Prediction>> {
-    let despiked;
-    let samples = if params.despike > 0.0 {
-        despiked = despike::despike(samples, params.despike, params.despike_frames);
-        &despiked[..]
-    } else {
-        samples
-    };
+    let (despiked, short) = despike::despike_runs(samples, params.despike, params.despike_frames);
+    let (_, long) = despike::despike_runs(samples, params.despike, params.toggle_frames);
+    let mut toggles = toggle::CoToggles::learn(samples, &long, params.co_toggle_r2);
+    let reading = toggles.reading(&despiked, &short);
+    let samples = &reading[..];
     let first = Filler::new(samples, rate_hz, palm, fingers, params.clone()).with_digits(digit_of);
     let mut fills: Vec<Option<Prediction>> = gaps.par_iter().map(|g| first.fill_gap(g)).collect();
     for _ in 1..params.passes {
@@ -268,6 +269,11 @@ pub fn fill_gaps(
             })
             .collect();
         fills = refilled;
+    }
+    for (g, f) in gaps.iter().zip(&mut fills) {
+        if let (Some(f), Some(back)) = (f.as_mut(), toggles.put_back(g)) {
+            f.shift(&back);
+        }
     }
     fills
 }

@@ -177,6 +177,16 @@ pub struct FillParams {
     pub despike: f64,
     /// The longest such run, frames.
     pub despike_frames: usize,
+    /// The longest run taken out of what the fill reads ([`FillParams::despike`]'s runs up
+    /// to the longer of this and [`FillParams::despike_frames`]): a toggle of the
+    /// reconstruction lasting up to a second, which the regressions would otherwise carry into
+    /// the markers that do not toggle with it. `track --offline` fits the samples with the
+    /// runs up to [`FillParams::despike_frames`] only taken out.
+    pub toggle_frames: usize,
+    /// A marker's gap takes the toggles of the marker that toggles with it (the one whose
+    /// toggles predict the marker's displacement at those frames best, leave-one-out R² at
+    /// least this; above 1: off).
+    pub co_toggle_r2: f64,
     /// Passes over the gaps (1–4): in each after the first, every gap during which another
     /// marker of the set was missing is filled again with the previous pass's fills of the
     /// other gaps as inputs
@@ -284,6 +294,8 @@ impl Default for FillParams {
             end_decay_min_frames: 6.0,
             despike: 15.0,
             despike_frames: 12,
+            toggle_frames: 100,
+            co_toggle_r2: 0.5,
             passes: 3,
             method: None,
             cv_windows: 4,
@@ -318,6 +330,14 @@ impl FillParams {
     /// docs/results.md).
     pub fn ridge_at(&self, rate_hz: f64) -> f64 {
         self.ridge_mm2 * (10.0 / rate_hz).sqrt().min(1.0)
+    }
+
+    /// The end residual's decay time in frames at `rate_hz` for the straight-line end
+    /// correction ([`FillParams::end_decay_s`], at least
+    /// [`FillParams::end_decay_min_frames`]), or `None` for the straight line.
+    pub fn end_decay_frames(&self, rate_hz: f64) -> Option<f64> {
+        (self.end_decay_s > 0.0)
+            .then(|| (self.end_decay_s * rate_hz).max(self.end_decay_min_frames))
     }
 
     /// A one-line reason when a parameter is out of range.
@@ -392,6 +412,9 @@ impl FillParams {
                 "the least step taken out must be finite and >= 0 times the median, got {}",
                 self.despike
             ));
+        }
+        if self.co_toggle_r2.is_nan() {
+            return Err("the least R² of a partner's toggles must be a number, got NaN".into());
         }
         if !(1..=4).contains(&self.passes) {
             return Err(format!(

@@ -208,6 +208,17 @@ fn bad_parameters_and_a_file_without_the_set_are_one_line_errors() {
         assert!(e.contains("must be finite"), "{e}");
         assert!(!e.contains('\n'));
     }
+    let e = fill(
+        seq,
+        &set(),
+        &FillParams {
+            co_toggle_r2: f64::NAN,
+            ..FillParams::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("R²") && !e.contains('\n'), "{e}");
     let other = seq
         .with_names((0..seq.marker_count()).map(|i| format!("m{i}")).collect())
         .unwrap();

@@ -39,6 +39,18 @@ pub struct Prediction {
     pub members: Vec<Member>,
 }
 
+impl Prediction {
+    /// Every position (the members' too) moved by `by`, per missing frame.
+    pub(crate) fn shift(&mut self, by: &[DVec3]) {
+        let members = self.members.iter_mut().map(|m| &mut m.positions);
+        for positions in std::iter::once(&mut self.positions).chain(members) {
+            for (p, d) in positions.iter_mut().zip(by) {
+                *p += *d;
+            }
+        }
+    }
+}
+
 /// One member of a gap's mix ([`Method::Weighted`]) and what weighted it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Member {
