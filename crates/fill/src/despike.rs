@@ -99,7 +99,7 @@ fn run_at(x: &[Option<DVec3>], k: usize, min_mm: f64, max_frames: usize) -> Opti
     if (into - before).length() <= min_mm {
         return None;
     }
-    for e in k + 1..(k + 1 + max_frames).min(x.len() - 1) {
+    for e in k + 1..(k + 1).saturating_add(max_frames).min(x.len() - 1) {
         let (back, after) = (vel(x, e)?, vel(x, e + 1)?);
         // The velocity changes out of the run too, not only against the one after it.
         if (back - vel(x, e - 1)?).length() <= min_mm {
@@ -155,6 +155,11 @@ mod tests {
         assert_eq!(despike(&stepped, 20.0, 3), stepped);
         // Off: unchanged.
         assert_eq!(despike(&stepped, 0.0, 6), stepped);
+        // Any length at all (the library's parameters are public): no overflow.
+        assert_eq!(
+            despike(&stepped, 20.0, usize::MAX),
+            despike(&stepped, 20.0, 100)
+        );
     }
 
     #[test]
