@@ -21,7 +21,7 @@
 //! tip 10 mm off.
 //!
 //! The offline checks count the same on the track of `handpose track --offline` (the gaps
-//! filled from both sides, the samples the fill's despike moved fitted where it moved them,
+//! filled from both sides, the samples the fill's reading moved fitted where it moved them,
 //! a settling reappearance's first samples read where the gap's extended fill puts them),
 //! a reappearance's jump counted in its frame or the [`SETTLE`] frames after it: offline the
 //! fill meets the reappearing sample, so the step shows where the reconstruction settles.
@@ -50,7 +50,7 @@ fn checks(path: &Path) -> (usize, usize, usize, usize) {
 }
 
 /// The counts of the offline track of the recording at `path`, as `handpose track
-/// --offline` tracks it: the gaps filled from both sides and the samples the fill's despike
+/// --offline` tracks it: the gaps filled from both sides and the samples the fill's reading
 /// moved fitted where it moved them ([`handpose_fill::fill_for_tracking`]), the filled file
 /// tracked labeled. Seen and reappearing are the recording's own samples.
 fn offline_checks(path: &Path) -> (usize, usize, usize, usize) {

@@ -30,17 +30,8 @@ pub(crate) struct Run {
 }
 
 /// `samples[frame][marker]` with the steps of more than `factor` times the marker's median
-/// velocity change and at most `max_frames` long taken out (see the module documentation);
-/// `factor` ≤ 0: unchanged.
-pub fn despike(
-    samples: &[Vec<Option<DVec3>>],
-    factor: f64,
-    max_frames: usize,
-) -> Vec<Vec<Option<DVec3>>> {
-    despike_runs(samples, factor, max_frames).0
-}
-
-/// [`despike`] and the runs it took out, by marker then frame.
+/// velocity change and at most `max_frames` long taken out (see the module documentation;
+/// `factor` ≤ 0: unchanged), and the runs taken out, by marker then frame.
 pub(crate) fn despike_runs(
     samples: &[Vec<Option<DVec3>>],
     factor: f64,
@@ -118,6 +109,14 @@ fn run_at(x: &[Option<DVec3>], k: usize, min_mm: f64, max_frames: usize) -> Opti
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn despike(
+        samples: &[Vec<Option<DVec3>>],
+        factor: f64,
+        max_frames: usize,
+    ) -> Vec<Vec<Option<DVec3>>> {
+        despike_runs(samples, factor, max_frames).0
+    }
 
     /// One marker moving on a parabola (a real motion), 40 frames.
     fn path() -> Vec<Vec<Option<DVec3>>> {

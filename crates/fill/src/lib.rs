@@ -221,10 +221,7 @@ pub fn fill_gaps(
     params: &FillParams,
     gaps: &[Gap],
 ) -> Vec<Option<Prediction>> {
-    let (despiked, short) = despike::despike_runs(samples, params.despike, params.despike_frames);
-    let (_, long) = despike::despike_runs(samples, params.despike, params.toggle_frames);
-    let mut toggles = toggle::CoToggles::learn(samples, &long, params.co_toggle_r2);
-    let reading = toggles.reading(&despiked, &short);
+    let (reading, toggles) = toggle::reading(samples, params);
     let samples = &reading[..];
     let first = Filler::new(samples, rate_hz, palm, fingers, params.clone()).with_digits(digit_of);
     let mut fills: Vec<Option<Prediction>> = gaps.par_iter().map(|g| first.fill_gap(g)).collect();
@@ -409,7 +406,7 @@ fn fill_read(
 
 /// What made a track's joints, for `report.json`: the offline (two-sided) estimate of
 /// `handpose track --offline`, which fills the markers and then tracks the filled file
-/// with the samples the despike moved where it moved them ([`fill_for_tracking`]).
+/// with the samples the fill's reading moved where it moved them ([`fill_for_tracking`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OfflineInfo {
     /// Always `"offline"`: the gaps were filled from both sides before tracking.
@@ -453,8 +450,10 @@ pub struct TrackingInput {
     /// The fill of the set's gaps ([`fill`]; its sequence keeps every observed sample).
     pub filled: Filled,
     /// What the offline tracker fits: `filled`'s sequence with the samples the fill's
-    /// despike moved ([`FillParams::despike`]: a reconstruction stepping by millimetres for
-    /// a few frames and back) where it moved them, and a reappearing marker's first samples
+    /// reading moved where it moved them ([`FillParams::despike`]: a reconstruction stepping
+    /// by millimetres for a few frames and back; [`FillParams::toggle_frames`]: the longer
+    /// toggles two markers make together, whose fills in the gaps are read without them
+    /// too), and a reappearing marker's first samples
     /// that lie far off the gap's fill extended over them ([`settle`]: a reconstruction
     /// settling) replaced by that fill, the gap's own filled samples by the same fill. The
     /// filled samples are flagged computed, the observed ones moved or replaced not.
@@ -465,7 +464,7 @@ pub struct TrackingInput {
 }
 
 /// The fill of `track --offline`: [`fill`] with the default parameters and `model`'s
-/// chains (the model-based member, as `handpose fill` fills), the samples its despike
+/// chains (the model-based member, as `handpose fill` fills), the samples its reading
 /// moved put where it moved them and a settling reappearance's first samples replaced by
 /// the gap's fill extended over them ([`TrackingInput`]), refusing
 /// `unlabeled` (the two-sided fill reads the file's labels: identify first with
@@ -503,7 +502,7 @@ pub fn fill_for_tracking(
         short,
         ..
     } = set_reading;
-    let read = despike::despike(&samples, params.despike, params.despike_frames);
+    let (read, toggles) = toggle::reading(&samples, &params);
     let reading = settle::Reading {
         samples: &read,
         rate_hz: seq.rate_hz(),
@@ -517,6 +516,18 @@ pub fn fill_for_tracking(
     };
     let settled = settle::settling(&reading, &short);
     let mut sequence = filled.sequence.clone();
+    // The gaps' fills without the toggles put back: the tracker reads them taken out.
+    for g in &short {
+        let (Some(c), Some(back)) = (columns[g.marker], toggles.put_back(g)) else {
+            continue;
+        };
+        for (k, b) in g.frames().zip(back) {
+            if let Some(p) = sequence.sample(k, c) {
+                let p = DVec3::from_array(p) - b;
+                sequence.set_sample(k, c, Some(p.to_array()), true)?;
+            }
+        }
+    }
     let mut corrected = Vec::new();
     for (k, (raw, read)) in samples.iter().zip(&read).enumerate() {
         for ((c, s), r) in columns.iter().zip(raw).zip(read) {

@@ -14,7 +14,8 @@ use std::ops::Range;
 
 use handpose_kinematics::glam::{DMat3, DVec3};
 
-use crate::despike::Run;
+use crate::FillParams;
+use crate::despike::{Run, despike_runs};
 use crate::gap::Gap;
 
 /// The least number of a partner's toggles at which the marker is seen, to learn from.
@@ -257,6 +258,20 @@ impl CoToggles {
         let back: Vec<DVec3> = gap.frames().map(|k| self.lent(gap.marker, k)).collect();
         back.iter().any(|d| *d != DVec3::ZERO).then_some(back)
     }
+}
+
+/// What the fill reads of `samples[frame][marker]`: the recording's short steps taken out
+/// ([`FillParams::despike`]) and the toggles two markers make together
+/// ([`FillParams::toggle_frames`], [`FillParams::co_toggle_r2`]); and those toggles, to put
+/// back into a gap's fill.
+pub(crate) fn reading(
+    samples: &[Vec<Option<DVec3>>],
+    params: &FillParams,
+) -> (Vec<Vec<Option<DVec3>>>, CoToggles) {
+    let (despiked, short) = despike_runs(samples, params.despike, params.despike_frames);
+    let (_, long) = despike_runs(samples, params.despike, params.toggle_frames);
+    let mut toggles = CoToggles::learn(samples, &long, params.co_toggle_r2);
+    (toggles.reading(&despiked, &short), toggles)
 }
 
 #[cfg(test)]

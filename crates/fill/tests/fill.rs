@@ -8,6 +8,7 @@ use std::sync::OnceLock;
 
 use handpose_fill::{FillParams, fill};
 use handpose_kinematics::MarkerSet;
+use handpose_kinematics::glam::DVec3;
 use handpose_markers::MarkerSequence;
 use proptest::prelude::*;
 
@@ -268,5 +269,43 @@ fn the_fill_is_the_same_on_one_thread_and_on_several() {
                 );
             }
         }
+    }
+}
+
+/// The full real recording beside the workspace (`../shared/data`), if it is there.
+fn full_recording() -> Option<MarkerSequence> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/hand_embodiment/recording.tsv");
+    p.exists().then(|| handpose_io::read_markers(&p).unwrap())
+}
+
+/// On the real recording the ring and middle tips toggle together (the reconstruction
+/// ≈ 9 and 4–6 mm off for 59 frames at 2590–2648, docs/results.md, issue #12, session 19):
+/// `track --offline` reads both moved back, the filled file keeps them as recorded, and
+/// each is a corrected sample; before, only runs of at most 12 frames were moved.
+#[test]
+fn the_offline_reading_takes_out_the_toggles_the_ring_and_middle_tips_make_together() {
+    let Some(seq) = full_recording() else {
+        eprintln!("skipped: ../shared/data/hand_embodiment/recording.tsv is absent");
+        return;
+    };
+    let model = handpose_kinematics::HandModel::average_right();
+    let input = handpose_fill::fill_for_tracking(&seq, &set(), &model, false, None).unwrap();
+    for (name, least_mm) in [("ring_tip", 6.0), ("middle_tip", 3.0)] {
+        let c = seq.marker_index(name).unwrap();
+        for k in [2600, 2620, 2640] {
+            let raw = DVec3::from_array(seq.sample(k, c).unwrap());
+            let read = DVec3::from_array(input.sequence.sample(k, c).unwrap());
+            let kept = input.filled.sequence.sample(k, c).unwrap();
+            assert!(
+                (raw - read).length() > least_mm,
+                "{name} {k}: {raw} read {read}"
+            );
+            assert_eq!(kept, raw.to_array(), "{name} {k}: the filled file keeps it");
+            assert!(input.corrected.binary_search(&(k, c)).is_ok(), "{name} {k}");
+        }
+        // Outside the toggle: as recorded.
+        let k = 2700;
+        assert_eq!(input.sequence.sample(k, c), seq.sample(k, c), "{name} {k}");
     }
 }
