@@ -55,15 +55,23 @@ fn displacement(x: &[Option<DVec3>], f: usize) -> Option<DVec3> {
     Some(p2 - p1 - v * 3.0)
 }
 
-/// (partner toggle, the marker's displacement) at each of the partner's toggles.
-type Pairs = Vec<(DVec3, DVec3)>;
+/// A rank-one map `y ≈ (x · u) w` fitted to (partner toggle `x`, displacement `y`) pairs.
+struct LineFit {
+    /// The toggles' common line (unit).
+    u: DVec3,
+    /// The displacement per millimetre along it.
+    w: DVec3,
+    /// The pairs it was fitted to (those it misses by more than `limit` left out).
+    kept: Vec<(DVec3, DVec3)>,
+    /// How far it may miss a pair, mm.
+    limit: f64,
+}
 
 /// The rank-one map `y ≈ (x · u) w` over `pairs` (x, y): `u` the toggles' common line
 /// (their sign-aligned mean direction), `w` the least-squares displacement per millimetre
 /// along it, refitted without the pairs it misses by more than three times their median
-/// (a toggle of the marker's own at the same frame, another camera's); the pairs kept and
-/// that limit.
-fn fit_map(pairs: &[(DVec3, DVec3)]) -> Option<(DMat3, Pairs, f64)> {
+/// (a toggle of the marker's own at the same frame, another camera's), at least 0.5 mm.
+fn fit_map(pairs: &[(DVec3, DVec3)]) -> Option<LineFit> {
     let first = pairs
         .iter()
         .max_by(|a, b| a.0.length().total_cmp(&b.0.length()))?
@@ -78,21 +86,21 @@ fn fit_map(pairs: &[(DVec3, DVec3)]) -> Option<(DMat3, Pairs, f64)> {
         (ss > 1e-12).then(|| kept.iter().map(|p| p.1 * p.0.dot(u)).sum::<DVec3>() / ss)
     };
     let w = line(pairs)?;
-    let mut misses: Vec<f64> = pairs
+    let misses: Vec<f64> = pairs
         .iter()
         .map(|p| (p.1 - w * p.0.dot(u)).length())
         .collect();
     let mut sorted = misses.clone();
     let h = sorted.len() / 2;
-    let limit = 3.0 * *sorted.select_nth_unstable_by(h, f64::total_cmp).1;
+    let limit = (3.0 * *sorted.select_nth_unstable_by(h, f64::total_cmp).1).max(0.5);
     let kept: Vec<(DVec3, DVec3)> = pairs
         .iter()
-        .zip(misses.drain(..))
-        .filter(|(_, m)| *m <= limit.max(0.5))
+        .zip(misses)
+        .filter(|(_, m)| *m <= limit)
         .map(|(p, _)| *p)
         .collect();
     let w = line(&kept)?;
-    Some((outer(w, u), kept, limit.max(0.5)))
+    Some(LineFit { u, w, kept, limit })
 }
 
 /// `a bᵀ`.
@@ -162,7 +170,7 @@ impl CoToggles {
         if pairs.len() < MIN_EVENTS {
             return None;
         }
-        let (map, kept, limit) = fit_map(pairs)?;
+        let LineFit { u, w, kept, limit } = fit_map(pairs)?;
         if kept.len() < MIN_EVENTS {
             return None;
         }
@@ -170,18 +178,20 @@ impl CoToggles {
         if total < MIN_MM * MIN_MM * kept.len() as f64 {
             return None;
         }
+        // Each pair left out of the line's least squares in closed form (the line `u` and
+        // the pairs kept held): linear in the number of toggles.
+        let sy: DVec3 = kept.iter().map(|p| p.1 * p.0.dot(u)).sum();
+        let ss: f64 = kept.iter().map(|p| p.0.dot(u).powi(2)).sum();
         let mut missed = 0.0;
-        for i in 0..kept.len() {
-            let rest: Vec<(DVec3, DVec3)> = kept
-                .iter()
-                .enumerate()
-                .filter(|&(j, _)| j != i)
-                .map(|(_, p)| *p)
-                .collect();
-            let (m, _, _) = fit_map(&rest)?;
-            missed += (kept[i].1 - m * kept[i].0).length_squared();
+        for (x, y) in &kept {
+            let s = x.dot(u);
+            let rest = ss - s * s;
+            if rest <= 1e-12 {
+                return None;
+            }
+            missed += (*y - (sy - *y * s) / rest * s).length_squared();
         }
-        Some((1.0 - missed / total.max(1e-12), map, limit))
+        Some((1.0 - missed / total.max(1e-12), outer(w, u), limit))
     }
 
     /// How far marker `t`'s partner's toggles put `t` off at frame `k` (zero without a
@@ -378,5 +388,39 @@ mod tests {
             assert_eq!(c.reading(&s, &[]), s);
             assert_eq!(c.put_back(&gap), None);
         }
+    }
+
+    #[test]
+    fn the_leave_one_out_score_is_each_pair_refitted_without_it() {
+        // Toggles along one line, the marker's displacement a fixed vector per millimetre
+        // along it plus a wobble; one outlier (the trimming's).
+        let u = DVec3::new(5.0, -4.0, 6.0).normalize();
+        let w = DVec3::new(0.3, -0.5, 0.4);
+        let mut pairs: Vec<(DVec3, DVec3)> = (0..12)
+            .map(|i| {
+                let s = if i % 2 == 0 { 8.0 } else { -9.0 } + i as f64 * 0.1;
+                let wobble = DVec3::new((i as f64).sin(), (i as f64 * 1.7).cos(), 0.3) * 0.2;
+                (u * s + DVec3::X * 0.1 * i as f64, w * s + wobble)
+            })
+            .collect();
+        pairs.push((u * 8.0, DVec3::new(9.0, 9.0, 9.0)));
+        let (r2, map, _) = CoToggles::score(&pairs).expect("scored");
+        let fit = fit_map(&pairs).unwrap();
+        assert_eq!(fit.kept.len(), 12, "the outlier trimmed");
+        let (mut missed, mut total) = (0.0, 0.0);
+        for i in 0..fit.kept.len() {
+            let rest: Vec<&(DVec3, DVec3)> = (0..fit.kept.len())
+                .filter(|&j| j != i)
+                .map(|j| &fit.kept[j])
+                .collect();
+            let ss: f64 = rest.iter().map(|p| p.0.dot(fit.u).powi(2)).sum();
+            let wi = rest.iter().map(|p| p.1 * p.0.dot(fit.u)).sum::<DVec3>() / ss;
+            let (x, y) = fit.kept[i];
+            missed += (y - wi * x.dot(fit.u)).length_squared();
+            total += y.length_squared();
+        }
+        assert!((r2 - (1.0 - missed / total)).abs() < 1e-12, "{r2}");
+        assert!(r2 > 0.9, "{r2}");
+        assert!((map * fit.u - fit.w).length() < 1e-12);
     }
 }
