@@ -177,11 +177,11 @@ pub struct FillParams {
     pub despike: f64,
     /// The longest such run, frames.
     pub despike_frames: usize,
-    /// The longest run taken out of what the fill reads ([`FillParams::despike`]'s runs up
-    /// to the longer of this and [`FillParams::despike_frames`]): a toggle of the
-    /// reconstruction lasting up to a second, which the regressions would otherwise carry into
-    /// the markers that do not toggle with it. `track --offline` fits the samples with the
-    /// runs up to [`FillParams::despike_frames`] only taken out.
+    /// The longest toggle taken out of what the fill and `track --offline` read: a run found
+    /// as [`FillParams::despike`]'s are but longer than [`FillParams::despike_frames`] (a
+    /// reconstruction shifted for up to a second), taken out only where another marker
+    /// toggles with it ([`FillParams::co_toggle_r2`]); the regressions would otherwise carry
+    /// it into the markers that do not toggle with it.
     pub toggle_frames: usize,
     /// A marker's gap takes the toggles of the marker that toggles with it (the one whose
     /// toggles predict the marker's displacement at those frames best, leave-one-out R² at
@@ -330,14 +330,6 @@ impl FillParams {
     /// docs/results.md).
     pub fn ridge_at(&self, rate_hz: f64) -> f64 {
         self.ridge_mm2 * (10.0 / rate_hz).sqrt().min(1.0)
-    }
-
-    /// The end residual's decay time in frames at `rate_hz` for the straight-line end
-    /// correction ([`FillParams::end_decay_s`], at least
-    /// [`FillParams::end_decay_min_frames`]), or `None` for the straight line.
-    pub fn end_decay_frames(&self, rate_hz: f64) -> Option<f64> {
-        (self.end_decay_s > 0.0)
-            .then(|| (self.end_decay_s * rate_hz).max(self.end_decay_min_frames))
     }
 
     /// A one-line reason when a parameter is out of range.

@@ -37,10 +37,11 @@ struct Partner {
 
 /// Per marker, its partner in toggling (if one predicts its displacements), and every
 /// marker's toggles.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub(crate) struct CoToggles {
     partners: Vec<Option<Partner>>,
-    /// Per marker, its toggles taken out: the frames and how far they were off.
+    /// Per marker, the runs found (up to [`FillParams::toggle_frames`] long): the frames
+    /// and how far they were off.
     runs: Vec<Vec<(Range<usize>, DVec3)>>,
 }
 
@@ -212,7 +213,7 @@ impl CoToggles {
     /// a short one, and less the partners' toggles wherever a marker's own were not taken
     /// out.
     pub(crate) fn reading(
-        &mut self,
+        &self,
         despiked: &[Vec<Option<DVec3>>],
         short: &[Run],
     ) -> Vec<Vec<Option<DVec3>>> {
@@ -246,14 +247,14 @@ impl CoToggles {
                 }
             }
         }
+        // Each marker's own runs taken out: the partner's are not taken out over them.
         let mut own = long;
         for r in short {
             own[r.marker].push((r.frames.clone(), r.offset));
         }
-        self.runs = own;
         for t in (0..self.partners.len()).filter(|&t| self.partners[t].is_some()) {
             for (k, f) in out.iter_mut().enumerate() {
-                let inside = self.runs[t].iter().any(|(frames, _)| frames.contains(&k));
+                let inside = own[t].iter().any(|(frames, _)| frames.contains(&k));
                 if let (Some(p), false) = (f[t].as_mut(), inside) {
                     *p -= self.lent(t, k);
                 }
@@ -262,7 +263,7 @@ impl CoToggles {
         out
     }
 
-    /// What `gap`'s fill (made from the reading without the toggles, [`CoToggles::take_out`])
+    /// What `gap`'s fill (made from the reading without the toggles, [`CoToggles::reading`])
     /// gets back per missing frame: the partner's toggles during it. `None`: nothing.
     pub(crate) fn put_back(&self, gap: &Gap) -> Option<Vec<DVec3>> {
         let back: Vec<DVec3> = gap.frames().map(|k| self.lent(gap.marker, k)).collect();
@@ -280,7 +281,7 @@ pub(crate) fn reading(
 ) -> (Vec<Vec<Option<DVec3>>>, CoToggles) {
     let (despiked, short) = despike_runs(samples, params.despike, params.despike_frames);
     let (_, long) = despike_runs(samples, params.despike, params.toggle_frames);
-    let mut toggles = CoToggles::learn(samples, &long, params.co_toggle_r2);
+    let toggles = CoToggles::learn(samples, &long, params.co_toggle_r2);
     (toggles.reading(&despiked, &short), toggles)
 }
 
@@ -342,7 +343,7 @@ mod tests {
         for f in &mut s[gap.frames()] {
             f[0] = None;
         }
-        let mut c = CoToggles::learn(&s, &runs, 0.5);
+        let c = CoToggles::learn(&s, &runs, 0.5);
         let read = c.reading(&s, &[]);
         for (k, (r, c)) in read.iter().zip(&clean).enumerate() {
             let hidden = gap.frames().contains(&k);
@@ -372,7 +373,7 @@ mod tests {
         // Marker 0 does not toggle with marker 1: no partner, and marker 1's long shifts
         // may be its motion.
         let (_, s, runs) = pair(DMat3::ZERO, &RUNS);
-        let mut c = CoToggles::learn(&s, &runs, 0.5);
+        let c = CoToggles::learn(&s, &runs, 0.5);
         assert_eq!(c.reading(&s, &[]), s);
         let gap = Gap {
             start: 95,
@@ -384,7 +385,7 @@ mod tests {
         let m = DMat3::IDENTITY;
         for (runs, r2) in [(&RUNS[..], 2.0), (&RUNS[..1], 0.5)] {
             let (_, s, runs) = pair(m, runs);
-            let mut c = CoToggles::learn(&s, &runs, r2);
+            let c = CoToggles::learn(&s, &runs, r2);
             assert_eq!(c.reading(&s, &[]), s);
             assert_eq!(c.put_back(&gap), None);
         }

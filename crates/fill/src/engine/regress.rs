@@ -120,7 +120,8 @@ impl Filler<'_> {
     /// [`FillParams::end_decay_min_frames`](crate::FillParams::end_decay_min_frames)), or
     /// `None` for the straight line.
     pub(super) fn end_decay_frames(&self) -> Option<f64> {
-        self.params.end_decay_frames(self.rate_hz)
+        (self.params.end_decay_s > 0.0)
+            .then(|| (self.params.end_decay_s * self.rate_hz).max(self.params.end_decay_min_frames))
     }
 
     /// The frames that train the whole-file fits: every `stride`-th, at most about
