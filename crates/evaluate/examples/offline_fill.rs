@@ -22,11 +22,11 @@
 //! frame to the next). The VARIANT `members[:VARIANT]` prints, per gap at 100 Hz, each
 //! member of the mix with its error on the gap, its stretch error, its estimate and weight.
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use handpose_evaluate::{
-    EvalOptions, FillParams, Method, OfflineEvaluation, evaluate_offline, evaluate_offline_tracked,
+    EvalOptions, FillParams, Method, OfflineEvaluation, TRUTH_STEP_MM, evaluate_offline,
+    evaluate_offline_tracked,
 };
 use handpose_fill::{EndCorrection, Quadratic};
 use handpose_kinematics::MarkerSet;
@@ -176,12 +176,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if args.len() > 3 {
         for spec in &args[3..] {
             if spec == "oracle" {
-                oracle(&run, &steps(&seq, &set))?;
+                oracle(&run)?;
+                continue;
+            }
+            if let Some(rest) = spec.strip_prefix("spread") {
+                let sets: u64 = match rest.trim_start_matches(':') {
+                    "" => 12,
+                    n => n.parse().map_err(|e| format!("{spec}: {e}"))?,
+                };
+                spread(&seq, &set, &chains, first, sets)?;
                 continue;
             }
             if let Some(rest) = spec.strip_prefix("members") {
                 let runs = run(&variant(rest.trim_start_matches(':'))?, 1, false)?;
-                members(&runs, &steps(&seq, &set), &seq, &set);
+                members(&runs, &seq, &set);
                 continue;
             }
             let p = variant(spec)?;
@@ -198,6 +206,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     bucket(11),
                     bucket(21)
                 ));
+                if let Some((c, _)) = clean_mean(&runs, None) {
+                    line.push_str(&format!(" clean {c:.4}"));
+                }
             }
             println!("{line} ({:.1} s)", t.elapsed().as_secs_f64());
         }
@@ -229,6 +240,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         let bold = if w.is_none() { "**" } else { "" };
         println!("| {bold}{name}{bold} | {} |", cells.join(" | "));
+    }
+    if let Some((_, out)) = clean_mean(&all[0], None) {
+        println!(
+            "\n100 Hz, the gaps whose truth holds no reconstruction step (a one-frame change > {TRUTH_STEP_MM} mm of the marker's recorded distance from its digit's other marker; {:.1} % of the hidden frames left out), mean mm:\n",
+            100.0 * out
+        );
+        println!("| predictor | 100 Hz, all gaps | 100 Hz, truth without a step |");
+        println!("|---|---|---|");
+        for (name, w) in &whichs {
+            let (m, _, _) = mean_of(&all[0], *w);
+            let c = clean_mean(&all[0], *w).map_or(f64::NAN, |c| c.0);
+            println!("| {name} | {m:.3} | {c:.3} |");
+        }
     }
     println!(
         "\nPer gap-length bucket (frames), mean error over the 10 seeds' hidden frames (mm):\n"
@@ -318,23 +342,118 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
+/// The `spread[:SETS]` variant: the default fill and ridge + PCHIP at 100 Hz on `sets` sets
+/// of ten seeds from `first` (12 unless given), each set's mean (pooled over its hidden
+/// frames, all gaps and the gaps whose truth holds no step), then how a set of ten seeds drawn from them
+/// spreads (20 000 draws without replacement) and the bootstrap 95 % interval of the
+/// expected mean (20 000 resamples of the seeds); the draws are seeded (ChaCha8, 0).
+fn spread(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+    chains: &std::sync::Arc<handpose_fill::FillModel>,
+    first: u64,
+    sets: u64,
+) -> Result<(), String> {
+    use rand::{RngExt, SeedableRng};
+    // Per seed: (error sum, frames) of the fill and of the best baseline (ridge + PCHIP,
+    // the last), over all its gaps and over those with a clean truth.
+    let mut per: Vec<[(f64, f64); 4]> = Vec::new();
+    for seed in first..first + 10 * sets {
+        let opts = EvalOptions {
+            seed,
+            fill: FillParams {
+                model: Some(chains.clone()),
+                ..FillParams::default()
+            },
+            ..EvalOptions::default()
+        };
+        let e = evaluate_offline(seq, set, &opts).map_err(|e| e.to_string())?;
+        let sum = |s: &handpose_evaluate::Summary| (s.mean * s.count as f64, s.count as f64);
+        let clean = e
+            .clean_truth
+            .as_ref()
+            .ok_or("no clean-truth scores below 50 Hz")?;
+        let last = e.baselines.len() - 1;
+        per.push([
+            sum(&e.fill.error_mm.all),
+            sum(&clean.fill_mm),
+            sum(&e.baselines[last].error_mm.all),
+            sum(&clean.baselines_mm[last]),
+        ]);
+    }
+    let pooled = |idx: &[usize], c: usize| {
+        let (s, n) = idx
+            .iter()
+            .fold((0.0, 0.0), |a, &i| (a.0 + per[i][c].0, a.1 + per[i][c].1));
+        s / n
+    };
+    for (c, what) in [
+        (0, "the fill, all gaps"),
+        (1, "the fill, the gaps whose truth holds no step"),
+        (2, "ridge + PCHIP, all gaps"),
+        (3, "ridge + PCHIP, the gaps whose truth holds no step"),
+    ] {
+        let sets_mean: Vec<String> = (0..sets as usize)
+            .map(|k| {
+                format!(
+                    "{:.4}",
+                    pooled(&(10 * k..10 * k + 10).collect::<Vec<_>>(), c)
+                )
+            })
+            .collect();
+        let all: Vec<usize> = (0..per.len()).collect();
+        println!(
+            "100 Hz, {what}: the {} seeds {first}..{} pooled {:.4} mm; the sets of ten: {}",
+            per.len(),
+            first + per.len() as u64 - 1,
+            pooled(&all, c),
+            sets_mean.join(" ")
+        );
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let mut draws: Vec<f64> = (0..20_000)
+            .map(|_| {
+                let idx = rand::seq::index::sample(&mut rng, per.len(), 10).into_vec();
+                pooled(&idx, c)
+            })
+            .collect();
+        draws.sort_by(f64::total_cmp);
+        let mean = draws.iter().sum::<f64>() / draws.len() as f64;
+        let sd =
+            (draws.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / draws.len() as f64).sqrt();
+        let at = |q: f64| draws[((draws.len() - 1) as f64 * q).round() as usize];
+        let met = draws.iter().filter(|&&d| d <= 0.3).count() as f64 / draws.len() as f64;
+        let mut boot: Vec<f64> = (0..20_000)
+            .map(|_| {
+                let idx: Vec<usize> = (0..per.len())
+                    .map(|_| rng.random_range(0..per.len()))
+                    .collect();
+                pooled(&idx, c)
+            })
+            .collect();
+        boot.sort_by(f64::total_cmp);
+        let b = |q: f64| boot[((boot.len() - 1) as f64 * q).round() as usize];
+        println!(
+            "  a set of ten drawn from them: mean {mean:.4} sd {sd:.4}, 5–95 % {:.3}–{:.3}, at most 0.3 mm in {:.0} % of draws; the expected mean's bootstrap 95 % interval {:.4}–{:.4}",
+            at(0.05),
+            at(0.95),
+            100.0 * met,
+            b(0.025),
+            b(0.975)
+        );
+    }
+    Ok(())
+}
+
 /// The `members[:VARIANT]` variant: per gap of the 10 seeds at 100 Hz, one tab-separated
 /// line (seed, marker, kind, first frame, length, whether its truth holds a step, the
 /// fill's error, then per member of the mix `method:error:stretch error:estimate:weight:`
 /// and its offset from the truth per hidden frame, `x,y,z;…`).
-fn members(
-    runs: &[OfflineEvaluation],
-    steps: &HashMap<String, Vec<usize>>,
-    seq: &MarkerSequence,
-    set: &MarkerSet,
-) {
+fn members(runs: &[OfflineEvaluation], seq: &MarkerSequence, set: &MarkerSet) {
     let (_, truth) = handpose_fill::set_samples(seq, set);
     let names: Vec<&str> = set.markers.iter().map(|m| m.name.as_str()).collect();
     for e in runs {
         for g in &e.gaps {
-            let stepped = steps
-                .get(&g.marker)
-                .is_some_and(|f| f.iter().any(|&k| k >= g.start && k <= g.start + g.len));
+            let stepped = g.truth_step == Some(true);
             let cols: Vec<String> = g
                 .members
                 .iter()
@@ -380,6 +499,28 @@ fn members(
     }
 }
 
+/// The mean error over the runs' gaps whose truth holds no reconstruction step (the fill:
+/// `None`; `OfflineEvaluation::clean_truth`), pooled over their frames, and the share of the
+/// hidden frames left out; `None` when the runs do not score them.
+fn clean_mean(runs: &[OfflineEvaluation], which: Option<usize>) -> Option<(f64, f64)> {
+    let (mut sum, mut n, mut kept, mut hidden) = (0.0, 0usize, 0usize, 0usize);
+    for e in runs {
+        let c = e.clean_truth.as_ref()?;
+        let s = match which {
+            None => &c.fill_mm,
+            Some(b) => &c.baselines_mm[b],
+        };
+        sum += s.mean * s.count as f64;
+        n += s.count;
+        kept += c.fill_mm.count;
+        hidden += e.fill.error_mm.all.count;
+    }
+    Some((
+        sum / n.max(1) as f64,
+        1.0 - kept as f64 / hidden.max(1) as f64,
+    ))
+}
+
 /// Mean error of bucket `lo` over the runs' hidden frames (the fill: `None`).
 fn bucket_mean(runs: &[OfflineEvaluation], which: Option<usize>, lo: usize) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
@@ -399,37 +540,12 @@ fn bucket_mean(runs: &[OfflineEvaluation], which: Option<usize>, lo: usize) -> f
 /// The evaluation of the 10 seeds with some parameters: `run(params, decimate, tracked)`.
 type Run<'a> = &'a dyn Fn(&FillParams, usize, bool) -> Result<Vec<OfflineEvaluation>, String>;
 
-/// One gap's fill by one method: marker, first frame, length, error, estimated error (mm).
-type GapRow = (String, usize, usize, f64, f64);
+/// One gap's fill by one method: marker, first frame, length, error, estimated error (mm),
+/// whether its truth holds a reconstruction step ([`OfflineGap::truth_step`]).
+type GapRow = (String, usize, usize, f64, f64, bool);
 
-/// The least one-frame change of the distance between a digit's two markers that counts as
-/// a step of the recording itself, mm.
-const STEP_MM: f64 = 1.5;
-
-/// Per marker name, the frames `k` at which the distance between the marker and the other
-/// marker of its digit changed by more than [`STEP_MM`] from frame `k − 1` (both seen in
-/// both): a one-frame step in the recorded positions (a reconstruction jump, not a
-/// motion: the distance follows one joint's flexion), which a gap's truth then contains.
-fn steps(seq: &MarkerSequence, set: &MarkerSet) -> HashMap<String, Vec<usize>> {
-    let (_, samples) = handpose_fill::set_samples(seq, set);
-    let digit = handpose_fill::digit_numbers(set);
-    let mut out = HashMap::new();
-    for (m, d) in digit.iter().enumerate() {
-        let Some(other) = d.and_then(|d| (0..digit.len()).find(|&o| o != m && digit[o] == Some(d)))
-        else {
-            continue;
-        };
-        let dist = |k: usize| Some((samples[k][m]? - samples[k][other]?).length());
-        let frames: Vec<usize> = (1..samples.len())
-            .filter(|&k| matches!((dist(k - 1), dist(k)), (Some(a), Some(b)) if (b - a).abs() > STEP_MM))
-            .collect();
-        out.insert(set.markers[m].name.clone(), frames);
-    }
-    out
-}
-
-/// The `oracle` variant (see the crate documentation); `steps` from [`steps`].
-fn oracle(run: Run<'_>, steps: &HashMap<String, Vec<usize>>) -> Result<(), String> {
+/// The `oracle` variant (see the crate documentation).
+fn oracle(run: Run<'_>) -> Result<(), String> {
     let mut methods: Vec<Option<Method>> = vec![None];
     methods.extend(Method::ALL.iter().map(|&m| Some(m)));
     // Per method (None: the default mix), per gap of the 10 seeds: (marker, start, len,
@@ -446,7 +562,14 @@ fn oracle(run: Run<'_>, steps: &HashMap<String, Vec<usize>>) -> Result<(), Strin
                 .flat_map(|e| &e.gaps)
                 .map(|g| {
                     let est = g.estimated_error_mm.unwrap_or(f64::NAN);
-                    (g.marker.clone(), g.start, g.len, g.fill_mm, est)
+                    (
+                        g.marker.clone(),
+                        g.start,
+                        g.len,
+                        g.fill_mm,
+                        est,
+                        g.truth_step == Some(true),
+                    )
                 })
                 .collect(),
         );
@@ -493,11 +616,7 @@ fn oracle(run: Run<'_>, steps: &HashMap<String, Vec<usize>>) -> Result<(), Strin
         picked / frames
     );
     // The gaps whose truth has a step of the recording in it or at its end.
-    let stepped = |g: &GapRow| {
-        steps
-            .get(&g.0)
-            .is_some_and(|f| f.iter().any(|&k| k >= g.1 && k <= g.1 + g.2))
-    };
+    let stepped = |g: &GapRow| g.5;
     let (mut n_in, mut frames_in, mut err_in, mut err_all) = (0, 0.0, 0.0, 0.0);
     for g in &per[0] {
         err_all += g.3 * g.2 as f64;
@@ -508,7 +627,7 @@ fn oracle(run: Run<'_>, steps: &HashMap<String, Vec<usize>>) -> Result<(), Strin
         }
     }
     println!(
-        "{n_in} of {} gaps hold a one-frame step > {STEP_MM} mm of the recorded distance between the marker and its digit's other marker (in the gap or at its end): {:.0} % of the mix's error; the mix there {:.3} mm, on the other gaps {:.3} mm",
+        "{n_in} of {} gaps hold a one-frame step > {TRUTH_STEP_MM} mm of the recorded distance between the marker and its digit's other marker (in the gap or at its end): {:.0} % of the mix's error; the mix there {:.3} mm, on the other gaps {:.3} mm",
         per[0].len(),
         100.0 * err_in / err_all.max(1e-12),
         err_in / frames_in.max(1.0),

@@ -59,8 +59,8 @@ pub use baselines::{BaselineParams, Baselines, Causal, Offline, Predictions};
 pub use handpose_fill::{FillParams, HandFrames, Method, interp, ridge};
 pub use inject::{ATTEMPTS_PER_GAP, FAILED_DRAWS, Gap, apply_gaps, inject_gaps};
 pub use offline::{
-    FILL_NAME, OfflineEvaluation, OfflineGap, OfflineMember, OfflineScored, evaluate_offline,
-    evaluate_offline_tracked,
+    CleanTruth, FILL_NAME, OfflineEvaluation, OfflineGap, OfflineMember, OfflineScored,
+    TRUTH_STEP_MIN_RATE_HZ, TRUTH_STEP_MM, evaluate_offline, evaluate_offline_tracked,
 };
 pub use run::{
     EvalError, EvalOptions, Evaluation, GapReport, Kinds, LATE_LISTED, LateReport, Scored,

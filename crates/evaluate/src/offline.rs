@@ -22,6 +22,15 @@ use crate::table::{Protocol, header, row, used_buckets, write_protocol_header};
 /// The name of handpose's own fill in the offline table.
 pub const FILL_NAME: &str = "handpose fill";
 
+/// A reconstruction step in the truth: the recorded distance between a marker and its
+/// digit's other marker changing by more than this from one frame to the next, mm (a digit
+/// flexing at its fastest changes it by a few tenths of a millimetre per 10 ms frame).
+pub const TRUTH_STEP_MM: f64 = 1.5;
+
+/// The least frame rate at which [`TRUTH_STEP_MM`] is looked for, Hz: between the samples
+/// of a slower file the digit's own motion may change the distance as much.
+pub const TRUTH_STEP_MIN_RATE_HZ: f64 = 50.0;
+
 /// One injected gap in the offline report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OfflineGap {
@@ -42,6 +51,10 @@ pub struct OfflineGap {
     /// Each two-sided baseline's mean error over the gap, mm, in the order of
     /// [`OfflineEvaluation::baselines`].
     pub baselines_mm: Vec<f64>,
+    /// Whether the truth holds a reconstruction step in the gap or at its ends
+    /// ([`TRUTH_STEP_MM`]; `None` below [`TRUTH_STEP_MIN_RATE_HZ`] or for a marker alone on
+    /// its digit).
+    pub truth_step: Option<bool>,
     /// The members of the fill's mix, each scored on the gap (empty when one method filled
     /// it; not in the JSON report).
     #[serde(skip)]
@@ -64,6 +77,21 @@ pub struct OfflineScored {
     pub name: String,
     /// Its errors.
     pub error_mm: GapErrors,
+}
+
+/// The gaps whose truth holds no reconstruction step ([`OfflineGap::truth_step`] false),
+/// scored on their own: how much of the error is the recording's own steps, which no
+/// two-sided estimate can know.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CleanTruth {
+    /// The gaps scored.
+    pub gaps: usize,
+    /// The share of the hidden frames left out (in gaps with a step).
+    pub frames_left_out: f64,
+    /// handpose's fill over them.
+    pub fill_mm: Summary,
+    /// Each two-sided baseline over them, in the order of [`OfflineEvaluation::baselines`].
+    pub baselines_mm: Vec<Summary>,
 }
 
 /// The result of [`evaluate_offline`].
@@ -94,6 +122,9 @@ pub struct OfflineEvaluation {
     /// Over the gaps, the mean of |estimated − actual| gap error, mm (how good the
     /// estimate in `FILLED.gaps.csv` is).
     pub estimate_error_mm: Summary,
+    /// The scores on the gaps whose truth holds no reconstruction step (`None` below
+    /// [`TRUTH_STEP_MIN_RATE_HZ`]).
+    pub clean_truth: Option<CleanTruth>,
     /// With a model ([`evaluate_offline_tracked`]): per hidden frame, the mean absolute
     /// deviation over the gapped digit's angles of the filled file tracked labeled from the
     /// same file tracked without the injected gaps, degrees.
@@ -184,6 +215,8 @@ fn offline(
         .collect();
     let base = Baselines::new(&corrupted, rate, &palm, &fingers, opts.baselines.clone());
     let offline = base.offline(&gaps);
+    let stepped =
+        (rate >= TRUTH_STEP_MIN_RATE_HZ).then(|| truth_steps(&truth, &digit_numbers(set)));
     let reports: Vec<OfflineGap> = gaps
         .iter()
         .enumerate()
@@ -200,6 +233,7 @@ fn offline(
                 .map(|(_, p)| gap_mean(&truth, g, &p[i]))
                 .collect(),
             members: member_scores(&truth, g, fills[i].as_ref()),
+            truth_step: stepped.as_ref().and_then(|s| holds_step(s, g)),
         })
         .collect();
     let joint_deviation_deg = match model {
@@ -219,6 +253,8 @@ fn offline(
         markerset: set.name.clone(),
         gaps_requested: opts.gaps,
         estimate_error_mm: estimate_error(&reports),
+        clean_truth: (stepped.is_some())
+            .then(|| clean_truth(&gaps, &reports, &kinds, &truth, &ours, &offline)),
         gaps: reports,
         hand_frame: base.hand_frames().available,
         fill: OfflineScored {
@@ -235,6 +271,62 @@ fn offline(
         methods: method_counts(&fills),
         joint_deviation_deg,
     })
+}
+
+/// Whether `g`'s truth holds a step of `steps` ([`truth_steps`]) in it or at its ends
+/// (`None`: its marker is alone on its digit).
+fn holds_step(steps: &[Option<Vec<usize>>], g: &Gap) -> Option<bool> {
+    let frames = steps[g.marker].as_ref()?;
+    Some(frames.iter().any(|&k| k >= g.start && k <= g.end()))
+}
+
+/// Every predictor scored on the gaps whose truth holds no step (`reports[i].truth_step`
+/// not `Some(true)`): `ours`, then each of `offline`'s.
+fn clean_truth(
+    gaps: &[Gap],
+    reports: &[OfflineGap],
+    kinds: &[Option<MarkerKind>],
+    truth: &[Vec<Option<DVec3>>],
+    ours: &Predictions,
+    offline: &[(crate::Offline, Predictions)],
+) -> CleanTruth {
+    let keep: Vec<usize> = (0..gaps.len())
+        .filter(|&i| reports[i].truth_step != Some(true))
+        .collect();
+    let kept: Vec<Gap> = keep.iter().map(|&i| gaps[i]).collect();
+    let score = |p: &Predictions| {
+        let p: Predictions = keep.iter().map(|&i| p[i].clone()).collect();
+        gap_errors(&kept, kinds, truth, &p).all
+    };
+    let hidden: usize = gaps.iter().map(|g| g.len).sum();
+    let frames: usize = kept.iter().map(|g| g.len).sum();
+    CleanTruth {
+        gaps: keep.len(),
+        frames_left_out: 1.0 - frames as f64 / hidden.max(1) as f64,
+        fill_mm: score(ours),
+        baselines_mm: offline.iter().map(|(_, p)| score(p)).collect(),
+    }
+}
+
+/// Per marker with another marker on its digit (`digit_of`, per marker its digit), the
+/// frames `k` at which its distance from that marker in `truth` changed by more than
+/// [`TRUTH_STEP_MM`] from frame `k − 1` (both seen in both); `None` for the others.
+fn truth_steps(
+    truth: &[Vec<Option<DVec3>>],
+    digit_of: &[Option<usize>],
+) -> Vec<Option<Vec<usize>>> {
+    (0..digit_of.len())
+        .map(|m| {
+            let d = digit_of[m]?;
+            let other = (0..digit_of.len()).find(|&o| o != m && digit_of[o] == Some(d))?;
+            let dist = |k: usize| Some((truth[k].get(m).copied()?? - truth[k].get(other).copied()??).length());
+            Some(
+                (1..truth.len())
+                    .filter(|&k| matches!((dist(k - 1), dist(k)), (Some(a), Some(b)) if (b - a).abs() > TRUTH_STEP_MM))
+                    .collect(),
+            )
+        })
+        .collect()
 }
 
 /// The members of `fill`'s mix on the gap `g`, each scored against `truth`.
@@ -355,6 +447,23 @@ impl Display for OfflineEvaluation {
             crate::table::mm(self.estimate_error_mm.mean),
             self.estimate_error_mm.count
         )?;
+        if let Some(c) = &self.clean_truth {
+            let base: Vec<String> = self
+                .baselines
+                .iter()
+                .zip(&c.baselines_mm)
+                .map(|(b, s)| format!("{} {}", b.name, crate::table::mm(s.mean)))
+                .collect();
+            write!(
+                f,
+                "\non the {} gaps whose truth holds no reconstruction step (a one-frame change > {TRUTH_STEP_MM} mm of the marker's recorded distance from its digit's other marker; {:.1} % of the hidden frames left out): {} {} mm; {} mm",
+                c.gaps,
+                100.0 * c.frames_left_out,
+                self.fill.name,
+                crate::table::mm(c.fill_mm.mean),
+                base.join(", ")
+            )?;
+        }
         if let Some(j) = &self.joint_deviation_deg {
             write!(
                 f,
@@ -363,5 +472,44 @@ impl Display for OfflineEvaluation {
             )?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two markers of digit 0 and one alone on digit 1; the first marker's distance from
+    /// the second grows 0.3 mm a frame (a digit flexing fast) and jumps 2 mm at frame 5.
+    fn truth() -> Vec<Vec<Option<DVec3>>> {
+        (0..10)
+            .map(|k| {
+                let d = 50.0 + 0.3 * k as f64 + if k >= 5 { 2.0 } else { 0.0 };
+                vec![
+                    Some(DVec3::new(d, 0.0, 0.0)),
+                    Some(DVec3::ZERO),
+                    Some(DVec3::new(0.0, 9.0, 0.0)),
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_one_frame_jump_of_a_digits_marker_distance_is_a_step_and_motion_is_not() {
+        let steps = truth_steps(&truth(), &[Some(0), Some(0), Some(1)]);
+        assert_eq!(steps[0].as_deref(), Some(&[5][..]));
+        assert_eq!(steps[1].as_deref(), Some(&[5][..]));
+        assert_eq!(
+            steps[2], None,
+            "alone on its digit: nothing to measure against"
+        );
+    }
+
+    #[test]
+    fn an_unseen_frame_is_no_step() {
+        let mut t = truth();
+        t[5][1] = None;
+        let steps = truth_steps(&t, &[Some(0), Some(0), Some(1)]);
+        assert_eq!(steps[0].as_deref(), Some(&[][..]));
     }
 }

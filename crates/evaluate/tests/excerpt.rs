@@ -304,3 +304,69 @@ fn offline_with_an_invalid_model_is_an_error() {
     );
     assert!(!text.contains('\n'), "{text}");
 }
+
+/// A reconstruction step put into the truth inside one injected gap (hidden from the fill):
+/// every fill is unchanged, that gap alone is flagged, and the scores on the gaps whose truth
+/// holds no step leave it out; at 10 Hz nothing is flagged (between two samples the digit's
+/// own motion may change the distance as much).
+#[test]
+fn a_step_in_a_gaps_truth_is_flagged_and_left_out_of_the_clean_truth_scores() {
+    let seq = excerpt();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let opts = EvalOptions {
+        gaps: 30,
+        seed: 3,
+        ..EvalOptions::default()
+    };
+    let before = handpose_evaluate::evaluate_offline(&seq, &set, &opts).unwrap();
+    let clean = before.clean_truth.as_ref().unwrap();
+    let unflagged = |e: &handpose_evaluate::OfflineEvaluation| {
+        e.gaps
+            .iter()
+            .filter(|g| g.truth_step == Some(false))
+            .count()
+    };
+    assert_eq!(clean.gaps, unflagged(&before));
+    // The longest unflagged gap whose marker and frames the file holds, stepped by 6 mm
+    // over its middle third.
+    let (i, g) = before
+        .gaps
+        .iter()
+        .enumerate()
+        .filter(|(_, g)| g.truth_step == Some(false) && g.len >= 9)
+        .max_by_key(|(_, g)| g.len)
+        .unwrap();
+    let m = seq.marker_index(&g.marker).unwrap();
+    let mut stepped = seq.clone();
+    for k in g.start + g.len / 3..g.start + 2 * g.len / 3 {
+        let p = seq.sample(k, m).unwrap();
+        stepped
+            .set_sample(k, m, Some([p[0] + 6.0, p[1], p[2]]), false)
+            .unwrap();
+    }
+    let after = handpose_evaluate::evaluate_offline(&stepped, &set, &opts).unwrap();
+    for (j, (a, b)) in before.gaps.iter().zip(&after.gaps).enumerate() {
+        assert_eq!((a.start, a.len, &a.marker), (b.start, b.len, &b.marker));
+        assert_eq!(b.truth_step, if j == i { Some(true) } else { a.truth_step });
+        if j != i {
+            assert_eq!(a.fill_mm, b.fill_mm, "gap {j}: the fill saw the step");
+        }
+    }
+    assert!(after.gaps[i].fill_mm > before.gaps[i].fill_mm + 1.0);
+    let c = after.clean_truth.as_ref().unwrap();
+    assert_eq!(c.gaps, clean.gaps - 1);
+    assert!(c.frames_left_out > clean.frames_left_out);
+    assert_eq!(c.fill_mm.count, clean.fill_mm.count - g.len);
+    assert!(
+        after
+            .to_string()
+            .contains("whose truth holds no reconstruction step")
+    );
+    let slow = EvalOptions {
+        decimate: 10,
+        gaps: 5,
+        ..opts
+    };
+    let e = handpose_evaluate::evaluate_offline(&seq, &set, &slow).unwrap();
+    assert!(e.clean_truth.is_none() && e.gaps.iter().all(|g| g.truth_step.is_none()));
+}
