@@ -21,6 +21,9 @@
 //! between the marker and its digit's other marker jumping by more than 1.5 mm from one
 //! frame to the next). The VARIANT `members[:VARIANT]` prints, per gap at 100 Hz, each
 //! member of the mix with its error on the gap, its stretch error, its estimate and weight.
+//! The VARIANT `spread[:SETS]` runs SETS (12) sets of ten seeds from FIRST_SEED at 100 Hz and
+//! prints each set's mean, for the fill and ridge + PCHIP, on all gaps and on those whose
+//! truth holds no step, and how the mean of a set of ten seeds drawn from them spreads.
 
 use std::path::Path;
 
