@@ -255,7 +255,7 @@ fn say_summary(
         String::new()
     } else {
         format!(
-            ", estimated error mean {:.2} mm (from nearby observed stretches)",
+            ", estimated error mean {:.2} mm (from nearby observed stretches and how far each marker moved)",
             estimates.iter().sum::<f64>() / estimates.len() as f64
         )
     };

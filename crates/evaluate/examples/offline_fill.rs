@@ -62,6 +62,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
             "local" => p.local_s = v.parse().map_err(|e| bad(&e))?,
             "knots" => p.knots = v.parse().map_err(|e| bad(&e))?,
             "cv" => p.cv_windows = v.parse().map_err(|e| bad(&e))?,
+            "calib" => p.calibrate_estimates = v.parse().map_err(|e| bad(&e))?,
             "quad" => {
                 p.quadratic = match v {
                     "off" => Quadratic::Off,

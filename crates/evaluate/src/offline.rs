@@ -44,7 +44,7 @@ pub struct OfflineGap {
     pub len: usize,
     /// The method the fill chose.
     pub method: Option<Method>,
-    /// The fill's own error estimate (from nearby observed stretches), mm.
+    /// The fill's own error estimate ([`Prediction::estimated_error_mm`]), mm.
     pub estimated_error_mm: Option<f64>,
     /// The fill's mean error over the gap, mm.
     pub fill_mm: f64,

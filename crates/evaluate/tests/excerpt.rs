@@ -370,3 +370,63 @@ fn a_step_in_a_gaps_truth_is_flagged_and_left_out_of_the_clean_truth_scores() {
     let e = handpose_evaluate::evaluate_offline(&seq, &set, &slow).unwrap();
     assert!(e.clean_truth.is_none() && e.gaps.iter().all(|g| g.truth_step.is_none()));
 }
+
+/// The gaps' error estimates calibrated over the file (`FillParams::calibrate_estimates`,
+/// on by default) against the stretches' mean alone, seeds 0..6, 30 gaps of 3–30 frames at
+/// 100 Hz: the calibrated estimate is nearer the gap's actual error on average and goes
+/// with it more closely (Pearson), and the fills themselves are the same.
+#[test]
+fn calibrated_error_estimates_follow_the_actual_error_more_closely() {
+    let seq = excerpt();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    // Per setting: (estimate, actual) per gap with an estimate.
+    let pairs = |calibrate: bool| -> Vec<(f64, f64, f64)> {
+        (0..6)
+            .flat_map(|seed| {
+                let opts = EvalOptions {
+                    gaps: 30,
+                    seed,
+                    fill: handpose_evaluate::FillParams {
+                        calibrate_estimates: calibrate,
+                        ..Default::default()
+                    },
+                    ..EvalOptions::default()
+                };
+                let e = handpose_evaluate::evaluate_offline(&seq, &set, &opts).unwrap();
+                e.gaps
+                    .iter()
+                    .filter_map(|g| Some((g.estimated_error_mm?, g.fill_mm, g.len as f64)))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let (raw, cal) = (pairs(false), pairs(true));
+    assert_eq!(raw.len(), cal.len());
+    let off = |p: &[(f64, f64, f64)]| {
+        p.iter().map(|(e, a, _)| (e - a).abs()).sum::<f64>() / p.len() as f64
+    };
+    let pearson = |p: &[(f64, f64, f64)]| {
+        let n = p.len() as f64;
+        let (me, ma) = (
+            p.iter().map(|x| x.0).sum::<f64>() / n,
+            p.iter().map(|x| x.1).sum::<f64>() / n,
+        );
+        let cov: f64 = p.iter().map(|x| (x.0 - me) * (x.1 - ma)).sum();
+        let ve: f64 = p.iter().map(|x| (x.0 - me).powi(2)).sum();
+        let va: f64 = p.iter().map(|x| (x.1 - ma).powi(2)).sum();
+        cov / (ve * va).sqrt()
+    };
+    eprintln!(
+        "{} gaps: |estimate - actual| {:.3} -> {:.3} mm, Pearson {:.2} -> {:.2}",
+        raw.len(),
+        off(&raw),
+        off(&cal),
+        pearson(&raw),
+        pearson(&cal)
+    );
+    for (r, c) in raw.iter().zip(&cal) {
+        assert_eq!(r.1, c.1, "the fill changed");
+    }
+    assert!(off(&cal) < off(&raw));
+    assert!(pearson(&cal) > pearson(&raw));
+}

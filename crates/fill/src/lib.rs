@@ -50,8 +50,8 @@
 //! there, each error scaled by how well the method reproduces up to
 //! [`FillParams::partner_max`] digit markers seen over the gap's own frames
 //! ([`FillParams::partner_weight`]) ([`Method::Weighted`];
-//! with [`FillParams::combine`] off the best one alone fills the gap); the mix's error there
-//! is the gap's [`FilledGap::estimated_error_mm`]. Then, [`FillParams::passes`] times over
+//! with [`FillParams::combine`] off the best one alone fills the gap); the mix's error there,
+//! calibrated over the file ([`estimate`]), is the gap's [`FilledGap::estimated_error_mm`]. Then, [`FillParams::passes`] times over
 //! ([`fill_gaps`]), every gap during which another marker was missing is filled again with
 //! the previous pass's fills of the other gaps as the regressions' inputs (never as training
 //! targets): a tip hidden while its digit's phalanx marker is too gets that marker's fill, and
@@ -88,6 +88,7 @@
 mod despike;
 pub mod digit;
 mod engine;
+pub mod estimate;
 pub mod frame;
 mod gap;
 pub mod interp;
@@ -105,7 +106,7 @@ use handpose_markers::{MarkerSequence, SequenceError};
 use rayon::prelude::*;
 use serde::Serialize;
 
-pub use engine::{Filler, Member, Prediction};
+pub use engine::{Filler, Member, Prediction, StretchScore};
 pub use frame::HandFrames;
 pub use gap::{Gap, find_gaps};
 pub use model::FillModel;
@@ -138,7 +139,7 @@ pub struct FilledGap {
     pub len: usize,
     /// How it was filled (`None`: left missing, see `reason`).
     pub method: Option<Method>,
-    /// The method's mean error on nearby observed stretches of the same length, mm.
+    /// The fill's expected mean error, mm ([`Prediction::estimated_error_mm`]).
     pub estimated_error_mm: Option<f64>,
     /// Why a gap was left missing (longer than the maximum, or nothing to fill it from).
     pub reason: Option<String>,
@@ -272,6 +273,7 @@ pub fn fill_gaps(
             f.shift(&back);
         }
     }
+    estimate::calibrate(&mut fills, params);
     fills
 }
 

@@ -199,6 +199,10 @@ pub struct FillParams {
     /// Observed stretches per gap that the methods are tried on (0: no choice, the first of
     /// [`Method::ALL`] that can predict, and no error estimate).
     pub cv_windows: usize,
+    /// The gaps' error estimates calibrated over the file's stretches by how the fill's
+    /// error grows with the marker's move ([`crate::estimate`]); off: each gap's stretches'
+    /// mean error alone.
+    pub calibrate_estimates: bool,
     /// How far from the gap the stretches are looked for, s.
     pub cv_radius_s: f64,
     /// The stretches tried keep at least this far from the gap, s (a stretch right next to
@@ -299,6 +303,7 @@ impl Default for FillParams {
             passes: 3,
             method: None,
             cv_windows: 4,
+            calibrate_estimates: true,
             cv_radius_s: 10.0,
             cv_gap_s: 0.2,
             combine: true,

@@ -18,7 +18,8 @@ use crate::{FillParams, Gap, Prediction, fill_gaps};
 pub const SETTLE_S: f64 = 0.06;
 
 /// A sample after a gap is not trusted when it lies farther than this from the extended
-/// fill, mm, and farther than [`SETTLE_ERRORS`] times that fill's estimated error.
+/// fill, mm, and farther than [`SETTLE_ERRORS`] times that fill's error on its nearby
+/// stretches ([`Prediction::stretch_error_mm`]).
 pub const SETTLE_MIN_MM: f64 = 5.0;
 
 /// See [`SETTLE_MIN_MM`].
@@ -107,7 +108,7 @@ pub fn settling(r: &Reading<'_>, gaps: &[Gap]) -> Vec<(usize, Option<Prediction>
             let Some(f) = f.as_ref().filter(|_| s > 0) else {
                 continue;
             };
-            let limit = SETTLE_MIN_MM.max(SETTLE_ERRORS * f.estimated_error_mm.unwrap_or(0.0));
+            let limit = SETTLE_MIN_MM.max(SETTLE_ERRORS * f.stretch_error_mm.unwrap_or(0.0));
             *u = (0..s)
                 .take_while(|&i| {
                     let sample = r.samples[g.end() + i][g.marker];

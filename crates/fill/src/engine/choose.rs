@@ -6,7 +6,7 @@ use std::ops::Range;
 use handpose_kinematics::glam::DVec3;
 
 use super::regress::Scratch;
-use super::{Filler, Member, Prediction};
+use super::{Filler, Member, Prediction, StretchScore};
 use crate::gap::Gap;
 use crate::params::Method;
 
@@ -118,12 +118,16 @@ impl Filler<'_> {
             Vec::new()
         };
         let (mut cands, fallback) = self.candidates(gap, &windows);
+        let move_mm = self.move_across(gap.marker, &gap.frames());
         if cands.is_empty() {
             let (method, positions) = fallback?;
             return Some(Prediction {
                 positions,
                 method,
                 estimated_error_mm: None,
+                stretch_error_mm: None,
+                stretches: Vec::new(),
+                move_mm,
                 members: Vec::new(),
             });
         }
@@ -131,15 +135,54 @@ impl Filler<'_> {
             .min_by(|&a, &b| cands[a].3.total_cmp(&cands[b].3))
             .unwrap_or(0);
         if !self.params.combine || cands.len() == 1 {
-            let (method, positions, _, e, _) = cands.swap_remove(best);
+            let (method, positions, cv, e, _) = cands.swap_remove(best);
             return Some(Prediction {
                 positions,
                 method,
                 estimated_error_mm: Some(e),
+                stretch_error_mm: Some(e),
+                stretches: self.stretch_scores(gap.marker, &windows, &cv),
+                move_mm,
                 members: Vec::new(),
             });
         }
-        Some(self.weighted(gap.marker, &windows, &cands))
+        let mut p = self.weighted(gap.marker, &windows, &cands);
+        p.move_mm = move_mm;
+        Some(p)
+    }
+
+    /// How far `marker` moved in the back-of-hand frame between the seen frames either
+    /// side of `hidden`, mm (`None` unless both are seen).
+    fn move_across(&self, marker: usize, hidden: &Range<usize>) -> Option<f64> {
+        let before = self.rows.hand(hidden.start.checked_sub(1)?, marker)?;
+        if hidden.end >= self.rows.len() {
+            return None;
+        }
+        let after = self.rows.hand(hidden.end, marker)?;
+        Some((after - before).length())
+    }
+
+    /// The fill's score on each of `windows` from its predictions `preds` there.
+    fn stretch_scores(
+        &self,
+        marker: usize,
+        windows: &[Range<usize>],
+        preds: &[Vec<DVec3>],
+    ) -> Vec<StretchScore> {
+        windows
+            .iter()
+            .zip(preds)
+            .filter_map(|(w, p)| {
+                Some(StretchScore {
+                    move_mm: self.move_across(marker, w)?,
+                    error_mm: self.cv_error(
+                        marker,
+                        std::slice::from_ref(w),
+                        std::slice::from_ref(p),
+                    ),
+                })
+            })
+            .collect()
     }
 
     /// Each method's prediction of `gap` and of `windows` with its error there (the blend
@@ -377,10 +420,14 @@ impl Filler<'_> {
                 weight: w / total,
             })
             .collect();
+        let e = self.cv_error(marker, windows, &cv);
         Prediction {
             positions,
             method: Method::Weighted,
-            estimated_error_mm: Some(self.cv_error(marker, windows, &cv)),
+            estimated_error_mm: Some(e),
+            stretch_error_mm: Some(e),
+            stretches: self.stretch_scores(marker, windows, &cv),
+            move_mm: None,
             members,
         }
     }

@@ -31,12 +31,32 @@ pub struct Prediction {
     pub positions: Vec<DVec3>,
     /// The method used.
     pub method: Method,
-    /// The chosen method's mean error over the nearby observed stretches it was tried on,
-    /// mm (`None`: none was found).
+    /// The fill's expected mean error over the gap, mm: [`Prediction::stretch_error_mm`]
+    /// as [`fill_gaps`](crate::fill_gaps) calibrates it over the file's gaps (how the
+    /// fill's error on their stretches grows with the marker's move across them,
+    /// [`crate::estimate`]); `None`: no stretch was found.
     pub estimated_error_mm: Option<f64>,
+    /// The fill's mean error over the nearby observed stretches it was tried on (one method
+    /// alone: its error there scaled by the partners), mm (`None`: none was found).
+    pub stretch_error_mm: Option<f64>,
+    /// The fill on each of those stretches.
+    pub stretches: Vec<StretchScore>,
+    /// How far the marker moved between the seen frames either side of the gap, in the
+    /// back-of-hand frame, mm (`None`: a gap at the start or end of the file).
+    pub move_mm: Option<f64>,
     /// With [`Method::Weighted`]: the members mixed, in the mix's order (empty when one
     /// method filled the gap alone).
     pub members: Vec<Member>,
+}
+
+/// How a gap's fill did on one nearby observed stretch it was tried on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StretchScore {
+    /// How far the marker moved between the seen frames either side of the stretch, in the
+    /// back-of-hand frame, mm.
+    pub move_mm: f64,
+    /// The fill's mean error over the stretch, mm.
+    pub error_mm: f64,
 }
 
 impl Prediction {
