@@ -213,6 +213,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 if let Some((c, _)) = clean_mean(&runs, None) {
                     line.push_str(&format!(" clean {c:.4}"));
                 }
+                let (est, n) = runs.iter().fold((0.0, 0usize), |a, e| {
+                    let s = &e.estimate_error_mm;
+                    (a.0 + s.mean * s.count as f64, a.1 + s.count)
+                });
+                line.push_str(&format!(" |est-actual| {:.3}", est / n.max(1) as f64));
             }
             println!("{line} ({:.1} s)", t.elapsed().as_secs_f64());
         }
