@@ -82,16 +82,18 @@ impl Calibration {
             let [a, b, c] = (xtx.inverse() * xty).to_array();
             Some(Calibration { a, b, c })
         };
+        // Each turn leaves out at least one more slope; with none left the fit is the mean.
         let mut keep = [true, true];
-        let mut fit = solve(keep)?;
-        for _ in 0..2 {
-            if fit.a >= 0.0 && fit.b >= 0.0 {
-                break;
+        loop {
+            match solve(keep) {
+                Some(f) if f.a >= 0.0 && f.b >= 0.0 => return Some(f),
+                Some(f) => keep = [keep[0] && f.a >= 0.0, keep[1] && f.b >= 0.0],
+                // No solution: the moves (then the stretches) all alike, left out.
+                None if keep[1] => keep[1] = false,
+                None if keep[0] => keep[0] = false,
+                None => return None,
             }
-            keep = [keep[0] && fit.a >= 0.0, keep[1] && fit.b >= 0.0];
-            fit = solve(keep)?;
         }
-        Some(fit)
     }
 
     /// The estimate of a gap whose stretches' mean error is `stretch_mm` and whose marker
@@ -166,6 +168,21 @@ mod tests {
             assert!((p.estimated_error_mm.unwrap() - 1.3).abs() < 1e-9);
             assert_eq!(p.stretch_error_mm, before.stretch_error_mm);
         }
+    }
+
+    #[test]
+    fn moves_all_alike_leave_the_move_out() {
+        let fills: Vec<Option<Prediction>> = (0..10)
+            .map(|g| {
+                let errors: Vec<f64> = (0..4)
+                    .map(|w| 0.1 + 0.01 * ((g * 3 + w) % 7) as f64)
+                    .collect();
+                fill(&[2.0; 4], &errors, 2.0)
+            })
+            .collect();
+        let cal = Calibration::fit(&fills).unwrap();
+        assert_eq!(cal.b, 0.0, "{cal:?}");
+        assert!(cal.estimate(0.13, 2.0).is_finite());
     }
 
     #[test]
