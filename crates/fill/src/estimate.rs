@@ -1,10 +1,9 @@
 //! The gaps' error estimates calibrated over the file. A gap's fill is tried on a few
 //! nearby observed stretches of the same length ([`crate::FillParams::cv_windows`]), and
 //! its mean error there is what the stretches alone say it will be. But a fill's error
-//! grows with how far the marker moves across the gap (on the real recording from 0.13 mm
-//! where it moves less than 5 mm to 1.1 mm where it moves more than 40), while the
-//! stretches near a gap mostly hold calmer motion: alone, they overstate the calm gaps'
-//! error and understate the fast ones' by a factor of two to three.
+//! grows with how far the marker moves across the gap, while the stretches near a gap mostly
+//! hold calmer motion: alone, they overstate the calm gaps' error and understate the fast
+//! ones' (measured on the real recording: docs/results.md, "Offline filling", session 20).
 //!
 //! So, over every stretch of every gap of the file, the fill's error on the stretch is
 //! regressed on the mean error of the same gap's other stretches and on the marker's move
