@@ -146,9 +146,7 @@ impl Filler<'_> {
                 members: Vec::new(),
             });
         }
-        let mut p = self.weighted(gap.marker, &windows, &cands);
-        p.move_mm = move_mm;
-        Some(p)
+        Some(self.weighted(gap.marker, &windows, &cands, move_mm))
     }
 
     /// How far `marker` moved in the back-of-hand frame between the seen frames either
@@ -392,8 +390,14 @@ impl Filler<'_> {
 
     /// The mean of `cands` weighted by the inverse of their error on `windows` (power
     /// [`FillParams::combine_power`](crate::FillParams::combine_power)), with the mix's own
-    /// error there.
-    fn weighted(&self, marker: usize, windows: &[Range<usize>], cands: &[Candidate]) -> Prediction {
+    /// error there; `move_mm` the gap's [`Prediction::move_mm`].
+    fn weighted(
+        &self,
+        marker: usize,
+        windows: &[Range<usize>],
+        cands: &[Candidate],
+        move_mm: Option<f64>,
+    ) -> Prediction {
         let floor = 1e-3;
         let w: Vec<f64> = cands
             .iter()
@@ -427,7 +431,7 @@ impl Filler<'_> {
             estimated_error_mm: Some(e),
             stretch_error_mm: Some(e),
             stretches: self.stretch_scores(marker, windows, &cv),
-            move_mm: None,
+            move_mm,
             members,
         }
     }
