@@ -4,7 +4,7 @@
 use std::fmt::{self, Display};
 
 use handpose_fill::{
-    FillParams, Member, Method, Prediction, digit_numbers, fill_gaps, split_markers,
+    FillParams, Member, Method, Prediction, digit_numbers, fill_gaps, gaps_to_fill, split_markers,
 };
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
@@ -196,15 +196,30 @@ fn offline(
         .filter(|&i| columns[i].is_some())
         .collect();
     let params = fill_params(&opts.fill, model, set)?;
-    let fills = fill_gaps(
+    // Filled as `handpose fill` fills the file: the recording's own gaps too (a later pass
+    // reads their fills), the injected ones whatever their length.
+    let (_, short, _) = gaps_to_fill(&corrupted, &columns, rate, &params);
+    let mut every: Vec<Gap> = short.into_iter().chain(gaps.iter().copied()).collect();
+    every.sort();
+    every.dedup();
+    let mut every_fills = fill_gaps(
         &corrupted,
         rate,
         &palm,
         &fingers,
         &digit_numbers(set),
         &params,
-        &gaps,
+        &every,
     );
+    let fills: Vec<Option<Prediction>> = gaps
+        .iter()
+        .map(|g| {
+            every
+                .binary_search(g)
+                .ok()
+                .and_then(|i| every_fills[i].take())
+        })
+        .collect();
     let ours: Predictions = gaps
         .iter()
         .zip(&fills)
@@ -238,6 +253,7 @@ fn offline(
         .collect();
     let joint_deviation_deg = match model {
         Some(model) => {
+            // The recording's own gaps left to the tracker, as in the track of the truth.
             let filled = with_fills(&corrupted, &gaps, &ours);
             Some(filled_joint_deviation(
                 model, set, opts, rate, &gaps, &truth, &filled,

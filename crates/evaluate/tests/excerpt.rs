@@ -179,7 +179,7 @@ fn pooled_offline(seq: &MarkerSequence, set: &MarkerSet, decimate: usize) -> (f6
 
 /// handpose's two-sided fill on the excerpt beside the best two-sided baseline (ridge +
 /// PCHIP) on the same gaps, seeds 0..4, 30 gaps of 3–30 frames each at 100 Hz. The floor
-/// is today's pooled mean, 0.405 mm (`cargo test -p handpose-evaluate --test excerpt offline
+/// is today's pooled mean, 0.377 mm (`cargo test -p handpose-evaluate --test excerpt offline
 /// -- --nocapture` prints it), with a 10 % margin; the fill must also beat ridge + PCHIP
 /// (0.76 mm) on the pooled frames. (At 10 Hz the excerpt has 80 frames, too few rows for a
 /// regression: both fall back to PCHIP; the 10 Hz figures are the full recording's, in
@@ -233,7 +233,7 @@ fn offline_fill_without_the_palm_markers_still_regresses() {
 const NO_PALM_FLOOR: f64 = 0.46;
 
 /// Floor of [`offline_fill_floors_on_the_real_excerpt`] at 100 Hz, mm.
-const OFFLINE_FLOOR_100HZ: f64 = 0.45;
+const OFFLINE_FLOOR_100HZ: f64 = 0.42;
 
 /// The joints of the offline estimate on the excerpt at 100 Hz (seeds 0..3, 30 gaps of
 /// 3–30 frames): the filled file tracked labeled against the file tracked without the
@@ -429,4 +429,51 @@ fn calibrated_error_estimates_follow_the_actual_error_more_closely() {
     }
     assert!(off(&cal) < off(&raw));
     assert!(pearson(&cal) > pearson(&raw));
+}
+
+/// `evaluate --offline` scores what `handpose fill` writes: the file with the injected gaps
+/// removed, filled by [`handpose_fill::fill`] (the recording's own gaps too, whose fills a
+/// later pass reads), gives every injected gap the error the evaluation reports, bit for
+/// bit. The excerpt has gaps of its own (`thumb_tip`, `middle_tip`), so a fill of the
+/// injected gaps alone would differ.
+#[test]
+fn the_offline_scores_are_those_of_what_handpose_fill_writes() {
+    let seq = excerpt();
+    let set = MarkerSet::builtin("glove13").unwrap();
+    let opts = EvalOptions {
+        gaps: 30,
+        seed: 5,
+        ..EvalOptions::default()
+    };
+    let e = handpose_evaluate::evaluate_offline(&seq, &set, &opts).unwrap();
+    let mut hidden = seq.clone();
+    for g in &e.gaps {
+        let m = seq.marker_index(&g.marker).unwrap();
+        for k in g.start..g.start + g.len {
+            hidden.set_sample(k, m, None, false).unwrap();
+        }
+    }
+    let filled = handpose_fill::fill(&hidden, &set, &opts.fill).unwrap();
+    assert!(
+        filled.gaps.len() > e.gaps.len(),
+        "the excerpt's own gaps are filled too"
+    );
+    for g in &e.gaps {
+        let m = seq.marker_index(&g.marker).unwrap();
+        let error = |k| {
+            let (p, q) = (filled.sequence.sample(k, m), seq.sample(k, m));
+            let d: f64 = (0..3)
+                .map(|c| (p.unwrap()[c] - q.unwrap()[c]).powi(2))
+                .sum();
+            d.sqrt()
+        };
+        let mean = (g.start..g.start + g.len).map(error).sum::<f64>() / g.len as f64;
+        assert!(
+            (mean - g.fill_mm).abs() < 1e-9,
+            "{} at {}: handpose fill {mean} mm, evaluate {} mm",
+            g.marker,
+            g.start,
+            g.fill_mm
+        );
+    }
 }

@@ -288,6 +288,29 @@ fn present_markers(set: &MarkerSet, columns: &[Option<usize>]) -> (Vec<usize>, V
     (palm, present)
 }
 
+/// The gaps [`fill`] finds in `samples[frame][marker]` (set order; `columns` per marker its
+/// sequence column, `None`: not in the file) at `rate_hz`: every gap of a marker in the
+/// file, those of them it fills (up to [`FillParams::max_gap_s`] long), and that length in
+/// frames.
+pub fn gaps_to_fill(
+    samples: &[Vec<Option<DVec3>>],
+    columns: &[Option<usize>],
+    rate_hz: f64,
+    params: &FillParams,
+) -> (Vec<Gap>, Vec<Gap>, f64) {
+    let max_len = (params.max_gap_s * rate_hz).round();
+    let all: Vec<Gap> = find_gaps(samples, columns.len())
+        .into_iter()
+        .filter(|g| columns[g.marker].is_some())
+        .collect();
+    let short = all
+        .iter()
+        .copied()
+        .filter(|g| g.len as f64 <= max_len)
+        .collect();
+    (all, short, max_len)
+}
+
 /// What [`fill`] reads of a sequence: the set's samples and their gaps.
 struct SetReading {
     /// Per marker of the set, its sequence column.
@@ -314,16 +337,7 @@ impl SetReading {
             return Err(FillError::NoMarkers(set.name.clone()));
         }
         let (palm, fingers) = present_markers(set, &columns);
-        let max_len = (params.max_gap_s * seq.rate_hz()).round();
-        let all: Vec<Gap> = find_gaps(&samples, columns.len())
-            .into_iter()
-            .filter(|g| columns[g.marker].is_some())
-            .collect();
-        let short = all
-            .iter()
-            .copied()
-            .filter(|g| g.len as f64 <= max_len)
-            .collect();
+        let (all, short, max_len) = gaps_to_fill(&samples, &columns, seq.rate_hz(), params);
         Ok(SetReading {
             columns,
             samples,
