@@ -19,7 +19,7 @@ fn evaluates_the_real_excerpt() {
         "--gaps",
         "20",
         "--seed",
-        "3",
+        "1",
         "--unlabeled",
         "--distractors",
         "--baselines-offline",
@@ -179,4 +179,148 @@ fn more_gaps_than_fit_stop_placing() {
     assert_eq!(report["gaps_requested"], 100_000_000);
     let placed = report["gaps"].as_array().unwrap().len();
     assert!((100..100_000).contains(&placed), "{placed} gaps placed");
+}
+
+/// The rows of a CSV with a header, by column name.
+fn csv_columns(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+/// `evaluate --offline`'s figures are what a user measures with the other commands: each
+/// injected gap's `fill_mm` is the error of the sample `handpose fill` writes in the file
+/// with those gaps removed, and the joint deviation is the difference of `track --offline`'s
+/// joints.csv between that file and the excerpt (per hidden frame, the mean over the
+/// gapped digit's angles).
+#[test]
+fn offline_figures_are_what_fill_and_track_offline_write() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let x = excerpt();
+    let x = x.to_str().unwrap();
+    ok(d, &["calibrate", x, "-o", "real.json", "--quiet"]);
+    let json = ok(
+        d,
+        &[
+            "evaluate",
+            x,
+            "--model",
+            "real.json",
+            "--offline",
+            "--gaps",
+            "30",
+            "--seed",
+            "1",
+            "--json",
+        ],
+    );
+    let e: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let gaps: Vec<(String, usize, usize, f64)> = e["gaps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| {
+            (
+                g["marker"].as_str().unwrap().to_string(),
+                g["start"].as_u64().unwrap() as usize,
+                g["len"].as_u64().unwrap() as usize,
+                g["fill_mm"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(gaps.len(), 30);
+    // The excerpt with the injected gaps removed (QTM TSV: Frame, Time, then x y z per
+    // marker of MARKER_NAMES).
+    let text = std::fs::read_to_string(x).unwrap();
+    let names: Vec<&str> = text
+        .lines()
+        .find_map(|l| l.strip_prefix("MARKER_NAMES\t"))
+        .unwrap()
+        .split('\t')
+        .filter(|s| !s.is_empty())
+        .collect();
+    let header = text.lines().position(|l| l.starts_with("Frame\t")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    for (marker, start, len, _) in &gaps {
+        let m = names.iter().position(|n| n == marker).unwrap();
+        for k in *start..start + len {
+            let mut f: Vec<&str> = lines[header + 1 + k].split('\t').collect();
+            f[2 + 3 * m..5 + 3 * m].fill("nan");
+            lines[header + 1 + k] = f.join("\t");
+        }
+    }
+    std::fs::write(d.join("hidden.tsv"), lines.join("\n") + "\n").unwrap();
+    ok(
+        d,
+        &[
+            "fill",
+            "hidden.tsv",
+            "--model",
+            "real.json",
+            "-o",
+            "filled.tsv",
+        ],
+    );
+    let read = |f: &str| handpose::io::read_markers(&d.join(f)).unwrap();
+    let (filled, truth) = (read("filled.tsv"), read(x));
+    for (marker, start, len, fill_mm) in &gaps {
+        let m = truth.marker_index(marker).unwrap();
+        let mean = (*start..start + len)
+            .map(|k| {
+                let (p, q) = (filled.sample(k, m).unwrap(), truth.sample(k, m).unwrap());
+                (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>().sqrt()
+            })
+            .sum::<f64>()
+            / *len as f64;
+        assert!(
+            (mean - fill_mm).abs() < 1e-6,
+            "{marker} at {start}: {mean} vs {fill_mm}"
+        );
+    }
+    for (file, out) in [(x, "clean"), ("hidden.tsv", "gapped")] {
+        ok(
+            d,
+            &[
+                "track",
+                file,
+                "--model",
+                "real.json",
+                "-o",
+                out,
+                "--offline",
+                "--quiet",
+            ],
+        );
+    }
+    let joints =
+        |dir: &str| csv_columns(&std::fs::read_to_string(d.join(dir).join("joints.csv")).unwrap());
+    let ((cols, clean), (_, gapped)) = (joints("clean"), joints("gapped"));
+    let mut deviations = Vec::new();
+    for (marker, start, len, _) in &gaps {
+        let digit = marker.split('_').next().unwrap();
+        let dofs: Vec<usize> = (0..cols.len())
+            .filter(|&i| cols[i].starts_with(&format!("{digit}_")))
+            .collect();
+        for k in *start..start + len {
+            let sum: f64 = dofs
+                .iter()
+                .map(|&i| (gapped[k][i] - clean[k][i]).abs())
+                .sum();
+            deviations.push(sum / dofs.len() as f64);
+        }
+    }
+    let mean = deviations.iter().sum::<f64>() / deviations.len() as f64;
+    let reported = e["joint_deviation_deg"]["mean"].as_f64().unwrap();
+    assert!(
+        (mean - reported).abs() < 1e-6,
+        "track --offline's joints differ by {mean}° in the gaps, evaluate says {reported}°"
+    );
 }

@@ -4,7 +4,8 @@
 use std::fmt::{self, Display};
 
 use handpose_fill::{
-    FillParams, Member, Method, Prediction, digit_numbers, fill_gaps, gaps_to_fill, split_markers,
+    FillParams, Member, Method, Prediction, digit_numbers, fill_gaps, gaps_to_fill, set_samples,
+    split_markers, tracking_input,
 };
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
@@ -18,6 +19,7 @@ use crate::run::{
 };
 use crate::score::{GapErrors, MarkerKind, Summary, gap_errors, joint_deviation};
 use crate::table::{Protocol, header, row, used_buckets, write_protocol_header};
+use crate::track::Run;
 
 /// The name of handpose's own fill in the offline table.
 pub const FILL_NAME: &str = "handpose fill";
@@ -181,6 +183,7 @@ fn offline(
 ) -> Result<OfflineEvaluation, EvalError> {
     opts.fill.check().map_err(EvalError::Options)?;
     let Prepared {
+        seq: sampled,
         n,
         rate,
         columns,
@@ -252,13 +255,9 @@ fn offline(
         })
         .collect();
     let joint_deviation_deg = match model {
-        Some(model) => {
-            // The recording's own gaps left to the tracker, as in the track of the truth.
-            let filled = with_fills(&corrupted, &gaps, &ours);
-            Some(filled_joint_deviation(
-                model, set, opts, rate, &gaps, &truth, &filled,
-            )?)
-        }
+        Some(model) => Some(filled_joint_deviation(
+            model, set, opts, &params, &sampled, &columns, &gaps,
+        )?),
         None => None,
     };
     Ok(OfflineEvaluation {
@@ -385,42 +384,44 @@ fn estimate_error(reports: &[OfflineGap]) -> Summary {
     Summary::of(&e)
 }
 
-/// `corrupted` with each gap's predictions written into it.
-fn with_fills(
-    corrupted: &[Vec<Option<DVec3>>],
-    gaps: &[Gap],
-    fills: &Predictions,
-) -> Vec<Vec<Option<DVec3>>> {
-    let mut out = corrupted.to_vec();
-    for (g, p) in gaps.iter().zip(fills) {
-        for (k, p) in g.frames().zip(p) {
-            out[k][g.marker] = *p;
-        }
-    }
-    out
-}
-
-/// The gapped digit's angle deviation in the hidden frames between `filled` and `truth`,
-/// each tracked labeled with `model` and [`EvalOptions::tracker`].
+/// The gapped digit's angle deviation in the hidden frames between `seq` with the
+/// injected `gaps` and without them, each tracked as `track --offline` tracks a file:
+/// filled with `params` and read with the fill's corrections ([`tracking_input`]), then
+/// tracked labeled with `model` and [`EvalOptions::tracker`].
 fn filled_joint_deviation(
     model: &HandModel,
     set: &MarkerSet,
     opts: &EvalOptions,
-    rate: f64,
+    params: &FillParams,
+    seq: &MarkerSequence,
+    columns: &[Option<usize>],
     gaps: &[Gap],
-    truth: &[Vec<Option<DVec3>>],
-    filled: &[Vec<Option<DVec3>>],
 ) -> Result<Summary, EvalError> {
+    let mut hidden = seq.clone();
+    for g in gaps {
+        if let Some(c) = columns[g.marker] {
+            for k in g.frames() {
+                hidden.set_sample(k, c, None, false)?;
+            }
+        }
+    }
     let setup = Setup {
         model,
         set,
         config: &opts.tracker,
-        rate_hz: rate,
+        rate_hz: seq.rate_hz(),
         unlabeled: false,
         others: None,
     };
-    let ours = track(&setup, filled, &mut stream(opts.seed, Stream::Shuffle))?;
-    let clean = track(&setup, truth, &mut stream(opts.seed, Stream::Shuffle))?;
+    let offline = |s: &MarkerSequence| -> Result<Run, EvalError> {
+        let input = set_samples(&tracking_input(s, set, params)?.sequence, set).1;
+        Ok(track(
+            &setup,
+            &input,
+            &mut stream(opts.seed, Stream::Shuffle),
+        )?)
+    };
+    let (ours, clean) = (offline(&hidden)?, offline(seq)?);
     let digit_of: Vec<Option<Digit>> = set.markers.iter().map(|m| m.attach.digit()).collect();
     Ok(joint_deviation(
         gaps,

@@ -140,6 +140,10 @@ pub enum EvalError {
     /// The model or the marker set is invalid (the fill's model chains could not be made).
     #[error("model: {0}")]
     Model(#[from] KinematicsError),
+    /// The fill refused the data (`evaluate --offline`'s joints, filled as `track --offline`
+    /// fills).
+    #[error("fill: {0}")]
+    Fill(#[from] handpose_fill::FillError),
 }
 
 /// One injected gap in the report.

@@ -236,10 +236,10 @@ const NO_PALM_FLOOR: f64 = 0.46;
 const OFFLINE_FLOOR_100HZ: f64 = 0.42;
 
 /// The joints of the offline estimate on the excerpt at 100 Hz (seeds 0..3, 30 gaps of
-/// 3–30 frames): the filled file tracked labeled against the file tracked without the
-/// injected gaps, over the gapped digit's angles in the hidden frames. Issue #12's target
-/// is 0.5° (mean); the floor is today's pooled mean (printed with `--nocapture`) with a
-/// margin, and never above the target.
+/// 3–30 frames): the file with the injected gaps tracked as `track --offline` tracks it
+/// against the file without them tracked so, over the gapped digit's angles in the hidden
+/// frames. Issue #12's target is 0.5° (mean); today's pooled mean is 0.321° (printed with
+/// `--nocapture`); the floor is the target.
 #[test]
 fn offline_joints_within_the_target_on_the_real_excerpt() {
     let (seq, model, set) = setup();

@@ -507,9 +507,20 @@ pub fn fill_for_tracking(
     }
     let params =
         FillParams::with_model(model, set).map_err(|e| FillError::Params(e.to_string()))?;
+    tracking_input(seq, set, &params)
+}
+
+/// [`fill_for_tracking`]'s input with the fill's parameters `params` (what `track
+/// --offline` fits when the fill is `params`'; `handpose evaluate --offline` tracks its
+/// variants with it).
+pub fn tracking_input(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+    params: &FillParams,
+) -> Result<TrackingInput, FillError> {
     params.check().map_err(FillError::Params)?;
-    let set_reading = SetReading::of(seq, set, &params)?;
-    let filled = fill_read(seq, set, &params, &set_reading)?;
+    let set_reading = SetReading::of(seq, set, params)?;
+    let filled = fill_read(seq, set, params, &set_reading)?;
     let SetReading {
         columns,
         samples,
@@ -518,7 +529,7 @@ pub fn fill_for_tracking(
         short,
         ..
     } = set_reading;
-    let (read, toggles) = toggle::reading(&samples, &params);
+    let (read, toggles) = toggle::reading(&samples, params);
     let reading = settle::Reading {
         samples: &read,
         rate_hz: seq.rate_hz(),
