@@ -387,7 +387,9 @@ fn estimate_error(reports: &[OfflineGap]) -> Summary {
 /// The gapped digit's angle deviation in the hidden frames between `seq` with the
 /// injected `gaps` and without them, each tracked as `track --offline` tracks a file:
 /// filled with `params` and read with the fill's corrections ([`tracking_input`]), then
-/// tracked labeled with `model` and [`EvalOptions::tracker`].
+/// tracked labeled with `model` and [`EvalOptions::tracker`]. An injected gap longer than
+/// [`FillParams::max_gap_s`] (at 10 Hz, one of more than 10 frames) is filled too, as in the
+/// fill's scores, where `track --offline` would leave it to the tracker.
 fn filled_joint_deviation(
     model: &HandModel,
     set: &MarkerSet,
@@ -413,8 +415,13 @@ fn filled_joint_deviation(
         unlabeled: false,
         others: None,
     };
+    let longest_s = gaps.iter().map(|g| g.len).max().unwrap_or(0) as f64 / seq.rate_hz();
+    let params = FillParams {
+        max_gap_s: params.max_gap_s.max(longest_s),
+        ..params.clone()
+    };
     let offline = |s: &MarkerSequence| -> Result<Run, EvalError> {
-        let input = set_samples(&tracking_input(s, set, params)?.sequence, set).1;
+        let input = set_samples(&tracking_input(s, set, &params)?.sequence, set).1;
         Ok(track(
             &setup,
             &input,
