@@ -56,8 +56,14 @@ fn checks(path: &Path) -> (usize, usize, usize, usize) {
 fn offline_checks(path: &Path) -> (usize, usize, usize, usize) {
     let seq = handpose_io::read_markers(path).unwrap();
     let cal = common::calibrate_glove13(&seq);
-    let input =
-        handpose_fill::fill_for_tracking(&seq, &cal.markerset, &cal.model, false, None).unwrap();
+    let input = handpose_fill::fill_for_tracking(
+        &seq,
+        &cal.markerset,
+        &handpose_fill::FillParams::with_model(&cal.model, &cal.markerset).unwrap(),
+        false,
+        None,
+    )
+    .unwrap();
     eprintln!(
         "{} (offline): {} samples filled, {} corrected",
         path.display(),

@@ -149,6 +149,14 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
     Ok(())
 }
 
+/// `--max-gap-s` (of `fill` and `track --offline`): at least 0.
+pub(crate) fn check_max_gap_s(s: f64) -> Result<()> {
+    if s.is_nan() || s < 0.0 {
+        return Err(usage(format!("--max-gap-s must be >= 0, got {s}")));
+    }
+    Ok(())
+}
+
 /// Checks the output's format, `--max-gap-s` and that no output overwrites an input;
 /// returns the gap report's path.
 fn check_args(a: &FillArgs) -> Result<PathBuf> {
@@ -159,12 +167,7 @@ fn check_args(a: &FillArgs) -> Result<PathBuf> {
             a.output.display()
         )));
     }
-    if a.max_gap_s.is_nan() || a.max_gap_s < 0.0 {
-        return Err(usage(format!(
-            "--max-gap-s must be >= 0, got {}",
-            a.max_gap_s
-        )));
-    }
+    check_max_gap_s(a.max_gap_s)?;
     let report_path = gaps_path(&a.output);
     not_an_input(&a.output, &[&a.input, &a.model])?;
     not_an_input(&report_path, &[&a.input, &a.model])?;

@@ -356,10 +356,19 @@ struct TrackArgs {
     #[arg(long)]
     view: bool,
     /// The offline (two-sided) estimate: every gap filled from both sides first (as
-    /// `handpose fill`, gaps up to 1 s), then the filled file tracked; report.json's
+    /// `handpose fill`, gaps up to --max-gap-s), then the filled file tracked; report.json's
     /// `offline` says so. Needs labels (not with --unlabeled).
     #[arg(long)]
     offline: bool,
+    /// With --offline: longest gap to fill, seconds (default 1, as `handpose fill`); a longer
+    /// gap is left to the tracker's causal prediction.
+    #[arg(
+        allow_negative_numbers = true,
+        long = "max-gap-s",
+        value_name = "S",
+        requires = "offline"
+    )]
+    max_gap_s: Option<f64>,
     /// With --offline: low-pass the finger joint angles zero-phase at F Hz (second-order
     /// Butterworth run forward and backward: fourth-order response, no lag; off by default).
     #[arg(

@@ -103,6 +103,29 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
     assert_eq!(report["offline"]["samples_filled"], 145);
     assert_eq!(report["offline"]["smooth_hz"], 6.0);
     assert_eq!(report["predicted"], 145);
+    assert_eq!(report["offline"]["gaps_left"], 0);
+    // --max-gap-s as `handpose fill`'s: with 0 every gap is left to the tracker.
+    ok(
+        d,
+        &[
+            "track",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "short",
+            "--offline",
+            "--max-gap-s",
+            "0",
+            "-q",
+        ],
+    );
+    let short: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("short/report.json")).unwrap())
+            .unwrap();
+    assert_eq!(short["offline"]["gaps_filled"], 0);
+    assert_eq!(short["offline"]["gaps_left"], 5);
+    assert_eq!(short["offline"]["samples_filled"], 0);
     // The samples the offline reading moved are fitted where it moved them: observed in
     // markers.csv at their recorded position (its three statuses are the contract), each a
     // `corrected` event of report.json.
@@ -251,6 +274,37 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
         ],
         1,
         "below half the frame rate",
+    );
+    exits(
+        d,
+        &[
+            "track",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "o5",
+            "--max-gap-s",
+            "2",
+        ],
+        2,
+        "--offline",
+    );
+    exits(
+        d,
+        &[
+            "track",
+            x,
+            "--model",
+            "real.json",
+            "-o",
+            "o6",
+            "--offline",
+            "--max-gap-s",
+            "-1",
+        ],
+        2,
+        "--max-gap-s must be >= 0, got -1",
     );
     exits(
         d,

@@ -4,8 +4,8 @@
 use std::fmt::{self, Display};
 
 use handpose_fill::{
-    FillParams, Member, Method, Prediction, digit_numbers, fill_gaps, gaps_to_fill, set_samples,
-    split_markers, tracking_input,
+    FillParams, Member, Method, Prediction, digit_numbers, fill_for_tracking, fill_gaps,
+    gaps_to_fill, set_samples, split_markers,
 };
 use handpose_kinematics::glam::DVec3;
 use handpose_kinematics::{Digit, HandModel, MarkerSet};
@@ -175,6 +175,40 @@ fn fill_params(
     })
 }
 
+/// The fills of the injected `gaps` of `corrupted` when it is filled as `handpose fill`
+/// fills a file (with `params`): the recording's own gaps up to [`FillParams::max_gap_s`]
+/// too, whose fills a later pass reads, and every injected gap whatever its length.
+fn fill_as_handpose_fill(
+    corrupted: &[Vec<Option<DVec3>>],
+    rate: f64,
+    columns: &[Option<usize>],
+    set: &MarkerSet,
+    params: &FillParams,
+    gaps: &[Gap],
+) -> Vec<Option<Prediction>> {
+    let (palm, fingers) = split_markers(set);
+    let fingers: Vec<usize> = fingers
+        .into_iter()
+        .filter(|&i| columns[i].is_some())
+        .collect();
+    let (_, short, _) = gaps_to_fill(corrupted, columns, rate, params);
+    let mut every: Vec<Gap> = short.into_iter().chain(gaps.iter().copied()).collect();
+    every.sort();
+    every.dedup();
+    let mut fills = fill_gaps(
+        corrupted,
+        rate,
+        &palm,
+        &fingers,
+        &digit_numbers(set),
+        params,
+        &every,
+    );
+    gaps.iter()
+        .map(|g| every.binary_search(g).ok().and_then(|i| fills[i].take()))
+        .collect()
+}
+
 fn offline(
     seq: &MarkerSequence,
     model: Option<&HandModel>,
@@ -199,30 +233,7 @@ fn offline(
         .filter(|&i| columns[i].is_some())
         .collect();
     let params = fill_params(&opts.fill, model, set)?;
-    // Filled as `handpose fill` fills the file: the recording's own gaps too (a later pass
-    // reads their fills), the injected ones whatever their length.
-    let (_, short, _) = gaps_to_fill(&corrupted, &columns, rate, &params);
-    let mut every: Vec<Gap> = short.into_iter().chain(gaps.iter().copied()).collect();
-    every.sort();
-    every.dedup();
-    let mut every_fills = fill_gaps(
-        &corrupted,
-        rate,
-        &palm,
-        &fingers,
-        &digit_numbers(set),
-        &params,
-        &every,
-    );
-    let fills: Vec<Option<Prediction>> = gaps
-        .iter()
-        .map(|g| {
-            every
-                .binary_search(g)
-                .ok()
-                .and_then(|i| every_fills[i].take())
-        })
-        .collect();
+    let fills = fill_as_handpose_fill(&corrupted, rate, &columns, set, &params, &gaps);
     let ours: Predictions = gaps
         .iter()
         .zip(&fills)
@@ -386,7 +397,7 @@ fn estimate_error(reports: &[OfflineGap]) -> Summary {
 
 /// The gapped digit's angle deviation in the hidden frames between `seq` with the
 /// injected `gaps` and without them, each tracked as `track --offline` tracks a file:
-/// filled with `params` and read with the fill's corrections ([`tracking_input`]), then
+/// filled with `params` and read with the fill's corrections ([`fill_for_tracking`]), then
 /// tracked labeled with `model` and [`EvalOptions::tracker`]. An injected gap longer than
 /// [`FillParams::max_gap_s`] (at 10 Hz, one of more than 10 frames) is filled too, as in the
 /// fill's scores, where `track --offline` would leave it to the tracker.
@@ -421,7 +432,11 @@ fn filled_joint_deviation(
         ..params.clone()
     };
     let offline = |s: &MarkerSequence| -> Result<Run, EvalError> {
-        let input = set_samples(&tracking_input(s, set, &params)?.sequence, set).1;
+        let input = set_samples(
+            &fill_for_tracking(s, set, &params, false, None)?.sequence,
+            set,
+        )
+        .1;
         Ok(track(
             &setup,
             &input,

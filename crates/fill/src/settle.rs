@@ -159,11 +159,17 @@ mod tests {
         (seq, set)
     }
 
+    /// `track --offline`'s fill parameters for `model`.
+    fn with_model(model: &HandModel, set: &MarkerSet) -> crate::FillParams {
+        crate::FillParams::with_model(model, set).unwrap()
+    }
+
     #[test]
     fn a_reappearance_far_off_its_two_sided_estimate_is_replaced_and_a_close_one_is_not() {
         let model = HandModel::average_right();
         let (seq, set) = recording(9.0);
-        let input = crate::fill_for_tracking(&seq, &set, &model, false, None).unwrap();
+        let input =
+            crate::fill_for_tracking(&seq, &set, &with_model(&model, &set), false, None).unwrap();
         let c = seq.marker_index(&set.markers[5].name).unwrap();
         assert_eq!(input.corrected, vec![(110, c), (111, c), (112, c)]);
         for k in 110..113 {
@@ -176,7 +182,8 @@ mod tests {
         // The fill itself keeps the samples as recorded.
         assert_eq!(input.filled.sequence.sample(110, c), seq.sample(110, c));
         let (seq, set) = recording(1.0);
-        let input = crate::fill_for_tracking(&seq, &set, &model, false, None).unwrap();
+        let input =
+            crate::fill_for_tracking(&seq, &set, &with_model(&model, &set), false, None).unwrap();
         assert!(input.corrected.is_empty(), "{:?}", input.corrected);
     }
 }

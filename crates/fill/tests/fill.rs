@@ -290,7 +290,14 @@ fn the_offline_reading_takes_out_the_toggles_the_ring_and_middle_tips_make_toget
         return;
     };
     let model = handpose_kinematics::HandModel::average_right();
-    let input = handpose_fill::fill_for_tracking(&seq, &set(), &model, false, None).unwrap();
+    let input = handpose_fill::fill_for_tracking(
+        &seq,
+        &set(),
+        &FillParams::with_model(&model, &set()).unwrap(),
+        false,
+        None,
+    )
+    .unwrap();
     for (name, least_mm) in [("ring_tip", 6.0), ("middle_tip", 3.0)] {
         let c = seq.marker_index(name).unwrap();
         for k in [2600, 2620, 2640] {

@@ -38,6 +38,7 @@ fn options(
     let mut c = TrackerParams::default();
     let mut markerset = None;
     let mut smooth_hz: Option<f64> = None;
+    let mut max_gap_s: Option<f64> = None;
     let mut tips_only = false;
     for (k, v) in config.into_iter().flat_map(|d| d.iter()) {
         let key: String = k.extract()?;
@@ -65,9 +66,10 @@ fn options(
             "ghost_cost_mm" => c.ghost_cost_mm = v.extract().map_err(bad)?,
             "tips_only" => tips_only = v.extract().map_err(bad)?,
             "smooth_hz" => smooth_hz = v.extract().map_err(bad)?,
+            "max_gap_s" => max_gap_s = v.extract().map_err(bad)?,
             _ => {
                 return Err(errors::input(format!(
-                    "unknown option {key:?}; expected markerset, seed, paper, assignment, gate_mm, ghost_cost_mm, tips_only, smooth_hz"
+                    "unknown option {key:?}; expected markerset, seed, paper, assignment, gate_mm, ghost_cost_mm, tips_only, smooth_hz, max_gap_s"
                 )));
             }
         }
@@ -86,6 +88,16 @@ fn options(
             "smooth_hz must be positive, got {hz}"
         )));
     }
+    if !offline && (smooth_hz.is_some() || max_gap_s.is_some()) {
+        return Err(errors::input(
+            "smooth_hz and max_gap_s apply to the offline estimate: pass offline=True",
+        ));
+    }
+    if let Some(s) = max_gap_s
+        && (s.is_nan() || s < 0.0)
+    {
+        return Err(errors::input(format!("max_gap_s must be >= 0, got {s}")));
+    }
     Ok(Options {
         markerset,
         track: TrackOptions {
@@ -93,6 +105,7 @@ fn options(
             config: c,
             offline,
             smooth_hz,
+            max_gap_s,
         },
     })
 }
@@ -167,7 +180,7 @@ fn model_path(model: &Model) -> Option<String> {
 /// track (needs labels). Keyword options, as the command's flags: `markerset` (a shipped
 /// set or file; default the model's calibrated set), `seed`, `paper` (the paper's IK
 /// instead of the exact one), `assignment` (`"optimal"` or `"greedy"`), `gate_mm`,
-/// `ghost_cost_mm`, `tips_only`, `smooth_hz` (with `offline`). Runs without holding the GIL.
+/// `ghost_cost_mm`, `tips_only`, `smooth_hz` and `max_gap_s` (with `offline`). Runs without holding the GIL.
 #[pyfunction]
 #[pyo3(signature = (markers, model, unlabeled=false, offline=false, **config))]
 pub fn track(

@@ -128,6 +128,12 @@ def test_bad_arguments_are_input_errors(excerpt, cli_model):
         handpose.track(excerpt, cli_model, markerset="no-such-set")
     with pytest.raises(handpose.InputError, match="offline"):
         handpose.track(excerpt, cli_model, unlabeled=True, offline=True)
+    with pytest.raises(handpose.InputError, match="offline=True"):
+        handpose.track(excerpt, cli_model, smooth_hz=6.0)
+    with pytest.raises(handpose.InputError, match="offline=True"):
+        handpose.track(excerpt, cli_model, max_gap_s=2.0)
+    with pytest.raises(handpose.InputError, match="max_gap_s must be >= 0"):
+        handpose.track(excerpt, cli_model, offline=True, max_gap_s=-1.0)
     with pytest.raises(handpose.InputError, match="units"):
         handpose.read_markers(EXCERPT, units="furlong")
     other = handpose.Markers.from_numpy(["x", "y"], np.zeros((3, 2, 3)), 10.0)

@@ -144,6 +144,16 @@ def test_track_offline_paper_equals_cli(tmp_path, excerpt, cli_model, cli_model_
     assert np.array_equal(t.joints, joints, equal_nan=True)
 
 
+def test_track_offline_max_gap_equals_cli(tmp_path, excerpt, cli_model, cli_model_path):
+    # 0.3 s: the excerpt's gaps of 42-56 frames are left to the tracker, the shorter filled.
+    run_cli("track", EXCERPT, "--model", cli_model_path, "--offline", "--max-gap-s", 0.3, "-o", tmp_path / "cli")
+    t = handpose.track(excerpt, cli_model, offline=True, max_gap_s=0.3)
+    _, joints = read_joints_csv(tmp_path / "cli" / "joints.csv")
+    assert np.array_equal(t.joints, joints, equal_nan=True)
+    report = json.loads((tmp_path / "cli" / "report.json").read_text())
+    assert report["offline"]["gaps_left"] > 0 and report["offline"]["gaps_filled"] > 0
+
+
 def test_fill_equals_cli(tmp_path, excerpt, cli_model, cli_model_path):
     run_cli("fill", EXCERPT, "--model", cli_model_path, "-o", tmp_path / "cli.tsv")
     filled, gaps = handpose.fill(excerpt, cli_model)

@@ -49,8 +49,14 @@ pub fn tracked(path: &str, digit: &str) -> Result<Tracked, Box<dyn std::error::E
     };
     let seq = match std::env::var_os("TRACE_OFFLINE") {
         Some(_) => {
-            handpose_fill::fill_for_tracking(&seq, &cal.markerset, &cal.model, false, None)?
-                .sequence
+            handpose_fill::fill_for_tracking(
+                &seq,
+                &cal.markerset,
+                &handpose_fill::FillParams::with_model(&cal.model, &cal.markerset)?,
+                false,
+                None,
+            )?
+            .sequence
         }
         None => seq,
     };

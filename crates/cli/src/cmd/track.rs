@@ -488,6 +488,9 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
     {
         return Err(usage(format!("--smooth-hz must be positive, got {hz}")));
     }
+    if let Some(s) = a.max_gap_s {
+        crate::fill::check_max_gap_s(s)?;
+    }
     let (inputs, batch) = expand_inputs(&a.inputs)?;
     let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(&a.model, e))?;
     let setup = TrackSetup {
@@ -500,6 +503,7 @@ pub fn track(a: &TrackArgs, ui: &Ui) -> Result<()> {
             config,
             offline: a.offline,
             smooth_hz: a.smooth_hz,
+            max_gap_s: a.max_gap_s,
         },
         units: a.read.unit(),
         view: a.view,

@@ -2,6 +2,7 @@
 
 use std::time::{Duration, Instant};
 
+use handpose_fill::FillParams;
 use handpose_kinematics::{Hand, HandModel, MarkerSet};
 use handpose_markers::{MarkerSequence, Sample, SequenceError};
 use handpose_tracking::{
@@ -28,6 +29,9 @@ pub struct TrackOptions {
     /// With `offline`: the cut-off of a zero-phase low-pass of the finger joint angles, Hz
     /// ([`handpose_fill::smooth_joint_angles`]).
     pub smooth_hz: Option<f64>,
+    /// With `offline`: the longest gap filled, s (`None`: [`FillParams`]' 1 s); a longer one
+    /// is left to the tracker's causal prediction.
+    pub max_gap_s: Option<f64>,
 }
 
 /// The result of [`track`].
@@ -330,11 +334,17 @@ fn track_offline(
     opts: &TrackOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Tracked, PipelineError> {
+    let with_model = FillParams::with_model(hand.model(), set)?;
+    let params = FillParams {
+        max_gap_s: opts.max_gap_s.unwrap_or(with_model.max_gap_s),
+        ..with_model
+    };
     let input =
-        handpose_fill::fill_for_tracking(seq, set, hand.model(), opts.unlabeled, opts.smooth_hz)?;
+        handpose_fill::fill_for_tracking(seq, set, &params, opts.unlabeled, opts.smooth_hz)?;
     let causal = TrackOptions {
         offline: false,
         smooth_hz: None,
+        max_gap_s: None,
         ..opts.clone()
     };
     let mut t = track_compiled(&input.sequence, hand, set, &causal, &mut |k, _| progress(k))?;

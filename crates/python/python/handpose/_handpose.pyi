@@ -185,7 +185,7 @@ def track(
     **config: Any,
 ) -> Tracked:
     """Tracks every frame (config: markerset, seed, paper, assignment, gate_mm,
-    ghost_cost_mm, tips_only, smooth_hz)."""
+    ghost_cost_mm, tips_only, smooth_hz, max_gap_s)."""
 
 def track_many(
     markers: Sequence[Markers],
