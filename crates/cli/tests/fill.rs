@@ -104,6 +104,7 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
     assert_eq!(report["offline"]["smooth_hz"], 6.0);
     assert_eq!(report["predicted"], 145);
     assert_eq!(report["offline"]["gaps_left"], 0);
+    assert_eq!(report["offline"]["max_gap_s"], 1.0);
     // --max-gap-s as `handpose fill`'s: with 0 every gap is left to the tracker.
     ok(
         d,
@@ -126,6 +127,7 @@ fn fill_track_offline_and_evaluate_offline_on_the_real_excerpt() {
     assert_eq!(short["offline"]["gaps_filled"], 0);
     assert_eq!(short["offline"]["gaps_left"], 5);
     assert_eq!(short["offline"]["samples_filled"], 0);
+    assert_eq!(short["offline"]["max_gap_s"], 0.0);
     // The samples the offline reading moved are fitted where it moved them: observed in
     // markers.csv at their recorded position (its three statuses are the contract), each a
     // `corrected` event of report.json.

@@ -24,6 +24,8 @@ pub struct OfflineInfo {
     pub gaps_left: usize,
     /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
     pub smooth_hz: Option<f64>,
+    /// The longest gap filled, s ([`FillParams::max_gap_s`]).
+    pub max_gap_s: f64,
     /// The observed samples not trusted as recorded and fitted where the offline reading
     /// put them ([`TrackingInput::corrected`]), as (frame, marker of the set): `report.json`'s
     /// `corrected` events and `offline.samples_corrected` (filled in by the tracker's
@@ -43,6 +45,7 @@ impl OfflineInfo {
             samples_filled: filled.filled_samples(),
             gaps_left: filled.gaps.len() - filled.filled(),
             smooth_hz,
+            max_gap_s: input.max_gap_s,
             corrected: Vec::new(),
         }
     }
@@ -66,6 +69,8 @@ pub struct TrackingInput {
     /// The observed samples moved or replaced, (frame, column) in frame order, then column
     /// order.
     pub corrected: Vec<(usize, usize)>,
+    /// The longest gap filled, s (the fill's [`FillParams::max_gap_s`]).
+    pub max_gap_s: f64,
 }
 
 /// The fill of `track --offline`: [`fill`](crate::fill) with `params` (`track --offline`'s are
@@ -162,5 +167,6 @@ pub fn fill_for_tracking(
         filled,
         sequence,
         corrected,
+        max_gap_s: params.max_gap_s,
     })
 }

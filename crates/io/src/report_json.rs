@@ -240,6 +240,8 @@ pub struct OfflineEstimate {
     pub samples_corrected: usize,
     /// The cut-off of the zero-phase low-pass of the joint angles, Hz (`null`: none).
     pub smooth_hz: Option<f64>,
+    /// The longest gap filled, s (`--max-gap-s`; a longer one is among `gaps_left`).
+    pub max_gap_s: f64,
 }
 
 /// Writes `value` as pretty JSON with a final newline, whole or not at all.

@@ -152,6 +152,8 @@ def test_track_offline_max_gap_equals_cli(tmp_path, excerpt, cli_model, cli_mode
     assert np.array_equal(t.joints, joints, equal_nan=True)
     report = json.loads((tmp_path / "cli" / "report.json").read_text())
     assert report["offline"]["gaps_left"] > 0 and report["offline"]["gaps_filled"] > 0
+    assert report["offline"]["max_gap_s"] == 0.3
+    assert t.report["offline"] == report["offline"]
 
 
 def test_fill_equals_cli(tmp_path, excerpt, cli_model, cli_model_path):

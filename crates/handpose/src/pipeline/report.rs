@@ -211,6 +211,7 @@ pub fn report(tracked: &Tracked, seq: &MarkerSequence) -> Report {
             gaps_left: o.gaps_left,
             samples_corrected: o.corrected.len(),
             smooth_hz: o.smooth_hz,
+            max_gap_s: o.max_gap_s,
         }),
     }
 }
