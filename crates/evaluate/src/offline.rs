@@ -182,15 +182,11 @@ fn fill_as_handpose_fill(
     corrupted: &[Vec<Option<DVec3>>],
     rate: f64,
     columns: &[Option<usize>],
+    (palm, fingers): (&[usize], &[usize]),
     set: &MarkerSet,
     params: &FillParams,
     gaps: &[Gap],
 ) -> Vec<Option<Prediction>> {
-    let (palm, fingers) = split_markers(set);
-    let fingers: Vec<usize> = fingers
-        .into_iter()
-        .filter(|&i| columns[i].is_some())
-        .collect();
     let (_, short, _) = gaps_to_fill(corrupted, columns, rate, params);
     let mut every: Vec<Gap> = short.into_iter().chain(gaps.iter().copied()).collect();
     every.sort();
@@ -198,8 +194,8 @@ fn fill_as_handpose_fill(
     let mut fills = fill_gaps(
         corrupted,
         rate,
-        &palm,
-        &fingers,
+        palm,
+        fingers,
         &digit_numbers(set),
         params,
         &every,
@@ -233,7 +229,15 @@ fn offline(
         .filter(|&i| columns[i].is_some())
         .collect();
     let params = fill_params(&opts.fill, model, set)?;
-    let fills = fill_as_handpose_fill(&corrupted, rate, &columns, set, &params, &gaps);
+    let fills = fill_as_handpose_fill(
+        &corrupted,
+        rate,
+        &columns,
+        (&palm, &fingers),
+        set,
+        &params,
+        &gaps,
+    );
     let ours: Predictions = gaps
         .iter()
         .zip(&fills)

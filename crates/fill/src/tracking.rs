@@ -35,9 +35,9 @@ pub struct OfflineInfo {
 }
 
 impl OfflineInfo {
-    /// The summary of `track --offline`'s fill, with the smoothing asked for (`corrected`
-    /// left empty).
-    pub fn of(input: &TrackingInput, smooth_hz: Option<f64>) -> OfflineInfo {
+    /// The summary of `track --offline`'s fill, with the smoothing asked for and the
+    /// longest gap filled (`corrected` left empty).
+    pub fn of(input: &TrackingInput, smooth_hz: Option<f64>, max_gap_s: f64) -> OfflineInfo {
         let filled = &input.filled;
         OfflineInfo {
             estimate: "offline",
@@ -45,7 +45,7 @@ impl OfflineInfo {
             samples_filled: filled.filled_samples(),
             gaps_left: filled.gaps.len() - filled.filled(),
             smooth_hz,
-            max_gap_s: input.max_gap_s,
+            max_gap_s,
             corrected: Vec::new(),
         }
     }
@@ -69,8 +69,6 @@ pub struct TrackingInput {
     /// The observed samples moved or replaced, (frame, column) in frame order, then column
     /// order.
     pub corrected: Vec<(usize, usize)>,
-    /// The longest gap filled, s (the fill's [`FillParams::max_gap_s`]).
-    pub max_gap_s: f64,
 }
 
 /// The fill of `track --offline`: [`fill`](crate::fill) with `params` (`track --offline`'s are
@@ -167,6 +165,5 @@ pub fn fill_for_tracking(
         filled,
         sequence,
         corrected,
-        max_gap_s: params.max_gap_s,
     })
 }

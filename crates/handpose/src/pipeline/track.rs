@@ -373,7 +373,7 @@ fn track_offline(
         handpose_fill::smooth_joint_angles(postures, seq.rate_hz(), hz)
             .map_err(handpose_fill::FillError::Params)?;
     }
-    let mut info = handpose_fill::OfflineInfo::of(&input, opts.smooth_hz);
+    let mut info = handpose_fill::OfflineInfo::of(&input, opts.smooth_hz, params.max_gap_s);
     info.corrected = corrected;
     t.offline = Some(info);
     Ok(t)
