@@ -24,6 +24,9 @@
 //! The VARIANT `spread[:SETS]` runs SETS (12) sets of ten seeds from FIRST_SEED at 100 Hz and
 //! prints each set's mean, for the fill and ridge + PCHIP, on all gaps and on those whose
 //! truth holds no step, and how the mean of a set of ten seeds drawn from them spreads.
+//! The VARIANT `shape[:SETS]` (100 Hz, the same seeds) splits the fill's error into its
+//! cubic-in-time part per gap and the rest, and rescores the fill with its departure from the
+//! straight line between the gap's ends scaled (whether it under- or overshoots).
 
 use std::path::Path;
 
@@ -33,6 +36,7 @@ use handpose_evaluate::{
 };
 use handpose_fill::{EndCorrection, Quadratic};
 use handpose_kinematics::MarkerSet;
+use handpose_kinematics::glam::DVec3;
 use handpose_markers::MarkerSequence;
 
 fn variant(spec: &str) -> Result<FillParams, String> {
@@ -189,6 +193,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     n => n.parse().map_err(|e| format!("{spec}: {e}"))?,
                 };
                 spread(&seq, &set, &chains, first, sets)?;
+                continue;
+            }
+            if let Some(rest) = spec.strip_prefix("shape") {
+                let sets: u64 = match rest.trim_start_matches(':') {
+                    "" => 12,
+                    n => n.parse().map_err(|e| format!("{spec}: {e}"))?,
+                };
+                shape(&seq, &set, &chains, first, sets)?;
                 continue;
             }
             if let Some(rest) = spec.strip_prefix("members") {
@@ -450,6 +462,106 @@ fn spread(
             b(0.975)
         );
     }
+    Ok(())
+}
+
+/// The `shape[:SETS]` variant: at 100 Hz on `sets` sets of ten seeds from `first` (12 unless
+/// given), what the default fill's error is made of. Per gap, the error (truth − fill,
+/// in the back-of-hand frame) is fitted by a cubic in time (least squares per axis): the mean
+/// norm of that part and of the rest, beside the whole. Then the fill's departure from the
+/// straight line between the truth's two observed ends (hand frame) is scaled by α (0.8 …
+/// 1.2) and rescored, with the least-squares α: whether the fill undershoots (α > 1 would
+/// help) or overshoots the motion in its gaps. Gaps at the file's ends, or whose end samples
+/// are missing, are left out.
+fn shape(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+    chains: &std::sync::Arc<handpose_fill::FillModel>,
+    first: u64,
+    sets: u64,
+) -> Result<(), String> {
+    let (_, truth) = handpose_fill::set_samples(seq, set);
+    let frames_of =
+        handpose_evaluate::HandFrames::from_palm(&truth, &handpose_fill::split_markers(set).0);
+    let names: Vec<&str> = set.markers.iter().map(|m| m.name.as_str()).collect();
+    let alphas = [0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.2];
+    let (mut whole, mut smooth, mut rest, mut frames) = (0.0, 0.0, 0.0, 0usize);
+    let mut scaled = [0.0; 7];
+    let (mut de, mut dd) = (0.0, 0.0);
+    for seed in first..first + 10 * sets {
+        let opts = EvalOptions {
+            seed,
+            fill: FillParams {
+                model: Some(chains.clone()),
+                ..FillParams::default()
+            },
+            ..EvalOptions::default()
+        };
+        let e = evaluate_offline(seq, set, &opts).map_err(|e| e.to_string())?;
+        for g in &e.gaps {
+            let Some(c) = names.iter().position(|n| *n == g.marker) else {
+                continue;
+            };
+            // The truth in the hand frame.
+            let at = |k: usize| {
+                truth
+                    .get(k)
+                    .and_then(|r| r[c])
+                    .map(|p| frames_of.to_hand(k, p))
+            };
+            let (Some(a), Some(b)) = (g.start.checked_sub(1).and_then(at), at(g.start + g.len))
+            else {
+                continue;
+            };
+            let rows: Option<Vec<(DVec3, DVec3, DVec3)>> = (0..g.len)
+                .map(|j| {
+                    let w = (j + 1) as f64 / (g.len + 1) as f64;
+                    let fill =
+                        frames_of.to_hand(g.start + j, g.positions.get(j).copied().flatten()?);
+                    let t = at(g.start + j)?;
+                    Some((t - fill, fill - a.lerp(b, w), t))
+                })
+                .collect();
+            let Some(rows) = rows else { continue };
+            // The error's cubic-in-time part (fewer terms for a short gap).
+            let terms = 4.min(g.len - 1).max(1);
+            let x = |j: usize| 2.0 * j as f64 / (g.len - 1).max(1) as f64 - 1.0;
+            let v = nalgebra::DMatrix::from_fn(g.len, terms, |j, p| x(j).powi(p as i32));
+            let y = nalgebra::DMatrix::from_fn(g.len, 3, |j, i| rows[j].0[i]);
+            let fit = v.clone().svd(true, true).solve(&y, 1e-12)?;
+            let part = &v * fit;
+            for (j, (err, dev, _)) in rows.iter().enumerate() {
+                let p = DVec3::new(part[(j, 0)], part[(j, 1)], part[(j, 2)]);
+                whole += err.length();
+                smooth += p.length();
+                rest += (*err - p).length();
+                for (s, &al) in scaled.iter_mut().zip(&alphas) {
+                    *s += (*err - (al - 1.0) * *dev).length();
+                }
+                de += dev.dot(*err);
+                dd += dev.length_squared();
+            }
+            frames += rows.len();
+        }
+    }
+    let n = frames.max(1) as f64;
+    println!(
+        "seeds {first}..{}, 100 Hz, {frames} hidden frames: the fill's error {:.4} mm, its cubic-in-time part per gap {:.4}, the rest {:.4}",
+        first + 10 * sets - 1,
+        whole / n,
+        smooth / n,
+        rest / n
+    );
+    let line: Vec<String> = alphas
+        .iter()
+        .zip(&scaled)
+        .map(|(a, s)| format!("{a}: {:.4}", s / n))
+        .collect();
+    println!(
+        "the fill's departure from the straight line between the ends scaled by α: {}; least-squares α {:.4}",
+        line.join(", "),
+        1.0 + de / dd
+    );
     Ok(())
 }
 

@@ -61,6 +61,10 @@ pub struct OfflineGap {
     /// it; not in the JSON report).
     #[serde(skip)]
     pub members: Vec<OfflineMember>,
+    /// The fill's position per hidden frame, in the world (`None` where it predicted none;
+    /// not in the JSON report).
+    #[serde(skip)]
+    pub positions: Vec<Option<DVec3>>,
 }
 
 /// One member of the fill's mix on an injected gap, scored there.
@@ -266,6 +270,7 @@ fn offline(
                 .map(|(_, p)| gap_mean(&truth, g, &p[i]))
                 .collect(),
             members: member_scores(&truth, g, fills[i].as_ref()),
+            positions: ours[i].clone(),
             truth_step: stepped.as_ref().and_then(|s| holds_step(s, g)),
         })
         .collect();
