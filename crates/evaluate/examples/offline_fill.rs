@@ -10,7 +10,7 @@
 //!
 //! FIRST_SEED defaults to 100 (seeds 100..110, not tuned on; the parameters were tuned on
 //! 0..10). Each VARIANT (for tuning) is `key=value[,key=value]` over the fill's parameters
-//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|spline-world|local-ridge-world|auto`, `chain=true|false` (the model member; every run is given the model's chains), `wspline=true|false` (the world spline member), `worldmax=S`, `wridge=true|false` (the world local ridge member), `wlocal=S`, `mprior=F`, `reach=RAD`, `ridge=F`,
+//! (`method=ridge|local-ridge|wide-local-ridge|ridge-blend|ridge-digit|pchip|pchip-digit|model-chain|spline-world|local-ridge-world|palm-rigid|auto`, `chain=true|false` (the model member; every run is given the model's chains), `wspline=true|false` (the world spline member), `worldmax=S`, `wridge=true|false` (the world local ridge member), `wlocal=S`, `mprior=F`, `reach=RAD`, `ridge=F`,
 //! `local=F`, `wide=S`, `widemin=FRAMES`, `knots=N`, `cv=N`, `cvgap=S`, `end=linear|pchip`, `digit=MM`, `decay=S`, `decaymin=FRAMES`, `despike=F`, `despikelen=N`, `passes=N`, `distinct=true|false`, `median=true|false`, `partner=B`, `others=W`, `pmax=N`, ...); each prints one line of means instead of the tables.
 //! The VARIANT `oracle` (100 Hz only) fills every gap with each single method too, and prints
 //! each method's mean, the mean of the best single method per gap (what a perfect choice
@@ -24,6 +24,9 @@
 //! The VARIANT `spread[:SETS]` runs SETS (12) sets of ten seeds from FIRST_SEED at 100 Hz and
 //! prints each set's mean, for the fill and ridge + PCHIP, on all gaps and on those whose
 //! truth holds no step, and how the mean of a set of ten seeds drawn from them spreads.
+//! The VARIANT `palm[:SETS]` hides the back-of-hand markers instead (20 gaps a seed, at
+//! 100 Hz and 10 Hz), filled as `handpose fill` fills, beside linear interpolation and the
+//! cubic spline of the marker's world path.
 //! The VARIANT `shape[:SETS]` (100 Hz, the same seeds) splits the fill's error into its
 //! cubic-in-time part per gap and the rest, and rescores the fill with its departure from the
 //! straight line between the gap's ends scaled (whether it under- or overshoots).
@@ -59,6 +62,7 @@ fn variant(spec: &str) -> Result<FillParams, String> {
                     "spline-world" => Some(Method::SplineWorld),
                     "local-ridge-world" => Some(Method::LocalRidgeWorld),
                     "model-chain" => Some(Method::ModelChain),
+                    "palm-rigid" => Some(Method::PalmRigid),
                     _ => return Err(format!("{kv}: unknown method")),
                 }
             }
@@ -193,6 +197,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     n => n.parse().map_err(|e| format!("{spec}: {e}"))?,
                 };
                 spread(&seq, &set, &chains, first, sets)?;
+                continue;
+            }
+            if let Some(rest) = spec.strip_prefix("palm") {
+                let sets: u64 = match rest.trim_start_matches(':') {
+                    "" => 2,
+                    n => n.parse().map_err(|e| format!("{spec}: {e}"))?,
+                };
+                palm(&seq, &set, &chains, first, sets)?;
                 continue;
             }
             if let Some(rest) = spec.strip_prefix("shape") {
@@ -562,6 +574,99 @@ fn shape(
         line.join(", "),
         1.0 + de / dd
     );
+    Ok(())
+}
+
+/// The `palm[:SETS]` variant: gaps on the back-of-hand (palm) markers, which
+/// `evaluate`'s protocol never hides. Per seed of `sets` sets of ten from `first` (2 unless
+/// given), 20 gaps on random palm markers at 100 Hz (3–30 and 31–100 frames) and at 10 Hz
+/// (3–10 frames, up to the fill's 1 s), placed as `evaluate` places its gaps
+/// ([`handpose_evaluate::inject_gaps`]), the file filled as `handpose fill` fills it, its
+/// mean error over the hidden samples beside linear interpolation and the natural cubic
+/// spline of the marker's own world path through 5 seen frames either side.
+fn palm(
+    seq: &MarkerSequence,
+    set: &MarkerSet,
+    chains: &std::sync::Arc<handpose_fill::FillModel>,
+    first: u64,
+    sets: u64,
+) -> Result<(), String> {
+    use rand::SeedableRng;
+    let params = FillParams {
+        model: Some(chains.clone()),
+        ..FillParams::default()
+    };
+    let palm_markers = handpose_fill::split_markers(set).0;
+    for (decimate, lens) in [(1, 3..=30), (1, 31..=100), (10, 3..=10)] {
+        let sampled = seq.decimate(decimate).map_err(|e| e.to_string())?;
+        let (columns, truth) = handpose_fill::set_samples(&sampled, set);
+        let mut sums = [0.0; 3];
+        let mut n = 0usize;
+        for seed in first..first + 10 * sets {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let gaps = handpose_evaluate::inject_gaps(
+                &truth,
+                &palm_markers,
+                20,
+                *lens.start(),
+                *lens.end(),
+                &mut rng,
+            );
+            let mut gapped = sampled.clone();
+            for g in &gaps {
+                let c = columns[g.marker].ok_or("a palm marker is not in the file")?;
+                for k in g.frames() {
+                    gapped
+                        .set_sample(k, c, None, false)
+                        .map_err(|e| e.to_string())?;
+                }
+            }
+            let filled = handpose_fill::fill(&gapped, set, &params).map_err(|e| e.to_string())?;
+            let hidden = handpose_evaluate::apply_gaps(&truth, &gaps);
+            for g in &gaps {
+                let c = columns[g.marker].ok_or("a palm marker is not in the file")?;
+                let seen = |k: usize| hidden[k][g.marker];
+                let (Some(a), Some(b)) = (seen(g.start - 1), seen(g.end())) else {
+                    continue;
+                };
+                let knots: Vec<usize> = (0..g.start)
+                    .rev()
+                    .take_while(|&k| seen(k).is_some())
+                    .take(5)
+                    .chain(
+                        (g.end()..truth.len())
+                            .take_while(|&k| seen(k).is_some())
+                            .take(5),
+                    )
+                    .collect();
+                let mut knots = knots;
+                knots.sort_unstable();
+                let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+                let ps: Vec<DVec3> = knots.iter().filter_map(|&k| seen(k)).collect();
+                let spline = handpose_fill::interp::spline3(&ts, &ps).ok_or("no spline")?;
+                for (j, k) in g.frames().enumerate() {
+                    let t = truth[k][g.marker].ok_or("no truth")?;
+                    let f = filled.sequence.frame(k)[c].map(DVec3::from_array);
+                    let w = (j + 1) as f64 / (g.len + 1) as f64;
+                    sums[0] += f.map_or(f64::NAN, |f| (f - t).length());
+                    sums[1] += (a.lerp(b, w) - t).length();
+                    sums[2] += (spline.eval(k as f64) - t).length();
+                    n += 1;
+                }
+            }
+        }
+        let m = |i: usize| sums[i] / n.max(1) as f64;
+        println!(
+            "palm gaps, {} Hz, {}–{} frames, seeds {first}..{}, {n} hidden samples: fill {:.4} mm, linear {:.4}, cubic spline (world) {:.4}",
+            sampled.rate_hz(),
+            lens.start(),
+            lens.end(),
+            first + 10 * sets - 1,
+            m(0),
+            m(1),
+            m(2)
+        );
+    }
     Ok(())
 }
 

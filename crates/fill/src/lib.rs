@@ -33,6 +33,9 @@
 //!   the back of the hand turns under a still fingertip, every method above moves it.
 //! * [`Method::LocalRidgeWorld`]: [`Method::LocalRidge`] in the world, the palm markers among
 //!   the inputs (linear terms, [`FillParams::world_local_s`]), for the same reason.
+//! * [`Method::PalmRigid`], for a palm marker: carried rigidly by the other palm markers
+//!   seen throughout its gap, from both ends (where one of three is hidden there is no hand
+//!   frame, and [`Method::Pchip`] does not fill it).
 //!
 //! What every method reads is the recording with its own short steps taken out
 //! ([`FillParams::despike`]: a marker's reconstruction jumping by millimetres for a few

@@ -53,6 +53,13 @@ pub enum Method {
     /// palm markers' world positions near the gap, plus the same end correction: for the
     /// same reason as [`Method::SplineWorld`].
     LocalRidgeWorld,
+    /// A palm (back-of-hand) marker carried through its gap as a rigid body by the other
+    /// palm markers seen throughout (three or more: their rigid fit; two: the least
+    /// rotation of the line between them, the turn about it going linearly from one end's
+    /// to the other's), from both ends, blended linearly across the gap
+    /// ([`crate::Filler`]'s palm member). Where one of three palm markers is hidden there is
+    /// no hand frame, so [`Method::Pchip`] does not fill a palm marker there.
+    PalmRigid,
     /// The mean of every method that could predict the gap and the stretches near it,
     /// weighted by the inverse of their error there (power [`FillParams::combine_power`]).
     Weighted,
@@ -61,13 +68,14 @@ pub enum Method {
 impl Method {
     /// Every single method, in the order of preference when no stretch nearby tells them
     /// apart ([`Method::Weighted`] combines them).
-    pub const ALL: [Method; 11] = [
+    pub const ALL: [Method; 12] = [
         Method::RidgeBlend,
         Method::LocalRidge,
         Method::WideLocalRidge,
         Method::Ridge,
         Method::RidgeFrames,
         Method::RidgeDigit,
+        Method::PalmRigid,
         Method::Pchip,
         Method::PchipDigit,
         Method::ModelChain,
@@ -89,6 +97,7 @@ impl Method {
             Method::SplineWorld => "spline-world",
             Method::LocalRidgeWorld => "local-ridge-world",
             Method::ModelChain => "model-chain",
+            Method::PalmRigid => "palm-rigid",
             Method::Weighted => "weighted",
         }
     }

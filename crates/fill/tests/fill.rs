@@ -316,3 +316,54 @@ fn the_offline_reading_takes_out_the_toggles_the_ring_and_middle_tips_make_toget
         assert_eq!(input.sequence.sample(k, c), seq.sample(k, c), "{name} {k}");
     }
 }
+
+/// A back-of-hand marker hidden while the other two are seen: with three palm markers there
+/// is then no hand frame, and the fill carries the marker rigidly with the other two
+/// (`palm-rigid`). Before, every member held it where the last hand frame put it, and the
+/// fill jumped by tens of millimetres at the gap's end (20–56 mm off in 30 frames) while
+/// `gaps.csv` said 0.26 mm. Scored beside the natural cubic spline of the marker's own path
+/// through 5 seen frames either side (the best of the usual baselines on these gaps).
+#[test]
+fn a_back_of_hand_marker_is_carried_by_the_other_two_through_its_gap() {
+    let seq = excerpt();
+    let palm: Vec<usize> = ["hand_top", "hand_left", "hand_right"]
+        .iter()
+        .map(|n| seq.marker_index(n).unwrap())
+        .collect();
+    let cuts: Vec<(usize, usize, usize)> = vec![
+        (palm[0], 60, 12),
+        (palm[1], 150, 30),
+        (palm[2], 260, 25),
+        (palm[0], 380, 60),
+        (palm[1], 520, 8),
+        (palm[2], 640, 40),
+    ];
+    let gapped = cut(seq, &cuts);
+    let filled = fill(&gapped, &set(), &FillParams::default()).unwrap();
+    let at = |s: &MarkerSequence, k: usize, c: usize| s.frame(k)[c].map(DVec3::from_array);
+    let (mut fill_err, mut spline_err, mut n) = (0.0, 0.0, 0usize);
+    for &(c, start, len) in &cuts {
+        let knots: Vec<usize> = (start - 5..start)
+            .chain(start + len..start + len + 5)
+            .collect();
+        let ts: Vec<f64> = knots.iter().map(|&k| k as f64).collect();
+        let ps: Vec<DVec3> = knots.iter().map(|&k| at(seq, k, c).unwrap()).collect();
+        let spline = handpose_fill::interp::spline3(&ts, &ps).unwrap();
+        for k in start..start + len {
+            let truth = at(seq, k, c).unwrap();
+            fill_err += (at(&filled.sequence, k, c).unwrap() - truth).length();
+            spline_err += (spline.eval(k as f64) - truth).length();
+            n += 1;
+        }
+        let g = filled
+            .gaps
+            .iter()
+            .find(|g| g.first_frame == start && seq.marker_index(&g.marker) == Some(c))
+            .unwrap();
+        assert!(g.method.is_some(), "{g:?}");
+    }
+    let (fill_err, spline_err) = (fill_err / n as f64, spline_err / n as f64);
+    eprintln!("palm gaps: fill {fill_err:.4} mm, cubic spline {spline_err:.4} mm");
+    assert!(fill_err < 0.3, "{fill_err}");
+    assert!(fill_err < 0.5 * spline_err, "{fill_err} vs {spline_err}");
+}

@@ -4,6 +4,7 @@
 
 mod chain;
 mod choose;
+mod palm;
 mod regress;
 
 use std::collections::HashMap;
@@ -113,6 +114,8 @@ pub struct Filler<'a> {
     world: Option<Box<Filler<'a>>>,
     /// The bits of the palm markers' columns in `world`.
     world_palm: u128,
+    /// The palm markers (marker indices; none in `world`).
+    palm: Vec<usize>,
 }
 
 impl<'a> Filler<'a> {
@@ -143,6 +146,7 @@ impl<'a> Filler<'a> {
         let rows = HandRows::with_support_in(samples, support, frames, fingers);
         let model = Self::model_in(&rows, &params);
         let mut f = Self::with_rows(rows, rate_hz, params, model);
+        f.palm = palm.to_vec();
         if f.params.world_ridge && palm.len() >= 3 && fingers.len() + palm.len() <= 128 {
             let inputs: Vec<usize> = fingers.iter().chain(palm).copied().collect();
             f.world_palm = ((1u128 << palm.len()) - 1) << fingers.len();
@@ -194,6 +198,7 @@ impl<'a> Filler<'a> {
         );
         let model = model.or_else(|| Self::model_in(&rows, &params));
         let mut f = Self::with_rows(rows, like.rate_hz, params, model);
+        f.palm = like.palm.clone();
         if let Some(w) = like.world.as_ref().filter(|_| f.params.world_ridge) {
             let twin = f.world_twin(w.rows.samples(), support, w.rows.fingers());
             f.world_palm = like.world_palm;
@@ -226,6 +231,7 @@ impl<'a> Filler<'a> {
             same_digit: Vec::new(),
             world: None,
             world_palm: 0,
+            palm: Vec::new(),
         }
     }
 
@@ -303,6 +309,22 @@ impl<'a> Filler<'a> {
             .take_while(|&k| self.seen(k, marker, hidden))
             .collect();
         (left, right)
+    }
+
+    /// Whether `marker` is a palm marker and some frame of `hidden` has fewer than three
+    /// other palm markers seen: there the hand frame is not the palm's own fit but the last
+    /// one made, and a palm marker's hand-frame path says nothing of where it went
+    /// ([`Method::PalmRigid`] carries it).
+    fn palm_frame_lost(&self, marker: usize, hidden: &Range<usize>) -> bool {
+        let s = self.rows.samples();
+        self.palm.contains(&marker)
+            && hidden.clone().any(|k| {
+                self.palm
+                    .iter()
+                    .filter(|&&p| p != marker && s[k][p].is_some())
+                    .count()
+                    < 3
+            })
     }
 
     /// PCHIP in the hand frame (hold when only one side is seen).
@@ -447,7 +469,9 @@ impl<'a> Filler<'a> {
     ) -> Option<Vec<DVec3>> {
         let fit = |f: Fit| self.ridge(scratch, marker, &hidden, around, pattern, f);
         let raw = match method {
+            Method::Pchip if self.palm_frame_lost(marker, &hidden) => None,
             Method::Pchip => self.pchip(marker, &hidden),
+            Method::PalmRigid => self.palm_rigid(marker, &hidden),
             Method::PchipDigit => self.pchip_digit(marker, &hidden),
             Method::LocalRidgeWorld => {
                 let w = self.world.as_ref()?;
