@@ -171,7 +171,21 @@ fn check_args(a: &FillArgs) -> Result<PathBuf> {
     let report_path = gaps_path(&a.output);
     not_an_input(&a.output, &[&a.input, &a.model])?;
     not_an_input(&report_path, &[&a.input, &a.model])?;
+    // Both outputs can be moved into place (checked again at the move).
+    let (dir, names) = output_names(a, &report_path)?;
+    handpose::io::atomic::check_destinations(&dir, &names).map_err(|e| at(&a.output, e.into()))?;
     Ok(report_path)
+}
+
+/// The directory of the filled file and the names of the two outputs in it (the filled
+/// file, its gap report).
+fn output_names(a: &FillArgs, report_path: &Path) -> Result<(PathBuf, [String; 2])> {
+    let (dir, name) = split_file_path(&a.output).map_err(|e| at(&a.output, e.into()))?;
+    let report_name = report_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok((dir, [name, report_name]))
 }
 
 /// The set's markers as an unlabeled run (seeded by `--seed`) identifies them, under the
@@ -212,11 +226,7 @@ fn write_outputs(
     filled: &Filled,
     input: &MarkerSequence,
 ) -> Result<()> {
-    let (dir, name) = split_file_path(&a.output).map_err(|e| at(&a.output, e.into()))?;
-    let report_name = report_path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let (dir, [name, report_name]) = output_names(a, report_path)?;
     let mut dropped = Vec::new();
     handpose::io::atomic::write_dir_atomically(&dir, |st| {
         dropped = handpose::io::write_marker_file(

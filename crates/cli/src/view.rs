@@ -14,6 +14,9 @@ use handpose_view::{Axis, EventKind, OtherPoints, ViewEvent, ViewInput};
 
 use crate::ui::Ui;
 
+/// The page's name in a tracked directory (`handpose view DIR`, `track --view`).
+pub const VIEW_FILE: &str = "view.html";
+
 /// `handpose view`'s arguments.
 #[derive(Debug, Args)]
 pub struct ViewArgs {
@@ -142,7 +145,7 @@ pub fn view(a: &ViewArgs, ui: &Ui) -> Result<()> {
             false => p,
         })
     });
-    let output = a.output.clone().unwrap_or_else(|| dir.join("view.html"));
+    let output = a.output.clone().unwrap_or_else(|| dir.join(VIEW_FILE));
     crate::cmd::not_stdout(&output, "-o")?;
     let (joints_path, markers_path) = (dir.join("joints.csv"), dir.join("markers.csv"));
     let mut read: Vec<&Path> = vec![&joints_path, &markers_path, &report_path, &model_path];
@@ -229,7 +232,7 @@ pub fn write_tracked(
     if let Some(o) = &others {
         view = view.with_others(o);
     }
-    let path = dir.join("view.html");
+    let path = dir.join(VIEW_FILE);
     handpose_view::write_html(&path, &view).map_err(|e| page_error(e, dir))?;
     say_written(ui, &path, markers.frames.len());
     Ok(())

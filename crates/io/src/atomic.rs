@@ -433,32 +433,13 @@ impl StagedDir {
     /// Syncs the files `names` of the staging directory (concurrently), moves them into the
     /// directory and returns their paths, in order.
     pub fn commit(self, names: Vec<String>) -> Result<Vec<PathBuf>, IoError> {
-        let io_err = |path: &Path, error: std::io::Error| IoError::Io {
-            path: path.to_path_buf(),
-            error,
-        };
         let (dir, staging) = (&self.dir, self.path());
+        check_destinations(dir, &names)?;
         sync_staged(staging, &names, self.registered.take_syncs())?;
-        // The files the renames replace keep a link in the staging directory, so that
-        // freeing them (a few ms each) happens after the renames, concurrently. A file that
-        // cannot be linked (no such file, no hard links on this file system) is replaced as
-        // it is.
-        let replaced: Vec<PathBuf> = names
-            .iter()
-            .enumerate()
-            .filter_map(|(i, name)| {
-                let old = staging.join(format!(".replaced-{i}"));
-                std::fs::hard_link(dir.join(name), &old).ok().map(|()| old)
-            })
-            .collect();
-        let mut written = Vec::with_capacity(names.len());
-        for name in names {
-            let to = dir.join(&name);
-            std::fs::rename(staging.join(&name), &to).map_err(|e| io_err(&to, e))?;
-            written.push(to);
-        }
+        let replaced = link_replaced(staging, dir, &names);
+        let written = move_into_place(staging, dir, &names, &replaced)?;
         std::thread::scope(|s| {
-            for old in &replaced {
+            for old in replaced.iter().filter_map(|r| r.link.as_ref()) {
                 s.spawn(move || std::fs::remove_file(old));
             }
         });
@@ -475,6 +456,89 @@ impl StagedDir {
         }
         Ok(written)
     }
+}
+
+/// What a destination of [`StagedDir::commit`] held before its rename: whether it existed,
+/// and the link to the old file kept in the staging directory (`None`: none, or it could
+/// not be linked).
+#[derive(Debug)]
+struct Replaced {
+    existed: bool,
+    link: Option<PathBuf>,
+}
+
+/// Links the files of `dir` that the renames of `names` will replace into `staging`: so
+/// that freeing them (a few ms each) happens after the renames, concurrently, and so that a
+/// rename failing part-way can put them back ([`move_into_place`]). A file that cannot be
+/// linked (no such file, no hard links on this file system) is replaced as it is.
+fn link_replaced(staging: &Path, dir: &Path, names: &[String]) -> Vec<Replaced> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let to = dir.join(name);
+            let old = staging.join(format!(".replaced-{i}"));
+            Replaced {
+                existed: to.symlink_metadata().is_ok(),
+                link: std::fs::hard_link(&to, &old).ok().map(|()| old),
+            }
+        })
+        .collect()
+}
+
+/// Renames the staged files `names` from `staging` into `dir`, in order, and returns their
+/// paths. When a rename fails, the ones made already are undone (newest first): a replaced
+/// file is put back from its link in `replaced`, a file that did not exist before is
+/// removed (a replaced file that could not be linked stays replaced); the error names the
+/// file that failed.
+fn move_into_place(
+    staging: &Path,
+    dir: &Path,
+    names: &[String],
+    replaced: &[Replaced],
+) -> Result<Vec<PathBuf>, IoError> {
+    let mut written: Vec<PathBuf> = Vec::with_capacity(names.len());
+    for name in names {
+        let to = dir.join(name);
+        if let Err(error) = std::fs::rename(staging.join(name), &to) {
+            for (done, old) in written.iter().zip(replaced).rev() {
+                let _ = match (&old.link, old.existed) {
+                    (Some(link), _) => std::fs::rename(link, done),
+                    (None, false) => std::fs::remove_file(done),
+                    (None, true) => Ok(()),
+                };
+            }
+            return Err(IoError::Io { path: to, error });
+        }
+        written.push(to);
+    }
+    Ok(written)
+}
+
+/// Refuses, before anything is written, outputs that could not all be moved into place:
+/// `dir` (or the nearest of its ancestors that exists) existing as something other than a
+/// directory, or one of the files `names` in `dir` existing as a directory. The commands
+/// call it up front, before their work; [`StagedDir::commit`] again before its first rename.
+pub fn check_destinations<S: AsRef<str>>(dir: &Path, names: &[S]) -> Result<(), IoError> {
+    let mut nearest = Some(dir);
+    while let Some(d) = nearest.filter(|d| !d.as_os_str().is_empty()) {
+        match std::fs::metadata(d) {
+            Ok(m) if m.is_dir() => break,
+            Ok(_) => {
+                return Err(IoError::NotADirectory {
+                    path: d.to_path_buf(),
+                });
+            }
+            Err(_) => nearest = d.parent(),
+        }
+    }
+    for name in names {
+        let path = dir.join(name.as_ref());
+        if path.symlink_metadata().is_ok_and(|m| m.is_dir()) {
+            return Err(IoError::IsADirectory { path });
+        }
+    }
+    Ok(())
 }
 
 /// Writes the one file `path` through a staging directory beside it
@@ -650,6 +714,48 @@ mod tests {
         assert!(e.to_string().contains("missing.txt"), "{e}");
         assert_eq!(entries(&dir), vec!["a.txt"]);
         assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"old a");
+    }
+
+    #[test]
+    fn a_destination_taken_by_a_directory_moves_nothing() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("out");
+        std::fs::create_dir_all(dir.join("b.txt")).unwrap();
+        std::fs::write(dir.join("a.txt"), b"old a").unwrap();
+        let names = ["a.txt".to_string(), "b.txt".to_string()];
+        let e = check_destinations(&dir, &names).unwrap_err();
+        assert!(matches!(&e, IoError::IsADirectory { path } if path.ends_with("b.txt")));
+        let e = write_dir_atomically(&dir, |st| -> Result<_, IoError> {
+            write_atomically(&st.join("a.txt"), |w| w.write_all(b"new a"))?;
+            std::fs::write(st.join("b.txt"), b"new b").unwrap();
+            Ok(names.to_vec())
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("b.txt: is a directory"), "{e}");
+        assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"old a");
+        assert_eq!(entries(&dir), vec!["a.txt", "b.txt"]);
+        // Below a file, nothing can be written.
+        let e = check_destinations(&dir.join("a.txt/sub"), &names).unwrap_err();
+        assert!(matches!(&e, IoError::NotADirectory { path } if path.ends_with("a.txt")));
+        assert!(check_destinations(&root.path().join("new/sub"), &names).is_ok());
+    }
+
+    #[test]
+    fn a_rename_failing_part_way_puts_the_replaced_files_back() {
+        let root = tempfile::tempdir().unwrap();
+        let (staging, dir) = (root.path().join("st"), root.path().join("out"));
+        std::fs::create_dir(&staging).unwrap();
+        std::fs::create_dir(&dir).unwrap();
+        std::fs::write(dir.join("a.txt"), b"old a").unwrap();
+        std::fs::write(staging.join("a.txt"), b"new a").unwrap();
+        std::fs::write(staging.join("c.txt"), b"new c").unwrap();
+        // The third was never staged: its rename fails after the first two.
+        let names = ["a.txt", "c.txt", "z.txt"].map(String::from);
+        let replaced = link_replaced(&staging, &dir, &names);
+        let e = move_into_place(&staging, &dir, &names, &replaced).unwrap_err();
+        assert!(e.to_string().contains("z.txt"), "{e}");
+        assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"old a");
+        assert_eq!(entries(&dir), vec!["a.txt"]);
     }
 
     #[test]

@@ -463,6 +463,12 @@ pub enum IoError {
         /// The path.
         path: PathBuf,
     },
+    /// An output file whose name is taken by a directory.
+    #[error("{}: is a directory; give a file name for this output (or remove the directory)", path.display())]
+    IsADirectory {
+        /// The path.
+        path: PathBuf,
+    },
 }
 
 impl IoError {
@@ -478,6 +484,7 @@ impl IoError {
             | Self::Json { path, .. }
             | Self::MarkerSet { path, .. }
             | Self::NotADirectory { path }
+            | Self::IsADirectory { path }
             | Self::NotAFileName { path } => path,
         }
     }

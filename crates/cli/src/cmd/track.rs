@@ -96,18 +96,28 @@ struct TrackSetup {
     markers_out: Option<PathBuf>,
 }
 
-/// Refuses outputs (the run's files in `dir`, `--markers-out`) that would overwrite the input.
+/// Refuses, before the run, outputs (the run's files in `dir`, `view.html` with `--view`,
+/// `--markers-out`) that would overwrite the input or could not be moved into place (a
+/// directory in a file's place, `dir` below a file).
 fn check_outputs(input: &Path, dir: &Path, setup: &TrackSetup) -> Result<()> {
     let filled = Format::from_path(input).map(pipeline::filled_name);
-    for name in pipeline::TRACK_FILES
+    let mut names: Vec<&str> = pipeline::TRACK_FILES
         .iter()
         .copied()
         .chain(filled.as_deref())
-    {
+        .collect();
+    for name in &names {
         not_an_input(&dir.join(name), &[input])?;
     }
+    if setup.view {
+        names.push(crate::view::VIEW_FILE);
+    }
+    let io = |e: handpose::io::IoError| at(dir, PipelineError::from(e));
+    handpose::io::atomic::check_destinations(dir, &names).map_err(io)?;
     if let Some(out) = &setup.markers_out {
         not_an_input(out, &[input])?;
+        let (out_dir, name) = handpose::io::atomic::split_file_path(out).map_err(io)?;
+        handpose::io::atomic::check_destinations(&out_dir, &[name]).map_err(io)?;
     }
     Ok(())
 }
