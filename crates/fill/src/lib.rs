@@ -146,7 +146,8 @@ pub struct FilledGap {
     pub method: Option<Method>,
     /// The fill's expected mean error, mm ([`Prediction::estimated_error_mm`]).
     pub estimated_error_mm: Option<f64>,
-    /// Why a gap was left missing (longer than the maximum, or nothing to fill it from).
+    /// Why a gap was left missing (longer than the maximum, a marker never observed — listed
+    /// as one gap over the whole file —, or nothing to fill it from).
     pub reason: Option<String>,
 }
 
@@ -388,7 +389,17 @@ fn fill_read(
     let mut fills = r.short.iter().zip(fills);
     let mut out = seq.clone();
     let mut gaps = Vec::new();
-    for &gap in &r.all {
+    // A marker of the file never seen is listed as one gap over the whole file.
+    let never_seen = (0..columns.len())
+        .filter(|&m| columns[m].is_some() && r.samples.iter().all(|f| f[m].is_none()))
+        .map(|marker| Gap {
+            start: 0,
+            marker,
+            len: r.samples.len(),
+        });
+    let mut listed: Vec<Gap> = r.all.iter().copied().chain(never_seen).collect();
+    listed.sort();
+    for gap in listed {
         let Some(col) = columns[gap.marker] else {
             continue;
         };
@@ -400,7 +411,9 @@ fn fill_read(
             estimated_error_mm: None,
             reason: None,
         };
-        if gap.len as f64 > max_len {
+        if gap.len == r.samples.len() && !r.all.contains(&gap) {
+            report.reason = Some("never observed in the file: nothing to fill it from".into());
+        } else if gap.len as f64 > max_len {
             report.reason = Some(format!("longer than the maximum gap ({} frames)", max_len));
         } else {
             let fill = fills.next().and_then(|(g, f)| f.filter(|_| *g == gap));

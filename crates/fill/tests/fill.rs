@@ -367,3 +367,31 @@ fn a_back_of_hand_marker_is_carried_by_the_other_two_through_its_gap() {
     assert!(fill_err < 0.3, "{fill_err}");
     assert!(fill_err < 0.5 * spline_err, "{fill_err} vs {spline_err}");
 }
+
+/// A marker of the set in the file but never observed is listed as one gap over the whole
+/// file, left missing with its reason (before, it was not in the report at all, and
+/// `handpose fill` said "0 gaps left missing").
+#[test]
+fn a_marker_never_observed_is_listed_as_missing() {
+    let seq = excerpt();
+    let tip = seq.marker_index("ring_tip").unwrap();
+    let n = seq.frame_count();
+    let gapped = cut(seq, &[(tip, 0, n)]);
+    let filled = fill(&gapped, &set(), &FillParams::default()).unwrap();
+    let listed: Vec<_> = filled
+        .gaps
+        .iter()
+        .filter(|g| g.marker == "ring_tip")
+        .collect();
+    assert_eq!(listed.len(), 1, "{listed:?}");
+    let g = listed[0];
+    assert_eq!((g.first_frame, g.len, g.method), (0, n, None));
+    assert!(
+        g.reason.as_deref().unwrap().starts_with("never observed"),
+        "{g:?}"
+    );
+    assert!((0..n).all(|k| filled.sequence.frame(k)[tip].is_none()));
+    // The listing stays sorted by first frame, then set order.
+    let firsts: Vec<usize> = filled.gaps.iter().map(|g| g.first_frame).collect();
+    assert!(firsts.windows(2).all(|w| w[0] <= w[1]), "{firsts:?}");
+}
