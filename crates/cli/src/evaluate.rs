@@ -10,7 +10,7 @@ use handpose::pipeline;
 use handpose::tracking::TrackerParams;
 
 use crate::ReadArgs;
-use crate::ui::{Ui, out};
+use crate::ui::{Ui, out, usage};
 
 /// A kind of digit marker to hide.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -38,10 +38,10 @@ pub struct EvaluateArgs {
     #[arg(long, default_value_t = 50, value_name = "N")]
     gaps: usize,
     /// Shortest gap, frames (of the decimated file).
-    #[arg(long = "min-len", default_value_t = 3, value_name = "F")]
+    #[arg(long = "min-len", default_value_t = 3, value_name = "N")]
     min_len: usize,
     /// Longest gap, frames (of the decimated file).
-    #[arg(long = "max-len", default_value_t = 30, value_name = "F")]
+    #[arg(long = "max-len", default_value_t = 30, value_name = "N")]
     max_len: usize,
     /// Seed of the gaps, of the shuffling of unlabeled points and of the tracker.
     #[arg(long, default_value_t = 0, value_name = "N")]
@@ -74,7 +74,7 @@ pub struct EvaluateArgs {
     /// two-sided baselines on the same injected gaps (labels from the file, so --unlabeled
     /// does not apply), and the joints of the filled file tracked labeled against the run
     /// without the injected gaps.
-    #[arg(long, conflicts_with_all = ["unlabeled", "baselines_offline"])]
+    #[arg(long, conflicts_with_all = ["unlabeled", "distractors", "baselines_offline"])]
     offline: bool,
     /// Print the evaluation as JSON instead of the table.
     #[arg(long)]
@@ -91,14 +91,6 @@ pub fn run(a: &EvaluateArgs, ui: &Ui) -> Result<()> {
         } else {
             anyhow!("{}: {e}", p.display())
         }
-    };
-    let seq = pipeline::load_markers(&a.input, a.read.unit()).map_err(|e| at(e, &a.input))?;
-    let seq = pipeline::strip_prefixes(&seq);
-    let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(e, &a.model))?;
-    let set = match (&a.markerset, model_set) {
-        (None, Some(m)) if pipeline::matching_markers(&m, seq.names()) > 0 => m,
-        (spec, _) => pipeline::resolve_markerset(spec.as_deref(), seq.names())
-            .map_err(|e| at(e, &a.input))?,
     };
     let opts = EvalOptions {
         gaps: a.gaps,
@@ -120,6 +112,19 @@ pub fn run(a: &EvaluateArgs, ui: &Ui) -> Result<()> {
         },
         ..EvalOptions::default()
     };
+    // Out-of-range options are usage errors, before the file is read.
+    opts.check().map_err(|e| usage(e.to_string()))?;
+    let seq = pipeline::load_markers(&a.input, a.read.unit()).map_err(|e| at(e, &a.input))?;
+    let seq = pipeline::strip_prefixes(&seq);
+    let (model, model_set) = pipeline::load_model(&a.model).map_err(|e| at(e, &a.model))?;
+    let set = match (&a.markerset, model_set) {
+        (None, Some(m)) if pipeline::matching_markers(&m, seq.names()) > 0 => m,
+        (spec, _) => pipeline::resolve_markerset(spec.as_deref(), seq.names())
+            .map_err(|e| at(e, &a.input))?,
+    };
+    if let Some(w) = pipeline::units_warning(&seq, &set) {
+        crate::ui::warn(&format!("{}: {w}", a.input.display()));
+    }
     if a.offline {
         let eval = evaluate_offline_tracked(&seq, &model, &set, &opts)
             .map_err(|e| anyhow!("{}: {e}", a.input.display()))?;

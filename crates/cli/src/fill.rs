@@ -36,12 +36,7 @@ pub struct FillArgs {
     #[arg(short, long, value_name = "FILLED")]
     output: PathBuf,
     /// Longest gap to fill, seconds; longer gaps stay missing and are listed.
-    #[arg(
-        allow_negative_numbers = true,
-        long = "max-gap-s",
-        default_value_t = 1.0,
-        value_name = "S"
-    )]
+    #[arg(long = "max-gap-s", default_value_t = 1.0, value_name = "S")]
     max_gap_s: f64,
     /// Marker set: lien7, dorsum3-tips, glove13 or a RON file (default: the model's
     /// calibrated set when the file has its markers, else the shipped set that best matches).
@@ -53,7 +48,7 @@ pub struct FillArgs {
     #[arg(long)]
     unlabeled: bool,
     /// Seed of the tracker's wrist search and shuffling (with --unlabeled).
-    #[arg(long, default_value_t = 0, value_name = "N")]
+    #[arg(long, default_value_t = 0, value_name = "N", requires = "unlabeled")]
     seed: u64,
     #[command(flatten)]
     read: ReadArgs,
@@ -114,7 +109,11 @@ pub fn run(a: &FillArgs, ui: &Ui) -> Result<()> {
     let chosen =
         pipeline::choose_track_markerset(a.markerset.as_deref(), model_set.as_ref(), seq.names())
             .map_err(|e| at(&a.input, e))?;
-    for w in &chosen.warnings {
+    for w in chosen
+        .warnings
+        .iter()
+        .chain(&pipeline::units_warning(&seq, &chosen.set))
+    {
         crate::ui::warn(&format!("{}: {w}", a.input.display()));
     }
     let set = chosen.set;

@@ -222,20 +222,10 @@ struct SynthArgs {
     #[arg(long, default_value_t = handpose::synth::SynthParams::default().seed, value_name = "N")]
     seed: u64,
     /// Number of frames.
-    #[arg(
-        allow_negative_numbers = true,
-        long,
-        default_value_t = 1000,
-        value_name = "N"
-    )]
+    #[arg(long, default_value_t = 1000, value_name = "N")]
     frames: usize,
     /// Sampling rate, Hz.
-    #[arg(
-        allow_negative_numbers = true,
-        long,
-        default_value_t = 100.0,
-        value_name = "HZ"
-    )]
+    #[arg(long, default_value_t = 100.0, value_name = "HZ")]
     rate: f64,
     /// Marker set: lien7, dorsum3-tips, glove13 or a marker-set RON file.
     #[arg(long, default_value = handpose::kinematics::BuiltinMarkerSet::Glove13.name(), value_name = "NAME|FILE")]
@@ -249,7 +239,6 @@ struct SynthArgs {
     scales: String,
     /// Standard deviation of the Gaussian noise per coordinate, mm.
     #[arg(
-        allow_negative_numbers = true,
         long = "noise-mm",
         default_value_t = handpose::synth::SynthParams::default().noise_mm,
         value_name = "F"
@@ -330,7 +319,6 @@ struct TrackArgs {
     assignment: AssignmentArg,
     /// Identification: largest cost (mm) at which a point may be given to a marker.
     #[arg(
-        allow_negative_numbers = true,
         long = "gate-mm",
         value_name = "F",
         default_value_t = handpose::tracking::TrackerParams::default().gate_mm
@@ -338,7 +326,6 @@ struct TrackArgs {
     gate_mm: f64,
     /// Identification: cost (mm) of an occluded marker and of a ghost point.
     #[arg(
-        allow_negative_numbers = true,
         long = "ghost-cost-mm",
         value_name = "F",
         default_value_t = handpose::tracking::TrackerParams::default().ghost_cost_mm
@@ -362,21 +349,11 @@ struct TrackArgs {
     offline: bool,
     /// With --offline: longest gap to fill, seconds (default 1, as `handpose fill`); a longer
     /// gap is left to the tracker's causal prediction.
-    #[arg(
-        allow_negative_numbers = true,
-        long = "max-gap-s",
-        value_name = "S",
-        requires = "offline"
-    )]
+    #[arg(long = "max-gap-s", value_name = "S", requires = "offline")]
     max_gap_s: Option<f64>,
     /// With --offline: low-pass the finger joint angles zero-phase at F Hz (second-order
     /// Butterworth run forward and backward: fourth-order response, no lag; off by default).
-    #[arg(
-        allow_negative_numbers = true,
-        long = "smooth-hz",
-        value_name = "F",
-        requires = "offline"
-    )]
+    #[arg(long = "smooth-hz", value_name = "F", requires = "offline")]
     smooth_hz: Option<f64>,
     #[command(flatten)]
     read: ReadArgs,
@@ -391,11 +368,24 @@ enum AssignmentArg {
     Greedy,
 }
 
+/// The command line: `Cli`'s, with every subcommand displayed as `handpose` and every
+/// option value allowed to be a negative number (`--seed -1` reaches the range check or
+/// clap's "invalid value", never the `use '-- -1'` tip).
+fn command() -> clap::Command {
+    <Cli as clap::CommandFactory>::command().mut_subcommands(|s| {
+        s.display_name("handpose").mut_args(|a| {
+            if a.get_action().takes_values() {
+                a.allow_negative_numbers(true)
+            } else {
+                a
+            }
+        })
+    })
+}
+
 fn main() -> ExitCode {
     // `handpose track --version` says `handpose 0.1.0`, like `handpose --version`.
-    let matches = <Cli as clap::CommandFactory>::command()
-        .mut_subcommands(|s| s.display_name("handpose"))
-        .get_matches();
+    let matches = command().get_matches();
     let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
         Ok(c) => c,
         Err(e) => e.exit(),

@@ -110,13 +110,13 @@ fn bad_evaluate_input_is_one_line() {
             "--max-len",
             "3",
         ],
-        1,
+        2,
         "min-len",
     );
     exits(
         d,
         &["evaluate", x, "--model", "m.json", "--decimate", "0"],
-        1,
+        2,
         "decimate",
     );
     exits(

@@ -102,6 +102,42 @@ impl Default for EvalOptions {
     }
 }
 
+impl EvalOptions {
+    /// A one-line error when an option is out of range (the gap lengths, the decimation,
+    /// the marker kinds, the baselines' constants): what [`evaluate`] refuses before it reads
+    /// the file, so that a caller can check it up front.
+    pub fn check(&self) -> Result<(), EvalError> {
+        if self.min_len == 0 || self.max_len < self.min_len {
+            return Err(EvalError::Options(format!(
+                "gap lengths must satisfy 1 <= min-len <= max-len, got {}..{}",
+                self.min_len, self.max_len
+            )));
+        }
+        if self.decimate == 0 {
+            return Err(EvalError::Options("--decimate must be at least 1".into()));
+        }
+        if !(self.kinds.tips || self.kinds.links) {
+            return Err(EvalError::Options(
+                "no marker kind to hide (tips, links)".into(),
+            ));
+        }
+        let b = &self.baselines;
+        if !(b.velocity_time_constant_s > 0.0
+            && b.velocity_time_constant_s.is_finite()
+            && b.blend_time_constant_s > 0.0
+            && b.offset_time_constant_s > 0.0
+            && b.ridge_mm2 >= 0.0
+            && b.ridge_mm2.is_finite())
+        {
+            return Err(EvalError::Options(
+                "baseline time constants must be positive and finite, the ridge penalty >= 0"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Everything [`evaluate`] can refuse; one line each.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -279,32 +315,7 @@ pub(crate) fn prepare(
     set: &MarkerSet,
     opts: &EvalOptions,
 ) -> Result<Prepared, EvalError> {
-    if opts.min_len == 0 || opts.max_len < opts.min_len {
-        return Err(EvalError::Options(format!(
-            "gap lengths must satisfy 1 <= min-len <= max-len, got {}..{}",
-            opts.min_len, opts.max_len
-        )));
-    }
-    if opts.decimate == 0 {
-        return Err(EvalError::Options("--decimate must be at least 1".into()));
-    }
-    if !(opts.kinds.tips || opts.kinds.links) {
-        return Err(EvalError::Options(
-            "no marker kind to hide (tips, links)".into(),
-        ));
-    }
-    let b = &opts.baselines;
-    if !(b.velocity_time_constant_s > 0.0
-        && b.velocity_time_constant_s.is_finite()
-        && b.blend_time_constant_s > 0.0
-        && b.offset_time_constant_s > 0.0
-        && b.ridge_mm2 >= 0.0
-        && b.ridge_mm2.is_finite())
-    {
-        return Err(EvalError::Options(
-            "baseline time constants must be positive and finite, the ridge penalty >= 0".into(),
-        ));
-    }
+    opts.check()?;
     let seq = if opts.decimate > 1 {
         seq.decimate(opts.decimate)?
     } else {

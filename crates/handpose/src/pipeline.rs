@@ -39,6 +39,7 @@ mod report;
 mod rows;
 mod stream;
 mod track;
+mod units;
 
 pub use handpose_io::markerset::base_label;
 pub use handpose_io::report_json::{
@@ -63,6 +64,7 @@ pub use report::{CHIRALITY_FRAMES, chirality_warning, chirality_warning_compiled
 pub use rows::{FilledInput, InputFile, RenderedRows, RowSink, render_while};
 pub use stream::{FrameStream, STREAM_LINES};
 pub use track::{TrackOptions, Tracked, track, track_compiled, track_stream, up_axis_of};
+pub use units::{palm_size_ratio, units_warning};
 
 /// Everything the pipeline can refuse. Messages are one line, lowercase, and say what was
 /// wrong; [`PipelineError::path`] tells whether the message already names the file.

@@ -66,12 +66,16 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
         Some(r) => select_frames(&seq, r).map_err(|e| at(&a.input, e))?,
         None => seq,
     };
-    if let Some(w) = pipeline::chirality_warning(
-        &seq,
-        &HandModel::average(a.hand.side()),
-        &set,
-        &TrackerParams::default(),
-    ) {
+    // Numbers in another unit, else the other hand (meaningless with the units wrong).
+    let warning = pipeline::units_warning(&seq, &set).or_else(|| {
+        pipeline::chirality_warning(
+            &seq,
+            &HandModel::average(a.hand.side()),
+            &set,
+            &TrackerParams::default(),
+        )
+    });
+    if let Some(w) = warning {
         crate::ui::warn(&format!("{}: {w}", a.input.display()));
     }
     let spinner = ui.spinner("calibrating");

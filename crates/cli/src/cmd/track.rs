@@ -178,7 +178,7 @@ fn run_tracker(
     stage: &Path,
     filled: Option<FilledInput<'_>>,
 ) -> Run {
-    let mut chirality = None;
+    let mut warning = None;
     let mut last = 0usize;
     let names: Vec<String> = set.markers.iter().map(|m| m.name.clone()).collect();
     let (count, rate) = match &frames {
@@ -189,7 +189,7 @@ fn run_tracker(
     let (tracked, rows) =
         pipeline::render_while(hand, &names, rate, count, stage, filled, |rows| {
             rayon::in_place_scope(|s| {
-                let slot = &mut chirality;
+                let slot = &mut warning;
                 let mut on_frames = |k: usize, done: &[_]| {
                     if k - last >= 50 || k == count {
                         bar.set_position(k as u64);
@@ -200,7 +200,7 @@ fn run_tracker(
                 let tracked = match frames {
                     Frames::Whole(seq) => {
                         s.spawn(move |_| {
-                            *slot = pipeline::chirality_warning_compiled(seq, hand, set, config);
+                            *slot = hand_warning(seq, hand, set, config);
                         });
                         pipeline::track_compiled(seq, hand, set, &setup.options, &mut on_frames)
                     }
@@ -213,8 +213,7 @@ fn run_tracker(
                         });
                         s.spawn(move |_| {
                             if let Ok(head) = rx.recv() {
-                                *slot =
-                                    pipeline::chirality_warning_compiled(&head, hand, set, config);
+                                *slot = hand_warning(&head, hand, set, config);
                             }
                         });
                         pipeline::track_stream(stream, hand, set, &setup.options, &mut on_frames)
@@ -226,7 +225,20 @@ fn run_tracker(
                 tracked
             })
         });
-    (tracked, rows, chirality)
+    (tracked, rows, warning)
+}
+
+/// What the first frames say of the markers against the model, checked beside the run:
+/// numbers in another unit than they were read in ([`pipeline::units_warning`]), else the
+/// other hand ([`pipeline::chirality_warning_compiled`]; meaningless with the units wrong).
+fn hand_warning(
+    head: &MarkerSequence,
+    hand: &Hand,
+    set: &MarkerSet,
+    config: &TrackerParams,
+) -> Option<String> {
+    pipeline::units_warning(head, set)
+        .or_else(|| pipeline::chirality_warning_compiled(head, hand, set, config))
 }
 
 /// Tracks one input into `dir`: reads it, chooses the marker set, tracks, reports and writes
@@ -303,7 +315,7 @@ fn track_read(
     // written into it while the frames are tracked (removed again if the run fails).
     let staged = StagedDir::begin(dir).map_err(|e| at(dir, PipelineError::from(e)))?;
     let filled = filled_input(input, InputFile::Read(&file), &chosen.set, &seq);
-    let (tracked, rows, chirality) = run_tracker(
+    let (tracked, rows, hand_warning) = run_tracker(
         Frames::Whole(&seq),
         &hand,
         &chosen.set,
@@ -321,7 +333,7 @@ fn track_read(
         staged,
         tracked,
         rows,
-        chirality,
+        hand_warning,
     };
     finish_run(input, dir, setup, ui, &file, run)
 }
@@ -348,13 +360,14 @@ struct Ran {
     /// The input's sequence under the names tracked.
     seq: MarkerSequence,
     read_s: f64,
-    /// The marker set's warnings not printed yet (printed first, then the handedness one).
+    /// The marker set's warnings not printed yet (printed first, then [`hand_warning`]'s).
     warnings: Vec<String>,
     chosen: pipeline::ChosenSet,
     staged: StagedDir,
     tracked: Result<Tracked, PipelineError>,
     rows: Option<RenderedRows>,
-    chirality: Option<String>,
+    /// [`hand_warning`]'s: units, or handedness.
+    hand_warning: Option<String>,
 }
 
 /// The rest of [`track_one`] after the run: the warnings, the report and the files.
@@ -374,13 +387,13 @@ fn finish_run(
         staged,
         tracked,
         rows,
-        chirality,
+        hand_warning,
     } = run;
     for w in &unsaid {
         crate::ui::warn(&format!("{}: {w}", input.display()));
     }
     let mut warnings: Vec<String> = chosen.warnings.clone();
-    if let Some(w) = chirality {
+    if let Some(w) = hand_warning {
         crate::ui::warn(&format!("{}: {w}", input.display()));
         warnings.push(w);
     }

@@ -74,7 +74,7 @@ pub(super) fn track_streamed(
         let stream = FrameStream::new(rows_rx, skeleton, head.frames);
         let set = &chosen.set;
         let filled = filled_input(input, InputFile::Later(file_rx), set, stream.skeleton());
-        let (tracked, rows, chirality) = run_tracker(
+        let (tracked, rows, hand_warning) = run_tracker(
             Frames::Stream(stream),
             &hand,
             set,
@@ -102,7 +102,7 @@ pub(super) fn track_streamed(
             staged,
             tracked,
             rows,
-            chirality,
+            hand_warning,
         };
         finish_run(input, dir, setup, ui, &file, run)
     })
