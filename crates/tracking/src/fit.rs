@@ -118,13 +118,21 @@ pub(crate) fn fit_wrist(
         result = Some((pose, WristSource::Rigid));
     }
     if result.is_none() && model.len() >= 2 {
-        let tips = std::array::from_fn(|d| c.tip[d].and_then(|i| obs[i]));
+        let tips: [Option<DVec3>; 5] = std::array::from_fn(|d| c.tip[d].and_then(|i| obs[i]));
+        let links = std::array::from_fn(|d| {
+            tips[d]?;
+            c.digit_markers[d]
+                .iter()
+                .zip(&c.digit_points[d])
+                .find_map(|(&i, place)| (!place.tip).then_some((*place, obs[i]?)))
+        });
         let problem = TwoMarker {
             hand: &c.hand,
             mode: c.config.params.mode,
             model: [model[0], model[1]],
             world: [world[0], world[1]],
             tips,
+            links,
             hints: pred.digits,
             reference: pred.wrist.rotation,
             has_reference: !first,

@@ -373,6 +373,7 @@ pub(crate) fn refit_wrist(
             model: [model[0], model[1]],
             world: [world[0], world[1]],
             tips: [None; 5],
+            links: [None; 5],
             hints: pred.digits,
             reference: pred.wrist.rotation,
             has_reference: true,

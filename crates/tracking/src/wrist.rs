@@ -12,13 +12,17 @@
 //!
 //! ```text
 //! A(φ) = Σ_palm |R m_i + t − w_i|²                        (palm markers, mm²)
-//!      + Σ_tips ( residual_d² + (k_d · (abd_d − abd_rest,d))² )
+//!      + Σ_tips ( residual_d² + (k_d · (abd_d − abd_rest,d))² + link_d² )
 //!      + (k_t · φ)²                                        (temporal prior)
 //! ```
 //!
 //! where, for each visible fingertip `d`, `residual_d` is the distance the digit's inverse
 //! kinematics leaves between model and observed tip in the candidate palm frame (out of
-//! reach, or outside the joint limits) and `abd_d` its abduction. `k_middle` =
+//! reach, or outside the joint limits), `abd_d` its abduction, and `link_d` (when one of
+//! the digit's other markers is seen too) that marker's distance from where the tip's
+//! solution puts it: the swing trades against the digits' base flexion, which a tip alone
+//! cannot tell apart but a tip and a link marker can (measured in docs/results.md, "A hidden
+//! back-of-hand marker"). `k_middle` =
 //! [`MIDDLE_ABDUCTION_MM`] per radian encodes the paper's assumption that the middle finger's
 //! abduction is near zero (the same one that makes [`fit_two_markers_and_plane`] a closed
 //! form), `k_other` = [`OTHER_ABDUCTION_MM`] is a weak prior on the other digits, and
@@ -28,7 +32,9 @@
 
 use handpose_genetic::{Bounds, GaConfig, RefineParams, minimize, refine};
 use handpose_kinematics::glam::{DQuat, DVec3};
-use handpose_kinematics::{DigitAngles, Hand, IkMode, WristPose, fit_two_markers_and_plane};
+use handpose_kinematics::{
+    ChainPlace, DigitAngles, Hand, IkMode, WristPose, fit_two_markers_and_plane,
+};
 
 /// Weight of the middle finger's abduction in the alignment measure, mm per radian.
 pub const MIDDLE_ABDUCTION_MM: f64 = 100.0;
@@ -52,6 +58,11 @@ pub(crate) struct TwoMarker<'a> {
     pub world: [DVec3; 2],
     /// Observed tips in the world, per digit.
     pub tips: [Option<DVec3>; 5],
+    /// Per digit with its tip observed, one of its other markers observed: where it sits on
+    /// the chain and its world position. The tip's IK then places it, and its distance from
+    /// the observation joins the measure: the swing trades against the digits' base flexion,
+    /// which a tip alone cannot tell apart, but a tip and a link marker can.
+    pub links: [Option<(ChainPlace, DVec3)>; 5],
     /// IK hints (the predicted angles).
     pub hints: [DigitAngles; 5],
     /// Reference rotation (the prediction).
@@ -117,6 +128,10 @@ impl TwoMarker<'_> {
                     };
                     let da = sol.angles.abd - chain.rest().abd;
                     s += sol.residual_mm * sol.residual_mm + (k * da) * (k * da);
+                    if let Some((place, w)) = &self.links[d.index()] {
+                        let at = crate::digit::marker(chain, &sol.angles, place);
+                        s += (at - self.hand.world_to_palm(pose, *w)).length_squared();
+                    }
                 }
                 Err(_) => return f64::INFINITY,
             }

@@ -848,3 +848,56 @@ fn a_tip_that_flickered_as_it_vanished_reappears_without_a_jump() {
         );
     }
 }
+
+/// A back-of-hand marker hidden on the real excerpt (labeled): with two of the three seen
+/// the swing about their line is what the fingers must tell, and a digit's tip alone trades
+/// it against its base flexion. The tip and link markers together do not (the wrist
+/// search's link term). The finger joint angles in the gaps against the track without them.
+#[test]
+fn a_hidden_back_of_hand_marker_keeps_the_finger_angles() {
+    let seq = handpose_io::read_markers(&excerpt()).unwrap();
+    let (model, set) = calibrated();
+    let config = TrackerParams::default();
+    let full = handpose_tracking::track_labeled(model, set, &seq, &config).unwrap();
+    let gaps = [
+        ("hand_top", 100, 50),
+        ("hand_left", 300, 40),
+        ("hand_right", 550, 60),
+    ];
+    let mut gapped = seq.clone();
+    for &(name, start, len) in &gaps {
+        let c = seq.marker_index(name).unwrap();
+        for k in start..start + len {
+            gapped.set_sample(k, c, None, false).unwrap();
+        }
+    }
+    let est = handpose_tracking::track_labeled(model, set, &gapped, &config).unwrap();
+    let (mut sum, mut n, mut max) = (0.0, 0usize, 0.0f64);
+    for &(name, start, len) in &gaps {
+        let (s0, n0, m0) = (sum, n, max);
+        for k in start..start + len {
+            let (a, b) = (
+                full[k].posture.to_dof_degrees(),
+                est[k].posture.to_dof_degrees(),
+            );
+            for j in 6..27 {
+                let d = (a[j] - b[j]).abs();
+                sum += d;
+                n += 1;
+                max = max.max(d);
+            }
+        }
+        eprintln!(
+            "{name} {start}: mean {:.3}°, max {:.2}°",
+            (sum - s0) / (n - n0) as f64,
+            max.max(m0)
+        );
+    }
+    let mean = sum / n as f64;
+    eprintln!(
+        "finger angles in the gaps: mean {mean:.3}°, max {max:.2}° from the track without them"
+    );
+    // Measured: 1.711° (2.719° without the link term; hand_top's gap 3.36°, 5.24° before,
+    // its worst the middle PIP at the gap's end, 27.9°, 29.9° before).
+    assert!(mean < 2.0, "mean {mean}°, max {max}°");
+}
