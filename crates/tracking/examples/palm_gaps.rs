@@ -4,8 +4,9 @@
 //! marker; with glove13's three, one hidden leaves the swing about the other two's line to
 //! the fingers.
 //!
-//! `cargo run --release -p handpose-tracking --example palm_gaps [seeds]` (seeds as `4-9`;
-//! default `1-9`).
+//! `cargo run --release -p handpose-tracking --example palm_gaps [seeds] [DIR]` (seeds as
+//! `4-9`; default `1-9`; with DIR, each seed's gapped file is written there as
+//! `palm_gaps_SEED.csv`, e.g. to time `handpose track` on it).
 //!
 //! Protocol: the model calibrated on the full recording (default parameters, seed 0); per
 //! seed (ChaCha8), 8 gaps, the i-th at a random start in frames `200 + 700 i ..+ 500`, of
@@ -20,6 +21,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn main() {
+    let out_dir = std::env::args().nth(2).map(std::path::PathBuf::from);
     let seeds: Vec<u64> = match std::env::args().nth(1) {
         Some(s) => {
             let (a, b) = s.split_once('-').unwrap_or((&s, &s));
@@ -66,6 +68,10 @@ fn main() {
                 gapped.set_sample(k, column, None, false).unwrap();
             }
             frames.extend(start..end);
+        }
+        if let Some(dir) = &out_dir {
+            let path = dir.join(format!("palm_gaps_{seed}.csv"));
+            handpose_io::write_markers(&path, &gapped).expect("write the gapped file");
         }
         let est = track_labeled(&model, &set, &gapped, &config).expect("track");
         let (fingers, wrist) = deviations(&full, &est, &frames);
