@@ -60,7 +60,10 @@ pub use outputs::{
     write_track_outputs_staged, write_track_outputs_with,
 };
 pub use plots::{calibration_plot, fit_error_plot, posture_views};
-pub use report::{CHIRALITY_FRAMES, chirality_warning, chirality_warning_compiled, report};
+pub use report::{
+    CHIRALITY_FRAMES, chirality_warning, chirality_warning_compiled, hand_warning,
+    hand_warning_compiled, report,
+};
 pub use rows::{FilledInput, InputFile, RenderedRows, RowSink, render_while};
 pub use stream::{FrameStream, STREAM_LINES};
 pub use track::{TrackOptions, Tracked, track, track_compiled, track_stream, up_axis_of};

@@ -83,7 +83,7 @@ pub fn calibrate(
         None => seq,
     };
     let (warning, cal) = py.detach(|| {
-        let w = pipeline::chirality_warning(
+        let w = pipeline::hand_warning(
             &seq,
             &HandModel::average(side),
             &set,

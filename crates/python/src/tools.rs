@@ -54,7 +54,11 @@ pub fn fill<'py>(
         seq.names(),
     )
     .map_err(at)?;
-    for w in &chosen.warnings {
+    for w in chosen
+        .warnings
+        .iter()
+        .chain(&pipeline::units_warning(&seq, &chosen.set))
+    {
         errors::warn(py, w)?;
     }
     let params = FillParams {

@@ -142,7 +142,7 @@ fn prepare(markers: &Bound<'_, Markers>, model: &Model, opts: &Options) -> PyRes
 fn run(job: Job, model: &Model, opts: &Options) -> PyResult<Tracked> {
     let m = job.markers.get();
     let mut warnings = job.warnings;
-    warnings.extend(pipeline::chirality_warning(
+    warnings.extend(pipeline::hand_warning(
         &job.seq,
         &model.model,
         &job.set,

@@ -269,3 +269,15 @@ def test_readme_example_runs(tmp_path):
     finally:
         os.chdir(cwd)
     assert (tmp_path / "plot.png").stat().st_size > 1000
+
+
+def test_numbers_in_metres_read_as_mm_are_warned_of(excerpt, cli_model):
+    # The excerpt in metres, given as millimetres: a hand 1000x too small fits nothing.
+    m = handpose.Markers.from_numpy(excerpt.names, excerpt.positions / 1000.0, excerpt.rate_hz)
+    for call in [
+        lambda: handpose.track(m, cli_model),
+        lambda: handpose.calibrate(m),
+        lambda: handpose.fill(m, cli_model),
+    ]:
+        with pytest.warns(UserWarning, match=r"0\.00\d*× as far apart.*Try --units m"):
+            call()

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Result;
-use handpose::kinematics::{Digit, HandModel, MarkerSet, Side};
+use handpose::kinematics::{Digit, HandModel};
 use handpose::markers::{LengthUnit, MarkerSequence};
 use handpose::pipeline::{self, PipelineError};
 use handpose::tracking::TrackerParams;
@@ -51,20 +51,6 @@ fn select_frames(
     Ok(seq.slice(r)?)
 }
 
-/// What the markers say against the average hand of `side`: numbers in another unit
-/// ([`pipeline::units_warning`]), else the other hand ([`pipeline::chirality_warning`];
-/// meaningless with the units wrong).
-fn hand_warning(seq: &MarkerSequence, set: &MarkerSet, side: Side) -> Option<String> {
-    pipeline::units_warning(seq, set).or_else(|| {
-        pipeline::chirality_warning(
-            seq,
-            &HandModel::average(side),
-            set,
-            &TrackerParams::default(),
-        )
-    })
-}
-
 /// `handpose calibrate`.
 pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
     let range = match &a.frames {
@@ -80,7 +66,12 @@ pub fn calibrate(a: &CalibrateArgs, ui: &Ui) -> Result<()> {
         Some(r) => select_frames(&seq, r).map_err(|e| at(&a.input, e))?,
         None => seq,
     };
-    if let Some(w) = hand_warning(&seq, &set, a.hand.side()) {
+    if let Some(w) = pipeline::hand_warning(
+        &seq,
+        &HandModel::average(a.hand.side()),
+        &set,
+        &TrackerParams::default(),
+    ) {
         crate::ui::warn(&format!("{}: {w}", a.input.display()));
     }
     let spinner = ui.spinner("calibrating");

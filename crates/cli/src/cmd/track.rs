@@ -200,7 +200,7 @@ fn run_tracker(
                 let tracked = match frames {
                     Frames::Whole(seq) => {
                         s.spawn(move |_| {
-                            *slot = hand_warning(seq, hand, set, config);
+                            *slot = pipeline::hand_warning_compiled(seq, hand, set, config);
                         });
                         pipeline::track_compiled(seq, hand, set, &setup.options, &mut on_frames)
                     }
@@ -213,7 +213,7 @@ fn run_tracker(
                         });
                         s.spawn(move |_| {
                             if let Ok(head) = rx.recv() {
-                                *slot = hand_warning(&head, hand, set, config);
+                                *slot = pipeline::hand_warning_compiled(&head, hand, set, config);
                             }
                         });
                         pipeline::track_stream(stream, hand, set, &setup.options, &mut on_frames)
@@ -226,19 +226,6 @@ fn run_tracker(
             })
         });
     (tracked, rows, warning)
-}
-
-/// What the first frames say of the markers against the model, checked beside the run:
-/// numbers in another unit than they were read in ([`pipeline::units_warning`]), else the
-/// other hand ([`pipeline::chirality_warning_compiled`]; meaningless with the units wrong).
-fn hand_warning(
-    head: &MarkerSequence,
-    hand: &Hand,
-    set: &MarkerSet,
-    config: &TrackerParams,
-) -> Option<String> {
-    pipeline::units_warning(head, set)
-        .or_else(|| pipeline::chirality_warning_compiled(head, hand, set, config))
 }
 
 /// Tracks one input into `dir`: reads it, chooses the marker set, tracks, reports and writes
@@ -360,13 +347,13 @@ struct Ran {
     /// The input's sequence under the names tracked.
     seq: MarkerSequence,
     read_s: f64,
-    /// The marker set's warnings not printed yet (printed first, then [`hand_warning`]'s).
+    /// The marker set's warnings not printed yet (printed first, then `hand_warning`).
     warnings: Vec<String>,
     chosen: pipeline::ChosenSet,
     staged: StagedDir,
     tracked: Result<Tracked, PipelineError>,
     rows: Option<RenderedRows>,
-    /// [`hand_warning`]'s: units, or handedness.
+    /// [`pipeline::hand_warning_compiled`]'s: units, or handedness.
     hand_warning: Option<String>,
 }
 

@@ -1,7 +1,8 @@
 //! What a run did: [`report`] fills `report.json`'s schema types
 //! ([`handpose_io::report_json`]) from a run of [`track`](super::track), including the
 //! identification of an unlabeled run checked against the file's labels (the README's
-//! headline figure); [`chirality_warning`] says when the markers fit the other hand.
+//! headline figure); [`chirality_warning`] says when the markers fit the other hand,
+//! [`hand_warning`] that or the units.
 
 use handpose_io::report_json::{
     FitErrorReport, Identification, MarkerReport, MarkerSetChoice, OfflineEstimate, Placement,
@@ -100,6 +101,28 @@ pub fn chirality_warning_compiled(
     config: &TrackerParams,
 ) -> Option<String> {
     chirality_check(seq, hand.model(), Some(hand), set, config)
+}
+
+/// What the markers say against `model` before a run: numbers in another unit than they
+/// were read in ([`units_warning`](super::units_warning)), else the other hand
+/// ([`chirality_warning`]; meaningless with the units wrong).
+pub fn hand_warning(
+    seq: &MarkerSequence,
+    model: &HandModel,
+    set: &MarkerSet,
+    config: &TrackerParams,
+) -> Option<String> {
+    super::units_warning(seq, set).or_else(|| chirality_warning(seq, model, set, config))
+}
+
+/// [`hand_warning`] with the model already compiled (`hand`).
+pub fn hand_warning_compiled(
+    seq: &MarkerSequence,
+    hand: &Hand,
+    set: &MarkerSet,
+    config: &TrackerParams,
+) -> Option<String> {
+    super::units_warning(seq, set).or_else(|| chirality_warning_compiled(seq, hand, set, config))
 }
 
 /// [`chirality_warning`], with `model` compiled as `hand` if given.
