@@ -12,7 +12,7 @@
 //!
 //! ```text
 //! A(φ) = Σ_palm |R m_i + t − w_i|²                        (palm markers, mm²)
-//!      + Σ_tips ( residual_d² + (k_d · (abd_d − abd_rest,d))² + link_d² )
+//!      + Σ_tips ( residual_d² + (k_d · (abd_d − abd_rest,d))² + w_l · link_d² )
 //!      + (k_t · φ)²                                        (temporal prior)
 //! ```
 //!
@@ -20,7 +20,7 @@
 //! kinematics leaves between model and observed tip in the candidate palm frame (out of
 //! reach, or outside the joint limits), `abd_d` its abduction, and `link_d` (when one of
 //! the digit's other markers is seen too) that marker's distance from where the tip's
-//! solution puts it: the swing trades against the digits' base flexion, which a tip alone
+//! solution puts it, weighted by `w_l` = [`LINK_WEIGHT`]: the swing trades against the digits' base flexion, which a tip alone
 //! cannot tell apart but a tip and a link marker can (measured in docs/results.md, "A hidden
 //! back-of-hand marker"). `k_middle` =
 //! [`MIDDLE_ABDUCTION_MM`] per radian encodes the paper's assumption that the middle finger's
@@ -43,6 +43,13 @@ pub const OTHER_ABDUCTION_MM: f64 = 15.0;
 /// Weight of the swing away from the predicted rotation, mm per radian (the paper's
 /// two-marker set).
 pub const TEMPORAL_MM: f64 = 10.0;
+/// Weight of a seen link marker's squared distance from where its digit's tip solution puts
+/// it, against the other terms (mm² each): the swing moves a link marker by a few mm where
+/// the tip's IK absorbs it, so its evidence must count more than the abduction priors and
+/// the pull toward the prediction. Chosen on the `palm_gaps` example's seeds 1–3 (16, 64 and
+/// 256 within 5 % of each other, 1 and 4 well above; docs/results.md, "A hidden
+/// back-of-hand marker").
+pub const LINK_WEIGHT: f64 = 64.0;
 /// The same for a set with three or more palm markers of which two are seen: the marker
 /// axis of a small rigid cluster leaves the swing poorly determined by the fingertips, so
 /// the prediction dominates.
@@ -130,7 +137,8 @@ impl TwoMarker<'_> {
                     s += sol.residual_mm * sol.residual_mm + (k * da) * (k * da);
                     if let Some((place, w)) = &self.links[d.index()] {
                         let at = crate::digit::marker(chain, &sol.angles, place);
-                        s += (at - self.hand.world_to_palm(pose, *w)).length_squared();
+                        s +=
+                            LINK_WEIGHT * (at - self.hand.world_to_palm(pose, *w)).length_squared();
                     }
                 }
                 Err(_) => return f64::INFINITY,

@@ -897,7 +897,8 @@ fn a_hidden_back_of_hand_marker_keeps_the_finger_angles() {
     eprintln!(
         "finger angles in the gaps: mean {mean:.3}°, max {max:.2}° from the track without them"
     );
-    // Measured: 1.711° (2.719° without the link term; hand_top's gap 3.36°, 5.24° before,
-    // its worst the middle PIP at the gap's end, 27.9°, 29.9° before).
-    assert!(mean < 2.0, "mean {mean}°, max {max}°");
+    // Measured: 1.210° (2.719° without the link term, 1.711° with it unweighted; hand_top's
+    // gap 3.02°, 5.24° before, its worst the middle PIP at the gap's end, 22.0°, 29.9°
+    // before).
+    assert!(mean < 1.5, "mean {mean}°, max {max}°");
 }
