@@ -4,7 +4,7 @@
 use std::path::Path;
 
 mod common;
-use common::{excerpt, fails, ok, run, stderr};
+use common::{entries, excerpt, fails, ok, run, stderr};
 
 use handpose::kinematics::DOF_NAMES;
 
@@ -16,15 +16,6 @@ fn read(path: &Path) -> String {
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&read(path)).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 const TRACK_FILES: [&str; 8] = [

@@ -5,7 +5,7 @@
 mod common;
 use std::path::Path;
 
-use common::{exits, ok, run, stderr};
+use common::{entries, exits, ok, run, stderr};
 
 /// A synthetic glove13 recording `a.csv` (with gaps) and its subject's model `m.json` in
 /// `dir`.
@@ -25,16 +25,6 @@ fn synth(dir: &Path) {
             "m.json",
         ],
     );
-}
-
-/// The names in `dir`, sorted.
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// `fill -o keep.c3d` with `keep.gaps.csv` a directory: exit 1, but keep.c3d was replaced.

@@ -192,26 +192,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 continue;
             }
             if let Some(rest) = spec.strip_prefix("spread") {
-                let sets: u64 = match rest.trim_start_matches(':') {
-                    "" => 12,
-                    n => n.parse().map_err(|e| format!("{spec}: {e}"))?,
-                };
+                let sets = sets_of(spec, rest, 12)?;
                 spread(&seq, &set, &chains, first, sets)?;
                 continue;
             }
             if let Some(rest) = spec.strip_prefix("palm") {
-                let sets: u64 = match rest.trim_start_matches(':') {
-                    "" => 2,
-                    n => n.parse().map_err(|e| format!("{spec}: {e}"))?,
-                };
+                let sets = sets_of(spec, rest, 2)?;
                 palm(&seq, &set, &chains, first, sets)?;
                 continue;
             }
             if let Some(rest) = spec.strip_prefix("shape") {
-                let sets: u64 = match rest.trim_start_matches(':') {
-                    "" => 12,
-                    n => n.parse().map_err(|e| format!("{spec}: {e}"))?,
-                };
+                let sets = sets_of(spec, rest, 12)?;
                 shape(&seq, &set, &chains, first, sets)?;
                 continue;
             }
@@ -575,6 +566,15 @@ fn shape(
         1.0 + de / dd
     );
     Ok(())
+}
+
+/// The SETS of a `NAME[:SETS]` variant `spec` (`rest`: what follows NAME), `default`
+/// without it.
+fn sets_of(spec: &str, rest: &str, default: u64) -> Result<u64, String> {
+    match rest.trim_start_matches(':') {
+        "" => Ok(default),
+        n => n.parse().map_err(|e| format!("{spec}: {e}")),
+    }
 }
 
 /// The `palm[:SETS]` variant: gaps on the back-of-hand (palm) markers, which

@@ -72,3 +72,13 @@ pub fn exits(dir: &Path, args: &[&str], code: i32, what: &str) {
     assert_eq!(o.status.code(), Some(code), "handpose {args:?}: {err}");
     assert!(err.contains(what), "{err:?} should name {what:?}");
 }
+
+/// The names in `dir`, sorted.
+pub fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
