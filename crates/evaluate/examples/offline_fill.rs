@@ -383,15 +383,8 @@ fn spread(
     // the last), over all its gaps and over those with a clean truth.
     let mut per: Vec<[(f64, f64); 4]> = Vec::new();
     for seed in first..first + 10 * sets {
-        let opts = EvalOptions {
-            seed,
-            fill: FillParams {
-                model: Some(chains.clone()),
-                ..FillParams::default()
-            },
-            ..EvalOptions::default()
-        };
-        let e = evaluate_offline(seq, set, &opts).map_err(|e| e.to_string())?;
+        let e =
+            evaluate_offline(seq, set, &with_chains(seed, chains)).map_err(|e| e.to_string())?;
         let sum = |s: &handpose_evaluate::Summary| (s.mean * s.count as f64, s.count as f64);
         let clean = e
             .clean_truth
@@ -492,15 +485,8 @@ fn shape(
     let mut scaled = [0.0; 7];
     let (mut de, mut dd) = (0.0, 0.0);
     for seed in first..first + 10 * sets {
-        let opts = EvalOptions {
-            seed,
-            fill: FillParams {
-                model: Some(chains.clone()),
-                ..FillParams::default()
-            },
-            ..EvalOptions::default()
-        };
-        let e = evaluate_offline(seq, set, &opts).map_err(|e| e.to_string())?;
+        let e =
+            evaluate_offline(seq, set, &with_chains(seed, chains)).map_err(|e| e.to_string())?;
         for g in &e.gaps {
             let Some(c) = names.iter().position(|n| *n == g.marker) else {
                 continue;
@@ -566,6 +552,18 @@ fn shape(
         1.0 + de / dd
     );
     Ok(())
+}
+
+/// `evaluate`'s default options for `seed`, the fill given the model's `chains`.
+fn with_chains(seed: u64, chains: &std::sync::Arc<handpose_fill::FillModel>) -> EvalOptions {
+    EvalOptions {
+        seed,
+        fill: FillParams {
+            model: Some(chains.clone()),
+            ..FillParams::default()
+        },
+        ..EvalOptions::default()
+    }
 }
 
 /// The SETS of a `NAME[:SETS]` variant `spec` (`rest`: what follows NAME), `default`

@@ -411,7 +411,8 @@ fn fill_read(
             estimated_error_mm: None,
             reason: None,
         };
-        if gap.len == r.samples.len() && !r.all.contains(&gap) {
+        // `find_gaps` lists no gap of a marker never seen: a gap over the whole file is one.
+        if gap.len == r.samples.len() {
             report.reason = Some("never observed in the file: nothing to fill it from".into());
         } else if gap.len as f64 > max_len {
             report.reason = Some(format!("longer than the maximum gap ({} frames)", max_len));

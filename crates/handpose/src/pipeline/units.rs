@@ -4,6 +4,7 @@
 //! (a hand 1000× too small) tracks without error but fits nothing; [`units_warning`] says so.
 
 use handpose_kinematics::MarkerSet;
+use handpose_kinematics::glam::DVec3;
 use handpose_markers::MarkerSequence;
 
 /// Frames [`units_warning`] reads at most (spread over the file).
@@ -21,7 +22,7 @@ const PLAUSIBLE_RATIO: std::ops::RangeInclusive<f64> = 0.5..=2.0;
 /// `None` when no pair is placed 5 mm apart or more, or none is seen.
 #[must_use]
 pub fn palm_size_ratio(seq: &MarkerSequence, set: &MarkerSet) -> Option<f64> {
-    let palm: Vec<(usize, handpose_kinematics::glam::DVec3)> = set
+    let palm: Vec<(usize, DVec3)> = set
         .palm_markers()
         .into_iter()
         .filter_map(|i| {
@@ -48,9 +49,8 @@ pub fn palm_size_ratio(seq: &MarkerSequence, set: &MarkerSet) -> Option<f64> {
         .flat_map(|k| {
             let frame = seq.frame(k);
             pairs.iter().filter_map(move |&(a, b, placed)| {
-                let (pa, pb) = (frame[a]?, frame[b]?);
-                let d = (0..3).map(|i| (pa[i] - pb[i]).powi(2)).sum::<f64>().sqrt();
-                Some(d / placed)
+                let (pa, pb) = (DVec3::from_array(frame[a]?), DVec3::from_array(frame[b]?));
+                Some(pa.distance(pb) / placed)
             })
         })
         .filter(|r| r.is_finite())
